@@ -1,0 +1,19 @@
+// Subcommands of build/bin/mend. Each returns the process exit code (see exit_codes below).
+#pragma once
+
+namespace mend::cli {
+
+/// Exit codes, documented in the README.
+enum ExitCode : int {
+    kOk = 0,
+    kUsage = 2,        ///< bad command line
+    kInputError = 3,   ///< unreadable or invalid input file / cloud
+    kOutputError = 4,  ///< output could not be written
+    kCancelled = 5,    ///< interrupted (SIGINT)
+    kInternal = 70,    ///< unexpected failure (a bug)
+};
+
+int runInfo(int argc, char** argv);
+int runDetect(int argc, char** argv);
+
+}  // namespace mend::cli

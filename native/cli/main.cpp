@@ -1,0 +1,54 @@
+// build/bin/mend: the command-line front end (no Blender needed).
+#include "commands.h"
+
+#include <cstdio>
+#include <cstring>
+#include <string>
+
+namespace {
+
+struct Command {
+    const char* name;
+    const char* summary;
+    int (*run)(int, char**);
+};
+
+const Command kCommands[] = {
+    {"info", "print points, properties, bounding box and spacing of a PLY file",
+     mend::cli::runInfo},
+    {"detect", "find hole boundaries; write boundary_probability and hole_id",
+     mend::cli::runDetect},
+};
+
+void printUsage(std::FILE* out) {
+    std::fprintf(out,
+                 "usage: mend <command> [options]\n\n"
+                 "Mend fills holes of scanned point clouds with detail copied from the scan.\n\n"
+                 "commands:\n");
+    for (const Command& command : kCommands)
+        std::fprintf(out, "  %-8s %s\n", command.name, command.summary);
+    std::fprintf(out, "\n'mend <command> --help' describes a command's options.\n");
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+    if (argc < 2) {
+        printUsage(stderr);
+        return mend::cli::kUsage;
+    }
+    const std::string name = argv[1];
+    if (name == "--help" || name == "-h" || name == "help") {
+        printUsage(stdout);
+        return mend::cli::kOk;
+    }
+    if (name == "--version") {
+        std::printf("mend 0.1.0\n");
+        return mend::cli::kOk;
+    }
+    for (const Command& command : kCommands)
+        if (name == command.name) return command.run(argc - 1, argv + 1);
+    std::fprintf(stderr, "mend: unknown command '%s'\n\n", name.c_str());
+    printUsage(stderr);
+    return mend::cli::kUsage;
+}

@@ -1,0 +1,32 @@
+// Normals: PCA estimation and consistent orientation (Hoppe et al. 1992).
+#pragma once
+
+#include "mend/interrupter.h"
+#include "mend/neighbors.h"
+
+namespace mend {
+
+struct NormalOptions {
+    /// Neighbours used for the PCA plane fit. 16 balances noise (more is smoother) against
+    /// thin features (fewer keeps them).
+    int k = 16;
+    /// Neighbours in the Riemannian graph used to propagate orientation.
+    int orientK = 10;
+};
+
+/// Unit normals by PCA of each point's k nearest neighbours; orientation arbitrary.
+/// Degenerate neighbourhoods (all neighbours coincident) get (0, 0, 1).
+RowMatrixX3f estimateNormals(const KdTree& tree, const NormalOptions& options = {},
+                             Interrupter* interrupter = nullptr);
+
+/// Flips normals in place so neighbours agree: minimum spanning tree over the kNN graph with
+/// edge cost 1 - |n_i . n_j|, propagated from the highest point of each connected component,
+/// whose normal is made to point up (+z): outward on a closed surface.
+void orientNormals(const KdTree& tree, RowMatrixX3f& normals, const NormalOptions& options = {},
+                   Interrupter* interrupter = nullptr);
+
+/// estimateNormals followed by orientNormals.
+RowMatrixX3f computeOrientedNormals(const KdTree& tree, const NormalOptions& options = {},
+                                    Interrupter* interrupter = nullptr);
+
+}  // namespace mend

@@ -1,0 +1,8 @@
+find_package(GTest REQUIRED)
+file(GLOB MEND_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
+add_executable(mend_tests ${MEND_TEST_SOURCES})
+target_link_libraries(mend_tests PRIVATE mend GTest::gtest GTest::gtest_main)
+target_include_directories(mend_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_definitions(mend_tests PRIVATE MEND_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
+include(GoogleTest)
+gtest_discover_tests(mend_tests DISCOVERY_TIMEOUT 60)
