@@ -28,3 +28,9 @@ if(MEND_BUILD_PYTHON)
     LIBRARY_OUTPUT_DIRECTORY_RELWITHDEBINFO ${PROJECT_SOURCE_DIR}/addon/mend
     LINK_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/python/exports.map)
 endif()
+
+# Benchmark driver: build/bin/mend_bench (cases run in separate processes by bench/run.py,
+# so each reports its own peak memory).
+file(GLOB MEND_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench/*.cpp)
+add_executable(mend_bench ${MEND_BENCH_SOURCES})
+target_link_libraries(mend_bench PRIVATE mend)

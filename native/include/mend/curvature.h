@@ -7,9 +7,10 @@
 namespace mend {
 
 struct CurvatureOptions {
-    /// Neighbours in the quadric fit. The fit has 6 unknowns; 20 leaves it well determined
-    /// under noise while staying local.
-    int k = 20;
+    /// Neighbours in the quadric fit. The fit has 6 unknowns; 16 (plus the point itself)
+    /// leaves it well determined under noise while staying local, and matches the normals' k
+    /// so that one kNN query serves both.
+    int k = 16;
 };
 
 /// Mean curvature H at each point from the quadric w = a u^2 + b uv + c v^2 + d u + e v + f
@@ -19,5 +20,9 @@ struct CurvatureOptions {
 std::vector<float> meanCurvature(const KdTree& tree, const RowMatrixX3f& normals,
                                  const CurvatureOptions& options = {},
                                  Interrupter* interrupter = nullptr);
+
+/// The same from precomputed neighbourhoods (KdTree::knnSelf); the point itself is added.
+std::vector<float> meanCurvature(const RowMatrixX3f& points, const RowMatrixX3f& normals,
+                                 const Neighborhoods& neighbors, Interrupter* interrupter = nullptr);
 
 }  // namespace mend

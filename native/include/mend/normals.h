@@ -19,11 +19,21 @@ struct NormalOptions {
 RowMatrixX3f estimateNormals(const KdTree& tree, const NormalOptions& options = {},
                              Interrupter* interrupter = nullptr);
 
+/// The same from precomputed neighbourhoods of every point (itself excluded, as
+/// KdTree::knnSelf gives them); the point itself is added to each plane fit.
+RowMatrixX3f estimateNormals(const RowMatrixX3f& points, const Neighborhoods& neighbors,
+                             Interrupter* interrupter = nullptr);
+
 /// Flips normals in place so neighbours agree: minimum spanning tree over the kNN graph with
 /// edge cost 1 - |n_i . n_j|, propagated from the highest point of each connected component,
 /// whose normal is made to point up (+z): outward on a closed surface.
 void orientNormals(const KdTree& tree, RowMatrixX3f& normals, const NormalOptions& options = {},
                    Interrupter* interrupter = nullptr);
+
+/// The same over a precomputed neighbour graph (KdTree::knnSelf); only the first
+/// `maxNeighbors` neighbours of each point are used as graph edges.
+void orientNormals(const RowMatrixX3f& points, const Neighborhoods& neighbors, RowMatrixX3f& normals,
+                   int maxNeighbors, Interrupter* interrupter = nullptr);
 
 /// estimateNormals followed by orientNormals.
 RowMatrixX3f computeOrientedNormals(const KdTree& tree, const NormalOptions& options = {},

@@ -10,6 +10,9 @@ namespace mend {
 /// Returns 0 for fewer than two points. Coincident duplicates count with distance 0.
 double meanSpacing(const KdTree& tree);
 
+/// The same from precomputed neighbourhoods of every point (itself excluded, nearest first).
+double meanSpacing(const Neighborhoods& neighbors);
+
 /// Per-point distance to the nearest other point (the input of meanSpacing).
 std::vector<float> nearestDistances(const KdTree& tree);
 

@@ -1,0 +1,36 @@
+// Benchmark cases of mend_bench. A case builds its input (untimed), then times its stages.
+#pragma once
+
+#include "mend/types.h"
+
+#include <chrono>
+#include <string>
+#include <utility>
+#include <vector>
+
+namespace mend::bench {
+
+struct StageTimer {
+    std::chrono::steady_clock::time_point last = std::chrono::steady_clock::now();
+    std::vector<std::pair<std::string, double>> stages;
+    /// Restarts the clock without recording (after building the input).
+    void reset() { last = std::chrono::steady_clock::now(); }
+    /// Records the time since the last stage (or reset) under `name`.
+    void stage(const std::string& name);
+    double total() const;
+};
+
+struct Case {
+    const char* name;
+    /// Returns extra JSON members ("key": value, ...) or an empty string.
+    std::string (*run)(long points, int holes, StageTimer& timer);
+};
+
+const std::vector<Case>& cases();
+
+/// A closed bumpy sphere of n points (Fibonacci spiral, radial bumps of 2% of the radius).
+RowMatrixX3f bumpySphere(long n, unsigned seed = 1);
+
+double peakMemoryMiB();
+
+}  // namespace mend::bench

@@ -1,0 +1,31 @@
+#!/usr/bin/env bash
+# Runs every test suite: C++ unit tests (ctest), the Python API (pytest with Debian's
+# /usr/bin/python3), the add-on inside Blender (pytest in blender -b). Prints each runner's
+# summary line and exits non-zero when any suite fails. Expects scripts/setup.sh to have run.
+set -uo pipefail
+cd "$(dirname "$0")/.."
+mkdir -p build/test-logs
+status=0
+summary=()
+
+run_suite() {  # name, log file, command...
+  local name=$1 log=$2
+  shift 2
+  echo "=== $name"
+  "$@" 2>&1 | tee "$log"
+  local code=${PIPESTATUS[0]}
+  [ "$code" -eq 0 ] || status=1
+  summary+=("$name: exit $code")
+}
+
+run_suite "ctest" build/test-logs/ctest.log ctest --test-dir build --output-on-failure -j"$(nproc)"
+run_suite "pytest (python API)" build/test-logs/pytest.log /usr/bin/python3 -m pytest tests/python -q -p no:cacheprovider
+run_suite "pytest (blender -b)" build/test-logs/blender.log \
+  blender -b --factory-startup --python-exit-code 1 -P tests/blender/run.py -- -q -p no:cacheprovider
+
+echo "=== summary"
+grep -h -E "tests passed|tests failed" build/test-logs/ctest.log | tail -1
+grep -h -E "^[=]* ?[0-9]+ (passed|failed)|(passed|failed|error).* in [0-9.]+s" build/test-logs/pytest.log | tail -1
+grep -h -E "^[=]* ?[0-9]+ (passed|failed)|(passed|failed|error).* in [0-9.]+s" build/test-logs/blender.log | tail -1
+printf '%s\n' "${summary[@]}"
+exit $status
