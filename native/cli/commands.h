@@ -15,5 +15,6 @@ enum ExitCode : int {
 
 int runInfo(int argc, char** argv);
 int runDetect(int argc, char** argv);
+int runFill(int argc, char** argv);
 
 }  // namespace mend::cli

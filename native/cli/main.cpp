@@ -18,6 +18,7 @@ const Command kCommands[] = {
      mend::cli::runInfo},
     {"detect", "find hole boundaries; write boundary_probability and hole_id",
      mend::cli::runDetect},
+    {"fill", "fill holes with a smooth patch and synthesized detail", mend::cli::runFill},
 };
 
 void printUsage(std::FILE* out) {

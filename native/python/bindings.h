@@ -21,6 +21,7 @@ void bind_core(py::module_& module);
 void bind_io(py::module_& module);
 void bind_geometry(py::module_& module);
 void bind_holes(py::module_& module);
+void bind_fill(py::module_& module);
 
 /// A 1-D numpy array that takes ownership of a std::vector without copying it.
 template <typename T>

@@ -7,4 +7,5 @@ PYBIND11_MODULE(_native, module) {
     mend::python::bind_io(module);
     mend::python::bind_geometry(module);
     mend::python::bind_holes(module);
+    mend::python::bind_fill(module);
 }

@@ -1,0 +1,83 @@
+#!/usr/bin/env python3
+"""Speed and memory benchmark: runs build/bin/mend_bench cases, each in its own process so
+that its peak memory is its own, and prints a markdown table.
+
+    /usr/bin/python3 bench/run.py                 # the default table
+    /usr/bin/python3 bench/run.py --case geometry --points 100000 1000000
+    /usr/bin/python3 bench/run.py --json out/bench/speed.json
+
+Targets (this 2-core machine): kNN(16) + normals + curvature on 1M points < 2 s; detection on
+1M points with 20 holes < 3 s; 10M points detect + fill with detail < 120 s and < 8 GB.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+BENCH = REPO / "build" / "bin" / "mend_bench"
+
+# case name -> (point counts, holes) of the default table
+DEFAULT_CASES = {
+    "geometry": ([100_000, 1_000_000], 0),
+}
+
+
+def run_case(case: str, points: int, holes: int) -> dict:
+    completed = subprocess.run([str(BENCH), case, str(points), str(holes)], capture_output=True, text=True)
+    if completed.returncode != 0:
+        raise RuntimeError(f"mend_bench {case} {points} failed: {completed.stderr.strip()}")
+    return json.loads(completed.stdout.strip().splitlines()[-1])
+
+
+def table(rows: list[dict]) -> str:
+    stage_names: list[str] = []
+    for row in rows:
+        for name in row["stages"]:
+            if name not in stage_names:
+                stage_names.append(name)
+    header = ["case", "points", "holes", *[f"{name} (s)" for name in stage_names], "total (s)", "peak MiB", "bytes/point"]
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    for row in rows:
+        stages = [f"{row['stages'][name]:.3f}" if name in row["stages"] else "" for name in stage_names]
+        per_point = row["peak_mib"] * 2**20 / max(row["points"], 1)
+        lines.append(
+            "| "
+            + " | ".join(
+                [row["case"], f"{row['points']:,}", str(row["holes"]), *stages, f"{row['total_s']:.3f}",
+                 f"{row['peak_mib']:.0f}", f"{per_point:.0f}"]
+            )
+            + " |"
+        )
+    return "\n".join(lines)
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--case", action="append", help="case to run (repeatable); default: all default cases")
+    parser.add_argument("--points", type=int, nargs="+", help="point counts (default: the case's own)")
+    parser.add_argument("--holes", type=int, help="holes to cut (cases that use holes)")
+    parser.add_argument("--json", type=Path, help="also write the rows as JSON here")
+    args = parser.parse_args(argv)
+    if not BENCH.exists():
+        print(f"{BENCH} is missing: run scripts/setup.sh first", file=sys.stderr)
+        return 2
+    rows = []
+    for case in args.case or list(DEFAULT_CASES):
+        counts, holes = DEFAULT_CASES.get(case, ([100_000], 0))
+        for points in args.points or counts:
+            rows.append(run_case(case, points, args.holes if args.holes is not None else holes))
+            print(f"  {case} {points:,}: {rows[-1]['total_s']:.2f} s", file=sys.stderr)
+    print(table(rows))
+    if args.json:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(rows, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
