@@ -1,0 +1,189 @@
+"""Triangle meshes for the benchmark: a small OBJ reader, procedural surfaces with known
+detail, unit-box scaling and area-weighted vertex normals. Self-contained (numpy only)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+BUNNY_OBJ = "/usr/share/glmark2/models/bunny.obj"
+
+
+@dataclass
+class Mesh:
+    """vertices (V,3) float64, faces (F,3) int64, normals (V,3) unit float64."""
+
+    name: str
+    vertices: np.ndarray
+    faces: np.ndarray
+    normals: np.ndarray = None
+    meta: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        self.vertices = np.ascontiguousarray(self.vertices, dtype=np.float64)
+        self.faces = np.ascontiguousarray(self.faces, dtype=np.int64)
+        if self.normals is None:
+            self.normals = vertex_normals(self.vertices, self.faces)
+
+
+def read_obj(path: str) -> tuple[np.ndarray, np.ndarray]:
+    """Reads the ``v`` and ``f`` lines of an OBJ file (polygons fanned into triangles,
+    ``v/vt/vn`` references and negative indices accepted). Returns (vertices, faces)."""
+    verts, faces = [], []
+    with open(path, "r", encoding="utf-8", errors="replace") as fh:
+        for line in fh:
+            if line.startswith("v "):
+                verts.append([float(t) for t in line.split()[1:4]])
+            elif line.startswith("f "):
+                idx = []
+                for tok in line.split()[1:]:
+                    i = int(tok.split("/")[0])
+                    idx.append(i - 1 if i > 0 else len(verts) + i)
+                for k in range(1, len(idx) - 1):
+                    faces.append([idx[0], idx[k], idx[k + 1]])
+    return np.asarray(verts, dtype=np.float64), np.asarray(faces, dtype=np.int64).reshape(-1, 3)
+
+
+def vertex_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """Area-weighted vertex normals (sum of the unnormalised face cross products)."""
+    v = vertices
+    fn = np.cross(v[faces[:, 1]] - v[faces[:, 0]], v[faces[:, 2]] - v[faces[:, 0]])
+    n = np.zeros_like(v)
+    for k in range(3):
+        np.add.at(n, faces[:, k], fn)
+    length = np.linalg.norm(n, axis=1, keepdims=True)
+    return n / np.where(length > 0, length, 1.0)
+
+
+def remove_unreferenced(vertices: np.ndarray, faces: np.ndarray):
+    used = np.zeros(len(vertices), dtype=bool)
+    used[faces.ravel()] = True
+    remap = np.cumsum(used) - 1
+    return vertices[used], remap[faces]
+
+
+def to_unit_box(vertices: np.ndarray) -> np.ndarray:
+    """Translates the bounding box's min corner to the origin and scales its largest side to 1
+    (the paper's "unit bounding box"). The result is rounded to float32 and returned as float64,
+    so the true mesh and the float32 input cloud share exactly the same vertex values."""
+    lo, hi = vertices.min(axis=0), vertices.max(axis=0)
+    v = (vertices - lo) / float((hi - lo).max())
+    return v.astype(np.float32).astype(np.float64)
+
+
+def boundary_vertices(faces: np.ndarray, n_vertices: int) -> np.ndarray:
+    """Mask of vertices on a border edge (an edge used by exactly one triangle)."""
+    e = np.sort(np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]]), axis=1)
+    key = e[:, 0] * n_vertices + e[:, 1]
+    uniq, counts = np.unique(key, return_counts=True)
+    border = uniq[counts == 1]
+    mask = np.zeros(n_vertices, dtype=bool)
+    mask[border // n_vertices] = True
+    mask[border % n_vertices] = True
+    return mask
+
+
+def _finish(name, v, f, meta):
+    v, f = remove_unreferenced(v, f)
+    return Mesh(name, to_unit_box(v), f, meta=meta)
+
+
+def bunny(path: str = BUNNY_OBJ) -> Mesh:
+    v, f = read_obj(path)
+    return _finish("bunny", v, f, {"source": path})
+
+
+def _bumps(rng, n, amplitude, sigma):
+    """n Gaussian bumps of height +-amplitude (random sign) and width sigma."""
+    signs = rng.choice([-1.0, 1.0], size=n)
+    return signs * amplitude, sigma
+
+
+def plane_ripples(n: int = 181, wavelength: float = 0.05, ripple: float = 0.004,
+                  n_bumps: int = 40, bump: float = 0.008, bump_sigma: float = 0.012,
+                  seed: int = 7) -> Mesh:
+    """A unit square height field z = ripple*sin(2 pi x/w)*sin(2 pi y/w) + sum of Gaussian bumps
+    of amplitude +-bump (sigma bump_sigma) at random places; n x n vertex grid."""
+    rng = np.random.default_rng(seed)
+    t = np.linspace(0.0, 1.0, n)
+    x, y = np.meshgrid(t, t, indexing="ij")
+    z = ripple * np.sin(2 * np.pi * x / wavelength) * np.sin(2 * np.pi * y / wavelength)
+    centres = rng.uniform(0.05, 0.95, size=(n_bumps, 2))
+    amps, s = _bumps(rng, n_bumps, bump, bump_sigma)
+    for (cx, cy), a in zip(centres, amps):
+        z += a * np.exp(-((x - cx) ** 2 + (y - cy) ** 2) / (2 * s * s))
+    v = np.stack([x.ravel(), y.ravel(), z.ravel()], axis=1)
+    f = grid_faces(n, n)
+    meta = {"wavelength": wavelength, "ripple_amplitude": ripple, "bumps": n_bumps,
+            "bump_amplitude": bump, "bump_sigma": bump_sigma, "grid": n, "seed": seed}
+    return _finish("plane", v, f, meta)
+
+
+def grid_faces(nx: int, ny: int) -> np.ndarray:
+    """Two triangles per cell of an nx x ny vertex grid (index i*ny + j), alternating diagonals."""
+    i, j = np.meshgrid(np.arange(nx - 1), np.arange(ny - 1), indexing="ij")
+    i, j = i.ravel(), j.ravel()
+    a, b, c, d = i * ny + j, (i + 1) * ny + j, (i + 1) * ny + j + 1, i * ny + j + 1
+    flip = (i + j) % 2 == 1
+    t1 = np.where(flip[:, None], np.stack([a, b, d], 1), np.stack([a, b, c], 1))
+    t2 = np.where(flip[:, None], np.stack([b, c, d], 1), np.stack([a, c, d], 1))
+    return np.concatenate([t1, t2])
+
+
+def icosphere(level: int) -> tuple[np.ndarray, np.ndarray]:
+    """Unit icosphere, each level splitting every triangle in four."""
+    p = (1 + 5 ** 0.5) / 2
+    v = np.array([[-1, p, 0], [1, p, 0], [-1, -p, 0], [1, -p, 0], [0, -1, p], [0, 1, p],
+                  [0, -1, -p], [0, 1, -p], [p, 0, -1], [p, 0, 1], [-p, 0, -1], [-p, 0, 1]], float)
+    f = np.array([[0, 11, 5], [0, 5, 1], [0, 1, 7], [0, 7, 10], [0, 10, 11], [1, 5, 9],
+                  [5, 11, 4], [11, 10, 2], [10, 7, 6], [7, 1, 8], [3, 9, 4], [3, 4, 2],
+                  [3, 2, 6], [3, 6, 8], [3, 8, 9], [4, 9, 5], [2, 4, 11], [6, 2, 10],
+                  [8, 6, 7], [9, 8, 1]])
+    v /= np.linalg.norm(v, axis=1, keepdims=True)
+    for _ in range(level):
+        e = np.sort(np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]]), axis=1)
+        uniq, inv = np.unique(e, axis=0, return_inverse=True)
+        inv = inv.ravel()
+        mid = v[uniq[:, 0]] + v[uniq[:, 1]]
+        mid /= np.linalg.norm(mid, axis=1, keepdims=True)
+        m = inv.reshape(3, -1).T + len(v)  # midpoints of edges (01, 12, 20)
+        v = np.concatenate([v, mid])
+        a, b, c = f[:, 0], f[:, 1], f[:, 2]
+        m01, m12, m20 = m[:, 0], m[:, 1], m[:, 2]
+        f = np.concatenate([np.stack([a, m01, m20], 1), np.stack([b, m12, m01], 1),
+                            np.stack([c, m20, m12], 1), np.stack([m01, m12, m20], 1)])
+    return v, f
+
+
+def sphere_bumps(level: int = 6, n_bumps: int = 120, bump: float = 0.012,
+                 bump_sigma: float = 0.02, ripple: float = 0.003, frequency: int = 48,
+                 seed: int = 11) -> Mesh:
+    """Sphere of diameter 1 whose radius carries random Gaussian bumps (amplitude +-bump,
+    geodesic sigma bump_sigma, in units of the box) and a ripple
+    ripple*sin(f*theta)*sin(f*phi)."""
+    rng = np.random.default_rng(seed)
+    u, f = icosphere(level)
+    radius = np.full(len(u), 0.5)
+    centres = rng.normal(size=(n_bumps, 3))
+    centres /= np.linalg.norm(centres, axis=1, keepdims=True)
+    amps, s = _bumps(rng, n_bumps, bump, bump_sigma)
+    for c, a in zip(centres, amps):
+        ang = np.arccos(np.clip(u @ c, -1, 1)) * 0.5  # geodesic distance on the r=0.5 sphere
+        radius += a * np.exp(-ang ** 2 / (2 * s * s))
+    theta = np.arccos(np.clip(u[:, 2], -1, 1))
+    phi = np.arctan2(u[:, 1], u[:, 0])
+    radius += ripple * np.sin(frequency * theta) * np.sin(frequency * phi)
+    v = u * radius[:, None]
+    meta = {"level": level, "bumps": n_bumps, "bump_amplitude": bump, "bump_sigma": bump_sigma,
+            "ripple_amplitude": ripple, "ripple_frequency": frequency, "seed": seed}
+    return _finish("sphere", v, f, meta)
+
+
+MODELS = {"bunny": bunny, "plane": plane_ripples, "sphere": sphere_bumps}
+
+
+def load(name: str) -> Mesh:
+    if name not in MODELS:
+        raise KeyError(f"unknown model {name!r}; known: {', '.join(MODELS)}")
+    return MODELS[name]()

@@ -1,0 +1,250 @@
+"""The completion benchmark's metrics on their own (bench/mendbench): known answers on small
+synthetic meshes. Needs numpy + scipy; no Blender, no open3d, no native module."""
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "bench"))
+pytest.importorskip("scipy")
+
+from mendbench import holes, mesh, metrics, methods  # noqa: E402
+from mendbench.render import palette, sheet, splat, view_of, write_png  # noqa: E402
+
+
+def grid(n=81, z=None):
+    """Unit square grid mesh, z(x, y) optional."""
+    t = np.linspace(0.0, 1.0, n)
+    x, y = np.meshgrid(t, t, indexing="ij")
+    h = np.zeros_like(x) if z is None else z(x, y)
+    v = np.stack([x.ravel(), y.ravel(), h.ravel()], 1)
+    # float32-exact vertices, like the benchmark's meshes (mesh.to_unit_box): the input cloud
+    # is float32, so the true mesh must hold the same values
+    v = v.astype(np.float32).astype(np.float64)
+    return mesh.Mesh("grid", v, mesh.grid_faces(n, n))
+
+
+RIPPLE_W, RIPPLE_A = 0.1, 0.01
+
+
+def rippled(n=81):
+    return grid(n, lambda x, y: RIPPLE_A * np.sin(2 * np.pi * x / RIPPLE_W)
+                * np.sin(2 * np.pi * y / RIPPLE_W))
+
+
+def centre_vertex(n):
+    return (n // 2) * n + n // 2
+
+
+@pytest.fixture(scope="module")
+def plane_cut():
+    m = grid(81)
+    return holes.cut_holes(m, 0.15, [centre_vertex(81)])
+
+
+@pytest.fixture(scope="module")
+def ripple_cut():
+    m = rippled(81)
+    return holes.cut_holes(m, 0.2, [centre_vertex(81)])
+
+
+def truth_output(cut):
+    out, _, filled, _ = methods.run("truth", cut.input_positions, cut.input_normals,
+                                    {"removed_positions": cut.removed_positions,
+                                     "removed_normals": cut.removed_normals})
+    return out, filled
+
+
+# ---------------------------------------------------------------------------- distances
+def test_point_triangle_distance_regions():
+    a, b, c = np.array([0.0, 0, 0]), np.array([1.0, 0, 0]), np.array([0.0, 1, 0])
+    p = np.array([[0.2, 0.2, 0.5],     # face: height
+                  [-1.0, -1.0, 0.0],   # vertex a
+                  [2.0, 0.0, 0.0],     # vertex b
+                  [0.5, -0.3, 0.4],    # edge ab
+                  [1.0, 1.0, 0.0]])    # edge bc
+    rep = lambda x: np.repeat(x[None], len(p), 0)  # noqa: E731
+    cp = metrics.closest_points_on_triangles(p, rep(a), rep(b), rep(c))
+    d = np.linalg.norm(p - cp, axis=1)
+    np.testing.assert_allclose(d, [0.5, 2 ** 0.5, 1.0, 0.5, 0.5 * 2 ** 0.5], atol=1e-12)
+
+
+def test_triangle_distance_is_exact_against_brute_force():
+    m = mesh.sphere_bumps(level=3, n_bumps=10)
+    rng = np.random.default_rng(3)
+    q = rng.uniform(-0.1, 1.1, size=(300, 3))
+    d = metrics.TriangleDistance(m.vertices, m.faces)(q)
+    tri = m.vertices[m.faces]
+    brute = np.array([np.linalg.norm(
+        p - metrics.closest_points_on_triangles(np.repeat(p[None], len(tri), 0), tri[:, 0],
+                                                tri[:, 1], tri[:, 2]), axis=1).min() for p in q])
+    np.testing.assert_allclose(d, brute, rtol=0, atol=1e-12)
+
+
+# ---------------------------------------------------------------------------- cutting
+def test_geodesic_cut_on_a_plane_is_a_disc(plane_cut):
+    v = plane_cut.mesh.vertices
+    centre = v[centre_vertex(81)]
+    r_xy = np.linalg.norm(v[:, :2] - centre[:2], axis=1)
+    removed = np.zeros(len(v), bool)
+    removed[plane_cut.removed] = True
+    # the edge-path distance is >= the Euclidean one, and at most 1.083x it on this
+    # triangulation (axis and diagonal edges: worst 1/cos(22.5 deg) = 1.082), so
+    # every removed vertex is inside the disc and every vertex within r/1.083 is removed
+    assert np.all(r_xy[removed] < 0.15 + 1e-12)
+    assert np.all(removed[r_xy < 0.15 / 1.083])
+    spacing = 1 / 80
+    disc = np.pi * 0.15 ** 2 / spacing ** 2
+    assert 0.8 * disc < removed.sum() <= disc * 1.05
+    assert len(plane_cut.keep) + len(plane_cut.removed) == len(v)
+    assert np.all(plane_cut.hole_of_removed == 0)
+
+
+def test_seeds_avoid_border_and_each_other():
+    m = grid(101)
+    g = holes.edge_graph(m.vertices, m.faces)
+    seeds = holes.choose_seeds(m, 0.1, 3, seed=5, graph=g)
+    assert len(set(seeds.tolist())) == 3
+    c = m.vertices[seeds, :2]
+    assert np.all((c >= 0.2 - 1e-9) & (c <= 0.8 + 1e-9))  # >= 2r from the border
+    dd = np.linalg.norm(c[:, None] - c[None], axis=2)
+    assert dd[np.triu_indices(3, 1)].min() >= 0.3 / 1.083 - 1e-9
+    cut = holes.cut_holes(m, 0.1, seeds, g)
+    assert sorted(np.unique(cut.hole_of_removed).tolist()) == [0, 1, 2]
+
+
+# ---------------------------------------------------------------------------- scores
+def test_truth_scores_zero_error_full_coverage_detail_one(ripple_cut):
+    out, filled = truth_output(ripple_cut)
+    s = metrics.score(ripple_cut, out, filled)
+    # the truth is the mesh's own vertices (float32-rounded, see to_unit_box / Cut): the
+    # closest-point routine returns a vertex itself in its vertex region, so exactly 0
+    assert s["max_error"] == 0.0 and s["mean_error"] == 0.0
+    assert s["coverage"] == 1.0 and s["density_ratio"] == 1.0
+    # the same point set in another order: equal up to float rounding of the fits
+    assert s["detail_ratio"] == pytest.approx(1.0, abs=1e-9)
+    assert s["lost"] == 0 and s["moved"] == 0
+    assert s["added"] == len(ripple_cut.removed) and s["added_outside_cut_holes"] == 0
+
+
+def test_plane_fill_on_plane_scores_zero(plane_cut):
+    rng = np.random.default_rng(0)
+    # an independent fill: random points of the plane z = 0 inside the hole
+    centre = plane_cut.mesh.vertices[centre_vertex(81)]
+    ang, rad = rng.uniform(0, 2 * np.pi, 800), 0.13 * np.sqrt(rng.uniform(0, 1, 800))
+    fill = np.stack([centre[0] + rad * np.cos(ang), centre[1] + rad * np.sin(ang),
+                     np.zeros(800)], 1).astype(np.float32)
+    inp = plane_cut.input_positions
+    out = np.concatenate([inp, fill])
+    filled = np.r_[np.zeros(len(inp)), np.ones(len(fill))]
+    s = metrics.score(plane_cut, out, filled)
+    assert s["max_error"] == 0.0 and s["added"] == 800
+    assert s["detail_ratio"] != s["detail_ratio"] or s["roughness_added"] < 1e-12
+
+
+@pytest.mark.parametrize("offset", [0.002, -0.005])
+def test_offset_along_normal_scores_the_offset(ripple_cut, offset):
+    cut = ripple_cut
+    moved = (cut.removed_positions + offset * cut.removed_normals).astype(np.float32)
+    inp = cut.input_positions
+    out = np.concatenate([inp, moved])
+    s = metrics.score(cut, out, np.r_[np.zeros(len(inp)), np.ones(len(moved))])
+    # on a curved surface a point moved by h along a vertex normal is at distance h from the
+    # tangent plane and within O(h^2 * curvature) of h from the surface (curvature here at most
+    # a*(2 pi/w)^2 ~ 40, so h^2*k ~ 1e-3 * |h|); float32 rounding adds ~1e-8
+    assert s["max_error"] == pytest.approx(abs(offset), rel=0.02)
+    assert s["mean_error"] == pytest.approx(abs(offset), rel=0.02)
+
+
+def test_smooth_fill_of_rippled_surface_has_low_detail_ratio(ripple_cut):
+    cut = ripple_cut
+    rp = cut.removed_positions
+    smooth = rp.copy()
+    smooth[:, 2] = 0.0  # the mean surface, ripples gone
+    inp = cut.input_positions
+    out = np.concatenate([inp, smooth.astype(np.float32)])
+    s = metrics.score(cut, out, np.r_[np.zeros(len(inp)), np.ones(len(smooth))])
+    assert s["detail_ratio"] < 0.3
+    assert s["coverage"] > 0.99
+    assert s["max_error"] == pytest.approx(RIPPLE_A, rel=0.1)
+
+
+def test_coverage_and_density_of_half_a_fill(plane_cut):
+    rp = plane_cut.removed_positions
+    half = rp[rp[:, 0] < plane_cut.mesh.vertices[centre_vertex(81), 0]]
+    # a removed vertex counts when an added point is within the radius: with a radius below the
+    # spacing only the half itself, with 2 spacings also a band of 2 spacings past its edge
+    assert metrics.coverage(rp, half, 1e-9) == len(half) / len(rp)
+    band = metrics.coverage(rp, half, 2 / 80)
+    assert len(half) / len(rp) < band < len(half) / len(rp) + 2 * (2 / 80) * 0.3 / (np.pi * 0.15 ** 2)
+    assert metrics.coverage(rp, np.zeros((0, 3)), 1.0) == 0.0
+
+
+def test_points_outside_the_cut_holes_are_not_scored(plane_cut):
+    inp = plane_cut.input_positions
+    far = np.array([[0.05, 0.05, 0.3]], np.float32)  # above an input region
+    out = np.concatenate([inp, plane_cut.removed_positions.astype(np.float32), far])
+    s = metrics.score(plane_cut, out, np.r_[np.zeros(len(inp)), np.ones(len(out) - len(inp))])
+    assert s["added_outside_cut_holes"] == 1 and s["max_error"] == 0.0
+
+
+def test_input_integrity_counts_lost_and_moved():
+    inp = np.arange(30, dtype=np.float32).reshape(10, 3)
+    assert metrics.input_integrity(inp, inp.copy()) == (0, 0)
+    out = inp.copy()
+    out[3, 1] = np.nextafter(out[3, 1], np.float32(1e9))  # one ulp is a move
+    out[7] = np.nan
+    assert metrics.input_integrity(inp, out) == (0, 2)
+    assert metrics.input_integrity(inp, inp[:6]) == (4, 0)
+    assert metrics.input_integrity(inp, np.concatenate([inp, inp])) == (0, 0)
+    assert metrics.input_integrity(inp, inp.astype(np.float64)) == (0, 0)
+
+
+# ---------------------------------------------------------------------------- files
+def test_obj_reader_and_normals(tmp_path):
+    p = tmp_path / "quad.obj"
+    p.write_text("v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1/1/1 2/2/2 3/3/3 4/4/4\n")
+    v, f = mesh.read_obj(str(p))
+    assert v.shape == (4, 3) and f.tolist() == [[0, 1, 2], [0, 2, 3]]
+    np.testing.assert_allclose(mesh.vertex_normals(v, f), [[0, 0, 1]] * 4)
+    assert mesh.boundary_vertices(f, 4).all()
+    u = mesh.to_unit_box(v * 3 + 5)
+    assert u.min() == 0 and u.max() == 1
+
+
+def test_picture_is_a_png(tmp_path):
+    m = grid(21)
+    view = view_of(m.vertices.mean(0), [0, 0, 1], 0.6)
+    img = splat(m.vertices, m.normals, palette(m.vertices[:, 0]), view, (64, 48), 2)
+    assert img.shape == (48, 64, 3) and (img != 250).any()
+    write_png(tmp_path / "a.png", sheet([[img, img]]))
+    assert (tmp_path / "a.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+# ---------------------------------------------------------------------------- end to end
+def test_run_writes_json_markdown_picture_and_readme_section(tmp_path):
+    import json
+
+    from mendbench import runner
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "bench"))
+    import update_readme
+
+    res = runner.run(["plane"], [0.05], [1], ["truth"], tmp_path / "run", log=lambda *a: None)
+    data = json.loads((tmp_path / "run" / "results.json").read_text())
+    (row,) = data["cases"][0]["methods"]
+    assert row["status"] == "ok" and row["scores"]["max_error"] == 0.0
+    assert row["scores"]["coverage"] == 1.0 and row["scores"]["lost"] == 0
+    assert "| plane | 0.05 | 1 | truth" in (tmp_path / "run" / "results.md").read_text()
+    assert (tmp_path / "run" / data["cases"][0]["picture"]).read_bytes()[:4] == b"\x89PNG"
+    readme = tmp_path / "README.md"
+    readme.write_text("a\n<!-- results:begin -->\nold\n<!-- results:end -->\nb\n")
+    update_readme.main(["--json", str(tmp_path / "run" / "results.json"), "--readme", str(readme),
+                        "--pictures", str(tmp_path / "pics")])
+    text = readme.read_text()
+    assert text.startswith("a\n<!-- results:begin -->\n") and text.endswith("<!-- results:end -->\nb\n")
+    assert "old" not in text and "| plane | 0.05 | 1 | truth" in text
+    assert "(pics/plane_r0.05_h1.png)" in text and (tmp_path / "pics" / "plane_r0.05_h1.png").exists()
+    assert res["cases"][0]["removed"] > 0
