@@ -1,0 +1,76 @@
+// Constrained texture optimization over patching units (paper 5.4; Kwatra et al. 2005 with
+// the paper's constraint term): E(x) = sum_u ||x_u - z_u||^r + lambda sum_k (x(k) - x^c(k))^2.
+#pragma once
+
+#include "mend/grid_search.h"
+#include "mend/interrupter.h"
+#include "mend/patching_units.h"
+#include "mend/texture_grid.h"
+
+#include <vector>
+
+namespace mend {
+
+struct TextureSynthesisOptions {
+    /// lambda: pull of constrained points (input points with known detail) to their values,
+    /// relative to one unit's sample. 4 makes a rim point follow its own value over the ~2-4
+    /// overlapping units that also sample it.
+    double constraintWeight = 4.0;
+    /// Kwatra's robust energy ||.||^r solved by IRLS (weights (r/2)||x_u - z_u||^(r-2)); false
+    /// = plain least squares (r = 2).
+    bool robust = true;
+    double robustExponent = 0.8;
+    /// Iteration cap; the loop also stops when no match changes.
+    int maxIterations = 30;
+    /// k of eq. 4: candidates re-ranked by eq. 5.
+    int candidates = 8;
+    /// Seed of the random source grids given to inner units.
+    uint64_t seed = 1;
+    /// true (default): units are initialised in order of distance from the rim (jittered by
+    /// up to two node steps with the seed), each matched from the values already set by the
+    /// units before it (random only when none): the inside starts with full-amplitude,
+    /// rim-consistent relief. false (the paper): rim units are matched from their known points,
+    /// inner units get a random source; the averaging of unrelated random patches then leaves
+    /// the inside about half as rough.
+    bool propagateInitialization = true;
+    /// k of eq. 3 for the target grids (the sources' M is used).
+    int nodeNeighbors = 9;
+    float nodeSigma = 0.12f;  ///< sigma_t of eq. 3 / R_G (as TextureGridOptions)
+    /// Each unit's samples are weighted by exp(-d^2 / (2 (f R_G)^2)) with d the distance to the
+    /// unit's origin, in the energy and the E-step: overlaps blend over a narrow band instead of
+    /// averaging whole patches (which flattens the relief). 0 = uniform (the paper).
+    float centreFalloff = 0.3f;
+    GridSearchOptions search;
+};
+
+struct TextureSynthesisResult {
+    int channels = 0;
+    /// channels x points: the synthesized value of every target point (constrained points
+    /// included: they end near their known values).
+    std::vector<float> values;
+    /// Per unit: matched source entry = 2 * source grid + rotation (1 = rotated 180 degrees);
+    /// -1 for a degenerate unit.
+    std::vector<int32_t> matches;
+    int iterations = 0;
+    /// Energy after initialisation, then after each iteration (non-increasing).
+    std::vector<double> energy;
+    /// Units whose match changed in each iteration.
+    std::vector<int> changedMatches;
+};
+
+/// Synthesizes channel values over the target points.
+/// @param[in] positions, normals target points (the points the units index)
+/// @param[in] units        patching units over them (grid origin = units.origins)
+/// @param[in] constrained  one flag per target point: value known (x^c)
+/// @param[in] knownValues  channels x points; read where constrained
+/// @param[in] sources      source grids, same channels; channel 0 is matched (eqs. 4-5), the
+///                         other channels follow the same matches and weights
+/// @param[in] options      see TextureSynthesisOptions
+/// Deterministic for a seed, whatever the thread count (units are matched in parallel into
+/// per-unit slots; sums run in a fixed order).
+TextureSynthesisResult synthesizeTexture(const RowMatrixX3f& positions, const RowMatrixX3f& normals,
+                                         const PatchingUnits& units, const std::vector<uint8_t>& constrained,
+                                         const std::vector<float>& knownValues, const TextureGrids& sources,
+                                         const TextureSynthesisOptions& options = {}, Interrupter* interrupter = nullptr);
+
+}  // namespace mend

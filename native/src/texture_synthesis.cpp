@@ -1,0 +1,303 @@
+#include "mend/texture_synthesis.h"
+
+#include "mend/neighbors.h"
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+#include <random>
+
+namespace mend {
+namespace {
+
+/// A patching unit's fixed geometry: frame, eq. 3 stencil, members' node coordinates.
+struct UnitGeometry {
+    bool valid = false;
+    GridFrame frame;
+    GridStencil stencil;
+    std::vector<float> gridX, gridY;  // per member, continuous node coordinates
+    std::vector<float> falloff;       // per member, weight of this unit's sample
+};
+
+/// Sampling of matched source entries (entry = 2 * grid + rotated).
+struct SourceSampler {
+    const TextureGrids& grids;
+    float sample(int32_t entry, int channel, float gx, float gy) const {
+        const int m = grids.resolution;
+        const float* g = grids.grid(channel, static_cast<std::size_t>(entry >> 1));
+        // A 180-degree rotation maps node (i, j) to (M-1-i, M-1-j).
+        return (entry & 1) ? sampleGrid(g, m, static_cast<float>(m - 1) - gx, static_cast<float>(m - 1) - gy)
+                           : sampleGrid(g, m, gx, gy);
+    }
+};
+
+}  // namespace
+
+TextureSynthesisResult synthesizeTexture(const RowMatrixX3f& positions, const RowMatrixX3f& normals,
+                                         const PatchingUnits& units, const std::vector<uint8_t>& constrained,
+                                         const std::vector<float>& knownValues, const TextureGrids& sources,
+                                         const TextureSynthesisOptions& options, Interrupter* interrupter) {
+    StageScope stage(interrupter, "texture synthesis");
+    const std::size_t pointCount = static_cast<std::size_t>(positions.rows());
+    const int channels = sources.channels;
+    if (normals.rows() != positions.rows() || constrained.size() != pointCount ||
+        knownValues.size() != pointCount * static_cast<std::size_t>(channels))
+        throw InputError("synthesizeTexture: positions, normals, constraints and known values differ in count");
+    if (sources.size() == 0 || channels < 1) throw InputError("synthesizeTexture: no source grids");
+    if (options.candidates < 1 || options.maxIterations < 0)
+        throw InputError("synthesizeTexture: candidates >= 1 and maxIterations >= 0 are required");
+    const int m = sources.resolution, nodes = m * m;
+    const std::size_t unitCount = units.size();
+    const double lambda = options.constraintWeight;
+    const double exponent = options.robust ? options.robustExponent : 2.0;
+    const SourceSampler sampler{sources};
+    const TextureGridOptions gridOptions{m, options.nodeNeighbors, options.nodeSigma};
+
+    TextureSynthesisResult result;
+    result.channels = channels;
+    result.matches.assign(unitCount, -1);
+
+    // Unit frames and stencils, built once: the geometry does not change, only the values.
+    std::vector<UnitGeometry> geometry(unitCount);
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, unitCount, 8), [&](const auto& range) {
+        std::vector<float> projected;
+        for (std::size_t u = range.begin(); u != range.end(); ++u) {
+            const int64_t count = units.count(u);
+            const int32_t* members = &units.members[static_cast<std::size_t>(units.offsets[u])];
+            projected.resize(static_cast<std::size_t>(2 * count));
+            UnitGeometry& g = geometry[u];
+            const int32_t origin = units.origins[u];
+            g.valid = makeGridFrame(positions, members, count, positions.row(origin).transpose(),
+                                    normals.row(origin).transpose(), m, g.frame, projected.data());
+            if (!g.valid) continue;
+            g.stencil = makeGridStencil(projected.data(), count, g.frame, gridOptions);
+            g.gridX.resize(static_cast<std::size_t>(count));
+            g.gridY.resize(static_cast<std::size_t>(count));
+            g.falloff.assign(static_cast<std::size_t>(count), 1.0f);
+            const float spread = options.centreFalloff * g.frame.radius;
+            for (int64_t q = 0; q < count; ++q) {
+                g.gridX[static_cast<std::size_t>(q)] = (projected[static_cast<std::size_t>(2 * q)] + g.frame.radius) / g.frame.step;
+                g.gridY[static_cast<std::size_t>(q)] = (projected[static_cast<std::size_t>(2 * q + 1)] + g.frame.radius) / g.frame.step;
+                const float px = projected[static_cast<std::size_t>(2 * q)], py = projected[static_cast<std::size_t>(2 * q + 1)];
+                if (spread > 0.0f) g.falloff[static_cast<std::size_t>(q)] = std::exp(-(px * px + py * py) / (2.0f * spread * spread));
+            }
+        }
+    });
+
+    // The database: every source grid and its 180-degree rotation (the in-plane sign of the
+    // frame is arbitrary), matched on channel 0.
+    const std::size_t entryCount = 2 * sources.size();
+    std::vector<float> entries(entryCount * static_cast<std::size_t>(nodes));
+    for (std::size_t g = 0; g < sources.size(); ++g) {
+        std::copy_n(sources.grid(0, g), nodes, entries.data() + 2 * g * nodes);
+        rotateGrid180(sources.grid(0, g), m, entries.data() + (2 * g + 1) * nodes);
+    }
+    const GridIndex index(entries.data(), static_cast<int64_t>(entryCount), nodes, options.search);
+    double sourceSquare = 0.0;
+    for (std::size_t t = 0; t < sources.size() * static_cast<std::size_t>(nodes); ++t) sourceSquare += double(sources.values[t]) * sources.values[t];
+    sourceSquare /= static_cast<double>(sources.size() * nodes);
+    throwIfInterrupted(interrupter, 5);
+
+    // x: channels x points, starting from the known values.
+    std::vector<float>& x = result.values;
+    x.assign(pointCount * static_cast<std::size_t>(channels), 0.0f);
+    for (std::size_t p = 0; p < pointCount; ++p)
+        if (constrained[p])
+            for (int c = 0; c < channels; ++c) x[c * pointCount + p] = knownValues[c * pointCount + p];
+
+    auto memberValues = [&](std::size_t u, std::vector<float>& out) {
+        const int64_t begin = units.offsets[u], count = units.count(u);
+        out.resize(static_cast<std::size_t>(count));
+        for (int64_t q = 0; q < count; ++q) out[static_cast<std::size_t>(q)] = x[static_cast<std::size_t>(units.members[static_cast<std::size_t>(begin + q)])];
+    };
+    // ||x_u - z_u||^2 over the unit's points (channel 0): the quantity the energy sums.
+    auto sampleDistance = [&](std::size_t u, int32_t entry) {
+        const int64_t begin = units.offsets[u], count = units.count(u);
+        const UnitGeometry& g = geometry[u];
+        double sum = 0.0;
+        for (int64_t q = 0; q < count; ++q) {
+            const float z = sampler.sample(entry, 0, g.gridX[static_cast<std::size_t>(q)], g.gridY[static_cast<std::size_t>(q)]);
+            const double d = x[static_cast<std::size_t>(units.members[static_cast<std::size_t>(begin + q)])] - z;
+            sum += g.falloff[static_cast<std::size_t>(q)] * d * d;
+        }
+        return sum;
+    };
+    // Eq. 4 candidates, the best of them by eq. 5.
+    auto bestMatch = [&](const float* targetGrid) {
+        std::vector<int32_t> ids(static_cast<std::size_t>(options.candidates));
+        std::vector<float> d2(static_cast<std::size_t>(options.candidates));
+        const int found = index.knn(targetGrid, options.candidates, ids.data(), d2.data());
+        int32_t best = -1;
+        float bestCost = INFINITY;
+        for (int t = 0; t < found; ++t) {
+            const float cost = gridMatchCost(targetGrid, entries.data() + static_cast<std::size_t>(ids[t]) * nodes, m);
+            if (cost < bestCost || (cost == bestCost && ids[t] < best)) {
+                bestCost = cost;
+                best = ids[t];
+            }
+        }
+        return best;
+    };
+
+    // Initialisation from the rim inwards.
+    std::mt19937_64 rng(options.seed);
+    std::uniform_int_distribution<int32_t> anyEntry(0, static_cast<int32_t>(entryCount - 1));
+    std::vector<int32_t> randomEntry(unitCount);
+    for (std::size_t u = 0; u < unitCount; ++u) randomEntry[u] = anyEntry(rng);  // drawn in unit order
+    {
+        std::vector<uint8_t> known(constrained);
+        std::vector<std::size_t> order(unitCount);
+        std::iota(order.begin(), order.end(), std::size_t(0));
+        if (options.propagateInitialization) {
+            // Distance of each unit's origin to the nearest constrained point.
+            std::vector<int32_t> constrainedIds;
+            for (std::size_t p = 0; p < pointCount; ++p)
+                if (constrained[p]) constrainedIds.push_back(static_cast<int32_t>(p));
+            std::vector<float> rimDistance(unitCount, 0.0f);
+            if (!constrainedIds.empty()) {
+                RowMatrixX3f rim(static_cast<Eigen::Index>(constrainedIds.size()), 3);
+                for (std::size_t i = 0; i < constrainedIds.size(); ++i) rim.row(static_cast<Eigen::Index>(i)) = positions.row(constrainedIds[i]);
+                const KdTree rimTree(rim);
+                for (std::size_t u = 0; u < unitCount; ++u)
+                    rimDistance[u] = std::sqrt(rimTree.nearest(positions.row(units.origins[u]).transpose()).second);
+            }
+            // Seeded jitter of the order within rings two node steps wide.
+            std::uniform_real_distribution<float> jitter(0.0f, 2.0f);
+            for (std::size_t u = 0; u < unitCount; ++u) rimDistance[u] += jitter(rng) * geometry[u].frame.step;
+            std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return rimDistance[a] < rimDistance[b]; });
+        }
+        std::vector<float> values, grid(static_cast<std::size_t>(nodes));
+        std::vector<uint8_t> usable;
+        std::vector<float> projected;
+        for (const std::size_t u : order) {
+            if (!geometry[u].valid) continue;
+            const int64_t begin = units.offsets[u], count = units.count(u);
+            usable.resize(static_cast<std::size_t>(count));
+            int usableCount = 0;
+            for (int64_t q = 0; q < count; ++q) {
+                usable[static_cast<std::size_t>(q)] = known[static_cast<std::size_t>(units.members[static_cast<std::size_t>(begin + q)])];
+                usableCount += usable[static_cast<std::size_t>(q)];
+            }
+            int32_t entry = randomEntry[u];
+            if (usableCount > 0) {
+                // A grid of the known points only (eq. 3 over them).
+                projected.resize(static_cast<std::size_t>(2 * count));
+                const UnitGeometry& g = geometry[u];
+                for (int64_t q = 0; q < count; ++q) {
+                    projected[static_cast<std::size_t>(2 * q)] = g.gridX[static_cast<std::size_t>(q)] * g.frame.step - g.frame.radius;
+                    projected[static_cast<std::size_t>(2 * q + 1)] = g.gridY[static_cast<std::size_t>(q)] * g.frame.step - g.frame.radius;
+                }
+                const GridStencil partial = makeGridStencil(projected.data(), count, g.frame, gridOptions, usable.data());
+                memberValues(u, values);
+                applyGridStencil(partial, values.data(), grid.data());
+                const int32_t found = bestMatch(grid.data());
+                if (found >= 0) entry = found;
+            }
+            result.matches[u] = entry;
+            if (options.propagateInitialization)
+                for (int64_t q = 0; q < count; ++q) {
+                    const std::size_t p = static_cast<std::size_t>(units.members[static_cast<std::size_t>(begin + q)]);
+                    if (known[p]) continue;
+                    for (int c = 0; c < channels; ++c)
+                        x[c * pointCount + p] = sampler.sample(entry, c, geometry[u].gridX[static_cast<std::size_t>(q)], geometry[u].gridY[static_cast<std::size_t>(q)]);
+                    known[p] = 1;
+                }
+        }
+    }
+
+    std::vector<double> unitWeight(unitCount, 1.0);
+    std::vector<double> distance(unitCount, 0.0);
+    auto computeDistances = [&] {
+        tbb::parallel_for(std::size_t(0), unitCount, [&](std::size_t u) {
+            distance[u] = result.matches[u] >= 0 ? sampleDistance(u, result.matches[u]) : 0.0;
+        });
+    };
+    auto energy = [&] {
+        double e = 0.0;
+        for (std::size_t u = 0; u < unitCount; ++u)
+            if (result.matches[u] >= 0) e += std::pow(distance[u], 0.5 * exponent);
+        for (std::size_t p = 0; p < pointCount; ++p)
+            if (constrained[p]) {
+                const double d = x[p] - knownValues[p];
+                e += lambda * d * d;
+            }
+        return e;
+    };
+    // E-step: the least-squares minimiser for fixed matches and weights: every point is the
+    // weighted mean of the samples of the units covering it and, if constrained, its known
+    // value with weight lambda. Summed unit by unit in order (deterministic).
+    std::vector<double> numerator(pointCount * static_cast<std::size_t>(channels)), denominator(pointCount);
+    auto eStep = [&] {
+        std::fill(numerator.begin(), numerator.end(), 0.0);
+        std::fill(denominator.begin(), denominator.end(), 0.0);
+        for (std::size_t u = 0; u < unitCount; ++u) {
+            if (result.matches[u] < 0) continue;
+            const int64_t begin = units.offsets[u], count = units.count(u);
+            const UnitGeometry& g = geometry[u];
+            for (int64_t q = 0; q < count; ++q) {
+                const std::size_t p = static_cast<std::size_t>(units.members[static_cast<std::size_t>(begin + q)]);
+                const double w = unitWeight[u] * g.falloff[static_cast<std::size_t>(q)];
+                denominator[p] += w;
+                for (int c = 0; c < channels; ++c)
+                    numerator[c * pointCount + p] += w * sampler.sample(result.matches[u], c, g.gridX[static_cast<std::size_t>(q)], g.gridY[static_cast<std::size_t>(q)]);
+            }
+        }
+        for (std::size_t p = 0; p < pointCount; ++p) {
+            const double pull = constrained[p] ? lambda : 0.0;
+            if (denominator[p] + pull <= 0.0) continue;
+            for (int c = 0; c < channels; ++c) {
+                const std::size_t k = c * pointCount + p;
+                x[k] = static_cast<float>((numerator[k] + pull * knownValues[k]) / (denominator[p] + pull));
+            }
+        }
+    };
+    auto updateWeights = [&] {
+        if (!options.robust) return;
+        for (std::size_t u = 0; u < unitCount; ++u) {
+            // Majorizer of ||e||^r at the current residual (IRLS): (r/2) ||e||^(r-2).
+            const double floor = 1e-6 * sourceSquare * static_cast<double>(units.count(u)) + 1e-30;
+            unitWeight[u] = 0.5 * exponent * std::pow(std::max(distance[u], floor), 0.5 * (exponent - 2.0));
+        }
+    };
+
+    computeDistances();
+    updateWeights();
+    eStep();
+    computeDistances();
+    result.energy.push_back(energy());
+
+    std::vector<int32_t> proposal(unitCount);
+    for (int iteration = 1; iteration <= options.maxIterations; ++iteration) {
+        throwIfInterrupted(interrupter, 5 + 95 * iteration / std::max(1, options.maxIterations));
+        // M-step: each unit's nearest source for the current values; kept only if it lowers the
+        // unit's term, so the energy cannot rise.
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, unitCount, 4), [&](const auto& range) {
+            std::vector<float> values, grid(static_cast<std::size_t>(nodes));
+            for (std::size_t u = range.begin(); u != range.end(); ++u) {
+                proposal[u] = result.matches[u];
+                if (!geometry[u].valid) continue;
+                memberValues(u, values);
+                applyGridStencil(geometry[u].stencil, values.data(), grid.data());
+                const int32_t found = bestMatch(grid.data());
+                if (found >= 0 && found != result.matches[u] && sampleDistance(u, found) < distance[u]) proposal[u] = found;
+            }
+        });
+        int changed = 0;
+        for (std::size_t u = 0; u < unitCount; ++u) changed += proposal[u] != result.matches[u];
+        result.matches.swap(proposal);
+        computeDistances();
+        updateWeights();
+        eStep();
+        computeDistances();
+        result.energy.push_back(energy());
+        result.changedMatches.push_back(changed);
+        result.iterations = iteration;
+        if (changed == 0) break;
+    }
+    return result;
+}
+
+}  // namespace mend
