@@ -6,9 +6,9 @@ Imported lazily by ``mend.register()`` so that ``import mend`` stays free of bpy
 import bpy
 from bpy.props import PointerProperty
 
-from . import io_ply, panels, properties
+from . import io_ply, operators, panels, properties
 
-CLASSES = (*properties.CLASSES, *io_ply.CLASSES, *panels.CLASSES)
+CLASSES = (*properties.CLASSES, *io_ply.CLASSES, *operators.CLASSES, *panels.CLASSES)
 MENUS = io_ply.MENUS  # (menu class, draw function)
 
 

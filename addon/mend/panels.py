@@ -1,14 +1,24 @@
 """The "Mend" tab of the 3D View sidebar.
 
-``MEND_PT_main`` shows the active object and the import/export buttons. Sub-panels (Detect,
-Fill, Display, Advanced) attach to it later with ``bl_parent_id = "MEND_PT_main"``.
-``MEND_OT_compute_normals`` lives here until Mend has an operators module.
+``MEND_PT_main`` shows the active object and the import/export buttons; its sub-panels:
+
+* Detect (``MEND_PT_detect``): the main detection parameters, "Detect Holes", the loops found
+  (``MEND_UL_loops``: kind, id, points, diameter, a Fill checkbox; picking one selects its
+  points) and check-all / none / holes buttons.
+* Fill (``MEND_PT_fill``): smooth or detail, the detail operator, which holes (checked loops or
+  all within diameter bounds, borders), seed, "Fill Holes".
+* Display (``MEND_PT_display``): colour by detail / boundary probability / filled, point
+  radius, show and back-to-normal buttons.
+* Advanced (``MEND_PT_advanced``, closed): every other stage parameter, grouped by stage in
+  its own sub-panels. Only parameters the installed API accepts are drawn.
+
+``MEND_OT_compute_normals`` lives here (it predates the operators module).
 """
 
 import bpy
 from bpy.props import IntProperty
 
-from . import api, bridge
+from . import api, bridge, display, properties
 
 
 class MEND_OT_compute_normals(bpy.types.Operator):
@@ -99,4 +109,158 @@ class MEND_PT_main(bpy.types.Panel):
         column.operator(MEND_OT_compute_normals.bl_idname, icon="NORMALS_VERTEX").k = obj.mend.normal_k
 
 
-CLASSES = (MEND_OT_compute_normals, MEND_PT_main)
+def _cloud(context):
+    """The active object when it is something Mend works on, else None."""
+    obj = context.active_object
+    return obj if obj is not None and obj.type in {"MESH", "POINTCLOUD"} else None
+
+
+def _props(layout, settings, names, function_name):
+    """Draw the properties the installed API takes (the others are not drawn)."""
+    for name in names:
+        if properties.is_accepted(name, function_name):
+            layout.prop(settings, name)
+
+
+class _SubPanel:
+    bl_space_type = "VIEW_3D"
+    bl_region_type = "UI"
+    bl_category = "Mend"
+    bl_parent_id = "MEND_PT_main"
+
+    @classmethod
+    def poll(cls, context):
+        return _cloud(context) is not None
+
+
+class MEND_UL_loops(bpy.types.UIList):
+    """The loops of the last detection: kind, id, size, and whether Fill Holes fills it."""
+
+    bl_idname = "MEND_UL_loops"
+
+    def draw_item(self, context, layout, data, item, icon, active_data, active_propname, index=0):
+        row = layout.row(align=True)
+        row.prop(item, "fill", text="")
+        row.label(text=f"{item.kind.title()} {item.loop_id}", icon="MESH_CIRCLE" if item.kind == "HOLE" else "MOD_EDGESPLIT")
+        row.label(text=f"{item.points} pts")
+        row.label(text=f"d {item.diameter:.3g}")
+
+
+class MEND_PT_detect(_SubPanel, bpy.types.Panel):
+    bl_idname = "MEND_PT_detect"
+    bl_label = "Detect"
+
+    def draw(self, context):
+        layout = self.layout
+        obj = _cloud(context)
+        settings = obj.mend
+        column = layout.column(align=True)
+        _props(column, settings, ("threshold", "boundary_k", "link_radius", "min_points", "min_perimeter"), properties.DETECT)
+        layout.operator("mend.detect_holes", icon="VIEWZOOM")
+        if not len(settings.loops):
+            layout.label(text="No detection yet", icon="INFO")
+            return
+        if settings.detected_points != bridge.point_count(obj):
+            layout.label(text="Points changed since the detection", icon="ERROR")
+        holes = sum(record.kind == "HOLE" for record in settings.loops)
+        layout.label(text=f"{holes} hole(s), {len(settings.loops) - holes} border(s); spacing {settings.spacing:.3g}")
+        layout.template_list("MEND_UL_loops", "", settings, "loops", settings, "loops_index", rows=4)
+        row = layout.row(align=True)
+        row.operator("mend.check_loops", text="All").action = "ALL"
+        row.operator("mend.check_loops", text="None").action = "NONE"
+        row.operator("mend.check_loops", text="Holes").action = "HOLES"
+        if 0 <= settings.loops_index < len(settings.loops):
+            record = settings.loops[settings.loops_index]
+            box = layout.box().column(align=True)
+            box.label(text=f"{record.kind.title()} {record.loop_id}: {record.points} points (selected)")
+            box.label(text=f"Perimeter {record.perimeter:.4g}, diameter {record.diameter:.4g}, area {record.area:.4g}")
+
+
+class MEND_PT_fill(_SubPanel, bpy.types.Panel):
+    bl_idname = "MEND_PT_fill"
+    bl_label = "Fill"
+
+    def draw(self, context):
+        layout = self.layout
+        settings = _cloud(context).mend
+        layout.row().prop(settings, "fill_mode", expand=True)
+        column = layout.column()
+        column.active = settings.fill_mode == "DETAIL"
+        _props(column, settings, ("detail_operator",), properties.FILL)
+        layout.prop(settings, "hole_choice")
+        column = layout.column(align=True)
+        column.prop(settings, "min_diameter")
+        column.prop(settings, "max_diameter")
+        row = layout.row()
+        row.active = settings.hole_choice == "ALL"
+        row.prop(settings, "include_borders")
+        layout.prop(settings, "seed")
+        layout.operator("mend.fill_holes", icon="MOD_REMESH")
+        if settings.last_report:
+            layout.label(text=settings.last_report, icon="INFO")
+
+
+class MEND_PT_display(_SubPanel, bpy.types.Panel):
+    bl_idname = "MEND_PT_display"
+    bl_label = "Display"
+
+    def draw(self, context):
+        layout = self.layout
+        obj = _cloud(context)
+        settings = obj.mend
+        layout.prop(settings, "display_mode")
+        layout.prop(settings, "point_radius")
+        row = layout.row(align=True)
+        row.operator("mend.display", text="Show", icon="COLOR").mode = "SETTINGS"
+        row.operator("mend.display_clear", text="Normal", icon="LOOP_BACK")
+        if display.is_shown(obj):
+            layout.label(text=f"Modifier {display.MODIFIER!r} active", icon="MODIFIER")
+
+
+class MEND_PT_advanced(_SubPanel, bpy.types.Panel):
+    bl_idname = "MEND_PT_advanced"
+    bl_label = "Advanced"
+    bl_options = {"DEFAULT_CLOSED"}
+
+    def draw(self, context):
+        layout = self.layout
+        settings = _cloud(context).mend
+        layout.prop(settings, "normal_k", text="Normal Neighbours")
+        _props(layout, settings, ("attribute_k", "parallel_holes"), properties.FILL)
+        layout.label(text="Lengths are in point spacings unless noted")
+
+
+#: Advanced sub-panels: (id suffix, label, function, properties)
+_ADVANCED = (
+    ("detection", "Detection", properties.DETECT,
+     ("gate_radius", "peel_radius", "angle_weight", "half_disc_weight", "shape_weight", "undecided_score")),
+    ("influence", "Influence Region", properties.FILL,
+     ("alpha", "beta", "base_offset", "roughness_gain", "min_offset", "max_offset", "graph_k", "max_edge", "min_normal_cos")),
+    ("rbf", "Smooth Patch (RBF)", properties.FILL,
+     ("finest_support", "coarsest_support", "cells_per_support", "fit_support", "min_quadric_points", "tangent_terms",
+      "regularization", "max_levels")),
+    ("resample", "Resampling", properties.FILL,
+     ("voxel_size", "band_voxels", "min_input_distance", "density_radius", "disk_packing")),
+    ("detail", "Detail Synthesis", properties.FILL,
+     ("displacement", "detail_k", "curvature_k", "base_k", "compensate_curvature", "cluster_scale", "overlap_scale",
+      "grid_resolution", "node_neighbors", "constraint_weight", "robust", "robust_exponent", "max_iterations",
+      "candidates", "max_source_grids")),
+)
+
+
+def _advanced_panel(suffix, label, function_name, names):
+    def draw(self, context):
+        layout = self.layout
+        layout.use_property_split = True
+        _props(layout.column(align=True), _cloud(context).mend, names, function_name)
+
+    return type(f"MEND_PT_advanced_{suffix}", (_SubPanel, bpy.types.Panel), {
+        "bl_idname": f"MEND_PT_advanced_{suffix}", "bl_label": label, "bl_parent_id": "MEND_PT_advanced",
+        "bl_options": {"DEFAULT_CLOSED"}, "draw": draw, "properties": names, "function_name": function_name,
+    })
+
+
+ADVANCED_PANELS = tuple(_advanced_panel(*entry) for entry in _ADVANCED)
+
+CLASSES = (MEND_OT_compute_normals, MEND_PT_main, MEND_UL_loops, MEND_PT_detect, MEND_PT_fill, MEND_PT_display,
+           MEND_PT_advanced, *ADVANCED_PANELS)

@@ -1,7 +1,135 @@
+// mend._native.fill_holes: the hole-filling pipeline on numpy arrays. Attributes stay in Python:
+// the call returns, for each new point, its nearest input points, and mend.api.fill extends the
+// columns from them (so any dtype and width works without marshalling columns through C++).
 #include "bindings.h"
+
+#include "mend/pipeline.h"
+
+#include <optional>
 
 namespace mend::python {
 
-void bind_fill(py::module_& module) { (void)module; }
+namespace {
+
+/// Applies the stage options given by name (mend.fill_holes(**stage_options)).
+void applyStageOptions(FillOptions& options, const py::dict& stage) {
+    for (const auto& [key, value] : stage) {
+        const std::string name = py::str(key);
+        auto number = [&]() { return value.cast<double>(); };
+        if (name == "alpha") options.smooth.influence.alpha = number();
+        else if (name == "beta") options.smooth.influence.beta = number();
+        else if (name == "base_offset") options.smooth.influence.baseOffset = number();
+        else if (name == "roughness_gain") options.smooth.influence.roughnessGain = number();
+        else if (name == "min_offset") options.smooth.influence.minOffset = number();
+        else if (name == "max_offset") options.smooth.influence.maxOffset = number();
+        else if (name == "finest_support") options.smooth.rbf.finestSupport = number();
+        else if (name == "coarsest_support") options.smooth.rbf.coarsestSupport = number();
+        else if (name == "fit_support") options.smooth.rbf.fitSupport = number();
+        else if (name == "tangent_terms") options.smooth.rbf.tangentTerms = value.cast<bool>();
+        else if (name == "voxel_size") options.smooth.resample.voxelSize = number();
+        else if (name == "min_input_distance") options.smooth.resample.minInputDistance = number();
+        else if (name == "disk_packing") options.smooth.resample.diskPacking = number();
+        else if (name == "threshold") options.detect.loops.threshold = number();
+        else if (name == "k") options.detect.boundary.k = value.cast<int>();
+        else if (name == "min_points") options.detect.loops.minPoints = value.cast<int>();
+        else if (name == "min_perimeter") options.detect.loops.minPerimeter = number();
+        else if (name == "link_radius") options.detect.loops.linkRadius = number();
+        else if (name == "parallel_holes") options.smooth.parallelHoles = value.cast<bool>();
+        else throw InputError("fill_holes: unknown stage option '" + name + "'");
+    }
+}
+
+py::dict statsToDict(const FilledHole& hole) {
+    py::dict out;
+    out["id"] = hole.loop.id;
+    out["kind"] = hole.loop.kind();
+    out["rim_points"] = hole.loop.points.size();
+    out["perimeter"] = hole.loop.perimeter;
+    out["diameter"] = hole.loop.diameter;
+    out["area"] = hole.loop.area;
+    out["added"] = hole.patch.added;
+    out["region_points"] = hole.patch.regionPoints;
+    out["variance"] = hole.patch.variance;
+    out["curvature"] = hole.patch.curvature;
+    out["offset"] = hole.patch.offset;
+    out["spacing"] = hole.patch.spacing;
+    out["rbf_levels"] = hole.patch.rbfLevels;
+    out["rbf_centres"] = hole.patch.rbfCentres;
+    out["voxels"] = hole.patch.voxels;
+    out["region_seconds"] = hole.patch.regionSeconds;
+    out["rbf_seconds"] = hole.patch.rbfSeconds;
+    out["resample_seconds"] = hole.patch.resampleSeconds;
+    out["error"] = hole.patch.error;
+    return out;
+}
+
+}  // namespace
+
+void bind_fill(py::module_& module) {
+    module.def(
+        "fill_holes",
+        [](PointsRef positions, std::optional<PointsRef> normals, bool detail, std::vector<int32_t> holes,
+           double minDiameter, double maxDiameter, bool includeBorders, uint64_t seed, int attributeK,
+           const py::dict& stageOptions, const py::object& progress) {
+            Interrupter* interrupter = interrupterFrom(progress);
+            FillOptions options;
+            options.detail = detail;
+            options.select.ids = std::move(holes);
+            options.select.minDiameter = minDiameter;
+            options.select.maxDiameter = maxDiameter;
+            options.select.includeBorders = includeBorders;
+            options.seed = seed;
+            options.attributeK = attributeK;
+            applyStageOptions(options, stageOptions);
+            FillResult result;
+            Neighborhoods nearest;
+            {
+                py::gil_scoped_release release;
+                PointCloud cloud;
+                cloud.positions = positions;
+                if (normals) {
+                    if (normals->rows() != positions.rows()) throw InputError("normals and positions differ in count");
+                    cloud.normals = *normals;
+                }
+                result = fillHoles(cloud, options, interrupter);
+                const Eigen::Index added = result.cloud.positions.rows() - positions.rows();
+                const KdTree tree(cloud.positions);
+                nearest = tree.knn(result.cloud.positions.bottomRows(added), std::max(1, attributeK));
+            }
+            const std::size_t added = result.cloud.size() - result.inputPoints;
+            const std::size_t k = added ? nearest.indices.size() / added : 0;
+            py::array_t<int32_t> nearestArray({static_cast<py::ssize_t>(added), static_cast<py::ssize_t>(k)});
+            std::copy(nearest.indices.begin(), nearest.indices.end(), nearestArray.mutable_data());
+            const Attribute* filled = result.cloud.find("filled");
+            const Attribute* holeId = result.cloud.find("hole_id");
+            py::array_t<uint8_t> filledArray(static_cast<py::ssize_t>(result.cloud.size()));
+            py::array_t<int32_t> holeIdArray(static_cast<py::ssize_t>(result.cloud.size()));
+            std::copy(filled->data<uint8_t>(), filled->data<uint8_t>() + result.cloud.size(), filledArray.mutable_data());
+            std::copy(holeId->data<int32_t>(), holeId->data<int32_t>() + result.cloud.size(), holeIdArray.mutable_data());
+            py::list stats;
+            for (const FilledHole& hole : result.holes) stats.append(statsToDict(hole));
+            py::dict timings;
+            for (const StageTiming& timing : result.timings) timings[py::str(timing.name)] = timing.seconds;
+            py::dict out;
+            out["positions"] = toNumpy(std::move(result.cloud.positions));
+            out["normals"] = toNumpy(std::move(result.cloud.normals));
+            out["filled"] = filledArray;
+            out["hole_id"] = holeIdArray;
+            out["nearest"] = nearestArray;
+            out["holes"] = stats;
+            out["timings"] = timings;
+            out["spacing"] = result.spacing;
+            out["loops_detected"] = result.loops.size();
+            return out;
+        },
+        py::arg("positions").noconvert(), py::arg("normals").noconvert() = py::none(), py::arg("detail") = false,
+        py::arg("holes") = std::vector<int32_t>{}, py::arg("min_diameter") = 0.0,
+        py::arg("max_diameter") = std::numeric_limits<double>::infinity(), py::arg("include_borders") = false,
+        py::arg("seed") = 0, py::arg("attribute_k") = 4, py::arg("stage_options") = py::dict(),
+        py::arg("progress") = py::none(),
+        "Hole filling: a dict with positions (N+M, 3), normals (N+M, 3), filled (N+M,) uint8, hole_id "
+        "(N+M,) int32, nearest (M, k) int32 (nearest input points of each new point), holes (per-hole "
+        "dicts), timings (stage -> seconds), spacing, loops_detected.");
+}
 
 }  // namespace mend::python

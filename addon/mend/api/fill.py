@@ -1,0 +1,151 @@
+"""Hole filling on numpy arrays: smooth patches over the detected holes (paper, section 4).
+
+Per hole: the influence region around the rim (PCA plane, offset convex hull), a multi-level
+compactly supported RBF fitted to it (Ohtake et al. 2003), and its zero set resampled on a
+sparse OpenVDB grid and thinned to the scan's density. Detail synthesis (section 5) is not
+available yet: ``detail=True`` raises ValueError; it becomes the default once it lands.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Iterable, Optional
+
+import numpy as np
+
+from .. import _native
+from ._validate import as_normals, as_points
+
+__all__ = ["FillResult", "fill_holes"]
+
+_COORDINATE_COLUMNS = {"x": ("positions", 0), "y": ("positions", 1), "z": ("positions", 2),
+                       "nx": ("normals", 0), "ny": ("normals", 1), "nz": ("normals", 2)}
+
+
+@dataclass
+class FillResult:
+    """Result of :func:`fill_holes`: the N input rows first (unchanged), then the M new ones."""
+
+    positions: np.ndarray  #: (N+M, 3) float32
+    normals: np.ndarray  #: (N+M, 3) float32 (estimated on the input rows when none were given)
+    filled: np.ndarray  #: (N+M,) uint8: 1 on new points
+    hole_id: np.ndarray  #: (N+M,) int32: hole id on new points and rim points, -1 elsewhere
+    attributes: dict  #: the input columns extended to N+M rows, plus ``filled`` and ``hole_id``
+    holes: list  #: per filled hole: dict with id, kind, added, region_points, offset, ...
+    timings: dict  #: stage name -> seconds
+    spacing: float = 0.0  #: mean nearest-neighbour distance of the input
+    input_count: int = 0  #: N
+    _ply: object = field(default=None, repr=False)
+
+    @property
+    def added(self) -> int:
+        """Number of new points (M)."""
+        return len(self.positions) - self.input_count
+
+    def to_point_cloud(self):
+        """The result as a :class:`mend.PointCloud` (keeping the input's PLY layout, if any)."""
+        from .io import PointCloud
+
+        return PointCloud(positions=self.positions, normals=self.normals, attributes=dict(self.attributes),
+                          _ply=self._ply)
+
+
+def _extend_column(name: str, values, input_count: int, nearest: np.ndarray, result: dict) -> np.ndarray:
+    """A column extended to the new rows: floats as the mean of the nearest input points,
+    anything else (labels, colours) copied from the nearest one; coordinate columns (a PLY's
+    double x, y, z, nx, ny, nz) from the new positions and normals."""
+    column = np.asarray(values)
+    if len(column) != input_count:
+        raise ValueError(f"attribute {name!r} has {len(column)} rows, positions have {input_count}")
+    if column.dtype == bool:
+        column = column.astype(np.uint8)
+    if name in _COORDINATE_COLUMNS and column.ndim == 1:
+        source, axis = _COORDINATE_COLUMNS[name]
+        new = result[source][input_count:, axis].astype(column.dtype)
+    elif len(nearest) == 0:
+        new = column[:0]
+    elif np.issubdtype(column.dtype, np.floating):
+        new = column[nearest].mean(axis=1).astype(column.dtype)
+    else:
+        new = column[nearest[:, 0]]
+    return np.concatenate([column, new], axis=0)
+
+
+def fill_holes(
+    positions,
+    normals=None,
+    attributes: Optional[dict] = None,
+    *,
+    detail: bool = False,
+    holes: Optional[Iterable[int]] = None,
+    min_diameter: Optional[float] = None,
+    max_diameter: Optional[float] = None,
+    include_borders: bool = False,
+    seed: int = 0,
+    progress=None,
+    **stage_options,
+) -> FillResult:
+    """Fill the holes of a point cloud with smooth patches.
+
+    :param positions: (N, 3) points, or a :class:`mend.PointCloud` (then ``normals`` and
+        ``attributes`` default to the cloud's).
+    :param normals: (N, 3) oriented normals; estimated (PCA + MST orientation) when None.
+    :param attributes: name -> (N,) or (N, c) columns, extended to the new rows (floats: mean of
+        the 4 nearest input points; other types: copied from the nearest).
+    :param detail: synthesize detail on the patches (not available yet: must be False).
+    :param holes: loop ids to fill (as :func:`mend.detect_holes` numbers them); default all holes.
+    :param min_diameter, max_diameter: fill only holes within these diameters (scene units).
+    :param include_borders: also fill the outer border of an open scan.
+    :param seed: seed of the random choices (the result is deterministic for a seed).
+    :param progress: a :class:`mend.Progress` for progress and cancellation.
+    :param stage_options: advanced parameters by name: alpha, beta, base_offset, roughness_gain,
+        min_offset, max_offset (influence region, in spacings); finest_support, coarsest_support,
+        fit_support, tangent_terms (RBF); voxel_size, min_input_distance, disk_packing
+        (resampling); threshold, k, min_points, min_perimeter, link_radius (detection);
+        parallel_holes.
+    :returns: a :class:`FillResult`; its first N rows are the input's, bit for bit.
+    :raises ValueError: bad input, an unknown hole id or stage option, or ``detail=True``.
+    """
+    ply = None
+    if hasattr(positions, "positions") and not isinstance(positions, np.ndarray):
+        cloud = positions
+        positions = cloud.positions
+        normals = cloud.normals if normals is None else normals
+        attributes = dict(cloud.attributes) if attributes is None else attributes
+        ply = getattr(cloud, "_ply", None)
+    if detail:
+        raise ValueError("detail synthesis is not available yet: use detail=False (smooth patches only)")
+    points = as_points(positions)
+    normal_array = None if normals is None else as_normals(normals, len(points))
+    ids = [] if holes is None else [int(i) for i in holes]
+    if any(i < 0 for i in ids):
+        raise ValueError(f"hole ids must be non-negative, got {ids}")
+    lower = 0.0 if min_diameter is None else float(min_diameter)
+    upper = float("inf") if max_diameter is None else float(max_diameter)
+    if lower > upper:
+        raise ValueError(f"min_diameter {lower} exceeds max_diameter {upper}")
+    if int(seed) < 0:
+        raise ValueError(f"seed must be non-negative, got {seed}")
+
+    native = _native.fill_holes(points, normal_array, False, ids, lower, upper, bool(include_borders), int(seed), 4,
+                                dict(stage_options), progress)
+    n = len(points)
+    columns = {}
+    for name, values in (attributes or {}).items():
+        if name in ("filled", "hole_id"):
+            continue  # replaced below
+        columns[str(name)] = _extend_column(str(name), values, n, native["nearest"], native)
+    columns["filled"] = native["filled"]
+    columns["hole_id"] = native["hole_id"]
+    return FillResult(
+        positions=native["positions"],
+        normals=native["normals"],
+        filled=native["filled"],
+        hole_id=native["hole_id"],
+        attributes=columns,
+        holes=list(native["holes"]),
+        timings=dict(native["timings"]),
+        spacing=float(native["spacing"]),
+        input_count=n,
+        _ply=ply,
+    )

@@ -1,0 +1,219 @@
+"""Fill the holes of a PLY point cloud headless, through the Mend add-on:
+
+    blender -b [--factory-startup] --python blender_scripts/fill.py -- INPUT.ply OUTPUT.ply [options]
+
+Imports INPUT (mend.read_ply, every vertex property kept), detects the holes, fills them and
+exports OUTPUT (mend.write_ply): the input rows first, unchanged, then the new points; the
+results are the columns mend_boundary_probability, mend_hole_id, mend_filled, mend_detail
+(once the API gives it) and normals (nx ny nz). It runs the add-on's own operators (in
+background mode they run synchronously), so it is the Blender code path minus the UI.
+
+Finds the ``mend`` package in <repo>/addon from this file's location (no installation needed);
+the environment variable MEND_ADDON_DIR points it at another copy.
+
+Options (the CLI's ``mend fill`` ones, plus --set for any parameter of the Fill panel):
+  --detail on|off         detail synthesis on the smooth patch (default: the API default, off for now)
+  --operator NAME         detail texture operator: trilateral or laplacian
+  --holes IDS             comma-separated loop ids to fill (default: every hole within the bounds)
+  --min-diameter D        do not fill smaller loops (scene units)
+  --max-diameter D        do not fill larger loops
+  --include-borders       also fill the outer borders of an open scan
+  --seed N                seed of every random choice
+  --threshold T, --k K    detection: boundary probability threshold, neighbours
+  --set NAME=VALUE        any Object.mend property (e.g. --set voxel_size=0.4); repeatable
+  --ascii                 write an ASCII PLY (default: binary little-endian)
+  -q, --quiet             no loop table
+
+Exit codes (as the CLI): 0 ok, 2 usage, 3 bad input or failed fill, 4 output not written,
+5 cancelled, 70 unexpected error.
+"""
+
+import argparse
+import os
+import sys
+import time
+import traceback
+
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+ADDON_DIR = os.environ.get("MEND_ADDON_DIR") or os.path.join(REPO, "addon")
+
+OK, USAGE, INPUT_ERROR, OUTPUT_ERROR, CANCELLED, INTERNAL = 0, 2, 3, 4, 5, 70
+
+
+class UsageError(Exception):
+    pass
+
+
+class Parser(argparse.ArgumentParser):
+    def error(self, message):
+        raise UsageError(message)
+
+
+def parse(argv):
+    parser = Parser(prog="blender -b --python blender_scripts/fill.py --", description="Fill the holes of a PLY cloud")
+    parser.add_argument("input")
+    parser.add_argument("output")
+    parser.add_argument("--detail", choices=("on", "off"))
+    parser.add_argument("--operator", choices=("trilateral", "laplacian"))
+    parser.add_argument("--holes", help="comma-separated loop ids")
+    parser.add_argument("--min-diameter", type=float)
+    parser.add_argument("--max-diameter", type=float)
+    parser.add_argument("--include-borders", action="store_true")
+    parser.add_argument("--seed", type=int)
+    parser.add_argument("--threshold", type=float)
+    parser.add_argument("--k", type=int)
+    parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE")
+    parser.add_argument("--ascii", action="store_true")
+    parser.add_argument("-q", "--quiet", action="store_true")
+    args = parser.parse_args(argv)
+    if args.holes is not None:
+        try:
+            args.holes = sorted({int(part) for part in args.holes.split(",") if part.strip()})
+        except ValueError:
+            raise UsageError(f"--holes expects comma-separated integers, got {args.holes!r}") from None
+    for name in ("min_diameter", "max_diameter"):
+        value = getattr(args, name)
+        if value is not None and not value >= 0:
+            raise UsageError(f"--{name.replace('_', '-')} must be non-negative")
+    if args.threshold is not None and not 0 <= args.threshold <= 1:
+        raise UsageError("--threshold must be in [0, 1]")
+    return args
+
+
+def enable_addon():
+    if ADDON_DIR not in sys.path:
+        sys.path.insert(0, ADDON_DIR)
+    import bpy
+
+    import mend
+
+    if not hasattr(bpy.types, "MEND_OT_fill_holes"):
+        mend.register()
+    return mend
+
+
+def apply_settings(settings, args):
+    """Command-line options -> Object.mend (raises UsageError for a bad --set)."""
+    if args.detail is not None:
+        settings.fill_mode = "DETAIL" if args.detail == "on" else "SMOOTH"
+    if args.operator is not None:
+        settings.detail_operator = args.operator
+    if args.seed is not None:
+        settings.seed = args.seed
+    if args.threshold is not None:
+        settings.threshold = args.threshold
+    if args.k is not None:
+        settings.boundary_k = args.k
+    if args.min_diameter is not None:
+        settings.min_diameter = args.min_diameter
+    if args.max_diameter is not None:
+        settings.max_diameter = args.max_diameter
+    settings.include_borders = args.include_borders
+    for item in args.set:
+        name, sep, text = item.partition("=")
+        rna = settings.bl_rna.properties.get(name)
+        if not sep or rna is None or name in ("loops", "loops_index", "rna_type", "name"):
+            raise UsageError(f"--set {item!r}: no parameter {name!r}")
+        try:
+            if rna.type == "BOOLEAN":
+                value = text.lower() in ("1", "true", "on", "yes")
+            elif rna.type == "INT":
+                value = int(text)
+            elif rna.type == "FLOAT":
+                value = float(text)
+            else:
+                value = text
+            setattr(settings, name, value)
+        except (TypeError, ValueError) as error:
+            raise UsageError(f"--set {item!r}: {error}") from None
+
+
+def print_loops(settings):
+    print(f"{'id':>4}  {'kind':<6}  {'points':>7}  {'perimeter':>12}  {'diameter':>12}  {'area':>12}  fill")
+    for record in settings.loops:
+        print(f"{record.loop_id:>4}  {record.kind.lower():<6}  {record.points:>7}  {record.perimeter:>12.6g}  "
+              f"{record.diameter:>12.6g}  {record.area:>12.6g}  {'yes' if record.fill else 'no'}")
+
+
+def _message(error) -> str:
+    text = str(error).strip()
+    return text[len("Error: "):] if text.startswith("Error: ") else text
+
+
+def run(argv) -> int:
+    try:
+        args = parse(argv)
+    except UsageError as error:
+        print(f"mend fill.py: {error}", file=sys.stderr)
+        return USAGE
+    started = time.perf_counter()
+    enable_addon()
+    import bpy
+
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    enable_addon()  # read_factory_settings unregisters add-ons enabled by scripts
+    if not os.path.isfile(args.input):
+        print(f"mend fill.py: no such file: {args.input}", file=sys.stderr)
+        return INPUT_ERROR
+    try:
+        bpy.ops.mend.import_ply(filepath=os.path.abspath(args.input))
+    except RuntimeError as error:
+        print(f"mend fill.py: {_message(error)}", file=sys.stderr)
+        return INPUT_ERROR
+    obj = bpy.context.view_layer.objects.active
+    settings = obj.mend
+    try:
+        apply_settings(settings, args)
+    except UsageError as error:
+        print(f"mend fill.py: {error}", file=sys.stderr)
+        return USAGE
+    count = len(obj.data.vertices)
+
+    try:
+        if bpy.ops.mend.detect_holes() != {"FINISHED"}:
+            return CANCELLED
+        if not args.quiet:
+            print(obj.mend.last_report)
+            print_loops(settings)
+        if args.holes is not None:
+            known = {record.loop_id for record in settings.loops}
+            missing = [i for i in args.holes if i not in known]
+            if missing:
+                print(f"mend fill.py: no loop with id {', '.join(map(str, missing))}", file=sys.stderr)
+                return INPUT_ERROR
+            for record in settings.loops:
+                record.fill = record.loop_id in args.holes
+            settings.hole_choice = "CHECKED"
+        else:
+            settings.hole_choice = "ALL"
+        if bpy.ops.mend.fill_holes() != {"FINISHED"}:
+            return CANCELLED
+        print(obj.mend.last_report)
+    except RuntimeError as error:  # an operator reported an error
+        print(f"mend fill.py: {_message(error)}", file=sys.stderr)
+        return INPUT_ERROR
+
+    try:
+        output = os.path.abspath(args.output)
+        bpy.ops.mend.export_ply(filepath=output, file_format="ASCII" if args.ascii else "BINARY")
+    except RuntimeError as error:
+        print(f"mend fill.py: {_message(error)}", file=sys.stderr)
+        return OUTPUT_ERROR
+    total = len(obj.data.vertices)
+    print(f"mend fill.py: {count:,} input + {total - count:,} new points -> {args.output} "
+          f"({time.perf_counter() - started:.2f} s)")
+    return OK
+
+
+def main():
+    argv = sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else []
+    try:
+        code = run(argv)
+    except Exception:  # noqa: BLE001  (a bug: say so, exit non-zero)
+        traceback.print_exc()
+        code = INTERNAL
+    sys.stdout.flush()
+    sys.exit(code)
+
+
+main()

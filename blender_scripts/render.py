@@ -1,0 +1,225 @@
+"""Render a point cloud before / after its fill and coloured by an attribute, headless:
+
+    blender -b [--factory-startup] --python blender_scripts/render.py -- INPUT.ply OUT_PREFIX
+        [--attribute mend_detail] [--size 640x480] [--samples 16] [--radius R]
+
+Writes OUT_PREFIX_before.png (the points with mend_filled = 0, grey), OUT_PREFIX_after.png
+(every point; new ones orange when mend_filled exists) and OUT_PREFIX_<attribute>.png (coloured
+by the attribute with the Mend display palettes: diverging blue-white-red for mend_detail and
+signed attributes, dark blue -> yellow for the others). INPUT is typically the output of
+blender_scripts/fill.py.
+
+Cycles on the CPU, few samples, small images. Points are spheres (geometry nodes Mesh to
+Points) of radius ``--radius`` (default 0.6 x the mean point spacing); the camera looks at the
+bounding box from the front-right, above, and frames all of it.
+
+Exit codes: 0 ok, 2 usage, 3 bad input (also: an --attribute the cloud does not have),
+4 image not written, 70 unexpected error.
+"""
+
+import argparse
+import math
+import os
+import sys
+import time
+import traceback
+
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+ADDON_DIR = os.environ.get("MEND_ADDON_DIR") or os.path.join(REPO, "addon")
+
+OK, USAGE, INPUT_ERROR, OUTPUT_ERROR, INTERNAL = 0, 2, 3, 4, 70
+
+
+class UsageError(Exception):
+    pass
+
+
+class Parser(argparse.ArgumentParser):
+    def error(self, message):
+        raise UsageError(message)
+
+
+def parse(argv):
+    parser = Parser(prog="blender -b --python blender_scripts/render.py --")
+    parser.add_argument("input")
+    parser.add_argument("prefix")
+    parser.add_argument("--attribute", default=None, help="point attribute to colour by (default mend_detail if present)")
+    parser.add_argument("--size", default="640x480")
+    parser.add_argument("--samples", type=int, default=16)
+    parser.add_argument("--radius", type=float, default=0.0)
+    args = parser.parse_args(argv)
+    try:
+        width, height = (int(v) for v in args.size.lower().split("x"))
+    except ValueError:
+        raise UsageError(f"--size expects WIDTHxHEIGHT, got {args.size!r}") from None
+    if width < 16 or height < 16 or args.samples < 1:
+        raise UsageError("--size must be at least 16x16 and --samples at least 1")
+    args.width, args.height = width, height
+    return args
+
+
+def setup_scene(scene, args):
+    scene.render.engine = "CYCLES"
+    scene.cycles.device = "CPU"
+    scene.cycles.samples = args.samples
+    scene.cycles.use_denoising = False
+    scene.cycles.max_bounces = 2
+    scene.render.resolution_x, scene.render.resolution_y = args.width, args.height
+    scene.render.resolution_percentage = 100
+    scene.render.image_settings.file_format = "PNG"
+    scene.render.film_transparent = False
+    import bpy
+
+    world = bpy.data.worlds.new("Mend render world")
+    world.use_nodes = True
+    background = world.node_tree.nodes["Background"]
+    background.inputs["Color"].default_value = (0.8, 0.82, 0.85, 1.0)
+    background.inputs["Strength"].default_value = 0.7
+    scene.world = world
+    sun = bpy.data.objects.new("Sun", bpy.data.lights.new("Sun", "SUN"))
+    sun.data.energy = 3.0
+    sun.rotation_euler = (math.radians(40), math.radians(10), math.radians(30))
+    scene.collection.objects.link(sun)
+
+
+def frame_camera(scene, obj):
+    """A camera looking at the object's bounding box from the front-right, above."""
+    import bpy
+    from mathutils import Vector
+
+    corners = [obj.matrix_world @ Vector(corner) for corner in obj.bound_box]
+    low = Vector((min(c.x for c in corners), min(c.y for c in corners), min(c.z for c in corners)))
+    high = Vector((max(c.x for c in corners), max(c.y for c in corners), max(c.z for c in corners)))
+    centre, radius = (low + high) / 2, max((high - low).length / 2, 1e-6)
+    camera = bpy.data.objects.new("Camera", bpy.data.cameras.new("Camera"))
+    camera.data.lens = 50
+    camera.data.sensor_fit = "AUTO"
+    fov = min(camera.data.angle_x, camera.data.angle_x * scene.render.resolution_y / scene.render.resolution_x)
+    distance = radius / math.tan(fov / 2) * 1.02
+    direction = Vector((1.0, -1.4, 0.9)).normalized()
+    camera.location = centre + direction * distance
+    camera.rotation_euler = (-direction).to_track_quat("-Z", "Y").to_euler()
+    camera.data.clip_start = distance / 1000
+    camera.data.clip_end = distance * 10
+    scene.collection.objects.link(camera)
+    scene.camera = camera
+    return camera
+
+
+def plain_material(name, colour):
+    import bpy
+
+    material = bpy.data.materials.new(name)
+    material.use_nodes = True
+    shader = material.node_tree.nodes["Principled BSDF"]
+    shader.inputs["Base Color"].default_value = colour
+    shader.inputs["Roughness"].default_value = 0.6
+    return material
+
+
+def show_with(obj, group, radius):
+    for modifier in list(obj.modifiers):
+        obj.modifiers.remove(modifier)
+    modifier = obj.modifiers.new("Mend Render", "NODES")
+    modifier.node_group = group
+    modifier[group.inputs["Radius"].identifier] = radius
+
+
+def render(scene, path):
+    import bpy
+
+    scene.render.filepath = path
+    started = time.perf_counter()
+    bpy.ops.render.render(write_still=True)
+    if not os.path.isfile(path):
+        raise OSError(f"render did not write {path}")
+    return time.perf_counter() - started
+
+
+def run(argv) -> int:
+    try:
+        args = parse(argv)
+    except UsageError as error:
+        print(f"mend render.py: {error}", file=sys.stderr)
+        return USAGE
+    if ADDON_DIR not in sys.path:
+        sys.path.insert(0, ADDON_DIR)
+    import bpy
+
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    import mend
+    from mend import bridge, display
+
+    if not hasattr(bpy.types, "MEND_OT_import_ply"):
+        mend.register()
+    if not os.path.isfile(args.input):
+        print(f"mend render.py: no such file: {args.input}", file=sys.stderr)
+        return INPUT_ERROR
+    try:
+        cloud = mend.read_ply(args.input)
+        obj = bridge.object_from_cloud(cloud, name="cloud", collection=bpy.context.scene.collection)
+    except (OSError, ValueError) as error:
+        print(f"mend render.py: cannot read {args.input}: {error}", file=sys.stderr)
+        return INPUT_ERROR
+    attributes = obj.data.attributes
+    attribute = args.attribute or display.MODES["DETAIL"]
+    if attributes.get(attribute) is None:
+        if args.attribute:
+            print(f"mend render.py: {args.input} has no point attribute {attribute!r}", file=sys.stderr)
+            return INPUT_ERROR
+        print(f"mend render.py: no {attribute!r} attribute; no attribute image", file=sys.stderr)
+        attribute = None
+
+    scene = bpy.context.scene
+    setup_scene(scene, args)
+    frame_camera(scene, obj)
+    radius = args.radius or 0.6 * (mend.mean_spacing(cloud.positions) or 0.01)
+    has_filled = attributes.get(display.MODES["FILLED"]) is not None
+    grey = plain_material("Mend render grey", (0.55, 0.55, 0.55, 1.0))
+    images = [("before", display.build_node_group("Mend render before", grey, only_original=True))]
+    if has_filled:
+        after = display.build_material("Mend render after", display.MODES["FILLED"], "FILLED", 0.0, 1.0)
+        images.append(("after", display.build_node_group("Mend render after", after)))
+    else:
+        images.append(("after", display.build_node_group("Mend render after", grey)))
+    if attribute is not None:
+        values = bridge.read_attribute(attributes[attribute]).astype("float32").reshape(len(obj.data.vertices), -1)[:, 0]
+        if attribute == display.MODES["FILLED"]:
+            mode, (low, high) = "FILLED", (0.0, 1.0)
+        elif attribute == display.MODES["PROBABILITY"]:
+            mode, (low, high) = "PROBABILITY", (0.0, 1.0)
+        elif attribute == display.MODES["DETAIL"] or values.min() < 0 < values.max():
+            mode, (low, high) = "DETAIL", display.value_range("DETAIL", values)
+        else:
+            mode, low, high = "PROBABILITY", float(values.min()), float(values.max()) or 1.0
+        material = display.build_material(f"Mend render {attribute}", attribute, mode, low, high)
+        images.append((attribute, display.build_node_group("Mend render attribute", material)))
+
+    total = 0.0
+    for suffix, group in images:
+        show_with(obj, group, radius)
+        path = os.path.abspath(f"{args.prefix}_{suffix}.png")
+        try:
+            seconds = render(scene, path)
+        except (OSError, RuntimeError) as error:
+            print(f"mend render.py: {error}", file=sys.stderr)
+            return OUTPUT_ERROR
+        total += seconds
+        print(f"mend render.py: {path} ({seconds:.1f} s)")
+    print(f"mend render.py: {len(images)} image(s) of {len(cloud):,} points, {args.width}x{args.height}, "
+          f"{args.samples} samples, {total:.1f} s")
+    return OK
+
+
+def main():
+    argv = sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else []
+    try:
+        code = run(argv)
+    except Exception:  # noqa: BLE001
+        traceback.print_exc()
+        code = INTERNAL
+    sys.stdout.flush()
+    sys.exit(code)
+
+
+main()

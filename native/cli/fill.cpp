@@ -1,0 +1,225 @@
+// mend fill: holes of a PLY cloud filled with smooth patches, written with every input property.
+#include "commands.h"
+
+#include "mend/pipeline.h"
+#include "mend/ply.h"
+
+#include <csignal>
+#include <cstdio>
+#include <cstdlib>
+#include <exception>
+#include <sstream>
+#include <string>
+
+namespace mend::cli {
+
+namespace {
+
+volatile std::sig_atomic_t gFillInterrupted = 0;
+
+void onFillInterrupt(int) { gFillInterrupted = 1; }
+
+/// Prints each stage as it starts on stderr and cancels on SIGINT (Ctrl-C).
+class ProgressPrinter : public Interrupter {
+  public:
+    explicit ProgressPrinter(bool quiet) : quiet_(quiet) {}
+    void start(const char* name) override {
+        if (name && !quiet_) std::fprintf(stderr, "mend fill: %s...\n", name);
+    }
+    bool wasInterrupted(int = -1) override { return gFillInterrupted != 0; }
+
+  private:
+    bool quiet_;
+};
+
+void printFillUsage(std::FILE* out) {
+    std::fprintf(out,
+                 "usage: mend fill INPUT.ply -o OUTPUT.ply [options]\n\n"
+                 "Finds the holes of INPUT and fills them with smooth patches (multi-level RBF over each\n"
+                 "hole's influence region, resampled at the scan's density). OUTPUT has every point and\n"
+                 "property of INPUT unchanged, then the new points, plus filled (uchar: 1 on new points)\n"
+                 "and hole_id (int: the hole's id on new points and on rim points, -1 elsewhere). Prints\n"
+                 "one line per filled hole. Normals are estimated when INPUT has none.\n\n"
+                 "options:\n"
+                 "  -o, --output PATH      output PLY (required)\n"
+                 "  --detail on|off        synthesize detail on the patches. Only 'off' is available\n"
+                 "                         for now (default off; detail becomes the default once the\n"
+                 "                         detail stage lands)\n"
+                 "  --holes ID,ID,...      fill only these loop ids (as 'mend detect' lists them)\n"
+                 "  --min-diameter X       fill only holes at least X wide (scene units)\n"
+                 "  --max-diameter X       fill only holes at most X wide (scene units)\n"
+                 "  --include-borders      also fill the outer border of an open scan\n"
+                 "  --seed N               seed of the random choices (default 0)\n"
+                 "  --ascii                write ascii PLY (default: the input's format)\n"
+                 "  -q, --quiet            no progress lines\n"
+                 "  -h, --help             this text\n\n"
+                 "exit codes: 0 ok, 2 usage, 3 bad input, 4 output not written, 5 interrupted.\n");
+}
+
+bool parseDouble(const char* text, double& value) {
+    char* end = nullptr;
+    value = std::strtod(text, &end);
+    return end != text && *end == '\0';
+}
+
+bool parseIds(const std::string& text, std::vector<int32_t>& ids) {
+    std::stringstream stream(text);
+    std::string item;
+    while (std::getline(stream, item, ',')) {
+        char* end = nullptr;
+        const long id = std::strtol(item.c_str(), &end, 10);
+        if (item.empty() || *end != '\0' || id < 0) return false;
+        ids.push_back(static_cast<int32_t>(id));
+    }
+    return !ids.empty();
+}
+
+void printFilled(const FillResult& result) {
+    std::size_t added = 0;
+    for (const FilledHole& hole : result.holes) added += hole.patch.added;
+    std::printf("spacing %.6g, %zu loop(s) detected, %zu filled, %zu point(s) added\n", result.spacing,
+                result.loops.size(), result.holes.size(), added);
+    if (result.holes.empty()) return;
+    std::printf("%4s  %-6s  %7s  %12s  %7s  %7s  %8s  %6s  %s\n", "id", "kind", "rim", "diameter", "region", "added",
+                "R/|E|", "levels", "status");
+    for (const FilledHole& hole : result.holes)
+        std::printf("%4d  %-6s  %7zu  %12.6g  %7zu  %7zu  %8.2f  %6d  %s\n", hole.loop.id, hole.loop.kind(),
+                    hole.loop.points.size(), hole.loop.diameter, hole.patch.regionPoints, hole.patch.added,
+                    hole.patch.spacing > 0 ? hole.patch.offset / hole.patch.spacing : 0.0, hole.patch.rbfLevels,
+                    hole.patch.error.empty() ? "ok" : hole.patch.error.c_str());
+}
+
+}  // namespace
+
+int runFill(int argc, char** argv) {
+    std::string input, output;
+    FillOptions options;
+    bool ascii = false, quiet = false;
+    for (int i = 1; i < argc; ++i) {
+        const std::string argument = argv[i];
+        auto value = [&](const char* what) -> const char* {
+            if (i + 1 >= argc) {
+                std::fprintf(stderr, "mend fill: %s needs %s\n", argument.c_str(), what);
+                return nullptr;
+            }
+            return argv[++i];
+        };
+        if (argument == "--help" || argument == "-h") {
+            printFillUsage(stdout);
+            return kOk;
+        } else if (argument == "-o" || argument == "--output") {
+            const char* path = value("a path");
+            if (!path) return kUsage;
+            output = path;
+        } else if (argument == "--detail") {
+            const char* mode = value("on or off");
+            if (!mode) return kUsage;
+            const std::string text = mode;
+            if (text == "on") {
+                std::fprintf(stderr, "mend fill: --detail on: detail synthesis is not available yet; "
+                                     "use --detail off (smooth patches)\n");
+                return kUsage;
+            }
+            if (text != "off") {
+                std::fprintf(stderr, "mend fill: --detail expects on or off, got '%s'\n", mode);
+                return kUsage;
+            }
+            options.detail = false;
+        } else if (argument == "--holes") {
+            const char* list = value("a list of ids");
+            if (!list) return kUsage;
+            if (!parseIds(list, options.select.ids)) {
+                std::fprintf(stderr, "mend fill: --holes expects ids like 0,3,4, got '%s'\n", list);
+                return kUsage;
+            }
+        } else if (argument == "--min-diameter" || argument == "--max-diameter") {
+            const char* text = value("a length");
+            double number = 0;
+            if (!text) return kUsage;
+            if (!parseDouble(text, number) || !(number >= 0)) {
+                std::fprintf(stderr, "mend fill: %s expects a non-negative number, got '%s'\n", argument.c_str(), text);
+                return kUsage;
+            }
+            (argument == "--min-diameter" ? options.select.minDiameter : options.select.maxDiameter) = number;
+        } else if (argument == "--include-borders") {
+            options.select.includeBorders = true;
+        } else if (argument == "--seed") {
+            const char* text = value("a number");
+            if (!text) return kUsage;
+            char* end = nullptr;
+            const unsigned long long seed = std::strtoull(text, &end, 10);
+            if (*text == '\0' || *end != '\0' || *text == '-') {
+                std::fprintf(stderr, "mend fill: --seed expects a non-negative integer, got '%s'\n", text);
+                return kUsage;
+            }
+            options.seed = seed;
+        } else if (argument == "--ascii") {
+            ascii = true;
+        } else if (argument == "-q" || argument == "--quiet") {
+            quiet = true;
+        } else if (!argument.empty() && argument[0] == '-') {
+            std::fprintf(stderr, "mend fill: unknown option '%s'\n\n", argument.c_str());
+            printFillUsage(stderr);
+            return kUsage;
+        } else if (input.empty()) {
+            input = argument;
+        } else {
+            std::fprintf(stderr, "mend fill: expected one input, got '%s' and '%s'\n", input.c_str(), argument.c_str());
+            return kUsage;
+        }
+    }
+    if (input.empty() || output.empty()) {
+        std::fprintf(stderr, "mend fill: %s\n\n", input.empty() ? "no input file" : "no output file (-o)");
+        printFillUsage(stderr);
+        return kUsage;
+    }
+    if (options.select.minDiameter > options.select.maxDiameter) {
+        std::fprintf(stderr, "mend fill: --min-diameter exceeds --max-diameter\n");
+        return kUsage;
+    }
+
+    ply::PlyData data;
+    try {
+        data = ply::read(input);
+    } catch (const std::exception& error) {
+        std::fprintf(stderr, "mend fill: %s\n", error.what());
+        return kInputError;
+    }
+
+    FillResult result;
+    ProgressPrinter printer(quiet);
+    gFillInterrupted = 0;
+    auto previous = std::signal(SIGINT, onFillInterrupt);
+    try {
+        result = fillHoles(data.cloud, options, &printer);
+    } catch (const Cancelled&) {
+        std::signal(SIGINT, previous);
+        std::fprintf(stderr, "mend fill: interrupted\n");
+        return kCancelled;
+    } catch (const InputError& error) {
+        std::signal(SIGINT, previous);
+        std::fprintf(stderr, "mend fill: %s\n", error.what());
+        return kInputError;
+    } catch (const std::exception& error) {
+        std::signal(SIGINT, previous);
+        std::fprintf(stderr, "mend fill: internal error: %s\n", error.what());
+        return kInternal;
+    }
+    std::signal(SIGINT, previous);
+
+    printFilled(result);
+    if (!quiet) {
+        for (const StageTiming& timing : result.timings)
+            std::fprintf(stderr, "mend fill: %-36s %8.3f s\n", timing.name.c_str(), timing.seconds);
+    }
+
+    try {
+        ply::write(output, result.cloud, data.metadata, ascii ? ply::Format::Ascii : data.metadata.format);
+    } catch (const std::exception& error) {
+        std::fprintf(stderr, "mend fill: cannot write %s: %s\n", output.c_str(), error.what());
+        return kOutputError;
+    }
+    return kOk;
+}
+
+}  // namespace mend::cli

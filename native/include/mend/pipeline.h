@@ -1,0 +1,85 @@
+// The whole hole-filling pipeline: detect -> select holes -> per hole (influence region ->
+// smooth RBF patch -> OpenVDB resampling) -> [detail synthesis: not yet] -> assemble output.
+#pragma once
+
+#include "mend/detect.h"
+#include "mend/point_cloud.h"
+#include "mend/smooth_completion.h"
+
+#include <cstdint>
+#include <limits>
+#include <string>
+#include <vector>
+
+namespace mend {
+
+/// Which detected loops are filled.
+struct HoleSelection {
+    /// Loop ids to fill; empty: every loop passing the other rules.
+    std::vector<int32_t> ids;
+    /// Scan borders are not holes; they are filled only when asked (or listed in ids).
+    bool includeBorders = false;
+    /// Loop diameter bounds (scene units); 0 / infinity disable them.
+    double minDiameter = 0.0;
+    double maxDiameter = std::numeric_limits<double>::infinity();
+};
+
+struct FillOptions {
+    DetectOptions detect;          ///< hole detection (also the normals used when the cloud has none)
+    HoleSelection select;          ///< which holes
+    SmoothCompletionOptions smooth;  ///< influence region, RBF, resampling
+    /// Detail synthesis on the smooth patch (paper section 5). It is not implemented yet, so
+    /// the default is false and true throws InputError. Once the detail stage lands it becomes
+    /// the default.
+    bool detail = false;
+    /// Seed of every random choice (thinning order now, detail initialisation later).
+    uint64_t seed = 0;
+    /// Float attributes of a new point are the mean over its attributeK nearest input points;
+    /// integer attributes (labels, colours) are copied from the nearest one.
+    int attributeK = 4;
+};
+
+/// Per-stage wall time of one call.
+struct StageTiming {
+    std::string name;
+    double seconds = 0.0;
+};
+
+/// One filled (selected) hole.
+struct FilledHole {
+    HoleLoop loop;           ///< the detected loop (id, kind, perimeter, diameter, area, ...)
+    HolePatchStats patch;    ///< what the smooth completion did (added points, region, timings)
+};
+
+struct FillResult {
+    /// Every input point first, in input order, positions/normals/attributes bit-identical,
+    /// then the new points. Attributes `filled` (uint8: 1 on new points, 0 on input) and
+    /// `hole_id` (int32: on input points the detected loop id on loop points and -1 elsewhere,
+    /// on new points the id of the hole they fill) replace any of the same name. When the
+    /// input had no normals, the estimated ones are given for its rows.
+    PointCloud cloud;
+    std::size_t inputPoints = 0;
+    std::vector<HoleLoop> loops;     ///< every detected loop (filled or not)
+    std::vector<FilledHole> holes;   ///< the selected holes, in increasing id order
+    std::vector<StageTiming> timings;
+    double spacing = 0.0;            ///< |E| of the input
+};
+
+/// Ids of the detected loops that `selection` picks, increasing.
+/// Throws InputError for a requested id that no loop has.
+std::vector<int32_t> selectLoops(const std::vector<HoleLoop>& loops, const HoleSelection& selection);
+
+/// Fills the holes of a cloud. Stages: detect, select, smooth completion (per hole: influence
+/// region, RBF patch, resampling), assemble.
+/// @param[in] input positions, optional normals (estimated when missing), attributes
+/// @param[in] options every stage's parameters and the hole choice
+/// @param[in] interrupter progress and cancellation (may be null); throws Cancelled
+/// Throws InputError for an invalid cloud, a bad hole id or detail = true.
+FillResult fillHoles(const PointCloud& input, const FillOptions& options = {}, Interrupter* interrupter = nullptr);
+
+/// The same after a detection the caller already ran (the Blender flow: detect, look, pick).
+/// @param[in] detection result of detectHoles on `input` with the same normals
+FillResult fillDetectedHoles(const PointCloud& input, const DetectionResult& detection,
+                             const FillOptions& options = {}, Interrupter* interrupter = nullptr);
+
+}  // namespace mend

@@ -1,0 +1,101 @@
+// Multi-level compactly supported RBF interpolation (Ohtake, Belyaev, Seidel 2003, "A
+// multi-scale approach to 3D scattered data interpolation with compactly supported basis
+// functions"): the smooth implicit surface through a hole's influence region.
+#pragma once
+
+#include "mend/interrupter.h"
+#include "mend/neighbors.h"
+
+#include <Eigen/Core>
+
+#include <memory>
+#include <vector>
+
+namespace mend {
+
+struct RbfOptions {
+    /// s0, the single-level support, in spacings. The finest level's support lies in
+    /// (s0/2, s0]; 6 spacings keeps about 30-100 centres under each finest basis function,
+    /// enough for a well-posed quadric fit and a well-conditioned system.
+    double finestSupport = 6.0;
+    /// s_1 = coarsestSupport * L_B (L_B the diagonal of the points' bounding box), as in Ohtake.
+    double coarsestSupport = 0.75;
+    /// Grid cell of level k (k < M) is s_k / cellsPerSupport: about this many centres across
+    /// one support radius, so each level has a similar number of centres per basis function.
+    double cellsPerSupport = 3.0;
+    /// The quadric of a centre is fitted to the points within fitSupport * s_k, weighted by
+    /// phi of that radius. 1 is METHOD's "points within s_k"; measured on a unit sphere with a
+    /// 16-spacing cap removed, it over-bends the coarse quadrics (their supports cover most of
+    /// the ring, where a quadric is no longer a sphere) and the patch sags by 1.6e-2 of the
+    /// radius; 0.5 gives 1.2e-4 (and 3.6e-3 vs 2.3e-2 spacings on a curved trough).
+    double fitSupport = 0.5;
+    /// The frame normal of a centre's quadric is the phi-weighted mean of the normals within
+    /// its fit radius (true) instead of the centre's own normal (false). On coarse levels, whose
+    /// quadrics span the hole, the mean normal is the patch's average direction, so the quadric
+    /// is a gentle height field over it rather than a steep one in a rim point's tilted frame.
+    /// Off by default: it did not help on the saddle test and costs accuracy on the sphere.
+    bool averageNormals = false;
+    /// Fewer points than this within a centre's support: g_i is its tangent plane alone.
+    int minQuadricPoints = 10;
+    /// The local function g_i is the height above a quadric in the centre's normal frame.
+    /// Ohtake's form is w - (A u^2 + 2B uv + C v^2) (through the centre, tangent to the normal).
+    /// With tangentTerms the quadric also gets linear and constant terms
+    /// (w - (A u^2 + 2B uv + C v^2 + D u + E v + F)), meant for noisy normals (the coarse levels
+    /// alone span the hole, so a tilted coarse normal tilts the patch). Off by default: with
+    /// exact or PCA normals Ohtake's form was as good or better (sphere 1.2e-4 vs 9e-4).
+    bool tangentTerms = false;
+    /// Added to the diagonal (times phi(0) = 1) of each level's system: 0 interpolates exactly;
+    /// the tiny default only guards against coincident points.
+    double regularization = 1e-9;
+    /// Upper bound on the number of levels M (the formula gives about log2(L_B / s0) + 1).
+    int maxLevels = 12;
+};
+
+/// The fitted implicit f = f_0 + o_1 + ... + o_M (f_0 = 0): negative below the surface
+/// (against the normals), positive above. Built once, evaluated at many points; evaluation is
+/// const and thread-safe.
+class MultiLevelRbf {
+  public:
+    /// Fits f to oriented points.
+    /// @param[in] points N x 3 positions (the influence region), N >= 1
+    /// @param[in] normals N x 3 unit normals, oriented consistently (they give f its sign)
+    /// @param[in] spacing |E| of the points (sets s0)
+    /// @param[in] options supports and fitting choices
+    /// @param[in] interrupter progress and cancellation (may be null); throws Cancelled
+    /// Throws InputError for mismatched sizes, no points or a non-positive spacing.
+    static MultiLevelRbf fit(const RowMatrixX3f& points, const RowMatrixX3f& normals, double spacing,
+                             const RbfOptions& options = {}, Interrupter* interrupter = nullptr);
+
+    MultiLevelRbf();
+    ~MultiLevelRbf();
+    MultiLevelRbf(MultiLevelRbf&&) noexcept;
+    MultiLevelRbf& operator=(MultiLevelRbf&&) noexcept;
+
+    /// f and optionally its gradient at many points (parallel over queries).
+    /// @param[in] queries Q x 3 positions
+    /// @param[out] values Q values of f
+    /// @param[out] gradients Q x 3 gradients of f (may be null: not computed)
+    void evaluate(PointsRef queries, std::vector<float>& values, RowMatrixX3f* gradients = nullptr) const;
+    /// f at one point (convenience; batch evaluate is much faster for many points).
+    double value(const Eigen::Vector3f& query) const;
+
+    int levels() const;                       ///< M
+    double support(int level) const;          ///< s_k, level in [0, M)
+    std::size_t centres(int level) const;     ///< |P_k|
+    /// Largest |f(p_i)| / s_k over level k's own centres after that level (a fit check).
+    double residual(int level) const;
+
+  private:
+    struct Level;
+    std::vector<std::unique_ptr<Level>> levels_;
+};
+
+/// Wendland's C2 function phi_s(r) = (1 - r/s)^4_+ (4r/s + 1).
+inline double wendland(double r, double support) {
+    const double t = r / support;
+    if (t >= 1.0) return 0.0;
+    const double a = 1.0 - t;
+    return a * a * a * a * (4.0 * t + 1.0);
+}
+
+}  // namespace mend

@@ -1,0 +1,69 @@
+// Resampling of the smooth patch with OpenVDB (replaces the paper's marching cubes): the zero
+// set of the fitted implicit over the hole, thinned to the input's density.
+#pragma once
+
+#include "mend/influence_region.h"
+#include "mend/rbf.h"
+
+#include <cstdint>
+
+namespace mend {
+
+struct ResampleOptions {
+    /// Voxel edge in spacings. 0.5 puts several edge crossings per input spacing, so the
+    /// thinning has candidates to choose from, and keeps linear interpolation error ~h^2 k.
+    double voxelSize = 0.5;
+    /// Narrow band half width in voxels, measured as |f| / |grad f| (f is not a distance).
+    double bandVoxels = 2.0;
+    /// Samples closer than this (in spacings) to an input point are dropped: not in the hole.
+    double minInputDistance = 0.7;
+    /// Radius (in spacings) of the discs over which the input density near the rim is counted.
+    double densityRadius = 4.0;
+    /// Poisson-disk radius r = sqrt(diskPacking / density). A random-order dart throw over
+    /// continuous candidates saturates at about 0.70 / r^2 points per area; over our finite
+    /// candidate set (about 4 per input spacing squared) it reaches about 0.78 of that, so 0.55
+    /// reproduces the input's point count per area (measured added/removed: 0.98 on a Fibonacci
+    /// sphere, 1.04 on a jittered grid).
+    double diskPacking = 0.55;
+    /// The band grows at most this many hole radii (plus the rim's own height spread) off the
+    /// reference plane: a smooth patch over a hole is a cap no higher than the hole is wide.
+    double capHeight = 1.0;
+    /// Seed of the random candidate order of the thinning (the result is deterministic).
+    uint64_t seed = 0;
+    /// The narrow band stops growing beyond this many voxels (a safety bound, not a tuning knob).
+    std::size_t maxVoxels = 20'000'000;
+};
+
+struct ResampledPatch {
+    RowMatrixX3f points;   ///< new samples inside the hole
+    RowMatrixX3f normals;  ///< unit normals (grad f, oriented like the rim's normals)
+    std::size_t voxels = 0;      ///< voxels evaluated
+    std::size_t crossings = 0;   ///< zero crossings inside the hole before thinning
+    double diskRadius = 0;       ///< Poisson-disk radius used
+    double density = 0;          ///< input points per unit area near the rim
+};
+
+/// Samples the zero set of `surface` inside the hole.
+///
+/// Method: f is evaluated on a sparse openvdb::FloatGrid (voxel size voxelSize*|E|) grown
+/// from the rim's voxels along the zero set: a voxel joins the narrow band when |f| <=
+/// bandVoxels*h*|grad f|; the band's 6-neighbours are evaluated next when their projection
+/// lies inside the projected loop (or within a few voxels of it) and they are no farther from
+/// the reference plane than the rim's height spread plus capHeight hole radii. Zero crossings are taken on the edges
+/// between band voxels (linear interpolation), kept when their projection lies inside the
+/// projected loop and they are farther than minInputDistance*|E| from every input point,
+/// then thinned by a seeded Poisson-disk dart throw in which the input points count as
+/// already placed (so the patch joins the rim without a seam or a gap). Kept samples are
+/// moved onto f = 0 by one Newton step; normals are grad f, flipped if the patch disagrees
+/// with the nearest input normals on average.
+/// @param[in] surface fitted implicit of the hole
+/// @param[in] region the hole's influence region (frame, loop, hull, spacing)
+/// @param[in] input kd-tree over all input points
+/// @param[in] inputNormals normals of the input (may be empty: no orientation check)
+/// @param[in] options voxel size, band, thinning
+/// @param[in] interrupter progress and cancellation (may be null); throws Cancelled
+ResampledPatch resampleHole(const MultiLevelRbf& surface, const InfluenceRegion& region, const KdTree& input,
+                            const RowMatrixX3f& inputNormals, const ResampleOptions& options = {},
+                            Interrupter* interrupter = nullptr);
+
+}  // namespace mend

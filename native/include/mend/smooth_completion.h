@@ -1,0 +1,73 @@
+// Smooth completion of holes (paper, section 4): per hole, influence region -> multi-level
+// RBF -> OpenVDB resampling. The new points are the paper's "smooth completed points".
+#pragma once
+
+#include "mend/influence_region.h"
+#include "mend/rbf.h"
+#include "mend/resample.h"
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace mend {
+
+struct SmoothCompletionOptions {
+    InfluenceOptions influence;
+    RbfOptions rbf;
+    ResampleOptions resample;
+    /// Fill holes on several threads (results do not depend on it).
+    bool parallelHoles = true;
+};
+
+/// One hole to fill: its rim and its id (reported on the new points).
+struct HoleToFill {
+    int32_t id = -1;
+    std::vector<int32_t> loop;  ///< rim point indices in loop order
+    double spacing = 0.0;       ///< |E| around the hole (<= 0: measured from the rim)
+};
+
+/// What happened to one hole.
+struct HolePatchStats {
+    int32_t id = -1;
+    std::size_t loopPoints = 0;
+    std::size_t regionPoints = 0;  ///< influence region size
+    std::size_t added = 0;         ///< new points
+    double variance = 0, curvature = 0, offset = 0, spacing = 0;  ///< E, k, R, |E|
+    int rbfLevels = 0;
+    std::size_t rbfCentres = 0;    ///< sum over levels
+    std::size_t voxels = 0;        ///< narrow-band voxels evaluated
+    double regionSeconds = 0, rbfSeconds = 0, resampleSeconds = 0;  ///< wall time per stage
+    std::string error;             ///< empty, or why the hole was left unfilled
+};
+
+struct SmoothCompletion {
+    RowMatrixX3f points;           ///< new points of all holes, hole after hole (input order of holes)
+    RowMatrixX3f normals;          ///< their unit normals
+    std::vector<int32_t> holeIds;  ///< hole id of each new point
+    std::vector<HolePatchStats> holes;  ///< one per hole, same order as the input
+};
+
+/// Smooth completion of one hole.
+/// @param[in] tree kd-tree over the input cloud
+/// @param[in] normals unit oriented normals of the input
+/// @param[in] hole rim and id
+/// @param[in] options parameters of the three stages
+/// @param[out] stats what happened (may be null)
+/// @param[in] interrupter progress and cancellation (may be null); throws Cancelled
+ResampledPatch completeHole(const KdTree& tree, const RowMatrixX3f& normals, const HoleToFill& hole,
+                            const SmoothCompletionOptions& options = {}, HolePatchStats* stats = nullptr,
+                            Interrupter* interrupter = nullptr);
+
+/// Smooth completion of several holes (in parallel when options.parallelHoles; the output is
+/// the same either way). A hole whose fit fails is left unfilled with stats.error set; only
+/// Cancelled escapes.
+/// @param[in] tree kd-tree over the input cloud
+/// @param[in] normals unit oriented normals of the input
+/// @param[in] holes the holes to fill
+/// @param[in] options parameters of the three stages
+/// @param[in] interrupter progress and cancellation (may be null); throws Cancelled
+SmoothCompletion completeHoles(const KdTree& tree, const RowMatrixX3f& normals, const std::vector<HoleToFill>& holes,
+                               const SmoothCompletionOptions& options = {}, Interrupter* interrupter = nullptr);
+
+}  // namespace mend

@@ -1,0 +1,200 @@
+#include "mend/pipeline.h"
+
+#include "mend/normals.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cstring>
+
+namespace mend {
+namespace {
+
+/// Times one stage and reports it to the interrupter by name.
+class TimedStage {
+  public:
+    TimedStage(std::vector<StageTiming>& timings, Interrupter* interrupter, const char* name)
+        : timings_(timings), scope_(interrupter, name), name_(name), start_(std::chrono::steady_clock::now()) {}
+    ~TimedStage() {
+        timings_.push_back({name_, std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count()});
+    }
+
+  private:
+    std::vector<StageTiming>& timings_;
+    StageScope scope_;
+    const char* name_;
+    std::chrono::steady_clock::time_point start_;
+};
+
+bool isFloat(ScalarType type) { return type == ScalarType::Float32 || type == ScalarType::Float64; }
+
+/// Values of existing attributes on the new rows, from their nearest input points.
+void extendAttributes(PointCloud& cloud, std::size_t inputCount, const KdTree& tree, int k) {
+    const Eigen::Index added = static_cast<Eigen::Index>(cloud.size() - inputCount);
+    if (added == 0 || cloud.attributes.empty()) return;
+    const RowMatrixX3f newPoints = cloud.positions.bottomRows(added);
+    const Neighborhoods nearest = tree.knn(newPoints, std::max(1, k));
+    for (Attribute& attribute : cloud.attributes) {
+        attribute.resize(cloud.size());
+        // The PLY precision columns of coordinates follow the new positions and normals.
+        static const char* coordinates[] = {"x", "y", "z", "nx", "ny", "nz"};
+        const auto coordinate = std::find_if(std::begin(coordinates), std::end(coordinates),
+                                             [&](const char* name) { return attribute.name == name; });
+        if (coordinate != std::end(coordinates) && attribute.components == 1) {
+            const int which = static_cast<int>(coordinate - std::begin(coordinates));
+            const RowMatrixX3f& source = which < 3 ? cloud.positions : cloud.normals;
+            if (source.rows() == static_cast<Eigen::Index>(cloud.size()))
+                for (Eigen::Index i = 0; i < added; ++i)
+                    attribute.set(inputCount + static_cast<std::size_t>(i), 0, source(static_cast<Eigen::Index>(inputCount) + i, which % 3));
+            continue;
+        }
+        const std::size_t rowSize = attribute.rowSize();
+        for (Eigen::Index i = 0; i < added; ++i) {
+            const std::size_t row = inputCount + static_cast<std::size_t>(i);
+            if (nearest.count(static_cast<std::size_t>(i)) == 0) continue;
+            const int64_t first = nearest.begin(static_cast<std::size_t>(i));
+            if (isFloat(attribute.type)) {
+                const int64_t last = nearest.end(static_cast<std::size_t>(i));
+                for (int component = 0; component < attribute.components; ++component) {
+                    double sum = 0;
+                    for (int64_t j = first; j < last; ++j) sum += attribute.get(static_cast<std::size_t>(nearest.indices[j]), component);
+                    attribute.set(row, component, sum / double(last - first));
+                }
+            } else {
+                // Labels and colours: a copy of the nearest point's bytes (means make no sense).
+                std::memcpy(attribute.bytes.data() + row * rowSize,
+                            attribute.bytes.data() + static_cast<std::size_t>(nearest.indices[first]) * rowSize, rowSize);
+            }
+        }
+    }
+}
+
+Attribute& freshAttribute(PointCloud& cloud, const std::string& name, ScalarType type) {
+    if (const Attribute* existing = cloud.find(name); existing && (existing->type != type || existing->components != 1))
+        cloud.removeAttribute(name);
+    return cloud.addAttribute(name, type, 1);
+}
+
+}  // namespace
+
+std::vector<int32_t> selectLoops(const std::vector<HoleLoop>& loops, const HoleSelection& selection) {
+    std::vector<int32_t> chosen;
+    if (!selection.ids.empty()) {
+        for (int32_t id : selection.ids) {
+            const bool known = std::any_of(loops.begin(), loops.end(), [&](const HoleLoop& loop) { return loop.id == id; });
+            if (!known) throw InputError("no detected hole has id " + std::to_string(id));
+        }
+    }
+    for (const HoleLoop& loop : loops) {
+        const bool listed = std::find(selection.ids.begin(), selection.ids.end(), loop.id) != selection.ids.end();
+        if (!selection.ids.empty()) {
+            if (listed) chosen.push_back(loop.id);  // an explicit id overrides kind and size rules
+            continue;
+        }
+        if (loop.isBorder && !selection.includeBorders) continue;
+        if (loop.diameter < selection.minDiameter || loop.diameter > selection.maxDiameter) continue;
+        chosen.push_back(loop.id);
+    }
+    std::sort(chosen.begin(), chosen.end());
+    chosen.erase(std::unique(chosen.begin(), chosen.end()), chosen.end());
+    return chosen;
+}
+
+FillResult fillHoles(const PointCloud& input, const FillOptions& options, Interrupter* interrupter) {
+    if (options.detail)
+        throw InputError("detail synthesis is not available yet: fill with detail = false (smooth patches only)");
+    input.validate();
+    std::vector<StageTiming> timings;
+    DetectionResult detection;
+    {
+        TimedStage stage(timings, interrupter, "detect");
+        detection = detectHoles(input, options.detect, interrupter);
+    }
+    FillResult result = fillDetectedHoles(input, detection, options, interrupter);
+    result.timings.insert(result.timings.begin(), timings.begin(), timings.end());
+    return result;
+}
+
+FillResult fillDetectedHoles(const PointCloud& input, const DetectionResult& detection, const FillOptions& options,
+                             Interrupter* interrupter) {
+    if (options.detail)
+        throw InputError("detail synthesis is not available yet: fill with detail = false (smooth patches only)");
+    input.validate();
+    FillResult result;
+    result.inputPoints = input.size();
+    result.loops = detection.loops;
+    result.spacing = detection.spacing;
+    std::vector<StageTiming>& timings = result.timings;
+
+    std::unique_ptr<KdTree> tree;
+    RowMatrixX3f estimated;
+    {
+        TimedStage stage(timings, interrupter, "neighbours");
+        tree = std::make_unique<KdTree>(input.positions);
+        if (!input.hasNormals()) estimated = computeOrientedNormals(*tree, options.detect.normals, interrupter);
+    }
+    const RowMatrixX3f& normals = input.hasNormals() ? input.normals : estimated;
+
+    std::vector<int32_t> chosen;
+    {
+        TimedStage stage(timings, interrupter, "select holes");
+        chosen = selectLoops(detection.loops, options.select);
+    }
+
+    SmoothCompletion completion;
+    {
+        TimedStage stage(timings, interrupter, "smooth completion");
+        std::vector<HoleToFill> holes;
+        for (int32_t id : chosen) {
+            const HoleLoop& loop = detection.loops[static_cast<std::size_t>(id)];
+            holes.push_back({loop.id, loop.points, loop.spacing > 0 ? loop.spacing : detection.spacing});
+        }
+        SmoothCompletionOptions smooth = options.smooth;
+        smooth.resample.seed = options.seed;
+        completion = completeHoles(*tree, normals, holes, smooth, interrupter);
+        double region = 0, rbf = 0, resample = 0;
+        for (const HolePatchStats& hole : completion.holes)
+            region += hole.regionSeconds, rbf += hole.rbfSeconds, resample += hole.resampleSeconds;
+        // Summed over holes (they may run in parallel, so these can exceed the stage's wall time).
+        timings.push_back({"influence region (sum over holes)", region});
+        timings.push_back({"rbf patch (sum over holes)", rbf});
+        timings.push_back({"resample (sum over holes)", resample});
+    }
+    for (std::size_t i = 0; i < chosen.size(); ++i)
+        result.holes.push_back({detection.loops[static_cast<std::size_t>(chosen[i])], completion.holes[i]});
+
+    // Detail synthesis (paper section 5) goes here once it exists: it moves completion.points
+    // along completion.normals by the synthesized relief.
+
+    {
+        TimedStage stage(timings, interrupter, "assemble");
+        const std::size_t n = input.size();
+        const Eigen::Index added = completion.points.rows();
+        PointCloud& cloud = result.cloud;
+        cloud.positions.resize(static_cast<Eigen::Index>(n) + added, 3);
+        cloud.positions.topRows(static_cast<Eigen::Index>(n)) = input.positions;
+        cloud.positions.bottomRows(added) = completion.points;
+        cloud.normals.resize(cloud.positions.rows(), 3);
+        cloud.normals.topRows(static_cast<Eigen::Index>(n)) = normals;
+        cloud.normals.bottomRows(added) = completion.normals;
+        cloud.attributes = input.attributes;
+        cloud.removeAttribute("filled");
+        cloud.removeAttribute("hole_id");
+        extendAttributes(cloud, n, *tree, options.attributeK);
+        // Both added before either is referenced: adding one may move the other.
+        freshAttribute(cloud, "filled", ScalarType::UInt8);
+        freshAttribute(cloud, "hole_id", ScalarType::Int32);
+        uint8_t* filledValues = cloud.find("filled")->data<uint8_t>();
+        int32_t* holeIds = cloud.find("hole_id")->data<int32_t>();
+        for (std::size_t i = 0; i < n; ++i) {
+            filledValues[i] = 0;
+            holeIds[i] = i < detection.holeId.size() ? detection.holeId[i] : -1;
+        }
+        for (Eigen::Index i = 0; i < added; ++i) {
+            filledValues[n + static_cast<std::size_t>(i)] = 1;
+            holeIds[n + static_cast<std::size_t>(i)] = completion.holeIds[static_cast<std::size_t>(i)];
+        }
+    }
+    return result;
+}
+
+}  // namespace mend

@@ -1,0 +1,279 @@
+#include "mend/resample.h"
+
+#include <openvdb/openvdb.h>
+
+#include <algorithm>
+#include <cmath>
+#include <mutex>
+#include <numeric>
+#include <random>
+#include <unordered_map>
+
+namespace mend {
+namespace {
+
+void initializeOpenVdb() {
+    static std::once_flag once;
+    std::call_once(once, [] { openvdb::initialize(); });
+}
+
+double distanceToPolyline(const std::vector<Eigen::Vector2d>& loop, const Eigen::Vector2d& p) {
+    double best = std::numeric_limits<double>::infinity();
+    for (std::size_t i = 0; i < loop.size(); ++i) {
+        const Eigen::Vector2d& a = loop[i];
+        const Eigen::Vector2d& b = loop[(i + 1) % loop.size()];
+        const Eigen::Vector2d ab = b - a;
+        const double length2 = ab.squaredNorm();
+        const double t = length2 > 0 ? std::clamp((p - a).dot(ab) / length2, 0.0, 1.0) : 0.0;
+        best = std::min(best, (a + t * ab - p).squaredNorm());
+    }
+    return std::sqrt(best);
+}
+
+/// Points of a hash grid with cells of the disk radius: is anything within r of a point?
+class DiskGrid {
+  public:
+    explicit DiskGrid(double radius) : radius_(radius), radius2_(radius * radius) {}
+    bool free(const Eigen::Vector3d& p) const {
+        const auto [x, y, z] = cell(p);
+        for (int64_t dx = -1; dx <= 1; ++dx)
+            for (int64_t dy = -1; dy <= 1; ++dy)
+                for (int64_t dz = -1; dz <= 1; ++dz) {
+                    const auto found = cells_.find(key(x + dx, y + dy, z + dz));
+                    if (found == cells_.end()) continue;
+                    for (const Eigen::Vector3d& q : found->second)
+                        if ((q - p).squaredNorm() < radius2_) return false;
+                }
+        return true;
+    }
+    void insert(const Eigen::Vector3d& p) {
+        const auto [x, y, z] = cell(p);
+        cells_[key(x, y, z)].push_back(p);
+    }
+
+  private:
+    std::array<int64_t, 3> cell(const Eigen::Vector3d& p) const {
+        return {static_cast<int64_t>(std::floor(p.x() / radius_)), static_cast<int64_t>(std::floor(p.y() / radius_)),
+                static_cast<int64_t>(std::floor(p.z() / radius_))};
+    }
+    static uint64_t key(int64_t x, int64_t y, int64_t z) {
+        return (uint64_t(x & 0x1FFFFF) << 42) | (uint64_t(y & 0x1FFFFF) << 21) | uint64_t(z & 0x1FFFFF);
+    }
+    double radius_, radius2_;
+    std::unordered_map<uint64_t, std::vector<Eigen::Vector3d>> cells_;
+};
+
+}  // namespace
+
+ResampledPatch resampleHole(const MultiLevelRbf& surface, const InfluenceRegion& region, const KdTree& input,
+                            const RowMatrixX3f& inputNormals, const ResampleOptions& options,
+                            Interrupter* interrupter) {
+    initializeOpenVdb();
+    ResampledPatch patch;
+    const double spacing = region.spacing;
+    if (!(spacing > 0) || region.loop2d.size() < 3) return patch;
+    const double h = options.voxelSize * spacing;
+    const RowMatrixX3f& inputPoints = input.points();
+
+    auto project = [&](const Eigen::Vector3d& x) {
+        const Eigen::Vector3d d = x - region.origin;
+        return Eigen::Vector2d(d.dot(region.axisU), d.dot(region.axisV));
+    };
+    auto world = [&](const openvdb::Coord& c) { return Eigen::Vector3d(c.x() * h, c.y() * h, c.z() * h); };
+    // The band grows over the hole and a rim strip a few voxels wide (enough to reach in from
+    // the rim's voxels); farther out the zero set is not needed.
+    const double rimStrip = 3.0 * h + options.bandVoxels * h;
+    // The patch spans the hole like a cap at most as high as the hole is wide: the band does not
+    // follow other sheets of f = 0 (the far side of the object seen through the hole, or the
+    // zero set wandering where the RBF has no data) beyond that height above the plane.
+    double loopHeight = 0, holeRadius = 0;
+    for (std::size_t i = 0; i < region.loop.size(); ++i) {
+        const Eigen::Vector3d d = inputPoints.row(region.loop[i]).cast<double>().transpose() - region.origin;
+        loopHeight = std::max(loopHeight, std::abs(d.dot(region.normal)));
+        holeRadius = std::max(holeRadius, region.loop2d[i].norm());
+    }
+    const double heightLimit = loopHeight + options.capHeight * holeRadius + rimStrip;
+    auto mayGrow = [&](const Eigen::Vector3d& x) {
+        if (std::abs((x - region.origin).dot(region.normal)) > heightLimit) return false;
+        const Eigen::Vector2d p = project(x);
+        return insidePolygon(region.loop2d, p) || distanceToPolyline(region.loop2d, p) <= rimStrip;
+    };
+
+    // Narrow band: f on a sparse grid, grown front by front from the rim's voxels.
+    openvdb::FloatGrid::Ptr values = openvdb::FloatGrid::create(0.0f);
+    values->setTransform(openvdb::math::Transform::createLinearTransform(h));
+    openvdb::MaskGrid visited;
+    auto valueAccessor = values->getAccessor();
+    auto visitedAccessor = visited.getAccessor();
+    std::vector<openvdb::Coord> front;
+    for (int32_t index : region.loop) {
+        const Eigen::Vector3f p = inputPoints.row(index).transpose();
+        const openvdb::Coord base(static_cast<int>(std::lround(p.x() / h)), static_cast<int>(std::lround(p.y() / h)),
+                                  static_cast<int>(std::lround(p.z() / h)));
+        for (int dx = -1; dx <= 1; ++dx)
+            for (int dy = -1; dy <= 1; ++dy)
+                for (int dz = -1; dz <= 1; ++dz) {
+                    const openvdb::Coord c = base.offsetBy(dx, dy, dz);
+                    if (visitedAccessor.isValueOn(c)) continue;
+                    visitedAccessor.setValueOn(c);
+                    front.push_back(c);
+                }
+    }
+    const openvdb::Coord steps[6] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
+    std::vector<float> frontValues;
+    RowMatrixX3f frontGradients;
+    while (!front.empty() && patch.voxels < options.maxVoxels) {
+        throwIfInterrupted(interrupter);
+        RowMatrixX3f positions(static_cast<Eigen::Index>(front.size()), 3);
+        for (std::size_t i = 0; i < front.size(); ++i)
+            positions.row(static_cast<Eigen::Index>(i)) = world(front[i]).cast<float>().transpose();
+        surface.evaluate(positions, frontValues, &frontGradients);
+        patch.voxels += front.size();
+        std::vector<openvdb::Coord> next;
+        for (std::size_t i = 0; i < front.size(); ++i) {
+            const double f = frontValues[i];
+            const double gradient = frontGradients.row(static_cast<Eigen::Index>(i)).norm();
+            if (!(std::abs(f) <= options.bandVoxels * h * gradient)) continue;
+            valueAccessor.setValue(front[i], static_cast<float>(f));  // active: in the band
+            for (const openvdb::Coord& step : steps) {
+                const openvdb::Coord c = front[i] + step;
+                if (visitedAccessor.isValueOn(c)) continue;
+                visitedAccessor.setValueOn(c);
+                if (mayGrow(world(c))) next.push_back(c);
+            }
+        }
+        front.swap(next);
+    }
+
+    // Zero crossings on the edges between band voxels, kept inside the projected loop.
+    std::vector<Eigen::Vector3d> crossings;
+    for (auto voxel = values->cbeginValueOn(); voxel; ++voxel) {
+        const openvdb::Coord a = voxel.getCoord();
+        const float fa = *voxel;
+        for (int axis = 0; axis < 3; ++axis) {
+            openvdb::Coord b = a;
+            b[axis] += 1;
+            float fb;
+            if (!valueAccessor.probeValue(b, fb)) continue;
+            if ((fa < 0) == (fb < 0)) continue;
+            const double t = double(fa) / (double(fa) - double(fb));
+            crossings.push_back(world(a) + t * (world(b) - world(a)));
+        }
+    }
+    // The crossings lie on grid lines; a dart throw over lattice-aligned candidates packs
+    // differently from one over the continuous surface (a flat patch along the grid would get
+    // ~40% more points than a tilted one). Jittering each candidate within its voxel and
+    // projecting it back onto f = 0 (one Newton step) makes the candidates continuous.
+    {
+        std::mt19937_64 jitterRng(options.seed ^ 0x5DEECE66Dull);
+        std::uniform_real_distribution<double> jitter(-0.5 * h, 0.5 * h);
+        RowMatrixX3f moved(static_cast<Eigen::Index>(crossings.size()), 3);
+        for (std::size_t i = 0; i < crossings.size(); ++i) {
+            const Eigen::Vector3d offset(jitter(jitterRng), jitter(jitterRng), jitter(jitterRng));
+            moved.row(static_cast<Eigen::Index>(i)) = (crossings[i] + offset).cast<float>().transpose();
+        }
+        std::vector<float> f;
+        RowMatrixX3f gradients;
+        surface.evaluate(moved, f, &gradients);
+        std::vector<Eigen::Vector3d> projected;
+        projected.reserve(crossings.size());
+        for (std::size_t i = 0; i < crossings.size(); ++i) {
+            const Eigen::Vector3d g = gradients.row(static_cast<Eigen::Index>(i)).cast<double>().transpose();
+            const double g2 = g.squaredNorm();
+            if (!(g2 > 0)) continue;
+            const Eigen::Vector3d x = moved.row(static_cast<Eigen::Index>(i)).cast<double>().transpose() - (double(f[i]) / g2) * g;
+            // A step longer than the jitter means f is far from linear here: keep the crossing.
+            const Eigen::Vector3d kept = (x - crossings[i]).norm() <= h ? x : crossings[i];
+            if (insidePolygon(region.loop2d, project(kept))) projected.push_back(kept);
+        }
+        crossings.swap(projected);
+    }
+
+    // Away from the input points: not a duplicate of the rim.
+    RowMatrixX3f candidates(static_cast<Eigen::Index>(crossings.size()), 3);
+    for (std::size_t i = 0; i < crossings.size(); ++i)
+        candidates.row(static_cast<Eigen::Index>(i)) = crossings[i].cast<float>().transpose();
+    const Neighborhoods nearestInput = input.knn(candidates, 1);
+    const double minDistance2 = std::pow(options.minInputDistance * spacing, 2);
+    std::vector<std::size_t> inHole;
+    for (std::size_t i = 0; i < crossings.size(); ++i)
+        if (nearestInput.count(i) == 0 || nearestInput.distances2[nearestInput.begin(i)] > minDistance2)
+            inHole.push_back(i);
+    patch.crossings = inHole.size();
+
+    // Input density near the rim: points per area in discs that stay clear of the hole.
+    double probeRadius = options.densityRadius * spacing;
+    std::vector<double> clearance(region.points.size());
+    double widest = 0;
+    for (std::size_t i = 0; i < region.points.size(); ++i) {
+        const Eigen::Vector2d p = project(inputPoints.row(region.points[i]).cast<double>().transpose());
+        clearance[i] = insidePolygon(region.loop2d, p) ? 0.0 : distanceToPolyline(region.loop2d, p);
+        widest = std::max(widest, clearance[i]);
+    }
+    probeRadius = std::max(spacing, std::min(probeRadius, 0.9 * widest));
+    std::vector<int32_t> probes;
+    for (std::size_t i = 0; i < region.points.size(); ++i)
+        if (clearance[i] >= probeRadius) probes.push_back(region.points[i]);
+    const std::size_t stride = std::max<std::size_t>(1, probes.size() / 128);
+    RowMatrixX3f probePoints(static_cast<Eigen::Index>((probes.size() + stride - 1) / stride), 3);
+    for (std::size_t i = 0, row = 0; i < probes.size(); i += stride, ++row)
+        probePoints.row(static_cast<Eigen::Index>(row)) = inputPoints.row(probes[i]);
+    double density = 1.0 / (spacing * spacing);  // fallback: a unit grid of spacing |E|
+    if (probePoints.rows() > 0) {
+        const Neighborhoods counts = input.radius(probePoints, static_cast<float>(probeRadius));
+        density = double(counts.indices.size()) / double(probePoints.rows()) / (M_PI * probeRadius * probeRadius);
+    }
+    patch.density = density;
+    const double diskRadius = std::sqrt(options.diskPacking / density);
+    patch.diskRadius = diskRadius;
+
+    // Poisson-disk thinning in a seeded random order; input points near the hole are pre-placed.
+    DiskGrid disks(diskRadius);
+    {
+        RowMatrixX3f holeCandidates(static_cast<Eigen::Index>(inHole.size()), 3);
+        for (std::size_t i = 0; i < inHole.size(); ++i)
+            holeCandidates.row(static_cast<Eigen::Index>(i)) = candidates.row(static_cast<Eigen::Index>(inHole[i]));
+        const Neighborhoods near = input.radius(holeCandidates, static_cast<float>(diskRadius));
+        std::vector<int32_t> nearInput(near.indices.begin(), near.indices.end());
+        std::sort(nearInput.begin(), nearInput.end());
+        nearInput.erase(std::unique(nearInput.begin(), nearInput.end()), nearInput.end());
+        for (int32_t index : nearInput) disks.insert(inputPoints.row(index).cast<double>().transpose());
+    }
+    std::mt19937_64 rng(options.seed);
+    std::shuffle(inHole.begin(), inHole.end(), rng);
+    std::vector<Eigen::Vector3d> kept;
+    for (std::size_t i : inHole) {
+        if (!disks.free(crossings[i])) continue;
+        disks.insert(crossings[i]);
+        kept.push_back(crossings[i]);
+    }
+
+    // One Newton step onto f = 0, then normals from grad f.
+    RowMatrixX3f samples(static_cast<Eigen::Index>(kept.size()), 3);
+    for (std::size_t i = 0; i < kept.size(); ++i) samples.row(static_cast<Eigen::Index>(i)) = kept[i].cast<float>().transpose();
+    std::vector<float> f;
+    RowMatrixX3f gradients;
+    surface.evaluate(samples, f, &gradients);
+    for (Eigen::Index i = 0; i < samples.rows(); ++i) {
+        const double g2 = gradients.row(i).squaredNorm();
+        if (g2 > 0) samples.row(i) -= (f[static_cast<std::size_t>(i)] / g2) * gradients.row(i);
+    }
+    surface.evaluate(samples, f, &gradients);
+    RowMatrixX3f normals(samples.rows(), 3);
+    for (Eigen::Index i = 0; i < samples.rows(); ++i) {
+        const float length = gradients.row(i).norm();
+        normals.row(i) = length > 0 ? Eigen::RowVector3f(gradients.row(i) / length) : Eigen::RowVector3f(region.normal.cast<float>().transpose());
+    }
+    if (inputNormals.rows() == inputPoints.rows() && samples.rows() > 0) {
+        const Neighborhoods nearest = input.knn(samples, 1);
+        double agreement = 0;
+        for (Eigen::Index i = 0; i < samples.rows(); ++i)
+            agreement += normals.row(i).dot(inputNormals.row(nearest.indices[nearest.begin(static_cast<std::size_t>(i))]));
+        if (agreement < 0) normals = -normals;
+    }
+    patch.points = std::move(samples);
+    patch.normals = std::move(normals);
+    return patch;
+}
+
+}  // namespace mend

@@ -1,0 +1,104 @@
+#include "mend/smooth_completion.h"
+
+#include <tbb/parallel_for.h>
+
+#include <atomic>
+#include <chrono>
+#include <exception>
+
+namespace mend {
+namespace {
+
+double secondsSince(std::chrono::steady_clock::time_point start) {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+}  // namespace
+
+ResampledPatch completeHole(const KdTree& tree, const RowMatrixX3f& normals, const HoleToFill& hole,
+                            const SmoothCompletionOptions& options, HolePatchStats* stats, Interrupter* interrupter) {
+    HolePatchStats local;
+    HolePatchStats& out = stats ? *stats : local;
+    out.id = hole.id;
+    out.loopPoints = hole.loop.size();
+
+    auto start = std::chrono::steady_clock::now();
+    const InfluenceRegion region = computeInfluenceRegion(tree, normals, hole.loop, hole.spacing, options.influence);
+    out.regionSeconds = secondsSince(start);
+    out.regionPoints = region.points.size();
+    out.variance = region.variance, out.curvature = region.curvature;
+    out.offset = region.offset, out.spacing = region.spacing;
+    throwIfInterrupted(interrupter);
+
+    start = std::chrono::steady_clock::now();
+    const RowMatrixX3f& points = tree.points();
+    RowMatrixX3f regionPoints(static_cast<Eigen::Index>(region.points.size()), 3);
+    RowMatrixX3f regionNormals(regionPoints.rows(), 3);
+    for (std::size_t i = 0; i < region.points.size(); ++i) {
+        regionPoints.row(static_cast<Eigen::Index>(i)) = points.row(region.points[i]);
+        regionNormals.row(static_cast<Eigen::Index>(i)) = normals.row(region.points[i]);
+    }
+    const MultiLevelRbf surface = MultiLevelRbf::fit(regionPoints, regionNormals, region.spacing, options.rbf, interrupter);
+    out.rbfSeconds = secondsSince(start);
+    out.rbfLevels = surface.levels();
+    out.rbfCentres = 0;
+    for (int level = 0; level < surface.levels(); ++level) out.rbfCentres += surface.centres(level);
+
+    start = std::chrono::steady_clock::now();
+    ResampleOptions resample = options.resample;
+    resample.seed = options.resample.seed ^ (0x9E3779B97F4A7C15ull * static_cast<uint64_t>(hole.id + 1));
+    ResampledPatch patch = resampleHole(surface, region, tree, normals, resample, interrupter);
+    out.resampleSeconds = secondsSince(start);
+    out.voxels = patch.voxels;
+    out.added = static_cast<std::size_t>(patch.points.rows());
+    return patch;
+}
+
+SmoothCompletion completeHoles(const KdTree& tree, const RowMatrixX3f& normals, const std::vector<HoleToFill>& holes,
+                               const SmoothCompletionOptions& options, Interrupter* interrupter) {
+    if (normals.rows() != tree.points().rows()) throw InputError("smooth completion: normals and points differ in count");
+    std::vector<ResampledPatch> patches(holes.size());
+    std::vector<HolePatchStats> stats(holes.size());
+    std::atomic<bool> cancelled{false};
+    std::atomic<int> finished{0};
+    auto fillOne = [&](std::size_t i) {
+        if (cancelled.load()) return;
+        try {
+            patches[i] = completeHole(tree, normals, holes[i], options, &stats[i], interrupter);
+        } catch (const Cancelled&) {
+            cancelled.store(true);
+        } catch (const std::exception& error) {
+            // One hole that cannot be fitted does not stop the others.
+            stats[i].id = holes[i].id;
+            stats[i].error = error.what();
+            patches[i] = ResampledPatch{};
+        }
+        const int done = ++finished;
+        if (interrupter && interrupter->wasInterrupted(100 * done / int(holes.size()))) cancelled.store(true);
+    };
+    if (options.parallelHoles)
+        tbb::parallel_for(std::size_t(0), holes.size(), fillOne);
+    else
+        for (std::size_t i = 0; i < holes.size(); ++i) fillOne(i);
+    if (cancelled.load()) throw Cancelled();
+
+    SmoothCompletion result;
+    std::size_t total = 0;
+    for (const ResampledPatch& patch : patches) total += static_cast<std::size_t>(patch.points.rows());
+    result.points.resize(static_cast<Eigen::Index>(total), 3);
+    result.normals.resize(static_cast<Eigen::Index>(total), 3);
+    result.holeIds.reserve(total);
+    Eigen::Index row = 0;
+    for (std::size_t i = 0; i < holes.size(); ++i) {
+        const ResampledPatch& patch = patches[i];
+        if (patch.points.rows() == 0) continue;
+        result.points.middleRows(row, patch.points.rows()) = patch.points;
+        result.normals.middleRows(row, patch.points.rows()) = patch.normals;
+        result.holeIds.insert(result.holeIds.end(), static_cast<std::size_t>(patch.points.rows()), holes[i].id);
+        row += patch.points.rows();
+    }
+    result.holes = std::move(stats);
+    return result;
+}
+
+}  // namespace mend

@@ -1,0 +1,512 @@
+"""Detect / fill / display operators inside Blender, against the bpy-free API.
+
+The cloud is a unit sphere (Fibonacci sampling, ~6,000 points, radial normals) with the cap
+z > 0.8 cut out: one hole, no border. Operators are called through bpy.ops; in background mode
+they run synchronously (execute), which is the modal path minus the timer (the modal driver is
+tested on its own with a fake window manager).
+"""
+
+import time
+
+import bpy
+import numpy as np
+import pytest
+
+import mend
+from mend import bridge, display, jobs, operators, panels, properties
+
+FILL_ATTRIBUTES = ("mend_filled", "mend_hole_id", "mend_normal")
+
+
+def sphere_with_cap_cut(n=6600, cap=0.8):
+    i = np.arange(n) + 0.5
+    z = 1.0 - 2.0 * i / n
+    r = np.sqrt(1.0 - z * z)
+    phi = np.pi * (1.0 + 5.0 ** 0.5) * i
+    points = np.stack([r * np.cos(phi), r * np.sin(phi), z], axis=1).astype(np.float32)
+    points = points[points[:, 2] < cap]
+    return np.ascontiguousarray(points), np.ascontiguousarray(points / np.linalg.norm(points, axis=1, keepdims=True))
+
+
+def make_cloud_object(name="scan", with_colour=True):
+    positions, normals = sphere_with_cap_cut()
+    count = len(positions)
+    attributes = {}
+    if with_colour:
+        attributes = {
+            "red": np.clip(128 + 120 * positions[:, 0], 0, 255).astype(np.uint8),
+            "green": np.clip(128 + 120 * positions[:, 1], 0, 255).astype(np.uint8),
+            "blue": np.full(count, 200, np.uint8),
+            "intensity": (positions[:, 2] + 2).astype(np.float32),
+        }
+    cloud = mend.PointCloud(positions=positions, normals=normals, attributes=attributes)
+    obj = bridge.object_from_cloud(cloud, name=name)
+    bpy.context.view_layer.objects.active = obj
+    obj.select_set(True)
+    return obj
+
+
+def snapshot(obj) -> dict:
+    """Everything about the mesh data a run could change."""
+    mesh = obj.data
+    state = {"count": len(mesh.vertices), "positions": bridge.get_positions(obj).tobytes(),
+             "loops": len(obj.mend.loops), "modifiers": [m.name for m in obj.modifiers]}
+    for attribute in mesh.attributes:
+        if attribute.data_type in bridge._ACCESS:
+            state["attr:" + attribute.name] = (attribute.domain, attribute.data_type, bridge.read_attribute(attribute).tobytes())
+    return state
+
+
+def values(obj, name):
+    return bridge.read_attribute(obj.data.attributes[name])
+
+
+def detect_keywords(obj):
+    return properties.api_keywords(obj.mend, properties.DETECT)
+
+
+# --------------------------------------------------------------------------- detect
+
+
+def test_detect_operator_matches_api():
+    obj = make_cloud_object()
+    positions, normals = bridge.get_positions(obj), bridge.get_normals(obj)
+    assert bpy.ops.mend.detect_holes() == {"FINISHED"}
+    expected = mend.detect_holes(positions, normals, **detect_keywords(obj))
+    assert np.array_equal(values(obj, "mend_boundary_probability"), expected.boundary_probability)
+    assert np.array_equal(values(obj, "mend_hole_id"), expected.hole_id)
+    loops = obj.mend.loops
+    assert len(loops) == len(expected.loops) >= 1
+    for record, loop in zip(loops, expected.loops):
+        assert record.loop_id == loop.id and record.points == len(loop.points)
+        assert record.kind == ("BORDER" if loop.kind == "border" else "HOLE")
+        assert record.diameter == pytest.approx(loop.diameter, rel=1e-6)
+    hole = next(record for record in loops if record.kind == "HOLE")
+    # the cap z > 0.8 of a unit sphere: rim radius 0.6, diameter about 1.2
+    assert 1.0 < hole.diameter < 1.4
+    assert obj.mend.detected_points == len(positions)
+    assert "hole(s)" in obj.mend.last_report
+
+
+def test_picking_a_loop_selects_its_points():
+    obj = make_cloud_object()
+    assert bpy.ops.mend.detect_holes() == {"FINISHED"}
+    obj.mend.loops_index = 0
+    selected = np.empty(len(obj.data.vertices), dtype=bool)
+    obj.data.vertices.foreach_get("select", selected)
+    assert np.array_equal(selected, values(obj, "mend_hole_id") == obj.mend.loops[0].loop_id)
+    assert selected.sum() == obj.mend.loops[0].points
+    assert bpy.ops.mend.select_loop(index=0) == {"FINISHED"}
+
+
+# --------------------------------------------------------------------------- fill
+
+
+def _api_fill(obj, inputs, holes):
+    settings = obj.mend
+    keywords = properties.api_keywords(settings, properties.FILL)
+    keywords.update(detail=settings.fill_mode == "DETAIL", holes=holes, min_diameter=None, max_diameter=None,
+                    include_borders=False, seed=settings.seed)
+    accepted = properties.accepted_keywords(properties.FILL)
+    if accepted is not None:
+        keywords = {k: v for k, v in keywords.items() if k in accepted}
+    return mend.fill_holes(inputs.positions, inputs.normals, dict(inputs.attributes), **keywords)
+
+
+@pytest.mark.parametrize("mode", ["SMOOTH", "DETAIL"])
+def test_fill_operator_matches_api_and_extends_attributes(mode):
+    obj = make_cloud_object()
+    obj.mend.fill_mode = mode
+    obj.mend.seed = 3
+    count = len(obj.data.vertices)
+    before = snapshot(obj)
+    assert bpy.ops.mend.detect_holes() == {"FINISHED"}
+    holes = [record.loop_id for record in obj.mend.loops if record.fill]
+    inputs = operators.Inputs(obj, with_attributes=True)
+    try:
+        result = _api_fill(obj, inputs, holes)
+    except (ValueError, NotImplementedError) as error:  # detail synthesis not in this build yet (InputError)
+        assert mode == "DETAIL"
+        with pytest.raises(RuntimeError, match="Fill failed"):
+            bpy.ops.mend.fill_holes()
+        pytest.skip(f"detail fill not available: {error}")
+    assert bpy.ops.mend.fill_holes() == {"FINISHED"}
+    total = len(obj.data.vertices)
+    added = total - count
+    assert added > 0 and total == len(result.positions)
+    positions = bridge.get_positions(obj)
+    assert positions.tobytes() == np.ascontiguousarray(result.positions, np.float32).tobytes()
+    assert positions[:count].tobytes() == before["positions"]
+    filled = values(obj, "mend_filled")
+    assert np.array_equal(filled, np.asarray(result.filled).astype(np.int32))
+    assert filled[:count].sum() == 0 and filled[count:].all()
+    assert np.array_equal(values(obj, "mend_hole_id"), result.hole_id)
+    assert np.array_equal(values(obj, "mend_normal"), result.normals)
+    if getattr(result, "detail", None) is not None:
+        assert np.array_equal(values(obj, "mend_detail"), result.detail)
+    # new points are in the cap hole
+    assert positions[count:, 2].min() > 0.6
+    # existing attributes kept on the input rows, extended from the surroundings on new rows
+    for name in ("red", "green", "blue", "intensity", bridge.DISPLAY_COLOR_ATTRIBUTE):
+        stored = values(obj, name)
+        original = np.frombuffer(before["attr:" + name][2], dtype=stored.dtype).reshape((count, *stored.shape[1:]))
+        assert np.array_equal(stored[:count], original), name
+        assert len(stored) == total
+    colour = values(obj, bridge.DISPLAY_COLOR_ATTRIBUTE)[count:]
+    assert colour[:, 3].min() == 255 and colour[:, 2].min() == 200  # from the neighbours, not zeros
+    intensity = values(obj, "intensity")[count:]
+    assert intensity.min() > 2.5  # near the cap (z ~ 0.8 + 2), not 0
+    for name in inputs.attributes:
+        if name in result.attributes:
+            assert np.array_equal(values(obj, name), np.asarray(result.attributes[name]).astype(values(obj, name).dtype)), name
+    assert obj.mend.detected_points == 0 and len(obj.mend.loops) == 0  # detection is stale now
+    assert "points added" in obj.mend.last_report
+
+
+def test_fill_all_holes_without_detection():
+    obj = make_cloud_object(with_colour=False)
+    obj.mend.hole_choice = "ALL"
+    obj.mend.fill_mode = "SMOOTH"
+    count = len(obj.data.vertices)
+    assert bpy.ops.mend.fill_holes() == {"FINISHED"}
+    assert len(obj.data.vertices) > count
+
+
+def test_fill_checked_needs_a_current_detection():
+    obj = make_cloud_object()
+    before = snapshot(obj)
+    with pytest.raises(RuntimeError, match="Detect Holes first"):
+        bpy.ops.mend.fill_holes()
+    assert bpy.ops.mend.detect_holes() == {"FINISHED"}
+    for record in obj.mend.loops:
+        record.fill = False
+    with pytest.raises(RuntimeError, match="No loop is checked"):
+        bpy.ops.mend.fill_holes()
+    obj.mend.threshold = 0.6
+    for record in obj.mend.loops:
+        record.fill = True
+    with pytest.raises(RuntimeError, match="parameters changed"):
+        bpy.ops.mend.fill_holes()
+    obj.mend.threshold = properties.MendObjectSettings.bl_rna.properties["threshold"].default
+    obj.mend.angle_weight = 0.6  # detect_holes takes it, fill_holes (which detects again) does not
+    if properties.detection_mismatch(obj.mend):
+        with pytest.raises(RuntimeError, match="detects again without Angle Weight"):
+            bpy.ops.mend.fill_holes()
+    assert snapshot(obj)["positions"] == before["positions"]
+
+
+# --------------------------------------------------------------------------- cancel, failure, undo
+
+
+def _cancelled_progress():
+    progress = mend.Progress()
+    progress.cancel()
+    return progress
+
+
+@pytest.mark.parametrize("operator", ["detect_holes", "fill_holes"])
+def test_cancelled_run_changes_nothing(monkeypatch, operator):
+    obj = make_cloud_object()
+    obj.mend.hole_choice = "ALL"
+    obj.mend.fill_mode = "SMOOTH"
+    before = snapshot(obj)
+    monkeypatch.setattr(jobs, "new_progress", _cancelled_progress)
+    assert getattr(bpy.ops.mend, operator)() == {"CANCELLED"}
+    assert snapshot(obj) == before
+
+
+def test_failed_fill_changes_nothing(monkeypatch):
+    obj = make_cloud_object()
+    assert bpy.ops.mend.detect_holes() == {"FINISHED"}
+    before = snapshot(obj)
+
+    def broken(positions, *args, **kwargs):
+        raise mend.InputError("synthetic failure")
+
+    monkeypatch.setattr(mend.api, "fill_holes", broken)
+    with pytest.raises(RuntimeError, match="synthetic failure"):
+        bpy.ops.mend.fill_holes()
+    assert snapshot(obj) == before
+
+    class Garbage:  # a result with the wrong shapes: refused before anything is written
+        positions = np.zeros((3, 3), np.float32)
+        normals = filled = hole_id = None
+        attributes, holes = {}, []
+
+    monkeypatch.setattr(mend.api, "fill_holes", lambda *args, **kwargs: Garbage())
+    with pytest.raises(RuntimeError, match="Fill failed"):
+        bpy.ops.mend.fill_holes()
+    assert snapshot(obj) == before
+
+
+def test_undo_restores_the_object():
+    """ed.undo works in background mode. bpy.ops calls push an undo step only when asked (the
+    third positional argument, undo=True); a click in the UI always does for UNDO operators."""
+    obj = make_cloud_object()
+    assert bpy.ops.mend.detect_holes() == {"FINISHED"}
+    bpy.ops.ed.undo_push(message="before fill")
+    before = snapshot(obj)
+    assert bpy.ops.mend.fill_holes("EXEC_DEFAULT", True) == {"FINISHED"}
+    assert len(bpy.data.objects["scan"].data.vertices) > before["count"]
+    bpy.ops.ed.undo()
+    assert snapshot(bpy.data.objects["scan"]) == before
+
+
+def test_operators_are_undoable():
+    for cls in operators.CLASSES:
+        assert {"REGISTER", "UNDO"} <= cls.bl_options, cls.__name__
+
+
+# --------------------------------------------------------------------------- modal machinery
+
+
+class FakeWindowManager:
+    def __init__(self):
+        self.calls = []
+        self.timers = []
+
+    def progress_begin(self, low, high):
+        self.calls.append(("begin", low, high))
+
+    def progress_update(self, value):
+        self.calls.append(("update", value))
+
+    def progress_end(self):
+        self.calls.append(("end",))
+
+    def event_timer_add(self, interval, window=None):
+        self.timers.append(object())
+        return self.timers[-1]
+
+    def event_timer_remove(self, timer):
+        self.timers.remove(timer)
+
+
+def _drive(driver, cancel_after=None, limit=60.0):
+    started, events = time.perf_counter(), 0
+    while time.perf_counter() - started < limit:
+        event = "ESC" if cancel_after is not None and events == cancel_after else "TIMER"
+        state = driver.step(event)
+        events += 1
+        if state != "RUNNING":
+            return state
+        time.sleep(0.005)
+    raise AssertionError("the job did not end")
+
+
+def test_modal_driver_runs_job_on_worker_thread_with_progress_bar():
+    positions, _ = sphere_with_cap_cut(40000)
+    wm, status = FakeWindowManager(), []
+    job = jobs.Job(lambda progress: mend.compute_normals(positions, k=16, progress=progress))
+    driver = jobs.ModalDriver(job, wm, window=None, expected_stages=2, on_status=status.append)
+    driver.start()
+    assert wm.calls[0] == ("begin", 0, jobs.ModalDriver.PROGRESS_STEPS) and len(wm.timers) == 1
+    assert _drive(driver) == "FINISHED"
+    assert job.succeeded and job.result.shape == positions.shape
+    assert np.array_equal(job.result, mend.compute_normals(positions, k=16))
+    assert wm.calls[-1] == ("end",) and wm.timers == [] and status[-1] is None
+    assert all(0 <= call[1] < jobs.ModalDriver.PROGRESS_STEPS for call in wm.calls if call[0] == "update")
+
+
+def test_modal_driver_escape_cancels():
+    positions, _ = sphere_with_cap_cut(200000)
+    wm = FakeWindowManager()
+    job = jobs.Job(lambda progress: mend.compute_normals(positions, k=32, progress=progress))
+    driver = jobs.ModalDriver(job, wm, window=None)
+    driver.start()
+    assert _drive(driver, cancel_after=0) == "CANCELLED"
+    assert isinstance(job.error, mend.Cancelled) and job.progress.cancelled
+    assert wm.timers == [] and wm.calls[-1] == ("end",)
+
+
+def test_modal_driver_reports_failure():
+    wm = FakeWindowManager()
+
+    def fail(progress):
+        raise ValueError("bad cloud")
+
+    driver = jobs.ModalDriver(jobs.Job(fail), wm, window=None)
+    driver.start()
+    assert _drive(driver) == "FAILED"
+    assert str(driver.job.error) == "bad cloud" and wm.timers == []
+
+
+def test_operators_run_synchronously_in_background():
+    assert bpy.app.background
+    obj = make_cloud_object()
+    # invoke (what a button does) falls back to execute without a window: finished at once
+    assert bpy.ops.mend.detect_holes("INVOKE_DEFAULT") == {"FINISHED"}
+    assert len(obj.mend.loops) >= 1
+
+
+# --------------------------------------------------------------------------- parameters and UI
+
+
+def test_parameters_and_loops_survive_save_and_reload(tmp_path):
+    obj = make_cloud_object()
+    settings = obj.mend
+    settings.threshold, settings.boundary_k, settings.seed = 0.65, 20, 42
+    settings.fill_mode, settings.detail_operator, settings.hole_choice = "SMOOTH", "laplacian", "ALL"
+    settings.voxel_size, settings.max_iterations, settings.tangent_terms = 0.4, 12, True
+    settings.display_mode, settings.max_diameter = "PROBABILITY", 2.5
+    assert bpy.ops.mend.detect_holes() == {"FINISHED"}
+    settings.loops[0].fill = False
+    loops = [(r.loop_id, r.kind, r.points, r.diameter, r.fill) for r in settings.loops]
+    blend = tmp_path / "params.blend"
+    bpy.ops.wm.save_as_mainfile(filepath=str(blend))
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    bpy.ops.wm.open_mainfile(filepath=str(blend))
+    settings = bpy.data.objects["scan"].mend
+    assert settings.threshold == pytest.approx(0.65) and settings.boundary_k == 20 and settings.seed == 42
+    assert (settings.fill_mode, settings.detail_operator, settings.hole_choice) == ("SMOOTH", "laplacian", "ALL")
+    assert settings.voxel_size == pytest.approx(0.4) and settings.max_iterations == 12 and settings.tangent_terms
+    assert settings.display_mode == "PROBABILITY" and settings.max_diameter == pytest.approx(2.5)
+    assert [(r.loop_id, r.kind, r.points, r.diameter, r.fill) for r in settings.loops] == loops
+
+
+def test_every_property_is_wired_or_ui_only():
+    wired = {prop for prop, _, _ in properties.API_OPTIONS}
+    ui_only = {"loops", "loops_index", "detected_points", "spacing", "hole_choice", "min_diameter", "max_diameter",
+               "include_borders", "fill_mode", "seed", "display_mode", "point_radius", "last_report"}
+    names = {p.identifier for p in properties.MendObjectSettings.bl_rna.properties} - {"rna_type", "name"}
+    assert names == wired | ui_only
+
+
+class FakeLayout:
+    """Records what a panel draws (UILayout only exists while a region draws)."""
+
+    def __init__(self, log):
+        self.log, self.layout = log, self
+        self.active = True
+        self.use_property_split = False
+
+    def _nested(self, *args, **kwargs):
+        return FakeLayout(self.log)
+
+    row = column = box = _nested
+
+    def label(self, text="", icon="NONE"):
+        self.log.append(("label", text))
+
+    def prop(self, data, name, **kwargs):
+        assert hasattr(data, name), name
+        self.log.append(("prop", name))
+
+    def operator(self, idname, text="", icon="NONE"):
+        category, name = idname.split(".")
+        assert hasattr(bpy.types, f"{category.upper()}_OT_{name}"), f"{idname} is not registered"
+        self.log.append(("operator", idname))
+        return type("Properties", (), {})()
+
+    def template_list(self, list_id, name, data, collection, active_data, active_name, rows=5):
+        assert hasattr(bpy.types, list_id) and hasattr(data, collection) and hasattr(active_data, active_name)
+        self.log.append(("list", collection))
+
+
+def _draw(panel_class):
+    log = []
+    panel_class.draw(FakeLayout(log), bpy.context)
+    return log
+
+
+def test_sub_panels_draw():
+    obj = make_cloud_object()
+    children = [panels.MEND_PT_detect, panels.MEND_PT_fill, panels.MEND_PT_display, panels.MEND_PT_advanced]
+    for panel in children:
+        assert panel.bl_parent_id == "MEND_PT_main" and panel.poll(bpy.context) and panel.is_registered
+    assert ("operator", "mend.detect_holes") in _draw(panels.MEND_PT_detect)
+    assert ("label", "No detection yet") in _draw(panels.MEND_PT_detect)
+    assert bpy.ops.mend.detect_holes() == {"FINISHED"}
+    obj.mend.loops_index = 0
+    log = _draw(panels.MEND_PT_detect)
+    assert ("list", "loops") in log and ("operator", "mend.check_loops") in log
+    assert ("operator", "mend.fill_holes") in _draw(panels.MEND_PT_fill)
+    assert ("operator", "mend.display") in _draw(panels.MEND_PT_display)
+    drawn = set()
+    for panel in panels.ADVANCED_PANELS:
+        assert panel.bl_parent_id == "MEND_PT_advanced"
+        drawn |= {name for kind, name in _draw(panel) if kind == "prop"}
+    main = {"threshold", "boundary_k", "link_radius", "min_points", "min_perimeter", "detail_operator", "attribute_k",
+            "parallel_holes",
+            "normal_k"}
+    accepted = {prop for prop, _, functions in properties.API_OPTIONS
+                if any(properties.is_accepted(prop, function) for function in functions)}
+    assert accepted <= drawn | main  # every parameter the API takes has a place in the UI
+    assert drawn <= accepted  # and none it does not take
+
+    item_log = []
+    panels.MEND_UL_loops.draw_item(None, bpy.context, FakeLayout(item_log), obj.mend, obj.mend.loops[0], 0, obj.mend,
+                                   "loops_index")
+    assert ("prop", "fill") in item_log
+    bpy.ops.object.camera_add()
+    assert not panels.MEND_PT_detect.poll(bpy.context)
+
+
+def test_check_loops_operator():
+    obj = make_cloud_object()
+    assert bpy.ops.mend.detect_holes() == {"FINISHED"}
+    assert bpy.ops.mend.check_loops(action="NONE") == {"FINISHED"}
+    assert not any(r.fill for r in obj.mend.loops)
+    assert bpy.ops.mend.check_loops(action="HOLES") == {"FINISHED"}
+    assert all(r.fill == (r.kind == "HOLE") for r in obj.mend.loops)
+
+
+# --------------------------------------------------------------------------- display
+
+
+def _filled_object():
+    obj = make_cloud_object()
+    obj.mend.hole_choice = "ALL"
+    obj.mend.fill_mode = "SMOOTH"
+    assert bpy.ops.mend.detect_holes() == {"FINISHED"}
+    assert bpy.ops.mend.fill_holes() == {"FINISHED"}
+    return obj
+
+
+@pytest.mark.parametrize("mode", ["DETAIL", "PROBABILITY", "FILLED"])
+def test_display_builds_and_removes_its_nodes(mode):
+    obj = _filled_object()
+    if mode == "DETAIL" and "mend_detail" not in obj.data.attributes:
+        bridge.write_attribute(obj.data.attributes, "mend_detail", "FLOAT",
+                               np.linspace(-0.01, 0.02, len(obj.data.vertices)))  # until fill gives the detail
+    other_material = bpy.data.materials.new("user material")
+    obj.data.materials.append(other_material)
+    obj.modifiers.new("user weld", "WELD")
+    groups, materials = set(bpy.data.node_groups), set(bpy.data.materials)
+    before = snapshot(obj)
+
+    assert bpy.ops.mend.display(mode=mode) == {"FINISHED"}
+    modifier = obj.modifiers[display.MODIFIER]
+    assert modifier.type == "NODES"
+    group = modifier.node_group
+    kinds = {node.bl_idname for node in group.nodes}
+    assert {"GeometryNodeMeshToPoints", "GeometryNodeSetMaterial", "NodeGroupInput", "NodeGroupOutput"} <= kinds
+    (set_material,) = [n for n in group.nodes if n.bl_idname == "GeometryNodeSetMaterial"]
+    material = set_material.inputs["Material"].default_value
+    shader_nodes = {node.bl_idname: node for node in material.node_tree.nodes}
+    assert {"ShaderNodeAttribute", "ShaderNodeMapRange", "ShaderNodeValToRGB"} <= set(shader_nodes)
+    assert shader_nodes["ShaderNodeAttribute"].attribute_name == display.MODES[mode]
+    assert modifier[group.inputs["Radius"].identifier] == pytest.approx(0.5 * obj.mend.spacing or display.point_radius(obj))
+    if mode == "DETAIL":
+        low, high = (shader_nodes["ShaderNodeMapRange"].inputs[name].default_value for name in ("From Min", "From Max"))
+        assert low == pytest.approx(-high) and high > 0
+        ramp = shader_nodes["ShaderNodeValToRGB"].color_ramp.elements
+        assert ramp[0].color[2] > ramp[0].color[0] and ramp[-1].color[0] > ramp[-1].color[2]  # blue ... red
+    evaluated = obj.evaluated_get(bpy.context.evaluated_depsgraph_get())
+    assert evaluated is not None
+    # a second show replaces the first
+    assert bpy.ops.mend.display(mode=mode) == {"FINISHED"}
+    assert [m.name for m in obj.modifiers].count(display.MODIFIER) == 1
+
+    assert bpy.ops.mend.display_clear() == {"FINISHED"}
+    assert display.MODIFIER not in obj.modifiers
+    assert set(bpy.data.node_groups) == groups and set(bpy.data.materials) == materials
+    assert snapshot(obj) == before and list(obj.data.materials) == [other_material]
+    assert not bpy.ops.mend.display_clear.poll()
+
+
+def test_display_without_attribute_reports():
+    make_cloud_object()
+    with pytest.raises(RuntimeError, match="run Detect Holes first"):
+        bpy.ops.mend.display(mode="PROBABILITY")
+    assert len(bpy.data.node_groups) == 0

@@ -1,0 +1,83 @@
+"""mend.fill_holes: input rows kept bit for bit, new points inside the hole, attributes extended."""
+
+import numpy as np
+import pytest
+
+import mend
+
+
+def _plane_with_hole(radius=9.0, side=70, seed=5):
+    rng = np.random.default_rng(seed)
+    grid = np.stack(np.meshgrid(np.arange(side), np.arange(side), indexing="ij"), -1).reshape(-1, 2).astype(np.float64)
+    grid += rng.uniform(-0.25, 0.25, grid.shape)
+    grid -= (side - 1) / 2.0
+    points = np.column_stack([grid, 0.002 * (grid ** 2).sum(1)]).astype(np.float32)
+    gradient = np.column_stack([-0.004 * grid, np.ones(len(grid))])
+    normals = (gradient / np.linalg.norm(gradient, axis=1, keepdims=True)).astype(np.float32)
+    keep = np.hypot(points[:, 0], points[:, 1]) > radius
+    return points[keep], normals[keep], int((~keep).sum())
+
+
+def test_fill_keeps_input_rows_and_adds_points_in_the_hole():
+    points, normals, removed = _plane_with_hole()
+    intensity = points[:, 0].astype(np.float64) * 2.0
+    label = np.full(len(points), 3, dtype=np.uint8)
+    colour = np.tile(np.array([[10, 20, 30]], dtype=np.uint8), (len(points), 1))
+    result = mend.fill_holes(points, normals, {"intensity": intensity, "label": label, "rgb": colour})
+
+    n = len(points)
+    assert result.input_count == n
+    assert result.positions.dtype == np.float32 and result.positions.shape[1] == 3
+    assert result.positions[:n].tobytes() == points.tobytes()
+    assert result.normals[:n].tobytes() == normals.tobytes()
+    assert result.attributes["intensity"][:n].tobytes() == intensity.tobytes()
+    assert result.attributes["label"][:n].tobytes() == label.tobytes()
+    assert result.attributes["rgb"].shape == (len(result.positions), 3)
+
+    added = result.positions[n:]
+    assert 0.8 * removed <= len(added) <= 1.25 * removed
+    assert np.all(np.hypot(added[:, 0], added[:, 1]) < 9.0 + 1.5)
+    # On the paraboloid z = 0.002 r^2 within a small fraction of a spacing.
+    assert np.max(np.abs(added[:, 2] - 0.002 * (added[:, :2] ** 2).sum(1))) < 0.05
+    assert np.allclose(np.linalg.norm(result.normals[n:], axis=1), 1.0, atol=1e-4)
+    assert np.all(result.normals[n:, 2] > 0.95)  # oriented like the rim
+
+    assert result.filled.dtype == np.uint8 and result.hole_id.dtype == np.int32
+    assert np.all(result.filled[:n] == 0) and np.all(result.filled[n:] == 1)
+    hole_ids = {hole["id"] for hole in result.holes}
+    assert set(np.unique(result.hole_id[n:])) <= hole_ids
+    assert sum(hole["added"] for hole in result.holes) == len(added)
+    assert np.all(result.attributes["label"][n:] == 3)
+    assert np.all(result.attributes["rgb"][n:] == [10, 20, 30])
+    assert result.attributes["intensity"].dtype == np.float64
+    assert np.all(np.abs(result.attributes["intensity"][n:]) <= np.abs(intensity).max())
+    assert "smooth completion" in result.timings
+
+
+def test_fill_accepts_a_point_cloud_and_is_deterministic():
+    points, normals, _ = _plane_with_hole(seed=8)
+    cloud = mend.PointCloud(positions=points, normals=normals, attributes={"w": np.ones(len(points), np.float32)})
+    first = mend.fill_holes(cloud, seed=3)
+    second = mend.fill_holes(cloud, seed=3)
+    assert first.added > 0
+    assert first.positions.tobytes() == second.positions.tobytes()
+    assert np.all(first.attributes["w"] == 1.0)
+    out = first.to_point_cloud()
+    assert len(out) == len(first.positions)
+
+
+def test_fill_rejects_detail_and_unknown_options():
+    points, normals, _ = _plane_with_hole()
+    with pytest.raises(ValueError, match="detail"):
+        mend.fill_holes(points, normals, detail=True)
+    with pytest.raises(ValueError, match="no_such_option"):
+        mend.fill_holes(points, normals, no_such_option=1)
+    with pytest.raises(ValueError, match="99"):
+        mend.fill_holes(points, normals, holes=[99])
+
+
+def test_fill_size_limits_select_nothing():
+    points, normals, _ = _plane_with_hole()
+    result = mend.fill_holes(points, normals, max_diameter=1.0)
+    assert result.added == 0
+    assert result.positions.tobytes() == points.tobytes()
