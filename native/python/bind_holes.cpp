@@ -1,7 +1,78 @@
+// mend._native.detect_holes: boundary probability, boundary loops, hole or border.
 #include "bindings.h"
+
+#include "mend/detect.h"
+
+#include <optional>
 
 namespace mend::python {
 
-void bind_holes(py::module_& module) { (void)module; }
+namespace {
+
+py::dict loopToDict(HoleLoop&& loop) {
+    py::dict out;
+    out["id"] = loop.id;
+    out["kind"] = loop.kind();
+    out["perimeter"] = loop.perimeter;
+    out["diameter"] = loop.diameter;
+    out["area"] = loop.area;
+    out["side_score"] = loop.sideScore;
+    out["mean_probability"] = loop.meanProbability;
+    out["spacing"] = loop.spacing;
+    out["centroid"] = py::make_tuple(loop.centroid.x(), loop.centroid.y(), loop.centroid.z());
+    out["normal"] = py::make_tuple(loop.normal.x(), loop.normal.y(), loop.normal.z());
+    out["points"] = toNumpy(std::move(loop.points));
+    return out;
+}
+
+}  // namespace
+
+void bind_holes(py::module_& module) {
+    const DetectOptions defaults;
+    module.def(
+        "detect_holes",
+        [](PointsRef positions, std::optional<PointsRef> normals, double threshold, int k, int minPoints,
+           double minPerimeter, double linkRadius, double angleWeight, double halfDiscWeight, double shapeWeight,
+           const py::object& progress) {
+            Interrupter* interrupter = interrupterFrom(progress);
+            DetectOptions options;
+            options.loops.threshold = threshold;
+            options.boundary.k = k;
+            options.loops.minPoints = minPoints;
+            options.loops.minPerimeter = minPerimeter;
+            options.loops.linkRadius = linkRadius;
+            options.boundary.angleWeight = angleWeight;
+            options.boundary.halfDiscWeight = halfDiscWeight;
+            options.boundary.shapeWeight = shapeWeight;
+            DetectionResult result;
+            {
+                py::gil_scoped_release release;
+                PointCloud cloud;
+                cloud.positions = positions;
+                if (normals) {
+                    if (normals->rows() != positions.rows()) throw InputError("normals and positions differ in count");
+                    cloud.normals = *normals;
+                }
+                result = detectHoles(cloud, options, interrupter);
+            }
+            py::list loops;
+            for (HoleLoop& loop : result.loops) loops.append(loopToDict(std::move(loop)));
+            py::dict out;
+            out["boundary_probability"] = toNumpy(std::move(result.probability));
+            out["hole_id"] = toNumpy(std::move(result.holeId));
+            out["spacing"] = result.spacing;
+            out["normals_estimated"] = result.normalsEstimated;
+            out["loops"] = loops;
+            return out;
+        },
+        py::arg("positions").noconvert(), py::arg("normals").noconvert() = py::none(),
+        py::arg("threshold") = defaults.loops.threshold, py::arg("k") = defaults.boundary.k,
+        py::arg("min_points") = defaults.loops.minPoints, py::arg("min_perimeter") = defaults.loops.minPerimeter,
+        py::arg("link_radius") = defaults.loops.linkRadius, py::arg("angle_weight") = defaults.boundary.angleWeight,
+        py::arg("half_disc_weight") = defaults.boundary.halfDiscWeight,
+        py::arg("shape_weight") = defaults.boundary.shapeWeight, py::arg("progress") = py::none(),
+        "Hole detection: a dict with boundary_probability (N,) float32, hole_id (N,) int32, spacing, "
+        "normals_estimated and loops (dicts with id, kind, points, perimeter, diameter, area, ...).");
+}
 
 }  // namespace mend::python

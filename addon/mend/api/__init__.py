@@ -12,9 +12,10 @@ from .geometry import (
     mean_spacing,
     nearest_distances,
 )
-from .io import PointCloud, read_ply, write_ply
+from .io import PointCloud, read_obj, read_ply, write_ply
 from .holes import *  # noqa: F401,F403
 from . import holes as _holes
+from .fill import *  # noqa
 
 __all__ = [
     "Cancelled",
@@ -27,6 +28,8 @@ __all__ = [
     "mean_curvature",
     "mean_spacing",
     "nearest_distances",
+    "read_obj",
     "read_ply",
     "write_ply",
 ] + list(getattr(_holes, "__all__", []))
+__all__ += ["FillResult", "fill_holes"]

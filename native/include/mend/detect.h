@@ -1,0 +1,38 @@
+// Hole detection, the whole stage: boundary probability, boundary loops, hole or border.
+#pragma once
+
+#include "mend/boundary.h"
+#include "mend/hole_loops.h"
+#include "mend/normals.h"
+#include "mend/point_cloud.h"
+
+#include <vector>
+
+namespace mend {
+
+struct DetectOptions {
+    BoundaryOptions boundary;  ///< per-point criteria
+    LoopOptions loops;         ///< candidates, links, noise filter
+    ClassifyOptions classify;  ///< hole or border
+    NormalOptions normals;     ///< used only when the cloud has no normals
+};
+
+struct DetectionResult {
+    std::vector<float> probability;  ///< boundary probability per point, [0, 1]
+    std::vector<int32_t> holeId;     ///< loop id on loop points, -1 elsewhere
+    std::vector<HoleLoop> loops;     ///< holes and borders, largest first; loops[i].id == i
+    double spacing = 0.0;            ///< mean nearest-neighbour distance |E|
+    bool normalsEstimated = false;   ///< the cloud had no normals, they were computed
+};
+
+/// Finds the holes (and the outer border, for an open scan) of a point cloud. The stages:
+/// kd-tree, oriented normals when the cloud has none, boundary probability, mean spacing (from
+/// the boundary stage's nearest-neighbour distances), boundary loops, hole/border classification.
+/// @param[in] cloud positions and optional normals (attributes are not used)
+/// @param[in] options parameters of every stage
+/// @param[in] interrupter progress and cancellation (may be null); throws Cancelled
+/// Throws InputError for fewer than k + 1 points, non-finite coordinates or mismatched normals.
+DetectionResult detectHoles(const PointCloud& cloud, const DetectOptions& options = {},
+                            Interrupter* interrupter = nullptr);
+
+}  // namespace mend

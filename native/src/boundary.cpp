@@ -1,0 +1,193 @@
+#include "mend/boundary.h"
+
+#include <Eigen/Eigenvalues>
+#include <Eigen/Geometry>
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <string>
+
+namespace mend {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+// Eigenvalue ratio l1/l2 of the covariance of a uniformly sampled half disc: the variances are
+// r^2/4 along the cut and r^2 (1/4 - 16/(9 pi^2)) across it.
+constexpr double kHalfDiscRatio = (0.25 - 16.0 / (9.0 * kPi * kPi)) / 0.25;
+
+// Points per kNN batch: bounds the memory of the neighbour lists (k+1 ints and floats per point)
+// and sets how often the interrupter is asked.
+constexpr Eigen::Index kBatch = 1 << 13;
+
+float clamp01(double value) { return static_cast<float>(std::min(1.0, std::max(0.0, value))); }
+
+/// Any unit vector perpendicular to the unit vector n (with n x u it spans the tangent plane).
+Eigen::Vector3d perpendicular(const Eigen::Vector3d& n) {
+    const Eigen::Vector3d axis = std::abs(n.x()) < 0.6 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY();
+    return n.cross(axis).normalized();
+}
+
+/// The normal of a PCA plane fit: used when a given normal is zero or not finite.
+Eigen::Vector3d planeNormal(const RowMatrixX3f& points, const int32_t* neighbors, int count) {
+    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+    for (int j = 0; j < count; ++j) mean += points.row(neighbors[j]).cast<double>().transpose();
+    mean /= std::max(1, count);
+    Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();
+    for (int j = 0; j < count; ++j) {
+        const Eigen::Vector3d d = points.row(neighbors[j]).cast<double>().transpose() - mean;
+        covariance += d * d.transpose();
+    }
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> solver(covariance);
+    return solver.eigenvectors().col(0);
+}
+
+struct PointMeasures {
+    float probability = 0.0f;
+    Eigen::Vector3f inward = Eigen::Vector3f::Zero();
+};
+
+/// The three criteria of one point from its (self-excluded) neighbours.
+PointMeasures measurePoint(const RowMatrixX3f& points, Eigen::Index index, Eigen::Vector3d normal,
+                           const int32_t* neighbors, int count, const BoundaryOptions& options,
+                           double weightSum) {
+    PointMeasures result;
+    if (count < 3) return result;
+    if (!(normal.squaredNorm() > 1e-12) || !normal.allFinite()) normal = planeNormal(points, neighbors, count);
+    normal.normalize();
+    const Eigen::Vector3d u = perpendicular(normal);
+    const Eigen::Vector3d v = normal.cross(u);
+    const Eigen::Vector3d p = points.row(index).cast<double>().transpose();
+
+    std::array<double, 64> angleStorage;
+    std::vector<double> angleHeap;
+    double* angles = angleStorage.data();
+    if (count > static_cast<int>(angleStorage.size())) {
+        angleHeap.resize(count);
+        angles = angleHeap.data();
+    }
+    int angleCount = 0;
+    Eigen::Vector2d centroid = Eigen::Vector2d::Zero();
+    double reach2 = 0.0;
+    Eigen::Matrix2d second = Eigen::Matrix2d::Zero();  // sum of outer products, for the shape
+    for (int j = 0; j < count; ++j) {
+        const Eigen::Vector3d d = points.row(neighbors[j]).cast<double>().transpose() - p;
+        const Eigen::Vector2d q(d.dot(u), d.dot(v));
+        centroid += q;
+        second += q * q.transpose();
+        const double q2 = q.squaredNorm();
+        reach2 = std::max(reach2, q2);
+        // A neighbour on top of p (a duplicate) has no direction.
+        if (q2 > 0.0) angles[angleCount++] = std::atan2(q.y(), q.x());
+    }
+    if (!(reach2 > 0.0)) return result;
+    centroid /= count;
+    const double reach = std::sqrt(reach2);
+
+    // Angle criterion: the largest gap between angularly consecutive neighbours.
+    double gap = 2.0 * kPi;
+    if (angleCount >= 2) {
+        std::sort(angles, angles + angleCount);
+        gap = angles[0] + 2.0 * kPi - angles[angleCount - 1];
+        for (int j = 1; j < angleCount; ++j) gap = std::max(gap, angles[j] - angles[j - 1]);
+    }
+    const double uniformGap = 2.0 * kPi / count;
+    const float angleScore = clamp01((gap - uniformGap) / (kPi - uniformGap));
+
+    // Half-disc criterion: the centroid of a half disc of radius r lies 4r/(3 pi) from its centre.
+    const double offset = centroid.norm();
+    const float halfDiscScore = clamp01(offset / (4.0 * reach / (3.0 * kPi)));
+
+    // Shape criterion on the tangent-plane covariance (free of the surface's curvature).
+    const Eigen::Matrix2d covariance = second / count - centroid * centroid.transpose();
+    const double trace = covariance.trace();
+    const double det = covariance.determinant();
+    const double root = std::sqrt(std::max(0.0, 0.25 * trace * trace - det));
+    const double large = 0.5 * trace + root, small = std::max(0.0, 0.5 * trace - root);
+    float shapeScore = 0.0f;
+    if (large > 0.0) {
+        const double ratio = small / large;
+        shapeScore = ratio >= kHalfDiscRatio ? clamp01((1.0 - ratio) / (1.0 - kHalfDiscRatio))
+                                             : clamp01(ratio / kHalfDiscRatio);
+    }
+
+    result.probability = clamp01((options.angleWeight * angleScore + options.halfDiscWeight * halfDiscScore +
+                                  options.shapeWeight * shapeScore) /
+                                 weightSum);
+    if (offset > 0.0) result.inward = ((centroid.x() * u + centroid.y() * v) / offset).cast<float>();
+    return result;
+}
+
+}  // namespace
+
+BoundaryField computeBoundaryField(const KdTree& tree, const RowMatrixX3f& normals,
+                                   const BoundaryOptions& options, Interrupter* interrupter) {
+    const RowMatrixX3f& points = tree.points();
+    const Eigen::Index n = points.rows();
+    if (options.k < 3) throw InputError("boundary: k must be at least 3");
+    if (n < options.k + 1)
+        throw InputError("boundary detection needs at least k + 1 = " + std::to_string(options.k + 1) +
+                         " points, got " + std::to_string(n));
+    if (normals.rows() != n)
+        throw InputError("boundary: " + std::to_string(normals.rows()) + " normals for " + std::to_string(n) +
+                         " points");
+    const double weightSum = options.angleWeight + options.halfDiscWeight + options.shapeWeight;
+    if (!(options.angleWeight >= 0 && options.halfDiscWeight >= 0 && options.shapeWeight >= 0 && weightSum > 0))
+        throw InputError("boundary: criterion weights must be non-negative and not all zero");
+
+    StageScope stage(interrupter, "boundary probability");
+    BoundaryField field;
+    field.probability.assign(static_cast<std::size_t>(n), 0.0f);
+    field.inward.setZero(n, 3);
+    field.nearestDistance.assign(static_cast<std::size_t>(n), 0.0f);
+
+    const int k = options.k;
+    for (Eigen::Index first = 0; first < n; first += kBatch) {
+        throwIfInterrupted(interrupter, static_cast<int>(100 * first / n));
+        const Eigen::Index count = std::min(kBatch, n - first);
+        // k + 1 so that the point itself can be dropped (the tree's excludeSelf compares with
+        // the batch-local index, so it is done here by global index).
+        const Neighborhoods found = tree.knn(points.middleRows(first, count), k + 1);
+        tbb::parallel_for(tbb::blocked_range<Eigen::Index>(0, count, 512), [&](const auto& range) {
+            std::array<int32_t, 64> storage;
+            std::vector<int32_t> heap;
+            int32_t* others = storage.data();
+            if (k + 1 > static_cast<int>(storage.size())) {
+                heap.resize(k + 1);
+                others = heap.data();
+            }
+            for (Eigen::Index local = range.begin(); local != range.end(); ++local) {
+                const Eigen::Index index = first + local;
+                const int64_t begin = found.begin(local), end = found.end(local);
+                int otherCount = 0;
+                float nearest2 = -1.0f;
+                bool droppedSelf = false;
+                for (int64_t e = begin; e < end; ++e) {
+                    if (!droppedSelf && found.indices[e] == index) {
+                        droppedSelf = true;
+                        continue;
+                    }
+                    if (otherCount == k) break;
+                    if (nearest2 < 0) nearest2 = found.distances2[e];
+                    others[otherCount++] = found.indices[e];
+                }
+                field.nearestDistance[index] = nearest2 > 0 ? std::sqrt(nearest2) : 0.0f;
+                const PointMeasures measures = measurePoint(points, index, normals.row(index).cast<double>().transpose(),
+                                                            others, otherCount, options, weightSum);
+                field.probability[index] = measures.probability;
+                field.inward.row(index) = measures.inward.transpose();
+            }
+        });
+    }
+    return field;
+}
+
+std::vector<float> boundaryProbability(const KdTree& tree, const RowMatrixX3f& normals,
+                                       const BoundaryOptions& options, Interrupter* interrupter) {
+    return computeBoundaryField(tree, normals, options, interrupter).probability;
+}
+
+}  // namespace mend

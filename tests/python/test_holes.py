@@ -1,0 +1,169 @@
+"""mend.detect_holes / select_holes on procedural clouds with holes cut at known places."""
+
+import threading
+
+import numpy as np
+import pytest
+
+import mend
+
+
+def jittered_plane(width, height, spacing=1.0, jitter=0.3, seed=0):
+    """A jittered grid on z = 0 (irregular enough to be a scan, fast to make)."""
+    rng = np.random.default_rng(seed)
+    xs, ys = np.meshgrid(np.arange(0, width, spacing), np.arange(0, height, spacing))
+    points = np.stack([xs.ravel(), ys.ravel(), np.zeros(xs.size)], axis=1)
+    points[:, :2] += rng.uniform(-jitter, jitter, (len(points), 2)) * spacing
+    return points.astype(np.float32)
+
+
+def cut_discs(points, discs):
+    """Removes the points within (centre_x, centre_y, radius) discs."""
+    keep = np.ones(len(points), bool)
+    for x, y, r in discs:
+        keep &= np.hypot(points[:, 0] - x, points[:, 1] - y) >= r
+    return np.ascontiguousarray(points[keep])
+
+
+def up_normals(points):
+    normals = np.zeros_like(points)
+    normals[:, 2] = 1.0
+    return normals
+
+
+DISCS = [(15.0, 15.0, 5.0), (42.0, 20.0, 8.0)]
+
+
+@pytest.fixture(scope="module")
+def plane_with_holes():
+    points = cut_discs(jittered_plane(60, 40, seed=1), DISCS)
+    return points, mend.detect_holes(points, up_normals(points))
+
+
+def test_finds_each_hole_once_and_the_border(plane_with_holes):
+    points, detection = plane_with_holes
+    assert isinstance(detection, mend.HoleDetection)
+    assert [loop.kind for loop in detection.loops].count("border") == 1
+    holes = detection.holes
+    assert len(holes) == len(DISCS)
+    for x, y, r in DISCS:
+        matching = [
+            loop for loop in holes
+            if np.hypot(*(np.asarray(loop.centroid[:2]) - (x, y))) < r / 2
+        ]
+        assert len(matching) == 1
+        rim = points[matching[0].points]
+        off_rim = np.abs(np.hypot(rim[:, 0] - x, rim[:, 1] - y) - r)
+        assert np.quantile(off_rim, 0.95) <= 1.5 * detection.spacing
+        assert matching[0].diameter == pytest.approx(2 * r, rel=0.2)
+        assert matching[0].area == pytest.approx(np.pi * r * r, rel=0.3)
+        assert matching[0].perimeter == pytest.approx(2 * np.pi * r, rel=0.2)
+
+
+def test_per_point_outputs(plane_with_holes):
+    points, detection = plane_with_holes
+    assert detection.boundary_probability.dtype == np.float32
+    assert detection.boundary_probability.shape == (len(points),)
+    assert detection.hole_id.dtype == np.int32
+    assert detection.hole_id.shape == (len(points),)
+    assert 0.0 <= detection.boundary_probability.min() <= detection.boundary_probability.max() <= 1.0
+    for loop in detection.loops:
+        assert loop.points.dtype == np.int32
+        assert np.all(detection.hole_id[loop.points] == loop.id)
+    tagged = np.count_nonzero(detection.hole_id >= 0)
+    assert tagged == sum(len(loop.points) for loop in detection.loops)
+    assert detection.spacing == pytest.approx(mend.mean_spacing(points))
+
+
+def test_select_holes(plane_with_holes):
+    points, detection = plane_with_holes
+    small, big = sorted(detection.holes, key=lambda loop: loop.diameter)
+    assert mend.select_holes(detection) == sorted([small, big], key=lambda loop: loop.id)
+    assert mend.select_holes(detection, min_diameter=12.0) == [big]
+    assert mend.select_holes(detection, max_diameter=12.0) == [small]
+    assert mend.select_holes(detection, kinds=("border",)) == detection.borders
+    twelve = 12.0 / detection.spacing
+    assert mend.select_holes(detection, min_diameter=twelve, in_spacings=True) == [big]
+    assert mend.select_holes(detection, min_points=len(big.points) + 1) == []
+    # A point one spacing outside the small hole's rim picks it; a far point picks nothing.
+    near_small = int(np.argmin(np.hypot(points[:, 0] - 15.0, points[:, 1] - 21.0)))
+    assert mend.select_holes(detection, touching=[near_small]) == [small]
+    far = int(np.argmin(np.hypot(points[:, 0] - 30.0, points[:, 1] - 35.0)))
+    assert mend.select_holes(detection, touching=[far]) == []
+    with pytest.raises(ValueError):
+        mend.select_holes(detection, touching=[len(points)])
+    with pytest.raises(ValueError):
+        mend.select_holes(detection, kinds=("crater",))
+
+
+def test_closed_sphere_has_no_loops():
+    rng = np.random.default_rng(3)
+    n = 8000
+    i = np.arange(n) + 0.5
+    z = 1 - 2 * i / n
+    phi = np.pi * (3 - np.sqrt(5)) * i
+    r = np.sqrt(1 - z * z)
+    points = np.stack([r * np.cos(phi), r * np.sin(phi), z], axis=1)
+    points += rng.normal(0, 0.002, points.shape)
+    points = (points / np.linalg.norm(points, axis=1, keepdims=True)).astype(np.float32)
+    detection = mend.detect_holes(points, points.copy())
+    assert detection.loops == []
+    assert np.all(detection.hole_id == -1)
+
+
+def test_estimates_normals_when_missing():
+    points = cut_discs(jittered_plane(40, 40, seed=4), [(20.0, 20.0, 6.0)])
+    detection = mend.detect_holes(points)
+    assert detection.normals_estimated
+    assert len(detection.holes) == 1 and len(detection.borders) == 1
+
+
+def test_validation():
+    points = jittered_plane(10, 10)
+    with pytest.raises(ValueError, match="shape"):
+        mend.detect_holes(points[:, :2])
+    bad = points.copy()
+    bad[5, 1] = np.nan
+    with pytest.raises(ValueError, match="non-finite"):
+        mend.detect_holes(bad)
+    with pytest.raises(ValueError, match="at least"):
+        mend.detect_holes(points[:10])
+    with pytest.raises(ValueError, match="rows"):
+        mend.detect_holes(points, up_normals(points)[:-1])
+    with pytest.raises(ValueError, match="threshold"):
+        mend.detect_holes(points, threshold=1.5)
+    # float64 and Fortran-ordered input is converted, not refused.
+    detection = mend.detect_holes(np.asfortranarray(points.astype(np.float64)))
+    assert detection.boundary_probability.shape == (len(points),)
+
+
+def test_progress_and_cancel():
+    points = cut_discs(jittered_plane(60, 60, seed=5), [(30.0, 30.0, 6.0)])
+    progress = mend.Progress()
+    mend.detect_holes(points, up_normals(points), progress=progress)
+    assert progress.stages_started >= 4
+    cancelled = mend.Progress()
+    cancelled.cancel()
+    with pytest.raises(mend.Cancelled):
+        mend.detect_holes(points, up_normals(points), progress=cancelled)
+
+
+def test_releases_the_gil():
+    points = cut_discs(jittered_plane(300, 300, seed=6), [(150.0, 150.0, 10.0)])
+    normals = up_normals(points)
+    ticks = []
+    done = threading.Event()
+
+    def count():
+        while not done.is_set():
+            ticks.append(1)
+            done.wait(0.001)
+
+    counter = threading.Thread(target=count)
+    counter.start()
+    try:
+        mend.detect_holes(points, normals)
+    finally:
+        done.set()
+        counter.join()
+    assert len(ticks) > 5
