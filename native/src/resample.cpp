@@ -63,6 +63,53 @@ class DiskGrid {
     std::unordered_map<uint64_t, std::vector<Eigen::Vector3d>> cells_;
 };
 
+/// The crossings that fill the hole: of the crossings far from the input (`far`), the
+/// connected pieces of the zero set (links shorter than linkVoxels voxels) that reach the rim.
+/// Near the input the zero set runs through the input surface, whose crossings are not far,
+/// so the rim ring separates the hole's piece from everything outside it. Small islands in the
+/// gaps of a sparse input sampling near the rim are connected too; they are kept only when they
+/// lie over the loop's projection or are clearly apart from the input (islandClearance).
+std::vector<std::size_t> holeComponent(const std::vector<Eigen::Vector3d>& crossings, const std::vector<std::size_t>& far,
+                                       const Neighborhoods& nearestInput, const InfluenceRegion& region,
+                                       const RowMatrixX3f& inputPoints, double h, double spacing,
+                                       const ResampleOptions& options) {
+    if (far.empty()) return {};
+    RowMatrixX3f farPoints(static_cast<Eigen::Index>(far.size()), 3);
+    for (std::size_t i = 0; i < far.size(); ++i) farPoints.row(static_cast<Eigen::Index>(i)) = crossings[far[i]].cast<float>().transpose();
+    const KdTree farTree(farPoints);
+    const Neighborhoods links = farTree.radius(farPoints, static_cast<float>(options.linkVoxels * h));
+    std::vector<int32_t> parent(far.size());
+    std::iota(parent.begin(), parent.end(), 0);
+    auto findRoot = [&](int32_t a) {
+        while (parent[a] != a) a = parent[a] = parent[parent[a]];
+        return a;
+    };
+    for (std::size_t i = 0; i < far.size(); ++i)
+        for (int64_t e = links.begin(i); e < links.end(i); ++e) {
+            const int32_t a = findRoot(static_cast<int32_t>(i)), b = findRoot(links.indices[e]);
+            if (a != b) parent[std::max(a, b)] = std::min(a, b);  // smaller root wins: deterministic
+        }
+    // Pieces that reach the rim: a crossing within rimTouch of a loop point.
+    RowMatrixX3f loopPoints(static_cast<Eigen::Index>(region.loop.size()), 3);
+    for (std::size_t i = 0; i < region.loop.size(); ++i) loopPoints.row(static_cast<Eigen::Index>(i)) = inputPoints.row(region.loop[i]);
+    const Neighborhoods touching = farTree.radius(loopPoints, static_cast<float>(options.rimTouch * spacing));
+    std::vector<uint8_t> reachesRim(far.size(), 0);
+    for (int32_t index : touching.indices) reachesRim[findRoot(index)] = 1;
+    auto project = [&](const Eigen::Vector3d& x) {
+        const Eigen::Vector3d d = x - region.origin;
+        return Eigen::Vector2d(d.dot(region.axisU), d.dot(region.axisV));
+    };
+    const double clearance2 = std::pow(options.islandClearance * spacing, 2);
+    std::vector<std::size_t> kept;
+    for (std::size_t i = 0; i < far.size(); ++i) {
+        if (!reachesRim[findRoot(static_cast<int32_t>(i))]) continue;
+        const std::size_t c = far[i];
+        const bool clear = nearestInput.count(c) == 0 || nearestInput.distances2[nearestInput.begin(c)] > clearance2;
+        if (clear || insidePolygon(region.loop2d, project(crossings[c]))) kept.push_back(c);
+    }
+    return kept;
+}
+
 }  // namespace
 
 ResampledPatch resampleHole(const MultiLevelRbf& surface, const InfluenceRegion& region, const KdTree& input,
@@ -93,10 +140,17 @@ ResampledPatch resampleHole(const MultiLevelRbf& surface, const InfluenceRegion&
         holeRadius = std::max(holeRadius, region.loop2d[i].norm());
     }
     const double heightLimit = loopHeight + options.capHeight * holeRadius + rimStrip;
+    // Growth is bounded by a ball around the loop, not by the loop's projection: on a strongly
+    // curved hole (a cut over an ear or a crease) much of the missing surface projects outside
+    // the loop's plane polygon. Which crossings belong to the hole is decided afterwards by
+    // connectivity (see below).
+    double loopReach = 0;
+    for (int32_t index : region.loop)
+        loopReach = std::max(loopReach, (inputPoints.row(index).cast<double>().transpose() - region.origin).norm());
+    const double ballRadius2 = std::pow(options.growthReach * loopReach + rimStrip, 2);
     auto mayGrow = [&](const Eigen::Vector3d& x) {
         if (std::abs((x - region.origin).dot(region.normal)) > heightLimit) return false;
-        const Eigen::Vector2d p = project(x);
-        return insidePolygon(region.loop2d, p) || distanceToPolyline(region.loop2d, p) <= rimStrip;
+        return (x - region.origin).squaredNorm() <= ballRadius2;
     };
 
     // Narrow band: f on a sparse grid, grown front by front from the rim's voxels.
@@ -183,8 +237,7 @@ ResampledPatch resampleHole(const MultiLevelRbf& surface, const InfluenceRegion&
             if (!(g2 > 0)) continue;
             const Eigen::Vector3d x = moved.row(static_cast<Eigen::Index>(i)).cast<double>().transpose() - (double(f[i]) / g2) * g;
             // A step longer than the jitter means f is far from linear here: keep the crossing.
-            const Eigen::Vector3d kept = (x - crossings[i]).norm() <= h ? x : crossings[i];
-            if (insidePolygon(region.loop2d, project(kept))) projected.push_back(kept);
+            projected.push_back((x - crossings[i]).norm() <= h ? x : crossings[i]);
         }
         crossings.swap(projected);
     }
@@ -195,10 +248,12 @@ ResampledPatch resampleHole(const MultiLevelRbf& surface, const InfluenceRegion&
         candidates.row(static_cast<Eigen::Index>(i)) = crossings[i].cast<float>().transpose();
     const Neighborhoods nearestInput = input.knn(candidates, 1);
     const double minDistance2 = std::pow(options.minInputDistance * spacing, 2);
-    std::vector<std::size_t> inHole;
+    std::vector<std::size_t> far;
     for (std::size_t i = 0; i < crossings.size(); ++i)
         if (nearestInput.count(i) == 0 || nearestInput.distances2[nearestInput.begin(i)] > minDistance2)
-            inHole.push_back(i);
+            far.push_back(i);
+    std::vector<std::size_t> inHole =
+        holeComponent(crossings, far, nearestInput, region, inputPoints, h, spacing, options);
     patch.crossings = inHole.size();
 
     // Input density near the rim: points per area in discs that stay clear of the hole.

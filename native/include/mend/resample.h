@@ -28,6 +28,17 @@ struct ResampleOptions {
     /// The band grows at most this many hole radii (plus the rim's own height spread) off the
     /// reference plane: a smooth patch over a hole is a cap no higher than the hole is wide.
     double capHeight = 1.0;
+    /// The band grows within a ball around the loop's centroid of this many times the loop's
+    /// largest distance from it (plus a rim strip): room for a patch that bulges beyond the rim.
+    double growthReach = 1.25;
+    /// Zero crossings closer than this (in voxels) are one connected piece of the patch.
+    double linkVoxels = 1.8;
+    /// A piece belongs to the hole when one of its crossings is this close (in spacings) to a
+    /// loop point.
+    double rimTouch = 1.5;
+    /// Crossings outside the loop's projection are kept only this far (in spacings) from every
+    /// input point: gaps of a sparse sampling next to the rim are not the hole.
+    double islandClearance = 1.2;
     /// Seed of the random candidate order of the thinning (the result is deterministic).
     uint64_t seed = 0;
     /// The narrow band stops growing beyond this many voxels (a safety bound, not a tuning knob).
@@ -47,11 +58,12 @@ struct ResampledPatch {
 ///
 /// Method: f is evaluated on a sparse openvdb::FloatGrid (voxel size voxelSize*|E|) grown
 /// from the rim's voxels along the zero set: a voxel joins the narrow band when |f| <=
-/// bandVoxels*h*|grad f|; the band's 6-neighbours are evaluated next when their projection
-/// lies inside the projected loop (or within a few voxels of it) and they are no farther from
-/// the reference plane than the rim's height spread plus capHeight hole radii. Zero crossings are taken on the edges
-/// between band voxels (linear interpolation), kept when their projection lies inside the
-/// projected loop and they are farther than minInputDistance*|E| from every input point,
+/// bandVoxels*h*|grad f|; the band's 6-neighbours are evaluated next when they lie within a
+/// ball around the loop (growthReach) and no farther from the reference plane than the rim's
+/// height spread plus capHeight hole radii. Zero crossings are taken on the edges between band
+/// voxels (linear interpolation) and kept when they are farther than minInputDistance*|E| from
+/// every input point and belong to a connected piece of the zero set that reaches the rim (so
+/// a strongly curved hole whose surface projects outside its loop is still filled whole),
 /// then thinned by a seeded Poisson-disk dart throw in which the input points count as
 /// already placed (so the patch joins the rim without a seam or a gap). Kept samples are
 /// moved onto f = 0 by one Newton step; normals are grad f, flipped if the patch disagrees
