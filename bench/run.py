@@ -21,10 +21,15 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 BENCH = REPO / "build" / "bin" / "mend_bench"
 
-# case name -> (point counts, holes) of the default table
-DEFAULT_CASES = {
-    "geometry": ([100_000, 1_000_000], 0),
-}
+# (case, points, holes) rows of the default table, and of --scale (the 10M target's growth)
+DEFAULT_ROWS = [
+    ("geometry", 100_000, 0),
+    ("geometry", 1_000_000, 0),
+    ("detect", 1_000_000, 20),
+    ("fill", 134_000, 1),
+    ("fill", 1_000_000, 20),
+]
+SCALE_ROWS = [("fill", 1_000_000, 20), ("fill", 3_000_000, 20), ("fill", 10_000_000, 20)]
 
 
 def run_case(case: str, points: int, holes: int) -> dict:
@@ -34,13 +39,18 @@ def run_case(case: str, points: int, holes: int) -> dict:
     return json.loads(completed.stdout.strip().splitlines()[-1])
 
 
+def short_stage(name: str) -> str:
+    return name.replace(" (sum over holes)", "*")
+
+
 def table(rows: list[dict]) -> str:
     stage_names: list[str] = []
     for row in rows:
         for name in row["stages"]:
-            if name not in stage_names:
+            if name not in stage_names and name != "wall":
                 stage_names.append(name)
-    header = ["case", "points", "holes", *[f"{name} (s)" for name in stage_names], "total (s)", "peak MiB", "bytes/point"]
+    header = ["case", "points", "holes", *[f"{short_stage(name)}" for name in stage_names], "total (s)", "peak MiB",
+              "bytes/point"]
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     for row in rows:
         stages = [f"{row['stages'][name]:.3f}" if name in row["stages"] else "" for name in stage_names]
@@ -61,18 +71,24 @@ def main(argv=None) -> int:
     parser.add_argument("--case", action="append", help="case to run (repeatable); default: all default cases")
     parser.add_argument("--points", type=int, nargs="+", help="point counts (default: the case's own)")
     parser.add_argument("--holes", type=int, help="holes to cut (cases that use holes)")
+    parser.add_argument("--scale", action="store_true", help="the 1M / 3M / 10M fill rows (minutes)")
     parser.add_argument("--json", type=Path, help="also write the rows as JSON here")
     args = parser.parse_args(argv)
     if not BENCH.exists():
         print(f"{BENCH} is missing: run scripts/setup.sh first", file=sys.stderr)
         return 2
+    if args.case:
+        plan = [(case, points, args.holes if args.holes is not None else (0 if case == "geometry" else 20))
+                for case in args.case for points in (args.points or [100_000])]
+    else:
+        plan = SCALE_ROWS if args.scale else DEFAULT_ROWS
     rows = []
-    for case in args.case or list(DEFAULT_CASES):
-        counts, holes = DEFAULT_CASES.get(case, ([100_000], 0))
-        for points in args.points or counts:
-            rows.append(run_case(case, points, args.holes if args.holes is not None else holes))
-            print(f"  {case} {points:,}: {rows[-1]['total_s']:.2f} s", file=sys.stderr)
+    for case, points, holes in plan:
+        rows.append(run_case(case, points, holes))
+        print(f"  {case} {points:,} ({holes} holes): {rows[-1]['total_s']:.2f} s", file=sys.stderr)
     print(table(rows))
+    print("\nStage times in seconds; * = summed over holes (holes run in parallel, so the sum can exceed the"
+          " wall time). total = wall time of the case.")
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(rows, indent=2))

@@ -1,9 +1,12 @@
 #include "bench_cases.h"
 
 #include "mend/curvature.h"
+#include "mend/detect.h"
+#include "mend/pipeline.h"
 #include "mend/normals.h"
 #include "mend/spacing.h"
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 
@@ -26,7 +29,79 @@ RowMatrixX3f bumpySphere(long n, unsigned seed) {
     return points;
 }
 
+HoledCloud holedSphere(long n, int holes, unsigned seed) {
+    std::mt19937 rng(seed);
+    std::uniform_real_distribution<double> unit(-1.0, 1.0);
+    std::vector<Eigen::Vector3d> centres;
+    std::vector<double> radii;
+    while (static_cast<int>(centres.size()) < holes) {
+        const Eigen::Vector3d candidate = Eigen::Vector3d(unit(rng), unit(rng), unit(rng)).normalized();
+        bool apart = true;
+        for (const auto& centre : centres) apart &= std::acos(std::clamp(candidate.dot(centre), -1.0, 1.0)) > 0.3;
+        if (!apart) continue;
+        centres.push_back(candidate);
+        radii.push_back(0.03 + 0.09 * (0.5 + 0.5 * unit(rng)));
+    }
+    const RowMatrixX3f all = bumpySphere(n, seed);
+    HoledCloud cloud;
+    std::vector<Eigen::Index> kept;
+    kept.reserve(static_cast<std::size_t>(n));
+    for (Eigen::Index i = 0; i < all.rows(); ++i) {
+        const Eigen::Vector3d direction = all.row(i).cast<double>().normalized().transpose();
+        bool inHole = false;
+        for (std::size_t h = 0; h < centres.size() && !inHole; ++h) inHole = direction.dot(centres[h]) > std::cos(radii[h]);
+        if (inHole) ++cloud.removed;
+        else kept.push_back(i);
+    }
+    cloud.positions.resize(static_cast<Eigen::Index>(kept.size()), 3);
+    cloud.normals.resize(static_cast<Eigen::Index>(kept.size()), 3);
+    for (std::size_t k = 0; k < kept.size(); ++k) {
+        cloud.positions.row(static_cast<Eigen::Index>(k)) = all.row(kept[k]);
+        cloud.normals.row(static_cast<Eigen::Index>(k)) = all.row(kept[k]).normalized();
+    }
+    return cloud;
+}
+
 namespace {
+
+std::string runDetect(long n, int holes, StageTimer& timer) {
+    const HoledCloud holed = holedSphere(n, holes);
+    PointCloud cloud;
+    cloud.positions = holed.positions;
+    cloud.normals = holed.normals;
+    timer.reset();
+    const DetectionResult result = detectHoles(cloud, DetectOptions{});
+    timer.stage("detect");
+    int found = 0;
+    for (const HoleLoop& loop : result.loops) found += loop.isBorder ? 0 : 1;
+    return "\"holes_found\": " + std::to_string(found) + ", \"removed\": " + std::to_string(holed.removed);
+}
+
+std::string runFill(long n, int holes, StageTimer& timer) {
+    const HoledCloud holed = holedSphere(n, holes);
+    PointCloud cloud;
+    cloud.positions = holed.positions;
+    cloud.normals = holed.normals;
+    timer.reset();
+    const FillResult result = fillHoles(cloud, FillOptions{});
+    const double total = [&] {
+        timer.stage("_total");
+        const double seconds = timer.stages.back().second;
+        timer.stages.pop_back();
+        return seconds;
+    }();
+    // Per-stage times as the pipeline measured them (summed over holes where per hole).
+    double measured = 0;
+    for (const StageTiming& stage : result.timings) {
+        timer.stages.push_back({stage.name, stage.seconds});
+        measured += stage.seconds;
+    }
+    (void)measured;
+    timer.stages.push_back({"wall", total});
+    long added = static_cast<long>(result.cloud.size() - result.inputPoints);
+    return "\"holes_filled\": " + std::to_string(result.holes.size()) + ", \"added\": " + std::to_string(added) +
+           ", \"removed\": " + std::to_string(holed.removed);
+}
 
 std::string runGeometry(long n, int, StageTimer& timer) {
     const RowMatrixX3f points = bumpySphere(n);
@@ -51,6 +126,8 @@ std::string runGeometry(long n, int, StageTimer& timer) {
 const std::vector<Case>& cases() {
     static const std::vector<Case> all = {
         {"geometry", runGeometry},
+        {"detect", runDetect},
+        {"fill", runFill},
     };
     return all;
 }

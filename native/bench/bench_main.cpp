@@ -26,6 +26,9 @@ void StageTimer::stage(const std::string& name) {
 }
 
 double StageTimer::total() const {
+    // A case may record its own wall time as "wall" next to finer stage figures.
+    for (const auto& [name, seconds] : stages)
+        if (name == "wall") return seconds;
     double sum = 0;
     for (const auto& [name, seconds] : stages) sum += seconds;
     return sum;
