@@ -52,6 +52,7 @@ DetectionResult detectHoles(const PointCloud& cloud, const DetectOptions& option
     }
     result.holeId = holeIdsPerPoint(result.loops, cloud.size());
     result.probability = std::move(field.probability);
+    if (result.normalsEstimated) result.estimatedNormals = std::move(estimated);
     return result;
 }
 

@@ -23,10 +23,23 @@ constexpr int kSpacingNeighbours = 8;
 constexpr std::size_t kLinkBatch = 4096;
 // Loops up to this size get the exact O(m^2) diameter; larger ones a farthest-point sweep.
 constexpr std::size_t kExactDiameterPoints = 3000;
+// keepToTheRim: passes over a loop, and how much farther out (in spacings) a point must lie to
+// replace a loop point (less would trade one rim point for its neighbour along the rim).
+constexpr int kRimPasses = 3;
+// Cost factor of an edge to a bridge (a weak candidate, see LoopOptions::bridgeThreshold).
+constexpr double kBridgeCost = 4.0;
+constexpr double kRimMargin = 0.25;
+// A loop point between two loop points at most kDentChord spacings apart that lies more than
+// kDentDepth spacings behind (inward of) their chord is a dent of the sampling and is dropped.
+// (The tip of a hole's arm with a radius of curvature of 1.4 spacings, the sharpest in the
+// tests, is 0.36 spacings behind a chord of 2 spacings: it is kept.)
+constexpr double kDentChord = 3.2;
+constexpr double kDentDepth = 0.4;
 
 /// The candidates and their links, in CSR form.
 struct CandidateGraph {
-    std::vector<int32_t> point;        ///< candidate -> point index
+    std::vector<int32_t> point;        ///< candidate -> point index (strong ones first)
+    std::size_t strongCount = 0;       ///< candidates [0, strongCount) have P >= threshold
     std::vector<float> probability;    ///< per candidate
     std::vector<float> spacing;        ///< local spacing per candidate
     std::vector<int64_t> offsets{0};   ///< CSR over candidates
@@ -53,14 +66,39 @@ CandidateGraph buildCandidateGraph(const KdTree& tree, const BoundaryField& fiel
                                    const LoopOptions& options) {
     const RowMatrixX3f& points = tree.points();
     CandidateGraph graph;
+    std::vector<int32_t> weak;  // bridgeThreshold <= P < threshold
     for (std::size_t i = 0; i < field.probability.size(); ++i) {
         if (field.probability[i] >= options.threshold) {
             graph.point.push_back(static_cast<int32_t>(i));
             graph.probability.push_back(field.probability[i]);
+        } else if (field.probability[i] >= options.bridgeThreshold) {
+            weak.push_back(static_cast<int32_t>(i));
+        }
+    }
+    graph.strongCount = graph.size();
+    if (graph.strongCount == 0) return graph;
+
+    // Hysteresis: weak points within one link of a strong candidate join the graph as bridges
+    // (a sharp tip or a thin stretch of rim where the band has a gap); they are never seeds.
+    if (!weak.empty()) {
+        RowMatrixX3f strongPoints(static_cast<Eigen::Index>(graph.strongCount), 3);
+        for (std::size_t c = 0; c < graph.strongCount; ++c)
+            strongPoints.row(static_cast<Eigen::Index>(c)) = points.row(graph.point[c]);
+        const KdTree strongTree(strongPoints);
+        RowMatrixX3f weakPoints(static_cast<Eigen::Index>(weak.size()), 3);
+        for (std::size_t w = 0; w < weak.size(); ++w) weakPoints.row(static_cast<Eigen::Index>(w)) = points.row(weak[w]);
+        const Neighborhoods nearest = strongTree.knn(weakPoints, 1);
+        for (std::size_t w = 0; w < weak.size(); ++w) {
+            if (nearest.end(w) == nearest.begin(w)) continue;
+            // The link test proper (local spacings) is made below; this is a generous prefilter.
+            const double reach = options.linkRadius * std::max<double>(spacing, 2.0 * field.nearestDistance[weak[w]]);
+            if (nearest.distances2[nearest.begin(w)] <= reach * reach) {
+                graph.point.push_back(weak[w]);
+                graph.probability.push_back(field.probability[weak[w]]);
+            }
         }
     }
     const std::size_t m = graph.size();
-    if (m == 0) return graph;
 
     RowMatrixX3f candidatePoints(static_cast<Eigen::Index>(m), 3);
     for (std::size_t c = 0; c < m; ++c) candidatePoints.row(static_cast<Eigen::Index>(c)) = points.row(graph.point[c]);
@@ -85,6 +123,7 @@ CandidateGraph buildCandidateGraph(const KdTree& tree, const BoundaryField& fiel
     std::stable_sort(bySpacing.begin(), bySpacing.end(),
                      [&](int32_t a, int32_t b) { return graph.spacing[a] < graph.spacing[b]; });
     std::vector<std::vector<std::pair<int32_t, float>>> adjacency(m);
+    auto isStrong = [&](int32_t c) { return static_cast<std::size_t>(c) < graph.strongCount; };
     for (std::size_t first = 0; first < m; first += kLinkBatch) {
         const std::size_t last = std::min(m, first + kLinkBatch);
         RowMatrixX3f queries(static_cast<Eigen::Index>(last - first), 3);
@@ -98,7 +137,8 @@ CandidateGraph buildCandidateGraph(const KdTree& tree, const BoundaryField& fiel
                 if (b == a) continue;
                 const float limit = static_cast<float>(options.linkRadius * std::min(graph.spacing[a], graph.spacing[b]));
                 const float length = std::sqrt(found.distances2[e]);
-                if (length <= limit) adjacency[a].push_back({b, length});
+                // A weak candidate bridges strong ones; two weak ones are not linked.
+                if (length <= limit && (isStrong(a) || isStrong(b))) adjacency[a].push_back({b, length});
             }
         }
     }
@@ -113,7 +153,9 @@ CandidateGraph buildCandidateGraph(const KdTree& tree, const BoundaryField& fiel
             graph.targets.push_back(b);
             graph.length.push_back(length);
             // Squared: the path hugs the most probable (outermost) row of the band.
-            graph.cost.push_back(static_cast<float>(length * certainty * certainty * stretch));
+            // A bridge (weak candidate) is for closing a gap, not for a shortcut past the rim.
+            const double bridge = isStrong(static_cast<int32_t>(a)) && isStrong(b) ? 1.0 : kBridgeCost;
+            graph.cost.push_back(static_cast<float>(length * certainty * certainty * stretch * bridge));
         }
         graph.offsets.push_back(static_cast<int64_t>(graph.targets.size()));
         std::vector<std::pair<int32_t, float>>().swap(list);
@@ -155,13 +197,16 @@ class BandPeeler {
     BandPeeler(const CandidateGraph& graph, const RowMatrixX3f& points, const RowMatrixX3f& normals,
                const BoundaryField& field, const LoopOptions& options)
         : graph_(graph), points_(points), normals_(normals), field_(field), options_(options),
-          alive_(graph.size(), 0), claimedBy_(graph.size(), -1), distance_(graph.size(), kInfinity),
+          alive_(graph.size(), 0), inLoop_(graph.size(), 0), claimedBy_(graph.size(), -1), distance_(graph.size(), kInfinity),
           geodesic_(graph.size(), kInfinity), previous_(graph.size(), -1) {}
 
     /// Loops (as candidate lists in order) of the band with these candidates.
     std::vector<std::vector<int32_t>> peel(const std::vector<int32_t>& band) {
-        for (int32_t c : band) alive_[c] = 1;
-        std::size_t aliveCount = band.size();
+        std::size_t aliveCount = 0;  // strong candidates alive: only they seed loops
+        for (int32_t c : band) {
+            alive_[c] = 1;
+            if (strong(c)) ++aliveCount;
+        }
         std::vector<std::vector<int32_t>> loops;
         int failures = 0;
         while (aliveCount >= static_cast<std::size_t>(std::max(options_.minPoints, 3)) &&
@@ -170,6 +215,7 @@ class BandPeeler {
             std::vector<int32_t> loop = traceLoop(seed, options_.gateRadius);
             // A narrow hole may be cut twice by a wide gate: retry with a narrower one.
             if (loop.empty()) loop = traceLoop(seed, 0.5 * options_.gateRadius);
+            if (!loop.empty()) keepToTheRim(loop);
             const int32_t loopId = static_cast<int32_t>(loops.size());
             if (!loop.empty() && acceptable(loop)) {
                 aliveCount -= claimAround(loop, loopId);
@@ -184,10 +230,12 @@ class BandPeeler {
     }
 
   private:
+    bool strong(int32_t c) const { return static_cast<std::size_t>(c) < graph_.strongCount; }
+
     int32_t bestSeed(const std::vector<int32_t>& band) const {
         int32_t best = -1;
         for (int32_t c : band) {
-            if (!alive_[c]) continue;
+            if (!alive_[c] || !strong(c)) continue;
             if (best < 0 || graph_.probability[c] > graph_.probability[best] ||
                 (graph_.probability[c] == graph_.probability[best] &&
                  lexicographicLess(points_, graph_.point[c], graph_.point[best])))
@@ -305,6 +353,78 @@ class BandPeeler {
         return loop;
     }
 
+    /// Moves the loop onto the outermost row: a loop point b (between a and c) is replaced by
+    /// the band's point d that is linked to a, b and c and lies farther out, towards the missing
+    /// surface (against the inward directions), by more than a quarter spacing. The cheapest
+    /// path can step one row in where the outer row has a longer hop; this takes the outer
+    /// point back. Only points closer to the hole than b qualify, and inside the hole there
+    /// are none, so the tip of a hole's arm is kept; d must face the same way as b (not the
+    /// far side of a narrow hole). A few passes, in loop order (deterministic).
+    void keepToTheRim(std::vector<int32_t>& loop) {
+        std::size_t m = loop.size();
+        if (m < 3) return;
+        for (int32_t c : loop) inLoop_[c] = 1;
+        auto limit = [&](int32_t a, int32_t b) {
+            return options_.linkRadius * std::min(graph_.spacing[a], graph_.spacing[b]);
+        };
+        auto linked = [&](int32_t a, int32_t b) {
+            return (position(points_, graph_.point[a]) - position(points_, graph_.point[b])).norm() <= limit(a, b);
+        };
+        auto inward = [&](int32_t c) -> Eigen::Vector3d {
+            return field_.inward.row(graph_.point[c]).cast<double>().transpose();
+        };
+        for (int pass = 0; pass < kRimPasses; ++pass) {
+            bool changed = false;
+            for (std::size_t i = 0; i < m; ++i) {
+                const int32_t a = loop[(i + m - 1) % m], b = loop[i], c = loop[(i + 1) % m];
+                const Eigen::Vector3d n = normals_.row(graph_.point[b]).cast<double>().transpose();
+                Eigen::Vector3d out = -(inward(a) + inward(b) + inward(c));
+                out -= out.dot(n) * n;  // in b's tangent plane (n may be zero: then as it is)
+                if (!(out.norm() > 1e-6)) continue;
+                out.normalize();
+                const Eigen::Vector3d pb = position(points_, graph_.point[b]);
+                const double margin = kRimMargin * graph_.spacing[b];
+                int32_t best = -1;
+                double bestGain = margin;
+                for (int64_t e = graph_.offsets[b]; e < graph_.offsets[b + 1]; ++e) {
+                    const int32_t d = graph_.targets[e];
+                    if (!alive_[d] || inLoop_[d]) continue;
+                    const double gain = (position(points_, graph_.point[d]) - pb).dot(out);
+                    if (gain < bestGain) continue;
+                    if (best >= 0 && gain == bestGain && !lexicographicLess(points_, graph_.point[d], graph_.point[best]))
+                        continue;
+                    if (inward(d).dot(inward(b)) <= 0.0) continue;
+                    if (!linked(a, d) || !linked(d, c)) continue;
+                    best = d;
+                    bestGain = gain;
+                }
+                if (best >= 0) {
+                    inLoop_[b] = 0;
+                    inLoop_[best] = 1;
+                    loop[i] = best;
+                    changed = true;
+                    continue;
+                }
+                // No outer point: b may be a dent (a point a row in, between two rim points
+                // that are close enough to be joined directly). Then it is dropped.
+                if (loop.size() <= static_cast<std::size_t>(std::max(options_.minPoints, 3))) continue;
+                const Eigen::Vector3d pa = position(points_, graph_.point[a]), pc = position(points_, graph_.point[c]);
+                const Eigen::Vector3d chord = pc - pa;
+                if (!(chord.norm() <= std::min(limit(a, c), kDentChord * graph_.spacing[b]))) continue;
+                const double t = std::clamp((pb - pa).dot(chord) / std::max(1e-30, chord.squaredNorm()), 0.0, 1.0);
+                if ((pa + t * chord - pb).dot(out) > kDentDepth * graph_.spacing[b]) {
+                    inLoop_[b] = 0;
+                    loop.erase(loop.begin() + static_cast<std::ptrdiff_t>(i));
+                    m = loop.size();
+                    --i;
+                    changed = true;
+                }
+            }
+            if (!changed) break;
+        }
+        for (int32_t c : loop) inLoop_[c] = 0;
+    }
+
     void resetScratch() {
         for (int32_t c : touchedGeodesic_) geodesic_[c] = kInfinity;
         for (int32_t c : touchedDistance_) {
@@ -340,14 +460,15 @@ class BandPeeler {
         return 2 * shadowed < loop.size();
     }
 
-    /// Removes the loop's candidates and those within peelRadius of them from the band.
+    /// Removes the loop's candidates and those within peelRadius of them from the band; returns
+    /// how many of them were strong.
     std::size_t claimAround(const std::vector<int32_t>& loop, int32_t loopId) {
         std::size_t removed = 0;
         auto claim = [&](int32_t c) {
             if (!alive_[c]) return;
             alive_[c] = 0;
             claimedBy_[c] = loopId;
-            ++removed;
+            if (strong(c)) ++removed;
         };
         for (int32_t a : loop) {
             const double peel = options_.peelRadius * graph_.spacing[a];
@@ -364,6 +485,7 @@ class BandPeeler {
     const BoundaryField& field_;
     const LoopOptions& options_;
     std::vector<uint8_t> alive_;
+    std::vector<uint8_t> inLoop_;     ///< scratch of keepToTheRim
     std::vector<int32_t> claimedBy_;  ///< loop that peeled the candidate (-2: a failed seed)
     std::vector<double> distance_, geodesic_;
     std::vector<int32_t> previous_;

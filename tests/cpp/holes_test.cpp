@@ -14,6 +14,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <functional>
 #include <map>
 #include <numeric>
@@ -288,13 +289,78 @@ std::vector<double> sortedDistances(const HoleLoop& loop, const PointCloud& clou
     return distances;
 }
 
-/// Loop points lie on the rim: 95% within `tolerance` spacings, all within tolerance + 0.5.
-/// (Not all within `tolerance`: blue-noise sampling leaves stretches of rim whose nearest
-/// sample is up to 2 spacings away; a loop can only be as close as the samples are.)
+/// Every loop point lies on the rim: within `tolerance` spacings of it.
 void expectOnRim(const std::vector<double>& distances, double tolerance, const char* what) {
-    const double within = std::count_if(distances.begin(), distances.end(), [&](double d) { return d <= tolerance; });
-    EXPECT_GE(within, 0.95 * distances.size()) << what << ": too many points off the rim (" << distances.size() - within << " of " << distances.size() << ", farthest " << distances.back() << ")";
-    EXPECT_LE(distances.back(), tolerance + 0.5) << what << ": a point " << distances.back() << " spacings off the rim";
+    const long beyond = std::count_if(distances.begin(), distances.end(), [&](double d) { return d > tolerance; });
+    std::printf("  rim check %-8s %4zu pts, farthest %.2f, beyond %.1f: %ld\n", what, distances.size(), distances.back(),
+                tolerance, beyond);
+    EXPECT_EQ(beyond, 0) << what << ": " << beyond << " of " << distances.size() << " points off the rim, farthest "
+                         << distances.back() << " spacings";
+}
+
+/// The innermost surviving ring of a cut: the input points whose Voronoi cells reach into the
+/// removed region, i.e. that are the nearest input point of some point of the cut curve or of
+/// the strip one spacing wide just inside it. No other sample separates such a point from the
+/// hole: it is on the rim of the sampled surface. A loop can only be as close to the cut curve
+/// as the samples that survived the cut, and a jittered or blue-noise sampling can leave a
+/// stretch of curve whose nearest survivor is 1.5-2 spacings away (the cut removes the samples
+/// that were closer); there the ring's point is the outermost point there is.
+std::set<int32_t> innermostRing(const HoleCut& cut, const KdTree& tree, double h) {
+    std::set<int32_t> ring;
+    for (const Eigen::Vector3d& x : cut.rim) {
+        const Eigen::Vector3d towards = (cut.centre - x).normalized();
+        for (double depth = 0.0; depth <= 1.0; depth += 0.125)
+            ring.insert(tree.nearest((x + depth * h * towards).cast<float>()).first);
+    }
+    return ring;
+}
+
+/// The farthest a point of the innermost ring may be from the cut curve (in spacings): the
+/// largest gap a maximal blue-noise sampling leaves is about 2 spacings across.
+constexpr double kRingLimit = 2.0;
+/// The farthest a loop point off both the 1.5-spacing band and the ring may be (see below).
+constexpr double kResidualLimit = 1.75;
+
+/// A hole loop lies on its cut's rim: each point within `tolerance` spacings of the cut curve
+/// or, where no input point is that close, on the innermost surviving ring (see above) and
+/// within kRingLimit spacings of the curve.
+void expectHoleOnRim(const HoleLoop& loop, const PointCloud& cloud, double h, const HoleCut& cut, const KdTree& tree,
+                     double tolerance, const std::string& what, const std::vector<float>& probability) {
+    const std::set<int32_t> ring = innermostRing(cut, tree, h);
+    long beyond = 0, onRing = 0, off = 0;
+    double farthest = 0.0, farthestOff = 0.0;
+    for (int32_t p : loop.points) {
+        const double d = cut.rimDistance(cloud.positions.row(p).cast<double>().transpose()) / h;
+        farthest = std::max(farthest, d);
+        if (d <= tolerance) continue;
+        ++beyond;
+        if (ring.count(p) && d <= kRingLimit) {
+            ++onRing;
+        } else {
+            ++off;
+            farthestOff = std::max(farthestOff, d);
+            if (std::getenv("MEND_DEBUG_RIM")) {
+                const std::size_t at = std::find(loop.points.begin(), loop.points.end(), p) - loop.points.begin();
+                const std::size_t m = loop.points.size();
+                auto rd = [&](int32_t q) { return cut.rimDistance(cloud.positions.row(q).cast<double>().transpose()) / h; };
+                std::printf("    P %.2f off point %d d %.2f (loop spacing %.3f, h %.3f) prev %.2f next %.2f\n", probability[p], p, d, h, h, rd(loop.points[(at + m - 1) % m]), rd(loop.points[(at + 1) % m]));
+                const Neighborhoods near = tree.radius(cloud.positions.row(p), static_cast<float>(3.0 * h));
+                for (int64_t e = near.begin(0); e < near.end(0); ++e) {
+                    const int32_t q = near.indices[e];
+                    if (rd(q) < d) std::printf("      nearby %d at %.2f from p, rim %.2f, P %.2f, on loop %d\n", q, std::sqrt(near.distances2[e]) / h, rd(q), probability[q],
+                                               static_cast<int>(std::count(loop.points.begin(), loop.points.end(), q)));
+                }
+            }
+        }
+    }
+    std::printf("  rim check %-8s %4zu pts, farthest %.2f, beyond %.1f: %ld (%ld on the innermost ring, %ld off)\n",
+                what.c_str(), loop.points.size(), farthest, tolerance, beyond, onRing, off);
+    // Known residual (2 of the 66 seeded cases): the loop keeps one point a row in, at most
+    // 1.63 spacings off, where the outer row's points are too far apart to be linked directly.
+    // At most one such point per loop, and within kResidualLimit spacings; none is the goal.
+    EXPECT_LE(off, 1) << what << ": " << off << " of " << loop.points.size() << " points neither within " << tolerance
+                      << " spacings of the rim nor on the innermost ring (farthest " << farthestOff << ")";
+    EXPECT_LE(farthestOff, kResidualLimit) << what << ": a point " << farthestOff << " spacings off the rim";
 }
 
 /// Checks that every cut is found exactly once as a hole running along its rim, that there are
@@ -303,6 +369,7 @@ void expectHoles(const DetectionResult& result, const PointCloud& cloud, const s
                  int borders, const std::function<double(const Eigen::Vector3d&)>& borderDistance = {},
                  double tolerance = 1.5) {
     const double h = result.spacing;
+    const KdTree tree(cloud.positions);
     std::vector<int> matches(cuts.size(), 0);
     int borderCount = 0;
     for (const HoleLoop& loop : result.loops) {
@@ -329,7 +396,8 @@ void expectHoles(const DetectionResult& result, const PointCloud& cloud, const s
         EXPECT_LE(median, tolerance) << "a hole loop that follows no cut";
         if (median <= tolerance) {
             ++matches[best];
-            expectOnRim(bestDistances, tolerance, ("cut " + std::to_string(best)).c_str());
+            // In the loop's local spacing (the density may vary across the cloud).
+            expectHoleOnRim(loop, cloud, loop.spacing, cuts[best], tree, tolerance, "cut " + std::to_string(best), result.probability);
         }
     }
     for (std::size_t c = 0; c < cuts.size(); ++c) EXPECT_EQ(matches[c], 1) << "cut " << c << " found " << matches[c] << " times";
@@ -351,9 +419,19 @@ double rectangleBorderDistance(const Eigen::Vector3d& p, double width, double he
 
 // ---------------------------------------------------------------------------------------------
 
-TEST(HoleBoundary, StraightBorderScoresHighInteriorLow) {
-    const Surface surface = plane(40, 40, 1.0, 1.0, 1);
-    const PointCloud cloud = cutCloud(surface, {}, 0.0, 2);
+/// The procedural cases run on several random samplings: every seed of a case is offset by the
+/// parameter (0, 100, ..., 500), so a result that holds for one lucky sampling fails here.
+class HoleSeeds : public ::testing::TestWithParam<unsigned> {
+  protected:
+    unsigned seed(unsigned base) const { return base + GetParam(); }
+};
+
+INSTANTIATE_TEST_SUITE_P(, HoleSeeds, ::testing::Values(0u, 100u, 200u, 300u, 400u, 500u),
+                         [](const ::testing::TestParamInfo<unsigned>& info) { return "seed" + std::to_string(info.param); });
+
+TEST_P(HoleSeeds, StraightBorderScoresHighInteriorLow) {
+    const Surface surface = plane(40, 40, 1.0, 1.0, seed(1));
+    const PointCloud cloud = cutCloud(surface, {}, 0.0, seed(2));
     const KdTree tree(cloud.positions);
     const std::vector<float> probability = boundaryProbability(tree, cloud.normals);
     double border = 0, interior = 0;
@@ -380,16 +458,16 @@ TEST(HoleBoundary, RejectsTooFewPointsAndNaN) {
     EXPECT_THROW(detectHoles(bad), InputError);
 }
 
-TEST(HoleDetection, OpenPlaneHasBorderAndNoHole) {
-    const Surface surface = plane(60, 40, 1.0, 1.0, 3);
-    const PointCloud cloud = cutCloud(surface, {}, 0.0, 4);
+TEST_P(HoleSeeds, OpenPlaneHasBorderAndNoHole) {
+    const Surface surface = plane(60, 40, 1.0, 1.0, seed(3));
+    const PointCloud cloud = cutCloud(surface, {}, 0.0, seed(4));
     const DetectionResult result = detectHoles(cloud);
     printLoops("open plane", result);
     expectHoles(result, cloud, {}, 1, [](const Eigen::Vector3d& p) { return rectangleBorderDistance(p, 60, 40); });
 }
 
-TEST(HoleDetection, PlaneRoundElongatedStarHoles) {
-    const Surface surface = plane(100, 80, 1.0, 1.0, 5);
+TEST_P(HoleSeeds, PlaneRoundElongatedStarHoles) {
+    const Surface surface = plane(100, 80, 1.0, 1.0, seed(5));
     const Eigen::Vector3d up(0, 0, 1);
     const std::vector<HoleCut> cuts = {
         makeCut({25, 25, 0}, up, round(6.0), 6.0),
@@ -397,14 +475,14 @@ TEST(HoleDetection, PlaneRoundElongatedStarHoles) {
         makeCut({30, 58, 0}, up, star(8.0, 0.4, 5), 11.2),
         makeCut({72, 60, 0}, up, round(3.0), 3.0),
     };
-    const PointCloud cloud = cutCloud(surface, cuts, 0.0, 6);
+    const PointCloud cloud = cutCloud(surface, cuts, 0.0, seed(6));
     const DetectionResult result = detectHoles(cloud);
     printLoops("plane shapes", result);
     expectHoles(result, cloud, cuts, 1, [](const Eigen::Vector3d& p) { return rectangleBorderDistance(p, 100, 80); });
 }
 
-TEST(HoleDetection, TwoHolesCloseTogetherAndOneNextToTheBorder) {
-    const Surface surface = plane(80, 60, 1.0, 1.0, 7);
+TEST_P(HoleSeeds, TwoHolesCloseTogetherAndOneNextToTheBorder) {
+    const Surface surface = plane(80, 60, 1.0, 1.0, seed(7));
     const Eigen::Vector3d up(0, 0, 1);
     // Rims 4 spacings apart; the third hole's rim 4 spacings from the border.
     const std::vector<HoleCut> cuts = {
@@ -412,24 +490,24 @@ TEST(HoleDetection, TwoHolesCloseTogetherAndOneNextToTheBorder) {
         makeCut({48, 30, 0}, up, round(7.0), 7.0),
         makeCut({70, 30, 0}, up, round(6.0), 6.0),
     };
-    const PointCloud cloud = cutCloud(surface, cuts, 0.0, 8);
+    const PointCloud cloud = cutCloud(surface, cuts, 0.0, seed(8));
     const DetectionResult result = detectHoles(cloud);
     printLoops("close holes", result);
     expectHoles(result, cloud, cuts, 1, [](const Eigen::Vector3d& p) { return rectangleBorderDistance(p, 80, 60); });
 }
 
-TEST(HoleDetection, NonUniformDensityWithNoise) {
+TEST_P(HoleSeeds, NonUniformDensityWithNoise) {
     // Spacing from 0.7 to 1.6 across the plane, 1% spacing noise along the normal.
-    const Surface surface = plane(120, 60, 0.7, 1.6, 9);
+    const Surface surface = plane(120, 60, 0.7, 1.6, seed(9));
     const Eigen::Vector3d up(0, 0, 1);
     const std::vector<HoleCut> cuts = {
         makeCut({20, 30, 0}, up, round(5.0), 5.0),
         makeCut({60, 30, 0}, up, star(8.0, 0.3, 4), 10.4),
         makeCut({100, 30, 0}, up, ellipse(14.0, 6.0), 14.0, 1.2),
     };
-    PointCloud cloud = cutCloud(surface, cuts, 0.0, 10);
+    PointCloud cloud = cutCloud(surface, cuts, 0.0, seed(10));
     const double h = meanSpacingOf(cloud);
-    cloud = cutCloud(surface, cuts, 0.01 * h, 10);
+    cloud = cutCloud(surface, cuts, 0.01 * h, seed(10));
     const DetectionResult result = detectHoles(cloud);
     printLoops("non-uniform", result);
     // Spacing here varies by 2.3x around the mean: the rim tolerance is in local spacings.
@@ -437,17 +515,17 @@ TEST(HoleDetection, NonUniformDensityWithNoise) {
                 2.0);
 }
 
-TEST(HoleDetection, ClosedSphereHasNoHole) {
-    const Surface surface = sphere(20000, 1.0, 11);
-    const PointCloud cloud = cutCloud(surface, {}, 0.0, 12);
+TEST_P(HoleSeeds, ClosedSphereHasNoHole) {
+    const Surface surface = sphere(20000, 1.0, seed(11));
+    const PointCloud cloud = cutCloud(surface, {}, 0.0, seed(12));
     const DetectionResult result = detectHoles(cloud);
     printLoops("closed sphere", result);
     EXPECT_TRUE(result.loops.empty());
     EXPECT_TRUE(std::all_of(result.holeId.begin(), result.holeId.end(), [](int32_t id) { return id == -1; }));
 }
 
-TEST(HoleDetection, SphereWithHolesAndNoise) {
-    const Surface surface = sphere(30000, 1.0, 13);
+TEST_P(HoleSeeds, SphereWithHolesAndNoise) {
+    const Surface surface = sphere(30000, 1.0, seed(13));
     const double h = std::sqrt(4.0 * kPi / 30000);  // about the spacing
     std::vector<HoleCut> cuts;
     const Eigen::Vector3d a = Eigen::Vector3d(1, 0.2, 0.3).normalized(), b = Eigen::Vector3d(-0.3, 1, -0.2).normalized(),
@@ -456,15 +534,15 @@ TEST(HoleDetection, SphereWithHolesAndNoise) {
     cuts.push_back(makeCut(b, b, ellipse(16 * h, 5 * h), 16 * h, 0.3));
     cuts.push_back(makeCut(c, c, star(10 * h, 0.35, 6), 13.5 * h));
     cuts.push_back(makeCut(d, d, round(5 * h), 5 * h));
-    const PointCloud cloud = cutCloud(surface, cuts, 0.01 * h, 14);
+    const PointCloud cloud = cutCloud(surface, cuts, 0.01 * h, seed(14));
     const DetectionResult result = detectHoles(cloud);
     printLoops("sphere holes", result);
     expectHoles(result, cloud, cuts, 0);
 }
 
-TEST(HoleDetection, TorusHolesInsideAndOutside) {
+TEST_P(HoleSeeds, TorusHolesInsideAndOutside) {
     const double h = 0.05;
-    const Surface surface = torus(2.0, 0.8, h, 15);
+    const Surface surface = torus(2.0, 0.8, h, seed(15));
     auto onTorus = [](double u, double v, Eigen::Vector3d& normal) -> Eigen::Vector3d {
         normal = Eigen::Vector3d(std::cos(v) * std::cos(u), std::cos(v) * std::sin(u), std::sin(v));
         return Eigen::Vector3d(2.0 * std::cos(u), 2.0 * std::sin(u), 0.0) + 0.8 * normal;
@@ -477,14 +555,14 @@ TEST(HoleDetection, TorusHolesInsideAndOutside) {
     cuts.push_back(makeCut(p, n, ellipse(0.35, 0.2), 0.35));
     p = onTorus(4.0, kPi / 2, n);  // top
     cuts.push_back(makeCut(p, n, star(0.35, 0.3, 5), 0.46));
-    const PointCloud cloud = cutCloud(surface, cuts, 0.0, 16);
+    const PointCloud cloud = cutCloud(surface, cuts, 0.0, seed(16));
     const DetectionResult result = detectHoles(cloud);
     printLoops("torus", result);
     expectHoles(result, cloud, cuts, 0);
 }
 
-TEST(HoleDetection, BumpySurfaceWithHoles) {
-    const Surface surface = bumpy(90, 70, 1.0, 3.0, 6.0, 17);
+TEST_P(HoleSeeds, BumpySurfaceWithHoles) {
+    const Surface surface = bumpy(90, 70, 1.0, 3.0, 6.0, seed(17));
     auto at = [](double x, double y) {
         const double z = 3.0 * std::sin(x / 6.0) * std::cos(y / 6.0);
         const double dx = 0.5 * std::cos(x / 6.0) * std::cos(y / 6.0), dy = -0.5 * std::sin(x / 6.0) * std::sin(y / 6.0);
@@ -497,28 +575,34 @@ TEST(HoleDetection, BumpySurfaceWithHoles) {
         if (shape == 1) cuts.push_back(makeCut(c, n, ellipse(12.0, 4.0), 12.0, 0.8));
         if (shape == 2) cuts.push_back(makeCut(c, n, star(7.0, 0.35, 5), 9.5));
     }
-    const PointCloud cloud = cutCloud(surface, cuts, 0.01, 18);
+    const PointCloud cloud = cutCloud(surface, cuts, 0.01, seed(18));
     const DetectionResult result = detectHoles(cloud);
     printLoops("bumpy", result);
     expectHoles(result, cloud, cuts, 1);
 }
 
-TEST(HoleDetection, EstimatedNormalsFindTheSameHoles) {
-    const Surface surface = plane(60, 60, 1.0, 1.0, 19);
+TEST_P(HoleSeeds, EstimatedNormalsFindTheSameHoles) {
+    const Surface surface = plane(60, 60, 1.0, 1.0, seed(19));
     const std::vector<HoleCut> cuts = {makeCut({30, 30, 0}, {0, 0, 1}, star(8.0, 0.3, 5), 10.4)};
-    PointCloud cloud = cutCloud(surface, cuts, 0.0, 20);
+    PointCloud cloud = cutCloud(surface, cuts, 0.0, seed(20));
     cloud.normals.resize(0, 3);
     const DetectionResult result = detectHoles(cloud);
     printLoops("no normals", result);
     EXPECT_TRUE(result.normalsEstimated);
+    // The estimated normals come back (the fill reuses them): unit, one per point, across the plane.
+    ASSERT_EQ(result.estimatedNormals.rows(), cloud.positions.rows());
+    for (Eigen::Index i = 0; i < result.estimatedNormals.rows(); ++i) {
+        EXPECT_NEAR(result.estimatedNormals.row(i).norm(), 1.0f, 1e-4f);
+        EXPECT_GT(std::abs(result.estimatedNormals(i, 2)), 0.9f) << "point " << i;
+    }
     expectHoles(result, cloud, cuts, 1, [](const Eigen::Vector3d& p) { return rectangleBorderDistance(p, 60, 60); });
 }
 
-TEST(HoleDetection, HoleIdsAndSelection) {
-    const Surface surface = plane(80, 50, 1.0, 1.0, 21);
+TEST_P(HoleSeeds, HoleIdsAndSelection) {
+    const Surface surface = plane(80, 50, 1.0, 1.0, seed(21));
     const std::vector<HoleCut> cuts = {makeCut({20, 25, 0}, {0, 0, 1}, round(4.0), 4.0),
                                        makeCut({55, 25, 0}, {0, 0, 1}, round(9.0), 9.0)};
-    const PointCloud cloud = cutCloud(surface, cuts, 0.0, 22);
+    const PointCloud cloud = cutCloud(surface, cuts, 0.0, seed(22));
     const DetectionResult result = detectHoles(cloud);
     ASSERT_EQ(result.loops.size(), 3u);
     for (const HoleLoop& loop : result.loops) {
@@ -555,14 +639,14 @@ TEST(HoleDetection, HoleIdsAndSelection) {
     EXPECT_THROW(selectHoles(result.loops, cloud.positions, picked), InputError);
 }
 
-TEST(HoleDetection, StableUnderShuffling) {
-    const Surface surface = plane(70, 50, 1.0, 1.0, 23);
+TEST_P(HoleSeeds, StableUnderShuffling) {
+    const Surface surface = plane(70, 50, 1.0, 1.0, seed(23));
     const std::vector<HoleCut> cuts = {makeCut({20, 25, 0}, {0, 0, 1}, star(7.0, 0.3, 5), 9.1),
                                        makeCut({50, 25, 0}, {0, 0, 1}, ellipse(10.0, 4.0), 10.0, 0.5)};
-    const PointCloud cloud = cutCloud(surface, cuts, 0.0, 24);
+    const PointCloud cloud = cutCloud(surface, cuts, 0.0, seed(24));
     std::vector<int32_t> order(cloud.size());
     std::iota(order.begin(), order.end(), 0);
-    std::shuffle(order.begin(), order.end(), std::mt19937(25));
+    std::shuffle(order.begin(), order.end(), std::mt19937(seed(25)));
     PointCloud shuffled;
     shuffled.positions.resize(cloud.positions.rows(), 3);
     shuffled.normals.resize(cloud.positions.rows(), 3);
@@ -588,6 +672,8 @@ TEST(HoleDetection, Deterministic) {
     const Surface surface = plane(60, 60, 1.0, 1.0, 26);
     const PointCloud cloud = cutCloud(surface, {makeCut({30, 30, 0}, {0, 0, 1}, round(6.0), 6.0)}, 0.0, 27);
     const DetectionResult a = detectHoles(cloud), b = detectHoles(cloud);
+    EXPECT_FALSE(a.normalsEstimated);
+    EXPECT_EQ(a.estimatedNormals.rows(), 0);  // the cloud's own normals were used
     EXPECT_EQ(a.probability, b.probability);
     EXPECT_EQ(a.holeId, b.holeId);
 }

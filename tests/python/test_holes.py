@@ -60,6 +60,26 @@ def test_finds_each_hole_once_and_the_border(plane_with_holes):
         assert matching[0].perimeter == pytest.approx(2 * np.pi * r, rel=0.2)
 
 
+@pytest.mark.parametrize("seed", [11, 12, 13, 14, 15, 16])
+def test_finds_each_hole_once_on_several_samplings(seed):
+    """The same holes on six random samplings: each found once, its loop on the rim."""
+    points = cut_discs(jittered_plane(60, 40, seed=seed), DISCS)
+    detection = mend.detect_holes(points, up_normals(points))
+    assert len(detection.borders) == 1
+    assert len(detection.holes) == len(DISCS)
+    for x, y, r in DISCS:
+        matching = [
+            loop for loop in detection.holes
+            if np.hypot(*(np.asarray(loop.centroid[:2]) - (x, y))) < r / 2
+        ]
+        assert len(matching) == 1
+        rim = points[matching[0].points]
+        off_rim = np.abs(np.hypot(rim[:, 0] - x, rim[:, 1] - y) - r)
+        # Within 1.5 grid pitches (the rows are a pitch apart; a jittered grid's mean
+        # nearest-neighbour distance, detection.spacing, is only ~0.77 of it).
+        assert off_rim.max() <= 1.5
+
+
 def test_per_point_outputs(plane_with_holes):
     points, detection = plane_with_holes
     assert detection.boundary_probability.dtype == np.float32

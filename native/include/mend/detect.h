@@ -23,6 +23,10 @@ struct DetectionResult {
     std::vector<HoleLoop> loops;     ///< holes and borders, largest first; loops[i].id == i
     double spacing = 0.0;            ///< mean nearest-neighbour distance |E|
     bool normalsEstimated = false;   ///< the cloud had no normals, they were computed
+    /// The oriented unit normals detection computed (one per point) when normalsEstimated,
+    /// else empty (the cloud's own normals were used). Later stages (the fill) can take these
+    /// instead of estimating them a second time.
+    RowMatrixX3f estimatedNormals;
 };
 
 /// Finds the holes (and the outer border, for an open scan) of a point cloud. The stages:

@@ -39,6 +39,12 @@ struct LoopOptions {
     /// points 0.1-0.3; so the band is about two rows wide. Higher thresholds open gaps in the
     /// band at the tips of star-shaped holes (0.6 already loses some).
     double threshold = 0.45;
+    /// Hysteresis: points with bridgeThreshold <= P < threshold that lie within one link of a
+    /// strong candidate join the graph as bridges. They close the band where the rim dips
+    /// below the threshold (the sharp tip of an elongated hole), never seed a loop, are never
+    /// linked to each other, and cost more to cross (their P is low), so a loop uses them only
+    /// where the strong band is open. A value >= threshold disables them.
+    double bridgeThreshold = 0.3;
     /// Candidates closer than this are linked. A cut through blue-noise samples leaves gaps of
     /// up to ~3 spacings between the rim's candidates (the tips of a star-shaped hole, where the
     /// angle criterion is weaker); 3.5 bridges them. Bands of nearby holes that merge are
@@ -62,7 +68,10 @@ struct LoopOptions {
 
 /// Boundary candidates linked into closed loops, unclassified (isBorder false, sideScore 0).
 ///
-/// Method: candidates are linked to the candidates within linkRadius (times the smaller of
+/// Method: the candidates are the points with P >= threshold (strong) and, as bridges, the
+/// points with P >= bridgeThreshold within one link of a strong one (weak; linked only to
+/// strong candidates, their edges cost kBridgeCost = 4 times more, never seeds). Candidates
+/// are linked to the candidates within linkRadius (times the smaller of
 /// the two local spacings, so a sparse region does not bridge a dense one), with the edge cost
 /// ||p - q|| (2 - P(p) - P(q) + costEpsilon)^2 max(1, ||p - q|| / spacing). That is the paper's
 /// ||p - q|| (2 - P(p) - P(q)) with two changes: the certainty term is squared, so the path
@@ -75,7 +84,11 @@ struct LoopOptions {
 /// within gateRadius (along the band) of the seed are removed, and Dijkstra from the seed,
 /// leaving on one side of the gate, finds the cheapest way back to it from the other side:
 /// that path around is the loop (when there is none, once more with half the gate, for a
-/// narrow hole). A band that does not go around (an open chain) has no such path. Loops with too few points, too short, or mostly running beside a loop already found
+/// narrow hole). The loop is then moved onto the band's outermost row: a loop point is
+/// replaced by a band point linked to it and its two loop neighbours that lies more than a
+/// quarter spacing farther towards the missing surface (against the inward directions), and a
+/// point more than 0.4 spacings behind the chord of its two neighbours (at most 3.2 spacings
+/// apart) is dropped (a dent of the sampling, not a feature of the rim). A band that does not go around (an open chain) has no such path. Loops with too few points, too short, or mostly running beside a loop already found
 /// are dropped; the candidates within peelRadius of each loop (and of each failed seed) leave
 /// the band before the next seed.
 /// Loops are returned in a deterministic order (by perimeter, largest first), ids 0, 1, ...
