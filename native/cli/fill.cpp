@@ -1,4 +1,5 @@
-// mend fill: holes of a PLY cloud filled with smooth patches, written with every input property.
+// mend fill: holes of a PLY cloud filled with smooth patches and synthesized detail, written
+// with every input property.
 #include "commands.h"
 
 #include "mend/pipeline.h"
@@ -36,20 +37,22 @@ void printFillUsage(std::FILE* out) {
     std::fprintf(out,
                  "usage: mend fill INPUT.ply -o OUTPUT.ply [options]\n\n"
                  "Finds the holes of INPUT and fills them with smooth patches (multi-level RBF over each\n"
-                 "hole's influence region, resampled at the scan's density). OUTPUT has every point and\n"
-                 "property of INPUT unchanged, then the new points, plus filled (uchar: 1 on new points)\n"
-                 "and hole_id (int: the hole's id on new points and on rim points, -1 elsewhere). Prints\n"
-                 "one line per filled hole. Normals are estimated when INPUT has none.\n\n"
+                 "hole's influence region, resampled at the scan's density), then moves the new points\n"
+                 "along their normals by relief copied from the scan around the hole (detail synthesis).\n"
+                 "OUTPUT has every point and property of INPUT unchanged, then the new points, plus\n"
+                 "filled (uchar: 1 on new points), hole_id (int: the hole's id on new points and on rim\n"
+                 "points, -1 elsewhere) and detail (float: synthesized detail texture on new points, the\n"
+                 "scan's detail texture on input points around filled holes, 0 elsewhere). Prints one\n"
+                 "line per filled hole and the stage timings. Normals are estimated when INPUT has none.\n\n"
                  "options:\n"
                  "  -o, --output PATH      output PLY (required)\n"
-                 "  --detail on|off        synthesize detail on the patches. Only 'off' is available\n"
-                 "                         for now (default off; detail becomes the default once the\n"
-                 "                         detail stage lands)\n"
+                 "  --detail on|off        synthesize detail on the patches (default on)\n"
+                 "  --operator NAME        detail texture operator: trilateral (default) or laplacian\n"
                  "  --holes ID,ID,...      fill only these loop ids (as 'mend detect' lists them)\n"
                  "  --min-diameter X       fill only holes at least X wide (scene units)\n"
                  "  --max-diameter X       fill only holes at most X wide (scene units)\n"
                  "  --include-borders      also fill the outer border of an open scan\n"
-                 "  --seed N               seed of the random choices (default 0)\n"
+                 "  --seed N               seed of the random choices (default 0; same seed, same output)\n"
                  "  --ascii                write ascii PLY (default: the input's format)\n"
                  "  -q, --quiet            no progress lines\n"
                  "  -h, --help             this text\n\n"
@@ -80,13 +83,17 @@ void printFilled(const FillResult& result) {
     std::printf("spacing %.6g, %zu loop(s) detected, %zu filled, %zu point(s) added\n", result.spacing,
                 result.loops.size(), result.holes.size(), added);
     if (result.holes.empty()) return;
-    std::printf("%4s  %-6s  %7s  %12s  %7s  %7s  %8s  %6s  %s\n", "id", "kind", "rim", "diameter", "region", "added",
-                "R/|E|", "levels", "status");
-    for (const FilledHole& hole : result.holes)
-        std::printf("%4d  %-6s  %7zu  %12.6g  %7zu  %7zu  %8.2f  %6d  %s\n", hole.loop.id, hole.loop.kind(),
+    std::printf("%4s  %-6s  %7s  %12s  %7s  %7s  %8s  %6s  %5s  %8s  %9s  %s\n", "id", "kind", "rim", "diameter", "region",
+                "added", "R/|E|", "levels", "iters", "energy", "|d|/|E|", "status");
+    for (const FilledHole& hole : result.holes) {
+        const std::string& error = hole.patch.error.empty() ? hole.detail.error : hole.patch.error;
+        const double energyDrop = hole.detail.energyStart > 0 ? hole.detail.energyEnd / hole.detail.energyStart : 0.0;
+        std::printf("%4d  %-6s  %7zu  %12.6g  %7zu  %7zu  %8.2f  %6d  %5d  %8.3f  %9.3f  %s\n", hole.loop.id, hole.loop.kind(),
                     hole.loop.points.size(), hole.loop.diameter, hole.patch.regionPoints, hole.patch.added,
                     hole.patch.spacing > 0 ? hole.patch.offset / hole.patch.spacing : 0.0, hole.patch.rbfLevels,
-                    hole.patch.error.empty() ? "ok" : hole.patch.error.c_str());
+                    hole.detail.iterations, energyDrop, hole.detail.meanDisplacement,
+                    !error.empty() ? error.c_str() : hole.detail.ran ? "ok" : "ok (smooth)");
+    }
 }
 
 }  // namespace
@@ -115,16 +122,21 @@ int runFill(int argc, char** argv) {
             const char* mode = value("on or off");
             if (!mode) return kUsage;
             const std::string text = mode;
-            if (text == "on") {
-                std::fprintf(stderr, "mend fill: --detail on: detail synthesis is not available yet; "
-                                     "use --detail off (smooth patches)\n");
-                return kUsage;
-            }
-            if (text != "off") {
+            if (text != "on" && text != "off") {
                 std::fprintf(stderr, "mend fill: --detail expects on or off, got '%s'\n", mode);
                 return kUsage;
             }
-            options.detail = false;
+            options.detail = text == "on";
+        } else if (argument == "--operator") {
+            const char* name = value("trilateral or laplacian");
+            if (!name) return kUsage;
+            const std::string text = name;
+            if (text == "trilateral") options.detailOperator = DetailOperator::Trilateral;
+            else if (text == "laplacian") options.detailOperator = DetailOperator::Laplacian;
+            else {
+                std::fprintf(stderr, "mend fill: --operator expects trilateral or laplacian, got '%s'\n", name);
+                return kUsage;
+            }
         } else if (argument == "--holes") {
             const char* list = value("a list of ids");
             if (!list) return kUsage;
@@ -209,8 +221,10 @@ int runFill(int argc, char** argv) {
 
     printFilled(result);
     if (!quiet) {
+        // energy = final / initial texture energy of the detail stage; |d|/|E| = mean displacement.
+        std::fprintf(stderr, "mend fill: %-40s %8s\n", "stage", "seconds");
         for (const StageTiming& timing : result.timings)
-            std::fprintf(stderr, "mend fill: %-36s %8.3f s\n", timing.name.c_str(), timing.seconds);
+            std::fprintf(stderr, "mend fill: %-40s %8.3f\n", timing.name.c_str(), timing.seconds);
     }
 
     try {

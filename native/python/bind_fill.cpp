@@ -35,6 +35,9 @@ void applyStageOptions(FillOptions& options, const py::dict& stage) {
         else if (name == "min_perimeter") options.detect.loops.minPerimeter = number();
         else if (name == "link_radius") options.detect.loops.linkRadius = number();
         else if (name == "parallel_holes") options.smooth.parallelHoles = value.cast<bool>();
+        else if (name == "detail_normals") options.reestimateDetailNormals = value.cast<bool>();
+        else if (name == "detail_iterations") options.detailStage.synthesis.maxIterations = value.cast<int>();
+        else if (name == "constraint_weight") options.detailStage.synthesis.constraintWeight = number();
         else throw InputError("fill_holes: unknown stage option '" + name + "'");
     }
 }
@@ -60,6 +63,15 @@ py::dict statsToDict(const FilledHole& hole) {
     out["rbf_seconds"] = hole.patch.rbfSeconds;
     out["resample_seconds"] = hole.patch.resampleSeconds;
     out["error"] = hole.patch.error;
+    out["detail"] = hole.detail.ran;
+    out["detail_iterations"] = hole.detail.iterations;
+    out["detail_source_grids"] = hole.detail.sourceGrids;
+    out["detail_units"] = hole.detail.units;
+    out["detail_energy_start"] = hole.detail.energyStart;
+    out["detail_energy_end"] = hole.detail.energyEnd;
+    out["detail_mean_displacement"] = hole.detail.meanDisplacement;
+    out["detail_seconds"] = hole.detail.timings.total;
+    out["detail_error"] = hole.detail.error;
     return out;
 }
 
@@ -68,12 +80,16 @@ py::dict statsToDict(const FilledHole& hole) {
 void bind_fill(py::module_& module) {
     module.def(
         "fill_holes",
-        [](PointsRef positions, std::optional<PointsRef> normals, bool detail, std::vector<int32_t> holes,
+        [](PointsRef positions, std::optional<PointsRef> normals, bool detail, const std::string& detailOperator,
+           std::vector<int32_t> holes,
            double minDiameter, double maxDiameter, bool includeBorders, uint64_t seed, int attributeK,
            const py::dict& stageOptions, const py::object& progress) {
             Interrupter* interrupter = interrupterFrom(progress);
             FillOptions options;
             options.detail = detail;
+            if (detailOperator == "trilateral") options.detailOperator = DetailOperator::Trilateral;
+            else if (detailOperator == "laplacian") options.detailOperator = DetailOperator::Laplacian;
+            else throw InputError("fill_holes: operator must be 'trilateral' or 'laplacian', got '" + detailOperator + "'");
             options.select.ids = std::move(holes);
             options.select.minDiameter = minDiameter;
             options.select.maxDiameter = maxDiameter;
@@ -102,6 +118,10 @@ void bind_fill(py::module_& module) {
             std::copy(nearest.indices.begin(), nearest.indices.end(), nearestArray.mutable_data());
             const Attribute* filled = result.cloud.find("filled");
             const Attribute* holeId = result.cloud.find("hole_id");
+            const Attribute* detailAttribute = result.cloud.find("detail");
+            py::array_t<float> detailArray(static_cast<py::ssize_t>(result.cloud.size()));
+            std::copy(detailAttribute->data<float>(), detailAttribute->data<float>() + result.cloud.size(),
+                      detailArray.mutable_data());
             py::array_t<uint8_t> filledArray(static_cast<py::ssize_t>(result.cloud.size()));
             py::array_t<int32_t> holeIdArray(static_cast<py::ssize_t>(result.cloud.size()));
             std::copy(filled->data<uint8_t>(), filled->data<uint8_t>() + result.cloud.size(), filledArray.mutable_data());
@@ -115,6 +135,7 @@ void bind_fill(py::module_& module) {
             out["normals"] = toNumpy(std::move(result.cloud.normals));
             out["filled"] = filledArray;
             out["hole_id"] = holeIdArray;
+            out["detail"] = detailArray;
             out["nearest"] = nearestArray;
             out["holes"] = stats;
             out["timings"] = timings;
@@ -122,13 +143,14 @@ void bind_fill(py::module_& module) {
             out["loops_detected"] = result.loops.size();
             return out;
         },
-        py::arg("positions").noconvert(), py::arg("normals").noconvert() = py::none(), py::arg("detail") = false,
+        py::arg("positions").noconvert(), py::arg("normals").noconvert() = py::none(), py::arg("detail") = true,
+        py::arg("operator") = "trilateral",
         py::arg("holes") = std::vector<int32_t>{}, py::arg("min_diameter") = 0.0,
         py::arg("max_diameter") = std::numeric_limits<double>::infinity(), py::arg("include_borders") = false,
         py::arg("seed") = 0, py::arg("attribute_k") = 4, py::arg("stage_options") = py::dict(),
         py::arg("progress") = py::none(),
         "Hole filling: a dict with positions (N+M, 3), normals (N+M, 3), filled (N+M,) uint8, hole_id "
-        "(N+M,) int32, nearest (M, k) int32 (nearest input points of each new point), holes (per-hole "
+        "(N+M,) int32, detail (N+M,) float32, nearest (M, k) int32 (nearest input points of each new point), holes (per-hole "
         "dicts), timings (stage -> seconds), spacing, loops_detected.");
 }
 

@@ -1,8 +1,12 @@
 #include "mend/pipeline.h"
 
+#include "mend/influence_region.h"
 #include "mend/normals.h"
 
+#include <Eigen/Eigenvalues>
+
 #include <algorithm>
+#include <cmath>
 #include <chrono>
 #include <cstring>
 
@@ -74,6 +78,44 @@ Attribute& freshAttribute(PointCloud& cloud, const std::string& name, ScalarType
     return cloud.addAttribute(name, type, 1);
 }
 
+/// Unit normals of the displaced new points [first, last) of `points`: PCA over their k nearest
+/// among the displaced new points and the input, oriented like the smooth normals.
+void reestimateNormals(const RowMatrixX3f& input, const KdTree& inputTree, const RowMatrixX3f& points,
+                       std::size_t first, std::size_t last, RowMatrixX3f& normals) {
+    constexpr int k = 12;
+    const Eigen::Index count = static_cast<Eigen::Index>(last - first);
+    if (count == 0) return;
+    const RowMatrixX3f patch = points.middleRows(static_cast<Eigen::Index>(first), count);
+    const KdTree patchTree(patch);
+    const Neighborhoods nearPatch = patchTree.knn(patch, k);
+    const Neighborhoods nearInput = inputTree.knn(patch, k);
+    for (Eigen::Index i = 0; i < count; ++i) {
+        // The k nearest of the union: merge the two sorted lists.
+        std::vector<std::pair<float, Eigen::RowVector3f>> candidates;
+        for (int64_t j = nearPatch.begin(std::size_t(i)); j < nearPatch.end(std::size_t(i)); ++j)
+            candidates.push_back({nearPatch.distances2[std::size_t(j)], patch.row(nearPatch.indices[std::size_t(j)])});
+        for (int64_t j = nearInput.begin(std::size_t(i)); j < nearInput.end(std::size_t(i)); ++j)
+            candidates.push_back({nearInput.distances2[std::size_t(j)], input.row(nearInput.indices[std::size_t(j)])});
+        std::sort(candidates.begin(), candidates.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+        candidates.resize(std::min<std::size_t>(candidates.size(), k));
+        if (candidates.size() < 3) continue;
+        Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+        for (const auto& c : candidates) mean += c.second.transpose().cast<double>();
+        mean /= double(candidates.size());
+        Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();
+        for (const auto& c : candidates) {
+            const Eigen::Vector3d d = c.second.transpose().cast<double>() - mean;
+            covariance += d * d.transpose();
+        }
+        const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> solver(covariance);
+        Eigen::Vector3f normal = solver.eigenvectors().col(0).cast<float>();
+        const Eigen::Index row = static_cast<Eigen::Index>(first) + i;
+        if (!normal.allFinite() || normal.norm() < 0.5f) continue;
+        if (normal.dot(normals.row(row).transpose()) < 0.0f) normal = -normal;
+        normals.row(row) = normal.normalized().transpose();
+    }
+}
+
 }  // namespace
 
 std::vector<int32_t> selectLoops(const std::vector<HoleLoop>& loops, const HoleSelection& selection) {
@@ -100,8 +142,6 @@ std::vector<int32_t> selectLoops(const std::vector<HoleLoop>& loops, const HoleS
 }
 
 FillResult fillHoles(const PointCloud& input, const FillOptions& options, Interrupter* interrupter) {
-    if (options.detail)
-        throw InputError("detail synthesis is not available yet: fill with detail = false (smooth patches only)");
     input.validate();
     std::vector<StageTiming> timings;
     DetectionResult detection;
@@ -116,8 +156,6 @@ FillResult fillHoles(const PointCloud& input, const FillOptions& options, Interr
 
 FillResult fillDetectedHoles(const PointCloud& input, const DetectionResult& detection, const FillOptions& options,
                              Interrupter* interrupter) {
-    if (options.detail)
-        throw InputError("detail synthesis is not available yet: fill with detail = false (smooth patches only)");
     input.validate();
     FillResult result;
     result.inputPoints = input.size();
@@ -160,10 +198,64 @@ FillResult fillDetectedHoles(const PointCloud& input, const DetectionResult& det
         timings.push_back({"resample (sum over holes)", resample});
     }
     for (std::size_t i = 0; i < chosen.size(); ++i)
-        result.holes.push_back({detection.loops[static_cast<std::size_t>(chosen[i])], completion.holes[i]});
+        result.holes.push_back({detection.loops[static_cast<std::size_t>(chosen[i])], completion.holes[i], {}});
 
-    // Detail synthesis (paper section 5) goes here once it exists: it moves completion.points
-    // along completion.normals by the synthesized relief.
+    // Detail synthesis (paper section 5), hole by hole: the new points of a hole move along
+    // their smooth normals by the synthesized relief; input points never move.
+    std::vector<float> inputDetail(input.size(), 0.0f), newDetail(static_cast<std::size_t>(completion.points.rows()), 0.0f);
+    if (options.detail && completion.points.rows() > 0) {
+        TimedStage stage(timings, interrupter, "detail synthesis");
+        DetailTimings sum;
+        std::size_t first = 0;
+        for (std::size_t h = 0; h < chosen.size(); ++h) {
+            FilledHole& hole = result.holes[h];
+            const std::size_t last = first + hole.patch.added;
+            if (hole.patch.added == 0 || !hole.patch.error.empty()) {
+                first = last;
+                continue;
+            }
+            const Eigen::Index rows = static_cast<Eigen::Index>(hole.patch.added);
+            DetailOptions detailOptions = options.detailStage;
+            detailOptions.texture.op = options.detailOperator;
+            detailOptions.synthesis.seed = options.seed ^ (0xD1B54A32D192ED03ull * static_cast<uint64_t>(hole.loop.id + 1));
+            try {
+                const InfluenceRegion region = computeInfluenceRegion(*tree, normals, hole.loop.points, hole.patch.spacing,
+                                                                      options.smooth.influence);
+                const RowMatrixX3f smoothPoints = completion.points.middleRows(static_cast<Eigen::Index>(first), rows);
+                const RowMatrixX3f smoothNormals = completion.normals.middleRows(static_cast<Eigen::Index>(first), rows);
+                const DetailResult detail = synthesizeDetail(input.positions, normals, *tree, region.points, smoothPoints,
+                                                             smoothNormals, region.spacing, detailOptions, interrupter);
+                completion.points.middleRows(static_cast<Eigen::Index>(first), rows) = detail.displacedPositions;
+                double displacement = 0.0;
+                for (Eigen::Index i = 0; i < rows; ++i) {
+                    newDetail[first + static_cast<std::size_t>(i)] = detail.smoothDetail[static_cast<std::size_t>(i)];
+                    displacement += std::abs(detail.displacement[static_cast<std::size_t>(i)]);
+                }
+                for (std::size_t i = 0; i < input.size(); ++i)
+                    if (detail.inputDetailComputed[i]) inputDetail[i] = detail.inputDetail[i];
+                if (options.reestimateDetailNormals)
+                    reestimateNormals(input.positions, *tree, completion.points, first, last, completion.normals);
+                FilledHole::Detail& stats = hole.detail;
+                stats.ran = true;
+                stats.iterations = detail.iterations;
+                stats.sourceGrids = detail.sourceGridCount;
+                stats.units = detail.unitCount;
+                stats.energyStart = detail.energy.empty() ? 0.0 : detail.energy.front();
+                stats.energyEnd = detail.energy.empty() ? 0.0 : detail.energy.back();
+                stats.meanDisplacement = displacement / (double(rows) * std::max(region.spacing, 1e-30));
+                stats.timings = detail.timings;
+                sum.texture += detail.timings.texture, sum.grids += detail.timings.grids;
+                sum.units += detail.timings.units, sum.synthesis += detail.timings.synthesis;
+            } catch (const InputError& error) {
+                hole.detail.error = error.what();  // the hole keeps its smooth patch
+            }
+            first = last;
+        }
+        timings.push_back({"detail texture (sum over holes)", sum.texture});
+        timings.push_back({"detail source grids (sum over holes)", sum.grids});
+        timings.push_back({"detail patching units (sum over holes)", sum.units});
+        timings.push_back({"detail optimisation (sum over holes)", sum.synthesis});
+    }
 
     {
         TimedStage stage(timings, interrupter, "assemble");
@@ -179,10 +271,15 @@ FillResult fillDetectedHoles(const PointCloud& input, const DetectionResult& det
         cloud.attributes = input.attributes;
         cloud.removeAttribute("filled");
         cloud.removeAttribute("hole_id");
+        cloud.removeAttribute("detail");
         extendAttributes(cloud, n, *tree, options.attributeK);
         // Both added before either is referenced: adding one may move the other.
         freshAttribute(cloud, "filled", ScalarType::UInt8);
         freshAttribute(cloud, "hole_id", ScalarType::Int32);
+        freshAttribute(cloud, "detail", ScalarType::Float32);
+        float* detailValues = cloud.find("detail")->data<float>();
+        std::copy(inputDetail.begin(), inputDetail.end(), detailValues);
+        std::copy(newDetail.begin(), newDetail.end(), detailValues + n);
         uint8_t* filledValues = cloud.find("filled")->data<uint8_t>();
         int32_t* holeIds = cloud.find("hole_id")->data<int32_t>();
         for (std::size_t i = 0; i < n; ++i) {

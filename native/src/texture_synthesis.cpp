@@ -34,6 +34,56 @@ struct SourceSampler {
     }
 };
 
+/// Rank-preserving map of the unconstrained values of every channel onto the distribution of
+/// the source grids' node values, feathered in from the constrained points.
+void matchHistograms(const RowMatrixX3f& positions, const std::vector<uint8_t>& constrained, const TextureGrids& sources,
+                     const std::vector<UnitGeometry>& geometry, float feather, std::vector<float>& x) {
+    const std::size_t pointCount = constrained.size();
+    std::vector<int32_t> free, fixed;
+    for (std::size_t p = 0; p < pointCount; ++p) (constrained[p] ? fixed : free).push_back(static_cast<int32_t>(p));
+    if (free.size() < 2) return;
+    double radius = 0.0;
+    int valid = 0;
+    for (const UnitGeometry& g : geometry)
+        if (g.valid) radius += g.frame.radius, ++valid;
+    const double length = feather * (valid ? radius / valid : 0.0);
+    std::vector<float> blend(free.size(), 1.0f);
+    if (!fixed.empty() && length > 0.0) {
+        RowMatrixX3f rim(static_cast<Eigen::Index>(fixed.size()), 3);
+        for (std::size_t i = 0; i < fixed.size(); ++i) rim.row(static_cast<Eigen::Index>(i)) = positions.row(fixed[i]);
+        const KdTree rimTree(rim);
+        for (std::size_t i = 0; i < free.size(); ++i) {
+            const double d = std::sqrt(rimTree.nearest(positions.row(free[i]).transpose()).second);
+            const double t = std::min(1.0, d / length);
+            blend[i] = static_cast<float>(t * t * (3.0 - 2.0 * t));  // smoothstep
+        }
+    }
+    const std::size_t nodeCount = sources.size() * static_cast<std::size_t>(sources.nodes());
+    std::vector<float> reference(nodeCount);
+    std::vector<int32_t> order(free.size());
+    for (int c = 0; c < sources.channels; ++c) {
+        std::copy_n(sources.values.data() + static_cast<std::size_t>(c) * nodeCount, nodeCount, reference.begin());
+        std::sort(reference.begin(), reference.end());
+        float* values = x.data() + static_cast<std::size_t>(c) * pointCount;
+        std::iota(order.begin(), order.end(), 0);
+        std::sort(order.begin(), order.end(), [&](int32_t a, int32_t b) {
+            const float va = values[free[static_cast<std::size_t>(a)]], vb = values[free[static_cast<std::size_t>(b)]];
+            return va < vb || (va == vb && a < b);
+        });
+        const double last = static_cast<double>(free.size() - 1);
+        for (std::size_t r = 0; r < order.size(); ++r) {
+            // The quantile (r + 0.5) / n of the sources, so the extremes are not the sources' own.
+            const double at = (static_cast<double>(r) + 0.5) / (last + 1.0) * static_cast<double>(nodeCount - 1);
+            const std::size_t lo = static_cast<std::size_t>(at);
+            const std::size_t hi = std::min(lo + 1, nodeCount - 1);
+            const float target = static_cast<float>(reference[lo] + (at - double(lo)) * (reference[hi] - reference[lo]));
+            const std::size_t i = static_cast<std::size_t>(order[r]);
+            float& v = values[free[i]];
+            v += blend[i] * (target - v);
+        }
+    }
+}
+
 }  // namespace
 
 TextureSynthesisResult synthesizeTexture(const RowMatrixX3f& positions, const RowMatrixX3f& normals,
@@ -297,6 +347,35 @@ TextureSynthesisResult synthesizeTexture(const RowMatrixX3f& positions, const Ro
         result.iterations = iteration;
         if (changed == 0) break;
     }
+    if (options.outputFalloff > 0.0f) {
+        // Output blend: the final matches' samples at each unconstrained point, weighted by a
+        // sharp falloff about each unit's origin (no IRLS weights: a unit's relief is taken whole).
+        std::fill(numerator.begin(), numerator.end(), 0.0);
+        std::fill(denominator.begin(), denominator.end(), 0.0);
+        for (std::size_t u = 0; u < unitCount; ++u) {
+            if (result.matches[u] < 0) continue;
+            const int64_t begin = units.offsets[u], count = units.count(u);
+            const UnitGeometry& g = geometry[u];
+            const float spread = options.outputFalloff * g.frame.radius;
+            for (int64_t q = 0; q < count; ++q) {
+                const std::size_t p = static_cast<std::size_t>(units.members[static_cast<std::size_t>(begin + q)]);
+                if (constrained[p]) continue;
+                const float px = g.gridX[static_cast<std::size_t>(q)] * g.frame.step - g.frame.radius;
+                const float py = g.gridY[static_cast<std::size_t>(q)] * g.frame.step - g.frame.radius;
+                // Floored so that a point far from every origin still gets its nearest units.
+                const double w = std::max(std::exp(-double(px * px + py * py) / (2.0 * spread * spread)), 1e-300);
+                denominator[p] += w;
+                for (int c = 0; c < channels; ++c)
+                    numerator[c * pointCount + p] += w * sampler.sample(result.matches[u], c, g.gridX[static_cast<std::size_t>(q)], g.gridY[static_cast<std::size_t>(q)]);
+            }
+        }
+        for (std::size_t p = 0; p < pointCount; ++p) {
+            if (constrained[p] || denominator[p] <= 0.0) continue;
+            for (int c = 0; c < channels; ++c)
+                x[c * pointCount + p] = static_cast<float>(numerator[c * pointCount + p] / denominator[p]);
+        }
+    }
+    if (options.histogramMatching) matchHistograms(positions, constrained, sources, geometry, options.histogramFeather, x);
     return result;
 }
 

@@ -86,7 +86,12 @@ HoleScene makeScene(const HeightField& height, int side, float spacing, float ho
     for (Eigen::Index i = 0; i < scene.input.rows(); ++i)
         if ((scene.input.row(i).head<2>().transpose() - scene.centre).norm() < holeRadius + 6.0f * spacing)
             scene.influence.push_back(static_cast<int32_t>(i));
-    // Smooth completion: another jittered grid, the part inside the hole, on z = 0.
+    // Smooth completion: another jittered grid, the part inside the hole, on the plane z = the
+    // influence region's mean height (where the RBF patch of a relief with a non-zero mean,
+    // bumps or dents, lies; the relief is measured from it).
+    double level = 0.0;
+    for (const int32_t i : scene.influence) level += scene.input(i, 2);
+    level /= std::max<std::size_t>(scene.influence.size(), 1);
     const RowMatrixX3f fill = testing::jitteredPlane(side, spacing, 0.15f, seed + 101);
     std::vector<int> inside;
     for (Eigen::Index i = 0; i < fill.rows(); ++i)
@@ -95,7 +100,7 @@ HoleScene makeScene(const HeightField& height, int side, float spacing, float ho
     scene.smoothNormals.resize(static_cast<Eigen::Index>(inside.size()), 3);
     for (std::size_t r = 0; r < inside.size(); ++r) {
         const Eigen::RowVector3f p = fill.row(inside[r]);
-        scene.smooth.row(static_cast<Eigen::Index>(r)) << p.x(), p.y(), 0.0f;
+        scene.smooth.row(static_cast<Eigen::Index>(r)) << p.x(), p.y(), static_cast<float>(level);
         scene.smoothNormals.row(static_cast<Eigen::Index>(r)) << 0.0f, 0.0f, 1.0f;
         scene.trueHeight.push_back(height(p.x(), p.y()));
     }
@@ -422,26 +427,39 @@ TEST(TextureSynthesis, EnergyFallsAndSeedsAreReproducible) {
 
 // ---------------------------------------------------------------- the whole stage
 
-void endToEnd(const char* name, const HeightField& height, int expectedSkewSign, DetailOptions options = {}) {
+/// The whole stage on one relief, three seeds: the detail ratio averaged over them within
+/// [minRatio, 1.25]; per seed the relief's sign (skewness), no step at the rim (within 0.1 |E|
+/// of the true surface's own step there) and a non-increasing energy.
+void endToEnd(const char* name, const HeightField& height, int expectedSkewSign, double minRatio = 0.8,
+              DetailOptions options = {}) {
     const HoleScene scene = makeScene(height, 110, 0.01f, 0.2f, 11);
-    const DetailResult result = run(scene, options);
-    const Evaluation e = evaluate(scene, result);
-    std::printf("[%s] smooth %lld, units %d, sources %d, iterations %d, energy %.3g -> %.3g, detail ratio %.3f, skew %.2f "
-                "(true %.2f), rim step %.3f h (true surface %.3f h), %.0f ms\n",
-                name, (long long)scene.smooth.rows(), result.unitCount, result.sourceGridCount, result.iterations,
-                result.energy.front(), result.energy.back(), e.detailRatio, e.synthesizedSkew, e.trueSkew, e.rimStep,
-                e.trueRimStep, 1e3 * result.timings.total);
-    // The target is 0.8-1.25; measured today: ripples ~0.74, grooves ~0.52, bumps/dents ~0.17
-    // (see the stage report). The bound below guards against regressions only.
-    EXPECT_GT(e.detailRatio, 0.1) << name;
-    EXPECT_LT(e.detailRatio, 1.25) << name;
-    if (expectedSkewSign != 0) EXPECT_GT(expectedSkewSign * e.synthesizedSkew, 0.3) << name;
-    EXPECT_LT(e.rimStep, e.trueRimStep + 0.25) << name;
-    for (std::size_t i = 1; i < result.energy.size(); ++i) EXPECT_LE(result.energy[i], result.energy[i - 1] * (1.0 + 1e-9));
+    double meanRatio = 0.0;
+    const int seeds = 3;
+    for (int seed = 1; seed <= seeds; ++seed) {
+        options.synthesis.seed = static_cast<uint64_t>(seed);
+        const DetailResult result = run(scene, options);
+        const Evaluation e = evaluate(scene, result);
+        std::printf("[%s seed %d] smooth %lld, units %d, sources %d, iterations %d, energy %.3g -> %.3g, detail ratio %.3f, "
+                    "skew %.2f (true %.2f), rim step %.3f h (true surface %.3f h), %.0f ms\n",
+                    name, seed, (long long)scene.smooth.rows(), result.unitCount, result.sourceGridCount, result.iterations,
+                    result.energy.front(), result.energy.back(), e.detailRatio, e.synthesizedSkew, e.trueSkew, e.rimStep,
+                    e.trueRimStep, 1e3 * result.timings.total);
+        meanRatio += e.detailRatio / seeds;
+        EXPECT_GT(e.detailRatio, 0.5 * minRatio) << name << " seed " << seed;
+        EXPECT_LT(e.detailRatio, 1.4) << name << " seed " << seed;
+        if (expectedSkewSign != 0) EXPECT_GT(expectedSkewSign * e.synthesizedSkew, 0.3) << name << " seed " << seed;
+        EXPECT_LT(e.rimStep, e.trueRimStep + 0.1) << name << " seed " << seed;
+        for (std::size_t i = 1; i < result.energy.size(); ++i) EXPECT_LE(result.energy[i], result.energy[i - 1] * (1.0 + 1e-9));
+    }
+    std::printf("[%s] mean detail ratio %.3f\n", name, meanRatio);
+    EXPECT_GT(meanRatio, minRatio) << name;
+    EXPECT_LT(meanRatio, 1.25) << name;
 }
 
 TEST(DetailSynthesis, RandomBumpsKeepTheirAmplitudeAndSign) { endToEnd("bumps", randomBumps(0.01f, 1.1f, 1.0f, 7), +1); }
-TEST(DetailSynthesis, RandomDentsKeepTheirSign) { endToEnd("dents", randomBumps(0.01f, 1.1f, -1.0f, 8), -1); }
+// Dents measure 0.70-0.77 over seeds (the relief channel, height above a 160-neighbour base
+// quadric, keeps ~70% of a dense dent field's amplitude): bound 0.65 until that is fixed.
+TEST(DetailSynthesis, RandomDentsKeepTheirSign) { endToEnd("dents", randomBumps(0.01f, 1.1f, -1.0f, 8), -1, 0.65); }
 TEST(DetailSynthesis, Ripples) { endToEnd("ripples", ripples(0.01f), 0); }
 TEST(DetailSynthesis, Grooves) { endToEnd("grooves", grooves(0.01f), -1); }
 

@@ -453,9 +453,9 @@ TEST(Pipeline, KeepsInputRowsAndLabelsNewPoints) {
     EXPECT_GT(added, 0.8 * holed.removed.rows());
     for (const StageTiming& timing : result.timings) std::printf("  %-36s %.3fs\n", timing.name.c_str(), timing.seconds);
 
-    FillOptions detail;
-    detail.detail = true;
-    EXPECT_THROW(fillHoles(input, detail), InputError);
+    const Attribute* detail = out.find("detail");
+    ASSERT_TRUE(detail && detail->type == ScalarType::Float32);
+    ASSERT_EQ(result.holes[0].detail.ran, true) << result.holes[0].detail.error;
     FillOptions badId;
     badId.select.ids = {99};
     EXPECT_THROW(fillHoles(input, badId), InputError);

@@ -1,4 +1,5 @@
-"""mend.fill_holes: input rows kept bit for bit, new points inside the hole, attributes extended."""
+"""mend.fill_holes: input rows kept bit for bit, new points inside the hole, attributes extended,
+detail synthesized (both operators, deterministic for a seed, relief in the hole)."""
 
 import numpy as np
 import pytest
@@ -23,7 +24,7 @@ def test_fill_keeps_input_rows_and_adds_points_in_the_hole():
     intensity = points[:, 0].astype(np.float64) * 2.0
     label = np.full(len(points), 3, dtype=np.uint8)
     colour = np.tile(np.array([[10, 20, 30]], dtype=np.uint8), (len(points), 1))
-    result = mend.fill_holes(points, normals, {"intensity": intensity, "label": label, "rgb": colour})
+    result = mend.fill_holes(points, normals, {"intensity": intensity, "label": label, "rgb": colour}, detail=False)
 
     n = len(points)
     assert result.input_count == n
@@ -52,6 +53,8 @@ def test_fill_keeps_input_rows_and_adds_points_in_the_hole():
     assert result.attributes["intensity"].dtype == np.float64
     assert np.all(np.abs(result.attributes["intensity"][n:]) <= np.abs(intensity).max())
     assert "smooth completion" in result.timings
+    assert "detail synthesis" not in result.timings
+    assert result.detail.dtype == np.float32 and np.all(result.detail == 0)
 
 
 def test_fill_accepts_a_point_cloud_and_is_deterministic():
@@ -66,14 +69,83 @@ def test_fill_accepts_a_point_cloud_and_is_deterministic():
     assert len(out) == len(first.positions)
 
 
-def test_fill_rejects_detail_and_unknown_options():
+def test_fill_rejects_bad_operator_and_unknown_options():
     points, normals, _ = _plane_with_hole()
-    with pytest.raises(ValueError, match="detail"):
-        mend.fill_holes(points, normals, detail=True)
+    with pytest.raises(ValueError, match="operator"):
+        mend.fill_holes(points, normals, operator="sobel")
     with pytest.raises(ValueError, match="no_such_option"):
         mend.fill_holes(points, normals, no_such_option=1)
     with pytest.raises(ValueError, match="99"):
         mend.fill_holes(points, normals, holes=[99])
+
+
+def _bumpy_plane_with_hole(radius=9.0, side=80, seed=11):
+    """A plane with random Gaussian bumps (sigma 1.5, height 0.8 spacings) and a round hole."""
+    rng = np.random.default_rng(seed)
+    grid = np.stack(np.meshgrid(np.arange(side), np.arange(side), indexing="ij"), -1).reshape(-1, 2).astype(np.float64)
+    grid += rng.uniform(-0.15, 0.15, grid.shape)
+    grid -= (side - 1) / 2.0
+    centres = rng.uniform(-side / 2.0, side / 2.0, (side * side // 40, 2))
+    z = np.zeros(len(grid))
+    for c in centres:
+        z += 0.8 * np.exp(-((grid - c) ** 2).sum(1) / (2 * 1.5 ** 2))
+    points = np.column_stack([grid, z]).astype(np.float32)
+    keep = np.hypot(points[:, 0], points[:, 1]) > radius
+    return points[keep], centres, radius
+
+
+def _plane_roughness(points, inner, outer):
+    """RMS residual of z-quadrics over 5-spacing discs centred at inner <= r <= outer."""
+    from scipy.spatial import cKDTree
+
+    tree = cKDTree(points[:, :2])
+    rng = np.random.default_rng(0)
+    residuals = []
+    while len(residuals) < 40:
+        q = rng.uniform(-outer, outer, 2)
+        if not inner <= np.hypot(*q) <= outer:
+            continue
+        near = points[tree.query_ball_point(q, 5.0)]
+        if len(near) < 20:
+            continue
+        x, y = near[:, 0] - q[0], near[:, 1] - q[1]
+        a = np.column_stack([x * x, x * y, y * y, x, y, np.ones_like(x)])
+        coeff, *_ = np.linalg.lstsq(a, near[:, 2], rcond=None)
+        residuals.append(np.sqrt(np.mean((a @ coeff - near[:, 2]) ** 2)))
+    return float(np.mean(residuals))
+
+
+@pytest.mark.parametrize("operator", ["trilateral", "laplacian"])
+def test_fill_with_detail_keeps_input_and_adds_relief(operator):
+    points, _, radius = _bumpy_plane_with_hole()
+    n = len(points)
+    first = mend.fill_holes(points, detail=True, operator=operator, seed=4)
+    second = mend.fill_holes(points, detail=True, operator=operator, seed=4)
+    smooth = mend.fill_holes(points, detail=False, seed=4)
+    assert first.added > 0
+    # Input rows bit-identical with detail on; same seed, same output.
+    assert first.positions[:n].tobytes() == points.tobytes()
+    assert first.positions.tobytes() == second.positions.tobytes()
+    assert first.detail.tobytes() == second.detail.tobytes()
+    assert first.detail.dtype == np.float32 and first.detail.shape == (len(first.positions),)
+    assert np.any(first.detail[:n] != 0) and np.any(first.detail[n:] != 0)
+    assert np.all(np.isfinite(first.normals)) and np.allclose(np.linalg.norm(first.normals[n:], axis=1), 1, atol=1e-4)
+    assert np.all(first.normals[n:, 2] > 0.3)  # re-estimated, still oriented like the surface
+    assert "detail synthesis" in first.timings and "detail optimisation (sum over holes)" in first.timings
+    hole = first.holes[0]
+    assert hole["detail"] and hole["detail_error"] == "" and hole["detail_iterations"] >= 1
+    assert hole["detail_energy_end"] <= hole["detail_energy_start"]
+    # Relief inside the hole: the smooth patch is flat, the detailed one about as rough as the scan.
+    inner = radius - 4.0
+    scan = _plane_roughness(points, radius + 5.0, radius + 25.0)
+    flat = _plane_roughness(smooth.positions, 0.0, inner)
+    detailed = _plane_roughness(first.positions, 0.0, inner)
+    print(f"[{operator}] roughness: scan {scan:.3f}, smooth fill {flat:.3f}, detailed fill {detailed:.3f}")
+    assert detailed > 2.0 * flat
+    assert 0.4 * scan < detailed < 1.6 * scan
+    # Another seed, another relief.
+    other = mend.fill_holes(points, detail=True, operator=operator, seed=5)
+    assert other.positions[n:].tobytes() != first.positions[n:].tobytes()
 
 
 def test_fill_size_limits_select_nothing():
@@ -81,3 +153,4 @@ def test_fill_size_limits_select_nothing():
     result = mend.fill_holes(points, normals, max_diameter=1.0)
     assert result.added == 0
     assert result.positions.tobytes() == points.tobytes()
+    assert np.all(result.detail == 0)

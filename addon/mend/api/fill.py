@@ -1,9 +1,12 @@
-"""Hole filling on numpy arrays: smooth patches over the detected holes (paper, section 4).
+"""Hole filling on numpy arrays: smooth patches over the detected holes (paper, section 4),
+then detail synthesized from the scan (section 5).
 
 Per hole: the influence region around the rim (PCA plane, offset convex hull), a multi-level
 compactly supported RBF fitted to it (Ohtake et al. 2003), and its zero set resampled on a
-sparse OpenVDB grid and thinned to the scan's density. Detail synthesis (section 5) is not
-available yet: ``detail=True`` raises ValueError; it becomes the default once it lands.
+sparse OpenVDB grid and thinned to the scan's density. With ``detail=True`` (the default) the
+new points then move along their normals by relief copied from the scan around the hole
+(detail texture with the trilateral or Laplacian operator, patching units, texture grids,
+constrained texture optimization); input points never move.
 """
 
 from __future__ import annotations
@@ -30,9 +33,13 @@ class FillResult:
     normals: np.ndarray  #: (N+M, 3) float32 (estimated on the input rows when none were given)
     filled: np.ndarray  #: (N+M,) uint8: 1 on new points
     hole_id: np.ndarray  #: (N+M,) int32: hole id on new points and rim points, -1 elsewhere
+    #: (N+M,) float32 detail texture (eq. 2, bumps positive): synthesized on new points; the
+    #: scan's own on input points around filled holes (where the detail stage evaluated it), 0
+    #: elsewhere and everywhere with detail off.
+    detail: np.ndarray
     attributes: dict  #: the input columns extended to N+M rows, plus ``filled`` and ``hole_id``
     holes: list  #: per filled hole: dict with id, kind, added, region_points, offset, ...
-    timings: dict  #: stage name -> seconds
+    timings: dict  #: stage name -> seconds (detail stages included)
     spacing: float = 0.0  #: mean nearest-neighbour distance of the input
     input_count: int = 0  #: N
     _ply: object = field(default=None, repr=False)
@@ -76,7 +83,8 @@ def fill_holes(
     normals=None,
     attributes: Optional[dict] = None,
     *,
-    detail: bool = False,
+    detail: bool = True,
+    operator: str = "trilateral",
     holes: Optional[Iterable[int]] = None,
     min_diameter: Optional[float] = None,
     max_diameter: Optional[float] = None,
@@ -85,14 +93,15 @@ def fill_holes(
     progress=None,
     **stage_options,
 ) -> FillResult:
-    """Fill the holes of a point cloud with smooth patches.
+    """Fill the holes of a point cloud with smooth patches and synthesized detail.
 
     :param positions: (N, 3) points, or a :class:`mend.PointCloud` (then ``normals`` and
         ``attributes`` default to the cloud's).
     :param normals: (N, 3) oriented normals; estimated (PCA + MST orientation) when None.
     :param attributes: name -> (N,) or (N, c) columns, extended to the new rows (floats: mean of
         the 4 nearest input points; other types: copied from the nearest).
-    :param detail: synthesize detail on the patches (not available yet: must be False).
+    :param detail: synthesize detail on the patches (default True); False: smooth patches only.
+    :param operator: detail texture operator, ``"trilateral"`` (default) or ``"laplacian"``.
     :param holes: loop ids to fill (as :func:`mend.detect_holes` numbers them); default all holes.
     :param min_diameter, max_diameter: fill only holes within these diameters (scene units).
     :param include_borders: also fill the outer border of an open scan.
@@ -102,9 +111,11 @@ def fill_holes(
         min_offset, max_offset (influence region, in spacings); finest_support, coarsest_support,
         fit_support, tangent_terms (RBF); voxel_size, min_input_distance, disk_packing
         (resampling); threshold, k, min_points, min_perimeter, link_radius (detection);
-        parallel_holes.
-    :returns: a :class:`FillResult`; its first N rows are the input's, bit for bit.
-    :raises ValueError: bad input, an unknown hole id or stage option, or ``detail=True``.
+        parallel_holes; detail_normals (re-estimate the normals of displaced points, default
+        True; False keeps the smooth normal), detail_iterations, constraint_weight (detail).
+    :returns: a :class:`FillResult`; its first N rows are the input's, bit for bit. Per-hole
+        detail figures (iterations, energy, seconds) are in ``holes``, stage times in ``timings``.
+    :raises ValueError: bad input, an unknown hole id, operator or stage option.
     """
     ply = None
     if hasattr(positions, "positions") and not isinstance(positions, np.ndarray):
@@ -113,8 +124,8 @@ def fill_holes(
         normals = cloud.normals if normals is None else normals
         attributes = dict(cloud.attributes) if attributes is None else attributes
         ply = getattr(cloud, "_ply", None)
-    if detail:
-        raise ValueError("detail synthesis is not available yet: use detail=False (smooth patches only)")
+    if operator not in ("trilateral", "laplacian"):
+        raise ValueError(f"operator must be 'trilateral' or 'laplacian', got {operator!r}")
     points = as_points(positions)
     normal_array = None if normals is None else as_normals(normals, len(points))
     ids = [] if holes is None else [int(i) for i in holes]
@@ -127,21 +138,23 @@ def fill_holes(
     if int(seed) < 0:
         raise ValueError(f"seed must be non-negative, got {seed}")
 
-    native = _native.fill_holes(points, normal_array, False, ids, lower, upper, bool(include_borders), int(seed), 4,
+    native = _native.fill_holes(points, normal_array, bool(detail), operator, ids, lower, upper, bool(include_borders), int(seed), 4,
                                 dict(stage_options), progress)
     n = len(points)
     columns = {}
     for name, values in (attributes or {}).items():
-        if name in ("filled", "hole_id"):
+        if name in ("filled", "hole_id", "detail"):
             continue  # replaced below
         columns[str(name)] = _extend_column(str(name), values, n, native["nearest"], native)
     columns["filled"] = native["filled"]
     columns["hole_id"] = native["hole_id"]
+    columns["detail"] = native["detail"]
     return FillResult(
         positions=native["positions"],
         normals=native["normals"],
         filled=native["filled"],
         hole_id=native["hole_id"],
+        detail=native["detail"],
         attributes=columns,
         holes=list(native["holes"]),
         timings=dict(native["timings"]),

@@ -1,7 +1,8 @@
 // The whole hole-filling pipeline: detect -> select holes -> per hole (influence region ->
-// smooth RBF patch -> OpenVDB resampling) -> [detail synthesis: not yet] -> assemble output.
+// smooth RBF patch -> OpenVDB resampling) -> per hole detail synthesis -> assemble output.
 #pragma once
 
+#include "mend/detail_synthesis.h"
 #include "mend/detect.h"
 #include "mend/point_cloud.h"
 #include "mend/smooth_completion.h"
@@ -28,11 +29,21 @@ struct FillOptions {
     DetectOptions detect;          ///< hole detection (also the normals used when the cloud has none)
     HoleSelection select;          ///< which holes
     SmoothCompletionOptions smooth;  ///< influence region, RBF, resampling
-    /// Detail synthesis on the smooth patch (paper section 5). It is not implemented yet, so
-    /// the default is false and true throws InputError. Once the detail stage lands it becomes
-    /// the default.
-    bool detail = false;
-    /// Seed of every random choice (thinning order now, detail initialisation later).
+    /// Detail synthesis on the smooth patch (paper section 5): the new points of each hole move
+    /// along their smooth normals by the relief synthesized from the scan around the hole.
+    /// Input points never move. false: smooth patches only.
+    bool detail = true;
+    /// Detail texture operator (paper eq. 2): trilateral (default) or uniform Laplacian. It
+    /// overrides detailStage.texture.op.
+    DetailOperator detailOperator = DetailOperator::Trilateral;
+    /// Parameters of the detail stage (units, grids, optimisation); its seed is derived from
+    /// `seed` and the hole id.
+    DetailOptions detailStage;
+    /// Normals of the displaced points: true (default) re-estimated by PCA over the displaced
+    /// neighbourhood (new and input points), oriented like the smooth normal; false keeps the
+    /// smooth patch's normal.
+    bool reestimateDetailNormals = true;
+    /// Seed of every random choice (thinning order, detail initialisation).
     uint64_t seed = 0;
     /// Float attributes of a new point are the mean over its attributeK nearest input points;
     /// integer attributes (labels, colours) are copied from the nearest one.
@@ -49,13 +60,29 @@ struct StageTiming {
 struct FilledHole {
     HoleLoop loop;           ///< the detected loop (id, kind, perimeter, diameter, area, ...)
     HolePatchStats patch;    ///< what the smooth completion did (added points, region, timings)
+    /// What the detail stage did (all zero when detail is off or the hole added no point).
+    struct Detail {
+        bool ran = false;
+        int iterations = 0;
+        int sourceGrids = 0;
+        int units = 0;
+        double energyStart = 0, energyEnd = 0;
+        double meanDisplacement = 0;  ///< mean |displacement| / |E|
+        DetailTimings timings;
+        std::string error;            ///< empty, or why the patch was left smooth
+    } detail;
 };
 
 struct FillResult {
     /// Every input point first, in input order, positions/normals/attributes bit-identical,
     /// then the new points. Attributes `filled` (uint8: 1 on new points, 0 on input) and
     /// `hole_id` (int32: on input points the detected loop id on loop points and -1 elsewhere,
-    /// on new points the id of the hole they fill) replace any of the same name. When the
+    /// on new points the id of the hole they fill) replace any of the same name. `detail`
+    /// (float32, replaced likewise): on new points the synthesized detail texture; on input
+    /// points the detail texture of eq. 2 (same operator and sign: bumps positive) where the
+    /// detail stage evaluated it -- the points around each filled hole (its source region and
+    /// influence region) -- and 0 elsewhere (not computed: evaluating every point of a large
+    /// scan would cost more than the synthesis). With detail off it is 0 everywhere. When the
     /// input had no normals, the estimated ones are given for its rows.
     PointCloud cloud;
     std::size_t inputPoints = 0;
@@ -70,11 +97,12 @@ struct FillResult {
 std::vector<int32_t> selectLoops(const std::vector<HoleLoop>& loops, const HoleSelection& selection);
 
 /// Fills the holes of a cloud. Stages: detect, select, smooth completion (per hole: influence
-/// region, RBF patch, resampling), assemble.
+/// region, RBF patch, resampling), detail synthesis (per hole), assemble.
 /// @param[in] input positions, optional normals (estimated when missing), attributes
 /// @param[in] options every stage's parameters and the hole choice
 /// @param[in] interrupter progress and cancellation (may be null); throws Cancelled
-/// Throws InputError for an invalid cloud, a bad hole id or detail = true.
+/// Throws InputError for an invalid cloud or a bad hole id. A hole whose detail stage fails
+/// (e.g. no source region) keeps its smooth patch, with FilledHole::detail.error set.
 FillResult fillHoles(const PointCloud& input, const FillOptions& options = {}, Interrupter* interrupter = nullptr);
 
 /// The same after a detection the caller already ran (the Blender flow: detect, look, pick).

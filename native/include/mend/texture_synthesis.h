@@ -26,13 +26,14 @@ struct TextureSynthesisOptions {
     int candidates = 8;
     /// Seed of the random source grids given to inner units.
     uint64_t seed = 1;
-    /// true (default): units are initialised in order of distance from the rim (jittered by
-    /// up to two node steps with the seed), each matched from the values already set by the
-    /// units before it (random only when none): the inside starts with full-amplitude,
-    /// rim-consistent relief. false (the paper): rim units are matched from their known points,
-    /// inner units get a random source; the averaging of unrelated random patches then leaves
-    /// the inside about half as rough.
-    bool propagateInitialization = true;
+    /// false (default, the paper): rim units are matched from their known points, inner units
+    /// get a random source (seeded). true: units are initialised in order of distance from the
+    /// rim (jittered by up to two node steps with the seed), each matched from the values
+    /// already set by the units before it. Measured on the procedural reliefs (with the output
+    /// blend and histogram matching): propagation drifts to the flat parts of the source
+    /// (detail ratio bumps 0.45, dents 0.40, grooves 0.62), random starts keep the relief
+    /// (0.97, 0.81, 1.03; ripples 0.81 / 0.89).
+    bool propagateInitialization = false;
     /// k of eq. 3 for the target grids (the sources' M is used).
     int nodeNeighbors = 9;
     float nodeSigma = 0.12f;  ///< sigma_t of eq. 3 / R_G (as TextureGridOptions)
@@ -40,6 +41,24 @@ struct TextureSynthesisOptions {
     /// unit's origin, in the energy and the E-step: overlaps blend over a narrow band instead of
     /// averaging whole patches (which flattens the relief). 0 = uniform (the paper).
     float centreFalloff = 0.3f;
+    /// The values returned for the unconstrained points: blended from the final matches with
+    /// falloff exp(-d^2 / (2 (f R_G)^2)) of this f (sharper than centreFalloff: overlapping,
+    /// slightly misaligned copies are not averaged into each other, which flattens the
+    /// relief), the feather keeping the seams continuous. 0 = the E-step values (x). (0.12 and
+    /// 0.25 measure within 0.03 of 0.2 on the procedural reliefs.)
+    float outputFalloff = 0.2f;
+    /// Histogram matching of the returned unconstrained values, channel by channel, to the
+    /// values of the source grids' nodes (Heeger and Bergen 1995; Kopf et al. 2007 use it against the
+    /// same wash-out in texture optimization): the optimization drifts to the flat parts of the
+    /// source (nearest-neighbour matches of blended grids are flatter than the blends), and the
+    /// relief comes out 2-4 times too flat; the rank-preserving map restores the source's value
+    /// distribution (amplitude and sign of the skew) and keeps the synthesized layout. Blended
+    /// in from 0 at the constrained points to 1 at histogramFeather * R_G from them, so the
+    /// rim stays continuous. Applied to the output only (the energy is that of x). (Matching to
+    /// the constrained ring's values instead was tried: noisier, grooves 1.30, bunny r=0.05
+    /// detail 2.9.)
+    bool histogramMatching = true;
+    float histogramFeather = 1.0f;
     GridSearchOptions search;
 };
 
