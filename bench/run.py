@@ -29,6 +29,8 @@ DEFAULT_ROWS = [
     ("fill", 134_000, 1),
     ("fill", 1_000_000, 20),
 ]
+# time per hole as the hole grows (the third number is the missing points), in a 1M cloud
+HOLE_SIZE_ROWS = [("hole_size", 1_000_000, missing) for missing in (100, 1_000, 10_000, 100_000)]
 SCALE_ROWS = [("fill", 1_000_000, 20), ("fill", 3_000_000, 20), ("fill", 10_000_000, 20)]
 
 
@@ -72,6 +74,7 @@ def main(argv=None) -> int:
     parser.add_argument("--points", type=int, nargs="+", help="point counts (default: the case's own)")
     parser.add_argument("--holes", type=int, help="holes to cut (cases that use holes)")
     parser.add_argument("--scale", action="store_true", help="the 1M / 3M / 10M fill rows (minutes)")
+    parser.add_argument("--hole-size", action="store_true", help="one hole of 100 .. 100,000 missing points in 1M")
     parser.add_argument("--json", type=Path, help="also write the rows as JSON here")
     args = parser.parse_args(argv)
     if not BENCH.exists():
@@ -81,7 +84,7 @@ def main(argv=None) -> int:
         plan = [(case, points, args.holes if args.holes is not None else (0 if case == "geometry" else 20))
                 for case in args.case for points in (args.points or [100_000])]
     else:
-        plan = SCALE_ROWS if args.scale else DEFAULT_ROWS
+        plan = SCALE_ROWS if args.scale else HOLE_SIZE_ROWS if args.hole_size else DEFAULT_ROWS
     rows = []
     for case, points, holes in plan:
         rows.append(run_case(case, points, holes))

@@ -103,6 +103,37 @@ std::string runFill(long n, int holes, StageTimer& timer) {
            ", \"removed\": " + std::to_string(holed.removed);
 }
 
+/// One hole of about `missing` points (the third argument) in a bumpy sphere of n points:
+/// smooth completion only, timed per stage, to show that the time follows the hole (its
+/// influence region and area), not the cloud.
+std::string runHoleSize(long n, int missing, StageTimer& timer) {
+    const RowMatrixX3f all = bumpySphere(n, 7);
+    // A cap of area fraction missing/n around +x: 1 - cos(theta) = 2 * missing / n.
+    const double cosTheta = 1.0 - 2.0 * double(missing) / double(n);
+    std::vector<Eigen::Index> kept;
+    for (Eigen::Index i = 0; i < all.rows(); ++i)
+        if (all.row(i).normalized().x() <= cosTheta) kept.push_back(i);
+    PointCloud cloud;
+    cloud.positions.resize(static_cast<Eigen::Index>(kept.size()), 3);
+    cloud.normals.resize(static_cast<Eigen::Index>(kept.size()), 3);
+    for (std::size_t k = 0; k < kept.size(); ++k) {
+        cloud.positions.row(static_cast<Eigen::Index>(k)) = all.row(kept[k]);
+        cloud.normals.row(static_cast<Eigen::Index>(k)) = all.row(kept[k]).normalized();
+    }
+    FillOptions options;
+    options.detail = false;
+    timer.reset();
+    const FillResult result = fillHoles(cloud, options);
+    timer.stage("wall");
+    const double wall = timer.stages.back().second;
+    timer.stages.pop_back();
+    for (const StageTiming& stage : result.timings) timer.stages.push_back({stage.name, stage.seconds});
+    timer.stages.push_back({"wall", wall});
+    const long added = static_cast<long>(result.cloud.size() - result.inputPoints);
+    return "\"missing\": " + std::to_string(all.rows() - static_cast<long>(kept.size())) +
+           ", \"added\": " + std::to_string(added) + ", \"holes_filled\": " + std::to_string(result.holes.size());
+}
+
 std::string runGeometry(long n, int, StageTimer& timer) {
     const RowMatrixX3f points = bumpySphere(n);
     timer.reset();
@@ -128,6 +159,7 @@ const std::vector<Case>& cases() {
         {"geometry", runGeometry},
         {"detect", runDetect},
         {"fill", runFill},
+        {"hole_size", runHoleSize},
     };
     return all;
 }
