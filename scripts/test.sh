@@ -23,9 +23,22 @@ run_suite "pytest (python API)" build/test-logs/pytest.log /usr/bin/python3 -m p
 run_suite "pytest (blender -b)" build/test-logs/blender.log \
   blender -b --factory-startup --python-exit-code 1 -P tests/blender/run.py -- -q -p no:cacheprovider
 
+# A short fuzz run (20 s per libFuzzer target, plus the clang build into build-fuzz/ the first
+# time) when clang and libFuzzer are installed; MEND_FUZZ_SECONDS=0 skips it. The longer run
+# is documented in docs/robustness.md.
+FUZZ_SECONDS=${MEND_FUZZ_SECONDS:-20}
+if [ "$FUZZ_SECONDS" != "0" ] && command -v clang++ >/dev/null &&
+    echo 'extern "C" int LLVMFuzzerTestOneInput(const unsigned char*, unsigned long) { return 0; }' |
+    clang++ -x c++ -fsanitize=fuzzer -o /dev/null - 2>/dev/null; then
+  run_suite "fuzz (${FUZZ_SECONDS} s each)" build/test-logs/fuzz.log bash scripts/fuzz.sh "$FUZZ_SECONDS"
+else
+  echo "=== fuzz: skipped (needs clang and libclang-rt-14-dev, or MEND_FUZZ_SECONDS=0)"
+fi
+
 echo "=== summary"
 grep -h -E "tests passed|tests failed" build/test-logs/ctest.log | tail -1
 grep -h -E "^[=]* ?[0-9]+ (passed|failed)|(passed|failed|error).* in [0-9.]+s" build/test-logs/pytest.log | tail -1
 grep -h -E "^[=]* ?[0-9]+ (passed|failed)|(passed|failed|error).* in [0-9.]+s" build/test-logs/blender.log | tail -1
+grep -h -E "^fuzz_[a-z]+: (ok|FAILED)" build/test-logs/fuzz.log 2>/dev/null
 printf '%s\n' "${summary[@]}"
 exit $status

@@ -158,6 +158,7 @@ int runDetect(int argc, char** argv) {
     DetectionResult result;
     try {
         data = ply::read(input);
+        if (data.cloud.size() == 0) throw InputError(input + " has no points");
         gInterrupted = 0;
         auto previous = std::signal(SIGINT, onInterrupt);
         SignalInterrupter interrupter;
@@ -183,6 +184,9 @@ int runDetect(int argc, char** argv) {
     } catch (const std::bad_alloc&) {
         std::fprintf(stderr, "mend detect: out of memory\n");
         return kInputError;
+    } catch (const std::exception& error) {
+        std::fprintf(stderr, "mend detect: internal error: %s\n", error.what());
+        return kInternal;
     }
 
     try {

@@ -115,6 +115,10 @@ int runInfo(int argc, char** argv) {
         std::fflush(stdout);
         std::fprintf(stderr, "mend info: out of memory reading %s\n", path.c_str());
         return kInputError;
+    } catch (const std::exception& error) {
+        std::fflush(stdout);
+        std::fprintf(stderr, "mend info: internal error: %s\n", error.what());
+        return kInternal;
     }
 }
 

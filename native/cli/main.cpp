@@ -1,7 +1,12 @@
 // build/bin/mend: the command-line front end (no Blender needed).
 #include "commands.h"
 
+#include "mend/interrupter.h"
+#include "mend/types.h"
+
 #include <cstdio>
+#include <exception>
+#include <new>
 #include <cstring>
 #include <string>
 
@@ -47,8 +52,29 @@ int main(int argc, char** argv) {
         std::printf("mend 0.1.0\n");
         return mend::cli::kOk;
     }
-    for (const Command& command : kCommands)
-        if (name == command.name) return command.run(argc - 1, argv + 1);
+    for (const Command& command : kCommands) {
+        if (name != command.name) continue;
+        // Last line of defence: whatever a command lets escape becomes a documented exit code
+        // and a message, never std::terminate (an abort and a core dump).
+        try {
+            return command.run(argc - 1, argv + 1);
+        } catch (const mend::Cancelled&) {
+            std::fprintf(stderr, "mend %s: interrupted\n", command.name);
+            return mend::cli::kCancelled;
+        } catch (const mend::InputError& error) {
+            std::fprintf(stderr, "mend %s: %s\n", command.name, error.what());
+            return mend::cli::kInputError;
+        } catch (const std::bad_alloc&) {
+            std::fprintf(stderr, "mend %s: out of memory\n", command.name);
+            return mend::cli::kInputError;
+        } catch (const std::exception& error) {
+            std::fprintf(stderr, "mend %s: internal error: %s\n", command.name, error.what());
+            return mend::cli::kInternal;
+        } catch (...) {
+            std::fprintf(stderr, "mend %s: internal error: unknown exception\n", command.name);
+            return mend::cli::kInternal;
+        }
+    }
     std::fprintf(stderr, "mend: unknown command '%s'\n\n", name.c_str());
     printUsage(stderr);
     return mend::cli::kUsage;

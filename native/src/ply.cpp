@@ -550,6 +550,7 @@ int propertyIndex(const HeaderElement& element, const char* name) {
 }
 
 void fillMatrixColumn(RowMatrixX3f& matrix, int column, const Column& source, ScalarType type) {
+    if (matrix.rows() == 0) return;  // data() is null: even "null + column" is undefined (UBSan)
     dispatch(type, [&](auto tag) {
         using T = typename decltype(tag)::type;
         const uint8_t* values = source.values.data();
@@ -727,7 +728,8 @@ std::vector<OutputProperty> resolveVertexLayout(const PointCloud& cloud, const M
     };
     auto addCoordinate = [&](int slot, ScalarType layoutType) {
         const RowMatrixX3f& matrix = slot < 3 ? cloud.positions : cloud.normals;
-        const float* floats = matrix.data() + slot % 3;
+        // No rows: data() is null and even "null + 1" is undefined behaviour (UBSan).
+        const float* floats = matrix.rows() ? matrix.data() + slot % 3 : nullptr;
         const Attribute* attribute = cloud.find(kCoordinateNames[slot]);
         OutputProperty out;
         out.property.name = kCoordinateNames[slot];
@@ -769,7 +771,9 @@ std::vector<OutputProperty> resolveVertexLayout(const PointCloud& cloud, const M
             out.property.name = attribute.components == 1 ? attribute.name
                                                           : attribute.name + "_" + std::to_string(component);
             out.property.type = attribute.type;
-            out.base = attribute.bytes.data() + static_cast<std::size_t>(component) * attribute.valueSize();
+            out.base = attribute.bytes.empty() ? nullptr
+                                               : attribute.bytes.data() +
+                                                     static_cast<std::size_t>(component) * attribute.valueSize();
             out.stride = attribute.rowSize();
             out.sourceType = attribute.type;
             output.push_back(std::move(out));

@@ -491,7 +491,9 @@ TEST(DetailSynthesis, LargeCloudSpeed) {
                     (long long)scene.smooth.rows(), scene.influence.size(), result.sourceGridCount, result.unitCount,
                     result.iterations, e.detailRatio, 1e3 * result.timings.texture, 1e3 * result.timings.grids,
                     1e3 * result.timings.units, 1e3 * result.timings.synthesis, 1e3 * result.timings.total);
-        if (method == GridSearchMethod::Exact) EXPECT_LT(result.timings.total, 3.0);
+        // Speed targets live in bench/run.py, not in timed tests (they flake on a loaded or
+        // sanitized build); this test prints the figures and checks the result.
+        EXPECT_GT(result.iterations, 0);
     }
 }
 

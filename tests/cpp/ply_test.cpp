@@ -588,9 +588,7 @@ TEST(PlySpeed, MillionVerticesTenProperties) {
     std::printf("1M vertices, 10 properties: write %.3f s, read %.3f s\n", writeSeconds, readSeconds);
     EXPECT_EQ(data.cloud.size(), count);
     EXPECT_TRUE(data.cloud.positions == cloud.positions);
-    // Typically ~0.2-0.3 s each on an idle machine; the bound leaves room for a loaded CI box.
-    EXPECT_LT(readSeconds, 3.0);
-    EXPECT_LT(writeSeconds, 3.0);
+    // ~0.2-0.3 s each on an idle machine; printed, not asserted (speed lives in the benchmarks).
     std::filesystem::remove(path);
 }
 

@@ -17,7 +17,7 @@ def as_points(array, name: str = "positions", allow_empty: bool = False) -> np.n
         raise ValueError(f"{name} must be numeric, got dtype {points.dtype}")
     points = np.ascontiguousarray(points, dtype=np.float32)
     if not allow_empty and len(points) == 0:
-        raise ValueError(f"{name} is empty")
+        raise ValueError(f"{name} has no points (the cloud is empty)")
     if not np.isfinite(points).all():
         bad = int(np.flatnonzero(~np.isfinite(points).all(axis=1))[0])
         raise ValueError(f"{name} has a non-finite coordinate (first at row {bad})")

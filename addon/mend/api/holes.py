@@ -93,7 +93,7 @@ def detect_holes(
     if k < 3:
         raise ValueError(f"k must be at least 3, got {k}")
     if len(points) < k + 1:
-        raise ValueError(f"hole detection needs at least k + 1 = {k + 1} points, got {len(points)}")
+        raise ValueError(f"hole detection needs at least {k + 1} points (k + 1), got {len(points)}")
     if not 0.0 <= threshold <= 1.0:
         raise ValueError(f"threshold must be in [0, 1], got {threshold}")
     if link_radius <= 0:
