@@ -29,6 +29,45 @@ RowMatrixX3f bumpySphere(long n, unsigned seed) {
     return points;
 }
 
+namespace {
+
+/// The points of a sphere-like cloud whose direction from the origin `removed` rejects, with
+/// the unit directions as normals.
+template <typename Predicate>
+HoledCloud sphereWithout(const RowMatrixX3f& all, Predicate removed) {
+    HoledCloud cloud;
+    std::vector<Eigen::Index> kept;
+    kept.reserve(static_cast<std::size_t>(all.rows()));
+    for (Eigen::Index i = 0; i < all.rows(); ++i) {
+        if (removed(all.row(i).cast<double>().normalized().transpose())) ++cloud.removed;
+        else kept.push_back(i);
+    }
+    cloud.positions.resize(static_cast<Eigen::Index>(kept.size()), 3);
+    cloud.normals.resize(static_cast<Eigen::Index>(kept.size()), 3);
+    for (std::size_t k = 0; k < kept.size(); ++k) {
+        cloud.positions.row(static_cast<Eigen::Index>(k)) = all.row(kept[k]);
+        cloud.normals.row(static_cast<Eigen::Index>(k)) = all.row(kept[k]).normalized();
+    }
+    return cloud;
+}
+
+/// Runs fillHoles, records the pipeline's own stage times and the wall time ("wall").
+FillResult timedFill(const HoledCloud& holed, const FillOptions& options, StageTimer& timer) {
+    PointCloud cloud;
+    cloud.positions = holed.positions;
+    cloud.normals = holed.normals;
+    timer.reset();
+    FillResult result = fillHoles(cloud, options);
+    timer.stage("wall");
+    const double wall = timer.stages.back().second;
+    timer.stages.pop_back();
+    for (const StageTiming& stage : result.timings) timer.stages.push_back({stage.name, stage.seconds});
+    timer.stages.push_back({"wall", wall});
+    return result;
+}
+
+}  // namespace
+
 HoledCloud holedSphere(long n, int holes, unsigned seed) {
     std::mt19937 rng(seed);
     std::uniform_real_distribution<double> unit(-1.0, 1.0);
@@ -42,24 +81,11 @@ HoledCloud holedSphere(long n, int holes, unsigned seed) {
         centres.push_back(candidate);
         radii.push_back(0.03 + 0.09 * (0.5 + 0.5 * unit(rng)));
     }
-    const RowMatrixX3f all = bumpySphere(n, seed);
-    HoledCloud cloud;
-    std::vector<Eigen::Index> kept;
-    kept.reserve(static_cast<std::size_t>(n));
-    for (Eigen::Index i = 0; i < all.rows(); ++i) {
-        const Eigen::Vector3d direction = all.row(i).cast<double>().normalized().transpose();
-        bool inHole = false;
-        for (std::size_t h = 0; h < centres.size() && !inHole; ++h) inHole = direction.dot(centres[h]) > std::cos(radii[h]);
-        if (inHole) ++cloud.removed;
-        else kept.push_back(i);
-    }
-    cloud.positions.resize(static_cast<Eigen::Index>(kept.size()), 3);
-    cloud.normals.resize(static_cast<Eigen::Index>(kept.size()), 3);
-    for (std::size_t k = 0; k < kept.size(); ++k) {
-        cloud.positions.row(static_cast<Eigen::Index>(k)) = all.row(kept[k]);
-        cloud.normals.row(static_cast<Eigen::Index>(k)) = all.row(kept[k]).normalized();
-    }
-    return cloud;
+    return sphereWithout(bumpySphere(n, seed), [&](const Eigen::Vector3d& direction) {
+        for (std::size_t h = 0; h < centres.size(); ++h)
+            if (direction.dot(centres[h]) > std::cos(radii[h])) return true;
+        return false;
+    });
 }
 
 namespace {
@@ -79,26 +105,8 @@ std::string runDetect(long n, int holes, StageTimer& timer) {
 
 std::string runFill(long n, int holes, StageTimer& timer) {
     const HoledCloud holed = holedSphere(n, holes);
-    PointCloud cloud;
-    cloud.positions = holed.positions;
-    cloud.normals = holed.normals;
-    timer.reset();
-    const FillResult result = fillHoles(cloud, FillOptions{});
-    const double total = [&] {
-        timer.stage("_total");
-        const double seconds = timer.stages.back().second;
-        timer.stages.pop_back();
-        return seconds;
-    }();
-    // Per-stage times as the pipeline measured them (summed over holes where per hole).
-    double measured = 0;
-    for (const StageTiming& stage : result.timings) {
-        timer.stages.push_back({stage.name, stage.seconds});
-        measured += stage.seconds;
-    }
-    (void)measured;
-    timer.stages.push_back({"wall", total});
-    long added = static_cast<long>(result.cloud.size() - result.inputPoints);
+    const FillResult result = timedFill(holed, FillOptions{}, timer);
+    const long added = static_cast<long>(result.cloud.size() - result.inputPoints);
     return "\"holes_filled\": " + std::to_string(result.holes.size()) + ", \"added\": " + std::to_string(added) +
            ", \"removed\": " + std::to_string(holed.removed);
 }
@@ -107,31 +115,15 @@ std::string runFill(long n, int holes, StageTimer& timer) {
 /// smooth completion only, timed per stage, to show that the time follows the hole (its
 /// influence region and area), not the cloud.
 std::string runHoleSize(long n, int missing, StageTimer& timer) {
-    const RowMatrixX3f all = bumpySphere(n, 7);
     // A cap of area fraction missing/n around +x: 1 - cos(theta) = 2 * missing / n.
     const double cosTheta = 1.0 - 2.0 * double(missing) / double(n);
-    std::vector<Eigen::Index> kept;
-    for (Eigen::Index i = 0; i < all.rows(); ++i)
-        if (all.row(i).normalized().x() <= cosTheta) kept.push_back(i);
-    PointCloud cloud;
-    cloud.positions.resize(static_cast<Eigen::Index>(kept.size()), 3);
-    cloud.normals.resize(static_cast<Eigen::Index>(kept.size()), 3);
-    for (std::size_t k = 0; k < kept.size(); ++k) {
-        cloud.positions.row(static_cast<Eigen::Index>(k)) = all.row(kept[k]);
-        cloud.normals.row(static_cast<Eigen::Index>(k)) = all.row(kept[k]).normalized();
-    }
+    const HoledCloud holed = sphereWithout(bumpySphere(n, 7), [&](const Eigen::Vector3d& d) { return d.x() > cosTheta; });
     FillOptions options;
     options.detail = false;
-    timer.reset();
-    const FillResult result = fillHoles(cloud, options);
-    timer.stage("wall");
-    const double wall = timer.stages.back().second;
-    timer.stages.pop_back();
-    for (const StageTiming& stage : result.timings) timer.stages.push_back({stage.name, stage.seconds});
-    timer.stages.push_back({"wall", wall});
+    const FillResult result = timedFill(holed, options, timer);
     const long added = static_cast<long>(result.cloud.size() - result.inputPoints);
-    return "\"missing\": " + std::to_string(all.rows() - static_cast<long>(kept.size())) +
-           ", \"added\": " + std::to_string(added) + ", \"holes_filled\": " + std::to_string(result.holes.size());
+    return "\"missing\": " + std::to_string(holed.removed) + ", \"added\": " + std::to_string(added) +
+           ", \"holes_filled\": " + std::to_string(result.holes.size());
 }
 
 std::string runGeometry(long n, int, StageTimer& timer) {
