@@ -30,12 +30,9 @@ DetectionResult detectHoles(const PointCloud& cloud, const DetectOptions& option
         StageScope stage(interrupter, "kd-tree");
         return KdTree(cloud.positions);
     }();
-    RowMatrixX3f estimated;
-    if (!cloud.hasNormals()) {
-        estimated = computeOrientedNormals(tree, options.normals, interrupter);
-        result.normalsEstimated = true;
-    }
-    const RowMatrixX3f& normals = cloud.hasNormals() ? cloud.normals : estimated;
+    // Missing, zero or non-finite normals are estimated; the cloud's own are left untouched.
+    RowMatrixX3f normals = normalsForComputation(tree, cloud.normals, options.normals, interrupter,
+                                                 &result.normalsEstimated);
 
     BoundaryField field = computeBoundaryField(tree, normals, options.boundary, interrupter);
     {
@@ -52,7 +49,7 @@ DetectionResult detectHoles(const PointCloud& cloud, const DetectOptions& option
     }
     result.holeId = holeIdsPerPoint(result.loops, cloud.size());
     result.probability = std::move(field.probability);
-    if (result.normalsEstimated) result.estimatedNormals = std::move(estimated);
+    if (result.normalsEstimated) result.estimatedNormals = std::move(normals);
     return result;
 }
 

@@ -5,6 +5,7 @@
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstring>
 #include <limits>
 #include <numeric>
@@ -148,6 +149,23 @@ void orientNormals(const KdTree& tree, RowMatrixX3f& normals, const NormalOption
         throw InputError("orientNormals: normals and points differ in count");
     if (tree.size() < 2) return;
     orientNormals(tree.points(), tree.knnSelf(std::max(1, options.orientK)), normals, options.orientK, interrupter);
+}
+
+bool normalsUsable(const RowMatrixX3f& normals, std::size_t points) {
+    if (static_cast<std::size_t>(normals.rows()) != points || points == 0) return false;
+    for (Eigen::Index i = 0; i < normals.rows(); ++i) {
+        const float length2 = normals.row(i).squaredNorm();
+        if (!std::isfinite(length2) || length2 < 1e-12f) return false;
+    }
+    return true;
+}
+
+RowMatrixX3f normalsForComputation(const KdTree& tree, const RowMatrixX3f& given, const NormalOptions& options,
+                                   Interrupter* interrupter, bool* estimated) {
+    const bool usable = normalsUsable(given, tree.size());
+    if (estimated) *estimated = !usable;
+    if (!usable) return computeOrientedNormals(tree, options, interrupter);
+    return given.rowwise().normalized();
 }
 
 RowMatrixX3f computeOrientedNormals(const KdTree& tree, const NormalOptions& options, Interrupter* interrupter) {

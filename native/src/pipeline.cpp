@@ -164,13 +164,15 @@ FillResult fillDetectedHoles(const PointCloud& input, const DetectionResult& det
     std::vector<StageTiming>& timings = result.timings;
 
     std::unique_ptr<KdTree> tree;
-    RowMatrixX3f estimated;
+    RowMatrixX3f normals;  // what the stages compute with; the input's own normals are output as they are
     {
         TimedStage stage(timings, interrupter, "neighbours");
         tree = std::make_unique<KdTree>(input.positions);
-        if (!input.hasNormals()) estimated = computeOrientedNormals(*tree, options.detect.normals, interrupter);
+        if (detection.normalsEstimated && detection.estimatedNormals.rows() == input.positions.rows())
+            normals = detection.estimatedNormals;  // detection estimated them already
+        else
+            normals = normalsForComputation(*tree, input.normals, options.detect.normals, interrupter);
     }
-    const RowMatrixX3f& normals = input.hasNormals() ? input.normals : estimated;
 
     std::vector<int32_t> chosen;
     {
@@ -266,7 +268,7 @@ FillResult fillDetectedHoles(const PointCloud& input, const DetectionResult& det
         cloud.positions.topRows(static_cast<Eigen::Index>(n)) = input.positions;
         cloud.positions.bottomRows(added) = completion.points;
         cloud.normals.resize(cloud.positions.rows(), 3);
-        cloud.normals.topRows(static_cast<Eigen::Index>(n)) = normals;
+        cloud.normals.topRows(static_cast<Eigen::Index>(n)) = input.hasNormals() ? input.normals : normals;
         cloud.normals.bottomRows(added) = completion.normals;
         cloud.attributes = input.attributes;
         cloud.removeAttribute("filled");

@@ -32,10 +32,6 @@ KNOWN_BUGS = {
                                    "the duplicates)",
     ("non_uniform_density", "finds"): "hole_loops: link radius in global spacings misses a hole in the sparse half "
                                       "of a 10x non-uniform sheet",
-    ("zero_normals", "sane"): "pipeline/detect: all-zero normals are used as given instead of being estimated; the "
-                              "RBF patch is 0.2 radii off the sphere (missing normals: 0.01)",
-    ("some_zero_normals", "sane"): "pipeline/detect: rows with a zero normal are used as given instead of being "
-                                   "estimated; the patch may leave the surface",
 }
 
 

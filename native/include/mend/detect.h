@@ -22,7 +22,7 @@ struct DetectionResult {
     std::vector<int32_t> holeId;     ///< loop id on loop points, -1 elsewhere
     std::vector<HoleLoop> loops;     ///< holes and borders, largest first; loops[i].id == i
     double spacing = 0.0;            ///< mean nearest-neighbour distance |E|
-    bool normalsEstimated = false;   ///< the cloud had no normals, they were computed
+    bool normalsEstimated = false;   ///< the cloud had no usable normals (missing, zero, NaN): computed
     /// The oriented unit normals detection computed (one per point) when normalsEstimated,
     /// else empty (the cloud's own normals were used). Later stages (the fill) can take these
     /// instead of estimating them a second time.

@@ -35,6 +35,17 @@ void orientNormals(const KdTree& tree, RowMatrixX3f& normals, const NormalOption
 void orientNormals(const RowMatrixX3f& points, const Neighborhoods& neighbors, RowMatrixX3f& normals,
                    int maxNeighbors, Interrupter* interrupter = nullptr);
 
+/// Whether given normals can be computed with: one row per point, every row finite and
+/// non-zero (a scanner that wrote zeros or NaN for unknown normals fails this).
+bool normalsUsable(const RowMatrixX3f& normals, std::size_t points);
+
+/// The normals the pipeline computes with: the given ones made unit length when they are
+/// usable, else estimated and oriented (computeOrientedNormals). The caller's normals are never
+/// changed, so they are written back bit-identical.
+/// @param[out] estimated set to whether the normals were estimated
+RowMatrixX3f normalsForComputation(const KdTree& tree, const RowMatrixX3f& given, const NormalOptions& options,
+                                   Interrupter* interrupter, bool* estimated = nullptr);
+
 /// estimateNormals followed by orientNormals.
 RowMatrixX3f computeOrientedNormals(const KdTree& tree, const NormalOptions& options = {},
                                     Interrupter* interrupter = nullptr);
