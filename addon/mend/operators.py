@@ -79,7 +79,8 @@ class Inputs:
                              f"{bridge.point_count(obj):,} points)")
 
 
-def _active_cloud(cls, context):
+def active_cloud_poll(cls, context):
+    """Operator poll: the active object is a point cloud (mesh or PointCloud) in Object Mode."""
     obj = context.active_object
     if obj is None or obj.type not in {"MESH", "POINTCLOUD"}:
         cls.poll_message_set("The active object must be a mesh or a point cloud")
@@ -238,7 +239,7 @@ class MEND_OT_detect_holes(jobs.JobOperator, bpy.types.Operator):
 
     @classmethod
     def poll(cls, context):
-        return _active_cloud(cls, context)
+        return active_cloud_poll(cls, context)
 
     def prepare(self, context):
         obj = context.active_object
@@ -277,7 +278,7 @@ class MEND_OT_fill_holes(jobs.JobOperator, bpy.types.Operator):
 
     @classmethod
     def poll(cls, context):
-        return _active_cloud(cls, context)
+        return active_cloud_poll(cls, context)
 
     def prepare(self, context):
         obj = context.active_object

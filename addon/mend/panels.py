@@ -18,7 +18,7 @@
 import bpy
 from bpy.props import IntProperty
 
-from . import api, bridge, display, properties
+from . import api, bridge, display, operators, properties
 
 
 class MEND_OT_compute_normals(bpy.types.Operator):
@@ -38,14 +38,7 @@ class MEND_OT_compute_normals(bpy.types.Operator):
 
     @classmethod
     def poll(cls, context):
-        obj = context.active_object
-        if obj is None or obj.type not in {"MESH", "POINTCLOUD"}:
-            cls.poll_message_set("The active object must be a mesh or a point cloud")
-            return False
-        if obj.mode != "OBJECT":
-            cls.poll_message_set("Only in Object Mode")
-            return False
-        return True
+        return operators.active_cloud_poll(cls, context)
 
     def execute(self, context):
         obj = context.active_object

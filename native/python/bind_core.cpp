@@ -10,6 +10,16 @@ py::array_t<float> toNumpy(RowMatrixX3f&& matrix) {
                               {sizeof(float) * 3, sizeof(float)}, owned->data(), free);
 }
 
+PointCloud cloudFrom(PointsRef positions, const std::optional<PointsRef>& normals) {
+    PointCloud cloud;
+    cloud.positions = positions;
+    if (normals) {
+        if (normals->rows() != positions.rows()) throw InputError("normals and positions differ in count");
+        cloud.normals = *normals;
+    }
+    return cloud;
+}
+
 Interrupter* interrupterFrom(const py::object& progress) {
     if (progress.is_none()) return nullptr;
     return progress.cast<ProgressInterrupter*>();

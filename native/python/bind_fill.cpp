@@ -101,12 +101,7 @@ void bind_fill(py::module_& module) {
             Neighborhoods nearest;
             {
                 py::gil_scoped_release release;
-                PointCloud cloud;
-                cloud.positions = positions;
-                if (normals) {
-                    if (normals->rows() != positions.rows()) throw InputError("normals and positions differ in count");
-                    cloud.normals = *normals;
-                }
+                const PointCloud cloud = cloudFrom(positions, normals);
                 result = fillHoles(cloud, options, interrupter);
                 const Eigen::Index added = result.cloud.positions.rows() - positions.rows();
                 const KdTree tree(cloud.positions);

@@ -47,12 +47,7 @@ void bind_holes(py::module_& module) {
             DetectionResult result;
             {
                 py::gil_scoped_release release;
-                PointCloud cloud;
-                cloud.positions = positions;
-                if (normals) {
-                    if (normals->rows() != positions.rows()) throw InputError("normals and positions differ in count");
-                    cloud.normals = *normals;
-                }
+                const PointCloud cloud = cloudFrom(positions, normals);
                 result = detectHoles(cloud, options, interrupter);
             }
             py::list loops;

@@ -4,6 +4,7 @@
 #pragma once
 
 #include "mend/interrupter.h"
+#include "mend/point_cloud.h"
 #include "mend/types.h"
 
 #include <pybind11/eigen.h>
@@ -11,6 +12,7 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <optional>
 #include <vector>
 
 namespace mend::python {
@@ -33,6 +35,10 @@ py::array_t<T> toNumpy(std::vector<T>&& values) {
 
 /// An (N, 3) float32 numpy array that takes ownership of a row-major Eigen matrix.
 py::array_t<float> toNumpy(RowMatrixX3f&& matrix);
+
+/// The cloud a binding hands to the pipeline: the positions and, when given, the normals.
+/// Throws InputError when the normals' row count differs from the positions'.
+PointCloud cloudFrom(PointsRef positions, const std::optional<PointsRef>& normals);
 
 /// Returns the ProgressInterrupter inside an optional mend.Progress argument (or nullptr).
 Interrupter* interrupterFrom(const py::object& progress);
