@@ -28,25 +28,14 @@ Exit codes (as the CLI): 0 ok, 2 usage, 3 bad input or failed fill, 4 output not
 5 cancelled, 70 unexpected error.
 """
 
-import argparse
 import os
 import sys
 import time
-import traceback
 
-REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-ADDON_DIR = os.environ.get("MEND_ADDON_DIR") or os.path.join(REPO, "addon")
-
-OK, USAGE, INPUT_ERROR, OUTPUT_ERROR, CANCELLED, INTERNAL = 0, 2, 3, 4, 5, 70
-
-
-class UsageError(Exception):
-    pass
-
-
-class Parser(argparse.ArgumentParser):
-    def error(self, message):
-        raise UsageError(message)
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from headless import (  # noqa: E402  (the scripts' shared boilerplate, beside them)
+    CANCELLED, INPUT_ERROR, OK, OUTPUT_ERROR, USAGE, Parser, UsageError, add_addon_to_path, main,
+)
 
 
 def parse(argv):
@@ -81,8 +70,7 @@ def parse(argv):
 
 
 def enable_addon():
-    if ADDON_DIR not in sys.path:
-        sys.path.insert(0, ADDON_DIR)
+    add_addon_to_path()
     import bpy
 
     import mend
@@ -205,15 +193,4 @@ def run(argv) -> int:
     return OK
 
 
-def main():
-    argv = sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else []
-    try:
-        code = run(argv)
-    except Exception:  # noqa: BLE001  (a bug: say so, exit non-zero)
-        traceback.print_exc()
-        code = INTERNAL
-    sys.stdout.flush()
-    sys.exit(code)
-
-
-main()
+main(run)

@@ -17,26 +17,15 @@ Exit codes: 0 ok, 2 usage, 3 bad input (also: an --attribute the cloud does not 
 4 image not written, 70 unexpected error.
 """
 
-import argparse
 import math
 import os
 import sys
 import time
-import traceback
 
-REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-ADDON_DIR = os.environ.get("MEND_ADDON_DIR") or os.path.join(REPO, "addon")
-
-OK, USAGE, INPUT_ERROR, OUTPUT_ERROR, INTERNAL = 0, 2, 3, 4, 70
-
-
-class UsageError(Exception):
-    pass
-
-
-class Parser(argparse.ArgumentParser):
-    def error(self, message):
-        raise UsageError(message)
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from headless import (  # noqa: E402  (the scripts' shared boilerplate, beside them)
+    INPUT_ERROR, OK, OUTPUT_ERROR, USAGE, Parser, UsageError, add_addon_to_path, main,
+)
 
 
 def parse(argv):
@@ -142,8 +131,7 @@ def run(argv) -> int:
     except UsageError as error:
         print(f"mend render.py: {error}", file=sys.stderr)
         return USAGE
-    if ADDON_DIR not in sys.path:
-        sys.path.insert(0, ADDON_DIR)
+    add_addon_to_path()
     import bpy
 
     bpy.ops.wm.read_factory_settings(use_empty=True)
@@ -211,15 +199,4 @@ def run(argv) -> int:
     return OK
 
 
-def main():
-    argv = sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else []
-    try:
-        code = run(argv)
-    except Exception:  # noqa: BLE001
-        traceback.print_exc()
-        code = INTERNAL
-    sys.stdout.flush()
-    sys.exit(code)
-
-
-main()
+main(run)
