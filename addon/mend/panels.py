@@ -231,6 +231,7 @@ _ADVANCED = (
      ("alpha", "beta", "base_offset", "roughness_gain", "min_offset", "max_offset", "graph_k", "max_edge", "min_normal_cos")),
     ("rbf", "Smooth Patch (RBF)", properties.FILL,
      ("finest_support", "coarsest_support", "cells_per_support", "fit_support", "min_quadric_points", "tangent_terms",
+      "region_quadric", "average_normals",
       "regularization", "max_levels")),
     ("resample", "Resampling", properties.FILL,
      ("voxel_size", "band_voxels", "min_input_distance", "density_radius", "disk_packing")),

@@ -216,13 +216,13 @@ class MendObjectSettings(bpy.types.PropertyGroup):
     beta: FloatProperty(name="Beta", description="Weight of the rim curvature in the influence offset R",
                         default=0.5, min=0.0, max=1.0, subtype="FACTOR")
     base_offset: FloatProperty(name="Base Offset", description="R of a flat round hole, in spacings",
-                               default=4.0, min=0.5, soft_max=20.0, max=100.0)
+                               default=8.0, min=0.5, soft_max=20.0, max=100.0)
     roughness_gain: FloatProperty(name="Roughness Gain", description="How fast R grows with the rim's roughness",
                                   default=4.0, min=0.0, soft_max=20.0, max=100.0)
     min_offset: FloatProperty(name="Min Offset", description="Lower bound of R, in spacings",
                               default=3.0, min=0.5, soft_max=20.0, max=100.0)
     max_offset: FloatProperty(name="Max Offset", description="Upper bound of R, in spacings",
-                              default=16.0, min=1.0, soft_max=50.0, max=500.0)
+                              default=30.0, min=1.0, soft_max=50.0, max=500.0)
     graph_k: IntProperty(name="Graph Neighbours", description="Neighbours per point of the graph the region grows along",
                          default=10, min=3, soft_max=32, max=128)
     max_edge: FloatProperty(name="Max Edge", description="Graph edges longer than this (spacings) are not followed",
@@ -244,10 +244,18 @@ class MendObjectSettings(bpy.types.PropertyGroup):
                                     default=10, min=3, max=200)
     fit_support: FloatProperty(name="Fit Support",
                                description="Each centre's quadric is fitted to the points within this fraction of its support",
-                               default=0.5, min=0.05, max=2.0)
+                               default=1.0, min=0.05, max=2.0)
     tangent_terms: BoolProperty(name="Tangent Terms",
-                                description="Local quadrics also get linear and constant terms (absorbs normal noise)",
-                                default=False)
+                                description="Local quadrics also get linear and constant terms (absorbs the tilt of "
+                                            "normals on bumpy detail)",
+                                default=True)
+    region_quadric: BoolProperty(name="Region Quadric",
+                                 description="The coarsest level uses one quadric of the whole influence region "
+                                             "(the hole-scale shape, with the rim's detail averaged out)",
+                                 default=True)
+    average_normals: BoolProperty(name="Average Normals",
+                                  description="Each quadric's frame normal is the mean normal within its fit radius",
+                                  default=False)
     parallel_holes: BoolProperty(name="Parallel Holes", description="Fill holes on several threads (same result)",
                                  default=True)
     regularization: FloatProperty(name="Regularization", description="Added to each level's system diagonal (0: exact)",
@@ -363,6 +371,8 @@ API_OPTIONS = (
     ("min_quadric_points", "min_quadric_points", (FILL,)),
     ("fit_support", "fit_support", (FILL,)),
     ("tangent_terms", "tangent_terms", (FILL,)),
+    ("region_quadric", "region_quadric", (FILL,)),
+    ("average_normals", "average_normals", (FILL,)),
     ("parallel_holes", "parallel_holes", (FILL,)),
     ("regularization", "regularization", (FILL,)),
     ("max_levels", "max_levels", (FILL,)),
@@ -391,7 +401,7 @@ API_OPTIONS = (
 #: The stage options mend.fill_holes(**stage_options) documents (it publishes no list).
 FILL_STAGE_OPTIONS = frozenset((
     "alpha", "beta", "base_offset", "roughness_gain", "min_offset", "max_offset", "finest_support", "coarsest_support",
-    "fit_support", "tangent_terms", "voxel_size", "min_input_distance", "disk_packing", "threshold", "k",
+    "fit_support", "tangent_terms", "region_quadric", "average_normals", "voxel_size", "min_input_distance", "disk_packing", "threshold", "k",
     "min_points", "min_perimeter", "link_radius", "parallel_holes",
 ))
 _KNOWN_STAGE_OPTIONS = {FILL: FILL_STAGE_OPTIONS}

@@ -26,6 +26,8 @@ void applyStageOptions(FillOptions& options, const py::dict& stage) {
         else if (name == "coarsest_support") options.smooth.rbf.coarsestSupport = number();
         else if (name == "fit_support") options.smooth.rbf.fitSupport = number();
         else if (name == "tangent_terms") options.smooth.rbf.tangentTerms = value.cast<bool>();
+        else if (name == "average_normals") options.smooth.rbf.averageNormals = value.cast<bool>();
+        else if (name == "region_quadric") options.smooth.rbf.regionQuadric = value.cast<bool>();
         else if (name == "voxel_size") options.smooth.resample.voxelSize = number();
         else if (name == "min_input_distance") options.smooth.resample.minInputDistance = number();
         else if (name == "disk_packing") options.smooth.resample.diskPacking = number();

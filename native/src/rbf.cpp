@@ -10,6 +10,7 @@
 #include <array>
 #include <cmath>
 #include <map>
+#include <optional>
 #include <tuple>
 
 namespace mend {
@@ -34,11 +35,72 @@ struct Centre {
 
 constexpr std::size_t kQueryBlock = 8192;
 
+/// One algebraic quadric for the whole region, f(x) = c + b.y + y^T A y with y = (x - origin) /
+/// scale, fitted by least squares to f(p_i) = 0 and grad f(p_i) = n_i (the normal rows fix f's
+/// scale, so f is about a signed distance near the points). A general quadric holds planes,
+/// spheres, cylinders and saddles exactly, so a round cap or a crease over a large hole is
+/// continued with its own curvature, and one fit over the whole ring averages the rim's detail.
+struct RegionQuadric {
+    Eigen::Vector3d origin = Eigen::Vector3d::Zero();
+    double scale = 1;
+    Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
+    Eigen::Vector3d b = Eigen::Vector3d::UnitZ();
+    double c = 0;
+
+    double value(const Eigen::Vector3d& x, Eigen::Vector3d* gradient) const {
+        const Eigen::Vector3d y = (x - origin) / scale;
+        const Eigen::Vector3d Ay = A * y;
+        if (gradient) *gradient = b + 2.0 * Ay;
+        return scale * (c + b.dot(y) + y.dot(Ay));
+    }
+
+    static std::optional<RegionQuadric> fit(const RowMatrixX3f& points, const RowMatrixX3f& normals) {
+        const Eigen::Index n = points.rows();
+        if (n < 10) return std::nullopt;
+        RegionQuadric q;
+        q.origin = points.cast<double>().colwise().mean().transpose();
+        q.scale = std::max(1e-30, (points.cast<double>().rowwise() - q.origin.transpose()).rowwise().norm().maxCoeff());
+        // Unknowns: c, b (3), A's xx yy zz xy xz yz.
+        Eigen::Matrix<double, 10, 10> normalMatrix = Eigen::Matrix<double, 10, 10>::Zero();
+        Eigen::Matrix<double, 10, 1> rhs = Eigen::Matrix<double, 10, 1>::Zero();
+        for (Eigen::Index i = 0; i < n; ++i) {
+            const Eigen::Vector3d y = (points.row(i).cast<double>().transpose() - q.origin) / q.scale;
+            const Eigen::Vector3d normal = normals.row(i).cast<double>().transpose();
+            Eigen::Matrix<double, 10, 1> row;
+            row << 1, y.x(), y.y(), y.z(), y.x() * y.x(), y.y() * y.y(), y.z() * y.z(), 2 * y.x() * y.y(),
+                2 * y.x() * y.z(), 2 * y.y() * y.z();
+            normalMatrix += row * row.transpose();
+            // grad f = b + 2 A y, one row per axis
+            const Eigen::Matrix<double, 3, 10> gradientRows = (Eigen::Matrix<double, 3, 10>() <<
+                0, 1, 0, 0, 2 * y.x(), 0, 0, 2 * y.y(), 2 * y.z(), 0,
+                0, 0, 1, 0, 0, 2 * y.y(), 0, 2 * y.x(), 0, 2 * y.z(),
+                0, 0, 0, 1, 0, 0, 2 * y.z(), 0, 2 * y.x(), 2 * y.y()).finished();
+            normalMatrix += gradientRows.transpose() * gradientRows;
+            rhs += gradientRows.transpose() * normal;
+        }
+        normalMatrix.diagonal().array() += 1e-9 * std::max(1e-30, normalMatrix.trace() / 10);
+        const Eigen::LDLT<Eigen::Matrix<double, 10, 10>> solver(normalMatrix);
+        const Eigen::Matrix<double, 10, 1> x = solver.solve(rhs);
+        if (solver.info() != Eigen::Success || !x.allFinite()) return std::nullopt;
+        q.c = x[0];
+        q.b = x.segment<3>(1);
+        q.A << x[4], x[7], x[8], x[7], x[5], x[9], x[8], x[9], x[6];
+        return q;
+    }
+};
+
 }  // namespace
 
 struct MultiLevelRbf::Level {
     double support = 0;
     std::vector<Centre> centres;
+    /// When set, every centre's local function is this one (the coarsest level with
+    /// RbfOptions::regionQuadric); the centres then carry only their lambda.
+    std::optional<RegionQuadric> shared;
+
+    double local(const Centre& c, const Eigen::Vector3d& x, Eigen::Vector3d* gradient) const {
+        return shared ? shared->value(x, gradient) : c.local(x, gradient);
+    }
     std::unique_ptr<KdTree> tree;
     double residual = 0;
 
@@ -60,12 +122,12 @@ struct MultiLevelRbf::Level {
                     const double phi = a3 * a * (4.0 * t + 1.0);
                     if (gradients) {
                         Eigen::Vector3d localGradient;
-                        const double g = c.local(x, &localGradient) + c.lambda;
+                        const double g = local(c, x, &localGradient) + c.lambda;
                         value += g * phi;
                         // d phi / dx = -20 (1 - t)^3 / s^2 (x - p): no division by r.
                         gradient += phi * localGradient - g * 20.0 * a3 * inverseS2 * d;
                     } else {
-                        value += (c.local(x, nullptr) + c.lambda) * phi;
+                        value += (local(c, x, nullptr) + c.lambda) * phi;
                     }
                 }
                 values[first + q] += static_cast<float>(value);
@@ -127,6 +189,8 @@ MultiLevelRbf MultiLevelRbf::fit(const RowMatrixX3f& points, const RowMatrixX3f&
     if (levelCount == 1) coarsest = std::max(coarsest, finest);
 
     const KdTree allPoints(points);
+    const std::optional<RegionQuadric> regionQuadric =
+        options.regionQuadric ? RegionQuadric::fit(points, normals) : std::nullopt;
     MultiLevelRbf rbf;
     for (int k = 0; k < levelCount; ++k) {
         throwIfInterrupted(interrupter, 100 * k / levelCount);
@@ -169,11 +233,13 @@ MultiLevelRbf MultiLevelRbf::fit(const RowMatrixX3f& points, const RowMatrixX3f&
 
         // Local quadric of each centre, fitted (weighted by phi_s) to the points within s.
         level->centres.resize(m);
+        if (k == 0 && levelCount > 1) level->shared = regionQuadric;
         const double fitRadius = options.fitSupport * s;
         const Neighborhoods support = allPoints.radius(centrePoints, static_cast<float>(fitRadius));
         tbb::parallel_for(std::size_t(0), m, [&](std::size_t i) {
             Centre& c = level->centres[i];
             c.position = centrePoints.row(static_cast<Eigen::Index>(i)).cast<double>().transpose();
+
             Eigen::Vector3d normal = normals.row(chosen[i]).cast<double>().transpose();
             if (normal.norm() < 1e-12) normal = Eigen::Vector3d::UnitZ();
             c.normal = normal.normalized();
@@ -229,7 +295,7 @@ MultiLevelRbf MultiLevelRbf::fit(const RowMatrixX3f& points, const RowMatrixX3f&
                 const std::size_t other = static_cast<std::size_t>(pairs.indices[j]);
                 const double phi = wendland(std::sqrt(double(pairs.distances2[j])), s);
                 if (phi <= 0 && other != i) continue;
-                right -= level->centres[other].local(ci.position, nullptr) * phi;
+                right -= level->local(level->centres[other], ci.position, nullptr) * phi;
                 triplets.emplace_back(static_cast<int>(i), static_cast<int>(other),
                                       other == i ? phi + options.regularization : phi);
             }

@@ -1,5 +1,7 @@
 #include "mend/resample.h"
 
+#include <Eigen/Eigenvalues>
+
 #include <openvdb/openvdb.h>
 
 #include <algorithm>
@@ -63,6 +65,34 @@ class DiskGrid {
     std::unordered_map<uint64_t, std::vector<Eigen::Vector3d>> cells_;
 };
 
+/// Whether the input points around x enclose it (largest angular gap of the neighbours within
+/// `radius`, projected onto their PCA plane, below maxGap): x sits in a gap of a jittered
+/// sampling, not in the hole, whose rim leaves a gap of about half a turn.
+bool enclosedByInput(const Eigen::Vector3d& x, const KdTree& input, double radius, double maxGap) {
+    RowMatrixX3f query(1, 3);
+    query.row(0) = x.cast<float>().transpose();
+    const Neighborhoods near = input.knn(query, 10);
+    const RowMatrixX3f& points = input.points();
+    std::vector<Eigen::Vector3d> offsets;
+    for (int64_t j = near.begin(0); j < near.end(0); ++j)
+        if (near.distances2[j] <= radius * radius)
+            offsets.push_back(points.row(near.indices[j]).cast<double>().transpose() - x);
+    if (offsets.size() < 4) return false;
+    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+    for (const auto& d : offsets) mean += d;
+    mean /= double(offsets.size());
+    Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();
+    for (const auto& d : offsets) covariance += (d - mean) * (d - mean).transpose();
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> pca(covariance);
+    const Eigen::Vector3d u = pca.eigenvectors().col(2), v = pca.eigenvectors().col(1);
+    std::vector<double> angles;
+    for (const auto& d : offsets) angles.push_back(std::atan2(d.dot(v), d.dot(u)));
+    std::sort(angles.begin(), angles.end());
+    double gap = angles.front() + 2 * M_PI - angles.back();
+    for (std::size_t i = 1; i < angles.size(); ++i) gap = std::max(gap, angles[i] - angles[i - 1]);
+    return gap < maxGap;
+}
+
 /// The crossings that fill the hole: of the crossings far from the input (`far`), the
 /// connected pieces of the zero set (links shorter than linkVoxels voxels) that reach the rim.
 /// Near the input the zero set runs through the input surface, whose crossings are not far,
@@ -71,8 +101,9 @@ class DiskGrid {
 /// lie over the loop's projection or are clearly apart from the input (islandClearance).
 std::vector<std::size_t> holeComponent(const std::vector<Eigen::Vector3d>& crossings, const std::vector<std::size_t>& far,
                                        const Neighborhoods& nearestInput, const InfluenceRegion& region,
-                                       const RowMatrixX3f& inputPoints, double h, double spacing,
+                                       const KdTree& input, double h, double spacing,
                                        const ResampleOptions& options) {
+    const RowMatrixX3f& inputPoints = input.points();
     if (far.empty()) return {};
     RowMatrixX3f farPoints(static_cast<Eigen::Index>(far.size()), 3);
     for (std::size_t i = 0; i < far.size(); ++i) farPoints.row(static_cast<Eigen::Index>(i)) = crossings[far[i]].cast<float>().transpose();
@@ -105,7 +136,12 @@ std::vector<std::size_t> holeComponent(const std::vector<Eigen::Vector3d>& cross
         if (!reachesRim[findRoot(static_cast<int32_t>(i))]) continue;
         const std::size_t c = far[i];
         const bool clear = nearestInput.count(c) == 0 || nearestInput.distances2[nearestInput.begin(c)] > clearance2;
-        if (clear || insidePolygon(region.loop2d, project(crossings[c]))) kept.push_back(c);
+        if (clear) {
+            kept.push_back(c);
+        } else if (insidePolygon(region.loop2d, project(crossings[c])) &&
+                   !enclosedByInput(crossings[c], input, options.enclosureRadius * spacing, options.enclosureGap)) {
+            kept.push_back(c);
+        }
     }
     return kept;
 }
@@ -253,7 +289,7 @@ ResampledPatch resampleHole(const MultiLevelRbf& surface, const InfluenceRegion&
         if (nearestInput.count(i) == 0 || nearestInput.distances2[nearestInput.begin(i)] > minDistance2)
             far.push_back(i);
     std::vector<std::size_t> inHole =
-        holeComponent(crossings, far, nearestInput, region, inputPoints, h, spacing, options);
+        holeComponent(crossings, far, nearestInput, region, input, h, spacing, options);
     patch.crossings = inHole.size();
 
     // Input density near the rim: points per area in discs that stay clear of the hole.

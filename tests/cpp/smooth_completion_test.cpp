@@ -243,7 +243,8 @@ TEST(SmoothCompletion, ElongatedHoleOnACurvedSheet) {
     for (Eigen::Index i = 0; i < patch.points.rows(); ++i) {
         const double x = patch.points(i, 0), y = patch.points(i, 1);
         worst = std::max(worst, std::abs(patch.points(i, 2) - trough(x, y)));
-        EXPECT_LT(std::pow(x / 21.5, 2) + std::pow(y / 6.5, 2), 1.0);  // inside the rim's ellipse
+        EXPECT_LT(std::pow(x / 21.5, 2) + std::pow(y / 6.5, 2), 1.0)
+            << "at " << x << " " << y << " " << patch.points(i, 2) << " trough " << trough(x, y);  // inside the rim's ellipse
     }
     const PatchChecks checks = check(cloud, patch);
     std::printf("elongated: removed %ld added %ld max |z - trough| %.3e spacings coverage %.4f density %.3f\n",
@@ -261,8 +262,9 @@ TEST(InfluenceRegion, OffsetIsAFewSpacingsForAFlatRoundHoleAndGrowsWithRoughness
     const KdTree roundTree(round.points);
     const InfluenceRegion flat = computeInfluenceRegion(roundTree, round.normals, round.outline, 0.0);
     const double flatR = flat.offset / flat.spacing;
-    EXPECT_GE(flatR, 3.0);
-    EXPECT_LE(flatR, 6.0);
+    // baseOffset (8) plus the small roughness of a sampled round rim.
+    EXPECT_GE(flatR, 7.0);
+    EXPECT_LE(flatR, 10.0);
     EXPECT_LT(std::sqrt(flat.variance), 1e-6);
 
     // Out-of-plane roughness: the same rim with heights jittered by +-0.6 spacings.
@@ -285,8 +287,9 @@ TEST(InfluenceRegion, OffsetIsAFewSpacingsForAFlatRoundHoleAndGrowsWithRoughness
     std::printf("R (spacings): flat round %.2f (k' %.3f), z-jittered rim %.2f (E' %.3f), star rim %.2f (k' %.3f)\n", flatR,
                 flat.curvature * flat.spacing, rough.offset / rough.spacing, std::sqrt(rough.variance) / rough.spacing,
                 star.offset / star.spacing, star.curvature * star.spacing);
-    EXPECT_GT(rough.offset, flat.offset * 1.15);
-    EXPECT_GT(star.offset, flat.offset * 1.05);
+    // R = |E| (base + gain * roughness): the rough rims add to the flat one's R.
+    EXPECT_GT(rough.offset - flat.offset, 0.5 * flat.spacing);
+    EXPECT_GT(star.offset - flat.offset, 0.2 * flat.spacing);
 
     // The region is the ring around the hole: every point within R of the hull, none farther.
     EXPECT_GT(flat.points.size(), 4 * round.outline.size());

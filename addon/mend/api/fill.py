@@ -109,7 +109,7 @@ def fill_holes(
     :param progress: a :class:`mend.Progress` for progress and cancellation.
     :param stage_options: advanced parameters by name: alpha, beta, base_offset, roughness_gain,
         min_offset, max_offset (influence region, in spacings); finest_support, coarsest_support,
-        fit_support, tangent_terms (RBF); voxel_size, min_input_distance, disk_packing
+        fit_support, tangent_terms, region_quadric, average_normals (RBF); voxel_size, min_input_distance, disk_packing
         (resampling); threshold, k, min_points, min_perimeter, link_radius (detection);
         parallel_holes; detail_normals (re-estimate the normals of displaced points, default
         True; False keeps the smooth normal), detail_iterations, constraint_weight (detail).

@@ -22,12 +22,15 @@ struct InfluenceOptions {
     /// smooth rim, ~1 for a zig-zag), and R = |E| * (baseOffset + roughnessGain *
     /// (alpha*E' + beta*k')). So a flat round hole gets R ~ baseOffset spacings and R grows
     /// with the roughness of the rim, both out of and within its plane.
-    double baseOffset = 4.0;
+    /// baseOffset 8 rather than "a few": the ring is all the RBF sees of the surface, and on the
+    /// completion benchmark 8 spacings gave a geometric-mean error of 1.28x Poisson's against
+    /// 1.61x with 4 (the coarse levels need enough of the surface to find its course).
+    double baseOffset = 8.0;
     double roughnessGain = 4.0;
     /// R is clamped to [minOffset, maxOffset] spacings (a rim so rough that R would swallow
     /// the model is still bounded).
     double minOffset = 3.0;
-    double maxOffset = 16.0;
+    double maxOffset = 30.0;
     /// k is measured at the scale of a few spacings: the turning angle at knot i is taken
     /// between the chords to the knots curvatureStride before and after it, over their mean
     /// length. Stride 1 would measure the sampling's zig-zag (any traced rim of a jittered

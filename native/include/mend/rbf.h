@@ -24,26 +24,33 @@ struct RbfOptions {
     /// one support radius, so each level has a similar number of centres per basis function.
     double cellsPerSupport = 3.0;
     /// The quadric of a centre is fitted to the points within fitSupport * s_k, weighted by
-    /// phi of that radius. 1 is METHOD's "points within s_k"; measured on a unit sphere with a
-    /// 16-spacing cap removed, it over-bends the coarse quadrics (their supports cover most of
-    /// the ring, where a quadric is no longer a sphere) and the patch sags by 1.6e-2 of the
-    /// radius; 0.5 gives 1.2e-4 (and 3.6e-3 vs 2.3e-2 spacings on a curved trough).
-    double fitSupport = 0.5;
+    /// phi of that radius (1 is METHOD's "points within s_k"). Measured on the completion
+    /// benchmark (bumpy sphere, rippled plane, bunny; 12 cases) together with tangentTerms and
+    /// regionQuadric: 1 gives a geometric-mean error of 1.28x Poisson's, 0.5 gives 1.42x (the
+    /// smaller fit follows the rim's bumps and extrapolates their curvature into the hole).
+    double fitSupport = 1.0;
     /// The frame normal of a centre's quadric is the phi-weighted mean of the normals within
-    /// its fit radius (true) instead of the centre's own normal (false). On coarse levels, whose
-    /// quadrics span the hole, the mean normal is the patch's average direction, so the quadric
-    /// is a gentle height field over it rather than a steep one in a rim point's tilted frame.
-    /// Off by default: it did not help on the saddle test and costs accuracy on the sphere.
+    /// its fit radius (true) instead of the centre's own normal (false). Off by default: with
+    /// tangentTerms the fit finds the frame's tilt itself, and on the smooth sphere the mean
+    /// normal biases the patch (8.8e-4 vs 3e-5 mean error).
     bool averageNormals = false;
     /// Fewer points than this within a centre's support: g_i is its tangent plane alone.
     int minQuadricPoints = 10;
     /// The local function g_i is the height above a quadric in the centre's normal frame.
-    /// Ohtake's form is w - (A u^2 + 2B uv + C v^2) (through the centre, tangent to the normal).
-    /// With tangentTerms the quadric also gets linear and constant terms
-    /// (w - (A u^2 + 2B uv + C v^2 + D u + E v + F)), meant for noisy normals (the coarse levels
-    /// alone span the hole, so a tilted coarse normal tilts the patch). Off by default: with
-    /// exact or PCA normals Ohtake's form was as good or better (sphere 1.2e-4 vs 9e-4).
-    bool tangentTerms = false;
+    /// Ohtake's form is w - (A u^2 + 2B uv + C v^2): through the centre and tangent to its
+    /// normal. With tangentTerms the quadric also gets linear and constant terms
+    /// (w - (A u^2 + 2B uv + C v^2 + D u + E v + F)). On real detail a rim point's normal is
+    /// the normal of its bump, tilted up to 30 degrees from the surface's course, and a quadric
+    /// forced tangent to it tilts the patch: on the bumpy sphere with a 0.1 hole the patch sagged
+    /// by 4.7e-3 (mean error 4.9e-3, Poisson 1.1e-3); with the linear terms 1.8e-3. On a smooth
+    /// sphere both forms are within 3e-5.
+    bool tangentTerms = true;
+    /// The coarsest level's centres all use one quadric: the least-squares height field of the
+    /// whole region over its PCA plane. The coarsest level alone spans the hole's interior, and
+    /// one quadric over the whole ring averages the rim's detail out, where each centre's own
+    /// quadric (fitted to a crescent of the ring) bends with it. Bunny with a 0.1 hole: mean
+    /// error 3.3e-3 against 5.6e-3 (Poisson 3.2e-3), coverage 0.97 against 0.85.
+    bool regionQuadric = true;
     /// Added to the diagonal (times phi(0) = 1) of each level's system: 0 interpolates exactly;
     /// the tiny default only guards against coincident points.
     double regularization = 1e-9;

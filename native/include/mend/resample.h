@@ -39,6 +39,14 @@ struct ResampleOptions {
     /// Crossings outside the loop's projection are kept only this far (in spacings) from every
     /// input point: gaps of a sparse sampling next to the rim are not the hole.
     double islandClearance = 1.2;
+    /// A crossing nearer the input than islandClearance is also dropped when the input points
+    /// within enclosureRadius spacings of it leave no angular gap wider than enclosureGap
+    /// radians around it: it lies in a gap of a jittered sampling (0.9 spacings from its
+    /// nearest input point is common at 25% jitter), not in the hole, whose rim leaves about
+    /// half a turn open. 135 degrees sits between the two; a slit narrower than about 3
+    /// spacings is not filled.
+    double enclosureRadius = 1.5;
+    double enclosureGap = 0.75 * 3.14159265358979323846;
     /// Seed of the random candidate order of the thinning (the result is deterministic).
     uint64_t seed = 0;
     /// The narrow band stops growing beyond this many voxels (a safety bound, not a tuning knob).
