@@ -180,7 +180,30 @@ def sphere_bumps(level: int = 6, n_bumps: int = 120, bump: float = 0.012,
     return _finish("sphere", v, f, meta)
 
 
-MODELS = {"bunny": bunny, "plane": plane_ripples, "sphere": sphere_bumps}
+def torus(major: float = 0.35, minor: float = 0.15, n_major: int = 360, n_minor: int = 160,
+          ripple: float = 0.002, frequency: int = 40) -> Mesh:
+    """Torus (radii major, minor before unit-box scaling) on an n_major x n_minor vertex grid, the
+    tube's radius carrying a ripple ripple*sin(f*u)*sin(f*v/2): convex outside, saddle-shaped
+    inside, so holes there test a smooth patch on both kinds of curvature."""
+    u = np.linspace(0.0, 2 * np.pi, n_major, endpoint=False)
+    v = np.linspace(0.0, 2 * np.pi, n_minor, endpoint=False)
+    uu, vv = np.meshgrid(u, v, indexing="ij")
+    tube = minor + ripple * np.sin(frequency * uu) * np.sin(frequency // 2 * vv)
+    ring = major + tube * np.cos(vv)
+    v3 = np.stack([ring * np.cos(uu), ring * np.sin(uu), tube * np.sin(vv)], axis=-1).reshape(-1, 3)
+    i, j = np.meshgrid(np.arange(n_major), np.arange(n_minor), indexing="ij")
+    i, j = i.ravel(), j.ravel()
+    a = i * n_minor + j
+    b = ((i + 1) % n_major) * n_minor + j
+    c = ((i + 1) % n_major) * n_minor + (j + 1) % n_minor
+    d = i * n_minor + (j + 1) % n_minor
+    f = np.concatenate([np.stack([a, b, c], 1), np.stack([a, c, d], 1)])
+    meta = {"major": major, "minor": minor, "grid": [n_major, n_minor], "ripple_amplitude": ripple,
+            "ripple_frequency": frequency}
+    return _finish("torus", v3, f, meta)
+
+
+MODELS = {"bunny": bunny, "plane": plane_ripples, "sphere": sphere_bumps, "torus": torus}
 
 
 def load(name: str) -> Mesh:
