@@ -398,13 +398,9 @@ API_OPTIONS = (
     ("max_source_grids", "max_source_grids", (FILL,)),
 )
 
-#: The stage options mend.fill_holes(**stage_options) documents (it publishes no list).
-FILL_STAGE_OPTIONS = frozenset((
-    "alpha", "beta", "base_offset", "roughness_gain", "min_offset", "max_offset", "finest_support", "coarsest_support",
-    "fit_support", "tangent_terms", "region_quadric", "average_normals", "voxel_size", "min_input_distance", "disk_packing", "threshold", "k",
-    "min_points", "min_perimeter", "link_radius", "parallel_holes",
-))
-_KNOWN_STAGE_OPTIONS = {FILL: FILL_STAGE_OPTIONS}
+#: Stage options of API functions that take **kwargs without publishing a <NAME>_OPTIONS list
+#: (mend.api.fill publishes FILL_HOLES_OPTIONS, so none is needed today).
+_KNOWN_STAGE_OPTIONS: dict = {}
 
 _ACCEPTED: dict = {}
 

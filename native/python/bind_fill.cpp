@@ -5,42 +5,80 @@
 
 #include "mend/pipeline.h"
 
+#include <functional>
+#include <map>
 #include <optional>
 
 namespace mend::python {
 
 namespace {
 
+/// The stage options mend.fill_holes(**stage_options) takes, by name: each sets one field of
+/// FillOptions. One table, so the module can publish the names (fill_stage_options()) and the
+/// add-on's panel cannot drift from what the library accepts.
+using StageSetter = std::function<void(FillOptions&, const py::handle&)>;
+
+const std::map<std::string, StageSetter>& stageSetters() {
+    auto real = [](auto get) {
+        return StageSetter([get](FillOptions& o, const py::handle& v) { get(o) = v.cast<double>(); });
+    };
+    auto integer = [](auto get) {
+        return StageSetter([get](FillOptions& o, const py::handle& v) { get(o) = v.cast<int>(); });
+    };
+    auto flag = [](auto get) {
+        return StageSetter([get](FillOptions& o, const py::handle& v) { get(o) = v.cast<bool>(); });
+    };
+    static const std::map<std::string, StageSetter> table = {
+        // influence region
+        {"alpha", real([](FillOptions& o) -> double& { return o.smooth.influence.alpha; })},
+        {"beta", real([](FillOptions& o) -> double& { return o.smooth.influence.beta; })},
+        {"base_offset", real([](FillOptions& o) -> double& { return o.smooth.influence.baseOffset; })},
+        {"roughness_gain", real([](FillOptions& o) -> double& { return o.smooth.influence.roughnessGain; })},
+        {"min_offset", real([](FillOptions& o) -> double& { return o.smooth.influence.minOffset; })},
+        {"max_offset", real([](FillOptions& o) -> double& { return o.smooth.influence.maxOffset; })},
+        {"graph_k", integer([](FillOptions& o) -> int& { return o.smooth.influence.graphK; })},
+        {"max_edge", real([](FillOptions& o) -> double& { return o.smooth.influence.maxEdge; })},
+        {"min_normal_cos", real([](FillOptions& o) -> double& { return o.smooth.influence.minNormalCos; })},
+        // multi-level RBF
+        {"finest_support", real([](FillOptions& o) -> double& { return o.smooth.rbf.finestSupport; })},
+        {"coarsest_support", real([](FillOptions& o) -> double& { return o.smooth.rbf.coarsestSupport; })},
+        {"cells_per_support", real([](FillOptions& o) -> double& { return o.smooth.rbf.cellsPerSupport; })},
+        {"fit_support", real([](FillOptions& o) -> double& { return o.smooth.rbf.fitSupport; })},
+        {"min_quadric_points", integer([](FillOptions& o) -> int& { return o.smooth.rbf.minQuadricPoints; })},
+        {"tangent_terms", flag([](FillOptions& o) -> bool& { return o.smooth.rbf.tangentTerms; })},
+        {"region_quadric", flag([](FillOptions& o) -> bool& { return o.smooth.rbf.regionQuadric; })},
+        {"average_normals", flag([](FillOptions& o) -> bool& { return o.smooth.rbf.averageNormals; })},
+        {"regularization", real([](FillOptions& o) -> double& { return o.smooth.rbf.regularization; })},
+        {"max_levels", integer([](FillOptions& o) -> int& { return o.smooth.rbf.maxLevels; })},
+        // resampling
+        {"voxel_size", real([](FillOptions& o) -> double& { return o.smooth.resample.voxelSize; })},
+        {"band_voxels", real([](FillOptions& o) -> double& { return o.smooth.resample.bandVoxels; })},
+        {"min_input_distance", real([](FillOptions& o) -> double& { return o.smooth.resample.minInputDistance; })},
+        {"density_radius", real([](FillOptions& o) -> double& { return o.smooth.resample.densityRadius; })},
+        {"disk_packing", real([](FillOptions& o) -> double& { return o.smooth.resample.diskPacking; })},
+        {"parallel_holes", flag([](FillOptions& o) -> bool& { return o.smooth.parallelHoles; })},
+        // detection (when the fill detects its own holes)
+        {"threshold", real([](FillOptions& o) -> double& { return o.detect.loops.threshold; })},
+        {"k", integer([](FillOptions& o) -> int& { return o.detect.boundary.k; })},
+        {"min_points", integer([](FillOptions& o) -> int& { return o.detect.loops.minPoints; })},
+        {"min_perimeter", real([](FillOptions& o) -> double& { return o.detect.loops.minPerimeter; })},
+        {"link_radius", real([](FillOptions& o) -> double& { return o.detect.loops.linkRadius; })},
+        // detail
+        {"detail_normals", flag([](FillOptions& o) -> bool& { return o.reestimateDetailNormals; })},
+        {"detail_iterations", integer([](FillOptions& o) -> int& { return o.detailStage.synthesis.maxIterations; })},
+        {"constraint_weight", real([](FillOptions& o) -> double& { return o.detailStage.synthesis.constraintWeight; })},
+    };
+    return table;
+}
+
 /// Applies the stage options given by name (mend.fill_holes(**stage_options)).
 void applyStageOptions(FillOptions& options, const py::dict& stage) {
+    const auto& setters = stageSetters();
     for (const auto& [key, value] : stage) {
         const std::string name = py::str(key);
-        auto number = [&]() { return value.cast<double>(); };
-        if (name == "alpha") options.smooth.influence.alpha = number();
-        else if (name == "beta") options.smooth.influence.beta = number();
-        else if (name == "base_offset") options.smooth.influence.baseOffset = number();
-        else if (name == "roughness_gain") options.smooth.influence.roughnessGain = number();
-        else if (name == "min_offset") options.smooth.influence.minOffset = number();
-        else if (name == "max_offset") options.smooth.influence.maxOffset = number();
-        else if (name == "finest_support") options.smooth.rbf.finestSupport = number();
-        else if (name == "coarsest_support") options.smooth.rbf.coarsestSupport = number();
-        else if (name == "fit_support") options.smooth.rbf.fitSupport = number();
-        else if (name == "tangent_terms") options.smooth.rbf.tangentTerms = value.cast<bool>();
-        else if (name == "average_normals") options.smooth.rbf.averageNormals = value.cast<bool>();
-        else if (name == "region_quadric") options.smooth.rbf.regionQuadric = value.cast<bool>();
-        else if (name == "voxel_size") options.smooth.resample.voxelSize = number();
-        else if (name == "min_input_distance") options.smooth.resample.minInputDistance = number();
-        else if (name == "disk_packing") options.smooth.resample.diskPacking = number();
-        else if (name == "threshold") options.detect.loops.threshold = number();
-        else if (name == "k") options.detect.boundary.k = value.cast<int>();
-        else if (name == "min_points") options.detect.loops.minPoints = value.cast<int>();
-        else if (name == "min_perimeter") options.detect.loops.minPerimeter = number();
-        else if (name == "link_radius") options.detect.loops.linkRadius = number();
-        else if (name == "parallel_holes") options.smooth.parallelHoles = value.cast<bool>();
-        else if (name == "detail_normals") options.reestimateDetailNormals = value.cast<bool>();
-        else if (name == "detail_iterations") options.detailStage.synthesis.maxIterations = value.cast<int>();
-        else if (name == "constraint_weight") options.detailStage.synthesis.constraintWeight = number();
-        else throw InputError("fill_holes: unknown stage option '" + name + "'");
+        const auto found = setters.find(name);
+        if (found == setters.end()) throw InputError("fill_holes: unknown stage option '" + name + "'");
+        found->second(options, value);
     }
 }
 
@@ -80,6 +118,14 @@ py::dict statsToDict(const FilledHole& hole) {
 }  // namespace
 
 void bind_fill(py::module_& module) {
+    module.def(
+        "fill_stage_options",
+        [] {
+            std::vector<std::string> names;
+            for (const auto& entry : stageSetters()) names.push_back(entry.first);
+            return names;
+        },
+        "The names mend.fill_holes(**stage_options) accepts (sorted).");
     module.def(
         "fill_holes",
         [](PointsRef positions, std::optional<PointsRef> normals, bool detail, const std::string& detailOperator,

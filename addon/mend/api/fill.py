@@ -19,7 +19,10 @@ import numpy as np
 from .. import _native
 from ._validate import as_normals, as_points
 
-__all__ = ["FillResult", "fill_holes"]
+__all__ = ["FILL_HOLES_OPTIONS", "FillResult", "fill_holes"]
+
+#: The names fill_holes(**stage_options) accepts, as the library publishes them.
+FILL_HOLES_OPTIONS = frozenset(_native.fill_stage_options())
 
 _COORDINATE_COLUMNS = {"x": ("positions", 0), "y": ("positions", 1), "z": ("positions", 2),
                        "nx": ("normals", 0), "ny": ("normals", 1), "nz": ("normals", 2)}
@@ -90,6 +93,7 @@ def fill_holes(
     max_diameter: Optional[float] = None,
     include_borders: bool = False,
     seed: int = 0,
+    attribute_k: int = 4,
     progress=None,
     **stage_options,
 ) -> FillResult:
@@ -106,13 +110,16 @@ def fill_holes(
     :param min_diameter, max_diameter: fill only holes within these diameters (scene units).
     :param include_borders: also fill the outer border of an open scan.
     :param seed: seed of the random choices (the result is deterministic for a seed).
+    :param attribute_k: float attributes of a new point are the mean over this many nearest
+        input points (others are copied from the nearest).
     :param progress: a :class:`mend.Progress` for progress and cancellation.
-    :param stage_options: advanced parameters by name: alpha, beta, base_offset, roughness_gain,
-        min_offset, max_offset (influence region, in spacings); finest_support, coarsest_support,
-        fit_support, tangent_terms, region_quadric, average_normals (RBF); voxel_size, min_input_distance, disk_packing
-        (resampling); threshold, k, min_points, min_perimeter, link_radius (detection);
-        parallel_holes; detail_normals (re-estimate the normals of displaced points, default
-        True; False keeps the smooth normal), detail_iterations, constraint_weight (detail).
+    :param stage_options: advanced parameters by name, the set :data:`FILL_HOLES_OPTIONS`
+        (the library publishes it): influence region (alpha, beta, base_offset, ... in
+        spacings), RBF (finest_support, fit_support, tangent_terms, region_quadric, ...),
+        resampling (voxel_size, min_input_distance, disk_packing, ...), detection (threshold,
+        k, min_points, min_perimeter, link_radius) and detail (detail_normals,
+        detail_iterations, constraint_weight, ...). Their meaning and defaults are documented
+        on the C++ Options structs (native/include/mend/*.h).
     :returns: a :class:`FillResult`; its first N rows are the input's, bit for bit. Per-hole
         detail figures (iterations, energy, seconds) are in ``holes``, stage times in ``timings``.
     :raises ValueError: bad input, an unknown hole id, operator or stage option.
@@ -137,8 +144,10 @@ def fill_holes(
         raise ValueError(f"min_diameter {lower} exceeds max_diameter {upper}")
     if int(seed) < 0:
         raise ValueError(f"seed must be non-negative, got {seed}")
+    if int(attribute_k) < 1:
+        raise ValueError(f"attribute_k must be at least 1, got {attribute_k}")
 
-    native = _native.fill_holes(points, normal_array, bool(detail), operator, ids, lower, upper, bool(include_borders), int(seed), 4,
+    native = _native.fill_holes(points, normal_array, bool(detail), operator, ids, lower, upper, bool(include_borders), int(seed), int(attribute_k),
                                 dict(stage_options), progress)
     n = len(points)
     columns = {}
