@@ -3,6 +3,7 @@
 #include <Eigen/Eigenvalues>
 
 #include <openvdb/openvdb.h>
+#include <tbb/parallel_for.h>
 
 #include <algorithm>
 #include <cmath>
@@ -65,31 +66,29 @@ class DiskGrid {
     std::unordered_map<uint64_t, std::vector<Eigen::Vector3d>> cells_;
 };
 
-/// Whether the input points around x enclose it (largest angular gap of the neighbours within
+/// Whether the input points around x enclose it (largest angular gap of its neighbours within
 /// `radius`, projected onto their PCA plane, below maxGap): x sits in a gap of a jittered
 /// sampling, not in the hole, whose rim leaves a gap of about half a turn.
-bool enclosedByInput(const Eigen::Vector3d& x, const KdTree& input, double radius, double maxGap) {
-    RowMatrixX3f query(1, 3);
-    query.row(0) = x.cast<float>().transpose();
-    const Neighborhoods near = input.knn(query, 10);
-    const RowMatrixX3f& points = input.points();
-    std::vector<Eigen::Vector3d> offsets;
-    for (int64_t j = near.begin(0); j < near.end(0); ++j)
+bool enclosedByInput(const Eigen::Vector3d& x, const RowMatrixX3f& inputPoints, const Neighborhoods& near,
+                     std::size_t query, double radius, double maxGap) {
+    Eigen::Vector3d offsets[16];
+    int count = 0;
+    for (int64_t j = near.begin(query); j < near.end(query) && count < 16; ++j)
         if (near.distances2[j] <= radius * radius)
-            offsets.push_back(points.row(near.indices[j]).cast<double>().transpose() - x);
-    if (offsets.size() < 4) return false;
+            offsets[count++] = inputPoints.row(near.indices[j]).cast<double>().transpose() - x;
+    if (count < 4) return false;
     Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-    for (const auto& d : offsets) mean += d;
-    mean /= double(offsets.size());
+    for (int i = 0; i < count; ++i) mean += offsets[i];
+    mean /= double(count);
     Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();
-    for (const auto& d : offsets) covariance += (d - mean) * (d - mean).transpose();
+    for (int i = 0; i < count; ++i) covariance += (offsets[i] - mean) * (offsets[i] - mean).transpose();
     const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> pca(covariance);
     const Eigen::Vector3d u = pca.eigenvectors().col(2), v = pca.eigenvectors().col(1);
-    std::vector<double> angles;
-    for (const auto& d : offsets) angles.push_back(std::atan2(d.dot(v), d.dot(u)));
-    std::sort(angles.begin(), angles.end());
-    double gap = angles.front() + 2 * M_PI - angles.back();
-    for (std::size_t i = 1; i < angles.size(); ++i) gap = std::max(gap, angles[i] - angles[i - 1]);
+    double angles[16];
+    for (int i = 0; i < count; ++i) angles[i] = std::atan2(offsets[i].dot(v), offsets[i].dot(u));
+    std::sort(angles, angles + count);
+    double gap = angles[0] + 2 * M_PI - angles[count - 1];
+    for (int i = 1; i < count; ++i) gap = std::max(gap, angles[i] - angles[i - 1]);
     return gap < maxGap;
 }
 
@@ -131,18 +130,28 @@ std::vector<std::size_t> holeComponent(const std::vector<Eigen::Vector3d>& cross
         return Eigen::Vector2d(d.dot(region.axisU), d.dot(region.axisV));
     };
     const double clearance2 = std::pow(options.islandClearance * spacing, 2);
-    std::vector<std::size_t> kept;
+    // Clear of the input: kept. Nearer: kept over the loop's projection unless the input
+    // encloses it (tested in one batched query).
+    std::vector<uint8_t> keep(far.size(), 0);
+    std::vector<std::size_t> toTest;
     for (std::size_t i = 0; i < far.size(); ++i) {
         if (!reachesRim[findRoot(static_cast<int32_t>(i))]) continue;
         const std::size_t c = far[i];
         const bool clear = nearestInput.count(c) == 0 || nearestInput.distances2[nearestInput.begin(c)] > clearance2;
-        if (clear) {
-            kept.push_back(c);
-        } else if (insidePolygon(region.loop2d, project(crossings[c])) &&
-                   !enclosedByInput(crossings[c], input, options.enclosureRadius * spacing, options.enclosureGap)) {
-            kept.push_back(c);
-        }
+        if (clear) keep[i] = 1;
+        else if (insidePolygon(region.loop2d, project(crossings[c]))) toTest.push_back(i);
     }
+    RowMatrixX3f tested(static_cast<Eigen::Index>(toTest.size()), 3);
+    for (std::size_t t = 0; t < toTest.size(); ++t)
+        tested.row(static_cast<Eigen::Index>(t)) = crossings[far[toTest[t]]].cast<float>().transpose();
+    const Neighborhoods around = input.knn(tested, 10);
+    tbb::parallel_for(std::size_t(0), toTest.size(), [&](std::size_t t) {
+        keep[toTest[t]] = !enclosedByInput(crossings[far[toTest[t]]], inputPoints, around, t,
+                                           options.enclosureRadius * spacing, options.enclosureGap);
+    });
+    std::vector<std::size_t> kept;
+    for (std::size_t i = 0; i < far.size(); ++i)
+        if (keep[i]) kept.push_back(far[i]);
     return kept;
 }
 
