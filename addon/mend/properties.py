@@ -230,6 +230,10 @@ class MendObjectSettings(bpy.types.PropertyGroup):
     min_normal_cos: FloatProperty(name="Min Normal Cosine",
                                   description="Graph edges between points whose normals agree less are not followed",
                                   default=0.3, min=-1.0, max=1.0)
+    min_rim_normal_cos: FloatProperty(name="Min Rim Normal Cosine",
+                                      description="Points whose normal agrees less with the rim's mean normal are "
+                                                  "left out of the region (the far side of a thin part)",
+                                      default=0.0, min=-1.0, max=1.0)
 
     # -- fill: RBF
     finest_support: FloatProperty(name="Finest Support", description="Support radius of the finest RBF level, in spacings",
@@ -365,6 +369,7 @@ API_OPTIONS = (
     ("graph_k", "graph_k", (FILL,)),
     ("max_edge", "max_edge", (FILL,)),
     ("min_normal_cos", "min_normal_cos", (FILL,)),
+    ("min_rim_normal_cos", "min_rim_normal_cos", (FILL,)),
     ("finest_support", "finest_support", (FILL,)),
     ("coarsest_support", "coarsest_support", (FILL,)),
     ("cells_per_support", "cells_per_support", (FILL,)),

@@ -39,6 +39,7 @@ const std::map<std::string, StageSetter>& stageSetters() {
         {"graph_k", integer([](FillOptions& o) -> int& { return o.smooth.influence.graphK; })},
         {"max_edge", real([](FillOptions& o) -> double& { return o.smooth.influence.maxEdge; })},
         {"min_normal_cos", real([](FillOptions& o) -> double& { return o.smooth.influence.minNormalCos; })},
+        {"min_rim_normal_cos", real([](FillOptions& o) -> double& { return o.smooth.influence.minRimNormalCos; })},
         // multi-level RBF
         {"finest_support", real([](FillOptions& o) -> double& { return o.smooth.rbf.finestSupport; })},
         {"coarsest_support", real([](FillOptions& o) -> double& { return o.smooth.rbf.coarsestSupport; })},

@@ -103,11 +103,13 @@ InfluenceRegion computeInfluenceRegion(const KdTree& tree, const RowMatrixX3f& n
     }
     Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eigen(covariance);
     Eigen::Vector3d normal = eigen.eigenvectors().col(0);
+    Eigen::Vector3f rimNormal = Eigen::Vector3f::Zero();  // the rim's mean normal (unit), when given
     if (useNormals) {
         // Face the plane the way the rim's normals do, so that "up" is the surface's outside.
         Eigen::Vector3d meanNormal = Eigen::Vector3d::Zero();
         for (int32_t index : loop) meanNormal += normals.row(index).cast<double>().transpose();
         if (meanNormal.dot(normal) < 0) normal = -normal;
+        if (meanNormal.norm() > 0) rimNormal = meanNormal.normalized().cast<float>();
     }
     region.origin = centroid;
     region.normal = normal;
@@ -195,6 +197,7 @@ InfluenceRegion computeInfluenceRegion(const KdTree& tree, const RowMatrixX3f& n
             if (reached[next] || graph.distances2[j] > maxEdge2) continue;
             if (useNormals && normals.row(candidates[current]).dot(normals.row(candidates[next])) < options.minNormalCos)
                 continue;
+            if (useNormals && normals.row(candidates[next]).dot(rimNormal) < options.minRimNormalCos) continue;
             reached[next] = 1;
             queue.push_back(next);
         }

@@ -43,6 +43,10 @@ struct InfluenceOptions {
     /// Graph edges between points whose normals agree less than this cosine are not followed:
     /// the two sheets of a thin object face opposite ways, so the region stays on the rim's side.
     double minNormalCos = 0.3;
+    /// Points whose normal makes more than acos(minRimNormalCos) with the rim's mean normal are
+    /// not part of the region: they face away from the hole (the far side of a thin part such as
+    /// an ear, reached around its edge), and a patch fitted to them bends towards that side.
+    double minRimNormalCos = 0.0;
 };
 
 /// A hole's influence region and the reference frame it was measured in.
