@@ -1,5 +1,8 @@
 #include "mend/detail_synthesis.h"
 
+#include <Eigen/SparseCore>
+#include <Eigen/SparseCholesky>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -33,6 +36,50 @@ SourceRegion selectRegion(const KdTree& tree, const RowMatrixX3f& smoothPoints, 
     for (std::size_t i = 0; i < chosen.size(); ++i)
         if (chosen[i]) region.detailPoints.push_back(static_cast<int32_t>(i));
     return region;
+}
+
+/// The operator's linearised action on displacements of the smooth points (rows firstSmooth..
+/// of the target cloud): (A d)_i = d_i - sum_j w_ij <n_i, n_j> d_j over the smooth neighbours
+/// j (constrained input neighbours do not move: d_j = 0).
+Eigen::SparseMatrix<double> operatorMatrix(const RowMatrixX3f& normals, std::size_t firstSmooth, const OperatorStencil& stencil,
+                                           std::size_t count) {
+    std::vector<Eigen::Triplet<double>> entries;
+    entries.reserve(static_cast<std::size_t>(stencil.offsets[count]) + count);
+    for (std::size_t i = 0; i < count; ++i) {
+        const Eigen::Index row = static_cast<Eigen::Index>(i);
+        entries.emplace_back(row, row, 1.0);
+        const Eigen::Vector3f n = normals.row(static_cast<Eigen::Index>(firstSmooth + i)).transpose();
+        for (int64_t e = stencil.offsets[i]; e < stencil.offsets[i + 1]; ++e) {
+            const int32_t j = stencil.neighbors[static_cast<std::size_t>(e)];
+            if (static_cast<std::size_t>(j) < firstSmooth) continue;
+            entries.emplace_back(row, static_cast<Eigen::Index>(static_cast<std::size_t>(j) - firstSmooth),
+                                 -double(stencil.weights[static_cast<std::size_t>(e)]) * n.dot(normals.row(j).transpose()));
+        }
+    }
+    Eigen::SparseMatrix<double> matrix(static_cast<Eigen::Index>(count), static_cast<Eigen::Index>(count));
+    matrix.setFromTriplets(entries.begin(), entries.end());
+    return matrix;
+}
+
+/// argmin_d ||A d - b||^2 + beta ||d - anchor||^2 (normal equations, LDLT: deterministic).
+std::vector<float> solveAnchored(const Eigen::SparseMatrix<double>& a, const Eigen::VectorXd& b, const Eigen::VectorXd& anchor,
+                                 double beta) {
+    Eigen::SparseMatrix<double> identity(a.rows(), a.cols());
+    identity.setIdentity();
+    const Eigen::SparseMatrix<double> normal = Eigen::SparseMatrix<double>(a.transpose() * a) + beta * identity;
+    const Eigen::VectorXd rhs = a.transpose() * b + beta * anchor;
+    Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver(normal);
+    if (solver.info() != Eigen::Success) throw InputError("synthesizeDetail: the detail integration system is singular");
+    const Eigen::VectorXd d = solver.solve(rhs);
+    std::vector<float> out(static_cast<std::size_t>(d.size()));
+    for (Eigen::Index i = 0; i < d.size(); ++i) out[static_cast<std::size_t>(i)] = std::isfinite(d[i]) ? static_cast<float>(d[i]) : 0.0f;
+    return out;
+}
+
+double rootMeanSquare(const float* values, std::size_t count) {
+    double sum = 0.0;
+    for (std::size_t i = 0; i < count; ++i) sum += double(values[i]) * values[i];
+    return count ? std::sqrt(sum / double(count)) : 0.0;
 }
 
 }  // namespace
@@ -129,9 +176,128 @@ DetailResult synthesizeDetail(const RowMatrixX3f& inputPositions, const RowMatri
     for (std::size_t s = 0; s < smoothCount; ++s) {
         result.smoothDetail[s] = synthesis.values[detailChannel * targetCount + constrainedCount + s];
         result.smoothRelief[s] = synthesis.values[reliefChannel * targetCount + constrainedCount + s];
-        result.displacement[s] = options.displacement == DisplacementSource::Relief ? result.smoothRelief[s] : result.smoothDetail[s];
-        result.displacedPositions.row(static_cast<Eigen::Index>(s)) += result.displacement[s] * smoothNormals.row(static_cast<Eigen::Index>(s));
     }
+    if (options.rimCorrection && constrainedCount > 0) {
+        // No step at the rim: the relief synthesized at the constrained points differs from their
+        // known relief by e_k (the matches are made on c, not on the relief); e, interpolated
+        // from the nearest constrained points, is added to the smooth points and faded out over
+        // R_C from the rim, so the fill continues the rim's relief.
+        RowMatrixX3f rim = targetPositions.topRows(static_cast<Eigen::Index>(constrainedCount));
+        const KdTree rimTree(rim);
+        const Neighborhoods nearest = rimTree.knn(smoothPoints, 8);
+        for (std::size_t s = 0; s < smoothCount; ++s) {
+            double sum = 0.0, weights = 0.0;
+            const float nearest2 = nearest.count(s) ? nearest.distances2[static_cast<std::size_t>(nearest.begin(s))] : 0.0f;
+            for (int64_t e = nearest.begin(s); e < nearest.end(s); ++e) {
+                const std::size_t k = static_cast<std::size_t>(nearest.indices[static_cast<std::size_t>(e)]);
+                const double w = std::exp(-(nearest.distances2[static_cast<std::size_t>(e)] - nearest2) / (2.0 * spacing * spacing));
+                const std::vector<float>& matched = synthesis.matchedValues.empty() ? synthesis.values : synthesis.matchedValues;
+                sum += w * (known[reliefChannel * targetCount + k] - matched[reliefChannel * targetCount + k]);
+                weights += w;
+            }
+            const double t = std::min(1.0, std::sqrt(double(nearest2)) / double(supportRadius));
+            const double fade = 1.0 - t * t * (3.0 - 2.0 * t);
+            if (weights > 0.0) result.smoothRelief[s] += static_cast<float>(fade * sum / weights);
+        }
+    }
+    switch (options.displacement) {
+    case DisplacementSource::Relief: result.displacement = result.smoothRelief; break;
+    case DisplacementSource::DetailTexture: result.displacement = result.smoothDetail; break;
+    case DisplacementSource::IntegratedDetail: {
+        // The detail of the displaced patch should be the synthesized one: A d = c_synth - c_own
+        // (linearised about the current patch; c_own is what the patch already has, measured with
+        // the same operator and compensation), anchored to the synthesized relief with
+        // beta = (the operator's gain on the source)^2 = (rms c / rms relief)^2 over the source
+        // region: bands where the operator responds more than on average follow c, the
+        // flatter bands (which c does not determine) follow the relief.
+        std::vector<float> sourceDetail, sourceRelief;
+        for (const int32_t i : region.detailPoints) {
+            sourceDetail.push_back(result.inputDetail[static_cast<std::size_t>(i)]);
+            sourceRelief.push_back(relief[static_cast<std::size_t>(i)]);
+        }
+        const double reliefRms = rootMeanSquare(sourceRelief.data(), sourceRelief.size());
+        const double gain = reliefRms > 0.0 ? rootMeanSquare(sourceDetail.data(), sourceDetail.size()) / reliefRms : 1.0;
+        const double beta = std::max(gain * gain, 1e-12);
+        std::vector<int32_t> smoothRows(smoothCount);
+        for (std::size_t s = 0; s < smoothCount; ++s) smoothRows[s] = static_cast<int32_t>(constrainedCount + s);
+        Eigen::VectorXd anchor(static_cast<Eigen::Index>(smoothCount)), current = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(smoothCount));
+        for (std::size_t s = 0; s < smoothCount; ++s) anchor[static_cast<Eigen::Index>(s)] = result.smoothRelief[s];
+        RowMatrixX3f displaced = targetPositions;
+        for (int pass = 0; pass < std::max(1, options.integrationPasses); ++pass) {
+            // The operator on the patch as displaced so far (the trilateral weights depend on
+            // the relief) and its rim: its own detail and its weights.
+            const KdTree targetTree(displaced);
+            OperatorStencil stencil;
+            const DetailTexture own = computeDetailTexture(displaced, targetNormals, targetTree, smoothRows, options.texture,
+                                                           interrupter, &stencil);
+            if (pass == 0) result.smoothOwnDetail = own.detail;
+            const Eigen::SparseMatrix<double> a = operatorMatrix(targetNormals, constrainedCount, stencil, smoothCount);
+            Eigen::VectorXd b(static_cast<Eigen::Index>(smoothCount));
+            for (std::size_t s = 0; s < smoothCount; ++s) b[static_cast<Eigen::Index>(s)] = result.smoothDetail[s] - own.detail[s];
+            b += a * current;
+            result.displacement = solveAnchored(a, b, anchor, beta);
+            for (std::size_t s = 0; s < smoothCount; ++s) {
+                current[static_cast<Eigen::Index>(s)] = result.displacement[s];
+                displaced.row(static_cast<Eigen::Index>(constrainedCount + s)) =
+                    smoothPoints.row(static_cast<Eigen::Index>(s)) + result.displacement[s] * smoothNormals.row(static_cast<Eigen::Index>(s));
+            }
+        }
+        if (options.matchReliefAmplitude) {
+            // The solve damps the bands the operator responds little to; the synthesized relief
+            // carries the source's amplitude (its values are the source's, histogram-matched):
+            // the displacement takes its RMS.
+            const double have = rootMeanSquare(result.displacement.data(), smoothCount);
+            const double want = rootMeanSquare(result.smoothRelief.data(), smoothCount);
+            if (have > 0.0)
+                for (float& d : result.displacement) d = static_cast<float>(d * want / have);
+            for (std::size_t s = 0; s < smoothCount; ++s)
+                displaced.row(static_cast<Eigen::Index>(constrainedCount + s)) =
+                    smoothPoints.row(static_cast<Eigen::Index>(s)) + result.displacement[s] * smoothNormals.row(static_cast<Eigen::Index>(s));
+        }
+        break;
+    }
+    }
+    if (options.boundAmplitude && !influenceRegion.empty()) {
+        // The fill may be no rougher than the surface around the hole, both measured by a
+        // detail texture c (local: k neighbours): RMS over the patch of
+        // c(patch + s d) <= RMS over the constrained ring of c, for the largest s <= 1, with
+        // c(patch + s d) ~ c_own + s (c(patch + d) - c_own). Sources farther away can be rougher
+        // than the hole's surroundings (the histogram matching maps onto all of them), and the
+        // smooth patch may already carry resampling noise (c_own).
+        std::vector<int32_t> smoothRows(smoothCount);
+        for (std::size_t s = 0; s < smoothCount; ++s) smoothRows[s] = static_cast<int32_t>(constrainedCount + s);
+        RowMatrixX3f displaced = targetPositions;
+        for (std::size_t s = 0; s < smoothCount; ++s)
+            displaced.row(static_cast<Eigen::Index>(constrainedCount + s)) +=
+                result.displacement[s] * smoothNormals.row(static_cast<Eigen::Index>(s));
+        // Measured with the uniform Laplacian whatever the operator: the trilateral weights
+        // ignore outlying neighbours, so its c under-reports noise-like relief.
+        DetailTextureOptions measure = options.texture;
+        measure.op = DetailOperator::Laplacian;
+        const DetailTexture ringDetail = computeDetailTexture(inputPositions, inputNormals, inputTree, influenceRegion, measure, interrupter);
+        const DetailTexture own = computeDetailTexture(targetPositions, targetNormals, KdTree(targetPositions), smoothRows,
+                                                       measure, interrupter);
+        const DetailTexture moved = computeDetailTexture(displaced, targetNormals, KdTree(displaced), smoothRows,
+                                                         measure, interrupter);
+        const double ringRms = rootMeanSquare(ringDetail.detail.data(), ringDetail.detail.size());
+        const double ring2 = ringRms * ringRms;
+        double uu = 0.0, uv = 0.0, vv = 0.0;
+        for (std::size_t s = 0; s < smoothCount; ++s) {
+            const double u = own.detail[s], v = double(moved.detail[s]) - own.detail[s];
+            uu += u * u, uv += u * v, vv += v * v;
+        }
+        uu /= double(smoothCount), uv /= double(smoothCount), vv /= double(smoothCount);
+        // Largest s in [0, 1] with uu + 2 s uv + s^2 vv <= ring2.
+        double scale = 1.0;
+        if (uu + 2.0 * uv + vv > ring2 && vv > 0.0) {
+            const double disc = uv * uv - vv * (uu - ring2);
+            scale = disc > 0.0 ? std::clamp((-uv + std::sqrt(disc)) / vv, 0.0, 1.0) : 0.0;
+        }
+        result.amplitudeScale = scale;
+        for (float& d : result.displacement) d = static_cast<float>(d * scale);
+    }
+    for (std::size_t s = 0; s < smoothCount; ++s)
+        result.displacedPositions.row(static_cast<Eigen::Index>(s)) += result.displacement[s] * smoothNormals.row(static_cast<Eigen::Index>(s));
     result.timings.total = secondsSince(start);
     return result;
 }

@@ -86,7 +86,7 @@ double standardDeviation(const double* values, int count) {
 
 DetailTexture computeDetailTexture(const RowMatrixX3f& positions, const RowMatrixX3f& normals, const KdTree& tree,
                                    const std::vector<int32_t>& queryPoints, const DetailTextureOptions& options,
-                                   Interrupter* interrupter) {
+                                   Interrupter* interrupter, OperatorStencil* stencil) {
     StageScope stage(interrupter, "detail texture");
     const Eigen::Index total = positions.rows();
     if (normals.rows() != total || static_cast<Eigen::Index>(tree.size()) != total)
@@ -103,6 +103,7 @@ DetailTexture computeDetailTexture(const RowMatrixX3f& positions, const RowMatri
     result.detail.assign(n, 0.0f);
     result.relief.assign(n, 0.0f);
     result.meanCurvature.assign(n, 0.0f);
+    if (stencil) *stencil = OperatorStencil{std::vector<int64_t>(n + 1, 0), {}, {}};  // empty rows if we stop here
     if (n == 0 || total < 7) return result;
 
     RowMatrixX3f queryPositions(static_cast<Eigen::Index>(n), 3);
@@ -141,7 +142,14 @@ DetailTexture computeDetailTexture(const RowMatrixX3f& positions, const RowMatri
     std::vector<int32_t> queryOf(static_cast<std::size_t>(total), -1);
     for (std::size_t i = 0; i < n; ++i) queryOf[static_cast<std::size_t>(queries[i])] = static_cast<int32_t>(i);
 
-    // Pass 2: eq. 2 and the same weighted mean taken over the base surface.
+    // Pass 2: eq. 2 and the same weighted mean taken over the base surface. Weights go to fixed
+    // slots per query (k each) so the parallel loop writes disjoint memory.
+    std::vector<int32_t> slotNeighbors;
+    std::vector<float> slotWeights;
+    if (stencil) {
+        slotNeighbors.assign(n * static_cast<std::size_t>(options.k), -1);
+        slotWeights.assign(n * static_cast<std::size_t>(options.k), 0.0f);
+    }
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 256), [&](const auto& range) {
         std::vector<LocalPoint> local;
         std::vector<double> offsets, curvatures;
@@ -185,17 +193,36 @@ DetailTexture computeDetailTexture(const RowMatrixX3f& positions, const RowMatri
                         w *= 2.0 - std::exp(-dk * dk / (2.0 * sigmaK * sigmaK));
                     }
                 }
+                if (stencil) {
+                    slotNeighbors[i * static_cast<std::size_t>(options.k) + static_cast<std::size_t>(j)] = ids[j];
+                    slotWeights[i * static_cast<std::size_t>(options.k) + static_cast<std::size_t>(j)] = static_cast<float>(w);
+                }
                 weightSum += w;
                 offsetSum += w * q.w;
                 baseSum += w * (base[i].height(q.u, q.v) - base[i].f);
             }
             if (weightSum <= 0.0) continue;
+            if (stencil)
+                for (int j = 0; j < count; ++j)
+                    slotWeights[i * static_cast<std::size_t>(options.k) + static_cast<std::size_t>(j)] /= static_cast<float>(weightSum);
             const double cPaper = offsetSum / weightSum;
             const double cBase = options.compensateCurvature ? baseSum / weightSum : 0.0;
             // c_paper is the move that would smooth p_i (negative on a bump): flip it.
             result.detail[i] = static_cast<float>(-(cPaper - cBase));
         }
     });
+    if (stencil) {
+        stencil->offsets.assign(1, 0);
+        for (std::size_t i = 0; i < n; ++i) {
+            for (int j = 0; j < options.k; ++j) {
+                const std::size_t slot = i * static_cast<std::size_t>(options.k) + static_cast<std::size_t>(j);
+                if (slotNeighbors[slot] < 0 || !(slotWeights[slot] > 0.0f)) continue;
+                stencil->neighbors.push_back(slotNeighbors[slot]);
+                stencil->weights.push_back(slotWeights[slot]);
+            }
+            stencil->offsets.push_back(static_cast<int64_t>(stencil->neighbors.size()));
+        }
+    }
     throwIfInterrupted(interrupter, 100);
     return result;
 }

@@ -359,7 +359,6 @@ TextureSynthesisResult synthesizeTexture(const RowMatrixX3f& positions, const Ro
             const float spread = options.outputFalloff * g.frame.radius;
             for (int64_t q = 0; q < count; ++q) {
                 const std::size_t p = static_cast<std::size_t>(units.members[static_cast<std::size_t>(begin + q)]);
-                if (constrained[p]) continue;
                 const float px = g.gridX[static_cast<std::size_t>(q)] * g.frame.step - g.frame.radius;
                 const float py = g.gridY[static_cast<std::size_t>(q)] * g.frame.step - g.frame.radius;
                 // Floored so that a point far from every origin still gets its nearest units.
@@ -369,10 +368,14 @@ TextureSynthesisResult synthesizeTexture(const RowMatrixX3f& positions, const Ro
                     numerator[c * pointCount + p] += w * sampler.sample(result.matches[u], c, g.gridX[static_cast<std::size_t>(q)], g.gridY[static_cast<std::size_t>(q)]);
             }
         }
+        result.matchedValues = x;
         for (std::size_t p = 0; p < pointCount; ++p) {
-            if (constrained[p] || denominator[p] <= 0.0) continue;
-            for (int c = 0; c < channels; ++c)
-                x[c * pointCount + p] = static_cast<float>(numerator[c * pointCount + p] / denominator[p]);
+            if (denominator[p] <= 0.0) continue;
+            for (int c = 0; c < channels; ++c) {
+                const float blended = static_cast<float>(numerator[c * pointCount + p] / denominator[p]);
+                result.matchedValues[c * pointCount + p] = blended;
+                if (!constrained[p]) x[c * pointCount + p] = blended;
+            }
         }
     }
     if (options.histogramMatching) matchHistograms(positions, constrained, sources, geometry, options.histogramFeather, x);

@@ -10,6 +10,7 @@
 #include <Eigen/Dense>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -457,7 +458,7 @@ void endToEnd(const char* name, const HeightField& height, int expectedSkewSign,
 }
 
 TEST(DetailSynthesis, RandomBumpsKeepTheirAmplitudeAndSign) { endToEnd("bumps", randomBumps(0.01f, 1.1f, 1.0f, 7), +1); }
-// Dents measure 0.70-0.77 over seeds (the relief channel, height above a 160-neighbour base
+// Dents measure ~0.68 over seeds (the relief channel, height above a 160-neighbour base
 // quadric, keeps ~70% of a dense dent field's amplitude): bound 0.65 until that is fixed.
 TEST(DetailSynthesis, RandomDentsKeepTheirSign) { endToEnd("dents", randomBumps(0.01f, 1.1f, -1.0f, 8), -1, 0.65); }
 TEST(DetailSynthesis, Ripples) { endToEnd("ripples", ripples(0.01f), 0); }
@@ -470,6 +471,50 @@ TEST(DetailSynthesis, PaperOperatorDisplacementIsFlatter) {
     const Evaluation e = evaluate(scene, run(scene, options));
     std::printf("[bumps, p' = p + detail n] detail ratio %.3f\n", e.detailRatio);
     EXPECT_LT(e.detailRatio, 0.8);
+}
+
+TEST(DetailSynthesis, TrilateralAndLaplacianGiveDifferentGeometry) {
+    // The operator's texture is what is matched, so the two operators copy different relief.
+    const HoleScene scene = makeScene(randomBumps(0.01f, 1.1f, 1.0f, 7), 110, 0.01f, 0.2f, 11);
+    DetailOptions trilateral, laplacian;
+    laplacian.texture.op = DetailOperator::Laplacian;
+    const DetailResult a = run(scene, trilateral), b = run(scene, laplacian);
+    double difference = 0.0, size = 0.0;
+    for (std::size_t s = 0; s < a.displacement.size(); ++s) {
+        difference += std::abs(a.displacement[s] - b.displacement[s]);
+        size += std::abs(a.displacement[s]);
+    }
+    std::printf("[operators] mean |d_TR - d_LP| / mean |d_TR| = %.3f\n", difference / size);
+    EXPECT_GT(difference, 0.1 * size) << "TR and LP displacements barely differ";
+    for (const DetailResult* r : {&a, &b}) {
+        const Evaluation e = evaluate(scene, *r);
+        EXPECT_GT(e.detailRatio, 0.5);
+        EXPECT_LT(e.detailRatio, 1.4);
+    }
+}
+
+TEST(DetailSynthesis, SmallHoleInCalmSurroundingsIsNotRougherThanThem) {
+    // Rough far away, calm around a small hole: the sources (the 6000 nearest points) are
+    // mostly rough, and the fill must follow the hole's surroundings, not them.
+    const float h = 0.01f;
+    const HeightField rough = randomBumps(h, 1.1f, 1.0f, 31);
+    const Eigen::Vector2f centre = Eigen::Vector2f::Constant(0.5f * 109 * h);
+    const float calm = 18.0f * h;
+    const HeightField field = [rough, centre, calm](float x, float y) {
+        const float r = (Eigen::Vector2f(x, y) - centre).norm() / calm;
+        const float t = std::clamp((r - 1.0f) / 0.5f, 0.0f, 1.0f);
+        return rough(x, y) * (0.15f + 0.85f * t * t * (3.0f - 2.0f * t));
+    };
+    const HoleScene scene = makeScene(field, 110, h, 0.1f, 12);
+    DetailOptions bounded, unbounded;
+    unbounded.boundAmplitude = false;
+    const DetailResult a = run(scene, bounded), b = run(scene, unbounded);
+    const Evaluation ea = evaluate(scene, a), eb = evaluate(scene, b);
+    std::printf("[calm small hole] detail ratio %.3f bounded (scale %.2f), %.3f unbounded\n", ea.detailRatio, a.amplitudeScale,
+                eb.detailRatio);
+    EXPECT_LT(ea.detailRatio, 1.25);
+    EXPECT_GT(ea.detailRatio, 0.4);
+    EXPECT_LT(a.amplitudeScale, 1.0);
 }
 
 TEST(DetailSynthesis, LargeCloudSpeed) {
@@ -499,3 +544,4 @@ TEST(DetailSynthesis, LargeCloudSpeed) {
 
 }  // namespace
 }  // namespace mend
+

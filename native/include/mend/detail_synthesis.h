@@ -13,13 +13,26 @@ namespace mend {
 
 /// What moves the smooth points along their normals.
 enum class DisplacementSource {
-    /// The synthesized relief height (the source points' height above their smooth base
-    /// quadric, carried by the same matches as the detail texture). Reproduces the source's
-    /// relief amplitude.
+    /// The synthesized relief height (default): the source points' height above their smooth
+    /// base quadric, carried by the matches made on the operator's detail texture c, so the
+    /// operator (trilateral or Laplacian) decides which relief goes where. Procedural reliefs
+    /// (tests, mean of 3 seeds, see detail_synthesis_test): bumps 0.89, dents 0.68, ripples
+    /// 0.90, grooves 1.16 detail ratio.
     Relief,
-    /// The synthesized detail texture itself (the paper's p' = p + c n, sign-corrected). The
-    /// detail is a band-pass of the relief (a point minus its neighbourhood mean), so the
-    /// relief comes out several times too flat (random bumps: detail ratio 0.04 vs 0.17).
+    /// The synthesized c put back through the operator: d minimises
+    /// ||A d - (c_synth - c_own)||^2 + beta ||d - relief_synth||^2, with A the operator's
+    /// weights linearised over the patch and its rim (input points fixed), c_own the detail the
+    /// undisplaced patch already has (same operator and curvature compensation: not counted
+    /// twice), beta = (rms c / rms relief)^2 on the source (the operator's measured gain), and
+    /// the trilateral weights re-evaluated on the displaced patch each pass. Measured on the
+    /// same reliefs with 2 passes: bumps 0.65, dents 0.45, ripples 0.73, grooves 0.79, mean
+    /// error within 3% of Relief: flatter, because the trilateral c of the source is a weak,
+    /// relief-dependent band-pass (rms c / rms relief ~0.1) that the linearised inverse
+    /// recovers only in part. Kept as an option, not the default.
+    IntegratedDetail,
+    /// The synthesized detail texture itself (the paper's p' = p + c n, sign-corrected): c is
+    /// a band-pass of the relief (a point minus its neighbourhood mean), so the relief comes
+    /// out several times too flat.
     DetailTexture,
 };
 
@@ -29,10 +42,27 @@ struct DetailOptions {
     TextureGridOptions grid;
     TextureSynthesisOptions synthesis;
     DisplacementSource displacement = DisplacementSource::Relief;
-    /// Match grids (eqs. 4-5) on the relief height (true) or on the detail texture (false, the
-    /// paper); the other channel follows the same matches. Measured on random dents: matching
-    /// the detail texture gives a detail ratio ~0.17 with the relief's sign lost; see report.
-    bool matchOnRelief = true;
+    /// Match grids (eqs. 4-5) on the relief height (true) or on the operator's detail texture
+    /// (false, default, the paper); the other channel follows the same matches.
+    bool matchOnRelief = false;
+    /// Add to the synthesized relief near the rim the difference between the constrained
+    /// points' known relief and their synthesized relief (interpolated from the 8 nearest, faded
+    /// out over R_C): the matches are made on c, so without it the relief steps at the rim.
+    bool rimCorrection = true;
+    /// IntegratedDetail: linearise-and-solve passes; each pass re-evaluates the operator on the
+    /// patch as displaced so far (the trilateral weights depend on the relief).
+    int integrationPasses = 2;
+    /// IntegratedDetail: scale the solution to the RMS of the synthesized relief (the solve
+    /// damps the bands the operator responds little to).
+    bool matchReliefAmplitude = true;
+    /// Scale the displacements down (never up) so that the fill is no rougher than the surface
+    /// around the hole, both measured by the operator's detail texture: RMS of c over the
+    /// displaced patch <= RMS of c over the constrained influence region (c by the uniform
+    /// Laplacian whatever the operator: trilateral weights ignore outlying neighbours and
+    /// under-report noise-like relief). Measured on the
+    /// bunny: the 6000 source points are rougher than a small hole's surroundings and the
+    /// smooth patch has roughness of its own (detail ratio 2.3-4.2 without the bound).
+    bool boundAmplitude = true;
     /// Source grids are taken among this many input points nearest the hole's centroid (all
     /// points when the cloud is smaller): local sources are the relevant ones and the cost of
     /// the stage stays independent of the cloud's size.
@@ -48,6 +78,9 @@ struct DetailResult {
     std::vector<float> smoothDetail;
     /// Per smooth point: synthesized relief height (length units).
     std::vector<float> smoothRelief;
+    /// Per smooth point: the detail texture the undisplaced smooth patch has of its own (same
+    /// operator and compensation; filled for IntegratedDetail).
+    std::vector<float> smoothOwnDetail;
     /// Per smooth point: the displacement applied along its normal (see DisplacementSource).
     std::vector<float> displacement;
     /// p' = p + displacement * n, one row per smooth point.
@@ -56,6 +89,8 @@ struct DetailResult {
     /// (inputDetailComputed tells which were evaluated).
     std::vector<float> inputDetail;
     std::vector<uint8_t> inputDetailComputed;
+    /// Factor applied by DetailOptions::boundAmplitude (1 = not bounded).
+    double amplitudeScale = 1.0;
     int iterations = 0;
     std::vector<double> energy;  ///< after initialisation, then per iteration
     int sourceGridCount = 0;

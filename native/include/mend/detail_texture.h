@@ -44,6 +44,17 @@ struct DetailTexture {
     std::vector<float> meanCurvature;
 };
 
+/// Row-normalised weights of eq. 2 (CSR): row r belongs to queryPoints[r] and holds its
+/// neighbours neighbors[offsets[r] .. offsets[r+1]) with weights summing to 1. The operator as
+/// a linear map: c_r = <n_r, p_r - sum_j w_rj q_j> (sign as DetailTexture::detail, before the
+/// base-surface compensation). Detail synthesis inverts it to put a synthesized texture back
+/// on the points.
+struct OperatorStencil {
+    std::vector<int64_t> offsets{0};
+    std::vector<int32_t> neighbors;
+    std::vector<float> weights;
+};
+
 /// Detail texture of selected points of a cloud.
 /// @param[in] positions   all points of the cloud (the tree's points)
 /// @param[in] normals     unit normals, oriented, one per point
@@ -51,10 +62,12 @@ struct DetailTexture {
 /// @param[in] queryPoints indices of the points to evaluate; empty = every point
 /// @param[in] options     operator and neighbourhood sizes
 /// @param[in] interrupter progress / cancel (may be null)
+/// @param[out] stencil    optional: the weights the operator used, one row per query point
 /// Neighbours outside `queryPoints` take part in the means; their curvature (for w_h) is taken
 /// equal to the query point's, which is exact on the interior of a query region.
 DetailTexture computeDetailTexture(const RowMatrixX3f& positions, const RowMatrixX3f& normals, const KdTree& tree,
                                    const std::vector<int32_t>& queryPoints, const DetailTextureOptions& options = {},
-                                   Interrupter* interrupter = nullptr);
+                                   Interrupter* interrupter = nullptr,
+                                   OperatorStencil* stencil = nullptr);
 
 }  // namespace mend

@@ -67,6 +67,9 @@ struct TextureSynthesisResult {
     /// channels x points: the synthesized value of every target point (constrained points
     /// included: they end near their known values).
     std::vector<float> values;
+    /// channels x points: the output blend of the final matches at every point, constrained
+    /// points included (what the matches alone say there; = values where outputFalloff is 0).
+    std::vector<float> matchedValues;
     /// Per unit: matched source entry = 2 * source grid + rotation (1 = rotated 180 degrees);
     /// -1 for a degenerate unit.
     std::vector<int32_t> matches;
