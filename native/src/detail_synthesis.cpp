@@ -2,6 +2,7 @@
 
 #include <Eigen/SparseCore>
 #include <Eigen/SparseCholesky>
+#include <Eigen/Dense>
 
 #include <algorithm>
 #include <chrono>
@@ -80,6 +81,61 @@ double rootMeanSquare(const float* values, std::size_t count) {
     double sum = 0.0;
     for (std::size_t i = 0; i < count; ++i) sum += double(values[i]) * values[i];
     return count ? std::sqrt(sum / double(count)) : 0.0;
+}
+
+
+/// Mean squared residual of local quadrics, as a quadratic in s: for each centre, a quadric
+/// w(u, v) is fitted by least squares to the points within `radius` in the PCA frame of their
+/// positions, to the heights of the points as given plus s times `offsets` along `directions`;
+/// the mean over the centres of the mean squared residual is uu + 2 s uv + s^2 vv (the fit is
+/// linear in the heights). With s = 0 its square root is the roughness the benchmark's and the
+/// tests' detail ratio compare (window 5 spacings).
+struct RoughnessTerms {
+    double uu = 0.0, uv = 0.0, vv = 0.0;
+    int centres = 0;
+    double meanPoints = 0.0;  ///< points per fit, over the centres counted
+};
+
+/// The windows are the points within `radius`, or the `count` nearest when count > 0.
+RoughnessTerms quadricRoughnessTerms(const RowMatrixX3f& points, const KdTree& tree, const RowMatrixX3f& centres, float radius,
+                                     int count = 0, const std::vector<float>* offsets = nullptr,
+                                     const RowMatrixX3f* directions = nullptr) {
+    RoughnessTerms terms;
+    if (centres.rows() == 0) return terms;
+    const Neighborhoods near = count > 0 ? tree.knn(centres, count) : tree.radius(centres, radius);
+    constexpr int minPoints = 12;  // twice the quadric's 6 coefficients
+    for (std::size_t c = 0; c < near.size(); ++c) {
+        const int n = static_cast<int>(near.count(c));
+        if (n < minPoints) continue;
+        Eigen::MatrixXd local(n, 3);
+        for (int j = 0; j < n; ++j)
+            local.row(j) = points.row(near.indices[static_cast<std::size_t>(near.begin(c) + j)]).cast<double>();
+        const Eigen::RowVector3d centroid = local.colwise().mean();
+        local.rowwise() -= centroid;
+        const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eigen(local.transpose() * local);
+        const Eigen::Vector3d w = eigen.eigenvectors().col(0), v = eigen.eigenvectors().col(1), u = eigen.eigenvectors().col(2);
+        const double scale = std::sqrt(double(near.distances2[static_cast<std::size_t>(near.end(c) - 1)])) + 1e-30;
+        Eigen::MatrixXd a(n, 6);
+        Eigen::VectorXd own(n), moved = Eigen::VectorXd::Zero(n);
+        for (int j = 0; j < n; ++j) {
+            const double x = local.row(j).dot(u) / scale, y = local.row(j).dot(v) / scale;
+            a.row(j) << x * x, x * y, y * y, x, y, 1.0;
+            own[j] = local.row(j).dot(w);
+            if (offsets) {
+                const int32_t i = near.indices[static_cast<std::size_t>(near.begin(c) + j)];
+                moved[j] = double((*offsets)[static_cast<std::size_t>(i)]) * directions->row(i).cast<double>().dot(w);
+            }
+        }
+        const Eigen::HouseholderQR<Eigen::MatrixXd> qr(a);
+        const Eigen::MatrixXd q = qr.householderQ() * Eigen::MatrixXd::Identity(n, 6);
+        const Eigen::VectorXd ru = own - q * (q.transpose() * own), rv = moved - q * (q.transpose() * moved);
+        terms.uu += ru.squaredNorm() / n, terms.uv += ru.dot(rv) / n, terms.vv += rv.squaredNorm() / n;
+        ++terms.centres;
+        terms.meanPoints += n;
+    }
+    if (terms.centres)
+        terms.uu /= terms.centres, terms.uv /= terms.centres, terms.vv /= terms.centres, terms.meanPoints /= terms.centres;
+    return terms;
 }
 
 }  // namespace
@@ -177,29 +233,6 @@ DetailResult synthesizeDetail(const RowMatrixX3f& inputPositions, const RowMatri
         result.smoothDetail[s] = synthesis.values[detailChannel * targetCount + constrainedCount + s];
         result.smoothRelief[s] = synthesis.values[reliefChannel * targetCount + constrainedCount + s];
     }
-    if (options.rimCorrection && constrainedCount > 0) {
-        // No step at the rim: the relief synthesized at the constrained points differs from their
-        // known relief by e_k (the matches are made on c, not on the relief); e, interpolated
-        // from the nearest constrained points, is added to the smooth points and faded out over
-        // R_C from the rim, so the fill continues the rim's relief.
-        RowMatrixX3f rim = targetPositions.topRows(static_cast<Eigen::Index>(constrainedCount));
-        const KdTree rimTree(rim);
-        const Neighborhoods nearest = rimTree.knn(smoothPoints, 8);
-        for (std::size_t s = 0; s < smoothCount; ++s) {
-            double sum = 0.0, weights = 0.0;
-            const float nearest2 = nearest.count(s) ? nearest.distances2[static_cast<std::size_t>(nearest.begin(s))] : 0.0f;
-            for (int64_t e = nearest.begin(s); e < nearest.end(s); ++e) {
-                const std::size_t k = static_cast<std::size_t>(nearest.indices[static_cast<std::size_t>(e)]);
-                const double w = std::exp(-(nearest.distances2[static_cast<std::size_t>(e)] - nearest2) / (2.0 * spacing * spacing));
-                const std::vector<float>& matched = synthesis.matchedValues.empty() ? synthesis.values : synthesis.matchedValues;
-                sum += w * (known[reliefChannel * targetCount + k] - matched[reliefChannel * targetCount + k]);
-                weights += w;
-            }
-            const double t = std::min(1.0, std::sqrt(double(nearest2)) / double(supportRadius));
-            const double fade = 1.0 - t * t * (3.0 - 2.0 * t);
-            if (weights > 0.0) result.smoothRelief[s] += static_cast<float>(fade * sum / weights);
-        }
-    }
     switch (options.displacement) {
     case DisplacementSource::Relief: result.displacement = result.smoothRelief; break;
     case DisplacementSource::DetailTexture: result.displacement = result.smoothDetail; break;
@@ -258,43 +291,93 @@ DetailResult synthesizeDetail(const RowMatrixX3f& inputPositions, const RowMatri
     }
     }
     if (options.boundAmplitude && !influenceRegion.empty()) {
-        // The fill may be no rougher than the surface around the hole, both measured by a
-        // detail texture c (local: k neighbours): RMS over the patch of
-        // c(patch + s d) <= RMS over the constrained ring of c, for the largest s <= 1, with
-        // c(patch + s d) ~ c_own + s (c(patch + d) - c_own). Sources farther away can be rougher
-        // than the hole's surroundings (the histogram matching maps onto all of them), and the
-        // smooth patch may already carry resampling noise (c_own).
-        std::vector<int32_t> smoothRows(smoothCount);
-        for (std::size_t s = 0; s < smoothCount; ++s) smoothRows[s] = static_cast<int32_t>(constrainedCount + s);
-        RowMatrixX3f displaced = targetPositions;
+        // The fill may be no rougher than the surface around the hole: roughness = RMS residual
+        // of local quadrics over a window of roughnessWindow spacings (the relief's scale, the
+        // measure the detail ratio scores), over the patch's points well inside the hole
+        // (fitted to patch points only) against the constrained ring (fitted to input points):
+        // the largest s <= 1 with roughness(patch + s d) <= roughness(ring). Sources farther away
+        // can be rougher than the hole's surroundings (the histogram matching maps onto all of
+        // them), and the smooth patch has roughness of its own (resampling). A local detail
+        // texture (Laplacian c, k = 16) was the measure before: it weighs the seams between
+        // copied patches, which the relief's scale does not see, and scaled a fill of the right
+        // amplitude down to 0.6 of it (benchmark plane r=0.1: the ring's and the true fill's
+        // quadric roughness 1.79e-3 / 1.75e-3, the unbounded fill's 1.71e-3, but its c 1.3 times
+        // the ring's).
+        const float window = static_cast<float>(options.roughnessWindow * spacing);
+        // Centres well inside, as the benchmark's: farther than 2 spacings from the input.
+        const Neighborhoods toInput = inputTree.knn(smoothPoints, 1);
+        std::vector<Eigen::Index> inside;
         for (std::size_t s = 0; s < smoothCount; ++s)
-            displaced.row(static_cast<Eigen::Index>(constrainedCount + s)) +=
-                result.displacement[s] * smoothNormals.row(static_cast<Eigen::Index>(s));
-        // Measured with the uniform Laplacian whatever the operator: the trilateral weights
-        // ignore outlying neighbours, so its c under-reports noise-like relief.
-        DetailTextureOptions measure = options.texture;
-        measure.op = DetailOperator::Laplacian;
-        const DetailTexture ringDetail = computeDetailTexture(inputPositions, inputNormals, inputTree, influenceRegion, measure, interrupter);
-        const DetailTexture own = computeDetailTexture(targetPositions, targetNormals, KdTree(targetPositions), smoothRows,
-                                                       measure, interrupter);
-        const DetailTexture moved = computeDetailTexture(displaced, targetNormals, KdTree(displaced), smoothRows,
-                                                         measure, interrupter);
-        const double ringRms = rootMeanSquare(ringDetail.detail.data(), ringDetail.detail.size());
-        const double ring2 = ringRms * ringRms;
-        double uu = 0.0, uv = 0.0, vv = 0.0;
-        for (std::size_t s = 0; s < smoothCount; ++s) {
-            const double u = own.detail[s], v = double(moved.detail[s]) - own.detail[s];
-            uu += u * u, uv += u * v, vv += v * v;
+            if (toInput.distances2[static_cast<std::size_t>(toInput.begin(s))] > 4.0 * spacing * spacing) inside.push_back(static_cast<Eigen::Index>(s));
+        RowMatrixX3f patchCentres;
+        if (inside.size() >= 8) {
+            patchCentres.resize(static_cast<Eigen::Index>(inside.size()), 3);
+            for (std::size_t r = 0; r < inside.size(); ++r) patchCentres.row(static_cast<Eigen::Index>(r)) = smoothPoints.row(inside[r]);
+        } else {
+            patchCentres = smoothPoints;
         }
-        uu /= double(smoothCount), uv /= double(smoothCount), vv /= double(smoothCount);
-        // Largest s in [0, 1] with uu + 2 s uv + s^2 vv <= ring2.
+        const RoughnessTerms patch = quadricRoughnessTerms(smoothPoints, smoothTree, patchCentres, window, 0, &result.displacement,
+                                                           &smoothNormals);
+        // The ring's windows hold as many points as the patch's do on average: the hole cuts
+        // the patch's windows short when it is not much wider than them, and a smaller window
+        // sees less of the shape (bunny, r = 0.05: 5-spacing ring windows measure 3.5 times the
+        // roughness of the hole-cut windows of the true fill).
+        RowMatrixX3f ringCentres(static_cast<Eigen::Index>(constrainedCount), 3);
+        for (std::size_t c = 0; c < constrainedCount; ++c) ringCentres.row(static_cast<Eigen::Index>(c)) = inputPositions.row(influenceRegion[c]);
+        const RoughnessTerms ring = quadricRoughnessTerms(inputPositions, inputTree, ringCentres, window,
+                                                          std::max(12, static_cast<int>(std::lround(patch.meanPoints))));
         double scale = 1.0;
-        if (uu + 2.0 * uv + vv > ring2 && vv > 0.0) {
+        const double ring2 = ring.uu, uu = patch.uu, uv = patch.uv, vv = patch.vv;
+        // Largest s in [0, 1] with uu + 2 s uv + s^2 vv <= ring2 (no bound without a measure).
+        if (ring.centres > 0 && patch.centres > 0 && uu + 2.0 * uv + vv > ring2 && vv > 0.0) {
             const double disc = uv * uv - vv * (uu - ring2);
             scale = disc > 0.0 ? std::clamp((-uv + std::sqrt(disc)) / vv, 0.0, 1.0) : 0.0;
         }
         result.amplitudeScale = scale;
         for (float& d : result.displacement) d = static_cast<float>(d * scale);
+    }
+    if (options.rimCorrection && constrainedCount > 0) {
+        // No step at the rim. The known relief of a constrained point is its height above a
+        // base quadric fitted to input points only, one-sided at the rim, which does not lie
+        // where the smooth patch does (measured on the procedural dents: 0.3 |E| apart at the
+        // rim); and the matches are made on c, so the relief they carry to the rim differs from
+        // the rim's anyway. So each constrained point's height above the smooth patch itself,
+        // h_k = <n_s, q_k - p_s> averaged over its nearest smooth points, is what the fill must
+        // meet there: e_k = h_k - (the displacement the final matches give at q_k), interpolated
+        // from the nearest constrained points, is added to the smooth points and faded out over
+        // R_C from the rim, so the fill continues the rim's relief and keeps its own inside.
+        const int matchedChannel = options.displacement == DisplacementSource::DetailTexture ? detailChannel : reliefChannel;
+        const std::vector<float>& matched = synthesis.matchedValues.empty() ? synthesis.values : synthesis.matchedValues;
+        const RowMatrixX3f rim = targetPositions.topRows(static_cast<Eigen::Index>(constrainedCount));
+        const Neighborhoods patchNear = smoothTree.knn(rim, 8);
+        std::vector<float> rimError(constrainedCount, 0.0f);
+        for (std::size_t k = 0; k < constrainedCount; ++k) {
+            double height = 0.0, weights = 0.0;
+            const float nearest2 = patchNear.count(k) ? patchNear.distances2[static_cast<std::size_t>(patchNear.begin(k))] : 0.0f;
+            for (int64_t e = patchNear.begin(k); e < patchNear.end(k); ++e) {
+                const Eigen::Index s = patchNear.indices[static_cast<std::size_t>(e)];
+                const double w = std::exp(-(patchNear.distances2[static_cast<std::size_t>(e)] - nearest2) / (2.0 * spacing * spacing));
+                height += w * smoothNormals.row(s).dot(rim.row(static_cast<Eigen::Index>(k)) - smoothPoints.row(s));
+                weights += w;
+            }
+            if (weights > 0.0)
+                rimError[k] = static_cast<float>(height / weights - result.amplitudeScale * matched[matchedChannel * targetCount + k]);
+        }
+        const KdTree rimTree(rim);
+        const Neighborhoods nearest = rimTree.knn(smoothPoints, 8);
+        for (std::size_t s = 0; s < smoothCount; ++s) {
+            double sum = 0.0, weights = 0.0;
+            const float nearest2 = nearest.count(s) ? nearest.distances2[static_cast<std::size_t>(nearest.begin(s))] : 0.0f;
+            for (int64_t e = nearest.begin(s); e < nearest.end(s); ++e) {
+                const std::size_t k = static_cast<std::size_t>(nearest.indices[static_cast<std::size_t>(e)]);
+                const double w = std::exp(-(nearest.distances2[static_cast<std::size_t>(e)] - nearest2) / (2.0 * spacing * spacing));
+                sum += w * rimError[k];
+                weights += w;
+            }
+            const double t = std::min(1.0, std::sqrt(double(nearest2)) / double(supportRadius));
+            const double fade = 1.0 - t * t * (3.0 - 2.0 * t);
+            if (weights > 0.0) result.displacement[s] += static_cast<float>(fade * sum / weights);
+        }
     }
     for (std::size_t s = 0; s < smoothCount; ++s)
         result.displacedPositions.row(static_cast<Eigen::Index>(s)) += result.displacement[s] * smoothNormals.row(static_cast<Eigen::Index>(s));

@@ -493,6 +493,23 @@ TEST(DetailSynthesis, TrilateralAndLaplacianGiveDifferentGeometry) {
     }
 }
 
+TEST(DetailSynthesis, BoundLeavesAFillAsRoughAsItsSurroundings) {
+    // Uniform relief: the ring around the hole is as rough as the sources, so the bound has
+    // nothing (or next to nothing) to take off. On the benchmark's plane a local detail
+    // texture as the bound's measure weighed the seams between copied patches and scaled such
+    // fills to 0.58; this scene has no resampling and shows that less (the old measure gave
+    // ripples 0.88 here), so it guards against a bound that flattens, not that exact case.
+    const HoleScene scene = makeScene(ripples(0.01f), 110, 0.01f, 0.2f, 11);
+    DetailOptions bounded, unbounded;
+    unbounded.boundAmplitude = false;
+    const DetailResult a = run(scene, bounded), b = run(scene, unbounded);
+    const Evaluation ea = evaluate(scene, a), eb = evaluate(scene, b);
+    std::printf("[uniform ripples] detail ratio %.3f bounded (scale %.2f), %.3f unbounded\n", ea.detailRatio, a.amplitudeScale,
+                eb.detailRatio);
+    EXPECT_GT(a.amplitudeScale, 0.9);
+    EXPECT_GT(ea.detailRatio, 0.9 * eb.detailRatio);
+}
+
 TEST(DetailSynthesis, SmallHoleInCalmSurroundingsIsNotRougherThanThem) {
     // Rough far away, calm around a small hole: the sources (the 6000 nearest points) are
     // mostly rough, and the fill must follow the hole's surroundings, not them.

@@ -16,8 +16,8 @@ enum class DisplacementSource {
     /// The synthesized relief height (default): the source points' height above their smooth
     /// base quadric, carried by the matches made on the operator's detail texture c, so the
     /// operator (trilateral or Laplacian) decides which relief goes where. Procedural reliefs
-    /// (tests, mean of 3 seeds, see detail_synthesis_test): bumps 0.89, dents 0.68, ripples
-    /// 0.90, grooves 1.16 detail ratio.
+    /// (tests, mean of 3 seeds, see detail_synthesis_test): bumps 0.86, dents 0.70, ripples
+    /// 0.88, grooves 0.97 detail ratio.
     Relief,
     /// The synthesized c put back through the operator: d minimises
     /// ||A d - (c_synth - c_own)||^2 + beta ||d - relief_synth||^2, with A the operator's
@@ -45,9 +45,13 @@ struct DetailOptions {
     /// Match grids (eqs. 4-5) on the relief height (true) or on the operator's detail texture
     /// (false, default, the paper); the other channel follows the same matches.
     bool matchOnRelief = false;
-    /// Add to the synthesized relief near the rim the difference between the constrained
-    /// points' known relief and their synthesized relief (interpolated from the 8 nearest, faded
-    /// out over R_C): the matches are made on c, so without it the relief steps at the rim.
+    /// Add to the displacement near the rim the difference between the constrained points'
+    /// height above the smooth patch (measured from their 8 nearest smooth points) and the
+    /// displacement the final matches give there (interpolated from the 8 nearest constrained
+    /// points, faded out over R_C). Their own relief (height above a base quadric of input
+    /// points only) is one-sided at the rim and does not sit on the patch, and the matches are
+    /// made on c: without it the fill steps at the rim (procedural bumps / dents, mean over 3
+    /// seeds: 0.20 / 0.30 |E| without, 0.13 / 0.19 with, the true surface 0.10 / 0.16).
     bool rimCorrection = true;
     /// IntegratedDetail: linearise-and-solve passes; each pass re-evaluates the operator on the
     /// patch as displaced so far (the trilateral weights depend on the relief).
@@ -56,13 +60,16 @@ struct DetailOptions {
     /// damps the bands the operator responds little to).
     bool matchReliefAmplitude = true;
     /// Scale the displacements down (never up) so that the fill is no rougher than the surface
-    /// around the hole, both measured by the operator's detail texture: RMS of c over the
-    /// displaced patch <= RMS of c over the constrained influence region (c by the uniform
-    /// Laplacian whatever the operator: trilateral weights ignore outlying neighbours and
-    /// under-report noise-like relief). Measured on the
-    /// bunny: the 6000 source points are rougher than a small hole's surroundings and the
-    /// smooth patch has roughness of its own (detail ratio 2.3-4.2 without the bound).
+    /// around the hole: roughness = RMS residual of local quadrics fitted over roughnessWindow
+    /// spacings (the relief's scale), over the patch's points well inside the hole against the
+    /// constrained ring. Sources farther away can be rougher than a small hole's surroundings
+    /// (bunny: detail ratio 2.3-4.2 without the bound), and the smooth patch has roughness of
+    /// its own.
     bool boundAmplitude = true;
+    /// Window of boundAmplitude's roughness, in spacings: 5, the window of the detail ratio the
+    /// tests and the benchmark score (a quadric over ~80 points, wider than the relief's
+    /// features, narrower than the hole-scale shape).
+    double roughnessWindow = 5.0;
     /// Source grids are taken among this many input points nearest the hole's centroid (all
     /// points when the cloud is smaller): local sources are the relevant ones and the cost of
     /// the stage stays independent of the cloud's size.
