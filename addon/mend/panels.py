@@ -238,7 +238,7 @@ _ADVANCED = (
     ("detail", "Detail Synthesis", properties.FILL,
      ("displacement", "detail_k", "curvature_k", "base_k", "compensate_curvature", "cluster_scale", "overlap_scale",
       "grid_resolution", "node_neighbors", "constraint_weight", "robust", "robust_exponent", "max_iterations",
-      "candidates", "max_source_grids")),
+      "candidates", "max_source_grids", "bound_amplitude", "rim_correction")),
 )
 
 

@@ -284,7 +284,7 @@ class MendObjectSettings(bpy.types.PropertyGroup):
     curvature_k: IntProperty(name="Curvature Neighbours", description="Neighbours of the curvature estimate",
                              default=16, min=3, soft_max=64, max=256)
     base_k: IntProperty(name="Base Neighbours", description="Neighbours of the smooth base surface of the relief",
-                        default=64, min=8, soft_max=256, max=1024)
+                        default=160, min=8, soft_max=512, max=4096)
     compensate_curvature: BoolProperty(name="Compensate Curvature",
                                        description="Remove the curvature's share from the detail texture", default=True)
     cluster_scale: FloatProperty(name="Cluster Scale", description="Size of the patching units, in spacings",
@@ -309,13 +309,21 @@ class MendObjectSettings(bpy.types.PropertyGroup):
         name="Displacement",
         items=_enum(
             ("relief", "Relief", "Move by the synthesized relief height (keeps the source's amplitude)"),
+            ("integrated_detail", "Integrated Detail",
+             "Move so that the patch's detail texture becomes the synthesized one (flatter than Relief)"),
             ("detail_texture", "Detail Texture", "Move by the detail texture itself (the paper's p' = p + c n)"),
         ),
         default="relief",
     )
     max_source_grids: IntProperty(name="Max Source Grids",
                                   description="Source grids are taken among this many input points nearest the hole",
-                                  default=16384, min=16, max=10_000_000)
+                                  default=6000, min=16, max=10_000_000)
+    bound_amplitude: BoolProperty(name="Bound Amplitude",
+                                  description="Make the fill no rougher than the surface around the hole "
+                                              "(the displacement is only ever scaled down)", default=True)
+    rim_correction: BoolProperty(name="Rim Correction",
+                                 description="Blend the fill's relief into the rim's over the first patching unit, "
+                                             "so the fill meets the scan without a step", default=True)
 
     # -- display
     display_mode: EnumProperty(
@@ -392,10 +400,12 @@ API_OPTIONS = (
     ("constraint_weight", "constraint_weight", (FILL,)),
     ("robust", "robust", (FILL,)),
     ("robust_exponent", "robust_exponent", (FILL,)),
-    ("max_iterations", "max_iterations", (FILL,)),
+    ("max_iterations", "detail_iterations", (FILL,)),
     ("candidates", "candidates", (FILL,)),
     ("displacement", "displacement", (FILL,)),
     ("max_source_grids", "max_source_grids", (FILL,)),
+    ("bound_amplitude", "bound_amplitude", (FILL,)),
+    ("rim_correction", "rim_correction", (FILL,)),
 )
 
 #: Stage options of API functions that take **kwargs without publishing a <NAME>_OPTIONS list

@@ -67,6 +67,32 @@ const std::map<std::string, StageSetter>& stageSetters() {
         {"detail_normals", flag([](FillOptions& o) -> bool& { return o.reestimateDetailNormals; })},
         {"detail_iterations", integer([](FillOptions& o) -> int& { return o.detailStage.synthesis.maxIterations; })},
         {"constraint_weight", real([](FillOptions& o) -> double& { return o.detailStage.synthesis.constraintWeight; })},
+        {"detail_k", integer([](FillOptions& o) -> int& { return o.detailStage.texture.k; })},
+        {"curvature_k", integer([](FillOptions& o) -> int& { return o.detailStage.texture.curvatureK; })},
+        {"base_k", integer([](FillOptions& o) -> int& { return o.detailStage.texture.baseK; })},
+        {"compensate_curvature", flag([](FillOptions& o) -> bool& { return o.detailStage.texture.compensateCurvature; })},
+        {"cluster_scale", real([](FillOptions& o) -> double& { return o.detailStage.units.clusterScale; })},
+        {"overlap_scale", real([](FillOptions& o) -> double& { return o.detailStage.units.overlapScale; })},
+        {"grid_resolution", integer([](FillOptions& o) -> int& { return o.detailStage.grid.resolution; })},
+        // k of eq. 3 for the source grids and the target grids alike (the grids are compared
+        // node by node, so both must average the same neighbourhoods).
+        {"node_neighbors", StageSetter([](FillOptions& o, const py::handle& v) {
+             o.detailStage.grid.nodeNeighbors = o.detailStage.synthesis.nodeNeighbors = v.cast<int>();
+         })},
+        {"robust", flag([](FillOptions& o) -> bool& { return o.detailStage.synthesis.robust; })},
+        {"robust_exponent", real([](FillOptions& o) -> double& { return o.detailStage.synthesis.robustExponent; })},
+        {"candidates", integer([](FillOptions& o) -> int& { return o.detailStage.synthesis.candidates; })},
+        {"displacement", StageSetter([](FillOptions& o, const py::handle& v) {
+             const std::string name = v.cast<std::string>();
+             if (name == "relief") o.detailStage.displacement = DisplacementSource::Relief;
+             else if (name == "integrated_detail") o.detailStage.displacement = DisplacementSource::IntegratedDetail;
+             else if (name == "detail_texture") o.detailStage.displacement = DisplacementSource::DetailTexture;
+             else throw InputError("fill_holes: displacement must be 'relief', 'integrated_detail' or 'detail_texture', got '" +
+                                   name + "'");
+         })},
+        {"max_source_grids", integer([](FillOptions& o) -> int& { return o.detailStage.maxSourceGrids; })},
+        {"bound_amplitude", flag([](FillOptions& o) -> bool& { return o.detailStage.boundAmplitude; })},
+        {"rim_correction", flag([](FillOptions& o) -> bool& { return o.detailStage.rimCorrection; })},
     };
     return table;
 }
@@ -110,6 +136,7 @@ py::dict statsToDict(const FilledHole& hole) {
     out["detail_energy_start"] = hole.detail.energyStart;
     out["detail_energy_end"] = hole.detail.energyEnd;
     out["detail_mean_displacement"] = hole.detail.meanDisplacement;
+    out["detail_amplitude_scale"] = hole.detail.amplitudeScale;
     out["detail_seconds"] = hole.detail.timings.total;
     out["detail_error"] = hole.detail.error;
     return out;

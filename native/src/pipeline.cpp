@@ -246,6 +246,7 @@ FillResult fillDetectedHoles(const PointCloud& input, const DetectionResult& det
                 stats.energyEnd = detail.energy.empty() ? 0.0 : detail.energy.back();
                 stats.meanDisplacement = displacement / (double(rows) * std::max(region.spacing, 1e-30));
                 stats.timings = detail.timings;
+                stats.amplitudeScale = detail.amplitudeScale;
                 sum.texture += detail.timings.texture, sum.grids += detail.timings.grids;
                 sum.units += detail.timings.units, sum.synthesis += detail.timings.synthesis;
             } catch (const InputError& error) {
