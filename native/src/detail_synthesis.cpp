@@ -93,16 +93,13 @@ double rootMeanSquare(const float* values, std::size_t count) {
 struct RoughnessTerms {
     double uu = 0.0, uv = 0.0, vv = 0.0;
     int centres = 0;
-    double meanPoints = 0.0;  ///< points per fit, over the centres counted
 };
 
-/// The windows are the points within `radius`, or the `count` nearest when count > 0.
 RoughnessTerms quadricRoughnessTerms(const RowMatrixX3f& points, const KdTree& tree, const RowMatrixX3f& centres, float radius,
-                                     int count = 0, const std::vector<float>* offsets = nullptr,
-                                     const RowMatrixX3f* directions = nullptr) {
+                                     const std::vector<float>* offsets = nullptr, const RowMatrixX3f* directions = nullptr) {
     RoughnessTerms terms;
     if (centres.rows() == 0) return terms;
-    const Neighborhoods near = count > 0 ? tree.knn(centres, count) : tree.radius(centres, radius);
+    const Neighborhoods near = tree.radius(centres, radius);
     constexpr int minPoints = 12;  // twice the quadric's 6 coefficients
     for (std::size_t c = 0; c < near.size(); ++c) {
         const int n = static_cast<int>(near.count(c));
@@ -114,11 +111,10 @@ RoughnessTerms quadricRoughnessTerms(const RowMatrixX3f& points, const KdTree& t
         local.rowwise() -= centroid;
         const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eigen(local.transpose() * local);
         const Eigen::Vector3d w = eigen.eigenvectors().col(0), v = eigen.eigenvectors().col(1), u = eigen.eigenvectors().col(2);
-        const double scale = std::sqrt(double(near.distances2[static_cast<std::size_t>(near.end(c) - 1)])) + 1e-30;
         Eigen::MatrixXd a(n, 6);
         Eigen::VectorXd own(n), moved = Eigen::VectorXd::Zero(n);
         for (int j = 0; j < n; ++j) {
-            const double x = local.row(j).dot(u) / scale, y = local.row(j).dot(v) / scale;
+            const double x = local.row(j).dot(u) / radius, y = local.row(j).dot(v) / radius;
             a.row(j) << x * x, x * y, y * y, x, y, 1.0;
             own[j] = local.row(j).dot(w);
             if (offsets) {
@@ -131,10 +127,8 @@ RoughnessTerms quadricRoughnessTerms(const RowMatrixX3f& points, const KdTree& t
         const Eigen::VectorXd ru = own - q * (q.transpose() * own), rv = moved - q * (q.transpose() * moved);
         terms.uu += ru.squaredNorm() / n, terms.uv += ru.dot(rv) / n, terms.vv += rv.squaredNorm() / n;
         ++terms.centres;
-        terms.meanPoints += n;
     }
-    if (terms.centres)
-        terms.uu /= terms.centres, terms.uv /= terms.centres, terms.vv /= terms.centres, terms.meanPoints /= terms.centres;
+    if (terms.centres) terms.uu /= terms.centres, terms.uv /= terms.centres, terms.vv /= terms.centres;
     return terms;
 }
 
@@ -316,16 +310,15 @@ DetailResult synthesizeDetail(const RowMatrixX3f& inputPositions, const RowMatri
         } else {
             patchCentres = smoothPoints;
         }
-        const RoughnessTerms patch = quadricRoughnessTerms(smoothPoints, smoothTree, patchCentres, window, 0, &result.displacement,
+        const RoughnessTerms patch = quadricRoughnessTerms(smoothPoints, smoothTree, patchCentres, window, &result.displacement,
                                                            &smoothNormals);
-        // The ring's windows hold as many points as the patch's do on average: the hole cuts
-        // the patch's windows short when it is not much wider than them, and a smaller window
-        // sees less of the shape (bunny, r = 0.05: 5-spacing ring windows measure 3.5 times the
-        // roughness of the hole-cut windows of the true fill).
+        // The ring's windows are full discs of the same radius. (Windows of as many points as
+        // the patch's hole-cut ones hold were tried: smaller, they see less of the relief and
+        // scaled the benchmark's small holes to detail ratio 0.78-0.82 where unbounded fills
+        // measure 0.89-1.15.)
         RowMatrixX3f ringCentres(static_cast<Eigen::Index>(constrainedCount), 3);
         for (std::size_t c = 0; c < constrainedCount; ++c) ringCentres.row(static_cast<Eigen::Index>(c)) = inputPositions.row(influenceRegion[c]);
-        const RoughnessTerms ring = quadricRoughnessTerms(inputPositions, inputTree, ringCentres, window,
-                                                          std::max(12, static_cast<int>(std::lround(patch.meanPoints))));
+        const RoughnessTerms ring = quadricRoughnessTerms(inputPositions, inputTree, ringCentres, window);
         double scale = 1.0;
         const double ring2 = ring.uu, uu = patch.uu, uv = patch.uv, vv = patch.vv;
         // Largest s in [0, 1] with uu + 2 s uv + s^2 vv <= ring2 (no bound without a measure).
