@@ -13,13 +13,26 @@ namespace mend {
 
 /// What moves the smooth points along their normals.
 enum class DisplacementSource {
-    /// The synthesized relief height (the source points' height above their smooth base
-    /// quadric, carried by the same matches as the detail texture). Reproduces the source's
-    /// relief amplitude.
+    /// The synthesized relief height (default): the source points' height above their smooth
+    /// base quadric, carried by the matches made on the operator's detail texture c, so the
+    /// operator (trilateral or Laplacian) decides which relief goes where. Procedural reliefs
+    /// (tests, mean of 3 seeds, see detail_synthesis_test): bumps 0.86, dents 0.70, ripples
+    /// 0.88, grooves 0.97 detail ratio.
     Relief,
-    /// The synthesized detail texture itself (the paper's p' = p + c n, sign-corrected). The
-    /// detail is a band-pass of the relief (a point minus its neighbourhood mean), so the
-    /// relief comes out several times too flat (random bumps: detail ratio 0.04 vs 0.17).
+    /// The synthesized c put back through the operator: d minimises
+    /// ||A d - (c_synth - c_own)||^2 + beta ||d - relief_synth||^2, with A the operator's
+    /// weights linearised over the patch and its rim (input points fixed), c_own the detail the
+    /// undisplaced patch already has (same operator and curvature compensation: not counted
+    /// twice), beta = (rms c / rms relief)^2 on the source (the operator's measured gain), and
+    /// the trilateral weights re-evaluated on the displaced patch each pass. Measured on the
+    /// same reliefs with 2 passes: bumps 0.65, dents 0.45, ripples 0.73, grooves 0.79, mean
+    /// error within 3% of Relief: flatter, because the trilateral c of the source is a weak,
+    /// relief-dependent band-pass (rms c / rms relief ~0.1) that the linearised inverse
+    /// recovers only in part. Kept as an option, not the default.
+    IntegratedDetail,
+    /// The synthesized detail texture itself (the paper's p' = p + c n, sign-corrected): c is
+    /// a band-pass of the relief (a point minus its neighbourhood mean), so the relief comes
+    /// out several times too flat.
     DetailTexture,
 };
 
@@ -29,10 +42,34 @@ struct DetailOptions {
     TextureGridOptions grid;
     TextureSynthesisOptions synthesis;
     DisplacementSource displacement = DisplacementSource::Relief;
-    /// Match grids (eqs. 4-5) on the relief height (true) or on the detail texture (false, the
-    /// paper); the other channel follows the same matches. Measured on random dents: matching
-    /// the detail texture gives a detail ratio ~0.17 with the relief's sign lost; see report.
-    bool matchOnRelief = true;
+    /// Match grids (eqs. 4-5) on the relief height (true) or on the operator's detail texture
+    /// (false, default, the paper); the other channel follows the same matches.
+    bool matchOnRelief = false;
+    /// Add to the displacement near the rim the difference between the constrained points'
+    /// height above the smooth patch (measured from their 8 nearest smooth points) and the
+    /// displacement the final matches give there (interpolated from the 8 nearest constrained
+    /// points, faded out over R_C). Their own relief (height above a base quadric of input
+    /// points only) is one-sided at the rim and does not sit on the patch, and the matches are
+    /// made on c: without it the fill steps at the rim (procedural bumps / dents, mean over 3
+    /// seeds: 0.20 / 0.30 |E| without, 0.13 / 0.19 with, the true surface 0.10 / 0.16).
+    bool rimCorrection = true;
+    /// IntegratedDetail: linearise-and-solve passes; each pass re-evaluates the operator on the
+    /// patch as displaced so far (the trilateral weights depend on the relief).
+    int integrationPasses = 2;
+    /// IntegratedDetail: scale the solution to the RMS of the synthesized relief (the solve
+    /// damps the bands the operator responds little to).
+    bool matchReliefAmplitude = true;
+    /// Scale the displacements down (never up) so that the fill is no rougher than the surface
+    /// around the hole: roughness = RMS residual of local quadrics fitted over roughnessWindow
+    /// spacings (the relief's scale), over the patch's points well inside the hole against the
+    /// constrained ring. Sources farther away can be rougher than a small hole's surroundings
+    /// (bunny: detail ratio 2.3-4.2 without the bound), and the smooth patch has roughness of
+    /// its own.
+    bool boundAmplitude = true;
+    /// Window of boundAmplitude's roughness, in spacings: 5, the window of the detail ratio the
+    /// tests and the benchmark score (a quadric over ~80 points, wider than the relief's
+    /// features, narrower than the hole-scale shape).
+    double roughnessWindow = 5.0;
     /// Source grids are taken among this many input points nearest the hole's centroid (all
     /// points when the cloud is smaller): local sources are the relevant ones and the cost of
     /// the stage stays independent of the cloud's size.
@@ -48,6 +85,9 @@ struct DetailResult {
     std::vector<float> smoothDetail;
     /// Per smooth point: synthesized relief height (length units).
     std::vector<float> smoothRelief;
+    /// Per smooth point: the detail texture the undisplaced smooth patch has of its own (same
+    /// operator and compensation; filled for IntegratedDetail).
+    std::vector<float> smoothOwnDetail;
     /// Per smooth point: the displacement applied along its normal (see DisplacementSource).
     std::vector<float> displacement;
     /// p' = p + displacement * n, one row per smooth point.
@@ -56,6 +96,8 @@ struct DetailResult {
     /// (inputDetailComputed tells which were evaluated).
     std::vector<float> inputDetail;
     std::vector<uint8_t> inputDetailComputed;
+    /// Factor applied by DetailOptions::boundAmplitude (1 = not bounded).
+    double amplitudeScale = 1.0;
     int iterations = 0;
     std::vector<double> energy;  ///< after initialisation, then per iteration
     int sourceGridCount = 0;
