@@ -64,6 +64,13 @@ const std::map<std::string, StageSetter>& stageSetters() {
         {"min_points", integer([](FillOptions& o) -> int& { return o.detect.loops.minPoints; })},
         {"min_perimeter", real([](FillOptions& o) -> double& { return o.detect.loops.minPerimeter; })},
         {"link_radius", real([](FillOptions& o) -> double& { return o.detect.loops.linkRadius; })},
+        {"angle_weight", real([](FillOptions& o) -> double& { return o.detect.boundary.angleWeight; })},
+        {"half_disc_weight", real([](FillOptions& o) -> double& { return o.detect.boundary.halfDiscWeight; })},
+        {"shape_weight", real([](FillOptions& o) -> double& { return o.detect.boundary.shapeWeight; })},
+        {"gate_radius", real([](FillOptions& o) -> double& { return o.detect.loops.gateRadius; })},
+        {"peel_radius", real([](FillOptions& o) -> double& { return o.detect.loops.peelRadius; })},
+        {"undecided_score", real([](FillOptions& o) -> double& { return o.detect.classify.undecidedScore; })},
+        {"normal_k", integer([](FillOptions& o) -> int& { return o.detect.normals.k; })},
         // detail
         {"detail_normals", flag([](FillOptions& o) -> bool& { return o.reestimateDetailNormals; })},
         {"detail_iterations", integer([](FillOptions& o) -> int& { return o.detailStage.synthesis.maxIterations; })},

@@ -33,7 +33,7 @@ void bind_holes(py::module_& module) {
         "detect_holes",
         [](PointsRef positions, std::optional<PointsRef> normals, double threshold, int k, int minPoints,
            double minPerimeter, double linkRadius, double angleWeight, double halfDiscWeight, double shapeWeight,
-           const py::object& progress) {
+           double gateRadius, double peelRadius, double undecidedScore, int normalK, const py::object& progress) {
             Interrupter* interrupter = interrupterFrom(progress);
             DetectOptions options;
             options.loops.threshold = threshold;
@@ -44,6 +44,10 @@ void bind_holes(py::module_& module) {
             options.boundary.angleWeight = angleWeight;
             options.boundary.halfDiscWeight = halfDiscWeight;
             options.boundary.shapeWeight = shapeWeight;
+            options.loops.gateRadius = gateRadius;
+            options.loops.peelRadius = peelRadius;
+            options.classify.undecidedScore = undecidedScore;
+            options.normals.k = normalK;
             DetectionResult result;
             {
                 py::gil_scoped_release release;
@@ -65,7 +69,9 @@ void bind_holes(py::module_& module) {
         py::arg("min_points") = defaults.loops.minPoints, py::arg("min_perimeter") = defaults.loops.minPerimeter,
         py::arg("link_radius") = defaults.loops.linkRadius, py::arg("angle_weight") = defaults.boundary.angleWeight,
         py::arg("half_disc_weight") = defaults.boundary.halfDiscWeight,
-        py::arg("shape_weight") = defaults.boundary.shapeWeight, py::arg("progress") = py::none(),
+        py::arg("shape_weight") = defaults.boundary.shapeWeight, py::arg("gate_radius") = defaults.loops.gateRadius,
+        py::arg("peel_radius") = defaults.loops.peelRadius, py::arg("undecided_score") = defaults.classify.undecidedScore,
+        py::arg("normal_k") = defaults.normals.k, py::arg("progress") = py::none(),
         "Hole detection: a dict with boundary_probability (N,) float32, hole_id (N,) int32, spacing, "
         "normals_estimated and loops (dicts with id, kind, points, perimeter, diameter, area, ...).");
 }

@@ -372,12 +372,13 @@ def test_every_property_is_wired_or_ui_only():
     assert names == wired | ui_only
 
 
-def test_every_fill_only_property_reaches_the_library():
-    # A property wired to fill_holes alone must be an option the library takes (not greyed out
-    # in the panel for good), and an enum's items must be values the library knows.
+def test_every_property_reaches_the_library():
+    # A property wired to an API function must be an option that function takes, for every
+    # function it is wired to (not greyed out in the panel for good), and an enum's items must
+    # be values the library knows.
     for prop, keyword, functions in properties.API_OPTIONS:
-        if functions == (properties.FILL,):
-            assert properties.is_accepted(prop, properties.FILL), f"{prop} -> {keyword} reaches nothing"
+        for function in functions:
+            assert properties.is_accepted(prop, function), f"{prop} -> {function}({keyword}=) reaches nothing"
     items = {item.identifier for item in properties.MendObjectSettings.bl_rna.properties["displacement"].enum_items}
     assert items == {"relief", "integrated_detail", "detail_texture"}
 

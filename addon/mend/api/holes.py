@@ -73,6 +73,10 @@ def detect_holes(
     angle_weight: float = 0.5,
     half_disc_weight: float = 0.3,
     shape_weight: float = 0.2,
+    gate_radius: float = 6.0,
+    peel_radius: float = 2.0,
+    undecided_score: float = 0.2,
+    normal_k: int = 16,
     progress=None,
 ) -> HoleDetection:
     """Find the holes (and the outer border of an open scan) of a point cloud.
@@ -85,6 +89,10 @@ def detect_holes(
     :param min_perimeter: loops shorter than this many spacings are dropped.
     :param link_radius: candidates closer than this many spacings are linked.
     :param angle_weight, half_disc_weight, shape_weight: criterion weights (normalised to sum 1).
+    :param gate_radius: radius (spacings, along the band) of the gate that makes a loop go around.
+    :param peel_radius: candidates within this many spacings of a found loop leave the band.
+    :param undecided_score: loops whose hole/border side score is below this are classified by size.
+    :param normal_k: neighbours per normal when the normals are estimated.
     :param progress: an optional :class:`mend.Progress` for progress and cancellation.
     :raises ValueError: bad shapes, non-finite coordinates, too few points, bad options.
     :raises mend.Cancelled: when ``progress.cancel()`` was called.
@@ -98,6 +106,12 @@ def detect_holes(
         raise ValueError(f"threshold must be in [0, 1], got {threshold}")
     if link_radius <= 0:
         raise ValueError(f"link_radius must be positive, got {link_radius}")
+    if gate_radius <= 0 or peel_radius < 0:
+        raise ValueError(f"gate_radius must be positive and peel_radius non-negative, got {gate_radius}, {peel_radius}")
+    if not 0.0 <= undecided_score <= 1.0:
+        raise ValueError(f"undecided_score must be in [0, 1], got {undecided_score}")
+    if normal_k < 3:
+        raise ValueError(f"normal_k must be at least 3, got {normal_k}")
     if min(angle_weight, half_disc_weight, shape_weight) < 0 or angle_weight + half_disc_weight + shape_weight <= 0:
         raise ValueError("criterion weights must be non-negative and not all zero")
     normals_array = None if normals is None else as_normals(normals, len(points))
@@ -112,6 +126,10 @@ def detect_holes(
         float(angle_weight),
         float(half_disc_weight),
         float(shape_weight),
+        float(gate_radius),
+        float(peel_radius),
+        float(undecided_score),
+        int(normal_k),
         progress,
     )
     loops = [
