@@ -24,8 +24,8 @@ from mendbench import runner  # noqa: E402
 BEGIN, END = "<!-- results:begin -->", "<!-- results:end -->"
 
 PROTOCOL = """\
-Protocol (`bench/mendbench`): each complete mesh (the glmark2 bunny; a rippled plane and a
-bumpy, rippled sphere with known amplitudes) is scaled into the unit box (largest side 1) and
+Protocol (`bench/mendbench`): each complete mesh (the glmark2 bunny; a rippled plane, a
+bumpy, rippled sphere and a rippled torus with known amplitudes) is scaled into the unit box (largest side 1) and
 rounded to float32; every vertex within edge-path (Dijkstra) distance r of seeded centres
 is removed (centres at least 2r from a border and 3r apart; edge paths overestimate the
 geodesic distance by a few percent); the rest, with area-weighted vertex normals, is the
