@@ -221,12 +221,22 @@ ResampledPatch resampleHole(const MultiLevelRbf& surface, const InfluenceRegion&
     const openvdb::Coord steps[6] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
     std::vector<float> frontValues;
     RowMatrixX3f frontGradients;
+    // The band does not spread over the input surface: away from the rim, a voxel next to an
+    // input point is on the surface that exists, whose crossings are dropped anyway.
+    RowMatrixX3f loopPoints(static_cast<Eigen::Index>(region.loop.size()), 3);
+    for (std::size_t i = 0; i < region.loop.size(); ++i)
+        loopPoints.row(static_cast<Eigen::Index>(i)) = inputPoints.row(region.loop[i]);
+    const KdTree loopTree(loopPoints);
+    const float onInput2 = static_cast<float>(std::pow(options.stopNearInput * spacing, 2));
+    const float nearRim2 = static_cast<float>(std::pow(options.rimStrip * spacing, 2));
     while (!front.empty() && patch.voxels < options.maxVoxels) {
         throwIfInterrupted(interrupter);
         RowMatrixX3f positions(static_cast<Eigen::Index>(front.size()), 3);
         for (std::size_t i = 0; i < front.size(); ++i)
             positions.row(static_cast<Eigen::Index>(i)) = world(front[i]).cast<float>().transpose();
         surface.evaluate(positions, frontValues, &frontGradients);
+        const Neighborhoods nearestToFront = input.knn(positions, 1);
+        const Neighborhoods nearestLoop = loopTree.knn(positions, 1);
         patch.voxels += front.size();
         std::vector<openvdb::Coord> next;
         for (std::size_t i = 0; i < front.size(); ++i) {
@@ -234,6 +244,10 @@ ResampledPatch resampleHole(const MultiLevelRbf& surface, const InfluenceRegion&
             const double gradient = frontGradients.row(static_cast<Eigen::Index>(i)).norm();
             if (!(std::abs(f) <= options.bandVoxels * h * gradient)) continue;
             valueAccessor.setValue(front[i], static_cast<float>(f));  // active: in the band
+            const bool onInputSurface = nearestToFront.count(i) > 0 &&
+                                        nearestToFront.distances2[nearestToFront.begin(i)] < onInput2 &&
+                                        nearestLoop.distances2[nearestLoop.begin(i)] > nearRim2;
+            if (onInputSurface) continue;
             for (const openvdb::Coord& step : steps) {
                 const openvdb::Coord c = front[i] + step;
                 if (visitedAccessor.isValueOn(c)) continue;

@@ -31,6 +31,11 @@ struct ResampleOptions {
     /// The band grows within a ball around the loop's centroid of this many times the loop's
     /// largest distance from it (plus a rim strip): room for a patch that bulges beyond the rim.
     double growthReach = 1.25;
+    /// The band stops spreading from a voxel within stopNearInput spacings of an input point
+    /// and farther than rimStrip spacings from every loop point: it lies on the input surface
+    /// around the hole, whose crossings are dropped anyway (about a third of the work before).
+    double stopNearInput = 1.0;
+    double rimStrip = 3.0;
     /// Zero crossings closer than this (in voxels) are one connected piece of the patch.
     double linkVoxels = 1.8;
     /// A piece belongs to the hole when one of its crossings is this close (in spacings) to a
