@@ -20,6 +20,7 @@
 #include <numeric>
 #include <random>
 #include <set>
+#include <tuple>
 
 namespace mend {
 namespace {
@@ -666,6 +667,163 @@ TEST_P(HoleSeeds, StableUnderShuffling) {
         EXPECT_GE(common.size(), 0.9 * std::max(pointsA.size(), pointsB.size())) << "loop " << l;
         EXPECT_NEAR(a.loops[l].perimeter, b.loops[l].perimeter, 0.05 * a.loops[l].perimeter);
     }
+}
+
+/// The cloud with copies added: after every `every`-th point, `copies` more at its position
+/// (offset by `offset` along x: 0 for exact duplicates).
+PointCloud withCopies(const PointCloud& cloud, int every, int copies, float offset) {
+    PointCloud out;
+    const Eigen::Index n = cloud.positions.rows();
+    out.positions.resize(n + (n / every + 1) * copies, 3);
+    out.normals.resize(out.positions.rows(), 3);
+    Eigen::Index row = 0;
+    for (Eigen::Index i = 0; i < n; ++i) {
+        out.positions.row(row) = cloud.positions.row(i);
+        out.normals.row(row++) = cloud.normals.row(i);
+        if (i % every != 0) continue;
+        for (int c = 1; c <= copies; ++c) {
+            out.positions.row(row) = cloud.positions.row(i) + Eigen::RowVector3f(c * offset, 0.0f, 0.0f);
+            out.normals.row(row++) = cloud.normals.row(i);
+        }
+    }
+    out.positions.conservativeResize(row, 3);
+    out.normals.conservativeResize(row, 3);
+    return out;
+}
+
+/// Duplicated points are one sample: the loops are those of the cloud without the copies (the
+/// same points, by position), every copy gets its original's probability and hole id, and the
+/// spacing is that of the distinct points.
+TEST_P(HoleSeeds, CoincidentPointsGiveTheLoopsOfTheDistinctPoints) {
+    const Surface surface = sphere(12000, 1.0, seed(33));
+    const double h = std::sqrt(4.0 * kPi / 12000);
+    const Eigen::Vector3d a = Eigen::Vector3d(0.3, 0.2, 1).normalized(), b = Eigen::Vector3d(-1, 0.4, -0.2).normalized();
+    const std::vector<HoleCut> cuts = {makeCut(a, a, round(8 * h), 8 * h),
+                                       makeCut(b, b, ellipse(12 * h, 5 * h), 12 * h, 0.7)};
+    const PointCloud cloud = cutCloud(surface, cuts, 0.0, seed(34));
+    const DetectionResult alone = detectHoles(cloud);
+    ASSERT_EQ(alone.loops.size(), 2u);
+    ASSERT_EQ(alone.coincidentPoints, 0u);
+
+    // Every 5th point twice (exact), every 7th three more times a 1e-4 spacing apart (rounding).
+    for (const auto& [every, copies, offset] :
+         std::vector<std::tuple<int, int, float>>{{5, 1, 0.0f}, {7, 3, static_cast<float>(1e-4 * h)}}) {
+        SCOPED_TRACE("every " + std::to_string(every) + ", " + std::to_string(copies) + " copies");
+        const PointCloud copied = withCopies(cloud, every, copies, offset);
+        const DetectionResult result = detectHoles(copied);
+        EXPECT_EQ(result.coincidentPoints, copied.size() - cloud.size());
+        EXPECT_EQ(result.spacing, alone.spacing);
+        ASSERT_EQ(result.probability.size(), copied.size());
+        // Row r of the copied cloud is a copy of original row source[r].
+        std::vector<int32_t> source;
+        for (Eigen::Index i = 0; i < cloud.positions.rows(); ++i) {
+            source.push_back(static_cast<int32_t>(i));
+            if (i % every == 0) source.insert(source.end(), copies, static_cast<int32_t>(i));
+        }
+        ASSERT_EQ(source.size(), copied.size());
+        for (std::size_t r = 0; r < copied.size(); ++r) {
+            ASSERT_EQ(result.probability[r], alone.probability[source[r]]) << "row " << r;
+            ASSERT_EQ(result.holeId[r], alone.holeId[source[r]]) << "row " << r;
+        }
+        ASSERT_EQ(result.loops.size(), alone.loops.size());
+        for (std::size_t l = 0; l < alone.loops.size(); ++l) {
+            EXPECT_EQ(result.loops[l].isBorder, alone.loops[l].isBorder);
+            EXPECT_EQ(result.loops[l].perimeter, alone.loops[l].perimeter);
+            // The same points in the same order, each named by its first row (the original).
+            ASSERT_EQ(result.loops[l].points.size(), alone.loops[l].points.size());
+            for (std::size_t k = 0; k < alone.loops[l].points.size(); ++k)
+                EXPECT_EQ(source[result.loops[l].points[k]], alone.loops[l].points[k]);
+        }
+    }
+}
+
+/// Two halves sampled 10 : 1 in density (blue noise of spacing 1 and 3.16), a hole in each: both
+/// found once, the border once, nothing else (in particular nothing along the step, where
+/// each side's neighbourhoods look like a border).
+TEST_P(HoleSeeds, DensityStepFindsTheHolesOnBothSidesAndNothingElse) {
+    Surface surface;
+    for (const Eigen::Vector2d& p : poissonDisk(100, 70, [](double) { return 1.0; }, 1.0, 1.0, seed(35)))
+        surface.points.emplace_back(p.x(), p.y(), 0.0);
+    for (const Eigen::Vector2d& p : poissonDisk(100, 70, [](double) { return 3.16; }, 3.16, 3.16, seed(36)))
+        surface.points.emplace_back(100.0 + p.x(), p.y(), 0.0);
+    surface.normals.assign(surface.points.size(), Eigen::Vector3d::UnitZ());
+    surface.implicit = [](const Eigen::Vector3d& p) { return p.z(); };
+    const Eigen::Vector3d up(0, 0, 1);
+    const std::vector<HoleCut> cuts = {makeCut({45, 35, 0}, up, round(6.0), 6.0),
+                                       makeCut({150, 35, 0}, up, round(15.0), 15.0)};
+    const PointCloud cloud = cutCloud(surface, cuts, 0.0, seed(37));
+    const DetectionResult result = detectHoles(cloud);
+    printLoops("density step", result);
+    std::vector<int> found(cuts.size(), 0);
+    int borders = 0;
+    for (const HoleLoop& loop : result.loops) {
+        SCOPED_TRACE("loop " + std::to_string(loop.id) + " centroid " + std::to_string(loop.centroid.x()) + " " +
+                     std::to_string(loop.centroid.y()));
+        if (loop.isBorder) {
+            ++borders;
+            EXPECT_NEAR(loop.diameter, std::hypot(200.0, 70.0), 10.0);
+            continue;
+        }
+        bool matched = false;
+        for (std::size_t c = 0; c < cuts.size(); ++c) {
+            const double radius = cuts[c].maxRadius;
+            if ((loop.centroid - cuts[c].centre).norm() > 0.3 * radius) continue;
+            matched = true;
+            ++found[c];
+            EXPECT_NEAR(loop.diameter, 2.0 * radius, 0.3 * 2.0 * radius);
+            // On the rim: within 1.5 local spacings (blue noise leaves up to about that much).
+            for (int32_t p : loop.points)
+                EXPECT_LE(cuts[c].rimDistance(cloud.positions.row(p).cast<double>().transpose()), 1.5 * loop.spacing + 1.0);
+        }
+        EXPECT_TRUE(matched) << "a hole where nothing was cut";
+    }
+    EXPECT_EQ(borders, 1);
+    for (std::size_t c = 0; c < cuts.size(); ++c) EXPECT_EQ(found[c], 1) << "cut " << c;
+}
+
+/// The same step with white noise (uniformly random samples, 8000 and 800 on two unit squares,
+/// as in tests/python/bad_input_corpus.py; a hole of radius 0.2 in the sparse square). A third
+/// of white noise's points score as boundary candidates, so this is where gap evidence has to
+/// tell. On every sampling nothing but the border is found in the dense half; the sparse hole
+/// comes out as exactly one hole beside one border on 10 of these 12 samplings (the other two
+/// merge the hole's rim with the border 8.5 sparse spacings away: white noise leaves candidates
+/// all over the strip between them).
+TEST(HoleDetection, WhiteNoiseDensityStepFindsTheSparseHole) {
+    int exact = 0;
+    for (unsigned s = 0; s < 12; ++s) {
+        SCOPED_TRACE("sampling " + std::to_string(s));
+        std::mt19937 rng(38 + s);
+        std::uniform_real_distribution<float> unit(0.0f, 1.0f);
+        std::vector<Eigen::Vector3f> points;
+        for (int i = 0; i < 8800; ++i) {
+            const Eigen::Vector3f p(unit(rng) + (i < 8000 ? 0.0f : 1.0f), unit(rng), 0.0f);
+            if ((p.head<2>() - Eigen::Vector2f(1.5f, 0.5f)).norm() > 0.2f) points.push_back(p);
+        }
+        PointCloud cloud;
+        cloud.positions.resize(static_cast<Eigen::Index>(points.size()), 3);
+        cloud.normals.resize(static_cast<Eigen::Index>(points.size()), 3);
+        for (std::size_t i = 0; i < points.size(); ++i) {
+            cloud.positions.row(static_cast<Eigen::Index>(i)) = points[i].transpose();
+            cloud.normals.row(static_cast<Eigen::Index>(i)) << 0.0f, 0.0f, 1.0f;
+        }
+        const DetectionResult result = detectHoles(cloud);
+        printLoops("white noise step", result);
+        int holes = 0, borders = 0, sparseHoles = 0, wholeBorders = 0;
+        for (const HoleLoop& loop : result.loops) {
+            if (loop.isBorder) {
+                ++borders;
+                wholeBorders += std::abs(loop.diameter - std::sqrt(5.0)) < 0.1;
+            } else {
+                ++holes;
+                sparseHoles += (loop.centroid - Eigen::Vector3d(1.5, 0.5, 0.0)).norm() < 0.05 &&
+                               std::abs(loop.diameter - 0.4) < 0.15;
+            }
+            // Every loop but the border lies in the sparse half.
+            if (!(loop.isBorder && loop.diameter > 1.5)) EXPECT_GT(loop.centroid.x(), 1.0) << loop.kind();
+        }
+        exact += holes == 1 && sparseHoles == 1 && borders == 1 && wholeBorders == 1;
+    }
+    EXPECT_GE(exact, 10);
 }
 
 TEST(HoleDetection, Deterministic) {
