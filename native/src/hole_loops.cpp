@@ -98,7 +98,7 @@ void localSpacings(const KdTree& tree, const BoundaryField& field, const std::ve
 enum Support : uint8_t {
     kUnsupported = 0,
     kCarried = 1,   ///< reached along the rim from evidence, within supportReach
-    kEvidenced = 2  ///< within the neighbourhood radius of a candidate with evidence (or one itself)
+    kEvidenced = 2  ///< within the neighbourhood radius of a strong candidate with evidence (or one itself)
 };
 
 /// The support of each candidate (positions `candidates`, strong ones first, local units `unit`).
