@@ -16,11 +16,10 @@ namespace mend {
 namespace {
 
 constexpr double kInfinity = std::numeric_limits<double>::infinity();
-constexpr double kPi = 3.14159265358979323846;
 
 // Neighbours averaged for a candidate's local spacing: enough to smooth out one odd gap.
 constexpr int kSpacingNeighbours = 8;
-// Candidates per radius-query batch.
+// Candidates per radius-query batch (sorted by local spacing so a batch's radius fits all).
 constexpr std::size_t kLinkBatch = 4096;
 // Loops up to this size get the exact O(m^2) diameter; larger ones a farthest-point sweep.
 constexpr std::size_t kExactDiameterPoints = 3000;
@@ -37,18 +36,12 @@ constexpr double kRimMargin = 0.25;
 constexpr double kDentChord = 3.2;
 constexpr double kDentDepth = 0.4;
 
-// Slightly more than a neighbourhood radius, so that the neighbour at exactly that distance (the
-// k-th, whose distance set it) is found despite rounding.
-constexpr float kNeighbourhoodMargin = 1.0001f;
-
 /// The candidates and their links, in CSR form.
 struct CandidateGraph {
     std::vector<int32_t> point;        ///< candidate -> point index (strong ones first)
     std::size_t strongCount = 0;       ///< candidates [0, strongCount) have P >= threshold
     std::vector<float> probability;    ///< per candidate
-    std::vector<float> spacing;        ///< local sample spacing per candidate: the unit of lengths
-    std::vector<float> nearestSpacing; ///< local mean nearest-neighbour distance per candidate
-    std::vector<uint8_t> evidenced;    ///< next to gap evidence (else only carried along the rim to it)
+    std::vector<float> spacing;        ///< local spacing per candidate
     std::vector<int64_t> offsets{0};   ///< CSR over candidates
     std::vector<int32_t> targets;      ///< neighbouring candidate
     std::vector<float> length;         ///< Euclidean edge length
@@ -69,184 +62,83 @@ bool lexicographicLess(const RowMatrixX3f& points, int32_t a, int32_t b) {
     return a < b;
 }
 
-/// Local spacings of the given points, averaged over their nearest points in the whole cloud:
-/// the sample spacing (the unit of every length of this stage, see
-/// BoundaryField::sampleSpacing) and the mean nearest-neighbour distance (what HoleLoop::spacing
-/// reports). `fallback` where there is no area around a point (every neighbour a copy of it).
-void localSpacings(const KdTree& tree, const BoundaryField& field, const std::vector<int32_t>& which, double fallback,
-                   std::vector<float>& sampleSpacing, std::vector<float>& nearestSpacing) {
+CandidateGraph buildCandidateGraph(const KdTree& tree, const BoundaryField& field, double spacing,
+                                   const LoopOptions& options) {
     const RowMatrixX3f& points = tree.points();
-    RowMatrixX3f queries(static_cast<Eigen::Index>(which.size()), 3);
-    for (std::size_t c = 0; c < which.size(); ++c) queries.row(static_cast<Eigen::Index>(c)) = points.row(which[c]);
-    sampleSpacing.assign(which.size(), 0.0f);
-    nearestSpacing.assign(which.size(), static_cast<float>(fallback));
-    const Neighborhoods around = tree.knn(queries, kSpacingNeighbours);
-    for (std::size_t c = 0; c < which.size(); ++c) {
-        double sampleSum = 0.0, nearestSum = 0.0;
-        int count = 0;
-        for (int64_t e = around.begin(c); e < around.end(c); ++e, ++count) {
-            sampleSum += field.sampleSpacing[around.indices[e]];
-            nearestSum += field.nearestDistance[around.indices[e]];
-        }
-        if (count > 0 && sampleSum > 0.0) sampleSpacing[c] = static_cast<float>(sampleSum / count);
-        if (count > 0 && nearestSum > 0.0) nearestSpacing[c] = static_cast<float>(nearestSum / count);
-        if (!(sampleSpacing[c] > 0.0f)) sampleSpacing[c] = nearestSpacing[c];
-    }
-}
-
-/// How each candidate is supported by gap evidence (see LoopOptions::gap).
-enum Support : uint8_t {
-    kUnsupported = 0,
-    kCarried = 1,   ///< reached along the rim from evidence, within supportReach
-    kEvidenced = 2  ///< within the neighbourhood radius of a strong candidate with evidence (or one itself)
-};
-
-/// The support of each candidate (positions `candidates`, strong ones first, local units `unit`).
-std::vector<uint8_t> supportByGaps(const KdTree& tree, const RowMatrixX3f& normals, const BoundaryField& field,
-                                   const std::vector<int32_t>& candidates, std::size_t strongCount,
-                                   const std::vector<float>& unit, const LoopOptions& options) {
-    const RowMatrixX3f& points = tree.points();
-    const std::size_t m = candidates.size();
-    const double minMissing = chanceGapLimit(tree.size(), options.chanceGaps);
-    // Evidence is looked for at the strong candidates (the rim's outer rows, where the empty
-    // balls are); the weak ones are supported through them.
-    const std::vector<int32_t> strong(candidates.begin(), candidates.begin() + static_cast<std::ptrdiff_t>(strongCount));
-    std::vector<float> missing = missingSamples(tree, normals, field, strong, options.gap);
-    missing.resize(m, 0.0f);
-    RowMatrixX3f candidatePoints(static_cast<Eigen::Index>(m), 3);
-    for (std::size_t c = 0; c < m; ++c) candidatePoints.row(static_cast<Eigen::Index>(c)) = points.row(candidates[c]);
-    const KdTree candidateTree(candidatePoints);
-
-    // 1. Around the evidence: the candidates within its neighbourhood radius (distance 0).
-    std::vector<int32_t> evidence;
-    std::vector<float> radii;
-    for (std::size_t c = 0; c < m; ++c)
-        if (missing[c] >= minMissing) {
-            evidence.push_back(static_cast<int32_t>(c));
-            radii.push_back(kNeighbourhoodMargin * field.neighbourhoodRadius[candidates[c]]);
-        }
-    RowMatrixX3f centres(static_cast<Eigen::Index>(evidence.size()), 3);
-    for (std::size_t j = 0; j < evidence.size(); ++j) centres.row(static_cast<Eigen::Index>(j)) = candidatePoints.row(evidence[j]);
-    const Neighborhoods around = candidateTree.radius(centres, radii, false);
-    std::vector<double> reach(m, kInfinity);
-    using Entry = std::pair<double, int32_t>;
-    std::priority_queue<Entry, std::vector<Entry>, std::greater<Entry>> queue;
-    auto offer = [&](int32_t c, double d) {
-        if (d < reach[c]) {
-            reach[c] = d;
-            queue.push({d, c});
-        }
-    };
-    for (std::size_t j = 0; j < evidence.size(); ++j) {
-        offer(evidence[j], 0.0);
-        for (int64_t e = around.begin(j); e < around.end(j); ++e) offer(around.indices[e], 0.0);
-    }
-
-    // 2. Along the rim: over links from strong candidates to candidates that face the same way,
-    // geodesic distance in units (Dijkstra, so the nearest evidence decides). Only candidates
-    // rarer among the points without evidence than one per link disc (pi linkRadius^2 samples)
-    // carry it on: chance candidates of an irregular sampling then cannot chain (a chain needs
-    // about one carrier per link), while a rim's points, the most boundary-like there are, do.
-    std::vector<float> unevidenced;
-    {
-        std::vector<uint8_t> near(field.probability.size(), 0);
-        for (std::size_t c = 0; c < m; ++c)
-            if (reach[c] == 0.0) near[candidates[c]] = 1;
-        for (std::size_t i = 0; i < field.probability.size(); ++i)
-            if (!near[i]) unevidenced.push_back(field.probability[i]);
-    }
-    double carrierProbability = options.threshold;
-    if (!unevidenced.empty()) {
-        const double rarity = 1.0 / (kPi * options.linkRadius * options.linkRadius);
-        const std::size_t rank = std::min(unevidenced.size() - 1,
-                                          static_cast<std::size_t>((1.0 - rarity) * static_cast<double>(unevidenced.size())));
-        std::nth_element(unevidenced.begin(), unevidenced.begin() + static_cast<std::ptrdiff_t>(rank), unevidenced.end());
-        carrierProbability = std::max(carrierProbability, static_cast<double>(unevidenced[rank]));
-    }
-    RowMatrixX3f one(1, 3);
-    while (!queue.empty()) {
-        const auto [d, a] = queue.top();
-        queue.pop();
-        if (d > reach[a] || static_cast<std::size_t>(a) >= strongCount) continue;
-        if (reach[a] > 0.0 && field.probability[candidates[a]] < carrierProbability) continue;
-        one.row(0) = candidatePoints.row(a);
-        const Neighborhoods linked = candidateTree.radius(one, static_cast<float>(options.linkRadius * unit[a]));
-        const Eigen::Vector3f facing = field.inward.row(candidates[a]).transpose();
-        for (int64_t e = linked.begin(0); e < linked.end(0); ++e) {
-            const int32_t b = linked.indices[e];
-            if (!(facing.dot(field.inward.row(candidates[b]).transpose()) > options.supportFacing)) continue;
-            const double step = std::sqrt(linked.distances2[e]) / std::max(1e-30, 0.5 * (unit[a] + unit[b]));
-            if (d + step <= options.supportReach) offer(b, d + step);
-        }
-    }
-    std::vector<uint8_t> support(m, kUnsupported);
-    for (std::size_t c = 0; c < m; ++c) support[c] = reach[c] == 0.0 ? kEvidenced : reach[c] < kInfinity ? kCarried : kUnsupported;
-    return support;
-}
-
-CandidateGraph buildCandidateGraph(const KdTree& tree, const RowMatrixX3f& normals, const BoundaryField& field,
-                                   double spacing, const LoopOptions& options) {
-    const RowMatrixX3f& points = tree.points();
-    // Strong (P >= threshold) and weak (bridgeThreshold <= P < threshold) candidates, strong first.
-    std::vector<int32_t> candidates, weak;
-    for (std::size_t i = 0; i < field.probability.size(); ++i) {
-        if (field.probability[i] >= options.threshold)
-            candidates.push_back(static_cast<int32_t>(i));
-        else if (field.probability[i] >= options.bridgeThreshold)
-            weak.push_back(static_cast<int32_t>(i));
-    }
-    const std::size_t strongCount = candidates.size();
     CandidateGraph graph;
-    if (strongCount == 0) return graph;
-    candidates.insert(candidates.end(), weak.begin(), weak.end());
-    std::vector<float> unit, nearest;
-    localSpacings(tree, field, candidates, spacing, unit, nearest);
-    const std::vector<uint8_t> support = supportByGaps(tree, normals, field, candidates, strongCount, unit, options);
-    // Hysteresis: weak points join as bridges (a sharp tip or a thin stretch of rim where the band
-    // has a gap); they are only ever linked to strong candidates and are never seeds, so one
-    // with no strong candidate within a link stays alone and is never part of a loop.
-    for (std::size_t c = 0; c < candidates.size(); ++c) {
-        if (c == strongCount) graph.strongCount = graph.size();
-        if (support[c] == kUnsupported) continue;
-        graph.point.push_back(candidates[c]);
-        graph.probability.push_back(field.probability[candidates[c]]);
-        graph.spacing.push_back(unit[c]);
-        graph.nearestSpacing.push_back(nearest[c]);
-        graph.evidenced.push_back(support[c] == kEvidenced);
+    std::vector<int32_t> weak;  // bridgeThreshold <= P < threshold
+    for (std::size_t i = 0; i < field.probability.size(); ++i) {
+        if (field.probability[i] >= options.threshold) {
+            graph.point.push_back(static_cast<int32_t>(i));
+            graph.probability.push_back(field.probability[i]);
+        } else if (field.probability[i] >= options.bridgeThreshold) {
+            weak.push_back(static_cast<int32_t>(i));
+        }
     }
-    if (strongCount == candidates.size()) graph.strongCount = graph.size();
+    graph.strongCount = graph.size();
     if (graph.strongCount == 0) return graph;
+
+    // Hysteresis: weak points within one link of a strong candidate join the graph as bridges
+    // (a sharp tip or a thin stretch of rim where the band has a gap); they are never seeds.
+    if (!weak.empty()) {
+        RowMatrixX3f strongPoints(static_cast<Eigen::Index>(graph.strongCount), 3);
+        for (std::size_t c = 0; c < graph.strongCount; ++c)
+            strongPoints.row(static_cast<Eigen::Index>(c)) = points.row(graph.point[c]);
+        const KdTree strongTree(strongPoints);
+        RowMatrixX3f weakPoints(static_cast<Eigen::Index>(weak.size()), 3);
+        for (std::size_t w = 0; w < weak.size(); ++w) weakPoints.row(static_cast<Eigen::Index>(w)) = points.row(weak[w]);
+        const Neighborhoods nearest = strongTree.knn(weakPoints, 1);
+        for (std::size_t w = 0; w < weak.size(); ++w) {
+            if (nearest.end(w) == nearest.begin(w)) continue;
+            // The link test proper (local spacings) is made below; this is a generous prefilter.
+            const double reach = options.linkRadius * std::max<double>(spacing, 2.0 * field.nearestDistance[weak[w]]);
+            if (nearest.distances2[nearest.begin(w)] <= reach * reach) {
+                graph.point.push_back(weak[w]);
+                graph.probability.push_back(field.probability[weak[w]]);
+            }
+        }
+    }
     const std::size_t m = graph.size();
 
     RowMatrixX3f candidatePoints(static_cast<Eigen::Index>(m), 3);
     for (std::size_t c = 0; c < m; ++c) candidatePoints.row(static_cast<Eigen::Index>(c)) = points.row(graph.point[c]);
 
-    // Links: pairs closer than linkRadius times the larger of the two local spacings. A gap next
-    // to a sparse sample is explained by its spacing: where a rim runs from a dense region into a
-    // sparse one, its last dense and first sparse points are a sparse spacing apart. (Each point
-    // searches its own radius and links both ways, so the rule is symmetric.)
+    // Local spacing: mean nearest-neighbour distance around the candidate (in the whole cloud).
+    graph.spacing.assign(m, static_cast<float>(spacing));
+    {
+        const Neighborhoods around = tree.knn(candidatePoints, kSpacingNeighbours);
+        for (std::size_t c = 0; c < m; ++c) {
+            double sum = 0.0;
+            int count = 0;
+            for (int64_t e = around.begin(c); e < around.end(c); ++e, ++count) sum += field.nearestDistance[around.indices[e]];
+            if (count > 0 && sum > 0.0) graph.spacing[c] = static_cast<float>(sum / count);
+        }
+    }
+
+    // Links: pairs closer than linkRadius times the smaller local spacing (symmetric, and the
+    // denser side decides, so a sparse region does not bridge a dense one's holes).
     const KdTree candidateTree(candidatePoints);
-    std::vector<float> linkRadii(m);
-    for (std::size_t c = 0; c < m; ++c) linkRadii[c] = static_cast<float>(options.linkRadius * graph.spacing[c]);
+    std::vector<int32_t> bySpacing(m);
+    std::iota(bySpacing.begin(), bySpacing.end(), 0);
+    std::stable_sort(bySpacing.begin(), bySpacing.end(),
+                     [&](int32_t a, int32_t b) { return graph.spacing[a] < graph.spacing[b]; });
     std::vector<std::vector<std::pair<int32_t, float>>> adjacency(m);
     auto isStrong = [&](int32_t c) { return static_cast<std::size_t>(c) < graph.strongCount; };
     for (std::size_t first = 0; first < m; first += kLinkBatch) {
         const std::size_t last = std::min(m, first + kLinkBatch);
-        const std::vector<float> radii(linkRadii.begin() + static_cast<std::ptrdiff_t>(first),
-                                       linkRadii.begin() + static_cast<std::ptrdiff_t>(last));
-        const Neighborhoods found = candidateTree.radius(candidatePoints.middleRows(static_cast<Eigen::Index>(first),
-                                                                                    static_cast<Eigen::Index>(last - first)),
-                                                         radii, false);
+        RowMatrixX3f queries(static_cast<Eigen::Index>(last - first), 3);
+        for (std::size_t q = first; q < last; ++q) queries.row(static_cast<Eigen::Index>(q - first)) = candidatePoints.row(bySpacing[q]);
+        const float radius = static_cast<float>(options.linkRadius * graph.spacing[bySpacing[last - 1]]);
+        const Neighborhoods found = candidateTree.radius(queries, radius);
         for (std::size_t q = first; q < last; ++q) {
-            const int32_t a = static_cast<int32_t>(q);
+            const int32_t a = bySpacing[q];
             for (int64_t e = found.begin(q - first); e < found.end(q - first); ++e) {
                 const int32_t b = found.indices[e];
                 if (b == a) continue;
-                // A weak candidate bridges strong ones; two weak ones are not linked.
-                if (!isStrong(a) && !isStrong(b)) continue;
+                const float limit = static_cast<float>(options.linkRadius * std::min(graph.spacing[a], graph.spacing[b]));
                 const float length = std::sqrt(found.distances2[e]);
-                adjacency[a].push_back({b, length});
-                adjacency[b].push_back({a, length});
+                // A weak candidate bridges strong ones; two weak ones are not linked.
+                if (length <= limit && (isStrong(a) || isStrong(b))) adjacency[a].push_back({b, length});
             }
         }
     }
@@ -254,9 +146,6 @@ CandidateGraph buildCandidateGraph(const KdTree& tree, const RowMatrixX3f& norma
     for (std::size_t a = 0; a < m; ++a) {
         auto& list = adjacency[a];
         std::sort(list.begin(), list.end());
-        // Found from both ends: keep one of each.
-        list.erase(std::unique(list.begin(), list.end(), [](const auto& x, const auto& y) { return x.first == y.first; }),
-                   list.end());
         for (const auto& [b, length] : list) {
             const double unit = 0.5 * (graph.spacing[a] + graph.spacing[b]);
             const double certainty = 2.0 - graph.probability[a] - graph.probability[b] + options.costEpsilon;
@@ -476,7 +365,7 @@ class BandPeeler {
         if (m < 3) return;
         for (int32_t c : loop) inLoop_[c] = 1;
         auto limit = [&](int32_t a, int32_t b) {
-            return options_.linkRadius * std::max(graph_.spacing[a], graph_.spacing[b]);
+            return options_.linkRadius * std::min(graph_.spacing[a], graph_.spacing[b]);
         };
         auto linked = [&](int32_t a, int32_t b) {
             return (position(points_, graph_.point[a]) - position(points_, graph_.point[b])).norm() <= limit(a, b);
@@ -494,7 +383,7 @@ class BandPeeler {
                 if (!(out.norm() > 1e-6)) continue;
                 out.normalize();
                 const Eigen::Vector3d pb = position(points_, graph_.point[b]);
-                const double margin = kRimMargin * graph_.nearestSpacing[b];
+                const double margin = kRimMargin * graph_.spacing[b];
                 int32_t best = -1;
                 double bestGain = margin;
                 for (int64_t e = graph_.offsets[b]; e < graph_.offsets[b + 1]; ++e) {
@@ -506,11 +395,6 @@ class BandPeeler {
                         continue;
                     if (inward(d).dot(inward(b)) <= 0.0) continue;
                     if (!linked(a, d) || !linked(d, c)) continue;
-                    // Between a and c along the rim: on a curved rim the points beyond a or c
-                    // also lie farther out than b, and taking one would fold the loop back.
-                    const Eigen::Vector3d pa = position(points_, graph_.point[a]), chord = position(points_, graph_.point[c]) - pa;
-                    const double along = (position(points_, graph_.point[d]) - pa).dot(chord);
-                    if (!(along > 0.0 && along < chord.squaredNorm())) continue;
                     best = d;
                     bestGain = gain;
                 }
@@ -526,9 +410,9 @@ class BandPeeler {
                 if (loop.size() <= static_cast<std::size_t>(std::max(options_.minPoints, 3))) continue;
                 const Eigen::Vector3d pa = position(points_, graph_.point[a]), pc = position(points_, graph_.point[c]);
                 const Eigen::Vector3d chord = pc - pa;
-                if (!(chord.norm() <= std::min(limit(a, c), kDentChord * graph_.nearestSpacing[b]))) continue;
+                if (!(chord.norm() <= std::min(limit(a, c), kDentChord * graph_.spacing[b]))) continue;
                 const double t = std::clamp((pb - pa).dot(chord) / std::max(1e-30, chord.squaredNorm()), 0.0, 1.0);
-                if ((pa + t * chord - pb).dot(out) > kDentDepth * graph_.nearestSpacing[b]) {
+                if ((pa + t * chord - pb).dot(out) > kDentDepth * graph_.spacing[b]) {
                     inLoop_[b] = 0;
                     loop.erase(loop.begin() + static_cast<std::ptrdiff_t>(i));
                     m = loop.size();
@@ -562,11 +446,6 @@ class BandPeeler {
         }
         spacing /= static_cast<double>(loop.size());
         if (perimeter < options_.minPerimeter * spacing) return false;
-        // A small loop has no stretch of rim long enough to need carried support: it must lie
-        // next to its own gap's evidence all round.
-        if (loop.size() < static_cast<std::size_t>(options_.carriedMinPoints))
-            for (int32_t a : loop)
-                if (!graph_.evidenced[a]) return false;
         // A loop that mostly runs beside one found before (an inner row of its band) is the
         // same boundary again.
         std::size_t shadowed = 0;
@@ -645,7 +524,7 @@ HoleLoop describeLoop(const std::vector<int32_t>& candidates, const CandidateGra
     for (int32_t c : candidates) {
         loop.points.push_back(graph.point[c]);
         loop.meanProbability += graph.probability[c];
-        loop.spacing += graph.nearestSpacing[c];
+        loop.spacing += graph.spacing[c];
     }
     const double count = static_cast<double>(candidates.size());
     loop.meanProbability /= count;
@@ -667,33 +546,21 @@ HoleLoop describeLoop(const std::vector<int32_t>& candidates, const CandidateGra
 
 }  // namespace
 
-double chanceGapLimit(std::size_t samples, double chanceGaps) {
-    if (!(chanceGaps > 0)) throw InputError("chance gap limit: chanceGaps must be positive");
-    // E = ln(2N (1 + E) / chanceGaps) is a contraction for E > 0 (slope 1 / (1 + E)): a few
-    // iterations from 1 settle it to float precision.
-    const double scale = 2.0 * static_cast<double>(std::max<std::size_t>(samples, 1)) / chanceGaps;
-    double limit = 1.0;
-    for (int iteration = 0; iteration < 30; ++iteration) limit = std::max(0.0, std::log(scale * (1.0 + limit)));
-    return limit;
-}
-
 std::vector<HoleLoop> extractBoundaryLoops(const KdTree& tree, const RowMatrixX3f& normals,
                                            const BoundaryField& field, double spacing,
                                            const LoopOptions& options, Interrupter* interrupter) {
     const RowMatrixX3f& points = tree.points();
     if (field.probability.size() != tree.size() || field.inward.rows() != points.rows() ||
-        field.nearestDistance.size() != tree.size() || field.neighbourhoodRadius.size() != tree.size() ||
-        field.sampleSpacing.size() != tree.size())
+        field.nearestDistance.size() != tree.size())
         throw InputError("boundary loops: the boundary field does not match the cloud");
     if (normals.rows() != points.rows())
         throw InputError("boundary loops: " + std::to_string(normals.rows()) + " normals for " +
                          std::to_string(points.rows()) + " points");
     if (!(options.linkRadius > 0 && options.gateRadius > 0 && options.peelRadius >= 0))
         throw InputError("boundary loops: radii must be positive");
-    if (!(options.chanceGaps > 0)) throw InputError("boundary loops: chanceGaps must be positive");
 
     StageScope stage(interrupter, "boundary loops");
-    const CandidateGraph graph = buildCandidateGraph(tree, normals, field, spacing, options);
+    const CandidateGraph graph = buildCandidateGraph(tree, field, spacing, options);
     throwIfInterrupted(interrupter, 20);
     const std::vector<std::vector<int32_t>> components = bands(graph);
 

@@ -6,7 +6,6 @@
 #include <tbb/parallel_sort.h>
 
 #include <algorithm>
-#include <string>
 
 namespace mend {
 namespace {
@@ -92,12 +91,6 @@ std::size_t KdTree::size() const { return static_cast<std::size_t>(impl_->points
 const RowMatrixX3f& KdTree::points() const { return impl_->points; }
 
 Neighborhoods KdTree::knn(PointsRef queries, int k, bool excludeSelf) const {
-    Neighborhoods result;
-    knnInto(queries, k, result, excludeSelf);
-    return result;
-}
-
-void KdTree::knnInto(PointsRef queries, int k, Neighborhoods& result, bool excludeSelf) const {
     if (k < 0) throw InputError("knn: k must be non-negative");
     const std::size_t queryCount = static_cast<std::size_t>(queries.rows());
     const std::size_t available = size() - (excludeSelf && size() > 0 ? 1 : 0);
@@ -105,11 +98,12 @@ void KdTree::knnInto(PointsRef queries, int k, Neighborhoods& result, bool exclu
     // With excludeSelf, one extra neighbour is searched and the query's own index removed.
     const std::size_t searched = std::min<std::size_t>(kept + (excludeSelf ? 1 : 0), size());
 
+    Neighborhoods result;
     result.offsets.resize(queryCount + 1);
     for (std::size_t i = 0; i <= queryCount; ++i) result.offsets[i] = static_cast<int64_t>(i * kept);
     result.indices.resize(queryCount * kept);
     result.distances2.resize(queryCount * kept);
-    if (kept == 0) return;
+    if (kept == 0) return result;
 
     // Queries that are the tree's own points run in the tree's Morton order (cache friendly);
     // results still land in the caller's row order.
@@ -133,26 +127,13 @@ void KdTree::knnInto(PointsRef queries, int k, Neighborhoods& result, bool exclu
             }
         }
     });
+    return result;
 }
 
 Neighborhoods KdTree::knnSelf(int k) const { return knn(impl_->points, k, true); }
 
 Neighborhoods KdTree::radius(PointsRef queries, float radius) const {
     if (!(radius >= 0.0f)) throw InputError("radius query: radius must be non-negative");
-    return radiusSearch(queries, &radius, 0, true);
-}
-
-Neighborhoods KdTree::radius(PointsRef queries, const std::vector<float>& radii, bool nearestFirst) const {
-    if (radii.size() != static_cast<std::size_t>(queries.rows()))
-        throw InputError("radius query: " + std::to_string(radii.size()) + " radii for " +
-                         std::to_string(queries.rows()) + " queries");
-    for (float r : radii)
-        if (!(r >= 0.0f)) throw InputError("radius query: radius must be non-negative");
-    return radiusSearch(queries, radii.data(), 1, nearestFirst);
-}
-
-Neighborhoods KdTree::radiusSearch(PointsRef queries, const float* radii, std::size_t radiusStride,
-                                   bool nearestFirst) const {
     const std::size_t queryCount = static_cast<std::size_t>(queries.rows());
     const std::size_t blocks = (queryCount + kBlock - 1) / kBlock;
     struct BlockResult {
@@ -161,6 +142,7 @@ Neighborhoods KdTree::radiusSearch(PointsRef queries, const float* radii, std::s
         std::vector<float> distances2;
     };
     std::vector<BlockResult> perBlock(blocks);
+    const float radius2 = radius * radius;
 
     tbb::parallel_for(std::size_t(0), blocks, [&](std::size_t block) {
         BlockResult& out = perBlock[block];
@@ -170,9 +152,8 @@ Neighborhoods KdTree::radiusSearch(PointsRef queries, const float* radii, std::s
         for (std::size_t q = first; q < last; ++q) {
             matches.clear();
             const Eigen::Vector3f query = queries.row(static_cast<Eigen::Index>(q)).transpose();
-            const float radius = radii[q * radiusStride];
             if (size() > 0)
-                impl_->index->radiusSearch(query.data(), radius * radius, matches, nanoflann::SearchParams(32, 0.0f, nearestFirst));
+                impl_->index->radiusSearch(query.data(), radius2, matches, nanoflann::SearchParams(32, 0.0f, true));
             out.counts.push_back(static_cast<int64_t>(matches.size()));
             for (const auto& [slot, distance2] : matches) {
                 out.indices.push_back(static_cast<int32_t>(impl_->order[slot]));

@@ -15,25 +15,13 @@ struct DetectOptions {
     LoopOptions loops;         ///< candidates, links, noise filter
     ClassifyOptions classify;  ///< hole or border
     NormalOptions normals;     ///< used only when the cloud has no normals
-    /// Points closer to each other than this fraction of their neighbourhood radius (the
-    /// distance to the k-th neighbour, about 2.3 sample spacings; so about 1 % of a spacing)
-    /// are one sample for the computation: exact duplicates (overlapping scan passes, merged
-    /// files) and copies that differ by rounding. A copy at distance 0 would take a neighbour's
-    /// place in every neighbourhood and pull the spacing estimates towards 0; a hundredth of a
-    /// spacing is far below anything detection resolves and far above float rounding. 0: only
-    /// exact copies.
-    double coincidentFraction = 0.005;
 };
 
-/// Per-point results are per input point, in input order. Coincident points (see
-/// DetectOptions::coincidentFraction) are computed as one: every copy gets the group's
-/// probability and hole id, and a loop lists the group once, by its first point.
 struct DetectionResult {
     std::vector<float> probability;  ///< boundary probability per point, [0, 1]
-    std::vector<int32_t> holeId;     ///< loop id on loop points (and their copies), -1 elsewhere
+    std::vector<int32_t> holeId;     ///< loop id on loop points, -1 elsewhere
     std::vector<HoleLoop> loops;     ///< holes and borders, largest first; loops[i].id == i
-    double spacing = 0.0;            ///< mean nearest-neighbour distance |E| (of the distinct points)
-    std::size_t coincidentPoints = 0;  ///< points computed as one with an earlier coincident point
+    double spacing = 0.0;            ///< mean nearest-neighbour distance |E|
     bool normalsEstimated = false;   ///< the cloud had no usable normals (missing, zero, NaN): computed
     /// The oriented unit normals detection computed (one per point) when normalsEstimated,
     /// else empty (the cloud's own normals were used). Later stages (the fill) can take these
@@ -42,10 +30,8 @@ struct DetectionResult {
 };
 
 /// Finds the holes (and the outer border, for an open scan) of a point cloud. The stages:
-/// kd-tree, oriented normals when the cloud has none, boundary probability, coincident points
-/// (when there are any, the boundary stage runs again on one point per group), mean spacing
-/// (from the boundary stage's nearest-neighbour distances), boundary loops, hole/border
-/// classification.
+/// kd-tree, oriented normals when the cloud has none, boundary probability, mean spacing (from
+/// the boundary stage's nearest-neighbour distances), boundary loops, hole/border classification.
 /// @param[in] cloud positions and optional normals (attributes are not used)
 /// @param[in] options parameters of every stage
 /// @param[in] interrupter progress and cancellation (may be null); throws Cancelled

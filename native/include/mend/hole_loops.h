@@ -13,9 +13,7 @@ namespace mend {
 /// One closed boundary: a hole's rim or the outer border of an open scan.
 struct HoleLoop {
     int32_t id = -1;              ///< index in the detection's loop list
-    /// Point indices in loop order (the closing edge is implied); one per position: of coincident
-    /// points only the first (see DetectionResult).
-    std::vector<int32_t> points;
+    std::vector<int32_t> points;  ///< point indices in loop order (the closing edge is implied)
     double perimeter = 0.0;       ///< length of the closed polygon
     double diameter = 0.0;        ///< largest distance between two loop points
     /// Area of the polygon |1/2 sum p_i x p_(i+1)| (the vector area: the polygon's area in the
@@ -26,18 +24,15 @@ struct HoleLoop {
     /// outside (a border); near 0 when the loop is seen edge on (see classifyLoops).
     double sideScore = 0.0;
     double meanProbability = 0.0;                      ///< mean boundary probability of the points
-    double spacing = 0.0;  ///< mean local nearest-neighbour distance (|E| around the loop) along the loop
+    double spacing = 0.0;                              ///< mean local point spacing along the loop
     Eigen::Vector3d centroid = Eigen::Vector3d::Zero();  ///< mean of the loop points
     Eigen::Vector3d normal = Eigen::Vector3d::Zero();    ///< unit vector area (right-handed with the order)
 
     const char* kind() const { return isBorder ? "border" : "hole"; }
 };
 
-/// Loop extraction parameters. Lengths are in units of the local sample spacing (the square
-/// root of the area per sample, BoundaryField::sampleSpacing, averaged around the candidate),
-/// so they follow the sampling density and do not depend on how regular the sampling is; where
-/// noted, in units of the local nearest-neighbour distance instead (the distance between rows
-/// of samples).
+/// Loop extraction parameters. Lengths are in units of the local spacing (the mean distance
+/// to the nearest neighbour around the candidate), so they follow the sampling density.
 struct LoopOptions {
     /// Points with boundary probability >= threshold are boundary candidates. On blue-noise
     /// samples a point on the rim scores 0.85-1, one a spacing inside 0.55-0.75, interior
@@ -50,13 +45,10 @@ struct LoopOptions {
     /// linked to each other, and cost more to cross (their P is low), so a loop uses them only
     /// where the strong band is open. A value >= threshold disables them.
     double bridgeThreshold = 0.3;
-    /// Candidates closer than this (times the larger of their two local spacings) are linked.
-    /// A cut through blue-noise samples leaves gaps of up to ~3 spacings between the rim's
-    /// candidates (the tips of a star-shaped hole, where the angle criterion is weaker); 3.5
-    /// bridges them. The larger spacing decides because a gap next to a sparse sample is
-    /// explained by its spacing: where a rim runs from a dense region into a sparse one, its last
-    /// dense and first sparse points are a sparse spacing apart. Bands of nearby holes that
-    /// merge are separated again by peeling.
+    /// Candidates closer than this are linked. A cut through blue-noise samples leaves gaps of
+    /// up to ~3 spacings between the rim's candidates (the tips of a star-shaped hole, where the
+    /// angle criterion is weaker); 3.5 bridges them. Bands of nearby holes that merge are
+    /// separated again by peeling.
     double linkRadius = 3.5;
     /// Geodesic radius (along the band) of the gate that cuts the band at the seed so that the
     /// shortest path has to go around the loop. It must exceed the band's width plus one link.
@@ -65,61 +57,22 @@ struct LoopOptions {
     /// (its inner rows), so that a band holding two loops yields both and a loop is found once.
     double peelRadius = 2.0;
     /// Loops with fewer points, or a shorter perimeter (in spacings), are noise and dropped.
-    /// (A hole 3 spacings across on blue noise has 9-10 rim points.)
-    int minPoints = 8;
+    int minPoints = 10;
     double minPerimeter = 8.0;
     /// Added to 2 - P(p) - P(q) in the edge cost so that two certain points (P = 1) are not
     /// linked for free: among equally likely paths the shorter wins.
     double costEpsilon = 0.05;
     /// Seeds tried per band that fail to close before the rest of the band is given up.
     int maxFailures = 4;
-    /// Gap evidence (see missingSamples): candidates are kept only where the sampling shows
-    /// missing surface. A candidate is evidenced when it lies within the neighbourhood radius
-    /// of a strong candidate (itself included) whose largest empty ball would have held at
-    /// least E* samples, E* = chanceGapLimit(N, chanceGaps) for the cloud's N points; or
-    /// carried, when it is reached from evidenced ones along the rim (below). Without this, the angle and
-    /// half-disc criteria flag points all over an irregular sampling (white noise: a third of
-    /// its points) and along both sides of a density step, and their links bury the rims.
-    GapOptions gap;
-    /// Expected number of chance gaps that pass as missing surface in N samples of white noise
-    /// (uniformly random: the least regular sampling there is, so any other sampling leaves
-    /// fewer and smaller gaps). 0.05: one such cloud in twenty gets one; a loop still has to go
-    /// around it. The resulting E* is 15.5 for 8000 points, 20.6 for a million: a hole must be
-    /// at least 2.2-2.6 spacings in radius to be told from white noise's own gaps.
-    double chanceGaps = 0.05;
-    /// Carried support: from an evidenced strong candidate along its links, to the candidates
-    /// whose inward direction is within acos(supportFacing) of its own (the same side of the
-    /// same rim), up to supportReach (geodesic, in spacings) from the nearest evidenced one; a
-    /// carried candidate carries it on only when its P is one that less than one point per link
-    /// disc (pi linkRadius^2 samples) of the points without evidence reaches (a quantile of the
-    /// cloud's own P, so chance candidates of an irregular sampling cannot chain; on regular
-    /// samplings it is the threshold). It reaches the narrow parts of a hole that no single
-    /// empty ball proves (the arms of a star, the ends of a slot: a ball there is only as wide
-    /// as the arm).
-    double supportReach = 6.0;
-    double supportFacing = 0.5;
-    /// A loop with fewer points than this must be evidenced at every point: it has no stretch
-    /// of rim long enough to need carried support, and a small loop of carried candidates is a
-    /// cycle through an irregular sampling's flagged points next to a rim.
-    int carriedMinPoints = 12;
 };
-
-/// The gap evidence limit E*: the expected samples missing from an empty ball above which N
-/// samples of white noise leave, by chance, only `chanceGaps` such balls. In white noise of
-/// density rho, pi rho r^2 of a Delaunay circle (radius r) is Gamma(2)-distributed, so the
-/// number of the 2N Delaunay circles that would have held an expected E or more samples is
-/// 2N (1 + E) e^-E; E* solves 2N (1 + E*) e^-E* = chanceGaps: 12.3 for N = 8000 and
-/// chanceGaps = 1; 15.5 for 0.05; 20.6 for a million points and 0.05.
-/// Throws InputError unless chanceGaps > 0.
-double chanceGapLimit(std::size_t samples, double chanceGaps);
 
 /// Boundary candidates linked into closed loops, unclassified (isBorder false, sideScore 0).
 ///
 /// Method: the candidates are the points with P >= threshold (strong) and, as bridges, the
-/// points with P >= bridgeThreshold (weak; linked only to strong candidates, their edges cost
-/// kBridgeCost = 4 times more, never seeds), of those only the ones supported by gap evidence
-/// (see LoopOptions::gap). Candidates are linked to the candidates within linkRadius times the
-/// larger of the two local sample spacings, with the edge cost
+/// points with P >= bridgeThreshold within one link of a strong one (weak; linked only to
+/// strong candidates, their edges cost kBridgeCost = 4 times more, never seeds). Candidates
+/// are linked to the candidates within linkRadius (times the smaller of
+/// the two local spacings, so a sparse region does not bridge a dense one), with the edge cost
 /// ||p - q|| (2 - P(p) - P(q) + costEpsilon)^2 max(1, ||p - q|| / spacing). That is the paper's
 /// ||p - q|| (2 - P(p) - P(q)) with two changes: the certainty term is squared, so the path
 /// keeps to the outermost (most probable) row of the band instead of cutting through the row
@@ -132,14 +85,12 @@ double chanceGapLimit(std::size_t samples, double chanceGaps);
 /// leaving on one side of the gate, finds the cheapest way back to it from the other side:
 /// that path around is the loop (when there is none, once more with half the gate, for a
 /// narrow hole). The loop is then moved onto the band's outermost row: a loop point is
-/// replaced by a band point between its two loop neighbours and linked to them that lies more
-/// than a quarter nearest-neighbour distance farther towards the missing surface (against the
-/// inward directions), and a point more than 0.4 nearest-neighbour distances behind the chord
-/// of its two neighbours (at most 3.2 of them apart) is dropped (a dent of the sampling, not a
-/// feature of the rim). A band that does not go around (an open chain) has no such path.
-/// Loops with too few points, too short, small and not evidenced all round, or mostly running
-/// beside a loop already found are dropped; the candidates within peelRadius of each loop (and
-/// of each failed seed) leave the band before the next seed.
+/// replaced by a band point linked to it and its two loop neighbours that lies more than a
+/// quarter spacing farther towards the missing surface (against the inward directions), and a
+/// point more than 0.4 spacings behind the chord of its two neighbours (at most 3.2 spacings
+/// apart) is dropped (a dent of the sampling, not a feature of the rim). A band that does not go around (an open chain) has no such path. Loops with too few points, too short, or mostly running beside a loop already found
+/// are dropped; the candidates within peelRadius of each loop (and of each failed seed) leave
+/// the band before the next seed.
 /// Loops are returned in a deterministic order (by perimeter, largest first), ids 0, 1, ...
 /// @param[in] tree kd-tree over the cloud
 /// @param[in] normals unit normals, one per tree point (they orient the gate)

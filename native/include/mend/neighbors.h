@@ -4,7 +4,6 @@
 #include "mend/types.h"
 
 #include <memory>
-#include <vector>
 
 namespace mend {
 
@@ -25,23 +24,14 @@ class KdTree {
     /// point gets that point first (distance 0); pass excludeSelf when the queries are the
     /// tree's own points to drop it. Fewer than k results only when the tree is smaller.
     Neighborhoods knn(PointsRef queries, int k, bool excludeSelf = false) const;
-    /// The same into `result`, whose storage is reused: for callers that query in batches (a
-    /// fresh result per batch would be fresh pages from the allocator every time).
-    void knnInto(PointsRef queries, int k, Neighborhoods& result, bool excludeSelf = false) const;
     /// The k nearest neighbours of every tree point, itself excluded.
     Neighborhoods knnSelf(int k) const;
     /// All points within `radius` of each query, nearest first.
     Neighborhoods radius(PointsRef queries, float radius) const;
-    /// The same with a radius per query (radii[i] for query i); nearestFirst = false leaves each
-    /// query's neighbours unordered (cheaper, for callers that only count or scan them).
-    Neighborhoods radius(PointsRef queries, const std::vector<float>& radii, bool nearestFirst = true) const;
     /// Nearest tree point to one query: index and squared distance.
     std::pair<int32_t, float> nearest(const Eigen::Vector3f& query) const;
 
   private:
-    /// Query q searches radii[q * radiusStride] (stride 0: one radius for all).
-    Neighborhoods radiusSearch(PointsRef queries, const float* radii, std::size_t radiusStride, bool nearestFirst) const;
-
     struct Impl;
     std::unique_ptr<Impl> impl_;
 };
