@@ -14,37 +14,55 @@ pytest.importorskip("scipy")
 import mend  # noqa: E402
 from mendbench import holes, mesh, metrics  # noqa: E402
 
-CASES = [("bunny", 0.05), ("bunny", 0.1), ("torus", 0.1)]
+# (model, radius, holes). Three bunny holes at r = 0.1 put one next to the scan's own
+# under-sampled base, where a detection that merges the two loops fills only part of it.
+CASES = [("bunny", 0.05, 1), ("bunny", 0.1, 1), ("bunny", 0.1, 3), ("torus", 0.1, 1)]
 
 
-@pytest.fixture(scope="module", params=CASES, ids=[f"{m}-r{r}" for m, r in CASES])
+# Known bugs (checked, then marked xfail only while they still fail): with three holes the
+# bunny's own base gap next to a cut hole is filled 11 spacings off the surface.
+KNOWN_BUGS = {
+    ("bunny", 0.1, 3, "accuracy"): "the base-gap fill next to a cut hole lies off the surface (mean 0.54 spacings)",
+    ("bunny", 0.1, 3, "stray"): "the base-gap fill next to a cut hole reaches 11.5 spacings off the surface",
+}
+
+
+def _check(scored, check, ok, detail):
+    model, radius, count, *_ = scored
+    reason = KNOWN_BUGS.get((model, radius, count, check))
+    if not ok and reason:
+        pytest.xfail(reason)
+    assert ok, detail
+
+
+@pytest.fixture(scope="module", params=CASES, ids=[f"{m}-r{r}-h{h}" for m, r, h in CASES])
 def scored(request):
-    model, radius = request.param
+    model, radius, count = request.param
     if model == "bunny" and not Path(mesh.BUNNY_OBJ).exists():
         pytest.skip("glmark2-data's bunny is not installed")
     m = mesh.load(model)
     graph = holes.edge_graph(m.vertices, m.faces)
-    cut = holes.cut_holes(m, radius, holes.choose_seeds(m, radius, 1, 1, graph), graph)
+    cut = holes.cut_holes(m, radius, holes.choose_seeds(m, radius, count, 1, graph), graph)
     result = mend.fill_holes(cut.input_positions, cut.input_normals, detail=False)
     dist = metrics.TriangleDistance(m.vertices, m.faces)
     score = metrics.score(cut, result.positions, result.filled, dist=dist)
     added_everywhere = np.asarray(result.positions)[np.asarray(result.filled).astype(bool)]
-    return model, radius, score, dist(added_everywhere.astype(np.float64))
+    return model, radius, count, score, dist(added_everywhere.astype(np.float64))
 
 
 def test_input_is_kept_bit_for_bit(scored):
-    _, _, score, _ = scored
+    *_, score, _ = scored
     assert score["lost"] == 0 and score["moved"] == 0
 
 
 def test_fill_covers_the_hole(scored):
     # The bar: an added point within 2 spacings of at least 98% of the missing surface.
-    _, _, score, _ = scored
+    *_, score, _ = scored
     assert score["coverage"] >= 0.98, score["coverage"]
 
 
 def test_fill_has_the_input_density(scored):
-    _, _, score, _ = scored
+    *_, score, _ = scored
     assert 0.8 <= score["density_ratio"] <= 1.25, score["density_ratio"]
 
 
@@ -53,8 +71,8 @@ def test_fill_lies_on_the_true_surface(scored):
     # before tangent terms and the region quadric sagged by 1.15 spacings on the bunny at
     # r = 0.1) fails; the relief the smooth patch cannot know (the bunny's fur, the torus
     # ripple) stays well under it.
-    model, radius, score, _ = scored
-    assert score["mean_error"] < 0.5 * score["spacing"], (model, radius, score["mean_error"] / score["spacing"])
+    *_, score, _ = scored
+    _check(scored, "accuracy", score["mean_error"] < 0.5 * score["spacing"], score["mean_error"] / score["spacing"])
 
 
 def test_no_stray_points(scored):
@@ -62,5 +80,5 @@ def test_no_stray_points(scored):
     # of 30-45 spacings with no vertex, across the sharp crease between the flat base and the
     # body. A smooth patch rounds that crease (3.7 spacings at most, measured); a stray sheet
     # or a patch on the wrong side of a thin part lies much farther.
-    _, _, score, errors_everywhere = scored
-    assert errors_everywhere.max() < 5.0 * score["spacing"], errors_everywhere.max() / score["spacing"]
+    *_, score, errors_everywhere = scored
+    _check(scored, "stray", errors_everywhere.max() < 5.0 * score["spacing"], errors_everywhere.max() / score["spacing"])
