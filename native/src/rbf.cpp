@@ -269,15 +269,25 @@ MultiLevelRbf MultiLevelRbf::fit(const RowMatrixX3f& points, const RowMatrixX3f&
                 normalMatrix += weight * basis * basis.transpose();
                 rhs += weight * w * basis;
             }
-            const auto block = normalMatrix.topLeftCorner(unknowns, unknowns);
-            Eigen::MatrixXd system = block;
-            system.diagonal().array() += 1e-6 * std::max(1e-30, system.trace() / unknowns);
-            const Eigen::LDLT<Eigen::MatrixXd> solver(system);
-            if (solver.info() != Eigen::Success || !solver.isPositive()) return;
-            const Eigen::VectorXd x = solver.solve(rhs.head(unknowns));
-            if (!x.allFinite()) return;
-            c.A = x[0] / s, c.B = x[1] / s, c.C = x[2] / s;
-            if (options.tangentTerms) c.D = x[3], c.E = x[4], c.F = x[5] * s;
+            auto solve = [&](int count) -> std::optional<Eigen::VectorXd> {
+                Eigen::MatrixXd system = normalMatrix.topLeftCorner(count, count);
+                system.diagonal().array() += 1e-6 * std::max(1e-30, system.trace() / count);
+                const Eigen::LDLT<Eigen::MatrixXd> solver(system);
+                if (solver.info() != Eigen::Success || !solver.isPositive()) return std::nullopt;
+                Eigen::VectorXd x = solver.solve(rhs.head(count));
+                if (!x.allFinite()) return std::nullopt;
+                return x;
+            };
+            std::optional<Eigen::VectorXd> x = solve(unknowns);
+            // The linear and constant terms absorb a tilted normal; a fit that tilts the frame
+            // by more than 45 degrees or lifts it by more than a quarter of its radius is a
+            // badly posed neighbourhood (a strip, a thin part), not a tilt: Ohtake's form then.
+            if (x && unknowns == 6 &&
+                (std::hypot((*x)[3], (*x)[4]) > 1.0 || std::abs((*x)[5]) > 0.25 * options.fitSupport))
+                x = solve(3);
+            if (!x) return;
+            c.A = (*x)[0] / s, c.B = (*x)[1] / s, c.C = (*x)[2] / s;
+            if (x->size() == 6) c.D = (*x)[3], c.E = (*x)[4], c.F = (*x)[5] * s;
         });
         level->tree = std::make_unique<KdTree>(centrePoints);
 
