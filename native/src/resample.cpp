@@ -100,8 +100,8 @@ bool enclosedByInput(const Eigen::Vector3d& x, const RowMatrixX3f& inputPoints, 
 /// lie over the loop's projection or are clearly apart from the input (islandClearance).
 std::vector<std::size_t> holeComponent(const std::vector<Eigen::Vector3d>& crossings, const std::vector<std::size_t>& far,
                                        const Neighborhoods& nearestInput, const InfluenceRegion& region,
-                                       const KdTree& input, double h, double spacing,
-                                       const ResampleOptions& options) {
+                                       const RowMatrixX3f& loopPoints, const KdTree& input, double h,
+                                       double spacing, const ResampleOptions& options) {
     const RowMatrixX3f& inputPoints = input.points();
     if (far.empty()) return {};
     RowMatrixX3f farPoints(static_cast<Eigen::Index>(far.size()), 3);
@@ -120,8 +120,6 @@ std::vector<std::size_t> holeComponent(const std::vector<Eigen::Vector3d>& cross
             if (a != b) parent[std::max(a, b)] = std::min(a, b);  // smaller root wins: deterministic
         }
     // Pieces that reach the rim: a crossing within rimTouch of a loop point.
-    RowMatrixX3f loopPoints(static_cast<Eigen::Index>(region.loop.size()), 3);
-    for (std::size_t i = 0; i < region.loop.size(); ++i) loopPoints.row(static_cast<Eigen::Index>(i)) = inputPoints.row(region.loop[i]);
     const Neighborhoods touching = farTree.radius(loopPoints, static_cast<float>(options.rimTouch * spacing));
     std::vector<uint8_t> reachesRim(far.size(), 0);
     for (int32_t index : touching.indices) reachesRim[findRoot(index)] = 1;
@@ -312,7 +310,7 @@ ResampledPatch resampleHole(const MultiLevelRbf& surface, const InfluenceRegion&
         if (nearestInput.count(i) == 0 || nearestInput.distances2[nearestInput.begin(i)] > minDistance2)
             far.push_back(i);
     std::vector<std::size_t> inHole =
-        holeComponent(crossings, far, nearestInput, region, input, h, spacing, options);
+        holeComponent(crossings, far, nearestInput, region, loopPoints, input, h, spacing, options);
     patch.crossings = inHole.size();
 
     // Input density near the rim: points per area in discs that stay clear of the hole.
