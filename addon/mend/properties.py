@@ -234,6 +234,11 @@ class MendObjectSettings(bpy.types.PropertyGroup):
                                       description="Points whose normal agrees less with the rim's mean normal are "
                                                   "left out of the region (the far side of a thin part)",
                                       default=0.0, min=-1.0, max=1.0)
+    one_sided_rim: FloatProperty(name="One-Sided Rim",
+                                 description="A rim whose mean normal is shorter than this faces several ways (a cut "
+                                             "across a thin tip): points are then tested against the rim point "
+                                             "they were reached from",
+                                 default=0.5, min=0.0, max=1.0)
 
     # -- fill: RBF
     finest_support: FloatProperty(name="Finest Support", description="Support radius of the finest RBF level, in spacings",
@@ -249,6 +254,10 @@ class MendObjectSettings(bpy.types.PropertyGroup):
     fit_support: FloatProperty(name="Fit Support",
                                description="Each centre's quadric is fitted to the points within this fraction of its support",
                                default=1.0, min=0.05, max=2.0)
+    sheet_normal_cos: FloatProperty(name="Sheet Normal Cosine",
+                                    description="Points whose normal agrees less with a centre's normal are another "
+                                                "sheet and stay out of its quadric",
+                                    default=0.0, min=-1.0, max=1.0)
     tangent_terms: BoolProperty(name="Tangent Terms",
                                 description="Local quadrics also get linear and constant terms (absorbs the tilt of "
                                             "normals on bumpy detail)",
@@ -279,8 +288,12 @@ class MendObjectSettings(bpy.types.PropertyGroup):
                                   description="Radius (spacings) over which the input density near the rim is counted",
                                   default=4.0, min=0.5, max=50.0)
     disk_packing: FloatProperty(name="Disk Packing",
-                                description="Poisson-disk packing: 0.70 reproduces the input's point count per area",
-                                default=0.70, min=0.1, max=2.0)
+                                description="Poisson-disk packing: 0.55 reproduces the input's point count per area",
+                                default=0.55, min=0.1, max=2.0)
+    weak_gradient: FloatProperty(name="Weak Gradient",
+                                 description="Zero crossings where the implicit's gradient is below this fraction of "
+                                             "its median at the rim are dropped (phantom sheets far from the data)",
+                                 default=0.05, min=0.0, max=1.0)
 
     # -- fill: detail synthesis
     detail_k: IntProperty(name="Detail Neighbours", description="Neighbours of the detail-texture operator",
@@ -378,11 +391,13 @@ API_OPTIONS = (
     ("max_edge", "max_edge", (FILL,)),
     ("min_normal_cos", "min_normal_cos", (FILL,)),
     ("min_rim_normal_cos", "min_rim_normal_cos", (FILL,)),
+    ("one_sided_rim", "one_sided_rim", (FILL,)),
     ("finest_support", "finest_support", (FILL,)),
     ("coarsest_support", "coarsest_support", (FILL,)),
     ("cells_per_support", "cells_per_support", (FILL,)),
     ("min_quadric_points", "min_quadric_points", (FILL,)),
     ("fit_support", "fit_support", (FILL,)),
+    ("sheet_normal_cos", "sheet_normal_cos", (FILL,)),
     ("tangent_terms", "tangent_terms", (FILL,)),
     ("region_quadric", "region_quadric", (FILL,)),
     ("average_normals", "average_normals", (FILL,)),
@@ -394,6 +409,7 @@ API_OPTIONS = (
     ("min_input_distance", "min_input_distance", (FILL,)),
     ("density_radius", "density_radius", (FILL,)),
     ("disk_packing", "disk_packing", (FILL,)),
+    ("weak_gradient", "weak_gradient", (FILL,)),
     ("detail_k", "detail_k", (FILL,)),
     ("curvature_k", "curvature_k", (FILL,)),
     ("base_k", "base_k", (FILL,)),

@@ -14,21 +14,28 @@ namespace mend::python {
 namespace {
 
 /// The stage options mend.fill_holes(**stage_options) takes, by name: each sets one field of
-/// FillOptions. One table, so the module can publish the names (fill_stage_options()) and the
-/// add-on's panel cannot drift from what the library accepts.
-using StageSetter = std::function<void(FillOptions&, const py::handle&)>;
+/// FillOptions and reads its default. One table, so the module can publish the names and the
+/// defaults (fill_stage_options(), fill_stage_defaults()) and the add-on's panel cannot drift
+/// from what the library accepts or starts from.
+struct StageOption {
+    std::function<void(FillOptions&, const py::handle&)> set;
+    std::function<py::object(FillOptions&)> get;
+};
 
-const std::map<std::string, StageSetter>& stageSetters() {
+const std::map<std::string, StageOption>& stageSetters() {
     auto real = [](auto get) {
-        return StageSetter([get](FillOptions& o, const py::handle& v) { get(o) = v.cast<double>(); });
+        return StageOption{[get](FillOptions& o, const py::handle& v) { get(o) = v.cast<double>(); },
+                           [get](FillOptions& o) -> py::object { return py::float_(get(o)); }};
     };
     auto integer = [](auto get) {
-        return StageSetter([get](FillOptions& o, const py::handle& v) { get(o) = v.cast<int>(); });
+        return StageOption{[get](FillOptions& o, const py::handle& v) { get(o) = v.cast<int>(); },
+                           [get](FillOptions& o) -> py::object { return py::int_(get(o)); }};
     };
     auto flag = [](auto get) {
-        return StageSetter([get](FillOptions& o, const py::handle& v) { get(o) = v.cast<bool>(); });
+        return StageOption{[get](FillOptions& o, const py::handle& v) { get(o) = v.cast<bool>(); },
+                           [get](FillOptions& o) -> py::object { return py::bool_(get(o)); }};
     };
-    static const std::map<std::string, StageSetter> table = {
+    static const std::map<std::string, StageOption> table = {
         // influence region
         {"alpha", real([](FillOptions& o) -> double& { return o.smooth.influence.alpha; })},
         {"beta", real([](FillOptions& o) -> double& { return o.smooth.influence.beta; })},
@@ -40,12 +47,14 @@ const std::map<std::string, StageSetter>& stageSetters() {
         {"max_edge", real([](FillOptions& o) -> double& { return o.smooth.influence.maxEdge; })},
         {"min_normal_cos", real([](FillOptions& o) -> double& { return o.smooth.influence.minNormalCos; })},
         {"min_rim_normal_cos", real([](FillOptions& o) -> double& { return o.smooth.influence.minRimNormalCos; })},
+        {"one_sided_rim", real([](FillOptions& o) -> double& { return o.smooth.influence.oneSidedRim; })},
         // multi-level RBF
         {"finest_support", real([](FillOptions& o) -> double& { return o.smooth.rbf.finestSupport; })},
         {"coarsest_support", real([](FillOptions& o) -> double& { return o.smooth.rbf.coarsestSupport; })},
         {"cells_per_support", real([](FillOptions& o) -> double& { return o.smooth.rbf.cellsPerSupport; })},
         {"fit_support", real([](FillOptions& o) -> double& { return o.smooth.rbf.fitSupport; })},
         {"min_quadric_points", integer([](FillOptions& o) -> int& { return o.smooth.rbf.minQuadricPoints; })},
+        {"sheet_normal_cos", real([](FillOptions& o) -> double& { return o.smooth.rbf.sheetNormalCos; })},
         {"tangent_terms", flag([](FillOptions& o) -> bool& { return o.smooth.rbf.tangentTerms; })},
         {"region_quadric", flag([](FillOptions& o) -> bool& { return o.smooth.rbf.regionQuadric; })},
         {"average_normals", flag([](FillOptions& o) -> bool& { return o.smooth.rbf.averageNormals; })},
@@ -56,6 +65,7 @@ const std::map<std::string, StageSetter>& stageSetters() {
         {"band_voxels", real([](FillOptions& o) -> double& { return o.smooth.resample.bandVoxels; })},
         {"min_input_distance", real([](FillOptions& o) -> double& { return o.smooth.resample.minInputDistance; })},
         {"density_radius", real([](FillOptions& o) -> double& { return o.smooth.resample.densityRadius; })},
+        {"weak_gradient", real([](FillOptions& o) -> double& { return o.smooth.resample.weakGradient; })},
         {"disk_packing", real([](FillOptions& o) -> double& { return o.smooth.resample.diskPacking; })},
         {"parallel_holes", flag([](FillOptions& o) -> bool& { return o.smooth.parallelHoles; })},
         // detection (when the fill detects its own holes)
@@ -84,20 +94,26 @@ const std::map<std::string, StageSetter>& stageSetters() {
         {"grid_resolution", integer([](FillOptions& o) -> int& { return o.detailStage.grid.resolution; })},
         // k of eq. 3 for the source grids and the target grids alike (the grids are compared
         // node by node, so both must average the same neighbourhoods).
-        {"node_neighbors", StageSetter([](FillOptions& o, const py::handle& v) {
+        {"node_neighbors", StageOption{[](FillOptions& o, const py::handle& v) {
              o.detailStage.grid.nodeNeighbors = o.detailStage.synthesis.nodeNeighbors = v.cast<int>();
-         })},
+         }, [](FillOptions& o) -> py::object { return py::int_(o.detailStage.grid.nodeNeighbors); }}},
         {"robust", flag([](FillOptions& o) -> bool& { return o.detailStage.synthesis.robust; })},
         {"robust_exponent", real([](FillOptions& o) -> double& { return o.detailStage.synthesis.robustExponent; })},
         {"candidates", integer([](FillOptions& o) -> int& { return o.detailStage.synthesis.candidates; })},
-        {"displacement", StageSetter([](FillOptions& o, const py::handle& v) {
+        {"displacement", StageOption{[](FillOptions& o, const py::handle& v) {
              const std::string name = v.cast<std::string>();
              if (name == "relief") o.detailStage.displacement = DisplacementSource::Relief;
              else if (name == "integrated_detail") o.detailStage.displacement = DisplacementSource::IntegratedDetail;
              else if (name == "detail_texture") o.detailStage.displacement = DisplacementSource::DetailTexture;
              else throw InputError("fill_holes: displacement must be 'relief', 'integrated_detail' or 'detail_texture', got '" +
                                    name + "'");
-         })},
+         }, [](FillOptions& o) -> py::object {
+             switch (o.detailStage.displacement) {
+                 case DisplacementSource::Relief: return py::str("relief");
+                 case DisplacementSource::IntegratedDetail: return py::str("integrated_detail");
+                 default: return py::str("detail_texture");
+             }
+         }}},
         {"max_source_grids", integer([](FillOptions& o) -> int& { return o.detailStage.maxSourceGrids; })},
         {"bound_amplitude", flag([](FillOptions& o) -> bool& { return o.detailStage.boundAmplitude; })},
         {"rim_correction", flag([](FillOptions& o) -> bool& { return o.detailStage.rimCorrection; })},
@@ -112,7 +128,7 @@ void applyStageOptions(FillOptions& options, const py::dict& stage) {
         const std::string name = py::str(key);
         const auto found = setters.find(name);
         if (found == setters.end()) throw InputError("fill_holes: unknown stage option '" + name + "'");
-        found->second(options, value);
+        found->second.set(options, value);
     }
 }
 
@@ -161,6 +177,15 @@ void bind_fill(py::module_& module) {
             return names;
         },
         "The names mend.fill_holes(**stage_options) accepts (sorted).");
+    module.def(
+        "fill_stage_defaults",
+        [] {
+            FillOptions defaults;
+            py::dict out;
+            for (const auto& [name, option] : stageSetters()) out[py::str(name)] = option.get(defaults);
+            return out;
+        },
+        "The library's default of each stage option, by name.");
     module.def(
         "fill_holes",
         [](PointsRef positions, std::optional<PointsRef> normals, bool detail, const std::string& detailOperator,

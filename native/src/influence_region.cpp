@@ -103,13 +103,14 @@ InfluenceRegion computeInfluenceRegion(const KdTree& tree, const RowMatrixX3f& n
     }
     Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eigen(covariance);
     Eigen::Vector3d normal = eigen.eigenvectors().col(0);
-    Eigen::Vector3f rimNormal = Eigen::Vector3f::Zero();  // the rim's mean normal (unit), when given
+    Eigen::Vector3f rimNormal = Eigen::Vector3f::Zero();  // the rim's mean normal (unit), when one-sided
     if (useNormals) {
         // Face the plane the way the rim's normals do, so that "up" is the surface's outside.
         Eigen::Vector3d meanNormal = Eigen::Vector3d::Zero();
         for (int32_t index : loop) meanNormal += normals.row(index).cast<double>().transpose();
         if (meanNormal.dot(normal) < 0) normal = -normal;
-        if (meanNormal.norm() > 0) rimNormal = meanNormal.normalized().cast<float>();
+        if (meanNormal.norm() >= options.oneSidedRim * double(loop.size()))
+            rimNormal = meanNormal.normalized().cast<float>();
     }
     region.origin = centroid;
     region.normal = normal;
@@ -180,12 +181,17 @@ InfluenceRegion computeInfluenceRegion(const KdTree& tree, const RowMatrixX3f& n
     const Neighborhoods graph = candidateTree.knnSelf(options.graphK);
     const float maxEdge2 = static_cast<float>(std::pow(options.maxEdge * spacing, 2));
     std::vector<uint8_t> reached(candidates.size(), 0);
+    // Each reached point remembers the rim point its growth started from: on a rim that is not
+    // one-sided (a cut-off ear tip faces opposite ways on its two sides) "facing away from the
+    // hole" is judged against that rim point's normal instead of the rim's mean.
+    std::vector<int32_t> source(candidates.size(), -1);
     std::deque<std::size_t> queue;
     for (int32_t index : loop) {
         const std::size_t local = static_cast<std::size_t>(
             std::lower_bound(candidates.begin(), candidates.end(), index) - candidates.begin());
         if (!reached[local]) {
             reached[local] = 1;
+            source[local] = index;
             queue.push_back(local);
         }
     }
@@ -197,8 +203,13 @@ InfluenceRegion computeInfluenceRegion(const KdTree& tree, const RowMatrixX3f& n
             if (reached[next] || graph.distances2[j] > maxEdge2) continue;
             if (useNormals && normals.row(candidates[current]).dot(normals.row(candidates[next])) < options.minNormalCos)
                 continue;
-            if (useNormals && normals.row(candidates[next]).dot(rimNormal) < options.minRimNormalCos) continue;
+            if (useNormals) {
+                const Eigen::RowVector3f facing =
+                    rimNormal.squaredNorm() > 0 ? Eigen::RowVector3f(rimNormal.transpose()) : normals.row(source[current]);
+                if (normals.row(candidates[next]).dot(facing) < options.minRimNormalCos) continue;
+            }
             reached[next] = 1;
+            source[next] = source[current];
             queue.push_back(next);
         }
     }

@@ -245,9 +245,11 @@ MultiLevelRbf MultiLevelRbf::fit(const RowMatrixX3f& points, const RowMatrixX3f&
             c.normal = normal.normalized();
             if (options.averageNormals) {
                 Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-                for (int64_t j = support.begin(i); j < support.end(i); ++j)
-                    mean += wendland(std::sqrt(double(support.distances2[j])), fitRadius) *
-                            normals.row(support.indices[j]).cast<double>().transpose();
+                for (int64_t j = support.begin(i); j < support.end(i); ++j) {
+                    const Eigen::Vector3d other = normals.row(support.indices[j]).cast<double>().transpose();
+                    if (other.dot(c.normal) >= options.sheetNormalCos * other.norm())
+                        mean += wendland(std::sqrt(double(support.distances2[j])), fitRadius) * other;
+                }
                 if (mean.norm() > 1e-12 && mean.dot(c.normal) > 0) c.normal = mean.normalized();
             }
             const Eigen::Vector3d helper =
@@ -259,15 +261,23 @@ MultiLevelRbf MultiLevelRbf::fit(const RowMatrixX3f& points, const RowMatrixX3f&
             const int unknowns = options.tangentTerms ? 6 : 3;
             Eigen::Matrix<double, 6, 6> normalMatrix = Eigen::Matrix<double, 6, 6>::Zero();
             Eigen::Matrix<double, 6, 1> rhs = Eigen::Matrix<double, 6, 1>::Zero();
+            int sameSheet = 0;
+            double weightSum = 0, heightSquares = 0;
             for (int64_t j = support.begin(i); j < support.end(i); ++j) {
                 const Eigen::Vector3d d = points.row(support.indices[j]).cast<double>().transpose() - c.position;
                 const double weight = wendland(d.norm(), fitRadius);
                 if (weight <= 0) continue;
+                if (normals.row(support.indices[j]).cast<double>().dot(c.normal) < options.sheetNormalCos *
+                        normals.row(support.indices[j]).norm())
+                    continue;
+                ++sameSheet;
                 const double u = d.dot(c.axisU) / s, v = d.dot(c.axisV) / s, w = d.dot(c.normal) / s;
                 Eigen::Matrix<double, 6, 1> basis;
                 basis << u * u, 2 * u * v, v * v, u, v, 1.0;
                 normalMatrix += weight * basis * basis.transpose();
                 rhs += weight * w * basis;
+                weightSum += weight;
+                heightSquares += weight * w * w;
             }
             auto solve = [&](int count) -> std::optional<Eigen::VectorXd> {
                 Eigen::MatrixXd system = normalMatrix.topLeftCorner(count, count);
@@ -278,6 +288,7 @@ MultiLevelRbf MultiLevelRbf::fit(const RowMatrixX3f& points, const RowMatrixX3f&
                 if (!x.allFinite()) return std::nullopt;
                 return x;
             };
+            if (sameSheet < options.minQuadricPoints) return;
             std::optional<Eigen::VectorXd> x = solve(unknowns);
             // The linear and constant terms absorb a tilted normal; a fit that tilts the frame
             // by more than 45 degrees or lifts it by more than a quarter of its radius is a
@@ -286,6 +297,15 @@ MultiLevelRbf MultiLevelRbf::fit(const RowMatrixX3f& points, const RowMatrixX3f&
                 (std::hypot((*x)[3], (*x)[4]) > 1.0 || std::abs((*x)[5]) > 0.25 * options.fitSupport))
                 x = solve(3);
             if (!x) return;
+            {
+                // Weighted RMS residual of the fit (in units of s): sum w (h - b.x)^2 expands into
+                // the accumulated moments.
+                const int count = static_cast<int>(x->size());
+                const double squares = heightSquares - 2 * x->dot(rhs.head(count)) +
+                                       x->dot(normalMatrix.topLeftCorner(count, count) * *x);
+                static const double limit = getenv("MEND_FITRES") ? atof(getenv("MEND_FITRES")) : 1e9;
+                if (weightSum > 0 && std::sqrt(std::max(0.0, squares) / weightSum) > limit) return;
+            }
             c.A = (*x)[0] / s, c.B = (*x)[1] / s, c.C = (*x)[2] / s;
             if (x->size() == 6) c.D = (*x)[3], c.E = (*x)[4], c.F = (*x)[5] * s;
         });

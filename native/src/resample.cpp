@@ -92,6 +92,18 @@ bool enclosedByInput(const Eigen::Vector3d& x, const RowMatrixX3f& inputPoints, 
     return gap < maxGap;
 }
 
+/// Median |grad f| over the given points (0 for none).
+double medianGradient(const MultiLevelRbf& surface, const RowMatrixX3f& points) {
+    if (points.rows() == 0) return 0.0;
+    std::vector<float> values;
+    RowMatrixX3f gradients;
+    surface.evaluate(points, values, &gradients);
+    std::vector<double> lengths(static_cast<std::size_t>(points.rows()));
+    for (Eigen::Index i = 0; i < points.rows(); ++i) lengths[static_cast<std::size_t>(i)] = gradients.row(i).norm();
+    std::nth_element(lengths.begin(), lengths.begin() + lengths.size() / 2, lengths.end());
+    return lengths[lengths.size() / 2];
+}
+
 /// The crossings that fill the hole: of the crossings far from the input (`far`), the
 /// connected pieces of the zero set (links shorter than linkVoxels voxels) that reach the rim.
 /// Near the input the zero set runs through the input surface, whose crossings are not far,
@@ -286,12 +298,17 @@ ResampledPatch resampleHole(const MultiLevelRbf& surface, const InfluenceRegion&
         std::vector<float> f;
         RowMatrixX3f gradients;
         surface.evaluate(moved, f, &gradients);
+        // |grad f| at the rim is the scale of a real surface (f is a sum of unit-slope local
+        // functions times overlapping weights, so it is 10-20 there, not 1). Where the
+        // interpolant only passes through zero between the supports of its levels, far from the
+        // data, it is flat: such a zero set is not a surface (a phantom sheet beside a thin part).
+        const double weakGradient = options.weakGradient * medianGradient(surface, loopPoints);
         std::vector<Eigen::Vector3d> projected;
         projected.reserve(crossings.size());
         for (std::size_t i = 0; i < crossings.size(); ++i) {
             const Eigen::Vector3d g = gradients.row(static_cast<Eigen::Index>(i)).cast<double>().transpose();
             const double g2 = g.squaredNorm();
-            if (!(g2 > 0)) continue;
+            if (!(g2 > 0) || g2 < weakGradient * weakGradient) continue;
             const Eigen::Vector3d x = moved.row(static_cast<Eigen::Index>(i)).cast<double>().transpose() - (double(f[i]) / g2) * g;
             // A step longer than the jitter means f is far from linear here: keep the crossing.
             projected.push_back((x - crossings[i]).norm() <= h ? x : crossings[i]);

@@ -383,6 +383,29 @@ def test_every_property_reaches_the_library():
     assert items == {"relief", "integrated_detail", "detail_texture"}
 
 
+def test_fill_only_properties_start_at_the_library_defaults():
+    # Stage options are passed only when they differ from the property's default, so a panel
+    # default that is not the library's would show one value and run another (disk_packing
+    # once showed 0.70 while the library used 0.55). Detection options always pass and follow
+    # detect_holes' defaults instead.
+    import math
+
+    rna = properties.MendObjectSettings.bl_rna.properties
+    defaults = mend.FILL_HOLES_DEFAULTS
+    checked = 0
+    for prop, keyword, functions in properties.API_OPTIONS:
+        if functions != (properties.FILL,) or keyword not in defaults:
+            continue
+        shown = rna[prop].default
+        native = defaults[keyword]
+        if isinstance(native, float):
+            assert math.isclose(shown, native, rel_tol=1e-6, abs_tol=1e-12), f"{prop}: panel {shown}, library {native}"
+        else:
+            assert shown == native, f"{prop}: panel {shown!r}, library {native!r}"
+        checked += 1
+    assert checked >= 40  # every fill-only stage option, not a few
+
+
 class FakeLayout:
     """Records what a panel draws (UILayout only exists while a region draws)."""
 

@@ -323,6 +323,63 @@ TEST(InfluenceRegion, StaysOnTheRimsSheetOfAThinObject) {
     EXPECT_GT(region.points.size(), 3 * cloud.loop.size());
 }
 
+/// A thin flattened ellipsoid x^2/9 + y^2/2.25 + z^2/0.09 = 1 (a tongue 6 long, 0.6 thick, like
+/// an ear) with its tip x > 1.8 cut off: the rim runs round the thin part, its normals face up
+/// on one side and down on the other, and the missing surface is a cap over both sides.
+HoledCloud tongueWithoutItsTip(int n = 40000) {
+    const Eigen::Array3f radii(3.0f, 1.5f, 0.3f);
+    RowMatrixX3f all = testing::fibonacciSphere(n, 1.0f);
+    RowMatrixX3f normals(all.rows(), 3);
+    for (Eigen::Index i = 0; i < all.rows(); ++i) {
+        const Eigen::Array3f unit = all.row(i).transpose().array();
+        all.row(i) = (unit * radii).matrix().transpose();
+        normals.row(i) = (unit / radii).matrix().normalized().transpose();
+    }
+    return cut(all, normals, [](const Eigen::Vector3d& p) { return p.x() - 1.8; }, Eigen::Vector3d(1.8, 0, 0),
+               Eigen::Vector3d::UnitX());
+}
+
+/// Distance of p from the tongue's surface, to first order (|F| / |grad F|).
+double tongueDistance(const Eigen::Vector3d& p) {
+    const Eigen::Vector3d inverse2(1.0 / 9.0, 1.0 / 2.25, 1.0 / 0.09);
+    const double value = p.cwiseProduct(p).dot(inverse2) - 1.0;
+    return std::abs(value) / (2.0 * p.cwiseProduct(inverse2)).norm();
+}
+
+TEST(InfluenceRegion, KeepsBothSidesOfARimThatWrapsRoundAThinPart) {
+    const HoledCloud cloud = tongueWithoutItsTip();
+    const KdTree tree(cloud.points);
+    const InfluenceRegion region = computeInfluenceRegion(tree, cloud.normals, cloud.loop, 0.0);
+    int above = 0, below = 0;
+    for (int32_t index : region.points) (cloud.points(index, 2) > 0 ? above : below) += 1;
+    // Symmetric shape: both sides of the rim's ring, in about equal parts.
+    EXPECT_GT(above, 0.4 * region.points.size());
+    EXPECT_GT(below, 0.4 * region.points.size());
+}
+
+TEST(SmoothCompletion, CapOverACutOffThinTipStaysOnTheSurface) {
+    const HoledCloud cloud = tongueWithoutItsTip();
+    HolePatchStats stats;
+    const ResampledPatch patch = fill(cloud, &stats);
+    ASSERT_GT(patch.points.rows(), 0);
+    double worst = 0, mean = 0;
+    for (Eigen::Index i = 0; i < patch.points.rows(); ++i) {
+        const double d = tongueDistance(patch.points.row(i).cast<double>().transpose()) / cloud.spacing;
+        worst = std::max(worst, d);
+        mean += d / double(patch.points.rows());
+    }
+    const PatchChecks checks = check(cloud, patch);
+    std::printf("tongue tip: region %zu, added %td (removed %td), coverage %.3f, mean %.2f max %.2f spacings\n",
+                stats.regionPoints, patch.points.rows(), cloud.removed.rows(), checks.coverage, mean, worst);
+    // Measured: mean 0.48, max 3.3 spacings. Without any one of the three measures for thin
+    // parts (per-rim-point facing test, one sheet per quadric, no flat zero set) the mean is
+    // 1.2-4.1 and the max 5.3-20 spacings: a phantom sheet or a cap through the middle.
+    // Coverage is 0.44: the cap closes short of the true tip (issue #5, left open).
+    EXPECT_LT(mean, 1.0);
+    EXPECT_LT(worst, 4.0);
+    EXPECT_GE(checks.minInputDistance, 0.6);
+}
+
 TEST(MultiLevelRbf, InterpolatesItsCentresAndHasTheNormalsSign) {
     const RowMatrixX3f points = testing::fibonacciSphere(3000, 1.0f);
     const RowMatrixX3f normals = points.rowwise().normalized();

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "bench"))
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "scripts"))
 pytest.importorskip("scipy")
 
 import mend  # noqa: E402
@@ -16,7 +17,9 @@ from mendbench import holes, mesh, metrics  # noqa: E402
 
 # (model, radius, holes). Three bunny holes at r = 0.1 put one next to the scan's own
 # under-sampled base, where a detection that merges the two loops fills only part of it.
-CASES = [("bunny", 0.05, 1), ("bunny", 0.1, 1), ("bunny", 0.1, 3), ("torus", 0.1, 1)]
+# "demo" is scripts/demo.py's cut (radii 0.1, 0.05, 0.05): its 0.1 hole takes the tip off an
+# ear, so the missing surface wraps round a thin part (both sides and the edge between).
+CASES = [("bunny", 0.05, 1), ("bunny", 0.1, 1), ("bunny", 0.1, 3), ("torus", 0.1, 1), ("demo", 0.1, 3)]
 
 
 # Known bugs (checked, then marked xfail only while they still fail): with three holes the
@@ -24,6 +27,8 @@ CASES = [("bunny", 0.05, 1), ("bunny", 0.1, 1), ("bunny", 0.1, 3), ("torus", 0.1
 KNOWN_BUGS = {
     ("bunny", 0.1, 3, "accuracy"): "the base-gap fill next to a cut hole lies off the surface (mean 0.54 spacings)",
     ("bunny", 0.1, 3, "stray"): "the base-gap fill next to a cut hole reaches 11.5 spacings off the surface",
+    ("demo", 0.1, 3, "coverage"): "the cut-off ear tip is closed too short: the finer RBF levels pull the "
+                                  "patch's tip back towards the rim (the ear hole's own coverage is 0.71)",
 }
 
 
@@ -38,11 +43,17 @@ def _check(scored, check, ok, detail):
 @pytest.fixture(scope="module", params=CASES, ids=[f"{m}-r{r}-h{h}" for m, r, h in CASES])
 def scored(request):
     model, radius, count = request.param
-    if model == "bunny" and not Path(mesh.BUNNY_OBJ).exists():
+    if model in ("bunny", "demo") and not Path(mesh.BUNNY_OBJ).exists():
         pytest.skip("glmark2-data's bunny is not installed")
-    m = mesh.load(model)
-    graph = holes.edge_graph(m.vertices, m.faces)
-    cut = holes.cut_holes(m, radius, holes.choose_seeds(m, radius, count, 1, graph), graph)
+    if model == "demo":
+        import demo
+
+        cut = demo.demo_cut()
+        m = cut.mesh
+    else:
+        m = mesh.load(model)
+        graph = holes.edge_graph(m.vertices, m.faces)
+        cut = holes.cut_holes(m, radius, holes.choose_seeds(m, radius, count, 1, graph), graph)
     result = mend.fill_holes(cut.input_positions, cut.input_normals, detail=False)
     dist = metrics.TriangleDistance(m.vertices, m.faces)
     score = metrics.score(cut, result.positions, result.filled, dist=dist)
@@ -58,12 +69,12 @@ def test_input_is_kept_bit_for_bit(scored):
 def test_fill_covers_the_hole(scored):
     # The bar: an added point within 2 spacings of at least 98% of the missing surface.
     *_, score, _ = scored
-    assert score["coverage"] >= 0.98, score["coverage"]
+    _check(scored, "coverage", score["coverage"] >= 0.98, score["coverage"])
 
 
 def test_fill_has_the_input_density(scored):
     *_, score, _ = scored
-    assert 0.8 <= score["density_ratio"] <= 1.25, score["density_ratio"]
+    _check(scored, "density", 0.8 <= score["density_ratio"] <= 1.25, score["density_ratio"])
 
 
 def test_fill_lies_on_the_true_surface(scored):

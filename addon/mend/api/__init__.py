@@ -32,4 +32,4 @@ __all__ = [
     "read_ply",
     "write_ply",
 ] + list(getattr(_holes, "__all__", []))
-__all__ += ["FILL_HOLES_OPTIONS", "FillResult", "fill_holes"]
+__all__ += ["FILL_HOLES_DEFAULTS", "FILL_HOLES_OPTIONS", "FillResult", "fill_holes"]

@@ -11,6 +11,7 @@ constrained texture optimization); input points never move.
 
 from __future__ import annotations
 
+import types
 from dataclasses import dataclass, field
 from typing import Iterable, Optional
 
@@ -19,10 +20,12 @@ import numpy as np
 from .. import _native
 from ._validate import as_normals, as_points
 
-__all__ = ["FILL_HOLES_OPTIONS", "FillResult", "fill_holes"]
+__all__ = ["FILL_HOLES_DEFAULTS", "FILL_HOLES_OPTIONS", "FillResult", "fill_holes"]
 
 #: The names fill_holes(**stage_options) accepts, as the library publishes them.
 FILL_HOLES_OPTIONS = frozenset(_native.fill_stage_options())
+#: The library's default of each stage option (what fill_holes uses when it is not given).
+FILL_HOLES_DEFAULTS = types.MappingProxyType(dict(_native.fill_stage_defaults()))
 
 _COORDINATE_COLUMNS = {"x": ("positions", 0), "y": ("positions", 1), "z": ("positions", 2),
                        "nx": ("normals", 0), "ny": ("normals", 1), "nz": ("normals", 2)}

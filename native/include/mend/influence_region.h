@@ -47,6 +47,11 @@ struct InfluenceOptions {
     /// not part of the region: they face away from the hole (the far side of a thin part such as
     /// an ear, reached around its edge), and a patch fitted to them bends towards that side.
     double minRimNormalCos = 0.0;
+    /// The rim is one-sided when its mean normal is at least this long (unit normals): the test
+    /// above then uses that mean. Below it the rim's normals spread over more than a hemisphere
+    /// (a cut across the tip of an ear: 0.16 on the demo's, 0.6-1.0 on every other hole of the
+    /// benchmark and demo) and each point is tested against the rim point its growth started from.
+    double oneSidedRim = 0.5;
 };
 
 /// A hole's influence region and the reference frame it was measured in.

@@ -36,6 +36,10 @@ struct RbfOptions {
     bool averageNormals = false;
     /// Fewer points than this within a centre's support: g_i is its tangent plane alone.
     int minQuadricPoints = 10;
+    /// Points whose normal makes more than acos(sheetNormalCos) with the centre's normal are
+    /// another sheet (the far side of a thin part, within the support of a coarse level) and do
+    /// not enter the centre's quadric: fitted to both sheets, it would lie between them.
+    double sheetNormalCos = 0.0;
     /// The local function g_i is the height above a quadric in the centre's normal frame.
     /// Ohtake's form is w - (A u^2 + 2B uv + C v^2): through the centre and tangent to its
     /// normal. With tangentTerms the quadric also gets linear and constant terms

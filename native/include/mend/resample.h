@@ -36,6 +36,14 @@ struct ResampleOptions {
     /// around the hole, whose crossings are dropped anyway (about a third of the work before).
     double stopNearInput = 1.0;
     double rimStrip = 3.0;
+    /// Crossings where |grad f| is below weakGradient times its median at the loop points are
+    /// not surface: the interpolant is flat there, passing through zero far from its data. On
+    /// the demo's cut-off ear tip a phantom sheet beside the ear had 0.02-0.05 of the rim's
+    /// |grad f|; what is left of it no longer reaches the rim and is dropped with it (the
+    /// hole's mean error 9.4e-3 -> 2.6e-3). Real patches go lower than one might think: the
+    /// middle of the unit tests' sphere cap has 0.18 of the rim's (5th percentile), so 0.25
+    /// cut into it; 0.05 leaves every unit test and benchmark case as it was.
+    double weakGradient = 0.05;
     /// Zero crossings closer than this (in voxels) are one connected piece of the patch.
     double linkVoxels = 1.8;
     /// A piece belongs to the hole when one of its crossings is this close (in spacings) to a
