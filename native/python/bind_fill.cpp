@@ -101,6 +101,11 @@ const std::map<std::string, StageSetter>& stageSetters() {
         {"max_source_grids", integer([](FillOptions& o) -> int& { return o.detailStage.maxSourceGrids; })},
         {"bound_amplitude", flag([](FillOptions& o) -> bool& { return o.detailStage.boundAmplitude; })},
         {"rim_correction", flag([](FillOptions& o) -> bool& { return o.detailStage.rimCorrection; })},
+        {"relief_on_patch", flag([](FillOptions& o) -> bool& { return o.detailStage.reliefOnPatch; })},
+        {"rim_taper", real([](FillOptions& o) -> double& { return o.detailStage.rimTaper; })},
+        {"match_on_relief", flag([](FillOptions& o) -> bool& { return o.detailStage.matchOnRelief; })},
+        {"propagate_initialization", flag([](FillOptions& o) -> bool& { return o.detailStage.synthesis.propagateInitialization; })},
+        {"histogram_matching", flag([](FillOptions& o) -> bool& { return o.detailStage.synthesis.histogramMatching; })},
     };
     return table;
 }

@@ -209,6 +209,33 @@ DetailResult synthesizeDetail(const RowMatrixX3f& inputPositions, const RowMatri
     }
     targetPositions.bottomRows(static_cast<Eigen::Index>(smoothCount)) = smoothPoints;
     targetNormals.bottomRows(static_cast<Eigen::Index>(smoothCount)) = smoothNormals;
+    result.smoothOwnRelief.assign(smoothCount, 0.0f);
+    if (options.reliefOnPatch) {
+        // The input around the hole joined with the smooth patch: the constrained points' detail
+        // and relief with two-sided neighbourhoods (as the sources'), and the relief the patch
+        // already has (it interpolates the rim, so near the rim it carries the rim's relief).
+        const std::size_t regionCount = region.detailPoints.size();
+        RowMatrixX3f joint(static_cast<Eigen::Index>(regionCount + smoothCount), 3), jointNormals(joint.rows(), 3);
+        std::vector<int32_t> jointRow(inputCount, -1);
+        for (std::size_t r = 0; r < regionCount; ++r) {
+            const int32_t i = region.detailPoints[r];
+            joint.row(static_cast<Eigen::Index>(r)) = inputPositions.row(i);
+            jointNormals.row(static_cast<Eigen::Index>(r)) = inputNormals.row(i);
+            jointRow[static_cast<std::size_t>(i)] = static_cast<int32_t>(r);
+        }
+        joint.bottomRows(static_cast<Eigen::Index>(smoothCount)) = smoothPoints;
+        jointNormals.bottomRows(static_cast<Eigen::Index>(smoothCount)) = smoothNormals;
+        std::vector<int32_t> queries(constrainedCount + smoothCount);
+        for (std::size_t c = 0; c < constrainedCount; ++c) queries[c] = jointRow[static_cast<std::size_t>(influenceRegion[c])];
+        for (std::size_t s = 0; s < smoothCount; ++s) queries[constrainedCount + s] = static_cast<int32_t>(regionCount + s);
+        const KdTree jointTree(joint);
+        const DetailTexture onPatch = computeDetailTexture(joint, jointNormals, jointTree, queries, options.texture, interrupter);
+        for (std::size_t c = 0; c < constrainedCount; ++c) {
+            known[detailChannel * targetCount + c] = onPatch.detail[c];
+            known[reliefChannel * targetCount + c] = onPatch.relief[c];
+        }
+        for (std::size_t s = 0; s < smoothCount; ++s) result.smoothOwnRelief[s] = onPatch.relief[constrainedCount + s];
+    }
     const PatchingUnits units = buildPatchingUnits(targetPositions, static_cast<int32_t>(constrainedCount), spacing,
                                                    options.units, interrupter);
     result.unitCount = static_cast<int>(units.size());
@@ -228,7 +255,9 @@ DetailResult synthesizeDetail(const RowMatrixX3f& inputPositions, const RowMatri
         result.smoothRelief[s] = synthesis.values[reliefChannel * targetCount + constrainedCount + s];
     }
     switch (options.displacement) {
-    case DisplacementSource::Relief: result.displacement = result.smoothRelief; break;
+    case DisplacementSource::Relief:
+        for (std::size_t s = 0; s < smoothCount; ++s) result.displacement[s] = result.smoothRelief[s] - result.smoothOwnRelief[s];
+        break;
     case DisplacementSource::DetailTexture: result.displacement = result.smoothDetail; break;
     case DisplacementSource::IntegratedDetail: {
         // The detail of the displaced patch should be the synthesized one: A d = c_synth - c_own
@@ -283,6 +312,14 @@ DetailResult synthesizeDetail(const RowMatrixX3f& inputPositions, const RowMatri
         }
         break;
     }
+    }
+    if (options.rimTaper > 0.0) {
+        const Neighborhoods toInput = inputTree.knn(smoothPoints, 1);
+        const double length = options.rimTaper * double(supportRadius);
+        for (std::size_t s = 0; s < smoothCount; ++s) {
+            const double t = std::min(1.0, std::sqrt(double(toInput.distances2[static_cast<std::size_t>(toInput.begin(s))])) / length);
+            result.displacement[s] = static_cast<float>(result.displacement[s] * t * t * (3.0 - 2.0 * t));
+        }
     }
     if (options.boundAmplitude && !influenceRegion.empty()) {
         // The fill may be no rougher than the surface around the hole: roughness = RMS residual
@@ -340,6 +377,7 @@ DetailResult synthesizeDetail(const RowMatrixX3f& inputPositions, const RowMatri
         // from the nearest constrained points, is added to the smooth points and faded out over
         // R_C from the rim, so the fill continues the rim's relief and keeps its own inside.
         const int matchedChannel = options.displacement == DisplacementSource::DetailTexture ? detailChannel : reliefChannel;
+        const bool ownAtRim = options.reliefOnPatch && options.displacement == DisplacementSource::Relief;
         const std::vector<float>& matched = synthesis.matchedValues.empty() ? synthesis.values : synthesis.matchedValues;
         const RowMatrixX3f rim = targetPositions.topRows(static_cast<Eigen::Index>(constrainedCount));
         const Neighborhoods patchNear = smoothTree.knn(rim, 8);
@@ -353,8 +391,11 @@ DetailResult synthesizeDetail(const RowMatrixX3f& inputPositions, const RowMatri
                 height += w * smoothNormals.row(s).dot(rim.row(static_cast<Eigen::Index>(k)) - smoothPoints.row(s));
                 weights += w;
             }
+            // The displacement the matches give at q_k: their relief minus q_k's own (on the
+            // joined cloud, reliefOnPatch), as on the smooth points.
+            const double own = ownAtRim ? known[reliefChannel * targetCount + k] : 0.0;
             if (weights > 0.0)
-                rimError[k] = static_cast<float>(height / weights - result.amplitudeScale * matched[matchedChannel * targetCount + k]);
+                rimError[k] = static_cast<float>(height / weights - result.amplitudeScale * (matched[matchedChannel * targetCount + k] - own));
         }
         const KdTree rimTree(rim);
         const Neighborhoods nearest = rimTree.knn(smoothPoints, 8);

@@ -534,6 +534,34 @@ TEST(DetailSynthesis, SmallHoleInCalmSurroundingsIsNotRougherThanThem) {
     EXPECT_LT(a.amplitudeScale, 1.0);
 }
 
+TEST(DetailSynthesis, DisplacementFadesInFromTheInput) {
+    // rimTaper: 0 at the input, full from R_C (3 spacings) on. (The rim correction, off here,
+    // then meets the rim's own height: this scene's flat patch does not interpolate the rim.)
+    const HoleScene scene = makeScene(randomBumps(0.01f, 1.1f, 1.0f, 7), 110, 0.01f, 0.2f, 11);
+    DetailOptions tapered, untapered;
+    tapered.rimCorrection = untapered.rimCorrection = false;
+    untapered.rimTaper = 0.0;
+    const DetailResult a = run(scene, tapered), b = run(scene, untapered);
+    const KdTree inputTree(scene.input);
+    const Neighborhoods near = inputTree.knn(scene.smooth, 1);
+    double rimA = 0, rimB = 0, innerA = 0, innerB = 0;
+    int rim = 0, inner = 0;
+    for (Eigen::Index s = 0; s < scene.smooth.rows(); ++s) {
+        const double d = std::sqrt(near.distances2[static_cast<std::size_t>(s)]) / scene.spacing;
+        const double da = std::abs(a.displacement[static_cast<std::size_t>(s)]), db = std::abs(b.displacement[static_cast<std::size_t>(s)]);
+        if (d < 1.0) rimA += da, rimB += db, ++rim;
+        if (d > 4.0) innerA += da, innerB += db, ++inner;
+    }
+    ASSERT_GT(rim, 10);
+    ASSERT_GT(inner, 100);
+    std::printf("[rim taper] mean |d| within 1 spacing of the input %.3f h (untapered %.3f h), beyond 4 spacings %.3f h (%.3f h)\n",
+                rimA / rim / scene.spacing, rimB / rim / scene.spacing, innerA / inner / scene.spacing, innerB / inner / scene.spacing);
+    // smoothstep(1 / 3) = 0.26 at most: the fade takes most of the displacement off at the rim.
+    EXPECT_LT(rimA / rim, 0.3 * innerA / inner);
+    EXPECT_LT(rimA, 0.5 * rimB);
+    EXPECT_NEAR(innerA / inner, innerB / inner, 0.05 * innerB / inner);  // untouched inside
+}
+
 TEST(DetailSynthesis, LargeCloudSpeed) {
     // 134k input points, a 1,500-point hole.
     const float h = 0.01f;

@@ -53,6 +53,27 @@ struct DetailOptions {
     /// made on c: without it the fill steps at the rim (procedural bumps / dents, mean over 3
     /// seeds: 0.20 / 0.30 |E| without, 0.13 / 0.19 with, the true surface 0.10 / 0.16).
     bool rimCorrection = true;
+    /// Measure the detail and relief of the constrained points and the relief the smooth patch
+    /// already has on the same footing: both on the input around the hole joined with the
+    /// smooth patch (so a rim point's base quadric is two-sided, as a source's is), and move the
+    /// smooth points by the synthesized relief minus their own. The patch interpolates the rim,
+    /// so near the rim it carries the rim's relief: adding the copied relief on top of it
+    /// counted that relief twice (benchmark plane / torus r = 0.1: displacement and true
+    /// offset correlated -0.44 / -0.59 within one spacing of the rim; +0.3 with this). The
+    /// patch's own relief far from the rim is its shape's misfit to the base quadric plus any
+    /// sag the rim's bumps put in it, so it is subtracted everywhere (fading the subtraction
+    /// out over 1-2 R_C measured worse on the plane, sphere and torus, better only on the
+    /// bunny r = 0.1, by 2%). Single-hole TR mean error over smooth's, before / after (with
+    /// rimTaper): plane 1.19 / 1.08, sphere 1.22 / 0.90, torus 1.11 / 0.98 (r = 0.05).
+    bool reliefOnPatch = true;
+    /// Fade the displacement in from 0 at the input to full at rimTaper * R_C from it
+    /// (smoothstep of the distance to the nearest input point): the smooth patch interpolates
+    /// the input, so next to it the true surface is within the patch's own error, while the
+    /// copied relief there is at most loosely continued from the rim (benchmark, within one
+    /// spacing of the input: true offset 4.9e-4, displacement rms 1.2e-3, uncorrelated, on the
+    /// plane r = 0.1). Applied before boundAmplitude and rimCorrection. Lowered TR's mean error
+    /// on all 8 single-hole cases by 1-12%. 0 = no fade.
+    double rimTaper = 1.0;
     /// IntegratedDetail: linearise-and-solve passes; each pass re-evaluates the operator on the
     /// patch as displaced so far (the trilateral weights depend on the relief).
     int integrationPasses = 2;
@@ -88,6 +109,8 @@ struct DetailResult {
     /// Per smooth point: the detail texture the undisplaced smooth patch has of its own (same
     /// operator and compensation; filled for IntegratedDetail).
     std::vector<float> smoothOwnDetail;
+    /// Per smooth point: its own relief height on the joined cloud (reliefOnPatch; else 0).
+    std::vector<float> smoothOwnRelief;
     /// Per smooth point: the displacement applied along its normal (see DisplacementSource).
     std::vector<float> displacement;
     /// p' = p + displacement * n, one row per smooth point.

@@ -1,0 +1,61 @@
+"""Detail synthesis on the completion benchmark's procedural surfaces (bench/mendbench): holes cut
+out of the rippled plane, the bumpy sphere and the rippled torus, filled with and without detail
+and scored against the true mesh. Needs scipy and the native module."""
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "bench"))
+pytest.importorskip("scipy")
+
+import mend  # noqa: E402
+from mendbench import holes, mesh, metrics  # noqa: E402
+
+# (model, radius, holes): the fast single-hole cases. Measured at the commit adding this file
+# (mean error TR / smooth, detail ratio): plane 1.08 / 0.91, sphere 0.90 / 0.91, torus 1.05 /
+# 0.98; before relief_on_patch and rim_taper (the copied relief added on top of the patch, no
+# fade): 1.19, 1.22, 1.13.
+CASES = [("plane", 0.05, 1), ("sphere", 0.05, 1), ("torus", 0.1, 1)]
+BEFORE = {"relief_on_patch": False, "rim_taper": 0.0}
+
+
+@pytest.fixture(scope="module", params=CASES, ids=[f"{m}-r{r}-h{h}" for m, r, h in CASES])
+def scores(request):
+    model, radius, count = request.param
+    m = mesh.load(model)
+    graph = holes.edge_graph(m.vertices, m.faces)
+    cut = holes.cut_holes(m, radius, holes.choose_seeds(m, radius, count, 1, graph), graph)
+    dist = metrics.TriangleDistance(m.vertices, m.faces)
+
+    def score(**kwargs):
+        result = mend.fill_holes(cut.input_positions, cut.input_normals, **kwargs)
+        return metrics.score(cut, result.positions, result.filled, dist=dist)
+
+    return model, score(detail=False), score(detail=True), score(detail=True, **BEFORE)
+
+
+def test_detail_ratio_matches_the_truth(scores):
+    model, _, detail, _ = scores
+    assert 0.8 <= detail["detail_ratio"] <= 1.25, f"{model}: detail ratio {detail['detail_ratio']:.2f}"
+
+
+def test_detail_costs_little_accuracy(scores):
+    # Copied relief that is uncorrelated with the true relief costs accuracy; continued from the
+    # rim on the patch's own footing it costs at most ~10% here (the sphere's gains).
+    model, smooth, detail, _ = scores
+    ratio = detail["mean_error"] / smooth["mean_error"]
+    assert ratio < 1.12, f"{model}: mean error {ratio:.2f} x smooth's"
+    if model == "sphere":
+        assert ratio < 0.97, f"sphere: mean error {ratio:.2f} x smooth's"
+
+
+def test_relief_on_the_patch_beats_relief_added_on_top(scores):
+    # The patch interpolates the rim and carries its relief: the copied relief minus the patch's
+    # own, faded in from the input, is closer to the truth than the copied relief added on top.
+    model, _, detail, before = scores
+    assert detail["mean_error"] < 0.95 * before["mean_error"], (
+        f"{model}: {detail['mean_error']:.3e} against {before['mean_error']:.3e} before")
+    assert np.isfinite(detail["max_error"]) and detail["lost"] == 0 and detail["moved"] == 0
