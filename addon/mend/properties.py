@@ -341,6 +341,28 @@ class MendObjectSettings(bpy.types.PropertyGroup):
     rim_correction: BoolProperty(name="Rim Correction",
                                  description="Blend the fill's relief into the rim's over the first patching unit, "
                                              "so the fill meets the scan without a step", default=True)
+    detail_normals: BoolProperty(name="Detail Normals",
+                                 description="Re-estimate the normals of the displaced points from their "
+                                             "neighbourhood (off: keep the smooth patch's normal)",
+                                 default=True)
+    relief_on_patch: BoolProperty(name="Relief on Patch",
+                                  description="Measure the rim's and the patch's relief on the input joined with the "
+                                              "patch, and move each new point by the copied relief minus the patch's own",
+                                  default=True)
+    rim_taper: FloatProperty(name="Rim Taper",
+                             description="The displacement fades in from the input over this many patching-unit "
+                                         "radii (0: no fade)",
+                             default=1.0, min=0.0, max=10.0)
+    match_on_relief: BoolProperty(name="Match on Relief",
+                                  description="Match grids on the relief height instead of the operator's detail texture",
+                                  default=False)
+    propagate_initialization: BoolProperty(name="Propagate Initialization",
+                                           description="Start inner units from the matches of their neighbours "
+                                                       "(rim inwards) instead of random sources",
+                                           default=False)
+    histogram_matching: BoolProperty(name="Histogram Matching",
+                                     description="Match the synthesized texture's histogram to the sources'",
+                                     default=True)
 
     # -- display
     display_mode: EnumProperty(
@@ -427,6 +449,12 @@ API_OPTIONS = (
     ("max_source_grids", "max_source_grids", (FILL,)),
     ("bound_amplitude", "bound_amplitude", (FILL,)),
     ("rim_correction", "rim_correction", (FILL,)),
+    ("detail_normals", "detail_normals", (FILL,)),
+    ("relief_on_patch", "relief_on_patch", (FILL,)),
+    ("rim_taper", "rim_taper", (FILL,)),
+    ("match_on_relief", "match_on_relief", (FILL,)),
+    ("propagate_initialization", "propagate_initialization", (FILL,)),
+    ("histogram_matching", "histogram_matching", (FILL,)),
 )
 
 #: Stage options of API functions that take **kwargs without publishing a <NAME>_OPTIONS list

@@ -406,6 +406,13 @@ def test_fill_only_properties_start_at_the_library_defaults():
     assert checked >= 40  # every fill-only stage option, not a few
 
 
+def test_every_library_option_has_a_property():
+    # The panel exposes every parameter: an option the library takes that no property wires
+    # would be reachable only from Python.
+    wired = {keyword for _, keyword, _ in properties.API_OPTIONS}
+    assert set(mend.FILL_HOLES_OPTIONS) - wired == set()
+
+
 class FakeLayout:
     """Records what a panel draws (UILayout only exists while a region draws)."""
 
