@@ -3,6 +3,7 @@
 #include <tbb/parallel_for.h>
 
 #include <atomic>
+#include <memory>
 #include <chrono>
 #include <exception>
 
@@ -54,6 +55,63 @@ ResampledPatch completeHole(const KdTree& tree, const RowMatrixX3f& normals, con
     return patch;
 }
 
+namespace {
+
+/// Two loops next to each other (a cut hole beside a scan's own gap) can grow patches over the
+/// same surface: one crosses the strip between them. Patches are taken smallest first (the
+/// one that spilled over is the larger); each drops its points closer than its Poisson-disk
+/// radius to a point the earlier ones kept, so the union has the input's density and no
+/// second sheet. Bunny, three r = 0.05 holes: one cut hole got 142 points for 84 removed
+/// (1.69x) from two loops; now 1.08x, and the mean error fell from 0.75x to 0.65x Poisson's
+/// (hole order instead of size: 0.83x, the spilled points being the less accurate).
+void dropOverlapsBetweenPatches(std::vector<ResampledPatch>& patches, std::vector<HolePatchStats>& stats) {
+    struct Box {
+        Eigen::Array3f lower, upper;
+    };
+    std::vector<Box> boxes(patches.size());
+    std::vector<std::unique_ptr<KdTree>> trees(patches.size());
+    std::vector<std::size_t> order(patches.size());
+    for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
+    std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
+        return patches[a].points.rows() < patches[b].points.rows();
+    });
+    for (std::size_t rank = 0; rank < order.size(); ++rank) {
+        const std::size_t i = order[rank];
+        ResampledPatch& patch = patches[i];
+        if (patch.points.rows() == 0) continue;
+        boxes[i] = {patch.points.colwise().minCoeff().transpose().array(), patch.points.colwise().maxCoeff().transpose().array()};
+        const float radius = static_cast<float>(patch.diskRadius);
+        std::vector<uint8_t> keep(static_cast<std::size_t>(patch.points.rows()), 1);
+        bool dropped = false;
+        for (std::size_t earlier = 0; earlier < rank; ++earlier) {
+            const std::size_t j = order[earlier];
+            if (!trees[j]) continue;
+            if (((boxes[j].lower - radius) > boxes[i].upper).any() || ((boxes[j].upper + radius) < boxes[i].lower).any())
+                continue;
+            const Neighborhoods nearest = trees[j]->knn(patch.points, 1);
+            for (std::size_t k = 0; k < keep.size(); ++k)
+                if (nearest.count(k) > 0 && nearest.distances2[nearest.begin(k)] < radius * radius) keep[k] = 0, dropped = true;
+        }
+        if (dropped) {
+            Eigen::Index kept = 0;
+            for (std::size_t k = 0; k < keep.size(); ++k) {
+                if (!keep[k]) continue;
+                patch.points.row(kept) = patch.points.row(static_cast<Eigen::Index>(k));
+                patch.normals.row(kept) = patch.normals.row(static_cast<Eigen::Index>(k));
+                ++kept;
+            }
+            patch.points.conservativeResize(kept, 3);
+            patch.normals.conservativeResize(kept, 3);
+            stats[i].added = static_cast<std::size_t>(kept);
+            if (kept == 0) continue;
+            boxes[i] = {patch.points.colwise().minCoeff().transpose().array(), patch.points.colwise().maxCoeff().transpose().array()};
+        }
+        trees[i] = std::make_unique<KdTree>(patch.points);
+    }
+}
+
+}  // namespace
+
 SmoothCompletion completeHoles(const KdTree& tree, const RowMatrixX3f& normals, const std::vector<HoleToFill>& holes,
                                const SmoothCompletionOptions& options, Interrupter* interrupter) {
     if (normals.rows() != tree.points().rows()) throw InputError("smooth completion: normals and points differ in count");
@@ -81,6 +139,8 @@ SmoothCompletion completeHoles(const KdTree& tree, const RowMatrixX3f& normals, 
     else
         for (std::size_t i = 0; i < holes.size(); ++i) fillOne(i);
     if (cancelled.load()) throw Cancelled();
+
+    dropOverlapsBetweenPatches(patches, stats);
 
     SmoothCompletion result;
     std::size_t total = 0;

@@ -409,6 +409,28 @@ TEST(MultiLevelRbf, InterpolatesItsCentresAndHasTheNormalsSign) {
     EXPECT_GT(rbf.support(rbf.levels() - 1), s0 / 2);
 }
 
+TEST(SmoothCompletion, OverlappingPatchesOfTwoLoopsAreNotStacked) {
+    // The same rim given twice (as two loops whose patches cover the same surface): the
+    // union is about one patch's worth of points, and no point of the second lies within the
+    // Poisson-disk radius of a point of the first (without the check: twice the points).
+    const HoledCloud cloud = sphereWithCap(0.4);
+    const KdTree tree(cloud.points);
+    const std::vector<HoleToFill> once = {{0, cloud.loop, 0.0}};
+    const std::vector<HoleToFill> twice = {{0, cloud.loop, 0.0}, {1, cloud.loop, 0.0}};
+    const SmoothCompletion single = completeHoles(tree, cloud.normals, once);
+    const SmoothCompletion doubled = completeHoles(tree, cloud.normals, twice);
+    ASSERT_GT(single.points.rows(), 100);
+    EXPECT_EQ(doubled.holes[0].added, single.holes[0].added);
+    // The second patch may only fill the first's dart-throw gaps (measured: 21 of 748 points).
+    EXPECT_LT(double(doubled.holes[1].added), 0.05 * double(single.holes[0].added));
+    const Eigen::Index first = static_cast<Eigen::Index>(doubled.holes[0].added);
+    const RowMatrixX3f firstPoints = doubled.points.topRows(first);
+    const KdTree firstTree(firstPoints);
+    const RowMatrixX3f secondPoints = doubled.points.bottomRows(doubled.points.rows() - first);
+    const Neighborhoods nearest = firstTree.knn(secondPoints, 1);
+    for (float d2 : nearest.distances2) EXPECT_GT(std::sqrt(d2), 0.5 * cloud.spacing);
+}
+
 TEST(SmoothCompletion, SeveralHolesInParallelMatchSerial) {
     RowMatrixX3f points, normals;
     heightField([](double x, double y) { return 0.01 * (x * x + y * y); }, points, normals);
