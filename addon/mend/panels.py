@@ -236,7 +236,7 @@ _ADVANCED = (
       "region_quadric", "average_normals",
       "regularization", "max_levels")),
     ("resample", "Resampling", properties.FILL,
-     ("voxel_size", "band_voxels", "min_input_distance", "weak_gradient", "density_radius", "disk_packing")),
+     ("voxel_size", "band_voxels", "min_input_distance", "weak_gradient", "hover_cos", "density_radius", "disk_packing")),
     ("detail", "Detail Synthesis", properties.FILL,
      ("displacement", "detail_k", "curvature_k", "base_k", "compensate_curvature", "cluster_scale", "overlap_scale",
       "grid_resolution", "node_neighbors", "constraint_weight", "robust", "robust_exponent", "max_iterations",

@@ -290,6 +290,10 @@ class MendObjectSettings(bpy.types.PropertyGroup):
     disk_packing: FloatProperty(name="Disk Packing",
                                 description="Poisson-disk packing: 0.55 reproduces the input's point count per area",
                                 default=0.55, min=0.1, max=2.0)
+    hover_cos: FloatProperty(name="Hover Cosine",
+                             description="Samples whose offset from the nearest input point runs closer than this "
+                                         "cosine to its normal hover over existing surface and are dropped (above 1: off)",
+                             default=0.9, min=0.0, max=2.0)
     weak_gradient: FloatProperty(name="Weak Gradient",
                                  description="Zero crossings where the implicit's gradient is below this fraction of "
                                              "its median at the rim are dropped (phantom sheets far from the data)",
@@ -432,6 +436,7 @@ API_OPTIONS = (
     ("density_radius", "density_radius", (FILL,)),
     ("disk_packing", "disk_packing", (FILL,)),
     ("weak_gradient", "weak_gradient", (FILL,)),
+    ("hover_cos", "hover_cos", (FILL,)),
     ("detail_k", "detail_k", (FILL,)),
     ("curvature_k", "curvature_k", (FILL,)),
     ("base_k", "base_k", (FILL,)),

@@ -65,6 +65,7 @@ const std::map<std::string, StageOption>& stageSetters() {
         {"band_voxels", real([](FillOptions& o) -> double& { return o.smooth.resample.bandVoxels; })},
         {"min_input_distance", real([](FillOptions& o) -> double& { return o.smooth.resample.minInputDistance; })},
         {"density_radius", real([](FillOptions& o) -> double& { return o.smooth.resample.densityRadius; })},
+        {"hover_cos", real([](FillOptions& o) -> double& { return o.smooth.resample.hoverCos; })},
         {"weak_gradient", real([](FillOptions& o) -> double& { return o.smooth.resample.weakGradient; })},
         {"disk_packing", real([](FillOptions& o) -> double& { return o.smooth.resample.diskPacking; })},
         {"parallel_holes", flag([](FillOptions& o) -> bool& { return o.smooth.parallelHoles; })},

@@ -262,7 +262,6 @@ MultiLevelRbf MultiLevelRbf::fit(const RowMatrixX3f& points, const RowMatrixX3f&
             Eigen::Matrix<double, 6, 6> normalMatrix = Eigen::Matrix<double, 6, 6>::Zero();
             Eigen::Matrix<double, 6, 1> rhs = Eigen::Matrix<double, 6, 1>::Zero();
             int sameSheet = 0;
-            double weightSum = 0, heightSquares = 0;
             for (int64_t j = support.begin(i); j < support.end(i); ++j) {
                 const Eigen::Vector3d d = points.row(support.indices[j]).cast<double>().transpose() - c.position;
                 const double weight = wendland(d.norm(), fitRadius);
@@ -276,8 +275,6 @@ MultiLevelRbf MultiLevelRbf::fit(const RowMatrixX3f& points, const RowMatrixX3f&
                 basis << u * u, 2 * u * v, v * v, u, v, 1.0;
                 normalMatrix += weight * basis * basis.transpose();
                 rhs += weight * w * basis;
-                weightSum += weight;
-                heightSquares += weight * w * w;
             }
             auto solve = [&](int count) -> std::optional<Eigen::VectorXd> {
                 Eigen::MatrixXd system = normalMatrix.topLeftCorner(count, count);
@@ -297,15 +294,6 @@ MultiLevelRbf MultiLevelRbf::fit(const RowMatrixX3f& points, const RowMatrixX3f&
                 (std::hypot((*x)[3], (*x)[4]) > 1.0 || std::abs((*x)[5]) > 0.25 * options.fitSupport))
                 x = solve(3);
             if (!x) return;
-            {
-                // Weighted RMS residual of the fit (in units of s): sum w (h - b.x)^2 expands into
-                // the accumulated moments.
-                const int count = static_cast<int>(x->size());
-                const double squares = heightSquares - 2 * x->dot(rhs.head(count)) +
-                                       x->dot(normalMatrix.topLeftCorner(count, count) * *x);
-                static const double limit = getenv("MEND_FITRES") ? atof(getenv("MEND_FITRES")) : 1e9;
-                if (weightSum > 0 && std::sqrt(std::max(0.0, squares) / weightSum) > limit) return;
-            }
             c.A = (*x)[0] / s, c.B = (*x)[1] / s, c.C = (*x)[2] / s;
             if (x->size() == 6) c.D = (*x)[3], c.E = (*x)[4], c.F = (*x)[5] * s;
         });

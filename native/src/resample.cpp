@@ -323,9 +323,19 @@ ResampledPatch resampleHole(const MultiLevelRbf& surface, const InfluenceRegion&
     const Neighborhoods nearestInput = input.knn(candidates, 1);
     const double minDistance2 = std::pow(options.minInputDistance * spacing, 2);
     std::vector<std::size_t> far;
-    for (std::size_t i = 0; i < crossings.size(); ++i)
-        if (nearestInput.count(i) == 0 || nearestInput.distances2[nearestInput.begin(i)] > minDistance2)
-            far.push_back(i);
+    // A hole's surface continues the rim sideways; a crossing whose offset from its nearest
+    // input point runs along that point's normal hovers over surface that exists.
+    const bool haveNormals = inputNormals.rows() == inputPoints.rows();
+    for (std::size_t i = 0; i < crossings.size(); ++i) {
+        if (nearestInput.count(i) > 0 && nearestInput.distances2[nearestInput.begin(i)] <= minDistance2) continue;
+        if (haveNormals && nearestInput.count(i) > 0) {
+            const int32_t nearest = nearestInput.indices[nearestInput.begin(i)];
+            const Eigen::Vector3d offset = crossings[i] - inputPoints.row(nearest).cast<double>().transpose();
+            const double along = std::abs(offset.dot(inputNormals.row(nearest).cast<double>().transpose()));
+            if (along > options.hoverCos * offset.norm()) continue;
+        }
+        far.push_back(i);
+    }
     std::vector<std::size_t> inHole =
         holeComponent(crossings, far, nearestInput, region, loopPoints, input, h, spacing, options);
     patch.crossings = inHole.size();

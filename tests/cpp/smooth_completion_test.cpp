@@ -380,6 +380,52 @@ TEST(SmoothCompletion, CapOverACutOffThinTipStaysOnTheSurface) {
     EXPECT_GE(checks.minInputDistance, 0.6);
 }
 
+TEST(SmoothCompletion, HoleAcrossACreaseRoundsItWithoutStraySheets) {
+    // A convex right-angled edge (the bunny's flat base meeting its body): the floor z = 0
+    // (x < 0, facing down) and the wall x = 0 (z > 0, facing +x), with a hole 9 spacings in
+    // radius cut across the crease. The patch rounds the corner (a smooth surface cannot
+    // hold it): measured 3.3 spacings at most off the L, with or without the hover test,
+    // which this clean scene does not need (the bunny's base does: test_completion_quality).
+    RowMatrixX3f floor = testing::jitteredPlane(60, 1.0f, 0.25f, 3), wall = testing::jitteredPlane(60, 1.0f, 0.25f, 5);
+    std::vector<Eigen::RowVector3f> points, normals;
+    for (Eigen::Index i = 0; i < floor.rows(); ++i) {
+        const float u = floor(i, 0) - 60.0f, v = floor(i, 1) - 30.0f;  // u in [-60, 0)
+        if (u < -0.5f) points.emplace_back(u, v, 0.0f), normals.emplace_back(0.0f, 0.0f, -1.0f);
+    }
+    for (Eigen::Index i = 0; i < wall.rows(); ++i) {
+        const float w = wall(i, 0), v = wall(i, 1) - 30.0f;  // w in [0, 60)
+        if (w > 0.5f) points.emplace_back(0.0f, v, w), normals.emplace_back(1.0f, 0.0f, 0.0f);
+    }
+    RowMatrixX3f all(static_cast<Eigen::Index>(points.size()), 3), allNormals(all.rows(), 3);
+    for (std::size_t i = 0; i < points.size(); ++i) all.row(Eigen::Index(i)) = points[i], allNormals.row(Eigen::Index(i)) = normals[i];
+    const HoledCloud cloud = cut(all, allNormals, [](const Eigen::Vector3d& p) { return 9.0 - p.norm(); },
+                                 Eigen::Vector3d::Zero(), Eigen::Vector3d(1, 0, -1).normalized());
+    auto offSurface = [](const Eigen::Vector3d& p) {
+        // Distance to the L: the floor for x < 0, the wall for z > 0, the edge line otherwise.
+        if (p.x() <= 0 && p.z() <= 0) return -p.z();
+        if (p.x() <= 0) return std::min(p.z(), -p.x());
+        if (p.z() >= 0) return p.x();
+        return std::hypot(p.x(), p.z());
+    };
+    SmoothCompletionOptions withoutTest;
+    withoutTest.resample.hoverCos = 2.0;
+    double worst = 0, worstWithout = 0;
+    const ResampledPatch patch = fill(cloud);
+    for (Eigen::Index i = 0; i < patch.points.rows(); ++i)
+        worst = std::max(worst, offSurface(patch.points.row(i).cast<double>().transpose()));
+    const ResampledPatch without = fill(cloud, nullptr, withoutTest);
+    for (Eigen::Index i = 0; i < without.points.rows(); ++i)
+        worstWithout = std::max(worstWithout, offSurface(without.points.row(i).cast<double>().transpose()));
+    std::printf("crease: added %td (without the hover test %td), farthest %.2f (%.2f) spacings off, coverage %.3f\n",
+                patch.points.rows(), without.points.rows(), worst / cloud.spacing, worstWithout / cloud.spacing,
+                check(cloud, patch).coverage);
+    // A patch that rounds the crease stays within a few spacings of the corner; the flat
+    // parts of the hole are covered (the rounded corner's 2-spacing band is not: 0.79).
+    EXPECT_LT(worst, 4.0 * cloud.spacing);
+    EXPECT_LE(worstWithout, 4.0 * cloud.spacing);
+    EXPECT_GE(check(cloud, patch).coverage, 0.7);
+}
+
 TEST(MultiLevelRbf, InterpolatesItsCentresAndHasTheNormalsSign) {
     const RowMatrixX3f points = testing::fibonacciSphere(3000, 1.0f);
     const RowMatrixX3f normals = points.rowwise().normalized();

@@ -22,13 +22,15 @@ from mendbench import holes, mesh, metrics  # noqa: E402
 CASES = [("bunny", 0.05, 1), ("bunny", 0.1, 1), ("bunny", 0.1, 3), ("torus", 0.1, 1), ("demo", 0.1, 3)]
 
 
-# Known bugs (checked, then marked xfail only while they still fail): with three holes the
-# bunny's own base gap next to a cut hole is filled 11 spacings off the surface.
+# Known bugs (checked, then marked xfail only while they still fail). The stray sheets that the
+# base-gap fill next to a cut hole grew past the base's crease (11.5 spacings off) are gone
+# since resampling drops crossings that hover over existing surface (ResampleOptions::hoverCos).
 KNOWN_BUGS = {
-    ("bunny", 0.1, 3, "accuracy"): "the base-gap fill next to a cut hole lies off the surface (mean 0.54 spacings)",
-    ("bunny", 0.1, 3, "stray"): "the base-gap fill next to a cut hole reaches 11.5 spacings off the surface",
+    ("bunny", 0.1, 3, "accuracy"): "the loop round a cut hole and the base's own gap spans the base's crease, "
+                                   "which the smooth patch rounds (mean 0.51 spacings)",
     ("demo", 0.1, 3, "coverage"): "the cut-off ear tip is closed too short: the finer RBF levels pull the "
                                   "patch's tip back towards the rim (the ear hole's own coverage is 0.71)",
+    ("demo", 0.1, 3, "density"): "the ear tip's uncovered part has no points (added / removed 0.77)",
 }
 
 

@@ -44,6 +44,14 @@ struct ResampleOptions {
     /// middle of the unit tests' sphere cap has 0.18 of the rim's (5th percentile), so 0.25
     /// cut into it; 0.05 leaves every unit test and benchmark case as it was.
     double weakGradient = 0.05;
+    /// A crossing whose offset from its nearest input point makes less than acos(hoverCos)
+    /// with that point's normal hovers over surface that exists (a sheet the implicit carries on
+    /// past a crease, a second layer over the rim), not over the hole, whose surface continues
+    /// the rim sideways. Bunny with three r = 0.1 holes, the loop round a cut hole and the
+    /// base's own gap across the base's crease: 1125 points, mean error 2.2 spacings, max 12
+    /// -> 533 points, 0.57 and 2.2 (hoverCos 0.9, 26 degrees; 0.8 and 0.7 gain little more).
+    /// The 16 benchmark cases and the unit tests do not change. Above 1: off.
+    double hoverCos = 0.9;
     /// Zero crossings closer than this (in voxels) are one connected piece of the patch.
     double linkVoxels = 1.8;
     /// A piece belongs to the hole when one of its crossings is this close (in spacings) to a
