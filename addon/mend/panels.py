@@ -240,8 +240,8 @@ _ADVANCED = (
     ("detail", "Detail Synthesis", properties.FILL,
      ("displacement", "detail_k", "curvature_k", "base_k", "compensate_curvature", "cluster_scale", "overlap_scale",
       "grid_resolution", "node_neighbors", "constraint_weight", "robust", "robust_exponent", "max_iterations",
-      "candidates", "max_source_grids", "bound_amplitude", "rim_correction", "detail_normals", "relief_on_patch", "rim_taper",
-      "match_on_relief", "propagate_initialization", "histogram_matching")),
+      "candidates", "max_source_grids", "bound_amplitude", "max_amplitude_gain", "rim_correction", "detail_normals",
+      "relief_on_patch", "rim_taper", "match_on_relief", "propagate_initialization", "histogram_matching")),
 )
 
 

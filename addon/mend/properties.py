@@ -337,7 +337,11 @@ class MendObjectSettings(bpy.types.PropertyGroup):
                                   default=6000, min=16, max=10_000_000)
     bound_amplitude: BoolProperty(name="Bound Amplitude",
                                   description="Make the fill no rougher than the surface around the hole "
-                                              "(the displacement is only ever scaled down)", default=True)
+                                              "(see Max Amplitude Gain)", default=True)
+    max_amplitude_gain: FloatProperty(name="Max Amplitude Gain",
+                                      description="Bound Amplitude also raises a fill calmer than the surface around "
+                                                  "the hole, by at most this factor (1: only ever scaled down)",
+                                      default=1.0, min=1.0, max=10.0)
     rim_correction: BoolProperty(name="Rim Correction",
                                  description="Blend the fill's relief into the rim's over the first patching unit, "
                                              "so the fill meets the scan without a step", default=True)
@@ -448,6 +452,7 @@ API_OPTIONS = (
     ("displacement", "displacement", (FILL,)),
     ("max_source_grids", "max_source_grids", (FILL,)),
     ("bound_amplitude", "bound_amplitude", (FILL,)),
+    ("max_amplitude_gain", "max_amplitude_gain", (FILL,)),
     ("rim_correction", "rim_correction", (FILL,)),
     ("detail_normals", "detail_normals", (FILL,)),
     ("relief_on_patch", "relief_on_patch", (FILL,)),

@@ -116,6 +116,7 @@ const std::map<std::string, StageOption>& stageSetters() {
          }}},
         {"max_source_grids", integer([](FillOptions& o) -> int& { return o.detailStage.maxSourceGrids; })},
         {"bound_amplitude", flag([](FillOptions& o) -> bool& { return o.detailStage.boundAmplitude; })},
+        {"max_amplitude_gain", real([](FillOptions& o) -> double& { return o.detailStage.maxAmplitudeGain; })},
         {"rim_correction", flag([](FillOptions& o) -> bool& { return o.detailStage.rimCorrection; })},
         {"relief_on_patch", flag([](FillOptions& o) -> bool& { return o.detailStage.reliefOnPatch; })},
         {"rim_taper", real([](FillOptions& o) -> double& { return o.detailStage.rimTaper; })},

@@ -326,8 +326,9 @@ DetailResult synthesizeDetail(const RowMatrixX3f& inputPositions, const RowMatri
         // of local quadrics over a window of roughnessWindow spacings (the relief's scale, the
         // measure the detail ratio scores), over the patch's points well inside the hole
         // (fitted to patch points only) against the constrained ring (fitted to input points):
-        // the largest s <= 1 with roughness(patch + s d) <= roughness(ring). Sources farther away
-        // can be rougher than the hole's surroundings (the histogram matching maps onto all of
+        // the largest s <= 1 with roughness(patch + s d) <= roughness(ring), or the s up to
+        // maxAmplitudeGain that reaches it when the fill is calmer than the ring. Sources farther
+        // away can be rougher than the hole's surroundings (the histogram matching maps onto all of
         // them), and the smooth patch has roughness of its own (resampling). A local detail
         // texture (Laplacian c, k = 16) was the measure before: it weighs the seams between
         // copied patches, which the relief's scale does not see, and scaled a fill of the right
@@ -359,9 +360,12 @@ DetailResult synthesizeDetail(const RowMatrixX3f& inputPositions, const RowMatri
         double scale = 1.0;
         const double ring2 = ring.uu, uu = patch.uu, uv = patch.uv, vv = patch.vv;
         // Largest s in [0, 1] with uu + 2 s uv + s^2 vv <= ring2 (no bound without a measure).
-        if (ring.centres > 0 && patch.centres > 0 && uu + 2.0 * uv + vv > ring2 && vv > 0.0) {
+        // The s in [0, maxAmplitudeGain] with uu + 2 s uv + s^2 vv = ring2 (the larger root), or
+        // the end of the range it lies beyond; no bound without a measure.
+        const double cap = std::max(1.0, options.maxAmplitudeGain);
+        if (ring.centres > 0 && patch.centres > 0 && vv > 0.0 && (uu + 2.0 * uv + vv > ring2 || cap > 1.0)) {
             const double disc = uv * uv - vv * (uu - ring2);
-            scale = disc > 0.0 ? std::clamp((-uv + std::sqrt(disc)) / vv, 0.0, 1.0) : 0.0;
+            scale = disc > 0.0 ? std::clamp((-uv + std::sqrt(disc)) / vv, 0.0, cap) : 0.0;
         }
         result.amplitudeScale = scale;
         for (float& d : result.displacement) d = static_cast<float>(d * scale);

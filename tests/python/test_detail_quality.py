@@ -59,3 +59,22 @@ def test_relief_on_the_patch_beats_relief_added_on_top(scores):
     assert detail["mean_error"] < 0.95 * before["mean_error"], (
         f"{model}: {detail['mean_error']:.3e} against {before['mean_error']:.3e} before")
     assert np.isfinite(detail["max_error"]) and detail["lost"] == 0 and detail["moved"] == 0
+
+
+def test_amplitude_gain_raises_a_fill_calmer_than_its_ring():
+    # The bumpy sphere's r = 0.05 hole: the fill comes out calmer than its ring (the bound is
+    # inactive, scale 1, detail ratio 0.91); max_amplitude_gain lets the bound raise it towards the
+    # ring (measured: scale 1.26, detail ratio 1.07), never beyond the cap.
+    m = mesh.load("sphere")
+    graph = holes.edge_graph(m.vertices, m.faces)
+    cut = holes.cut_holes(m, 0.05, holes.choose_seeds(m, 0.05, 1, 1, graph), graph)
+    dist = metrics.TriangleDistance(m.vertices, m.faces)
+    runs = {}
+    for gain in (1.0, 1.5):
+        result = mend.fill_holes(cut.input_positions, cut.input_normals, detail=True, max_amplitude_gain=gain)
+        runs[gain] = (result.holes[0]["detail_amplitude_scale"], metrics.score(cut, result.positions, result.filled, dist=dist))
+    (scale1, base), (scale15, raised) = runs[1.0], runs[1.5]
+    assert scale1 == pytest.approx(1.0)
+    assert 1.1 < scale15 <= 1.5
+    assert raised["detail_ratio"] > base["detail_ratio"] + 0.08
+    assert 0.95 <= raised["detail_ratio"] <= 1.2

@@ -38,6 +38,13 @@ enum class DisplacementSource {
 
 struct DetailOptions {
     DetailTextureOptions texture;
+    /// Patching units (s = 2). Larger units carry the rim's relief farther into the hole in
+    /// phase (benchmark torus r = 0.1, three holes: correlation of the displacement with the true
+    /// offset inside the hole -0.1..-0.2 at s = 2, +0.03..+0.12 at s = 4; TR mean error over
+    /// smooth's 1.26 -> 1.10) but blend more, so the fill comes out calmer (16 cases, TR / smooth
+    /// geometric mean 1.107 -> 1.045 at s = 4, but detail ratio in 0.8-1.25 on 9 of 16 instead of
+    /// 13; s = 3 with maxAmplitudeGain 1.25: 1.063, 13 of 16, the sphere r = 0.05 three-hole case
+    /// 0.72 -> 0.65 and torus r = 0.1 one hole 1.05 -> 1.15). Not changed for that.
     PatchingUnitOptions units;
     TextureGridOptions grid;
     TextureSynthesisOptions synthesis;
@@ -80,7 +87,7 @@ struct DetailOptions {
     /// IntegratedDetail: scale the solution to the RMS of the synthesized relief (the solve
     /// damps the bands the operator responds little to).
     bool matchReliefAmplitude = true;
-    /// Scale the displacements down (never up) so that the fill is no rougher than the surface
+    /// Scale the displacements down so that the fill is no rougher than the surface
     /// around the hole: roughness = RMS residual of local quadrics fitted over roughnessWindow
     /// spacings (the relief's scale), over the patch's points well inside the hole against the
     /// constrained ring. Sources farther away can be rougher than a small hole's surroundings
@@ -91,6 +98,15 @@ struct DetailOptions {
     /// tests and the benchmark score (a quadric over ~80 points, wider than the relief's
     /// features, narrower than the hole-scale shape).
     double roughnessWindow = 5.0;
+    /// boundAmplitude also raises a fill calmer than the ring, by at most this factor (1, the
+    /// default: only ever scaled down). The synthesis blends overlapping copies and comes out
+    /// calmer than its sources (benchmark sphere r = 0.05, three holes: fills 0.73-0.86 of their
+    /// ring's roughness, the bound inactive, detail ratio 0.72). Raising to the ring costs
+    /// accuracy where the copied relief is uncorrelated with the truth, and overshoots where the
+    /// truth is calmer than the ring. Measured, TR: 1.5 puts all 12 plane / sphere / torus cases
+    /// in 0.8-1.25 (that sphere case 0.93) at TR / smooth 1.055 -> 1.082 (geometric mean) but the
+    /// bunny r = 0.05 (ring 2.5x the truth) goes from 1.6x to 2.1x smooth's error, detail 2.0.
+    double maxAmplitudeGain = 1.0;
     /// Source grids are taken among this many input points nearest the hole's centroid (all
     /// points when the cloud is smaller): local sources are the relevant ones and the cost of
     /// the stage stays independent of the cloud's size.
