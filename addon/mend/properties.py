@@ -271,7 +271,9 @@ class MendObjectSettings(bpy.types.PropertyGroup):
                                   default=False)
     parallel_holes: BoolProperty(name="Parallel Holes", description="Fill holes on several threads (same result)",
                                  default=True)
-    regularization: FloatProperty(name="Regularization", description="Added to each level's system diagonal (0: exact)",
+    regularization: FloatProperty(name="Regularization",
+                                  description="Added to each level's system diagonal: 0 interpolates the points "
+                                              "exactly, more smooths over the rim's bumps",
                                   default=1e-9, min=0.0, max=1.0, precision=9)
     max_levels: IntProperty(name="Max Levels", description="Upper bound on the number of RBF levels",
                             default=12, min=1, max=24)

@@ -55,8 +55,14 @@ struct RbfOptions {
     /// quadric (fitted to a crescent of the ring) bends with it. Bunny with a 0.1 hole: mean
     /// error 3.3e-3 against 5.6e-3 (Poisson 3.2e-3), coverage 0.97 against 0.85.
     bool regionQuadric = true;
-    /// Added to the diagonal (times phi(0) = 1) of each level's system: 0 interpolates exactly;
-    /// the tiny default only guards against coincident points.
+    /// Added to the diagonal (times phi(0) = 1) of each level's system: 0 interpolates exactly,
+    /// more lets each level approximate its points (f(p_i) = -regularization * lambda_i). The
+    /// tiny default only guards against coincident points. Measured (completion benchmark, 16
+    /// cases, geometric mean over Poisson's error; lowest coverage): 1e-9 smooth 1.214 / TR
+    /// 1.355 / 0.985; 0.01 1.174 / 1.339; 0.03 1.145 / 1.278 / 0.994; 0.1 1.135 / - / 0.968.
+    /// Not the default yet: the smoother patch leaves the detail stage calmer (detail ratio in
+    /// 0.8-1.25 on 11 cases instead of 13; bumpy sphere r = 0.05: 0.91 -> 0.73), which the
+    /// detail tests catch. A lever for when the detail amplitude no longer leans on the patch.
     double regularization = 1e-9;
     /// Upper bound on the number of levels M (the formula gives about log2(L_B / s0) + 1).
     int maxLevels = 12;
