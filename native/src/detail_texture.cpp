@@ -120,12 +120,18 @@ DetailTexture computeDetailTexture(const RowMatrixX3f& positions, const RowMatri
     std::vector<Quadric> base(n);
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 256), [&](const auto& range) {
         std::vector<LocalPoint> local;
+        std::vector<int32_t> sameSheet;
         for (std::size_t i = range.begin(); i != range.end(); ++i) {
             const Eigen::Vector3d normal = normals.row(queries[i]).transpose().cast<double>();
             if (normal.squaredNorm() < 1e-12) continue;
-            const int count = static_cast<int>(neighbors.count(i));
+            // The far side of a thin part (an ear, within the 160 neighbours of the base fit)
+            // faces the other way: a quadric fitted to both sheets lies between them.
+            sameSheet.clear();
+            for (int64_t j = neighbors.begin(i); j < neighbors.end(i); ++j)
+                if (normals.row(neighbors.indices[j]).cast<double>().dot(normal) >= 0.0) sameSheet.push_back(neighbors.indices[j]);
+            const int count = static_cast<int>(sameSheet.size());
             localCoordinates(positions, positions.row(queries[i]).transpose().cast<double>(), normal.normalized(),
-                             &neighbors.indices[neighbors.begin(i)], count, local);
+                             sameSheet.data(), count, local);
             Quadric small;
             if (fitQuadric(local.data(), std::min(count, options.curvatureK), true, small))
                 result.meanCurvature[i] = static_cast<float>(small.meanCurvature());
