@@ -246,6 +246,23 @@ TEST(DetailTexture, PlaneHasZeroDetail) {
     }
 }
 
+TEST(DetailTexture, ThinPlateHasNoReliefFromItsFarSide) {
+    // Two flat sheets 1.5 spacings apart facing away from each other (a thin part such as an
+    // ear): the far sheet is within the base fit's 160 neighbours, and a quadric fitted to both
+    // would lie between them, giving every point a relief of about 0.75 spacings.
+    const RowMatrixX3f top = testing::jitteredPlane(60, 0.01f, 0.2f, 3), bottom = testing::jitteredPlane(60, 0.01f, 0.2f, 4);
+    RowMatrixX3f plate(top.rows() + bottom.rows(), 3), normals(plate.rows(), 3);
+    plate << top, bottom;
+    plate.bottomRows(bottom.rows()).col(2).setConstant(-0.015f);
+    normals.topRows(top.rows()).rowwise() = Eigen::RowVector3f(0, 0, 1);
+    normals.bottomRows(bottom.rows()).rowwise() = Eigen::RowVector3f(0, 0, -1);
+    const KdTree tree(plate);
+    const DetailTexture texture = computeDetailTexture(plate, normals, tree, {});
+    float worst = 0;
+    for (float relief : texture.relief) worst = std::max(worst, std::abs(relief));
+    EXPECT_LT(worst, 1e-5f);  // 0.1% of a spacing (float rounding of the flat fit)
+}
+
 TEST(DetailTexture, BumpHasPositiveDetailAtItsTop) {
     const float h = 0.01f;
     RowMatrixX3f surface = testing::jitteredPlane(61, h, 0.1f, 5);
