@@ -3,9 +3,9 @@
 #include <tbb/parallel_for.h>
 
 #include <atomic>
-#include <memory>
 #include <chrono>
 #include <exception>
+#include <memory>
 
 namespace mend {
 namespace {
@@ -68,6 +68,9 @@ void dropOverlapsBetweenPatches(std::vector<ResampledPatch>& patches, std::vecto
     struct Box {
         Eigen::Array3f lower, upper;
     };
+    auto boxOf = [](const RowMatrixX3f& points) {
+        return Box{points.colwise().minCoeff().transpose().array(), points.colwise().maxCoeff().transpose().array()};
+    };
     std::vector<Box> boxes(patches.size());
     std::vector<std::unique_ptr<KdTree>> trees(patches.size());
     std::vector<std::size_t> order(patches.size());
@@ -79,7 +82,7 @@ void dropOverlapsBetweenPatches(std::vector<ResampledPatch>& patches, std::vecto
         const std::size_t i = order[rank];
         ResampledPatch& patch = patches[i];
         if (patch.points.rows() == 0) continue;
-        boxes[i] = {patch.points.colwise().minCoeff().transpose().array(), patch.points.colwise().maxCoeff().transpose().array()};
+        boxes[i] = boxOf(patch.points);
         const float radius = static_cast<float>(patch.diskRadius);
         std::vector<uint8_t> keep(static_cast<std::size_t>(patch.points.rows()), 1);
         bool dropped = false;
@@ -104,7 +107,7 @@ void dropOverlapsBetweenPatches(std::vector<ResampledPatch>& patches, std::vecto
             patch.normals.conservativeResize(kept, 3);
             stats[i].added = static_cast<std::size_t>(kept);
             if (kept == 0) continue;
-            boxes[i] = {patch.points.colwise().minCoeff().transpose().array(), patch.points.colwise().maxCoeff().transpose().array()};
+            boxes[i] = boxOf(patch.points);
         }
         trees[i] = std::make_unique<KdTree>(patch.points);
     }
