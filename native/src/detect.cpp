@@ -1,5 +1,8 @@
 #include "mend/detect.h"
 
+#include "mend/coincident_points.h"
+
+#include <algorithm>
 #include <numeric>
 #include <string>
 #include <utility>
@@ -20,6 +23,41 @@ void validateInput(const PointCloud& cloud, const DetectOptions& options) {
                          std::to_string(n) + " points");
 }
 
+/// Detection on one row per position (the first), its results given to every row.
+DetectionResult detectOnDistinctRows(const PointCloud& cloud, CoincidentPoints coincident, const DetectOptions& options,
+                                     Interrupter* interrupter) {
+    PointCloud distinct;
+    {
+        PointCloud geometry;  // attributes play no part in detection
+        geometry.positions = cloud.positions;
+        geometry.normals = cloud.normals;
+        distinct = distinctRows(geometry, coincident);
+    }
+    DetectionResult found = detectHoles(distinct, options, interrupter);
+    DetectionResult result;
+    const std::size_t n = cloud.size();
+    result.probability.resize(n);
+    result.holeId.resize(n);
+    for (std::size_t i = 0; i < n; ++i) {
+        const auto at = static_cast<std::size_t>(coincident.distinctOf[i]);
+        result.probability[i] = found.probability[at];
+        result.holeId[i] = found.holeId[at];
+    }
+    result.loops = std::move(found.loops);
+    for (HoleLoop& loop : result.loops)
+        for (int32_t& point : loop.points) point = coincident.firstRow[static_cast<std::size_t>(point)];
+    result.spacing = found.spacing;
+    result.normalsEstimated = found.normalsEstimated;
+    if (found.normalsEstimated) {
+        result.estimatedNormals.resize(static_cast<Eigen::Index>(n), 3);
+        for (std::size_t i = 0; i < n; ++i)
+            result.estimatedNormals.row(static_cast<Eigen::Index>(i)) =
+                found.estimatedNormals.row(coincident.distinctOf[i]);
+    }
+    result.coincident = std::move(coincident);
+    return result;
+}
+
 }  // namespace
 
 DetectionResult detectHoles(const PointCloud& cloud, const DetectOptions& options, Interrupter* interrupter) {
@@ -35,6 +73,13 @@ DetectionResult detectHoles(const PointCloud& cloud, const DetectOptions& option
                                                  &result.normalsEstimated);
 
     BoundaryField field = computeBoundaryField(tree, normals, options.boundary, interrupter);
+    // A zero nearest-neighbour distance is a coincident point: start again on one row per
+    // position, unless so few positions are left that there is no surface to look at.
+    if (std::find(field.nearestDistance.begin(), field.nearestDistance.end(), 0.0f) != field.nearestDistance.end()) {
+        CoincidentPoints coincident = findCoincidentPoints(cloud.positions);
+        if (coincident.any() && coincident.distinctCount() >= static_cast<std::size_t>(options.boundary.k + 1))
+            return detectOnDistinctRows(cloud, std::move(coincident), options, interrupter);
+    }
     {
         // The boundary stage measured every point's nearest-neighbour distance already: their
         // mean is meanSpacing(tree) without a second kNN pass over the cloud.

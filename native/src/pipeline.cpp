@@ -1,5 +1,6 @@
 #include "mend/pipeline.h"
 
+#include "mend/coincident_points.h"
 #include "mend/influence_region.h"
 #include "mend/normals.h"
 
@@ -116,6 +117,74 @@ void reestimateNormals(const RowMatrixX3f& input, const KdTree& inputTree, const
     }
 }
 
+/// The detection of a cloud with coincident points, restricted to the first row at each
+/// position (the rows its loops already name).
+DetectionResult restrictToDistinctRows(const DetectionResult& detection) {
+    const CoincidentPoints& coincident = detection.coincident;
+    DetectionResult distinct;
+    distinct.probability.reserve(coincident.distinctCount());
+    distinct.holeId.reserve(coincident.distinctCount());
+    for (int32_t row : coincident.firstRow) {
+        distinct.probability.push_back(detection.probability[static_cast<std::size_t>(row)]);
+        distinct.holeId.push_back(detection.holeId[static_cast<std::size_t>(row)]);
+    }
+    distinct.loops = detection.loops;
+    for (HoleLoop& loop : distinct.loops)
+        for (int32_t& point : loop.points) point = coincident.distinctOf[static_cast<std::size_t>(point)];
+    distinct.spacing = detection.spacing;
+    distinct.normalsEstimated = detection.normalsEstimated;
+    if (detection.normalsEstimated) {
+        distinct.estimatedNormals.resize(static_cast<Eigen::Index>(coincident.distinctCount()), 3);
+        for (std::size_t i = 0; i < coincident.distinctCount(); ++i)
+            distinct.estimatedNormals.row(static_cast<Eigen::Index>(i)) = detection.estimatedNormals.row(coincident.firstRow[i]);
+    }
+    return distinct;
+}
+
+/// The fill of the distinct rows given back to the whole input: every input row as it came
+/// (copies included), the results of the fill's own attributes taken from its position's row,
+/// then the new points.
+FillResult expandToInput(FillResult distinct, const PointCloud& input, const DetectionResult& detection) {
+    const CoincidentPoints& coincident = detection.coincident;
+    const std::size_t n = input.size(), m = coincident.distinctCount();
+    const Eigen::Index added = static_cast<Eigen::Index>(distinct.cloud.size() - m);
+    FillResult result;
+    result.inputPoints = n;
+    result.loops = detection.loops;
+    result.holes = std::move(distinct.holes);
+    for (FilledHole& hole : result.holes) hole.loop = detection.loops[static_cast<std::size_t>(hole.loop.id)];
+    result.timings = std::move(distinct.timings);
+    result.spacing = distinct.spacing;
+
+    PointCloud& cloud = result.cloud;
+    const PointCloud& from = distinct.cloud;
+    cloud.positions.resize(static_cast<Eigen::Index>(n) + added, 3);
+    cloud.positions.topRows(static_cast<Eigen::Index>(n)) = input.positions;
+    cloud.positions.bottomRows(added) = from.positions.bottomRows(added);
+    cloud.normals.resize(cloud.positions.rows(), 3);
+    if (input.hasNormals()) {
+        cloud.normals.topRows(static_cast<Eigen::Index>(n)) = input.normals;
+    } else {
+        for (std::size_t i = 0; i < n; ++i)
+            cloud.normals.row(static_cast<Eigen::Index>(i)) = from.normals.row(coincident.distinctOf[i]);
+    }
+    cloud.normals.bottomRows(added) = from.normals.bottomRows(added);
+    for (const Attribute& column : from.attributes) {
+        Attribute& out = cloud.attributes.emplace_back(column.name, column.type, column.components, cloud.size());
+        const std::size_t rowSize = column.rowSize();
+        const bool produced = column.name == "filled" || column.name == "hole_id" || column.name == "detail";
+        const Attribute* own = produced ? nullptr : input.find(column.name);
+        for (std::size_t i = 0; i < n; ++i) {
+            const uint8_t* source = own ? own->bytes.data() + i * rowSize
+                                        : column.bytes.data() + static_cast<std::size_t>(coincident.distinctOf[i]) * rowSize;
+            std::memcpy(out.bytes.data() + i * rowSize, source, rowSize);
+        }
+        std::memcpy(out.bytes.data() + n * rowSize, column.bytes.data() + m * rowSize,
+                    static_cast<std::size_t>(added) * rowSize);
+    }
+    return result;
+}
+
 }  // namespace
 
 std::vector<int32_t> selectLoops(const std::vector<HoleLoop>& loops, const HoleSelection& selection) {
@@ -157,6 +226,15 @@ FillResult fillHoles(const PointCloud& input, const FillOptions& options, Interr
 FillResult fillDetectedHoles(const PointCloud& input, const DetectionResult& detection, const FillOptions& options,
                              Interrupter* interrupter) {
     input.validate();
+    if (detection.coincident.any()) {
+        if (detection.coincident.distinctOf.size() != input.size())
+            throw InputError("the detection was run on another cloud (" + std::to_string(detection.coincident.distinctOf.size()) +
+                             " points, this one has " + std::to_string(input.size()) + ")");
+        // Coincident points: the fill works on one row per position, like detection did.
+        return expandToInput(fillDetectedHoles(distinctRows(input, detection.coincident), restrictToDistinctRows(detection),
+                                               options, interrupter),
+                             input, detection);
+    }
     FillResult result;
     result.inputPoints = input.size();
     result.loops = detection.loops;

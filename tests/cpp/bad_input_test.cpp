@@ -15,6 +15,7 @@
 #include <functional>
 #include <limits>
 #include <string>
+#include <vector>
 
 namespace mend {
 namespace {
@@ -170,23 +171,46 @@ TEST(BadInput, DuplicatePointsAreKept) {
     expectInputRowsKept(cloud, result.cloud);
 }
 
-TEST(BadInput, DuplicatePointsStillShowTheHole) {
+TEST(BadInput, DuplicatePointsGiveTheLoopsAndFillOfTheCloudWithoutThem) {
     const PointCloud base = sphereWithHole();
     RowMatrixX3f more(base.positions.rows() + base.positions.rows() / 5 + 1, 3);
+    std::vector<int32_t> baseRow;  // per row of `more`: its row in `base`
     Eigen::Index n = 0;
     for (Eigen::Index i = 0; i < base.positions.rows(); ++i) {
-        more.row(n++) = base.positions.row(i);
-        if (i % 5 == 0) more.row(n++) = base.positions.row(i);
+        for (int copy = 0; copy < (i % 5 == 0 ? 2 : 1); ++copy) {
+            more.row(n++) = base.positions.row(i);
+            baseRow.push_back(static_cast<int32_t>(i));
+        }
     }
     more.conservativeResize(n, 3);
-    const DetectionResult detection = detectHoles(cloudOf(more, true));
-    int holes = 0;
-    for (const HoleLoop& loop : detection.loops) holes += !loop.isBorder;
-    if (holes != 1)
-        GTEST_SKIP() << "KNOWN BUG (hole detection, native/src/boundary.cpp / hole_loops.cpp): duplicating every 5th "
-                        "point of a sphere with one hole gives "
-                     << holes << " holes instead of 1";
-    EXPECT_EQ(holes, 1);
+    PointCloud cloud = cloudOf(more, true);
+    // The copies may differ in their own attributes; each keeps its own.
+    for (std::size_t i = 0; i < cloud.size(); ++i) cloud.find("intensity")->data<uint8_t>()[i] = static_cast<uint8_t>(i % 7);
+
+    const DetectionResult alone = detectHoles(base), doubled = detectHoles(cloud);
+    ASSERT_EQ(alone.loops.size(), 1u);
+    ASSERT_EQ(doubled.loops.size(), 1u);
+    EXPECT_DOUBLE_EQ(doubled.spacing, alone.spacing);
+    ASSERT_EQ(doubled.loops[0].points.size(), alone.loops[0].points.size());
+    for (std::size_t j = 0; j < alone.loops[0].points.size(); ++j)
+        EXPECT_EQ(baseRow[static_cast<std::size_t>(doubled.loops[0].points[j])], alone.loops[0].points[j]);
+    for (std::size_t i = 0; i < cloud.size(); ++i) {
+        // Both copies of a position carry its probability and hole id.
+        EXPECT_EQ(doubled.probability[i], alone.probability[static_cast<std::size_t>(baseRow[i])]);
+        EXPECT_EQ(doubled.holeId[i], alone.holeId[static_cast<std::size_t>(baseRow[i])]);
+    }
+
+    const FillResult fillAlone = fillHoles(base, fastFill()), fillDoubled = fillHoles(cloud, fastFill());
+    expectInputRowsKept(cloud, fillDoubled.cloud);
+    const Eigen::Index added = static_cast<Eigen::Index>(fillAlone.cloud.size() - base.size());
+    ASSERT_GT(added, 0);
+    ASSERT_EQ(static_cast<Eigen::Index>(fillDoubled.cloud.size() - cloud.size()), added);
+    EXPECT_EQ(fillDoubled.cloud.positions.bottomRows(added), fillAlone.cloud.positions.bottomRows(added));
+    const float* detailAlone = fillAlone.cloud.find("detail")->data<float>();
+    const float* detailDoubled = fillDoubled.cloud.find("detail")->data<float>();
+    for (std::size_t i = 0; i < cloud.size(); ++i) EXPECT_EQ(detailDoubled[i], detailAlone[baseRow[i]]);
+    EXPECT_EQ(fillDoubled.holes.size(), 1u);
+    EXPECT_EQ(fillDoubled.holes[0].loop.points, doubled.loops[0].points);
 }
 
 TEST(BadInput, OffsetBy1e6KeepsEveryRowBitForBit) {

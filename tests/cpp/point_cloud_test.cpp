@@ -1,4 +1,5 @@
 // PointCloud, Attribute and scalar-type basics.
+#include "mend/coincident_points.h"
 #include "mend/point_cloud.h"
 
 #include <gtest/gtest.h>
@@ -89,6 +90,43 @@ TEST(PointCloudAttributes, AddFindRemoveValidate) {
 
     cloud.attributes.push_back(cloud.attributes.front());
     EXPECT_THROW(cloud.validate(), InputError);
+}
+
+}  // namespace
+}  // namespace mend
+
+namespace mend {
+namespace {
+
+TEST(CoincidentPoints, FirstRowPerPositionInInputOrder) {
+    RowMatrixX3f positions(6, 3);
+    positions << 1, 2, 3,   //
+        0, 0, 0,            //
+        1, 2, 3,            //
+        -0.0f, 0, -0.0f,    // the same position as row 1: -0 is 0
+        1, 2, 3.0000002f,   // one ulp away: its own position
+        0, 0, 0;
+    const CoincidentPoints coincident = findCoincidentPoints(positions);
+    ASSERT_TRUE(coincident.any());
+    EXPECT_EQ(coincident.firstRow, (std::vector<int32_t>{0, 1, 4}));
+    EXPECT_EQ(coincident.distinctOf, (std::vector<int32_t>{0, 1, 0, 1, 2, 1}));
+
+    PointCloud cloud;
+    cloud.positions = positions;
+    Attribute& label = cloud.addAttribute("label", ScalarType::Int16);
+    for (int i = 0; i < 6; ++i) label.data<int16_t>()[i] = static_cast<int16_t>(10 * i);
+    const PointCloud distinct = distinctRows(cloud, coincident);
+    ASSERT_EQ(distinct.size(), 3u);
+    EXPECT_EQ(distinct.positions.row(2), positions.row(4));
+    EXPECT_EQ(distinct.find("label")->data<int16_t>()[1], 10);
+    EXPECT_EQ(distinct.find("label")->data<int16_t>()[2], 40);
+    distinct.validate();
+}
+
+TEST(CoincidentPoints, NoneInADistinctCloud) {
+    RowMatrixX3f positions(3, 3);
+    positions << 0, 0, 0, 1, 0, 0, 0, 1, 0;
+    EXPECT_FALSE(findCoincidentPoints(positions).any());
 }
 
 }  // namespace

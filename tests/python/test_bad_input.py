@@ -28,8 +28,6 @@ needs_cli = pytest.mark.skipif(not CLI.exists(), reason=f"{CLI} not built")
 #: Known bugs in other people's stages: (case, front end / check) -> reason. Each is an xfail
 #: (strict=False) so the suite stays green until the owner fixes it; docs/robustness.md lists them.
 KNOWN_BUGS = {
-    ("duplicate_points", "finds"): "hole_loops/boundary: exact duplicate points hide the hole (0 loops; 1 without "
-                                   "the duplicates)",
     ("non_uniform_density", "finds"): "hole_loops: link radius in global spacings misses a hole in the sparse half "
                                       "of a 10x non-uniform sheet",
 }
@@ -209,8 +207,6 @@ def test_api_fill_patch_is_sane(name):
     result = mend.fill_holes(case["positions"], case["normals"], case["attributes"])
     n = len(case["positions"])
     new = result.positions[n:].astype(np.float64)
-    if name == "duplicate_points" and len(new) == 0:
-        pytest.xfail(KNOWN_BUGS[("duplicate_points", "finds")])
     assert len(new) > 0
     if name == "coplanar_with_hole":
         assert np.abs(new[:, 2]).max() < 0.02

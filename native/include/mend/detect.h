@@ -2,6 +2,7 @@
 #pragma once
 
 #include "mend/boundary.h"
+#include "mend/coincident_points.h"
 #include "mend/hole_loops.h"
 #include "mend/normals.h"
 #include "mend/point_cloud.h"
@@ -27,11 +28,17 @@ struct DetectionResult {
     /// else empty (the cloud's own normals were used). Later stages (the fill) can take these
     /// instead of estimating them a second time.
     RowMatrixX3f estimatedNormals;
+    /// Set when the cloud has coincident points: detection ran on the first row at each
+    /// position and gave its results to every copy (loops list first rows only). The fill
+    /// takes the same rows. Empty otherwise.
+    CoincidentPoints coincident;
 };
 
 /// Finds the holes (and the outer border, for an open scan) of a point cloud. The stages:
 /// kd-tree, oriented normals when the cloud has none, boundary probability, mean spacing (from
 /// the boundary stage's nearest-neighbour distances), boundary loops, hole/border classification.
+/// Coincident points (a zero neighbour distance) send it round once more on one row per
+/// position (see coincident_points.h).
 /// @param[in] cloud positions and optional normals (attributes are not used)
 /// @param[in] options parameters of every stage
 /// @param[in] interrupter progress and cancellation (may be null); throws Cancelled
