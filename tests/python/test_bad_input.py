@@ -28,8 +28,9 @@ needs_cli = pytest.mark.skipif(not CLI.exists(), reason=f"{CLI} not built")
 #: Known bugs in other people's stages: (case, front end / check) -> reason. Each is an xfail
 #: (strict=False) so the suite stays green until the owner fixes it; docs/robustness.md lists them.
 KNOWN_BUGS = {
-    ("non_uniform_density", "finds"): "hole_loops: link radius in global spacings misses a hole in the sparse half "
-                                      "of a 10x non-uniform sheet",
+    ("non_uniform_density", "finds"): "boundary: white-noise (uniform random) sampling lifts the criteria's floor "
+                                      "(interior P median 0.39, 90th percentile 0.59; blue noise 0.20 and 0.28), so "
+                                      "candidates cover the sheet and the loops are its random gaps",
 }
 
 
