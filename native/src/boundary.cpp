@@ -145,12 +145,18 @@ BoundaryField computeBoundaryField(const KdTree& tree, const RowMatrixX3f& norma
     field.nearestDistance.assign(static_cast<std::size_t>(n), 0.0f);
 
     const int k = options.k;
+    // Batches follow the tree's spatial order, so that a batch's searches share cache lines
+    // even when the cloud's own order is random (the benchmark's sphere: detection on 10M
+    // points took 41 s of CPU instead of 47, one run each under load; no change at 3M).
+    const std::vector<uint32_t>& order = tree.spatialOrder();
+    RowMatrixX3f batch;
     for (Eigen::Index first = 0; first < n; first += kBatch) {
         throwIfInterrupted(interrupter, static_cast<int>(100 * first / n));
         const Eigen::Index count = std::min(kBatch, n - first);
-        // k + 1 so that the point itself can be dropped (the tree's excludeSelf compares with
-        // the batch-local index, so it is done here by global index).
-        const Neighborhoods found = tree.knn(points.middleRows(first, count), k + 1);
+        batch.resize(count, 3);
+        for (Eigen::Index local = 0; local < count; ++local) batch.row(local) = points.row(order[first + local]);
+        // k + 1 so that the point itself can be dropped (by index: a coincident point may come first).
+        const Neighborhoods found = tree.knn(batch, k + 1);
         tbb::parallel_for(tbb::blocked_range<Eigen::Index>(0, count, 512), [&](const auto& range) {
             std::array<int32_t, 64> storage;
             std::vector<int32_t> heap;
@@ -160,7 +166,7 @@ BoundaryField computeBoundaryField(const KdTree& tree, const RowMatrixX3f& norma
                 others = heap.data();
             }
             for (Eigen::Index local = range.begin(); local != range.end(); ++local) {
-                const Eigen::Index index = first + local;
+                const Eigen::Index index = order[first + local];
                 const int64_t begin = found.begin(local), end = found.end(local);
                 int otherCount = 0;
                 float nearest2 = -1.0f;

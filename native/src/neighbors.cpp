@@ -89,6 +89,7 @@ KdTree& KdTree::operator=(KdTree&&) noexcept = default;
 
 std::size_t KdTree::size() const { return static_cast<std::size_t>(impl_->points.rows()); }
 const RowMatrixX3f& KdTree::points() const { return impl_->points; }
+const std::vector<uint32_t>& KdTree::spatialOrder() const { return impl_->order; }
 
 Neighborhoods KdTree::knn(PointsRef queries, int k, bool excludeSelf) const {
     if (k < 0) throw InputError("knn: k must be non-negative");

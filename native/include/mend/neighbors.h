@@ -4,6 +4,7 @@
 #include "mend/types.h"
 
 #include <memory>
+#include <vector>
 
 namespace mend {
 
@@ -28,6 +29,11 @@ class KdTree {
     Neighborhoods knnSelf(int k) const;
     /// All points within `radius` of each query, nearest first.
     Neighborhoods radius(PointsRef queries, float radius) const;
+    /// The tree's points in Z-order (Morton) of their positions: original indices, every one
+    /// once. Callers that visit every point in batches go in this order so that a batch's
+    /// searches touch nearby memory (a randomly ordered cloud otherwise misses the cache on
+    /// almost every step).
+    const std::vector<uint32_t>& spatialOrder() const;
     /// Nearest tree point to one query: index and squared distance.
     std::pair<int32_t, float> nearest(const Eigen::Vector3f& query) const;
 
