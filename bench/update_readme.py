@@ -32,6 +32,9 @@ geodesic distance by a few percent); the rest, with area-weighted vertex normals
 input. Each method runs in its own process. Only added points whose nearest true vertex is a
 removed one are scored (`outside` counts the rest): error = exact point-to-triangle distance
 to the true mesh in box units (max, mean; also x1e-4 / x1e-5 like the paper's Table 2);
+mean err (area) = the same mean weighted by the surface area each point stands for (its
+distance to its 8th nearest neighbour among input and added points, squared), so that a
+method whose points crowd the rim (Poisson's vertices) is not averaged towards the rim;
 coverage = fraction of removed vertices with an added point within 2 spacings (spacing = mean
 nearest-neighbour distance of the input); density = added / removed; detail = RMS residual
 of local quadrics (PCA frame, radius 5 spacings, fitted to the added points only) at added
@@ -39,6 +42,37 @@ points farther than 2 spacings from the input, over the same for the removed tru
 (1 = as rough as the truth, about 0 = smooth); lost/moved = input rows missing or not bit-identical in the output's first N rows;
 time = wall time of the call; peak MB = the child process's peak RSS (ru_maxrss, includes
 the interpreter and numpy). `truth` returns the removed vertices themselves (scores 0 / 1 / 1)."""
+
+
+def summary(result) -> str:
+    """Per method over all cases: geometric mean of its mean error over Poisson's (by point and
+    by area), cases with the detail ratio in 0.8-1.25, lowest coverage."""
+    import math  # noqa: PLC0415
+
+    per = {}
+    for case in result["cases"]:
+        rows = {r["method"]: r for r in case["methods"] if r.get("status") == "ok"}
+        poisson = rows.get("poisson")
+        for name, row in rows.items():
+            if name in ("truth", "poisson") or poisson is None:
+                continue
+            s, ps = row["scores"], poisson["scores"]
+            entry = per.setdefault(row["label"], {"point": [], "area": [], "detail": 0, "cases": 0, "coverage": 1.0})
+            entry["point"].append(math.log(s["mean_error"] / ps["mean_error"]))
+            if s.get("mean_error_area") and ps.get("mean_error_area"):
+                entry["area"].append(math.log(s["mean_error_area"] / ps["mean_error_area"]))
+            entry["detail"] += 0.8 <= s["detail_ratio"] <= 1.25
+            entry["cases"] += 1
+            entry["coverage"] = min(entry["coverage"], s["coverage"])
+    if not per:
+        return ""
+    lines = ["| method | mean err / Poisson's (geometric mean) | by area | detail in 0.8-1.25 | lowest coverage |",
+             "|---|---|---|---|---|"]
+    for label, e in per.items():
+        area = f"{math.exp(sum(e['area']) / len(e['area'])):.2f}x" if e["area"] else "-"
+        lines.append(f"| {label} | {math.exp(sum(e['point']) / len(e['point'])):.2f}x | {area} | "
+                     f"{e['detail']} of {e['cases']} | {e['coverage']:.3f} |")
+    return "\n".join(lines) + "\n"
 
 
 def latest_json(root: Path) -> Path:
@@ -75,7 +109,7 @@ def section(result, json_path: Path, pictures_dir: Path | None, readme_dir: Path
     ]
     if missing:
         lines += ["Not available in this run: " + "; ".join(missing) + ".", ""]
-    lines += [runner.markdown_table(result), PROTOCOL, ""]
+    lines += [summary(result), runner.markdown_table(result), PROTOCOL, ""]
     shown = pick_pictures(result)
     if shown:
         lines.append("Pictures (close-up of a hole, seen from outside: holed input, truth with the "

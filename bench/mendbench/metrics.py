@@ -206,6 +206,20 @@ def in_cut_holes(points: np.ndarray, truth_tree: cKDTree, removed_mask: np.ndarr
     return removed_mask[idx]
 
 
+def area_weights(added: np.ndarray, inp: np.ndarray, k: int = 8) -> np.ndarray:
+    """Surface area each added point stands for, up to a constant: r_k^2, r_k its distance to
+    its k-th nearest neighbour among the input and the added points (the surface once over).
+    A method that puts its points closer together near the rim (Poisson's octree is finest
+    next to the data: half its vertices in a hole lie within 2 spacings of the input, against a
+    fifth of Mend's) would otherwise weight its mean towards the rim, where every method is
+    accurate."""
+    if len(added) == 0:
+        return np.zeros(0)
+    cloud = np.concatenate([inp, added])
+    d, _ = cKDTree(cloud).query(added, k=min(k + 1, len(cloud)))
+    return np.square(np.atleast_2d(d)[:, -1])
+
+
 def score(cut, output_positions, filled, spacing=None, dist=None, truth_tree=None) -> dict:
     """All metrics of one completion of one cut (see the README's protocol)."""
     mesh = cut.mesh
@@ -234,6 +248,8 @@ def score(cut, output_positions, filled, spacing=None, dist=None, truth_tree=Non
         "removed": int(len(removed)),
         "max_error": float(err.max()) if len(err) else float("nan"),
         "mean_error": float(err.mean()) if len(err) else float("nan"),
+        # the mean over the filled surface rather than over the points (see area_weights)
+        "mean_error_area": float(np.average(err, weights=area_weights(added, inp))) if len(err) else float("nan"),
         "coverage": coverage(removed, added, 2.0 * spacing),
         "density_ratio": len(added) / len(removed) if len(removed) else float("nan"),
         "detail_ratio": ratio,

@@ -16,7 +16,7 @@ from scipy.spatial import cKDTree
 
 from . import holes, mesh, methods, metrics, render, worker
 
-COLUMNS = ["model", "r", "holes", "method", "max err", "mean err", "max (1e-4)", "avg (1e-5)",
+COLUMNS = ["model", "r", "holes", "method", "max err", "mean err", "mean err (area)", "max (1e-4)", "avg (1e-5)",
            "coverage", "density", "outside", "detail", "lost/moved", "time (s)", "peak MB"]
 
 
@@ -32,7 +32,7 @@ def row_cells(case, row):
         return base + [row["status"]] + [""] * (len(COLUMNS) - len(base) - 1)
     s = row["scores"]
     return base + [
-        _fmt(s["max_error"], ".2e"), _fmt(s["mean_error"], ".2e"),
+        _fmt(s["max_error"], ".2e"), _fmt(s["mean_error"], ".2e"), _fmt(s.get("mean_error_area"), ".2e"),
         _fmt(s["max_error"] * 1e4, ".1f"), _fmt(s["mean_error"] * 1e5, ".2f"),
         _fmt(s["coverage"], ".3f"), _fmt(s["density_ratio"], ".2f"),
         # Poisson returns a whole surface: its points outside the holes are not "extra"

@@ -158,6 +158,37 @@ def test_offset_along_normal_scores_the_offset(ripple_cut, offset):
     assert s["mean_error"] == pytest.approx(abs(offset), rel=0.02)
 
 
+def test_area_mean_does_not_follow_where_the_points_crowd(plane_cut):
+    """A fill 0.002 off the plane in its left half and 0.006 off in its right half: by area
+    the mean is 0.004 whether the left half has 1x or 4x the points (by point it is 0.004 and
+    0.0028)."""
+    cut = plane_cut
+    inp = cut.input_positions
+    centre = cut.removed_positions.mean(axis=0)
+    radius = np.linalg.norm(cut.removed_positions - centre, axis=1).max()
+    rng = np.random.default_rng(3)
+
+    def fill(left_factor):
+        step = 0.0125  # the grid's spacing: fills as dense as the input, and 2x finer on the left
+        x, y = np.meshgrid(np.arange(-radius, radius, step), np.arange(-radius, radius, step))
+        base = np.stack([x.ravel(), y.ravel()], 1) + rng.uniform(-0.2, 0.2, (x.size, 2)) * step
+        fine = step / np.sqrt(left_factor)
+        x, y = np.meshgrid(np.arange(-radius, 0, fine), np.arange(-radius, radius, fine))
+        left = np.stack([x.ravel(), y.ravel()], 1) + rng.uniform(-0.2, 0.2, (x.size, 2)) * fine
+        xy = np.concatenate([left, base[base[:, 0] >= 0]]) if left_factor > 1 else base
+        xy = xy[np.linalg.norm(xy, axis=1) < radius] + centre[:2]
+        z = np.where(xy[:, 0] < centre[0], 0.002, 0.006)
+        return np.column_stack([xy, z]).astype(np.float32)
+
+    for left_factor, by_point in ((1, 0.004), (4, 0.0028)):
+        added = fill(left_factor)
+        out = np.concatenate([inp, added])
+        s = metrics.score(cut, out, np.r_[np.zeros(len(inp)), np.ones(len(added))])
+        assert s["mean_error"] == pytest.approx(by_point, rel=0.1)
+        # the rim's half-disc neighbourhoods and the jitter leave a few percent either way
+        assert s["mean_error_area"] == pytest.approx(0.004, rel=0.06)
+
+
 def test_smooth_fill_of_rippled_surface_has_low_detail_ratio(ripple_cut):
     cut = ripple_cut
     rp = cut.removed_positions
