@@ -20,7 +20,10 @@ from mendbench import methods, mesh, runner  # noqa: E402
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    ap.add_argument("--models", nargs="+", default=list(mesh.MODELS), choices=list(mesh.MODELS))
+    ap.add_argument("--models", nargs="+", default=list(mesh.MODELS),
+                    choices=list(mesh.MODELS) + list(mesh.UNSEEN_MODELS),
+                    help="default: the four measured on; cat, horse, asteroid (glmark2-data's other "
+                         "meshes) are the check on models never measured on")
     ap.add_argument("--radii", nargs="+", type=float, default=[0.05, 0.1])
     ap.add_argument("--holes", nargs="+", type=int, default=[1, 3])
     ap.add_argument("--methods", nargs="+", default=methods.DEFAULT_METHODS,

@@ -5,6 +5,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from pathlib import Path
+
 import numpy as np
 
 BUNNY_OBJ = "/usr/share/glmark2/models/bunny.obj"
@@ -203,10 +205,72 @@ def torus(major: float = 0.35, minor: float = 0.15, n_major: int = 360, n_minor:
     return _finish("torus", v3, f, meta)
 
 
+GLMARK2_MODELS = "/usr/share/glmark2/models"
+
+
+def read_3ds(path: str) -> tuple[np.ndarray, np.ndarray]:
+    """Vertices and triangles of every mesh object of a 3D Studio file (chunks: 0x4D4D main,
+    0x3D3D editor, 0x4000 object with a name, 0x4100 mesh, 0x4110 vertex list, 0x4120 faces)."""
+    import struct  # noqa: PLC0415
+
+    data = Path(path).read_bytes()
+    vertices, faces, offset = [], [], 0
+
+    def walk(start, end):
+        nonlocal offset
+        while start + 6 <= end:
+            chunk, length = struct.unpack_from("<HI", data, start)
+            if length < 6 or start + length > end:
+                break
+            body = start + 6
+            if chunk in (0x4D4D, 0x3D3D, 0x4100):
+                walk(body, start + length)
+            elif chunk == 0x4000:
+                name_end = data.index(b"\0", body)
+                walk(name_end + 1, start + length)
+            elif chunk == 0x4110:
+                (count,) = struct.unpack_from("<H", data, body)
+                vertices.append(np.frombuffer(data, "<f4", 3 * count, body + 2).reshape(count, 3))
+            elif chunk == 0x4120 and vertices:
+                (count,) = struct.unpack_from("<H", data, body)
+                tri = np.frombuffer(data, "<u2", 4 * count, body + 2).reshape(count, 4)[:, :3]
+                faces.append(tri.astype(np.int64) + offset)
+                offset += len(vertices[-1])
+            start += length
+
+    walk(0, len(data))
+    if not faces:
+        raise ValueError(f"{path}: no triangle mesh")
+    # vertex lists without faces (none in glmark2's files) would shift the offsets: keep pairs
+    return np.concatenate(vertices[: len(faces)]).astype(np.float64), np.concatenate(faces)
+
+
+def weld(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Merges vertices at the same place (3DS splits them along texture seams, which would
+    leave two half normals and a seam of coincident points) and drops the triangles that
+    collapse."""
+    unique, inverse = np.unique(vertices, axis=0, return_inverse=True)
+    f = inverse.reshape(-1)[faces]
+    keep = (f[:, 0] != f[:, 1]) & (f[:, 1] != f[:, 2]) & (f[:, 0] != f[:, 2])
+    return unique, f[keep]
+
+
+def glmark2_model(name: str) -> Mesh:
+    """One of the other meshes glmark2-data ships (decimated scans and a procedural rock):
+    models Mend's parameters were never measured on, for a check on unseen data."""
+    path = f"{GLMARK2_MODELS}/{name}.3ds"
+    v, f = weld(*read_3ds(path))
+    return _finish(name, v, f, {"source": path})
+
+
 MODELS = {"bunny": bunny, "plane": plane_ripples, "sphere": sphere_bumps, "torus": torus}
+#: Not in the default run: the generalization check (`--models cat horse asteroid`).
+UNSEEN_MODELS = {"cat": lambda: glmark2_model("cat"), "horse": lambda: glmark2_model("horse"),
+                 "asteroid": lambda: glmark2_model("asteroid-high")}
 
 
 def load(name: str) -> Mesh:
-    if name not in MODELS:
-        raise KeyError(f"unknown model {name!r}; known: {', '.join(MODELS)}")
-    return MODELS[name]()
+    known = {**MODELS, **UNSEEN_MODELS}
+    if name not in known:
+        raise KeyError(f"unknown model {name!r}; known: {', '.join(known)}")
+    return known[name]()

@@ -245,6 +245,29 @@ def test_obj_reader_and_normals(tmp_path):
     assert u.min() == 0 and u.max() == 1
 
 
+def test_3ds_reader_and_weld(tmp_path):
+    """A hand-built 3DS file: a square as two triangles, one corner stored twice (a seam)."""
+    import struct
+
+    verts = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [1, 1, 0]], np.float32)
+    tris = np.array([[0, 1, 2, 0], [0, 4, 3, 0]], np.uint16)  # the 4th value is a flag word
+
+    def chunk(cid, body):
+        return struct.pack("<HI", cid, 6 + len(body)) + body
+
+    mesh_body = chunk(0x4110, struct.pack("<H", len(verts)) + verts.tobytes()) + \
+        chunk(0x4120, struct.pack("<H", len(tris)) + tris.tobytes())
+    data = chunk(0x4D4D, chunk(0x3D3D, chunk(0x4000, b"square\0" + chunk(0x4100, mesh_body))))
+    path = tmp_path / "square.3ds"
+    path.write_bytes(data)
+    v, f = mesh.read_3ds(str(path))
+    assert v.shape == (5, 3) and f.tolist() == [[0, 1, 2], [0, 4, 3]]
+    v, f = mesh.weld(v, f)
+    assert len(v) == 4 and len(f) == 2
+    assert np.allclose(v[f].sum(axis=1)[:, 2], 0)
+    assert len(np.unique(f)) == 4  # both triangles share the welded corner
+
+
 def test_picture_is_a_png(tmp_path):
     m = grid(21)
     view = view_of(m.vertices.mean(0), [0, 0, 1], 0.6)
