@@ -58,9 +58,12 @@ def summary(result) -> str:
                 continue
             s, ps = row["scores"], poisson["scores"]
             entry = per.setdefault(row["label"], {"point": [], "area": [], "detail": 0, "cases": 0, "coverage": 1.0})
-            entry["point"].append(math.log(s["mean_error"] / ps["mean_error"]))
-            if s.get("mean_error_area") and ps.get("mean_error_area"):
-                entry["area"].append(math.log(s["mean_error_area"] / ps["mean_error_area"]))
+            # a case where nothing was added has no error to compare (its coverage shows it)
+            if math.isfinite(s["mean_error"] / ps["mean_error"]):
+                entry["point"].append(math.log(s["mean_error"] / ps["mean_error"]))
+            area = (s.get("mean_error_area") or math.nan) / (ps.get("mean_error_area") or math.nan)
+            if math.isfinite(area):
+                entry["area"].append(math.log(area))
             entry["detail"] += 0.8 <= s["detail_ratio"] <= 1.25
             entry["cases"] += 1
             entry["coverage"] = min(entry["coverage"], s["coverage"])
@@ -68,9 +71,15 @@ def summary(result) -> str:
         return ""
     lines = ["| method | mean err / Poisson's (geometric mean) | by area | detail in 0.8-1.25 | lowest coverage |",
              "|---|---|---|---|---|"]
+
+    def geometric(logs, cases):
+        if not logs:
+            return "-"
+        text = f"{math.exp(sum(logs) / len(logs)):.2f}x"
+        return text if len(logs) == cases else f"{text} ({len(logs)} of {cases} cases added points)"
+
     for label, e in per.items():
-        area = f"{math.exp(sum(e['area']) / len(e['area'])):.2f}x" if e["area"] else "-"
-        lines.append(f"| {label} | {math.exp(sum(e['point']) / len(e['point'])):.2f}x | {area} | "
+        lines.append(f"| {label} | {geometric(e['point'], e['cases'])} | {geometric(e['area'], e['cases'])} | "
                      f"{e['detail']} of {e['cases']} | {e['coverage']:.3f} |")
     return "\n".join(lines) + "\n"
 
