@@ -45,16 +45,25 @@ float squaredDistance(const float* a, const float* b, int dims) {
     return sum;
 }
 
-/// Partial squared distance that gives up (returns > bound) once it exceeds bound.
-float boundedDistance(const float* a, const float* b, int dims, float bound) {
-    float sum = 0.0f;
-    int d = 0;
-    for (; d + 8 <= dims; d += 8) {
-        for (int t = 0; t < 8; ++t) sum += (a[d + t] - b[d + t]) * (a[d + t] - b[d + t]);
+/// Dimensions summed between two checks of the bound.
+constexpr int kChunk = 8;
+
+/// boundedDistance from dimension `from` (a multiple of kChunk, or dims) on, given the sum
+/// of the dimensions before it.
+float continueBoundedDistance(const float* a, const float* b, int from, int dims, float sum, float bound) {
+    int d = from;
+    if (d == kChunk && sum > bound) return sum;  // the check after the first chunk
+    for (; d + kChunk <= dims; d += kChunk) {
+        for (int t = 0; t < kChunk; ++t) sum += (a[d + t] - b[d + t]) * (a[d + t] - b[d + t]);
         if (sum > bound) return sum;
     }
     for (; d < dims; ++d) sum += (a[d] - b[d]) * (a[d] - b[d]);
     return sum;
+}
+
+/// Partial squared distance that gives up (returns > bound) once it exceeds bound.
+float boundedDistance(const float* a, const float* b, int dims, float bound) {
+    return continueBoundedDistance(a, b, 0, dims, 0.0f, bound);
 }
 
 }  // namespace
@@ -70,6 +79,69 @@ struct GridIndex::Impl {
     std::vector<float> rotated;    // count x dims, in sorted order
     std::vector<float> firstAxis;  // sorted
     std::vector<int32_t> order;    // sorted position -> grid index
+    std::vector<int64_t> positionOf;  // grid index -> sorted position
+    std::vector<float> leadColumns;   // first kChunk coordinates, coordinate-major, sorted order
+
+    /// Sums of the first kChunk squared coordinate differences of sorted positions
+    /// [first, first + n) to rq, into out: the same sums as boundedDistance's first chunk
+    /// (each lane adds the same terms in the same order), computed side by side over
+    /// contiguous memory (vectorized).
+    void leadSums(const float* rq, int64_t first, int n, float* out) const {
+        const int chunk = std::min(dims, kChunk);
+        for (int t = 0; t < n; ++t) out[t] = 0.0f;
+        for (int d = 0; d < chunk; ++d) {
+            const float r = rq[d];
+            const float* column = leadColumns.data() + static_cast<std::size_t>(d) * static_cast<std::size_t>(count) + first;
+            for (int t = 0; t < n; ++t) out[t] += (r - column[t]) * (r - column[t]);
+        }
+    }
+
+    /// The exact search's walk (see GridSearchMethod::Exact) from the query's rotated
+    /// coordinates rq into best; the grids at the sorted positions in skip are not offered
+    /// (they already were). The first chunk's sums are taken kBlock positions at a time on
+    /// each side (leadSums); the grids are offered one by one in walk order with the bound of
+    /// the moment, exactly as before: same stop, same sums, same ties.
+    void walk(const float* rq, Best& best, const int64_t* skip, int skipCount) const {
+        const float key = rq[0];
+        int64_t right = std::lower_bound(firstAxis.begin(), firstAxis.end(), key) - firstAxis.begin();
+        int64_t left = right - 1;
+        const int chunk = std::min(dims, kChunk);
+        constexpr int kBlock = 32;
+        float leftSums[kBlock], rightSums[kBlock];
+        int64_t leftFirst = 0, leftEnd = 0, rightFirst = 0, rightEnd = 0;  // positions held
+        // Walk outwards on the first axis; its gap is a lower bound of the full distance.
+        while (left >= 0 || right < count) {
+            const float gapLeft = left >= 0 ? key - firstAxis[static_cast<std::size_t>(left)] : INFINITY;
+            const float gapRight = right < count ? firstAxis[static_cast<std::size_t>(right)] - key : INFINITY;
+            const bool takeLeft = gapLeft <= gapRight;
+            const float gap = takeLeft ? gapLeft : gapRight;
+            const float worst = best.worst();
+            if (gap * gap >= worst) return;
+            const int64_t p = takeLeft ? left-- : right++;
+            float partial;
+            if (takeLeft) {
+                if (p < leftFirst || p >= leftEnd) {
+                    leftFirst = std::max<int64_t>(0, p - kBlock + 1);
+                    leftEnd = p + 1;
+                    leadSums(rq, leftFirst, static_cast<int>(leftEnd - leftFirst), leftSums);
+                }
+                partial = leftSums[p - leftFirst];
+            } else {
+                if (p < rightFirst || p >= rightEnd) {
+                    rightFirst = p;
+                    rightEnd = std::min<int64_t>(count, p + kBlock);
+                    leadSums(rq, rightFirst, static_cast<int>(rightEnd - rightFirst), rightSums);
+                }
+                partial = rightSums[p - rightFirst];
+            }
+            // Past the first chunk, a sum above the bound is rejected (sums only grow).
+            if (partial > worst) continue;
+            if (skipCount > 0 && std::find(skip, skip + skipCount, p) != skip + skipCount) continue;
+            const float* row = rotated.data() + p * dims;
+            const float d = continueBoundedDistance(rq, row, chunk, dims, partial, worst);
+            best.offer(d, order[static_cast<std::size_t>(p)]);
+        }
+    }
     // LSH
     std::vector<float> projections;  // tables*hashes x dims
     std::vector<float> offsets;      // tables*hashes
@@ -111,11 +183,16 @@ GridIndex::GridIndex(const float* grids, int64_t count, int dims, const GridSear
         std::sort(s.order.begin(), s.order.end(), [&](int32_t a, int32_t b) {
             return projected(a, 0) < projected(b, 0) || (projected(a, 0) == projected(b, 0) && a < b);
         });
+        s.positionOf.resize(static_cast<std::size_t>(count));
+        for (int64_t p = 0; p < count; ++p) s.positionOf[static_cast<std::size_t>(s.order[static_cast<std::size_t>(p)])] = p;
         s.rotated.resize(static_cast<std::size_t>(count * dims));
         s.firstAxis.resize(static_cast<std::size_t>(count));
+        const int chunk = std::min(dims, kChunk);
+        s.leadColumns.resize(static_cast<std::size_t>(chunk * count));
         for (int64_t p = 0; p < count; ++p) {
             const int32_t g = s.order[static_cast<std::size_t>(p)];
             for (int d = 0; d < dims; ++d) s.rotated[static_cast<std::size_t>(p * dims + d)] = projected(g, d);
+            for (int d = 0; d < chunk; ++d) s.leadColumns[static_cast<std::size_t>(d * count + p)] = projected(g, d);
             s.firstAxis[static_cast<std::size_t>(p)] = projected(g, 0);
         }
         return;
@@ -149,30 +226,57 @@ GridIndex& GridIndex::operator=(GridIndex&&) noexcept = default;
 int64_t GridIndex::size() const { return impl_->count; }
 int GridIndex::dims() const { return impl_->dims; }
 
-int GridIndex::knn(const float* query, int k, int32_t* indices, float* distances2) const {
+int GridIndex::knn(const float* query, int k, int32_t* indices, float* distances2, const int32_t* seeds,
+                   int seedCount) const {
     const Impl& s = *impl_;
     if (k <= 0 || s.count == 0) return 0;
-    Best best(k);
     const int dims = s.dims;
     if (s.options.method == GridSearchMethod::Exact) {
         const Eigen::Map<const Eigen::VectorXf> q(query, dims);
         const Eigen::VectorXf rq = s.axes.transpose() * (q - s.mean);
-        const float key = rq[0];
-        int64_t right = std::lower_bound(s.firstAxis.begin(), s.firstAxis.end(), key) - s.firstAxis.begin();
-        int64_t left = right - 1;
-        // Walk outwards on the first axis; its gap is a lower bound of the full distance.
-        while (left >= 0 || right < s.count) {
-            const float gapLeft = left >= 0 ? key - s.firstAxis[static_cast<std::size_t>(left)] : INFINITY;
-            const float gapRight = right < s.count ? s.firstAxis[static_cast<std::size_t>(right)] - key : INFINITY;
-            const bool takeLeft = gapLeft <= gapRight;
-            const float gap = takeLeft ? gapLeft : gapRight;
-            if (gap * gap >= best.worst()) break;
-            const int64_t p = takeLeft ? left-- : right++;
-            const float d = boundedDistance(rq.data(), s.rotated.data() + p * dims, dims, best.worst());
-            best.offer(d, s.order[static_cast<std::size_t>(p)]);
+        if (seedCount > 0) {
+            // The seeds (grids near the answer) are offered first, so the walk starts with a
+            // tight bound and stops early. k + 1 are kept: when the k-th and (k + 1)-th
+            // distances differ, the k nearest are one set whatever the order grids were seen
+            // in, the set the walk alone finds. On a tie there, the walk alone decides.
+            Best seeded(k + 1);
+            constexpr int kMaxSeeds = 32;
+            int64_t seedPositions[kMaxSeeds];
+            int seededCount = 0;
+            for (int t = 0; t < seedCount && seededCount < kMaxSeeds; ++t) {
+                const int32_t g = seeds[t];
+                if (g < 0 || g >= s.count) continue;
+                const int64_t position = s.positionOf[static_cast<std::size_t>(g)];
+                if (std::find(seedPositions, seedPositions + seededCount, position) != seedPositions + seededCount) continue;
+                seedPositions[seededCount++] = position;
+                seeded.offer(boundedDistance(rq.data(), s.rotated.data() + position * dims, dims, INFINITY), g);
+            }
+            s.walk(rq.data(), seeded, seedPositions, seededCount);
+            int32_t ids[kMaxSeeds + 1];
+            float d2[kMaxSeeds + 1];
+            std::vector<int32_t> wideIds;
+            std::vector<float> wideD2;
+            int32_t* outIds = ids;
+            float* outD2 = d2;
+            if (k + 1 > kMaxSeeds + 1) {
+                wideIds.resize(static_cast<std::size_t>(k + 1));
+                wideD2.resize(static_cast<std::size_t>(k + 1));
+                outIds = wideIds.data();
+                outD2 = wideD2.data();
+            }
+            const int found = seeded.write(outIds, outD2);
+            if (found <= k || outD2[k - 1] < outD2[k]) {
+                const int kept = std::min(found, k);
+                std::copy_n(outIds, kept, indices);
+                std::copy_n(outD2, kept, distances2);
+                return kept;
+            }
         }
+        Best best(k);
+        s.walk(rq.data(), best, nullptr, 0);
         return best.write(indices, distances2);
     }
+    Best best(k);
     std::vector<int32_t> candidates;
     for (int t = 0; t < s.options.lshTables; ++t) {
         const auto& table = s.tables[static_cast<std::size_t>(t)];

@@ -53,19 +53,30 @@ GridStencil makeGridStencil(const float* projected, int64_t count, const GridFra
     stencil.weights.assign(static_cast<std::size_t>(m * m * per), 0.0f);
     const float sigma = options.nodeSigma * frame.radius;
     const float inv2s2 = sigma > 0.0f ? 1.0f / (2.0f * sigma * sigma) : 0.0f;
-    std::vector<std::pair<float, int32_t>> order;
-    order.reserve(static_cast<std::size_t>(count));
+    // The per nearest (distance^2, member) pairs of each node, ascending, kept by insertion
+    // into a short sorted list (pairs are distinct: the same as sorting them all and taking
+    // the first per, at a fraction of the cost).
+    std::vector<std::pair<float, int32_t>> order(static_cast<std::size_t>(per));
     for (int j = 0; j < m; ++j)
         for (int i = 0; i < m; ++i) {
             const float tx = -frame.radius + i * frame.step, ty = -frame.radius + j * frame.step;
-            order.clear();
+            int take = 0;
             for (int64_t q = 0; q < count; ++q) {
                 if (usable && !usable[q]) continue;
                 const float dx = projected[2 * q] - tx, dy = projected[2 * q + 1] - ty;
-                order.emplace_back(dx * dx + dy * dy, static_cast<int32_t>(q));
+                const std::pair<float, int32_t> candidate(dx * dx + dy * dy, static_cast<int32_t>(q));
+                int slot = take;
+                if (take < per) {
+                    ++take;
+                } else if (candidate < order[static_cast<std::size_t>(per - 1)]) {
+                    slot = per - 1;
+                } else {
+                    continue;
+                }
+                for (; slot > 0 && candidate < order[static_cast<std::size_t>(slot - 1)]; --slot)
+                    order[static_cast<std::size_t>(slot)] = order[static_cast<std::size_t>(slot - 1)];
+                order[static_cast<std::size_t>(slot)] = candidate;
             }
-            const int take = std::min<int>(per, static_cast<int>(order.size()));
-            std::partial_sort(order.begin(), order.begin() + take, order.end());
             const std::size_t base = static_cast<std::size_t>((j * m + i) * per);
             float sum = 0.0f;
             for (int t = 0; t < take; ++t) {

@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <numeric>
 #include <random>
 
@@ -33,6 +34,39 @@ struct SourceSampler {
                            : sampleGrid(g, m, gx, gy);
     }
 };
+
+/// Ascending sort of the values by three 11-bit radix passes over an order-preserving key of
+/// their bits: several times faster than std::sort on the ~300k source node values, and the
+/// same sequence, since values that compare equal are the same bits except -0 and +0 (with
+/// both present, or any NaN, it is std::sort as before, so the sequence stays the same).
+void sortValues(std::vector<float>& values) {
+    const std::size_t n = values.size();
+    std::vector<uint32_t> keys(n), scratch(n);
+    bool negativeZero = false, positiveZero = false, notANumber = false;
+    for (std::size_t i = 0; i < n; ++i) {
+        uint32_t bits;
+        std::memcpy(&bits, &values[i], sizeof bits);
+        negativeZero |= bits == 0x80000000u;
+        positiveZero |= bits == 0u;
+        notANumber |= std::isnan(values[i]);
+        keys[i] = (bits & 0x80000000u) ? ~bits : (bits | 0x80000000u);  // negatives reversed, below positives
+    }
+    if ((negativeZero && positiveZero) || notANumber) {
+        std::sort(values.begin(), values.end());
+        return;
+    }
+    for (int shift = 0; shift < 32; shift += 11) {
+        std::vector<std::size_t> start(2049, 0);
+        for (const uint32_t key : keys) ++start[((key >> shift) & 2047u) + 1];
+        for (std::size_t b = 1; b < start.size(); ++b) start[b] += start[b - 1];
+        for (const uint32_t key : keys) scratch[start[(key >> shift) & 2047u]++] = key;
+        keys.swap(scratch);
+    }
+    for (std::size_t i = 0; i < n; ++i) {
+        const uint32_t bits = (keys[i] & 0x80000000u) ? (keys[i] & 0x7FFFFFFFu) : ~keys[i];
+        std::memcpy(&values[i], &bits, sizeof bits);
+    }
+}
 
 /// Rank-preserving map of the unconstrained values of every channel onto the distribution of
 /// the source grids' node values, feathered in from the constrained points.
@@ -63,7 +97,7 @@ void matchHistograms(const RowMatrixX3f& positions, const std::vector<uint8_t>& 
     std::vector<int32_t> order(free.size());
     for (int c = 0; c < sources.channels; ++c) {
         std::copy_n(sources.values.data() + static_cast<std::size_t>(c) * nodeCount, nodeCount, reference.begin());
-        std::sort(reference.begin(), reference.end());
+        sortValues(reference);
         float* values = x.data() + static_cast<std::size_t>(c) * pointCount;
         std::iota(order.begin(), order.end(), 0);
         std::sort(order.begin(), order.end(), [&](int32_t a, int32_t b) {
@@ -175,11 +209,20 @@ TextureSynthesisResult synthesizeTexture(const RowMatrixX3f& positions, const Ro
         }
         return sum;
     };
-    // Eq. 4 candidates, the best of them by eq. 5.
-    auto bestMatch = [&](const float* targetGrid) {
-        std::vector<int32_t> ids(static_cast<std::size_t>(options.candidates));
-        std::vector<float> d2(static_cast<std::size_t>(options.candidates));
-        const int found = index.knn(targetGrid, options.candidates, ids.data(), d2.data());
+    // Eq. 4 candidates, the best of them by eq. 5. Each unit's last candidates and its match
+    // seed its next search (its values move little between iterations): a faster search, the
+    // same candidates.
+    const std::size_t candidateCount = static_cast<std::size_t>(options.candidates);
+    std::vector<int32_t> lastCandidates(unitCount * (candidateCount + 1), -1);
+    auto bestMatch = [&](std::size_t u, const float* targetGrid) {
+        std::vector<int32_t> ids(candidateCount);
+        std::vector<float> d2(candidateCount);
+        int32_t* seeds = lastCandidates.data() + u * (candidateCount + 1);
+        seeds[candidateCount] = result.matches[u];
+        const int found = index.knn(targetGrid, options.candidates, ids.data(), d2.data(), seeds,
+                                    static_cast<int>(candidateCount + 1));
+        std::fill_n(seeds, candidateCount, -1);
+        std::copy_n(ids.data(), found, seeds);
         int32_t best = -1;
         float bestCost = INFINITY;
         for (int t = 0; t < found; ++t) {
@@ -219,11 +262,20 @@ TextureSynthesisResult synthesizeTexture(const RowMatrixX3f& positions, const Ro
             for (std::size_t u = 0; u < unitCount; ++u) rimDistance[u] += jitter(rng) * geometry[u].frame.step;
             std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return rimDistance[a] < rimDistance[b]; });
         }
-        std::vector<float> values, grid(static_cast<std::size_t>(nodes));
-        std::vector<uint8_t> usable;
-        std::vector<float> projected;
-        for (const std::size_t u : order) {
-            if (!geometry[u].valid) continue;
+        // One unit's start: matched from its known points, or its random entry. Without
+        // propagation the units do not depend on each other and run in parallel.
+        struct Scratch {
+            std::vector<float> values, grid;
+            std::vector<uint8_t> usable;
+            std::vector<float> projected;
+        };
+        auto initialiseUnit = [&](std::size_t u, Scratch& scratch) {
+            std::vector<float>& values = scratch.values;
+            std::vector<float>& grid = scratch.grid;
+            std::vector<uint8_t>& usable = scratch.usable;
+            std::vector<float>& projected = scratch.projected;
+            grid.resize(static_cast<std::size_t>(nodes));
+            if (!geometry[u].valid) return;
             const int64_t begin = units.offsets[u], count = units.count(u);
             usable.resize(static_cast<std::size_t>(count));
             int usableCount = 0;
@@ -243,7 +295,7 @@ TextureSynthesisResult synthesizeTexture(const RowMatrixX3f& positions, const Ro
                 const GridStencil partial = makeGridStencil(projected.data(), count, g.frame, gridOptions, usable.data());
                 memberValues(u, values);
                 applyGridStencil(partial, values.data(), grid.data());
-                const int32_t found = bestMatch(grid.data());
+                const int32_t found = bestMatch(u, grid.data());
                 if (found >= 0) entry = found;
             }
             result.matches[u] = entry;
@@ -255,6 +307,15 @@ TextureSynthesisResult synthesizeTexture(const RowMatrixX3f& positions, const Ro
                         x[c * pointCount + p] = sampler.sample(entry, c, geometry[u].gridX[static_cast<std::size_t>(q)], geometry[u].gridY[static_cast<std::size_t>(q)]);
                     known[p] = 1;
                 }
+        };
+        if (options.propagateInitialization) {
+            Scratch scratch;
+            for (const std::size_t u : order) initialiseUnit(u, scratch);
+        } else {
+            tbb::parallel_for(tbb::blocked_range<std::size_t>(0, unitCount, 4), [&](const auto& range) {
+                Scratch scratch;
+                for (std::size_t u = range.begin(); u != range.end(); ++u) initialiseUnit(u, scratch);
+            });
         }
     }
 
@@ -276,41 +337,58 @@ TextureSynthesisResult synthesizeTexture(const RowMatrixX3f& positions, const Ro
             }
         return e;
     };
+    // The units covering each point, as (unit, member slot) pairs in unit order: the sums over
+    // a point's samples below run over them in the order a unit-by-unit loop adds them, so
+    // the points can be summed in parallel with the same result.
+    std::vector<int64_t> coverOffsets(pointCount + 1, 0);
+    for (const int32_t p : units.members) ++coverOffsets[static_cast<std::size_t>(p) + 1];
+    for (std::size_t p = 0; p < pointCount; ++p) coverOffsets[p + 1] += coverOffsets[p];
+    std::vector<int32_t> coverUnit(units.members.size()), coverSlot(units.members.size());
+    {
+        std::vector<int64_t> next(coverOffsets.begin(), coverOffsets.end() - 1);
+        for (std::size_t u = 0; u < unitCount; ++u)
+            for (int64_t q = 0; q < units.count(u); ++q) {
+                const std::size_t p = static_cast<std::size_t>(units.members[static_cast<std::size_t>(units.offsets[u] + q)]);
+                const std::size_t slot = static_cast<std::size_t>(next[p]++);
+                coverUnit[slot] = static_cast<int32_t>(u);
+                coverSlot[slot] = static_cast<int32_t>(q);
+            }
+    }
     // E-step: the least-squares minimiser for fixed matches and weights: every point is the
     // weighted mean of the samples of the units covering it and, if constrained, its known
-    // value with weight lambda. Summed unit by unit in order (deterministic).
-    std::vector<double> numerator(pointCount * static_cast<std::size_t>(channels)), denominator(pointCount);
+    // value with weight lambda. Each point's sums run in unit order (deterministic).
     auto eStep = [&] {
-        std::fill(numerator.begin(), numerator.end(), 0.0);
-        std::fill(denominator.begin(), denominator.end(), 0.0);
-        for (std::size_t u = 0; u < unitCount; ++u) {
-            if (result.matches[u] < 0) continue;
-            const int64_t begin = units.offsets[u], count = units.count(u);
-            const UnitGeometry& g = geometry[u];
-            for (int64_t q = 0; q < count; ++q) {
-                const std::size_t p = static_cast<std::size_t>(units.members[static_cast<std::size_t>(begin + q)]);
-                const double w = unitWeight[u] * g.falloff[static_cast<std::size_t>(q)];
-                denominator[p] += w;
-                for (int c = 0; c < channels; ++c)
-                    numerator[c * pointCount + p] += w * sampler.sample(result.matches[u], c, g.gridX[static_cast<std::size_t>(q)], g.gridY[static_cast<std::size_t>(q)]);
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, pointCount, 256), [&](const auto& range) {
+            std::vector<double> numerator(static_cast<std::size_t>(channels));
+            for (std::size_t p = range.begin(); p != range.end(); ++p) {
+                double denominator = 0.0;
+                std::fill(numerator.begin(), numerator.end(), 0.0);
+                for (int64_t e = coverOffsets[p]; e < coverOffsets[p + 1]; ++e) {
+                    const std::size_t u = static_cast<std::size_t>(coverUnit[static_cast<std::size_t>(e)]);
+                    if (result.matches[u] < 0) continue;
+                    const std::size_t q = static_cast<std::size_t>(coverSlot[static_cast<std::size_t>(e)]);
+                    const UnitGeometry& g = geometry[u];
+                    const double w = unitWeight[u] * g.falloff[q];
+                    denominator += w;
+                    for (int c = 0; c < channels; ++c)
+                        numerator[static_cast<std::size_t>(c)] += w * sampler.sample(result.matches[u], c, g.gridX[q], g.gridY[q]);
+                }
+                const double pull = constrained[p] ? lambda : 0.0;
+                if (denominator + pull <= 0.0) continue;
+                for (int c = 0; c < channels; ++c) {
+                    const std::size_t k = c * pointCount + p;
+                    x[k] = static_cast<float>((numerator[static_cast<std::size_t>(c)] + pull * knownValues[k]) / (denominator + pull));
+                }
             }
-        }
-        for (std::size_t p = 0; p < pointCount; ++p) {
-            const double pull = constrained[p] ? lambda : 0.0;
-            if (denominator[p] + pull <= 0.0) continue;
-            for (int c = 0; c < channels; ++c) {
-                const std::size_t k = c * pointCount + p;
-                x[k] = static_cast<float>((numerator[k] + pull * knownValues[k]) / (denominator[p] + pull));
-            }
-        }
+        });
     };
     auto updateWeights = [&] {
         if (!options.robust) return;
-        for (std::size_t u = 0; u < unitCount; ++u) {
+        tbb::parallel_for(std::size_t(0), unitCount, [&](std::size_t u) {
             // Majorizer of ||e||^r at the current residual (IRLS): (r/2) ||e||^(r-2).
             const double floor = 1e-6 * sourceSquare * static_cast<double>(units.count(u)) + 1e-30;
             unitWeight[u] = 0.5 * exponent * std::pow(std::max(distance[u], floor), 0.5 * (exponent - 2.0));
-        }
+        });
     };
 
     computeDistances();
@@ -331,7 +409,7 @@ TextureSynthesisResult synthesizeTexture(const RowMatrixX3f& positions, const Ro
                 if (!geometry[u].valid) continue;
                 memberValues(u, values);
                 applyGridStencil(geometry[u].stencil, values.data(), grid.data());
-                const int32_t found = bestMatch(grid.data());
+                const int32_t found = bestMatch(u, grid.data());
                 if (found >= 0 && found != result.matches[u] && sampleDistance(u, found) < distance[u]) proposal[u] = found;
             }
         });
@@ -350,33 +428,35 @@ TextureSynthesisResult synthesizeTexture(const RowMatrixX3f& positions, const Ro
     if (options.outputFalloff > 0.0f) {
         // Output blend: the final matches' samples at each unconstrained point, weighted by a
         // sharp falloff about each unit's origin (no IRLS weights: a unit's relief is taken whole).
-        std::fill(numerator.begin(), numerator.end(), 0.0);
-        std::fill(denominator.begin(), denominator.end(), 0.0);
-        for (std::size_t u = 0; u < unitCount; ++u) {
-            if (result.matches[u] < 0) continue;
-            const int64_t begin = units.offsets[u], count = units.count(u);
-            const UnitGeometry& g = geometry[u];
-            const float spread = options.outputFalloff * g.frame.radius;
-            for (int64_t q = 0; q < count; ++q) {
-                const std::size_t p = static_cast<std::size_t>(units.members[static_cast<std::size_t>(begin + q)]);
-                const float px = g.gridX[static_cast<std::size_t>(q)] * g.frame.step - g.frame.radius;
-                const float py = g.gridY[static_cast<std::size_t>(q)] * g.frame.step - g.frame.radius;
-                // Floored so that a point far from every origin still gets its nearest units.
-                const double w = std::max(std::exp(-double(px * px + py * py) / (2.0 * spread * spread)), 1e-300);
-                denominator[p] += w;
-                for (int c = 0; c < channels; ++c)
-                    numerator[c * pointCount + p] += w * sampler.sample(result.matches[u], c, g.gridX[static_cast<std::size_t>(q)], g.gridY[static_cast<std::size_t>(q)]);
-            }
-        }
+        // Point by point over the covering units in unit order, as the E-step.
         result.matchedValues = x;
-        for (std::size_t p = 0; p < pointCount; ++p) {
-            if (denominator[p] <= 0.0) continue;
-            for (int c = 0; c < channels; ++c) {
-                const float blended = static_cast<float>(numerator[c * pointCount + p] / denominator[p]);
-                result.matchedValues[c * pointCount + p] = blended;
-                if (!constrained[p]) x[c * pointCount + p] = blended;
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, pointCount, 256), [&](const auto& range) {
+            std::vector<double> numerator(static_cast<std::size_t>(channels));
+            for (std::size_t p = range.begin(); p != range.end(); ++p) {
+                double denominator = 0.0;
+                std::fill(numerator.begin(), numerator.end(), 0.0);
+                for (int64_t e = coverOffsets[p]; e < coverOffsets[p + 1]; ++e) {
+                    const std::size_t u = static_cast<std::size_t>(coverUnit[static_cast<std::size_t>(e)]);
+                    if (result.matches[u] < 0) continue;
+                    const std::size_t q = static_cast<std::size_t>(coverSlot[static_cast<std::size_t>(e)]);
+                    const UnitGeometry& g = geometry[u];
+                    const float spread = options.outputFalloff * g.frame.radius;
+                    const float px = g.gridX[q] * g.frame.step - g.frame.radius;
+                    const float py = g.gridY[q] * g.frame.step - g.frame.radius;
+                    // Floored so that a point far from every origin still gets its nearest units.
+                    const double w = std::max(std::exp(-double(px * px + py * py) / (2.0 * spread * spread)), 1e-300);
+                    denominator += w;
+                    for (int c = 0; c < channels; ++c)
+                        numerator[static_cast<std::size_t>(c)] += w * sampler.sample(result.matches[u], c, g.gridX[q], g.gridY[q]);
+                }
+                if (denominator <= 0.0) continue;
+                for (int c = 0; c < channels; ++c) {
+                    const float blended = static_cast<float>(numerator[static_cast<std::size_t>(c)] / denominator);
+                    result.matchedValues[c * pointCount + p] = blended;
+                    if (!constrained[p]) x[c * pointCount + p] = blended;
+                }
             }
-        }
+        });
     }
     if (options.histogramMatching) matchHistograms(positions, constrained, sources, geometry, options.histogramFeather, x);
     return result;

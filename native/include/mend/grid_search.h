@@ -44,8 +44,11 @@ class GridIndex {
     int dims() const;
     /// The k nearest grids by eq. 4, nearest first.
     /// @param[out] indices, distances2 at least k entries each
+    /// @param[in] seeds, seedCount grids likely near the query (e.g. its previous answer; up to
+    ///            32 are used): Exact only; they make the search faster, never different.
     /// Returns how many were found (k, or fewer when the index is small / LSH finds fewer).
-    int knn(const float* query, int k, int32_t* indices, float* distances2) const;
+    int knn(const float* query, int k, int32_t* indices, float* distances2, const int32_t* seeds = nullptr,
+            int seedCount = 0) const;
 
   private:
     struct Impl;
