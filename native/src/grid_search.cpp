@@ -80,65 +80,98 @@ struct GridIndex::Impl {
     std::vector<float> firstAxis;  // sorted
     std::vector<int32_t> order;    // sorted position -> grid index
     std::vector<int64_t> positionOf;  // grid index -> sorted position
-    std::vector<float> leadColumns;   // first kChunk coordinates, coordinate-major, sorted order
+    std::vector<float> leadColumns;   // first leadDims() coordinates, coordinate-major, sorted order
 
-    /// Sums of the first kChunk squared coordinate differences of sorted positions
-    /// [first, first + n) to rq, into out: the same sums as boundedDistance's first chunk
-    /// (each lane adds the same terms in the same order), computed side by side over
-    /// contiguous memory (vectorized).
-    void leadSums(const float* rq, int64_t first, int n, float* out) const {
-        const int chunk = std::min(dims, kChunk);
-        for (int t = 0; t < n; ++t) out[t] = 0.0f;
-        for (int d = 0; d < chunk; ++d) {
+    /// The coordinates summed side by side: the first two chunks (most candidates are
+    /// rejected after one or two).
+    int leadDims() const { return std::min(dims, 2 * kChunk); }
+
+    /// Sums of the squared coordinate differences to rq of sorted positions [first, first + n)
+    /// over the first chunk (into first) and the first two (into second, = first when dims
+    /// <= kChunk): boundedDistance's sums at its first two checks (each lane adds the same
+    /// terms in the same order), computed side by side over contiguous memory (vectorized).
+    void leadSums(const float* rq, int64_t first, int n, float* firstChunk, float* secondChunk) const {
+        const int lead = leadDims();
+        for (int t = 0; t < n; ++t) firstChunk[t] = 0.0f;
+        for (int d = 0; d < lead; ++d) {
+            if (d == kChunk)
+                for (int t = 0; t < n; ++t) secondChunk[t] = firstChunk[t];
+            float* out = d < kChunk ? firstChunk : secondChunk;
             const float r = rq[d];
             const float* column = leadColumns.data() + static_cast<std::size_t>(d) * static_cast<std::size_t>(count) + first;
             for (int t = 0; t < n; ++t) out[t] += (r - column[t]) * (r - column[t]);
         }
+        if (lead <= kChunk)
+            for (int t = 0; t < n; ++t) secondChunk[t] = firstChunk[t];
     }
 
     /// The exact search's walk (see GridSearchMethod::Exact) from the query's rotated
     /// coordinates rq into best; the grids at the sorted positions in skip are not offered
-    /// (they already were). The first chunk's sums are taken kBlock positions at a time on
-    /// each side (leadSums); the grids are offered one by one in walk order with the bound of
-    /// the moment, exactly as before: same stop, same sums, same ties.
+    /// (they already were). Each side of the walk is read kBlock positions at a time: their
+    /// first two chunks' sums side by side (leadSums), and only the grids those sums do not
+    /// already reject (the bound only falls) are queued. The queued grids of both sides are
+    /// offered in walk order (by gap, the left first on equal gaps) with the bound of the
+    /// moment: the grids a grid-at-a-time walk takes, in its order, with the same sums.
     void walk(const float* rq, Best& best, const int64_t* skip, int skipCount) const {
         const float key = rq[0];
-        int64_t right = std::lower_bound(firstAxis.begin(), firstAxis.end(), key) - firstAxis.begin();
-        int64_t left = right - 1;
-        const int chunk = std::min(dims, kChunk);
+        const int64_t start = std::lower_bound(firstAxis.begin(), firstAxis.end(), key) - firstAxis.begin();
+        const int lead = leadDims();
         constexpr int kBlock = 32;
-        float leftSums[kBlock], rightSums[kBlock];
-        int64_t leftFirst = 0, leftEnd = 0, rightFirst = 0, rightEnd = 0;  // positions held
-        // Walk outwards on the first axis; its gap is a lower bound of the full distance.
-        while (left >= 0 || right < count) {
-            const float gapLeft = left >= 0 ? key - firstAxis[static_cast<std::size_t>(left)] : INFINITY;
-            const float gapRight = right < count ? firstAxis[static_cast<std::size_t>(right)] - key : INFINITY;
-            const bool takeLeft = gapLeft <= gapRight;
-            const float gap = takeLeft ? gapLeft : gapRight;
-            const float worst = best.worst();
-            if (gap * gap >= worst) return;
-            const int64_t p = takeLeft ? left-- : right++;
-            float partial;
-            if (takeLeft) {
-                if (p < leftFirst || p >= leftEnd) {
-                    leftFirst = std::max<int64_t>(0, p - kBlock + 1);
-                    leftEnd = p + 1;
-                    leadSums(rq, leftFirst, static_cast<int>(leftEnd - leftFirst), leftSums);
+        struct Side {
+            int64_t next;  // next position to read
+            bool left;     // walks down from start - 1, else up from start
+            bool done = false;
+            int head = 0, size = 0;
+            int64_t position[kBlock];
+            float gap[kBlock], sum[kBlock], sum2[kBlock];
+        };
+        auto refill = [&](Side& side, float worst) {
+            float sums[kBlock], sums2[kBlock];
+            while (side.head == side.size && !side.done) {
+                side.head = side.size = 0;
+                if (side.next < 0 || side.next >= count) {
+                    side.done = true;
+                    break;
                 }
-                partial = leftSums[p - leftFirst];
-            } else {
-                if (p < rightFirst || p >= rightEnd) {
-                    rightFirst = p;
-                    rightEnd = std::min<int64_t>(count, p + kBlock);
-                    leadSums(rq, rightFirst, static_cast<int>(rightEnd - rightFirst), rightSums);
+                const int64_t first = side.left ? std::max<int64_t>(0, side.next - kBlock + 1) : side.next;
+                const int64_t end = side.left ? side.next + 1 : std::min<int64_t>(count, side.next + kBlock);
+                leadSums(rq, first, static_cast<int>(end - first), sums, sums2);
+                for (int64_t t = 0; t < end - first; ++t) {
+                    const int64_t p = side.left ? end - 1 - t : first + t;
+                    const float gap = side.left ? key - firstAxis[static_cast<std::size_t>(p)] : firstAxis[static_cast<std::size_t>(p)] - key;
+                    if (gap * gap >= worst) {  // this side's walk ends here
+                        side.done = true;
+                        break;
+                    }
+                    const float s1 = sums[p - first], s2 = sums2[p - first];
+                    if (s1 > worst || s2 > worst) continue;  // rejected at a chunk's check
+                    side.position[side.size] = p;
+                    side.gap[side.size] = gap;
+                    side.sum[side.size] = s1;
+                    side.sum2[side.size++] = s2;
                 }
-                partial = rightSums[p - rightFirst];
+                side.next = side.left ? first - 1 : end;
             }
-            // Past the first chunk, a sum above the bound is rejected (sums only grow).
-            if (partial > worst) continue;
+        };
+        Side left{start - 1, true}, right{start, false};
+        while (true) {
+            const float worst = best.worst();
+            refill(left, worst);
+            refill(right, worst);
+            const bool haveLeft = left.head < left.size, haveRight = right.head < right.size;
+            if (!haveLeft && !haveRight) return;
+            Side& side = haveLeft && (!haveRight || left.gap[left.head] <= right.gap[right.head]) ? left : right;
+            const int at = side.head++;
+            const int64_t p = side.position[at];
+            if (side.gap[at] * side.gap[at] >= worst) {  // the walk on this side ends here
+                side.done = true;
+                side.head = side.size;
+                continue;
+            }
+            if (side.sum[at] > worst || side.sum2[at] > worst) continue;
             if (skipCount > 0 && std::find(skip, skip + skipCount, p) != skip + skipCount) continue;
             const float* row = rotated.data() + p * dims;
-            const float d = continueBoundedDistance(rq, row, chunk, dims, partial, worst);
+            const float d = lead <= kChunk ? side.sum[at] : continueBoundedDistance(rq, row, lead, dims, side.sum2[at], worst);
             best.offer(d, order[static_cast<std::size_t>(p)]);
         }
     }
@@ -187,12 +220,12 @@ GridIndex::GridIndex(const float* grids, int64_t count, int dims, const GridSear
         for (int64_t p = 0; p < count; ++p) s.positionOf[static_cast<std::size_t>(s.order[static_cast<std::size_t>(p)])] = p;
         s.rotated.resize(static_cast<std::size_t>(count * dims));
         s.firstAxis.resize(static_cast<std::size_t>(count));
-        const int chunk = std::min(dims, kChunk);
-        s.leadColumns.resize(static_cast<std::size_t>(chunk * count));
+        const int lead = s.leadDims();
+        s.leadColumns.resize(static_cast<std::size_t>(lead * count));
         for (int64_t p = 0; p < count; ++p) {
             const int32_t g = s.order[static_cast<std::size_t>(p)];
             for (int d = 0; d < dims; ++d) s.rotated[static_cast<std::size_t>(p * dims + d)] = projected(g, d);
-            for (int d = 0; d < chunk; ++d) s.leadColumns[static_cast<std::size_t>(d * count + p)] = projected(g, d);
+            for (int d = 0; d < lead; ++d) s.leadColumns[static_cast<std::size_t>(d * count + p)] = projected(g, d);
             s.firstAxis[static_cast<std::size_t>(p)] = projected(g, 0);
         }
         return;

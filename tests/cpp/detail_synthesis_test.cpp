@@ -416,6 +416,40 @@ TEST(GridSearch, ExactSearchEqualsBruteForce) {
                 1e6 * f.seconds / 300, 1e6 * f.bruteSeconds / 300);
 }
 
+TEST(GridSearch, SeedsChangeNothingEvenOnTies) {
+    // Every grid twice (as a grid equal to its 180-degree rotation is in the database): with
+    // an odd k the k-th and (k+1)-th distances are equal, where a seeded search must answer
+    // as the walk does; with an even k they differ.
+    for (const int k : {7, 8}) {
+        const int m = 7, dims = 49, distinct = 3000;
+        std::vector<float> grids = randomGrids(distinct, m, 5);
+        grids.insert(grids.end(), grids.begin(), grids.end());
+        const int count = 2 * distinct;
+        const GridIndex index(grids.data(), count, dims);
+        std::mt19937 rng(9);
+        std::normal_distribution<float> noise(0.0f, 0.1f);
+        std::uniform_int_distribution<int32_t> anyGrid(0, count - 1);
+        std::vector<float> query(dims);
+        std::vector<int32_t> plain(k), seeded(k), seeds(k + 1);
+        std::vector<float> plainD2(k), seededD2(k);
+        for (int q = 0; q < 200; ++q) {
+            const int source = (q * 7919) % count;
+            for (int d = 0; d < dims; ++d) query[static_cast<std::size_t>(d)] = grids[static_cast<std::size_t>(source * dims + d)] + noise(rng);
+            const int n = index.knn(query.data(), k, plain.data(), plainD2.data());
+            // Seeds: the answer itself on even queries, random grids on odd ones; an invalid id.
+            if (q % 2 == 0) std::copy(plain.begin(), plain.end(), seeds.begin());
+            else for (int32_t& g : seeds) g = anyGrid(rng);
+            seeds[static_cast<std::size_t>(k)] = -1;
+            const int ns = index.knn(query.data(), k, seeded.data(), seededD2.data(), seeds.data(), k + 1);
+            ASSERT_EQ(n, ns);
+            for (int t = 0; t < n; ++t) {
+                EXPECT_EQ(plain[static_cast<std::size_t>(t)], seeded[static_cast<std::size_t>(t)]) << "k " << k << " query " << q;
+                EXPECT_EQ(plainD2[static_cast<std::size_t>(t)], seededD2[static_cast<std::size_t>(t)]) << "k " << k << " query " << q;
+            }
+        }
+    }
+}
+
 TEST(GridSearch, LshRecallAgainstBruteForce) {
     GridSearchOptions options;
     options.method = GridSearchMethod::Lsh;
