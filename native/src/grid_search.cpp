@@ -45,16 +45,25 @@ float squaredDistance(const float* a, const float* b, int dims) {
     return sum;
 }
 
-/// Partial squared distance that gives up (returns > bound) once it exceeds bound.
-float boundedDistance(const float* a, const float* b, int dims, float bound) {
-    float sum = 0.0f;
-    int d = 0;
-    for (; d + 8 <= dims; d += 8) {
-        for (int t = 0; t < 8; ++t) sum += (a[d + t] - b[d + t]) * (a[d + t] - b[d + t]);
+/// Dimensions summed between two checks of the bound.
+constexpr int kChunk = 8;
+
+/// boundedDistance from dimension `from` (a multiple of kChunk, or dims) on, given the sum
+/// of the dimensions before it.
+float continueBoundedDistance(const float* a, const float* b, int from, int dims, float sum, float bound) {
+    int d = from;
+    if (d == kChunk && sum > bound) return sum;  // the check after the first chunk
+    for (; d + kChunk <= dims; d += kChunk) {
+        for (int t = 0; t < kChunk; ++t) sum += (a[d + t] - b[d + t]) * (a[d + t] - b[d + t]);
         if (sum > bound) return sum;
     }
     for (; d < dims; ++d) sum += (a[d] - b[d]) * (a[d] - b[d]);
     return sum;
+}
+
+/// Partial squared distance that gives up (returns > bound) once it exceeds bound.
+float boundedDistance(const float* a, const float* b, int dims, float bound) {
+    return continueBoundedDistance(a, b, 0, dims, 0.0f, bound);
 }
 
 }  // namespace
@@ -70,6 +79,102 @@ struct GridIndex::Impl {
     std::vector<float> rotated;    // count x dims, in sorted order
     std::vector<float> firstAxis;  // sorted
     std::vector<int32_t> order;    // sorted position -> grid index
+    std::vector<int64_t> positionOf;  // grid index -> sorted position
+    std::vector<float> leadColumns;   // first leadDims() coordinates, coordinate-major, sorted order
+
+    /// The coordinates summed side by side: the first two chunks (most candidates are
+    /// rejected after one or two).
+    int leadDims() const { return std::min(dims, 2 * kChunk); }
+
+    /// Sums of the squared coordinate differences to rq of sorted positions [first, first + n)
+    /// over the first chunk (into first) and the first two (into second, = first when dims
+    /// <= kChunk): boundedDistance's sums at its first two checks (each lane adds the same
+    /// terms in the same order), computed side by side over contiguous memory (vectorized).
+    void leadSums(const float* rq, int64_t first, int n, float* firstChunk, float* secondChunk) const {
+        const int lead = leadDims();
+        for (int t = 0; t < n; ++t) firstChunk[t] = 0.0f;
+        for (int d = 0; d < lead; ++d) {
+            if (d == kChunk)
+                for (int t = 0; t < n; ++t) secondChunk[t] = firstChunk[t];
+            float* out = d < kChunk ? firstChunk : secondChunk;
+            const float r = rq[d];
+            const float* column = leadColumns.data() + static_cast<std::size_t>(d) * static_cast<std::size_t>(count) + first;
+            for (int t = 0; t < n; ++t) out[t] += (r - column[t]) * (r - column[t]);
+        }
+        if (lead <= kChunk)
+            for (int t = 0; t < n; ++t) secondChunk[t] = firstChunk[t];
+    }
+
+    /// The exact search's walk (see GridSearchMethod::Exact) from the query's rotated
+    /// coordinates rq into best; the grids at the sorted positions in skip are not offered
+    /// (they already were). Each side of the walk is read kBlock positions at a time: their
+    /// first two chunks' sums side by side (leadSums), and only the grids those sums do not
+    /// already reject (the bound only falls) are queued. The queued grids of both sides are
+    /// offered in walk order (by gap, the left first on equal gaps) with the bound of the
+    /// moment: the grids a grid-at-a-time walk takes, in its order, with the same sums.
+    void walk(const float* rq, Best& best, const int64_t* skip, int skipCount) const {
+        const float key = rq[0];
+        const int64_t start = std::lower_bound(firstAxis.begin(), firstAxis.end(), key) - firstAxis.begin();
+        const int lead = leadDims();
+        constexpr int kBlock = 32;
+        struct Side {
+            int64_t next;  // next position to read
+            bool left;     // walks down from start - 1, else up from start
+            bool done = false;
+            int head = 0, size = 0;
+            int64_t position[kBlock];
+            float gap[kBlock], sum[kBlock], sum2[kBlock];
+        };
+        auto refill = [&](Side& side, float worst) {
+            float sums[kBlock], sums2[kBlock];
+            while (side.head == side.size && !side.done) {
+                side.head = side.size = 0;
+                if (side.next < 0 || side.next >= count) {
+                    side.done = true;
+                    break;
+                }
+                const int64_t first = side.left ? std::max<int64_t>(0, side.next - kBlock + 1) : side.next;
+                const int64_t end = side.left ? side.next + 1 : std::min<int64_t>(count, side.next + kBlock);
+                leadSums(rq, first, static_cast<int>(end - first), sums, sums2);
+                for (int64_t t = 0; t < end - first; ++t) {
+                    const int64_t p = side.left ? end - 1 - t : first + t;
+                    const float gap = side.left ? key - firstAxis[static_cast<std::size_t>(p)] : firstAxis[static_cast<std::size_t>(p)] - key;
+                    if (gap * gap >= worst) {  // this side's walk ends here
+                        side.done = true;
+                        break;
+                    }
+                    const float s1 = sums[p - first], s2 = sums2[p - first];
+                    if (s1 > worst || s2 > worst) continue;  // rejected at a chunk's check
+                    side.position[side.size] = p;
+                    side.gap[side.size] = gap;
+                    side.sum[side.size] = s1;
+                    side.sum2[side.size++] = s2;
+                }
+                side.next = side.left ? first - 1 : end;
+            }
+        };
+        Side left{start - 1, true}, right{start, false};
+        while (true) {
+            const float worst = best.worst();
+            refill(left, worst);
+            refill(right, worst);
+            const bool haveLeft = left.head < left.size, haveRight = right.head < right.size;
+            if (!haveLeft && !haveRight) return;
+            Side& side = haveLeft && (!haveRight || left.gap[left.head] <= right.gap[right.head]) ? left : right;
+            const int at = side.head++;
+            const int64_t p = side.position[at];
+            if (side.gap[at] * side.gap[at] >= worst) {  // the walk on this side ends here
+                side.done = true;
+                side.head = side.size;
+                continue;
+            }
+            if (side.sum[at] > worst || side.sum2[at] > worst) continue;
+            if (skipCount > 0 && std::find(skip, skip + skipCount, p) != skip + skipCount) continue;
+            const float* row = rotated.data() + p * dims;
+            const float d = lead <= kChunk ? side.sum[at] : continueBoundedDistance(rq, row, lead, dims, side.sum2[at], worst);
+            best.offer(d, order[static_cast<std::size_t>(p)]);
+        }
+    }
     // LSH
     std::vector<float> projections;  // tables*hashes x dims
     std::vector<float> offsets;      // tables*hashes
@@ -111,11 +216,16 @@ GridIndex::GridIndex(const float* grids, int64_t count, int dims, const GridSear
         std::sort(s.order.begin(), s.order.end(), [&](int32_t a, int32_t b) {
             return projected(a, 0) < projected(b, 0) || (projected(a, 0) == projected(b, 0) && a < b);
         });
+        s.positionOf.resize(static_cast<std::size_t>(count));
+        for (int64_t p = 0; p < count; ++p) s.positionOf[static_cast<std::size_t>(s.order[static_cast<std::size_t>(p)])] = p;
         s.rotated.resize(static_cast<std::size_t>(count * dims));
         s.firstAxis.resize(static_cast<std::size_t>(count));
+        const int lead = s.leadDims();
+        s.leadColumns.resize(static_cast<std::size_t>(lead * count));
         for (int64_t p = 0; p < count; ++p) {
             const int32_t g = s.order[static_cast<std::size_t>(p)];
             for (int d = 0; d < dims; ++d) s.rotated[static_cast<std::size_t>(p * dims + d)] = projected(g, d);
+            for (int d = 0; d < lead; ++d) s.leadColumns[static_cast<std::size_t>(d * count + p)] = projected(g, d);
             s.firstAxis[static_cast<std::size_t>(p)] = projected(g, 0);
         }
         return;
@@ -149,30 +259,57 @@ GridIndex& GridIndex::operator=(GridIndex&&) noexcept = default;
 int64_t GridIndex::size() const { return impl_->count; }
 int GridIndex::dims() const { return impl_->dims; }
 
-int GridIndex::knn(const float* query, int k, int32_t* indices, float* distances2) const {
+int GridIndex::knn(const float* query, int k, int32_t* indices, float* distances2, const int32_t* seeds,
+                   int seedCount) const {
     const Impl& s = *impl_;
     if (k <= 0 || s.count == 0) return 0;
-    Best best(k);
     const int dims = s.dims;
     if (s.options.method == GridSearchMethod::Exact) {
         const Eigen::Map<const Eigen::VectorXf> q(query, dims);
         const Eigen::VectorXf rq = s.axes.transpose() * (q - s.mean);
-        const float key = rq[0];
-        int64_t right = std::lower_bound(s.firstAxis.begin(), s.firstAxis.end(), key) - s.firstAxis.begin();
-        int64_t left = right - 1;
-        // Walk outwards on the first axis; its gap is a lower bound of the full distance.
-        while (left >= 0 || right < s.count) {
-            const float gapLeft = left >= 0 ? key - s.firstAxis[static_cast<std::size_t>(left)] : INFINITY;
-            const float gapRight = right < s.count ? s.firstAxis[static_cast<std::size_t>(right)] - key : INFINITY;
-            const bool takeLeft = gapLeft <= gapRight;
-            const float gap = takeLeft ? gapLeft : gapRight;
-            if (gap * gap >= best.worst()) break;
-            const int64_t p = takeLeft ? left-- : right++;
-            const float d = boundedDistance(rq.data(), s.rotated.data() + p * dims, dims, best.worst());
-            best.offer(d, s.order[static_cast<std::size_t>(p)]);
+        if (seedCount > 0) {
+            // The seeds (grids near the answer) are offered first, so the walk starts with a
+            // tight bound and stops early. k + 1 are kept: when the k-th and (k + 1)-th
+            // distances differ, the k nearest are one set whatever the order grids were seen
+            // in, the set the walk alone finds. On a tie there, the walk alone decides.
+            Best seeded(k + 1);
+            constexpr int kMaxSeeds = 32;
+            int64_t seedPositions[kMaxSeeds];
+            int seededCount = 0;
+            for (int t = 0; t < seedCount && seededCount < kMaxSeeds; ++t) {
+                const int32_t g = seeds[t];
+                if (g < 0 || g >= s.count) continue;
+                const int64_t position = s.positionOf[static_cast<std::size_t>(g)];
+                if (std::find(seedPositions, seedPositions + seededCount, position) != seedPositions + seededCount) continue;
+                seedPositions[seededCount++] = position;
+                seeded.offer(boundedDistance(rq.data(), s.rotated.data() + position * dims, dims, INFINITY), g);
+            }
+            s.walk(rq.data(), seeded, seedPositions, seededCount);
+            int32_t ids[kMaxSeeds + 1];
+            float d2[kMaxSeeds + 1];
+            std::vector<int32_t> wideIds;
+            std::vector<float> wideD2;
+            int32_t* outIds = ids;
+            float* outD2 = d2;
+            if (k + 1 > kMaxSeeds + 1) {
+                wideIds.resize(static_cast<std::size_t>(k + 1));
+                wideD2.resize(static_cast<std::size_t>(k + 1));
+                outIds = wideIds.data();
+                outD2 = wideD2.data();
+            }
+            const int found = seeded.write(outIds, outD2);
+            if (found <= k || outD2[k - 1] < outD2[k]) {
+                const int kept = std::min(found, k);
+                std::copy_n(outIds, kept, indices);
+                std::copy_n(outD2, kept, distances2);
+                return kept;
+            }
         }
+        Best best(k);
+        s.walk(rq.data(), best, nullptr, 0);
         return best.write(indices, distances2);
     }
+    Best best(k);
     std::vector<int32_t> candidates;
     for (int t = 0; t < s.options.lshTables; ++t) {
         const auto& table = s.tables[static_cast<std::size_t>(t)];
