@@ -239,7 +239,8 @@ _ADVANCED = (
      ("voxel_size", "band_voxels", "min_input_distance", "weak_gradient", "hover_cos", "density_radius", "disk_packing")),
     ("detail", "Detail Synthesis", properties.FILL,
      ("displacement", "detail_k", "curvature_k", "base_k", "compensate_curvature", "cluster_scale", "overlap_scale",
-      "grid_resolution", "node_neighbors", "constraint_weight", "robust", "robust_exponent", "max_iterations",
+      "coarse_cluster_scale", "coarse_iterations", "initial_weight", "grid_resolution", "node_neighbors",
+      "constraint_weight", "robust", "robust_exponent", "max_iterations",
       "candidates", "max_source_grids", "bound_amplitude", "max_amplitude_gain", "rim_correction", "detail_normals",
       "relief_on_patch", "rim_taper", "match_on_relief", "propagate_initialization", "histogram_matching")),
 )

@@ -314,6 +314,16 @@ class MendObjectSettings(bpy.types.PropertyGroup):
                                  default=2.0, min=0.5, max=20.0)
     overlap_scale: FloatProperty(name="Overlap Scale", description="Overlap of neighbouring patching units",
                                  default=1.0, min=0.0, max=5.0)
+    coarse_cluster_scale: FloatProperty(name="Coarse Cluster Scale",
+                                        description="Coarse-to-fine: size (spacings) of the patching units of a first "
+                                                    "synthesis that starts the one with Cluster Scale (0: one pass)",
+                                        default=0.0, min=0.0, max=20.0)
+    coarse_iterations: IntProperty(name="Coarse Iterations",
+                                   description="Iteration cap of the coarse pass (-1: as Max Iterations)",
+                                   default=-1, min=-1, soft_max=100, max=1000)
+    initial_weight: FloatProperty(name="Initial Weight",
+                                  description="Coarse-to-fine: pull of the fine synthesis to the coarse result",
+                                  default=0.0, min=0.0, soft_max=20.0, max=1000.0)
     grid_resolution: IntProperty(name="Grid Resolution", description="Nodes per side of each texture grid (odd)",
                                  default=7, min=3, max=21, step=2)
     node_neighbors: IntProperty(name="Node Neighbours", description="Points averaged into each grid node",
@@ -449,6 +459,9 @@ API_OPTIONS = (
     ("compensate_curvature", "compensate_curvature", (FILL,)),
     ("cluster_scale", "cluster_scale", (FILL,)),
     ("overlap_scale", "overlap_scale", (FILL,)),
+    ("coarse_cluster_scale", "coarse_cluster_scale", (FILL,)),
+    ("coarse_iterations", "coarse_iterations", (FILL,)),
+    ("initial_weight", "initial_weight", (FILL,)),
     ("grid_resolution", "grid_resolution", (FILL,)),
     ("node_neighbors", "node_neighbors", (FILL,)),
     ("constraint_weight", "constraint_weight", (FILL,)),

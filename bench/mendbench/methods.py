@@ -25,6 +25,13 @@ METHODS = {
     "poisson": ("Open3D Poisson d9", "poisson", {"depth": 9}),
 }
 DEFAULT_METHODS = list(METHODS)
+# extra fill_holes options for the detail methods, as JSON (to measure a variant without editing)
+_EXTRA = os.environ.get("MENDBENCH_DETAIL_OPTIONS")
+if _EXTRA:
+    import json  # noqa: PLC0415
+
+    for _name in ("mend-tr", "mend-lp"):
+        METHODS[_name] = (METHODS[_name][0], METHODS[_name][1], {**METHODS[_name][2], **json.loads(_EXTRA)})
 
 
 def _import_mend():

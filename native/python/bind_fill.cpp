@@ -92,6 +92,9 @@ const std::map<std::string, StageOption>& stageSetters() {
         {"compensate_curvature", flag([](FillOptions& o) -> bool& { return o.detailStage.texture.compensateCurvature; })},
         {"cluster_scale", real([](FillOptions& o) -> double& { return o.detailStage.units.clusterScale; })},
         {"overlap_scale", real([](FillOptions& o) -> double& { return o.detailStage.units.overlapScale; })},
+        {"coarse_cluster_scale", real([](FillOptions& o) -> double& { return o.detailStage.coarseClusterScale; })},
+        {"coarse_iterations", integer([](FillOptions& o) -> int& { return o.detailStage.coarseIterations; })},
+        {"initial_weight", real([](FillOptions& o) -> double& { return o.detailStage.synthesis.initialWeight; })},
         {"grid_resolution", integer([](FillOptions& o) -> int& { return o.detailStage.grid.resolution; })},
         // k of eq. 3 for the source grids and the target grids alike (the grids are compared
         // node by node, so both must average the same neighbourhoods).

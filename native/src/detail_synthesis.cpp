@@ -158,10 +158,15 @@ DetailResult synthesizeDetail(const RowMatrixX3f& inputPositions, const RowMatri
     result.displacement.assign(smoothCount, 0.0f);
     if (smoothCount == 0 || inputCount < 16) return result;
     const float supportRadius = static_cast<float>((options.units.clusterScale + options.units.overlapScale) * spacing);
+    // Coarse-to-fine: a first synthesis with units (and source grids) of coarseClusterScale.
+    const bool coarseToFine = options.coarseClusterScale > 0.0;
+    const float coarseSupportRadius =
+        coarseToFine ? static_cast<float>((options.coarseClusterScale + options.units.overlapScale) * spacing) : 0.0f;
 
     // 1. Detail texture of the input around the hole.
     auto t = std::chrono::steady_clock::now();
-    const SourceRegion region = selectRegion(inputTree, smoothPoints, influenceRegion, options.maxSourceGrids, supportRadius);
+    const SourceRegion region = selectRegion(inputTree, smoothPoints, influenceRegion, options.maxSourceGrids,
+                                             std::max(supportRadius, coarseSupportRadius));
     const DetailTexture texture = computeDetailTexture(inputPositions, inputNormals, inputTree, region.detailPoints,
                                                        options.texture, interrupter);
     std::vector<float> relief(inputCount, 0.0f);
@@ -176,11 +181,15 @@ DetailResult synthesizeDetail(const RowMatrixX3f& inputPositions, const RowMatri
     // 2. Source grids: candidates whose grid support covers no smooth completed point.
     t = std::chrono::steady_clock::now();
     const KdTree smoothTree(smoothPoints);
-    std::vector<int32_t> sourceCenters;
-    const float clearance2 = 2.0f * supportRadius * supportRadius;  // the grid square's corner
-    for (const int32_t i : region.candidates)
-        if (smoothTree.nearest(inputPositions.row(i).transpose()).second > clearance2) sourceCenters.push_back(i);
-    std::sort(sourceCenters.begin(), sourceCenters.end());
+    auto clearCenters = [&](float radius) {
+        std::vector<int32_t> centers;
+        const float clearance2 = 2.0f * radius * radius;  // the grid square's corner
+        for (const int32_t i : region.candidates)
+            if (smoothTree.nearest(inputPositions.row(i).transpose()).second > clearance2) centers.push_back(i);
+        std::sort(centers.begin(), centers.end());
+        return centers;
+    };
+    const std::vector<int32_t> sourceCenters = clearCenters(supportRadius);
     // Channel 0 is the one matched; the result reads the channels back by name below.
     const int detailChannel = options.matchOnRelief ? 1 : 0, reliefChannel = 1 - detailChannel;
     std::vector<const float*> channelOrder(2);
@@ -190,6 +199,15 @@ DetailResult synthesizeDetail(const RowMatrixX3f& inputPositions, const RowMatri
                                                    channelOrder, options.grid, interrupter);
     result.sourceGridCount = static_cast<int>(sources.size());
     if (sources.size() == 0) throw InputError("synthesizeDetail: no input region far enough from the hole to copy detail from");
+    TextureGrids coarseSources;
+    if (coarseToFine) {
+        // Fewer candidates clear the hole by the larger support; none (a hole too large for the
+        // region): the fine pass alone.
+        const std::vector<int32_t> coarseCenters = clearCenters(coarseSupportRadius);
+        if (!coarseCenters.empty())
+            coarseSources = buildTextureGrids(inputPositions, inputNormals, inputTree, coarseCenters, coarseSupportRadius,
+                                              channelOrder, options.grid, interrupter);
+    }
     result.timings.grids = secondsSince(t);
 
     // 3. Patching units over the constrained points followed by the smooth points.
@@ -243,8 +261,25 @@ DetailResult synthesizeDetail(const RowMatrixX3f& inputPositions, const RowMatri
 
     // 4. Constrained texture optimization.
     t = std::chrono::steady_clock::now();
-    const TextureSynthesisResult synthesis = synthesizeTexture(targetPositions, targetNormals, units, constrained, known,
-                                                               sources, options.synthesis, interrupter);
+    TextureSynthesisResult coarse;
+    if (coarseSources.size() > 0) {
+        // The coarse pass: large units carry the rim's relief farther into the hole in phase;
+        // its values start the fine pass (first matches made from them, see
+        // TextureSynthesisOptions::initialWeight), which restores the fine units' statistics.
+        const auto unitStart = std::chrono::steady_clock::now();
+        PatchingUnitOptions coarseUnitOptions = options.units;
+        coarseUnitOptions.clusterScale = options.coarseClusterScale;
+        const PatchingUnits coarseUnits = buildPatchingUnits(targetPositions, static_cast<int32_t>(constrainedCount), spacing,
+                                                             coarseUnitOptions, interrupter);
+        result.timings.units += secondsSince(unitStart);
+        TextureSynthesisOptions coarseOptions = options.synthesis;
+        if (options.coarseIterations >= 0) coarseOptions.maxIterations = options.coarseIterations;
+        coarse = synthesizeTexture(targetPositions, targetNormals, coarseUnits, constrained, known, coarseSources, coarseOptions,
+                                   interrupter);
+    }
+    const TextureSynthesisResult synthesis =
+        synthesizeTexture(targetPositions, targetNormals, units, constrained, known, sources, options.synthesis, interrupter,
+                          coarse.values.empty() ? nullptr : &coarse.values);
     result.iterations = synthesis.iterations;
     result.energy = synthesis.energy;
     result.timings.synthesis = secondsSince(t);

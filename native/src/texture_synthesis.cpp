@@ -89,7 +89,8 @@ void matchHistograms(const RowMatrixX3f& positions, const std::vector<uint8_t>& 
 TextureSynthesisResult synthesizeTexture(const RowMatrixX3f& positions, const RowMatrixX3f& normals,
                                          const PatchingUnits& units, const std::vector<uint8_t>& constrained,
                                          const std::vector<float>& knownValues, const TextureGrids& sources,
-                                         const TextureSynthesisOptions& options, Interrupter* interrupter) {
+                                         const TextureSynthesisOptions& options, Interrupter* interrupter,
+                                         const std::vector<float>* initialValues) {
     StageScope stage(interrupter, "texture synthesis");
     const std::size_t pointCount = static_cast<std::size_t>(positions.rows());
     const int channels = sources.channels;
@@ -97,11 +98,14 @@ TextureSynthesisResult synthesizeTexture(const RowMatrixX3f& positions, const Ro
         knownValues.size() != pointCount * static_cast<std::size_t>(channels))
         throw InputError("synthesizeTexture: positions, normals, constraints and known values differ in count");
     if (sources.size() == 0 || channels < 1) throw InputError("synthesizeTexture: no source grids");
+    if (initialValues && initialValues->size() != pointCount * static_cast<std::size_t>(channels))
+        throw InputError("synthesizeTexture: initial values differ in count from channels x points");
     if (options.candidates < 1 || options.maxIterations < 0)
         throw InputError("synthesizeTexture: candidates >= 1 and maxIterations >= 0 are required");
     const int m = sources.resolution, nodes = m * m;
     const std::size_t unitCount = units.size();
     const double lambda = options.constraintWeight;
+    const double mu = initialValues ? std::max(0.0, options.initialWeight) : 0.0;  // pull to the initial values
     const double exponent = options.robust ? options.robustExponent : 2.0;
     const SourceSampler sampler{sources};
     const TextureGridOptions gridOptions{m, options.nodeNeighbors, options.nodeSigma};
@@ -155,8 +159,11 @@ TextureSynthesisResult synthesizeTexture(const RowMatrixX3f& positions, const Ro
     std::vector<float>& x = result.values;
     x.assign(pointCount * static_cast<std::size_t>(channels), 0.0f);
     for (std::size_t p = 0; p < pointCount; ++p)
-        if (constrained[p])
-            for (int c = 0; c < channels; ++c) x[c * pointCount + p] = knownValues[c * pointCount + p];
+        for (int c = 0; c < channels; ++c) {
+            const std::size_t k = c * pointCount + p;
+            if (constrained[p]) x[k] = knownValues[k];
+            else if (initialValues) x[k] = (*initialValues)[k];
+        }
 
     auto memberValues = [&](std::size_t u, std::vector<float>& out) {
         const int64_t begin = units.offsets[u], count = units.count(u);
@@ -197,7 +204,20 @@ TextureSynthesisResult synthesizeTexture(const RowMatrixX3f& positions, const Ro
     std::uniform_int_distribution<int32_t> anyEntry(0, static_cast<int32_t>(entryCount - 1));
     std::vector<int32_t> randomEntry(unitCount);
     for (std::size_t u = 0; u < unitCount; ++u) randomEntry[u] = anyEntry(rng);  // drawn in unit order
-    {
+    if (initialValues) {
+        // From the given estimate: every unit matched from its full grid of the initial values
+        // (independent per unit, so in parallel into per-unit slots).
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, unitCount, 4), [&](const auto& range) {
+            std::vector<float> values, grid(static_cast<std::size_t>(nodes));
+            for (std::size_t u = range.begin(); u != range.end(); ++u) {
+                if (!geometry[u].valid) continue;
+                memberValues(u, values);
+                applyGridStencil(geometry[u].stencil, values.data(), grid.data());
+                const int32_t found = bestMatch(grid.data());
+                result.matches[u] = found >= 0 ? found : randomEntry[u];
+            }
+        });
+    } else {
         std::vector<uint8_t> known(constrained);
         std::vector<std::size_t> order(unitCount);
         std::iota(order.begin(), order.end(), std::size_t(0));
@@ -273,6 +293,9 @@ TextureSynthesisResult synthesizeTexture(const RowMatrixX3f& positions, const Ro
             if (constrained[p]) {
                 const double d = x[p] - knownValues[p];
                 e += lambda * d * d;
+            } else if (mu > 0.0) {
+                const double d = x[p] - (*initialValues)[p];
+                e += mu * d * d;
             }
         return e;
     };
@@ -296,11 +319,12 @@ TextureSynthesisResult synthesizeTexture(const RowMatrixX3f& positions, const Ro
             }
         }
         for (std::size_t p = 0; p < pointCount; ++p) {
-            const double pull = constrained[p] ? lambda : 0.0;
+            const double pull = constrained[p] ? lambda : mu;
             if (denominator[p] + pull <= 0.0) continue;
+            const std::vector<float>& target = constrained[p] ? knownValues : (mu > 0.0 ? *initialValues : knownValues);
             for (int c = 0; c < channels; ++c) {
                 const std::size_t k = c * pointCount + p;
-                x[k] = static_cast<float>((numerator[k] + pull * knownValues[k]) / (denominator[p] + pull));
+                x[k] = static_cast<float>((numerator[k] + pull * target[k]) / (denominator[p] + pull));
             }
         }
     };

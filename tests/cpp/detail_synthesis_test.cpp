@@ -443,6 +443,31 @@ TEST(TextureSynthesis, EnergyFallsAndSeedsAreReproducible) {
     std::printf("[synthesis] %d iterations, energy %.4g -> %.4g\n", a.iterations, a.energy.front(), a.energy.back());
 }
 
+TEST(TextureSynthesis, CoarseToFineStartsFromTheCoarsePass) {
+    // DetailOptions::coarseClusterScale: a synthesis with units of s = 4 starts the one with
+    // s = 2 (its values give the first matches). Another output than one pass, reproducible,
+    // energy still non-increasing, relief kept; a soft pull to the coarse values
+    // (initialWeight) changes it again.
+    const HoleScene scene = makeScene(randomBumps(0.01f, 1.0f, 1.0f, 3), 100, 0.01f, 0.15f, 4);
+    DetailOptions coarseToFine;
+    coarseToFine.coarseClusterScale = 4.0;
+    const DetailResult single = run(scene), a = run(scene, coarseToFine), b = run(scene, coarseToFine);
+    EXPECT_EQ(a.displacement, b.displacement) << "same seed, same output";
+    EXPECT_NE(a.displacement, single.displacement) << "the coarse pass changes the start";
+    for (std::size_t i = 1; i < a.energy.size(); ++i) EXPECT_LE(a.energy[i], a.energy[i - 1] * (1.0 + 1e-9)) << "iteration " << i;
+    const Evaluation e = evaluate(scene, a);
+    EXPECT_GT(e.detailRatio, 0.5);
+    EXPECT_LT(e.detailRatio, 1.4);
+    DetailOptions pulled = coarseToFine;
+    pulled.synthesis.initialWeight = 4.0;
+    EXPECT_NE(run(scene, pulled).energy, a.energy) << "initialWeight adds its term";
+    std::printf("[coarse to fine] detail ratio %.3f (one pass %.3f), %d iterations, %.0f ms (one pass %.0f ms; texture %.0f / %.0f, "
+                "grids %.0f / %.0f, units %.0f / %.0f, synthesis %.0f / %.0f)\n",
+                e.detailRatio, evaluate(scene, single).detailRatio, a.iterations, 1e3 * a.timings.total, 1e3 * single.timings.total,
+                1e3 * a.timings.texture, 1e3 * single.timings.texture, 1e3 * a.timings.grids, 1e3 * single.timings.grids,
+                1e3 * a.timings.units, 1e3 * single.timings.units, 1e3 * a.timings.synthesis, 1e3 * single.timings.synthesis);
+}
+
 // ---------------------------------------------------------------- the whole stage
 
 /// The whole stage on one relief, three seeds: the detail ratio averaged over them within

@@ -162,13 +162,14 @@ def test_detail_stage_options_reach_the_library():
     detail_options = {"detail_k", "curvature_k", "base_k", "compensate_curvature", "cluster_scale", "overlap_scale",
                       "grid_resolution", "node_neighbors", "constraint_weight", "robust", "robust_exponent",
                       "detail_iterations", "candidates", "displacement", "max_source_grids", "bound_amplitude",
-                      "rim_correction"}
+                      "rim_correction", "coarse_cluster_scale", "coarse_iterations", "initial_weight"}
     assert detail_options <= mend.FILL_HOLES_OPTIONS
     points, _, _ = _bumpy_plane_with_hole()
     n = len(points)
     base = mend.fill_holes(points, detail=True, seed=4)
     for options in ({"displacement": "detail_texture"}, {"displacement": "integrated_detail"}, {"detail_k": 12},
-                    {"node_neighbors": 5}, {"base_k": 100}, {"rim_correction": False}, {"grid_resolution": 5}):
+                    {"node_neighbors": 5}, {"base_k": 100}, {"rim_correction": False}, {"grid_resolution": 5},
+                    {"coarse_cluster_scale": 4.0}):
         other = mend.fill_holes(points, detail=True, seed=4, **options)
         assert other.positions[n:].tobytes() != base.positions[n:].tobytes(), options
     assert 0.0 <= base.holes[0]["detail_amplitude_scale"] <= 1.0

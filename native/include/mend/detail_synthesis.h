@@ -46,6 +46,12 @@ struct DetailOptions {
     /// 13; s = 3 with maxAmplitudeGain 1.25: 1.063, 13 of 16, the sphere r = 0.05 three-hole case
     /// 0.72 -> 0.65 and torus r = 0.1 one hole 1.05 -> 1.15). Not changed for that.
     PatchingUnitOptions units;
+    /// Coarse-to-fine synthesis: > 0 runs a first synthesis with patching units (and source
+    /// grids) of this cluster scale s, and starts the synthesis with `units` from its result
+    /// (TextureSynthesisOptions::initialWeight keeps it as a soft target). 0 = one pass.
+    double coarseClusterScale = 0.0;
+    /// Iteration cap of the coarse pass (-1 = synthesis.maxIterations).
+    int coarseIterations = -1;
     TextureGridOptions grid;
     TextureSynthesisOptions synthesis;
     DisplacementSource displacement = DisplacementSource::Relief;

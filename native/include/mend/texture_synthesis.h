@@ -59,6 +59,10 @@ struct TextureSynthesisOptions {
     /// detail 2.9.)
     bool histogramMatching = true;
     float histogramFeather = 1.0f;
+    /// With initial values (synthesizeTexture's initialValues): pull of each unconstrained point
+    /// to its initial value in the E-step, relative to one unit's sample (as constraintWeight).
+    /// 0 = the initial values only choose the first matches.
+    double initialWeight = 0.0;
     GridSearchOptions search;
 };
 
@@ -88,11 +92,17 @@ struct TextureSynthesisResult {
 /// @param[in] sources      source grids, same channels; channel 0 is matched (eqs. 4-5), the
 ///                         other channels follow the same matches and weights
 /// @param[in] options      see TextureSynthesisOptions
+/// @param[in] initialValues optional, channels x points: a first estimate of every point's
+///                         values (e.g. a coarser synthesis). Given, the unconstrained points
+///                         start from it and every unit's first match is made from it (its full
+///                         grid) instead of from the known points / at random; with
+///                         options.initialWeight > 0 it also stays a soft target.
 /// Deterministic for a seed, whatever the thread count (units are matched in parallel into
 /// per-unit slots; sums run in a fixed order).
 TextureSynthesisResult synthesizeTexture(const RowMatrixX3f& positions, const RowMatrixX3f& normals,
                                          const PatchingUnits& units, const std::vector<uint8_t>& constrained,
                                          const std::vector<float>& knownValues, const TextureGrids& sources,
-                                         const TextureSynthesisOptions& options = {}, Interrupter* interrupter = nullptr);
+                                         const TextureSynthesisOptions& options = {}, Interrupter* interrupter = nullptr,
+                                         const std::vector<float>* initialValues = nullptr);
 
 }  // namespace mend
