@@ -321,6 +321,9 @@ class MendObjectSettings(bpy.types.PropertyGroup):
     coarse_iterations: IntProperty(name="Coarse Iterations",
                                    description="Iteration cap of the coarse pass (-1: as Max Iterations)",
                                    default=-1, min=-1, soft_max=100, max=1000)
+    coarse_source_grids: IntProperty(name="Coarse Source Grids",
+                                     description="Coarse-to-fine: source grids of the coarse pass (at most)",
+                                     default=1500, min=1, soft_max=20000, max=1000000)
     initial_weight: FloatProperty(name="Initial Weight",
                                   description="Coarse-to-fine: pull of the fine synthesis to the coarse result",
                                   default=0.0, min=0.0, soft_max=20.0, max=1000.0)
@@ -461,6 +464,7 @@ API_OPTIONS = (
     ("overlap_scale", "overlap_scale", (FILL,)),
     ("coarse_cluster_scale", "coarse_cluster_scale", (FILL,)),
     ("coarse_iterations", "coarse_iterations", (FILL,)),
+    ("coarse_source_grids", "coarse_source_grids", (FILL,)),
     ("initial_weight", "initial_weight", (FILL,)),
     ("grid_resolution", "grid_resolution", (FILL,)),
     ("node_neighbors", "node_neighbors", (FILL,)),

@@ -32,6 +32,13 @@ if _EXTRA:
 
     for _name in ("mend-tr", "mend-lp"):
         METHODS[_name] = (METHODS[_name][0], METHODS[_name][1], {**METHODS[_name][2], **json.loads(_EXTRA)})
+# extra fill_holes options for every Mend method (e.g. {"seed": 2}), as JSON
+_EXTRA_ALL = os.environ.get("MENDBENCH_MEND_OPTIONS")
+if _EXTRA_ALL:
+    import json  # noqa: PLC0415
+
+    for _name in ("mend-smooth", "mend-tr", "mend-lp"):
+        METHODS[_name] = (METHODS[_name][0], METHODS[_name][1], {**METHODS[_name][2], **json.loads(_EXTRA_ALL)})
 
 
 def _import_mend():

@@ -94,6 +94,7 @@ const std::map<std::string, StageOption>& stageSetters() {
         {"overlap_scale", real([](FillOptions& o) -> double& { return o.detailStage.units.overlapScale; })},
         {"coarse_cluster_scale", real([](FillOptions& o) -> double& { return o.detailStage.coarseClusterScale; })},
         {"coarse_iterations", integer([](FillOptions& o) -> int& { return o.detailStage.coarseIterations; })},
+        {"coarse_source_grids", integer([](FillOptions& o) -> int& { return o.detailStage.coarseSourceGrids; })},
         {"initial_weight", real([](FillOptions& o) -> double& { return o.detailStage.synthesis.initialWeight; })},
         {"grid_resolution", integer([](FillOptions& o) -> int& { return o.detailStage.grid.resolution; })},
         // k of eq. 3 for the source grids and the target grids alike (the grids are compared

@@ -18,8 +18,10 @@ double secondsSince(std::chrono::steady_clock::time_point start) {
 /// Input points near the hole: source candidates (the maxSources nearest the smooth points'
 /// centroid) and the region whose detail is needed (their grid supports plus the constraints).
 struct SourceRegion {
-    std::vector<int32_t> candidates;
-    std::vector<int32_t> detailPoints;
+    std::vector<int32_t> candidates;  ///< nearest the centroid first
+    std::vector<float> candidateDistances;
+    std::vector<int32_t> detailPoints;  ///< the input points within detailRadius of the centroid, and the influence region
+    float detailRadius = 0.0f;
 };
 
 SourceRegion selectRegion(const KdTree& tree, const RowMatrixX3f& smoothPoints, const std::vector<int32_t>& influence,
@@ -29,8 +31,10 @@ SourceRegion selectRegion(const KdTree& tree, const RowMatrixX3f& smoothPoints, 
     const int take = static_cast<int>(std::min<std::size_t>(static_cast<std::size_t>(std::max(1, maxSources)), tree.size()));
     const Neighborhoods nearest = tree.knn(centroid, take);
     region.candidates.assign(nearest.indices.begin(), nearest.indices.end());
+    for (const float d2 : nearest.distances2) region.candidateDistances.push_back(std::sqrt(d2));
     const float ballRadius = nearest.distances2.empty() ? 0.0f : std::sqrt(nearest.distances2.back());
-    const Neighborhoods detail = tree.radius(centroid, ballRadius + 1.5f * supportRadius);
+    region.detailRadius = ballRadius + 1.5f * supportRadius;
+    const Neighborhoods detail = tree.radius(centroid, region.detailRadius);
     std::vector<uint8_t> chosen(tree.size(), 0);
     for (const int32_t i : detail.indices) chosen[static_cast<std::size_t>(i)] = 1;
     for (const int32_t i : influence) chosen[static_cast<std::size_t>(i)] = 1;
@@ -165,8 +169,7 @@ DetailResult synthesizeDetail(const RowMatrixX3f& inputPositions, const RowMatri
 
     // 1. Detail texture of the input around the hole.
     auto t = std::chrono::steady_clock::now();
-    const SourceRegion region = selectRegion(inputTree, smoothPoints, influenceRegion, options.maxSourceGrids,
-                                             std::max(supportRadius, coarseSupportRadius));
+    const SourceRegion region = selectRegion(inputTree, smoothPoints, influenceRegion, options.maxSourceGrids, supportRadius);
     const DetailTexture texture = computeDetailTexture(inputPositions, inputNormals, inputTree, region.detailPoints,
                                                        options.texture, interrupter);
     std::vector<float> relief(inputCount, 0.0f);
@@ -203,7 +206,21 @@ DetailResult synthesizeDetail(const RowMatrixX3f& inputPositions, const RowMatri
     if (coarseToFine) {
         // Fewer candidates clear the hole by the larger support; none (a hole too large for the
         // region): the fine pass alone.
-        const std::vector<int32_t> coarseCenters = clearCenters(coarseSupportRadius);
+        // Centres whose (larger) support lies inside the region whose detail is known (so the
+        // detail texture costs nothing more), clear of the hole by that support, then every
+        // k-th of them (nearest the hole first) down to coarseSourceGrids: the large grids
+        // overlap, and building them dominates the pass's cost.
+        std::vector<int32_t> clear;
+        const float clearance2 = 2.0f * coarseSupportRadius * coarseSupportRadius;
+        const float reach = region.detailRadius - 1.5f * coarseSupportRadius;
+        for (std::size_t c = 0; c < region.candidates.size() && region.candidateDistances[c] <= reach; ++c)
+            if (smoothTree.nearest(inputPositions.row(region.candidates[c]).transpose()).second > clearance2)
+                clear.push_back(region.candidates[c]);
+        const std::size_t cap = static_cast<std::size_t>(std::max(1, options.coarseSourceGrids));
+        const std::size_t stride = (clear.size() + cap - 1) / cap;
+        std::vector<int32_t> coarseCenters;
+        for (std::size_t c = 0; c < clear.size(); c += std::max<std::size_t>(1, stride)) coarseCenters.push_back(clear[c]);
+        std::sort(coarseCenters.begin(), coarseCenters.end());
         if (!coarseCenters.empty())
             coarseSources = buildTextureGrids(inputPositions, inputNormals, inputTree, coarseCenters, coarseSupportRadius,
                                               channelOrder, options.grid, interrupter);

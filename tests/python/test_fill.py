@@ -162,7 +162,8 @@ def test_detail_stage_options_reach_the_library():
     detail_options = {"detail_k", "curvature_k", "base_k", "compensate_curvature", "cluster_scale", "overlap_scale",
                       "grid_resolution", "node_neighbors", "constraint_weight", "robust", "robust_exponent",
                       "detail_iterations", "candidates", "displacement", "max_source_grids", "bound_amplitude",
-                      "rim_correction", "coarse_cluster_scale", "coarse_iterations", "initial_weight"}
+                      "rim_correction", "coarse_cluster_scale", "coarse_iterations", "coarse_source_grids",
+                      "initial_weight"}
     assert detail_options <= mend.FILL_HOLES_OPTIONS
     points, _, _ = _bumpy_plane_with_hole()
     n = len(points)

@@ -52,6 +52,10 @@ struct DetailOptions {
     double coarseClusterScale = 0.0;
     /// Iteration cap of the coarse pass (-1 = synthesis.maxIterations).
     int coarseIterations = -1;
+    /// The coarse pass's source grids: at most this many, every k-th of the candidates whose
+    /// larger support fits in the region around the hole (the detail texture is computed for
+    /// the fine pass's region only).
+    int coarseSourceGrids = 1500;
     TextureGridOptions grid;
     TextureSynthesisOptions synthesis;
     DisplacementSource displacement = DisplacementSource::Relief;
