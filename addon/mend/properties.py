@@ -317,7 +317,7 @@ class MendObjectSettings(bpy.types.PropertyGroup):
     coarse_cluster_scale: FloatProperty(name="Coarse Cluster Scale",
                                         description="Coarse-to-fine: size (spacings) of the patching units of a first "
                                                     "synthesis that starts the one with Cluster Scale (0: one pass)",
-                                        default=0.0, min=0.0, max=20.0)
+                                        default=5.0, min=0.0, max=20.0)
     coarse_iterations: IntProperty(name="Coarse Iterations",
                                    description="Iteration cap of the coarse pass (-1: as Max Iterations)",
                                    default=-1, min=-1, soft_max=100, max=1000)

@@ -444,14 +444,15 @@ TEST(TextureSynthesis, EnergyFallsAndSeedsAreReproducible) {
 }
 
 TEST(TextureSynthesis, CoarseToFineStartsFromTheCoarsePass) {
-    // DetailOptions::coarseClusterScale: a synthesis with units of s = 4 starts the one with
-    // s = 2 (its values give the first matches). Another output than one pass, reproducible,
-    // energy still non-increasing, relief kept; a soft pull to the coarse values
-    // (initialWeight) changes it again.
+    // DetailOptions::coarseClusterScale (default 5): a synthesis with units of s = 5 starts the
+    // one with s = 2 (its values give the first matches). Another output than one pass,
+    // reproducible, energy still non-increasing, relief kept; a soft pull to the coarse values
+    // (initialWeight) adds its term.
     const HoleScene scene = makeScene(randomBumps(0.01f, 1.0f, 1.0f, 3), 100, 0.01f, 0.15f, 4);
-    DetailOptions coarseToFine;
-    coarseToFine.coarseClusterScale = 4.0;
-    const DetailResult single = run(scene), a = run(scene, coarseToFine), b = run(scene, coarseToFine);
+    DetailOptions coarseToFine, onePass;
+    ASSERT_GT(coarseToFine.coarseClusterScale, 0.0);
+    onePass.coarseClusterScale = 0.0;
+    const DetailResult single = run(scene, onePass), a = run(scene, coarseToFine), b = run(scene, coarseToFine);
     EXPECT_EQ(a.displacement, b.displacement) << "same seed, same output";
     EXPECT_NE(a.displacement, single.displacement) << "the coarse pass changes the start";
     for (std::size_t i = 1; i < a.energy.size(); ++i) EXPECT_LE(a.energy[i], a.energy[i - 1] * (1.0 + 1e-9)) << "iteration " << i;

@@ -34,18 +34,20 @@ def scores(request):
         result = mend.fill_holes(cut.input_positions, cut.input_normals, **kwargs)
         return metrics.score(cut, result.positions, result.filled, dist=dist)
 
-    return model, score(detail=False), score(detail=True), score(detail=True, **BEFORE)
+    one_pass = {"coarse_cluster_scale": 0.0}
+    return (model, score(detail=False), score(detail=True), score(detail=True, **BEFORE),
+            score(detail=True, **one_pass), score(detail=True, **BEFORE, **one_pass))
 
 
 def test_detail_ratio_matches_the_truth(scores):
-    model, _, detail, _ = scores
+    model, _, detail, *_ = scores
     assert 0.8 <= detail["detail_ratio"] <= 1.25, f"{model}: detail ratio {detail['detail_ratio']:.2f}"
 
 
 def test_detail_costs_little_accuracy(scores):
     # Copied relief that is uncorrelated with the true relief costs accuracy; continued from the
     # rim on the patch's own footing it costs at most ~10% here (the sphere's gains).
-    model, smooth, detail, _ = scores
+    model, smooth, detail, *_ = scores
     ratio = detail["mean_error"] / smooth["mean_error"]
     assert ratio < 1.12, f"{model}: mean error {ratio:.2f} x smooth's"
     if model == "sphere":
@@ -55,8 +57,13 @@ def test_detail_costs_little_accuracy(scores):
 def test_relief_on_the_patch_beats_relief_added_on_top(scores):
     # The patch interpolates the rim and carries its relief: the copied relief minus the patch's
     # own, faded in from the input, is closer to the truth than the copied relief added on top.
-    model, _, detail, before = scores
-    assert detail["mean_error"] < 0.95 * before["mean_error"], (
+    # Measured with one synthesis pass (as when added): by 5% or more. With the coarse-to-fine
+    # default the relief added on top also comes out closer (the coarse pass carries the rim's
+    # phase), and the margin is 2-4% on the plane and the torus: only required to be better.
+    model, _, detail, before, one_pass, one_pass_before = scores
+    assert one_pass["mean_error"] < 0.95 * one_pass_before["mean_error"], (
+        f"{model}, one pass: {one_pass['mean_error']:.3e} against {one_pass_before['mean_error']:.3e} before")
+    assert detail["mean_error"] < before["mean_error"], (
         f"{model}: {detail['mean_error']:.3e} against {before['mean_error']:.3e} before")
     assert np.isfinite(detail["max_error"]) and detail["lost"] == 0 and detail["moved"] == 0
 

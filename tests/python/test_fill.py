@@ -170,7 +170,7 @@ def test_detail_stage_options_reach_the_library():
     base = mend.fill_holes(points, detail=True, seed=4)
     for options in ({"displacement": "detail_texture"}, {"displacement": "integrated_detail"}, {"detail_k": 12},
                     {"node_neighbors": 5}, {"base_k": 100}, {"rim_correction": False}, {"grid_resolution": 5},
-                    {"coarse_cluster_scale": 4.0}):
+                    {"coarse_cluster_scale": 0.0}):
         other = mend.fill_holes(points, detail=True, seed=4, **options)
         assert other.positions[n:].tobytes() != base.positions[n:].tobytes(), options
     assert 0.0 <= base.holes[0]["detail_amplitude_scale"] <= 1.0

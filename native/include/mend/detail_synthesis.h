@@ -48,8 +48,18 @@ struct DetailOptions {
     PatchingUnitOptions units;
     /// Coarse-to-fine synthesis: > 0 runs a first synthesis with patching units (and source
     /// grids) of this cluster scale s, and starts the synthesis with `units` from its result
-    /// (TextureSynthesisOptions::initialWeight keeps it as a soft target). 0 = one pass.
-    double coarseClusterScale = 0.0;
+    /// (its values make every unit's first match; TextureSynthesisOptions::initialWeight can
+    /// also keep them as a soft target, measured no different at 1 and 4). The large units
+    /// carry the rim's relief farther into the hole in phase, the fine pass keeps the fine
+    /// units' statistics. 0 = one pass (the paper). Benchmark, 16 cases, TR / smooth mean
+    /// error (geometric mean) and detail ratio in 0.8-1.25, at three seeds (0, 2, 3): one pass
+    /// 1.095 / 13, 1.078 / 12, 1.080 / 12; s = 5 (1500 coarse grids) 1.049 / 13, 1.061 / 13,
+    /// 1.056 / 11. Other scales at seeds 0 and 2: s = 4 1.049 / 12, 1.071 / 11; s = 6 1.019 / 12,
+    /// 1.064 / 12 (s = 3 at seed 0: 1.052 / 12); s = 5 with 750 coarse grids 1.074 / 13,
+    /// 1.064 / 13, 1.069 / 13. Procedural reliefs (detail_synthesis_test, 3 seeds) detail ratio
+    /// bumps 0.94, dents 0.87, ripples 0.93, grooves 0.97 (one pass: 0.86, 0.70, 0.88, 0.97).
+    /// Cost: the stage 11-18% longer at 1M points / 20 holes (the coarse source grids).
+    double coarseClusterScale = 5.0;
     /// Iteration cap of the coarse pass (-1 = synthesis.maxIterations).
     int coarseIterations = -1;
     /// The coarse pass's source grids: at most this many, every k-th of the candidates whose
