@@ -25,6 +25,20 @@ METHODS = {
     "poisson": ("Open3D Poisson d9", "poisson", {"depth": 9}),
 }
 DEFAULT_METHODS = list(METHODS)
+# extra fill_holes options for the detail methods, as JSON (to measure a variant without editing)
+_EXTRA = os.environ.get("MENDBENCH_DETAIL_OPTIONS")
+if _EXTRA:
+    import json  # noqa: PLC0415
+
+    for _name in ("mend-tr", "mend-lp"):
+        METHODS[_name] = (METHODS[_name][0], METHODS[_name][1], {**METHODS[_name][2], **json.loads(_EXTRA)})
+# extra fill_holes options for every Mend method (e.g. {"seed": 2}), as JSON
+_EXTRA_ALL = os.environ.get("MENDBENCH_MEND_OPTIONS")
+if _EXTRA_ALL:
+    import json  # noqa: PLC0415
+
+    for _name in ("mend-smooth", "mend-tr", "mend-lp"):
+        METHODS[_name] = (METHODS[_name][0], METHODS[_name][1], {**METHODS[_name][2], **json.loads(_EXTRA_ALL)})
 
 
 def _import_mend():

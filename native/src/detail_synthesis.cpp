@@ -20,8 +20,10 @@ double secondsSince(std::chrono::steady_clock::time_point start) {
 /// Input points near the hole: source candidates (the maxSources nearest the smooth points'
 /// centroid) and the region whose detail is needed (their grid supports plus the constraints).
 struct SourceRegion {
-    std::vector<int32_t> candidates;
-    std::vector<int32_t> detailPoints;
+    std::vector<int32_t> candidates;  ///< nearest the centroid first
+    std::vector<float> candidateDistances;
+    std::vector<int32_t> detailPoints;  ///< the input points within detailRadius of the centroid, and the influence region
+    float detailRadius = 0.0f;
 };
 
 SourceRegion selectRegion(const KdTree& tree, const RowMatrixX3f& smoothPoints, const std::vector<int32_t>& influence,
@@ -31,8 +33,10 @@ SourceRegion selectRegion(const KdTree& tree, const RowMatrixX3f& smoothPoints, 
     const int take = static_cast<int>(std::min<std::size_t>(static_cast<std::size_t>(std::max(1, maxSources)), tree.size()));
     const Neighborhoods nearest = tree.knn(centroid, take);
     region.candidates.assign(nearest.indices.begin(), nearest.indices.end());
+    for (const float d2 : nearest.distances2) region.candidateDistances.push_back(std::sqrt(d2));
     const float ballRadius = nearest.distances2.empty() ? 0.0f : std::sqrt(nearest.distances2.back());
-    const Neighborhoods detail = tree.radius(centroid, ballRadius + 1.5f * supportRadius);
+    region.detailRadius = ballRadius + 1.5f * supportRadius;
+    const Neighborhoods detail = tree.radius(centroid, region.detailRadius);
     std::vector<uint8_t> chosen(tree.size(), 0);
     for (const int32_t i : detail.indices) chosen[static_cast<std::size_t>(i)] = 1;
     for (const int32_t i : influence) chosen[static_cast<std::size_t>(i)] = 1;
@@ -171,6 +175,10 @@ DetailResult synthesizeDetail(const RowMatrixX3f& inputPositions, const RowMatri
     result.displacement.assign(smoothCount, 0.0f);
     if (smoothCount == 0 || inputCount < 16) return result;
     const float supportRadius = static_cast<float>((options.units.clusterScale + options.units.overlapScale) * spacing);
+    // Coarse-to-fine: a first synthesis with units (and source grids) of coarseClusterScale.
+    const bool coarseToFine = options.coarseClusterScale > 0.0;
+    const float coarseSupportRadius =
+        coarseToFine ? static_cast<float>((options.coarseClusterScale + options.units.overlapScale) * spacing) : 0.0f;
 
     // 1. Detail texture of the input around the hole.
     auto t = std::chrono::steady_clock::now();
@@ -189,11 +197,15 @@ DetailResult synthesizeDetail(const RowMatrixX3f& inputPositions, const RowMatri
     // 2. Source grids: candidates whose grid support covers no smooth completed point.
     t = std::chrono::steady_clock::now();
     const KdTree smoothTree(smoothPoints);
-    std::vector<int32_t> sourceCenters;
-    const float clearance2 = 2.0f * supportRadius * supportRadius;  // the grid square's corner
-    for (const int32_t i : region.candidates)
-        if (smoothTree.nearest(inputPositions.row(i).transpose()).second > clearance2) sourceCenters.push_back(i);
-    std::sort(sourceCenters.begin(), sourceCenters.end());
+    auto clearCenters = [&](float radius) {
+        std::vector<int32_t> centers;
+        const float clearance2 = 2.0f * radius * radius;  // the grid square's corner
+        for (const int32_t i : region.candidates)
+            if (smoothTree.nearest(inputPositions.row(i).transpose()).second > clearance2) centers.push_back(i);
+        std::sort(centers.begin(), centers.end());
+        return centers;
+    };
+    const std::vector<int32_t> sourceCenters = clearCenters(supportRadius);
     // Channel 0 is the one matched; the result reads the channels back by name below.
     const int detailChannel = options.matchOnRelief ? 1 : 0, reliefChannel = 1 - detailChannel;
     std::vector<const float*> channelOrder(2);
@@ -203,6 +215,29 @@ DetailResult synthesizeDetail(const RowMatrixX3f& inputPositions, const RowMatri
                                                    channelOrder, options.grid, interrupter);
     result.sourceGridCount = static_cast<int>(sources.size());
     if (sources.size() == 0) throw InputError("synthesizeDetail: no input region far enough from the hole to copy detail from");
+    TextureGrids coarseSources;
+    if (coarseToFine) {
+        // Fewer candidates clear the hole by the larger support; none (a hole too large for the
+        // region): the fine pass alone.
+        // Centres whose (larger) support lies inside the region whose detail is known (so the
+        // detail texture costs nothing more), clear of the hole by that support, then every
+        // k-th of them (nearest the hole first) down to coarseSourceGrids: the large grids
+        // overlap, and building them dominates the pass's cost.
+        std::vector<int32_t> clear;
+        const float clearance2 = 2.0f * coarseSupportRadius * coarseSupportRadius;
+        const float reach = region.detailRadius - 1.5f * coarseSupportRadius;
+        for (std::size_t c = 0; c < region.candidates.size() && region.candidateDistances[c] <= reach; ++c)
+            if (smoothTree.nearest(inputPositions.row(region.candidates[c]).transpose()).second > clearance2)
+                clear.push_back(region.candidates[c]);
+        const std::size_t cap = static_cast<std::size_t>(std::max(1, options.coarseSourceGrids));
+        const std::size_t stride = (clear.size() + cap - 1) / cap;
+        std::vector<int32_t> coarseCenters;
+        for (std::size_t c = 0; c < clear.size(); c += std::max<std::size_t>(1, stride)) coarseCenters.push_back(clear[c]);
+        std::sort(coarseCenters.begin(), coarseCenters.end());
+        if (!coarseCenters.empty())
+            coarseSources = buildTextureGrids(inputPositions, inputNormals, inputTree, coarseCenters, coarseSupportRadius,
+                                              channelOrder, options.grid, interrupter);
+    }
     result.timings.grids = secondsSince(t);
 
     // 3. Patching units over the constrained points followed by the smooth points.
@@ -256,8 +291,25 @@ DetailResult synthesizeDetail(const RowMatrixX3f& inputPositions, const RowMatri
 
     // 4. Constrained texture optimization.
     t = std::chrono::steady_clock::now();
-    const TextureSynthesisResult synthesis = synthesizeTexture(targetPositions, targetNormals, units, constrained, known,
-                                                               sources, options.synthesis, interrupter);
+    TextureSynthesisResult coarse;
+    if (coarseSources.size() > 0) {
+        // The coarse pass: large units carry the rim's relief farther into the hole in phase;
+        // its values start the fine pass (first matches made from them, see
+        // TextureSynthesisOptions::initialWeight), which restores the fine units' statistics.
+        const auto unitStart = std::chrono::steady_clock::now();
+        PatchingUnitOptions coarseUnitOptions = options.units;
+        coarseUnitOptions.clusterScale = options.coarseClusterScale;
+        const PatchingUnits coarseUnits = buildPatchingUnits(targetPositions, static_cast<int32_t>(constrainedCount), spacing,
+                                                             coarseUnitOptions, interrupter);
+        result.timings.units += secondsSince(unitStart);
+        TextureSynthesisOptions coarseOptions = options.synthesis;
+        if (options.coarseIterations >= 0) coarseOptions.maxIterations = options.coarseIterations;
+        coarse = synthesizeTexture(targetPositions, targetNormals, coarseUnits, constrained, known, coarseSources, coarseOptions,
+                                   interrupter);
+    }
+    const TextureSynthesisResult synthesis =
+        synthesizeTexture(targetPositions, targetNormals, units, constrained, known, sources, options.synthesis, interrupter,
+                          coarse.values.empty() ? nullptr : &coarse.values);
     result.iterations = synthesis.iterations;
     result.energy = synthesis.energy;
     result.timings.synthesis = secondsSince(t);
