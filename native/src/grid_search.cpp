@@ -118,6 +118,9 @@ struct GridIndex::Impl {
         const int lead = leadDims();
         constexpr int kBlock = 32;
         struct Side {
+            // A constructor rather than aggregate initialisation: the buffers below are filled
+            // before they are read and need no zeroing.
+            Side(int64_t start, bool walksLeft) : next(start), left(walksLeft) {}
             int64_t next;  // next position to read
             bool left;     // walks down from start - 1, else up from start
             bool done = false;
@@ -153,7 +156,7 @@ struct GridIndex::Impl {
                 side.next = side.left ? first - 1 : end;
             }
         };
-        Side left{start - 1, true}, right{start, false};
+        Side left(start - 1, true), right(start, false);
         while (true) {
             const float worst = best.worst();
             refill(left, worst);
