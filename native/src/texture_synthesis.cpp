@@ -380,22 +380,29 @@ TextureSynthesisResult synthesizeTexture(const RowMatrixX3f& positions, const Ro
     // E-step: the least-squares minimiser for fixed matches and weights: every point is the
     // weighted mean of the samples of the units covering it and, if constrained, its known
     // value with weight lambda. Each point's sums run in unit order (deterministic).
+    // Sums over the matched units covering point p, in unit order, of weight(u, q) times their
+    // samples (into numerator, one per channel); returns the sum of the weights.
+    auto gatherSamples = [&](std::size_t p, const auto& weight, std::vector<double>& numerator) {
+        double denominator = 0.0;
+        std::fill(numerator.begin(), numerator.end(), 0.0);
+        for (int64_t e = coverOffsets[p]; e < coverOffsets[p + 1]; ++e) {
+            const std::size_t u = static_cast<std::size_t>(coverUnit[static_cast<std::size_t>(e)]);
+            if (result.matches[u] < 0) continue;
+            const std::size_t q = static_cast<std::size_t>(coverSlot[static_cast<std::size_t>(e)]);
+            const UnitGeometry& g = geometry[u];
+            const double w = weight(u, q);
+            denominator += w;
+            for (int c = 0; c < channels; ++c)
+                numerator[static_cast<std::size_t>(c)] += w * sampler.sample(result.matches[u], c, g.gridX[q], g.gridY[q]);
+        }
+        return denominator;
+    };
     auto eStep = [&] {
         tbb::parallel_for(tbb::blocked_range<std::size_t>(0, pointCount, 256), [&](const auto& range) {
             std::vector<double> numerator(static_cast<std::size_t>(channels));
             for (std::size_t p = range.begin(); p != range.end(); ++p) {
-                double denominator = 0.0;
-                std::fill(numerator.begin(), numerator.end(), 0.0);
-                for (int64_t e = coverOffsets[p]; e < coverOffsets[p + 1]; ++e) {
-                    const std::size_t u = static_cast<std::size_t>(coverUnit[static_cast<std::size_t>(e)]);
-                    if (result.matches[u] < 0) continue;
-                    const std::size_t q = static_cast<std::size_t>(coverSlot[static_cast<std::size_t>(e)]);
-                    const UnitGeometry& g = geometry[u];
-                    const double w = unitWeight[u] * g.falloff[q];
-                    denominator += w;
-                    for (int c = 0; c < channels; ++c)
-                        numerator[static_cast<std::size_t>(c)] += w * sampler.sample(result.matches[u], c, g.gridX[q], g.gridY[q]);
-                }
+                const double denominator = gatherSamples(
+                    p, [&](std::size_t u, std::size_t q) { return unitWeight[u] * geometry[u].falloff[q]; }, numerator);
                 // Constrained points are pulled to their known values, the others (weight mu)
                 // to the initial values when they are given as a soft target.
                 const double pull = constrained[p] ? lambda : mu;
@@ -456,25 +463,18 @@ TextureSynthesisResult synthesizeTexture(const RowMatrixX3f& positions, const Ro
         // sharp falloff about each unit's origin (no IRLS weights: a unit's relief is taken whole).
         // Point by point over the covering units in unit order, as the E-step.
         result.matchedValues = x;
+        // Floored so that a point far from every origin still gets its nearest units.
+        auto falloff = [&](std::size_t u, std::size_t q) {
+            const UnitGeometry& g = geometry[u];
+            const float spread = options.outputFalloff * g.frame.radius;
+            const float px = g.gridX[q] * g.frame.step - g.frame.radius;
+            const float py = g.gridY[q] * g.frame.step - g.frame.radius;
+            return std::max(std::exp(-double(px * px + py * py) / (2.0 * spread * spread)), 1e-300);
+        };
         tbb::parallel_for(tbb::blocked_range<std::size_t>(0, pointCount, 256), [&](const auto& range) {
             std::vector<double> numerator(static_cast<std::size_t>(channels));
             for (std::size_t p = range.begin(); p != range.end(); ++p) {
-                double denominator = 0.0;
-                std::fill(numerator.begin(), numerator.end(), 0.0);
-                for (int64_t e = coverOffsets[p]; e < coverOffsets[p + 1]; ++e) {
-                    const std::size_t u = static_cast<std::size_t>(coverUnit[static_cast<std::size_t>(e)]);
-                    if (result.matches[u] < 0) continue;
-                    const std::size_t q = static_cast<std::size_t>(coverSlot[static_cast<std::size_t>(e)]);
-                    const UnitGeometry& g = geometry[u];
-                    const float spread = options.outputFalloff * g.frame.radius;
-                    const float px = g.gridX[q] * g.frame.step - g.frame.radius;
-                    const float py = g.gridY[q] * g.frame.step - g.frame.radius;
-                    // Floored so that a point far from every origin still gets its nearest units.
-                    const double w = std::max(std::exp(-double(px * px + py * py) / (2.0 * spread * spread)), 1e-300);
-                    denominator += w;
-                    for (int c = 0; c < channels; ++c)
-                        numerator[static_cast<std::size_t>(c)] += w * sampler.sample(result.matches[u], c, g.gridX[q], g.gridY[q]);
-                }
+                const double denominator = gatherSamples(p, falloff, numerator);
                 if (denominator <= 0.0) continue;
                 for (int c = 0; c < channels; ++c) {
                     const float blended = static_cast<float>(numerator[static_cast<std::size_t>(c)] / denominator);
