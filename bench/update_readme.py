@@ -11,6 +11,7 @@ section shows (one per model) and the run's results.json / results.md are copied
 
 import argparse
 import json
+import math
 import shutil
 import sys
 from pathlib import Path
@@ -47,7 +48,11 @@ the interpreter and numpy). `truth` returns the removed vertices themselves (sco
 def summary(result) -> str:
     """Per method over all cases: geometric mean of its mean error over Poisson's (by point and
     by area), cases with the detail ratio in 0.8-1.25, lowest coverage."""
-    import math  # noqa: PLC0415
+
+    def log_ratio(value, reference):
+        # a case where nothing was added has no error to compare (its coverage shows it)
+        ratio = (value or math.nan) / (reference or math.nan)
+        return math.log(ratio) if math.isfinite(ratio) else None
 
     per = {}
     for case in result["cases"]:
@@ -58,12 +63,10 @@ def summary(result) -> str:
                 continue
             s, ps = row["scores"], poisson["scores"]
             entry = per.setdefault(row["label"], {"point": [], "area": [], "detail": 0, "cases": 0, "coverage": 1.0})
-            # a case where nothing was added has no error to compare (its coverage shows it)
-            if math.isfinite(s["mean_error"] / ps["mean_error"]):
-                entry["point"].append(math.log(s["mean_error"] / ps["mean_error"]))
-            area = (s.get("mean_error_area") or math.nan) / (ps.get("mean_error_area") or math.nan)
-            if math.isfinite(area):
-                entry["area"].append(math.log(area))
+            for key, field in (("point", "mean_error"), ("area", "mean_error_area")):
+                logged = log_ratio(s.get(field), ps.get(field))
+                if logged is not None:
+                    entry[key].append(logged)
             entry["detail"] += 0.8 <= s["detail_ratio"] <= 1.25
             entry["cases"] += 1
             entry["coverage"] = min(entry["coverage"], s["coverage"])
