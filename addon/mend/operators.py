@@ -261,6 +261,10 @@ class MEND_OT_detect_holes(jobs.JobOperator, bpy.types.Operator):
             self.report({"INFO"}, note)
         text = (f"Detected {counts['holes']} hole(s) and {counts['borders']} border(s) in "
                 f"{len(self._inputs):,} points ({seconds:.2f} s)")
+        subset = len(getattr(detection, "subset_rows", ()))
+        if subset:  # white-noise-like sampling: say so, the loops name only the subset's points
+            text += (f"; irregular sampling (regularity {detection.sampling_regularity:.2f}): detected on a "
+                     f"blue-noise subset of {subset:,} points")
         obj.mend.last_report = text
         self.report({"INFO"}, text)
         return {"FINISHED"}

@@ -157,6 +157,17 @@ class MendObjectSettings(bpy.types.PropertyGroup):
         description="Loops whose hole/border side score is below this are classified by their size",
         default=0.2, min=0.0, max=1.0, subtype="FACTOR",
     )
+    min_regularity: FloatProperty(
+        name="Min Regularity",
+        description="Below this sampling regularity (white-noise-like points, e.g. a random subsample) detection runs "
+                    "on a blue-noise subset of the points; 0 turns that off",
+        default=_api_default("detect_holes", "min_regularity", 0.7), min=0.0, max=2.0,
+    )
+    exclusion_radius: FloatProperty(
+        name="Exclusion Radius",
+        description="Radius of the blue-noise subset's exclusion discs, in local density spacings",
+        default=_api_default("detect_holes", "exclusion_radius", 0.9), min=0.05, soft_max=2.0, max=10.0,
+    )
 
     # -- what the last detection found (written by mend.detect_holes)
     loops: CollectionProperty(type=MendLoop, name="Loops")
@@ -424,6 +435,8 @@ API_OPTIONS = (
     ("shape_weight", "shape_weight", (DETECT, FILL)),
     ("undecided_score", "undecided_score", (DETECT, FILL)),
     ("normal_k", "normal_k", (DETECT, FILL)),
+    ("min_regularity", "min_regularity", (DETECT, FILL)),
+    ("exclusion_radius", "exclusion_radius", (DETECT, FILL)),
     ("detail_operator", "operator", (FILL,)),
     ("attribute_k", "attribute_k", (FILL,)),
     ("alpha", "alpha", (FILL,)),

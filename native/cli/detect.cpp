@@ -40,12 +40,14 @@ void printDetectUsage(std::FILE* out) {
                  "  --min-perimeter S      drop loops shorter than S spacings (default %.1f)\n"
                  "  --k K                  neighbours per point (default %d)\n"
                  "  --link-radius S        link candidates closer than S spacings (default %.1f)\n"
+                 "  --min-regularity R     below this sampling regularity (white-noise-like points)\n"
+                 "                         detect on a blue-noise subset; 0 turns it off (default %.2f)\n"
                  "  --ascii                write ascii PLY (default: the input's format)\n"
                  "  -q, --quiet            no loop table\n"
                  "  -h, --help             this text\n\n"
                  "exit codes: 0 ok, 2 usage, 3 bad input, 4 output not written, 5 interrupted.\n",
                  defaults.loops.threshold, defaults.loops.minPoints, defaults.loops.minPerimeter,
-                 defaults.boundary.k, defaults.loops.linkRadius);
+                 defaults.boundary.k, defaults.loops.linkRadius, defaults.regularity.minRegularity);
 }
 
 /// Parses a number argument; false (with a message) when it is missing or malformed.
@@ -77,6 +79,9 @@ void printLoops(const DetectionResult& result) {
     for (const HoleLoop& loop : result.loops) (loop.isBorder ? borders : holes)++;
     std::printf("spacing %.6g, %d hole(s), %d border(s)%s\n", result.spacing, holes, borders,
                 result.normalsEstimated ? " (normals estimated)" : "");
+    if (!result.subsetRows.empty())
+        std::printf("irregular sampling (regularity %.2f): detected on a blue-noise subset of %zu of %zu points\n",
+                    result.samplingRegularity, result.subsetRows.size(), result.probability.size());
     if (result.loops.empty()) return;
     std::printf("%4s  %-6s  %7s  %12s  %12s  %12s\n", "id", "kind", "points", "perimeter", "diameter", "area");
     for (const HoleLoop& loop : result.loops)
@@ -133,6 +138,13 @@ int runDetect(int argc, char** argv) {
                 return kUsage;
             }
             options.loops.linkRadius = value;
+        } else if (argument == "--min-regularity") {
+            if (!parseNumber(argc, argv, i, value)) return kUsage;
+            if (!(value >= 0.0)) {
+                std::fprintf(stderr, "mend detect: --min-regularity must be non-negative\n");
+                return kUsage;
+            }
+            options.regularity.minRegularity = value;
         } else if (argument == "--ascii") {
             ascii = true;
         } else if (argument == "-q" || argument == "--quiet") {

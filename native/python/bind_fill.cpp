@@ -82,6 +82,8 @@ const std::map<std::string, StageOption>& stageSetters() {
         {"peel_radius", real([](FillOptions& o) -> double& { return o.detect.loops.peelRadius; })},
         {"undecided_score", real([](FillOptions& o) -> double& { return o.detect.classify.undecidedScore; })},
         {"normal_k", integer([](FillOptions& o) -> int& { return o.detect.normals.k; })},
+        {"min_regularity", real([](FillOptions& o) -> double& { return o.detect.regularity.minRegularity; })},
+        {"exclusion_radius", real([](FillOptions& o) -> double& { return o.detect.regularity.exclusionRadius; })},
         // detail
         {"detail_normals", flag([](FillOptions& o) -> bool& { return o.reestimateDetailNormals; })},
         {"detail_iterations", integer([](FillOptions& o) -> int& { return o.detailStage.synthesis.maxIterations; })},
@@ -255,6 +257,8 @@ void bind_fill(py::module_& module) {
             out["timings"] = timings;
             out["spacing"] = result.spacing;
             out["loops_detected"] = result.loops.size();
+            out["sampling_regularity"] = result.samplingRegularity;
+            out["detection_rows"] = result.detectionRows;
             return out;
         },
         py::arg("positions").noconvert(), py::arg("normals").noconvert() = py::none(), py::arg("detail") = true,

@@ -33,7 +33,8 @@ void bind_holes(py::module_& module) {
         "detect_holes",
         [](PointsRef positions, std::optional<PointsRef> normals, double threshold, int k, int minPoints,
            double minPerimeter, double linkRadius, double angleWeight, double halfDiscWeight, double shapeWeight,
-           double gateRadius, double peelRadius, double undecidedScore, int normalK, const py::object& progress) {
+           double gateRadius, double peelRadius, double undecidedScore, int normalK, double minRegularity,
+           double exclusionRadius, const py::object& progress) {
             Interrupter* interrupter = interrupterFrom(progress);
             DetectOptions options;
             options.loops.threshold = threshold;
@@ -48,6 +49,8 @@ void bind_holes(py::module_& module) {
             options.loops.peelRadius = peelRadius;
             options.classify.undecidedScore = undecidedScore;
             options.normals.k = normalK;
+            options.regularity.minRegularity = minRegularity;
+            options.regularity.exclusionRadius = exclusionRadius;
             DetectionResult result;
             {
                 py::gil_scoped_release release;
@@ -61,6 +64,8 @@ void bind_holes(py::module_& module) {
             out["hole_id"] = toNumpy(std::move(result.holeId));
             out["spacing"] = result.spacing;
             out["normals_estimated"] = result.normalsEstimated;
+            out["sampling_regularity"] = result.samplingRegularity;
+            out["subset_rows"] = toNumpy(std::move(result.subsetRows));
             out["loops"] = loops;
             return out;
         },
@@ -71,9 +76,11 @@ void bind_holes(py::module_& module) {
         py::arg("half_disc_weight") = defaults.boundary.halfDiscWeight,
         py::arg("shape_weight") = defaults.boundary.shapeWeight, py::arg("gate_radius") = defaults.loops.gateRadius,
         py::arg("peel_radius") = defaults.loops.peelRadius, py::arg("undecided_score") = defaults.classify.undecidedScore,
-        py::arg("normal_k") = defaults.normals.k, py::arg("progress") = py::none(),
+        py::arg("normal_k") = defaults.normals.k, py::arg("min_regularity") = defaults.regularity.minRegularity,
+        py::arg("exclusion_radius") = defaults.regularity.exclusionRadius, py::arg("progress") = py::none(),
         "Hole detection: a dict with boundary_probability (N,) float32, hole_id (N,) int32, spacing, "
-        "normals_estimated and loops (dicts with id, kind, points, perimeter, diameter, area, ...).");
+        "normals_estimated, sampling_regularity, subset_rows (the rows detection ran on when the sampling was "
+        "irregular, else empty) and loops (dicts with id, kind, points, perimeter, diameter, area, ...).");
 }
 
 }  // namespace mend::python

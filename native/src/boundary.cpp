@@ -143,6 +143,7 @@ BoundaryField computeBoundaryField(const KdTree& tree, const RowMatrixX3f& norma
     field.probability.assign(static_cast<std::size_t>(n), 0.0f);
     field.inward.setZero(n, 3);
     field.nearestDistance.assign(static_cast<std::size_t>(n), 0.0f);
+    field.densitySpacing.assign(static_cast<std::size_t>(n), 0.0f);
 
     const int k = options.k;
     // Batches follow the tree's spatial order, so that a batch's searches share cache lines
@@ -169,7 +170,7 @@ BoundaryField computeBoundaryField(const KdTree& tree, const RowMatrixX3f& norma
                 const Eigen::Index index = order[first + local];
                 const int64_t begin = found.begin(local), end = found.end(local);
                 int otherCount = 0;
-                float nearest2 = -1.0f;
+                float nearest2 = -1.0f, farthest2 = 0.0f;
                 bool droppedSelf = false;
                 for (int64_t e = begin; e < end; ++e) {
                     if (!droppedSelf && found.indices[e] == index) {
@@ -178,9 +179,11 @@ BoundaryField computeBoundaryField(const KdTree& tree, const RowMatrixX3f& norma
                     }
                     if (otherCount == k) break;
                     if (nearest2 < 0) nearest2 = found.distances2[e];
+                    farthest2 = found.distances2[e];
                     others[otherCount++] = found.indices[e];
                 }
                 field.nearestDistance[index] = nearest2 > 0 ? std::sqrt(nearest2) : 0.0f;
+                field.densitySpacing[index] = densitySpacing(std::sqrt(farthest2), std::max(1, otherCount));
                 const PointMeasures measures = measurePoint(points, index, normals.row(index).cast<double>().transpose(),
                                                             others, otherCount, options, weightSum);
                 field.probability[index] = measures.probability;

@@ -55,6 +55,43 @@ DetectionResult detectOnDistinctRows(const PointCloud& cloud, CoincidentPoints c
                 found.estimatedNormals.row(coincident.distinctOf[i]);
     }
     result.coincident = std::move(coincident);
+    result.samplingRegularity = found.samplingRegularity;
+    for (int32_t row : found.subsetRows) result.subsetRows.push_back(result.coincident.firstRow[static_cast<std::size_t>(row)]);
+    return result;
+}
+
+/// Detection on the blue-noise subset `rows` of an irregularly sampled cloud, its results given
+/// back to every row. `normals` are the ones the full cloud's detection computes with.
+DetectionResult detectOnSubset(const KdTree& tree, const RowMatrixX3f& normals, std::vector<int32_t> rows,
+                               const DetectOptions& options, Interrupter* interrupter) {
+    PointCloud subset;
+    subset.positions.resize(static_cast<Eigen::Index>(rows.size()), 3);
+    subset.normals.resize(static_cast<Eigen::Index>(rows.size()), 3);
+    for (std::size_t i = 0; i < rows.size(); ++i) {
+        subset.positions.row(static_cast<Eigen::Index>(i)) = tree.points().row(rows[i]);
+        subset.normals.row(static_cast<Eigen::Index>(i)) = normals.row(rows[i]);
+    }
+    DetectOptions once = options;
+    once.regularity.minRegularity = 0.0;  // the subset is regular by construction
+    DetectionResult found = detectHoles(subset, once, interrupter);
+
+    DetectionResult result;
+    const std::size_t n = tree.size();
+    // A row outside the subset was excluded by a subset point within a density spacing: it
+    // takes the probability of its nearest subset row.
+    result.probability.resize(n);
+    {
+        StageScope stage(interrupter, "probability of the rows outside the subset");
+        const KdTree subsetTree(subset.positions);
+        const Neighborhoods nearest = subsetTree.knn(tree.points(), 1);
+        for (std::size_t i = 0; i < n; ++i)
+            result.probability[i] = found.probability[static_cast<std::size_t>(nearest.indices[nearest.begin(i)])];
+    }
+    result.loops = std::move(found.loops);
+    for (HoleLoop& loop : result.loops)
+        for (int32_t& point : loop.points) point = rows[static_cast<std::size_t>(point)];
+    result.holeId = holeIdsPerPoint(result.loops, n);
+    result.subsetRows = std::move(rows);
     return result;
 }
 
@@ -86,6 +123,18 @@ DetectionResult detectHoles(const PointCloud& cloud, const DetectOptions& option
         StageScope stage(interrupter, "spacing");
         result.spacing = std::accumulate(field.nearestDistance.begin(), field.nearestDistance.end(), 0.0) /
                          static_cast<double>(field.nearestDistance.size());
+    }
+    result.samplingRegularity = samplingRegularity(field.nearestDistance, field.densitySpacing);
+    if (result.samplingRegularity < options.regularity.minRegularity) {
+        std::vector<int32_t> rows = blueNoiseSubset(tree, field.densitySpacing, options.regularity.exclusionRadius, interrupter);
+        if (rows.size() >= static_cast<std::size_t>(options.boundary.k + 1) && rows.size() < cloud.size()) {
+            DetectionResult subset = detectOnSubset(tree, normals, std::move(rows), options, interrupter);
+            subset.spacing = result.spacing;
+            subset.samplingRegularity = result.samplingRegularity;
+            subset.normalsEstimated = result.normalsEstimated;
+            if (result.normalsEstimated) subset.estimatedNormals = std::move(normals);
+            return subset;
+        }
     }
     result.loops = extractBoundaryLoops(tree, normals, field, result.spacing, options.loops, interrupter);
     {

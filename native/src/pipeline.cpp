@@ -132,6 +132,8 @@ DetectionResult restrictToDistinctRows(const DetectionResult& detection) {
     for (HoleLoop& loop : distinct.loops)
         for (int32_t& point : loop.points) point = coincident.distinctOf[static_cast<std::size_t>(point)];
     distinct.spacing = detection.spacing;
+    distinct.samplingRegularity = detection.samplingRegularity;
+    for (int32_t row : detection.subsetRows) distinct.subsetRows.push_back(coincident.distinctOf[static_cast<std::size_t>(row)]);
     distinct.normalsEstimated = detection.normalsEstimated;
     if (detection.normalsEstimated) {
         distinct.estimatedNormals.resize(static_cast<Eigen::Index>(coincident.distinctCount()), 3);
@@ -155,6 +157,8 @@ FillResult expandToInput(FillResult distinct, const PointCloud& input, const Det
     for (FilledHole& hole : result.holes) hole.loop = detection.loops[static_cast<std::size_t>(hole.loop.id)];
     result.timings = std::move(distinct.timings);
     result.spacing = distinct.spacing;
+    result.samplingRegularity = distinct.samplingRegularity;
+    result.detectionRows = distinct.detectionRows;
 
     PointCloud& cloud = result.cloud;
     const PointCloud& from = distinct.cloud;
@@ -239,6 +243,8 @@ FillResult fillDetectedHoles(const PointCloud& input, const DetectionResult& det
     result.inputPoints = input.size();
     result.loops = detection.loops;
     result.spacing = detection.spacing;
+    result.samplingRegularity = detection.samplingRegularity;
+    result.detectionRows = detection.subsetRows.empty() ? input.size() : detection.subsetRows.size();
     std::vector<StageTiming>& timings = result.timings;
 
     std::unique_ptr<KdTree> tree;

@@ -88,6 +88,23 @@ def test_detect_operator_matches_api():
     assert "hole(s)" in obj.mend.last_report
 
 
+def test_detect_reports_a_blue_noise_subset_on_white_noise():
+    rng = np.random.default_rng(3)
+    points = np.column_stack([rng.uniform(0, 2, 5000), rng.uniform(0, 2, 5000), np.zeros(5000)])
+    points = np.ascontiguousarray(points[np.linalg.norm(points[:, :2] - 1.0, axis=1) > 0.3], dtype=np.float32)
+    cloud = mend.PointCloud(positions=points, normals=np.tile(np.float32([0, 0, 1]), (len(points), 1)))
+    obj = bridge.object_from_cloud(cloud, name="white noise")
+    bpy.context.view_layer.objects.active = obj
+    assert bpy.ops.mend.detect_holes() == {"FINISHED"}
+    assert "blue-noise subset" in obj.mend.last_report
+    assert sorted(record.kind for record in obj.mend.loops) == ["BORDER", "HOLE"]
+    assert len(values(obj, "mend_boundary_probability")) == len(points)  # every point gets one
+    obj.mend.min_regularity = 0.0  # the panel's switch: every point, and the gaps pass for holes
+    assert bpy.ops.mend.detect_holes() == {"FINISHED"}
+    assert "blue-noise subset" not in obj.mend.last_report
+    assert len(obj.mend.loops) > 2  # measured: 5 (4 "borders" in the gaps)
+
+
 def test_picking_a_loop_selects_its_points():
     obj = make_cloud_object()
     assert bpy.ops.mend.detect_holes() == {"FINISHED"}

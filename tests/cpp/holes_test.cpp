@@ -201,6 +201,21 @@ Surface plane(double width, double height, double r0, double r1, unsigned seed) 
 }
 
 /// Height field z = amplitude sin(x / wavelength) cos(y / wavelength) over blue noise.
+/// Uniformly random (white-noise) points on the plane z = 0, as a random subsampling of a scan
+/// leaves them: `count` points over width x height.
+Surface whiteNoisePlane(double width, double height, int count, unsigned seed) {
+    Surface surface;
+    std::mt19937 rng(seed);
+    std::uniform_real_distribution<double> x(0.0, width), y(0.0, height);
+    for (int i = 0; i < count; ++i) {
+        const double px = x(rng);
+        surface.points.emplace_back(px, y(rng), 0.0);
+        surface.normals.emplace_back(0.0, 0.0, 1.0);
+    }
+    surface.implicit = [](const Eigen::Vector3d& p) { return p.z(); };
+    return surface;
+}
+
 Surface bumpy(double width, double height, double r, double amplitude, double wavelength, unsigned seed) {
     Surface surface;
     for (const Eigen::Vector2d& p : poissonDisk(width, height, [r](double) { return r; }, r, r, seed)) {
@@ -515,6 +530,60 @@ TEST_P(HoleSeeds, NonUniformDensityWithNoise) {
                 2.0);
 }
 
+TEST_P(HoleSeeds, WhiteNoiseSamplingIsDetectedOnABlueNoiseSubset) {
+    // 60 x 60 at density 1 with a round hole of radius 7 and a star: white noise lifts the
+    // criteria's floor (see sampling_regularity.h), so on every point the loops are its gaps.
+    const Surface surface = whiteNoisePlane(60, 60, 3600, seed(41));
+    const Eigen::Vector3d up(0, 0, 1);
+    const std::vector<HoleCut> cuts = {makeCut({18, 30, 0}, up, round(7.0), 7.0),
+                                       makeCut({42, 30, 0}, up, star(8.0, 0.25, 5), 10.0)};
+    const PointCloud cloud = cutCloud(surface, cuts, 0.0, seed(42));
+    const DetectionResult result = detectHoles(cloud);
+    printLoops("white noise", result);
+    EXPECT_GT(result.samplingRegularity, 0.4);
+    EXPECT_LT(result.samplingRegularity, 0.6);  // white noise: 0.5
+    ASSERT_FALSE(result.subsetRows.empty());
+    EXPECT_TRUE(std::is_sorted(result.subsetRows.begin(), result.subsetRows.end()));
+    // The loops name only subset rows, and every row has a probability.
+    const std::set<int32_t> subset(result.subsetRows.begin(), result.subsetRows.end());
+    for (const HoleLoop& loop : result.loops)
+        for (int32_t p : loop.points) EXPECT_TRUE(subset.count(p)) << p;
+    EXPECT_EQ(result.probability.size(), cloud.size());
+    // Tolerances in the full cloud's mean nearest distance, which white noise halves (0.5 of
+    // the density spacing): 3 of them are 1.5 sample spacings. The border is checked apart:
+    // it cuts the square's corners, where white noise leaves the corner itself empty, and runs
+    // on subset points, which lie up to 0.9 density spacings (1.8 of these) inside the edge.
+    expectHoles(result, cloud, cuts, 1, {}, 3.0);
+    for (const HoleLoop& loop : result.loops) {
+        if (!loop.isBorder) continue;
+        const std::vector<double> distances = sortedDistances(
+            loop, cloud, result.spacing, [](const Eigen::Vector3d& p) { return rectangleBorderDistance(p, 60, 60); });
+        EXPECT_LE(distances[distances.size() / 2], 1.5);
+        EXPECT_LE(distances[distances.size() * 9 / 10], 4.0);
+        EXPECT_GT(loop.diameter, 0.95 * 60 * std::sqrt(2.0));
+    }
+
+    // Without the subset the same cloud's loops are its gaps: neither cut has a loop around it.
+    DetectOptions everyPoint;
+    everyPoint.regularity.minRegularity = 0.0;
+    const DetectionResult raw = detectHoles(cloud, everyPoint);
+    printLoops("white noise, every point", raw);
+    EXPECT_TRUE(raw.subsetRows.empty());
+    const auto around = [&](const DetectionResult& found) {
+        int count = 0;
+        for (const HoleCut& cut : cuts)
+            for (const HoleLoop& loop : found.loops)
+                if (!loop.isBorder && (loop.centroid - cut.centre).norm() < 0.3 * cut.maxRadius &&
+                    loop.diameter > cut.maxRadius) {
+                    ++count;
+                    break;
+                }
+        return count;
+    };
+    EXPECT_EQ(around(result), 2);
+    EXPECT_EQ(around(raw), 0);
+}
+
 TEST_P(HoleSeeds, ClosedSphereHasNoHole) {
     const Surface surface = sphere(20000, 1.0, seed(11));
     const PointCloud cloud = cutCloud(surface, {}, 0.0, seed(12));
@@ -665,6 +734,78 @@ TEST_P(HoleSeeds, StableUnderShuffling) {
         std::set_intersection(pointsA.begin(), pointsA.end(), pointsB.begin(), pointsB.end(), std::back_inserter(common));
         EXPECT_GE(common.size(), 0.9 * std::max(pointsA.size(), pointsB.size())) << "loop " << l;
         EXPECT_NEAR(a.loops[l].perimeter, b.loops[l].perimeter, 0.05 * a.loops[l].perimeter);
+    }
+}
+
+TEST(SamplingRegularity, GridWhiteNoiseAndTheBlueNoiseSubset) {
+    // A square grid: nearest distance 1, 16th neighbour at sqrt(5), so 1 / (sqrt(5) sqrt(pi/16)).
+    const RowMatrixX3f grid = testing::jitteredPlane(40, 1.0f, 0.0f, 1);
+    const KdTree gridTree(grid);
+    const BoundaryField gridField = computeBoundaryField(gridTree, RowMatrixX3f::Constant(grid.rows(), 3, 0.0f).rowwise() +
+                                                                       Eigen::RowVector3f(0, 0, 1));
+    EXPECT_NEAR(samplingRegularity(gridField.nearestDistance, gridField.densitySpacing),
+                1.0 / (std::sqrt(5.0) * std::sqrt(kPi / 16.0)), 0.01);
+
+    const Surface noise = whiteNoisePlane(50, 50, 2500, 7);
+    const PointCloud cloud = cutCloud(noise, {}, 0.0, 8);
+    const KdTree tree(cloud.positions);
+    const BoundaryField field = computeBoundaryField(tree, cloud.normals);
+    const double regularity = samplingRegularity(field.nearestDistance, field.densitySpacing);
+    EXPECT_NEAR(regularity, 0.5, 0.06);  // Clark-Evans: the mean nearest distance of white noise is 0.5 / sqrt(rho)
+
+    const double radius = 0.9;
+    const std::vector<int32_t> kept = blueNoiseSubset(tree, field.densitySpacing, radius);
+    EXPECT_EQ(kept, blueNoiseSubset(tree, field.densitySpacing, radius));  // deterministic
+    ASSERT_TRUE(std::is_sorted(kept.begin(), kept.end()));
+    EXPECT_GT(kept.size(), cloud.size() / 3);
+    EXPECT_LT(kept.size(), cloud.size() * 2 / 3);
+    // Kept points keep their discs apart (from the smaller disc of the two: the earlier one
+    // excluded with its own radius), and every dropped point lies in a kept one's disc.
+    const RowMatrixX3f& points = tree.points();
+    const KdTree keptTree([&] {
+        RowMatrixX3f rows(static_cast<Eigen::Index>(kept.size()), 3);
+        for (std::size_t i = 0; i < kept.size(); ++i) rows.row(static_cast<Eigen::Index>(i)) = points.row(kept[i]);
+        return rows;
+    }());
+    const Neighborhoods nearestKept = keptTree.knn(points, 2);
+    std::set<int32_t> keptSet(kept.begin(), kept.end());
+    for (Eigen::Index i = 0; i < points.rows(); ++i) {
+        const auto row = static_cast<std::size_t>(i);
+        if (keptSet.count(static_cast<int32_t>(i))) {
+            const int32_t other = kept[static_cast<std::size_t>(nearestKept.indices[nearestKept.begin(row) + 1])];
+            const float apart = std::sqrt(nearestKept.distances2[nearestKept.begin(row) + 1]);
+            EXPECT_GE(apart, radius * std::min(field.densitySpacing[row], field.densitySpacing[other]) * (1 - 1e-5));
+        } else {
+            const int32_t by = kept[static_cast<std::size_t>(nearestKept.indices[nearestKept.begin(row)])];
+            EXPECT_LT(std::sqrt(nearestKept.distances2[nearestKept.begin(row)]),
+                      radius * std::max(field.densitySpacing[row], field.densitySpacing[by]) * 1.5)
+                << "row " << i << " far from every kept point";
+        }
+    }
+    // The subset is about as regular as the clouds the criteria were designed on (0.74 and up).
+    std::vector<float> keptNearest, keptDensity;
+    const BoundaryField keptField = computeBoundaryField(keptTree, RowMatrixX3f::Constant(static_cast<Eigen::Index>(kept.size()), 3, 0.0f).rowwise() +
+                                                                        Eigen::RowVector3f(0, 0, 1));
+    const double keptRegularity = samplingRegularity(keptField.nearestDistance, keptField.densitySpacing);
+    std::printf("white noise regularity %.3f, subset of %zu / %zu: %.3f\n", regularity, kept.size(), cloud.size(), keptRegularity);
+    EXPECT_GT(keptRegularity, 0.66);
+}
+
+TEST(HoleDetection, RegularSamplingsRunOnEveryPoint) {
+    // The bunny scan (regularity 0.78) and a jittered plane: no subset, and the same loops
+    // as with the subset turned off.
+    for (const RowMatrixX3f& positions : {testing::objVertices(testing::kBunnyPath), testing::jitteredPlane(80, 1.0f, 0.3f, 3)}) {
+        if (positions.rows() == 0) continue;
+        PointCloud cloud;
+        cloud.positions = positions;
+        const DetectionResult result = detectHoles(cloud);
+        DetectOptions everyPoint;
+        everyPoint.regularity.minRegularity = 0.0;
+        const DetectionResult raw = detectHoles(cloud, everyPoint);
+        EXPECT_GT(result.samplingRegularity, 0.72);
+        EXPECT_TRUE(result.subsetRows.empty());
+        ASSERT_EQ(result.loops.size(), raw.loops.size());
+        for (std::size_t i = 0; i < raw.loops.size(); ++i) EXPECT_EQ(result.loops[i].points, raw.loops[i].points);
     }
 }
 

@@ -28,9 +28,9 @@ needs_cli = pytest.mark.skipif(not CLI.exists(), reason=f"{CLI} not built")
 #: Known bugs in other people's stages: (case, front end / check) -> reason. Each is an xfail
 #: (strict=False) so the suite stays green until the owner fixes it; docs/robustness.md lists them.
 KNOWN_BUGS = {
-    ("non_uniform_density", "finds"): "boundary: white-noise (uniform random) sampling lifts the criteria's floor "
-                                      "(interior P median 0.39, 90th percentile 0.59; blue noise 0.20 and 0.28), so "
-                                      "candidates cover the sheet and the loops are its random gaps",
+    ("non_uniform_density", "finds"): "hole detection: the 10x density step (on the blue-noise subset that white "
+                                      "noise now gets) leaves a loop along the step (side score 0.18), and the hole in "
+                                      "the sparse half, 4 subset spacings across, is missed",
 }
 
 
@@ -164,6 +164,9 @@ def test_api_fill(name):
     assert np.array_equal(_bits(case["positions"]), _bits(before)), "the caller's array was modified"
 
 
+#: Where the holes of a case are (centres; each hole loop must have its centroid near one).
+HOLE_CENTRES = {"non_uniform_density": ([1.5, 0.5, 0.0], 0.1)}
+
 #: What detection must find (holes, borders); None: any number.
 FINDS = {
     "coplanar": (0, 1), "coplanar_with_hole": (1, 1), "duplicate_points": (1, 0), "all_duplicates": (0, 0),
@@ -179,8 +182,12 @@ def test_api_detect_finds_the_holes(name):
     result = mend.detect_holes(case["positions"], case["normals"])
     holes, borders = FINDS[name]
     found = (len(result.holes), len(result.borders))
-    _xfail_if_known(name, "finds") if (holes is not None and found[0] != holes) or (
+    centre, tolerance = HOLE_CENTRES.get(name, (None, None))
+    misplaced = centre is not None and any(np.linalg.norm(np.subtract(loop.centroid, centre)) > tolerance
+                                           for loop in result.holes)
+    _xfail_if_known(name, "finds") if misplaced or (holes is not None and found[0] != holes) or (
         borders is not None and found[1] != borders) else None
+    assert not misplaced, [loop.centroid for loop in result.holes]
     if holes is not None:
         assert found[0] == holes, found
     if borders is not None:

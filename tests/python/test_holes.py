@@ -1,5 +1,6 @@
 """mend.detect_holes / select_holes on procedural clouds with holes cut at known places."""
 
+import os
 import threading
 
 import numpy as np
@@ -210,3 +211,62 @@ def test_detection_options_reach_the_library(plane_with_holes):
     many = mend.detect_holes(curved, None, normal_k=40)
     assert not np.array_equal(few.boundary_probability, many.boundary_probability)
     assert {"gate_radius", "peel_radius", "undecided_score", "normal_k"} <= mend.FILL_HOLES_OPTIONS
+
+
+BUNNY = "/usr/share/glmark2/models/bunny.obj"
+
+
+@pytest.mark.skipif(not os.path.exists(BUNNY), reason="glmark2 bunny not installed")
+def test_random_subsample_of_a_scan_is_detected_on_a_blue_noise_subset():
+    """A random quarter of the bunny scan is white-noise-like (regularity 0.56; the scan 0.78):
+    on every point its random gaps take the loops' places and two of the three cut holes are
+    missed; on the blue-noise subset all three are found, among no more loops than the full scan
+    has."""
+    cloud, _ = mend.read_obj(BUNNY)
+    points = np.asarray(cloud.positions, dtype=np.float64)
+    diagonal = np.linalg.norm(points.max(0) - points.min(0))
+    centres = points[[1000, 20000, 30000]]
+    keep = np.ones(len(points), bool)
+    for centre in centres:
+        keep &= np.linalg.norm(points - centre, axis=1) > 0.05 * diagonal
+    full = mend.detect_holes(points[keep].astype(np.float32))
+    assert full.subset_rows.size == 0 and full.sampling_regularity > 0.72
+    rng = np.random.default_rng(5)
+    quarter = points[keep & (rng.uniform(size=len(points)) < 0.25)].astype(np.float32)
+
+    def found_cuts(detection):
+        return sum(any(np.linalg.norm(np.subtract(loop.centroid, centre)) < 0.03 * diagonal for loop in detection.holes)
+                   for centre in centres)
+
+    result = mend.detect_holes(quarter)
+    assert 0.5 < result.sampling_regularity < 0.62
+    assert 0.3 * len(quarter) < result.subset_rows.size < 0.8 * len(quarter)
+    assert found_cuts(result) == 3
+    assert len(result.loops) <= len(full.loops)
+    every_point = mend.detect_holes(quarter, min_regularity=0.0)
+    assert every_point.subset_rows.size == 0
+    assert found_cuts(every_point) < 3  # measured: 1 of the 3, among 8 loops (the subset: 3 among 6)
+
+
+def test_fill_of_a_white_noise_sheet_reports_the_subset_and_fills_the_hole():
+    rng = np.random.default_rng(11)
+    points = np.column_stack([rng.uniform(0, 2, 6000), rng.uniform(0, 2, 6000), np.zeros(6000)])
+    points = points[np.linalg.norm(points[:, :2] - 1.0, axis=1) > 0.3].astype(np.float32)
+    normals = np.tile(np.float32([0, 0, 1]), (len(points), 1))
+    result = mend.fill_holes(points, normals, detail=False)
+    n = len(points)
+    assert result.sampling_regularity < 0.6 and 0.3 * n < result.detection_rows < 0.8 * n
+    assert np.array_equal(result.positions[:n], points)  # every input row kept, unmoved
+    new = result.positions[n:]
+    assert len(result.holes) == 1 and len(new) > 0
+    assert np.abs(new[:, 2]).max() < 0.02  # on the plane (sample spacing 0.026)
+    # In the hole (radius 0.3; sample spacing 1 / sqrt(1500) = 0.026), at the sampling's density:
+    # measured 394 points for the 424 of the removed area, 5 in white-noise gaps beyond the rim.
+    from_centre = np.linalg.norm(new[:, :2] - 1.0, axis=1)
+    assert np.percentile(from_centre, 99) < 0.3 + 2 * 0.026 and from_centre.max() < 0.3 + 4 * 0.026
+    assert 0.8 * 424 < len(new) < 1.2 * 424
+    # On every point the loops are gaps elsewhere (measured: 3 patches, 146 points, 134 outside).
+    every_point = mend.fill_holes(points, normals, detail=False, min_regularity=0.0)
+    assert every_point.detection_rows == n
+    outside = np.linalg.norm(every_point.positions[n:, :2] - 1.0, axis=1) > 0.3
+    assert outside.mean() > 0.5

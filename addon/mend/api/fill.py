@@ -48,6 +48,10 @@ class FillResult:
     timings: dict  #: stage name -> seconds (detail stages included)
     spacing: float = 0.0  #: mean nearest-neighbour distance of the input
     input_count: int = 0  #: N
+    #: regularity of the sampling (about 0.5 for white noise, 0.75-1.1 for regular samplings)
+    sampling_regularity: float = 1.0
+    #: rows hole detection ran on: fewer than N when the sampling was irregular (a blue-noise subset)
+    detection_rows: int = 0
     _ply: object = field(default=None, repr=False)
 
     @property
@@ -172,5 +176,7 @@ def fill_holes(
         timings=dict(native["timings"]),
         spacing=float(native["spacing"]),
         input_count=n,
+        sampling_regularity=float(native["sampling_regularity"]),
+        detection_rows=int(native["detection_rows"]),
         _ply=ply,
     )

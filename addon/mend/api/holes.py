@@ -50,6 +50,13 @@ class HoleDetection:
     loops: list  #: list of :class:`Loop`, largest first; ``loops[i].id == i``
     spacing: float  #: mean nearest-neighbour distance of the cloud
     normals_estimated: bool = False  #: the call computed normals (none were given)
+    #: median nearest-neighbour distance over median density spacing: about 0.5 for white noise
+    #: (uniformly random points), 0.75-1.1 for regular samplings
+    sampling_regularity: float = 1.0
+    #: when the regularity was below ``min_regularity``: the rows of the blue-noise subset
+    #: detection ran on (loops name only these; the other rows take their nearest one's
+    #: probability); else empty
+    subset_rows: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int32), repr=False)
     positions: Optional[np.ndarray] = field(default=None, repr=False)  #: the input (for selection)
 
     @property
@@ -77,6 +84,8 @@ def detect_holes(
     peel_radius: float = 2.0,
     undecided_score: float = 0.2,
     normal_k: int = 16,
+    min_regularity: float = 0.7,
+    exclusion_radius: float = 0.9,
     progress=None,
 ) -> HoleDetection:
     """Find the holes (and the outer border of an open scan) of a point cloud.
@@ -92,6 +101,9 @@ def detect_holes(
     :param gate_radius: radius (spacings, along the band) of the gate that makes a loop go around.
     :param peel_radius: candidates within this many spacings of a found loop leave the band.
     :param undecided_score: loops whose hole/border side score is below this are classified by size.
+    :param min_regularity: below this sampling regularity (white-noise-like points) detection runs
+        on a blue-noise subset of the rows; 0 turns that off.
+    :param exclusion_radius: the subset's exclusion radius, in local density spacings.
     :param normal_k: neighbours per normal when the normals are estimated.
     :param progress: an optional :class:`mend.Progress` for progress and cancellation.
     :raises ValueError: bad shapes, non-finite coordinates, too few points, bad options.
@@ -112,6 +124,8 @@ def detect_holes(
         raise ValueError(f"undecided_score must be in [0, 1], got {undecided_score}")
     if normal_k < 3:
         raise ValueError(f"normal_k must be at least 3, got {normal_k}")
+    if not min_regularity >= 0 or not exclusion_radius > 0:
+        raise ValueError(f"min_regularity must be >= 0 and exclusion_radius > 0, got {min_regularity}, {exclusion_radius}")
     if min(angle_weight, half_disc_weight, shape_weight) < 0 or angle_weight + half_disc_weight + shape_weight <= 0:
         raise ValueError("criterion weights must be non-negative and not all zero")
     normals_array = None if normals is None else as_normals(normals, len(points))
@@ -130,6 +144,8 @@ def detect_holes(
         float(peel_radius),
         float(undecided_score),
         int(normal_k),
+        float(min_regularity),
+        float(exclusion_radius),
         progress,
     )
     loops = [
@@ -153,6 +169,8 @@ def detect_holes(
         loops=loops,
         spacing=float(raw["spacing"]),
         normals_estimated=bool(raw["normals_estimated"]),
+        sampling_regularity=float(raw["sampling_regularity"]),
+        subset_rows=raw["subset_rows"],
         positions=points,
     )
 

@@ -4,6 +4,7 @@
 
 #include "mend/interrupter.h"
 #include "mend/neighbors.h"
+#include "mend/sampling_regularity.h"
 
 #include <vector>
 
@@ -30,6 +31,9 @@ struct BoundaryField {
     RowMatrixX3f inward;
     /// Distance of each point to its nearest other point (for local spacing).
     std::vector<float> nearestDistance;
+    /// Density spacing of each point from its k-th neighbour's distance (sampling_regularity.h):
+    /// with nearestDistance it tells how regular the sampling is.
+    std::vector<float> densitySpacing;
 };
 
 /// The three criteria and the combined boundary probability of every point.

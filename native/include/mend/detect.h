@@ -6,6 +6,7 @@
 #include "mend/hole_loops.h"
 #include "mend/normals.h"
 #include "mend/point_cloud.h"
+#include "mend/sampling_regularity.h"
 
 #include <vector>
 
@@ -16,6 +17,7 @@ struct DetectOptions {
     LoopOptions loops;         ///< candidates, links, noise filter
     ClassifyOptions classify;  ///< hole or border
     NormalOptions normals;     ///< used only when the cloud has no normals
+    RegularityOptions regularity;  ///< irregular (white-noise) sampling: detect on a blue-noise subset
 };
 
 struct DetectionResult {
@@ -32,13 +34,21 @@ struct DetectionResult {
     /// position and gave its results to every copy (loops list first rows only). The fill
     /// takes the same rows. Empty otherwise.
     CoincidentPoints coincident;
+    /// Regularity of the sampling (samplingRegularity: about 0.5 for white noise, 0.75-1.1
+    /// for regular samplings).
+    double samplingRegularity = 1.0;
+    /// Set when the regularity was below RegularityOptions::minRegularity: the rows (increasing)
+    /// of the blue-noise subset detection ran on. Loops list only these rows; every other row
+    /// takes the boundary probability of its nearest subset row. Empty otherwise.
+    std::vector<int32_t> subsetRows;
 };
 
 /// Finds the holes (and the outer border, for an open scan) of a point cloud. The stages:
 /// kd-tree, oriented normals when the cloud has none, boundary probability, mean spacing (from
 /// the boundary stage's nearest-neighbour distances), boundary loops, hole/border classification.
 /// Coincident points (a zero neighbour distance) send it round once more on one row per
-/// position (see coincident_points.h).
+/// position (see coincident_points.h), and so does an irregular sampling, on a blue-noise
+/// subset of the rows (see sampling_regularity.h).
 /// @param[in] cloud positions and optional normals (attributes are not used)
 /// @param[in] options parameters of every stage
 /// @param[in] interrupter progress and cancellation (may be null); throws Cancelled
