@@ -113,14 +113,14 @@ DetailTexture computeDetailTexture(const RowMatrixX3f& positions, const RowMatri
     }
     // One kNN query serves all three neighbourhoods (neighbours come nearest first).
     const int widest = std::max({options.k, options.curvatureK, options.baseK});
-    // KNOWN BUG (found in session 4, not yet fixed): knn's excludeSelf drops the neighbour whose
-    // index equals the query's row, which is the query point only when the queries are all the
-    // points in order. For a subset each list keeps the point itself (distance 0) and loses
-    // one other. Searching widest + 1 and dropping queries[i] fixes it, but changes the detail
-    // stage the defaults were measured with (bumpy sphere r = 0.05: detail ratio 0.87 -> 0.76;
-    // rippled plane: relief on the patch no longer beats relief on top), so it waits for the
-    // detail stage to be re-measured with it.
-    const Neighborhoods neighbors = tree.knn(queryPositions, widest, /*excludeSelf=*/true);
+    // The point itself is one of its k neighbours (distance 0, weight 1), like the centre
+    // pixel of a bilateral filter: it damps c by about a seventh. Measured against leaving it
+    // out (eq. 2's N(p_i) read literally): the bumpy sphere's detail ratio at r = 0.05 falls
+    // from 0.87 to 0.76 without it, and on the rippled plane relief on the patch no longer
+    // beats relief on top. (Until session 5 this came from knn's excludeSelf, which drops the
+    // neighbour whose index equals the query's row: for the pipeline's subsets, never the
+    // point itself, and once in a while another point.)
+    const Neighborhoods neighbors = tree.knn(queryPositions, widest);
     throwIfInterrupted(interrupter, 20);
 
     // Pass 1: the two quadrics per point (feature curvature, smooth base surface).
