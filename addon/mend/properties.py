@@ -166,7 +166,7 @@ class MendObjectSettings(bpy.types.PropertyGroup):
     exclusion_radius: FloatProperty(
         name="Exclusion Radius",
         description="Radius of the blue-noise subset's exclusion discs, in local density spacings",
-        default=_api_default("detect_holes", "exclusion_radius", 0.9), min=0.05, soft_max=2.0, max=10.0,
+        default=_api_default("detect_holes", "exclusion_radius", 1.0), min=0.05, soft_max=2.0, max=10.0,
     )
 
     # -- what the last detection found (written by mend.detect_holes)

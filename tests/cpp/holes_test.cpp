@@ -753,7 +753,7 @@ TEST(SamplingRegularity, GridWhiteNoiseAndTheBlueNoiseSubset) {
     const double regularity = samplingRegularity(field.nearestDistance, field.densitySpacing);
     EXPECT_NEAR(regularity, 0.5, 0.06);  // Clark-Evans: the mean nearest distance of white noise is 0.5 / sqrt(rho)
 
-    const double radius = 0.9;
+    const double radius = RegularityOptions{}.exclusionRadius;
     const std::vector<int32_t> kept = blueNoiseSubset(tree, field.densitySpacing, radius);
     EXPECT_EQ(kept, blueNoiseSubset(tree, field.densitySpacing, radius));  // deterministic
     ASSERT_TRUE(std::is_sorted(kept.begin(), kept.end()));

@@ -28,9 +28,8 @@ needs_cli = pytest.mark.skipif(not CLI.exists(), reason=f"{CLI} not built")
 #: Known bugs in other people's stages: (case, front end / check) -> reason. Each is an xfail
 #: (strict=False) so the suite stays green until the owner fixes it; docs/robustness.md lists them.
 KNOWN_BUGS = {
-    ("non_uniform_density", "finds"): "hole detection: the 10x density step (on the blue-noise subset that white "
-                                      "noise now gets) leaves a loop along the step (side score 0.18), and the hole in "
-                                      "the sparse half, 4 subset spacings across, is missed",
+    ("non_uniform_density", "finds"): "hole detection: the 10x density step leaves a loop along the step (side "
+                                      "score 0.06, so classified as a small hole) beside the border and the hole",
 }
 
 

@@ -245,7 +245,7 @@ def test_random_subsample_of_a_scan_is_detected_on_a_blue_noise_subset():
     assert len(result.loops) <= len(full.loops)
     every_point = mend.detect_holes(quarter, min_regularity=0.0)
     assert every_point.subset_rows.size == 0
-    assert found_cuts(every_point) < 3  # measured: 1 of the 3, among 8 loops (the subset: 3 among 6)
+    assert found_cuts(every_point) < 3  # measured: 1 of the 3, among 8 loops (the subset: 3 among 7)
 
 
 def test_fill_of_a_white_noise_sheet_reports_the_subset_and_fills_the_hole():
@@ -261,7 +261,8 @@ def test_fill_of_a_white_noise_sheet_reports_the_subset_and_fills_the_hole():
     assert len(result.holes) == 1 and len(new) > 0
     assert np.abs(new[:, 2]).max() < 0.02  # on the plane (sample spacing 0.026)
     # In the hole (radius 0.3; sample spacing 1 / sqrt(1500) = 0.026), at the sampling's density:
-    # measured 394 points for the 424 of the removed area, 5 in white-noise gaps beyond the rim.
+    # measured 362 points for the 424 of the removed area, 13 in white-noise gaps beyond the rim
+    # (the farthest 0.087 out).
     from_centre = np.linalg.norm(new[:, :2] - 1.0, axis=1)
     assert np.percentile(from_centre, 99) < 0.3 + 2 * 0.026 and from_centre.max() < 0.3 + 4 * 0.026
     assert 0.8 * 424 < len(new) < 1.2 * 424

@@ -85,7 +85,7 @@ def detect_holes(
     undecided_score: float = 0.2,
     normal_k: int = 16,
     min_regularity: float = 0.7,
-    exclusion_radius: float = 0.9,
+    exclusion_radius: float = 1.0,
     progress=None,
 ) -> HoleDetection:
     """Find the holes (and the outer border of an open scan) of a point cloud.
