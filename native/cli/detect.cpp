@@ -79,9 +79,6 @@ void printLoops(const DetectionResult& result) {
     for (const HoleLoop& loop : result.loops) (loop.isBorder ? borders : holes)++;
     std::printf("spacing %.6g, %d hole(s), %d border(s)%s\n", result.spacing, holes, borders,
                 result.normalsEstimated ? " (normals estimated)" : "");
-    if (!result.subsetRows.empty())
-        std::printf("irregular sampling (regularity %.2f): detected on a blue-noise subset of %zu of %zu points\n",
-                    result.samplingRegularity, result.subsetRows.size(), result.probability.size());
     if (result.loops.empty()) return;
     std::printf("%4s  %-6s  %7s  %12s  %12s  %12s\n", "id", "kind", "points", "perimeter", "diameter", "area");
     for (const HoleLoop& loop : result.loops)
@@ -208,6 +205,10 @@ int runDetect(int argc, char** argv) {
         std::fprintf(stderr, "mend detect: cannot write %s: %s\n", output.c_str(), error.what());
         return kOutputError;
     }
+    // Said even with -q: the loops then name only the subset's points.
+    if (!result.subsetRows.empty())
+        std::printf("irregular sampling (regularity %.2f): detected on a blue-noise subset of %zu of %zu points\n",
+                    result.samplingRegularity, result.subsetRows.size(), result.probability.size());
     if (!quiet) printLoops(result);
     return kOk;
 }

@@ -82,9 +82,9 @@ void printFilled(const FillResult& result) {
     for (const FilledHole& hole : result.holes) added += hole.patch.added;
     std::printf("spacing %.6g, %zu loop(s) detected, %zu filled, %zu point(s) added\n", result.spacing,
                 result.loops.size(), result.holes.size(), added);
-    if (result.detectionRows < result.inputPoints)
+    if (result.subsetPoints > 0)
         std::printf("irregular sampling (regularity %.2f): detected on a blue-noise subset of %zu of %zu points\n",
-                    result.samplingRegularity, result.detectionRows, result.inputPoints);
+                    result.samplingRegularity, result.subsetPoints, result.inputPoints);
     if (result.holes.empty()) return;
     std::printf("%4s  %-6s  %7s  %12s  %7s  %7s  %8s  %6s  %5s  %8s  %9s  %s\n", "id", "kind", "rim", "diameter", "region",
                 "added", "R/|E|", "levels", "iters", "energy", "|d|/|E|", "status");

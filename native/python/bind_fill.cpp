@@ -258,7 +258,7 @@ void bind_fill(py::module_& module) {
             out["spacing"] = result.spacing;
             out["loops_detected"] = result.loops.size();
             out["sampling_regularity"] = result.samplingRegularity;
-            out["detection_rows"] = result.detectionRows;
+            out["detection_rows"] = result.subsetPoints > 0 ? result.subsetPoints : result.inputPoints;
             return out;
         },
         py::arg("positions").noconvert(), py::arg("normals").noconvert() = py::none(), py::arg("detail") = true,

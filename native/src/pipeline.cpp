@@ -158,7 +158,7 @@ FillResult expandToInput(FillResult distinct, const PointCloud& input, const Det
     result.timings = std::move(distinct.timings);
     result.spacing = distinct.spacing;
     result.samplingRegularity = distinct.samplingRegularity;
-    result.detectionRows = distinct.detectionRows;
+    result.subsetPoints = distinct.subsetPoints;
 
     PointCloud& cloud = result.cloud;
     const PointCloud& from = distinct.cloud;
@@ -244,7 +244,7 @@ FillResult fillDetectedHoles(const PointCloud& input, const DetectionResult& det
     result.loops = detection.loops;
     result.spacing = detection.spacing;
     result.samplingRegularity = detection.samplingRegularity;
-    result.detectionRows = detection.subsetRows.empty() ? input.size() : detection.subsetRows.size();
+    result.subsetPoints = detection.subsetRows.size();
     std::vector<StageTiming>& timings = result.timings;
 
     std::unique_ptr<KdTree> tree;

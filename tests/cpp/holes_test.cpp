@@ -791,6 +791,28 @@ TEST(SamplingRegularity, GridWhiteNoiseAndTheBlueNoiseSubset) {
     EXPECT_GT(keptRegularity, 0.66);
 }
 
+TEST(HoleDetection, WhiteNoiseWithCoincidentPointsGivesTheLoopsOfTheCloudWithoutThem) {
+    const Surface surface = whiteNoisePlane(50, 50, 2500, 61);
+    const PointCloud cloud = cutCloud(surface, {makeCut({25, 25, 0}, {0, 0, 1}, round(7.0), 7.0)}, 0.0, 62);
+    PointCloud doubled;  // every 5th row once more, at the end
+    const Eigen::Index n = static_cast<Eigen::Index>(cloud.size()), extra = (n + 4) / 5;
+    doubled.positions.resize(n + extra, 3);
+    doubled.normals.resize(n + extra, 3);
+    doubled.positions.topRows(n) = cloud.positions;
+    doubled.normals.topRows(n) = cloud.normals;
+    for (Eigen::Index i = 0; i < extra; ++i) {
+        doubled.positions.row(n + i) = cloud.positions.row(5 * i);
+        doubled.normals.row(n + i) = cloud.normals.row(5 * i);
+    }
+    const DetectionResult plain = detectHoles(cloud), copies = detectHoles(doubled);
+    ASSERT_FALSE(plain.subsetRows.empty());
+    EXPECT_EQ(copies.subsetRows, plain.subsetRows);  // first rows are the plain cloud's rows
+    ASSERT_EQ(copies.loops.size(), plain.loops.size());
+    for (std::size_t i = 0; i < plain.loops.size(); ++i) EXPECT_EQ(copies.loops[i].points, plain.loops[i].points);
+    for (Eigen::Index i = 0; i < extra; ++i)
+        EXPECT_EQ(copies.probability[static_cast<std::size_t>(n + i)], plain.probability[static_cast<std::size_t>(5 * i)]);
+}
+
 TEST(HoleDetection, RegularSamplingsRunOnEveryPoint) {
     // The bunny scan (regularity 0.78) and a jittered plane: no subset, and the same loops
     // as with the subset turned off.

@@ -160,6 +160,9 @@ def test_api_fill(name):
         assert result.input_count == n
         assert np.isfinite(result.positions[n:]).all(), "non-finite new points"
         assert (result.filled[:n] == 0).all() and (result.filled[n:] == 1).all()
+        # Only white noise (and a line, which has no surface) is detected on a subset; coincident
+        # points are not a subset of the rows.
+        assert (result.detection_rows < n) == (name in ("non_uniform_density", "collinear")), result.detection_rows
     assert np.array_equal(_bits(case["positions"]), _bits(before)), "the caller's array was modified"
 
 
@@ -245,6 +248,12 @@ def test_cli(cloud_files, tmp_path, name, command):
         assert not out.exists()
         return
     assert run.returncode == 0, (run.returncode, run.stderr)
+    # White-noise sampling is said, with its regularity (0.49), even under -q. A line of points
+    # scores 0.28 too (its 16th neighbour is 8 spacings away, not 2.3): it has no surface, so no
+    # loops either way.
+    irregular = re.search(r"irregular sampling \(regularity 0\.\d\d\): detected on a blue-noise subset of \d+ of \d+ "
+                          r"points", run.stdout)
+    assert bool(irregular) == (name in ("non_uniform_density", "collinear")), run.stdout
     result = mend.read_ply(out)
     _assert_rows_kept(case, result.positions, result.normals, result.attributes)
     n = len(case["positions"])

@@ -91,10 +91,11 @@ struct FillResult {
     std::vector<FilledHole> holes;   ///< the selected holes, in increasing id order
     std::vector<StageTiming> timings;
     double spacing = 0.0;            ///< |E| of the input
-    /// The detection's sampling regularity and how many rows it ran on (fewer than the input's
-    /// when the sampling was irregular and it took a blue-noise subset; see detect.h).
+    /// The detection's sampling regularity, and the size of the blue-noise subset it ran on
+    /// when that was below RegularityOptions::minRegularity (0: it ran on every point; see
+    /// detect.h).
     double samplingRegularity = 1.0;
-    std::size_t detectionRows = 0;
+    std::size_t subsetPoints = 0;
 };
 
 /// Ids of the detected loops that `selection` picks, increasing.
