@@ -12,16 +12,18 @@
 
 namespace mend::bench {
 
-RowMatrixX3f bumpySphere(long n, unsigned seed) {
+RowMatrixX3f bumpySphere(long n, unsigned seed, bool whiteNoise) {
     std::mt19937 rng(seed);
     std::uniform_real_distribution<double> unit(-1.0, 1.0);
+    std::normal_distribution<double> gauss(0.0, 1.0);
     std::vector<Eigen::Vector3d> centres(60);
     for (auto& centre : centres) centre = Eigen::Vector3d(unit(rng), unit(rng), unit(rng)).normalized();
     RowMatrixX3f points(n, 3);
     const double golden = M_PI * (3.0 - std::sqrt(5.0));
     for (long i = 0; i < n; ++i) {
         const double z = 1.0 - 2.0 * (i + 0.5) / n, r = std::sqrt(1.0 - z * z), phi = golden * i;
-        const Eigen::Vector3d direction(r * std::cos(phi), r * std::sin(phi), z);
+        Eigen::Vector3d direction(r * std::cos(phi), r * std::sin(phi), z);
+        if (whiteNoise) direction = Eigen::Vector3d(gauss(rng), gauss(rng), gauss(rng)).normalized();
         double radius = 1.0;
         for (const auto& centre : centres) radius += 0.02 * std::exp(-(direction - centre).squaredNorm() / 0.01);
         points.row(i) = (direction * radius).cast<float>().transpose();
@@ -68,7 +70,7 @@ FillResult timedFill(const HoledCloud& holed, const FillOptions& options, StageT
 
 }  // namespace
 
-HoledCloud holedSphere(long n, int holes, unsigned seed) {
+HoledCloud holedSphere(long n, int holes, unsigned seed, bool whiteNoise) {
     std::mt19937 rng(seed);
     std::uniform_real_distribution<double> unit(-1.0, 1.0);
     std::vector<Eigen::Vector3d> centres;
@@ -81,7 +83,7 @@ HoledCloud holedSphere(long n, int holes, unsigned seed) {
         centres.push_back(candidate);
         radii.push_back(0.03 + 0.09 * (0.5 + 0.5 * unit(rng)));
     }
-    return sphereWithout(bumpySphere(n, seed), [&](const Eigen::Vector3d& direction) {
+    return sphereWithout(bumpySphere(n, seed, whiteNoise), [&](const Eigen::Vector3d& direction) {
         for (std::size_t h = 0; h < centres.size(); ++h)
             if (direction.dot(centres[h]) > std::cos(radii[h])) return true;
         return false;
@@ -90,8 +92,8 @@ HoledCloud holedSphere(long n, int holes, unsigned seed) {
 
 namespace {
 
-std::string runDetect(long n, int holes, StageTimer& timer) {
-    const HoledCloud holed = holedSphere(n, holes);
+std::string runDetect(long n, int holes, StageTimer& timer, bool whiteNoise) {
+    const HoledCloud holed = holedSphere(n, holes, 1, whiteNoise);
     PointCloud cloud;
     cloud.positions = holed.positions;
     cloud.normals = holed.normals;
@@ -100,8 +102,14 @@ std::string runDetect(long n, int holes, StageTimer& timer) {
     timer.stage("detect");
     int found = 0;
     for (const HoleLoop& loop : result.loops) found += loop.isBorder ? 0 : 1;
-    return "\"holes_found\": " + std::to_string(found) + ", \"removed\": " + std::to_string(holed.removed);
+    return "\"holes_found\": " + std::to_string(found) + ", \"removed\": " + std::to_string(holed.removed) +
+           ", \"regularity\": " + std::to_string(result.samplingRegularity) +
+           ", \"subset\": " + std::to_string(result.subsetRows.size());
 }
+
+std::string runDetectRegular(long n, int holes, StageTimer& timer) { return runDetect(n, holes, timer, false); }
+/// The same on white noise: detection runs on a blue-noise subset (sampling_regularity.h).
+std::string runDetectWhiteNoise(long n, int holes, StageTimer& timer) { return runDetect(n, holes, timer, true); }
 
 std::string runFill(long n, int holes, StageTimer& timer) {
     const HoledCloud holed = holedSphere(n, holes);
@@ -149,7 +157,8 @@ std::string runGeometry(long n, int, StageTimer& timer) {
 const std::vector<Case>& cases() {
     static const std::vector<Case> all = {
         {"geometry", runGeometry},
-        {"detect", runDetect},
+        {"detect", runDetectRegular},
+        {"detect_white", runDetectWhiteNoise},
         {"fill", runFill},
         {"hole_size", runHoleSize},
     };

@@ -28,18 +28,20 @@ struct Case {
 
 const std::vector<Case>& cases();
 
-/// A closed bumpy sphere of n points (Fibonacci spiral, radial bumps of 2% of the radius).
-RowMatrixX3f bumpySphere(long n, unsigned seed = 1);
+/// A closed bumpy sphere of n points (radial bumps of 2% of the radius) on a Fibonacci
+/// spiral, or, with whiteNoise, at uniformly random directions (as a random subsampling of a
+/// scan leaves its points).
+RowMatrixX3f bumpySphere(long n, unsigned seed = 1, bool whiteNoise = false);
 
 /// A bumpy sphere of about n points with `holes` round holes of mixed size cut out (angular
 /// radii spread over [0.03, 0.12] rad, centres at least 0.3 rad apart), with analytic
-/// normals of the underlying sphere. Deterministic.
+/// normals of the underlying sphere. Deterministic. whiteNoise as for bumpySphere.
 struct HoledCloud {
     RowMatrixX3f positions;
     RowMatrixX3f normals;
     long removed = 0;
 };
-HoledCloud holedSphere(long n, int holes, unsigned seed = 1);
+HoledCloud holedSphere(long n, int holes, unsigned seed = 1, bool whiteNoise = false);
 
 double peakMemoryMiB();
 
