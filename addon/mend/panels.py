@@ -227,7 +227,7 @@ class MEND_PT_advanced(_SubPanel, bpy.types.Panel):
 _ADVANCED = (
     ("detection", "Detection", properties.DETECT,
      ("gate_radius", "peel_radius", "angle_weight", "half_disc_weight", "shape_weight", "undecided_score",
-      "min_regularity", "exclusion_radius")),
+      "min_regularity", "exclusion_radius", "reverse_from")),
     ("influence", "Influence Region", properties.FILL,
      ("alpha", "beta", "base_offset", "roughness_gain", "min_offset", "max_offset", "graph_k", "max_edge", "min_normal_cos",
       "min_rim_normal_cos", "one_sided_rim")),

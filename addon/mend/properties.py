@@ -163,6 +163,13 @@ class MendObjectSettings(bpy.types.PropertyGroup):
                     "on a blue-noise subset of the points; 0 turns that off",
         default=_api_default("detect_holes", "min_regularity", 0.7), min=0.0, max=2.0,
     )
+    reverse_from: FloatProperty(
+        name="Reverse From",
+        description="Points with a boundary probability of at least this are measured again with their reverse "
+                    "neighbours (points that have them among their nearest), which clears a density step's false "
+                    "border; above 1 turns that off",
+        default=_api_default("detect_holes", "reverse_from", 0.45), min=0.0, max=1.01, subtype="FACTOR",
+    )
     exclusion_radius: FloatProperty(
         name="Exclusion Radius",
         description="Radius of the blue-noise subset's exclusion discs, in local density spacings",
@@ -437,6 +444,7 @@ API_OPTIONS = (
     ("normal_k", "normal_k", (DETECT, FILL)),
     ("min_regularity", "min_regularity", (DETECT, FILL)),
     ("exclusion_radius", "exclusion_radius", (DETECT, FILL)),
+    ("reverse_from", "reverse_from", (DETECT, FILL)),
     ("detail_operator", "operator", (FILL,)),
     ("attribute_k", "attribute_k", (FILL,)),
     ("alpha", "alpha", (FILL,)),

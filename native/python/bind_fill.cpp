@@ -84,6 +84,7 @@ const std::map<std::string, StageOption>& stageSetters() {
         {"normal_k", integer([](FillOptions& o) -> int& { return o.detect.normals.k; })},
         {"min_regularity", real([](FillOptions& o) -> double& { return o.detect.regularity.minRegularity; })},
         {"exclusion_radius", real([](FillOptions& o) -> double& { return o.detect.regularity.exclusionRadius; })},
+        {"reverse_from", real([](FillOptions& o) -> double& { return o.detect.boundary.reverseFrom; })},
         // detail
         {"detail_normals", flag([](FillOptions& o) -> bool& { return o.reestimateDetailNormals; })},
         {"detail_iterations", integer([](FillOptions& o) -> int& { return o.detailStage.synthesis.maxIterations; })},

@@ -34,7 +34,7 @@ void bind_holes(py::module_& module) {
         [](PointsRef positions, std::optional<PointsRef> normals, double threshold, int k, int minPoints,
            double minPerimeter, double linkRadius, double angleWeight, double halfDiscWeight, double shapeWeight,
            double gateRadius, double peelRadius, double undecidedScore, int normalK, double minRegularity,
-           double exclusionRadius, const py::object& progress) {
+           double exclusionRadius, double reverseFrom, const py::object& progress) {
             Interrupter* interrupter = interrupterFrom(progress);
             DetectOptions options;
             options.loops.threshold = threshold;
@@ -51,6 +51,7 @@ void bind_holes(py::module_& module) {
             options.normals.k = normalK;
             options.regularity.minRegularity = minRegularity;
             options.regularity.exclusionRadius = exclusionRadius;
+            options.boundary.reverseFrom = reverseFrom;
             DetectionResult result;
             {
                 py::gil_scoped_release release;
@@ -77,7 +78,8 @@ void bind_holes(py::module_& module) {
         py::arg("shape_weight") = defaults.boundary.shapeWeight, py::arg("gate_radius") = defaults.loops.gateRadius,
         py::arg("peel_radius") = defaults.loops.peelRadius, py::arg("undecided_score") = defaults.classify.undecidedScore,
         py::arg("normal_k") = defaults.normals.k, py::arg("min_regularity") = defaults.regularity.minRegularity,
-        py::arg("exclusion_radius") = defaults.regularity.exclusionRadius, py::arg("progress") = py::none(),
+        py::arg("exclusion_radius") = defaults.regularity.exclusionRadius,
+        py::arg("reverse_from") = defaults.boundary.reverseFrom, py::arg("progress") = py::none(),
         "Hole detection: a dict with boundary_probability (N,) float32, hole_id (N,) int32, spacing, "
         "normals_estimated, sampling_regularity, subset_rows (the rows detection ran on when the sampling was "
         "irregular, else empty) and loops (dicts with id, kind, points, perimeter, diameter, area, ...).");

@@ -19,6 +19,19 @@ constexpr double kPi = 3.14159265358979323846;
 // r^2/4 along the cut and r^2 (1/4 - 16/(9 pi^2)) across it.
 constexpr double kHalfDiscRatio = (0.25 - 16.0 / (9.0 * kPi * kPi)) / 0.25;
 
+// Reverse neighbours are looked for within this many times the point's own k-th neighbour
+// distance (and each must have the point within its own k-th distance). Across a 10x density
+// step the sparse points that see a dense-side point lie within 1-3 of that point's k-th
+// distances.
+constexpr double kReverseReach = 3.0;
+// The second look takes the new measures only when a reverse neighbour at least halves the
+// largest angular gap: across a density step the sparse side's points fill the dense side's
+// half-plane gap (pi) with gaps of 30-60 degrees, while at a rim reverse neighbours can only
+// trim the gap's edges (the hole has no points).
+constexpr double kGapNarrowing = 0.75;
+// Candidates per batch of the second look (small: a batch's radius is its widest point's).
+constexpr std::size_t kReverseBatch = 512;
+
 // Points per kNN batch: bounds the memory of the neighbour lists (k+1 ints and floats per point)
 // and sets how often the interrupter is asked.
 constexpr Eigen::Index kBatch = 1 << 13;
@@ -48,6 +61,8 @@ Eigen::Vector3d planeNormal(const RowMatrixX3f& points, const int32_t* neighbors
 struct PointMeasures {
     float probability = 0.0f;
     Eigen::Vector3f inward = Eigen::Vector3f::Zero();
+    double gapStart = 0.0, gap = 0.0;  ///< the largest angular gap (tangent-plane angle it starts at, width)
+    Eigen::Vector3d u = Eigen::Vector3d::Zero(), v = Eigen::Vector3d::Zero();  ///< tangent frame of the angles
 };
 
 /// The three criteria of one point from its (self-excluded) neighbours.
@@ -88,12 +103,18 @@ PointMeasures measurePoint(const RowMatrixX3f& points, Eigen::Index index, Eigen
     const double reach = std::sqrt(reach2);
 
     // Angle criterion: the largest gap between angularly consecutive neighbours.
-    double gap = 2.0 * kPi;
+    double gap = 2.0 * kPi, gapStart = 0.0;
     if (angleCount >= 2) {
         std::sort(angles, angles + angleCount);
         gap = angles[0] + 2.0 * kPi - angles[angleCount - 1];
-        for (int j = 1; j < angleCount; ++j) gap = std::max(gap, angles[j] - angles[j - 1]);
+        gapStart = angles[angleCount - 1];
+        for (int j = 1; j < angleCount; ++j)
+            if (angles[j] - angles[j - 1] > gap) gap = angles[j] - angles[j - 1], gapStart = angles[j - 1];
     }
+    result.gap = gap;
+    result.gapStart = gapStart;
+    result.u = u;
+    result.v = v;
     const double uniformGap = 2.0 * kPi / count;
     const float angleScore = clamp01((gap - uniformGap) / (kPi - uniformGap));
 
@@ -119,6 +140,69 @@ PointMeasures measurePoint(const RowMatrixX3f& points, Eigen::Index index, Eigen
                                  weightSum);
     if (offset > 0.0) result.inward = ((centroid.x() * u + centroid.y() * v) / offset).cast<float>();
     return result;
+}
+
+/// The second look of BoundaryOptions::reverseFrom: each likely boundary point measured again
+/// with its reverse neighbours added; it takes the new measures when one of them lies inside
+/// its largest angular gap (the gap then narrows).
+void addReverseNeighbours(const KdTree& tree, const RowMatrixX3f& normals, const BoundaryOptions& options,
+                          double weightSum, Interrupter* interrupter, BoundaryField& field) {
+    const RowMatrixX3f& points = tree.points();
+    const int k = options.k;
+    const double kthPerSpacing = 1.0 / std::sqrt(kPi / k);  // densitySpacing back to the k-th distance
+    std::vector<uint32_t> candidates;
+    for (uint32_t row : tree.spatialOrder())
+        if (field.probability[row] >= options.reverseFrom) candidates.push_back(row);
+    RowMatrixX3f batch;
+    for (std::size_t first = 0; first < candidates.size(); first += kReverseBatch) {
+        throwIfInterrupted(interrupter, static_cast<int>(100 * first / candidates.size()));
+        const std::size_t count = std::min(kReverseBatch, candidates.size() - first);
+        batch.resize(static_cast<Eigen::Index>(count), 3);
+        double widest = 0.0;
+        for (std::size_t local = 0; local < count; ++local) {
+            batch.row(static_cast<Eigen::Index>(local)) = points.row(candidates[first + local]);
+            widest = std::max(widest, kReverseReach * kthPerSpacing * field.densitySpacing[candidates[first + local]]);
+        }
+        const Neighborhoods own = tree.knn(batch, k + 1);
+        const Neighborhoods around = tree.radius(batch, static_cast<float>(widest));
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, count, 32), [&](const auto& range) {
+            std::vector<int32_t> others;
+            for (std::size_t local = range.begin(); local != range.end(); ++local) {
+                const uint32_t index = candidates[first + local];
+                others.clear();
+                bool droppedSelf = false;
+                for (int64_t e = own.begin(local); e < own.end(local); ++e) {
+                    if (!droppedSelf && own.indices[e] == static_cast<int32_t>(index)) {
+                        droppedSelf = true;
+                        continue;
+                    }
+                    if (static_cast<int>(others.size()) == k) break;
+                    others.push_back(own.indices[e]);
+                }
+                const int ownCount = static_cast<int>(others.size());
+                const double reach = kReverseReach * kthPerSpacing * field.densitySpacing[index];
+                for (int64_t e = around.begin(local); e < around.end(local); ++e) {
+                    const int32_t j = around.indices[e];
+                    if (j == static_cast<int32_t>(index)) continue;
+                    const double d2 = around.distances2[e];
+                    const double theirs = kthPerSpacing * field.densitySpacing[static_cast<std::size_t>(j)];
+                    // j has the point among its k nearest (up to ties at its k-th distance).
+                    if (d2 > reach * reach || d2 > theirs * theirs * (1.0 + 1e-6)) continue;
+                    if (std::find(others.begin(), others.begin() + ownCount, j) != others.begin() + ownCount) continue;
+                    others.push_back(j);
+                }
+                if (static_cast<int>(others.size()) == ownCount) continue;
+                const Eigen::Vector3d normal = normals.row(index).cast<double>().transpose();
+                const PointMeasures before = measurePoint(points, index, normal, others.data(), ownCount, options, weightSum);
+                const PointMeasures after =
+                    measurePoint(points, index, normal, others.data(), static_cast<int>(others.size()), options, weightSum);
+                if (after.gap < kGapNarrowing * before.gap) {
+                    field.probability[index] = after.probability;
+                    field.inward.row(index) = after.inward.transpose();
+                }
+            }
+        });
+    }
 }
 
 }  // namespace
@@ -194,9 +278,22 @@ BoundaryField computeBoundaryField(const KdTree& tree, const RowMatrixX3f& norma
     return field;
 }
 
+void refineWithReverseNeighbours(const KdTree& tree, const RowMatrixX3f& normals, const BoundaryOptions& options,
+                                 BoundaryField& field, Interrupter* interrupter) {
+    if (!(options.reverseFrom <= 1.0)) return;
+    if (field.probability.size() != tree.size() || field.densitySpacing.size() != tree.size() ||
+        normals.rows() != static_cast<Eigen::Index>(tree.size()))
+        throw InputError("boundary: the field or the normals do not match the cloud");
+    StageScope stage(interrupter, "boundary probability, reverse neighbours");
+    const double weightSum = options.angleWeight + options.halfDiscWeight + options.shapeWeight;
+    addReverseNeighbours(tree, normals, options, weightSum, interrupter, field);
+}
+
 std::vector<float> boundaryProbability(const KdTree& tree, const RowMatrixX3f& normals,
                                        const BoundaryOptions& options, Interrupter* interrupter) {
-    return computeBoundaryField(tree, normals, options, interrupter).probability;
+    BoundaryField field = computeBoundaryField(tree, normals, options, interrupter);
+    refineWithReverseNeighbours(tree, normals, options, field, interrupter);
+    return field.probability;
 }
 
 }  // namespace mend

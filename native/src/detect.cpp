@@ -136,6 +136,7 @@ DetectionResult detectHoles(const PointCloud& cloud, const DetectOptions& option
             return subset;
         }
     }
+    refineWithReverseNeighbours(tree, normals, options.boundary, field, interrupter);
     result.loops = extractBoundaryLoops(tree, normals, field, result.spacing, options.loops, interrupter);
     {
         StageScope stage(interrupter, "classify loops");

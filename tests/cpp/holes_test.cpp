@@ -813,6 +813,56 @@ TEST(HoleDetection, WhiteNoiseWithCoincidentPointsGivesTheLoopsOfTheCloudWithout
         EXPECT_EQ(copies.probability[static_cast<std::size_t>(n + i)], plain.probability[static_cast<std::size_t>(5 * i)]);
 }
 
+TEST(HoleDetection, DensityStepIsNeitherAHoleNorABorder) {
+    // Two halves 10x apart in density (two scans of different resolution side by side), no
+    // hole; white noise and a jittered grid, six seeds each. Without the reverse neighbours the
+    // step's two sides scored as rims facing each other and gave small loops along the step.
+    int holesWith = 0, holesWithout = 0, borders = 0;
+    for (unsigned seed = 0; seed < 600; seed += 100) {
+        for (const bool whiteNoise : {true, false}) {
+            SCOPED_TRACE(std::string(whiteNoise ? "white noise" : "jittered grid") + ", seed " + std::to_string(seed));
+            std::mt19937 rng(51 + seed);
+            std::uniform_real_distribution<double> unit(0.0, 1.0), jitter(-0.3, 0.3);
+            std::vector<Eigen::Vector2d> samples;
+            if (whiteNoise) {
+                for (int i = 0; i < 8800; ++i) samples.emplace_back(i < 8000 ? unit(rng) : 1.0 + unit(rng), unit(rng));
+            } else {
+                for (const auto& [x0, step] : {std::pair{0.0, 1.0 / 89.0}, std::pair{1.0, 1.0 / 28.0}})
+                    for (double y = 0.5 * step; y < 1.0; y += step)
+                        for (double x = 0.5 * step; x < 1.0; x += step)
+                            samples.emplace_back(x0 + x + jitter(rng) * step, y + jitter(rng) * step);
+            }
+            PointCloud cloud;
+            cloud.positions.resize(static_cast<Eigen::Index>(samples.size()), 3);
+            for (std::size_t i = 0; i < samples.size(); ++i)
+                cloud.positions.row(static_cast<Eigen::Index>(i)) << static_cast<float>(samples[i].x()),
+                    static_cast<float>(samples[i].y()), 0.0f;
+            cloud.normals = RowMatrixX3f::Constant(cloud.positions.rows(), 3, 0.0f).rowwise() + Eigen::RowVector3f(0, 0, 1);
+            const DetectionResult result = detectHoles(cloud);
+            DetectOptions without;
+            without.boundary.reverseFrom = 2.0;
+            const DetectionResult before = detectHoles(cloud, without);
+            for (const HoleLoop& loop : result.loops) {
+                if (!loop.isBorder) {
+                    ++holesWith;
+                    continue;
+                }
+                ++borders;
+                // A border goes round the whole sheet, not round the dense half.
+                EXPECT_GT(loop.diameter, 0.95 * std::sqrt(5.0)) << "a border at " << loop.centroid.transpose();
+            }
+            for (const HoleLoop& loop : before.loops) holesWithout += loop.isBorder ? 0 : 1;
+        }
+    }
+    std::printf("density step, 12 clouds: holes %d (without reverse neighbours %d), whole-sheet borders %d\n", holesWith,
+                holesWithout, borders);
+    // Measured: 1 hole (a 12-point loop on one jittered seed) against 20; the border is lost on
+    // 3 of the 12 (its candidates across the step are too far apart to be linked).
+    EXPECT_LE(holesWith, 2);
+    EXPECT_GE(holesWithout, 4 * std::max(1, holesWith));
+    EXPECT_GE(borders, 8);
+}
+
 TEST(HoleDetection, RegularSamplingsRunOnEveryPoint) {
     // The bunny scan (regularity 0.78) and a jittered plane: no subset, and the same loops
     // as with the subset turned off.

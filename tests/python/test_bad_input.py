@@ -27,10 +27,7 @@ needs_cli = pytest.mark.skipif(not CLI.exists(), reason=f"{CLI} not built")
 
 #: Known bugs in other people's stages: (case, front end / check) -> reason. Each is an xfail
 #: (strict=False) so the suite stays green until the owner fixes it; docs/robustness.md lists them.
-KNOWN_BUGS = {
-    ("non_uniform_density", "finds"): "hole detection: the 10x density step leaves a loop along the step (side "
-                                      "score 0.06, so classified as a small hole) beside the border and the hole",
-}
+KNOWN_BUGS: dict = {}  # none open (session 5 fixed the density-step case)
 
 
 def _xfail_if_known(case, check):

@@ -86,6 +86,7 @@ def detect_holes(
     normal_k: int = 16,
     min_regularity: float = 0.7,
     exclusion_radius: float = 1.0,
+    reverse_from: float = 0.45,
     progress=None,
 ) -> HoleDetection:
     """Find the holes (and the outer border of an open scan) of a point cloud.
@@ -104,6 +105,9 @@ def detect_holes(
     :param min_regularity: below this sampling regularity (white-noise-like points) detection runs
         on a blue-noise subset of the rows; 0 turns that off.
     :param exclusion_radius: the subset's exclusion radius, in local density spacings.
+    :param reverse_from: points with a boundary probability of at least this are measured again
+        with their reverse neighbours (the points that have them among their k nearest), which
+        clears a density step's false border; above 1 turns that off.
     :param normal_k: neighbours per normal when the normals are estimated.
     :param progress: an optional :class:`mend.Progress` for progress and cancellation.
     :raises ValueError: bad shapes, non-finite coordinates, too few points, bad options.
@@ -124,6 +128,8 @@ def detect_holes(
         raise ValueError(f"undecided_score must be in [0, 1], got {undecided_score}")
     if normal_k < 3:
         raise ValueError(f"normal_k must be at least 3, got {normal_k}")
+    if not reverse_from >= 0:
+        raise ValueError(f"reverse_from must be non-negative, got {reverse_from}")
     if not min_regularity >= 0 or not exclusion_radius > 0:
         raise ValueError(f"min_regularity must be >= 0 and exclusion_radius > 0, got {min_regularity}, {exclusion_radius}")
     if min(angle_weight, half_disc_weight, shape_weight) < 0 or angle_weight + half_disc_weight + shape_weight <= 0:
@@ -146,6 +152,7 @@ def detect_holes(
         int(normal_k),
         float(min_regularity),
         float(exclusion_radius),
+        float(reverse_from),
         progress,
     )
     loops = [
