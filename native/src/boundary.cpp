@@ -24,10 +24,12 @@ constexpr double kHalfDiscRatio = (0.25 - 16.0 / (9.0 * kPi * kPi)) / 0.25;
 // step the sparse points that see a dense-side point lie within 1-3 of that point's k-th
 // distances.
 constexpr double kReverseReach = 3.0;
-// The second look takes the new measures only when a reverse neighbour at least halves the
-// largest angular gap: across a density step the sparse side's points fill the dense side's
-// half-plane gap (pi) with gaps of 30-60 degrees, while at a rim reverse neighbours can only
-// trim the gap's edges (the hole has no points).
+// The second look takes the new measures only when reverse neighbours narrow the largest
+// angular gap to under this fraction of it: across a density step the sparse side's points
+// fall inside the dense side's half-plane gap, while at a rim they can only trim the gap's
+// edges (the hole has no points). Measured: 0.5 left the corpus sheet's loop along its step
+// (some of the step's points keep half their gap); 0.75 removes it and leaves 14 of the
+// benchmark's 16 cases bit for bit as they were.
 constexpr double kGapNarrowing = 0.75;
 // Candidates per batch of the second look (small: a batch's radius is its widest point's).
 constexpr std::size_t kReverseBatch = 512;
@@ -61,8 +63,7 @@ Eigen::Vector3d planeNormal(const RowMatrixX3f& points, const int32_t* neighbors
 struct PointMeasures {
     float probability = 0.0f;
     Eigen::Vector3f inward = Eigen::Vector3f::Zero();
-    double gapStart = 0.0, gap = 0.0;  ///< the largest angular gap (tangent-plane angle it starts at, width)
-    Eigen::Vector3d u = Eigen::Vector3d::Zero(), v = Eigen::Vector3d::Zero();  ///< tangent frame of the angles
+    double gap = 0.0;  ///< width of the largest angular gap between neighbours (radians)
 };
 
 /// The three criteria of one point from its (self-excluded) neighbours.
@@ -103,18 +104,13 @@ PointMeasures measurePoint(const RowMatrixX3f& points, Eigen::Index index, Eigen
     const double reach = std::sqrt(reach2);
 
     // Angle criterion: the largest gap between angularly consecutive neighbours.
-    double gap = 2.0 * kPi, gapStart = 0.0;
+    double gap = 2.0 * kPi;
     if (angleCount >= 2) {
         std::sort(angles, angles + angleCount);
         gap = angles[0] + 2.0 * kPi - angles[angleCount - 1];
-        gapStart = angles[angleCount - 1];
-        for (int j = 1; j < angleCount; ++j)
-            if (angles[j] - angles[j - 1] > gap) gap = angles[j] - angles[j - 1], gapStart = angles[j - 1];
+        for (int j = 1; j < angleCount; ++j) gap = std::max(gap, angles[j] - angles[j - 1]);
     }
     result.gap = gap;
-    result.gapStart = gapStart;
-    result.u = u;
-    result.v = v;
     const double uniformGap = 2.0 * kPi / count;
     const float angleScore = clamp01((gap - uniformGap) / (kPi - uniformGap));
 
@@ -143,8 +139,8 @@ PointMeasures measurePoint(const RowMatrixX3f& points, Eigen::Index index, Eigen
 }
 
 /// The second look of BoundaryOptions::reverseFrom: each likely boundary point measured again
-/// with its reverse neighbours added; it takes the new measures when one of them lies inside
-/// its largest angular gap (the gap then narrows).
+/// with its reverse neighbours added; it takes the new measures when they narrow its largest
+/// angular gap to under kGapNarrowing of it.
 void addReverseNeighbours(const KdTree& tree, const RowMatrixX3f& normals, const BoundaryOptions& options,
                           double weightSum, Interrupter* interrupter, BoundaryField& field) {
     const RowMatrixX3f& points = tree.points();

@@ -20,20 +20,21 @@ struct BoundaryOptions {
     double angleWeight = 0.5;
     double halfDiscWeight = 0.3;
     double shapeWeight = 0.2;
-    /// Points with a probability of at least this are measured once more (refineWithReverseNeighbours, which
-    /// detection calls once it knows which points it works on) with their reverse
-    /// neighbours added (the points that have them among their own k nearest), and take the
-    /// new probability when reverse neighbours at least halve their largest angular gap. At a
-    /// density step (two scans of different resolution side by side) the dense side's k
-    /// nearest all lie on the dense side, so it looked like a border; the sparse points across
-    /// the step do have it among their neighbours. A rim's gap is the hole: nothing there has
-    /// the rim point as a neighbour. Measured: on 12 sheets with a 10x density step and no hole
-    /// (white noise and jittered grids) 1 spurious hole instead of 20; the corpus sheet gives its
-    /// border and its hole and nothing else. 14 of the benchmark's 16 cases are bit for bit the
-    /// same; the bunny with three r = 0.1 holes (a merged scan, its overlaps are density steps)
-    /// and the torus with three r = 0.1 holes (anisotropic sampling) get other rim points: TR
-    /// 3.32e-3 -> 3.23e-3 and 1.24e-3 -> 1.32e-3. 0.45 (strong candidates only; 0.3, the
-    /// bridges too, cost 0.4 s more on 1M points for the same result). Above 1: off.
+    /// Points with a probability of at least this are measured once more with their reverse
+    /// neighbours added (the points that have them among their own k nearest; see
+    /// refineWithReverseNeighbours, which detection calls once it knows which points it works
+    /// on), and take the new probability when those narrow their largest angular gap by a
+    /// quarter or more. At a density step (two scans of different resolution side by side)
+    /// the dense side's k nearest all lie on the dense side, so it looked like a border; the
+    /// sparse points across the step do have it among their neighbours. A rim's gap is the
+    /// hole: nothing there has the rim point as a neighbour. Measured: on 12 sheets with a 10x
+    /// density step and no hole (white noise and jittered grids) 1 spurious hole instead of 20;
+    /// the corpus sheet gives its border and its hole and nothing else. 14 of the benchmark's
+    /// 16 cases are bit for bit the same; the bunny with three r = 0.1 holes (a merged scan,
+    /// whose overlaps are density steps) and the torus with three r = 0.1 holes (anisotropic
+    /// sampling) get other rim points: TR 3.32e-3 -> 3.23e-3 and 1.24e-3 -> 1.32e-3. 0.45 looks
+    /// at strong candidates only; 0.3 (the bridges too) cost 0.4 s more on 1M points and gave
+    /// the corpus sheet the same loops. Above 1: off.
     double reverseFrom = 0.45;
 };
 
@@ -74,7 +75,7 @@ BoundaryField computeBoundaryField(const KdTree& tree, const RowMatrixX3f& norma
 /// point with a probability of at least reverseFrom is measured again with its reverse
 /// neighbours (the points within their own k-th neighbour distance of it, up to 3 of its own
 /// k-th distances away) added to its k nearest, and takes the new probability and inward
-/// direction when that at least halves its largest angular gap. Does nothing when
+/// direction when that narrows its largest angular gap by a quarter or more. Does nothing when
 /// reverseFrom > 1.
 /// @param[in] tree, normals, options as for computeBoundaryField
 /// @param[in,out] field the measures of computeBoundaryField (its densitySpacing is used)
