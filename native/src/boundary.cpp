@@ -60,6 +60,29 @@ Eigen::Vector3d planeNormal(const RowMatrixX3f& points, const int32_t* neighbors
     return solver.eigenvectors().col(0);
 }
 
+/// The first k neighbours in a kNN(k + 1) list other than the point itself (dropped by
+/// index: a coincident point may come first), written to `others`; returns how many. The
+/// squared distances of the nearest and of the last one kept go to nearest2 and farthest2
+/// (-1 and 0 when there is none).
+int othersOf(const Neighborhoods& found, std::size_t query, int32_t self, int k, int32_t* others, float& nearest2,
+             float& farthest2) {
+    int count = 0;
+    nearest2 = -1.0f;
+    farthest2 = 0.0f;
+    bool droppedSelf = false;
+    for (int64_t e = found.begin(query); e < found.end(query); ++e) {
+        if (!droppedSelf && found.indices[e] == self) {
+            droppedSelf = true;
+            continue;
+        }
+        if (count == k) break;
+        if (nearest2 < 0) nearest2 = found.distances2[e];
+        farthest2 = found.distances2[e];
+        others[count++] = found.indices[e];
+    }
+    return count;
+}
+
 struct PointMeasures {
     float probability = 0.0f;
     Eigen::Vector3f inward = Eigen::Vector3f::Zero();
@@ -159,23 +182,17 @@ void addReverseNeighbours(const KdTree& tree, const RowMatrixX3f& normals, const
             batch.row(static_cast<Eigen::Index>(local)) = points.row(candidates[first + local]);
             widest = std::max(widest, kReverseReach * kthPerSpacing * field.densitySpacing[candidates[first + local]]);
         }
+        // The first pass keeps no neighbour lists (memory): the candidates' are searched again.
         const Neighborhoods own = tree.knn(batch, k + 1);
         const Neighborhoods around = tree.radius(batch, static_cast<float>(widest));
         tbb::parallel_for(tbb::blocked_range<std::size_t>(0, count, 32), [&](const auto& range) {
             std::vector<int32_t> others;
             for (std::size_t local = range.begin(); local != range.end(); ++local) {
                 const uint32_t index = candidates[first + local];
-                others.clear();
-                bool droppedSelf = false;
-                for (int64_t e = own.begin(local); e < own.end(local); ++e) {
-                    if (!droppedSelf && own.indices[e] == static_cast<int32_t>(index)) {
-                        droppedSelf = true;
-                        continue;
-                    }
-                    if (static_cast<int>(others.size()) == k) break;
-                    others.push_back(own.indices[e]);
-                }
-                const int ownCount = static_cast<int>(others.size());
+                others.resize(static_cast<std::size_t>(k));
+                float nearest2 = 0.0f, farthest2 = 0.0f;
+                const int ownCount = othersOf(own, local, static_cast<int32_t>(index), k, others.data(), nearest2, farthest2);
+                others.resize(static_cast<std::size_t>(ownCount));
                 const double reach = kReverseReach * kthPerSpacing * field.densitySpacing[index];
                 for (int64_t e = around.begin(local); e < around.end(local); ++e) {
                     const int32_t j = around.indices[e];
@@ -248,20 +265,9 @@ BoundaryField computeBoundaryField(const KdTree& tree, const RowMatrixX3f& norma
             }
             for (Eigen::Index local = range.begin(); local != range.end(); ++local) {
                 const Eigen::Index index = order[first + local];
-                const int64_t begin = found.begin(local), end = found.end(local);
-                int otherCount = 0;
                 float nearest2 = -1.0f, farthest2 = 0.0f;
-                bool droppedSelf = false;
-                for (int64_t e = begin; e < end; ++e) {
-                    if (!droppedSelf && found.indices[e] == index) {
-                        droppedSelf = true;
-                        continue;
-                    }
-                    if (otherCount == k) break;
-                    if (nearest2 < 0) nearest2 = found.distances2[e];
-                    farthest2 = found.distances2[e];
-                    others[otherCount++] = found.indices[e];
-                }
+                const int otherCount =
+                    othersOf(found, static_cast<std::size_t>(local), static_cast<int32_t>(index), k, others, nearest2, farthest2);
                 field.nearestDistance[index] = nearest2 > 0 ? std::sqrt(nearest2) : 0.0f;
                 field.densitySpacing[index] = densitySpacing(std::sqrt(farthest2), std::max(1, otherCount));
                 const PointMeasures measures = measurePoint(points, index, normals.row(index).cast<double>().transpose(),
