@@ -243,7 +243,8 @@ _ADVANCED = (
       "coarse_cluster_scale", "coarse_iterations", "coarse_source_grids", "initial_weight",
       "grid_resolution", "node_neighbors",
       "constraint_weight", "robust", "robust_exponent", "max_iterations",
-      "candidates", "max_source_grids", "bound_amplitude", "max_amplitude_gain", "rim_correction", "detail_normals",
+      "candidates", "max_source_grids", "bound_amplitude", "max_amplitude_gain", "consistent_frames", "rotations",
+      "rim_correction", "detail_normals",
       "relief_on_patch", "rim_taper", "match_on_relief", "propagate_initialization", "histogram_matching")),
 )
 

@@ -379,6 +379,15 @@ class MendObjectSettings(bpy.types.PropertyGroup):
                                       description="Bound Amplitude also raises a fill calmer than the surface around "
                                                   "the hole, by at most this factor (1: only ever scaled down)",
                                       default=1.0, min=1.0, max=10.0)
+    consistent_frames: BoolProperty(name="Consistent Frames",
+                                    description="Orient every texture grid of a hole along one direction, so that "
+                                                "copies land in the scan's orientation and continue its relief in phase "
+                                                "(off: each grid's own principal axes)",
+                                    default=True)
+    rotations: IntProperty(name="Rotations",
+                           description="In-plane turns of every source grid tried by the matching: 1, 2 (as built and "
+                                       "turned 180 degrees) or 4 (also the quarter turns)",
+                           default=2, min=1, max=4)
     rim_correction: BoolProperty(name="Rim Correction",
                                  description="Blend the fill's relief into the rim's over the first patching unit, "
                                              "so the fill meets the scan without a step", default=True)
@@ -498,6 +507,8 @@ API_OPTIONS = (
     ("max_source_grids", "max_source_grids", (FILL,)),
     ("bound_amplitude", "bound_amplitude", (FILL,)),
     ("max_amplitude_gain", "max_amplitude_gain", (FILL,)),
+    ("consistent_frames", "consistent_frames", (FILL,)),
+    ("rotations", "rotations", (FILL,)),
     ("rim_correction", "rim_correction", (FILL,)),
     ("detail_normals", "detail_normals", (FILL,)),
     ("relief_on_patch", "relief_on_patch", (FILL,)),

@@ -125,6 +125,8 @@ const std::map<std::string, StageOption>& stageSetters() {
         {"max_source_grids", integer([](FillOptions& o) -> int& { return o.detailStage.maxSourceGrids; })},
         {"bound_amplitude", flag([](FillOptions& o) -> bool& { return o.detailStage.boundAmplitude; })},
         {"max_amplitude_gain", real([](FillOptions& o) -> double& { return o.detailStage.maxAmplitudeGain; })},
+        {"rotations", integer([](FillOptions& o) -> int& { return o.detailStage.synthesis.rotations; })},
+        {"consistent_frames", flag([](FillOptions& o) -> bool& { return o.detailStage.consistentFrames; })},
         {"rim_correction", flag([](FillOptions& o) -> bool& { return o.detailStage.rimCorrection; })},
         {"relief_on_patch", flag([](FillOptions& o) -> bool& { return o.detailStage.reliefOnPatch; })},
         {"rim_taper", real([](FillOptions& o) -> double& { return o.detailStage.rimTaper; })},

@@ -194,6 +194,23 @@ DetailResult synthesizeDetail(const RowMatrixX3f& inputPositions, const RowMatri
     }
     result.timings.texture = secondsSince(t);
 
+    // One in-plane orientation for every grid of the hole.
+    TextureGridOptions gridOptions = options.grid;
+    TextureSynthesisOptions synthesisOptions = options.synthesis;
+    if (options.consistentFrames && influenceRegion.size() >= 3) {
+        Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+        for (const int32_t i : influenceRegion) mean += inputPositions.row(i).transpose().cast<double>();
+        mean /= static_cast<double>(influenceRegion.size());
+        Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();
+        for (const int32_t i : influenceRegion) {
+            const Eigen::Vector3d d = inputPositions.row(i).transpose().cast<double>() - mean;
+            covariance += d * d.transpose();
+        }
+        const Eigen::Vector3f axis = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(covariance).eigenvectors().col(2).cast<float>();
+        gridOptions.frameReference = axis;
+        synthesisOptions.frameReference = axis;
+    }
+
     // 2. Source grids: candidates whose grid support covers no smooth completed point.
     t = std::chrono::steady_clock::now();
     const KdTree smoothTree(smoothPoints);
@@ -212,7 +229,7 @@ DetailResult synthesizeDetail(const RowMatrixX3f& inputPositions, const RowMatri
     channelOrder[static_cast<std::size_t>(detailChannel)] = result.inputDetail.data();
     channelOrder[static_cast<std::size_t>(reliefChannel)] = relief.data();
     const TextureGrids sources = buildTextureGrids(inputPositions, inputNormals, inputTree, sourceCenters, supportRadius,
-                                                   channelOrder, options.grid, interrupter);
+                                                   channelOrder, gridOptions, interrupter);
     result.sourceGridCount = static_cast<int>(sources.size());
     if (sources.size() == 0) throw InputError("synthesizeDetail: no input region far enough from the hole to copy detail from");
     TextureGrids coarseSources;
@@ -236,7 +253,7 @@ DetailResult synthesizeDetail(const RowMatrixX3f& inputPositions, const RowMatri
         std::sort(coarseCenters.begin(), coarseCenters.end());
         if (!coarseCenters.empty())
             coarseSources = buildTextureGrids(inputPositions, inputNormals, inputTree, coarseCenters, coarseSupportRadius,
-                                              channelOrder, options.grid, interrupter);
+                                              channelOrder, gridOptions, interrupter);
     }
     result.timings.grids = secondsSince(t);
 
@@ -302,13 +319,13 @@ DetailResult synthesizeDetail(const RowMatrixX3f& inputPositions, const RowMatri
         const PatchingUnits coarseUnits = buildPatchingUnits(targetPositions, static_cast<int32_t>(constrainedCount), spacing,
                                                              coarseUnitOptions, interrupter);
         result.timings.units += secondsSince(unitStart);
-        TextureSynthesisOptions coarseOptions = options.synthesis;
+        TextureSynthesisOptions coarseOptions = synthesisOptions;
         if (options.coarseIterations >= 0) coarseOptions.maxIterations = options.coarseIterations;
         coarse = synthesizeTexture(targetPositions, targetNormals, coarseUnits, constrained, known, coarseSources, coarseOptions,
                                    interrupter);
     }
     const TextureSynthesisResult synthesis =
-        synthesizeTexture(targetPositions, targetNormals, units, constrained, known, sources, options.synthesis, interrupter,
+        synthesizeTexture(targetPositions, targetNormals, units, constrained, known, sources, synthesisOptions, interrupter,
                           coarse.values.empty() ? nullptr : &coarse.values);
     result.iterations = synthesis.iterations;
     result.energy = synthesis.energy;

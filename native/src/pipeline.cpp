@@ -230,6 +230,10 @@ FillResult fillHoles(const PointCloud& input, const FillOptions& options, Interr
 FillResult fillDetectedHoles(const PointCloud& input, const DetectionResult& detection, const FillOptions& options,
                              Interrupter* interrupter) {
     input.validate();
+    // Refused before any hole (a hole's own detail failure is reported per hole instead).
+    const int rotations = options.detailStage.synthesis.rotations;
+    if (options.detail && rotations != 1 && rotations != 2 && rotations != 4)
+        throw InputError("fill: rotations must be 1, 2 or 4, got " + std::to_string(rotations));
     if (detection.coincident.any()) {
         if (detection.coincident.distinctOf.size() != input.size())
             throw InputError("the detection was run on another cloud (" + std::to_string(detection.coincident.distinctOf.size()) +

@@ -10,7 +10,8 @@
 namespace mend {
 
 bool makeGridFrame(const RowMatrixX3f& positions, const int32_t* members, int64_t count, const Eigen::Vector3f& origin,
-                   const Eigen::Vector3f& normal, int resolution, GridFrame& frame, float* projected) {
+                   const Eigen::Vector3f& normal, int resolution, GridFrame& frame, float* projected,
+                   const Eigen::Vector3f& reference) {
     if (count < 3 || resolution < 2) return false;
     Eigen::Vector3d mean = Eigen::Vector3d::Zero();
     for (int64_t j = 0; j < count; ++j) mean += positions.row(members[j]).transpose().cast<double>();
@@ -23,8 +24,13 @@ bool makeGridFrame(const RowMatrixX3f& positions, const int32_t* members, int64_
     const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eigen(covariance);  // ascending eigenvalues
     Eigen::Vector3d z = eigen.eigenvectors().col(0);
     if (z.dot(normal.cast<double>()) < 0.0) z = -z;
-    const Eigen::Vector3d y = eigen.eigenvectors().col(1);
-    const Eigen::Vector3d x = y.cross(z);
+    Eigen::Vector3d y = eigen.eigenvectors().col(1);
+    Eigen::Vector3d x = y.cross(z);
+    const Eigen::Vector3d along = reference.cast<double>() - reference.cast<double>().dot(z) * z;
+    if (along.norm() > 0.5 * reference.cast<double>().norm() && along.norm() > 0.0) {
+        x = along.normalized();
+        y = z.cross(x);
+    }
     frame.origin = origin;
     frame.xAxis = x.cast<float>();
     frame.yAxis = y.cast<float>();
@@ -154,7 +160,8 @@ TextureGrids buildTextureGrids(const RowMatrixX3f& positions, const RowMatrixX3f
             const int32_t* members = &support.indices[static_cast<std::size_t>(support.begin(i))];
             projected.resize(static_cast<std::size_t>(2 * count));
             if (!makeGridFrame(positions, members, count, positions.row(centers[i]).transpose(),
-                               normals.row(centers[i]).transpose(), m, frames[i], projected.data()))
+                               normals.row(centers[i]).transpose(), m, frames[i], projected.data(),
+                               options.frameReference))
                 continue;
             const GridStencil stencil = makeGridStencil(projected.data(), count, frames[i], options);
             values.resize(static_cast<std::size_t>(count));

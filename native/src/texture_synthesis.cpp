@@ -23,15 +23,22 @@ struct UnitGeometry {
     std::vector<float> falloff;       // per member, weight of this unit's sample
 };
 
-/// Sampling of matched source entries (entry = 2 * grid + rotated).
+/// Sampling of matched source entries: entry = rotations * grid + turn, the grid turned by
+/// turn * (4 / rotations) quarter turns in its plane.
 struct SourceSampler {
     const TextureGrids& grids;
+    int rotations = 2;
     float sample(int32_t entry, int channel, float gx, float gy) const {
         const int m = grids.resolution;
-        const float* g = grids.grid(channel, static_cast<std::size_t>(entry >> 1));
-        // A 180-degree rotation maps node (i, j) to (M-1-i, M-1-j).
-        return (entry & 1) ? sampleGrid(g, m, static_cast<float>(m - 1) - gx, static_cast<float>(m - 1) - gy)
-                           : sampleGrid(g, m, gx, gy);
+        const float* g = grids.grid(channel, static_cast<std::size_t>(entry / rotations));
+        const float last = static_cast<float>(m - 1);
+        // A quarter turn maps node coordinates (x, y) to (y, M-1-x); two map (x, y) to (M-1-x, M-1-y).
+        for (int turn = (entry % rotations) * (4 / rotations); turn > 0; --turn) {
+            const float x = gx;
+            gx = gy;
+            gy = last - x;
+        }
+        return sampleGrid(g, m, gx, gy);
     }
 };
 
@@ -141,8 +148,7 @@ TextureSynthesisResult synthesizeTexture(const RowMatrixX3f& positions, const Ro
     const double lambda = options.constraintWeight;
     const double mu = initialValues ? std::max(0.0, options.initialWeight) : 0.0;  // pull to the initial values
     const double exponent = options.robust ? options.robustExponent : 2.0;
-    const SourceSampler sampler{sources};
-    const TextureGridOptions gridOptions{m, options.nodeNeighbors, options.nodeSigma};
+    const TextureGridOptions gridOptions{m, options.nodeNeighbors, options.nodeSigma, options.frameReference};
 
     TextureSynthesisResult result;
     result.channels = channels;
@@ -159,7 +165,7 @@ TextureSynthesisResult synthesizeTexture(const RowMatrixX3f& positions, const Ro
             UnitGeometry& g = geometry[u];
             const int32_t origin = units.origins[u];
             g.valid = makeGridFrame(positions, members, count, positions.row(origin).transpose(),
-                                    normals.row(origin).transpose(), m, g.frame, projected.data());
+                                    normals.row(origin).transpose(), m, g.frame, projected.data(), options.frameReference);
             if (!g.valid) continue;
             g.stencil = makeGridStencil(projected.data(), count, g.frame, gridOptions);
             g.gridX.resize(static_cast<std::size_t>(count));
@@ -175,14 +181,20 @@ TextureSynthesisResult synthesizeTexture(const RowMatrixX3f& positions, const Ro
         }
     });
 
-    // The database: every source grid and its 180-degree rotation (the in-plane sign of the
-    // frame is arbitrary), matched on channel 0.
-    const std::size_t entryCount = 2 * sources.size();
+    // The database: every source grid in `rotations` in-plane turns (the in-plane sign of a
+    // PCA frame is arbitrary), matched on channel 0.
+    if (options.rotations != 1 && options.rotations != 2 && options.rotations != 4)
+        throw InputError("synthesizeTexture: rotations must be 1, 2 or 4");
+    const SourceSampler sampler{sources, options.rotations};
+    const std::size_t entryCount = static_cast<std::size_t>(options.rotations) * sources.size();
     std::vector<float> entries(entryCount * static_cast<std::size_t>(nodes));
-    for (std::size_t g = 0; g < sources.size(); ++g) {
-        std::copy_n(sources.grid(0, g), nodes, entries.data() + 2 * g * nodes);
-        rotateGrid180(sources.grid(0, g), m, entries.data() + (2 * g + 1) * nodes);
-    }
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, entryCount, 256), [&](const auto& range) {
+        for (std::size_t e = range.begin(); e != range.end(); ++e)
+            for (int j = 0; j < m; ++j)
+                for (int i = 0; i < m; ++i)
+                    entries[e * nodes + static_cast<std::size_t>(j * m + i)] =
+                        sampler.sample(static_cast<int32_t>(e), 0, static_cast<float>(i), static_cast<float>(j));
+    });
     const GridIndex index(entries.data(), static_cast<int64_t>(entryCount), nodes, options.search);
     double sourceSquare = 0.0;
     for (std::size_t t = 0; t < sources.size() * static_cast<std::size_t>(nodes); ++t) sourceSquare += double(sources.values[t]) * sources.values[t];

@@ -15,6 +15,7 @@
 #include <cmath>
 #include <cstdio>
 #include <functional>
+#include <numeric>
 #include <random>
 
 namespace mend {
@@ -145,6 +146,9 @@ double skewness(const std::vector<float>& values) {
 
 struct Evaluation {
     double detailRatio = 0, synthesizedSkew = 0, trueSkew = 0, rimStep = 0, trueRimStep = 0;
+    /// Correlation of the displacement with the true height inside the hole (the relief
+    /// continued in phase: 1; copied at random: about 0).
+    double phaseCorrelation = 0;
 };
 
 Evaluation evaluate(const HoleScene& scene, const DetailResult& result) {
@@ -167,6 +171,19 @@ Evaluation evaluate(const HoleScene& scene, const DetailResult& result) {
     e.detailRatio = quadricRoughness(synthesized, queries, 5.0f * h) / quadricRoughness(truth, queries, 5.0f * h);
     e.synthesizedSkew = skewness(synthesizedInner);
     e.trueSkew = skewness(trueInner);
+    {
+        // Over every smooth point: the displacement against the true height above the patch.
+        const std::size_t n = static_cast<std::size_t>(scene.smooth.rows());
+        double md = 0.0, mt = 0.0;
+        for (std::size_t s = 0; s < n; ++s) md += result.displacement[s], mt += scene.trueHeight[s] - scene.smooth(static_cast<Eigen::Index>(s), 2);
+        md /= double(n), mt /= double(n);
+        double dd = 0.0, tt = 0.0, dt = 0.0;
+        for (std::size_t s = 0; s < n; ++s) {
+            const double d = result.displacement[s] - md, t = scene.trueHeight[s] - scene.smooth(static_cast<Eigen::Index>(s), 2) - mt;
+            dd += d * d, tt += t * t, dt += d * t;
+        }
+        e.phaseCorrelation = dd > 0.0 && tt > 0.0 ? dt / std::sqrt(dd * tt) : 0.0;
+    }
     // Rim step: smooth points within one spacing of the rim against the input points within
     // two spacings of them, synthesized and true.
     const KdTree inputTree(scene.input);
@@ -360,6 +377,33 @@ TEST(TextureGrid, TiltedPlaneReproducesLinearRamp) {
     std::printf("[grid] R_G %.2f h, worst interior node error %.3f of the ramp per node step\n", f.radius / h, worst / perStep);
 }
 
+TEST(TextureGrid, ReferenceDirectionOrientsTheFrame) {
+    // TextureGridOptions::frameReference: X = the reference projected onto the tangent plane,
+    // Y = Z x X; a reference within 60 degrees of the normal leaves the principal axes.
+    const float h = 0.01f;
+    const RowMatrixX3f plane = testing::jitteredPlane(30, h, 0.15f, 3);
+    RowMatrixX3f normals(plane.rows(), 3);
+    normals.rowwise() = Eigen::RowVector3f::UnitZ();
+    std::vector<int32_t> members(static_cast<std::size_t>(plane.rows()));
+    std::iota(members.begin(), members.end(), 0);
+    std::vector<float> projected(2 * members.size());
+    const Eigen::Vector3f origin = plane.row(15 * 30 + 15).transpose();
+    GridFrame pca, along, steep;
+    ASSERT_TRUE(makeGridFrame(plane, members.data(), plane.rows(), origin, Eigen::Vector3f::UnitZ(), 7, pca, projected.data()));
+    const Eigen::Vector3f reference(1.0f, 1.0f, 0.8f);  // 30 degrees out of the plane
+    ASSERT_TRUE(makeGridFrame(plane, members.data(), plane.rows(), origin, Eigen::Vector3f::UnitZ(), 7, along, projected.data(),
+                              reference));
+    const Eigen::Vector3f expected = Eigen::Vector3f(1.0f, 1.0f, 0.0f).normalized();
+    EXPECT_GT(along.xAxis.dot(expected), 0.999f);
+    EXPECT_GT(along.zAxis.dot(Eigen::Vector3f::UnitZ()), 0.999f);
+    EXPECT_GT(along.xAxis.cross(along.yAxis).dot(along.zAxis), 0.999f) << "right-handed";
+    EXPECT_LT(std::abs(along.xAxis.dot(along.yAxis)), 1e-5f);
+    ASSERT_TRUE(makeGridFrame(plane, members.data(), plane.rows(), origin, Eigen::Vector3f::UnitZ(), 7, steep, projected.data(),
+                              Eigen::Vector3f(0.1f, 0.0f, 1.0f)));
+    EXPECT_EQ(steep.xAxis, pca.xAxis) << "a reference near the normal keeps the principal axes";
+    EXPECT_EQ(steep.yAxis, pca.yAxis);
+}
+
 // ---------------------------------------------------------------- grid search
 
 /// Smooth random 7 x 7 grids (sums of a few Gaussians), like detail grids.
@@ -540,6 +584,58 @@ TEST(DetailSynthesis, RandomBumpsKeepTheirAmplitudeAndSign) { endToEnd("bumps", 
 TEST(DetailSynthesis, RandomDentsKeepTheirSign) { endToEnd("dents", randomBumps(0.01f, 1.1f, -1.0f, 8), -1, 0.65); }
 TEST(DetailSynthesis, Ripples) { endToEnd("ripples", ripples(0.01f), 0); }
 TEST(DetailSynthesis, Grooves) { endToEnd("grooves", grooves(0.01f), -1); }
+
+TEST(DetailSynthesis, ConsistentFramesCarryOrientedReliefInPhase) {
+    // Every grid of the hole oriented along one direction (DetailOptions::consistentFrames)
+    // against each grid's own principal axes, which for a round neighbourhood are arbitrary.
+    // Measured, correlation of the displacement with the true relief over the hole, mean of
+    // 3 seeds, PCA / consistent: ripples 0.16 / 0.34, grooves 0.06 / 0.33 (bumps 0.18 / 0.24,
+    // dents 0.26 / 0.32). Bounds: consistent above 0.25 and 0.1 above PCA.
+    struct Relief {
+        const char* name;
+        HeightField height;
+    };
+    for (const Relief& relief : {Relief{"ripples", ripples(0.01f)}, Relief{"grooves", grooves(0.01f)}}) {
+        const HoleScene scene = makeScene(relief.height, 110, 0.01f, 0.2f, 11);
+        double correlation[2] = {0.0, 0.0}, ratio[2] = {0.0, 0.0};
+        for (const bool consistent : {false, true})
+            for (int seed = 1; seed <= 3; ++seed) {
+                DetailOptions options;
+                options.consistentFrames = consistent;
+                options.synthesis.seed = static_cast<uint64_t>(seed);
+                const Evaluation e = evaluate(scene, run(scene, options));
+                correlation[consistent] += e.phaseCorrelation / 3.0;
+                ratio[consistent] += e.detailRatio / 3.0;
+            }
+        std::printf("[phase] %s: correlation with the true relief %.3f (PCA frames %.3f), detail ratio %.3f (%.3f)\n", relief.name,
+                    correlation[1], correlation[0], ratio[1], ratio[0]);
+        EXPECT_GT(correlation[1], 0.25) << relief.name;
+        EXPECT_GT(correlation[1], correlation[0] + 0.1) << relief.name;
+        EXPECT_GT(ratio[1], 0.8) << relief.name;
+        EXPECT_LT(ratio[1], 1.25) << relief.name;
+    }
+}
+
+TEST(TextureSynthesis, QuarterTurnsAreOptional) {
+    // rotations = 1, 2 or 4 in-plane turns of every source grid; another count is refused.
+    const HoleScene scene = makeScene(randomBumps(0.01f, 1.0f, 1.0f, 3), 100, 0.01f, 0.15f, 4);
+    std::vector<std::vector<float>> outputs;
+    for (const int rotations : {1, 2, 4}) {
+        DetailOptions options;
+        options.synthesis.rotations = rotations;
+        const DetailResult result = run(scene, options);
+        for (std::size_t i = 1; i < result.energy.size(); ++i) EXPECT_LE(result.energy[i], result.energy[i - 1] * (1.0 + 1e-9));
+        const Evaluation e = evaluate(scene, result);
+        EXPECT_GT(e.detailRatio, 0.5) << rotations;
+        EXPECT_LT(e.detailRatio, 1.4) << rotations;
+        outputs.push_back(result.displacement);
+    }
+    EXPECT_NE(outputs[0], outputs[1]);
+    EXPECT_NE(outputs[1], outputs[2]);
+    DetailOptions three;
+    three.synthesis.rotations = 3;
+    EXPECT_THROW(run(scene, three), InputError);
+}
 
 TEST(DetailSynthesis, PaperOperatorDisplacementIsFlatter) {
     DetailOptions options;

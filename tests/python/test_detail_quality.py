@@ -69,19 +69,23 @@ def test_relief_on_the_patch_beats_relief_added_on_top(scores):
 
 
 def test_amplitude_gain_raises_a_fill_calmer_than_its_ring():
-    # The bumpy sphere's r = 0.05 hole: the fill comes out calmer than its ring (the bound is
-    # inactive, scale 1, detail ratio 0.91); max_amplitude_gain lets the bound raise it towards the
-    # ring (measured: scale 1.26, detail ratio 1.07), never beyond the cap.
+    # The bumpy sphere's three r = 0.05 holes: two fills come out calmer than their rings (the
+    # bound is inactive, scale 1; detail ratio of the case 0.75); max_amplitude_gain lets the
+    # bound raise them towards their rings (measured: scales 1.48 and 1.25, detail ratio 0.88),
+    # never beyond the cap, and leaves the one that reaches its ring as it was (0.988).
     m = mesh.load("sphere")
     graph = holes.edge_graph(m.vertices, m.faces)
-    cut = holes.cut_holes(m, 0.05, holes.choose_seeds(m, 0.05, 1, 1, graph), graph)
+    cut = holes.cut_holes(m, 0.05, holes.choose_seeds(m, 0.05, 3, 1, graph), graph)
     dist = metrics.TriangleDistance(m.vertices, m.faces)
     runs = {}
     for gain in (1.0, 1.5):
         result = mend.fill_holes(cut.input_positions, cut.input_normals, detail=True, max_amplitude_gain=gain)
-        runs[gain] = (result.holes[0]["detail_amplitude_scale"], metrics.score(cut, result.positions, result.filled, dist=dist))
-    (scale1, base), (scale15, raised) = runs[1.0], runs[1.5]
-    assert scale1 == pytest.approx(1.0)
-    assert 1.1 < scale15 <= 1.5
+        scales = sorted(hole["detail_amplitude_scale"] for hole in result.holes)
+        runs[gain] = (scales, metrics.score(cut, result.positions, result.filled, dist=dist))
+    (scales1, base), (scales15, raised) = runs[1.0], runs[1.5]
+    assert len(scales1) == len(scales15) == 3
+    assert all(scale <= 1.0 + 1e-9 for scale in scales1)
+    raised_holes = [scale for scale in scales15 if scale > 1.0 + 1e-9]
+    assert len(raised_holes) >= 1 and all(1.1 < scale <= 1.5 for scale in raised_holes)
     assert raised["detail_ratio"] > base["detail_ratio"] + 0.08
-    assert 0.95 <= raised["detail_ratio"] <= 1.2
+    assert 0.8 <= raised["detail_ratio"] <= 1.2

@@ -19,10 +19,15 @@ struct TextureGridOptions {
     /// M = 7) averages the 9 neighbours almost uniformly and blurs relief of ~1 spacing; 0.12
     /// (~0.35 node steps) keeps it.
     float nodeSigma = 0.12f;
+    /// In-plane orientation of the frames: zero (default) = the neighbourhood's principal axes
+    /// (random for a round neighbourhood); otherwise X = this direction projected onto the
+    /// tangent plane, so that grids of one hole share an orientation (PCA axes where the
+    /// direction lies within 60 degrees of the normal).
+    Eigen::Vector3f frameReference = Eigen::Vector3f::Zero();
 };
 
 /// Local frame of a grid: Z = smallest principal axis oriented with the point's normal,
-/// Y = middle axis, X = Y x Z. Node (i, j) sits at origin + (-R + i h) X + (-R + j h) Y.
+/// Y = middle axis, X = Y x Z (or X along a reference direction, Y = Z x X). Node (i, j) sits at origin + (-R + i h) X + (-R + j h) Y.
 struct GridFrame {
     Eigen::Vector3f origin = Eigen::Vector3f::Zero();
     Eigen::Vector3f xAxis = Eigen::Vector3f::UnitX();
@@ -50,9 +55,11 @@ struct GridStencil {
 /// @param[in] normal     orients Z
 /// @param[in] resolution M
 /// @param[out] projected 2 * count floats: x, y of each member in the frame
+/// @param[in] reference  in-plane orientation (TextureGridOptions::frameReference; zero = PCA)
 /// Returns false when the neighbourhood is degenerate (fewer than 3 points or zero extent).
 bool makeGridFrame(const RowMatrixX3f& positions, const int32_t* members, int64_t count, const Eigen::Vector3f& origin,
-                   const Eigen::Vector3f& normal, int resolution, GridFrame& frame, float* projected);
+                   const Eigen::Vector3f& normal, int resolution, GridFrame& frame, float* projected,
+                   const Eigen::Vector3f& reference = Eigen::Vector3f::Zero());
 
 /// The eq. 3 stencil of projected points; `usable` (optional, one flag per point) restricts the
 /// nodes to points with known values.

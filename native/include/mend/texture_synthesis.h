@@ -22,6 +22,14 @@ struct TextureSynthesisOptions {
     double robustExponent = 0.8;
     /// Iteration cap; the loop also stops when no match changes.
     int maxIterations = 30;
+    /// In-plane turns of every source grid in the database: 2 (default) = as built and turned
+    /// 180 degrees (a PCA frame's in-plane sign is arbitrary), 4 = also the quarter turns, 1 =
+    /// as built only. Measured with consistent frames (DetailOptions::consistentFrames), TR /
+    /// smooth mean error on the benchmark at seeds 1, 2, 3: 1 turn 1.009 (seed 1), 2 turns
+    /// 1.001, 1.026, 1.019, 4 turns 0.988, 1.055, 1.041; procedural grooves (one orientation)
+    /// correlate 0.33 with the truth with 2 turns, 0.23 with 4. 4 doubles the search's database
+    /// (the 134k-point / 1-hole fill 0.8 -> 0.9 s).
+    int rotations = 2;
     /// k of eq. 4: candidates re-ranked by eq. 5.
     int candidates = 8;
     /// Seed of the random source grids given to inner units.
@@ -37,6 +45,8 @@ struct TextureSynthesisOptions {
     /// k of eq. 3 for the target grids (the sources' M is used).
     int nodeNeighbors = 9;
     float nodeSigma = 0.12f;  ///< sigma_t of eq. 3 / R_G (as TextureGridOptions)
+    /// In-plane orientation of the units' frames (as TextureGridOptions::frameReference).
+    Eigen::Vector3f frameReference = Eigen::Vector3f::Zero();
     /// Each unit's samples are weighted by exp(-d^2 / (2 (f R_G)^2)) with d the distance to the
     /// unit's origin, in the energy and the E-step: overlaps blend over a narrow band instead of
     /// averaging whole patches (which flattens the relief). 0 = uniform (the paper).
@@ -74,7 +84,7 @@ struct TextureSynthesisResult {
     /// channels x points: the output blend of the final matches at every point, constrained
     /// points included (what the matches alone say there; = values where outputFalloff is 0).
     std::vector<float> matchedValues;
-    /// Per unit: matched source entry = 2 * source grid + rotation (1 = rotated 180 degrees);
+    /// Per unit: matched source entry = rotations * source grid + turn (see rotations);
     /// -1 for a degenerate unit.
     std::vector<int32_t> matches;
     int iterations = 0;
