@@ -40,7 +40,10 @@ struct TextureSynthesisOptions {
     /// already set by the units before it. Measured on the procedural reliefs (with the output
     /// blend and histogram matching): propagation drifts to the flat parts of the source
     /// (detail ratio bumps 0.45, dents 0.40, grooves 0.62), random starts keep the relief
-    /// (0.97, 0.81, 1.03; ripples 0.81 / 0.89).
+    /// (0.97, 0.81, 1.03; ripples 0.81 / 0.89). Session 6, with one grid orientation per hole
+    /// and propagation in the coarse pass only (the fine pass starts from the coarse result):
+    /// the benchmark's TR / smooth mean error at seeds 1, 2, 3 0.971, 1.003, 1.021 (without:
+    /// 1.001, 1.026, 1.019), but bumps 0.92 -> 0.73 and dents 0.85 -> 0.65 detail ratio.
     bool propagateInitialization = false;
     /// k of eq. 3 for the target grids (the sources' M is used).
     int nodeNeighbors = 9;
