@@ -63,6 +63,13 @@ struct RbfOptions {
     /// Not the default yet: the smoother patch leaves the detail stage calmer (detail ratio in
     /// 0.8-1.25 on 11 cases instead of 13; bumpy sphere r = 0.05: 0.91 -> 0.73), which the
     /// detail tests catch. A lever for when the detail amplitude no longer leans on the patch.
+    /// Session 6, smooth mean error over the default's (16 cases): regularizing every level but
+    /// the finest by 0.3 gives 0.70-0.89 on all 12 procedural cases but 1.29-1.86 on the bunny
+    /// (coverage 0.91-0.93 at r = 0.1); by 0.03, 0.82-1.0 and 0.95-1.07; the finest level
+    /// alone (0.3) 1.0-1.08 everywhere. The ring's relief in spacings does not tell the two
+    /// apart (quadric roughness over 5 spacings: bunny 0.16-0.20, bumpy sphere and torus
+    /// 0.16-0.18): what does is the relief against the hole-scale shape (the bunny's is no
+    /// quadric), a rule still to be measured.
     double regularization = 1e-9;
     /// Upper bound on the number of levels M (the formula gives about log2(L_B / s0) + 1).
     int maxLevels = 12;
