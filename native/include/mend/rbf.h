@@ -68,8 +68,11 @@ struct RbfOptions {
     /// (coverage 0.91-0.93 at r = 0.1); by 0.03, 0.82-1.0 and 0.95-1.07; the finest level
     /// alone (0.3) 1.0-1.08 everywhere. The ring's relief in spacings does not tell the two
     /// apart (quadric roughness over 5 spacings: bunny 0.16-0.20, bumpy sphere and torus
-    /// 0.16-0.18): what does is the relief against the hole-scale shape (the bunny's is no
-    /// quadric), a rule still to be measured.
+    /// 0.16-0.18): what does is the relief against the hole-scale shape. The RMS residual of one
+    /// height-field quadric over the ring within 8 spacings of a hole, over the ring's 5-spacing
+    /// roughness, is 1.2-1.8 on the plane, the sphere and the torus at r = 0.05 (a quadric plus
+    /// relief) and 3.7-22 on the bunny (torus r = 0.1 4.4, asteroid 1.8-7.3, cat and horse
+    /// 1.0-13): a per-hole rule on that ratio is the next thing to measure.
     double regularization = 1e-9;
     /// Upper bound on the number of levels M (the formula gives about log2(L_B / s0) + 1).
     int maxLevels = 12;
