@@ -293,6 +293,22 @@ class MendObjectSettings(bpy.types.PropertyGroup):
                                   description="Added to each level's system diagonal: 0 interpolates the points "
                                               "exactly, more smooths over the rim's bumps",
                                   default=1e-9, min=0.0, max=1.0, precision=9)
+    coarse_regularization: FloatProperty(name="Coarse Regularization",
+                                         description="Added to the regularization of every RBF level but the finest, "
+                                                     "for every hole (on top of Shape Regularization's own)",
+                                         default=0.0, min=0.0, max=100.0)
+    shape_regularization: FloatProperty(name="Shape Regularization",
+                                        description="Where the ring round a hole is a quadric plus relief, the coarser "
+                                                    "RBF levels approximate with up to this regularization, so the "
+                                                    "patch does not carry the rim's bumps into the hole (0: off)",
+                                        default=0.3, min=0.0, max=100.0)
+    shape_ratio_limit: FloatProperty(name="Shape Ratio Limit",
+                                     description="Ring residual to one quadric over its residual to local quadrics "
+                                                 "at which Shape Regularization has faded to 0 (at 1 it is full)",
+                                     default=3.0, min=1.0, max=1000.0)
+    shape_window: FloatProperty(name="Shape Window",
+                                description="Window of the local quadrics of Shape Regularization, in spacings",
+                                default=5.0, min=1.0, max=100.0)
     max_levels: IntProperty(name="Max Levels", description="Upper bound on the number of RBF levels",
                             default=12, min=1, max=24)
 
@@ -478,6 +494,10 @@ API_OPTIONS = (
     ("average_normals", "average_normals", (FILL,)),
     ("parallel_holes", "parallel_holes", (FILL,)),
     ("regularization", "regularization", (FILL,)),
+    ("coarse_regularization", "coarse_regularization", (FILL,)),
+    ("shape_regularization", "shape_regularization", (FILL,)),
+    ("shape_ratio_limit", "shape_ratio_limit", (FILL,)),
+    ("shape_window", "shape_window", (FILL,)),
     ("max_levels", "max_levels", (FILL,)),
     ("voxel_size", "voxel_size", (FILL,)),
     ("band_voxels", "band_voxels", (FILL,)),

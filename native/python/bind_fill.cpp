@@ -59,6 +59,10 @@ const std::map<std::string, StageOption>& stageSetters() {
         {"region_quadric", flag([](FillOptions& o) -> bool& { return o.smooth.rbf.regionQuadric; })},
         {"average_normals", flag([](FillOptions& o) -> bool& { return o.smooth.rbf.averageNormals; })},
         {"regularization", real([](FillOptions& o) -> double& { return o.smooth.rbf.regularization; })},
+        {"shape_regularization", real([](FillOptions& o) -> double& { return o.smooth.shapeRegularization; })},
+        {"shape_ratio_limit", real([](FillOptions& o) -> double& { return o.smooth.shapeRatioLimit; })},
+        {"shape_window", real([](FillOptions& o) -> double& { return o.smooth.shapeWindow; })},
+        {"coarse_regularization", real([](FillOptions& o) -> double& { return o.smooth.rbf.coarseRegularization; })},
         {"max_levels", integer([](FillOptions& o) -> int& { return o.smooth.rbf.maxLevels; })},
         // resampling
         {"voxel_size", real([](FillOptions& o) -> double& { return o.smooth.resample.voxelSize; })},
@@ -159,6 +163,8 @@ py::dict statsToDict(const FilledHole& hole) {
     out["added"] = hole.patch.added;
     out["region_points"] = hole.patch.regionPoints;
     out["variance"] = hole.patch.variance;
+    out["shape_ratio"] = hole.patch.shapeRatio;
+    out["coarse_regularization"] = hole.patch.coarseRegularization;
     out["curvature"] = hole.patch.curvature;
     out["offset"] = hole.patch.offset;
     out["spacing"] = hole.patch.spacing;

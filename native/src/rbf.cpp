@@ -299,6 +299,7 @@ MultiLevelRbf MultiLevelRbf::fit(const RowMatrixX3f& points, const RowMatrixX3f&
         });
         level->tree = std::make_unique<KdTree>(centrePoints);
 
+        const double levelRegularization = options.regularization + (k < levelCount - 1 ? options.coarseRegularization : 0.0);
         // lambda: sum_j lambda_j phi_ij = -f_{k-1}(p_i) - sum_j g_j(p_i) phi_ij.
         std::vector<float> previous;
         rbf.evaluate(centrePoints, previous);
@@ -315,7 +316,7 @@ MultiLevelRbf MultiLevelRbf::fit(const RowMatrixX3f& points, const RowMatrixX3f&
                 if (phi <= 0 && other != i) continue;
                 right -= level->local(level->centres[other], ci.position, nullptr) * phi;
                 triplets.emplace_back(static_cast<int>(i), static_cast<int>(other),
-                                      other == i ? phi + options.regularization : phi);
+                                      other == i ? phi + levelRegularization : phi);
             }
             b[static_cast<Eigen::Index>(i)] = right;
         }

@@ -210,6 +210,60 @@ TEST(SmoothCompletion, PlaneHoleIsFilledFlat) {
     EXPECT_GE(checks.minInputDistance, 0.5);
 }
 
+TEST(SmoothCompletion, RelievedPlaneGetsApproximatingCoarseLevels) {
+    // Ripples of 0.4 spacings over a plane, wavelength 7 spacings, a hole of radius 12: the ring
+    // is a quadric plus relief (shape ratio near 1), so the coarser RBF levels approximate and
+    // the patch does not carry the rim's ripples into the hole (SmoothCompletionOptions::
+    // shapeRegularization). Against interpolating levels: the patch's height above the plane
+    // (the relief's mean surface) and its distance to the rippled truth both fall.
+    auto ripples = [](double x, double y) { return 0.4 * std::sin(2 * M_PI * x / 7.0) * std::sin(2 * M_PI * y / 7.0); };
+    const HoledCloud cloud = fieldWithHole(ripples, 12, 12);
+    SmoothCompletionOptions interpolating;
+    interpolating.shapeRegularization = 0.0;
+    HolePatchStats adaptive, plain;
+    const ResampledPatch patch = fill(cloud, &adaptive), reference = fill(cloud, &plain, interpolating);
+    ASSERT_GT(patch.points.rows(), 0);
+    ASSERT_GT(reference.points.rows(), 0);
+    auto measure = [&](const ResampledPatch& p, double& height, double& error) {
+        height = error = 0.0;
+        for (Eigen::Index i = 0; i < p.points.rows(); ++i) {
+            height += std::abs(double(p.points(i, 2)));
+            error += std::abs(double(p.points(i, 2)) - ripples(p.points(i, 0), p.points(i, 1)));
+        }
+        height /= double(p.points.rows()), error /= double(p.points.rows());
+    };
+    double height, error, plainHeight, plainError;
+    measure(patch, height, error);
+    measure(reference, plainHeight, plainError);
+    std::printf("rippled plane: shape ratio %.2f, coarse regularization %.3f; mean |z| %.3f (interpolating %.3f), "
+                "mean error to the ripples %.3f (%.3f) spacings\n",
+                adaptive.shapeRatio, adaptive.coarseRegularization, height / cloud.spacing, plainHeight / cloud.spacing,
+                error / cloud.spacing, plainError / cloud.spacing);
+    EXPECT_LT(adaptive.shapeRatio, 2.0);
+    EXPECT_GT(adaptive.coarseRegularization, 0.15);
+    EXPECT_EQ(plain.coarseRegularization, 0.0);
+    EXPECT_LT(height, 0.8 * plainHeight);
+    EXPECT_LT(error, plainError);
+    EXPECT_GE(check(cloud, patch).coverage, 0.98);
+}
+
+TEST(SmoothCompletion, CurvedCleanShapeKeepsInterpolating) {
+    // A clean sphere: the whole ring is no height-field quadric up to a relief it does not
+    // have, so the coarse levels keep interpolating and the patch is the same as with the
+    // rule off.
+    const HoledCloud cloud = sphereWithCap(0.4);
+    HolePatchStats stats;
+    const ResampledPatch patch = fill(cloud, &stats);
+    SmoothCompletionOptions off;
+    off.shapeRegularization = 0.0;
+    const ResampledPatch reference = fill(cloud, nullptr, off);
+    std::printf("sphere cap: shape ratio %.1f, coarse regularization %.3f\n", stats.shapeRatio, stats.coarseRegularization);
+    EXPECT_GT(stats.shapeRatio, 3.0);
+    EXPECT_EQ(stats.coarseRegularization, 0.0);
+    ASSERT_EQ(patch.points.rows(), reference.points.rows());
+    EXPECT_TRUE(patch.points == reference.points);
+}
+
 TEST(SmoothCompletion, SaddleHoleWithNonPlanarRimFollowsTheSaddle) {
     const double c = 0.02;  // rim height varies by +-2.9 spacings around a hole of radius 12
     auto saddle = [c](double x, double y) { return c * (x * x - y * y); };

@@ -74,6 +74,10 @@ struct RbfOptions {
     /// relief) and 3.7-22 on the bunny (torus r = 0.1 4.4, asteroid 1.8-7.3, cat and horse
     /// 1.0-13): a per-hole rule on that ratio is the next thing to measure.
     double regularization = 1e-9;
+    /// Added to `regularization` on every level but the finest: the coarser levels approximate
+    /// their centres, the finest still interpolates the rim. Set per hole by the smooth
+    /// completion (SmoothCompletionOptions::shapeRegularization); 0 = interpolate.
+    double coarseRegularization = 0.0;
     /// Upper bound on the number of levels M (the formula gives about log2(L_B / s0) + 1).
     int maxLevels = 12;
 };

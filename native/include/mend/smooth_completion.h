@@ -16,6 +16,17 @@ struct SmoothCompletionOptions {
     InfluenceOptions influence;
     RbfOptions rbf;
     ResampleOptions resample;
+    /// Where the influence region is a quadric plus relief, the coarser RBF levels approximate
+    /// instead of interpolating (RbfOptions::coarseRegularization), so that the patch does not
+    /// carry the rim's bumps into the hole: shape ratio = RMS residual of one height-field
+    /// quadric over the region / RMS residual of local quadrics over shapeWindow spacings (the
+    /// relief alone). At ratio 1 the coarse levels get shapeRegularization, falling linearly to
+    /// 0 at shapeRatioLimit (a region whose shape no quadric holds, such as most of the bunny's:
+    /// 3.7-22, keeps interpolating). Measured ratios: rippled plane, bumpy sphere and torus
+    /// 1.2-1.8 at r = 0.05 (the sphere 1.6-1.8 and the torus 2.9-4.4 at r = 0.1). 0 = off.
+    double shapeRegularization = 0.3;
+    double shapeRatioLimit = 3.0;
+    double shapeWindow = 5.0;
     /// Fill holes on several threads (results do not depend on it).
     bool parallelHoles = true;
 };
@@ -34,6 +45,8 @@ struct HolePatchStats {
     std::size_t regionPoints = 0;  ///< influence region size
     std::size_t added = 0;         ///< new points
     double variance = 0, curvature = 0, offset = 0, spacing = 0;  ///< E, k, R, |E|
+    double shapeRatio = 0;            ///< see SmoothCompletionOptions::shapeRegularization (0: not measured)
+    double coarseRegularization = 0;  ///< what the coarser RBF levels got
     int rbfLevels = 0;
     std::size_t rbfCentres = 0;    ///< sum over levels
     std::size_t voxels = 0;        ///< narrow-band voxels evaluated
