@@ -1,5 +1,7 @@
 #include "mend/detail_synthesis.h"
 
+#include "mend/roughness.h"
+
 #include <Eigen/SparseCore>
 #include <Eigen/SparseCholesky>
 #include <Eigen/Dense>
@@ -90,64 +92,6 @@ double rootMeanSquare(const float* values, std::size_t count) {
 }
 
 
-/// Mean squared residual of local quadrics, as a quadratic in s: for each centre, a quadric
-/// w(u, v) is fitted by least squares to the points within `radius` in the PCA frame of their
-/// positions, to the heights of the points as given plus s times `offsets` along `directions`;
-/// the mean over the centres of the mean squared residual is uu + 2 s uv + s^2 vv (the fit is
-/// linear in the heights). With s = 0 its square root is the roughness the benchmark's and the
-/// tests' detail ratio compare (window 5 spacings).
-struct RoughnessTerms {
-    double uu = 0.0, uv = 0.0, vv = 0.0;
-    int centres = 0;
-};
-
-RoughnessTerms quadricRoughnessTerms(const RowMatrixX3f& points, const KdTree& tree, const RowMatrixX3f& centres, float radius,
-                                     const std::vector<float>* offsets = nullptr, const RowMatrixX3f* directions = nullptr) {
-    RoughnessTerms terms;
-    if (centres.rows() == 0) return terms;
-    const Neighborhoods near = tree.radius(centres, radius);
-    constexpr int minPoints = 12;  // twice the quadric's 6 coefficients
-    // Each centre's terms in parallel into its own slot, then summed in centre order (the
-    // same sums as one loop).
-    std::vector<double> centreUu(near.size(), 0.0), centreUv(near.size(), 0.0), centreVv(near.size(), 0.0);
-    std::vector<uint8_t> measured(near.size(), 0);
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, near.size(), 16), [&](const auto& range) {
-        for (std::size_t c = range.begin(); c != range.end(); ++c) {
-            const int n = static_cast<int>(near.count(c));
-            if (n < minPoints) continue;
-            Eigen::MatrixXd local(n, 3);
-            for (int j = 0; j < n; ++j)
-                local.row(j) = points.row(near.indices[static_cast<std::size_t>(near.begin(c) + j)]).cast<double>();
-            const Eigen::RowVector3d centroid = local.colwise().mean();
-            local.rowwise() -= centroid;
-            const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eigen(local.transpose() * local);
-            const Eigen::Vector3d w = eigen.eigenvectors().col(0), v = eigen.eigenvectors().col(1), u = eigen.eigenvectors().col(2);
-            Eigen::MatrixXd a(n, 6);
-            Eigen::VectorXd own(n), moved = Eigen::VectorXd::Zero(n);
-            for (int j = 0; j < n; ++j) {
-                const double x = local.row(j).dot(u) / radius, y = local.row(j).dot(v) / radius;
-                a.row(j) << x * x, x * y, y * y, x, y, 1.0;
-                own[j] = local.row(j).dot(w);
-                if (offsets) {
-                    const int32_t i = near.indices[static_cast<std::size_t>(near.begin(c) + j)];
-                    moved[j] = double((*offsets)[static_cast<std::size_t>(i)]) * directions->row(i).cast<double>().dot(w);
-                }
-            }
-            const Eigen::HouseholderQR<Eigen::MatrixXd> qr(a);
-            const Eigen::MatrixXd q = qr.householderQ() * Eigen::MatrixXd::Identity(n, 6);
-            const Eigen::VectorXd ru = own - q * (q.transpose() * own), rv = moved - q * (q.transpose() * moved);
-            centreUu[c] = ru.squaredNorm() / n, centreUv[c] = ru.dot(rv) / n, centreVv[c] = rv.squaredNorm() / n;
-            measured[c] = 1;
-        }
-    });
-    for (std::size_t c = 0; c < near.size(); ++c) {
-        if (!measured[c]) continue;
-        terms.uu += centreUu[c], terms.uv += centreUv[c], terms.vv += centreVv[c];
-        ++terms.centres;
-    }
-    if (terms.centres) terms.uu /= terms.centres, terms.uv /= terms.centres, terms.vv /= terms.centres;
-    return terms;
-}
 
 }  // namespace
 

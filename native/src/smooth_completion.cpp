@@ -1,8 +1,8 @@
 #include "mend/smooth_completion.h"
 
-#include <tbb/parallel_for.h>
+#include "mend/roughness.h"
 
-#include <Eigen/Dense>
+#include <tbb/parallel_for.h>
 
 #include <algorithm>
 #include <atomic>
@@ -18,52 +18,18 @@ double secondsSince(std::chrono::steady_clock::time_point start) {
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 }
 
-/// Mean squared residual of the least-squares height-field quadric w = q(u, v) of the points
-/// in their PCA frame (u, v scaled by `scale`); -1 when fewer than 12 points.
-double quadricResidual2(const RowMatrixX3f& points, const int32_t* members, int64_t count, double scale) {
-    if (count < 12) return -1.0;
-    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-    for (int64_t j = 0; j < count; ++j) mean += points.row(members[j]).transpose().cast<double>();
-    mean /= double(count);
-    Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();
-    for (int64_t j = 0; j < count; ++j) {
-        const Eigen::Vector3d d = points.row(members[j]).transpose().cast<double>() - mean;
-        covariance += d * d.transpose();
-    }
-    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eigen(covariance);
-    const Eigen::Vector3d w = eigen.eigenvectors().col(0), v = eigen.eigenvectors().col(1), u = eigen.eigenvectors().col(2);
-    Eigen::MatrixXd a(count, 6);
-    Eigen::VectorXd height(count);
-    for (int64_t j = 0; j < count; ++j) {
-        const Eigen::Vector3d d = points.row(members[j]).transpose().cast<double>() - mean;
-        const double x = d.dot(u) / scale, y = d.dot(v) / scale;
-        a.row(j) << x * x, x * y, y * y, x, y, 1.0;
-        height[j] = d.dot(w);
-    }
-    const Eigen::VectorXd coefficients = a.colPivHouseholderQr().solve(height);
-    return (a * coefficients - height).squaredNorm() / double(count);
-}
-
 /// The region's residual to one quadric over its residual to local quadrics (see
 /// SmoothCompletionOptions::shapeRegularization); 0 when either cannot be measured.
 double shapeRatio(const KdTree& tree, const std::vector<int32_t>& region, double window, double spacing) {
     const RowMatrixX3f& points = tree.points();
-    const double whole = quadricResidual2(points, region.data(), static_cast<int64_t>(region.size()), 1.0);
+    const QuadricResidual whole = quadricResidual(points, region.data(), static_cast<int64_t>(region.size()), window * spacing);
     // Windows at up to 1000 of the region's points (every k-th): enough for a mean.
     const std::size_t stride = std::max<std::size_t>(1, region.size() / 1000);
     RowMatrixX3f centres(static_cast<Eigen::Index>((region.size() + stride - 1) / stride), 3);
     for (std::size_t i = 0, r = 0; i < region.size(); i += stride, ++r) centres.row(static_cast<Eigen::Index>(r)) = points.row(region[i]);
-    const Neighborhoods near = tree.radius(centres, static_cast<float>(window * spacing));
-    std::vector<double> local(near.size(), -1.0);
-    tbb::parallel_for(std::size_t(0), near.size(), [&](std::size_t c) {
-        local[c] = quadricResidual2(points, &near.indices[static_cast<std::size_t>(near.begin(c))], near.count(c), window * spacing);
-    });
-    double sum = 0.0;
-    int measured = 0;
-    for (const double r : local)
-        if (r >= 0.0) sum += r, ++measured;
-    if (whole < 0.0 || measured == 0 || sum <= 0.0) return 0.0;
-    return std::sqrt(whole / (sum / measured));
+    const RoughnessTerms local = quadricRoughnessTerms(points, tree, centres, static_cast<float>(window * spacing));
+    if (!whole.measured || local.centres == 0 || !(local.uu > 0.0)) return 0.0;
+    return std::sqrt(whole.uu / local.uu);
 }
 
 }  // namespace
