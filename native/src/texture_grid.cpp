@@ -27,7 +27,7 @@ bool makeGridFrame(const RowMatrixX3f& positions, const int32_t* members, int64_
     Eigen::Vector3d y = eigen.eigenvectors().col(1);
     Eigen::Vector3d x = y.cross(z);
     const Eigen::Vector3d along = reference.cast<double>() - reference.cast<double>().dot(z) * z;
-    if (along.norm() > 0.5 * reference.cast<double>().norm() && along.norm() > 0.0) {
+    if (along.norm() > 0.5 * reference.cast<double>().norm()) {  // never for a zero reference
         x = along.normalized();
         y = z.cross(x);
     }
@@ -117,11 +117,6 @@ void gridDerivatives(const float* grid, int m, float* dx, float* dy) {
             dx[j * m + i] = (grid[j * m + ir] - grid[j * m + il]) / static_cast<float>(ir - il);
             dy[j * m + i] = (grid[jr * m + i] - grid[jl * m + i]) / static_cast<float>(jr - jl);
         }
-}
-
-void rotateGrid180(const float* grid, int m, float* rotated) {
-    const int nodes = m * m;
-    for (int t = 0; t < nodes; ++t) rotated[t] = grid[nodes - 1 - t];
 }
 
 float sampleGrid(const float* grid, int m, float gx, float gy) {

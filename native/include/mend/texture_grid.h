@@ -72,9 +72,6 @@ void applyGridStencil(const GridStencil& stencil, const float* memberValues, flo
 /// x and y finite differences of a grid (central inside, one-sided at the border), per node step.
 void gridDerivatives(const float* grid, int resolution, float* dx, float* dy);
 
-/// The grid rotated by 180 degrees in its plane (the frame with X and Y flipped).
-void rotateGrid180(const float* grid, int resolution, float* rotated);
-
 /// Bilinear sample at continuous node coordinates (gx, gy), clamped to the grid.
 float sampleGrid(const float* grid, int resolution, float gx, float gy);
 
