@@ -277,6 +277,43 @@ def test_picture_is_a_png(tmp_path):
     assert (tmp_path / "a.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
+# ---------------------------------------------------------------------------- phase oracle
+def test_phase_oracle_sphere_centre_is_found_under_relief():
+    import phase_oracle
+
+    rng = np.random.default_rng(3)
+    d = rng.normal(size=(4000, 3))
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    centre = np.array([0.5, 0.4, 0.6])
+    # +-3% radial relief: the centre must come out within a tenth of it
+    pts = centre + d * (0.3 + 0.009 * rng.uniform(-1.0, 1.0, (len(d), 1)))
+    assert np.linalg.norm(phase_oracle.sphere_centre(pts) - centre) < 9e-4
+
+
+def test_phase_oracle_copies_the_true_relief_elsewhere():
+    import phase_oracle
+
+    m = rippled(101)
+    m.name = "plane"
+    field = phase_oracle.HeightField(m)
+    at = m.vertices[[0, 5050, 10200], :2]
+    assert np.allclose(field.sample(at), m.vertices[[0, 5050, 10200], 2], atol=1e-9)
+    cut = holes.cut_holes(m, 0.1, [centre_vertex(101)])
+    q, up = field.coordinates(cut.removed_positions)
+    assert np.allclose(up, [0.0, 0.0, 1.0])
+    rng = np.random.default_rng(0)
+    for _ in range(5):
+        moved = field.random_copy(q, 0.1, rng)
+        shift = moved.mean(axis=0) - q.mean(axis=0)
+        assert np.linalg.norm(shift) > 0.4 and np.all((moved.mean(axis=0) > 0.15) & (moved.mean(axis=0) < 0.85))
+        relief = field.sample(moved)
+        u, v = field.tangent_uv(q)
+        relief -= phase_oracle.quadric_part(u, v, relief)
+        # the ripple's own RMS (A / 2 for sin x sin), whatever the phase: a hole of 2 wavelengths
+        # across holds it to within 15%
+        assert 0.85 * RIPPLE_A / 2 < np.sqrt(np.mean(relief ** 2)) < 1.15 * RIPPLE_A / 2
+
+
 # ---------------------------------------------------------------------------- end to end
 def test_run_writes_json_markdown_picture_and_readme_section(tmp_path):
     import json
