@@ -1,4 +1,5 @@
 #include "mend/boundary.h"
+#include "mend/principal_axes.h"
 
 #include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
@@ -48,16 +49,7 @@ Eigen::Vector3d perpendicular(const Eigen::Vector3d& n) {
 
 /// The normal of a PCA plane fit: used when a given normal is zero or not finite.
 Eigen::Vector3d planeNormal(const RowMatrixX3f& points, const int32_t* neighbors, int count) {
-    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-    for (int j = 0; j < count; ++j) mean += points.row(neighbors[j]).cast<double>().transpose();
-    mean /= std::max(1, count);
-    Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();
-    for (int j = 0; j < count; ++j) {
-        const Eigen::Vector3d d = points.row(neighbors[j]).cast<double>().transpose() - mean;
-        covariance += d * d.transpose();
-    }
-    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> solver(covariance);
-    return solver.eigenvectors().col(0);
+    return principalAxes(points, neighbors, static_cast<std::size_t>(std::max(0, count))).axes.col(0);
 }
 
 /// The first k neighbours in a kNN(k + 1) list other than the point itself (dropped by

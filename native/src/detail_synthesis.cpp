@@ -1,4 +1,5 @@
 #include "mend/detail_synthesis.h"
+#include "mend/principal_axes.h"
 
 #include "mend/roughness.h"
 
@@ -142,15 +143,8 @@ DetailResult synthesizeDetail(const RowMatrixX3f& inputPositions, const RowMatri
     TextureGridOptions gridOptions = options.grid;
     TextureSynthesisOptions synthesisOptions = options.synthesis;
     if (options.consistentFrames && influenceRegion.size() >= 3) {
-        Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-        for (const int32_t i : influenceRegion) mean += inputPositions.row(i).transpose().cast<double>();
-        mean /= static_cast<double>(influenceRegion.size());
-        Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();
-        for (const int32_t i : influenceRegion) {
-            const Eigen::Vector3d d = inputPositions.row(i).transpose().cast<double>() - mean;
-            covariance += d * d.transpose();
-        }
-        const Eigen::Vector3f axis = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(covariance).eigenvectors().col(2).cast<float>();
+        const Eigen::Vector3f axis =
+            principalAxes(inputPositions, influenceRegion.data(), influenceRegion.size()).axes.col(2).cast<float>();
         gridOptions.frameReference = axis;
         synthesisOptions.frameReference = axis;
     }

@@ -1,4 +1,5 @@
 #include "mend/hole_loops.h"
+#include "mend/principal_axes.h"
 
 #include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
@@ -252,16 +253,10 @@ class BandPeeler {
         Eigen::Vector3d along = normal.cross(inward);
         if (along.norm() > 1e-6) return along.normalized();
         // No inward direction: the band's principal direction near the seed.
-        Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-        for (int32_t c : near) mean += position(points_, graph_.point[c]);
-        mean /= std::max<std::size_t>(1, near.size());
-        Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();
-        for (int32_t c : near) {
-            const Eigen::Vector3d d = position(points_, graph_.point[c]) - mean;
-            covariance += d * d.transpose();
-        }
-        Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> solver(covariance);
-        return solver.eigenvectors().col(2);
+        std::vector<int32_t> members;
+        members.reserve(near.size());
+        for (int32_t c : near) members.push_back(graph_.point[c]);
+        return principalAxes(points_, members.data(), members.size()).axes.col(2);
     }
 
     /// The cheapest cycle through the seed that crosses its gate once, or empty.

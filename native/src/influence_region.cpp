@@ -1,4 +1,5 @@
 #include "mend/influence_region.h"
+#include "mend/principal_axes.h"
 
 #include <Eigen/Eigenvalues>
 
@@ -93,16 +94,9 @@ InfluenceRegion computeInfluenceRegion(const KdTree& tree, const RowMatrixX3f& n
     region.spacing = spacing;
 
     // Step 1: reference plane by PCA of B.
-    Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
-    for (std::size_t i = 0; i < m; ++i) centroid += loopPoint(i);
-    centroid /= double(m);
-    Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();
-    for (std::size_t i = 0; i < m; ++i) {
-        const Eigen::Vector3d d = loopPoint(i) - centroid;
-        covariance += d * d.transpose();
-    }
-    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eigen(covariance);
-    Eigen::Vector3d normal = eigen.eigenvectors().col(0);
+    const PrincipalAxes pca = principalAxes(points, loop.data(), m);
+    const Eigen::Vector3d centroid = pca.mean;
+    Eigen::Vector3d normal = pca.axes.col(0);
     Eigen::Vector3f rimNormal = Eigen::Vector3f::Zero();  // the rim's mean normal (unit), when one-sided
     if (useNormals) {
         // Face the plane the way the rim's normals do, so that "up" is the surface's outside.
@@ -114,7 +108,7 @@ InfluenceRegion computeInfluenceRegion(const KdTree& tree, const RowMatrixX3f& n
     }
     region.origin = centroid;
     region.normal = normal;
-    region.axisU = eigen.eigenvectors().col(2);
+    region.axisU = pca.axes.col(2);
     region.axisV = normal.cross(region.axisU);
 
     // Step 2: E and k.

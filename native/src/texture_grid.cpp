@@ -1,4 +1,5 @@
 #include "mend/texture_grid.h"
+#include "mend/principal_axes.h"
 
 #include <Eigen/Eigenvalues>
 #include <tbb/blocked_range.h>
@@ -13,18 +14,10 @@ bool makeGridFrame(const RowMatrixX3f& positions, const int32_t* members, int64_
                    const Eigen::Vector3f& normal, int resolution, GridFrame& frame, float* projected,
                    const Eigen::Vector3f& reference) {
     if (count < 3 || resolution < 2) return false;
-    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-    for (int64_t j = 0; j < count; ++j) mean += positions.row(members[j]).transpose().cast<double>();
-    mean /= static_cast<double>(count);
-    Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();
-    for (int64_t j = 0; j < count; ++j) {
-        const Eigen::Vector3d d = positions.row(members[j]).transpose().cast<double>() - mean;
-        covariance += d * d.transpose();
-    }
-    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eigen(covariance);  // ascending eigenvalues
-    Eigen::Vector3d z = eigen.eigenvectors().col(0);
+    const PrincipalAxes pca = principalAxes(positions, members, static_cast<std::size_t>(count));
+    Eigen::Vector3d z = pca.axes.col(0);
     if (z.dot(normal.cast<double>()) < 0.0) z = -z;
-    Eigen::Vector3d y = eigen.eigenvectors().col(1);
+    Eigen::Vector3d y = pca.axes.col(1);
     Eigen::Vector3d x = y.cross(z);
     const Eigen::Vector3d along = reference.cast<double>() - reference.cast<double>().dot(z) * z;
     if (along.norm() > 0.5 * reference.cast<double>().norm()) {  // never for a zero reference

@@ -3,8 +3,10 @@
 
 #include "mend/curvature.h"
 #include "mend/normals.h"
+#include "mend/principal_axes.h"
 #include "mend/spacing.h"
 
+#include <Eigen/Geometry>
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -61,6 +63,45 @@ TEST(KdTree, SmallTreesAndEmptyQueries) {
     EXPECT_EQ(empty.knn(two, 3).count(1), 0);
     EXPECT_EQ(empty.radius(two, 1.0f).count(0), 0);
     EXPECT_EQ(empty.nearest(Eigen::Vector3f::Zero()).first, -1);
+}
+
+TEST(PrincipalAxes, TiltedEllipseGivesItsNormalAxesAndSpreads) {
+    // An ellipse of semi-axes 3 and 1 in a tilted plane, shifted off the origin: the axes come
+    // out in ascending order of spread, the normal first.
+    const Eigen::Vector3d centre(1.0, -2.0, 0.5);
+    const Eigen::Vector3d major = Eigen::Vector3d(1.0, 1.0, 0.0).normalized();
+    const Eigen::Vector3d normal = Eigen::Vector3d(-1.0, 1.0, 1.0).normalized();
+    const Eigen::Vector3d minor = normal.cross(major);
+    const int n = 360;
+    RowMatrixX3f points(n, 3);
+    std::vector<int32_t> members(n);
+    for (int i = 0; i < n; ++i) {
+        const double t = 2.0 * M_PI * i / n;
+        points.row(i) = (centre + 3.0 * std::cos(t) * major + std::sin(t) * minor).cast<float>().transpose();
+        members[i] = i;
+    }
+    const PrincipalAxes pca = principalAxes(points, members.data(), members.size());
+    EXPECT_LT((pca.mean - centre).norm(), 1e-5);
+    EXPECT_GT(std::abs(pca.axes.col(0).dot(normal)), 1.0 - 1e-9);
+    EXPECT_GT(std::abs(pca.axes.col(2).dot(major)), 1.0 - 1e-9);
+    EXPECT_GT(std::abs(pca.axes.col(1).dot(minor)), 1.0 - 1e-9);
+    // sum of cos^2 over a full turn is n / 2: spreads 9 n / 2 and n / 2 (float positions)
+    EXPECT_NEAR(pca.spreads(2), 9.0 * n / 2.0, 1e-3 * n);
+    EXPECT_NEAR(pca.spreads(1), n / 2.0, 1e-3 * n);
+    EXPECT_NEAR(pca.spreads(0), 0.0, 1e-6 * n);
+    // members pick rows: every other row is the same ellipse
+    std::vector<int32_t> half;
+    for (int i = 0; i < n; i += 2) half.push_back(i);
+    const PrincipalAxes some = principalAxes(points, half.data(), half.size());
+    EXPECT_GT(std::abs(some.axes.col(0).dot(normal)), 1.0 - 1e-9);
+    EXPECT_NEAR(some.spreads(2), 9.0 * n / 4.0, 1e-3 * n);
+}
+
+TEST(PrincipalAxes, NoMembersGiveTheDefaults) {
+    const RowMatrixX3f points = RowMatrixX3f::Ones(4, 3);
+    const PrincipalAxes pca = principalAxes(points, nullptr, 0);
+    EXPECT_EQ(pca.mean, Eigen::Vector3d::Zero());
+    EXPECT_EQ(pca.axes, Eigen::Matrix3d::Identity());
 }
 
 TEST(Spacing, RegularGridSpacingIsTheGridStep) {
