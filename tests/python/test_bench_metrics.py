@@ -314,6 +314,34 @@ def test_phase_oracle_copies_the_true_relief_elsewhere():
         assert 0.85 * RIPPLE_A / 2 < np.sqrt(np.mean(relief ** 2)) < 1.15 * RIPPLE_A / 2
 
 
+# ---------------------------------------------------------------------------- across seeds
+def _run(seed, detail, tr_area, poisson_area=2.0, coverage=1.0):
+    def row(method, label, **scores):
+        return {"method": method, "label": label, "status": "ok", "scores": scores}
+
+    case = {"model": "plane", "radius": 0.05, "holes": 1, "methods": [
+        row("truth", "truth", detail_ratio=1.0, coverage=1.0, mean_error_area=0.0),
+        row("mend-tr", "Mend TR", detail_ratio=detail, coverage=coverage, mean_error_area=tr_area),
+        row("poisson", "Poisson", detail_ratio=0.3, coverage=1.0, mean_error_area=poisson_area)]}
+    return {"parameters": {"seed": seed}, "cases": [case]}
+
+
+def test_across_seeds_judges_a_case_by_its_geometric_mean():
+    import across_seeds
+
+    # 1.75 and 0.6 are both out of range on their own; their geometric mean 1.02 is in
+    runs = [_run(1, 1.75, 1.0), _run(2, 0.6, 4.0, coverage=0.9)]
+    (cases,) = across_seeds.collect(runs).values()
+    entry = cases[("plane", 0.05, 1)]
+    assert entry["seeds"] == [1, 2] and entry["detail"] == [1.75, 0.6]
+    text = across_seeds.report(runs)
+    assert "| plane | 0.05 | 1 | 1.75, 0.60 | 1.02 | 1.00x | 0.900 |" in text
+    assert "detail in 0.8-1.25 on 1 of 1 cases by their mean over the seeds (0 of 2 single runs)" in text
+    # a method missing from a run counts only where it ran
+    runs[1]["cases"][0]["methods"][1]["status"] = "failed"
+    assert "(seeds 1)" in across_seeds.report(runs)
+
+
 # ---------------------------------------------------------------------------- end to end
 def test_run_writes_json_markdown_picture_and_readme_section(tmp_path):
     import json
