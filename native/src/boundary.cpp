@@ -1,7 +1,6 @@
 #include "mend/boundary.h"
 #include "mend/principal_axes.h"
 
-#include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>

@@ -1,7 +1,6 @@
 #include "mend/hole_loops.h"
 #include "mend/principal_axes.h"
 
-#include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 
 #include <algorithm>

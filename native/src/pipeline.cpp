@@ -1,10 +1,10 @@
 #include "mend/pipeline.h"
+#include "mend/principal_axes.h"
 
 #include "mend/coincident_points.h"
 #include "mend/influence_region.h"
 #include "mend/normals.h"
 
-#include <Eigen/Eigenvalues>
 
 #include <algorithm>
 #include <cmath>
@@ -100,16 +100,9 @@ void reestimateNormals(const RowMatrixX3f& input, const KdTree& inputTree, const
         std::sort(candidates.begin(), candidates.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
         candidates.resize(std::min<std::size_t>(candidates.size(), k));
         if (candidates.size() < 3) continue;
-        Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-        for (const auto& c : candidates) mean += c.second.transpose().cast<double>();
-        mean /= double(candidates.size());
-        Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();
-        for (const auto& c : candidates) {
-            const Eigen::Vector3d d = c.second.transpose().cast<double>() - mean;
-            covariance += d * d.transpose();
-        }
-        const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> solver(covariance);
-        Eigen::Vector3f normal = solver.eigenvectors().col(0).cast<float>();
+        Eigen::Vector3d nearest[k];
+        for (std::size_t c = 0; c < candidates.size(); ++c) nearest[c] = candidates[c].second.transpose().cast<double>();
+        Eigen::Vector3f normal = principalAxes(nearest, candidates.size()).axes.col(0).cast<float>();
         const Eigen::Index row = static_cast<Eigen::Index>(first) + i;
         if (!normal.allFinite() || normal.norm() < 0.5f) continue;
         if (normal.dot(normals.row(row).transpose()) < 0.0f) normal = -normal;

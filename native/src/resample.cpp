@@ -1,6 +1,6 @@
 #include "mend/resample.h"
+#include "mend/principal_axes.h"
 
-#include <Eigen/Eigenvalues>
 
 #include <openvdb/openvdb.h>
 #include <tbb/parallel_for.h>
@@ -77,13 +77,8 @@ bool enclosedByInput(const Eigen::Vector3d& x, const RowMatrixX3f& inputPoints, 
         if (near.distances2[j] <= radius * radius)
             offsets[count++] = inputPoints.row(near.indices[j]).cast<double>().transpose() - x;
     if (count < 4) return false;
-    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-    for (int i = 0; i < count; ++i) mean += offsets[i];
-    mean /= double(count);
-    Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();
-    for (int i = 0; i < count; ++i) covariance += (offsets[i] - mean) * (offsets[i] - mean).transpose();
-    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> pca(covariance);
-    const Eigen::Vector3d u = pca.eigenvectors().col(2), v = pca.eigenvectors().col(1);
+    const PrincipalAxes pca = principalAxes(offsets, static_cast<std::size_t>(count));
+    const Eigen::Vector3d u = pca.axes.col(2), v = pca.axes.col(1);
     double angles[16];
     for (int i = 0; i < count; ++i) angles[i] = std::atan2(offsets[i].dot(v), offsets[i].dot(u));
     std::sort(angles, angles + count);
