@@ -95,6 +95,13 @@ TEST(PrincipalAxes, TiltedEllipseGivesItsNormalAxesAndSpreads) {
     const PrincipalAxes some = principalAxes(points, half.data(), half.size());
     EXPECT_GT(std::abs(some.axes.col(0).dot(normal)), 1.0 - 1e-9);
     EXPECT_NEAR(some.spreads(2), 9.0 * n / 4.0, 1e-3 * n);
+    // the double-precision overload gives the same frame as the indexed one
+    std::vector<Eigen::Vector3d> doubles(n);
+    for (int i = 0; i < n; ++i) doubles[i] = points.row(i).transpose().cast<double>();
+    const PrincipalAxes same = principalAxes(doubles.data(), doubles.size());
+    EXPECT_EQ(same.mean, pca.mean);
+    EXPECT_EQ(same.axes, pca.axes);
+    EXPECT_EQ(same.spreads, pca.spreads);
 }
 
 TEST(PrincipalAxes, NoMembersGiveTheDefaults) {
