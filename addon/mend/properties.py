@@ -407,6 +407,11 @@ class MendObjectSettings(bpy.types.PropertyGroup):
     rim_correction: BoolProperty(name="Rim Correction",
                                  description="Blend the fill's relief into the rim's over the first patching unit, "
                                              "so the fill meets the scan without a step", default=True)
+    measure_rim_height: BoolProperty(name="Measure Rim Height",
+                                     description="Rim correction: measure how far the rim lies off the smooth patch "
+                                                 "(off: take 0, since the smooth patch passes through the rim; the "
+                                                 "measure is noisier than that patch's own error there)",
+                                     default=False)
     detail_normals: BoolProperty(name="Detail Normals",
                                  description="Re-estimate the normals of the displaced points from their "
                                              "neighbourhood (off: keep the smooth patch's normal)",
@@ -530,6 +535,7 @@ API_OPTIONS = (
     ("consistent_frames", "consistent_frames", (FILL,)),
     ("rotations", "rotations", (FILL,)),
     ("rim_correction", "rim_correction", (FILL,)),
+    ("measure_rim_height", "measure_rim_height", (FILL,)),
     ("detail_normals", "detail_normals", (FILL,)),
     ("relief_on_patch", "relief_on_patch", (FILL,)),
     ("rim_taper", "rim_taper", (FILL,)),

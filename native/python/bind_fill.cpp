@@ -132,6 +132,7 @@ const std::map<std::string, StageOption>& stageSetters() {
         {"rotations", integer([](FillOptions& o) -> int& { return o.detailStage.synthesis.rotations; })},
         {"consistent_frames", flag([](FillOptions& o) -> bool& { return o.detailStage.consistentFrames; })},
         {"rim_correction", flag([](FillOptions& o) -> bool& { return o.detailStage.rimCorrection; })},
+        {"measure_rim_height", flag([](FillOptions& o) -> bool& { return o.detailStage.measureRimHeight; })},
         {"relief_on_patch", flag([](FillOptions& o) -> bool& { return o.detailStage.reliefOnPatch; })},
         {"rim_taper", real([](FillOptions& o) -> double& { return o.detailStage.rimTaper; })},
         {"match_on_relief", flag([](FillOptions& o) -> bool& { return o.detailStage.matchOnRelief; })},

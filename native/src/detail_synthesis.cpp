@@ -396,30 +396,34 @@ DetailResult synthesizeDetail(const RowMatrixX3f& inputPositions, const RowMatri
         // where the smooth patch does (measured on the procedural dents: 0.3 |E| apart at the
         // rim); and the matches are made on c, so the relief they carry to the rim differs from
         // the rim's anyway. So each constrained point's height above the smooth patch itself,
-        // h_k = <n_s, q_k - p_s> averaged over its nearest smooth points, is what the fill must
-        // meet there: e_k = h_k - (the displacement the final matches give at q_k), interpolated
+        // h_k, is what the fill must meet there: 0 for the smooth completion's patch, which passes
+        // through the ring, else <n_s, q_k - p_s> averaged over its nearest smooth points
+        // (measureRimHeight). e_k = h_k - (the displacement the final matches give at q_k), interpolated
         // from the nearest constrained points, is added to the smooth points and faded out over
         // R_C from the rim, so the fill continues the rim's relief and keeps its own inside.
         const int matchedChannel = options.displacement == DisplacementSource::DetailTexture ? detailChannel : reliefChannel;
         const bool ownAtRim = options.reliefOnPatch && options.displacement == DisplacementSource::Relief;
         const std::vector<float>& matched = synthesis.matchedValues.empty() ? synthesis.values : synthesis.matchedValues;
         const RowMatrixX3f rim = targetPositions.topRows(static_cast<Eigen::Index>(constrainedCount));
-        const Neighborhoods patchNear = smoothTree.knn(rim, 8);
+        const Neighborhoods patchNear = options.measureRimHeight ? smoothTree.knn(rim, 8) : Neighborhoods();
         std::vector<float> rimError(constrainedCount, 0.0f);
         for (std::size_t k = 0; k < constrainedCount; ++k) {
-            double height = 0.0, weights = 0.0;
-            const float nearest2 = patchNear.count(k) ? patchNear.distances2[static_cast<std::size_t>(patchNear.begin(k))] : 0.0f;
-            for (int64_t e = patchNear.begin(k); e < patchNear.end(k); ++e) {
-                const Eigen::Index s = patchNear.indices[static_cast<std::size_t>(e)];
-                const double w = std::exp(-(patchNear.distances2[static_cast<std::size_t>(e)] - nearest2) / (2.0 * spacing * spacing));
-                height += w * smoothNormals.row(s).dot(rim.row(static_cast<Eigen::Index>(k)) - smoothPoints.row(s));
-                weights += w;
+            double rimHeight = 0.0;  // h_k: 0 for a patch through the rim (measureRimHeight)
+            if (options.measureRimHeight && patchNear.count(k) > 0) {
+                double height = 0.0, weights = 0.0;
+                const float nearest2 = patchNear.distances2[static_cast<std::size_t>(patchNear.begin(k))];
+                for (int64_t e = patchNear.begin(k); e < patchNear.end(k); ++e) {
+                    const Eigen::Index s = patchNear.indices[static_cast<std::size_t>(e)];
+                    const double w = std::exp(-(patchNear.distances2[static_cast<std::size_t>(e)] - nearest2) / (2.0 * spacing * spacing));
+                    height += w * smoothNormals.row(s).dot(rim.row(static_cast<Eigen::Index>(k)) - smoothPoints.row(s));
+                    weights += w;
+                }
+                rimHeight = height / weights;
             }
             // The displacement the matches give at q_k: their relief minus q_k's own (on the
             // joined cloud, reliefOnPatch), as on the smooth points.
             const double own = ownAtRim ? known[reliefChannel * targetCount + k] : 0.0;
-            if (weights > 0.0)
-                rimError[k] = static_cast<float>(height / weights - result.amplitudeScale * (matched[matchedChannel * targetCount + k] - own));
+            rimError[k] = static_cast<float>(rimHeight - result.amplitudeScale * (matched[matchedChannel * targetCount + k] - own));
         }
         const KdTree rimTree(rim);
         const Neighborhoods nearest = rimTree.knn(smoothPoints, 8);

@@ -205,7 +205,10 @@ Evaluation evaluate(const HoleScene& scene, const DetailResult& result) {
     return e;
 }
 
-DetailResult run(const HoleScene& scene, const DetailOptions& options = {}) {
+/// The scenes' smooth patches are flat planes at the surface's mean level, which do not pass
+/// through the rim as the smooth completion's do: the rim correction measures the rim's height.
+DetailResult run(const HoleScene& scene, DetailOptions options = {}) {
+    options.measureRimHeight = true;
     const KdTree tree(scene.input);
     return synthesizeDetail(scene.input, scene.inputNormals, tree, scene.influence, scene.smooth, scene.smoothNormals,
                             scene.spacing, options);
@@ -744,6 +747,7 @@ TEST(DetailSynthesis, LargeCloudSpeed) {
     const KdTree tree(scene.input);
     for (const GridSearchMethod method : {GridSearchMethod::Exact, GridSearchMethod::Lsh}) {
         DetailOptions options;
+        options.measureRimHeight = true;  // a flat patch (see run)
         options.synthesis.search.method = method;
         const DetailResult result = synthesizeDetail(scene.input, scene.inputNormals, tree, scene.influence, scene.smooth,
                                                      scene.smoothNormals, scene.spacing, options);

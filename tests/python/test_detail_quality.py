@@ -93,3 +93,33 @@ def test_amplitude_gain_raises_a_fill_calmer_than_its_ring():
     assert len(raised_holes) >= 1 and all(1.1 < scale <= 1.5 for scale in raised_holes)
     assert raised["detail_ratio"] > base["detail_ratio"] + 0.08
     assert 0.8 <= raised["detail_ratio"] <= 1.2
+
+
+@pytest.mark.parametrize("model,radius", [("plane", 0.05), ("torus", 0.1)])
+def test_rim_correction_meets_a_patch_that_passes_through_the_rim(model, radius):
+    # The smooth patch interpolates the ring, so the rim's height above it is its own small
+    # error there; measuring it from the nearest patch points' tangent planes (the option
+    # measure_rim_height) adds their scatter next to the input. Measured at seed 1, mean error
+    # within 1.5 spacings of the input, in spacings, measured / taken as 0: plane r = 0.05
+    # 0.144 / 0.078, torus r = 0.1 0.076 / 0.060 (over the whole fill 0.216 / 0.193 and
+    # 0.223 / 0.221).
+    from scipy.spatial import cKDTree
+
+    m = mesh.load(model)
+    cut = holes.make_cut(m, radius, 1, 1)
+    dist = metrics.TriangleDistance(m.vertices, m.faces)
+    positions = cut.input_positions
+    spacing = metrics.mean_spacing(positions.astype(np.float64))
+    truth_tree, removed = cKDTree(m.vertices), np.zeros(len(m.vertices), dtype=bool)
+    removed[cut.removed] = True
+    errors = {}
+    for measure in (True, False):
+        result = mend.fill_holes(positions, cut.input_normals, measure_rim_height=measure)
+        added = result.positions[len(positions):].astype(np.float64)
+        added = added[metrics.in_cut_holes(added, truth_tree, removed)]
+        near = cKDTree(positions).query(added)[0] < 1.5 * spacing
+        e = dist(added) / spacing
+        errors[measure] = (e[near].mean(), e.mean())
+    (near_measured, all_measured), (near_zero, all_zero) = errors[True], errors[False]
+    assert near_zero < 0.9 * near_measured, f"{model}: next to the input {near_zero:.3f} against {near_measured:.3f}"
+    assert all_zero < all_measured, f"{model}: whole fill {all_zero:.3f} against {all_measured:.3f}"

@@ -91,6 +91,16 @@ struct DetailOptions {
     /// made on c: without it the fill steps at the rim (procedural bumps / dents, mean over 3
     /// seeds: 0.20 / 0.30 |E| without, 0.13 / 0.19 with, the true surface 0.10 / 0.16).
     bool rimCorrection = true;
+    /// rimCorrection's h_k: measure each constrained point's height above the patch (true), or
+    /// take it as 0 (false, default), because the smooth completion's patch passes through the
+    /// ring it was fitted to. Then h_k is the patch's own error next to the input, 0.05-0.08
+    /// spacings on the benchmark's plane and sphere, while its estimate from the nearest
+    /// patch points' tangent planes scatters by 0.11-0.17 spacings RMS (a local quadric of them
+    /// by 0.15-0.16). Benchmark, 48 cases (seeds 1-3): TR / smooth mean error 1.041 -> 1.025
+    /// (geometric mean), detail ratio in range on 37 of 48 either way; within one spacing of
+    /// the input, the plane's r = 0.1 hole 0.151 -> 0.090 spacings (smooth 0.081). A patch that
+    /// does not pass through the rim (the unit tests' flat patches) needs true.
+    bool measureRimHeight = false;
     /// Measure the detail and relief of the constrained points and the relief the smooth patch
     /// already has on the same footing: both on the input around the hole joined with the
     /// smooth patch (so a rim point's base quadric is two-sided, as a source's is), and move the
