@@ -1,4 +1,5 @@
 #include "mend/boundary.h"
+
 #include "mend/principal_axes.h"
 
 #include <Eigen/Geometry>

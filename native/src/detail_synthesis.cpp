@@ -1,6 +1,6 @@
 #include "mend/detail_synthesis.h"
-#include "mend/principal_axes.h"
 
+#include "mend/principal_axes.h"
 #include "mend/roughness.h"
 
 #include <Eigen/SparseCore>

@@ -1,4 +1,5 @@
 #include "mend/hole_loops.h"
+
 #include "mend/principal_axes.h"
 
 #include <Eigen/Geometry>

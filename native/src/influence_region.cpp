@@ -1,8 +1,9 @@
 #include "mend/influence_region.h"
+
 #include "mend/principal_axes.h"
 
-
 #include <Eigen/Geometry>
+
 #include <algorithm>
 #include <cmath>
 #include <deque>

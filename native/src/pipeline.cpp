@@ -1,10 +1,9 @@
 #include "mend/pipeline.h"
-#include "mend/principal_axes.h"
 
 #include "mend/coincident_points.h"
 #include "mend/influence_region.h"
 #include "mend/normals.h"
-
+#include "mend/principal_axes.h"
 
 #include <algorithm>
 #include <cmath>

@@ -1,6 +1,6 @@
 #include "mend/resample.h"
-#include "mend/principal_axes.h"
 
+#include "mend/principal_axes.h"
 
 #include <openvdb/openvdb.h>
 #include <tbb/parallel_for.h>

@@ -1,4 +1,5 @@
 #include "mend/texture_grid.h"
+
 #include "mend/principal_axes.h"
 
 #include <Eigen/Geometry>
