@@ -246,7 +246,8 @@ _ADVANCED = (
       "constraint_weight", "robust", "robust_exponent", "max_iterations",
       "candidates", "max_source_grids", "bound_amplitude", "max_amplitude_gain", "consistent_frames", "rotations",
       "rim_correction", "measure_rim_height", "detail_normals",
-      "relief_on_patch", "rim_taper", "match_on_relief", "propagate_initialization", "histogram_matching")),
+      "relief_on_patch", "rim_taper", "match_on_relief", "propagate_initialization", "histogram_matching",
+      "histogram_feather_depth")),
 )
 
 

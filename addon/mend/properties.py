@@ -434,6 +434,12 @@ class MendObjectSettings(bpy.types.PropertyGroup):
     histogram_matching: BoolProperty(name="Histogram Matching",
                                      description="Match the synthesized texture's histogram to the sources'",
                                      default=True)
+    histogram_feather_depth: FloatProperty(name="Histogram Feather Depth",
+                                           description="Histogram matching fades in from the rim over one patching "
+                                                       "unit, but at most over this fraction of the hole's depth, so "
+                                                       "small holes are not left calmer than their surroundings "
+                                                       "(0: one unit always)",
+                                           default=0.5, min=0.0, max=1.0)
 
     # -- display
     display_mode: EnumProperty(
@@ -542,6 +548,7 @@ API_OPTIONS = (
     ("match_on_relief", "match_on_relief", (FILL,)),
     ("propagate_initialization", "propagate_initialization", (FILL,)),
     ("histogram_matching", "histogram_matching", (FILL,)),
+    ("histogram_feather_depth", "histogram_feather_depth", (FILL,)),
 )
 
 #: Stage options of API functions that take **kwargs without publishing a <NAME>_OPTIONS list

@@ -78,7 +78,7 @@ void sortValues(std::vector<float>& values) {
 /// Rank-preserving map of the unconstrained values of every channel onto the distribution of
 /// the source grids' node values, feathered in from the constrained points.
 void matchHistograms(const RowMatrixX3f& positions, const std::vector<uint8_t>& constrained, const TextureGrids& sources,
-                     const std::vector<UnitGeometry>& geometry, float feather, std::vector<float>& x) {
+                     const std::vector<UnitGeometry>& geometry, float feather, double featherDepth, std::vector<float>& x) {
     const std::size_t pointCount = constrained.size();
     std::vector<int32_t> free, fixed;
     for (std::size_t p = 0; p < pointCount; ++p) (constrained[p] ? fixed : free).push_back(static_cast<int32_t>(p));
@@ -93,9 +93,13 @@ void matchHistograms(const RowMatrixX3f& positions, const std::vector<uint8_t>& 
         RowMatrixX3f rim(static_cast<Eigen::Index>(fixed.size()), 3);
         for (std::size_t i = 0; i < fixed.size(); ++i) rim.row(static_cast<Eigen::Index>(i)) = positions.row(fixed[i]);
         const KdTree rimTree(rim);
+        std::vector<double> depth(free.size());
+        for (std::size_t i = 0; i < free.size(); ++i)
+            depth[i] = std::sqrt(rimTree.nearest(positions.row(free[i]).transpose()).second);
+        const double holeDepth = *std::max_element(depth.begin(), depth.end());
+        const double ramp = featherDepth > 0.0 ? std::min(length, featherDepth * holeDepth) : length;
         for (std::size_t i = 0; i < free.size(); ++i) {
-            const double d = std::sqrt(rimTree.nearest(positions.row(free[i]).transpose()).second);
-            const double t = std::min(1.0, d / length);
+            const double t = ramp > 0.0 ? std::min(1.0, depth[i] / ramp) : 1.0;
             blend[i] = static_cast<float>(t * t * (3.0 - 2.0 * t));  // smoothstep
         }
     }
@@ -496,7 +500,8 @@ TextureSynthesisResult synthesizeTexture(const RowMatrixX3f& positions, const Ro
             }
         });
     }
-    if (options.histogramMatching) matchHistograms(positions, constrained, sources, geometry, options.histogramFeather, x);
+    if (options.histogramMatching) matchHistograms(positions, constrained, sources, geometry, options.histogramFeather,
+                                                   options.histogramFeatherDepth, x);
     return result;
 }
 

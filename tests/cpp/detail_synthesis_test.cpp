@@ -524,6 +524,48 @@ TEST(TextureSynthesis, EnergyFallsAndSeedsAreReproducible) {
     std::printf("[synthesis] %d iterations, energy %.4g -> %.4g\n", a.iterations, a.energy.front(), a.energy.back());
 }
 
+TEST(TextureSynthesis, HistogramFeatherIsCappedAtHalfTheHolesDepth) {
+    // The rank map's targets depend only on the ranks, the feather only on the distance to the
+    // constrained points: beyond histogramFeatherDepth x the hole's depth the capped output
+    // is the full match, however long the feather (R_G x histogramFeather); without the cap
+    // such a feather leaves the optimization's values. One pass, so the passes do not mix.
+    const HoleScene scene = makeScene(randomBumps(0.01f, 1.0f, 1.0f, 3), 100, 0.01f, 0.1f, 4);
+    DetailOptions base;
+    base.coarseClusterScale = 0.0;
+    base.boundAmplitude = false;
+    DetailOptions unmatched = base, longUncapped = base, longCapped = base, full = base;
+    unmatched.synthesis.histogramMatching = false;
+    longUncapped.synthesis.histogramFeather = longCapped.synthesis.histogramFeather = 1000.0f;
+    longUncapped.synthesis.histogramFeatherDepth = 0.0;
+    longCapped.synthesis.histogramFeatherDepth = 0.5;
+    full.synthesis.histogramFeather = 0.0f;  // matched everywhere
+    const DetailResult a = run(scene, unmatched), b = run(scene, longUncapped), c = run(scene, longCapped), d = run(scene, full);
+
+    RowMatrixX3f ring(static_cast<Eigen::Index>(scene.influence.size()), 3);
+    for (std::size_t i = 0; i < scene.influence.size(); ++i) ring.row(static_cast<Eigen::Index>(i)) = scene.input.row(scene.influence[i]);
+    const KdTree ringTree(ring);
+    std::vector<double> depth;
+    for (Eigen::Index s = 0; s < scene.smooth.rows(); ++s) depth.push_back(std::sqrt(ringTree.nearest(scene.smooth.row(s).transpose()).second));
+    const double holeDepth = *std::max_element(depth.begin(), depth.end());
+    int deep = 0, changed = 0;
+    double spread = 0.0;
+    for (std::size_t s = 0; s < depth.size(); ++s) spread += double(d.smoothRelief[s]) * d.smoothRelief[s];
+    spread = std::sqrt(spread / double(depth.size()));
+    for (std::size_t s = 0; s < depth.size(); ++s) {
+        EXPECT_NEAR(b.smoothRelief[s], a.smoothRelief[s], 1e-3 * spread) << "a feather of 1000 R_G leaves the values";
+        EXPECT_NEAR(b.smoothDetail[s], a.smoothDetail[s], 1e-3 * spread);
+        if (depth[s] < 0.51 * holeDepth) continue;
+        ++deep;
+        EXPECT_FLOAT_EQ(c.smoothRelief[s], d.smoothRelief[s]) << "point " << s << " at " << depth[s] / holeDepth << " of the depth";
+        EXPECT_FLOAT_EQ(c.smoothDetail[s], d.smoothDetail[s]);
+        changed += std::abs(c.smoothRelief[s] - a.smoothRelief[s]) > 0.05 * spread;
+    }
+    std::printf("[feather cap] hole depth %.2f h, %d points beyond half of it, %d changed by the match\n", holeDepth / scene.spacing,
+                deep, changed);
+    EXPECT_GT(deep, 20);
+    EXPECT_GT(changed, deep / 2);
+}
+
 TEST(TextureSynthesis, CoarseToFineStartsFromTheCoarsePass) {
     // DetailOptions::coarseClusterScale (default 5): a synthesis with units of s = 5 starts the
     // one with s = 2 (its values give the first matches). Another output than one pass,

@@ -73,10 +73,10 @@ def test_relief_on_the_patch_beats_relief_added_on_top(scores):
 
 
 def test_amplitude_gain_raises_a_fill_calmer_than_its_ring():
-    # The bumpy sphere's three r = 0.05 holes: two fills come out calmer than their rings (the
-    # bound is inactive, scale 1; detail ratio of the case 0.75); max_amplitude_gain lets the
-    # bound raise them towards their rings (measured: scales 1.48 and 1.25, detail ratio 0.88),
-    # never beyond the cap, and leaves the one that reaches its ring as it was (0.988).
+    # The bumpy sphere's three r = 0.05 holes come out calmer than their rings (the bound is
+    # inactive, scale 1; detail ratio of the case 0.80); max_amplitude_gain lets the bound
+    # raise them towards their rings (measured: scales 1.12, 1.28 and 1.19, detail ratio 0.92),
+    # never beyond the cap.
     m = mesh.load("sphere")
     graph = holes.edge_graph(m.vertices, m.faces)
     cut = holes.cut_holes(m, 0.05, holes.choose_seeds(m, 0.05, 3, 1, graph), graph)
@@ -123,3 +123,25 @@ def test_rim_correction_meets_a_patch_that_passes_through_the_rim(model, radius)
     (near_measured, all_measured), (near_zero, all_zero) = errors[True], errors[False]
     assert near_zero < 0.9 * near_measured, f"{model}: next to the input {near_zero:.3f} against {near_measured:.3f}"
     assert all_zero < all_measured, f"{model}: whole fill {all_zero:.3f} against {all_measured:.3f}"
+
+
+def test_histogram_matching_reaches_the_middle_of_a_small_hole():
+    # The bumpy sphere's r = 0.05 holes are about 5 spacings deep, less than one patching unit's
+    # radius R_G of the coarse pass: with the histogram matching fed in over R_G alone, most of
+    # the fill keeps the optimization's calmer values. Capped at half the hole's depth
+    # (histogram_feather_depth), the middle gets the sources' distribution. Measured at seeds
+    # 1 and 2 (detail ratio, uncapped / capped): 0.86 / 0.95 and 0.79 / 0.98.
+    m = mesh.load("sphere")
+    dist = metrics.TriangleDistance(m.vertices, m.faces)
+    gains = []
+    for seed in (1, 2):
+        cut = holes.make_cut(m, 0.05, 1, seed)
+        ratio = {}
+        for depth in (0.0, 0.5):
+            result = mend.fill_holes(cut.input_positions, cut.input_normals, histogram_feather_depth=depth)
+            scored = metrics.score(cut, result.positions, result.filled, dist=dist)
+            assert scored["lost"] == 0 and scored["moved"] == 0
+            ratio[depth] = scored["detail_ratio"]
+        assert 0.8 <= ratio[0.5] <= 1.25, f"seed {seed}: detail ratio {ratio[0.5]:.2f} capped"
+        gains.append(ratio[0.5] - ratio[0.0])
+    assert min(gains) > 0.03 and sum(gains) / len(gains) > 0.08, f"gains {gains}"
