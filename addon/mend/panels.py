@@ -247,7 +247,7 @@ _ADVANCED = (
       "candidates", "max_source_grids", "bound_amplitude", "max_amplitude_gain", "consistent_frames", "rotations",
       "rim_correction", "measure_rim_height", "detail_normals",
       "relief_on_patch", "rim_taper", "match_on_relief", "propagate_initialization", "histogram_matching",
-      "histogram_feather_depth")),
+      "histogram_feather", "histogram_feather_depth")),
 )
 
 

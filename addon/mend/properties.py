@@ -434,11 +434,14 @@ class MendObjectSettings(bpy.types.PropertyGroup):
     histogram_matching: BoolProperty(name="Histogram Matching",
                                      description="Match the synthesized texture's histogram to the sources'",
                                      default=True)
+    histogram_feather: FloatProperty(name="Histogram Feather",
+                                     description="Histogram matching fades in from the rim over this many "
+                                                 "patching-unit radii (0: matched up to the rim)",
+                                     default=1.0, min=0.0, max=10.0)
     histogram_feather_depth: FloatProperty(name="Histogram Feather Depth",
-                                           description="Histogram matching fades in from the rim over one patching "
-                                                       "unit, but at most over this fraction of the hole's depth, so "
-                                                       "small holes are not left calmer than their surroundings "
-                                                       "(0: one unit always)",
+                                           description="The histogram matching's fade from the rim is at most this "
+                                                       "fraction of the hole's depth, so small holes are not left "
+                                                       "calmer than their surroundings (0: no cap)",
                                            default=0.5, min=0.0, max=1.0)
 
     # -- display
@@ -548,6 +551,7 @@ API_OPTIONS = (
     ("match_on_relief", "match_on_relief", (FILL,)),
     ("propagate_initialization", "propagate_initialization", (FILL,)),
     ("histogram_matching", "histogram_matching", (FILL,)),
+    ("histogram_feather", "histogram_feather", (FILL,)),
     ("histogram_feather_depth", "histogram_feather_depth", (FILL,)),
 )
 

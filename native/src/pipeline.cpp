@@ -226,6 +226,10 @@ FillResult fillDetectedHoles(const PointCloud& input, const DetectionResult& det
     const int rotations = options.detailStage.synthesis.rotations;
     if (options.detail && rotations != 1 && rotations != 2 && rotations != 4)
         throw InputError("fill: rotations must be 1, 2 or 4, got " + std::to_string(rotations));
+    const TextureSynthesisOptions& synthesis = options.detailStage.synthesis;
+    if (options.detail && !(synthesis.histogramFeather >= 0.0 && synthesis.histogramFeatherDepth >= 0.0))
+        throw InputError("fill: histogramFeather and histogramFeatherDepth must be >= 0, got " +
+                         std::to_string(synthesis.histogramFeather) + " and " + std::to_string(synthesis.histogramFeatherDepth));
     if (detection.coincident.any()) {
         if (detection.coincident.distinctOf.size() != input.size())
             throw InputError("the detection was run on another cloud (" + std::to_string(detection.coincident.distinctOf.size()) +

@@ -78,7 +78,7 @@ void sortValues(std::vector<float>& values) {
 /// Rank-preserving map of the unconstrained values of every channel onto the distribution of
 /// the source grids' node values, feathered in from the constrained points.
 void matchHistograms(const RowMatrixX3f& positions, const std::vector<uint8_t>& constrained, const TextureGrids& sources,
-                     const std::vector<UnitGeometry>& geometry, float feather, double featherDepth, std::vector<float>& x) {
+                     const std::vector<UnitGeometry>& geometry, double feather, double featherDepth, std::vector<float>& x) {
     const std::size_t pointCount = constrained.size();
     std::vector<int32_t> free, fixed;
     for (std::size_t p = 0; p < pointCount; ++p) (constrained[p] ? fixed : free).push_back(static_cast<int32_t>(p));
@@ -147,6 +147,8 @@ TextureSynthesisResult synthesizeTexture(const RowMatrixX3f& positions, const Ro
         throw InputError("synthesizeTexture: initial values differ in count from channels x points");
     if (options.candidates < 1 || options.maxIterations < 0)
         throw InputError("synthesizeTexture: candidates >= 1 and maxIterations >= 0 are required");
+    if (!(options.histogramFeather >= 0.0) || !(options.histogramFeatherDepth >= 0.0))
+        throw InputError("synthesizeTexture: histogramFeather and histogramFeatherDepth must be >= 0");
     const int m = sources.resolution, nodes = m * m;
     const std::size_t unitCount = units.size();
     const double lambda = options.constraintWeight;

@@ -535,10 +535,10 @@ TEST(TextureSynthesis, HistogramFeatherIsCappedAtHalfTheHolesDepth) {
     base.boundAmplitude = false;
     DetailOptions unmatched = base, longUncapped = base, longCapped = base, full = base;
     unmatched.synthesis.histogramMatching = false;
-    longUncapped.synthesis.histogramFeather = longCapped.synthesis.histogramFeather = 1000.0f;
+    longUncapped.synthesis.histogramFeather = longCapped.synthesis.histogramFeather = 1000.0;
     longUncapped.synthesis.histogramFeatherDepth = 0.0;
     longCapped.synthesis.histogramFeatherDepth = 0.5;
-    full.synthesis.histogramFeather = 0.0f;  // matched everywhere
+    full.synthesis.histogramFeather = 0.0;  // matched everywhere
     const DetailResult a = run(scene, unmatched), b = run(scene, longUncapped), c = run(scene, longCapped), d = run(scene, full);
 
     RowMatrixX3f ring(static_cast<Eigen::Index>(scene.influence.size()), 3);

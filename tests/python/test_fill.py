@@ -163,14 +163,16 @@ def test_detail_stage_options_reach_the_library():
                       "grid_resolution", "node_neighbors", "constraint_weight", "robust", "robust_exponent",
                       "detail_iterations", "candidates", "displacement", "max_source_grids", "bound_amplitude",
                       "rim_correction", "coarse_cluster_scale", "coarse_iterations", "coarse_source_grids",
-                      "initial_weight", "consistent_frames", "rotations"}
+                      "initial_weight", "consistent_frames", "rotations", "histogram_feather",
+                      "histogram_feather_depth"}
     assert detail_options <= mend.FILL_HOLES_OPTIONS
     points, _, _ = _bumpy_plane_with_hole()
     n = len(points)
     base = mend.fill_holes(points, detail=True, seed=4)
     for options in ({"displacement": "detail_texture"}, {"displacement": "integrated_detail"}, {"detail_k": 12},
                     {"node_neighbors": 5}, {"base_k": 100}, {"rim_correction": False}, {"grid_resolution": 5},
-                    {"coarse_cluster_scale": 0.0}, {"consistent_frames": False}, {"rotations": 4}):
+                    {"coarse_cluster_scale": 0.0}, {"consistent_frames": False}, {"rotations": 4},
+                    {"histogram_feather": 0.0}):
         other = mend.fill_holes(points, detail=True, seed=4, **options)
         assert other.positions[n:].tobytes() != base.positions[n:].tobytes(), options
     assert 0.0 <= base.holes[0]["detail_amplitude_scale"] <= 1.0
@@ -178,3 +180,5 @@ def test_detail_stage_options_reach_the_library():
         mend.fill_holes(points, detail=True, displacement="sideways")
     with pytest.raises(ValueError, match="rotations"):
         mend.fill_holes(points, detail=True, rotations=3)
+    with pytest.raises(ValueError, match="histogramFeather"):
+        mend.fill_holes(points, detail=True, histogram_feather_depth=-0.5)

@@ -71,7 +71,7 @@ struct TextureSynthesisOptions {
     /// the constrained ring's values instead was tried: noisier, grooves 1.30, bunny r=0.05
     /// detail 2.9.)
     bool histogramMatching = true;
-    float histogramFeather = 1.0f;
+    double histogramFeather = 1.0;
     /// The feather is at most this fraction of the hole's depth (the largest distance of an
     /// unconstrained point from the constrained ones), so that a hole only a few unit radii
     /// across still gets the sources' distribution in its middle: with the feather at R_G
