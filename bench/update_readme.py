@@ -121,7 +121,11 @@ def section(result, json_path: Path, pictures_dir: Path | None, readme_dir: Path
     ]
     if missing:
         lines += ["Not available in this run: " + "; ".join(missing) + ".", ""]
-    lines += [summary(result), runner.markdown_table(result), PROTOCOL, ""]
+    lines += [summary(result), runner.markdown_table(result)]
+    stages = runner.stage_table(result)
+    if stages:
+        lines += [runner.STAGE_NOTE, "", stages]
+    lines += [PROTOCOL, ""]
     shown = pick_pictures(result)
     if shown:
         lines.append("Pictures (close-up of a hole, seen from outside: holed input, truth with the "
@@ -168,6 +172,7 @@ def main(argv=None):
         print(text)
         return 0
     if pictures is not None:
+        pictures.mkdir(parents=True, exist_ok=True)  # a run without pictures has not made it
         shutil.copyfile(json_path, pictures / "results.json")
         shutil.copyfile(json_path.parent / "results.md", pictures / "results.md")
     head, rest = readme.split(BEGIN, 1)

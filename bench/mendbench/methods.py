@@ -1,7 +1,8 @@
 """The completions compared. A method maps (input positions (N,3) float32, normals (N,3)) to
 (output positions (N+M,3), output normals (N+M,3), filled mask (N+M,) with 1 on added rows,
-timings {stage: seconds}). Methods run in a child process (see :mod:`worker`), so a crash, a
-leak or the memory of one method cannot touch the others or the scores."""
+timings {stage: seconds}, stats {"iterations": the texture optimization's iterations per hole
+filled with detail}; Mend only). Methods run in a child process (see :mod:`worker`), so a
+crash, a leak or the memory of one method cannot touch the others or the scores."""
 
 from __future__ import annotations
 
@@ -89,7 +90,7 @@ def run(name: str, positions: np.ndarray, normals: np.ndarray, oracle: dict | No
         rn = np.asarray(oracle["removed_normals"], dtype=np.float32)
         out = np.concatenate([positions, rp])
         filled = np.concatenate([np.zeros(len(positions), np.uint8), np.ones(len(rp), np.uint8)])
-        return out, np.concatenate([normals, rn]), filled, {}
+        return out, np.concatenate([normals, rn]), filled, {}, {}
     if kind == "poisson":
         return _poisson(positions, normals, **kwargs)
     mend = _import_mend()
@@ -107,8 +108,13 @@ def run(name: str, positions: np.ndarray, normals: np.ndarray, oracle: dict | No
         timings = {str(k): float(v) for k, v in dict(get("timings")).items()}
     except Exception:  # noqa: BLE001
         pass
+    stats = {}
+    try:
+        stats["iterations"] = [int(h["detail_iterations"]) for h in get("holes") if h.get("detail")]
+    except Exception:  # noqa: BLE001
+        pass
     return (np.asarray(get("positions")), np.asarray(get("normals")),
-            np.asarray(get("filled")).astype(np.uint8).reshape(-1), timings)
+            np.asarray(get("filled")).astype(np.uint8).reshape(-1), timings, stats)
 
 
 def _poisson(positions, normals, depth=9):
@@ -132,7 +138,7 @@ def _poisson(positions, normals, depth=9):
     n = np.asarray(m.vertex_normals, dtype=np.float32)
     out = np.concatenate([positions, v])
     filled = np.concatenate([np.zeros(len(positions), np.uint8), np.ones(len(v), np.uint8)])
-    return out, np.concatenate([normals, n]), filled, {"poisson": t_poisson}
+    return out, np.concatenate([normals, n]), filled, {"poisson": t_poisson}, {}
 
 
 def threads_note() -> str:

@@ -20,6 +20,12 @@ COLUMNS = ["model", "r", "holes", "method", "max err", "mean err", "mean err (ar
            "coverage", "density", "outside", "detail", "lost/moved", "time (s)", "peak MB"]
 
 
+STAGE_NOTE = ("Time per stage of the detail fills, in seconds (* = summed over holes, which run in "
+              "parallel, so a sum can exceed the stage's wall time), and the texture optimization's "
+              "iterations per hole (the fine pass; it stops when the matches stop changing or at "
+              "its cap):")
+
+
 def _fmt(x, spec):
     if x is None or (isinstance(x, float) and not np.isfinite(x)):
         return "-"
@@ -47,6 +53,42 @@ def markdown_table(result: dict) -> str:
     for case in result["cases"]:
         for row in case["methods"]:
             lines.append("| " + " | ".join(row_cells(case, row)) + " |")
+    return "\n".join(lines) + "\n"
+
+
+_SUMMED = " (sum over holes)"
+
+
+def _iterations_cell(stats: dict) -> str:
+    its = (stats or {}).get("iterations")
+    if not its:
+        return "-"
+    return f"{min(its)}-{max(its)} (mean {sum(its) / len(its):.1f})" if len(its) > 1 else str(its[0])
+
+
+def stage_table(result: dict, kinds=("mend",)) -> str:
+    """Seconds per stage of the detail methods (the stages Mend reports, in its order; * =
+    summed over holes, which run in parallel) and the texture optimization's iterations per
+    hole; empty when no row has stage times."""
+    rows = [(case, row) for case in result["cases"] for row in case["methods"]
+            if row.get("status") == "ok" and methods.METHODS.get(row["method"], ("", ""))[1] in kinds
+            and row.get("timings") and (row.get("stats") or {}).get("iterations") is not None
+            and any(k.startswith("detail") for k in row["timings"])]
+    if not rows:
+        return ""
+    stages = []
+    for _, row in rows:
+        for key in row["timings"]:
+            if key not in stages:
+                stages.append(key)
+    names = [k.replace(_SUMMED, "*") for k in stages]
+    header = ["model", "r", "holes", "method", *names, "total (s)", "iterations per hole"]
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    for case, row in rows:
+        cells = [case["model"], f'{case["radius"]:g}', str(case["holes"]), row["label"]]
+        cells += [_fmt(row["timings"].get(k), ".2f") for k in stages]
+        cells += [_fmt(row["wall_s"], ".2f"), _iterations_cell(row.get("stats"))]
+        lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
 
@@ -167,7 +209,8 @@ def run(models, radii, hole_counts, method_names, out_dir: Path, seed=1, picture
                                                     np.isin(np.arange(len(m.vertices)), cut.removed))
                         added_n = added_n[keep]
                     row.update(status="ok", scores=s, wall_s=res["wall_s"],
-                               timings=res["timings"], peak_rss_mb=res["peak_rss_mb"],
+                               timings=res["timings"], stats=res.get("stats", {}),
+                               peak_rss_mb=res["peak_rss_mb"],
                                baseline_rss_mb=res["baseline_rss_mb"],
                                scoring_s=time.perf_counter() - t)
                     case["methods"].append(row)
@@ -184,7 +227,8 @@ def run(models, radii, hole_counts, method_names, out_dir: Path, seed=1, picture
                 result["cases"].append(case)
     result["wall_s"] = time.perf_counter() - t_run
     (out_dir / "results.json").write_text(json.dumps(result, indent=1, default=_json_default))
-    (out_dir / "results.md").write_text(markdown_table(result))
+    stages = stage_table(result)
+    (out_dir / "results.md").write_text(markdown_table(result) + ("\n" + STAGE_NOTE + "\n\n" + stages if stages else ""))
     return result
 
 

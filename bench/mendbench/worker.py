@@ -22,11 +22,11 @@ def _child(conn, name, positions, normals, oracle):
             import open3d  # noqa: F401,PLC0415
         base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
         t = time.perf_counter()
-        out, nrm, filled, timings = methods.run(name, positions, normals, oracle)
+        out, nrm, filled, timings, stats = methods.run(name, positions, normals, oracle)
         wall = time.perf_counter() - t
         peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
         conn.send({"status": "ok", "positions": out, "normals": nrm, "filled": filled,
-                   "timings": timings, "wall_s": wall, "peak_rss_mb": peak,
+                   "timings": timings, "stats": stats, "wall_s": wall, "peak_rss_mb": peak,
                    "baseline_rss_mb": base})
     except Exception as exc:  # noqa: BLE001
         from mendbench import methods  # noqa: PLC0415
@@ -65,7 +65,7 @@ def run_inline(name, positions, normals, oracle=None) -> dict:
     from mendbench import methods  # noqa: PLC0415
 
     t = time.perf_counter()
-    out, nrm, filled, timings = methods.run(name, positions, normals, oracle)
+    out, nrm, filled, timings, stats = methods.run(name, positions, normals, oracle)
     return {"status": "ok", "positions": out, "normals": nrm, "filled": filled,
-            "timings": timings, "wall_s": time.perf_counter() - t, "peak_rss_mb": None,
+            "timings": timings, "stats": stats, "wall_s": time.perf_counter() - t, "peak_rss_mb": None,
             "baseline_rss_mb": None}

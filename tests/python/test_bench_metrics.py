@@ -51,7 +51,7 @@ def ripple_cut():
 
 
 def truth_output(cut):
-    out, _, filled, _ = methods.run("truth", cut.input_positions, cut.input_normals,
+    out, _, filled, _, _ = methods.run("truth", cut.input_positions, cut.input_normals,
                                     {"removed_positions": cut.removed_positions,
                                      "removed_normals": cut.removed_normals})
     return out, filled
@@ -367,3 +367,44 @@ def test_run_writes_json_markdown_picture_and_readme_section(tmp_path):
     assert "old" not in text and "| plane | 0.05 | 1 | truth" in text
     assert "(pics/plane_r0.05_h1.png)" in text and (tmp_path / "pics" / "plane_r0.05_h1.png").exists()
     assert res["cases"][0]["removed"] > 0
+
+
+def test_run_reports_time_per_stage_and_iterations(tmp_path):
+    # The detail fills' stage times (Mend's own, summed over holes where marked) and the texture
+    # optimization's iterations per hole, in results.json, results.md and the README section.
+    import json
+
+    from mendbench import runner
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "bench"))
+    import update_readme
+
+    runner.run(["plane"], [0.05], [1], ["mend-smooth", "mend-tr"], tmp_path / "run", pictures=False,
+               log=lambda *a: None)
+    data = json.loads((tmp_path / "run" / "results.json").read_text())
+    rows = {row["method"]: row for row in data["cases"][0]["methods"]}
+    assert rows["mend-tr"]["status"] == "ok", rows["mend-tr"].get("message")
+    iterations = rows["mend-tr"]["stats"]["iterations"]
+    assert len(iterations) >= 1 and all(i >= 1 for i in iterations)
+    assert rows["mend-smooth"]["stats"]["iterations"] == []
+    timings = rows["mend-tr"]["timings"]
+    assert timings["detail synthesis"] > 0 and timings["detail optimisation (sum over holes)"] > 0
+    table = runner.stage_table(data)
+    header, rule, *lines = table.strip().split("\n")
+    assert "detail optimisation*" in header and header.endswith("| total (s) | iterations per hole |")
+    assert len(lines) == 1 and lines[0].startswith("| plane | 0.05 | 1 | Mend TR |")  # smooth has no detail stage
+    assert lines[0].split("|")[-2].strip() == runner._iterations_cell({"iterations": iterations})
+    assert table in (tmp_path / "run" / "results.md").read_text()
+    readme = tmp_path / "README.md"
+    readme.write_text("<!-- results:begin -->\n<!-- results:end -->\n")
+    update_readme.main(["--json", str(tmp_path / "run" / "results.json"), "--readme", str(readme),
+                        "--pictures", str(tmp_path / "pics")])
+    assert runner.STAGE_NOTE in readme.read_text() and table in readme.read_text()
+
+
+def test_iterations_cell():
+    from mendbench import runner
+
+    assert runner._iterations_cell({"iterations": [3, 7, 5]}) == "3-7 (mean 5.0)"
+    assert runner._iterations_cell({"iterations": [4]}) == "4"
+    assert runner._iterations_cell({"iterations": []}) == "-" and runner._iterations_cell({}) == "-"
