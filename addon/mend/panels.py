@@ -180,6 +180,7 @@ class MEND_PT_fill(_SubPanel, bpy.types.Panel):
         column = layout.column()
         column.active = settings.fill_mode == "DETAIL"
         _props(column, settings, ("detail_operator",), properties.FILL)
+        _props(layout, settings, ("detail_on_every_point",), properties.FILL)
         layout.prop(settings, "hole_choice")
         column = layout.column(align=True)
         column.prop(settings, "min_diameter")

@@ -220,6 +220,12 @@ class MendObjectSettings(bpy.types.PropertyGroup):
         ),
         default="trilateral",
     )
+    detail_on_every_point: BoolProperty(
+        name="Detail Everywhere",
+        description="Write the scan's detail texture on every point, for viewing (off: only around the filled "
+                    "holes, 0 elsewhere); the points do not move",
+        default=False,
+    )
     seed: IntProperty(name="Seed", description="Seed of every random choice (same seed, same result)", default=0, min=0)
     attribute_k: IntProperty(
         name="Attribute Neighbours",
@@ -485,6 +491,7 @@ API_OPTIONS = (
     ("exclusion_radius", "exclusion_radius", (DETECT, FILL)),
     ("reverse_from", "reverse_from", (DETECT, FILL)),
     ("detail_operator", "operator", (FILL,)),
+    ("detail_on_every_point", "detail_on_every_point", (FILL,)),
     ("attribute_k", "attribute_k", (FILL,)),
     ("alpha", "alpha", (FILL,)),
     ("beta", "beta", (FILL,)),

@@ -42,12 +42,14 @@ void printFillUsage(std::FILE* out) {
                  "OUTPUT has every point and property of INPUT unchanged, then the new points, plus\n"
                  "filled (uchar: 1 on new points), hole_id (int: the hole's id on new points and on rim\n"
                  "points, -1 elsewhere) and detail (float: synthesized detail texture on new points, the\n"
-                 "scan's detail texture on input points around filled holes, 0 elsewhere). Prints one\n"
-                 "line per filled hole and the stage timings. Normals are estimated when INPUT has none.\n\n"
+                 "scan's detail texture on input points around filled holes, 0 elsewhere unless\n"
+                 "--detail-everywhere). Prints one line per filled hole and the stage timings.\n"
+                 "Normals are estimated when INPUT has none.\n\n"
                  "options:\n"
                  "  -o, --output PATH      output PLY (required)\n"
                  "  --detail on|off        synthesize detail on the patches (default on)\n"
                  "  --operator NAME        detail texture operator: trilateral (default) or laplacian\n"
+                 "  --detail-everywhere    write the scan's detail texture on every input point\n"
                  "  --holes ID,ID,...      fill only these loop ids (as 'mend detect' lists them)\n"
                  "  --min-diameter X       fill only holes at least X wide (scene units)\n"
                  "  --max-diameter X       fill only holes at most X wide (scene units)\n"
@@ -130,6 +132,8 @@ int runFill(int argc, char** argv) {
                 return kUsage;
             }
             options.detail = text == "on";
+        } else if (argument == "--detail-everywhere") {
+            options.detailOnEveryPoint = true;
         } else if (argument == "--operator") {
             const char* name = value("trilateral or laplacian");
             if (!name) return kUsage;

@@ -138,6 +138,7 @@ const std::map<std::string, StageOption>& stageSetters() {
         {"match_on_relief", flag([](FillOptions& o) -> bool& { return o.detailStage.matchOnRelief; })},
         {"propagate_initialization", flag([](FillOptions& o) -> bool& { return o.detailStage.synthesis.propagateInitialization; })},
         {"histogram_matching", flag([](FillOptions& o) -> bool& { return o.detailStage.synthesis.histogramMatching; })},
+        {"detail_on_every_point", flag([](FillOptions& o) -> bool& { return o.detailOnEveryPoint; })},
         {"histogram_feather", real([](FillOptions& o) -> double& { return o.detailStage.synthesis.histogramFeather; })},
         {"histogram_feather_depth", real([](FillOptions& o) -> double& { return o.detailStage.synthesis.histogramFeatherDepth; })},
     };

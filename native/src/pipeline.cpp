@@ -1,6 +1,7 @@
 #include "mend/pipeline.h"
 
 #include "mend/coincident_points.h"
+#include "mend/detail_texture.h"
 #include "mend/influence_region.h"
 #include "mend/normals.h"
 #include "mend/principal_axes.h"
@@ -289,6 +290,7 @@ FillResult fillDetectedHoles(const PointCloud& input, const DetectionResult& det
     // Detail synthesis (paper section 5), hole by hole: the new points of a hole move along
     // their smooth normals by the synthesized relief; input points never move.
     std::vector<float> inputDetail(input.size(), 0.0f), newDetail(static_cast<std::size_t>(completion.points.rows()), 0.0f);
+    std::vector<uint8_t> inputDetailKnown(input.size(), 0);
     if (options.detail && completion.points.rows() > 0) {
         TimedStage stage(timings, interrupter, "detail synthesis");
         DetailTimings sum;
@@ -318,7 +320,7 @@ FillResult fillDetectedHoles(const PointCloud& input, const DetectionResult& det
                     displacement += std::abs(detail.displacement[static_cast<std::size_t>(i)]);
                 }
                 for (std::size_t i = 0; i < input.size(); ++i)
-                    if (detail.inputDetailComputed[i]) inputDetail[i] = detail.inputDetail[i];
+                    if (detail.inputDetailComputed[i]) inputDetail[i] = detail.inputDetail[i], inputDetailKnown[i] = 1;
                 if (options.reestimateDetailNormals)
                     reestimateNormals(input.positions, *tree, completion.points, first, last, completion.normals);
                 FilledHole::Detail& stats = hole.detail;
@@ -342,6 +344,20 @@ FillResult fillDetectedHoles(const PointCloud& input, const DetectionResult& det
         timings.push_back({"detail source grids (sum over holes)", sum.grids});
         timings.push_back({"detail patching units (sum over holes)", sum.units});
         timings.push_back({"detail optimisation (sum over holes)", sum.synthesis});
+    }
+    if (options.detailOnEveryPoint) {
+        // The rest of the scan's detail texture; the holes' regions keep the values their
+        // synthesis copied from.
+        TimedStage stage(timings, interrupter, "detail texture (every point)");
+        std::vector<int32_t> remaining;
+        for (std::size_t i = 0; i < input.size(); ++i)
+            if (!inputDetailKnown[i]) remaining.push_back(static_cast<int32_t>(i));
+        if (!remaining.empty()) {
+            DetailTextureOptions textureOptions = options.detailStage.texture;
+            textureOptions.op = options.detailOperator;
+            const DetailTexture texture = computeDetailTexture(input.positions, normals, *tree, remaining, textureOptions, interrupter);
+            for (std::size_t r = 0; r < remaining.size(); ++r) inputDetail[static_cast<std::size_t>(remaining[r])] = texture.detail[r];
+        }
     }
 
     {

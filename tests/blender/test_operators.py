@@ -130,10 +130,13 @@ def _api_fill(obj, inputs, holes):
     return mend.fill_holes(inputs.positions, inputs.normals, dict(inputs.attributes), **keywords)
 
 
-@pytest.mark.parametrize("mode", ["SMOOTH", "DETAIL"])
+@pytest.mark.parametrize("mode", ["SMOOTH", "DETAIL", "DETAIL_EVERYWHERE"])
 def test_fill_operator_matches_api_and_extends_attributes(mode):
     obj = make_cloud_object()
+    everywhere = mode == "DETAIL_EVERYWHERE"
+    mode = "DETAIL" if everywhere else mode
     obj.mend.fill_mode = mode
+    obj.mend.detail_on_every_point = everywhere
     obj.mend.seed = 3
     count = len(obj.data.vertices)
     before = snapshot(obj)
@@ -161,6 +164,8 @@ def test_fill_operator_matches_api_and_extends_attributes(mode):
     assert np.array_equal(values(obj, "mend_normal"), result.normals)
     if getattr(result, "detail", None) is not None:
         assert np.array_equal(values(obj, "mend_detail"), result.detail)
+    if everywhere:  # the scan's detail texture on every input row
+        assert np.mean(values(obj, "mend_detail")[:count] != 0) > 0.99
     # new points are in the cap hole
     assert positions[count:, 2].min() > 0.6
     # existing attributes kept on the input rows, extended from the surroundings on new rows
@@ -478,14 +483,15 @@ def test_sub_panels_draw():
     obj.mend.loops_index = 0
     log = _draw(panels.MEND_PT_detect)
     assert ("list", "loops") in log and ("operator", "mend.check_loops") in log
-    assert ("operator", "mend.fill_holes") in _draw(panels.MEND_PT_fill)
+    fill_log = _draw(panels.MEND_PT_fill)
+    assert ("operator", "mend.fill_holes") in fill_log and ("prop", "detail_on_every_point") in fill_log
     assert ("operator", "mend.display") in _draw(panels.MEND_PT_display)
     drawn = set()
     for panel in panels.ADVANCED_PANELS:
         assert panel.bl_parent_id == "MEND_PT_advanced"
         drawn |= {name for kind, name in _draw(panel) if kind == "prop"}
     main = {"threshold", "boundary_k", "link_radius", "min_points", "min_perimeter", "detail_operator", "attribute_k",
-            "parallel_holes",
+            "detail_on_every_point", "parallel_holes",
             "normal_k"}
     accepted = {prop for prop, _, functions in properties.API_OPTIONS
                 if any(properties.is_accepted(prop, function) for function in functions)}

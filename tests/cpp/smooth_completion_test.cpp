@@ -643,5 +643,48 @@ TEST(Pipeline, KeepsInputRowsAndLabelsNewPoints) {
     EXPECT_THROW(fillHoles(input, badId), InputError);
 }
 
+TEST(Pipeline, DetailOnEveryPointOnlyFillsTheAttribute) {
+    // The scan's detail texture on every input point (for viewing): the geometry is the
+    // default's bit for bit, the holes' regions keep the values their synthesis used, and the
+    // rest of the scan, 0 by default, gets the operator's value (non-zero on a rippled field).
+    const HoledCloud holed = fieldWithHole([](double x, double y) { return 0.3 * std::sin(0.9 * x) * std::sin(0.9 * y); }, 8, 8);
+    PointCloud input;
+    input.positions = holed.points;
+    input.normals = holed.normals;
+    FillOptions everywhere;
+    everywhere.detailOnEveryPoint = true;
+    const FillResult base = fillHoles(input), full = fillHoles(input, everywhere);
+    ASSERT_EQ(base.cloud.positions.rows(), full.cloud.positions.rows());
+    EXPECT_TRUE(base.cloud.positions == full.cloud.positions);
+    EXPECT_TRUE(base.cloud.normals == full.cloud.normals);
+    const Attribute* a = base.cloud.find("detail");
+    const Attribute* b = full.cloud.find("detail");
+    ASSERT_TRUE(a && b);
+    const std::size_t n = input.size();
+    std::size_t zeroByDefault = 0, nonZero = 0;
+    for (std::size_t i = 0; i < full.cloud.size(); ++i) {
+        if (a->get(i) != 0.0) EXPECT_EQ(a->get(i), b->get(i)) << "row " << i;  // around the holes, new points
+        if (i >= n) continue;
+        zeroByDefault += a->get(i) == 0.0;
+        nonZero += b->get(i) != 0.0;
+    }
+    std::printf("detail everywhere: %zu of %zu input points 0 by default, %zu non-zero with the option\n", zeroByDefault, n, nonZero);
+    EXPECT_GT(zeroByDefault, n / 4);
+    EXPECT_GT(nonZero, 0.99 * double(n));
+    const bool stage = std::any_of(full.timings.begin(), full.timings.end(),
+                                   [](const StageTiming& t) { return t.name == "detail texture (every point)"; });
+    EXPECT_TRUE(stage);
+
+    // Smooth fills too: the scan's texture without synthesis.
+    FillOptions smoothEverywhere = everywhere;
+    smoothEverywhere.detail = false;
+    const FillResult smooth = fillHoles(input, smoothEverywhere);
+    const Attribute* c = smooth.cloud.find("detail");
+    ASSERT_TRUE(c);
+    std::size_t smoothNonZero = 0;
+    for (std::size_t i = 0; i < n; ++i) smoothNonZero += c->get(i) != 0.0;
+    EXPECT_GT(smoothNonZero, 0.99 * double(n));
+}
+
 }  // namespace
 }  // namespace mend

@@ -182,3 +182,36 @@ def test_detail_stage_options_reach_the_library():
         mend.fill_holes(points, detail=True, rotations=3)
     with pytest.raises(ValueError, match="histogramFeather"):
         mend.fill_holes(points, detail=True, histogram_feather_depth=-0.5)
+
+
+def test_detail_on_every_point_fills_only_the_attribute(tmp_path):
+    # The scan's whole detail texture on request: the geometry stays the default's bit for bit,
+    # the holes' regions keep their values, the rest of the scan (0 by default) gets the
+    # operator's. Through the API and the CLI (--detail-everywhere).
+    import os
+    import subprocess
+    from pathlib import Path
+
+    points, _, _ = _bumpy_plane_with_hole(side=160)  # larger than the detail stage's region
+    n = len(points)
+    base = mend.fill_holes(points, seed=4)
+    full = mend.fill_holes(points, seed=4, detail_on_every_point=True)
+    assert full.positions.tobytes() == base.positions.tobytes()
+    assert full.normals.tobytes() == base.normals.tobytes()
+    known = base.detail != 0
+    assert np.array_equal(full.detail[known], base.detail[known])
+    assert np.mean(base.detail[:n] == 0) > 0.5
+    assert np.mean(full.detail[:n] != 0) > 0.99
+    assert any(name == "detail texture (every point)" for name in full.timings)
+
+    cli = Path(os.environ.get("MEND_CLI", Path(__file__).resolve().parents[2] / "build" / "bin" / "mend"))
+    if not cli.exists():
+        pytest.skip(f"no CLI at {cli}")
+    source, target = tmp_path / "in.ply", tmp_path / "out.ply"
+    mend.write_ply(source, mend.PointCloud(positions=points))
+    run = subprocess.run([str(cli), "fill", str(source), "-o", str(target), "--seed", "4", "--detail-everywhere", "-q"],
+                         capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stderr
+    written = mend.read_ply(target)
+    detail = np.asarray(written.attributes["detail"]).reshape(-1)
+    assert len(detail) == len(written.positions) > n and np.mean(detail[:n] != 0) > 0.99

@@ -43,6 +43,12 @@ struct FillOptions {
     /// neighbourhood (new and input points), oriented like the smooth normal; false keeps the
     /// smooth patch's normal.
     bool reestimateDetailNormals = true;
+    /// The output's `detail` attribute on input points: false (default) only where a hole's
+    /// detail stage evaluated it (the region around each filled hole; 0 elsewhere); true on
+    /// every input point (the scan's whole detail texture, with the same operator, for viewing
+    /// and export; whether or not `detail` is on). Positions and normals do not change. Costs
+    /// one operator evaluation per point (stage "detail texture (every point)").
+    bool detailOnEveryPoint = false;
     /// Seed of every random choice (thinning order, detail initialisation).
     uint64_t seed = 0;
     /// Float attributes of a new point are the mean over its attributeK nearest input points;
