@@ -178,7 +178,8 @@ class MEND_PT_fill(_SubPanel, bpy.types.Panel):
         settings = _cloud(context).mend
         layout.row().prop(settings, "fill_mode", expand=True)
         column = layout.column()
-        column.active = settings.fill_mode == "DETAIL"
+        # The operator also makes the texture that Detail Everywhere writes on a smooth fill.
+        column.active = settings.fill_mode == "DETAIL" or settings.detail_on_every_point
         _props(column, settings, ("detail_operator",), properties.FILL)
         _props(layout, settings, ("detail_on_every_point",), properties.FILL)
         layout.prop(settings, "hole_choice")

@@ -447,7 +447,8 @@ class MendObjectSettings(bpy.types.PropertyGroup):
     histogram_feather_depth: FloatProperty(name="Histogram Feather Depth",
                                            description="The histogram matching's fade from the rim is at most this "
                                                        "fraction of the hole's depth, so small holes are not left "
-                                                       "calmer than their surroundings (0: no cap)",
+                                                       "calmer than their surroundings (small values match nearly "
+                                                       "up to the rim; exactly 0 turns the cap off)",
                                            default=0.5, min=0.0, max=1.0)
 
     # -- display

@@ -22,8 +22,9 @@ COLUMNS = ["model", "r", "holes", "method", "max err", "mean err", "mean err (ar
 
 STAGE_NOTE = ("Time per stage of the detail fills, in seconds (* = summed over holes, which run in "
               "parallel, so a sum can exceed the stage's wall time), and the texture optimization's "
-              "iterations per hole (the fine pass; it stops when the matches stop changing or at "
-              "its cap):")
+              "iterations per hole filled with detail (the fine pass; it stops when the matches stop "
+              "changing or at its cap). Those holes include the scan's own gaps that Mend finds and "
+              "fills (the bunny's base), so there can be more of them than holes cut:")
 
 
 def _fmt(x, spec):
@@ -73,7 +74,7 @@ def stage_table(result: dict, kinds=("mend",)) -> str:
     rows = [(case, row) for case in result["cases"] for row in case["methods"]
             if row.get("status") == "ok" and methods.METHODS.get(row["method"], ("", ""))[1] in kinds
             and row.get("timings") and (row.get("stats") or {}).get("iterations") is not None
-            and any(k.startswith("detail") for k in row["timings"])]
+            and "detail synthesis" in row["timings"]]
     if not rows:
         return ""
     stages = []

@@ -229,7 +229,8 @@ FillResult fillDetectedHoles(const PointCloud& input, const DetectionResult& det
         throw InputError("fill: rotations must be 1, 2 or 4, got " + std::to_string(rotations));
     const TextureSynthesisOptions& synthesis = options.detailStage.synthesis;
     if (options.detail && !(synthesis.histogramFeather >= 0.0 && synthesis.histogramFeatherDepth >= 0.0))
-        throw InputError("fill: histogramFeather and histogramFeatherDepth must be >= 0, got " +
+        throw InputError("fill: histogram_feather and histogram_feather_depth (histogramFeather, histogramFeatherDepth) "
+                         "must be >= 0, got " +
                          std::to_string(synthesis.histogramFeather) + " and " + std::to_string(synthesis.histogramFeatherDepth));
     if (detection.coincident.any()) {
         if (detection.coincident.distinctOf.size() != input.size())

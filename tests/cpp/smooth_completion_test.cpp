@@ -651,9 +651,11 @@ TEST(Pipeline, DetailOnEveryPointOnlyFillsTheAttribute) {
     PointCloud input;
     input.positions = holed.points;
     input.normals = holed.normals;
-    FillOptions everywhere;
+    FillOptions regionOnly;
+    regionOnly.detailStage.maxSourceGrids = 1500;  // a region well short of the whole cloud
+    FillOptions everywhere = regionOnly;
     everywhere.detailOnEveryPoint = true;
-    const FillResult base = fillHoles(input), full = fillHoles(input, everywhere);
+    const FillResult base = fillHoles(input, regionOnly), full = fillHoles(input, everywhere);
     ASSERT_EQ(base.cloud.positions.rows(), full.cloud.positions.rows());
     EXPECT_TRUE(base.cloud.positions == full.cloud.positions);
     EXPECT_TRUE(base.cloud.normals == full.cloud.normals);
@@ -669,7 +671,7 @@ TEST(Pipeline, DetailOnEveryPointOnlyFillsTheAttribute) {
         nonZero += b->get(i) != 0.0;
     }
     std::printf("detail everywhere: %zu of %zu input points 0 by default, %zu non-zero with the option\n", zeroByDefault, n, nonZero);
-    EXPECT_GT(zeroByDefault, n / 4);
+    EXPECT_GT(zeroByDefault, n / 2);
     EXPECT_GT(nonZero, 0.99 * double(n));
     const bool stage = std::any_of(full.timings.begin(), full.timings.end(),
                                    [](const StageTiming& t) { return t.name == "detail texture (every point)"; });

@@ -127,7 +127,7 @@ def test_rim_correction_meets_a_patch_that_passes_through_the_rim(model, radius)
 
 def test_histogram_matching_reaches_the_middle_of_a_small_hole():
     # The bumpy sphere's r = 0.05 holes are about 5 spacings deep, less than one patching unit's
-    # radius R_G of the coarse pass: with the histogram matching fed in over R_G alone, most of
+    # radius R_G of the coarse pass: with the histogram matching faded in over R_G alone, most of
     # the fill keeps the optimization's calmer values. Capped at half the hole's depth
     # (histogram_feather_depth), the middle gets the sources' distribution. Measured at seeds
     # 1 and 2 (detail ratio, uncapped / capped): 0.86 / 0.95 and 0.79 / 0.98.

@@ -180,7 +180,7 @@ def test_detail_stage_options_reach_the_library():
         mend.fill_holes(points, detail=True, displacement="sideways")
     with pytest.raises(ValueError, match="rotations"):
         mend.fill_holes(points, detail=True, rotations=3)
-    with pytest.raises(ValueError, match="histogramFeather"):
+    with pytest.raises(ValueError, match="histogram_feather_depth"):
         mend.fill_holes(points, detail=True, histogram_feather_depth=-0.5)
 
 

@@ -66,20 +66,28 @@ struct TextureSynthesisOptions {
     /// source (nearest-neighbour matches of blended grids are flatter than the blends), and the
     /// relief comes out 2-4 times too flat; the rank-preserving map restores the source's value
     /// distribution (amplitude and sign of the skew) and keeps the synthesized layout. Blended
-    /// in from 0 at the constrained points to 1 at histogramFeather * R_G from them, so the
-    /// rim stays continuous. Applied to the output only (the energy is that of x). (Matching to
-    /// the constrained ring's values instead was tried: noisier, grooves 1.30, bunny r=0.05
-    /// detail 2.9.)
+    /// in from 0 at the constrained points to 1 at the feather's length from them (see
+    /// histogramFeather), so the rim stays continuous. Applied to the output only (the energy
+    /// is that of x). (Matching to the constrained ring's values instead was tried: noisier,
+    /// grooves 1.30, bunny r=0.05 detail 2.9.)
     bool histogramMatching = true;
+    /// Length of the histogram matching's fade-in, in unit radii R_G (the mean over the units):
+    /// min(histogramFeather * R_G, histogramFeatherDepth * the hole's depth). 0 = matched up to
+    /// the rim. (0 measured over the 48 benchmark cases of seeds 1-3, session 7: as many in
+    /// range, 1% more accurate, but the procedural bumps and dents calmer and the dents' rim
+    /// step 0.053 -> 0.07 h.)
     double histogramFeather = 1.0;
     /// The feather is at most this fraction of the hole's depth (the largest distance of an
     /// unconstrained point from the constrained ones), so that a hole only a few unit radii
     /// across still gets the sources' distribution in its middle: with the feather at R_G
     /// alone, most of a small hole's points lie in the ramp and come out calmer than their
-    /// surroundings. 0 = no cap. Measured over the benchmark's 48 cases (seeds 1-3; hole radii
-    /// about 5 and 11 spacings): detail ratio in range on 37 -> 40, TR / smooth mean error
-    /// 1.025 -> 1.016; the larger holes are unchanged. On the 24 sphere and bunny cases: 16 in
-    /// range at 0.5, 15 at 0.3, 14 at 0.7, 13 without the cap.
+    /// surroundings. 0 = no cap (the R_G feather alone; small positive values match nearly
+    /// up to the rim). Benchmark, 48 cases of seeds 1-3 (hole radii about 5 and 11 spacings):
+    /// detail ratio in range 37 -> 39, TR / smooth mean error 1.025 -> 1.016. The plane's and
+    /// the torus's r = 0.1 cases do not change; the sphere's and the bunny's r = 0.1 ones move
+    /// by up to 0.06 in detail ratio and 2% in error (the coarse pass's R_G is capped there
+    /// too). On the 24 sphere and bunny cases: 15 in range at 0.5, 13 without the cap (0.3 and
+    /// 0.7 no better in a sweep).
     double histogramFeatherDepth = 0.5;
     /// With initial values (synthesizeTexture's initialValues): pull of each unconstrained point
     /// to its initial value in the E-step, relative to one unit's sample (as constraintWeight).
