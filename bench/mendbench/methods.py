@@ -1,8 +1,9 @@
 """The completions compared. A method maps (input positions (N,3) float32, normals (N,3)) to
 (output positions (N+M,3), output normals (N+M,3), filled mask (N+M,) with 1 on added rows,
 timings {stage: seconds}, stats {"iterations": the texture optimization's iterations per hole
-filled with detail} for Mend, empty for the others). Methods run in a child process (see :mod:`worker`), so a
-crash, a leak or the memory of one method cannot touch the others or the scores."""
+filled with detail} for Mend, empty for the others). Methods run in a child process (see
+:mod:`worker`), so a crash, a leak or the memory of one method cannot touch the others or the
+scores."""
 
 from __future__ import annotations
 
