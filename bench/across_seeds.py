@@ -8,13 +8,17 @@ geometric mean over the seeds.
 
 Prints, for each method, a line per case: the detail ratio at each seed and their geometric
 mean, the mean error over Poisson's by area (geometric mean over the seeds) and the lowest
-coverage. Then one summary line per method over all cases."""
+coverage. Then one summary line per method over all cases, and the issue's targets judged per
+model over all the runs (mendbench.targets)."""
 
 import argparse
 import json
 import math
 import sys
 from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from mendbench import targets  # noqa: E402
 
 
 def case_key(case):
@@ -77,6 +81,12 @@ def report(results) -> str:
         lines += ["", f"{label}: detail in 0.8-1.25 on {kept} of {len(cases)} cases by their mean over the seeds "
                       f"({per_seed_in} of {total} single runs); error / Poisson's by area {area_all:.2f}x "
                       f"(geometric mean over all runs)", ""]
+    per_model = targets.table(results)
+    if per_model:
+        lines += ["### Targets per model, over all the runs", "",
+                  "Detail = geometric mean over the model's cases at every seed; error = mean over them, "
+                  "against smooth's and Poisson's over the same cases (`bench/mendbench/targets.py`).", "",
+                  per_model]
     return "\n".join(lines)
 
 

@@ -20,7 +20,7 @@ HERE = Path(__file__).resolve().parent
 REPO = HERE.parent
 sys.path.insert(0, str(HERE))
 
-from mendbench import runner  # noqa: E402
+from mendbench import runner, targets  # noqa: E402
 
 BEGIN, END = "<!-- results:begin -->", "<!-- results:end -->"
 
@@ -43,6 +43,12 @@ points farther than 2 spacings from the input, over the same for the removed tru
 (1 = as rough as the truth, about 0 = smooth); lost/moved = input rows missing or not bit-identical in the output's first N rows;
 time = wall time of the call; peak MB = the child process's peak RSS (ru_maxrss, includes
 the interpreter and numpy). `truth` returns the removed vertices themselves (scores 0 / 1 / 1)."""
+
+
+TARGETS_NOTE = ("The detail synthesis issue's targets per model (detail ratio in 0.8-1.25, mean error "
+                "no worse than smooth's and Poisson's): detail = geometric mean over the model's cases, "
+                "error = mean over them against smooth's and Poisson's over the same cases "
+                "(`bench/mendbench/targets.py`):")
 
 
 def summary(result) -> str:
@@ -121,7 +127,11 @@ def section(result, json_path: Path, pictures_dir: Path | None, readme_dir: Path
     ]
     if missing:
         lines += ["Not available in this run: " + "; ".join(missing) + ".", ""]
-    lines += [summary(result), runner.markdown_table(result)]
+    lines += [summary(result)]
+    per_model = targets.table([result])
+    if per_model:
+        lines += [TARGETS_NOTE, "", per_model]
+    lines += [runner.markdown_table(result)]
     stages = runner.stage_table(result)
     if stages:
         lines += [runner.STAGE_NOTE, "", stages]

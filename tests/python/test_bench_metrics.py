@@ -1,6 +1,7 @@
 """The completion benchmark's metrics on their own (bench/mendbench): known answers on small
 synthetic meshes. Needs numpy + scipy; no Blender, no open3d, no native module."""
 
+import math
 import sys
 from pathlib import Path
 
@@ -340,6 +341,71 @@ def test_across_seeds_judges_a_case_by_its_geometric_mean():
     # a method missing from a run counts only where it ran
     runs[1]["cases"][0]["methods"][1]["status"] = "failed"
     assert "(seeds 1)" in across_seeds.report(runs)
+
+
+def _model_case(model, tr, smooth, poisson, detail, radius=0.05):
+    """One case: (mean error by point, by area) of TR, smooth and Poisson, and TR's detail."""
+    def row(method, label, errors, ratio):
+        scores = {"mean_error": errors[0], "mean_error_area": errors[1], "detail_ratio": ratio,
+                  "max_error": 2 * errors[0], "coverage": 1.0, "density_ratio": 1.0, "added_outside_cut_holes": 0,
+                  "added_non_finite": 0, "lost": 0, "moved": 0}
+        return {"method": method, "label": label, "status": "ok", "scores": scores, "wall_s": 0.1, "peak_rss_mb": 1.0}
+
+    return {"model": model, "radius": radius, "holes": 1, "methods": [
+        row("truth", "truth", (0.0, 0.0), 1.0), row("mend-smooth", "Mend smooth", smooth, 0.4),
+        row("mend-tr", "Mend TR", tr, detail), row("poisson", "Poisson", poisson, 0.3)]}
+
+
+def test_targets_are_judged_per_model_over_its_cases():
+    from mendbench import targets
+
+    runs = [{"cases": [
+        # plane: TR worse than smooth on one case and better on the other; pooled it is better
+        # (2 + 4 = 6 against 3 + 3.5), and better than Poisson by area only
+        _model_case("plane", (2.0, 2.0), (3.0, 3.0), (2.0, 3.0), 0.64),
+        _model_case("plane", (4.0, 4.0), (3.5, 3.5), (3.5, 3.5), 1.5, radius=0.1),
+    ]}, {"cases": [
+        # a second run of the sphere: pooled with the first run's cases of the same model
+        _model_case("sphere", (1.0, 1.0), (1.5, 1.5), (1.2, 1.2), 0.9),
+    ]}, {"cases": [
+        _model_case("sphere", (1.0, 1.0), (1.5, 1.5), (1.2, 1.2), 1.1),
+        # no Poisson: not compared, so it does not count
+        {"model": "sphere", "radius": 0.1, "holes": 3, "methods": [
+            {"method": "mend-tr", "label": "Mend TR", "status": "ok",
+             "scores": {"mean_error": 9.0, "mean_error_area": 9.0, "detail_ratio": 5.0}},
+            {"method": "mend-smooth", "label": "Mend smooth", "status": "ok",
+             "scores": {"mean_error": 1.0, "mean_error_area": 1.0, "detail_ratio": 0.4}}]},
+    ]}]
+    models = targets.per_model(runs)
+    assert set(models) == {("Mend TR", "plane"), ("Mend TR", "sphere")}
+    plane, sphere = models[("Mend TR", "plane")], models[("Mend TR", "sphere")]
+    assert plane["runs"] == 2 and sphere["runs"] == 2
+    assert plane["detail"] == pytest.approx(math.sqrt(0.64 * 1.5))  # 0.98: in range
+    assert plane["point"] == pytest.approx((3.0, 3.25, 2.75)) and plane["area"] == pytest.approx((3.0, 3.25, 3.25))
+    assert not targets.met(plane) and targets.met(plane, "area")  # Poisson is better by point
+    assert sphere["detail"] == pytest.approx(math.sqrt(0.99)) and targets.met(sphere)
+    text = targets.table(runs)
+    assert "| Mend TR | plane | 2 | 0.98 | 0.92x, 0.92x | 1.09x, 0.92x | no, yes |" in text
+    assert "| Mend TR | sphere | 2 | 0.99 | 0.67x, 0.67x | 0.83x, 0.83x | yes, yes |" in text
+    # a detail ratio out of range fails the model whatever its error
+    runs[0]["cases"][1]["methods"][2]["scores"]["detail_ratio"] = 3.0  # sqrt(0.64 * 3) = 1.39
+    assert not targets.met(targets.per_model(runs)[("Mend TR", "plane")], "area")
+    assert targets.table([{"cases": []}]) == ""
+
+
+def test_readme_section_and_across_seeds_show_the_targets_per_model(tmp_path):
+    import across_seeds
+    import update_readme
+
+    run = {"date": "2026-12-14T00:00:00", "commit": "abc", "host": {"cpus": 2}, "wall_s": 1.0,
+           "parameters": {"models": ["plane"], "radii": [0.05], "holes": [1], "seed": 1},
+           "cases": [_model_case("plane", (2.0, 2.0), (3.0, 3.0), (2.5, 2.5), 1.0)]}
+    row = "| Mend TR | plane | 1 | 1.00 | 0.67x, 0.67x | 0.80x, 0.80x | yes, yes |"
+    text = update_readme.section(run, tmp_path / "results.json", None, tmp_path)
+    assert update_readme.TARGETS_NOTE in text and row in text
+    report = across_seeds.report([run, dict(run, parameters={"seed": 2})])
+    assert "### Targets per model, over all the runs" in report
+    assert "| Mend TR | plane | 2 | 1.00 | 0.67x, 0.67x | 0.80x, 0.80x | yes, yes |" in report
 
 
 # ---------------------------------------------------------------------------- end to end

@@ -24,6 +24,10 @@ struct SmoothCompletionOptions {
     /// 0 at shapeRatioLimit (a region whose shape no quadric holds, such as most of the bunny's:
     /// 3.7-22, keeps interpolating). Measured ratios: rippled plane, bumpy sphere and torus
     /// 1.2-1.8 at r = 0.05 (the sphere 1.6-1.8 and the torus 2.9-4.4 at r = 0.1). 0 = off.
+    /// Session 9, benchmark seeds 1-3 (48 cases) against 0.3: 1.0 makes the smooth patch 6%
+    /// more accurate (geometric mean; 0.6: 4%; the procedural cases 5-20%, one bunny case 9%
+    /// worse) and TR 2.6%, but the fill calmer (detail in range on 36 of 48 instead of 39); with
+    /// DetailOptions::maxAmplitudeGain 1.25 as well, 40 of 48 but TR 2% less accurate. Kept.
     double shapeRegularization = 0.3;
     double shapeRatioLimit = 3.0;
     double shapeWindow = 5.0;
