@@ -17,8 +17,7 @@ import math
 import sys
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from mendbench import targets  # noqa: E402
+from mendbench import targets
 
 
 def case_key(case):
@@ -56,10 +55,6 @@ def geometric_mean(values):
     return math.exp(sum(logs) / len(logs)) if logs else math.nan
 
 
-def in_range(ratio):
-    return 0.8 <= ratio <= 1.25
-
-
 def report(results) -> str:
     lines = []
     for label, cases in collect(results).items():
@@ -70,8 +65,8 @@ def report(results) -> str:
         kept, per_seed_in, total, area_logs = 0, 0, 0, []
         for (model, r, holes), e in sorted(cases.items()):
             mean_detail = geometric_mean(e["detail"])
-            kept += in_range(mean_detail)
-            per_seed_in += sum(in_range(d) for d in e["detail"])
+            kept += targets.in_detail_range(mean_detail)
+            per_seed_in += sum(targets.in_detail_range(d) for d in e["detail"])
             total += len(e["detail"])
             area_logs += e["area"]
             area = math.exp(sum(e["area"]) / len(e["area"])) if e["area"] else math.nan

@@ -73,7 +73,7 @@ def summary(result) -> str:
                 logged = log_ratio(s.get(field), ps.get(field))
                 if logged is not None:
                     entry[key].append(logged)
-            entry["detail"] += 0.8 <= s["detail_ratio"] <= 1.25
+            entry["detail"] += targets.in_detail_range(s["detail_ratio"])
             entry["cases"] += 1
             entry["coverage"] = min(entry["coverage"], s["coverage"])
     if not per:

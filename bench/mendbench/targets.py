@@ -16,6 +16,10 @@ SMOOTH, POISSON = "mend-smooth", "poisson"
 DETAIL_RANGE = (0.8, 1.25)
 
 
+def in_detail_range(ratio: float) -> bool:
+    return DETAIL_RANGE[0] <= ratio <= DETAIL_RANGE[1]
+
+
 def _finite(value) -> bool:
     return value is not None and math.isfinite(value)
 
@@ -57,7 +61,7 @@ def met(entry: dict, measure: str = "point") -> bool:
     """All three targets on one model: detail in range, error no worse than smooth's and than
     Poisson's (by point, the issue's measure, or by area)."""
     err, smooth, poisson = entry[measure]
-    return DETAIL_RANGE[0] <= entry["detail"] <= DETAIL_RANGE[1] and err <= smooth and err <= poisson
+    return in_detail_range(entry["detail"]) and err <= smooth and err <= poisson
 
 
 def table(results: list[dict]) -> str:
