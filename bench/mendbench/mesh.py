@@ -3,8 +3,8 @@ detail, unit-box scaling and area-weighted vertex normals. Self-contained (numpy
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field
-
 from pathlib import Path
 
 import numpy as np
@@ -263,14 +263,145 @@ def glmark2_model(name: str) -> Mesh:
     return _finish(name, v, f, {"source": path})
 
 
-MODELS = {"bunny": bunny, "plane": plane_ripples, "sphere": sphere_bumps, "torus": torus}
-#: Not in the default run: the generalization check (`--models cat horse asteroid`).
-UNSEEN_MODELS = {"cat": lambda: glmark2_model("cat"), "horse": lambda: glmark2_model("horse"),
-                 "asteroid": lambda: glmark2_model("asteroid-high")}
+def clean(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Drops degenerate triangles (a repeated corner), duplicate triangles and unreferenced
+    vertices."""
+    f = faces[(faces[:, 0] != faces[:, 1]) & (faces[:, 1] != faces[:, 2]) & (faces[:, 0] != faces[:, 2])]
+    _, first = np.unique(np.sort(f, axis=1), axis=0, return_index=True)
+    return remove_unreferenced(vertices, f[np.sort(first)])
+
+
+def corpus_model(name: str, folder: Path | None = None) -> Mesh:
+    """One of the real meshes of ``../shared/corpus`` (its README says what each is)."""
+    path = (folder or CORPUS) / f"{name}.obj"
+    if not path.exists():
+        raise FileNotFoundError(f"{path} not found: the corpus lies in ../shared/corpus beside the "
+                                f"repository (or set MENDBENCH_CORPUS)")
+    v, f = clean(*read_obj(str(path)))
+    return Mesh(name, to_unit_box(v), f, meta={"source": str(path)})
+
+
+def geodesic_patch(m: Mesh, radius: float, direction, name: str) -> Mesh:
+    """An open sheet cut from a closed model: the triangles whose corners all lie within edge-path
+    distance ``radius`` of the vertex farthest along ``direction``, the connected piece holding
+    that vertex, scaled into the unit box again. Its outer loop is a true border."""
+    from scipy.sparse.csgraph import connected_components, dijkstra  # noqa: PLC0415
+
+    from .holes import edge_graph  # noqa: PLC0415
+
+    graph = edge_graph(m.vertices, m.faces)
+    centre = int(np.argmax(m.vertices @ np.asarray(direction, float)))
+    d = dijkstra(graph, directed=False, indices=centre, limit=radius)
+    f = m.faces[(d[m.faces] < radius).all(axis=1)]
+    v, f = remove_unreferenced(m.vertices, f)
+    n = len(v)
+    e = np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]])
+    from scipy.sparse import coo_matrix  # noqa: PLC0415
+
+    _, label = connected_components(coo_matrix((np.ones(len(e)), (e[:, 0], e[:, 1])), shape=(n, n)),
+                                    directed=False)
+    keep_label = label[np.argmin(np.linalg.norm(v - m.vertices[centre], axis=1))]
+    f = f[label[f[:, 0]] == keep_label]
+    v, f = remove_unreferenced(v, f)
+    return Mesh(name, to_unit_box(v), f, meta={"cut_from": m.name, "radius": radius,
+                                               "direction": list(map(float, direction))})
+
+
+def sheet(n: int = 170, seed: int = 5) -> Mesh:
+    """A single range view, procedural: a jittered grid over a curved, bumpy, rippled dome whose
+    outline is a wavy closed curve, triangulated in the plane. The outline is the sheet's true
+    border; about 18k vertices."""
+    from scipy.spatial import Delaunay  # noqa: PLC0415
+
+    rng = np.random.default_rng(seed)
+    t = np.linspace(-0.5, 0.5, n)
+    x, y = np.meshgrid(t, t, indexing="ij")
+    step = t[1] - t[0]
+    xy = np.stack([x.ravel(), y.ravel()], 1) + rng.uniform(-0.3, 0.3, size=(n * n, 2)) * step
+
+    def outline(theta):
+        return 0.46 * (1 + 0.10 * np.sin(3 * theta + 0.4) + 0.05 * np.sin(5 * theta + 1.3))
+
+    inside = np.hypot(xy[:, 0], xy[:, 1]) < outline(np.arctan2(xy[:, 1], xy[:, 0]))
+    xy = xy[inside]
+    tri = Delaunay(xy).simplices
+    cen = xy[tri].mean(axis=1)
+    tri = tri[np.hypot(cen[:, 0], cen[:, 1]) < outline(np.arctan2(cen[:, 1], cen[:, 0]))]
+    edge = np.linalg.norm(xy[tri] - xy[np.roll(tri, 1, axis=1)], axis=2).max(axis=1)
+    tri = tri[edge < 2.5 * step]
+    px, py = xy[:, 0], xy[:, 1]
+    z = 0.35 * (px * px + 0.6 * py * py)
+    z += 0.003 * np.sin(2 * np.pi * px / 0.045) * np.sin(2 * np.pi * py / 0.06)
+    for cx, cy, a in zip(*rng.uniform(-0.45, 0.45, size=(2, 30)), rng.choice([-1.0, 1.0], 30) * 0.006):
+        z += a * np.exp(-((px - cx) ** 2 + (py - cy) ** 2) / (2 * 0.015 ** 2))
+    v = np.stack([px, py, z], 1)
+    return _finish("sheet", v, tri, {"grid": n, "seed": seed})
+
+
+CORPUS = Path(os.environ.get("MENDBENCH_CORPUS", Path(__file__).resolve().parents[3] / "shared" / "corpus"))
+
+
+@dataclass(frozen=True)
+class Model:
+    """A benchmark model: how to make it, which group it is in and what kind of surface it is.
+
+    group: ``procedural`` (surfaces with known relief), ``tuning`` (real models defaults and
+    rules are chosen on) or ``check`` (real models that are only reported). relief: the surface
+    carries detail shorter than the benchmark's 5-spacing window (scanned or carved relief,
+    procedural bumps and ripples), as opposed to smooth, CAD or coarse surfaces whose vertices
+    sample a shape and nothing finer. sheet: an open sheet, whose outer loop is a true border."""
+
+    name: str
+    make: object
+    group: str
+    kind: str
+    relief: bool
+    sheet: bool = False
+
+
+def _corpus(name):
+    return lambda: corpus_model(name)
+
+
+MODEL_LIST = [
+    Model("plane", plane_ripples, "procedural", "rippled plane with bumps (open sheet)", True, sheet=True),
+    Model("sphere", sphere_bumps, "procedural", "bumpy, rippled sphere", True),
+    Model("torus", torus, "procedural", "rippled torus", True),
+    Model("sheet", sheet, "procedural", "range view of a bumpy dome, jittered sampling (open sheet)", True, sheet=True),
+    # the tuning half
+    Model("bunny", bunny, "tuning", "scan, fine relief (glmark2)", True),
+    Model("lion", _corpus("lion"), "tuning", "carved relief (mane); one opening", True),
+    Model("bunny-patch", lambda: geodesic_patch(bunny(), 0.35, (0.0, 0.0, 1.0), "bunny-patch"), "tuning",
+          "open sheet cut from the bunny", True, sheet=True),
+    Model("cat", lambda: glmark2_model("cat"), "tuning", "decimated, smooth; open edges (glmark2)", False),
+    Model("face", _corpus("face"), "tuning", "face, smooth skin; one opening (the neck)", False),
+    Model("elephant", _corpus("elephant"), "tuning", "smooth organic", False),
+    Model("beetle", _corpus("beetle"), "tuning", "CAD-like, sharp creases, open borders", False),
+    Model("decimated-max", _corpus("decimated-max"), "tuning", "decimated scan, non-uniform triangles", False),
+    Model("fertility", _corpus("fertility"), "tuning", "scanned statue, smooth, genus 4", False),
+    # the check half
+    Model("armadillo", _corpus("armadillo"), "check", "scan, fine relief", True),
+    Model("armadillo-patch", lambda: geodesic_patch(corpus_model("armadillo"), 0.45, (0.0, 0.0, -1.0),
+                                                    "armadillo-patch"), "check",
+          "open sheet cut from the armadillo", True, sheet=True),
+    Model("asteroid", lambda: glmark2_model("asteroid-high"), "check", "procedural rock relief (glmark2)", True),
+    Model("horse", lambda: glmark2_model("horse"), "check", "decimated, smooth (glmark2)", False),
+    Model("camelhead", _corpus("camelhead"), "check", "smooth organic; one opening", False),
+    Model("arm", _corpus("arm"), "check", "smooth organic", False),
+    Model("screwdriver", _corpus("screwdriver"), "check", "CAD, thin parts", False),
+    Model("decimated-knight", _corpus("decimated-knight"), "check", "very coarse (502 vertices)", False),
+    Model("bumpy-cube", _corpus("bumpy-cube"), "check", "cube with regular bumps wider than 5 spacings", False),
+]
+MODELS = {m.name: m for m in MODEL_LIST}
+GROUPS = ("procedural", "tuning", "check")
+
+
+def names(group: str | None = None) -> list[str]:
+    """The models of a group (every model when None), in catalogue order."""
+    return [m.name for m in MODEL_LIST if group is None or m.group == group]
 
 
 def load(name: str) -> Mesh:
-    known = {**MODELS, **UNSEEN_MODELS}
-    if name not in known:
-        raise KeyError(f"unknown model {name!r}; known: {', '.join(known)}")
-    return known[name]()
+    if name not in MODELS:
+        raise KeyError(f"unknown model {name!r}; known: {', '.join(MODELS)}")
+    return MODELS[name].make()

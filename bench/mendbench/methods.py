@@ -21,12 +21,16 @@ ADDON = Path(os.environ.get("MENDBENCH_ADDON", REPO / "addon"))
 # name -> (label for tables, kind, keyword arguments)
 METHODS = {
     "truth": ("truth (removed vertices)", "oracle", {}),
+    # the calibration of the phase-free scores: the truth with its core's relief permuted
+    "shuffled": ("truth, relief shuffled", "oracle", {"shuffled": True}),
     "mend-smooth": ("Mend smooth", "mend", {"detail": False}),
     "mend-tr": ("Mend TR", "mend", {"detail": True, "operator": "trilateral"}),
     "mend-lp": ("Mend LP", "mend", {"detail": True, "operator": "laplacian"}),
     "poisson": ("Open3D Poisson d9", "poisson", {"depth": 9}),
 }
-DEFAULT_METHODS = list(METHODS)
+#: what a run compares by default: both calibrations, the smooth patch, Mend's default detail
+#: (trilateral) and Poisson; LP is on request (--methods)
+DEFAULT_METHODS = ["truth", "shuffled", "mend-smooth", "mend-tr", "poisson"]
 # extra fill_holes options for the detail methods, as JSON (to measure a variant without editing)
 _EXTRA = os.environ.get("MENDBENCH_DETAIL_OPTIONS")
 if _EXTRA:
@@ -87,7 +91,8 @@ class NotAvailable(Exception):
 def run(name: str, positions: np.ndarray, normals: np.ndarray, oracle: dict | None = None):
     kind, kwargs = METHODS[name][1], METHODS[name][2]
     if kind == "oracle":
-        rp = np.asarray(oracle["removed_positions"], dtype=np.float32)
+        key = "shuffled_positions" if kwargs.get("shuffled") else "removed_positions"
+        rp = np.asarray(oracle[key], dtype=np.float32)
         rn = np.asarray(oracle["removed_normals"], dtype=np.float32)
         out = np.concatenate([positions, rp])
         filled = np.concatenate([np.zeros(len(positions), np.uint8), np.ones(len(rp), np.uint8)])
@@ -114,8 +119,31 @@ def run(name: str, positions: np.ndarray, normals: np.ndarray, oracle: dict | No
         stats["iterations"] = [int(h["detail_iterations"]) for h in get("holes") if h.get("detail")]
     except Exception:  # noqa: BLE001
         pass
+    try:
+        stats["filled"] = [int(h["id"]) for h in get("holes")]
+    except Exception:  # noqa: BLE001
+        pass
     return (np.asarray(get("positions")), np.asarray(get("normals")),
             np.asarray(get("filled")).astype(np.uint8).reshape(-1), timings, stats)
+
+
+def loop_reason(loop) -> str:
+    """Why detection gave a loop its kind: the library's own reason when it reports one, else
+    the side score's rule (> 0: the missing surface is inside the loop, a hole; < 0: outside,
+    a border; near 0: by size)."""
+    reason = getattr(loop, "reason", None)
+    if reason:
+        return str(reason)
+    return f"side score {loop.side_score:+.2f}"
+
+
+def loops(mend, positions, normals) -> list:
+    """Every loop :func:`mend.detect_holes` finds with default options: kind, reason, size and
+    points (indices into ``positions``)."""
+    det = mend.detect_holes(positions, normals)
+    return [{"id": int(loop.id), "kind": str(loop.kind), "reason": loop_reason(loop),
+             "points": np.asarray(loop.points, dtype=np.int64), "diameter": float(loop.diameter),
+             "side_score": float(loop.side_score)} for loop in det.loops]
 
 
 def _poisson(positions, normals, depth=9):

@@ -5,6 +5,9 @@ All lengths are in units of the unit bounding box (largest side 1), like the pap
 
 from __future__ import annotations
 
+import itertools
+from dataclasses import dataclass
+
 import numpy as np
 from scipy.spatial import cKDTree
 
@@ -112,6 +115,13 @@ class TriangleDistance:
 
 
 # ---------------------------------------------------------------------------- sampling
+def median_spacing(points: np.ndarray) -> float:
+    """Median distance of a point to its nearest other point: the benchmark's spacing S, taken
+    on the complete model's vertices (robust to the few sparse regions of a decimated mesh)."""
+    d, _ = cKDTree(points).query(points, k=2)
+    return float(np.median(d[:, 1]))
+
+
 def mean_spacing(points: np.ndarray) -> float:
     """Mean distance of a point to its nearest neighbour."""
     d, _ = cKDTree(points).query(points, k=2)
@@ -128,60 +138,207 @@ def coverage(removed: np.ndarray, added: np.ndarray, radius: float) -> float:
     return float(np.mean(d <= radius))
 
 
-# ---------------------------------------------------------------------------- detail
-def local_quadric_rms(cloud: np.ndarray, centres: np.ndarray, radius: float,
-                      tree: cKDTree | None = None, min_points: int = 10) -> np.ndarray:
-    """Per centre: the RMS residual of a quadric z = a u^2 + b uv + c v^2 + d u + e v + f
-    least-squares fitted to the points of ``cloud`` within ``radius``, in the local PCA frame
-    (w along the smallest eigenvector). NaN where fewer than ``min_points`` neighbours."""
+def to_cover(removed: np.ndarray, input_tree: cKDTree, spacing: float) -> np.ndarray:
+    """The removed vertices that the input does not already cover: farther than 2 S from every
+    input point (all of them when there is none, as in a hole under 2 spacings across)."""
+    d, _ = input_tree.query(removed)
+    need = removed[d > 2.0 * spacing]
+    return need if len(need) else removed
+
+
+# ---------------------------------------------------------------------------- local quadrics
+@dataclass
+class QuadricFits:
+    """Per centre: a least-squares quadric height field h = f(u, v) over the points of a cloud
+    within a radius, in a local frame (origin, axes: columns u, v, w with w the normal).
+    Coefficients are in units of the radius: f = c0 U^2 + c1 UV + c2 V^2 + c3 U + c4 V + c5
+    with U = u / radius, V = v / radius. ``valid`` is False where fewer than ``min_points``
+    points lie in the window."""
+
+    valid: np.ndarray
+    origin: np.ndarray
+    axes: np.ndarray
+    coef: np.ndarray
+    rms: np.ndarray
+    radius: float
+
+    def height(self, x: np.ndarray) -> np.ndarray:
+        """Signed height of x[i] above quadric i (NaN where not valid)."""
+        loc = np.einsum("kj,kjl->kl", x - self.origin, self.axes)
+        out = loc[:, 2] - (_design(loc[:, 0] / self.radius, loc[:, 1] / self.radius) * self.coef).sum(1)
+        return np.where(self.valid, out, np.nan)
+
+    def value(self, x: np.ndarray) -> np.ndarray:
+        """Height of quadric i itself over the (u, v) of x[i], along the frame's normal."""
+        loc = np.einsum("kj,kjl->kl", x - self.origin, self.axes)
+        out = (_design(loc[:, 0] / self.radius, loc[:, 1] / self.radius) * self.coef).sum(1)
+        return np.where(self.valid, out, np.nan)
+
+
+def _design(u, v):
+    return np.stack([u * u, u * v, v * v, u, v, np.ones_like(u)], axis=-1)
+
+
+def fit_quadrics(cloud: np.ndarray, centres: np.ndarray, radius: float, tree: cKDTree | None = None,
+                 frames: QuadricFits | None = None, orient: np.ndarray | None = None,
+                 min_points: int = 12, chunk: int = 2000) -> QuadricFits:
+    """Quadric height fields of ``cloud`` around each centre (its points within ``radius``).
+
+    The frame is the window's own (origin its centroid, axes its principal directions, w along
+    the smallest) unless ``frames`` gives one per centre (the low-pass error fits the truth in
+    the output's frame). ``orient`` (one vector per centre) flips w to agree with it, so that a
+    bump is positive on every window."""
+    cloud = np.asarray(cloud, dtype=np.float64)
+    centres = np.asarray(centres, dtype=np.float64).reshape(-1, 3)
+    k = len(centres)
     tree = cKDTree(cloud) if tree is None else tree
-    out = np.full(len(centres), np.nan)
-    for i, nb in enumerate(tree.query_ball_point(centres, radius)):
-        if len(nb) < min_points:
+    valid = np.zeros(k, dtype=bool)
+    origin = np.zeros((k, 3))
+    axes = np.tile(np.eye(3), (k, 1, 1))
+    coef = np.zeros((k, 6))
+    rms = np.full(k, np.nan)
+    for s in range(0, k, chunk):
+        ids = np.arange(s, min(k, s + chunk))
+        lists = tree.query_ball_point(centres[ids], radius)
+        counts = np.fromiter((len(x) for x in lists), dtype=np.int64, count=len(ids))
+        ok = counts >= min_points
+        if not ok.any():
             continue
-        x = cloud[nb] - cloud[nb].mean(axis=0)
-        _, vec = np.linalg.eigh(x.T @ x)
-        u, v, w = x @ vec[:, 1], x @ vec[:, 2], x @ vec[:, 0]
-        a = np.stack([u * u, u * v, v * v, u, v, np.ones_like(u)], axis=1)
-        coef, *_ = np.linalg.lstsq(a, w, rcond=None)
-        r = w - a @ coef
-        out[i] = np.sqrt(np.mean(r * r))
-    return out
+        ids, counts = ids[ok], counts[ok]
+        flat = np.fromiter(itertools.chain.from_iterable(lists[ok]), dtype=np.int64, count=int(counts.sum()))
+        starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
+        owner = np.repeat(np.arange(len(ids)), counts)
+        x = cloud[flat]
+        if frames is None:
+            o = np.add.reduceat(x, starts) / counts[:, None]
+            d = x - o[owner]
+            cov = np.add.reduceat(d[:, :, None] * d[:, None, :], starts)
+            _, vec = np.linalg.eigh(cov)
+            ax = vec[:, :, [2, 1, 0]]  # u, v: the largest directions; w: the smallest
+        else:
+            o, ax = frames.origin[ids], frames.axes[ids]
+            keep_frame = frames.valid[ids]
+            d = x - o[owner]
+        if orient is not None:
+            flip = np.einsum("kj,kj->k", ax[:, :, 2], orient[ids]) < 0
+            ax[flip, :, 2] *= -1
+            ax[flip, :, 1] *= -1
+        loc = np.einsum("nj,njl->nl", d, ax[owner])
+        m = _design(loc[:, 0] / radius, loc[:, 1] / radius)
+        ata = np.add.reduceat(m[:, :, None] * m[:, None, :], starts)
+        atb = np.add.reduceat(m * loc[:, 2:3], starts)
+        ridge = 1e-12 * np.trace(ata, axis1=1, axis2=2)[:, None, None] * np.eye(6)
+        c = np.linalg.solve(ata + ridge, atb[:, :, None])[:, :, 0]
+        res = loc[:, 2] - (m * c[owner]).sum(1)
+        v = np.ones(len(ids), dtype=bool) if frames is None else keep_frame
+        valid[ids], origin[ids], axes[ids], coef[ids] = v, o, ax, c
+        rms[ids] = np.where(v, np.sqrt(np.add.reduceat(res * res, starts) / counts), np.nan)
+    return QuadricFits(valid, origin, axes, coef, rms, float(radius))
 
 
-def roughness(cloud: np.ndarray, centres: np.ndarray, radius: float) -> float:
-    """RMS over the centres of :func:`local_quadric_rms` (NaN centres ignored)."""
+def roughness(cloud: np.ndarray, centres: np.ndarray, radius: float, tree=None) -> float:
+    """RMS over the centres of the quadric residual RMS of ``cloud`` within ``radius``
+    (centres with too few points ignored); NaN when there is none."""
     if len(centres) == 0:
         return float("nan")
-    r = local_quadric_rms(cloud, centres, radius)
+    r = fit_quadrics(cloud, centres, radius, tree).rms
     r = r[np.isfinite(r)]
     return float(np.sqrt(np.mean(r * r))) if len(r) else float("nan")
 
 
-def well_inside(points: np.ndarray, input_tree: cKDTree, margin: float) -> np.ndarray:
-    """Mask of points farther than ``margin`` from every remaining input point."""
+def relief(cloud: np.ndarray, points: np.ndarray, radius: float, tree=None, orient=None) -> np.ndarray:
+    """Relief of each point: its height above the quadric of ``cloud`` within ``radius`` around
+    it (the point's own set: the surface's curvature fitted away, detail and noise left)."""
+    if len(points) == 0:
+        return np.zeros(0)
+    return fit_quadrics(cloud, points, radius, tree, orient=orient).height(np.asarray(points, float))
+
+
+def core(points: np.ndarray, input_tree: cKDTree, depth: float, least: int) -> np.ndarray:
+    """Mask of the points farther than ``depth`` from the input (the hole's core); where fewer
+    than ``least`` are, the farther half of the points instead."""
     if len(points) == 0:
         return np.zeros(0, dtype=bool)
-    d, _ = input_tree.query(points)
-    return d > margin
+    gap, _ = input_tree.query(points)
+    mask = gap > depth
+    return mask if mask.sum() >= least else gap >= np.quantile(gap, 0.5)
 
 
-def detail_ratio(input_points, added, removed, spacing, window=5.0, margin=2.0,
-                 input_tree=None):
-    """Roughness of the added points at those well inside the holes, over the roughness of the
-    removed true vertices at those well inside the holes; quadrics fitted within ``window``
-    spacings to the added (resp. removed) points only; "well inside" = farther than ``margin``
-    spacings from the input. Returns (ratio, rough_added, rough_true, n_added_in, n_true_in)."""
-    input_tree = cKDTree(input_points) if input_tree is None else input_tree
-    radius = window * spacing
-    ca = added[well_inside(added, input_tree, margin * spacing)]
-    ct = removed[well_inside(removed, input_tree, margin * spacing)]
-    # the fits see only the added (resp. removed) points: a seam at the hole's rim or the
-    # input's own relief must not count as generated detail
-    ra = roughness(added, ca, radius) if len(ca) else float("nan")
-    rt = roughness(removed, ct, radius) if len(ct) else float("nan")
-    ratio = ra / rt if np.isfinite(ra) and np.isfinite(rt) and rt > 0 else float("nan")
-    return ratio, ra, rt, int(len(ca)), int(len(ct))
+def lowpass_error(added, output, truth, radius, output_tree=None, truth_tree=None) -> float:
+    """Mean over the added points of |f_out - f_true| at the point: f_out the quadric of the
+    output's points within ``radius`` (its own frame), f_true the quadric of the true vertices
+    within ``radius`` fitted in that same frame. Relief shorter than the radius is fitted away
+    from both, so detail of random phase does not raise it; a shape error does."""
+    if len(added) == 0:
+        return float("nan")
+    out_fit = fit_quadrics(output, added, radius, output_tree)
+    true_fit = fit_quadrics(truth, added, radius, truth_tree, frames=out_fit)
+    d = np.abs(out_fit.value(added) - true_fit.value(added))
+    d = d[np.isfinite(d)]
+    return float(d.mean()) if len(d) else float("nan")
+
+
+def w1_distance(fill: np.ndarray, true: np.ndarray, floor: float) -> float:
+    """Wasserstein-1 distance of two samples (their quantile functions at 201 levels), over the
+    true sample's standard deviation (at least ``floor``). NaN when either has under 5 values."""
+    fill, true = fill[np.isfinite(fill)], true[np.isfinite(true)]
+    if len(fill) < 5 or len(true) < 5:
+        return float("nan")
+    q = np.linspace(0.0, 1.0, 201)
+    return float(np.mean(np.abs(np.quantile(fill, q) - np.quantile(true, q))) / max(true.std(), floor))
+
+
+LAGS = (1, 2, 3, 4)
+
+
+def semivariogram(points: np.ndarray, values: np.ndarray, spacing: float, lags=LAGS) -> list:
+    """gamma(k) = 1/2 mean (r_i - r_j)^2 over the point pairs whose distance is within half a
+    spacing of k spacings, for each lag k (NaN where no pair is)."""
+    ok = np.isfinite(values)
+    points, values = points[ok], values[ok]
+    if len(points) < 10:
+        return [float("nan")] * len(lags)
+    pairs = cKDTree(points).query_pairs((max(lags) + 0.5) * spacing, output_type="ndarray")
+    if len(pairs) == 0:
+        return [float("nan")] * len(lags)
+    d = np.linalg.norm(points[pairs[:, 0]] - points[pairs[:, 1]], axis=1) / spacing
+    diff2 = (values[pairs[:, 0]] - values[pairs[:, 1]]) ** 2
+    out = []
+    for k in lags:
+        m = np.abs(d - k) <= 0.5
+        out.append(float(0.5 * diff2[m].mean()) if m.any() else float("nan"))
+    return out
+
+
+def spectrum_distance(fill: list, true: list, floor: float) -> float:
+    """Mean over the lags of |log gamma_fill - log gamma_true| (each at least ``floor``)."""
+    f, t = np.asarray(fill, float), np.asarray(true, float)
+    ok = np.isfinite(f) & np.isfinite(t)
+    if not ok.any():
+        return float("nan")
+    return float(np.mean(np.abs(np.log(np.maximum(f[ok], floor)) - np.log(np.maximum(t[ok], floor)))))
+
+
+def shuffled_relief(mesh, cut, spacing: float, seed: int = 0) -> np.ndarray:
+    """The removed vertices with the true relief of the hole's core permuted among the core's
+    points: each core vertex moves along its quadric's normal by another core vertex's relief
+    instead of its own. The right distribution of relief with a phase unrelated to the truth:
+    the calibration of the phase-free scores (and about the oracle bound's error)."""
+    removed = cut.removed_positions.astype(np.float64)
+    inp_tree = cKDTree(cut.input_positions.astype(np.float64))
+    mask = core(removed, inp_tree, 5.0 * spacing, 10)
+    pts = removed[mask]
+    fits = fit_quadrics(removed, pts, 5.0 * spacing, orient=mesh.normals[cut.removed[mask]])
+    r = fits.height(pts)
+    ok = np.isfinite(r)
+    rng = np.random.default_rng(seed)
+    perm = r[ok][rng.permutation(int(ok.sum()))]
+    normal = fits.axes[:, :, 2]
+    moved = pts.copy()
+    moved[ok] += (perm - r[ok])[:, None] * normal[ok]
+    out = removed.copy()
+    out[mask] = moved
+    return out
 
 
 # ---------------------------------------------------------------------------- integrity
@@ -210,8 +367,7 @@ def area_weights(added: np.ndarray, inp: np.ndarray, k: int = 8) -> np.ndarray:
     """Surface area each added point stands for, up to a constant: r_k^2, r_k its distance to
     its k-th nearest neighbour among the input and the added points (the surface once over).
     A method that puts its points closer together near the rim (Poisson's octree is finest
-    next to the data: half its vertices in a hole lie within 2 spacings of the input, against a
-    fifth of Mend's) would otherwise weight its mean towards the rim, where every method is
+    next to the data) would otherwise weight its mean towards the rim, where every method is
     accurate."""
     if len(added) == 0:
         return np.zeros(0)
@@ -220,27 +376,114 @@ def area_weights(added: np.ndarray, inp: np.ndarray, k: int = 8) -> np.ndarray:
     return np.square(np.atleast_2d(d)[:, -1])
 
 
-def score(cut, output_positions, filled, spacing=None, dist=None, truth_tree=None) -> dict:
-    """All metrics of one completion of one cut (see the README's protocol)."""
+DEPTH_BINS = (0.0, 2.0, 4.0, 8.0, np.inf)  # depth bands (distance to the input, in spacings)
+
+
+class Truth:
+    """What scoring needs of a complete model, built once per model: the mesh, its spacing S,
+    exact distances to it, a k-d tree of its vertices and its border vertices."""
+
+    def __init__(self, mesh, distance: TriangleDistance | None = None):
+        self.mesh = mesh
+        self.spacing = median_spacing(mesh.vertices)
+        self.distance = TriangleDistance(mesh.vertices, mesh.faces) if distance is None else distance
+        self.tree = cKDTree(mesh.vertices)
+        from .mesh import boundary_vertices  # noqa: PLC0415
+
+        self.border = boundary_vertices(mesh.faces, len(mesh.vertices))
+
+
+def score(cut, output_positions, filled, truth: Truth | None = None, whole_surface: bool = False,
+          dist: TriangleDistance | None = None) -> dict:
+    """Every score of one completion of one cut (see the README's protocol). Lengths are in box
+    units; S = the truth's spacing, rho = 5 S the window of the local quadrics. A method that
+    returns a whole surface (Poisson) has no points "away from the holes" or "beyond the
+    border" to count: those are None for it."""
     mesh = cut.mesh
+    truth = Truth(mesh, dist) if truth is None else truth
+    s = truth.spacing
+    rho = 5.0 * s
     inp = cut.input_positions.astype(np.float64)
-    spacing = mean_spacing(inp) if spacing is None else spacing
-    dist = TriangleDistance(mesh.vertices, mesh.faces) if dist is None else dist
-    truth_tree = cKDTree(mesh.vertices) if truth_tree is None else truth_tree
     out = np.asarray(output_positions)
     lost, moved = input_integrity(cut.input_positions, out)
     filled = np.asarray(filled).astype(bool).reshape(-1)
-    added_all = out[filled].astype(np.float64) if len(filled) == len(out) else out[len(inp):]
+    added_all = out[filled].astype(np.float64) if len(filled) == len(out) else out[len(inp):].astype(np.float64)
+    finite = np.isfinite(added_all).all(axis=1)
+    added_all = added_all[finite]
     removed_mask = np.zeros(len(mesh.vertices), dtype=bool)
     removed_mask[cut.removed] = True
-    finite = np.isfinite(added_all).all(axis=1)
-    inside = np.zeros(len(added_all), dtype=bool)
-    inside[finite] = in_cut_holes(added_all[finite], truth_tree, removed_mask)
+    _, nearest = truth.tree.query(added_all) if len(added_all) else (None, np.zeros(0, np.int64))
+    inside = removed_mask[nearest]
     added = added_all[inside]
     removed = cut.removed_positions
-    err = dist(added) if len(added) else np.zeros(0)
     input_tree = cKDTree(inp)
-    ratio, ra, rt, na, nt = detail_ratio(inp, added, removed, spacing, input_tree=input_tree)
+    err = truth.distance(added) if len(added) else np.zeros(0)
+
+    # added away from the cut holes: farther than 3 S from every removed vertex and not scored as
+    # a fill of them (their nearest true vertex is not a removed one). Those next to
+    # the model's own border (its nearest true vertex a border vertex) fill one of the model's
+    # own openings or lie beyond an open sheet's border: counted apart, as "beyond the border"
+    # when they are off the surface (> S / 2), not as phantom surface.
+    if whole_surface or not len(added_all):
+        away = np.zeros((0, 3))
+        beyond = None if whole_surface else 0
+    else:
+        near_removed, _ = cKDTree(removed).query(added_all)
+        far = near_removed >= 3.0 * s
+        at_border = truth.border[nearest]
+        away = added_all[far & ~inside & ~at_border]
+        rest = ~inside & at_border
+        beyond = int(np.count_nonzero(truth.distance(added_all[rest]) > 0.5 * s)) if rest.any() else 0
+    away_err = truth.distance(away) if len(away) else np.zeros(0)
+    need = to_cover(removed, input_tree, s)
+    cov = coverage(need, added, 2.0 * s)
+    per_hole_cov = []
+    for h in range(len(cut.seeds)):
+        rh = removed[cut.hole_of_removed == h]
+        per_hole_cov.append(coverage(to_cover(rh, input_tree, s), added, 2.0 * s))
+    per_hole_density = []
+    if len(added):
+        _, hole_of_added = cKDTree(removed).query(added)
+        hole_of_added = cut.hole_of_removed[hole_of_added]
+    else:
+        hole_of_added = np.zeros(0, np.int64)
+    for h in range(len(cut.seeds)):
+        per_hole_density.append(int(np.count_nonzero(hole_of_added == h)) / max(1, int(np.count_nonzero(cut.hole_of_removed == h))))
+
+    # phase-free scores. The truth's relief and roughness are measured on the removed vertices
+    # alone, as the fill's are on the added points alone, so that the truth itself scores 0 / 1.
+    core_mask = core(removed, input_tree, rho, 10)
+    true_core, true_orient = removed[core_mask], mesh.normals[cut.removed[core_mask]]
+    removed_tree = cKDTree(removed)
+    rt = relief(removed, true_core, rho, removed_tree, orient=true_orient)
+    rough_true = roughness(removed, true_core, rho, removed_tree)
+    if len(added):
+        out_cloud = np.concatenate([inp, added_all])
+        add_core_mask = core(added, input_tree, rho, 10)
+        add_core = added[add_core_mask]
+        rms_core = float(np.sqrt(np.mean(err[add_core_mask] ** 2)))
+        _, nv = truth.tree.query(add_core)
+        added_tree = cKDTree(added)
+        rf = relief(added, add_core, rho, added_tree, orient=mesh.normals[nv])
+        rough_fill = roughness(added, true_core, rho, added_tree)
+        lowpass = lowpass_error(added, out_cloud, mesh.vertices, rho, truth_tree=truth.tree)
+        relief_w1 = w1_distance(rf, rt, 0.01 * s)
+        g_fill, g_true = semivariogram(add_core, rf, s), semivariogram(true_core, rt, s)
+        spectrum = spectrum_distance(g_fill, g_true, (0.01 * s) ** 2)
+        d_add, _ = added_tree.query(removed)
+        recall = float(np.mean(d_add <= s))
+        precision = float(np.mean(err <= s))
+        gap, _ = input_tree.query(added)
+        depth = np.digitize(gap / s, DEPTH_BINS[1:-1])
+        by_depth = [float(err[depth == b].mean()) if (depth == b).any() else float("nan")
+                    for b in range(len(DEPTH_BINS) - 1)]
+    else:
+        rough_fill = lowpass = relief_w1 = spectrum = rms_core = float("nan")
+        recall = precision = 0.0
+        g_fill, g_true = [float("nan")] * len(LAGS), semivariogram(true_core, rt, s)
+        by_depth = [float("nan")] * (len(DEPTH_BINS) - 1)
+    f_score = 2 * precision * recall / (precision + recall) if precision + recall > 0 else 0.0
+    rt_ok = rt[np.isfinite(rt)]
     return {
         "added": int(len(added)),
         "added_outside_cut_holes": int((~inside).sum()),
@@ -248,18 +491,35 @@ def score(cut, output_positions, filled, spacing=None, dist=None, truth_tree=Non
         "removed": int(len(removed)),
         "max_error": float(err.max()) if len(err) else float("nan"),
         "mean_error": float(err.mean()) if len(err) else float("nan"),
+        "rms_error": float(np.sqrt(np.mean(err * err))) if len(err) else float("nan"),
+        "rms_error_core": rms_core,
         # the mean over the filled surface rather than over the points (see area_weights)
         "mean_error_area": float(np.average(err, weights=area_weights(added, inp))) if len(err) else float("nan"),
-        "coverage": coverage(removed, added, 2.0 * spacing),
+        "error_by_depth": by_depth,
+        "coverage": cov,
+        "coverage_per_hole": per_hole_cov,
         "density_ratio": len(added) / len(removed) if len(removed) else float("nan"),
-        "detail_ratio": ratio,
-        "roughness_added": ra,
-        "roughness_true": rt,
-        "detail_centres_added": na,
-        "detail_centres_true": nt,
+        "density_per_hole": per_hole_density,
+        "detail_ratio": rough_fill / max(rough_true, 0.01 * s) if np.isfinite(rough_fill) else float("nan"),
+        "roughness_added": rough_fill,
+        "roughness_true": rough_true,
+        "lowpass_error": lowpass,
+        "relief_distance": relief_w1,
+        "spectrum_distance": spectrum,
+        "semivariogram_fill": g_fill,
+        "semivariogram_true": g_true,
+        "relief_true_std": float(rt_ok.std()) if len(rt_ok) else float("nan"),
+        "core_true": int(len(true_core)),
+        "precision": precision,
+        "recall": recall,
+        "f_score": f_score,
+        "away": None if whole_surface else int(len(away)),
+        "away_mean_distance": float(away_err.mean()) if len(away_err) else float("nan"),
+        "phantom": None if whole_surface else int(np.count_nonzero(away_err > 2.0 * s)),
+        "beyond_border": beyond,
         "lost": lost,
         "moved": moved,
-        "spacing": spacing,
+        "spacing": s,
         "_errors": err,
         "_added": added,
     }

@@ -1,14 +1,22 @@
-"""Runs the benchmark: models x radii x hole counts x methods, writes results.json,
-results.md and the pictures of every case."""
+"""Runs the benchmark: models x radii x hole counts x seeds, in parallel over cases, and writes
+results.json (every score of every method of every case) and the pictures.
+
+Each worker process takes cases from a queue; it keeps the models it has loaded, cuts the holes,
+runs the methods (the oracles in itself, the others in its own method child, see
+:mod:`worker`), scores them and sends the case back. Cases are independent and every method is
+deterministic, so the result does not depend on how the cases were spread over the workers."""
 
 from __future__ import annotations
 
 import datetime as _dt
 import json
+import multiprocessing as mp
 import os
 import platform
+import queue
 import subprocess
 import time
+import traceback
 from pathlib import Path
 
 import numpy as np
@@ -16,81 +24,17 @@ from scipy.spatial import cKDTree
 
 from . import holes, mesh, methods, metrics, render, worker
 
-COLUMNS = ["model", "r", "holes", "method", "max err", "mean err", "mean err (area)", "max (1e-4)", "avg (1e-5)",
-           "coverage", "density", "outside", "detail", "lost/moved", "time (s)", "peak MB"]
+_MODEL_CACHE: dict = {}
 
 
-STAGE_NOTE = ("Time per stage of the detail fills, in seconds (* = summed over holes, which run in "
-              "parallel, so a sum can exceed the stage's wall time), and the texture optimization's "
-              "iterations per hole filled with detail (the fine pass; it stops when the matches stop "
-              "changing or at its cap). Those holes include the scan's own gaps that Mend finds and "
-              "fills (the bunny's base), so there can be more of them than holes cut:")
-
-
-def _fmt(x, spec):
-    if x is None or (isinstance(x, float) and not np.isfinite(x)):
-        return "-"
-    return format(x, spec)
-
-
-def row_cells(case, row):
-    base = [case["model"], f'{case["radius"]:g}', str(case["holes"]), row["label"]]
-    if row["status"] != "ok":
-        return base + [row["status"]] + [""] * (len(COLUMNS) - len(base) - 1)
-    s = row["scores"]
-    return base + [
-        _fmt(s["max_error"], ".2e"), _fmt(s["mean_error"], ".2e"), _fmt(s.get("mean_error_area"), ".2e"),
-        _fmt(s["max_error"] * 1e4, ".1f"), _fmt(s["mean_error"] * 1e5, ".2f"),
-        _fmt(s["coverage"], ".3f"), _fmt(s["density_ratio"], ".2f"),
-        # Poisson returns a whole surface: its points outside the holes are not "extra"
-        "-" if methods.METHODS[row["method"]][1] == "poisson"
-        else str(s["added_outside_cut_holes"] + s["added_non_finite"]), _fmt(s["detail_ratio"], ".2f"),
-        f'{s["lost"]}/{s["moved"]}', _fmt(row["wall_s"], ".2f"), _fmt(row["peak_rss_mb"], ".0f"),
-    ]
-
-
-def markdown_table(result: dict) -> str:
-    lines = ["| " + " | ".join(COLUMNS) + " |", "|" + "---|" * len(COLUMNS)]
-    for case in result["cases"]:
-        for row in case["methods"]:
-            lines.append("| " + " | ".join(row_cells(case, row)) + " |")
-    return "\n".join(lines) + "\n"
-
-
-_SUMMED = " (sum over holes)"
-
-
-def _iterations_cell(stats: dict) -> str:
-    its = (stats or {}).get("iterations")
-    if not its:
-        return "-"
-    return f"{min(its)}-{max(its)} (mean {sum(its) / len(its):.1f})" if len(its) > 1 else str(its[0])
-
-
-def stage_table(result: dict, kinds=("mend",)) -> str:
-    """Seconds per stage of the detail methods (the stages Mend reports, in its order; * =
-    summed over holes, which run in parallel) and the texture optimization's iterations per
-    hole; empty when no row has stage times."""
-    rows = [(case, row) for case in result["cases"] for row in case["methods"]
-            if row.get("status") == "ok" and methods.METHODS.get(row["method"], ("", ""))[1] in kinds
-            and row.get("timings") and (row.get("stats") or {}).get("iterations") is not None
-            and "detail synthesis" in row["timings"]]
-    if not rows:
-        return ""
-    stages = []
-    for _, row in rows:
-        for key in row["timings"]:
-            if key not in stages:
-                stages.append(key)
-    names = [k.replace(_SUMMED, "*") for k in stages]
-    header = ["model", "r", "holes", "method", *names, "total (s)", "iterations per hole"]
-    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    for case, row in rows:
-        cells = [case["model"], f'{case["radius"]:g}', str(case["holes"]), row["label"]]
-        cells += [_fmt(row["timings"].get(k), ".2f") for k in stages]
-        cells += [_fmt(row["wall_s"], ".2f"), _iterations_cell(row.get("stats"))]
-        lines.append("| " + " | ".join(cells) + " |")
-    return "\n".join(lines) + "\n"
+def _model(name: str):
+    """(mesh, Truth, edge graph) of a model, kept for the worker's next cases."""
+    if name not in _MODEL_CACHE:
+        if len(_MODEL_CACHE) >= 3:
+            _MODEL_CACHE.pop(next(iter(_MODEL_CACHE)))
+        m = mesh.load(name)
+        _MODEL_CACHE[name] = (m, metrics.Truth(m), holes.edge_graph(m.vertices, m.faces))
+    return _MODEL_CACHE[name]
 
 
 def _git_commit():
@@ -101,6 +45,93 @@ def _git_commit():
         return ""
 
 
+# ---------------------------------------------------------------------------- loops
+def mesh_border_loops(m: mesh.Mesh) -> list[np.ndarray]:
+    """The mesh's own boundary loops (edges used by one triangle), as vertex index arrays."""
+    from scipy.sparse import coo_matrix  # noqa: PLC0415
+    from scipy.sparse.csgraph import connected_components  # noqa: PLC0415
+
+    e = np.sort(np.concatenate([m.faces[:, [0, 1]], m.faces[:, [1, 2]], m.faces[:, [2, 0]]]), axis=1)
+    uniq, counts = np.unique(e, axis=0, return_counts=True)
+    b = uniq[counts == 1]
+    if len(b) == 0:
+        return []
+    n = len(m.vertices)
+    _, label = connected_components(coo_matrix((np.ones(len(b)), (b[:, 0], b[:, 1])), shape=(n, n)), directed=False)
+    verts = np.unique(b)
+    return [verts[label[verts] == lab] for lab in np.unique(label[verts])]
+
+
+def match_loops(loops: list, loop_points: np.ndarray, targets: list[np.ndarray], radius: float) -> list:
+    """For each detected loop, the target (a cut hole's rim or a model's own opening: arrays of
+    points) that most of its points lie within ``radius`` of, or -1."""
+    if not targets:
+        return [-1] * len(loops)
+    trees = [cKDTree(t) for t in targets]
+    out = []
+    for loop in loops:
+        pts = loop_points[loop["points"]]
+        near = [np.mean(tree.query(pts)[0] <= radius) for tree in trees]
+        best = int(np.argmax(near))
+        out.append(best if near[best] > 0.5 else -1)
+    return out
+
+
+def cut_hole_loops(cut, loops: list, filled_ids: list, spacing: float) -> list:
+    """Per cut hole: the loops detection found around it (kind, reason, points) and whether the
+    fill took them."""
+    inp = cut.input_positions.astype(np.float64)
+    rims = [cut.removed_positions[cut.hole_of_removed == h] for h in range(len(cut.seeds))]
+    owner = match_loops(loops, inp, rims, 3.0 * spacing)
+    per_hole = [{"hole": h, "loops": []} for h in range(len(cut.seeds))]
+    for loop, h in zip(loops, owner):
+        if h >= 0:
+            per_hole[h]["loops"].append({"kind": loop["kind"], "reason": loop["reason"],
+                                         "points": int(len(loop["points"])),
+                                         "filled": loop["id"] in filled_ids})
+    return per_hole
+
+
+def openings_report(name: str) -> dict:
+    """What Mend's detection does with the complete model's cloud: each of the model's own
+    openings (its boundary loops) with the kind detection gives it and why, and the loops that
+    are not an opening (gaps of the sampling)."""
+    m, truth, _ = _model(name)
+    pts = np.ascontiguousarray(m.vertices, dtype=np.float32)
+    nrm = np.ascontiguousarray(m.normals, dtype=np.float32)
+    mend = methods._import_mend()
+    t = time.perf_counter()
+    loops = methods.loops(mend, pts, nrm)
+    seconds = time.perf_counter() - t
+    borders = mesh_border_loops(m)
+    owner = match_loops(loops, m.vertices, [m.vertices[b] for b in borders], 2.0 * truth.spacing)
+    openings = []
+    for i, b in enumerate(borders):
+        found = [lp for lp, o in zip(loops, owner) if o == i]
+        openings.append({"edges": int(len(b)), "perimeter": float(_perimeter(m.vertices[b])),
+                         "found": [{"kind": lp["kind"], "reason": lp["reason"], "points": int(len(lp["points"]))}
+                                   for lp in found]})
+    others = [{"kind": lp["kind"], "reason": lp["reason"], "points": int(len(lp["points"])),
+               "diameter": lp["diameter"]} for lp, o in zip(loops, owner) if o < 0]
+    return {"model": name, "openings": openings, "other_loops": others, "detect_s": seconds}
+
+
+def _perimeter(points: np.ndarray) -> float:
+    """Length of a closed polyline through the points in nearest-neighbour order (a loop's
+    vertices come unordered from the edge set; greedy order is exact for a simple loop)."""
+    if len(points) < 2:
+        return 0.0
+    left = list(range(1, len(points)))
+    order, total = [0], 0.0
+    while left:
+        d = np.linalg.norm(points[left] - points[order[-1]], axis=1)
+        k = int(np.argmin(d))
+        total += float(d[k])
+        order.append(left.pop(k))
+    return total + float(np.linalg.norm(points[order[-1]] - points[0]))
+
+
+# ---------------------------------------------------------------------------- one case
 def _hole_views(cut):
     views = []
     for h in range(len(cut.seeds)):
@@ -131,105 +162,174 @@ def render_case(cut, spacing, fills, path: Path, size=(240, 180)):
                render.labelled(render.splat(mv, mn, truth_col, view, size, rad), "truth")]
         for label, ap, an, _ in fills:
             col = np.concatenate([grey_in, np.tile(render.ORANGE, (len(ap), 1))])
-            row.append(render.labelled(render.splat(np.concatenate([inp, ap]),
-                                                    np.concatenate([inn, an]), col, view, size,
-                                                    rad), label))
+            row.append(render.labelled(render.splat(np.concatenate([inp, ap]), np.concatenate([inn, an]), col, view,
+                                                    size, rad), label))
         for label, ap, an, e in fills:
             if e is None:
                 continue
             col = np.concatenate([grey_in, render.palette(e / emax)])
-            row.append(render.labelled(render.splat(np.concatenate([inp, ap]),
-                                                    np.concatenate([inn, an]), col, view, size,
-                                                    rad), "err " + label))
+            row.append(render.labelled(render.splat(np.concatenate([inp, ap]), np.concatenate([inn, an]), col, view,
+                                                    size, rad), "err " + label))
         rows.append(row)
     rows[-1] = rows[-1] + [render.colorbar(size[0], size[1], "0", f"{emax:.1e}")]
     render.write_png(path, render.sheet(rows))
 
 
-def run(models, radii, hole_counts, method_names, out_dir: Path, seed=1, pictures=True,
+PICTURED = {"mend-smooth", "mend-tr", "poisson"}
+
+
+def run_case(task: dict, server: worker.MethodServer | None = None) -> dict:
+    """Cuts one case, runs and scores every method on it; returns the case as a JSON-able dict."""
+    name, r, count, seed = task["model"], task["radius"], task["holes"], task["seed"]
+    m, truth, graph = _model(name)
+    cut = holes.cut_holes(m, r, holes.choose_seeds(m, r, count, seed, graph), graph)
+    inp, inn = cut.input_positions, cut.input_normals
+    s = truth.spacing
+    case = {"model": name, "group": mesh.MODELS[name].group, "sheet": mesh.MODELS[name].sheet,
+            "radius": r, "holes": count, "seed": seed, "centres": cut.seeds.tolist(),
+            "vertices": len(m.vertices), "input_points": len(inp), "removed": len(cut.removed),
+            "removed_per_hole": np.bincount(cut.hole_of_removed, minlength=count).tolist(),
+            "spacing": s, "methods": []}
+    oracle = {"removed_positions": cut.removed_positions, "removed_normals": cut.removed_normals}
+    if "shuffled" in task["methods"]:
+        oracle["shuffled_positions"] = metrics.shuffled_relief(m, cut, s, seed)
+    fills = []
+    for name_m in task["methods"]:
+        label, kind, _ = methods.METHODS[name_m]
+        row = {"method": name_m, "label": label}
+        if kind == "oracle" or server is None:
+            res = worker.call(name_m, inp, inn, oracle)
+        else:
+            res = server.run(name_m, inp, inn, None, task["timeout"])
+        if res["status"] != "ok":
+            row.update(status=res["status"], message=res.get("message", ""))
+            case["methods"].append(row)
+            continue
+        t = time.perf_counter()
+        sc = metrics.score(cut, res["positions"], res["filled"], truth, whole_surface=kind == "poisson")
+        errors, added = sc.pop("_errors"), sc.pop("_added")
+        stats = dict(res.get("stats") or {})
+        loops = stats.pop("loops", None)
+        if loops is not None:
+            case["detection"] = {"loops": len(loops), "kinds": {k: sum(lp["kind"] == k for lp in loops)
+                                                                  for k in ("hole", "border")},
+                                 "cut_holes": cut_hole_loops(cut, loops, stats.get("filled", []), s)}
+        row.update(status="ok", scores=sc, wall_s=res["wall_s"], timings=res["timings"], stats=stats,
+                   peak_rss_mb=res["peak_rss_mb"], baseline_rss_mb=res["baseline_rss_mb"],
+                   scoring_s=time.perf_counter() - t)
+        case["methods"].append(row)
+        if task["pictures"] and name_m in PICTURED:
+            out_pos = np.asarray(res["positions"])
+            fmask = np.asarray(res["filled"]).astype(bool)
+            if len(fmask) == len(out_pos):
+                add = out_pos[fmask].astype(float)
+                keep = metrics.in_cut_holes(add, truth.tree, np.isin(np.arange(len(m.vertices)), cut.removed))
+                added_n = np.asarray(res["normals"])[fmask][keep]
+                if len(added_n) == len(added):
+                    fills.append((label.replace("Open3D ", ""), added, added_n, errors))
+    if task["pictures"]:
+        pic = Path(task["out_dir"]) / f"{name}_r{r:g}_h{count}_s{seed}.png"
+        render_case(cut, s, fills, pic)
+        case["picture"] = pic.name
+    return case
+
+
+# ---------------------------------------------------------------------------- parallel run
+def _work(tasks: mp.Queue, results: mp.Queue):
+    server = worker.MethodServer()
+    try:
+        while True:
+            task = tasks.get()
+            if task is None:
+                return
+            t = time.perf_counter()
+            try:
+                out = openings_report(task["model"]) if task["kind"] == "openings" else run_case(task, server)
+                results.put({"task": task, "ok": True, "result": out, "seconds": time.perf_counter() - t})
+            except Exception as exc:  # noqa: BLE001
+                results.put({"task": task, "ok": False, "error": f"{type(exc).__name__}: {exc}",
+                             "traceback": traceback.format_exc(), "seconds": time.perf_counter() - t})
+    finally:
+        server.close()
+
+
+def plan(models, radii, hole_counts, seeds, method_names, out_dir, pictures=True, timeout=900.0) -> list[dict]:
+    """Every task of a run: one per case, and one openings report per model."""
+    tasks = [{"kind": "openings", "model": m} for m in models]
+    for m in models:
+        for r in radii:
+            for count in hole_counts:
+                for seed in seeds:
+                    tasks.append({"kind": "case", "model": m, "radius": float(r), "holes": int(count),
+                                  "seed": int(seed), "methods": list(method_names), "out_dir": str(out_dir),
+                                  "pictures": bool(pictures), "timeout": float(timeout)})
+    return tasks
+
+
+def _case_order(case):
+    return (mesh.names().index(case["model"]), case["radius"], case["holes"], case["seed"])
+
+
+def run(models, radii, hole_counts, seeds, method_names, out_dir: Path, jobs=None, pictures=True,
         timeout=900.0, log=print) -> dict:
+    """Runs every case on ``jobs`` worker processes (default: one per CPU) and writes
+    results.json in ``out_dir``. Returns the result."""
     t_run = time.perf_counter()
     out_dir.mkdir(parents=True, exist_ok=True)
     avail = {m: methods.availability(m) for m in method_names}
     for m, (ok, why) in avail.items():
         log(f"  method {m}: {'available' if ok else 'NOT AVAILABLE: ' + why}")
+    usable = [m for m in method_names if avail[m][0]]
+    tasks = plan(models, radii, hole_counts, seeds, usable, out_dir, pictures, timeout)
+    jobs = max(1, min(jobs or os.cpu_count() or 1, len(tasks)))
+    ctx = mp.get_context("spawn")
+    task_q, result_q = ctx.Queue(), ctx.Queue()
+    for task in tasks:
+        task_q.put(task)
+    procs = [ctx.Process(target=_work, args=(task_q, result_q)) for _ in range(jobs)]
+    for p in procs:
+        task_q.put(None)
+        p.start()
+    cases, openings, errors = [], [], []
+    for done in range(1, len(tasks) + 1):
+        while True:
+            try:
+                msg = result_q.get(timeout=30.0)
+                break
+            except queue.Empty:
+                if not any(p.is_alive() for p in procs):
+                    raise RuntimeError(f"every worker died; {len(tasks) - done + 1} tasks not run")
+        task = msg["task"]
+        what = task["model"] if task["kind"] == "openings" else \
+            f"{task['model']} r={task['radius']:g} holes={task['holes']} seed={task['seed']}"
+        if not msg["ok"]:
+            errors.append({"task": task, "error": msg["error"], "traceback": msg["traceback"]})
+            log(f"[{done}/{len(tasks)}] {what}: FAILED {msg['error']}")
+            continue
+        if task["kind"] == "openings":
+            openings.append(msg["result"])
+        else:
+            cases.append(msg["result"])
+            rows = {r["method"]: r for r in msg["result"]["methods"]}
+            brief = " ".join(f"{k}={rows[k]['scores']['coverage']:.2f}/{rows[k]['scores']['mean_error']:.1e}"
+                             for k in ("mend-smooth", "mend-tr", "poisson") if rows.get(k, {}).get("status") == "ok")
+            log(f"[{done}/{len(tasks)}] {what} ({msg['seconds']:.1f} s) coverage/mean error: {brief}")
+    for p in procs:
+        p.join()
+    cases.sort(key=_case_order)
+    openings.sort(key=lambda o: mesh.names().index(o["model"]))
     result = {
         "date": _dt.datetime.now().isoformat(timespec="seconds"), "commit": _git_commit(),
-        "host": {"cpus": os.cpu_count(), "machine": platform.machine(),
+        "host": {"cpus": os.cpu_count(), "jobs": jobs, "machine": platform.machine(),
                  "python": platform.python_version(), "numpy": np.__version__},
-        "parameters": {"models": models, "radii": radii, "holes": hole_counts,
-                       "methods": method_names, "seed": seed, "coverage_spacings": 2.0,
-                       "detail_window_spacings": 5.0, "detail_margin_spacings": 2.0},
+        "parameters": {"models": list(models), "radii": list(radii), "holes": list(hole_counts),
+                       "seeds": list(seeds), "methods": list(method_names)},
         "availability": {m: {"available": ok, "reason": why} for m, (ok, why) in avail.items()},
-        "cases": [],
+        "groups": {m: mesh.MODELS[m].group for m in models},
+        "cases": cases, "openings": openings, "errors": errors,
+        "wall_s": time.perf_counter() - t_run,
     }
-    for model in models:
-        t = time.perf_counter()
-        m = mesh.load(model)
-        graph = holes.edge_graph(m.vertices, m.faces)
-        dist = metrics.TriangleDistance(m.vertices, m.faces)
-        truth_tree = cKDTree(m.vertices)
-        log(f"{model}: {len(m.vertices)} vertices, {len(m.faces)} triangles "
-            f"({time.perf_counter() - t:.1f} s)")
-        for r in radii:
-            for count in hole_counts:
-                cut = holes.cut_holes(m, r, holes.choose_seeds(m, r, count, seed, graph), graph)
-                inp, inn = cut.input_positions, cut.input_normals
-                spacing = metrics.mean_spacing(inp.astype(np.float64))
-                case = {"model": model, "radius": r, "holes": count, "seeds": cut.seeds.tolist(),
-                        "vertices": len(m.vertices), "input_points": len(inp),
-                        "removed": len(cut.removed), "spacing": spacing, "methods": []}
-                oracle = {"removed_positions": cut.removed_positions,
-                          "removed_normals": cut.removed_normals}
-                fills = []
-                for name in method_names:
-                    label = methods.METHODS[name][0]
-                    row = {"method": name, "label": label}
-                    if not avail[name][0]:
-                        row.update(status="not available", message=avail[name][1])
-                        case["methods"].append(row)
-                        continue
-                    if methods.METHODS[name][1] == "oracle":  # trivial: no process needed
-                        res = worker.run_inline(name, inp, inn, oracle)
-                    else:
-                        res = worker.run_isolated(name, inp, inn, None, timeout)
-                    if res["status"] != "ok":
-                        row.update(status=res["status"], message=res.get("message", ""))
-                        log(f"    {name}: {res['status']}: {res.get('message', '')}")
-                        case["methods"].append(row)
-                        continue
-                    t = time.perf_counter()
-                    s = metrics.score(cut, res["positions"], res["filled"], spacing, dist,
-                                      truth_tree)
-                    errors, added = s.pop("_errors"), s.pop("_added")
-                    out_pos = np.asarray(res["positions"])
-                    fmask = np.asarray(res["filled"]).astype(bool)
-                    added_n = np.asarray(res["normals"])[fmask] if len(fmask) == len(out_pos) else None
-                    if added_n is not None:
-                        keep = metrics.in_cut_holes(out_pos[fmask].astype(float), truth_tree,
-                                                    np.isin(np.arange(len(m.vertices)), cut.removed))
-                        added_n = added_n[keep]
-                    row.update(status="ok", scores=s, wall_s=res["wall_s"],
-                               timings=res["timings"], stats=res.get("stats", {}),
-                               peak_rss_mb=res["peak_rss_mb"],
-                               baseline_rss_mb=res["baseline_rss_mb"],
-                               scoring_s=time.perf_counter() - t)
-                    case["methods"].append(row)
-                    if name != "truth" and added_n is not None and len(added_n) == len(added):
-                        fills.append((label.replace("Open3D ", ""), added, added_n, errors))
-                    log(f"    {model} r={r:g} holes={count} {name}: max {s['max_error']:.2e} "
-                        f"mean {s['mean_error']:.2e} cov {s['coverage']:.3f} "
-                        f"dens {s['density_ratio']:.2f} detail {s['detail_ratio']:.2f} "
-                        f"lost/moved {s['lost']}/{s['moved']} {res['wall_s']:.2f} s")
-                if pictures:
-                    pic = out_dir / f"{model}_r{r:g}_h{count}.png"
-                    render_case(cut, spacing, fills, pic)
-                    case["picture"] = pic.name
-                result["cases"].append(case)
-    result["wall_s"] = time.perf_counter() - t_run
     (out_dir / "results.json").write_text(json.dumps(result, indent=1, default=_json_default))
-    stages = stage_table(result)
-    (out_dir / "results.md").write_text(markdown_table(result) + ("\n" + STAGE_NOTE + "\n\n" + stages if stages else ""))
     return result
 
 

@@ -1,80 +1,161 @@
-"""The detail synthesis issue's targets, judged per model: "detail ratio 0.8-1.25 on every
-model; mean error no worse than smooth and than Poisson".
+"""The targets that the issues measure on the benchmark, judged per model over all of its cases
+(both radii, both hole counts, every seed of the run).
 
-A model's detail ratio is the geometric mean of a method's ratios over that model's cases (and
-over every run given, so over seeds); its mean error is the arithmetic mean of the cases' mean
-errors, compared with smooth's and Poisson's over the same cases. Only cases where the method,
-smooth and Poisson all added points count, so that no method is compared on cases another
-skipped. By point is the issue's measure; by area is shown beside it (see the README's
-protocol: Poisson's vertices crowd the rim, where every method is accurate)."""
+Pooling: a model's score of a method is the mean over its cases; an error or a phase-free score
+is compared with another method's only over the cases where both are finite (both added points
+in the cut holes). Coverage is judged per case, as the mean over the seeds of that radius and
+hole count, and a model meets the coverage target when every such case does.
+
+Targets (mend-tr is Mend's default fill, "detail"; mend-smooth the smooth patch alone):
+- filled: coverage >= 0.95 on every case of the model (mean over seeds), for Mend's default;
+- border kept (open sheets): no output point beyond the sheet's outer border, in any case;
+- smooth: the smooth patch's mean error at most Poisson's on at least 80% of the real models,
+  and never above 1.2x;
+- detail: low-pass error at most 1.05x the smooth patch's; on models with relief, relief and
+  spectrum distance below both the smooth patch's and Poisson's, and the RMS error below the
+  oracle bound sqrt(smooth RMS^2 + true relief variance); on models without relief, mean error
+  at most 1.05x the smooth patch's."""
 
 from __future__ import annotations
 
 import math
+from collections import defaultdict
 
-SMOOTH, POISSON = "mend-smooth", "poisson"
-DETAIL_RANGE = (0.8, 1.25)
-
-
-def in_detail_range(ratio: float) -> bool:
-    return DETAIL_RANGE[0] <= ratio <= DETAIL_RANGE[1]
-
-
-def _finite(value) -> bool:
-    return value is not None and math.isfinite(value)
+DETAIL, SMOOTH, POISSON = "mend-tr", "mend-smooth", "poisson"
+COVERAGE_MIN = 0.95
+SMOOTH_SHARE, SMOOTH_MAX = 0.8, 1.2
+LOWPASS_MAX, NO_RELIEF_ERROR_MAX = 1.05, 1.05
 
 
-def per_model(results: list[dict]) -> dict:
-    """{(method label, model): {"runs": n, "detail": geometric mean, "point": (err, smooth's,
-    Poisson's), "area": (same by area)}} for every method other than truth, smooth and Poisson,
-    pooled over the runs' cases of each model."""
-    pooled = {}
-    for result in results:
-        for case in result["cases"]:
-            rows = {r["method"]: r for r in case["methods"] if r.get("status") == "ok"}
-            smooth, poisson = rows.get(SMOOTH), rows.get(POISSON)
-            if smooth is None or poisson is None:
-                continue
-            for name, row in rows.items():
-                if name in ("truth", SMOOTH, POISSON):
-                    continue
-                trio = [row["scores"], smooth["scores"], poisson["scores"]]
-                errors_known = all(_finite(s.get(f)) for s in trio for f in ("mean_error", "mean_error_area"))
-                if not errors_known or not row["scores"].get("detail_ratio", 0) > 0:
-                    continue
-                entry = pooled.setdefault((row["label"], case["model"]),
-                                          {"runs": 0, "logs": [], "point": [0.0, 0.0, 0.0], "area": [0.0, 0.0, 0.0]})
-                entry["runs"] += 1
-                entry["logs"].append(math.log(row["scores"]["detail_ratio"]))
-                for i, s in enumerate(trio):
-                    entry["point"][i] += s["mean_error"]
-                    entry["area"][i] += s["mean_error_area"]
-    out = {}
-    for key, e in pooled.items():
-        n = e["runs"]
-        out[key] = {"runs": n, "detail": math.exp(sum(e["logs"]) / n),
-                    "point": tuple(v / n for v in e["point"]), "area": tuple(v / n for v in e["area"])}
+def _finite(x) -> bool:
+    return x is not None and isinstance(x, (int, float)) and math.isfinite(x)
+
+
+def _rows(case) -> dict:
+    return {r["method"]: r["scores"] for r in case["methods"] if r.get("status") == "ok"}
+
+
+def _mean(values):
+    values = [v for v in values if _finite(v)]
+    return sum(values) / len(values) if values else math.nan
+
+
+def paired(cases, field, a, b):
+    """(mean of method a's field, mean of method b's) over the cases where both are finite."""
+    pairs = []
+    for case in cases:
+        rows = _rows(case)
+        if a in rows and b in rows and _finite(rows[a].get(field)) and _finite(rows[b].get(field)):
+            pairs.append((rows[a][field], rows[b][field]))
+    if not pairs:
+        return math.nan, math.nan, 0
+    return sum(p for p, _ in pairs) / len(pairs), sum(q for _, q in pairs) / len(pairs), len(pairs)
+
+
+def oracle_bound(case):
+    """sqrt(smooth RMS^2 + true relief variance): the RMS error of the smooth patch plus relief
+    of the right distribution and an unknown phase (NaN without a smooth fill)."""
+    rows = _rows(case)
+    smooth = rows.get(SMOOTH)
+    if smooth is None or not _finite(smooth.get("rms_error")):
+        return math.nan
+    std = smooth.get("relief_true_std")
+    return math.sqrt(smooth["rms_error"] ** 2 + (std if _finite(std) else 0.0) ** 2)
+
+
+def coverage_by_case(cases, method):
+    """{(radius, holes): mean coverage over the seeds} of one method (0 where it failed)."""
+    acc = defaultdict(list)
+    for case in cases:
+        rows = _rows(case)
+        acc[(case["radius"], case["holes"])].append(rows[method]["coverage"] if method in rows else 0.0)
+    return {k: sum(v) / len(v) for k, v in sorted(acc.items())}
+
+
+def model_summary(cases: list, relief: bool, sheet: bool) -> dict:
+    """Every pooled figure and verdict of one model (see the module doc)."""
+    out = {"cases": len(cases), "relief": relief, "sheet": sheet}
+    cov = coverage_by_case(cases, DETAIL)
+    out["coverage_by_case"] = {f"r={r:g} holes={h}": c for (r, h), c in cov.items()}
+    out["coverage_min"] = min(cov.values()) if cov else math.nan
+    out["coverage_smooth_min"] = min(coverage_by_case(cases, SMOOTH).values()) if cases else math.nan
+    out["filled"] = bool(cov) and out["coverage_min"] >= COVERAGE_MIN
+    if sheet:
+        beyond = [r.get("beyond_border") for c in cases for m, r in _rows(c).items() if m in (DETAIL, SMOOTH)]
+        out["beyond_border"] = sum(b for b in beyond if _finite(b))
+        out["border_kept"] = out["beyond_border"] == 0
+    s, p, n = paired(cases, "mean_error", SMOOTH, POISSON)
+    out["smooth_vs_poisson"] = s / p if n and p > 0 else math.nan
+    d, s2, _ = paired(cases, "lowpass_error", DETAIL, SMOOTH)
+    out["lowpass_vs_smooth"] = d / s2 if _finite(s2) and s2 > 0 else math.nan
+    out["detail_lowpass_ok"] = _finite(out["lowpass_vs_smooth"]) and out["lowpass_vs_smooth"] <= LOWPASS_MAX
+    d, s2, _ = paired(cases, "mean_error", DETAIL, SMOOTH)
+    out["error_vs_smooth"] = d / s2 if _finite(s2) and s2 > 0 else math.nan
+    for field, key in (("relief_distance", "relief"), ("spectrum_distance", "spectrum")):
+        d_s, s_ref, _ = paired(cases, field, DETAIL, SMOOTH)
+        d_p, p_ref, _ = paired(cases, field, DETAIL, POISSON)
+        out[f"{key}_detail"], out[f"{key}_smooth"], out[f"{key}_poisson"] = d_s, s_ref, p_ref
+        out[f"{key}_below_smooth"] = _finite(d_s) and _finite(s_ref) and d_s < s_ref
+        out[f"{key}_below_poisson"] = _finite(d_p) and _finite(p_ref) and d_p < p_ref
+    rms = [(_rows(c)[DETAIL]["rms_error"], oracle_bound(c)) for c in cases
+           if DETAIL in _rows(c) and _finite(_rows(c)[DETAIL].get("rms_error")) and _finite(oracle_bound(c))]
+    out["rms_detail"] = _mean([a for a, _ in rms])
+    out["oracle_bound"] = _mean([b for _, b in rms])
+    out["rms_below_bound"] = bool(rms) and out["rms_detail"] < out["oracle_bound"]
+    if relief:
+        out["detail_ok"] = (out["detail_lowpass_ok"] and out["relief_below_smooth"] and out["relief_below_poisson"]
+                            and out["spectrum_below_smooth"] and out["spectrum_below_poisson"]
+                            and out["rms_below_bound"])
+    else:
+        out["detail_ok"] = (out["detail_lowpass_ok"] and _finite(out["error_vs_smooth"])
+                            and out["error_vs_smooth"] <= NO_RELIEF_ERROR_MAX)
+    out["detail_ratio"] = _geomean([_rows(c)[DETAIL].get("detail_ratio") for c in cases if DETAIL in _rows(c)])
+    for name, method in (("phantom", DETAIL), ("phantom_smooth", SMOOTH)):
+        out[name] = sum(_rows(c)[method]["phantom"] for c in cases
+                        if method in _rows(c) and _finite(_rows(c)[method].get("phantom")))
+    out["away"] = sum(_rows(c)[DETAIL]["away"] for c in cases if DETAIL in _rows(c) and _finite(_rows(c)[DETAIL].get("away")))
+    out["density_max"] = max((d for c in cases if DETAIL in _rows(c) for d in _rows(c)[DETAIL].get("density_per_hole", [])),
+                             default=math.nan)
     return out
 
 
-def met(entry: dict, measure: str = "point") -> bool:
-    """All three targets on one model: detail in range, error no worse than smooth's and than
-    Poisson's (by point, the issue's measure, or by area)."""
-    err, smooth, poisson = entry[measure]
-    return in_detail_range(entry["detail"]) and err <= smooth and err <= poisson
+def _geomean(values):
+    logs = [math.log(v) for v in values if _finite(v) and v > 0]
+    return math.exp(sum(logs) / len(logs)) if logs else math.nan
 
 
-def table(results: list[dict]) -> str:
-    """Markdown: one row per method and model; empty when no run has smooth and Poisson."""
-    models = per_model(results)
-    if not models:
-        return ""
-    lines = ["| method | model | cases | detail (geometric mean) | mean err / smooth's (by point, by area) | "
-             "mean err / Poisson's (by point, by area) | targets met (by point, by area) |",
-             "|---|---|---|---|---|---|---|"]
-    for (label, model), e in models.items():
-        (p, ps, pp), (a, as_, ap) = e["point"], e["area"]
-        verdict = ", ".join("yes" if met(e, measure) else "no" for measure in ("point", "area"))
-        lines.append(f"| {label} | {model} | {e['runs']} | {e['detail']:.2f} | {p / ps:.2f}x, {a / as_:.2f}x | "
-                     f"{p / pp:.2f}x, {a / ap:.2f}x | {verdict} |")
-    return "\n".join(lines) + "\n"
+def per_model(result: dict) -> dict:
+    """{model: model_summary} for every model of a run, in the run's order."""
+    from . import mesh  # noqa: PLC0415
+
+    by_model = defaultdict(list)
+    for case in result["cases"]:
+        by_model[case["model"]].append(case)
+    out = {}
+    for name in result["parameters"]["models"]:
+        if name in by_model:
+            m = mesh.MODELS[name]
+            out[name] = {"group": m.group, "kind": m.kind, **model_summary(by_model[name], m.relief, m.sheet)}
+    return out
+
+
+def half_summary(models: dict, group: str) -> dict:
+    """Counts of the models of one group that meet each target."""
+    sel = {k: v for k, v in models.items() if v["group"] == group}
+    if not sel:
+        return {}
+    ratios = [v["smooth_vs_poisson"] for v in sel.values() if _finite(v["smooth_vs_poisson"])]
+    sheets = [v for v in sel.values() if v["sheet"]]
+    return {
+        "models": len(sel),
+        "filled": sum(v["filled"] for v in sel.values()),
+        "border_kept": (sum(v["border_kept"] for v in sheets), len(sheets)),
+        "smooth_at_most_poisson": (sum(r <= 1.0 for r in ratios), len(ratios)),
+        "smooth_share_ok": bool(ratios) and sum(r <= 1.0 for r in ratios) >= SMOOTH_SHARE * len(ratios),
+        "smooth_worst": max(ratios) if ratios else math.nan,
+        "detail_ok": sum(v["detail_ok"] for v in sel.values()),
+        "relief_models": sum(v["relief"] for v in sel.values()),
+        "detail_ok_relief": sum(v["detail_ok"] for v in sel.values() if v["relief"]),
+        "detail_ok_plain": sum(v["detail_ok"] for v in sel.values() if not v["relief"]),
+        "phantom": sum(v["phantom"] for v in sel.values()),
+    }

@@ -1,71 +1,120 @@
-"""Runs one method in a fresh (spawned) Python process and reports its wall time and memory.
+"""Runs the methods in a child process of their own, one per benchmark worker, so that a crash,
+a hang or a leak of one method cannot touch the others or the scores.
 
-Peak memory is the child's ru_maxrss (RUSAGE_SELF, peak resident set) after the call; the
-baseline is the same figure just before the call (interpreter, numpy, the method's imports and
-the input arrays), so ``peak_rss_mb - baseline_rss_mb`` is what the completion itself needed."""
+The child is started once (spawned: numpy, Mend and Open3D imported once) and serves calls
+until it fails or times out, when the next call starts a new one. Peak memory is the child's
+peak resident set during the call: the high-water mark is reset before it (Linux
+``/proc/self/clear_refs``, 5) and read after it (``VmHWM``); the baseline is the resident set
+just before the call, so ``peak_rss_mb - baseline_rss_mb`` is what the call itself needed."""
 
 from __future__ import annotations
 
 import multiprocessing as mp
-import resource
 import time
 import traceback
 
 
-def _child(conn, name, positions, normals, oracle):
+def _rss_mb(field: str) -> float | None:
     try:
-        from mendbench import methods  # noqa: PLC0415
+        with open("/proc/self/status") as fh:
+            for line in fh:
+                if line.startswith(field + ":"):
+                    return int(line.split()[1]) / 1024.0
+    except OSError:
+        pass
+    return None
 
-        if methods.METHODS[name][1] == "mend":
-            methods._import_mend()
-        elif methods.METHODS[name][1] == "poisson":
-            import open3d  # noqa: F401,PLC0415
-        base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+def _reset_peak() -> None:
+    try:
+        with open("/proc/self/clear_refs", "w") as fh:
+            fh.write("5")
+    except OSError:
+        pass
+
+
+def call(name, positions, normals, oracle=None) -> dict:
+    """One method call in this process, timed; Mend's detection (untimed) for the smooth method."""
+    from mendbench import methods  # noqa: PLC0415
+
+    try:
+        kind = methods.METHODS[name][1]
+        _reset_peak()
+        base = _rss_mb("VmRSS")
         t = time.perf_counter()
         out, nrm, filled, timings, stats = methods.run(name, positions, normals, oracle)
         wall = time.perf_counter() - t
-        peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
-        conn.send({"status": "ok", "positions": out, "normals": nrm, "filled": filled,
-                   "timings": timings, "stats": stats, "wall_s": wall, "peak_rss_mb": peak,
-                   "baseline_rss_mb": base})
+        peak = _rss_mb("VmHWM")
+        if kind == "mend" and not methods.METHODS[name][2].get("detail", True):
+            stats["loops"] = methods.loops(methods._import_mend(), positions, normals)
+        return {"status": "ok", "positions": out, "normals": nrm, "filled": filled, "timings": timings,
+                "stats": stats, "wall_s": wall, "peak_rss_mb": peak if kind != "oracle" else None,
+                "baseline_rss_mb": base if kind != "oracle" else None}
     except Exception as exc:  # noqa: BLE001
-        from mendbench import methods  # noqa: PLC0415
-
         status = "not available" if isinstance(exc, methods.NotAvailable) else "error"
-        conn.send({"status": status, "message": f"{type(exc).__name__}: {exc}",
-                   "traceback": traceback.format_exc()})
-    finally:
-        conn.close()
+        return {"status": status, "message": f"{type(exc).__name__}: {exc}", "traceback": traceback.format_exc()}
 
 
-def run_isolated(name, positions, normals, oracle=None, timeout=900.0) -> dict:
-    ctx = mp.get_context("spawn")
-    parent, child = ctx.Pipe(duplex=False)
-    p = ctx.Process(target=_child, args=(child, name, positions, normals, oracle), daemon=True)
-    p.start()
-    child.close()
-    result = None
-    if parent.poll(timeout):
-        try:
-            result = parent.recv()
-        except EOFError:
-            result = None
-    p.join(5.0)
-    if p.is_alive():
-        p.kill()
-        p.join()
-        return {"status": "error", "message": f"timed out after {timeout:.0f} s"}
-    if result is None:
-        return {"status": "error", "message": f"child died (exit code {p.exitcode})"}
-    return result
-
-
-def run_inline(name, positions, normals, oracle=None) -> dict:
-    """In this process (for the trivial reference method): no memory figure."""
+def _serve(conn):
     from mendbench import methods  # noqa: PLC0415
 
-    t = time.perf_counter()
-    out, nrm, filled, timings, stats = methods.run(name, positions, normals, oracle)
-    return {"status": "ok", "positions": out, "normals": nrm, "filled": filled,
-            "timings": timings, "stats": stats, "wall_s": time.perf_counter() - t, "peak_rss_mb": None,
-            "baseline_rss_mb": None}
+    for warm in (methods._import_mend, lambda: __import__("open3d")):
+        try:
+            warm()
+        except Exception:  # noqa: BLE001
+            pass  # reported by methods.availability in the parent
+    while True:
+        try:
+            request = conn.recv()
+        except EOFError:
+            return
+        if request is None:
+            return
+        conn.send(call(*request))
+
+
+class MethodServer:
+    """A child process that runs method calls (see the module doc)."""
+
+    def __init__(self):
+        self._proc = None
+        self._conn = None
+
+    def _start(self):
+        ctx = mp.get_context("spawn")
+        parent, child = ctx.Pipe()
+        self._proc = ctx.Process(target=_serve, args=(child,), daemon=True)
+        self._proc.start()
+        child.close()
+        self._conn = parent
+
+    def _stop(self):
+        if self._proc is not None:
+            if self._proc.is_alive():
+                self._proc.kill()
+            self._proc.join()
+        self._proc = self._conn = None
+
+    def run(self, name, positions, normals, oracle=None, timeout=900.0) -> dict:
+        if self._proc is None or not self._proc.is_alive():
+            self._start()
+        try:
+            self._conn.send((name, positions, normals, oracle))
+            if self._conn.poll(timeout):
+                return self._conn.recv()
+            self._stop()
+            return {"status": "error", "message": f"timed out after {timeout:.0f} s"}
+        except (EOFError, BrokenPipeError, ConnectionResetError):
+            code = self._proc.exitcode if self._proc is not None else None
+            self._stop()
+            return {"status": "error", "message": f"child died (exit code {code})"}
+
+    def close(self):
+        if self._conn is not None:
+            try:
+                self._conn.send(None)
+            except (BrokenPipeError, OSError):
+                pass
+        if self._proc is not None:
+            self._proc.join(5.0)
+        self._stop()

@@ -11,7 +11,7 @@ import pytest
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "bench"))
 pytest.importorskip("scipy")
 
-from mendbench import holes, mesh, metrics, methods  # noqa: E402
+from mendbench import holes, mesh, metrics, methods, report, runner, targets  # noqa: E402
 from mendbench.render import palette, sheet, splat, view_of, write_png  # noqa: E402
 
 
@@ -278,199 +278,335 @@ def test_picture_is_a_png(tmp_path):
     assert (tmp_path / "a.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
-# ---------------------------------------------------------------------------- phase oracle
-def test_phase_oracle_sphere_centre_is_found_under_relief():
-    import phase_oracle
-
-    rng = np.random.default_rng(3)
-    d = rng.normal(size=(4000, 3))
-    d /= np.linalg.norm(d, axis=1, keepdims=True)
-    centre = np.array([0.5, 0.4, 0.6])
-    # +-3% radial relief: the centre must come out within a tenth of it
-    pts = centre + d * (0.3 + 0.009 * rng.uniform(-1.0, 1.0, (len(d), 1)))
-    assert np.linalg.norm(phase_oracle.sphere_centre(pts) - centre) < 9e-4
-
-
-def test_phase_oracle_copies_the_true_relief_elsewhere():
-    import phase_oracle
-
-    m = rippled(101)
-    m.name = "plane"
-    field = phase_oracle.HeightField(m)
-    at = m.vertices[[0, 5050, 10200], :2]
-    assert np.allclose(field.sample(at), m.vertices[[0, 5050, 10200], 2], atol=1e-9)
-    cut = holes.cut_holes(m, 0.1, [centre_vertex(101)])
-    q, up = field.coordinates(cut.removed_positions)
-    assert np.allclose(up, [0.0, 0.0, 1.0])
-    rng = np.random.default_rng(0)
-    for _ in range(5):
-        moved = field.random_copy(q, 0.1, rng)
-        shift = moved.mean(axis=0) - q.mean(axis=0)
-        assert np.linalg.norm(shift) > 0.4 and np.all((moved.mean(axis=0) > 0.15) & (moved.mean(axis=0) < 0.85))
-        relief = field.sample(moved)
-        u, v = field.tangent_uv(q)
-        relief -= phase_oracle.quadric_part(u, v, relief)
-        # the ripple's own RMS (A / 2 for sin x sin), whatever the phase: a hole of 2 wavelengths
-        # across holds it to within 15%
-        assert 0.85 * RIPPLE_A / 2 < np.sqrt(np.mean(relief ** 2)) < 1.15 * RIPPLE_A / 2
+# ---------------------------------------------------------------------------- local quadrics
+def test_quadric_fit_recovers_a_quadric_and_the_relief_of_a_point():
+    rng = np.random.default_rng(1)
+    xy = rng.uniform(-1, 1, (6000, 2))
+    # a tilted plane: exact in any window, so the residual is 0 and a point raised by h along
+    # the normal is h above it
+    plane = np.column_stack([xy, 0.3 * xy[:, 0] - 0.2 * xy[:, 1]])
+    centres = plane[:50]
+    up = np.tile([0.0, 0.0, 1.0], (50, 1))
+    fits = metrics.fit_quadrics(plane, centres, 0.3, orient=up)
+    assert fits.valid.all() and np.nanmax(fits.rms) < 1e-10
+    normal = np.array([-0.3, 0.2, 1.0]) / np.linalg.norm([-0.3, 0.2, 1.0])
+    np.testing.assert_allclose(fits.axes[:, :, 2], np.tile(normal, (50, 1)), atol=1e-9)  # oriented up
+    np.testing.assert_allclose(fits.height(centres + 0.01 * normal), 0.01, atol=1e-10)
+    np.testing.assert_allclose(metrics.relief(plane, centres - 0.004 * normal, 0.3, orient=up), -0.004, atol=1e-4)
+    # a paraboloid z = a (x^2 + y^2) around its apex: the fit is exact, c0 = c2 = a rho^2
+    bowl = np.column_stack([xy, 0.5 * (xy ** 2).sum(1)])
+    fit = metrics.fit_quadrics(bowl, np.zeros((1, 3)), 0.3, orient=up[:1])
+    # (random points: the window's principal axes tilt by a little, and so does the fit)
+    assert fit.rms[0] < 1e-5
+    np.testing.assert_allclose(fit.coef[0, [0, 1, 2, 3, 4]], [0.5 * 0.09, 0.0, 0.5 * 0.09, 0.0, 0.0], atol=5e-4)
 
 
-# ---------------------------------------------------------------------------- across seeds
-def _run(seed, detail, tr_area, poisson_area=2.0, coverage=1.0):
-    def row(method, label, **scores):
-        return {"method": method, "label": label, "status": "ok", "scores": scores}
-
-    case = {"model": "plane", "radius": 0.05, "holes": 1, "methods": [
-        row("truth", "truth", detail_ratio=1.0, coverage=1.0, mean_error_area=0.0),
-        row("mend-tr", "Mend TR", detail_ratio=detail, coverage=coverage, mean_error_area=tr_area),
-        row("poisson", "Poisson", detail_ratio=0.3, coverage=1.0, mean_error_area=poisson_area)]}
-    return {"parameters": {"seed": seed}, "cases": [case]}
+def test_quadric_fit_is_invalid_with_too_few_points():
+    cloud = np.random.default_rng(2).uniform(0, 1, (20, 3))
+    fits = metrics.fit_quadrics(cloud, cloud[:3], 0.05)
+    assert not fits.valid.any() and np.isnan(fits.rms).all()
+    assert np.isnan(fits.height(cloud[:3])).all()
 
 
-def test_across_seeds_judges_a_case_by_its_geometric_mean():
-    import across_seeds
-
-    # 1.75 and 0.6 are both out of range on their own; their geometric mean 1.02 is in
-    runs = [_run(1, 1.75, 1.0), _run(2, 0.6, 4.0, coverage=0.9)]
-    (cases,) = across_seeds.collect(runs).values()
-    entry = cases[("plane", 0.05, 1)]
-    assert entry["seeds"] == [1, 2] and entry["detail"] == [1.75, 0.6]
-    text = across_seeds.report(runs)
-    assert "| plane | 0.05 | 1 | 1.75, 0.60 | 1.02 | 1.00x | 0.900 |" in text
-    assert "detail in 0.8-1.25 on 1 of 1 cases by their mean over the seeds (0 of 2 single runs)" in text
-    # a method missing from a run counts only where it ran
-    runs[1]["cases"][0]["methods"][1]["status"] = "failed"
-    assert "(seeds 1)" in across_seeds.report(runs)
-
-
-def _model_case(model, tr, smooth, poisson, detail, radius=0.05):
-    """One case: (mean error by point, by area) of TR, smooth and Poisson, and TR's detail."""
-    def row(method, label, errors, ratio):
-        scores = {"mean_error": errors[0], "mean_error_area": errors[1], "detail_ratio": ratio,
-                  "max_error": 2 * errors[0], "coverage": 1.0, "density_ratio": 1.0, "added_outside_cut_holes": 0,
-                  "added_non_finite": 0, "lost": 0, "moved": 0}
-        return {"method": method, "label": label, "status": "ok", "scores": scores, "wall_s": 0.1, "peak_rss_mb": 1.0}
-
-    return {"model": model, "radius": radius, "holes": 1, "methods": [
-        row("truth", "truth", (0.0, 0.0), 1.0), row("mend-smooth", "Mend smooth", smooth, 0.4),
-        row("mend-tr", "Mend TR", tr, detail), row("poisson", "Poisson", poisson, 0.3)]}
+def test_lowpass_error_sees_shape_not_short_relief():
+    t = np.linspace(0, 1, 121)
+    x, y = np.meshgrid(t, t, indexing="ij")
+    truth = np.column_stack([x.ravel(), y.ravel(), np.zeros(x.size)])
+    h = 1.0 / 120
+    window = 5 * h
+    centre = (np.hypot(truth[:, 0] - 0.5, truth[:, 1] - 0.5) < 0.15)
+    added = truth[centre]
+    # the truth itself: 0; a constant offset d: d deep inside, less where a window takes in the
+    # unmoved input next to the rim
+    assert metrics.lowpass_error(added, truth, truth, window) < 1e-12
+    shifted = added + [0, 0, 0.003]
+    out = np.concatenate([truth[~centre], shifted])
+    assert 0.9 * 0.003 < metrics.lowpass_error(shifted, out, truth, window) < 0.003
+    deep = np.hypot(shifted[:, 0] - 0.5, shifted[:, 1] - 0.5) < 0.15 - window
+    assert metrics.lowpass_error(shifted[deep], out, truth, window) == pytest.approx(0.003, rel=1e-9)
+    # relief of wavelength 2 spacings (amplitude 0.003): shorter than the window, it cancels
+    rippled = added + np.column_stack([np.zeros((len(added), 2)),
+                                       0.003 * np.cos(np.pi * added[:, 0] / h) * np.cos(np.pi * added[:, 1] / h)])
+    out = np.concatenate([truth[~centre], rippled])
+    assert metrics.lowpass_error(rippled, out, truth, window) < 0.15 * 0.003
 
 
-def test_targets_are_judged_per_model_over_its_cases():
-    from mendbench import targets
-
-    runs = [{"cases": [
-        # plane: TR worse than smooth on one case and better on the other; pooled it is better
-        # (2 + 4 = 6 against 3 + 3.5), and better than Poisson by area only
-        _model_case("plane", (2.0, 2.0), (3.0, 3.0), (2.0, 3.0), 0.64),
-        _model_case("plane", (4.0, 4.0), (3.5, 3.5), (3.5, 3.5), 1.5, radius=0.1),
-    ]}, {"cases": [
-        # a second run of the sphere: pooled with the first run's cases of the same model
-        _model_case("sphere", (1.0, 1.0), (1.5, 1.5), (1.2, 1.2), 0.9),
-    ]}, {"cases": [
-        _model_case("sphere", (1.0, 1.0), (1.5, 1.5), (1.2, 1.2), 1.1),
-        # no Poisson: not compared, so it does not count
-        {"model": "sphere", "radius": 0.1, "holes": 3, "methods": [
-            {"method": "mend-tr", "label": "Mend TR", "status": "ok",
-             "scores": {"mean_error": 9.0, "mean_error_area": 9.0, "detail_ratio": 5.0}},
-            {"method": "mend-smooth", "label": "Mend smooth", "status": "ok",
-             "scores": {"mean_error": 1.0, "mean_error_area": 1.0, "detail_ratio": 0.4}}]},
-    ]}]
-    models = targets.per_model(runs)
-    assert set(models) == {("Mend TR", "plane"), ("Mend TR", "sphere")}
-    plane, sphere = models[("Mend TR", "plane")], models[("Mend TR", "sphere")]
-    assert plane["runs"] == 2 and sphere["runs"] == 2
-    assert plane["detail"] == pytest.approx(math.sqrt(0.64 * 1.5))  # 0.98: in range
-    assert plane["point"] == pytest.approx((3.0, 3.25, 2.75)) and plane["area"] == pytest.approx((3.0, 3.25, 3.25))
-    assert not targets.met(plane) and targets.met(plane, "area")  # Poisson is better by point
-    assert sphere["detail"] == pytest.approx(math.sqrt(0.99)) and targets.met(sphere)
-    text = targets.table(runs)
-    assert "| Mend TR | plane | 2 | 0.98 | 0.92x, 0.92x | 1.09x, 0.92x | no, yes |" in text
-    assert "| Mend TR | sphere | 2 | 0.99 | 0.67x, 0.67x | 0.83x, 0.83x | yes, yes |" in text
-    # a detail ratio out of range fails the model whatever its error
-    runs[0]["cases"][1]["methods"][2]["scores"]["detail_ratio"] = 3.0  # sqrt(0.64 * 3) = 1.39
-    assert not targets.met(targets.per_model(runs)[("Mend TR", "plane")], "area")
-    assert targets.table([{"cases": []}]) == ""
+def test_w1_distance_of_a_smooth_fill_on_gaussian_relief_is_about_0_8():
+    rng = np.random.default_rng(4)
+    true = rng.normal(0.0, 2.0, 20000)
+    assert metrics.w1_distance(true.copy(), true, 1e-9) == 0.0
+    # E|X| / sigma = sqrt(2 / pi) = 0.798 for a fill with no relief at all
+    assert metrics.w1_distance(np.zeros(5000), true, 1e-9) == pytest.approx(np.sqrt(2 / np.pi), abs=0.02)
+    assert metrics.w1_distance(true + 1.0, true, 1e-9) == pytest.approx(0.5, rel=0.02)  # shift / sigma
+    assert np.isnan(metrics.w1_distance(np.zeros(3), true, 1e-9))
 
 
-def test_readme_section_and_across_seeds_show_the_targets_per_model(tmp_path):
-    import across_seeds
+def test_semivariogram_and_spectrum_distance():
+    rng = np.random.default_rng(5)
+    t = np.arange(60, dtype=float)
+    x, y = np.meshgrid(t, t, indexing="ij")
+    pts = np.column_stack([x.ravel(), y.ravel(), np.zeros(x.size)])
+    white = rng.normal(0.0, 1.0, len(pts))
+    g = metrics.semivariogram(pts, white, 1.0)
+    np.testing.assert_allclose(g, 1.0, rtol=0.05)  # white noise: gamma = variance at every lag
+    assert metrics.semivariogram(pts, np.full(len(pts), 3.0), 1.0) == [0.0] * 4
+    assert metrics.spectrum_distance(g, g, 1e-12) == 0.0
+    assert metrics.spectrum_distance([4 * v for v in g], g, 1e-12) == pytest.approx(np.log(4.0))
+    # a smooth field (wavelength 30 spacings): gamma grows with the lag, unlike white noise
+    smooth = np.sin(2 * np.pi * pts[:, 0] / 30)
+    gs = metrics.semivariogram(pts, smooth, 1.0)
+    assert gs[3] > 8 * gs[0]
+
+
+# ---------------------------------------------------------------------------- the new scores
+def _score(cut, added, **kw):
+    inp = cut.input_positions
+    added = np.asarray(added, np.float32)
+    return metrics.score(cut, np.concatenate([inp, added]), np.r_[np.zeros(len(inp)), np.ones(len(added))], **kw)
+
+
+def test_truth_scores_ideal_on_every_phase_free_score(ripple_cut):
+    s = _score(ripple_cut, ripple_cut.removed_positions)
+    assert s["lowpass_error"] < 1e-12 and s["relief_distance"] == 0.0 and s["spectrum_distance"] == 0.0
+    assert s["f_score"] == 1.0 and s["precision"] == 1.0 and s["recall"] == 1.0
+    assert s["phantom"] == 0 and s["away"] == 0 and s["beyond_border"] == 0
+    assert s["rms_error"] == 0.0 and s["coverage_per_hole"] == [1.0] and s["density_per_hole"] == [1.0]
+
+
+def test_shuffled_relief_keeps_the_distribution_and_loses_the_phase(ripple_cut):
+    cut = ripple_cut
+    spacing = metrics.median_spacing(cut.mesh.vertices)
+    shuffled = metrics.shuffled_relief(cut.mesh, cut, spacing, seed=1)
+    moved = np.linalg.norm(shuffled - cut.removed_positions, axis=1) > 0
+    assert moved.sum() > 0.3 * len(shuffled)
+    s = _score(cut, shuffled)
+    smooth = cut.removed_positions.copy()
+    smooth[:, 2] = 0.0
+    z = _score(cut, smooth)
+    # the right distribution (a smooth fill scores about 0.8), the wrong spectrum (white)
+    assert s["relief_distance"] < 0.3 < z["relief_distance"]
+    assert s["spectrum_distance"] > 0.2
+    # relief of unknown phase: the core's RMS error is about sqrt(2) sigma, sigma the relief's std
+    assert s["rms_error_core"] == pytest.approx(np.sqrt(2) * s["relief_true_std"], rel=0.25)
+    assert s["lowpass_error"] < 0.25 * s["rms_error_core"]
+
+
+def test_phantom_points_and_points_beyond_the_border(plane_cut):
+    cut = plane_cut
+    spacing = metrics.median_spacing(cut.mesh.vertices)
+    # on the surface far from the hole: away, not phantom; 3 spacings above it: phantom;
+    # in the plane outside the square: beyond the border
+    extra = np.array([[0.1, 0.1, 0.0], [0.12, 0.85, 3 * spacing], [1.0 + 2 * spacing, 0.5, 0.0]])
+    s = _score(cut, np.concatenate([cut.removed_positions, extra]))
+    assert s["away"] == 2 and s["phantom"] == 1 and s["beyond_border"] == 1
+    assert s["away_mean_distance"] == pytest.approx(1.5 * spacing, rel=1e-6)
+    # a whole surface (Poisson) has none of these
+    w = _score(cut, np.concatenate([cut.removed_positions, extra]), whole_surface=True)
+    assert w["away"] is None and w["phantom"] is None and w["beyond_border"] is None
+
+
+def test_f_score_of_half_a_fill(plane_cut):
+    cut = plane_cut
+    rp = cut.removed_positions
+    half = rp[rp[:, 0] < np.median(rp[:, 0])]
+    s = _score(cut, half)
+    # every added point is exact; about half the removed surface lies within a spacing of one
+    assert s["precision"] == 1.0 and 0.5 < s["recall"] < 0.65
+    assert s["f_score"] == pytest.approx(2 * s["recall"] / (1 + s["recall"]))
+
+
+def test_error_by_depth_from_the_rim(plane_cut):
+    cut = plane_cut
+    spacing = metrics.median_spacing(cut.mesh.vertices)
+    inp_tree = metrics.cKDTree(cut.input_positions.astype(float))
+    gap, _ = inp_tree.query(cut.removed_positions)
+    # the fill sags by its depth: 0.1 spacing per spacing of distance from the input
+    sagged = cut.removed_positions - np.column_stack([np.zeros((len(gap), 2)), 0.1 * gap])
+    s = _score(cut, sagged)
+    by_depth = s["error_by_depth"]
+    assert by_depth[0] < by_depth[1] < by_depth[2] < by_depth[3]
+    assert by_depth[1] == pytest.approx(0.1 * 3 * spacing, rel=0.25)  # the band 2-4 spacings
+
+
+# ---------------------------------------------------------------------------- models
+def test_catalogue_has_fixed_halves_and_every_corpus_model():
+    names = set(mesh.names())
+    corpus = {p.stem for p in mesh.CORPUS.glob("*.obj")} if mesh.CORPUS.exists() else set()
+    assert corpus <= names
+    assert {"bunny", "cat", "horse", "asteroid"} <= names
+    tuning, check = set(mesh.names("tuning")), set(mesh.names("check"))
+    assert not tuning & check and len(tuning) == len(check) == 9
+    assert any(mesh.MODELS[n].sheet for n in tuning) and any(mesh.MODELS[n].sheet for n in check)
+    assert 2 <= sum(mesh.MODELS[n].relief for n in check) == sum(mesh.MODELS[n].relief for n in tuning)
+
+
+def test_sheet_is_an_open_disc_with_one_border():
+    m = mesh.sheet(n=60)
+    borders = runner.mesh_border_loops(m)
+    assert len(borders) == 1 and len(borders[0]) > 100
+    assert np.allclose(np.linalg.norm(m.normals, axis=1), 1.0)
+
+
+@pytest.mark.skipif(not mesh.CORPUS.exists(), reason="../shared/corpus is not beside the repository")
+def test_corpus_model_and_patch():
+    knight = mesh.corpus_model("decimated-knight")
+    assert len(knight.vertices) == 502 and knight.vertices.max() == 1.0 and knight.vertices.min() == 0.0
+    assert runner.mesh_border_loops(knight) == []
+    lion = mesh.corpus_model("lion")
+    loops = runner.mesh_border_loops(lion)
+    assert len(loops) == 1 and len(loops[0]) == 36  # the corpus README: one opening, 36 edges
+    patch = mesh.geodesic_patch(knight, 0.4, (0, 0, 1), "knight-patch")
+    assert len(runner.mesh_border_loops(patch)) == 1 and len(patch.vertices) < len(knight.vertices)
+
+
+# ---------------------------------------------------------------------------- targets and report
+def _case(model, r, holes, seed, rows, group="tuning"):
+    methods_ = []
+    for name, sc in rows.items():
+        base = {"coverage": 1.0, "mean_error": 1.0, "rms_error": 1.0, "lowpass_error": 1.0, "relief_distance": 1.0,
+                "spectrum_distance": 1.0, "detail_ratio": 1.0, "relief_true_std": 0.0, "phantom": 0, "away": 0,
+                "beyond_border": 0, "density_per_hole": [1.0], "spacing": 1.0, "mean_error_area": 1.0,
+                "max_error": 1.0, "f_score": 1.0, "density_ratio": 1.0, "lost": 0, "moved": 0}
+        methods_.append({"method": name, "label": methods.METHODS[name][0], "status": "ok", "wall_s": 1.0,
+                         "scores": {**base, **sc}})
+    return {"model": model, "group": group, "radius": r, "holes": holes, "seed": seed, "methods": methods_}
+
+
+def test_targets_pool_over_seeds_and_judge_each_target():
+    cases = [
+        _case("bunny", 0.1, 1, 1, {"mend-tr": {"coverage": 1.0, "mean_error": 2.0, "lowpass_error": 1.0,
+                                               "relief_distance": 0.2, "spectrum_distance": 0.3, "rms_error": 1.0},
+                                   "mend-smooth": {"mean_error": 2.0, "lowpass_error": 1.0, "rms_error": 0.9,
+                                                   "relief_true_std": 0.5, "relief_distance": 0.8,
+                                                   "spectrum_distance": 4.0},
+                                   "poisson": {"mean_error": 2.5, "relief_distance": 0.7, "spectrum_distance": 3.0}}),
+        _case("bunny", 0.1, 1, 2, {"mend-tr": {"coverage": 0.88, "mean_error": 2.0, "lowpass_error": 1.0,
+                                               "relief_distance": 0.2, "spectrum_distance": 0.3, "rms_error": 1.0},
+                                   "mend-smooth": {"mean_error": 2.0, "lowpass_error": 1.0, "rms_error": 0.9,
+                                                   "relief_true_std": 0.5, "relief_distance": 0.8,
+                                                   "spectrum_distance": 4.0},
+                                   "poisson": {"mean_error": 2.5, "relief_distance": 0.7, "spectrum_distance": 3.0}}),
+    ]
+    v = targets.model_summary(cases, relief=True, sheet=False)
+    # coverage is the mean over the seeds of a case: 0.94 < 0.95
+    assert v["coverage_min"] == pytest.approx(0.94) and not v["filled"]
+    assert v["smooth_vs_poisson"] == pytest.approx(0.8) and v["lowpass_vs_smooth"] == pytest.approx(1.0)
+    assert v["relief_below_smooth"] and v["relief_below_poisson"] and v["spectrum_below_poisson"]
+    # the oracle bound sqrt(0.9^2 + 0.5^2) = 1.03 > TR's RMS 1.0
+    assert v["oracle_bound"] == pytest.approx(np.hypot(0.9, 0.5)) and v["rms_below_bound"] and v["detail_ok"]
+    # without relief the detail target is the mean error against the smooth patch's
+    v = targets.model_summary(cases, relief=False, sheet=False)
+    assert v["error_vs_smooth"] == pytest.approx(1.0) and v["detail_ok"]
+    cases[0]["methods"][0]["scores"]["mean_error"] = 2.5  # TR 1.125x smooth's over the two cases
+    assert not targets.model_summary(cases, relief=False, sheet=False)["detail_ok"]
+
+
+def test_half_summary_and_report_tables():
+    rows = {"mend-tr": {}, "mend-smooth": {}, "poisson": {"mean_error": 0.5}}
+    result = {"date": "d", "commit": "c", "host": {"jobs": 2, "cpus": 2}, "wall_s": 60.0,
+              "parameters": {"models": ["bunny", "armadillo"], "radii": [0.1], "holes": [1], "seeds": [1],
+                             "methods": list(rows)},
+              "cases": [_case("bunny", 0.1, 1, 1, rows), _case("armadillo", 0.1, 1, 1, rows, "check")],
+              "openings": [{"model": "lion", "openings": [{"edges": 36, "perimeter": 1.0, "found": [
+                  {"kind": "hole", "reason": "closed around", "points": 30}]}], "other_loops": []}],
+              "errors": []}
+    models = targets.per_model(result)
+    h = targets.half_summary(models, "tuning")
+    assert h["models"] == 1 and h["smooth_at_most_poisson"] == (0, 1) and h["smooth_worst"] == pytest.approx(2.0)
+    text = report.summary(result)
+    assert "| filled: coverage >= 0.95 on every case (mean over seeds) | 1 of 1 | 1 of 1 |" in text
+    assert "Tuning half, per model" in text and "Check half, per model" in text
+    assert "36 edges: hole (closed around, 30 points)" in text
+    assert "| bunny | 0.1 | 1 | 1 | Mend TR |" in report.case_table(result)
+
+
+def test_run_writes_results_and_the_readme_section(tmp_path):
     import update_readme
 
-    run = {"date": "2026-12-14T00:00:00", "commit": "abc", "host": {"cpus": 2}, "wall_s": 1.0,
-           "parameters": {"models": ["plane"], "radii": [0.05], "holes": [1], "seed": 1},
-           "cases": [_model_case("plane", (2.0, 2.0), (3.0, 3.0), (2.5, 2.5), 1.0)]}
-    row = "| Mend TR | plane | 1 | 1.00 | 0.67x, 0.67x | 0.80x, 0.80x | yes, yes |"
-    text = update_readme.section(run, tmp_path / "results.json", None, tmp_path)
-    assert update_readme.TARGETS_NOTE in text and row in text
-    report = across_seeds.report([run, dict(run, parameters={"seed": 2})])
-    assert "### Targets per model, over all the runs" in report
-    assert "| Mend TR | plane | 2 | 1.00 | 0.67x, 0.67x | 0.80x, 0.80x | yes, yes |" in report
-
-
-# ---------------------------------------------------------------------------- end to end
-def test_run_writes_json_markdown_picture_and_readme_section(tmp_path):
-    import json
-
-    from mendbench import runner
-
-    sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "bench"))
-    import update_readme
-
-    res = runner.run(["plane"], [0.05], [1], ["truth"], tmp_path / "run", log=lambda *a: None)
-    data = json.loads((tmp_path / "run" / "results.json").read_text())
-    (row,) = data["cases"][0]["methods"]
-    assert row["status"] == "ok" and row["scores"]["max_error"] == 0.0
-    assert row["scores"]["coverage"] == 1.0 and row["scores"]["lost"] == 0
-    assert "| plane | 0.05 | 1 | truth" in (tmp_path / "run" / "results.md").read_text()
-    assert (tmp_path / "run" / data["cases"][0]["picture"]).read_bytes()[:4] == b"\x89PNG"
+    res = runner.run(["plane"], [0.05], [1], [1], ["truth", "shuffled", "mend-smooth"], tmp_path / "run", jobs=1,
+                     log=lambda *_: None)
+    assert not res["errors"], res["errors"]
+    case = res["cases"][0]
+    rows = {r["method"]: r for r in case["methods"]}
+    assert rows["truth"]["scores"]["max_error"] == 0.0 and rows["truth"]["scores"]["relief_distance"] == 0.0
+    smooth = rows["mend-smooth"]
+    assert smooth["status"] == "ok", smooth.get("message")
+    assert smooth["scores"]["coverage"] > 0.95 and smooth["scores"]["lost"] == 0 and smooth["peak_rss_mb"] > 0
+    # detection: the cut hole found as a hole and filled; the plane's border found as a border
+    assert case["detection"]["cut_holes"][0]["loops"][0]["kind"] == "hole"
+    assert case["detection"]["cut_holes"][0]["loops"][0]["filled"]
+    assert res["openings"][0]["openings"][0]["found"][0]["kind"] == "border"
+    assert (tmp_path / "run" / case["picture"]).read_bytes()[:4] == b"\x89PNG"
+    (tmp_path / "run" / "results.md").write_text(report.full(res))
     readme = tmp_path / "README.md"
     readme.write_text("a\n<!-- results:begin -->\nold\n<!-- results:end -->\nb\n")
     update_readme.main(["--json", str(tmp_path / "run" / "results.json"), "--readme", str(readme),
-                        "--pictures", str(tmp_path / "pics")])
+                        "--results", str(tmp_path / "results")])
     text = readme.read_text()
     assert text.startswith("a\n<!-- results:begin -->\n") and text.endswith("<!-- results:end -->\nb\n")
-    assert "old" not in text and "| plane | 0.05 | 1 | truth" in text
-    assert "(pics/plane_r0.05_h1.png)" in text and (tmp_path / "pics" / "plane_r0.05_h1.png").exists()
-    assert res["cases"][0]["removed"] > 0
+    assert "old" not in text and "Procedural shapes, per model" in text
+    assert (tmp_path / "results" / "results.json").exists() and (tmp_path / "results" / case["picture"]).exists()
 
 
-def test_run_reports_time_per_stage_and_iterations(tmp_path):
-    # The detail fills' stage times (Mend's own, summed over holes where marked) and the texture
-    # optimization's iterations per hole, in results.json, results.md and the README section.
-    import json
+def test_a_worker_survives_a_method_that_dies(monkeypatch):
+    from mendbench import worker
 
-    from mendbench import runner
-
-    sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "bench"))
-    import update_readme
-
-    runner.run(["plane"], [0.05], [1], ["mend-smooth", "mend-tr"], tmp_path / "run", pictures=False,
-               log=lambda *a: None)
-    data = json.loads((tmp_path / "run" / "results.json").read_text())
-    rows = {row["method"]: row for row in data["cases"][0]["methods"]}
-    assert rows["mend-tr"]["status"] == "ok", rows["mend-tr"].get("message")
-    iterations = rows["mend-tr"]["stats"]["iterations"]
-    assert len(iterations) >= 1 and all(i >= 1 for i in iterations)
-    assert rows["mend-smooth"]["stats"]["iterations"] == []
-    timings = rows["mend-tr"]["timings"]
-    assert timings["detail synthesis"] > 0 and timings["detail optimisation (sum over holes)"] > 0
-    table = runner.stage_table(data)
-    header, rule, *lines = table.strip().split("\n")
-    assert "detail optimisation*" in header and header.endswith("| total (s) | iterations per hole |")
-    assert len(lines) == 1 and lines[0].startswith("| plane | 0.05 | 1 | Mend TR |")  # smooth has no detail stage
-    assert lines[0].split("|")[-2].strip() == runner._iterations_cell({"iterations": iterations})
-    assert table in (tmp_path / "run" / "results.md").read_text()
-    readme = tmp_path / "README.md"
-    readme.write_text("<!-- results:begin -->\n<!-- results:end -->\n")
-    update_readme.main(["--json", str(tmp_path / "run" / "results.json"), "--readme", str(readme),
-                        "--pictures", str(tmp_path / "pics")])
-    assert runner.STAGE_NOTE in readme.read_text() and table in readme.read_text()
+    server = worker.MethodServer()
+    try:
+        out = server.run("truth", np.zeros((3, 3), np.float32), np.zeros((3, 3), np.float32), None, timeout=60)
+        assert out["status"] == "error"  # the oracle needs its data: an error, not a crash
+        server._proc.kill()
+        server._proc.join()
+        out = server.run("truth", np.zeros((3, 3), np.float32), np.zeros((3, 3), np.float32),
+                         {"removed_positions": np.ones((2, 3)), "removed_normals": np.ones((2, 3))}, timeout=60)
+        assert out["status"] == "ok" and len(out["positions"]) == 5
+    finally:
+        server.close()
 
 
-def test_iterations_cell():
-    from mendbench import runner
+REFERENCE = Path(__file__).resolve().parents[3] / "shared" / "reference" / "holebench.py"
 
-    assert runner._iterations_cell({"iterations": [3, 7, 5]}) == "3-7 (mean 5.0)"
-    assert runner._iterations_cell({"iterations": [4]}) == "4"
-    assert runner._iterations_cell({"iterations": []}) == "-" and runner._iterations_cell({}) == "-"
+
+FILL_SCRIPT = """
+import sys
+from pathlib import Path
+import numpy as np
+sys.path.insert(0, {bench!r})
+import crosscheck
+inp, out, model, radius, offset = sys.argv[1:]
+p = crosscheck.read_cloud(Path(inp))
+cut = crosscheck.recover_cut(crosscheck.reference_mesh(model), p, float(radius))
+add = cut.removed_positions - [0.0, 0.0, float(offset)]
+head = "ply\\nformat binary_little_endian 1.0\\nelement vertex %d\\n" % (len(p) + len(add))
+head += "property float x\\nproperty float y\\nproperty float z\\nend_header\\n"
+Path(out).write_bytes(head.encode() + np.vstack([p, add]).astype("<f4").tobytes())
+"""
+
+
+@pytest.mark.skipif(not REFERENCE.exists(), reason="the reference scorer is not beside the repository")
+def test_scores_agree_with_the_reference_scorer_on_the_same_cut(tmp_path):
+    """The reference cuts a hole in a rippled grid and runs a fill (the removed vertices lowered
+    by 0.3 spacings); both scorers score the same two clouds and agree on every score."""
+    import crosscheck
+
+    m = rippled(81)
+    model = tmp_path / "rippled.obj"
+    with open(model, "w") as fh:
+        fh.write("".join(f"v {x!r} {y!r} {z!r}\n" for x, y, z in m.vertices.tolist()))
+        fh.write("".join(f"f {a + 1} {b + 1} {c + 1}\n" for a, b, c in m.faces.tolist()))
+    script = tmp_path / "fill.py"
+    script.write_text(FILL_SCRIPT.format(bench=str(Path(crosscheck.__file__).parent)))
+    spacing = 1.0 / 80
+    cmd = f"/usr/bin/python3 {script} {{inp}} {{out}} {model} 0.15 {0.3 * spacing!r}"
+    rows = crosscheck.check_file(str(model), 1, 0.15, 1, cmd, work=tmp_path / "work")
+    by = {rk: (a, b) for _, _, rk, a, _, b, _, _ in rows}
+    for key in ("spacing", "expected", "added", "comp_cov", "acc_max", "acc_mean", "acc_rms", "lowpass_mean",
+                "detail_ratio", "elsewhere_off"):
+        a, b = by[key]
+        assert b == pytest.approx(a, rel=1e-6, abs=1e-9), key
+    # the lowered core's relief is the truth's: both near 0 (a few points more in the fill's core,
+    # whose relief sign the reference takes from an eigenvector, this benchmark from the normal)
+    for key in ("relief_w1", "spectrum_dist"):
+        assert max(by[key]) < 0.05, key
+    # a vertical offset of 0.3 spacings is at most that far from the rippled surface
+    assert by["expected"][0] > 100 and 0.8 * 0.3 * spacing < by["acc_mean"][0] <= 0.3 * spacing
