@@ -35,6 +35,9 @@ def main(argv=None):
     ap.add_argument("--run", default=None, help="run folder name (default: a timestamp)")
     ap.add_argument("--no-pictures", action="store_true")
     ap.add_argument("--timeout", type=float, default=900.0, help="seconds per method call")
+    ap.add_argument("--no-cache", action="store_true",
+                    help="run Poisson on every case even when the same call is in out/bench/cache (its output "
+                         "depends on the input and Open3D only)")
     args = ap.parse_args(argv)
     if args.quick:
         args.radii, args.holes, args.seeds = [0.1], [1], [1]
@@ -44,7 +47,8 @@ def main(argv=None):
     t = time.perf_counter()
     print(f"completion benchmark -> {out_dir}", flush=True)
     result = runner.run(models, args.radii, args.holes, args.seeds, args.methods, out_dir, args.jobs,
-                        not args.no_pictures, args.timeout, log=lambda s: print(s, flush=True))
+                        not args.no_pictures, args.timeout, log=lambda s: print(s, flush=True),
+                        cache=None if args.no_cache else Path(args.out) / "cache")
     (out_dir / "results.md").write_text(report.full(result))
     print()
     print(report.summary(result))

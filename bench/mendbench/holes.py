@@ -60,28 +60,33 @@ class Cut:
         return self.mesh.normals[self.removed]
 
 
+#: (distance from the border, distance between centres) in hole radii, tried in turn: the
+#: first lets a margin of a radius around every hole; the next ones are for models whose own
+#: openings leave too little room (the beetle), down to holes that just do not touch.
+PLACEMENTS = ((2.0, 3.0), (1.5, 2.5), (1.1, 2.1))
+
+
 def choose_seeds(mesh: Mesh, radius: float, count: int, seed: int, graph=None) -> np.ndarray:
-    """``count`` seed vertices, drawn in a fixed random order (``seed``), whose discs of radius
-    ``radius`` stay at least ``radius`` away from the mesh border and ``radius`` apart from each
-    other (centres >= 3*radius apart along the surface)."""
+    """``count`` seed vertices, drawn in a fixed random order (``seed``), whose holes of radius
+    ``radius`` keep away from the mesh border and from each other: centres at least 2r from the
+    border and 3r apart along the surface, else the next pair of :data:`PLACEMENTS` that fits."""
     graph = edge_graph(mesh.vertices, mesh.faces) if graph is None else graph
     n = len(mesh.vertices)
     border = np.flatnonzero(boundary_vertices(mesh.faces, n))
-    allowed = np.ones(n, dtype=bool)
-    if len(border):
-        allowed &= geodesic(graph, border, limit=2.0 * radius) >= 2.0 * radius
-    rng = np.random.default_rng(seed)
-    seeds = []
-    for v in rng.permutation(n):
-        if not allowed[v]:
-            continue
-        seeds.append(v)
-        if len(seeds) == count:
-            break
-        allowed &= geodesic(graph, v, limit=3.0 * radius) >= 3.0 * radius
-    if len(seeds) < count:
-        raise ValueError(f"{mesh.name}: only {len(seeds)} of {count} holes of radius {radius} fit")
-    return np.asarray(seeds, dtype=np.int64)
+    order = np.random.default_rng(seed).permutation(n)
+    for from_border, apart in PLACEMENTS:
+        allowed = np.ones(n, dtype=bool)
+        if len(border):
+            allowed &= geodesic(graph, border, limit=from_border * radius) >= from_border * radius
+        seeds = []
+        for v in order:
+            if not allowed[v]:
+                continue
+            seeds.append(v)
+            if len(seeds) == count:
+                return np.asarray(seeds, dtype=np.int64)
+            allowed &= geodesic(graph, v, limit=apart * radius) >= apart * radius
+    raise ValueError(f"{mesh.name}: only {len(seeds)} of {count} holes of radius {radius} fit")
 
 
 def cut_holes(mesh: Mesh, radius: float, seeds, graph=None) -> Cut:

@@ -204,12 +204,17 @@ def case_table(result) -> str:
 
 
 def time_line(result) -> str:
-    acc = defaultdict(list)
+    acc, cached = defaultdict(list), 0
     for case in result["cases"]:
         for row in case["methods"]:
             if row.get("status") == "ok" and methods.METHODS.get(row["method"], ("", "oracle"))[1] != "oracle":
                 acc[row["label"]].append(row["wall_s"])
-    return "Mean time per call: " + ", ".join(f"{k} {sum(v) / len(v):.2f} s" for k, v in acc.items()) + "."
+                cached += bool(row.get("cached"))
+    text = "Mean time per call: " + ", ".join(f"{k} {sum(v) / len(v):.2f} s" for k, v in acc.items()) + "."
+    if cached:
+        text += (f" {cached} Poisson calls came from the cache of earlier runs (the same input and Open3D "
+                 f"version; their time is the original call's).")
+    return text
 
 
 def errors_section(result) -> str:

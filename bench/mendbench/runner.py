@@ -178,6 +178,42 @@ def render_case(cut, spacing, fills, path: Path, size=(240, 180)):
 PICTURED = {"mend-smooth", "mend-tr", "poisson"}
 
 
+def _cache_key(name, positions, normals) -> str:
+    """Digest of a method call that does not depend on this repository's code (Poisson): the
+    method, its options, the peer library's version and the input arrays."""
+    import hashlib  # noqa: PLC0415
+    import importlib.metadata  # noqa: PLC0415
+
+    try:
+        version = importlib.metadata.version("open3d")
+    except importlib.metadata.PackageNotFoundError:
+        version = "?"
+    h = hashlib.sha256(repr((name, methods.METHODS[name][2], version)).encode())
+    h.update(np.ascontiguousarray(positions).tobytes())
+    h.update(np.ascontiguousarray(normals).tobytes())
+    return h.hexdigest()[:32]
+
+
+def run_peer(server, name, inp, inn, timeout, cache_dir):
+    """A peer's call (Poisson), from the cache when the same call ran before: its output depends
+    on the input and the peer library only, not on Mend, and it is deterministic (one thread)."""
+    path = None if cache_dir is None else Path(cache_dir) / f"{_cache_key(name, inp, inn)}.npz"
+    if path is not None and path.exists():
+        with np.load(path, allow_pickle=False) as z:
+            return {"status": "ok", "positions": z["positions"], "normals": z["normals"], "filled": z["filled"],
+                    "timings": {}, "stats": {}, "wall_s": float(z["wall_s"]), "peak_rss_mb": float(z["peak_rss_mb"]),
+                    "baseline_rss_mb": float(z["baseline_rss_mb"]), "cached": True}
+    res = server.run(name, inp, inn, None, timeout)
+    if path is not None and res["status"] == "ok":
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_suffix(".tmp.npz")
+        np.savez(tmp, positions=res["positions"], normals=res["normals"], filled=res["filled"],
+                 wall_s=res["wall_s"], peak_rss_mb=res["peak_rss_mb"] or np.nan,
+                 baseline_rss_mb=res["baseline_rss_mb"] or np.nan)
+        tmp.replace(path)
+    return res
+
+
 def run_case(task: dict, server: worker.MethodServer | None = None) -> dict:
     """Cuts one case, runs and scores every method on it; returns the case as a JSON-able dict."""
     name, r, count, seed = task["model"], task["radius"], task["holes"], task["seed"]
@@ -199,6 +235,8 @@ def run_case(task: dict, server: worker.MethodServer | None = None) -> dict:
         row = {"method": name_m, "label": label}
         if kind == "oracle" or server is None:
             res = worker.call(name_m, inp, inn, oracle)
+        elif kind == "poisson":
+            res = run_peer(server, name_m, inp, inn, task["timeout"], task.get("cache"))
         else:
             res = server.run(name_m, inp, inn, None, task["timeout"])
         if res["status"] != "ok":
@@ -215,6 +253,7 @@ def run_case(task: dict, server: worker.MethodServer | None = None) -> dict:
                                                                   for k in ("hole", "border")},
                                  "cut_holes": cut_hole_loops(cut, loops, stats.get("filled", []), s)}
         row.update(status="ok", scores=sc, wall_s=res["wall_s"], timings=res["timings"], stats=stats,
+                   cached=bool(res.get("cached")),
                    peak_rss_mb=res["peak_rss_mb"], baseline_rss_mb=res["baseline_rss_mb"],
                    scoring_s=time.perf_counter() - t)
         case["methods"].append(row)
@@ -253,7 +292,8 @@ def _work(tasks: mp.Queue, results: mp.Queue):
         server.close()
 
 
-def plan(models, radii, hole_counts, seeds, method_names, out_dir, pictures=True, timeout=900.0) -> list[dict]:
+def plan(models, radii, hole_counts, seeds, method_names, out_dir, pictures=True, timeout=900.0,
+         cache=None) -> list[dict]:
     """Every task of a run: one per case, and one openings report per model."""
     tasks = [{"kind": "openings", "model": m} for m in models]
     for m in models:
@@ -262,7 +302,8 @@ def plan(models, radii, hole_counts, seeds, method_names, out_dir, pictures=True
                 for seed in seeds:
                     tasks.append({"kind": "case", "model": m, "radius": float(r), "holes": int(count),
                                   "seed": int(seed), "methods": list(method_names), "out_dir": str(out_dir),
-                                  "pictures": bool(pictures), "timeout": float(timeout)})
+                                  "pictures": bool(pictures), "timeout": float(timeout),
+                                  "cache": None if cache is None else str(cache)})
     return tasks
 
 
@@ -271,16 +312,17 @@ def _case_order(case):
 
 
 def run(models, radii, hole_counts, seeds, method_names, out_dir: Path, jobs=None, pictures=True,
-        timeout=900.0, log=print) -> dict:
+        timeout=900.0, log=print, cache=None) -> dict:
     """Runs every case on ``jobs`` worker processes (default: one per CPU) and writes
-    results.json in ``out_dir``. Returns the result."""
+    results.json in ``out_dir``. ``cache``: a folder for the peers' outputs (see run_peer), or
+    None. Returns the result."""
     t_run = time.perf_counter()
     out_dir.mkdir(parents=True, exist_ok=True)
     avail = {m: methods.availability(m) for m in method_names}
     for m, (ok, why) in avail.items():
         log(f"  method {m}: {'available' if ok else 'NOT AVAILABLE: ' + why}")
     usable = [m for m in method_names if avail[m][0]]
-    tasks = plan(models, radii, hole_counts, seeds, usable, out_dir, pictures, timeout)
+    tasks = plan(models, radii, hole_counts, seeds, usable, out_dir, pictures, timeout, cache)
     jobs = max(1, min(jobs or os.cpu_count() or 1, len(tasks)))
     ctx = mp.get_context("spawn")
     task_q, result_q = ctx.Queue(), ctx.Queue()
