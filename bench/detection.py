@@ -24,20 +24,20 @@ from mendbench import holes, mesh, methods, runner  # noqa: E402
 
 
 def detect_case(task):
-    name, r, count, seed = task
+    name, r, count, seed, options = task
     m, truth, graph = runner._model(name)
     try:
         cut = holes.cut_holes(m, r, holes.choose_seeds(m, r, count, seed, graph), graph)
     except ValueError as exc:
-        return {"task": task, "error": str(exc)}
+        return {"task": task[:4], "error": str(exc)}
     mend = methods._import_mend()
     t = time.perf_counter()
-    loops = methods.loops(mend, cut.input_positions, cut.input_normals)
+    loops = methods.loops(mend, cut.input_positions, cut.input_normals, **options)
     seconds = time.perf_counter() - t
     filled = [lp["id"] for lp in loops if lp["kind"] == "hole"]  # what a default fill takes
     per_hole = runner.cut_hole_loops(cut, loops, filled, truth.spacing)
     elsewhere = len(loops) - sum(len(h["loops"]) for h in per_hole)
-    return {"task": task, "cut_holes": per_hole, "elsewhere": elsewhere, "seconds": seconds}
+    return {"task": task[:4], "cut_holes": per_hole, "elsewhere": elsewhere, "seconds": seconds}
 
 
 def summarise(results):
@@ -76,9 +76,11 @@ def main(argv=None):
     ap.add_argument("--seeds", nargs="+", type=int, default=[1, 2, 3])
     ap.add_argument("--jobs", type=int, default=None)
     ap.add_argument("--json", type=Path, default=None)
+    ap.add_argument("--options", type=json.loads, default={},
+                    help="detection options as JSON, passed to mend.detect_holes (e.g. '{\"threshold\": 0.4}')")
     args = ap.parse_args(argv)
     models = args.models or [m for m in mesh.names() if not args.group or mesh.MODELS[m].group in args.group]
-    tasks = [(m, r, h, s) for m in models for r in args.radii for h in args.holes for s in args.seeds]
+    tasks = [(m, r, h, s, args.options) for m in models for r in args.radii for h in args.holes for s in args.seeds]
     with mp.get_context("spawn").Pool(args.jobs) as pool:
         results = pool.map(detect_case, tasks, chunksize=3)
     print(summarise(results))

@@ -137,10 +137,10 @@ def loop_reason(loop) -> str:
     return f"side score {loop.side_score:+.2f}"
 
 
-def loops(mend, positions, normals) -> list:
-    """Every loop :func:`mend.detect_holes` finds with default options: kind, reason, size and
-    points (indices into ``positions``)."""
-    det = mend.detect_holes(positions, normals)
+def loops(mend, positions, normals, **options) -> list:
+    """Every loop :func:`mend.detect_holes` finds (default options unless given): kind, reason,
+    size and points (indices into ``positions``)."""
+    det = mend.detect_holes(positions, normals, **options)
     return [{"id": int(loop.id), "kind": str(loop.kind), "reason": loop_reason(loop),
              "points": np.asarray(loop.points, dtype=np.int64), "diameter": float(loop.diameter),
              "side_score": float(loop.side_score)} for loop in det.loops]

@@ -128,22 +128,44 @@ def mean_spacing(points: np.ndarray) -> float:
     return float(d[:, 1].mean())
 
 
-def coverage(removed: np.ndarray, added: np.ndarray, radius: float) -> float:
-    """Fraction of the removed true vertices with an added point within ``radius``."""
+def coverage(removed: np.ndarray, added: np.ndarray, radius) -> float:
+    """Fraction of the removed true vertices with an added point within ``radius`` (a number,
+    or one per removed vertex)."""
     if len(removed) == 0:
         return float("nan")
     if len(added) == 0:
         return 0.0
-    d, _ = cKDTree(added).query(removed, distance_upper_bound=radius)
+    radius = np.broadcast_to(np.asarray(radius, dtype=float), (len(removed),))
+    d, _ = cKDTree(added).query(removed, distance_upper_bound=float(radius.max()))
     return float(np.mean(d <= radius))
 
 
-def to_cover(removed: np.ndarray, input_tree: cKDTree, spacing: float) -> np.ndarray:
-    """The removed vertices that the input does not already cover: farther than 2 S from every
-    input point (all of them when there is none, as in a hole under 2 spacings across)."""
-    d, _ = input_tree.query(removed)
-    need = removed[d > 2.0 * spacing]
-    return need if len(need) else removed
+def input_spacing(points: np.ndarray, input_tree: cKDTree, input_nearest: np.ndarray, k: int = 8) -> np.ndarray:
+    """The input's own spacing around each point: the mean nearest-neighbour distance of the k
+    input points nearest it."""
+    _, idx = input_tree.query(points, k=min(k, len(input_nearest)))
+    return input_nearest[np.atleast_2d(idx).reshape(len(points), -1)].mean(axis=1)
+
+
+def to_cover(removed: np.ndarray, input_tree: cKDTree, input_nearest: np.ndarray, spacing: float):
+    """The removed vertices that the input does not already cover at its own density: farther
+    than 2 s from every input point, s the larger of S and the input's spacing around them
+    (input_spacing). Returns them and their 2 s. None of a hole's vertices is when the cut left
+    no gap wider than the input's own sampling there (a few dense vertices taken out of a sparse
+    region, or a hole under two spacings across): there is nothing to fill."""
+    reach = 2.0 * np.maximum(spacing, input_spacing(removed, input_tree, input_nearest)) if len(removed) else np.zeros(0)
+    d, _ = input_tree.query(removed) if len(removed) else (np.zeros(0), None)
+    keep = d > reach
+    return removed[keep], reach[keep]
+
+
+def covered(removed, added, input_tree, input_nearest, spacing) -> tuple[float, bool]:
+    """(coverage, whether there was a gap to cover): the fraction of to_cover's vertices with an
+    added point within their 2 s; 1 when the cut left no gap."""
+    need, reach = to_cover(removed, input_tree, input_nearest, spacing)
+    if len(need) == 0:
+        return 1.0, False
+    return coverage(need, added, reach), True
 
 
 # ---------------------------------------------------------------------------- local quadrics
@@ -435,12 +457,13 @@ def score(cut, output_positions, filled, truth: Truth | None = None, whole_surfa
         rest = ~inside & at_border
         beyond = int(np.count_nonzero(truth.distance(added_all[rest]) > 0.5 * s)) if rest.any() else 0
     away_err = truth.distance(away) if len(away) else np.zeros(0)
-    need = to_cover(removed, input_tree, s)
-    cov = coverage(need, added, 2.0 * s)
-    per_hole_cov = []
+    input_nearest = input_tree.query(inp, k=2)[0][:, 1]
+    cov, _ = covered(removed, added, input_tree, input_nearest, s)
+    per_hole_cov, per_hole_gap = [], []
     for h in range(len(cut.seeds)):
-        rh = removed[cut.hole_of_removed == h]
-        per_hole_cov.append(coverage(to_cover(rh, input_tree, s), added, 2.0 * s))
+        c_h, gap = covered(removed[cut.hole_of_removed == h], added, input_tree, input_nearest, s)
+        per_hole_cov.append(c_h)
+        per_hole_gap.append(gap)
     per_hole_density = []
     if len(added):
         _, hole_of_added = cKDTree(removed).query(added)
@@ -498,6 +521,7 @@ def score(cut, output_positions, filled, truth: Truth | None = None, whole_surfa
         "error_by_depth": by_depth,
         "coverage": cov,
         "coverage_per_hole": per_hole_cov,
+        "gap_per_hole": per_hole_gap,
         "density_ratio": len(added) / len(removed) if len(removed) else float("nan"),
         "density_per_hole": per_hole_density,
         "detail_ratio": rough_fill / max(rough_true, 0.01 * s) if np.isfinite(rough_fill) else float("nan"),

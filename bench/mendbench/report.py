@@ -149,15 +149,19 @@ def openings_table(result) -> str:
 
 def detection_table(result) -> str:
     """Per model: what became of the cut holes in detection (found as a hole and filled, found
-    as a border, in several loops, not found)."""
+    as a border, in several loops, not found); "no gap": cut holes that left no gap wider than
+    the input's own sampling there (nothing to fill, see metrics.to_cover)."""
     acc = defaultdict(lambda: defaultdict(int))
     for case in result["cases"]:
         det = case.get("detection")
         if not det:
             continue
         a = acc[case["model"]]
-        for hole in det["cut_holes"]:
+        tr = next((r["scores"] for r in case["methods"] if r["method"] == targets.DETAIL and r.get("status") == "ok"), {})
+        gaps = tr.get("gap_per_hole", [True] * len(det["cut_holes"]))
+        for hole, gap in zip(det["cut_holes"], gaps):
             a["cut"] += 1
+            a["no gap"] += not gap
             kinds = [lp["kind"] for lp in hole["loops"]]
             if not kinds:
                 a["not found"] += 1
@@ -170,7 +174,7 @@ def detection_table(result) -> str:
             if len(kinds) > 1:
                 a["several loops"] += 1
         a["loops elsewhere"] += det["loops"] - sum(len(h["loops"]) for h in det["cut_holes"])
-    cols = ["cut", "filled", "border", "found, not filled", "not found", "several loops", "loops elsewhere"]
+    cols = ["cut", "no gap", "filled", "border", "found, not filled", "not found", "several loops", "loops elsewhere"]
     lines = ["| model | " + " | ".join(cols) + " |", "|" + "---|" * (len(cols) + 1)]
     for name in mesh.names():
         if name in acc:

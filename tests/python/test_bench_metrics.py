@@ -214,6 +214,20 @@ def test_coverage_and_density_of_half_a_fill(plane_cut):
     assert metrics.coverage(rp, np.zeros((0, 3)), 1.0) == 0.0
 
 
+def test_a_cut_that_leaves_no_gap_needs_no_fill():
+    """A hole under two spacings across leaves no gap wider than the input's own sampling: there
+    is nothing to cover (coverage 1 with nothing added, and the case says so); a real hole
+    with nothing added scores 0."""
+    m = grid(81)
+    tiny = holes.cut_holes(m, 1.2 / 80, [centre_vertex(81)])
+    assert 1 <= len(tiny.removed) <= 5
+    s = _score(tiny, np.zeros((0, 3)))
+    assert s["coverage"] == 1.0 and s["gap_per_hole"] == [False]
+    real = holes.cut_holes(m, 0.1, [centre_vertex(81)])
+    s = _score(real, np.zeros((0, 3)))
+    assert s["coverage"] == 0.0 and s["gap_per_hole"] == [True]
+
+
 def test_points_outside_the_cut_holes_are_not_scored(plane_cut):
     inp = plane_cut.input_positions
     far = np.array([[0.05, 0.05, 0.3]], np.float32)  # above an input region
