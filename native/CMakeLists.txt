@@ -1,5 +1,5 @@
 # The library: one source file per pipeline stage, picked up by glob so a new stage needs no edit here.
-file(GLOB MEND_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
+file(GLOB_RECURSE MEND_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 add_library(mend STATIC ${MEND_SOURCES})
 target_include_directories(mend PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_include_directories(mend PRIVATE ${NANOFLANN_INCLUDE_DIR})

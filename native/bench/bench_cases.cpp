@@ -1,10 +1,10 @@
 #include "bench_cases.h"
 
-#include "mend/curvature.h"
-#include "mend/detect.h"
+#include "mend/geometry/curvature.h"
+#include "mend/holes/detect.h"
 #include "mend/pipeline.h"
-#include "mend/normals.h"
-#include "mend/spacing.h"
+#include "mend/geometry/normals.h"
+#include "mend/geometry/spacing.h"
 
 #include <algorithm>
 #include <cmath>

@@ -1,8 +1,8 @@
 // mend detect: hole boundaries of a PLY cloud, written back as per-point attributes.
 #include "commands.h"
 
-#include "mend/detect.h"
-#include "mend/ply.h"
+#include "mend/holes/detect.h"
+#include "mend/io/ply.h"
 
 #include <algorithm>
 #include <csignal>

@@ -3,7 +3,7 @@
 #include "commands.h"
 
 #include "mend/pipeline.h"
-#include "mend/ply.h"
+#include "mend/io/ply.h"
 
 #include <csignal>
 #include <cstdio>

@@ -1,10 +1,10 @@
 // mend info: what is in a PLY or OBJ file (points, properties, elements, bounds, spacing).
 #include "commands.h"
 
-#include "mend/neighbors.h"
-#include "mend/obj.h"
-#include "mend/ply.h"
-#include "mend/spacing.h"
+#include "mend/geometry/neighbors.h"
+#include "mend/io/obj.h"
+#include "mend/io/ply.h"
+#include "mend/geometry/spacing.h"
 
 #include <algorithm>
 #include <cctype>

@@ -6,7 +6,7 @@
 // per point. In lattice mode each coordinate is an int8 step on a 0.1 grid (duplicates,
 // collinear and coplanar sets come up often); in raw mode the bytes are float32 (NaN, inf,
 // denormals, 1e30 ...). At most 96 points so each run stays in milliseconds.
-#include "mend/detect.h"
+#include "mend/holes/detect.h"
 #include "mend/pipeline.h"
 
 #include <cstdint>

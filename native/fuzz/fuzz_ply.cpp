@@ -5,8 +5,8 @@
 //
 // Build: cmake -S . -B build-fuzz -G Ninja -DCMAKE_CXX_COMPILER=clang++ -DMEND_BUILD_FUZZERS=ON
 // Run:   build-fuzz/bin/fuzz_ply -max_total_time=30 CORPUS_DIR     (scripts/fuzz.sh does both)
-#include "mend/obj.h"
-#include "mend/ply.h"
+#include "mend/io/obj.h"
+#include "mend/io/ply.h"
 
 #include <cmath>
 #include <cstdint>

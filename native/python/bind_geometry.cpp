@@ -1,9 +1,9 @@
 // Neighbourhoods, spacing, normals and curvature.
 #include "bindings.h"
 
-#include "mend/curvature.h"
-#include "mend/normals.h"
-#include "mend/spacing.h"
+#include "mend/geometry/curvature.h"
+#include "mend/geometry/normals.h"
+#include "mend/geometry/spacing.h"
 
 namespace mend::python {
 

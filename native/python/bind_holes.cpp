@@ -1,7 +1,7 @@
 // mend._native.detect_holes: boundary probability, boundary loops, hole or border.
 #include "bindings.h"
 
-#include "mend/detect.h"
+#include "mend/holes/detect.h"
 
 #include <optional>
 

@@ -1,8 +1,8 @@
 // Point-cloud files: PLY read/write and OBJ read, numpy arrays in and out.
 #include "bindings.h"
 
-#include "mend/obj.h"
-#include "mend/ply.h"
+#include "mend/io/obj.h"
+#include "mend/io/ply.h"
 
 #include <memory>
 

@@ -1,10 +1,10 @@
 #include "mend/pipeline.h"
 
-#include "mend/coincident_points.h"
-#include "mend/detail_texture.h"
-#include "mend/influence_region.h"
-#include "mend/normals.h"
-#include "mend/principal_axes.h"
+#include "mend/holes/coincident_points.h"
+#include "mend/detail/detail_texture.h"
+#include "mend/smooth/influence_region.h"
+#include "mend/geometry/normals.h"
+#include "mend/geometry/principal_axes.h"
 
 #include <algorithm>
 #include <cmath>

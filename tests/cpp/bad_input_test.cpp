@@ -4,9 +4,9 @@
 // its documented message or succeeds with the input rows first, in order, bit for bit.
 #include "procedural.h"
 
-#include "mend/detect.h"
+#include "mend/holes/detect.h"
 #include "mend/pipeline.h"
-#include "mend/ply.h"
+#include "mend/io/ply.h"
 
 #include <gtest/gtest.h>
 

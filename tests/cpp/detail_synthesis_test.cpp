@@ -1,9 +1,9 @@
 // Detail synthesis stages: detail texture, patching units, texture grids, grid search,
 // texture optimization, and the whole stage on procedural surfaces with known relief.
-#include "mend/detail_synthesis.h"
-#include "mend/grid_search.h"
-#include "mend/normals.h"
-#include "mend/spacing.h"
+#include "mend/detail/detail_synthesis.h"
+#include "mend/detail/grid_search.h"
+#include "mend/geometry/normals.h"
+#include "mend/geometry/spacing.h"
 
 #include "procedural.h"
 

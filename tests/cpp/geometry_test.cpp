@@ -1,10 +1,10 @@
 // Neighbourhoods, spacing, normals and curvature on shapes with known answers.
 #include "procedural.h"
 
-#include "mend/curvature.h"
-#include "mend/normals.h"
-#include "mend/principal_axes.h"
-#include "mend/spacing.h"
+#include "mend/geometry/curvature.h"
+#include "mend/geometry/normals.h"
+#include "mend/geometry/principal_axes.h"
+#include "mend/geometry/spacing.h"
 
 #include <Eigen/Geometry>
 #include <gtest/gtest.h>

@@ -1,11 +1,11 @@
 // Hole detection on procedural clouds with holes cut at known places, and on the bunny.
 #include "procedural.h"
 
-#include "mend/boundary.h"
-#include "mend/detect.h"
-#include "mend/hole_loops.h"
-#include "mend/obj.h"
-#include "mend/spacing.h"
+#include "mend/holes/boundary.h"
+#include "mend/holes/detect.h"
+#include "mend/holes/hole_loops.h"
+#include "mend/io/obj.h"
+#include "mend/geometry/spacing.h"
 
 #include <Eigen/Geometry>
 #include <gtest/gtest.h>

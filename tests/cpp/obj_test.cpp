@@ -1,5 +1,5 @@
 // OBJ reader: corner forms, negative indices, fan triangulation, normals, errors, the bunny.
-#include "mend/obj.h"
+#include "mend/io/obj.h"
 
 #include <gtest/gtest.h>
 

@@ -1,5 +1,5 @@
 // PLY reader/writer: every format and type, bit-exact round trips, corrupted files, speed.
-#include "mend/ply.h"
+#include "mend/io/ply.h"
 
 #include <gtest/gtest.h>
 

@@ -1,5 +1,5 @@
 // PointCloud, Attribute and scalar-type basics.
-#include "mend/coincident_points.h"
+#include "mend/holes/coincident_points.h"
 #include "mend/point_cloud.h"
 
 #include <gtest/gtest.h>

@@ -1,12 +1,12 @@
 // Smooth completion (influence region, multi-level RBF, OpenVDB resampling, pipeline) on
 // procedural clouds whose true surface, hole and rim are known.
-#include "mend/detect.h"
-#include "mend/influence_region.h"
+#include "mend/holes/detect.h"
+#include "mend/smooth/influence_region.h"
 #include "mend/pipeline.h"
-#include "mend/rbf.h"
-#include "mend/resample.h"
-#include "mend/smooth_completion.h"
-#include "mend/spacing.h"
+#include "mend/smooth/rbf.h"
+#include "mend/smooth/resample.h"
+#include "mend/smooth/smooth_completion.h"
+#include "mend/geometry/spacing.h"
 
 #include "procedural.h"
 

@@ -2,10 +2,10 @@
 // smooth RBF patch -> OpenVDB resampling) -> per hole detail synthesis -> assemble output.
 #pragma once
 
-#include "mend/detail_synthesis.h"
-#include "mend/detect.h"
+#include "mend/detail/detail_synthesis.h"
+#include "mend/holes/detect.h"
 #include "mend/point_cloud.h"
-#include "mend/smooth_completion.h"
+#include "mend/smooth/smooth_completion.h"
 
 #include <cstdint>
 #include <limits>

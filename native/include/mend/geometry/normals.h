@@ -1,0 +1,53 @@
+// Normals: PCA estimation and consistent orientation (Hoppe et al. 1992).
+#pragma once
+
+#include "mend/interrupter.h"
+#include "mend/geometry/neighbors.h"
+
+namespace mend {
+
+struct NormalOptions {
+    /// Neighbours used for the PCA plane fit. 16 balances noise (more is smoother) against
+    /// thin features (fewer keeps them).
+    int k = 16;
+    /// Neighbours in the Riemannian graph used to propagate orientation.
+    int orientK = 10;
+};
+
+/// Unit normals by PCA of each point's k nearest neighbours; orientation arbitrary.
+/// Degenerate neighbourhoods (all neighbours coincident) get (0, 0, 1).
+RowMatrixX3f estimateNormals(const KdTree& tree, const NormalOptions& options = {},
+                             Interrupter* interrupter = nullptr);
+
+/// The same from precomputed neighbourhoods of every point (itself excluded, as
+/// KdTree::knnSelf gives them); the point itself is added to each plane fit.
+RowMatrixX3f estimateNormals(const RowMatrixX3f& points, const Neighborhoods& neighbors,
+                             Interrupter* interrupter = nullptr);
+
+/// Flips normals in place so neighbours agree: minimum spanning tree over the kNN graph with
+/// edge cost 1 - |n_i . n_j|, propagated from the highest point of each connected component,
+/// whose normal is made to point up (+z): outward on a closed surface.
+void orientNormals(const KdTree& tree, RowMatrixX3f& normals, const NormalOptions& options = {},
+                   Interrupter* interrupter = nullptr);
+
+/// The same over a precomputed neighbour graph (KdTree::knnSelf); only the first
+/// `maxNeighbors` neighbours of each point are used as graph edges.
+void orientNormals(const RowMatrixX3f& points, const Neighborhoods& neighbors, RowMatrixX3f& normals,
+                   int maxNeighbors, Interrupter* interrupter = nullptr);
+
+/// Whether given normals can be computed with: one row per point, every row finite and
+/// non-zero (a scanner that wrote zeros or NaN for unknown normals fails this).
+bool normalsUsable(const RowMatrixX3f& normals, std::size_t points);
+
+/// The normals the pipeline computes with: the given ones made unit length when they are
+/// usable, else estimated and oriented (computeOrientedNormals). The caller's normals are never
+/// changed, so they are written back bit-identical.
+/// @param[out] estimated set to whether the normals were estimated
+RowMatrixX3f normalsForComputation(const KdTree& tree, const RowMatrixX3f& given, const NormalOptions& options,
+                                   Interrupter* interrupter, bool* estimated = nullptr);
+
+/// estimateNormals followed by orientNormals.
+RowMatrixX3f computeOrientedNormals(const KdTree& tree, const NormalOptions& options = {},
+                                    Interrupter* interrupter = nullptr);
+
+}  // namespace mend

@@ -1,0 +1,92 @@
+// Boundary probability per point (Bendels, Schnabel, Klein 2006, "Detecting holes in point set
+// surfaces"): how likely a point lies on the rim of a hole or on the border of an open scan.
+#pragma once
+
+#include "mend/interrupter.h"
+#include "mend/geometry/neighbors.h"
+#include "mend/holes/sampling_regularity.h"
+
+#include <vector>
+
+namespace mend {
+
+struct BoundaryOptions {
+    /// Neighbours per point, projected onto the point's tangent plane. 16 sees a gap of one
+    /// missing row of points while staying local (Bendels et al. use 12-20).
+    int k = 16;
+    /// Weights of the three criteria; they are normalised to sum 1. The angle criterion is the
+    /// most reliable alone (a gap is a gap whatever the density), the half-disc criterion
+    /// separates the rim from the row just inside it, and the shape criterion is the noisiest.
+    double angleWeight = 0.5;
+    double halfDiscWeight = 0.3;
+    double shapeWeight = 0.2;
+    /// Points with a probability of at least this are measured once more with their reverse
+    /// neighbours added (the points that have them among their own k nearest; see
+    /// refineWithReverseNeighbours, which detection calls once it knows which points it works
+    /// on), and take the new probability when those narrow their largest angular gap by a
+    /// quarter or more. At a density step (two scans of different resolution side by side)
+    /// the dense side's k nearest all lie on the dense side, so it looked like a border; the
+    /// sparse points across the step do have it among their neighbours. A rim's gap is the
+    /// hole: nothing there has the rim point as a neighbour. Measured: on 12 sheets with a 10x
+    /// density step and no hole (white noise and jittered grids) 1 spurious hole instead of 20;
+    /// the corpus sheet gives its border and its hole and nothing else. 14 of the benchmark's
+    /// 16 cases are bit for bit the same; the bunny with three r = 0.1 holes (a merged scan,
+    /// whose overlaps are density steps) and the torus with three r = 0.1 holes (anisotropic
+    /// sampling) get other rim points: TR 3.32e-3 -> 3.23e-3 and 1.24e-3 -> 1.32e-3. 0.45 looks
+    /// at strong candidates only; 0.3 (the bridges too) cost 0.4 s more on 1M points and gave
+    /// the corpus sheet the same loops. Above 1: off.
+    double reverseFrom = 0.45;
+};
+
+/// Everything the boundary stage measures per point; the loop stage reuses it.
+struct BoundaryField {
+    /// Combined probability in [0, 1].
+    std::vector<float> probability;
+    /// Unit tangent-plane direction from the point towards the centroid of its projected
+    /// neighbours: it points INTO the surface, away from a hole (zero when undefined).
+    RowMatrixX3f inward;
+    /// Distance of each point to its nearest other point (for local spacing).
+    std::vector<float> nearestDistance;
+    /// Density spacing of each point from its k-th neighbour's distance (sampling_regularity.h):
+    /// with nearestDistance it tells how regular the sampling is.
+    std::vector<float> densitySpacing;
+};
+
+/// The three criteria and the combined boundary probability of every point.
+/// Per point p with normal n and its k nearest neighbours q_j projected onto the plane of n:
+///  - angle: g = largest angular gap between consecutive q_j around p;
+///    P_angle = clamp((g - 2pi/k) / (pi - 2pi/k)).
+///  - half disc: mu = centroid of the projected q_j, r = largest projected distance;
+///    P_halfdisc = clamp(|mu - p| / (4r / 3pi)), 1 for a point on a straight border.
+///  - shape: ratio t = l1/l2 of the eigenvalues of the projected neighbours' 2x2 covariance.
+///    The ideal shapes are a line (t = 0), a half disc (t_b = 0.2795, the boundary) and a disc
+///    (t = 1, the interior); P_shape is the half disc's barycentric coordinate on that segment.
+///  - P = w_a P_angle + w_h P_halfdisc + w_s P_shape.
+/// @param[in] tree kd-tree over the cloud
+/// @param[in] normals unit normals, one per tree point (orientation does not matter)
+/// @param[in] options neighbourhood size and weights
+/// @param[in] interrupter progress and cancellation (may be null); throws Cancelled
+/// Throws InputError when the cloud has fewer than k + 1 points or the normals do not match.
+BoundaryField computeBoundaryField(const KdTree& tree, const RowMatrixX3f& normals,
+                                   const BoundaryOptions& options = {},
+                                   Interrupter* interrupter = nullptr);
+
+/// The second look of BoundaryOptions::reverseFrom on a field of computeBoundaryField: each
+/// point with a probability of at least reverseFrom is measured again with its reverse
+/// neighbours (the points within their own k-th neighbour distance of it, up to 3 of its own
+/// k-th distances away) added to its k nearest, and takes the new probability and inward
+/// direction when that narrows its largest angular gap by a quarter or more. Does nothing when
+/// reverseFrom > 1.
+/// @param[in] tree, normals, options as for computeBoundaryField
+/// @param[in,out] field the measures of computeBoundaryField (its densitySpacing is used)
+/// @param[in] interrupter progress and cancellation (may be null); throws Cancelled
+void refineWithReverseNeighbours(const KdTree& tree, const RowMatrixX3f& normals, const BoundaryOptions& options,
+                                 BoundaryField& field, Interrupter* interrupter = nullptr);
+
+/// Only the combined probability of computeBoundaryField followed by
+/// refineWithReverseNeighbours (same parameters).
+std::vector<float> boundaryProbability(const KdTree& tree, const RowMatrixX3f& normals,
+                                       const BoundaryOptions& options = {},
+                                       Interrupter* interrupter = nullptr);
+
+}  // namespace mend

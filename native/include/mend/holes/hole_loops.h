@@ -1,0 +1,156 @@
+// Boundary loops: the boundary candidates linked into closed, ordered loops, one per hole or
+// border, then classified (hole or outer border of an open scan) and filtered.
+#pragma once
+
+#include "mend/holes/boundary.h"
+
+#include <cstdint>
+#include <limits>
+#include <vector>
+
+namespace mend {
+
+/// One closed boundary: a hole's rim or the outer border of an open scan.
+struct HoleLoop {
+    int32_t id = -1;              ///< index in the detection's loop list
+    std::vector<int32_t> points;  ///< point indices in loop order (the closing edge is implied)
+    double perimeter = 0.0;       ///< length of the closed polygon
+    double diameter = 0.0;        ///< largest distance between two loop points
+    /// Area of the polygon |1/2 sum p_i x p_(i+1)| (the vector area: the polygon's area in the
+    /// plane it spans best). For a hole it estimates the missing area; for a border, the scan's.
+    double area = 0.0;
+    bool isBorder = false;        ///< outer border of an open scan rather than a hole
+    /// Which side the missing surface is on, in [-1, 1]: > 0 inside the loop (a hole), < 0
+    /// outside (a border); near 0 when the loop is seen edge on (see classifyLoops).
+    double sideScore = 0.0;
+    double meanProbability = 0.0;                      ///< mean boundary probability of the points
+    double spacing = 0.0;                              ///< mean local point spacing along the loop
+    Eigen::Vector3d centroid = Eigen::Vector3d::Zero();  ///< mean of the loop points
+    Eigen::Vector3d normal = Eigen::Vector3d::Zero();    ///< unit vector area (right-handed with the order)
+
+    const char* kind() const { return isBorder ? "border" : "hole"; }
+};
+
+/// Loop extraction parameters. Lengths are in units of the local spacing (the mean distance
+/// to the nearest neighbour around the candidate), so they follow the sampling density.
+struct LoopOptions {
+    /// Points with boundary probability >= threshold are boundary candidates. On blue-noise
+    /// samples a point on the rim scores 0.85-1, one a spacing inside 0.55-0.75, interior
+    /// points 0.1-0.3; so the band is about two rows wide. Higher thresholds open gaps in the
+    /// band at the tips of star-shaped holes (0.6 already loses some).
+    double threshold = 0.45;
+    /// Hysteresis: points with bridgeThreshold <= P < threshold that lie within one link of a
+    /// strong candidate join the graph as bridges. They close the band where the rim dips
+    /// below the threshold (the sharp tip of an elongated hole), never seed a loop, are never
+    /// linked to each other, and cost more to cross (their P is low), so a loop uses them only
+    /// where the strong band is open. A value >= threshold disables them.
+    double bridgeThreshold = 0.3;
+    /// Candidates closer than this are linked. A cut through blue-noise samples leaves gaps of
+    /// up to ~3 spacings between the rim's candidates (the tips of a star-shaped hole, where the
+    /// angle criterion is weaker); 3.5 bridges them. Bands of nearby holes that merge are
+    /// separated again by peeling.
+    double linkRadius = 3.5;
+    /// Geodesic radius (along the band) of the gate that cuts the band at the seed so that the
+    /// shortest path has to go around the loop. It must exceed the band's width plus one link.
+    double gateRadius = 6.0;
+    /// After a loop is taken, candidates within this distance of it are removed from the band
+    /// (its inner rows), so that a band holding two loops yields both and a loop is found once.
+    double peelRadius = 2.0;
+    /// Loops with fewer points, or a shorter perimeter (in spacings), are noise and dropped.
+    int minPoints = 10;
+    double minPerimeter = 8.0;
+    /// Added to 2 - P(p) - P(q) in the edge cost so that two certain points (P = 1) are not
+    /// linked for free: among equally likely paths the shorter wins.
+    double costEpsilon = 0.05;
+    /// Seeds tried per band that fail to close before the rest of the band is given up.
+    int maxFailures = 4;
+};
+
+/// Boundary candidates linked into closed loops, unclassified (isBorder false, sideScore 0).
+///
+/// Method: the candidates are the points with P >= threshold (strong) and, as bridges, the
+/// points with P >= bridgeThreshold within one link of a strong one (weak; linked only to
+/// strong candidates, their edges cost kBridgeCost = 4 times more, never seeds). Candidates
+/// are linked to the candidates within linkRadius (times the smaller of
+/// the two local spacings, so a sparse region does not bridge a dense one), with the edge cost
+/// ||p - q|| (2 - P(p) - P(q) + costEpsilon)^2 max(1, ||p - q|| / spacing). That is the paper's
+/// ||p - q|| (2 - P(p) - P(q)) with two changes: the certainty term is squared, so the path
+/// keeps to the outermost (most probable) row of the band instead of cutting through the row
+/// inside, and the last factor makes a chain of short hops cheaper than one long jump over the
+/// same distance, so loops keep the rim's points. Each connected band is then peeled loop by
+/// loop: the seed is the band's most probable point (ties: smallest position, so the result
+/// does not depend on the point order); the gate is the plane through the seed that contains
+/// the seed's normal and inward direction (it crosses the band there); edges across that plane
+/// within gateRadius (along the band) of the seed are removed, and Dijkstra from the seed,
+/// leaving on one side of the gate, finds the cheapest way back to it from the other side:
+/// that path around is the loop (when there is none, once more with half the gate, for a
+/// narrow hole). The loop is then moved onto the band's outermost row: a loop point is
+/// replaced by a band point linked to it and its two loop neighbours that lies more than a
+/// quarter spacing farther towards the missing surface (against the inward directions), and a
+/// point more than 0.4 spacings behind the chord of its two neighbours (at most 3.2 spacings
+/// apart) is dropped (a dent of the sampling, not a feature of the rim). A band that does not go around (an open chain) has no such path. Loops with too few points, too short, or mostly running beside a loop already found
+/// are dropped; the candidates within peelRadius of each loop (and of each failed seed) leave
+/// the band before the next seed.
+/// Loops are returned in a deterministic order (by perimeter, largest first), ids 0, 1, ...
+/// @param[in] tree kd-tree over the cloud
+/// @param[in] normals unit normals, one per tree point (they orient the gate)
+/// @param[in] field the boundary stage's measures of every tree point
+/// @param[in] spacing mean spacing of the cloud (fallback where the local spacing is 0)
+/// @param[in] options thresholds and radii
+/// @param[in] interrupter progress and cancellation (may be null); throws Cancelled
+std::vector<HoleLoop> extractBoundaryLoops(const KdTree& tree, const RowMatrixX3f& normals,
+                                           const BoundaryField& field, double spacing,
+                                           const LoopOptions& options = {},
+                                           Interrupter* interrupter = nullptr);
+
+struct ClassifyOptions {
+    /// |sideScore| below this is undecided (a loop seen edge on, like the equator of a
+    /// hemisphere or the end of a tube); such a loop is a border when its diameter is at
+    /// least borderExtent times the largest loop diameter of the cloud, else a hole.
+    double undecidedScore = 0.2;
+    double borderExtent = 0.999;
+};
+
+/// Sets isBorder and sideScore of each loop.
+///
+/// Rule: at each loop point the missing surface lies on the side opposite the point's inward
+/// direction d (the half-disc direction, which points into the surface). In the loop's own
+/// plane (normal N, its vector area, right-handed with the loop order), the polygon's inside
+/// at point i is N x t_i, t_i the loop tangent. sideScore is the length-weighted mean of
+/// -d_i . (N x t_i) / |t_i|: positive when the missing region is enclosed by the loop (a hole),
+/// negative when the surface is enclosed and the missing region is outside (the border of an
+/// open scan). A hole has the missing region inside it whatever the surface's curvature, so
+/// the rule holds on spheres and tori as well as on planes.
+/// @param[in,out] loops loops of extractBoundaryLoops
+/// @param[in] field the boundary stage's measures (inward directions)
+/// @param[in] points positions of the cloud
+void classifyLoops(std::vector<HoleLoop>& loops, const BoundaryField& field, const RowMatrixX3f& points,
+                   const ClassifyOptions& options = {});
+
+/// Which loops to keep. Lengths are absolute (scene units; multiply by DetectionResult::spacing
+/// to give them in spacings); zero / infinity disable a bound.
+struct HoleFilter {
+    bool holes = true;     ///< keep loops classified as holes
+    bool borders = false;  ///< keep loops classified as borders
+    double minDiameter = 0.0;
+    double maxDiameter = std::numeric_limits<double>::infinity();
+    int minPoints = 0;
+    int maxPoints = std::numeric_limits<int>::max();
+    /// When not empty, only loops that pass within touchRadius of one of these points are kept
+    /// (a user's selection of points on or near the rims to fill).
+    std::vector<int32_t> touching;
+    double touchRadius = 0.0;
+};
+
+/// Ids of the loops passing the filter, in increasing order.
+/// @param[in] loops classified loops
+/// @param[in] points positions of the cloud (for `touching`)
+/// @param[in] filter kinds, size bounds and selection
+/// Throws InputError for a touching index out of range.
+std::vector<int32_t> selectHoles(const std::vector<HoleLoop>& loops, const RowMatrixX3f& points,
+                                 const HoleFilter& filter);
+
+/// hole_id per point: the loop id on the loop's points, -1 elsewhere.
+std::vector<int32_t> holeIdsPerPoint(const std::vector<HoleLoop>& loops, std::size_t pointCount);
+
+}  // namespace mend

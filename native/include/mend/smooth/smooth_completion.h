@@ -1,0 +1,90 @@
+// Smooth completion of holes (paper, section 4): per hole, influence region -> multi-level
+// RBF -> OpenVDB resampling. The new points are the paper's "smooth completed points".
+#pragma once
+
+#include "mend/smooth/influence_region.h"
+#include "mend/smooth/rbf.h"
+#include "mend/smooth/resample.h"
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace mend {
+
+struct SmoothCompletionOptions {
+    InfluenceOptions influence;
+    RbfOptions rbf;
+    ResampleOptions resample;
+    /// Where the influence region is a quadric plus relief, the coarser RBF levels approximate
+    /// instead of interpolating (RbfOptions::coarseRegularization), so that the patch does not
+    /// carry the rim's bumps into the hole: shape ratio = RMS residual of one height-field
+    /// quadric over the region / RMS residual of local quadrics over shapeWindow spacings (the
+    /// relief alone). At ratio 1 the coarse levels get shapeRegularization, falling linearly to
+    /// 0 at shapeRatioLimit (a region whose shape no quadric holds, such as most of the bunny's:
+    /// 3.7-22, keeps interpolating). Measured ratios: rippled plane, bumpy sphere and torus
+    /// 1.2-1.8 at r = 0.05 (the sphere 1.6-1.8 and the torus 2.9-4.4 at r = 0.1). 0 = off.
+    /// Session 9, benchmark seeds 1-3 (48 cases) against 0.3: 1.0 makes the smooth patch 6%
+    /// more accurate (geometric mean; 0.6: 4%; the procedural cases 5-20%, one bunny case 9%
+    /// worse) and TR 2.6%, but the fill calmer (detail in range on 36 of 48 instead of 39); with
+    /// DetailOptions::maxAmplitudeGain 1.25 as well, 40 of 48 but TR 2% less accurate. Kept.
+    double shapeRegularization = 0.3;
+    double shapeRatioLimit = 3.0;
+    double shapeWindow = 5.0;
+    /// Fill holes on several threads (results do not depend on it).
+    bool parallelHoles = true;
+};
+
+/// One hole to fill: its rim and its id (reported on the new points).
+struct HoleToFill {
+    int32_t id = -1;
+    std::vector<int32_t> loop;  ///< rim point indices in loop order
+    double spacing = 0.0;       ///< |E| around the hole (<= 0: measured from the rim)
+};
+
+/// What happened to one hole.
+struct HolePatchStats {
+    int32_t id = -1;
+    std::size_t loopPoints = 0;
+    std::size_t regionPoints = 0;  ///< influence region size
+    std::size_t added = 0;         ///< new points
+    double variance = 0, curvature = 0, offset = 0, spacing = 0;  ///< E, k, R, |E|
+    double shapeRatio = 0;            ///< see SmoothCompletionOptions::shapeRegularization (0: not measured)
+    double coarseRegularization = 0;  ///< what the coarser RBF levels got
+    int rbfLevels = 0;
+    std::size_t rbfCentres = 0;    ///< sum over levels
+    std::size_t voxels = 0;        ///< narrow-band voxels evaluated
+    double regionSeconds = 0, rbfSeconds = 0, resampleSeconds = 0;  ///< wall time per stage
+    std::string error;             ///< empty, or why the hole was left unfilled
+};
+
+struct SmoothCompletion {
+    RowMatrixX3f points;           ///< new points of all holes, hole after hole (input order of holes)
+    RowMatrixX3f normals;          ///< their unit normals
+    std::vector<int32_t> holeIds;  ///< hole id of each new point
+    std::vector<HolePatchStats> holes;  ///< one per hole, same order as the input
+};
+
+/// Smooth completion of one hole.
+/// @param[in] tree kd-tree over the input cloud
+/// @param[in] normals unit oriented normals of the input
+/// @param[in] hole rim and id
+/// @param[in] options parameters of the three stages
+/// @param[out] stats what happened (may be null)
+/// @param[in] interrupter progress and cancellation (may be null); throws Cancelled
+ResampledPatch completeHole(const KdTree& tree, const RowMatrixX3f& normals, const HoleToFill& hole,
+                            const SmoothCompletionOptions& options = {}, HolePatchStats* stats = nullptr,
+                            Interrupter* interrupter = nullptr);
+
+/// Smooth completion of several holes (in parallel when options.parallelHoles; the output is
+/// the same either way). A hole whose fit fails is left unfilled with stats.error set; only
+/// Cancelled escapes.
+/// @param[in] tree kd-tree over the input cloud
+/// @param[in] normals unit oriented normals of the input
+/// @param[in] holes the holes to fill
+/// @param[in] options parameters of the three stages
+/// @param[in] interrupter progress and cancellation (may be null); throws Cancelled
+SmoothCompletion completeHoles(const KdTree& tree, const RowMatrixX3f& normals, const std::vector<HoleToFill>& holes,
+                               const SmoothCompletionOptions& options = {}, Interrupter* interrupter = nullptr);
+
+}  // namespace mend

@@ -1,0 +1,243 @@
+#include "mend/detail/detail_texture.h"
+
+#include <Eigen/Dense>
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <cmath>
+
+namespace mend {
+namespace {
+
+/// Height field w = a u^2 + b uv + c v^2 + d u + e v + f over the tangent plane of a point.
+struct Quadric {
+    double a = 0, b = 0, c = 0, d = 0, e = 0, f = 0;
+    double height(double u, double v) const { return a * u * u + b * u * v + c * v * v + d * u + e * v + f; }
+    /// Mean curvature at (0, 0), positive where the surface bends away from +w.
+    double meanCurvature() const {
+        const double g = 1.0 + d * d + e * e;
+        const double towardNormal = ((1.0 + e * e) * 2.0 * a - 2.0 * d * e * b + (1.0 + d * d) * 2.0 * c) / (2.0 * std::pow(g, 1.5));
+        return -towardNormal;
+    }
+};
+
+/// Local coordinates (u, v, w) of a neighbour in the frame of the point's normal.
+struct LocalPoint {
+    double u, v, w;
+};
+
+/// Least-squares quadric through the local points (and the origin when includeOrigin).
+/// Coordinates are scaled by the neighbourhood radius so the normal equations stay well
+/// conditioned at any model scale. Returns false when the fit is degenerate.
+bool fitQuadric(const LocalPoint* pts, int count, bool includeOrigin, Quadric& out) {
+    double scale = 0.0;
+    for (int j = 0; j < count; ++j) scale = std::max(scale, std::sqrt(pts[j].u * pts[j].u + pts[j].v * pts[j].v));
+    if (scale <= 0.0 || count + (includeOrigin ? 1 : 0) < 6) return false;
+    Eigen::Matrix<double, 6, 6> normal = Eigen::Matrix<double, 6, 6>::Zero();
+    Eigen::Matrix<double, 6, 1> rhs = Eigen::Matrix<double, 6, 1>::Zero();
+    if (includeOrigin) normal(5, 5) = 1.0;
+    for (int j = 0; j < count; ++j) {
+        const double x = pts[j].u / scale, y = pts[j].v / scale, w = pts[j].w / scale;
+        Eigen::Matrix<double, 6, 1> basis;
+        basis << x * x, x * y, y * y, x, y, 1.0;
+        normal.selfadjointView<Eigen::Lower>().rankUpdate(basis);
+        rhs += basis * w;
+    }
+    normal.triangularView<Eigen::StrictlyUpper>() = normal.transpose();
+    const Eigen::Matrix<double, 6, 1> k = normal.ldlt().solve(rhs);
+    if (!k.allFinite()) return false;
+    out.a = k[0] / scale;
+    out.b = k[1] / scale;
+    out.c = k[2] / scale;
+    out.d = k[3];
+    out.e = k[4];
+    out.f = k[5] * scale;
+    return true;
+}
+
+Eigen::Vector3d orthogonalTo(const Eigen::Vector3d& n) {
+    const Eigen::Vector3d axis = std::abs(n.x()) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY();
+    return n.cross(axis).normalized();
+}
+
+/// Neighbours of one point in its normal frame.
+void localCoordinates(const RowMatrixX3f& positions, const Eigen::Vector3d& origin, const Eigen::Vector3d& normal,
+                      const int32_t* neighbors, int count, std::vector<LocalPoint>& out) {
+    const Eigen::Vector3d u = orthogonalTo(normal), v = normal.cross(u);
+    out.resize(static_cast<std::size_t>(count));
+    for (int j = 0; j < count; ++j) {
+        const Eigen::Vector3d d = positions.row(neighbors[j]).transpose().cast<double>() - origin;
+        out[static_cast<std::size_t>(j)] = {d.dot(u), d.dot(v), d.dot(normal)};
+    }
+}
+
+double standardDeviation(const double* values, int count) {
+    if (count < 2) return 0.0;
+    double mean = 0.0;
+    for (int j = 0; j < count; ++j) mean += values[j];
+    mean /= count;
+    double var = 0.0;
+    for (int j = 0; j < count; ++j) var += (values[j] - mean) * (values[j] - mean);
+    return std::sqrt(var / count);
+}
+
+}  // namespace
+
+DetailTexture computeDetailTexture(const RowMatrixX3f& positions, const RowMatrixX3f& normals, const KdTree& tree,
+                                   const std::vector<int32_t>& queryPoints, const DetailTextureOptions& options,
+                                   Interrupter* interrupter, OperatorStencil* stencil) {
+    StageScope stage(interrupter, "detail texture");
+    const Eigen::Index total = positions.rows();
+    if (normals.rows() != total || static_cast<Eigen::Index>(tree.size()) != total)
+        throw InputError("computeDetailTexture: positions, normals and tree differ in count");
+    if (options.k < 3 || options.curvatureK < 5 || options.baseK < 6)
+        throw InputError("computeDetailTexture: k >= 3, curvatureK >= 5 and baseK >= 6 are required");
+    std::vector<int32_t> queries = queryPoints;
+    if (queries.empty()) {
+        queries.resize(static_cast<std::size_t>(total));
+        for (Eigen::Index i = 0; i < total; ++i) queries[static_cast<std::size_t>(i)] = static_cast<int32_t>(i);
+    }
+    const std::size_t n = queries.size();
+    DetailTexture result;
+    result.detail.assign(n, 0.0f);
+    result.relief.assign(n, 0.0f);
+    result.meanCurvature.assign(n, 0.0f);
+    if (stencil) *stencil = OperatorStencil{std::vector<int64_t>(n + 1, 0), {}, {}};  // empty rows if we stop here
+    if (n == 0 || total < 7) return result;
+
+    RowMatrixX3f queryPositions(static_cast<Eigen::Index>(n), 3);
+    for (std::size_t i = 0; i < n; ++i) {
+        if (queries[i] < 0 || queries[i] >= total) throw InputError("computeDetailTexture: query index out of range");
+        queryPositions.row(static_cast<Eigen::Index>(i)) = positions.row(queries[i]);
+    }
+    // One kNN query serves all three neighbourhoods (neighbours come nearest first).
+    const int widest = std::max({options.k, options.curvatureK, options.baseK});
+    // The point itself is one of its k neighbours (distance 0, weight 1), like the centre
+    // pixel of a bilateral filter: it damps c by about a seventh. Measured against leaving it
+    // out (eq. 2's N(p_i) read literally): the bumpy sphere's detail ratio at r = 0.05 falls
+    // from 0.87 to 0.76 without it, and on the rippled plane relief on the patch no longer
+    // beats relief on top. (Until session 5 this came from knn's excludeSelf, which drops the
+    // neighbour whose index equals the query's row: for the pipeline's subsets, never the
+    // point itself, and once in a while another point.)
+    const Neighborhoods neighbors = tree.knn(queryPositions, widest);
+    throwIfInterrupted(interrupter, 20);
+
+    // Pass 1: the two quadrics per point (feature curvature, smooth base surface).
+    std::vector<Quadric> base(n);
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 256), [&](const auto& range) {
+        std::vector<LocalPoint> local;
+        std::vector<int32_t> sameSheet;
+        for (std::size_t i = range.begin(); i != range.end(); ++i) {
+            const Eigen::Vector3d normal = normals.row(queries[i]).transpose().cast<double>();
+            if (normal.squaredNorm() < 1e-12) continue;
+            // The far side of a thin part (an ear, within the 160 neighbours of the base fit)
+            // faces the other way: a quadric fitted to both sheets lies between them.
+            sameSheet.clear();
+            for (int64_t j = neighbors.begin(i); j < neighbors.end(i); ++j)
+                if (normals.row(neighbors.indices[j]).cast<double>().dot(normal) >= 0.0) sameSheet.push_back(neighbors.indices[j]);
+            const int count = static_cast<int>(sameSheet.size());
+            localCoordinates(positions, positions.row(queries[i]).transpose().cast<double>(), normal.normalized(),
+                             sameSheet.data(), count, local);
+            Quadric small;
+            if (fitQuadric(local.data(), std::min(count, options.curvatureK), true, small))
+                result.meanCurvature[i] = static_cast<float>(small.meanCurvature());
+            Quadric wide;
+            if (fitQuadric(local.data(), std::min(count, options.baseK), false, wide)) {
+                base[i] = wide;
+                // The point sits at the origin: its height above the base surface is -f.
+                result.relief[i] = static_cast<float>(-wide.f);
+            }
+        }
+    });
+    throwIfInterrupted(interrupter, 60);
+
+    std::vector<int32_t> queryOf(static_cast<std::size_t>(total), -1);
+    for (std::size_t i = 0; i < n; ++i) queryOf[static_cast<std::size_t>(queries[i])] = static_cast<int32_t>(i);
+
+    // Pass 2: eq. 2 and the same weighted mean taken over the base surface. Weights go to fixed
+    // slots per query (k each) so the parallel loop writes disjoint memory.
+    std::vector<int32_t> slotNeighbors;
+    std::vector<float> slotWeights;
+    if (stencil) {
+        slotNeighbors.assign(n * static_cast<std::size_t>(options.k), -1);
+        slotWeights.assign(n * static_cast<std::size_t>(options.k), 0.0f);
+    }
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 256), [&](const auto& range) {
+        std::vector<LocalPoint> local;
+        std::vector<double> offsets, curvatures;
+        for (std::size_t i = range.begin(); i != range.end(); ++i) {
+            const Eigen::Vector3d normal = normals.row(queries[i]).transpose().cast<double>();
+            if (normal.squaredNorm() < 1e-12) continue;
+            const int count = std::min(static_cast<int>(neighbors.count(i)), options.k);
+            if (count < 1) continue;
+            const int32_t* ids = &neighbors.indices[neighbors.begin(i)];
+            localCoordinates(positions, positions.row(queries[i]).transpose().cast<double>(), normal.normalized(), ids,
+                             count, local);
+            offsets.resize(static_cast<std::size_t>(count));
+            curvatures.resize(static_cast<std::size_t>(count));
+            double enclosing = 0.0;
+            for (int j = 0; j < count; ++j) {
+                const LocalPoint& q = local[static_cast<std::size_t>(j)];
+                offsets[static_cast<std::size_t>(j)] = q.w;
+                enclosing = std::max(enclosing, q.u * q.u + q.v * q.v + q.w * q.w);
+                const int32_t other = queryOf[static_cast<std::size_t>(ids[j])];
+                curvatures[static_cast<std::size_t>(j)] = other >= 0 ? result.meanCurvature[static_cast<std::size_t>(other)]
+                                                                     : result.meanCurvature[i];
+            }
+            // sigma_c = r / 2 with r the radius of the sphere about p_i enclosing N_k(p_i);
+            // sigma_s = spread of the normal offsets; sigma_k = spread of the curvatures.
+            const double sigmaC = 0.5 * std::sqrt(enclosing);
+            const double sigmaS = standardDeviation(offsets.data(), count);
+            const double sigmaK = standardDeviation(curvatures.data(), count);
+            const double ownCurvature = result.meanCurvature[i];
+            double weightSum = 0.0, offsetSum = 0.0, baseSum = 0.0;
+            for (int j = 0; j < count; ++j) {
+                const LocalPoint& q = local[static_cast<std::size_t>(j)];
+                double w = 1.0;
+                if (options.op == DetailOperator::Trilateral) {
+                    const double d2 = q.u * q.u + q.v * q.v + q.w * q.w;
+                    w = sigmaC > 0.0 ? std::exp(-d2 / (2.0 * sigmaC * sigmaC)) : 1.0;
+                    if (sigmaS > 0.0) w *= std::exp(-q.w * q.w / (2.0 * sigmaS * sigmaS));
+                    // w_h grows with the curvature difference, from 1 (equal) towards 2 (the
+                    // paper's stated intent; its printed formula is garbled).
+                    if (sigmaK > 0.0) {
+                        const double dk = curvatures[static_cast<std::size_t>(j)] - ownCurvature;
+                        w *= 2.0 - std::exp(-dk * dk / (2.0 * sigmaK * sigmaK));
+                    }
+                }
+                if (stencil) {
+                    slotNeighbors[i * static_cast<std::size_t>(options.k) + static_cast<std::size_t>(j)] = ids[j];
+                    slotWeights[i * static_cast<std::size_t>(options.k) + static_cast<std::size_t>(j)] = static_cast<float>(w);
+                }
+                weightSum += w;
+                offsetSum += w * q.w;
+                baseSum += w * (base[i].height(q.u, q.v) - base[i].f);
+            }
+            if (weightSum <= 0.0) continue;
+            if (stencil)
+                for (int j = 0; j < count; ++j)
+                    slotWeights[i * static_cast<std::size_t>(options.k) + static_cast<std::size_t>(j)] /= static_cast<float>(weightSum);
+            const double cPaper = offsetSum / weightSum;
+            const double cBase = options.compensateCurvature ? baseSum / weightSum : 0.0;
+            // c_paper is the move that would smooth p_i (negative on a bump): flip it.
+            result.detail[i] = static_cast<float>(-(cPaper - cBase));
+        }
+    });
+    if (stencil) {
+        stencil->offsets.assign(1, 0);
+        for (std::size_t i = 0; i < n; ++i) {
+            for (int j = 0; j < options.k; ++j) {
+                const std::size_t slot = i * static_cast<std::size_t>(options.k) + static_cast<std::size_t>(j);
+                if (slotNeighbors[slot] < 0 || !(slotWeights[slot] > 0.0f)) continue;
+                stencil->neighbors.push_back(slotNeighbors[slot]);
+                stencil->weights.push_back(slotWeights[slot]);
+            }
+            stencil->offsets.push_back(static_cast<int64_t>(stencil->neighbors.size()));
+        }
+    }
+    throwIfInterrupted(interrupter, 100);
+    return result;
+}
+
+}  // namespace mend

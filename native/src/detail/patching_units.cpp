@@ -1,0 +1,96 @@
+#include "mend/detail/patching_units.h"
+
+#include "mend/geometry/neighbors.h"
+
+#include <algorithm>
+#include <deque>
+
+namespace mend {
+
+PatchingUnits buildPatchingUnits(const RowMatrixX3f& points, int32_t firstSmoothPoint, double spacing,
+                                 const PatchingUnitOptions& options, Interrupter* interrupter) {
+    StageScope stage(interrupter, "patching units");
+    const int32_t n = static_cast<int32_t>(points.rows());
+    if (!(spacing > 0.0)) throw InputError("buildPatchingUnits: spacing must be positive");
+    if (firstSmoothPoint < 0 || firstSmoothPoint > n) throw InputError("buildPatchingUnits: firstSmoothPoint out of range");
+    if (options.clusterScale <= 0.0 || options.overlapScale < 0.0)
+        throw InputError("buildPatchingUnits: clusterScale must be positive and overlapScale non-negative");
+    PatchingUnits units;
+    units.clusterOfPoint.assign(static_cast<std::size_t>(n), -1);
+    if (n == 0) return units;
+
+    const KdTree tree(points);
+    const double boundRadius = options.clusterScale * spacing;
+    const double grownRadius = (options.clusterScale + options.overlapScale) * spacing;
+    units.grownRadius = grownRadius;
+
+    // Region growing: candidates are the seed's neighbours nearest first; the cluster stops
+    // before its bounding sphere (about the centroid) exceeds s|E|.
+    std::vector<Eigen::Vector3d> centroids;
+    std::deque<int32_t> front;  // unassigned neighbours of earlier clusters: later seeds
+    int32_t scan = 0;
+    int32_t seed = 0;
+    std::vector<int32_t> cluster;
+    while (true) {
+        if (seed < 0) {
+            while (!front.empty() && units.clusterOfPoint[static_cast<std::size_t>(front.front())] >= 0) front.pop_front();
+            if (!front.empty()) {
+                seed = front.front();
+                front.pop_front();
+            } else {
+                while (scan < n && units.clusterOfPoint[static_cast<std::size_t>(scan)] >= 0) ++scan;
+                if (scan == n) break;
+                seed = scan;
+            }
+        }
+        const int32_t id = static_cast<int32_t>(centroids.size());
+        const Neighborhoods candidates = tree.radius(points.row(seed), static_cast<float>(2.5 * boundRadius));
+        cluster.assign(1, seed);
+        units.clusterOfPoint[static_cast<std::size_t>(seed)] = id;
+        Eigen::Vector3d sum = points.row(seed).transpose().cast<double>();
+        int32_t next = -1;
+        for (int64_t c = candidates.begin(0); c < candidates.end(0); ++c) {
+            const int32_t q = candidates.indices[static_cast<std::size_t>(c)];
+            if (units.clusterOfPoint[static_cast<std::size_t>(q)] >= 0) continue;
+            if (next >= 0) {  // growth has stopped: the rest are the front
+                front.push_back(q);
+                continue;
+            }
+            const Eigen::Vector3d p = points.row(q).transpose().cast<double>();
+            const Eigen::Vector3d centroid = (sum + p) / static_cast<double>(cluster.size() + 1);
+            double radius2 = (p - centroid).squaredNorm();
+            for (const int32_t m : cluster)
+                radius2 = std::max(radius2, (points.row(m).transpose().cast<double>() - centroid).squaredNorm());
+            if (radius2 > boundRadius * boundRadius) {
+                next = q;  // the next seed is this neighbour of the cluster
+                continue;
+            }
+            cluster.push_back(q);
+            units.clusterOfPoint[static_cast<std::size_t>(q)] = id;
+            sum += p;
+        }
+        centroids.push_back(sum / static_cast<double>(cluster.size()));
+        seed = next;
+        if ((centroids.size() & 63) == 0) throwIfInterrupted(interrupter);
+    }
+    units.clusterCount = static_cast<int32_t>(centroids.size());
+
+    // Growth to R_C about each centroid (the overlap); keep clusters touching smooth points.
+    RowMatrixX3f centres(static_cast<Eigen::Index>(centroids.size()), 3);
+    for (std::size_t c = 0; c < centroids.size(); ++c) centres.row(static_cast<Eigen::Index>(c)) = centroids[c].transpose().cast<float>();
+    const Neighborhoods grown = tree.radius(centres, static_cast<float>(grownRadius));
+    for (std::size_t c = 0; c < centroids.size(); ++c) {
+        bool hasSmooth = false;
+        for (int64_t m = grown.begin(c); m < grown.end(c) && !hasSmooth; ++m)
+            hasSmooth = grown.indices[static_cast<std::size_t>(m)] >= firstSmoothPoint;
+        if (!hasSmooth) continue;
+        units.members.insert(units.members.end(), grown.indices.begin() + grown.begin(c), grown.indices.begin() + grown.end(c));
+        units.offsets.push_back(static_cast<int64_t>(units.members.size()));
+        units.origins.push_back(grown.indices[static_cast<std::size_t>(grown.begin(c))]);
+        units.clusterOfUnit.push_back(static_cast<int32_t>(c));
+    }
+    throwIfInterrupted(interrupter, 100);
+    return units;
+}
+
+}  // namespace mend

@@ -1,0 +1,189 @@
+#include "mend/geometry/neighbors.h"
+
+#include <nanoflann.hpp>
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+#include <tbb/parallel_sort.h>
+
+#include <algorithm>
+
+namespace mend {
+namespace {
+
+/// nanoflann's dataset interface over our own row-major copy of the points.
+struct PointsAdaptor {
+    const RowMatrixX3f* points;
+    std::size_t kdtree_get_point_count() const { return static_cast<std::size_t>(points->rows()); }
+    float kdtree_get_pt(std::size_t index, std::size_t dim) const {
+        return (*points)(static_cast<Eigen::Index>(index), static_cast<Eigen::Index>(dim));
+    }
+    template <class BoundingBox>
+    bool kdtree_get_bbox(BoundingBox&) const {
+        return false;
+    }
+};
+
+using Index = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<float, PointsAdaptor>,
+                                                  PointsAdaptor, 3, uint32_t>;
+
+// Queries are processed in blocks so that variable-length results (radius queries) can be
+// gathered per block and concatenated in order: deterministic whatever the thread count.
+constexpr std::size_t kBlock = 2048;
+
+/// Spreads the low 21 bits of v so that two zero bits follow each (for 3-D Morton codes).
+uint64_t spreadBits(uint64_t v) {
+    v &= 0x1FFFFF;
+    v = (v | v << 32) & 0x1F00000000FFFFull;
+    v = (v | v << 16) & 0x1F0000FF0000FFull;
+    v = (v | v << 8) & 0x100F00F00F00F00Full;
+    v = (v | v << 4) & 0x10C30C30C30C30C3ull;
+    v = (v | v << 2) & 0x1249249249249249ull;
+    return v;
+}
+
+/// Point indices in Z-order (Morton) of their positions: nearby points end up nearby in
+/// memory, so tree searches and the queries' own order touch far fewer cache lines.
+std::vector<uint32_t> mortonOrder(const RowMatrixX3f& points) {
+    const std::size_t n = static_cast<std::size_t>(points.rows());
+    std::vector<uint32_t> order(n);
+    if (n == 0) return order;
+    const Eigen::RowVector3f lo = points.colwise().minCoeff(), hi = points.colwise().maxCoeff();
+    const float extent = std::max((hi - lo).maxCoeff(), 1e-30f);
+    std::vector<std::pair<uint64_t, uint32_t>> keyed(n);
+    tbb::parallel_for(std::size_t(0), n, [&](std::size_t i) {
+        uint64_t code = 0;
+        for (int axis = 0; axis < 3; ++axis) {
+            const float unit = (points(static_cast<Eigen::Index>(i), axis) - lo[axis]) / extent;
+            const uint64_t cell = static_cast<uint64_t>(std::clamp(unit, 0.0f, 1.0f) * 2097151.0f);
+            code |= spreadBits(cell) << axis;
+        }
+        keyed[i] = {code, static_cast<uint32_t>(i)};
+    });
+    tbb::parallel_sort(keyed.begin(), keyed.end());
+    for (std::size_t i = 0; i < n; ++i) order[i] = keyed[i].second;
+    return order;
+}
+
+}  // namespace
+
+struct KdTree::Impl {
+    RowMatrixX3f points;           ///< the caller's order (what points() returns)
+    std::vector<uint32_t> order;   ///< tree slot -> original index (Morton order)
+    RowMatrixX3f sortedPoints;     ///< points in Morton order: what the tree searches
+    PointsAdaptor adaptor;
+    std::unique_ptr<Index> index;
+
+    explicit Impl(PointsRef input) : points(input), order(mortonOrder(points)), adaptor{&sortedPoints} {
+        sortedPoints.resize(points.rows(), 3);
+        for (std::size_t slot = 0; slot < order.size(); ++slot)
+            sortedPoints.row(static_cast<Eigen::Index>(slot)) = points.row(order[slot]);
+        index = std::make_unique<Index>(3, adaptor, nanoflann::KDTreeSingleIndexAdaptorParams(16));
+        if (points.rows() > 0) index->buildIndex();
+    }
+};
+
+KdTree::KdTree(PointsRef points) : impl_(std::make_unique<Impl>(points)) {}
+KdTree::~KdTree() = default;
+KdTree::KdTree(KdTree&&) noexcept = default;
+KdTree& KdTree::operator=(KdTree&&) noexcept = default;
+
+std::size_t KdTree::size() const { return static_cast<std::size_t>(impl_->points.rows()); }
+const RowMatrixX3f& KdTree::points() const { return impl_->points; }
+const std::vector<uint32_t>& KdTree::spatialOrder() const { return impl_->order; }
+
+Neighborhoods KdTree::knn(PointsRef queries, int k, bool excludeSelf) const {
+    if (k < 0) throw InputError("knn: k must be non-negative");
+    const std::size_t queryCount = static_cast<std::size_t>(queries.rows());
+    const std::size_t available = size() - (excludeSelf && size() > 0 ? 1 : 0);
+    const std::size_t kept = std::min<std::size_t>(static_cast<std::size_t>(k), available);
+    // With excludeSelf, one extra neighbour is searched and the query's own index removed.
+    const std::size_t searched = std::min<std::size_t>(kept + (excludeSelf ? 1 : 0), size());
+
+    Neighborhoods result;
+    result.offsets.resize(queryCount + 1);
+    for (std::size_t i = 0; i <= queryCount; ++i) result.offsets[i] = static_cast<int64_t>(i * kept);
+    result.indices.resize(queryCount * kept);
+    result.distances2.resize(queryCount * kept);
+    if (kept == 0) return result;
+
+    // Queries that are the tree's own points run in the tree's Morton order (cache friendly);
+    // results still land in the caller's row order.
+    const bool selfQueries = queries.data() == impl_->points.data() && queryCount == size();
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, queryCount, 256), [&](const auto& range) {
+        std::vector<uint32_t> indices(searched);
+        std::vector<float> distances(searched);
+        for (std::size_t visit = range.begin(); visit != range.end(); ++visit) {
+            const std::size_t q = selfQueries ? impl_->order[visit] : visit;
+            const Eigen::Vector3f query = queries.row(static_cast<Eigen::Index>(q)).transpose();
+            const std::size_t found = impl_->index->knnSearch(query.data(), searched, indices.data(),
+                                                              distances.data());
+            std::size_t written = 0;
+            const std::size_t base = q * kept;
+            for (std::size_t j = 0; j < found && written < kept; ++j) {
+                const uint32_t original = impl_->order[indices[j]];
+                if (excludeSelf && original == q) continue;
+                result.indices[base + written] = static_cast<int32_t>(original);
+                result.distances2[base + written] = distances[j];
+                ++written;
+            }
+        }
+    });
+    return result;
+}
+
+Neighborhoods KdTree::knnSelf(int k) const { return knn(impl_->points, k, true); }
+
+Neighborhoods KdTree::radius(PointsRef queries, float radius) const {
+    if (!(radius >= 0.0f)) throw InputError("radius query: radius must be non-negative");
+    const std::size_t queryCount = static_cast<std::size_t>(queries.rows());
+    const std::size_t blocks = (queryCount + kBlock - 1) / kBlock;
+    struct BlockResult {
+        std::vector<int64_t> counts;
+        std::vector<int32_t> indices;
+        std::vector<float> distances2;
+    };
+    std::vector<BlockResult> perBlock(blocks);
+    const float radius2 = radius * radius;
+
+    tbb::parallel_for(std::size_t(0), blocks, [&](std::size_t block) {
+        BlockResult& out = perBlock[block];
+        std::vector<std::pair<uint32_t, float>> matches;
+        const std::size_t first = block * kBlock, last = std::min(queryCount, first + kBlock);
+        out.counts.reserve(last - first);
+        for (std::size_t q = first; q < last; ++q) {
+            matches.clear();
+            const Eigen::Vector3f query = queries.row(static_cast<Eigen::Index>(q)).transpose();
+            if (size() > 0)
+                impl_->index->radiusSearch(query.data(), radius2, matches, nanoflann::SearchParams(32, 0.0f, true));
+            out.counts.push_back(static_cast<int64_t>(matches.size()));
+            for (const auto& [slot, distance2] : matches) {
+                out.indices.push_back(static_cast<int32_t>(impl_->order[slot]));
+                out.distances2.push_back(distance2);
+            }
+        }
+    });
+
+    Neighborhoods result;
+    result.offsets.assign(1, 0);
+    result.offsets.reserve(queryCount + 1);
+    std::size_t total = 0;
+    for (const BlockResult& block : perBlock) total += block.indices.size();
+    result.indices.reserve(total);
+    result.distances2.reserve(total);
+    for (const BlockResult& block : perBlock) {
+        for (int64_t count : block.counts) result.offsets.push_back(result.offsets.back() + count);
+        result.indices.insert(result.indices.end(), block.indices.begin(), block.indices.end());
+        result.distances2.insert(result.distances2.end(), block.distances2.begin(), block.distances2.end());
+    }
+    return result;
+}
+
+std::pair<int32_t, float> KdTree::nearest(const Eigen::Vector3f& query) const {
+    if (size() == 0) return {-1, std::numeric_limits<float>::infinity()};
+    uint32_t index = 0;
+    float distance2 = 0;
+    impl_->index->knnSearch(query.data(), 1, &index, &distance2);
+    return {static_cast<int32_t>(impl_->order[index]), distance2};
+}
+
+}  // namespace mend

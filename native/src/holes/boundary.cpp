@@ -1,0 +1,293 @@
+#include "mend/holes/boundary.h"
+
+#include "mend/geometry/principal_axes.h"
+
+#include <Eigen/Geometry>
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <string>
+
+namespace mend {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+// Eigenvalue ratio l1/l2 of the covariance of a uniformly sampled half disc: the variances are
+// r^2/4 along the cut and r^2 (1/4 - 16/(9 pi^2)) across it.
+constexpr double kHalfDiscRatio = (0.25 - 16.0 / (9.0 * kPi * kPi)) / 0.25;
+
+// Reverse neighbours are looked for within this many times the point's own k-th neighbour
+// distance (and each must have the point within its own k-th distance). Across a 10x density
+// step the sparse points that see a dense-side point lie within 1-3 of that point's k-th
+// distances.
+constexpr double kReverseReach = 3.0;
+// The second look takes the new measures only when reverse neighbours narrow the largest
+// angular gap to under this fraction of it: across a density step the sparse side's points
+// fall inside the dense side's half-plane gap, while at a rim they can only trim the gap's
+// edges (the hole has no points). Measured: 0.5 left the corpus sheet's loop along its step
+// (some of the step's points keep half their gap); 0.75 removes it and leaves 14 of the
+// benchmark's 16 cases bit for bit as they were.
+constexpr double kGapNarrowing = 0.75;
+// Candidates per batch of the second look (small: a batch's radius is its widest point's).
+constexpr std::size_t kReverseBatch = 512;
+
+// Points per kNN batch: bounds the memory of the neighbour lists (k+1 ints and floats per point)
+// and sets how often the interrupter is asked.
+constexpr Eigen::Index kBatch = 1 << 13;
+
+float clamp01(double value) { return static_cast<float>(std::min(1.0, std::max(0.0, value))); }
+
+/// Any unit vector perpendicular to the unit vector n (with n x u it spans the tangent plane).
+Eigen::Vector3d perpendicular(const Eigen::Vector3d& n) {
+    const Eigen::Vector3d axis = std::abs(n.x()) < 0.6 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY();
+    return n.cross(axis).normalized();
+}
+
+/// The normal of a PCA plane fit: used when a given normal is zero or not finite.
+Eigen::Vector3d planeNormal(const RowMatrixX3f& points, const int32_t* neighbors, int count) {
+    return principalAxes(points, neighbors, static_cast<std::size_t>(std::max(0, count))).axes.col(0);
+}
+
+/// The first k neighbours in a kNN(k + 1) list other than the point itself (dropped by
+/// index: a coincident point may come first), written to `others`; returns how many. The
+/// squared distances of the nearest and of the last one kept go to nearest2 and farthest2
+/// (-1 and 0 when there is none).
+int othersOf(const Neighborhoods& found, std::size_t query, int32_t self, int k, int32_t* others, float& nearest2,
+             float& farthest2) {
+    int count = 0;
+    nearest2 = -1.0f;
+    farthest2 = 0.0f;
+    bool droppedSelf = false;
+    for (int64_t e = found.begin(query); e < found.end(query); ++e) {
+        if (!droppedSelf && found.indices[e] == self) {
+            droppedSelf = true;
+            continue;
+        }
+        if (count == k) break;
+        if (nearest2 < 0) nearest2 = found.distances2[e];
+        farthest2 = found.distances2[e];
+        others[count++] = found.indices[e];
+    }
+    return count;
+}
+
+struct PointMeasures {
+    float probability = 0.0f;
+    Eigen::Vector3f inward = Eigen::Vector3f::Zero();
+    double gap = 0.0;  ///< width of the largest angular gap between neighbours (radians)
+};
+
+/// The three criteria of one point from its (self-excluded) neighbours.
+PointMeasures measurePoint(const RowMatrixX3f& points, Eigen::Index index, Eigen::Vector3d normal,
+                           const int32_t* neighbors, int count, const BoundaryOptions& options,
+                           double weightSum) {
+    PointMeasures result;
+    if (count < 3) return result;
+    if (!(normal.squaredNorm() > 1e-12) || !normal.allFinite()) normal = planeNormal(points, neighbors, count);
+    normal.normalize();
+    const Eigen::Vector3d u = perpendicular(normal);
+    const Eigen::Vector3d v = normal.cross(u);
+    const Eigen::Vector3d p = points.row(index).cast<double>().transpose();
+
+    std::array<double, 64> angleStorage;
+    std::vector<double> angleHeap;
+    double* angles = angleStorage.data();
+    if (count > static_cast<int>(angleStorage.size())) {
+        angleHeap.resize(count);
+        angles = angleHeap.data();
+    }
+    int angleCount = 0;
+    Eigen::Vector2d centroid = Eigen::Vector2d::Zero();
+    double reach2 = 0.0;
+    Eigen::Matrix2d second = Eigen::Matrix2d::Zero();  // sum of outer products, for the shape
+    for (int j = 0; j < count; ++j) {
+        const Eigen::Vector3d d = points.row(neighbors[j]).cast<double>().transpose() - p;
+        const Eigen::Vector2d q(d.dot(u), d.dot(v));
+        centroid += q;
+        second += q * q.transpose();
+        const double q2 = q.squaredNorm();
+        reach2 = std::max(reach2, q2);
+        // A neighbour on top of p (a duplicate) has no direction.
+        if (q2 > 0.0) angles[angleCount++] = std::atan2(q.y(), q.x());
+    }
+    if (!(reach2 > 0.0)) return result;
+    centroid /= count;
+    const double reach = std::sqrt(reach2);
+
+    // Angle criterion: the largest gap between angularly consecutive neighbours.
+    double gap = 2.0 * kPi;
+    if (angleCount >= 2) {
+        std::sort(angles, angles + angleCount);
+        gap = angles[0] + 2.0 * kPi - angles[angleCount - 1];
+        for (int j = 1; j < angleCount; ++j) gap = std::max(gap, angles[j] - angles[j - 1]);
+    }
+    result.gap = gap;
+    const double uniformGap = 2.0 * kPi / count;
+    const float angleScore = clamp01((gap - uniformGap) / (kPi - uniformGap));
+
+    // Half-disc criterion: the centroid of a half disc of radius r lies 4r/(3 pi) from its centre.
+    const double offset = centroid.norm();
+    const float halfDiscScore = clamp01(offset / (4.0 * reach / (3.0 * kPi)));
+
+    // Shape criterion on the tangent-plane covariance (free of the surface's curvature).
+    const Eigen::Matrix2d covariance = second / count - centroid * centroid.transpose();
+    const double trace = covariance.trace();
+    const double det = covariance.determinant();
+    const double root = std::sqrt(std::max(0.0, 0.25 * trace * trace - det));
+    const double large = 0.5 * trace + root, small = std::max(0.0, 0.5 * trace - root);
+    float shapeScore = 0.0f;
+    if (large > 0.0) {
+        const double ratio = small / large;
+        shapeScore = ratio >= kHalfDiscRatio ? clamp01((1.0 - ratio) / (1.0 - kHalfDiscRatio))
+                                             : clamp01(ratio / kHalfDiscRatio);
+    }
+
+    result.probability = clamp01((options.angleWeight * angleScore + options.halfDiscWeight * halfDiscScore +
+                                  options.shapeWeight * shapeScore) /
+                                 weightSum);
+    if (offset > 0.0) result.inward = ((centroid.x() * u + centroid.y() * v) / offset).cast<float>();
+    return result;
+}
+
+/// The second look of BoundaryOptions::reverseFrom: each likely boundary point measured again
+/// with its reverse neighbours added; it takes the new measures when they narrow its largest
+/// angular gap to under kGapNarrowing of it.
+void addReverseNeighbours(const KdTree& tree, const RowMatrixX3f& normals, const BoundaryOptions& options,
+                          double weightSum, Interrupter* interrupter, BoundaryField& field) {
+    const RowMatrixX3f& points = tree.points();
+    const int k = options.k;
+    const double kthPerSpacing = 1.0 / std::sqrt(kPi / k);  // densitySpacing back to the k-th distance
+    std::vector<uint32_t> candidates;
+    for (uint32_t row : tree.spatialOrder())
+        if (field.probability[row] >= options.reverseFrom) candidates.push_back(row);
+    RowMatrixX3f batch;
+    for (std::size_t first = 0; first < candidates.size(); first += kReverseBatch) {
+        throwIfInterrupted(interrupter, static_cast<int>(100 * first / candidates.size()));
+        const std::size_t count = std::min(kReverseBatch, candidates.size() - first);
+        batch.resize(static_cast<Eigen::Index>(count), 3);
+        double widest = 0.0;
+        for (std::size_t local = 0; local < count; ++local) {
+            batch.row(static_cast<Eigen::Index>(local)) = points.row(candidates[first + local]);
+            widest = std::max(widest, kReverseReach * kthPerSpacing * field.densitySpacing[candidates[first + local]]);
+        }
+        // The first pass keeps no neighbour lists (memory): the candidates' are searched again.
+        const Neighborhoods own = tree.knn(batch, k + 1);
+        const Neighborhoods around = tree.radius(batch, static_cast<float>(widest));
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, count, 32), [&](const auto& range) {
+            std::vector<int32_t> others;
+            for (std::size_t local = range.begin(); local != range.end(); ++local) {
+                const uint32_t index = candidates[first + local];
+                others.resize(static_cast<std::size_t>(k));
+                float nearest2 = 0.0f, farthest2 = 0.0f;
+                const int ownCount = othersOf(own, local, static_cast<int32_t>(index), k, others.data(), nearest2, farthest2);
+                others.resize(static_cast<std::size_t>(ownCount));
+                const double reach = kReverseReach * kthPerSpacing * field.densitySpacing[index];
+                for (int64_t e = around.begin(local); e < around.end(local); ++e) {
+                    const int32_t j = around.indices[e];
+                    if (j == static_cast<int32_t>(index)) continue;
+                    const double d2 = around.distances2[e];
+                    const double theirs = kthPerSpacing * field.densitySpacing[static_cast<std::size_t>(j)];
+                    // j has the point among its k nearest (up to ties at its k-th distance).
+                    if (d2 > reach * reach || d2 > theirs * theirs * (1.0 + 1e-6)) continue;
+                    if (std::find(others.begin(), others.begin() + ownCount, j) != others.begin() + ownCount) continue;
+                    others.push_back(j);
+                }
+                if (static_cast<int>(others.size()) == ownCount) continue;
+                const Eigen::Vector3d normal = normals.row(index).cast<double>().transpose();
+                const PointMeasures before = measurePoint(points, index, normal, others.data(), ownCount, options, weightSum);
+                const PointMeasures after =
+                    measurePoint(points, index, normal, others.data(), static_cast<int>(others.size()), options, weightSum);
+                if (after.gap < kGapNarrowing * before.gap) {
+                    field.probability[index] = after.probability;
+                    field.inward.row(index) = after.inward.transpose();
+                }
+            }
+        });
+    }
+}
+
+}  // namespace
+
+BoundaryField computeBoundaryField(const KdTree& tree, const RowMatrixX3f& normals,
+                                   const BoundaryOptions& options, Interrupter* interrupter) {
+    const RowMatrixX3f& points = tree.points();
+    const Eigen::Index n = points.rows();
+    if (options.k < 3) throw InputError("boundary: k must be at least 3");
+    if (n < options.k + 1)
+        throw InputError("boundary detection needs at least k + 1 = " + std::to_string(options.k + 1) +
+                         " points, got " + std::to_string(n));
+    if (normals.rows() != n)
+        throw InputError("boundary: " + std::to_string(normals.rows()) + " normals for " + std::to_string(n) +
+                         " points");
+    const double weightSum = options.angleWeight + options.halfDiscWeight + options.shapeWeight;
+    if (!(options.angleWeight >= 0 && options.halfDiscWeight >= 0 && options.shapeWeight >= 0 && weightSum > 0))
+        throw InputError("boundary: criterion weights must be non-negative and not all zero");
+
+    StageScope stage(interrupter, "boundary probability");
+    BoundaryField field;
+    field.probability.assign(static_cast<std::size_t>(n), 0.0f);
+    field.inward.setZero(n, 3);
+    field.nearestDistance.assign(static_cast<std::size_t>(n), 0.0f);
+    field.densitySpacing.assign(static_cast<std::size_t>(n), 0.0f);
+
+    const int k = options.k;
+    // Batches follow the tree's spatial order, so that a batch's searches share cache lines
+    // even when the cloud's own order is random (the benchmark's sphere: detection on 10M
+    // points took 41 s of CPU instead of 47, one run each under load; no change at 3M).
+    const std::vector<uint32_t>& order = tree.spatialOrder();
+    RowMatrixX3f batch;
+    for (Eigen::Index first = 0; first < n; first += kBatch) {
+        throwIfInterrupted(interrupter, static_cast<int>(100 * first / n));
+        const Eigen::Index count = std::min(kBatch, n - first);
+        batch.resize(count, 3);
+        for (Eigen::Index local = 0; local < count; ++local) batch.row(local) = points.row(order[first + local]);
+        // k + 1 so that the point itself can be dropped (by index: a coincident point may come first).
+        const Neighborhoods found = tree.knn(batch, k + 1);
+        tbb::parallel_for(tbb::blocked_range<Eigen::Index>(0, count, 512), [&](const auto& range) {
+            std::array<int32_t, 64> storage;
+            std::vector<int32_t> heap;
+            int32_t* others = storage.data();
+            if (k + 1 > static_cast<int>(storage.size())) {
+                heap.resize(k + 1);
+                others = heap.data();
+            }
+            for (Eigen::Index local = range.begin(); local != range.end(); ++local) {
+                const Eigen::Index index = order[first + local];
+                float nearest2 = -1.0f, farthest2 = 0.0f;
+                const int otherCount =
+                    othersOf(found, static_cast<std::size_t>(local), static_cast<int32_t>(index), k, others, nearest2, farthest2);
+                field.nearestDistance[index] = nearest2 > 0 ? std::sqrt(nearest2) : 0.0f;
+                field.densitySpacing[index] = densitySpacing(std::sqrt(farthest2), std::max(1, otherCount));
+                const PointMeasures measures = measurePoint(points, index, normals.row(index).cast<double>().transpose(),
+                                                            others, otherCount, options, weightSum);
+                field.probability[index] = measures.probability;
+                field.inward.row(index) = measures.inward.transpose();
+            }
+        });
+    }
+    return field;
+}
+
+void refineWithReverseNeighbours(const KdTree& tree, const RowMatrixX3f& normals, const BoundaryOptions& options,
+                                 BoundaryField& field, Interrupter* interrupter) {
+    if (!(options.reverseFrom <= 1.0)) return;
+    if (field.probability.size() != tree.size() || field.densitySpacing.size() != tree.size() ||
+        normals.rows() != static_cast<Eigen::Index>(tree.size()))
+        throw InputError("boundary: the field or the normals do not match the cloud");
+    StageScope stage(interrupter, "boundary probability, reverse neighbours");
+    const double weightSum = options.angleWeight + options.halfDiscWeight + options.shapeWeight;
+    addReverseNeighbours(tree, normals, options, weightSum, interrupter, field);
+}
+
+std::vector<float> boundaryProbability(const KdTree& tree, const RowMatrixX3f& normals,
+                                       const BoundaryOptions& options, Interrupter* interrupter) {
+    BoundaryField field = computeBoundaryField(tree, normals, options, interrupter);
+    refineWithReverseNeighbours(tree, normals, options, field, interrupter);
+    return field.probability;
+}
+
+}  // namespace mend

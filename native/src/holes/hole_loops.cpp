@@ -1,0 +1,650 @@
+#include "mend/holes/hole_loops.h"
+
+#include "mend/geometry/principal_axes.h"
+
+#include <Eigen/Geometry>
+
+#include <algorithm>
+#include <cmath>
+#include <functional>
+#include <memory>
+#include <numeric>
+#include <queue>
+#include <string>
+#include <tuple>
+
+namespace mend {
+namespace {
+
+constexpr double kInfinity = std::numeric_limits<double>::infinity();
+
+// Neighbours averaged for a candidate's local spacing: enough to smooth out one odd gap.
+constexpr int kSpacingNeighbours = 8;
+// Candidates per radius-query batch (sorted by local spacing so a batch's radius fits all).
+constexpr std::size_t kLinkBatch = 4096;
+// Loops up to this size get the exact O(m^2) diameter; larger ones a farthest-point sweep.
+constexpr std::size_t kExactDiameterPoints = 3000;
+// keepToTheRim: passes over a loop, and how much farther out (in spacings) a point must lie to
+// replace a loop point (less would trade one rim point for its neighbour along the rim).
+constexpr int kRimPasses = 3;
+// Cost factor of an edge to a bridge (a weak candidate, see LoopOptions::bridgeThreshold).
+constexpr double kBridgeCost = 4.0;
+constexpr double kRimMargin = 0.25;
+// A loop point between two loop points at most kDentChord spacings apart that lies more than
+// kDentDepth spacings behind (inward of) their chord is a dent of the sampling and is dropped.
+// (The tip of a hole's arm with a radius of curvature of 1.4 spacings, the sharpest in the
+// tests, is 0.36 spacings behind a chord of 2 spacings: it is kept.)
+constexpr double kDentChord = 3.2;
+constexpr double kDentDepth = 0.4;
+
+/// The candidates and their links, in CSR form.
+struct CandidateGraph {
+    std::vector<int32_t> point;        ///< candidate -> point index (strong ones first)
+    std::size_t strongCount = 0;       ///< candidates [0, strongCount) have P >= threshold
+    std::vector<float> probability;    ///< per candidate
+    std::vector<float> spacing;        ///< local spacing per candidate
+    std::vector<int64_t> offsets{0};   ///< CSR over candidates
+    std::vector<int32_t> targets;      ///< neighbouring candidate
+    std::vector<float> length;         ///< Euclidean edge length
+    std::vector<float> cost;           ///< path cost of the edge
+
+    std::size_t size() const { return point.size(); }
+};
+
+Eigen::Vector3d position(const RowMatrixX3f& points, int32_t index) {
+    return points.row(index).cast<double>().transpose();
+}
+
+/// Lexicographic order of positions: an order-independent tie break.
+bool lexicographicLess(const RowMatrixX3f& points, int32_t a, int32_t b) {
+    for (int c = 0; c < 3; ++c) {
+        if (points(a, c) != points(b, c)) return points(a, c) < points(b, c);
+    }
+    return a < b;
+}
+
+CandidateGraph buildCandidateGraph(const KdTree& tree, const BoundaryField& field, double spacing,
+                                   const LoopOptions& options) {
+    const RowMatrixX3f& points = tree.points();
+    CandidateGraph graph;
+    std::vector<int32_t> weak;  // bridgeThreshold <= P < threshold
+    for (std::size_t i = 0; i < field.probability.size(); ++i) {
+        if (field.probability[i] >= options.threshold) {
+            graph.point.push_back(static_cast<int32_t>(i));
+            graph.probability.push_back(field.probability[i]);
+        } else if (field.probability[i] >= options.bridgeThreshold) {
+            weak.push_back(static_cast<int32_t>(i));
+        }
+    }
+    graph.strongCount = graph.size();
+    if (graph.strongCount == 0) return graph;
+
+    // Hysteresis: weak points within one link of a strong candidate join the graph as bridges
+    // (a sharp tip or a thin stretch of rim where the band has a gap); they are never seeds.
+    if (!weak.empty()) {
+        RowMatrixX3f strongPoints(static_cast<Eigen::Index>(graph.strongCount), 3);
+        for (std::size_t c = 0; c < graph.strongCount; ++c)
+            strongPoints.row(static_cast<Eigen::Index>(c)) = points.row(graph.point[c]);
+        const KdTree strongTree(strongPoints);
+        RowMatrixX3f weakPoints(static_cast<Eigen::Index>(weak.size()), 3);
+        for (std::size_t w = 0; w < weak.size(); ++w) weakPoints.row(static_cast<Eigen::Index>(w)) = points.row(weak[w]);
+        const Neighborhoods nearest = strongTree.knn(weakPoints, 1);
+        for (std::size_t w = 0; w < weak.size(); ++w) {
+            if (nearest.end(w) == nearest.begin(w)) continue;
+            // The link test proper (local spacings) is made below; this is a generous prefilter.
+            const double reach = options.linkRadius * std::max<double>(spacing, 2.0 * field.nearestDistance[weak[w]]);
+            if (nearest.distances2[nearest.begin(w)] <= reach * reach) {
+                graph.point.push_back(weak[w]);
+                graph.probability.push_back(field.probability[weak[w]]);
+            }
+        }
+    }
+    const std::size_t m = graph.size();
+
+    RowMatrixX3f candidatePoints(static_cast<Eigen::Index>(m), 3);
+    for (std::size_t c = 0; c < m; ++c) candidatePoints.row(static_cast<Eigen::Index>(c)) = points.row(graph.point[c]);
+
+    // Local spacing: mean nearest-neighbour distance around the candidate (in the whole cloud).
+    graph.spacing.assign(m, static_cast<float>(spacing));
+    {
+        const Neighborhoods around = tree.knn(candidatePoints, kSpacingNeighbours);
+        for (std::size_t c = 0; c < m; ++c) {
+            double sum = 0.0;
+            int count = 0;
+            for (int64_t e = around.begin(c); e < around.end(c); ++e, ++count) sum += field.nearestDistance[around.indices[e]];
+            if (count > 0 && sum > 0.0) graph.spacing[c] = static_cast<float>(sum / count);
+        }
+    }
+
+    // Links: pairs closer than linkRadius times the smaller local spacing (symmetric, and the
+    // denser side decides, so a sparse region does not bridge a dense one's holes).
+    const KdTree candidateTree(candidatePoints);
+    std::vector<int32_t> bySpacing(m);
+    std::iota(bySpacing.begin(), bySpacing.end(), 0);
+    std::stable_sort(bySpacing.begin(), bySpacing.end(),
+                     [&](int32_t a, int32_t b) { return graph.spacing[a] < graph.spacing[b]; });
+    std::vector<std::vector<std::pair<int32_t, float>>> adjacency(m);
+    auto isStrong = [&](int32_t c) { return static_cast<std::size_t>(c) < graph.strongCount; };
+    for (std::size_t first = 0; first < m; first += kLinkBatch) {
+        const std::size_t last = std::min(m, first + kLinkBatch);
+        RowMatrixX3f queries(static_cast<Eigen::Index>(last - first), 3);
+        for (std::size_t q = first; q < last; ++q) queries.row(static_cast<Eigen::Index>(q - first)) = candidatePoints.row(bySpacing[q]);
+        const float radius = static_cast<float>(options.linkRadius * graph.spacing[bySpacing[last - 1]]);
+        const Neighborhoods found = candidateTree.radius(queries, radius);
+        for (std::size_t q = first; q < last; ++q) {
+            const int32_t a = bySpacing[q];
+            for (int64_t e = found.begin(q - first); e < found.end(q - first); ++e) {
+                const int32_t b = found.indices[e];
+                if (b == a) continue;
+                const float limit = static_cast<float>(options.linkRadius * std::min(graph.spacing[a], graph.spacing[b]));
+                const float length = std::sqrt(found.distances2[e]);
+                // A weak candidate bridges strong ones; two weak ones are not linked.
+                if (length <= limit && (isStrong(a) || isStrong(b))) adjacency[a].push_back({b, length});
+            }
+        }
+    }
+
+    for (std::size_t a = 0; a < m; ++a) {
+        auto& list = adjacency[a];
+        std::sort(list.begin(), list.end());
+        for (const auto& [b, length] : list) {
+            const double unit = 0.5 * (graph.spacing[a] + graph.spacing[b]);
+            const double certainty = 2.0 - graph.probability[a] - graph.probability[b] + options.costEpsilon;
+            const double stretch = unit > 0 ? std::max(1.0, length / unit) : 1.0;
+            graph.targets.push_back(b);
+            graph.length.push_back(length);
+            // Squared: the path hugs the most probable (outermost) row of the band.
+            // A bridge (weak candidate) is for closing a gap, not for a shortcut past the rim.
+            const double bridge = isStrong(static_cast<int32_t>(a)) && isStrong(b) ? 1.0 : kBridgeCost;
+            graph.cost.push_back(static_cast<float>(length * certainty * certainty * stretch * bridge));
+        }
+        graph.offsets.push_back(static_cast<int64_t>(graph.targets.size()));
+        std::vector<std::pair<int32_t, float>>().swap(list);
+    }
+    return graph;
+}
+
+/// Connected components of the candidate graph, each a sorted list of candidates.
+std::vector<std::vector<int32_t>> bands(const CandidateGraph& graph) {
+    std::vector<int32_t> component(graph.size(), -1);
+    std::vector<std::vector<int32_t>> result;
+    std::vector<int32_t> stack;
+    for (std::size_t start = 0; start < graph.size(); ++start) {
+        if (component[start] >= 0) continue;
+        const int32_t id = static_cast<int32_t>(result.size());
+        result.emplace_back();
+        component[start] = id;
+        stack.assign(1, static_cast<int32_t>(start));
+        while (!stack.empty()) {
+            const int32_t a = stack.back();
+            stack.pop_back();
+            result.back().push_back(a);
+            for (int64_t e = graph.offsets[a]; e < graph.offsets[a + 1]; ++e) {
+                const int32_t b = graph.targets[e];
+                if (component[b] < 0) {
+                    component[b] = id;
+                    stack.push_back(b);
+                }
+            }
+        }
+        std::sort(result.back().begin(), result.back().end());
+    }
+    return result;
+}
+
+/// Finds the loops of one band by repeated gate-cut shortest cycles (see extractBoundaryLoops).
+class BandPeeler {
+  public:
+    BandPeeler(const CandidateGraph& graph, const RowMatrixX3f& points, const RowMatrixX3f& normals,
+               const BoundaryField& field, const LoopOptions& options)
+        : graph_(graph), points_(points), normals_(normals), field_(field), options_(options),
+          alive_(graph.size(), 0), inLoop_(graph.size(), 0), claimedBy_(graph.size(), -1), distance_(graph.size(), kInfinity),
+          geodesic_(graph.size(), kInfinity), previous_(graph.size(), -1) {}
+
+    /// Loops (as candidate lists in order) of the band with these candidates.
+    std::vector<std::vector<int32_t>> peel(const std::vector<int32_t>& band) {
+        std::size_t aliveCount = 0;  // strong candidates alive: only they seed loops
+        for (int32_t c : band) {
+            alive_[c] = 1;
+            if (strong(c)) ++aliveCount;
+        }
+        std::vector<std::vector<int32_t>> loops;
+        int failures = 0;
+        while (aliveCount >= static_cast<std::size_t>(std::max(options_.minPoints, 3)) &&
+               failures < options_.maxFailures) {
+            const int32_t seed = bestSeed(band);
+            std::vector<int32_t> loop = traceLoop(seed, options_.gateRadius);
+            // A narrow hole may be cut twice by a wide gate: retry with a narrower one.
+            if (loop.empty()) loop = traceLoop(seed, 0.5 * options_.gateRadius);
+            if (!loop.empty()) keepToTheRim(loop);
+            const int32_t loopId = static_cast<int32_t>(loops.size());
+            if (!loop.empty() && acceptable(loop)) {
+                aliveCount -= claimAround(loop, loopId);
+                loops.push_back(std::move(loop));
+            } else {
+                ++failures;
+                aliveCount -= claimAround({seed}, -2);
+            }
+        }
+        for (int32_t c : band) alive_[c] = 0;
+        return loops;
+    }
+
+  private:
+    bool strong(int32_t c) const { return static_cast<std::size_t>(c) < graph_.strongCount; }
+
+    int32_t bestSeed(const std::vector<int32_t>& band) const {
+        int32_t best = -1;
+        for (int32_t c : band) {
+            if (!alive_[c] || !strong(c)) continue;
+            if (best < 0 || graph_.probability[c] > graph_.probability[best] ||
+                (graph_.probability[c] == graph_.probability[best] &&
+                 lexicographicLess(points_, graph_.point[c], graph_.point[best])))
+                best = c;
+        }
+        return best;
+    }
+
+    /// The direction across which the gate plane is laid: along the rim at the seed.
+    Eigen::Vector3d gateNormal(int32_t seed, const std::vector<int32_t>& near) const {
+        const int32_t p = graph_.point[seed];
+        const Eigen::Vector3d normal = normals_.row(p).cast<double>().transpose();
+        const Eigen::Vector3d inward = field_.inward.row(p).cast<double>().transpose();
+        Eigen::Vector3d along = normal.cross(inward);
+        if (along.norm() > 1e-6) return along.normalized();
+        // No inward direction: the band's principal direction near the seed.
+        std::vector<int32_t> members;
+        members.reserve(near.size());
+        for (int32_t c : near) members.push_back(graph_.point[c]);
+        return principalAxes(points_, members.data(), members.size()).axes.col(2);
+    }
+
+    /// The cheapest cycle through the seed that crosses its gate once, or empty.
+    std::vector<int32_t> traceLoop(int32_t seed, double gateRadius) {
+        using Entry = std::pair<double, int32_t>;
+        const double gate = gateRadius * graph_.spacing[seed];
+        const double link = options_.linkRadius * graph_.spacing[seed];
+
+        // 1. Geodesic distance along the band near the seed: the gate's extent.
+        std::vector<int32_t> near;
+        {
+            std::priority_queue<Entry, std::vector<Entry>, std::greater<Entry>> queue;
+            geodesic_[seed] = 0.0;
+            queue.push({0.0, seed});
+            touchedGeodesic_.push_back(seed);
+            while (!queue.empty()) {
+                const auto [d, a] = queue.top();
+                queue.pop();
+                if (d > geodesic_[a]) continue;
+                near.push_back(a);
+                if (d > gate + link) break;
+                for (int64_t e = graph_.offsets[a]; e < graph_.offsets[a + 1]; ++e) {
+                    const int32_t b = graph_.targets[e];
+                    if (!alive_[b]) continue;
+                    const double candidate = d + graph_.length[e];
+                    if (candidate < geodesic_[b]) {
+                        if (geodesic_[b] == kInfinity) touchedGeodesic_.push_back(b);
+                        geodesic_[b] = candidate;
+                        queue.push({candidate, b});
+                    }
+                }
+            }
+        }
+
+        // 2. Sides of the gate plane (through the seed, normal along the rim).
+        const Eigen::Vector3d along = gateNormal(seed, near);
+        const Eigen::Vector3d origin = position(points_, graph_.point[seed]);
+        auto sideOf = [&](int32_t c) -> int8_t {
+            return (position(points_, graph_.point[c]) - origin).dot(along) >= 0.0 ? 1 : -1;
+        };
+        auto crossesGate = [&](int32_t a, int32_t b) {
+            if (std::min(geodesic_[a], geodesic_[b]) >= gate) return false;
+            return sideOf(a) != sideOf(b);
+        };
+
+        // 3. Dijkstra from the seed, leaving to the + side, returning from the - side.
+        std::priority_queue<Entry, std::vector<Entry>, std::greater<Entry>> queue;
+        distance_[seed] = 0.0;
+        touchedDistance_.push_back(seed);
+        queue.push({0.0, seed});
+        double bestTotal = kInfinity;
+        int32_t bestLast = -1;
+        while (!queue.empty()) {
+            const auto [d, a] = queue.top();
+            queue.pop();
+            if (d > distance_[a]) continue;
+            if (d >= bestTotal) break;
+            for (int64_t e = graph_.offsets[a]; e < graph_.offsets[a + 1]; ++e) {
+                const int32_t b = graph_.targets[e];
+                if (!alive_[b]) continue;
+                if (a == seed) {
+                    if (sideOf(b) < 0) continue;
+                } else if (b == seed) {
+                    if (sideOf(a) < 0 && d + graph_.cost[e] < bestTotal) {
+                        bestTotal = d + graph_.cost[e];
+                        bestLast = a;
+                    }
+                    continue;
+                } else if (crossesGate(a, b)) {
+                    continue;
+                }
+                const double candidate = d + graph_.cost[e];
+                if (candidate < distance_[b]) {
+                    if (distance_[b] == kInfinity) touchedDistance_.push_back(b);
+                    distance_[b] = candidate;
+                    previous_[b] = a;
+                    queue.push({candidate, b});
+                }
+            }
+        }
+
+        std::vector<int32_t> loop;
+        if (bestLast >= 0) {
+            for (int32_t c = bestLast; c != seed; c = previous_[c]) loop.push_back(c);
+            loop.push_back(seed);
+            std::reverse(loop.begin(), loop.end());
+        }
+        resetScratch();
+        return loop;
+    }
+
+    /// Moves the loop onto the outermost row: a loop point b (between a and c) is replaced by
+    /// the band's point d that is linked to a, b and c and lies farther out, towards the missing
+    /// surface (against the inward directions), by more than a quarter spacing. The cheapest
+    /// path can step one row in where the outer row has a longer hop; this takes the outer
+    /// point back. Only points closer to the hole than b qualify, and inside the hole there
+    /// are none, so the tip of a hole's arm is kept; d must face the same way as b (not the
+    /// far side of a narrow hole). A few passes, in loop order (deterministic).
+    void keepToTheRim(std::vector<int32_t>& loop) {
+        std::size_t m = loop.size();
+        if (m < 3) return;
+        for (int32_t c : loop) inLoop_[c] = 1;
+        auto limit = [&](int32_t a, int32_t b) {
+            return options_.linkRadius * std::min(graph_.spacing[a], graph_.spacing[b]);
+        };
+        auto linked = [&](int32_t a, int32_t b) {
+            return (position(points_, graph_.point[a]) - position(points_, graph_.point[b])).norm() <= limit(a, b);
+        };
+        auto inward = [&](int32_t c) -> Eigen::Vector3d {
+            return field_.inward.row(graph_.point[c]).cast<double>().transpose();
+        };
+        for (int pass = 0; pass < kRimPasses; ++pass) {
+            bool changed = false;
+            for (std::size_t i = 0; i < m; ++i) {
+                const int32_t a = loop[(i + m - 1) % m], b = loop[i], c = loop[(i + 1) % m];
+                const Eigen::Vector3d n = normals_.row(graph_.point[b]).cast<double>().transpose();
+                Eigen::Vector3d out = -(inward(a) + inward(b) + inward(c));
+                out -= out.dot(n) * n;  // in b's tangent plane (n may be zero: then as it is)
+                if (!(out.norm() > 1e-6)) continue;
+                out.normalize();
+                const Eigen::Vector3d pb = position(points_, graph_.point[b]);
+                const double margin = kRimMargin * graph_.spacing[b];
+                int32_t best = -1;
+                double bestGain = margin;
+                for (int64_t e = graph_.offsets[b]; e < graph_.offsets[b + 1]; ++e) {
+                    const int32_t d = graph_.targets[e];
+                    if (!alive_[d] || inLoop_[d]) continue;
+                    const double gain = (position(points_, graph_.point[d]) - pb).dot(out);
+                    if (gain < bestGain) continue;
+                    if (best >= 0 && gain == bestGain && !lexicographicLess(points_, graph_.point[d], graph_.point[best]))
+                        continue;
+                    if (inward(d).dot(inward(b)) <= 0.0) continue;
+                    if (!linked(a, d) || !linked(d, c)) continue;
+                    best = d;
+                    bestGain = gain;
+                }
+                if (best >= 0) {
+                    inLoop_[b] = 0;
+                    inLoop_[best] = 1;
+                    loop[i] = best;
+                    changed = true;
+                    continue;
+                }
+                // No outer point: b may be a dent (a point a row in, between two rim points
+                // that are close enough to be joined directly). Then it is dropped.
+                if (loop.size() <= static_cast<std::size_t>(std::max(options_.minPoints, 3))) continue;
+                const Eigen::Vector3d pa = position(points_, graph_.point[a]), pc = position(points_, graph_.point[c]);
+                const Eigen::Vector3d chord = pc - pa;
+                if (!(chord.norm() <= std::min(limit(a, c), kDentChord * graph_.spacing[b]))) continue;
+                const double t = std::clamp((pb - pa).dot(chord) / std::max(1e-30, chord.squaredNorm()), 0.0, 1.0);
+                if ((pa + t * chord - pb).dot(out) > kDentDepth * graph_.spacing[b]) {
+                    inLoop_[b] = 0;
+                    loop.erase(loop.begin() + static_cast<std::ptrdiff_t>(i));
+                    m = loop.size();
+                    --i;
+                    changed = true;
+                }
+            }
+            if (!changed) break;
+        }
+        for (int32_t c : loop) inLoop_[c] = 0;
+    }
+
+    void resetScratch() {
+        for (int32_t c : touchedGeodesic_) geodesic_[c] = kInfinity;
+        for (int32_t c : touchedDistance_) {
+            distance_[c] = kInfinity;
+            previous_[c] = -1;
+        }
+        touchedGeodesic_.clear();
+        touchedDistance_.clear();
+    }
+
+    /// Noise and duplicate checks of a traced loop.
+    bool acceptable(const std::vector<int32_t>& loop) const {
+        if (loop.size() < static_cast<std::size_t>(std::max(options_.minPoints, 3))) return false;
+        double perimeter = 0.0, spacing = 0.0;
+        for (std::size_t i = 0; i < loop.size(); ++i) {
+            const int32_t a = loop[i], b = loop[(i + 1) % loop.size()];
+            perimeter += (position(points_, graph_.point[a]) - position(points_, graph_.point[b])).norm();
+            spacing += graph_.spacing[a];
+        }
+        spacing /= static_cast<double>(loop.size());
+        if (perimeter < options_.minPerimeter * spacing) return false;
+        // A loop that mostly runs beside one found before (an inner row of its band) is the
+        // same boundary again.
+        std::size_t shadowed = 0;
+        for (int32_t a : loop) {
+            for (int64_t e = graph_.offsets[a]; e < graph_.offsets[a + 1]; ++e) {
+                if (claimedBy_[graph_.targets[e]] >= 0) {
+                    ++shadowed;
+                    break;
+                }
+            }
+        }
+        return 2 * shadowed < loop.size();
+    }
+
+    /// Removes the loop's candidates and those within peelRadius of them from the band; returns
+    /// how many of them were strong.
+    std::size_t claimAround(const std::vector<int32_t>& loop, int32_t loopId) {
+        std::size_t removed = 0;
+        auto claim = [&](int32_t c) {
+            if (!alive_[c]) return;
+            alive_[c] = 0;
+            claimedBy_[c] = loopId;
+            if (strong(c)) ++removed;
+        };
+        for (int32_t a : loop) {
+            const double peel = options_.peelRadius * graph_.spacing[a];
+            claim(a);
+            for (int64_t e = graph_.offsets[a]; e < graph_.offsets[a + 1]; ++e)
+                if (graph_.length[e] <= peel) claim(graph_.targets[e]);
+        }
+        return removed;
+    }
+
+    const CandidateGraph& graph_;
+    const RowMatrixX3f& points_;
+    const RowMatrixX3f& normals_;
+    const BoundaryField& field_;
+    const LoopOptions& options_;
+    std::vector<uint8_t> alive_;
+    std::vector<uint8_t> inLoop_;     ///< scratch of keepToTheRim
+    std::vector<int32_t> claimedBy_;  ///< loop that peeled the candidate (-2: a failed seed)
+    std::vector<double> distance_, geodesic_;
+    std::vector<int32_t> previous_;
+    std::vector<int32_t> touchedGeodesic_, touchedDistance_;
+};
+
+double loopDiameter(const RowMatrixX3f& points, const std::vector<int32_t>& loop) {
+    auto farthest = [&](int32_t from) {
+        double best = -1.0;
+        int32_t which = from;
+        for (int32_t q : loop) {
+            const double d = (points.row(from) - points.row(q)).squaredNorm();
+            if (d > best) best = d, which = q;
+        }
+        return std::make_pair(which, std::sqrt(best));
+    };
+    double diameter = 0.0;
+    if (loop.size() <= kExactDiameterPoints) {
+        for (int32_t p : loop) diameter = std::max(diameter, farthest(p).second);
+        return diameter;
+    }
+    // Repeated farthest-point sweeps: exact for convex loops, a close lower bound otherwise.
+    int32_t from = loop.front();
+    for (int sweep = 0; sweep < 6; ++sweep) {
+        const auto [to, d] = farthest(from);
+        diameter = std::max(diameter, d);
+        from = to;
+    }
+    return diameter;
+}
+
+HoleLoop describeLoop(const std::vector<int32_t>& candidates, const CandidateGraph& graph,
+                      const RowMatrixX3f& points) {
+    HoleLoop loop;
+    loop.points.reserve(candidates.size());
+    for (int32_t c : candidates) {
+        loop.points.push_back(graph.point[c]);
+        loop.meanProbability += graph.probability[c];
+        loop.spacing += graph.spacing[c];
+    }
+    const double count = static_cast<double>(candidates.size());
+    loop.meanProbability /= count;
+    loop.spacing /= count;
+    for (int32_t p : loop.points) loop.centroid += position(points, p);
+    loop.centroid /= count;
+    Eigen::Vector3d vectorArea = Eigen::Vector3d::Zero();
+    for (std::size_t i = 0; i < loop.points.size(); ++i) {
+        const Eigen::Vector3d a = position(points, loop.points[i]) - loop.centroid;
+        const Eigen::Vector3d b = position(points, loop.points[(i + 1) % loop.points.size()]) - loop.centroid;
+        loop.perimeter += (b - a).norm();
+        vectorArea += 0.5 * a.cross(b);
+    }
+    loop.area = vectorArea.norm();
+    if (loop.area > 0.0) loop.normal = vectorArea / loop.area;
+    loop.diameter = loopDiameter(points, loop.points);
+    return loop;
+}
+
+}  // namespace
+
+std::vector<HoleLoop> extractBoundaryLoops(const KdTree& tree, const RowMatrixX3f& normals,
+                                           const BoundaryField& field, double spacing,
+                                           const LoopOptions& options, Interrupter* interrupter) {
+    const RowMatrixX3f& points = tree.points();
+    if (field.probability.size() != tree.size() || field.inward.rows() != points.rows() ||
+        field.nearestDistance.size() != tree.size())
+        throw InputError("boundary loops: the boundary field does not match the cloud");
+    if (normals.rows() != points.rows())
+        throw InputError("boundary loops: " + std::to_string(normals.rows()) + " normals for " +
+                         std::to_string(points.rows()) + " points");
+    if (!(options.linkRadius > 0 && options.gateRadius > 0 && options.peelRadius >= 0))
+        throw InputError("boundary loops: radii must be positive");
+
+    StageScope stage(interrupter, "boundary loops");
+    const CandidateGraph graph = buildCandidateGraph(tree, field, spacing, options);
+    throwIfInterrupted(interrupter, 20);
+    const std::vector<std::vector<int32_t>> components = bands(graph);
+
+    BandPeeler peeler(graph, points, normals, field, options);
+    std::vector<HoleLoop> loops;
+    std::size_t processed = 0;
+    for (const std::vector<int32_t>& band : components) {
+        processed += band.size();
+        if (band.size() < static_cast<std::size_t>(options.minPoints)) continue;
+        throwIfInterrupted(interrupter, static_cast<int>(20 + 80 * processed / std::max<std::size_t>(1, graph.size())));
+        for (const std::vector<int32_t>& candidates : peeler.peel(band))
+            loops.push_back(describeLoop(candidates, graph, points));
+    }
+
+    // Largest first; ties by centroid so that the ids do not depend on the point order.
+    std::sort(loops.begin(), loops.end(), [](const HoleLoop& a, const HoleLoop& b) {
+        if (a.perimeter != b.perimeter) return a.perimeter > b.perimeter;
+        return std::lexicographical_compare(a.centroid.data(), a.centroid.data() + 3, b.centroid.data(),
+                                            b.centroid.data() + 3);
+    });
+    for (std::size_t i = 0; i < loops.size(); ++i) loops[i].id = static_cast<int32_t>(i);
+    return loops;
+}
+
+void classifyLoops(std::vector<HoleLoop>& loops, const BoundaryField& field, const RowMatrixX3f& points,
+                   const ClassifyOptions& options) {
+    double largest = 0.0;
+    for (const HoleLoop& loop : loops) largest = std::max(largest, loop.diameter);
+    for (HoleLoop& loop : loops) {
+        const std::size_t m = loop.points.size();
+        double score = 0.0, length = 0.0;
+        for (std::size_t i = 0; i < m && m >= 3; ++i) {
+            const Eigen::Vector3d tangent =
+                position(points, loop.points[(i + 1) % m]) - position(points, loop.points[(i + m - 1) % m]);
+            const Eigen::Vector3d inward = field.inward.row(loop.points[i]).cast<double>().transpose();
+            score -= inward.dot(loop.normal.cross(tangent));
+            length += tangent.norm();
+        }
+        loop.sideScore = length > 0.0 ? score / length : 0.0;
+        if (std::abs(loop.sideScore) >= options.undecidedScore)
+            loop.isBorder = loop.sideScore < 0.0;
+        else
+            loop.isBorder = loop.diameter >= options.borderExtent * largest;
+    }
+}
+
+std::vector<int32_t> selectHoles(const std::vector<HoleLoop>& loops, const RowMatrixX3f& points,
+                                 const HoleFilter& filter) {
+    std::unique_ptr<KdTree> touchTree;
+    if (!filter.touching.empty()) {
+        RowMatrixX3f touched(static_cast<Eigen::Index>(filter.touching.size()), 3);
+        for (std::size_t i = 0; i < filter.touching.size(); ++i) {
+            const int32_t p = filter.touching[i];
+            if (p < 0 || p >= points.rows())
+                throw InputError("select holes: point index " + std::to_string(p) + " out of range [0, " +
+                                 std::to_string(points.rows()) + ")");
+            touched.row(static_cast<Eigen::Index>(i)) = points.row(p);
+        }
+        touchTree = std::make_unique<KdTree>(touched);
+    }
+    const float touch2 = static_cast<float>(filter.touchRadius * filter.touchRadius);
+    std::vector<int32_t> selected;
+    for (const HoleLoop& loop : loops) {
+        if (loop.isBorder ? !filter.borders : !filter.holes) continue;
+        if (loop.diameter < filter.minDiameter || loop.diameter > filter.maxDiameter) continue;
+        const int count = static_cast<int>(loop.points.size());
+        if (count < filter.minPoints || count > filter.maxPoints) continue;
+        if (touchTree) {
+            bool touches = false;
+            for (int32_t p : loop.points) {
+                if (touchTree->nearest(points.row(p).transpose()).second <= touch2) {
+                    touches = true;
+                    break;
+                }
+            }
+            if (!touches) continue;
+        }
+        selected.push_back(loop.id);
+    }
+    std::sort(selected.begin(), selected.end());
+    return selected;
+}
+
+std::vector<int32_t> holeIdsPerPoint(const std::vector<HoleLoop>& loops, std::size_t pointCount) {
+    std::vector<int32_t> ids(pointCount, -1);
+    for (const HoleLoop& loop : loops)
+        for (int32_t p : loop.points)
+            if (p >= 0 && static_cast<std::size_t>(p) < pointCount) ids[p] = loop.id;
+    return ids;
+}
+
+}  // namespace mend

@@ -1,0 +1,64 @@
+#include "mend/holes/sampling_regularity.h"
+
+#include <algorithm>
+#include <cmath>
+
+namespace mend {
+namespace {
+
+// Points per radius-query batch of the greedy subset (bounds the neighbour lists' memory).
+constexpr std::size_t kBatch = 1 << 14;
+
+double median(std::vector<float> values) {
+    if (values.empty()) return 0.0;
+    const auto middle = values.begin() + static_cast<std::ptrdiff_t>(values.size() / 2);
+    std::nth_element(values.begin(), middle, values.end());
+    return *middle;
+}
+
+}  // namespace
+
+double samplingRegularity(const std::vector<float>& nearestDistance, const std::vector<float>& densitySpacings) {
+    const double density = median(densitySpacings);
+    if (nearestDistance.empty() || !(density > 0.0)) return 1.0;
+    return median(nearestDistance) / density;
+}
+
+std::vector<int32_t> blueNoiseSubset(const KdTree& tree, const std::vector<float>& densitySpacings,
+                                     double exclusionRadius, Interrupter* interrupter) {
+    const std::size_t n = tree.size();
+    if (densitySpacings.size() != n) throw InputError("blue-noise subset: one density spacing per point is needed");
+    if (!(exclusionRadius > 0.0)) throw InputError("blue-noise subset: the exclusion radius must be positive");
+    StageScope stage(interrupter, "blue-noise subset");
+    const RowMatrixX3f& points = tree.points();
+    const std::vector<uint32_t>& order = tree.spatialOrder();
+    std::vector<char> excluded(n, 0);
+    std::vector<int32_t> kept;
+    RowMatrixX3f batch;
+    for (std::size_t first = 0; first < n; first += kBatch) {
+        throwIfInterrupted(interrupter, static_cast<int>(100 * first / n));
+        const std::size_t count = std::min(kBatch, n - first);
+        batch.resize(static_cast<Eigen::Index>(count), 3);
+        float widest = 0.0f;
+        for (std::size_t local = 0; local < count; ++local) {
+            const uint32_t row = order[first + local];
+            batch.row(static_cast<Eigen::Index>(local)) = points.row(row);
+            widest = std::max(widest, densitySpacings[row]);
+        }
+        // One radius for the batch (its widest disc); each point then uses only its own.
+        const Neighborhoods around = tree.radius(batch, static_cast<float>(exclusionRadius * widest));
+        for (std::size_t local = 0; local < count; ++local) {
+            const uint32_t row = order[first + local];
+            if (excluded[row]) continue;
+            kept.push_back(static_cast<int32_t>(row));
+            const double reach = exclusionRadius * densitySpacings[row];
+            const float reach2 = static_cast<float>(reach * reach);
+            for (int64_t e = around.begin(local); e < around.end(local); ++e)
+                if (around.distances2[e] < reach2) excluded[static_cast<std::size_t>(around.indices[e])] = 1;
+        }
+    }
+    std::sort(kept.begin(), kept.end());
+    return kept;
+}
+
+}  // namespace mend

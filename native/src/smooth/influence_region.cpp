@@ -1,0 +1,216 @@
+#include "mend/smooth/influence_region.h"
+
+#include "mend/geometry/principal_axes.h"
+
+#include <Eigen/Geometry>
+
+#include <algorithm>
+#include <cmath>
+#include <deque>
+
+namespace mend {
+namespace {
+
+double cross2(const Eigen::Vector2d& a, const Eigen::Vector2d& b) { return a.x() * b.y() - a.y() * b.x(); }
+
+/// Andrew's monotone chain; returns the hull counter-clockwise without repeating the first point.
+std::vector<Eigen::Vector2d> convexHull(std::vector<Eigen::Vector2d> points) {
+    std::sort(points.begin(), points.end(), [](const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
+        return a.x() < b.x() || (a.x() == b.x() && a.y() < b.y());
+    });
+    if (points.size() < 3) return points;
+    std::vector<Eigen::Vector2d> hull(2 * points.size());
+    std::size_t size = 0;
+    for (const auto& p : points) {  // lower chain
+        while (size >= 2 && cross2(hull[size - 1] - hull[size - 2], p - hull[size - 2]) <= 0) --size;
+        hull[size++] = p;
+    }
+    const std::size_t lower = size + 1;
+    for (auto it = points.rbegin() + 1; it != points.rend(); ++it) {  // upper chain
+        while (size >= lower && cross2(hull[size - 1] - hull[size - 2], *it - hull[size - 2]) <= 0) --size;
+        hull[size++] = *it;
+    }
+    hull.resize(size - 1);
+    return hull;
+}
+
+double segmentDistance(const Eigen::Vector2d& a, const Eigen::Vector2d& b, const Eigen::Vector2d& p) {
+    const Eigen::Vector2d ab = b - a;
+    const double length2 = ab.squaredNorm();
+    const double t = length2 > 0 ? std::clamp((p - a).dot(ab) / length2, 0.0, 1.0) : 0.0;
+    return (a + t * ab - p).norm();
+}
+
+}  // namespace
+
+double signedDistanceToConvex(const std::vector<Eigen::Vector2d>& hull, const Eigen::Vector2d& point) {
+    if (hull.empty()) return std::numeric_limits<double>::infinity();
+    if (hull.size() == 1) return (hull[0] - point).norm();
+    bool inside = hull.size() >= 3;
+    double distance = std::numeric_limits<double>::infinity();
+    for (std::size_t i = 0; i < hull.size(); ++i) {
+        const Eigen::Vector2d& a = hull[i];
+        const Eigen::Vector2d& b = hull[(i + 1) % hull.size()];
+        if (cross2(b - a, point - a) < 0) inside = false;
+        distance = std::min(distance, segmentDistance(a, b, point));
+    }
+    return inside ? -distance : distance;
+}
+
+bool insidePolygon(const std::vector<Eigen::Vector2d>& polygon, const Eigen::Vector2d& point) {
+    bool inside = false;
+    for (std::size_t i = 0, j = polygon.size() - 1; i < polygon.size(); j = i++) {
+        const Eigen::Vector2d& a = polygon[i];
+        const Eigen::Vector2d& b = polygon[j];
+        if ((a.y() > point.y()) != (b.y() > point.y()) &&
+            point.x() < (b.x() - a.x()) * (point.y() - a.y()) / (b.y() - a.y()) + a.x())
+            inside = !inside;
+    }
+    return inside;
+}
+
+InfluenceRegion computeInfluenceRegion(const KdTree& tree, const RowMatrixX3f& normals,
+                                       const std::vector<int32_t>& loop, double spacing,
+                                       const InfluenceOptions& options) {
+    const RowMatrixX3f& points = tree.points();
+    if (loop.size() < 3) throw InputError("influence region: a loop needs at least 3 points");
+    for (int32_t index : loop)
+        if (index < 0 || index >= points.rows()) throw InputError("influence region: loop index out of range");
+    const bool useNormals = normals.rows() == points.rows() && normals.rows() > 0;
+
+    InfluenceRegion region;
+    region.loop = loop;
+    const std::size_t m = loop.size();
+    auto loopPoint = [&](std::size_t i) -> Eigen::Vector3d { return points.row(loop[i % m]).cast<double>().transpose(); };
+
+    if (!(spacing > 0)) {
+        // Mean distance of the rim points to their nearest other point.
+        RowMatrixX3f rim(static_cast<Eigen::Index>(m), 3);
+        for (std::size_t i = 0; i < m; ++i) rim.row(static_cast<Eigen::Index>(i)) = points.row(loop[i]);
+        const Neighborhoods nearest = tree.knn(rim, 2);
+        double sum = 0;
+        for (std::size_t i = 0; i < m; ++i) sum += std::sqrt(nearest.distances2[nearest.end(i) - 1]);
+        spacing = sum / double(m);
+    }
+    region.spacing = spacing;
+
+    // Step 1: reference plane by PCA of B.
+    const PrincipalAxes pca = principalAxes(points, loop.data(), m);
+    const Eigen::Vector3d centroid = pca.mean;
+    Eigen::Vector3d normal = pca.axes.col(0);
+    Eigen::Vector3f rimNormal = Eigen::Vector3f::Zero();  // the rim's mean normal (unit), when one-sided
+    if (useNormals) {
+        // Face the plane the way the rim's normals do, so that "up" is the surface's outside.
+        Eigen::Vector3d meanNormal = Eigen::Vector3d::Zero();
+        for (int32_t index : loop) meanNormal += normals.row(index).cast<double>().transpose();
+        if (meanNormal.dot(normal) < 0) normal = -normal;
+        if (meanNormal.norm() >= options.oneSidedRim * double(loop.size()))
+            rimNormal = meanNormal.normalized().cast<float>();
+    }
+    region.origin = centroid;
+    region.normal = normal;
+    region.axisU = pca.axes.col(2);
+    region.axisV = normal.cross(region.axisU);
+
+    // Step 2: E and k.
+    double meanDistance = 0, meanSquare = 0;
+    for (std::size_t i = 0; i < m; ++i) {
+        const double d = (loopPoint(i) - centroid).dot(normal);
+        meanDistance += d;
+        meanSquare += d * d;
+    }
+    meanDistance /= double(m);
+    region.variance = std::max(0.0, meanSquare / double(m) - meanDistance * meanDistance);
+    double curvatureSum = 0;
+    const std::size_t stride = std::clamp<std::size_t>(static_cast<std::size_t>(std::max(1, options.curvatureStride)), 1, std::max<std::size_t>(1, m / 4));
+    for (std::size_t i = 0; i < m; ++i) {
+        const Eigen::Vector3d before = loopPoint(i + m) - loopPoint(i + m - stride);
+        const Eigen::Vector3d after = loopPoint(i + stride) - loopPoint(i);
+        const double lengths = 0.5 * (before.norm() + after.norm());
+        if (before.norm() == 0 || after.norm() == 0 || lengths == 0) continue;
+        const double cosine = std::clamp(before.dot(after) / (before.norm() * after.norm()), -1.0, 1.0);
+        curvatureSum += std::acos(cosine) / lengths;
+    }
+    region.curvature = curvatureSum / double(m);
+
+    // Step 3: R, projected loop, convex hull.
+    const double roughness = std::sqrt(region.variance) / spacing;  // E'
+    const double bending = region.curvature * spacing;              // k'
+    const double offsetSpacings = std::clamp(
+        options.baseOffset + options.roughnessGain * (options.alpha * roughness + options.beta * bending),
+        options.minOffset, options.maxOffset);
+    region.offset = offsetSpacings * spacing;
+    region.loop2d.resize(m);
+    for (std::size_t i = 0; i < m; ++i) {
+        const Eigen::Vector3d d = loopPoint(i) - centroid;
+        region.loop2d[i] = Eigen::Vector2d(d.dot(region.axisU), d.dot(region.axisV));
+    }
+    region.hull2d = convexHull(region.loop2d);
+
+    // Candidates: a ball that holds the offset hull's prism up to as far off the plane as it is wide.
+    double hullRadius = 0;
+    for (const auto& p : region.hull2d) hullRadius = std::max(hullRadius, p.norm());
+    for (std::size_t i = 0; i < m; ++i) hullRadius = std::max(hullRadius, (loopPoint(i) - centroid).norm());
+    const double ballRadius = (hullRadius + region.offset) * std::sqrt(2.0);
+    RowMatrixX3f centre(1, 3);
+    centre.row(0) = centroid.cast<float>().transpose();
+    const Neighborhoods ball = tree.radius(centre, static_cast<float>(ballRadius));
+    std::vector<int32_t> candidates;
+    candidates.reserve(static_cast<std::size_t>(ball.count(0)));
+    for (int64_t j = ball.begin(0); j < ball.end(0); ++j) {
+        const int32_t index = ball.indices[j];
+        const Eigen::Vector3d d = points.row(index).cast<double>().transpose() - centroid;
+        const Eigen::Vector2d projected(d.dot(region.axisU), d.dot(region.axisV));
+        if (signedDistanceToConvex(region.hull2d, projected) <= region.offset) candidates.push_back(index);
+    }
+    std::sort(candidates.begin(), candidates.end());
+    for (int32_t index : loop)
+        if (!std::binary_search(candidates.begin(), candidates.end(), index))
+            candidates.insert(std::lower_bound(candidates.begin(), candidates.end(), index), index);
+
+    // Grow from the loop through the candidates' kNN graph.
+    RowMatrixX3f candidatePoints(static_cast<Eigen::Index>(candidates.size()), 3);
+    for (std::size_t i = 0; i < candidates.size(); ++i)
+        candidatePoints.row(static_cast<Eigen::Index>(i)) = points.row(candidates[i]);
+    const KdTree candidateTree(candidatePoints);
+    const Neighborhoods graph = candidateTree.knnSelf(options.graphK);
+    const float maxEdge2 = static_cast<float>(std::pow(options.maxEdge * spacing, 2));
+    std::vector<uint8_t> reached(candidates.size(), 0);
+    // Each reached point remembers the rim point its growth started from: on a rim that is not
+    // one-sided (a cut-off ear tip faces opposite ways on its two sides) "facing away from the
+    // hole" is judged against that rim point's normal instead of the rim's mean.
+    std::vector<int32_t> source(candidates.size(), -1);
+    std::deque<std::size_t> queue;
+    for (int32_t index : loop) {
+        const std::size_t local = static_cast<std::size_t>(
+            std::lower_bound(candidates.begin(), candidates.end(), index) - candidates.begin());
+        if (!reached[local]) {
+            reached[local] = 1;
+            source[local] = index;
+            queue.push_back(local);
+        }
+    }
+    while (!queue.empty()) {
+        const std::size_t current = queue.front();
+        queue.pop_front();
+        for (int64_t j = graph.begin(current); j < graph.end(current); ++j) {
+            const std::size_t next = static_cast<std::size_t>(graph.indices[j]);
+            if (reached[next] || graph.distances2[j] > maxEdge2) continue;
+            if (useNormals && normals.row(candidates[current]).dot(normals.row(candidates[next])) < options.minNormalCos)
+                continue;
+            if (useNormals) {
+                const Eigen::RowVector3f facing =
+                    rimNormal.squaredNorm() > 0 ? Eigen::RowVector3f(rimNormal.transpose()) : normals.row(source[current]);
+                if (normals.row(candidates[next]).dot(facing) < options.minRimNormalCos) continue;
+            }
+            reached[next] = 1;
+            source[next] = source[current];
+            queue.push_back(next);
+        }
+    }
+    for (std::size_t i = 0; i < candidates.size(); ++i)
+        if (reached[i]) region.points.push_back(candidates[i]);
+    return region;
+}
+
+}  // namespace mend

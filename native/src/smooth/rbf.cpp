@@ -1,0 +1,347 @@
+#include "mend/smooth/rbf.h"
+
+#include <Eigen/Dense>
+#include <Eigen/IterativeLinearSolvers>
+#include <Eigen/SparseCholesky>
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <map>
+#include <optional>
+#include <tuple>
+
+namespace mend {
+namespace {
+
+/// Per-centre record: position, frame (normal, u, v), quadric coefficients, lambda.
+struct Centre {
+    Eigen::Vector3d position;
+    Eigen::Vector3d normal, axisU, axisV;
+    double A = 0, B = 0, C = 0, D = 0, E = 0, F = 0;  ///< q = A u^2 + 2B uv + C v^2 + D u + E v + F
+    double lambda = 0;
+
+    /// g(x) = w - q(u, v) in this centre's frame, and optionally its gradient.
+    double local(const Eigen::Vector3d& x, Eigen::Vector3d* gradient) const {
+        const Eigen::Vector3d d = x - position;
+        const double u = d.dot(axisU), v = d.dot(axisV), w = d.dot(normal);
+        if (gradient)
+            *gradient = normal - (2 * A * u + 2 * B * v + D) * axisU - (2 * B * u + 2 * C * v + E) * axisV;
+        return w - (A * u * u + 2 * B * u * v + C * v * v + D * u + E * v + F);
+    }
+};
+
+constexpr std::size_t kQueryBlock = 8192;
+
+/// One algebraic quadric for the whole region, f(x) = c + b.y + y^T A y with y = (x - origin) /
+/// scale, fitted by least squares to f(p_i) = 0 and grad f(p_i) = n_i (the normal rows fix f's
+/// scale, so f is about a signed distance near the points). A general quadric holds planes,
+/// spheres, cylinders and saddles exactly, so a round cap or a crease over a large hole is
+/// continued with its own curvature, and one fit over the whole ring averages the rim's detail.
+struct RegionQuadric {
+    Eigen::Vector3d origin = Eigen::Vector3d::Zero();
+    double scale = 1;
+    Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
+    Eigen::Vector3d b = Eigen::Vector3d::UnitZ();
+    double c = 0;
+
+    double value(const Eigen::Vector3d& x, Eigen::Vector3d* gradient) const {
+        const Eigen::Vector3d y = (x - origin) / scale;
+        const Eigen::Vector3d Ay = A * y;
+        if (gradient) *gradient = b + 2.0 * Ay;
+        return scale * (c + b.dot(y) + y.dot(Ay));
+    }
+
+    static std::optional<RegionQuadric> fit(const RowMatrixX3f& points, const RowMatrixX3f& normals) {
+        const Eigen::Index n = points.rows();
+        if (n < 10) return std::nullopt;
+        RegionQuadric q;
+        q.origin = points.cast<double>().colwise().mean().transpose();
+        q.scale = std::max(1e-30, (points.cast<double>().rowwise() - q.origin.transpose()).rowwise().norm().maxCoeff());
+        // Unknowns: c, b (3), A's xx yy zz xy xz yz.
+        Eigen::Matrix<double, 10, 10> normalMatrix = Eigen::Matrix<double, 10, 10>::Zero();
+        Eigen::Matrix<double, 10, 1> rhs = Eigen::Matrix<double, 10, 1>::Zero();
+        for (Eigen::Index i = 0; i < n; ++i) {
+            const Eigen::Vector3d y = (points.row(i).cast<double>().transpose() - q.origin) / q.scale;
+            const Eigen::Vector3d normal = normals.row(i).cast<double>().transpose();
+            Eigen::Matrix<double, 10, 1> row;
+            row << 1, y.x(), y.y(), y.z(), y.x() * y.x(), y.y() * y.y(), y.z() * y.z(), 2 * y.x() * y.y(),
+                2 * y.x() * y.z(), 2 * y.y() * y.z();
+            normalMatrix += row * row.transpose();
+            // grad f = b + 2 A y, one row per axis
+            const Eigen::Matrix<double, 3, 10> gradientRows = (Eigen::Matrix<double, 3, 10>() <<
+                0, 1, 0, 0, 2 * y.x(), 0, 0, 2 * y.y(), 2 * y.z(), 0,
+                0, 0, 1, 0, 0, 2 * y.y(), 0, 2 * y.x(), 0, 2 * y.z(),
+                0, 0, 0, 1, 0, 0, 2 * y.z(), 0, 2 * y.x(), 2 * y.y()).finished();
+            normalMatrix += gradientRows.transpose() * gradientRows;
+            rhs += gradientRows.transpose() * normal;
+        }
+        normalMatrix.diagonal().array() += 1e-9 * std::max(1e-30, normalMatrix.trace() / 10);
+        const Eigen::LDLT<Eigen::Matrix<double, 10, 10>> solver(normalMatrix);
+        const Eigen::Matrix<double, 10, 1> x = solver.solve(rhs);
+        if (solver.info() != Eigen::Success || !x.allFinite()) return std::nullopt;
+        q.c = x[0];
+        q.b = x.segment<3>(1);
+        q.A << x[4], x[7], x[8], x[7], x[5], x[9], x[8], x[9], x[6];
+        return q;
+    }
+};
+
+}  // namespace
+
+struct MultiLevelRbf::Level {
+    double support = 0;
+    std::vector<Centre> centres;
+    /// When set, every centre's local function is this one (the coarsest level with
+    /// RbfOptions::regionQuadric); the centres then carry only their lambda.
+    std::optional<RegionQuadric> shared;
+
+    double local(const Centre& c, const Eigen::Vector3d& x, Eigen::Vector3d* gradient) const {
+        return shared ? shared->value(x, gradient) : c.local(x, gradient);
+    }
+    std::unique_ptr<KdTree> tree;
+    double residual = 0;
+
+    /// Adds this level's o_k (and its gradient) at the queries; `neighbors` from tree->radius.
+    void accumulate(PointsRef queries, const Neighborhoods& neighbors, float* values, float* gradients,
+                    std::size_t first) const {
+        const double s = support, inverseS2 = 1.0 / (support * support);
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, neighbors.size(), 128), [&](const auto& range) {
+            for (std::size_t q = range.begin(); q != range.end(); ++q) {
+                const Eigen::Vector3d x = queries.row(static_cast<Eigen::Index>(q)).cast<double>().transpose();
+                double value = 0;
+                Eigen::Vector3d gradient = Eigen::Vector3d::Zero();
+                for (int64_t j = neighbors.begin(q); j < neighbors.end(q); ++j) {
+                    const Centre& c = centres[static_cast<std::size_t>(neighbors.indices[j])];
+                    const Eigen::Vector3d d = x - c.position;
+                    const double t = d.norm() / s;
+                    if (t >= 1.0) continue;
+                    const double a = 1.0 - t, a3 = a * a * a;
+                    const double phi = a3 * a * (4.0 * t + 1.0);
+                    if (gradients) {
+                        Eigen::Vector3d localGradient;
+                        const double g = local(c, x, &localGradient) + c.lambda;
+                        value += g * phi;
+                        // d phi / dx = -20 (1 - t)^3 / s^2 (x - p): no division by r.
+                        gradient += phi * localGradient - g * 20.0 * a3 * inverseS2 * d;
+                    } else {
+                        value += (local(c, x, nullptr) + c.lambda) * phi;
+                    }
+                }
+                values[first + q] += static_cast<float>(value);
+                if (gradients)
+                    for (int axis = 0; axis < 3; ++axis) gradients[3 * (first + q) + axis] += static_cast<float>(gradient[axis]);
+            }
+        });
+    }
+};
+
+MultiLevelRbf::MultiLevelRbf() = default;
+MultiLevelRbf::~MultiLevelRbf() = default;
+MultiLevelRbf::MultiLevelRbf(MultiLevelRbf&&) noexcept = default;
+MultiLevelRbf& MultiLevelRbf::operator=(MultiLevelRbf&&) noexcept = default;
+
+int MultiLevelRbf::levels() const { return static_cast<int>(levels_.size()); }
+double MultiLevelRbf::support(int level) const { return levels_.at(static_cast<std::size_t>(level))->support; }
+std::size_t MultiLevelRbf::centres(int level) const { return levels_.at(static_cast<std::size_t>(level))->centres.size(); }
+double MultiLevelRbf::residual(int level) const { return levels_.at(static_cast<std::size_t>(level))->residual; }
+
+void MultiLevelRbf::evaluate(PointsRef queries, std::vector<float>& values, RowMatrixX3f* gradients) const {
+    const std::size_t count = static_cast<std::size_t>(queries.rows());
+    values.assign(count, 0.0f);
+    if (gradients) gradients->setZero(static_cast<Eigen::Index>(count), 3);
+    // Blocks bound the memory of the radius queries' results.
+    for (std::size_t first = 0; first < count; first += kQueryBlock) {
+        const std::size_t rows = std::min(kQueryBlock, count - first);
+        const auto block = queries.middleRows(static_cast<Eigen::Index>(first), static_cast<Eigen::Index>(rows));
+        for (const auto& level : levels_) {
+            const Neighborhoods neighbors = level->tree->radius(block, static_cast<float>(level->support));
+            level->accumulate(block, neighbors, values.data(), gradients ? gradients->data() : nullptr, first);
+        }
+    }
+}
+
+double MultiLevelRbf::value(const Eigen::Vector3f& query) const {
+    RowMatrixX3f one(1, 3);
+    one.row(0) = query.transpose();
+    std::vector<float> values;
+    evaluate(one, values);
+    return values[0];
+}
+
+MultiLevelRbf MultiLevelRbf::fit(const RowMatrixX3f& points, const RowMatrixX3f& normals, double spacing,
+                                 const RbfOptions& options, Interrupter* interrupter) {
+    const Eigen::Index n = points.rows();
+    if (n < 1) throw InputError("rbf: no points to fit");
+    if (normals.rows() != n) throw InputError("rbf: normals and points differ in count");
+    if (!(spacing > 0)) throw InputError("rbf: spacing must be positive");
+
+    const Eigen::Vector3f lower = points.colwise().minCoeff().transpose();
+    const Eigen::Vector3f upper = points.colwise().maxCoeff().transpose();
+    const double diagonal = (upper - lower).cast<double>().norm();
+    const double finest = options.finestSupport * spacing;
+    double coarsest = options.coarsestSupport * diagonal;
+    // Ohtake: M = ceil(-log2(s0 / (2 s1))), so that the finest support s_M lies in (s0/2, s0].
+    int levelCount = coarsest > 0.5 * finest ? static_cast<int>(std::ceil(std::log2(2.0 * coarsest / finest))) : 1;
+    levelCount = std::clamp(levelCount, 1, std::max(1, options.maxLevels));
+    if (levelCount == 1) coarsest = std::max(coarsest, finest);
+
+    const KdTree allPoints(points);
+    const std::optional<RegionQuadric> regionQuadric =
+        options.regionQuadric ? RegionQuadric::fit(points, normals) : std::nullopt;
+    MultiLevelRbf rbf;
+    for (int k = 0; k < levelCount; ++k) {
+        throwIfInterrupted(interrupter, 100 * k / levelCount);
+        auto level = std::make_unique<Level>();
+        const double s = coarsest / std::pow(2.0, k);
+        level->support = s;
+
+        // Centres: all points at the finest level, one per grid cell (the point nearest the
+        // cell's mean, so that the interpolation conditions stay on real points) above it.
+        std::vector<int32_t> chosen;
+        if (k == levelCount - 1) {
+            chosen.resize(static_cast<std::size_t>(n));
+            for (Eigen::Index i = 0; i < n; ++i) chosen[static_cast<std::size_t>(i)] = static_cast<int32_t>(i);
+        } else {
+            const double cell = s / options.cellsPerSupport;
+            std::map<std::array<int64_t, 3>, std::vector<int32_t>> cells;  // ordered: deterministic
+            for (Eigen::Index i = 0; i < n; ++i) {
+                std::array<int64_t, 3> key;
+                for (int axis = 0; axis < 3; ++axis)
+                    key[axis] = static_cast<int64_t>(std::floor((points(i, axis) - lower[axis]) / cell));
+                cells[key].push_back(static_cast<int32_t>(i));
+            }
+            for (const auto& [key, members] : cells) {
+                Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+                for (int32_t i : members) mean += points.row(i).cast<double>().transpose();
+                mean /= double(members.size());
+                int32_t best = members.front();
+                double bestDistance = std::numeric_limits<double>::infinity();
+                for (int32_t i : members) {
+                    const double d = (points.row(i).cast<double>().transpose() - mean).squaredNorm();
+                    if (d < bestDistance) bestDistance = d, best = i;
+                }
+                chosen.push_back(best);
+            }
+            std::sort(chosen.begin(), chosen.end());
+        }
+        const std::size_t m = chosen.size();
+        RowMatrixX3f centrePoints(static_cast<Eigen::Index>(m), 3);
+        for (std::size_t i = 0; i < m; ++i) centrePoints.row(static_cast<Eigen::Index>(i)) = points.row(chosen[i]);
+
+        // Local quadric of each centre, fitted (weighted by phi_s) to the points within s.
+        level->centres.resize(m);
+        if (k == 0 && levelCount > 1) level->shared = regionQuadric;
+        const double fitRadius = options.fitSupport * s;
+        const Neighborhoods support = allPoints.radius(centrePoints, static_cast<float>(fitRadius));
+        tbb::parallel_for(std::size_t(0), m, [&](std::size_t i) {
+            Centre& c = level->centres[i];
+            c.position = centrePoints.row(static_cast<Eigen::Index>(i)).cast<double>().transpose();
+
+            Eigen::Vector3d normal = normals.row(chosen[i]).cast<double>().transpose();
+            if (normal.norm() < 1e-12) normal = Eigen::Vector3d::UnitZ();
+            c.normal = normal.normalized();
+            if (options.averageNormals) {
+                Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+                for (int64_t j = support.begin(i); j < support.end(i); ++j) {
+                    const Eigen::Vector3d other = normals.row(support.indices[j]).cast<double>().transpose();
+                    if (other.dot(c.normal) >= options.sheetNormalCos * other.norm())
+                        mean += wendland(std::sqrt(double(support.distances2[j])), fitRadius) * other;
+                }
+                if (mean.norm() > 1e-12 && mean.dot(c.normal) > 0) c.normal = mean.normalized();
+            }
+            const Eigen::Vector3d helper =
+                std::abs(c.normal.x()) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY();
+            c.axisU = c.normal.cross(helper).normalized();
+            c.axisV = c.normal.cross(c.axisU);
+            if (support.count(i) < options.minQuadricPoints) return;
+            // Coordinates scaled by s keep the normal equations well conditioned at every level.
+            const int unknowns = options.tangentTerms ? 6 : 3;
+            Eigen::Matrix<double, 6, 6> normalMatrix = Eigen::Matrix<double, 6, 6>::Zero();
+            Eigen::Matrix<double, 6, 1> rhs = Eigen::Matrix<double, 6, 1>::Zero();
+            int sameSheet = 0;
+            for (int64_t j = support.begin(i); j < support.end(i); ++j) {
+                const Eigen::Vector3d d = points.row(support.indices[j]).cast<double>().transpose() - c.position;
+                const double weight = wendland(d.norm(), fitRadius);
+                if (weight <= 0) continue;
+                if (normals.row(support.indices[j]).cast<double>().dot(c.normal) < options.sheetNormalCos *
+                        normals.row(support.indices[j]).norm())
+                    continue;
+                ++sameSheet;
+                const double u = d.dot(c.axisU) / s, v = d.dot(c.axisV) / s, w = d.dot(c.normal) / s;
+                Eigen::Matrix<double, 6, 1> basis;
+                basis << u * u, 2 * u * v, v * v, u, v, 1.0;
+                normalMatrix += weight * basis * basis.transpose();
+                rhs += weight * w * basis;
+            }
+            auto solve = [&](int count) -> std::optional<Eigen::VectorXd> {
+                Eigen::MatrixXd system = normalMatrix.topLeftCorner(count, count);
+                system.diagonal().array() += 1e-6 * std::max(1e-30, system.trace() / count);
+                const Eigen::LDLT<Eigen::MatrixXd> solver(system);
+                if (solver.info() != Eigen::Success || !solver.isPositive()) return std::nullopt;
+                Eigen::VectorXd x = solver.solve(rhs.head(count));
+                if (!x.allFinite()) return std::nullopt;
+                return x;
+            };
+            if (sameSheet < options.minQuadricPoints) return;
+            std::optional<Eigen::VectorXd> x = solve(unknowns);
+            // The linear and constant terms absorb a tilted normal; a fit that tilts the frame
+            // by more than 45 degrees or lifts it by more than a quarter of its radius is a
+            // badly posed neighbourhood (a strip, a thin part), not a tilt: Ohtake's form then.
+            if (x && unknowns == 6 &&
+                (std::hypot((*x)[3], (*x)[4]) > 1.0 || std::abs((*x)[5]) > 0.25 * options.fitSupport))
+                x = solve(3);
+            if (!x) return;
+            c.A = (*x)[0] / s, c.B = (*x)[1] / s, c.C = (*x)[2] / s;
+            if (x->size() == 6) c.D = (*x)[3], c.E = (*x)[4], c.F = (*x)[5] * s;
+        });
+        level->tree = std::make_unique<KdTree>(centrePoints);
+
+        const double levelRegularization = options.regularization + (k < levelCount - 1 ? options.coarseRegularization : 0.0);
+        // lambda: sum_j lambda_j phi_ij = -f_{k-1}(p_i) - sum_j g_j(p_i) phi_ij.
+        std::vector<float> previous;
+        rbf.evaluate(centrePoints, previous);
+        const Neighborhoods pairs = level->tree->radius(centrePoints, static_cast<float>(s));
+        std::vector<Eigen::Triplet<double>> triplets;
+        triplets.reserve(pairs.indices.size());
+        Eigen::VectorXd b(static_cast<Eigen::Index>(m));
+        for (std::size_t i = 0; i < m; ++i) {
+            double right = -static_cast<double>(previous[i]);
+            const Centre& ci = level->centres[i];
+            for (int64_t j = pairs.begin(i); j < pairs.end(i); ++j) {
+                const std::size_t other = static_cast<std::size_t>(pairs.indices[j]);
+                const double phi = wendland(std::sqrt(double(pairs.distances2[j])), s);
+                if (phi <= 0 && other != i) continue;
+                right -= level->local(level->centres[other], ci.position, nullptr) * phi;
+                triplets.emplace_back(static_cast<int>(i), static_cast<int>(other),
+                                      other == i ? phi + levelRegularization : phi);
+            }
+            b[static_cast<Eigen::Index>(i)] = right;
+        }
+        Eigen::SparseMatrix<double> matrix(static_cast<Eigen::Index>(m), static_cast<Eigen::Index>(m));
+        matrix.setFromTriplets(triplets.begin(), triplets.end());
+        Eigen::VectorXd lambda;
+        Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> direct(matrix);
+        if (direct.info() == Eigen::Success) lambda = direct.solve(b);
+        if (direct.info() != Eigen::Success || !lambda.allFinite()) {
+            // Near-singular (coincident points): an iterative solve still gives a usable fit.
+            Eigen::ConjugateGradient<Eigen::SparseMatrix<double>, Eigen::Lower | Eigen::Upper> iterative(matrix);
+            iterative.setMaxIterations(1000);
+            lambda = iterative.solve(b);
+            if (!lambda.allFinite()) lambda.setZero(static_cast<Eigen::Index>(m));
+        }
+        for (std::size_t i = 0; i < m; ++i) level->centres[i].lambda = lambda[static_cast<Eigen::Index>(i)];
+        rbf.levels_.push_back(std::move(level));
+
+        std::vector<float> after;
+        rbf.evaluate(centrePoints, after);
+        double worst = 0;
+        for (float value : after) worst = std::max(worst, std::abs(double(value)));
+        rbf.levels_.back()->residual = worst / s;
+    }
+    return rbf;
+}
+
+}  // namespace mend

@@ -1,0 +1,194 @@
+#include "mend/smooth/smooth_completion.h"
+
+#include "mend/geometry/roughness.h"
+
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <chrono>
+#include <exception>
+#include <memory>
+
+namespace mend {
+namespace {
+
+double secondsSince(std::chrono::steady_clock::time_point start) {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+/// The region's residual to one quadric over its residual to local quadrics (see
+/// SmoothCompletionOptions::shapeRegularization); 0 when either cannot be measured.
+double shapeRatio(const KdTree& tree, const std::vector<int32_t>& region, double window, double spacing) {
+    const RowMatrixX3f& points = tree.points();
+    const QuadricResidual whole = quadricResidual(points, region.data(), static_cast<int64_t>(region.size()), window * spacing);
+    // Windows at up to 1000 of the region's points (every k-th): enough for a mean.
+    const std::size_t stride = std::max<std::size_t>(1, region.size() / 1000);
+    RowMatrixX3f centres(static_cast<Eigen::Index>((region.size() + stride - 1) / stride), 3);
+    for (std::size_t i = 0, r = 0; i < region.size(); i += stride, ++r) centres.row(static_cast<Eigen::Index>(r)) = points.row(region[i]);
+    const RoughnessTerms local = quadricRoughnessTerms(points, tree, centres, static_cast<float>(window * spacing));
+    if (!whole.measured || local.centres == 0 || !(local.uu > 0.0)) return 0.0;
+    return std::sqrt(whole.uu / local.uu);
+}
+
+}  // namespace
+
+ResampledPatch completeHole(const KdTree& tree, const RowMatrixX3f& normals, const HoleToFill& hole,
+                            const SmoothCompletionOptions& options, HolePatchStats* stats, Interrupter* interrupter) {
+    HolePatchStats local;
+    HolePatchStats& out = stats ? *stats : local;
+    out.id = hole.id;
+    out.loopPoints = hole.loop.size();
+
+    auto start = std::chrono::steady_clock::now();
+    const InfluenceRegion region = computeInfluenceRegion(tree, normals, hole.loop, hole.spacing, options.influence);
+    out.regionSeconds = secondsSince(start);
+    out.regionPoints = region.points.size();
+    out.variance = region.variance, out.curvature = region.curvature;
+    out.offset = region.offset, out.spacing = region.spacing;
+    throwIfInterrupted(interrupter);
+
+    start = std::chrono::steady_clock::now();
+    const RowMatrixX3f& points = tree.points();
+    RowMatrixX3f regionPoints(static_cast<Eigen::Index>(region.points.size()), 3);
+    RowMatrixX3f regionNormals(regionPoints.rows(), 3);
+    for (std::size_t i = 0; i < region.points.size(); ++i) {
+        regionPoints.row(static_cast<Eigen::Index>(i)) = points.row(region.points[i]);
+        regionNormals.row(static_cast<Eigen::Index>(i)) = normals.row(region.points[i]);
+    }
+    RbfOptions rbf = options.rbf;
+    if (options.shapeRegularization > 0.0 && options.shapeRatioLimit > 1.0) {
+        out.shapeRatio = shapeRatio(tree, region.points, options.shapeWindow, region.spacing);
+        if (out.shapeRatio > 0.0) {
+            const double t = std::clamp((options.shapeRatioLimit - out.shapeRatio) / (options.shapeRatioLimit - 1.0), 0.0, 1.0);
+            rbf.coarseRegularization += options.shapeRegularization * t;
+        }
+    }
+    out.coarseRegularization = rbf.coarseRegularization;
+    const MultiLevelRbf surface = MultiLevelRbf::fit(regionPoints, regionNormals, region.spacing, rbf, interrupter);
+    out.rbfSeconds = secondsSince(start);
+    out.rbfLevels = surface.levels();
+    out.rbfCentres = 0;
+    for (int level = 0; level < surface.levels(); ++level) out.rbfCentres += surface.centres(level);
+
+    start = std::chrono::steady_clock::now();
+    ResampleOptions resample = options.resample;
+    resample.seed = options.resample.seed ^ (0x9E3779B97F4A7C15ull * static_cast<uint64_t>(hole.id + 1));
+    ResampledPatch patch = resampleHole(surface, region, tree, normals, resample, interrupter);
+    out.resampleSeconds = secondsSince(start);
+    out.voxels = patch.voxels;
+    out.added = static_cast<std::size_t>(patch.points.rows());
+    return patch;
+}
+
+namespace {
+
+/// Two loops next to each other (a cut hole beside a scan's own gap) can grow patches over the
+/// same surface: one crosses the strip between them. Patches are taken smallest first (the
+/// one that spilled over is the larger); each drops its points closer than its Poisson-disk
+/// radius to a point the earlier ones kept, so the union has the input's density and no
+/// second sheet. Bunny, three r = 0.05 holes: one cut hole got 142 points for 84 removed
+/// (1.69x) from two loops; now 1.08x, and the mean error fell from 0.75x to 0.65x Poisson's
+/// (hole order instead of size: 0.83x, the spilled points being the less accurate).
+void dropOverlapsBetweenPatches(std::vector<ResampledPatch>& patches, std::vector<HolePatchStats>& stats) {
+    struct Box {
+        Eigen::Array3f lower, upper;
+    };
+    auto boxOf = [](const RowMatrixX3f& points) {
+        return Box{points.colwise().minCoeff().transpose().array(), points.colwise().maxCoeff().transpose().array()};
+    };
+    std::vector<Box> boxes(patches.size());
+    std::vector<std::unique_ptr<KdTree>> trees(patches.size());
+    std::vector<std::size_t> order(patches.size());
+    for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
+    std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
+        return patches[a].points.rows() < patches[b].points.rows();
+    });
+    for (std::size_t rank = 0; rank < order.size(); ++rank) {
+        const std::size_t i = order[rank];
+        ResampledPatch& patch = patches[i];
+        if (patch.points.rows() == 0) continue;
+        boxes[i] = boxOf(patch.points);
+        const float radius = static_cast<float>(patch.diskRadius);
+        std::vector<uint8_t> keep(static_cast<std::size_t>(patch.points.rows()), 1);
+        bool dropped = false;
+        for (std::size_t earlier = 0; earlier < rank; ++earlier) {
+            const std::size_t j = order[earlier];
+            if (!trees[j]) continue;
+            if (((boxes[j].lower - radius) > boxes[i].upper).any() || ((boxes[j].upper + radius) < boxes[i].lower).any())
+                continue;
+            const Neighborhoods nearest = trees[j]->knn(patch.points, 1);
+            for (std::size_t k = 0; k < keep.size(); ++k)
+                if (nearest.count(k) > 0 && nearest.distances2[nearest.begin(k)] < radius * radius) keep[k] = 0, dropped = true;
+        }
+        if (dropped) {
+            Eigen::Index kept = 0;
+            for (std::size_t k = 0; k < keep.size(); ++k) {
+                if (!keep[k]) continue;
+                patch.points.row(kept) = patch.points.row(static_cast<Eigen::Index>(k));
+                patch.normals.row(kept) = patch.normals.row(static_cast<Eigen::Index>(k));
+                ++kept;
+            }
+            patch.points.conservativeResize(kept, 3);
+            patch.normals.conservativeResize(kept, 3);
+            stats[i].added = static_cast<std::size_t>(kept);
+            if (kept == 0) continue;
+            boxes[i] = boxOf(patch.points);
+        }
+        trees[i] = std::make_unique<KdTree>(patch.points);
+    }
+}
+
+}  // namespace
+
+SmoothCompletion completeHoles(const KdTree& tree, const RowMatrixX3f& normals, const std::vector<HoleToFill>& holes,
+                               const SmoothCompletionOptions& options, Interrupter* interrupter) {
+    if (normals.rows() != tree.points().rows()) throw InputError("smooth completion: normals and points differ in count");
+    std::vector<ResampledPatch> patches(holes.size());
+    std::vector<HolePatchStats> stats(holes.size());
+    std::atomic<bool> cancelled{false};
+    std::atomic<int> finished{0};
+    auto fillOne = [&](std::size_t i) {
+        if (cancelled.load()) return;
+        try {
+            patches[i] = completeHole(tree, normals, holes[i], options, &stats[i], interrupter);
+        } catch (const Cancelled&) {
+            cancelled.store(true);
+        } catch (const std::exception& error) {
+            // One hole that cannot be fitted does not stop the others.
+            stats[i].id = holes[i].id;
+            stats[i].error = error.what();
+            patches[i] = ResampledPatch{};
+        }
+        const int done = ++finished;
+        if (interrupter && interrupter->wasInterrupted(100 * done / int(holes.size()))) cancelled.store(true);
+    };
+    if (options.parallelHoles)
+        tbb::parallel_for(std::size_t(0), holes.size(), fillOne);
+    else
+        for (std::size_t i = 0; i < holes.size(); ++i) fillOne(i);
+    if (cancelled.load()) throw Cancelled();
+
+    dropOverlapsBetweenPatches(patches, stats);
+
+    SmoothCompletion result;
+    std::size_t total = 0;
+    for (const ResampledPatch& patch : patches) total += static_cast<std::size_t>(patch.points.rows());
+    result.points.resize(static_cast<Eigen::Index>(total), 3);
+    result.normals.resize(static_cast<Eigen::Index>(total), 3);
+    result.holeIds.reserve(total);
+    Eigen::Index row = 0;
+    for (std::size_t i = 0; i < holes.size(); ++i) {
+        const ResampledPatch& patch = patches[i];
+        if (patch.points.rows() == 0) continue;
+        result.points.middleRows(row, patch.points.rows()) = patch.points;
+        result.normals.middleRows(row, patch.points.rows()) = patch.normals;
+        result.holeIds.insert(result.holeIds.end(), static_cast<std::size_t>(patch.points.rows()), holes[i].id);
+        row += patch.points.rows();
+    }
+    result.holes = std::move(stats);
+    return result;
+}
+
+}  // namespace mend
