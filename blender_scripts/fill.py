@@ -5,22 +5,17 @@
 Imports INPUT (mend.read_ply, every vertex property kept), detects the holes, fills them and
 exports OUTPUT (mend.write_ply): the input rows first, unchanged, then the new points; the
 results are the columns mend_boundary_probability, mend_hole_id, mend_filled, mend_detail
-(once the API gives it) and normals (nx ny nz). It runs the add-on's own operators (in
+and normals (nx ny nz). It runs the add-on's own operators (in
 background mode they run synchronously), so it is the Blender code path minus the UI.
 
 Finds the ``mend`` package in <repo>/addon from this file's location (no installation needed);
 the environment variable MEND_ADDON_DIR points it at another copy.
 
-Options (the CLI's ``mend fill`` ones, plus --set for any parameter of the Fill panel):
-  --detail on|off         detail synthesis on the smooth patch (default: the API default, off for now)
-  --operator NAME         detail texture operator: trilateral or laplacian
+Options (the CLI's ``mend fill`` ones: every option of mend.OPTIONS as --name-with-dashes,
+e.g. --detail off, --operator laplacian, --seed 7, --include-borders, and --set NAME=VALUE):
   --holes IDS             comma-separated loop ids to fill (default: every hole within the bounds)
   --min-diameter D        do not fill smaller loops (scene units)
   --max-diameter D        do not fill larger loops
-  --include-borders       also fill the outer borders of an open scan
-  --seed N                seed of every random choice
-  --threshold T, --k K    detection: boundary probability threshold, neighbours
-  --set NAME=VALUE        any Object.mend property (e.g. --set voxel_size=0.4); repeatable
   --ascii                 write an ASCII PLY (default: binary little-endian)
   -q, --quiet             no loop table
 
@@ -38,19 +33,26 @@ from headless import (  # noqa: E402  (the scripts' shared boilerplate, beside t
 )
 
 
-def parse(argv):
+def _flag(option) -> str:
+    return "--" + option.name.replace("_", "-")
+
+
+def parse(argv, options):
+    """The command line; ``options`` is mend.OPTIONS (each becomes --name-with-dashes)."""
     parser = Parser(prog="blender -b --python blender_scripts/fill.py --", description="Fill the holes of a PLY cloud")
     parser.add_argument("input")
     parser.add_argument("output")
-    parser.add_argument("--detail", choices=("on", "off"))
-    parser.add_argument("--operator", choices=("trilateral", "laplacian"))
     parser.add_argument("--holes", help="comma-separated loop ids")
     parser.add_argument("--min-diameter", type=float)
     parser.add_argument("--max-diameter", type=float)
-    parser.add_argument("--include-borders", action="store_true")
-    parser.add_argument("--seed", type=int)
-    parser.add_argument("--threshold", type=float)
-    parser.add_argument("--k", type=int)
+    for option in options.values():
+        if option.kind == "flag":
+            parser.add_argument(_flag(option), dest=option.name, nargs="?", const="on", choices=("on", "off"),
+                                help=option.help)
+        elif option.kind == "choice":
+            parser.add_argument(_flag(option), dest=option.name, choices=option.choices, help=option.help)
+        else:
+            parser.add_argument(_flag(option), dest=option.name, help=option.help)
     parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE")
     parser.add_argument("--ascii", action="store_true")
     parser.add_argument("-q", "--quiet", action="store_true")
@@ -64,9 +66,36 @@ def parse(argv):
         value = getattr(args, name)
         if value is not None and not value >= 0:
             raise UsageError(f"--{name.replace('_', '-')} must be non-negative")
-    if args.threshold is not None and not 0 <= args.threshold <= 1:
-        raise UsageError("--threshold must be in [0, 1]")
+    args.values = {}
+    for option in options.values():
+        if getattr(args, option.name) is not None:
+            args.values[option.name] = _value(option, getattr(args, option.name))
+    for item in args.set:
+        name, sep, text = item.partition("=")
+        if not sep or name not in options:
+            raise UsageError(f"--set {item!r}: no option {name!r}")
+        args.values[name] = _value(options[name], text)
     return args
+
+
+def _value(option, text):
+    """A command-line value as the option's type, checked against its range (UsageError)."""
+    import mend
+
+    if option.kind == "flag":
+        value = text.lower() in ("1", "true", "on", "yes")
+    elif option.kind == "choice":
+        value = text
+    else:
+        try:
+            value = int(text) if option.kind == "integer" else float(text)
+        except ValueError:
+            raise UsageError(f"{_flag(option)} expects a number, got {text!r}") from None
+    try:
+        mend.check_options({option.name: value})
+    except ValueError as error:
+        raise UsageError(str(error)) from None
+    return value
 
 
 def enable_addon():
@@ -81,39 +110,13 @@ def enable_addon():
 
 
 def apply_settings(settings, args):
-    """Command-line options -> Object.mend (raises UsageError for a bad --set)."""
-    if args.detail is not None:
-        settings.fill_mode = "DETAIL" if args.detail == "on" else "SMOOTH"
-    if args.operator is not None:
-        settings.detail_operator = args.operator
-    if args.seed is not None:
-        settings.seed = args.seed
-    if args.threshold is not None:
-        settings.threshold = args.threshold
-    if args.k is not None:
-        settings.boundary_k = args.k
+    """Command-line options -> Object.mend."""
     if args.min_diameter is not None:
         settings.min_diameter = args.min_diameter
     if args.max_diameter is not None:
         settings.max_diameter = args.max_diameter
-    settings.include_borders = args.include_borders
-    for item in args.set:
-        name, sep, text = item.partition("=")
-        rna = settings.bl_rna.properties.get(name)
-        if not sep or rna is None or name in ("loops", "loops_index", "rna_type", "name"):
-            raise UsageError(f"--set {item!r}: no parameter {name!r}")
-        try:
-            if rna.type == "BOOLEAN":
-                value = text.lower() in ("1", "true", "on", "yes")
-            elif rna.type == "INT":
-                value = int(text)
-            elif rna.type == "FLOAT":
-                value = float(text)
-            else:
-                value = text
-            setattr(settings, name, value)
-        except (TypeError, ValueError) as error:
-            raise UsageError(f"--set {item!r}: {error}") from None
+    for name, value in args.values.items():
+        setattr(settings, name, value)
 
 
 def print_loops(settings):
@@ -129,8 +132,11 @@ def _message(error) -> str:
 
 
 def run(argv) -> int:
+    add_addon_to_path()
+    import mend
+
     try:
-        args = parse(argv)
+        args = parse(argv, mend.OPTIONS)
     except UsageError as error:
         print(f"mend fill.py: {error}", file=sys.stderr)
         return USAGE
@@ -150,11 +156,7 @@ def run(argv) -> int:
         return INPUT_ERROR
     obj = bpy.context.view_layer.objects.active
     settings = obj.mend
-    try:
-        apply_settings(settings, args)
-    except UsageError as error:
-        print(f"mend fill.py: {error}", file=sys.stderr)
-        return USAGE
+    apply_settings(settings, args)
     count = len(obj.data.vertices)
 
     try:

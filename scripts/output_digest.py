@@ -182,9 +182,12 @@ def run(directory: Path) -> dict:
     outputs.mkdir(parents=True, exist_ok=True)
     digests = {f"input/{name}": digest(directory / "inputs" / f"{name}.ply") for name in inputs}
     jobs = [(name, mode, MODES[mode]) for name in inputs for mode in MODES]
-    jobs.append(("plane", "everywhere", ["fill", "--detail-everywhere"]))
+    usage = subprocess.run([str(MEND), "fill", "--help"], capture_output=True, text=True).stdout
+    everywhere = "--detail-on-every-point" if "--detail-on-every-point" in usage else "--detail-everywhere"
+    jobs.append(("plane", "everywhere", ["fill", everywhere]))
     for name, mode, arguments in jobs:
         target = outputs / f"{name}.{mode}.ply"
+        target.unlink(missing_ok=True)
         command = [str(MEND), arguments[0], str(directory / "inputs" / f"{name}.ply"), "-o", str(target), "-q",
                    *arguments[1:]]
         done = subprocess.run(command, capture_output=True, text=True)
@@ -193,6 +196,7 @@ def run(directory: Path) -> dict:
             continue
         digests[f"{name}/{mode}"] = digest(target)
     target = outputs / "plane.python.ply"
+    target.unlink(missing_ok=True)
     python_api_output(directory / "inputs" / "plane.ply", target)
     digests["plane/python"] = digest(target)
     (directory / "digests.json").write_text(json.dumps(digests, indent=1, sort_keys=True) + "\n")

@@ -1,10 +1,11 @@
 """Detect and fill operators (modal, off the UI thread) and the display toggles.
 
 ``mend.detect_holes`` and ``mend.fill_holes`` are :class:`mend.jobs.JobOperator` s: the inputs are
-copied to numpy on the main thread (:func:`read_inputs`), the native call runs on a worker
-thread with a ``mend.Progress`` (synchronously in background mode), and the results are written
-to the object on the main thread only after success (:func:`write_detection`,
-:func:`write_fill`). Every output is a point attribute:
+copied to numpy on the main thread (:class:`Inputs`), the native call runs on a worker thread
+with a ``mend.Progress`` (synchronously in background mode), and the results are written to the
+object on the main thread only after success (:func:`write_detection`, :func:`write_fill`).
+Fill Holes with "Checked Loops" fills the loops of the detection that Detect Holes kept for the
+object (:func:`kept_detection`), without detecting again. Every output is a point attribute:
 
 ========================== ============ ===============================================
 attribute                  type         meaning
@@ -12,14 +13,12 @@ attribute                  type         meaning
 mend_boundary_probability  FLOAT        boundary probability (detect; 0 on new points)
 mend_hole_id               INT          loop id on loop points / filled hole on new points, else -1
 mend_filled                INT          1 on points added by the fill, 0 on input points
-mend_detail                FLOAT        detail texture (fill, once the API gives it)
+mend_detail                FLOAT        detail texture (fill)
 mend_normal                FLOAT_VECTOR normals (new points get the patch normals)
 ========================== ============ ===============================================
 """
 
 from __future__ import annotations
-
-import json
 
 import bpy
 import numpy as np
@@ -91,12 +90,24 @@ def active_cloud_poll(cls, context):
     return True
 
 
-def detect_keywords(settings) -> dict:
-    return properties.api_keywords(settings, properties.DETECT)
+# --------------------------------------------------------------------------- kept detections
+
+#: The last detection of each object, for Fill Holes: object name -> (the HoleDetection, the
+#: positions it was detected on). Kept for the Blender session (a .blend cannot hold it).
+_DETECTIONS: dict = {}
 
 
-def _signature(keywords: dict) -> str:
-    return json.dumps(keywords, sort_keys=True, default=str)
+def keep_detection(obj, detection, positions: np.ndarray) -> None:
+    _DETECTIONS[obj.name] = (detection, positions)
+
+
+def kept_detection(obj, positions: np.ndarray):
+    """The detection Detect Holes kept for ``obj`` when it was made on these very positions,
+    else None."""
+    kept = _DETECTIONS.get(obj.name)
+    if kept is None or kept[1].shape != positions.shape or not np.array_equal(kept[1].view(np.uint32), positions.view(np.uint32)):
+        return None
+    return kept[0]
 
 
 # --------------------------------------------------------------------------- writing
@@ -128,23 +139,17 @@ def write_detection(obj, detection, inputs: Inputs) -> dict:
     settings["loops_index"] = -1  # no update callback: do not select anything yet
     settings.detected_points = count
     settings.spacing = float(getattr(detection, "spacing", 0.0) or 0.0)
-    settings["detect_signature"] = _signature(detect_keywords(settings))
+    keep_detection(obj, detection, inputs.positions)
     bridge._changed(data)
     return {"holes": holes, "borders": borders}
-
-
-def _nearest_rows(inputs: Inputs, new_positions: np.ndarray) -> np.ndarray:
-    if len(new_positions) == 0:
-        return np.zeros(0, dtype=np.int64)
-    indices, _ = api.knn(inputs.positions, 1, queries=new_positions)
-    return indices[:, 0].astype(np.int64)
 
 
 def fill_columns(result, inputs: Inputs) -> dict:
     """Every array write_fill writes, checked, before anything is written.
 
     Returns name -> (Blender type, values for N + M points); "positions" is the key of the
-    coordinates. Attributes fill_holes did not extend get the nearest input point's values.
+    coordinates. Every attribute handed to fill_holes comes back extended to the new points (by
+    the library's rule: floats the mean of the nearest input points, others the nearest one's).
     """
     count = len(inputs)
     positions = np.ascontiguousarray(result.positions, dtype=np.float32)
@@ -172,14 +177,11 @@ def fill_columns(result, inputs: Inputs) -> dict:
         columns[DETAIL_ATTRIBUTE] = ("FLOAT", rows("detail", detail, np.float32))
 
     extended = getattr(result, "attributes", None) or {}
-    nearest = None
     for name, data_type in inputs.types.items():
         original = inputs.attributes[name]
         values = extended.get(name)
         if values is None or len(values) != total:
-            if nearest is None:
-                nearest = _nearest_rows(inputs, positions[count:])
-            values = np.concatenate([original, original[nearest]])
+            raise ValueError(f"fill gave no values of attribute {name!r} for the new points")
         values = np.asarray(values)
         if values.shape[1:] != original.shape[1:]:
             raise ValueError(f"fill gave attribute {name!r} of shape {values.shape}")
@@ -207,6 +209,7 @@ def write_fill(obj, inputs: Inputs, columns: dict, added: int, previous_probabil
                                np.concatenate([previous_probability, np.zeros(added, np.float32)]))
     settings = obj.mend
     settings.loops.clear()  # the rims changed: the last detection is stale
+    _DETECTIONS.pop(obj.name, None)
     settings["loops_index"] = -1
     settings.detected_points = 0
     mesh.update()
@@ -244,7 +247,7 @@ class MEND_OT_detect_holes(jobs.JobOperator, bpy.types.Operator):
     def prepare(self, context):
         obj = context.active_object
         inputs = Inputs(obj, with_attributes=False)
-        keywords = detect_keywords(obj.mend)
+        keywords = properties.api_keywords(obj.mend, "detect")
         self._inputs = inputs
         normals = inputs.normals
 
@@ -288,35 +291,27 @@ class MEND_OT_fill_holes(jobs.JobOperator, bpy.types.Operator):
         obj = context.active_object
         settings = obj.mend
         inputs = Inputs(obj, with_attributes=True)
-        keywords = properties.api_keywords(settings, properties.FILL)
-        holes = None
-        mismatch = properties.detection_mismatch(settings)
-        if mismatch:
-            names = ", ".join(settings.bl_rna.properties[name].name for name in mismatch)
-            self.report({"ERROR"}, f"Fill Holes detects again without {names}: set them back to their defaults")
-            return None
-        if settings.hole_choice == "CHECKED":
+        keywords = properties.api_keywords(settings, "fill")
+        holes = detection = shown = None
+        detect_keywords = properties.api_keywords(settings, "detect")
+        checked = settings.hole_choice == "CHECKED"
+        if checked:
             if not len(settings.loops) or settings.detected_points != len(inputs):
                 self.report({"ERROR"}, "Run Detect Holes first (or choose All Holes): no current detection")
-                return None
-            if settings.get("detect_signature") != _signature(detect_keywords(settings)):
-                self.report({"ERROR"}, "Detection parameters changed since the last Detect Holes: detect again")
                 return None
             holes = [record.loop_id for record in settings.loops if record.fill]
             if not holes:
                 self.report({"ERROR"}, "No loop is checked in the list")
                 return None
+            detection = kept_detection(obj, inputs.positions)
+            # After a reload the detection is not kept: it is made again (on the worker) and must
+            # give the loops the object shows.
+            shown = None if detection is not None else _shown_hole_ids(obj)
         keywords.update(
-            detail=settings.fill_mode == "DETAIL",
             holes=holes,
             min_diameter=settings.min_diameter or None,
             max_diameter=settings.max_diameter or None,
-            include_borders=bool(settings.include_borders),
-            seed=int(settings.seed),
         )
-        accepted = properties.accepted_keywords(properties.FILL)
-        if accepted is not None:
-            keywords = {key: value for key, value in keywords.items() if key in accepted}
         self._inputs = inputs
         self._probability = None
         attribute = obj.data.attributes.get(PROBABILITY_ATTRIBUTE)
@@ -324,10 +319,16 @@ class MEND_OT_fill_holes(jobs.JobOperator, bpy.types.Operator):
             self._probability = bridge.read_attribute(attribute)
         normals = inputs.normals
         attributes = dict(inputs.attributes)
+        loop_count = len(settings.loops)
 
         def work(progress):
-            result = api.fill_holes(inputs.positions, normals, attributes, progress=progress, **keywords)
-            return result, fill_columns(result, inputs)  # checks and nearest copies on the worker too
+            chosen = detection
+            if checked and chosen is None:
+                chosen = api.detect_holes(inputs.positions, normals, progress=progress, **detect_keywords)
+                if shown is None or len(chosen.loops) != loop_count or not np.array_equal(chosen.hole_id, shown):
+                    raise ValueError("the loops shown are not those of the current detection settings: detect again")
+            result = api.fill_holes(inputs.positions, normals, attributes, detection=chosen, progress=progress, **keywords)
+            return result, fill_columns(result, inputs)  # checks on the worker too
 
         return work
 
@@ -351,6 +352,14 @@ class MEND_OT_fill_holes(jobs.JobOperator, bpy.types.Operator):
         target.mend.last_report = text
         self.report({"WARNING"} if failed else {"INFO"}, text)
         return {"FINISHED"}
+
+
+def _shown_hole_ids(obj):
+    """The mend_hole_id the object shows (int32 per point), or None."""
+    attribute = obj.data.attributes.get(HOLE_ID_ATTRIBUTE)
+    if attribute is None or attribute.domain != "POINT" or attribute.data_type != "INT":
+        return None
+    return np.asarray(bridge.read_attribute(attribute), dtype=np.int32)
 
 
 def _hole_field(hole, name):

@@ -2,15 +2,17 @@
 
 ``MEND_PT_main`` shows the active object and the import/export buttons; its sub-panels:
 
-* Detect (``MEND_PT_detect``): the main detection parameters, "Detect Holes", the loops found
+* Detect (``MEND_PT_detect``): the detection options, "Detect Holes", the loops found
   (``MEND_UL_loops``: kind, id, points, diameter, a Fill checkbox; picking one selects its
   points) and check-all / none / holes buttons.
-* Fill (``MEND_PT_fill``): smooth or detail, the detail operator, which holes (checked loops or
-  all within diameter bounds, borders), seed, "Fill Holes".
+* Fill (``MEND_PT_fill``): the fill options (detail, operator, seed, ...), which holes (checked
+  loops or all within diameter bounds), "Fill Holes".
 * Display (``MEND_PT_display``): colour by detail / boundary probability / filled, point
   radius, show and back-to-normal buttons.
-* Advanced (``MEND_PT_advanced``, closed): every other stage parameter, grouped by stage in
-  its own sub-panels. Only parameters the installed API accepts are drawn.
+* Advanced (``MEND_PT_advanced``, closed): the smooth patch's and the detail synthesis's
+  options, in sub-panels.
+
+Which options each panel draws is their registry group (:data:`properties.OPTION_GROUPS`).
 
 ``MEND_OT_compute_normals`` lives here (it predates the operators module).
 """
@@ -108,11 +110,14 @@ def _cloud(context):
     return obj if obj is not None and obj.type in {"MESH", "POINTCLOUD"} else None
 
 
-def _props(layout, settings, names, function_name):
-    """Draw the properties the installed API takes (the others are not drawn)."""
+def group_options(group: str) -> tuple:
+    """Names of the registry options of one group, in the registry's order."""
+    return tuple(name for name, option in api.OPTIONS.items() if option.group == group)
+
+
+def _props(layout, settings, names):
     for name in names:
-        if properties.is_accepted(name, function_name):
-            layout.prop(settings, name)
+        layout.prop(settings, name)
 
 
 class _SubPanel:
@@ -148,7 +153,7 @@ class MEND_PT_detect(_SubPanel, bpy.types.Panel):
         obj = _cloud(context)
         settings = obj.mend
         column = layout.column(align=True)
-        _props(column, settings, ("threshold", "boundary_k", "link_radius", "min_points", "min_perimeter"), properties.DETECT)
+        _props(column, settings, tuple(name for name in group_options("detect") if name != "normal_k"))
         layout.operator("mend.detect_holes", icon="VIEWZOOM")
         if not len(settings.loops):
             layout.label(text="No detection yet", icon="INFO")
@@ -176,20 +181,17 @@ class MEND_PT_fill(_SubPanel, bpy.types.Panel):
     def draw(self, context):
         layout = self.layout
         settings = _cloud(context).mend
-        layout.row().prop(settings, "fill_mode", expand=True)
-        column = layout.column()
-        # The operator also makes the texture that Detail Everywhere writes on a smooth fill.
-        column.active = settings.fill_mode == "DETAIL" or settings.detail_on_every_point
-        _props(column, settings, ("detail_operator",), properties.FILL)
-        _props(layout, settings, ("detail_on_every_point",), properties.FILL)
+        for name in group_options("fill"):
+            row = layout.row()
+            if name == "operator":  # it also makes the texture that detail_on_every_point writes
+                row.active = settings.detail or settings.detail_on_every_point
+            elif name == "include_borders":
+                row.active = settings.hole_choice == "ALL"
+            row.prop(settings, name)
         layout.prop(settings, "hole_choice")
         column = layout.column(align=True)
         column.prop(settings, "min_diameter")
         column.prop(settings, "max_diameter")
-        row = layout.row()
-        row.active = settings.hole_choice == "ALL"
-        row.prop(settings, "include_borders")
-        layout.prop(settings, "seed")
         layout.operator("mend.fill_holes", icon="MOD_REMESH")
         if settings.last_report:
             layout.label(text=settings.last_report, icon="INFO")
@@ -219,53 +221,26 @@ class MEND_PT_advanced(_SubPanel, bpy.types.Panel):
 
     def draw(self, context):
         layout = self.layout
-        settings = _cloud(context).mend
-        layout.prop(settings, "normal_k", text="Normal Neighbours")
-        _props(layout, settings, ("attribute_k", "parallel_holes"), properties.FILL)
         layout.label(text="Lengths are in point spacings unless noted")
 
 
-#: Advanced sub-panels: (id suffix, label, function, properties)
-_ADVANCED = (
-    ("detection", "Detection", properties.DETECT,
-     ("gate_radius", "peel_radius", "angle_weight", "half_disc_weight", "shape_weight", "undecided_score",
-      "min_regularity", "exclusion_radius", "reverse_from")),
-    ("influence", "Influence Region", properties.FILL,
-     ("alpha", "beta", "base_offset", "roughness_gain", "min_offset", "max_offset", "graph_k", "max_edge", "min_normal_cos",
-      "min_rim_normal_cos", "one_sided_rim")),
-    ("rbf", "Smooth Patch (RBF)", properties.FILL,
-     ("finest_support", "coarsest_support", "cells_per_support", "fit_support", "min_quadric_points", "sheet_normal_cos",
-      "tangent_terms",
-      "region_quadric", "average_normals",
-      "regularization", "coarse_regularization", "shape_regularization", "shape_ratio_limit", "shape_window",
-      "max_levels")),
-    ("resample", "Resampling", properties.FILL,
-     ("voxel_size", "band_voxels", "min_input_distance", "weak_gradient", "hover_cos", "density_radius", "disk_packing")),
-    ("detail", "Detail Synthesis", properties.FILL,
-     ("displacement", "detail_k", "curvature_k", "base_k", "compensate_curvature", "cluster_scale", "overlap_scale",
-      "coarse_cluster_scale", "coarse_iterations", "coarse_source_grids", "initial_weight",
-      "grid_resolution", "node_neighbors",
-      "constraint_weight", "robust", "robust_exponent", "max_iterations",
-      "candidates", "max_source_grids", "bound_amplitude", "max_amplitude_gain", "consistent_frames", "rotations",
-      "rim_correction", "measure_rim_height", "detail_normals",
-      "relief_on_patch", "rim_taper", "match_on_relief", "propagate_initialization", "histogram_matching",
-      "histogram_feather", "histogram_feather_depth")),
-)
+def _advanced_panel(group, label):
+    names = group_options(group)
 
-
-def _advanced_panel(suffix, label, function_name, names):
     def draw(self, context):
         layout = self.layout
         layout.use_property_split = True
-        _props(layout.column(align=True), _cloud(context).mend, names, function_name)
+        _props(layout.column(align=True), _cloud(context).mend, names)
 
-    return type(f"MEND_PT_advanced_{suffix}", (_SubPanel, bpy.types.Panel), {
-        "bl_idname": f"MEND_PT_advanced_{suffix}", "bl_label": label, "bl_parent_id": "MEND_PT_advanced",
-        "bl_options": {"DEFAULT_CLOSED"}, "draw": draw, "properties": names, "function_name": function_name,
+    return type(f"MEND_PT_advanced_{group}", (_SubPanel, bpy.types.Panel), {
+        "bl_idname": f"MEND_PT_advanced_{group}", "bl_label": label, "bl_parent_id": "MEND_PT_advanced",
+        "bl_options": {"DEFAULT_CLOSED"}, "draw": draw, "properties": names,
     })
 
 
-ADVANCED_PANELS = tuple(_advanced_panel(*entry) for entry in _ADVANCED)
+#: The sub-panels of Advanced: the groups the Detect and Fill panels do not draw.
+ADVANCED_PANELS = tuple(_advanced_panel(group, label) for group, label in properties.OPTION_GROUPS
+                        if group not in ("detect", "fill"))
 
 CLASSES = (MEND_OT_compute_normals, MEND_PT_main, MEND_UL_loops, MEND_PT_detect, MEND_PT_fill, MEND_PT_display,
            MEND_PT_advanced, *ADVANCED_PANELS)

@@ -1,13 +1,12 @@
 // mend detect: hole boundaries of a PLY cloud, written back as per-point attributes.
 #include "commands.h"
+#include "common.h"
 
 #include "mend/holes/detect.h"
 #include "mend/io/ply.h"
 
 #include <algorithm>
-#include <csignal>
 #include <cstdio>
-#include <cstdlib>
 #include <exception>
 #include <string>
 
@@ -15,63 +14,19 @@ namespace mend::cli {
 
 namespace {
 
-volatile std::sig_atomic_t gInterrupted = 0;
-
-void onInterrupt(int) { gInterrupted = 1; }
-
-/// Cancels the detection when SIGINT arrives (Ctrl-C): the stages stop at their next check.
-class SignalInterrupter : public Interrupter {
-  public:
-    bool wasInterrupted(int = -1) override { return gInterrupted != 0; }
-};
-
 void printDetectUsage(std::FILE* out) {
-    const DetectOptions defaults;
     std::fprintf(out,
                  "usage: mend detect INPUT.ply -o OUTPUT.ply [options]\n\n"
                  "Finds the holes (and the outer border of an open scan) and writes OUTPUT with every\n"
                  "property of INPUT plus boundary_probability (float, 0-1) and hole_id (int: the loop id on\n"
                  "the loop's points, -1 elsewhere). Prints one line per loop. Normals are estimated\n"
-                 "when INPUT has none. Lengths are in units of the local point spacing.\n\n"
-                 "options:\n"
+                 "when INPUT has none. Lengths are in units of the mean point spacing.\n\n"
                  "  -o, --output PATH      output PLY (required)\n"
-                 "  --threshold T          boundary probability of a candidate (default %.2f)\n"
-                 "  --min-points N         drop loops with fewer points (default %d)\n"
-                 "  --min-perimeter S      drop loops shorter than S spacings (default %.1f)\n"
-                 "  --k K                  neighbours per point (default %d)\n"
-                 "  --link-radius S        link candidates closer than S spacings (default %.1f)\n"
-                 "  --min-regularity R     below this sampling regularity (white-noise-like points)\n"
-                 "                         detect on a blue-noise subset; 0 turns it off (default %.2f)\n"
                  "  --ascii                write ascii PLY (default: the input's format)\n"
                  "  -q, --quiet            no loop table\n"
-                 "  -h, --help             this text\n\n"
-                 "exit codes: 0 ok, 2 usage, 3 bad input, 4 output not written, 5 interrupted.\n",
-                 defaults.loops.threshold, defaults.loops.minPoints, defaults.loops.minPerimeter,
-                 defaults.boundary.k, defaults.loops.linkRadius, defaults.regularity.minRegularity);
-}
-
-/// Parses a number argument; false (with a message) when it is missing or malformed.
-bool parseNumber(int argc, char** argv, int& i, double& value) {
-    const std::string option = argv[i];
-    if (i + 1 >= argc) {
-        std::fprintf(stderr, "mend detect: %s needs a value\n", option.c_str());
-        return false;
-    }
-    const char* text = argv[++i];
-    char* end = nullptr;
-    value = std::strtod(text, &end);
-    if (end == text || *end != '\0') {
-        std::fprintf(stderr, "mend detect: %s expects a number, got '%s'\n", option.c_str(), text);
-        return false;
-    }
-    return true;
-}
-
-/// Adds (or replaces, when an attribute of that name has another type) a scalar column.
-Attribute& freshAttribute(PointCloud& cloud, const std::string& name, ScalarType type) {
-    if (const Attribute* existing = cloud.find(name); existing && (existing->type != type || existing->components != 1))
-        cloud.removeAttribute(name);
-    return cloud.addAttribute(name, type, 1);
+                 "  -h, --help             this text\n");
+    printRegistryOptions(out, OptionScope::Detect);
+    std::fprintf(out, "\nexit codes: 0 ok, 2 usage, 3 bad input, 4 output not written, 5 interrupted.\n");
 }
 
 void printLoops(const DetectionResult& result) {
@@ -90,11 +45,13 @@ void printLoops(const DetectionResult& result) {
 
 int runDetect(int argc, char** argv) {
     std::string input, output;
-    DetectOptions options;
+    FillOptions options;  // its detection options
     bool ascii = false, quiet = false;
     for (int i = 1; i < argc; ++i) {
         const std::string argument = argv[i];
-        double value = 0.0;
+        const ParseResult parsed = parseRegistryOption(argc, argv, i, OptionScope::Detect, options, "detect");
+        if (parsed == ParseResult::Error) return kUsage;
+        if (parsed == ParseResult::Set) continue;
         if (argument == "--help" || argument == "-h") {
             printDetectUsage(stdout);
             return kOk;
@@ -104,44 +61,6 @@ int runDetect(int argc, char** argv) {
                 return kUsage;
             }
             output = argv[++i];
-        } else if (argument == "--threshold") {
-            if (!parseNumber(argc, argv, i, value)) return kUsage;
-            if (!(value >= 0.0 && value <= 1.0)) {
-                std::fprintf(stderr, "mend detect: --threshold must be in [0, 1]\n");
-                return kUsage;
-            }
-            options.loops.threshold = value;
-        } else if (argument == "--min-points") {
-            if (!parseNumber(argc, argv, i, value)) return kUsage;
-            if (!(value >= 0.0)) {
-                std::fprintf(stderr, "mend detect: --min-points must be non-negative\n");
-                return kUsage;
-            }
-            options.loops.minPoints = static_cast<int>(value);
-        } else if (argument == "--min-perimeter") {
-            if (!parseNumber(argc, argv, i, value)) return kUsage;
-            options.loops.minPerimeter = value;
-        } else if (argument == "--k") {
-            if (!parseNumber(argc, argv, i, value)) return kUsage;
-            if (!(value >= 3.0 && value <= 256.0)) {
-                std::fprintf(stderr, "mend detect: --k must be in [3, 256]\n");
-                return kUsage;
-            }
-            options.boundary.k = static_cast<int>(value);
-        } else if (argument == "--link-radius") {
-            if (!parseNumber(argc, argv, i, value)) return kUsage;
-            if (!(value > 0.0)) {
-                std::fprintf(stderr, "mend detect: --link-radius must be positive\n");
-                return kUsage;
-            }
-            options.loops.linkRadius = value;
-        } else if (argument == "--min-regularity") {
-            if (!parseNumber(argc, argv, i, value)) return kUsage;
-            if (!(value >= 0.0)) {
-                std::fprintf(stderr, "mend detect: --min-regularity must be non-negative\n");
-                return kUsage;
-            }
-            options.regularity.minRegularity = value;
         } else if (argument == "--ascii") {
             ascii = true;
         } else if (argument == "-q" || argument == "--quiet") {
@@ -168,20 +87,14 @@ int runDetect(int argc, char** argv) {
     try {
         data = ply::read(input);
         if (data.cloud.size() == 0) throw InputError(input + " has no points");
-        gInterrupted = 0;
-        auto previous = std::signal(SIGINT, onInterrupt);
-        SignalInterrupter interrupter;
-        try {
-            result = detectHoles(data.cloud, options, &interrupter);
-        } catch (...) {
-            std::signal(SIGINT, previous);
-            throw;
+        {
+            const InterruptGuard guard;
+            CommandInterrupter interrupter("detect", true);
+            result = detectHoles(data.cloud, options.detect, &interrupter);
         }
-        std::signal(SIGINT, previous);
-
-        Attribute& probability = freshAttribute(data.cloud, "boundary_probability", ScalarType::Float32);
+        Attribute& probability = data.cloud.scalarAttribute("boundary_probability", ScalarType::Float32);
         std::copy(result.probability.begin(), result.probability.end(), probability.data<float>());
-        Attribute& holeId = freshAttribute(data.cloud, "hole_id", ScalarType::Int32);
+        Attribute& holeId = data.cloud.scalarAttribute("hole_id", ScalarType::Int32);
         std::copy(result.holeId.begin(), result.holeId.end(), holeId.data<int32_t>());
     } catch (const Cancelled&) {
         std::fprintf(stderr, "mend detect: interrupted\n");

@@ -1,37 +1,18 @@
 // mend fill: holes of a PLY cloud filled with smooth patches and synthesized detail, written
 // with every input property.
 #include "commands.h"
+#include "common.h"
 
 #include "mend/pipeline.h"
 #include "mend/io/ply.h"
 
-#include <csignal>
 #include <cstdio>
-#include <cstdlib>
 #include <exception>
-#include <sstream>
 #include <string>
 
 namespace mend::cli {
 
 namespace {
-
-volatile std::sig_atomic_t gFillInterrupted = 0;
-
-void onFillInterrupt(int) { gFillInterrupted = 1; }
-
-/// Prints each stage as it starts on stderr and cancels on SIGINT (Ctrl-C).
-class ProgressPrinter : public Interrupter {
-  public:
-    explicit ProgressPrinter(bool quiet) : quiet_(quiet) {}
-    void start(const char* name) override {
-        if (name && !quiet_) std::fprintf(stderr, "mend fill: %s...\n", name);
-    }
-    bool wasInterrupted(int = -1) override { return gFillInterrupted != 0; }
-
-  private:
-    bool quiet_;
-};
 
 void printFillUsage(std::FILE* out) {
     std::fprintf(out,
@@ -43,40 +24,17 @@ void printFillUsage(std::FILE* out) {
                  "filled (uchar: 1 on new points), hole_id (int: the hole's id on new points and on rim\n"
                  "points, -1 elsewhere) and detail (float: synthesized detail texture on new points, the\n"
                  "scan's detail texture on input points around filled holes, 0 elsewhere unless\n"
-                 "--detail-everywhere). Prints one line per filled hole and the stage timings.\n"
+                 "--detail-on-every-point). Prints one line per filled hole and the stage timings.\n"
                  "Normals are estimated when INPUT has none.\n\n"
-                 "options:\n"
                  "  -o, --output PATH      output PLY (required)\n"
-                 "  --detail on|off        synthesize detail on the patches (default on)\n"
-                 "  --operator NAME        detail texture operator: trilateral (default) or laplacian\n"
-                 "  --detail-everywhere    write the scan's detail texture on every input point\n"
                  "  --holes ID,ID,...      fill only these loop ids (as 'mend detect' lists them)\n"
                  "  --min-diameter X       fill only holes at least X wide (scene units)\n"
                  "  --max-diameter X       fill only holes at most X wide (scene units)\n"
-                 "  --include-borders      also fill the outer border of an open scan\n"
-                 "  --seed N               seed of the random choices (default 0; same seed, same output)\n"
                  "  --ascii                write ascii PLY (default: the input's format)\n"
                  "  -q, --quiet            no progress lines\n"
-                 "  -h, --help             this text\n\n"
-                 "exit codes: 0 ok, 2 usage, 3 bad input, 4 output not written, 5 interrupted.\n");
-}
-
-bool parseDouble(const char* text, double& value) {
-    char* end = nullptr;
-    value = std::strtod(text, &end);
-    return end != text && *end == '\0';
-}
-
-bool parseIds(const std::string& text, std::vector<int32_t>& ids) {
-    std::stringstream stream(text);
-    std::string item;
-    while (std::getline(stream, item, ',')) {
-        char* end = nullptr;
-        const long id = std::strtol(item.c_str(), &end, 10);
-        if (item.empty() || *end != '\0' || id < 0) return false;
-        ids.push_back(static_cast<int32_t>(id));
-    }
-    return !ids.empty();
+                 "  -h, --help             this text\n");
+    printRegistryOptions(out, OptionScope::Fill);
+    std::fprintf(out, "\nexit codes: 0 ok, 2 usage, 3 bad input, 4 output not written, 5 interrupted.\n");
 }
 
 void printFilled(const FillResult& result) {
@@ -109,6 +67,9 @@ int runFill(int argc, char** argv) {
     bool ascii = false, quiet = false;
     for (int i = 1; i < argc; ++i) {
         const std::string argument = argv[i];
+        const ParseResult parsed = parseRegistryOption(argc, argv, i, OptionScope::Fill, options, "fill");
+        if (parsed == ParseResult::Error) return kUsage;
+        if (parsed == ParseResult::Set) continue;
         auto value = [&](const char* what) -> const char* {
             if (i + 1 >= argc) {
                 std::fprintf(stderr, "mend fill: %s needs %s\n", argument.c_str(), what);
@@ -123,27 +84,6 @@ int runFill(int argc, char** argv) {
             const char* path = value("a path");
             if (!path) return kUsage;
             output = path;
-        } else if (argument == "--detail") {
-            const char* mode = value("on or off");
-            if (!mode) return kUsage;
-            const std::string text = mode;
-            if (text != "on" && text != "off") {
-                std::fprintf(stderr, "mend fill: --detail expects on or off, got '%s'\n", mode);
-                return kUsage;
-            }
-            options.detail = text == "on";
-        } else if (argument == "--detail-everywhere") {
-            options.detailOnEveryPoint = true;
-        } else if (argument == "--operator") {
-            const char* name = value("trilateral or laplacian");
-            if (!name) return kUsage;
-            const std::string text = name;
-            if (text == "trilateral") options.detailOperator = DetailOperator::Trilateral;
-            else if (text == "laplacian") options.detailOperator = DetailOperator::Laplacian;
-            else {
-                std::fprintf(stderr, "mend fill: --operator expects trilateral or laplacian, got '%s'\n", name);
-                return kUsage;
-            }
         } else if (argument == "--holes") {
             const char* list = value("a list of ids");
             if (!list) return kUsage;
@@ -155,23 +95,11 @@ int runFill(int argc, char** argv) {
             const char* text = value("a length");
             double number = 0;
             if (!text) return kUsage;
-            if (!parseDouble(text, number) || !(number >= 0)) {
+            if (!parseNumber(text, number) || !(number >= 0)) {
                 std::fprintf(stderr, "mend fill: %s expects a non-negative number, got '%s'\n", argument.c_str(), text);
                 return kUsage;
             }
             (argument == "--min-diameter" ? options.select.minDiameter : options.select.maxDiameter) = number;
-        } else if (argument == "--include-borders") {
-            options.select.includeBorders = true;
-        } else if (argument == "--seed") {
-            const char* text = value("a number");
-            if (!text) return kUsage;
-            char* end = nullptr;
-            const unsigned long long seed = std::strtoull(text, &end, 10);
-            if (*text == '\0' || *end != '\0' || *text == '-') {
-                std::fprintf(stderr, "mend fill: --seed expects a non-negative integer, got '%s'\n", text);
-                return kUsage;
-            }
-            options.seed = seed;
         } else if (argument == "--ascii") {
             ascii = true;
         } else if (argument == "-q" || argument == "--quiet") {
@@ -206,25 +134,20 @@ int runFill(int argc, char** argv) {
     }
 
     FillResult result;
-    ProgressPrinter printer(quiet);
-    gFillInterrupted = 0;
-    auto previous = std::signal(SIGINT, onFillInterrupt);
     try {
+        const InterruptGuard guard;
+        CommandInterrupter printer("fill", quiet);
         result = fillHoles(data.cloud, options, &printer);
     } catch (const Cancelled&) {
-        std::signal(SIGINT, previous);
         std::fprintf(stderr, "mend fill: interrupted\n");
         return kCancelled;
     } catch (const InputError& error) {
-        std::signal(SIGINT, previous);
         std::fprintf(stderr, "mend fill: %s\n", error.what());
         return kInputError;
     } catch (const std::exception& error) {
-        std::signal(SIGINT, previous);
         std::fprintf(stderr, "mend fill: internal error: %s\n", error.what());
         return kInternal;
     }
-    std::signal(SIGINT, previous);
 
     printFilled(result);
     if (!quiet) {

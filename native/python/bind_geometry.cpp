@@ -9,6 +9,17 @@ namespace mend::python {
 
 void bind_geometry(py::module_& module) {
     module.def(
+        "normal_defaults",
+        [] {
+            py::dict out;
+            out["k"] = NormalOptions{}.k;
+            out["orient_k"] = NormalOptions{}.orientK;
+            out["curvature_k"] = CurvatureOptions{}.k;
+            return out;
+        },
+        "The library's neighbour counts of compute_normals (k, orient_k) and mean_curvature (curvature_k).");
+
+    module.def(
         "mean_spacing",
         [](PointsRef positions) {
             py::gil_scoped_release release;

@@ -3,13 +3,14 @@
 
 #include "mend/holes/detect.h"
 
+#include <memory>
 #include <optional>
 
 namespace mend::python {
 
 namespace {
 
-py::dict loopToDict(HoleLoop&& loop) {
+py::dict loopToDict(const HoleLoop& loop) {
     py::dict out;
     out["id"] = loop.id;
     out["kind"] = loop.kind();
@@ -21,68 +22,53 @@ py::dict loopToDict(HoleLoop&& loop) {
     out["spacing"] = loop.spacing;
     out["centroid"] = py::make_tuple(loop.centroid.x(), loop.centroid.y(), loop.centroid.z());
     out["normal"] = py::make_tuple(loop.normal.x(), loop.normal.y(), loop.normal.z());
-    out["points"] = toNumpy(std::move(loop.points));
+    out["points"] = toNumpy(std::vector<int32_t>(loop.points));
     return out;
 }
 
 }  // namespace
 
 void bind_holes(py::module_& module) {
-    const DetectOptions defaults;
+    py::class_<DetectionResult, std::shared_ptr<DetectionResult>>(
+        module, "Detection",
+        "The whole result of detect_holes as the library keeps it (opaque): fill_detected_holes fills its loops "
+        "without detecting again.")
+        .def_property_readonly("points", [](const DetectionResult& self) { return self.holeId.size(); },
+                               "Rows of the cloud it was detected on.")
+        .def("__repr__", [](const DetectionResult& self) {
+            return "<Detection of " + std::to_string(self.holeId.size()) + " points, " + std::to_string(self.loops.size()) +
+                   " loops>";
+        });
     module.def(
         "detect_holes",
-        [](PointsRef positions, std::optional<PointsRef> normals, double threshold, int k, int minPoints,
-           double minPerimeter, double linkRadius, double angleWeight, double halfDiscWeight, double shapeWeight,
-           double gateRadius, double peelRadius, double undecidedScore, int normalK, double minRegularity,
-           double exclusionRadius, double reverseFrom, const py::object& progress) {
+        [](PointsRef positions, std::optional<PointsRef> normals, const py::dict& options, const py::object& progress) {
             Interrupter* interrupter = interrupterFrom(progress);
-            DetectOptions options;
-            options.loops.threshold = threshold;
-            options.boundary.k = k;
-            options.loops.minPoints = minPoints;
-            options.loops.minPerimeter = minPerimeter;
-            options.loops.linkRadius = linkRadius;
-            options.boundary.angleWeight = angleWeight;
-            options.boundary.halfDiscWeight = halfDiscWeight;
-            options.boundary.shapeWeight = shapeWeight;
-            options.loops.gateRadius = gateRadius;
-            options.loops.peelRadius = peelRadius;
-            options.classify.undecidedScore = undecidedScore;
-            options.normals.k = normalK;
-            options.regularity.minRegularity = minRegularity;
-            options.regularity.exclusionRadius = exclusionRadius;
-            options.boundary.reverseFrom = reverseFrom;
-            DetectionResult result;
+            const DetectOptions detect = optionsFrom(options, OptionScope::Detect).detect;
+            auto result = std::make_shared<DetectionResult>();
             {
                 py::gil_scoped_release release;
                 const PointCloud cloud = cloudFrom(positions, normals);
-                result = detectHoles(cloud, options, interrupter);
+                *result = detectHoles(cloud, detect, interrupter);
             }
             py::list loops;
-            for (HoleLoop& loop : result.loops) loops.append(loopToDict(std::move(loop)));
+            for (const HoleLoop& loop : result->loops) loops.append(loopToDict(loop));
             py::dict out;
-            out["boundary_probability"] = toNumpy(std::move(result.probability));
-            out["hole_id"] = toNumpy(std::move(result.holeId));
-            out["spacing"] = result.spacing;
-            out["normals_estimated"] = result.normalsEstimated;
-            out["sampling_regularity"] = result.samplingRegularity;
-            out["subset_rows"] = toNumpy(std::move(result.subsetRows));
+            out["boundary_probability"] = toNumpy(std::vector<float>(result->probability));
+            out["hole_id"] = toNumpy(std::vector<int32_t>(result->holeId));
+            out["spacing"] = result->spacing;
+            out["normals_estimated"] = result->normalsEstimated;
+            out["sampling_regularity"] = result->samplingRegularity;
+            out["subset_rows"] = toNumpy(std::vector<int32_t>(result->subsetRows));
             out["loops"] = loops;
+            out["result"] = result;
             return out;
         },
-        py::arg("positions").noconvert(), py::arg("normals").noconvert() = py::none(),
-        py::arg("threshold") = defaults.loops.threshold, py::arg("k") = defaults.boundary.k,
-        py::arg("min_points") = defaults.loops.minPoints, py::arg("min_perimeter") = defaults.loops.minPerimeter,
-        py::arg("link_radius") = defaults.loops.linkRadius, py::arg("angle_weight") = defaults.boundary.angleWeight,
-        py::arg("half_disc_weight") = defaults.boundary.halfDiscWeight,
-        py::arg("shape_weight") = defaults.boundary.shapeWeight, py::arg("gate_radius") = defaults.loops.gateRadius,
-        py::arg("peel_radius") = defaults.loops.peelRadius, py::arg("undecided_score") = defaults.classify.undecidedScore,
-        py::arg("normal_k") = defaults.normals.k, py::arg("min_regularity") = defaults.regularity.minRegularity,
-        py::arg("exclusion_radius") = defaults.regularity.exclusionRadius,
-        py::arg("reverse_from") = defaults.boundary.reverseFrom, py::arg("progress") = py::none(),
-        "Hole detection: a dict with boundary_probability (N,) float32, hole_id (N,) int32, spacing, "
-        "normals_estimated, sampling_regularity, subset_rows (the rows detection ran on when the sampling was "
-        "irregular, else empty) and loops (dicts with id, kind, points, perimeter, diameter, area, ...).");
+        py::arg("positions").noconvert(), py::arg("normals").noconvert() = py::none(), py::arg("options") = py::dict(),
+        py::arg("progress") = py::none(),
+        "Hole detection with the detection options {name: value} of options(): a dict with boundary_probability (N,) "
+        "float32, hole_id (N,) int32, spacing, normals_estimated, sampling_regularity, subset_rows (the rows detection "
+        "ran on when the sampling was irregular, else empty), loops (dicts with id, kind, points, perimeter, diameter, "
+        "area, ...) and result (the Detection, for fill_detected_holes).");
 }
 
 }  // namespace mend::python

@@ -17,38 +17,6 @@ struct PlyMetadata {
     std::vector<std::string> warnings;
 };
 
-py::dtype dtypeOf(ScalarType type) {
-    switch (type) {
-        case ScalarType::Int8: return py::dtype::of<int8_t>();
-        case ScalarType::UInt8: return py::dtype::of<uint8_t>();
-        case ScalarType::Int16: return py::dtype::of<int16_t>();
-        case ScalarType::UInt16: return py::dtype::of<uint16_t>();
-        case ScalarType::Int32: return py::dtype::of<int32_t>();
-        case ScalarType::UInt32: return py::dtype::of<uint32_t>();
-        case ScalarType::Float32: return py::dtype::of<float>();
-        case ScalarType::Float64: break;
-    }
-    return py::dtype::of<double>();
-}
-
-std::optional<ScalarType> scalarTypeOf(const py::dtype& dtype) {
-    for (ScalarType type : {ScalarType::Int8, ScalarType::UInt8, ScalarType::Int16, ScalarType::UInt16,
-                            ScalarType::Int32, ScalarType::UInt32, ScalarType::Float32, ScalarType::Float64})
-        if (dtype.is(dtypeOf(type)) || dtype.equal(dtypeOf(type))) return type;
-    return std::nullopt;
-}
-
-/// A numpy array owning an attribute's bytes (moved, not copied): (N,) or (N, components).
-py::array attributeToNumpy(Attribute&& attribute) {
-    auto* owned = new std::vector<uint8_t>(std::move(attribute.bytes));
-    py::capsule free(owned, [](void* p) { delete static_cast<std::vector<uint8_t>*>(p); });
-    const auto rows = static_cast<py::ssize_t>(owned->size() / attribute.rowSize());
-    const auto valueSize = static_cast<py::ssize_t>(attribute.valueSize());
-    if (attribute.components == 1) return py::array(dtypeOf(attribute.type), {rows}, {valueSize}, owned->data(), free);
-    return py::array(dtypeOf(attribute.type), {rows, py::ssize_t(attribute.components)},
-                     {valueSize * attribute.components, valueSize}, owned->data(), free);
-}
-
 py::object normalsOrNone(PointCloud& cloud) {
     if (!cloud.hasNormals()) return py::none();
     return toNumpy(std::move(cloud.normals));
@@ -59,28 +27,6 @@ RowMatrixX3f toMatrix(const py::object& object, const char* name) {
     if (!array || array.ndim() != 2 || array.shape(1) != 3)
         throw InputError(std::string(name) + " must be a float32 array of shape (N, 3)");
     return Eigen::Map<const RowMatrixX3f>(array.data(), array.shape(0), 3);
-}
-
-Attribute attributeFromNumpy(const std::string& name, const py::array& array, std::size_t points) {
-    const auto type = scalarTypeOf(array.dtype());
-    if (!type)
-        throw InputError("attribute '" + name + "' has dtype " + std::string(py::str(array.dtype())) +
-                         "; PLY columns are int8, uint8, int16, uint16, int32, uint32, float32 or float64");
-    if (array.ndim() != 1 && array.ndim() != 2)
-        throw InputError("attribute '" + name + "' must have shape (N,) or (N, c)");
-    if (static_cast<std::size_t>(array.shape(0)) != points)
-        throw InputError("attribute '" + name + "' has " + std::to_string(array.shape(0)) + " rows, positions have " +
-                         std::to_string(points));
-    const int components = array.ndim() == 2 ? static_cast<int>(array.shape(1)) : 1;
-    if (components < 1) throw InputError("attribute '" + name + "' has no columns");
-    if (!(array.flags() & py::array::c_style)) throw InputError("attribute '" + name + "' must be C-contiguous");
-    Attribute attribute;
-    attribute.name = name;
-    attribute.type = *type;
-    attribute.components = components;
-    const auto* begin = static_cast<const uint8_t*>(array.data());
-    attribute.bytes.assign(begin, begin + points * attribute.rowSize());
-    return attribute;
 }
 
 ply::Format formatFrom(const std::string& name) {

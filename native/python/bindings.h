@@ -4,6 +4,7 @@
 #pragma once
 
 #include "mend/interrupter.h"
+#include "mend/options.h"
 #include "mend/point_cloud.h"
 #include "mend/types.h"
 
@@ -24,6 +25,7 @@ void bind_io(py::module_& module);
 void bind_geometry(py::module_& module);
 void bind_holes(py::module_& module);
 void bind_fill(py::module_& module);
+void bind_options(py::module_& module);
 
 /// A 1-D numpy array that takes ownership of a std::vector without copying it.
 template <typename T>
@@ -42,5 +44,22 @@ PointCloud cloudFrom(PointsRef positions, const std::optional<PointsRef>& normal
 
 /// Returns the ProgressInterrupter inside an optional mend.Progress argument (or nullptr).
 Interrupter* interrupterFrom(const py::object& progress);
+
+/// numpy's dtype of a column type, and back (nullopt for a dtype PLY has no type for).
+py::dtype dtypeOf(ScalarType type);
+std::optional<ScalarType> scalarTypeOf(const py::dtype& dtype);
+
+/// A numpy array owning an attribute's bytes (moved, not copied): (N,) or (N, components).
+py::array attributeToNumpy(Attribute&& attribute);
+
+/// A column from a C-contiguous (points,) or (points, c) numpy array of a PLY type (copied).
+/// Throws InputError naming the column for another dtype, shape or row count.
+Attribute attributeFromNumpy(const std::string& name, const py::array& array, std::size_t points);
+
+/// FillOptions from {name: value} by the option registry (mend/options.h): numbers for real
+/// and integer options, bool for flags, the name for a choice. With scope Detect only the
+/// detection options are taken. Throws InputError naming the option for an unknown name, a
+/// value of the wrong type or out of range.
+FillOptions optionsFrom(const py::dict& values, OptionScope scope);
 
 }  // namespace mend::python

@@ -5,6 +5,8 @@
 #include "mend/smooth/influence_region.h"
 #include "mend/geometry/normals.h"
 #include "mend/geometry/principal_axes.h"
+#include "mend/numeric.h"
+#include "mend/options.h"
 
 #include <algorithm>
 #include <cmath>
@@ -13,6 +15,10 @@
 
 namespace mend {
 namespace {
+
+// Neighbours (new and input points together) of the plane fit that gives a displaced new
+// point its normal.
+constexpr int kDisplacedNormalK = 12;
 
 /// Times one stage and reports it to the interrupter by name.
 class TimedStage {
@@ -32,7 +38,8 @@ class TimedStage {
 
 bool isFloat(ScalarType type) { return type == ScalarType::Float32 || type == ScalarType::Float64; }
 
-/// Values of existing attributes on the new rows, from their nearest input points.
+}  // namespace
+
 void extendAttributes(PointCloud& cloud, std::size_t inputCount, const KdTree& tree, int k) {
     const Eigen::Index added = static_cast<Eigen::Index>(cloud.size() - inputCount);
     if (added == 0 || cloud.attributes.empty()) return;
@@ -73,17 +80,13 @@ void extendAttributes(PointCloud& cloud, std::size_t inputCount, const KdTree& t
     }
 }
 
-Attribute& freshAttribute(PointCloud& cloud, const std::string& name, ScalarType type) {
-    if (const Attribute* existing = cloud.find(name); existing && (existing->type != type || existing->components != 1))
-        cloud.removeAttribute(name);
-    return cloud.addAttribute(name, type, 1);
-}
+namespace {
 
 /// Unit normals of the displaced new points [first, last) of `points`: PCA over their k nearest
 /// among the displaced new points and the input, oriented like the smooth normals.
 void reestimateNormals(const RowMatrixX3f& input, const KdTree& inputTree, const RowMatrixX3f& points,
                        std::size_t first, std::size_t last, RowMatrixX3f& normals) {
-    constexpr int k = 12;
+    constexpr int k = kDisplacedNormalK;
     const Eigen::Index count = static_cast<Eigen::Index>(last - first);
     if (count == 0) return;
     const RowMatrixX3f patch = points.middleRows(static_cast<Eigen::Index>(first), count);
@@ -220,18 +223,169 @@ FillResult fillHoles(const PointCloud& input, const FillOptions& options, Interr
     return result;
 }
 
+namespace {
+
+/// The fill's output attributes, per input row and per new row.
+struct FillColumns {
+    std::vector<float> inputDetail, newDetail;
+    std::vector<uint8_t> inputDetailKnown;  ///< the detail stage evaluated the input row
+};
+
+/// The kd-tree and the normals the stages compute with: the input's own when usable (they are
+/// output as they are), else the ones detection estimated, else estimated now.
+std::unique_ptr<KdTree> prepareGeometry(const PointCloud& input, const DetectionResult& detection, const FillOptions& options,
+                                        RowMatrixX3f& normals, std::vector<StageTiming>& timings, Interrupter* interrupter) {
+    TimedStage stage(timings, interrupter, "neighbours");
+    auto tree = std::make_unique<KdTree>(input.positions);
+    if (detection.normalsEstimated && detection.estimatedNormals.rows() == input.positions.rows())
+        normals = detection.estimatedNormals;  // detection estimated them already
+    else
+        normals = normalsForComputation(*tree, input.normals, options.detect.normals, interrupter);
+    return tree;
+}
+
+SmoothCompletion smoothStage(const KdTree& tree, const RowMatrixX3f& normals, const DetectionResult& detection,
+                             const std::vector<int32_t>& chosen, const FillOptions& options, std::vector<StageTiming>& timings,
+                             Interrupter* interrupter) {
+    TimedStage stage(timings, interrupter, "smooth completion");
+    std::vector<HoleToFill> holes;
+    for (int32_t id : chosen) {
+        const HoleLoop& loop = detection.loops[static_cast<std::size_t>(id)];
+        holes.push_back({loop.id, loop.points, loop.spacing > 0 ? loop.spacing : detection.spacing});
+    }
+    SmoothCompletionOptions smooth = options.smooth;
+    smooth.resample.seed = options.seed;
+    SmoothCompletion completion = completeHoles(tree, normals, holes, smooth, interrupter);
+    double region = 0, rbf = 0, resample = 0;
+    for (const HolePatchStats& hole : completion.holes)
+        region += hole.regionSeconds, rbf += hole.rbfSeconds, resample += hole.resampleSeconds;
+    // Summed over holes (they may run in parallel, so these can exceed the stage's wall time).
+    timings.push_back({"influence region (sum over holes)", region});
+    timings.push_back({"rbf patch (sum over holes)", rbf});
+    timings.push_back({"resample (sum over holes)", resample});
+    return completion;
+}
+
+/// One hole's detail synthesis: its new points [first, first + added) of the completion move
+/// (and get normals of the displaced neighbourhood); the detail values go to `columns`.
+void detailForHole(const PointCloud& input, const KdTree& tree, const RowMatrixX3f& normals, const InfluenceRegion& region,
+                   std::size_t first, const FillOptions& options, FilledHole& hole, SmoothCompletion& completion,
+                   FillColumns& columns, Interrupter* interrupter) {
+    const Eigen::Index rows = static_cast<Eigen::Index>(hole.patch.added);
+    DetailOptions detailOptions = options.detailStage;
+    detailOptions.synthesis.seed = deriveSeed(options.seed, SeedStream::Detail, hole.loop.id);
+    const RowMatrixX3f smoothPoints = completion.points.middleRows(static_cast<Eigen::Index>(first), rows);
+    const RowMatrixX3f smoothNormals = completion.normals.middleRows(static_cast<Eigen::Index>(first), rows);
+    const DetailResult detail = synthesizeDetail(input.positions, normals, tree, region.points, smoothPoints, smoothNormals,
+                                                 region.spacing, detailOptions, interrupter);
+    completion.points.middleRows(static_cast<Eigen::Index>(first), rows) = detail.displacedPositions;
+    double displacement = 0.0;
+    for (Eigen::Index i = 0; i < rows; ++i) {
+        columns.newDetail[first + static_cast<std::size_t>(i)] = detail.smoothDetail[static_cast<std::size_t>(i)];
+        displacement += std::abs(detail.displacement[static_cast<std::size_t>(i)]);
+    }
+    for (std::size_t i = 0; i < input.size(); ++i)
+        if (detail.inputDetailComputed[i]) columns.inputDetail[i] = detail.inputDetail[i], columns.inputDetailKnown[i] = 1;
+    reestimateNormals(input.positions, tree, completion.points, first, first + hole.patch.added, completion.normals);
+    FilledHole::Detail& stats = hole.detail;
+    stats.ran = true;
+    stats.iterations = detail.iterations;
+    stats.sourceGrids = detail.sourceGridCount;
+    stats.units = detail.unitCount;
+    stats.energyStart = detail.energy.empty() ? 0.0 : detail.energy.front();
+    stats.energyEnd = detail.energy.empty() ? 0.0 : detail.energy.back();
+    stats.meanDisplacement = displacement / (double(rows) * std::max(region.spacing, 1e-30));
+    stats.timings = detail.timings;
+    stats.amplitudeScale = detail.amplitudeScale;
+}
+
+/// Detail synthesis (paper section 5), hole by hole: the new points of a hole move along their
+/// smooth normals by the synthesized relief; input points never move. A hole whose detail
+/// stage fails keeps its smooth patch, with the reason in its stats.
+void detailStage(const PointCloud& input, const KdTree& tree, const RowMatrixX3f& normals, const FillOptions& options,
+                 std::vector<FilledHole>& holes, SmoothCompletion& completion, FillColumns& columns,
+                 std::vector<StageTiming>& timings, Interrupter* interrupter) {
+    TimedStage stage(timings, interrupter, "detail synthesis");
+    DetailTimings sum;
+    std::size_t first = 0;
+    for (std::size_t h = 0; h < holes.size(); ++h) {
+        FilledHole& hole = holes[h];
+        const std::size_t last = first + hole.patch.added;
+        if (hole.patch.added > 0 && hole.patch.error.empty()) {
+            try {
+                detailForHole(input, tree, normals, completion.regions[h], first, options, hole, completion, columns, interrupter);
+                const DetailTimings& t = hole.detail.timings;
+                sum.texture += t.texture, sum.grids += t.grids, sum.units += t.units, sum.synthesis += t.synthesis;
+            } catch (const InputError& error) {
+                hole.detail.error = error.what();  // the hole keeps its smooth patch
+            }
+        }
+        first = last;
+    }
+    timings.push_back({"detail texture (sum over holes)", sum.texture});
+    timings.push_back({"detail source grids (sum over holes)", sum.grids});
+    timings.push_back({"detail patching units (sum over holes)", sum.units});
+    timings.push_back({"detail optimisation (sum over holes)", sum.synthesis});
+}
+
+/// The rest of the scan's detail texture; the holes' regions keep the values their synthesis
+/// copied from.
+void detailEverywhere(const PointCloud& input, const KdTree& tree, const RowMatrixX3f& normals, const FillOptions& options,
+                      FillColumns& columns, std::vector<StageTiming>& timings, Interrupter* interrupter) {
+    TimedStage stage(timings, interrupter, "detail texture (every point)");
+    std::vector<int32_t> remaining;
+    for (std::size_t i = 0; i < input.size(); ++i)
+        if (!columns.inputDetailKnown[i]) remaining.push_back(static_cast<int32_t>(i));
+    if (remaining.empty()) return;
+    const DetailTexture texture =
+        computeDetailTexture(input.positions, normals, tree, remaining, options.detailStage.texture, interrupter);
+    for (std::size_t r = 0; r < remaining.size(); ++r) columns.inputDetail[static_cast<std::size_t>(remaining[r])] = texture.detail[r];
+}
+
+/// Every input row first (positions, normals and attributes as they came), then the new rows;
+/// the existing attributes extended to them, then filled, hole_id and detail.
+PointCloud assemble(const PointCloud& input, const RowMatrixX3f& normals, const KdTree& tree, const DetectionResult& detection,
+                    const SmoothCompletion& completion, const FillColumns& columns, int attributeK) {
+    const std::size_t n = input.size();
+    const Eigen::Index added = completion.points.rows();
+    PointCloud cloud;
+    cloud.positions.resize(static_cast<Eigen::Index>(n) + added, 3);
+    cloud.positions.topRows(static_cast<Eigen::Index>(n)) = input.positions;
+    cloud.positions.bottomRows(added) = completion.points;
+    cloud.normals.resize(cloud.positions.rows(), 3);
+    cloud.normals.topRows(static_cast<Eigen::Index>(n)) = input.hasNormals() ? input.normals : normals;
+    cloud.normals.bottomRows(added) = completion.normals;
+    cloud.attributes = input.attributes;
+    cloud.removeAttribute("filled");
+    cloud.removeAttribute("hole_id");
+    cloud.removeAttribute("detail");
+    extendAttributes(cloud, n, tree, attributeK);
+    // All three added before any is referenced: adding one may move the others.
+    cloud.scalarAttribute("filled", ScalarType::UInt8);
+    cloud.scalarAttribute("hole_id", ScalarType::Int32);
+    cloud.scalarAttribute("detail", ScalarType::Float32);
+    float* detailValues = cloud.find("detail")->data<float>();
+    std::copy(columns.inputDetail.begin(), columns.inputDetail.end(), detailValues);
+    std::copy(columns.newDetail.begin(), columns.newDetail.end(), detailValues + n);
+    uint8_t* filledValues = cloud.find("filled")->data<uint8_t>();
+    int32_t* holeIds = cloud.find("hole_id")->data<int32_t>();
+    for (std::size_t i = 0; i < n; ++i) {
+        filledValues[i] = 0;
+        holeIds[i] = i < detection.holeId.size() ? detection.holeId[i] : -1;
+    }
+    for (Eigen::Index i = 0; i < added; ++i) {
+        filledValues[n + static_cast<std::size_t>(i)] = 1;
+        holeIds[n + static_cast<std::size_t>(i)] = completion.holeIds[static_cast<std::size_t>(i)];
+    }
+    return cloud;
+}
+
+}  // namespace
+
 FillResult fillDetectedHoles(const PointCloud& input, const DetectionResult& detection, const FillOptions& options,
                              Interrupter* interrupter) {
     input.validate();
-    // Refused before any hole (a hole's own detail failure is reported per hole instead).
-    const int rotations = options.detailStage.synthesis.rotations;
-    if (options.detail && rotations != 1 && rotations != 2 && rotations != 4)
-        throw InputError("fill: rotations must be 1, 2 or 4, got " + std::to_string(rotations));
-    const TextureSynthesisOptions& synthesis = options.detailStage.synthesis;
-    if (options.detail && !(synthesis.histogramFeather >= 0.0 && synthesis.histogramFeatherDepth >= 0.0))
-        throw InputError("fill: histogram_feather and histogram_feather_depth (histogramFeather, histogramFeatherDepth) "
-                         "must be >= 0, got " +
-                         std::to_string(synthesis.histogramFeather) + " and " + std::to_string(synthesis.histogramFeatherDepth));
+    validateOptions(options);
     if (detection.coincident.any()) {
         if (detection.coincident.distinctOf.size() != input.size())
             throw InputError("the detection was run on another cloud (" + std::to_string(detection.coincident.distinctOf.size()) +
@@ -241,6 +395,9 @@ FillResult fillDetectedHoles(const PointCloud& input, const DetectionResult& det
                                                options, interrupter),
                              input, detection);
     }
+    if (detection.holeId.size() != input.size())
+        throw InputError("the detection was run on another cloud (" + std::to_string(detection.holeId.size()) +
+                         " points, this one has " + std::to_string(input.size()) + ")");
     FillResult result;
     result.inputPoints = input.size();
     result.loops = detection.loops;
@@ -249,151 +406,26 @@ FillResult fillDetectedHoles(const PointCloud& input, const DetectionResult& det
     result.subsetPoints = detection.subsetRows.size();
     std::vector<StageTiming>& timings = result.timings;
 
-    std::unique_ptr<KdTree> tree;
-    RowMatrixX3f normals;  // what the stages compute with; the input's own normals are output as they are
-    {
-        TimedStage stage(timings, interrupter, "neighbours");
-        tree = std::make_unique<KdTree>(input.positions);
-        if (detection.normalsEstimated && detection.estimatedNormals.rows() == input.positions.rows())
-            normals = detection.estimatedNormals;  // detection estimated them already
-        else
-            normals = normalsForComputation(*tree, input.normals, options.detect.normals, interrupter);
-    }
-
+    RowMatrixX3f normals;  // what the stages compute with
+    const std::unique_ptr<KdTree> tree = prepareGeometry(input, detection, options, normals, timings, interrupter);
     std::vector<int32_t> chosen;
     {
         TimedStage stage(timings, interrupter, "select holes");
         chosen = selectLoops(detection.loops, options.select);
     }
-
-    SmoothCompletion completion;
-    {
-        TimedStage stage(timings, interrupter, "smooth completion");
-        std::vector<HoleToFill> holes;
-        for (int32_t id : chosen) {
-            const HoleLoop& loop = detection.loops[static_cast<std::size_t>(id)];
-            holes.push_back({loop.id, loop.points, loop.spacing > 0 ? loop.spacing : detection.spacing});
-        }
-        SmoothCompletionOptions smooth = options.smooth;
-        smooth.resample.seed = options.seed;
-        completion = completeHoles(*tree, normals, holes, smooth, interrupter);
-        double region = 0, rbf = 0, resample = 0;
-        for (const HolePatchStats& hole : completion.holes)
-            region += hole.regionSeconds, rbf += hole.rbfSeconds, resample += hole.resampleSeconds;
-        // Summed over holes (they may run in parallel, so these can exceed the stage's wall time).
-        timings.push_back({"influence region (sum over holes)", region});
-        timings.push_back({"rbf patch (sum over holes)", rbf});
-        timings.push_back({"resample (sum over holes)", resample});
-    }
+    SmoothCompletion completion = smoothStage(*tree, normals, detection, chosen, options, timings, interrupter);
     for (std::size_t i = 0; i < chosen.size(); ++i)
         result.holes.push_back({detection.loops[static_cast<std::size_t>(chosen[i])], completion.holes[i], {}});
 
-    // Detail synthesis (paper section 5), hole by hole: the new points of a hole move along
-    // their smooth normals by the synthesized relief; input points never move.
-    std::vector<float> inputDetail(input.size(), 0.0f), newDetail(static_cast<std::size_t>(completion.points.rows()), 0.0f);
-    std::vector<uint8_t> inputDetailKnown(input.size(), 0);
-    if (options.detail && completion.points.rows() > 0) {
-        TimedStage stage(timings, interrupter, "detail synthesis");
-        DetailTimings sum;
-        std::size_t first = 0;
-        for (std::size_t h = 0; h < chosen.size(); ++h) {
-            FilledHole& hole = result.holes[h];
-            const std::size_t last = first + hole.patch.added;
-            if (hole.patch.added == 0 || !hole.patch.error.empty()) {
-                first = last;
-                continue;
-            }
-            const Eigen::Index rows = static_cast<Eigen::Index>(hole.patch.added);
-            DetailOptions detailOptions = options.detailStage;
-            detailOptions.texture.op = options.detailOperator;
-            detailOptions.synthesis.seed = options.seed ^ (0xD1B54A32D192ED03ull * static_cast<uint64_t>(hole.loop.id + 1));
-            try {
-                const InfluenceRegion region = computeInfluenceRegion(*tree, normals, hole.loop.points, hole.patch.spacing,
-                                                                      options.smooth.influence);
-                const RowMatrixX3f smoothPoints = completion.points.middleRows(static_cast<Eigen::Index>(first), rows);
-                const RowMatrixX3f smoothNormals = completion.normals.middleRows(static_cast<Eigen::Index>(first), rows);
-                const DetailResult detail = synthesizeDetail(input.positions, normals, *tree, region.points, smoothPoints,
-                                                             smoothNormals, region.spacing, detailOptions, interrupter);
-                completion.points.middleRows(static_cast<Eigen::Index>(first), rows) = detail.displacedPositions;
-                double displacement = 0.0;
-                for (Eigen::Index i = 0; i < rows; ++i) {
-                    newDetail[first + static_cast<std::size_t>(i)] = detail.smoothDetail[static_cast<std::size_t>(i)];
-                    displacement += std::abs(detail.displacement[static_cast<std::size_t>(i)]);
-                }
-                for (std::size_t i = 0; i < input.size(); ++i)
-                    if (detail.inputDetailComputed[i]) inputDetail[i] = detail.inputDetail[i], inputDetailKnown[i] = 1;
-                if (options.reestimateDetailNormals)
-                    reestimateNormals(input.positions, *tree, completion.points, first, last, completion.normals);
-                FilledHole::Detail& stats = hole.detail;
-                stats.ran = true;
-                stats.iterations = detail.iterations;
-                stats.sourceGrids = detail.sourceGridCount;
-                stats.units = detail.unitCount;
-                stats.energyStart = detail.energy.empty() ? 0.0 : detail.energy.front();
-                stats.energyEnd = detail.energy.empty() ? 0.0 : detail.energy.back();
-                stats.meanDisplacement = displacement / (double(rows) * std::max(region.spacing, 1e-30));
-                stats.timings = detail.timings;
-                stats.amplitudeScale = detail.amplitudeScale;
-                sum.texture += detail.timings.texture, sum.grids += detail.timings.grids;
-                sum.units += detail.timings.units, sum.synthesis += detail.timings.synthesis;
-            } catch (const InputError& error) {
-                hole.detail.error = error.what();  // the hole keeps its smooth patch
-            }
-            first = last;
-        }
-        timings.push_back({"detail texture (sum over holes)", sum.texture});
-        timings.push_back({"detail source grids (sum over holes)", sum.grids});
-        timings.push_back({"detail patching units (sum over holes)", sum.units});
-        timings.push_back({"detail optimisation (sum over holes)", sum.synthesis});
-    }
-    if (options.detailOnEveryPoint) {
-        // The rest of the scan's detail texture; the holes' regions keep the values their
-        // synthesis copied from.
-        TimedStage stage(timings, interrupter, "detail texture (every point)");
-        std::vector<int32_t> remaining;
-        for (std::size_t i = 0; i < input.size(); ++i)
-            if (!inputDetailKnown[i]) remaining.push_back(static_cast<int32_t>(i));
-        if (!remaining.empty()) {
-            DetailTextureOptions textureOptions = options.detailStage.texture;
-            textureOptions.op = options.detailOperator;
-            const DetailTexture texture = computeDetailTexture(input.positions, normals, *tree, remaining, textureOptions, interrupter);
-            for (std::size_t r = 0; r < remaining.size(); ++r) inputDetail[static_cast<std::size_t>(remaining[r])] = texture.detail[r];
-        }
-    }
-
+    FillColumns columns{std::vector<float>(input.size(), 0.0f),
+                        std::vector<float>(static_cast<std::size_t>(completion.points.rows()), 0.0f),
+                        std::vector<uint8_t>(input.size(), 0)};
+    if (options.detail && completion.points.rows() > 0)
+        detailStage(input, *tree, normals, options, result.holes, completion, columns, timings, interrupter);
+    if (options.detailOnEveryPoint) detailEverywhere(input, *tree, normals, options, columns, timings, interrupter);
     {
         TimedStage stage(timings, interrupter, "assemble");
-        const std::size_t n = input.size();
-        const Eigen::Index added = completion.points.rows();
-        PointCloud& cloud = result.cloud;
-        cloud.positions.resize(static_cast<Eigen::Index>(n) + added, 3);
-        cloud.positions.topRows(static_cast<Eigen::Index>(n)) = input.positions;
-        cloud.positions.bottomRows(added) = completion.points;
-        cloud.normals.resize(cloud.positions.rows(), 3);
-        cloud.normals.topRows(static_cast<Eigen::Index>(n)) = input.hasNormals() ? input.normals : normals;
-        cloud.normals.bottomRows(added) = completion.normals;
-        cloud.attributes = input.attributes;
-        cloud.removeAttribute("filled");
-        cloud.removeAttribute("hole_id");
-        cloud.removeAttribute("detail");
-        extendAttributes(cloud, n, *tree, options.attributeK);
-        // Both added before either is referenced: adding one may move the other.
-        freshAttribute(cloud, "filled", ScalarType::UInt8);
-        freshAttribute(cloud, "hole_id", ScalarType::Int32);
-        freshAttribute(cloud, "detail", ScalarType::Float32);
-        float* detailValues = cloud.find("detail")->data<float>();
-        std::copy(inputDetail.begin(), inputDetail.end(), detailValues);
-        std::copy(newDetail.begin(), newDetail.end(), detailValues + n);
-        uint8_t* filledValues = cloud.find("filled")->data<uint8_t>();
-        int32_t* holeIds = cloud.find("hole_id")->data<int32_t>();
-        for (std::size_t i = 0; i < n; ++i) {
-            filledValues[i] = 0;
-            holeIds[i] = i < detection.holeId.size() ? detection.holeId[i] : -1;
-        }
-        for (Eigen::Index i = 0; i < added; ++i) {
-            filledValues[n + static_cast<std::size_t>(i)] = 1;
-            holeIds[n + static_cast<std::size_t>(i)] = completion.holeIds[static_cast<std::size_t>(i)];
-        }
+        result.cloud = assemble(input, normals, *tree, detection, completion, columns, options.attributeK);
     }
     return result;
 }

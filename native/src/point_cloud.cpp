@@ -140,6 +140,12 @@ Attribute& PointCloud::addAttribute(const std::string& name, ScalarType type, in
     return attributes.back();
 }
 
+Attribute& PointCloud::scalarAttribute(const std::string& name, ScalarType type) {
+    if (const Attribute* existing = find(name); existing && (existing->type != type || existing->components != 1))
+        removeAttribute(name);
+    return addAttribute(name, type, 1);
+}
+
 bool PointCloud::removeAttribute(const std::string& name) {
     auto it = std::find_if(attributes.begin(), attributes.end(),
                            [&](const Attribute& attribute) { return attribute.name == name; });

@@ -166,7 +166,7 @@ def step():
         elif phase == "detect_wait" and concluded:
             obj = bpy.data.objects["scan"]
             results["detect_result"], results["loops"] = sorted(concluded.pop()), len(obj.mend.loops)
-            obj.mend.hole_choice, obj.mend.fill_mode = "ALL", "SMOOTH"
+            obj.mend.hole_choice, obj.mend.detail = "ALL", False
             state["count"] = len(obj.data.vertices)
             results["fill_invoke"] = invoke("fill_holes")
             state["phase"] = "fill_wait"

@@ -62,7 +62,7 @@ def values(obj, name):
 
 
 def detect_keywords(obj):
-    return properties.api_keywords(obj.mend, properties.DETECT)
+    return properties.api_keywords(obj.mend, "detect")
 
 
 # --------------------------------------------------------------------------- detect
@@ -120,14 +120,10 @@ def test_picking_a_loop_selects_its_points():
 
 
 def _api_fill(obj, inputs, holes):
-    settings = obj.mend
-    keywords = properties.api_keywords(settings, properties.FILL)
-    keywords.update(detail=settings.fill_mode == "DETAIL", holes=holes, min_diameter=None, max_diameter=None,
-                    include_borders=False, seed=settings.seed)
-    accepted = properties.accepted_keywords(properties.FILL)
-    if accepted is not None:
-        keywords = {k: v for k, v in keywords.items() if k in accepted}
-    return mend.fill_holes(inputs.positions, inputs.normals, dict(inputs.attributes), **keywords)
+    keywords = properties.api_keywords(obj.mend, "fill")
+    detection = mend.detect_holes(inputs.positions, inputs.normals, **detect_keywords(obj))
+    return mend.fill_holes(inputs.positions, inputs.normals, dict(inputs.attributes), holes=holes, detection=detection,
+                           **keywords)
 
 
 @pytest.mark.parametrize("mode", ["SMOOTH", "DETAIL", "DETAIL_EVERYWHERE"])
@@ -135,7 +131,7 @@ def test_fill_operator_matches_api_and_extends_attributes(mode):
     obj = make_cloud_object()
     everywhere = mode == "DETAIL_EVERYWHERE"
     mode = "DETAIL" if everywhere else mode
-    obj.mend.fill_mode = mode
+    obj.mend.detail = mode == "DETAIL"
     obj.mend.detail_on_every_point = everywhere
     obj.mend.seed = 3
     count = len(obj.data.vertices)
@@ -143,13 +139,7 @@ def test_fill_operator_matches_api_and_extends_attributes(mode):
     assert bpy.ops.mend.detect_holes() == {"FINISHED"}
     holes = [record.loop_id for record in obj.mend.loops if record.fill]
     inputs = operators.Inputs(obj, with_attributes=True)
-    try:
-        result = _api_fill(obj, inputs, holes)
-    except (ValueError, NotImplementedError) as error:  # detail synthesis not in this build yet (InputError)
-        assert mode == "DETAIL"
-        with pytest.raises(RuntimeError, match="Fill failed"):
-            bpy.ops.mend.fill_holes()
-        pytest.skip(f"detail fill not available: {error}")
+    result = _api_fill(obj, inputs, holes)
     assert bpy.ops.mend.fill_holes() == {"FINISHED"}
     total = len(obj.data.vertices)
     added = total - count
@@ -162,8 +152,7 @@ def test_fill_operator_matches_api_and_extends_attributes(mode):
     assert filled[:count].sum() == 0 and filled[count:].all()
     assert np.array_equal(values(obj, "mend_hole_id"), result.hole_id)
     assert np.array_equal(values(obj, "mend_normal"), result.normals)
-    if getattr(result, "detail", None) is not None:
-        assert np.array_equal(values(obj, "mend_detail"), result.detail)
+    assert np.array_equal(values(obj, "mend_detail"), result.detail)
     if everywhere:  # the scan's detail texture on every input row
         assert np.mean(values(obj, "mend_detail")[:count] != 0) > 0.99
     # new points are in the cap hole
@@ -178,9 +167,8 @@ def test_fill_operator_matches_api_and_extends_attributes(mode):
     assert colour[:, 3].min() == 255 and colour[:, 2].min() == 200  # from the neighbours, not zeros
     intensity = values(obj, "intensity")[count:]
     assert intensity.min() > 2.5  # near the cap (z ~ 0.8 + 2), not 0
-    for name in inputs.attributes:
-        if name in result.attributes:
-            assert np.array_equal(values(obj, name), np.asarray(result.attributes[name]).astype(values(obj, name).dtype)), name
+    for name in inputs.attributes:  # every attribute extended by the library's one rule
+        assert np.array_equal(values(obj, name), np.asarray(result.attributes[name]).astype(values(obj, name).dtype)), name
     assert obj.mend.detected_points == 0 and len(obj.mend.loops) == 0  # detection is stale now
     assert "points added" in obj.mend.last_report
 
@@ -188,7 +176,7 @@ def test_fill_operator_matches_api_and_extends_attributes(mode):
 def test_fill_all_holes_without_detection():
     obj = make_cloud_object(with_colour=False)
     obj.mend.hole_choice = "ALL"
-    obj.mend.fill_mode = "SMOOTH"
+    obj.mend.detail = False
     count = len(obj.data.vertices)
     assert bpy.ops.mend.fill_holes() == {"FINISHED"}
     assert len(obj.data.vertices) > count
@@ -204,17 +192,40 @@ def test_fill_checked_needs_a_current_detection():
         record.fill = False
     with pytest.raises(RuntimeError, match="No loop is checked"):
         bpy.ops.mend.fill_holes()
-    obj.mend.threshold = 0.6
-    for record in obj.mend.loops:
-        record.fill = True
-    with pytest.raises(RuntimeError, match="parameters changed"):
-        bpy.ops.mend.fill_holes()
-    obj.mend.threshold = properties.MendObjectSettings.bl_rna.properties["threshold"].default
-    obj.mend.angle_weight = 0.6  # detect_holes takes it, fill_holes (which detects again) does not
-    if properties.detection_mismatch(obj.mend):
-        with pytest.raises(RuntimeError, match="detects again without Angle Weight"):
-            bpy.ops.mend.fill_holes()
     assert snapshot(obj)["positions"] == before["positions"]
+
+
+def test_fill_checked_uses_the_detection_that_was_shown(monkeypatch):
+    # Detect Holes keeps its detection: Fill Holes fills those loops without detecting again,
+    # even when a detection option was changed since (the loops shown are what is filled).
+    obj = make_cloud_object()
+    obj.mend.detail = False
+    assert bpy.ops.mend.detect_holes() == {"FINISHED"}
+    shown = values(obj, "mend_hole_id")
+    obj.mend.threshold = 0.9
+    calls = []
+    original = mend.api.detect_holes
+    monkeypatch.setattr(mend.api, "detect_holes", lambda *args, **kwargs: calls.append(1) or original(*args, **kwargs))
+    count = len(obj.data.vertices)
+    assert bpy.ops.mend.fill_holes() == {"FINISHED"}
+    assert calls == [] and len(obj.data.vertices) > count
+    assert np.array_equal(values(obj, "mend_hole_id")[:count], shown)
+
+
+def test_fill_checked_after_a_reload_detects_again_and_checks_the_loops():
+    # The detection is not saved with the .blend: after a reload Fill Holes detects again, and
+    # refuses when the detection options no longer give the loops shown.
+    obj = make_cloud_object()
+    obj.mend.detail = False
+    assert bpy.ops.mend.detect_holes() == {"FINISHED"}
+    operators._DETECTIONS.clear()  # what a reload leaves
+    obj.mend.threshold = 0.95
+    with pytest.raises(RuntimeError, match="detect again"):
+        bpy.ops.mend.fill_holes()
+    obj.mend.threshold = mend.OPTIONS["threshold"].default
+    count = len(obj.data.vertices)
+    assert bpy.ops.mend.fill_holes() == {"FINISHED"}
+    assert len(obj.data.vertices) > count
 
 
 # --------------------------------------------------------------------------- cancel, failure, undo
@@ -230,7 +241,7 @@ def _cancelled_progress():
 def test_cancelled_run_changes_nothing(monkeypatch, operator):
     obj = make_cloud_object()
     obj.mend.hole_choice = "ALL"
-    obj.mend.fill_mode = "SMOOTH"
+    obj.mend.detail = False
     before = snapshot(obj)
     monkeypatch.setattr(jobs, "new_progress", _cancelled_progress)
     assert getattr(bpy.ops.mend, operator)() == {"CANCELLED"}
@@ -368,8 +379,8 @@ def test_parameters_and_loops_survive_save_and_reload(tmp_path):
     obj = make_cloud_object()
     settings = obj.mend
     settings.threshold, settings.boundary_k, settings.seed = 0.65, 20, 42
-    settings.fill_mode, settings.detail_operator, settings.hole_choice = "SMOOTH", "laplacian", "ALL"
-    settings.voxel_size, settings.max_iterations, settings.tangent_terms = 0.4, 12, True
+    settings.detail, settings.operator, settings.hole_choice = False, "laplacian", "ALL"
+    settings.voxel_size, settings.detail_iterations = 0.4, 12
     settings.display_mode, settings.max_diameter = "PROBABILITY", 2.5
     assert bpy.ops.mend.detect_holes() == {"FINISHED"}
     settings.loops[0].fill = False
@@ -380,59 +391,29 @@ def test_parameters_and_loops_survive_save_and_reload(tmp_path):
     bpy.ops.wm.open_mainfile(filepath=str(blend))
     settings = bpy.data.objects["scan"].mend
     assert settings.threshold == pytest.approx(0.65) and settings.boundary_k == 20 and settings.seed == 42
-    assert (settings.fill_mode, settings.detail_operator, settings.hole_choice) == ("SMOOTH", "laplacian", "ALL")
-    assert settings.voxel_size == pytest.approx(0.4) and settings.max_iterations == 12 and settings.tangent_terms
+    assert (settings.detail, settings.operator, settings.hole_choice) == (False, "laplacian", "ALL")
+    assert settings.voxel_size == pytest.approx(0.4) and settings.detail_iterations == 12
     assert settings.display_mode == "PROBABILITY" and settings.max_diameter == pytest.approx(2.5)
     assert [(r.loop_id, r.kind, r.points, r.diameter, r.fill) for r in settings.loops] == loops
 
 
-def test_every_property_is_wired_or_ui_only():
-    wired = {prop for prop, _, _ in properties.API_OPTIONS}
-    ui_only = {"loops", "loops_index", "detected_points", "spacing", "hole_choice", "min_diameter", "max_diameter",
-               "include_borders", "fill_mode", "seed", "display_mode", "point_radius", "last_report"}
-    names = {p.identifier for p in properties.MendObjectSettings.bl_rna.properties} - {"rna_type", "name"}
-    assert names == wired | ui_only
-
-
-def test_every_property_reaches_the_library():
-    # A property wired to an API function must be an option that function takes, for every
-    # function it is wired to (not greyed out in the panel for good), and an enum's items must
-    # be values the library knows.
-    for prop, keyword, functions in properties.API_OPTIONS:
-        for function in functions:
-            assert properties.is_accepted(prop, function), f"{prop} -> {function}({keyword}=) reaches nothing"
-    items = {item.identifier for item in properties.MendObjectSettings.bl_rna.properties["displacement"].enum_items}
-    assert items == {"relief", "integrated_detail", "detail_texture"}
-
-
-def test_fill_only_properties_start_at_the_library_defaults():
-    # Stage options are passed only when they differ from the property's default, so a panel
-    # default that is not the library's would show one value and run another (disk_packing
-    # once showed 0.70 while the library used 0.55). Detection options always pass and follow
-    # detect_holes' defaults instead.
-    import math
-
+def test_the_properties_are_the_registry():
+    # One property per registry option with its default, range and help; the rest are the
+    # add-on's own (loops, the hole choice, display).
     rna = properties.MendObjectSettings.bl_rna.properties
-    defaults = mend.FILL_HOLES_DEFAULTS
-    checked = 0
-    for prop, keyword, functions in properties.API_OPTIONS:
-        if functions != (properties.FILL,) or keyword not in defaults:
-            continue
-        shown = rna[prop].default
-        native = defaults[keyword]
-        if isinstance(native, float):
-            assert math.isclose(shown, native, rel_tol=1e-6, abs_tol=1e-12), f"{prop}: panel {shown}, library {native}"
+    ui_only = {"loops", "loops_index", "detected_points", "spacing", "hole_choice", "min_diameter", "max_diameter",
+               "display_mode", "point_radius", "last_report"}
+    names = {p.identifier for p in rna} - {"rna_type", "name"}
+    assert names == set(mend.OPTIONS) | ui_only
+    for option in mend.OPTIONS.values():
+        prop = rna[option.name]
+        assert prop.description.startswith(option.help), option.name
+        if option.kind == "choice":
+            assert prop.default == option.default and [i.identifier for i in prop.enum_items] == list(option.choices)
         else:
-            assert shown == native, f"{prop}: panel {shown!r}, library {native!r}"
-        checked += 1
-    assert checked >= 40  # every fill-only stage option, not a few
-
-
-def test_every_library_option_has_a_property():
-    # The panel exposes every parameter: an option the library takes that no property wires
-    # would be reachable only from Python.
-    wired = {keyword for _, keyword, _ in properties.API_OPTIONS}
-    assert set(mend.FILL_HOLES_OPTIONS) - wired == set()
+            assert prop.default == pytest.approx(option.default), option.name
+        if option.kind in ("real", "integer"):
+            assert (prop.hard_min, prop.hard_max) == pytest.approx((option.minimum, option.maximum)), option.name
 
 
 class FakeLayout:
@@ -490,13 +471,9 @@ def test_sub_panels_draw():
     for panel in panels.ADVANCED_PANELS:
         assert panel.bl_parent_id == "MEND_PT_advanced"
         drawn |= {name for kind, name in _draw(panel) if kind == "prop"}
-    main = {"threshold", "boundary_k", "link_radius", "min_points", "min_perimeter", "detail_operator", "attribute_k",
-            "detail_on_every_point", "parallel_holes",
-            "normal_k"}
-    accepted = {prop for prop, _, functions in properties.API_OPTIONS
-                if any(properties.is_accepted(prop, function) for function in functions)}
-    assert accepted <= drawn | main  # every parameter the API takes has a place in the UI
-    assert drawn <= accepted  # and none it does not take
+    main = {name for kind, name in log + fill_log + _draw(panels.MEND_PT_main) if kind == "prop"}
+    assert set(mend.OPTIONS) <= drawn | main  # every option has a place in the UI
+    assert drawn <= set(mend.OPTIONS)
 
     item_log = []
     panels.MEND_UL_loops.draw_item(None, bpy.context, FakeLayout(item_log), obj.mend, obj.mend.loops[0], 0, obj.mend,
@@ -521,7 +498,7 @@ def test_check_loops_operator():
 def _filled_object():
     obj = make_cloud_object()
     obj.mend.hole_choice = "ALL"
-    obj.mend.fill_mode = "SMOOTH"
+    obj.mend.detail = False
     assert bpy.ops.mend.detect_holes() == {"FINISHED"}
     assert bpy.ops.mend.fill_holes() == {"FINISHED"}
     return obj

@@ -46,11 +46,6 @@ PointCloud sphereWithHole(bool normals = true) {
                    normals);
 }
 
-FillOptions fastFill() {
-    FillOptions options;
-    options.smooth.parallelHoles = false;
-    return options;
-}
 
 std::string inputErrorOf(const std::function<void()>& call) {
     try {
@@ -81,14 +76,14 @@ void expectInputRowsKept(const PointCloud& input, const PointCloud& out) {
 TEST(BadInput, EmptyCloudIsAnInputError) {
     PointCloud empty;
     EXPECT_NE(inputErrorOf([&] { detectHoles(empty); }).find("got 0"), std::string::npos);
-    EXPECT_NE(inputErrorOf([&] { fillHoles(empty, fastFill()); }).find("got 0"), std::string::npos);
+    EXPECT_NE(inputErrorOf([&] { fillHoles(empty, FillOptions{}); }).find("got 0"), std::string::npos);
 }
 
 TEST(BadInput, OneToTenPointsAreAnInputError) {
     for (int n = 1; n <= 10; ++n) {
         PointCloud cloud = cloudOf(fibonacciSphere(n, 1.0f), n % 2 == 0);
         EXPECT_NE(inputErrorOf([&] { detectHoles(cloud); }).find("at least 17 points"), std::string::npos) << n;
-        EXPECT_NE(inputErrorOf([&] { fillHoles(cloud, fastFill()); }).find("at least 17 points"), std::string::npos)
+        EXPECT_NE(inputErrorOf([&] { fillHoles(cloud, FillOptions{}); }).find("at least 17 points"), std::string::npos)
             << n;
     }
 }
@@ -99,7 +94,7 @@ TEST(BadInput, NonFiniteCoordinateNamesTheRow) {
         PointCloud cloud = sphereWithHole();
         cloud.positions(17, 1) = bad;
         EXPECT_EQ(inputErrorOf([&] { detectHoles(cloud); }), "point 17 has a non-finite coordinate");
-        EXPECT_EQ(inputErrorOf([&] { fillHoles(cloud, fastFill()); }), "point 17 has a non-finite coordinate");
+        EXPECT_EQ(inputErrorOf([&] { fillHoles(cloud, FillOptions{}); }), "point 17 has a non-finite coordinate");
     }
 }
 
@@ -107,7 +102,7 @@ TEST(BadInput, MismatchedNormalsAreAnInputError) {
     PointCloud cloud = sphereWithHole();
     cloud.normals.conservativeResize(cloud.normals.rows() - 1, 3);
     EXPECT_NE(inputErrorOf([&] { detectHoles(cloud); }).find("normals"), std::string::npos);
-    EXPECT_NE(inputErrorOf([&] { fillHoles(cloud, fastFill()); }).find("normals"), std::string::npos);
+    EXPECT_NE(inputErrorOf([&] { fillHoles(cloud, FillOptions{}); }).find("normals"), std::string::npos);
 }
 
 // ------------------------------------------------------------------------------------ degenerate but valid
@@ -119,7 +114,7 @@ TEST(BadInput, CollinearPointsGiveNoLoopsAndKeepEveryRow) {
     const DetectionResult detection = detectHoles(cloud);
     EXPECT_TRUE(detection.loops.empty());
     for (float p : detection.probability) EXPECT_TRUE(p >= 0.0f && p <= 1.0f);
-    const FillResult result = fillHoles(cloud, fastFill());
+    const FillResult result = fillHoles(cloud, FillOptions{});
     expectInputRowsKept(cloud, result.cloud);
     EXPECT_EQ(result.cloud.size(), cloud.size());
 }
@@ -131,7 +126,7 @@ TEST(BadInput, AllPointsCoincidentKeepEveryRow) {
     const DetectionResult detection = detectHoles(cloud);
     EXPECT_TRUE(detection.loops.empty());
     for (float p : detection.probability) EXPECT_TRUE(std::isfinite(p));
-    const FillResult result = fillHoles(cloud, fastFill());
+    const FillResult result = fillHoles(cloud, FillOptions{});
     expectInputRowsKept(cloud, result.cloud);
 }
 
@@ -140,7 +135,7 @@ TEST(BadInput, FlatSheetHasOneBorderAndNothingIsFilled) {
     for (int i = 0; i < 40; ++i)
         for (int j = 0; j < 40; ++j) grid.row(i * 40 + j) << 0.05f * i, 0.05f * j, 0.0f;
     const PointCloud cloud = cloudOf(grid, false);
-    const FillResult result = fillHoles(cloud, fastFill());
+    const FillResult result = fillHoles(cloud, FillOptions{});
     expectInputRowsKept(cloud, result.cloud);
     EXPECT_EQ(result.cloud.size(), cloud.size());
     ASSERT_EQ(result.loops.size(), 1u);
@@ -149,7 +144,7 @@ TEST(BadInput, FlatSheetHasOneBorderAndNothingIsFilled) {
 
 TEST(BadInput, ClosedSphereHasNoHoleAndNothingIsAdded) {
     const PointCloud cloud = cloudOf(fibonacciSphere(2000, 1.0f), true);
-    const FillResult result = fillHoles(cloud, fastFill());
+    const FillResult result = fillHoles(cloud, FillOptions{});
     EXPECT_TRUE(result.loops.empty());
     expectInputRowsKept(cloud, result.cloud);
     EXPECT_EQ(result.cloud.size(), cloud.size());
@@ -158,7 +153,7 @@ TEST(BadInput, ClosedSphereHasNoHoleAndNothingIsAdded) {
 TEST(BadInput, ZeroNormalsKeepEveryRowAndGiveFinitePoints) {
     PointCloud cloud = sphereWithHole();
     cloud.normals.setZero();
-    const FillResult result = fillHoles(cloud, fastFill());
+    const FillResult result = fillHoles(cloud, FillOptions{});
     expectInputRowsKept(cloud, result.cloud);
 }
 
@@ -167,7 +162,7 @@ TEST(BadInput, DuplicatePointsAreKept) {
     RowMatrixX3f doubled(base.positions.rows() * 2, 3);
     for (Eigen::Index i = 0; i < base.positions.rows(); ++i) doubled.row(2 * i) = doubled.row(2 * i + 1) = base.positions.row(i);
     const PointCloud cloud = cloudOf(doubled, true);
-    const FillResult result = fillHoles(cloud, fastFill());
+    const FillResult result = fillHoles(cloud, FillOptions{});
     expectInputRowsKept(cloud, result.cloud);
 }
 
@@ -200,7 +195,7 @@ TEST(BadInput, DuplicatePointsGiveTheLoopsAndFillOfTheCloudWithoutThem) {
         EXPECT_EQ(doubled.holeId[i], alone.holeId[static_cast<std::size_t>(baseRow[i])]);
     }
 
-    const FillResult fillAlone = fillHoles(base, fastFill()), fillDoubled = fillHoles(cloud, fastFill());
+    const FillResult fillAlone = fillHoles(base, FillOptions{}), fillDoubled = fillHoles(cloud, FillOptions{});
     expectInputRowsKept(cloud, fillDoubled.cloud);
     const Eigen::Index added = static_cast<Eigen::Index>(fillAlone.cloud.size() - base.size());
     ASSERT_GT(added, 0);
@@ -216,7 +211,7 @@ TEST(BadInput, DuplicatePointsGiveTheLoopsAndFillOfTheCloudWithoutThem) {
 TEST(BadInput, OffsetBy1e6KeepsEveryRowBitForBit) {
     PointCloud cloud = sphereWithHole();
     cloud.positions = (cloud.positions * 100.0f).array() + 1.0e6f;
-    const FillResult result = fillHoles(cloud, fastFill());
+    const FillResult result = fillHoles(cloud, FillOptions{});
     expectInputRowsKept(cloud, result.cloud);
     ASSERT_EQ(result.holes.size(), 1u);
     EXPECT_GT(result.holes[0].patch.added, 0u);

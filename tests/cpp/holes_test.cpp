@@ -753,7 +753,7 @@ TEST(SamplingRegularity, GridWhiteNoiseAndTheBlueNoiseSubset) {
     const double regularity = samplingRegularity(field.nearestDistance, field.densitySpacing);
     EXPECT_NEAR(regularity, 0.5, 0.06);  // Clark-Evans: the mean nearest distance of white noise is 0.5 / sqrt(rho)
 
-    const double radius = RegularityOptions{}.exclusionRadius;
+    const double radius = kSubsetExclusionRadius;
     const std::vector<int32_t> kept = blueNoiseSubset(tree, field.densitySpacing, radius);
     EXPECT_EQ(kept, blueNoiseSubset(tree, field.densitySpacing, radius));  // deterministic
     ASSERT_TRUE(std::is_sorted(kept.begin(), kept.end()));
@@ -813,6 +813,31 @@ TEST(HoleDetection, WhiteNoiseWithCoincidentPointsGivesTheLoopsOfTheCloudWithout
         EXPECT_EQ(copies.probability[static_cast<std::size_t>(n + i)], plain.probability[static_cast<std::size_t>(5 * i)]);
 }
 
+/// The loops detection finds without the second look with reverse neighbours: the stages of
+/// detectHoles with refineWithReverseNeighbours left out (an irregular sampling on its
+/// blue-noise subset, as detectHoles does).
+std::vector<HoleLoop> loopsWithoutReverseNeighbours(const PointCloud& cloud, bool mayTakeSubset = true) {
+    const KdTree tree(cloud.positions);
+    const BoundaryField field = computeBoundaryField(tree, cloud.normals);
+    if (mayTakeSubset && samplingRegularity(field.nearestDistance, field.densitySpacing) < RegularityOptions{}.minRegularity) {
+        const std::vector<int32_t> rows = blueNoiseSubset(tree, field.densitySpacing, kSubsetExclusionRadius);
+        PointCloud subset;
+        subset.positions.resize(static_cast<Eigen::Index>(rows.size()), 3);
+        subset.normals.resize(static_cast<Eigen::Index>(rows.size()), 3);
+        for (std::size_t i = 0; i < rows.size(); ++i) {
+            subset.positions.row(static_cast<Eigen::Index>(i)) = cloud.positions.row(rows[i]);
+            subset.normals.row(static_cast<Eigen::Index>(i)) = cloud.normals.row(rows[i]);
+        }
+        return loopsWithoutReverseNeighbours(subset, false);
+    }
+    double spacing = 0.0;
+    for (float d : field.nearestDistance) spacing += d;
+    spacing /= static_cast<double>(field.nearestDistance.size());
+    std::vector<HoleLoop> loops = extractBoundaryLoops(tree, cloud.normals, field, spacing);
+    classifyLoops(loops, field, cloud.positions);
+    return loops;
+}
+
 TEST(HoleDetection, DensityStepIsNeitherAHoleNorABorder) {
     // Two halves 10x apart in density (two scans of different resolution side by side), no
     // hole; white noise and a jittered grid, six seeds each. Without the reverse neighbours the
@@ -839,9 +864,7 @@ TEST(HoleDetection, DensityStepIsNeitherAHoleNorABorder) {
                     static_cast<float>(samples[i].y()), 0.0f;
             cloud.normals = RowMatrixX3f::Constant(cloud.positions.rows(), 3, 0.0f).rowwise() + Eigen::RowVector3f(0, 0, 1);
             const DetectionResult result = detectHoles(cloud);
-            DetectOptions without;
-            without.boundary.reverseFrom = 2.0;
-            const DetectionResult before = detectHoles(cloud, without);
+            const std::vector<HoleLoop> before = loopsWithoutReverseNeighbours(cloud);
             for (const HoleLoop& loop : result.loops) {
                 if (!loop.isBorder) {
                     ++holesWith;
@@ -851,7 +874,7 @@ TEST(HoleDetection, DensityStepIsNeitherAHoleNorABorder) {
                 // A border goes round the whole sheet, not round the dense half.
                 EXPECT_GT(loop.diameter, 0.95 * std::sqrt(5.0)) << "a border at " << loop.centroid.transpose();
             }
-            for (const HoleLoop& loop : before.loops) holesWithout += loop.isBorder ? 0 : 1;
+            for (const HoleLoop& loop : before) holesWithout += loop.isBorder ? 0 : 1;
         }
     }
     std::printf("density step, 12 clouds: holes %d (without reverse neighbours %d), whole-sheet borders %d\n", holesWith,

@@ -11,6 +11,7 @@
 #include "procedural.h"
 
 #include <gtest/gtest.h>
+#include <tbb/global_control.h>
 #include <Eigen/Geometry>
 
 #include <cstring>
@@ -147,7 +148,7 @@ PatchChecks check(const HoledCloud& cloud, const ResampledPatch& patch) {
 
 ResampledPatch fill(const HoledCloud& cloud, HolePatchStats* stats = nullptr, const SmoothCompletionOptions& options = {}) {
     const KdTree tree(cloud.points);
-    return completeHole(tree, cloud.normals, {0, cloud.loop, 0.0}, options, stats);
+    return completeHole(tree, cloud.normals, {0, cloud.loop, 0.0}, options, stats).patch;
 }
 
 TEST(SmoothCompletion, SphereCapIsFilledOnTheSphere) {
@@ -461,22 +462,15 @@ TEST(SmoothCompletion, HoleAcrossACreaseRoundsItWithoutStraySheets) {
         if (p.z() >= 0) return p.x();
         return std::hypot(p.x(), p.z());
     };
-    SmoothCompletionOptions withoutTest;
-    withoutTest.resample.hoverCos = 2.0;
-    double worst = 0, worstWithout = 0;
+    double worst = 0;
     const ResampledPatch patch = fill(cloud);
     for (Eigen::Index i = 0; i < patch.points.rows(); ++i)
         worst = std::max(worst, offSurface(patch.points.row(i).cast<double>().transpose()));
-    const ResampledPatch without = fill(cloud, nullptr, withoutTest);
-    for (Eigen::Index i = 0; i < without.points.rows(); ++i)
-        worstWithout = std::max(worstWithout, offSurface(without.points.row(i).cast<double>().transpose()));
-    std::printf("crease: added %td (without the hover test %td), farthest %.2f (%.2f) spacings off, coverage %.3f\n",
-                patch.points.rows(), without.points.rows(), worst / cloud.spacing, worstWithout / cloud.spacing,
+    std::printf("crease: added %td, farthest %.2f spacings off, coverage %.3f\n", patch.points.rows(), worst / cloud.spacing,
                 check(cloud, patch).coverage);
     // A patch that rounds the crease stays within a few spacings of the corner; the flat
     // parts of the hole are covered (the rounded corner's 2-spacing band is not: 0.79).
     EXPECT_LT(worst, 4.0 * cloud.spacing);
-    EXPECT_LE(worstWithout, 4.0 * cloud.spacing);
     EXPECT_GE(check(cloud, patch).coverage, 0.7);
 }
 
@@ -554,10 +548,12 @@ TEST(SmoothCompletion, SeveralHolesInParallelMatchSerial) {
         });
     }
     const KdTree tree(left.points);
-    SmoothCompletionOptions serialOptions;
-    serialOptions.parallelHoles = false;
     const SmoothCompletion parallel = completeHoles(tree, left.normals, holes);
-    const SmoothCompletion serial = completeHoles(tree, left.normals, holes, serialOptions);
+    SmoothCompletion serial;
+    {
+        const tbb::global_control oneThread(tbb::global_control::max_allowed_parallelism, 1);
+        serial = completeHoles(tree, left.normals, holes);
+    }
     ASSERT_EQ(parallel.points.rows(), serial.points.rows());
     EXPECT_TRUE(parallel.points == serial.points);
     EXPECT_EQ(parallel.holeIds, serial.holeIds);
@@ -577,7 +573,7 @@ TEST(SmoothCompletion, TimeFollowsTheRegionNotTheCloud) {
     const std::clock_t cpuStart = std::clock();
     const auto wallStart = std::chrono::steady_clock::now();
     HolePatchStats stats;
-    const ResampledPatch patch = completeHole(tree, cloud.normals, {0, cloud.loop, 0.0}, {}, &stats);
+    const ResampledPatch patch = completeHole(tree, cloud.normals, {0, cloud.loop, 0.0}, {}, &stats).patch;
     const double cpu = double(std::clock() - cpuStart) / CLOCKS_PER_SEC;
     const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wallStart).count();
     const PatchChecks checks = check(cloud, patch);

@@ -156,38 +156,51 @@ def test_fill_size_limits_select_nothing():
     assert np.all(result.detail == 0)
 
 
-def test_detail_stage_options_reach_the_library():
-    """Every detail option the add-on's panel offers is one the library takes, and changes the
-    result (or, for the displacement, rejects what it does not know)."""
-    detail_options = {"detail_k", "curvature_k", "base_k", "compensate_curvature", "cluster_scale", "overlap_scale",
-                      "grid_resolution", "node_neighbors", "constraint_weight", "robust", "robust_exponent",
-                      "detail_iterations", "candidates", "displacement", "max_source_grids", "bound_amplitude",
-                      "rim_correction", "coarse_cluster_scale", "coarse_iterations", "coarse_source_grids",
-                      "initial_weight", "consistent_frames", "rotations", "histogram_feather",
-                      "histogram_feather_depth"}
-    assert detail_options <= mend.FILL_HOLES_OPTIONS
+def test_every_option_reaches_the_library_and_is_checked():
+    """Each option of the registry changes what the fill does away from its default (or, for
+    those that only act on another input, is accepted), and a value out of range is refused
+    with the option's name, value and range before any work."""
     points, _, _ = _bumpy_plane_with_hole()
     n = len(points)
     base = mend.fill_holes(points, detail=True, seed=4)
-    for options in ({"displacement": "detail_texture"}, {"displacement": "integrated_detail"}, {"detail_k": 12},
-                    {"node_neighbors": 5}, {"base_k": 100}, {"rim_correction": False}, {"grid_resolution": 5},
-                    {"coarse_cluster_scale": 0.0}, {"consistent_frames": False}, {"rotations": 4},
-                    {"histogram_feather": 0.0}):
-        other = mend.fill_holes(points, detail=True, seed=4, **options)
+    for options in ({"detail_k": 12}, {"base_k": 100}, {"grid_resolution": 5}, {"coarse_cluster_scale": 0.0},
+                    {"cluster_scale": 3.0}, {"constraint_weight": 1.0}, {"max_source_grids": 500},
+                    {"shape_regularization": 0.0}, {"finest_support": 12.0}, {"voxel_size": 0.4}, {"disk_packing": 0.7},
+                    {"base_offset": 6.0}, {"operator": "laplacian"}, {"seed": 5}):
+        other = mend.fill_holes(points, **{"detail": True, "seed": 4, **options})
         assert other.positions[n:].tobytes() != base.positions[n:].tobytes(), options
     assert 0.0 <= base.holes[0]["detail_amplitude_scale"] <= 1.0
-    with pytest.raises(ValueError, match="displacement"):
-        mend.fill_holes(points, detail=True, displacement="sideways")
-    with pytest.raises(ValueError, match="rotations"):
-        mend.fill_holes(points, detail=True, rotations=3)
-    with pytest.raises(ValueError, match="histogram_feather_depth"):
-        mend.fill_holes(points, detail=True, histogram_feather_depth=-0.5)
+    for name, bad, pattern in (("detail_k", 10**9, r"detail_k must be a whole number in \[4, 64\], got 1000000000"),
+                               ("voxel_size", float("nan"), r"voxel_size must be \[0.1, 2\] spacings, got nan"),
+                               ("seed", -1, "seed must be"), ("grid_resolution", 5.5, "grid_resolution must be a whole"),
+                               ("operator", "sobel", "operator must be trilateral or laplacian, got 'sobel'"),
+                               ("detail", "yes please", "detail must be on or off"),
+                               ("base_offset", "wide", "base_offset expects a number")):
+        with pytest.raises(ValueError, match=pattern):
+            mend.fill_holes(points, **{name: bad})
+    with pytest.raises(ValueError, match="base_k must exceed detail_k"):
+        mend.fill_holes(points, detail_k=32, base_k=30)
+
+
+def test_the_options_are_the_registry():
+    assert list(mend.OPTIONS) == [raw["name"] for raw in mend._native.options()]
+    threshold = mend.OPTIONS["threshold"]
+    assert (threshold.default, threshold.minimum, threshold.maximum, threshold.scope) == (0.45, 0.0, 1.0, "detect")
+    assert mend.OPTIONS["operator"].choices == ("trilateral", "laplacian")
+    assert 25 <= len(mend.OPTIONS) <= 32
+    for option in mend.OPTIONS.values():
+        assert option.help and option.help[0].isupper() and not option.help.endswith(".")
+        assert option.name in mend.fill_holes.__doc__ and option.help in mend.fill_holes.__doc__
+        assert (option.name in mend.detect_holes.__doc__) == option.detection
+    mend.check_options({"threshold": 0.5, "detail": False})
+    with pytest.raises(ValueError, match="'detail' is an option of the fill"):
+        mend.check_options({"detail": False}, "detect")
 
 
 def test_detail_on_every_point_fills_only_the_attribute(tmp_path):
     # The scan's whole detail texture on request: the geometry stays the default's bit for bit,
     # the holes' regions keep their values, the rest of the scan (0 by default) gets the
-    # operator's. Through the API and the CLI (--detail-everywhere).
+    # operator's. Through the API and the CLI (--detail-on-every-point).
     import os
     import subprocess
     from pathlib import Path
@@ -209,7 +222,7 @@ def test_detail_on_every_point_fills_only_the_attribute(tmp_path):
         pytest.skip(f"no CLI at {cli}")
     source, target = tmp_path / "in.ply", tmp_path / "out.ply"
     mend.write_ply(source, mend.PointCloud(positions=points))
-    run = subprocess.run([str(cli), "fill", str(source), "-o", str(target), "--seed", "4", "--detail-everywhere", "-q"],
+    run = subprocess.run([str(cli), "fill", str(source), "-o", str(target), "--seed", "4", "--detail-on-every-point", "-q"],
                          capture_output=True, text=True, timeout=300)
     assert run.returncode == 0, run.stderr
     written = mend.read_ply(target)

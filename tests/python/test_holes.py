@@ -190,27 +190,34 @@ def test_releases_the_gil():
     assert len(ticks) > 5
 
 
-@pytest.mark.parametrize("option, bad", [("gate_radius", 0.0), ("peel_radius", -1.0), ("undecided_score", 1.5),
-                                         ("normal_k", 2)])
+@pytest.mark.parametrize("option, bad", [("threshold", 1.5), ("link_radius", 0.0), ("boundary_k", 2), ("normal_k", 10**9),
+                                         ("min_regularity", float("nan"))])
 def test_detection_options_are_checked(plane_with_holes, option, bad):
     points, _ = plane_with_holes
-    with pytest.raises(ValueError, match=option):
+    with pytest.raises(ValueError, match=f"{option} must be"):
         mend.detect_holes(points, up_normals(points), **{option: bad})
 
 
+def test_detection_takes_only_its_options(plane_with_holes):
+    points, _ = plane_with_holes
+    with pytest.raises(ValueError, match="'detail' is an option of the fill"):
+        mend.detect_holes(points, up_normals(points), detail=False)
+    with pytest.raises(ValueError, match="unknown option 'gate_radius'"):
+        mend.detect_holes(points, up_normals(points), gate_radius=6.0)
+
+
 def test_detection_options_reach_the_library(plane_with_holes):
-    # A peel radius of 0 leaves every candidate in the band after a loop is found, a huge gate
-    # swallows the band: either changes the probabilities' loops. normal_k changes the estimated
-    # normals, hence the boundary probabilities, when no normals are given.
+    # A higher threshold or a shorter link radius changes the loops; normal_k changes the
+    # estimated normals, hence the boundary probabilities, when no normals are given.
     points, base = plane_with_holes
-    wide_gate = mend.detect_holes(points, up_normals(points), gate_radius=60.0)
-    assert [len(l.points) for l in wide_gate.loops] != [len(l.points) for l in base.loops]
+    strict = mend.detect_holes(points, up_normals(points), threshold=0.8)
+    assert [len(l.points) for l in strict.loops] != [len(l.points) for l in base.loops]
     curved = points.copy()
     curved[:, 2] = 0.02 * (curved[:, 0] - 30.0) ** 2  # on a flat sheet every k gives the same normal
     few = mend.detect_holes(curved, None, normal_k=5)
     many = mend.detect_holes(curved, None, normal_k=40)
     assert not np.array_equal(few.boundary_probability, many.boundary_probability)
-    assert {"gate_radius", "peel_radius", "undecided_score", "normal_k"} <= mend.FILL_HOLES_OPTIONS
+    assert all(mend.OPTIONS[name].detection for name in ("threshold", "boundary_k", "link_radius", "normal_k"))
 
 
 BUNNY = "/usr/share/glmark2/models/bunny.obj"

@@ -13,6 +13,7 @@ from .geometry import (
     nearest_distances,
 )
 from .io import PointCloud, read_obj, read_ply, write_ply
+from .options import OPTIONS, Option, check_options
 from .holes import *  # noqa: F401,F403
 from . import holes as _holes
 from .fill import *  # noqa
@@ -20,9 +21,12 @@ from .fill import *  # noqa
 __all__ = [
     "Cancelled",
     "InputError",
+    "OPTIONS",
+    "Option",
     "PointCloud",
     "Progress",
     "__version__",
+    "check_options",
     "compute_normals",
     "knn",
     "mean_curvature",
@@ -32,4 +36,4 @@ __all__ = [
     "read_ply",
     "write_ply",
 ] + list(getattr(_holes, "__all__", []))
-__all__ += ["FILL_HOLES_DEFAULTS", "FILL_HOLES_OPTIONS", "FillResult", "fill_holes"]
+__all__ += ["FillResult", "fill_holes"]

@@ -11,7 +11,6 @@ constrained texture optimization); input points never move.
 
 from __future__ import annotations
 
-import types
 from dataclasses import dataclass, field
 from typing import Iterable, Optional
 
@@ -19,16 +18,12 @@ import numpy as np
 
 from .. import _native
 from ._validate import as_normals, as_points
+from .options import option_table
 
-__all__ = ["FILL_HOLES_DEFAULTS", "FILL_HOLES_OPTIONS", "FillResult", "fill_holes"]
+__all__ = ["FillResult", "fill_holes"]
 
-#: The names fill_holes(**stage_options) accepts, as the library publishes them.
-FILL_HOLES_OPTIONS = frozenset(_native.fill_stage_options())
-#: The library's default of each stage option (what fill_holes uses when it is not given).
-FILL_HOLES_DEFAULTS = types.MappingProxyType(dict(_native.fill_stage_defaults()))
-
-_COORDINATE_COLUMNS = {"x": ("positions", 0), "y": ("positions", 1), "z": ("positions", 2),
-                       "nx": ("normals", 0), "ny": ("normals", 1), "nz": ("normals", 2)}
+#: Columns fill_holes writes itself: an input column of one of these names is replaced.
+OUTPUT_COLUMNS = ("filled", "hole_id", "detail")
 
 
 @dataclass
@@ -43,7 +38,9 @@ class FillResult:
     #: scan's own on input points around filled holes (where the detail stage evaluated it), 0
     #: elsewhere and everywhere with detail off.
     detail: np.ndarray
-    attributes: dict  #: the input columns extended to N+M rows, plus ``filled`` and ``hole_id``
+    #: the input columns extended to N+M rows (by the library's rule: floats the mean of the
+    #: attribute_k nearest input points, others the nearest one's), then filled, hole_id, detail
+    attributes: dict
     holes: list  #: per filled hole: dict with id, kind, added, region_points, offset, ...
     timings: dict  #: stage name -> seconds (detail stages included)
     spacing: float = 0.0  #: mean nearest-neighbour distance of the input
@@ -67,69 +64,41 @@ class FillResult:
                           _ply=self._ply)
 
 
-def _extend_column(name: str, values, input_count: int, nearest: np.ndarray, result: dict) -> np.ndarray:
-    """A column extended to the new rows: floats as the mean of the nearest input points,
-    anything else (labels, colours) copied from the nearest one; coordinate columns (a PLY's
-    double x, y, z, nx, ny, nz) from the new positions and normals."""
-    column = np.asarray(values)
-    if len(column) != input_count:
-        raise ValueError(f"attribute {name!r} has {len(column)} rows, positions have {input_count}")
-    if column.dtype == bool:
-        column = column.astype(np.uint8)
-    if name in _COORDINATE_COLUMNS and column.ndim == 1:
-        source, axis = _COORDINATE_COLUMNS[name]
-        new = result[source][input_count:, axis].astype(column.dtype)
-    elif len(nearest) == 0:
-        new = column[:0]
-    elif np.issubdtype(column.dtype, np.floating):
-        new = column[nearest].mean(axis=1).astype(column.dtype)
-    else:
-        new = column[nearest[:, 0]]
-    return np.concatenate([column, new], axis=0)
+def _columns(attributes: Optional[dict], count: int) -> list:
+    """The attribute columns as the library takes them: [(name, C-ordered array)], bool as
+    uint8, without the columns fill_holes writes itself."""
+    columns = []
+    for name, values in (attributes or {}).items():
+        if str(name) in OUTPUT_COLUMNS:
+            continue
+        column = np.asarray(values)
+        if column.dtype == bool:
+            column = column.astype(np.uint8)
+        if column.ndim not in (1, 2) or len(column) != count:
+            raise ValueError(f"attribute {name!r} has shape {column.shape}, positions have {count} rows")
+        columns.append((str(name), np.ascontiguousarray(column)))
+    return columns
 
 
-def fill_holes(
-    positions,
-    normals=None,
-    attributes: Optional[dict] = None,
-    *,
-    detail: bool = True,
-    operator: str = "trilateral",
-    holes: Optional[Iterable[int]] = None,
-    min_diameter: Optional[float] = None,
-    max_diameter: Optional[float] = None,
-    include_borders: bool = False,
-    seed: int = 0,
-    attribute_k: int = 4,
-    progress=None,
-    **stage_options,
-) -> FillResult:
+def fill_holes(positions, normals=None, attributes: Optional[dict] = None, *, holes: Optional[Iterable[int]] = None,
+               min_diameter: Optional[float] = None, max_diameter: Optional[float] = None, detection=None,
+               progress=None, **options) -> FillResult:
     """Fill the holes of a point cloud with smooth patches and synthesized detail.
 
     :param positions: (N, 3) points, or a :class:`mend.PointCloud` (then ``normals`` and
         ``attributes`` default to the cloud's).
     :param normals: (N, 3) oriented normals; estimated (PCA + MST orientation) when None.
-    :param attributes: name -> (N,) or (N, c) columns, extended to the new rows (floats: mean of
-        the 4 nearest input points; other types: copied from the nearest).
-    :param detail: synthesize detail on the patches (default True); False: smooth patches only.
-    :param operator: detail texture operator, ``"trilateral"`` (default) or ``"laplacian"``.
+    :param attributes: name -> (N,) or (N, c) columns of a PLY type (int8, uint8, int16, uint16,
+        int32, uint32, float32, float64; bool is taken as uint8), extended to the new rows.
     :param holes: loop ids to fill (as :func:`mend.detect_holes` numbers them); default all holes.
     :param min_diameter, max_diameter: fill only holes within these diameters (scene units).
-    :param include_borders: also fill the outer border of an open scan.
-    :param seed: seed of the random choices (the result is deterministic for a seed).
-    :param attribute_k: float attributes of a new point are the mean over this many nearest
-        input points (others are copied from the nearest).
+    :param detection: the :class:`mend.HoleDetection` of these positions: its loops are filled
+        without detecting again (the detection options are then not used).
     :param progress: a :class:`mend.Progress` for progress and cancellation.
-    :param stage_options: advanced parameters by name, the set :data:`FILL_HOLES_OPTIONS`
-        (the library publishes it): influence region (alpha, beta, base_offset, ... in
-        spacings), RBF (finest_support, fit_support, tangent_terms, region_quadric, ...),
-        resampling (voxel_size, min_input_distance, disk_packing, ...), detection (threshold,
-        k, min_points, min_perimeter, link_radius) and detail (detail_normals,
-        detail_iterations, constraint_weight, ...). Their meaning and defaults are documented
-        on the C++ Options structs (native/include/mend/*.h).
+    :param options: any option of :data:`mend.OPTIONS` by name, listed below.
     :returns: a :class:`FillResult`; its first N rows are the input's, bit for bit. Per-hole
         detail figures (iterations, energy, seconds) are in ``holes``, stage times in ``timings``.
-    :raises ValueError: bad input, an unknown hole id, operator or stage option.
+    :raises ValueError: bad input, an unknown hole id, an unknown option or one out of range.
     """
     ply = None
     if hasattr(positions, "positions") and not isinstance(positions, np.ndarray):
@@ -138,8 +107,6 @@ def fill_holes(
         normals = cloud.normals if normals is None else normals
         attributes = dict(cloud.attributes) if attributes is None else attributes
         ply = getattr(cloud, "_ply", None)
-    if operator not in ("trilateral", "laplacian"):
-        raise ValueError(f"operator must be 'trilateral' or 'laplacian', got {operator!r}")
     points = as_points(positions)
     normal_array = None if normals is None else as_normals(normals, len(points))
     ids = [] if holes is None else [int(i) for i in holes]
@@ -147,36 +114,32 @@ def fill_holes(
         raise ValueError(f"hole ids must be non-negative, got {ids}")
     lower = 0.0 if min_diameter is None else float(min_diameter)
     upper = float("inf") if max_diameter is None else float(max_diameter)
-    if lower > upper:
-        raise ValueError(f"min_diameter {lower} exceeds max_diameter {upper}")
-    if int(seed) < 0:
-        raise ValueError(f"seed must be non-negative, got {seed}")
-    if int(attribute_k) < 1:
-        raise ValueError(f"attribute_k must be at least 1, got {attribute_k}")
-
-    native = _native.fill_holes(points, normal_array, bool(detail), operator, ids, lower, upper, bool(include_borders), int(seed), int(attribute_k),
-                                dict(stage_options), progress)
-    n = len(points)
-    columns = {}
-    for name, values in (attributes or {}).items():
-        if name in ("filled", "hole_id", "detail"):
-            continue  # replaced below
-        columns[str(name)] = _extend_column(str(name), values, n, native["nearest"], native)
-    columns["filled"] = native["filled"]
-    columns["hole_id"] = native["hole_id"]
-    columns["detail"] = native["detail"]
+    if not 0.0 <= lower <= upper:
+        raise ValueError(f"min_diameter and max_diameter must satisfy 0 <= min <= max, got {lower} and {upper}")
+    columns = _columns(attributes, len(points))
+    if detection is None:
+        native = _native.fill_holes(points, normal_array, columns, ids, lower, upper, dict(options), progress)
+    else:
+        if getattr(detection, "_native", None) is None:
+            raise ValueError("detection must be the HoleDetection that mend.detect_holes returned")
+        native = _native.fill_detected_holes(points, normal_array, columns, detection._native, ids, lower, upper,
+                                             dict(options), progress)
+    extended = dict(native["attributes"])
     return FillResult(
         positions=native["positions"],
         normals=native["normals"],
-        filled=native["filled"],
-        hole_id=native["hole_id"],
-        detail=native["detail"],
-        attributes=columns,
+        filled=extended["filled"],
+        hole_id=extended["hole_id"],
+        detail=extended["detail"],
+        attributes=extended,
         holes=list(native["holes"]),
         timings=dict(native["timings"]),
         spacing=float(native["spacing"]),
-        input_count=n,
+        input_count=len(points),
         sampling_regularity=float(native["sampling_regularity"]),
         detection_rows=int(native["detection_rows"]),
         _ply=ply,
     )
+
+
+fill_holes.__doc__ += "\n" + option_table("fill") + "\n"

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Optional
+
 import numpy as np
 
 from .. import _native
@@ -38,26 +40,33 @@ def knn(positions, k: int, queries=None) -> tuple[np.ndarray, np.ndarray]:
     return indices, np.sqrt(distances2)
 
 
-def compute_normals(positions, k: int = 16, orient: bool = True, orient_k: int = 10, progress=None) -> np.ndarray:
+def compute_normals(positions, k: Optional[int] = None, orient: bool = True, orient_k: Optional[int] = None,
+                    progress=None) -> np.ndarray:
     """Unit normals by PCA of each point's k nearest neighbours, float32 (N, 3).
 
     With ``orient`` the normals are made consistent by minimum-spanning-tree propagation
-    (Hoppe et al. 1992), the highest point of each connected part facing +z: outward on a
-    closed surface.
+    (Hoppe et al. 1992) over the orient_k-nearest-neighbour graph, the highest point of each
+    connected part facing +z: outward on a closed surface. ``k`` and ``orient_k`` default to
+    the library's (16 and 10).
     """
     points = as_points(positions)
     if len(points) < 3:
         raise ValueError(f"normals need at least 3 points, got {len(points)}")
-    if k < 3:
-        raise ValueError(f"k must be at least 3, got {k}")
-    return _native.compute_normals(points, int(k), int(orient_k), bool(orient), progress)
+    defaults = _native.normal_defaults()
+    k = defaults["k"] if k is None else int(k)
+    orient_k = defaults["orient_k"] if orient_k is None else int(orient_k)
+    if k < 3 or orient_k < 1:
+        raise ValueError(f"k must be at least 3 and orient_k at least 1, got {k} and {orient_k}")
+    return _native.compute_normals(points, k, orient_k, bool(orient), progress)
 
 
-def mean_curvature(positions, normals, k: int = 20, progress=None) -> np.ndarray:
-    """Mean curvature per point, float32 (N,), from a local quadric fit over k neighbours.
+def mean_curvature(positions, normals, k: Optional[int] = None, progress=None) -> np.ndarray:
+    """Mean curvature per point, float32 (N,), from a local quadric fit over k neighbours
+    (default: the library's, 16).
 
     Positive where the surface bends away from the normal: a sphere with outward normals has
     +1/r everywhere.
     """
     points = as_points(positions)
-    return _native.mean_curvature(points, as_normals(normals, len(points)), int(k), progress)
+    k = _native.normal_defaults()["curvature_k"] if k is None else int(k)
+    return _native.mean_curvature(points, as_normals(normals, len(points)), k, progress)

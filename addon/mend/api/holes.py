@@ -5,7 +5,8 @@ plane, give an angle, a half-disc and a shape criterion; their weighted sum is t
 probability. Points above ``threshold`` are linked into bands, each band is peeled into
 closed loops by gate-cut shortest cost paths, and each loop is classified as a ``'hole'`` or
 as the ``'border'`` of an open scan (which side of the loop the missing surface is on).
-Lengths of the options are in units of the local point spacing.
+Lengths of the options are in units of the local point spacing; the options themselves are
+:data:`mend.OPTIONS`.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ import numpy as np
 
 from .. import _native
 from ._validate import as_normals, as_points
+from .options import option_table
 
 __all__ = ["HoleDetection", "Loop", "detect_holes", "select_holes"]
 
@@ -58,6 +60,8 @@ class HoleDetection:
     #: probability); else empty
     subset_rows: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int32), repr=False)
     positions: Optional[np.ndarray] = field(default=None, repr=False)  #: the input (for selection)
+    #: the library's own result, which fill_holes(detection=...) fills without detecting again
+    _native: object = field(default=None, repr=False, compare=False)
 
     @property
     def holes(self) -> list:
@@ -68,93 +72,21 @@ class HoleDetection:
         return [loop for loop in self.loops if loop.kind == "border"]
 
 
-def detect_holes(
-    positions,
-    normals=None,
-    *,
-    threshold: float = 0.45,
-    k: int = 16,
-    min_points: int = 10,
-    min_perimeter: float = 8.0,
-    link_radius: float = 3.5,
-    angle_weight: float = 0.5,
-    half_disc_weight: float = 0.3,
-    shape_weight: float = 0.2,
-    gate_radius: float = 6.0,
-    peel_radius: float = 2.0,
-    undecided_score: float = 0.2,
-    normal_k: int = 16,
-    min_regularity: float = 0.7,
-    exclusion_radius: float = 1.0,
-    reverse_from: float = 0.45,
-    progress=None,
-) -> HoleDetection:
+def detect_holes(positions, normals=None, *, progress=None, **options) -> HoleDetection:
     """Find the holes (and the outer border of an open scan) of a point cloud.
 
     :param positions: (N, 3) points.
     :param normals: (N, 3) unit normals, or None to estimate oriented normals.
-    :param threshold: boundary probability from which a point is a boundary candidate.
-    :param k: neighbours per point for the criteria (N must exceed k).
-    :param min_points: loops with fewer points are noise and dropped.
-    :param min_perimeter: loops shorter than this many spacings are dropped.
-    :param link_radius: candidates closer than this many spacings are linked.
-    :param angle_weight, half_disc_weight, shape_weight: criterion weights (normalised to sum 1).
-    :param gate_radius: radius (spacings, along the band) of the gate that makes a loop go around.
-    :param peel_radius: candidates within this many spacings of a found loop leave the band.
-    :param undecided_score: loops whose hole/border side score is below this are classified by size.
-    :param min_regularity: below this sampling regularity (white-noise-like points) detection runs
-        on a blue-noise subset of the rows; 0 turns that off.
-    :param exclusion_radius: the subset's exclusion radius, in local density spacings.
-    :param reverse_from: points with a boundary probability of at least this are measured again
-        with their reverse neighbours (the points that have them among their k nearest), which
-        clears a density step's false border; above 1 turns that off.
-    :param normal_k: neighbours per normal when the normals are estimated.
     :param progress: an optional :class:`mend.Progress` for progress and cancellation.
-    :raises ValueError: bad shapes, non-finite coordinates, too few points, bad options.
+    :param options: detection options by name (see :data:`mend.OPTIONS`; those with scope
+        ``"detect"``), listed below.
+    :raises ValueError: bad shapes, non-finite coordinates, too few points, an unknown option
+        or one out of its range.
     :raises mend.Cancelled: when ``progress.cancel()`` was called.
     """
     points = as_points(positions)
-    if k < 3:
-        raise ValueError(f"k must be at least 3, got {k}")
-    if len(points) < k + 1:
-        raise ValueError(f"hole detection needs at least {k + 1} points (k + 1), got {len(points)}")
-    if not 0.0 <= threshold <= 1.0:
-        raise ValueError(f"threshold must be in [0, 1], got {threshold}")
-    if link_radius <= 0:
-        raise ValueError(f"link_radius must be positive, got {link_radius}")
-    if gate_radius <= 0 or peel_radius < 0:
-        raise ValueError(f"gate_radius must be positive and peel_radius non-negative, got {gate_radius}, {peel_radius}")
-    if not 0.0 <= undecided_score <= 1.0:
-        raise ValueError(f"undecided_score must be in [0, 1], got {undecided_score}")
-    if normal_k < 3:
-        raise ValueError(f"normal_k must be at least 3, got {normal_k}")
-    if not reverse_from >= 0:
-        raise ValueError(f"reverse_from must be non-negative, got {reverse_from}")
-    if not min_regularity >= 0 or not exclusion_radius > 0:
-        raise ValueError(f"min_regularity must be >= 0 and exclusion_radius > 0, got {min_regularity}, {exclusion_radius}")
-    if min(angle_weight, half_disc_weight, shape_weight) < 0 or angle_weight + half_disc_weight + shape_weight <= 0:
-        raise ValueError("criterion weights must be non-negative and not all zero")
     normals_array = None if normals is None else as_normals(normals, len(points))
-    raw = _native.detect_holes(
-        points,
-        normals_array,
-        float(threshold),
-        int(k),
-        int(min_points),
-        float(min_perimeter),
-        float(link_radius),
-        float(angle_weight),
-        float(half_disc_weight),
-        float(shape_weight),
-        float(gate_radius),
-        float(peel_radius),
-        float(undecided_score),
-        int(normal_k),
-        float(min_regularity),
-        float(exclusion_radius),
-        float(reverse_from),
-        progress,
-    )
+    raw = _native.detect_holes(points, normals_array, dict(options), progress)
     loops = [
         Loop(
             id=int(item["id"]),
@@ -179,7 +111,11 @@ def detect_holes(
         sampling_regularity=float(raw["sampling_regularity"]),
         subset_rows=raw["subset_rows"],
         positions=points,
+        _native=raw["result"],
     )
+
+
+detect_holes.__doc__ += "\n" + option_table("detect") + "\n"
 
 
 def select_holes(

@@ -26,23 +26,17 @@ struct HoleSelection {
 };
 
 struct FillOptions {
-    DetectOptions detect;          ///< hole detection (also the normals used when the cloud has none)
-    HoleSelection select;          ///< which holes
+    DetectOptions detect;            ///< hole detection (also the normals used when the cloud has none)
+    HoleSelection select;            ///< which holes
     SmoothCompletionOptions smooth;  ///< influence region, RBF, resampling
     /// Detail synthesis on the smooth patch (paper section 5): the new points of each hole move
-    /// along their smooth normals by the relief synthesized from the scan around the hole.
-    /// Input points never move. false: smooth patches only.
+    /// along their smooth normals by the relief synthesized from the scan around the hole, and
+    /// their normals are estimated again from the displaced neighbourhood. Input points never
+    /// move. false: smooth patches only.
     bool detail = true;
-    /// Detail texture operator (paper eq. 2): trilateral (default) or uniform Laplacian. It
-    /// overrides detailStage.texture.op.
-    DetailOperator detailOperator = DetailOperator::Trilateral;
-    /// Parameters of the detail stage (units, grids, optimisation); its seed is derived from
-    /// `seed` and the hole id.
+    /// Parameters of the detail stage (operator, units, grids, optimisation); its seed is
+    /// derived from `seed` and the hole id.
     DetailOptions detailStage;
-    /// Normals of the displaced points: true (default) re-estimated by PCA over the displaced
-    /// neighbourhood (new and input points), oriented like the smooth normal; false keeps the
-    /// smooth patch's normal.
-    bool reestimateDetailNormals = true;
     /// The output's `detail` attribute on input points: false (default) only where a hole's
     /// detail stage evaluated it (the region around each filled hole; 0 elsewhere); true on
     /// every input point (the scan's whole detail texture, with the same operator, for viewing
@@ -51,8 +45,8 @@ struct FillOptions {
     bool detailOnEveryPoint = false;
     /// Seed of every random choice (thinning order, detail initialisation).
     uint64_t seed = 0;
-    /// Float attributes of a new point are the mean over its attributeK nearest input points;
-    /// integer attributes (labels, colours) are copied from the nearest one.
+    /// Attributes of a new point come from its attributeK nearest input points (see
+    /// extendAttributes in point_cloud.h).
     int attributeK = 4;
 };
 
@@ -103,6 +97,15 @@ struct FillResult {
     double samplingRegularity = 1.0;
     std::size_t subsetPoints = 0;
 };
+
+/// The values new points get for the existing attributes of a cloud (the one rule every front
+/// end uses): rows [inputCount, cloud.size()) are the new points. Float columns take the mean
+/// of the k nearest input points (per component, summed in double); other columns (labels,
+/// colours) copy the nearest input point's bytes; the scalar columns named x, y, z, nx, ny, nz
+/// (a PLY's coordinates stored in double, say) take the new points' own positions and normals.
+/// @param[in,out] cloud the input rows followed by the new rows (attributes sized to either)
+/// @param[in] tree kd-tree over the input rows' positions
+void extendAttributes(PointCloud& cloud, std::size_t inputCount, const KdTree& tree, int k);
 
 /// Ids of the detected loops that `selection` picks, increasing.
 /// Throws InputError for a requested id that no loop has.

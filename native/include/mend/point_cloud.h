@@ -64,6 +64,10 @@ struct PointCloud {
     /// Adds a zero-filled attribute, or returns the existing one when name and type match.
     /// Throws InputError when an attribute of that name exists with another type or width.
     Attribute& addAttribute(const std::string& name, ScalarType type, int components = 1);
+    /// The scalar column `name` of `type`: the existing one when it has that type and one
+    /// component (its values kept), else a new zero-filled one (an existing column of another
+    /// type or width is removed first, and the new one goes last).
+    Attribute& scalarAttribute(const std::string& name, ScalarType type);
     bool removeAttribute(const std::string& name);
 
     /// Throws InputError when the invariant does not hold.

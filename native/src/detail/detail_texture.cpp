@@ -10,6 +10,10 @@
 namespace mend {
 namespace {
 
+// Neighbours of the small quadric whose mean curvature feeds w_h (the feature scale; the
+// normals' k, so that one query serves both).
+constexpr int kCurvatureK = 16;
+
 /// Height field w = a u^2 + b uv + c v^2 + d u + e v + f over the tangent plane of a point.
 struct Quadric {
     double a = 0, b = 0, c = 0, d = 0, e = 0, f = 0;
@@ -86,13 +90,12 @@ double standardDeviation(const double* values, int count) {
 
 DetailTexture computeDetailTexture(const RowMatrixX3f& positions, const RowMatrixX3f& normals, const KdTree& tree,
                                    const std::vector<int32_t>& queryPoints, const DetailTextureOptions& options,
-                                   Interrupter* interrupter, OperatorStencil* stencil) {
+                                   Interrupter* interrupter) {
     StageScope stage(interrupter, "detail texture");
     const Eigen::Index total = positions.rows();
     if (normals.rows() != total || static_cast<Eigen::Index>(tree.size()) != total)
         throw InputError("computeDetailTexture: positions, normals and tree differ in count");
-    if (options.k < 3 || options.curvatureK < 5 || options.baseK < 6)
-        throw InputError("computeDetailTexture: k >= 3, curvatureK >= 5 and baseK >= 6 are required");
+    if (options.k < 3 || options.baseK < 6) throw InputError("computeDetailTexture: k >= 3 and baseK >= 6 are required");
     std::vector<int32_t> queries = queryPoints;
     if (queries.empty()) {
         queries.resize(static_cast<std::size_t>(total));
@@ -103,7 +106,6 @@ DetailTexture computeDetailTexture(const RowMatrixX3f& positions, const RowMatri
     result.detail.assign(n, 0.0f);
     result.relief.assign(n, 0.0f);
     result.meanCurvature.assign(n, 0.0f);
-    if (stencil) *stencil = OperatorStencil{std::vector<int64_t>(n + 1, 0), {}, {}};  // empty rows if we stop here
     if (n == 0 || total < 7) return result;
 
     RowMatrixX3f queryPositions(static_cast<Eigen::Index>(n), 3);
@@ -112,7 +114,7 @@ DetailTexture computeDetailTexture(const RowMatrixX3f& positions, const RowMatri
         queryPositions.row(static_cast<Eigen::Index>(i)) = positions.row(queries[i]);
     }
     // One kNN query serves all three neighbourhoods (neighbours come nearest first).
-    const int widest = std::max({options.k, options.curvatureK, options.baseK});
+    const int widest = std::max({options.k, kCurvatureK, options.baseK});
     // The point itself is one of its k neighbours (distance 0, weight 1), like the centre
     // pixel of a bilateral filter: it damps c by about a seventh. Measured against leaving it
     // out (eq. 2's N(p_i) read literally): the bumpy sphere's detail ratio at r = 0.05 falls
@@ -140,7 +142,7 @@ DetailTexture computeDetailTexture(const RowMatrixX3f& positions, const RowMatri
             localCoordinates(positions, positions.row(queries[i]).transpose().cast<double>(), normal.normalized(),
                              sameSheet.data(), count, local);
             Quadric small;
-            if (fitQuadric(local.data(), std::min(count, options.curvatureK), true, small))
+            if (fitQuadric(local.data(), std::min(count, kCurvatureK), true, small))
                 result.meanCurvature[i] = static_cast<float>(small.meanCurvature());
             Quadric wide;
             if (fitQuadric(local.data(), std::min(count, options.baseK), false, wide)) {
@@ -155,14 +157,7 @@ DetailTexture computeDetailTexture(const RowMatrixX3f& positions, const RowMatri
     std::vector<int32_t> queryOf(static_cast<std::size_t>(total), -1);
     for (std::size_t i = 0; i < n; ++i) queryOf[static_cast<std::size_t>(queries[i])] = static_cast<int32_t>(i);
 
-    // Pass 2: eq. 2 and the same weighted mean taken over the base surface. Weights go to fixed
-    // slots per query (k each) so the parallel loop writes disjoint memory.
-    std::vector<int32_t> slotNeighbors;
-    std::vector<float> slotWeights;
-    if (stencil) {
-        slotNeighbors.assign(n * static_cast<std::size_t>(options.k), -1);
-        slotWeights.assign(n * static_cast<std::size_t>(options.k), 0.0f);
-    }
+    // Pass 2: eq. 2 and the same weighted mean taken over the base surface.
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 256), [&](const auto& range) {
         std::vector<LocalPoint> local;
         std::vector<double> offsets, curvatures;
@@ -206,36 +201,17 @@ DetailTexture computeDetailTexture(const RowMatrixX3f& positions, const RowMatri
                         w *= 2.0 - std::exp(-dk * dk / (2.0 * sigmaK * sigmaK));
                     }
                 }
-                if (stencil) {
-                    slotNeighbors[i * static_cast<std::size_t>(options.k) + static_cast<std::size_t>(j)] = ids[j];
-                    slotWeights[i * static_cast<std::size_t>(options.k) + static_cast<std::size_t>(j)] = static_cast<float>(w);
-                }
                 weightSum += w;
                 offsetSum += w * q.w;
                 baseSum += w * (base[i].height(q.u, q.v) - base[i].f);
             }
             if (weightSum <= 0.0) continue;
-            if (stencil)
-                for (int j = 0; j < count; ++j)
-                    slotWeights[i * static_cast<std::size_t>(options.k) + static_cast<std::size_t>(j)] /= static_cast<float>(weightSum);
             const double cPaper = offsetSum / weightSum;
-            const double cBase = options.compensateCurvature ? baseSum / weightSum : 0.0;
+            const double cBase = baseSum / weightSum;
             // c_paper is the move that would smooth p_i (negative on a bump): flip it.
             result.detail[i] = static_cast<float>(-(cPaper - cBase));
         }
     });
-    if (stencil) {
-        stencil->offsets.assign(1, 0);
-        for (std::size_t i = 0; i < n; ++i) {
-            for (int j = 0; j < options.k; ++j) {
-                const std::size_t slot = i * static_cast<std::size_t>(options.k) + static_cast<std::size_t>(j);
-                if (slotNeighbors[slot] < 0 || !(slotWeights[slot] > 0.0f)) continue;
-                stencil->neighbors.push_back(slotNeighbors[slot]);
-                stencil->weights.push_back(slotWeights[slot]);
-            }
-            stencil->offsets.push_back(static_cast<int64_t>(stencil->neighbors.size()));
-        }
-    }
     throwIfInterrupted(interrupter, 100);
     return result;
 }

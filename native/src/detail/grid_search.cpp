@@ -7,8 +7,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <random>
-#include <unordered_map>
 
 namespace mend {
 namespace {
@@ -71,8 +69,6 @@ float boundedDistance(const float* a, const float* b, int dims, float bound) {
 struct GridIndex::Impl {
     int64_t count = 0;
     int dims = 0;
-    GridSearchOptions options;
-    std::vector<float> original;  // for LSH re-ranking
     // Exact: principal-axis coordinates, sorted on the first axis.
     Eigen::VectorXf mean;
     Eigen::MatrixXf axes;          // dims x dims, columns by decreasing variance
@@ -178,81 +174,75 @@ struct GridIndex::Impl {
             best.offer(d, order[static_cast<std::size_t>(p)]);
         }
     }
-    // LSH
-    std::vector<float> projections;  // tables*hashes x dims
-    std::vector<float> offsets;      // tables*hashes
-    float width = 1.0f;
-    std::vector<std::vector<std::pair<uint64_t, int32_t>>> tables;  // sorted (key, grid)
 
-    uint64_t hashKey(const float* grid, int table) const {
-        uint64_t key = 1469598103934665603ull;
-        for (int h = 0; h < options.lshHashes; ++h) {
-            const std::size_t row = static_cast<std::size_t>(table * options.lshHashes + h);
-            float dot = offsets[row];
-            const float* a = projections.data() + row * static_cast<std::size_t>(dims);
-            for (int d = 0; d < dims; ++d) dot += a[d] * grid[d];
-            const int64_t bucket = static_cast<int64_t>(std::floor(dot / width));
-            key = (key ^ static_cast<uint64_t>(bucket)) * 1099511628211ull;
+    /// The search with seeds (grids near the answer) offered first, so that the walk starts
+    /// with a tight bound and stops early. k + 1 are kept: when the k-th and (k + 1)-th
+    /// distances differ, the k nearest are one set whatever the order grids were seen in, the
+    /// set the walk alone finds; the count is returned. On a tie there it returns -1 and the
+    /// walk alone decides.
+    int seededSearch(const float* rq, int k, const int32_t* seeds, int seedCount, int32_t* indices, float* distances2) const {
+        Best seeded(k + 1);
+        constexpr int kMaxSeeds = 32;
+        int64_t seedPositions[kMaxSeeds];
+        int seededCount = 0;
+        for (int t = 0; t < seedCount && seededCount < kMaxSeeds; ++t) {
+            const int32_t g = seeds[t];
+            if (g < 0 || g >= count) continue;
+            const int64_t position = positionOf[static_cast<std::size_t>(g)];
+            if (std::find(seedPositions, seedPositions + seededCount, position) != seedPositions + seededCount) continue;
+            seedPositions[seededCount++] = position;
+            seeded.offer(boundedDistance(rq, rotated.data() + position * dims, dims, INFINITY), g);
         }
-        return key;
+        walk(rq, seeded, seedPositions, seededCount);
+        int32_t ids[kMaxSeeds + 1];
+        float d2[kMaxSeeds + 1];
+        std::vector<int32_t> wideIds;
+        std::vector<float> wideD2;
+        int32_t* outIds = ids;
+        float* outD2 = d2;
+        if (k + 1 > kMaxSeeds + 1) {  // no stack arrays for a large k
+            wideIds.resize(static_cast<std::size_t>(k + 1));
+            wideD2.resize(static_cast<std::size_t>(k + 1));
+            outIds = wideIds.data();
+            outD2 = wideD2.data();
+        }
+        const int found = seeded.write(outIds, outD2);
+        if (found > k && !(outD2[k - 1] < outD2[k])) return -1;
+        const int kept = std::min(found, k);
+        std::copy_n(outIds, kept, indices);
+        std::copy_n(outD2, kept, distances2);
+        return kept;
     }
 };
 
-GridIndex::GridIndex(const float* grids, int64_t count, int dims, const GridSearchOptions& options)
-    : impl_(std::make_unique<Impl>()) {
+GridIndex::GridIndex(const float* grids, int64_t count, int dims) : impl_(std::make_unique<Impl>()) {
     if (count < 0 || dims <= 0) throw InputError("GridIndex: bad size");
     Impl& s = *impl_;
     s.count = count;
     s.dims = dims;
-    s.options = options;
-    s.original.assign(grids, grids + count * dims);
     if (count == 0) return;
     const Eigen::Map<const Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> data(grids, count, dims);
     s.mean = data.colwise().mean().transpose();
-    if (options.method == GridSearchMethod::Exact) {
-        const Eigen::MatrixXd centred = (data.rowwise() - s.mean.transpose()).cast<double>();
-        const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eigen(centred.transpose() * centred);
-        s.axes = eigen.eigenvectors().rowwise().reverse().cast<float>();
-        const Eigen::MatrixXf projected = (data.rowwise() - s.mean.transpose()) * s.axes;
-        s.order.resize(static_cast<std::size_t>(count));
-        for (int64_t i = 0; i < count; ++i) s.order[static_cast<std::size_t>(i)] = static_cast<int32_t>(i);
-        std::sort(s.order.begin(), s.order.end(), [&](int32_t a, int32_t b) {
-            return projected(a, 0) < projected(b, 0) || (projected(a, 0) == projected(b, 0) && a < b);
-        });
-        s.positionOf.resize(static_cast<std::size_t>(count));
-        for (int64_t p = 0; p < count; ++p) s.positionOf[static_cast<std::size_t>(s.order[static_cast<std::size_t>(p)])] = p;
-        s.rotated.resize(static_cast<std::size_t>(count * dims));
-        s.firstAxis.resize(static_cast<std::size_t>(count));
-        const int lead = s.leadDims();
-        s.leadColumns.resize(static_cast<std::size_t>(lead * count));
-        for (int64_t p = 0; p < count; ++p) {
-            const int32_t g = s.order[static_cast<std::size_t>(p)];
-            for (int d = 0; d < dims; ++d) s.rotated[static_cast<std::size_t>(p * dims + d)] = projected(g, d);
-            for (int d = 0; d < lead; ++d) s.leadColumns[static_cast<std::size_t>(d * count + p)] = projected(g, d);
-            s.firstAxis[static_cast<std::size_t>(p)] = projected(g, 0);
-        }
-        return;
-    }
-    // LSH: Gaussian projections (2-stable), width from the spread of projected data.
-    const int rows = options.lshTables * options.lshHashes;
-    std::mt19937_64 rng(options.seed);
-    std::normal_distribution<float> gauss(0.0f, 1.0f);
-    s.projections.resize(static_cast<std::size_t>(rows) * dims);
-    for (float& a : s.projections) a = gauss(rng);
-    double spread = 0.0;
-    for (int64_t i = 0; i < count; ++i)
-        spread += (data.row(i).transpose() - s.mean).squaredNorm();
-    // A unit Gaussian direction projects the data with standard deviation ~ RMS distance to the mean.
-    s.width = std::max(1e-20f, options.lshWidthScale * static_cast<float>(std::sqrt(spread / count)));
-    std::uniform_real_distribution<float> shift(0.0f, s.width);
-    s.offsets.resize(static_cast<std::size_t>(rows));
-    for (float& b : s.offsets) b = shift(rng);
-    s.tables.resize(static_cast<std::size_t>(options.lshTables));
-    for (int t = 0; t < options.lshTables; ++t) {
-        auto& table = s.tables[static_cast<std::size_t>(t)];
-        table.resize(static_cast<std::size_t>(count));
-        for (int64_t i = 0; i < count; ++i) table[static_cast<std::size_t>(i)] = {s.hashKey(grids + i * dims, t), static_cast<int32_t>(i)};
-        std::sort(table.begin(), table.end());
+    const Eigen::MatrixXd centred = (data.rowwise() - s.mean.transpose()).cast<double>();
+    const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eigen(centred.transpose() * centred);
+    s.axes = eigen.eigenvectors().rowwise().reverse().cast<float>();
+    const Eigen::MatrixXf projected = (data.rowwise() - s.mean.transpose()) * s.axes;
+    s.order.resize(static_cast<std::size_t>(count));
+    for (int64_t i = 0; i < count; ++i) s.order[static_cast<std::size_t>(i)] = static_cast<int32_t>(i);
+    std::sort(s.order.begin(), s.order.end(), [&](int32_t a, int32_t b) {
+        return projected(a, 0) < projected(b, 0) || (projected(a, 0) == projected(b, 0) && a < b);
+    });
+    s.positionOf.resize(static_cast<std::size_t>(count));
+    for (int64_t p = 0; p < count; ++p) s.positionOf[static_cast<std::size_t>(s.order[static_cast<std::size_t>(p)])] = p;
+    s.rotated.resize(static_cast<std::size_t>(count * dims));
+    s.firstAxis.resize(static_cast<std::size_t>(count));
+    const int lead = s.leadDims();
+    s.leadColumns.resize(static_cast<std::size_t>(lead * count));
+    for (int64_t p = 0; p < count; ++p) {
+        const int32_t g = s.order[static_cast<std::size_t>(p)];
+        for (int d = 0; d < dims; ++d) s.rotated[static_cast<std::size_t>(p * dims + d)] = projected(g, d);
+        for (int d = 0; d < lead; ++d) s.leadColumns[static_cast<std::size_t>(d * count + p)] = projected(g, d);
+        s.firstAxis[static_cast<std::size_t>(p)] = projected(g, 0);
     }
 }
 
@@ -266,64 +256,14 @@ int GridIndex::knn(const float* query, int k, int32_t* indices, float* distances
                    int seedCount) const {
     const Impl& s = *impl_;
     if (k <= 0 || s.count == 0) return 0;
-    const int dims = s.dims;
-    if (s.options.method == GridSearchMethod::Exact) {
-        const Eigen::Map<const Eigen::VectorXf> q(query, dims);
-        const Eigen::VectorXf rq = s.axes.transpose() * (q - s.mean);
-        if (seedCount > 0) {
-            // The seeds (grids near the answer) are offered first, so the walk starts with a
-            // tight bound and stops early. k + 1 are kept: when the k-th and (k + 1)-th
-            // distances differ, the k nearest are one set whatever the order grids were seen
-            // in, the set the walk alone finds. On a tie there, the walk alone decides.
-            Best seeded(k + 1);
-            constexpr int kMaxSeeds = 32;
-            int64_t seedPositions[kMaxSeeds];
-            int seededCount = 0;
-            for (int t = 0; t < seedCount && seededCount < kMaxSeeds; ++t) {
-                const int32_t g = seeds[t];
-                if (g < 0 || g >= s.count) continue;
-                const int64_t position = s.positionOf[static_cast<std::size_t>(g)];
-                if (std::find(seedPositions, seedPositions + seededCount, position) != seedPositions + seededCount) continue;
-                seedPositions[seededCount++] = position;
-                seeded.offer(boundedDistance(rq.data(), s.rotated.data() + position * dims, dims, INFINITY), g);
-            }
-            s.walk(rq.data(), seeded, seedPositions, seededCount);
-            int32_t ids[kMaxSeeds + 1];
-            float d2[kMaxSeeds + 1];
-            std::vector<int32_t> wideIds;
-            std::vector<float> wideD2;
-            int32_t* outIds = ids;
-            float* outD2 = d2;
-            if (k + 1 > kMaxSeeds + 1) {
-                wideIds.resize(static_cast<std::size_t>(k + 1));
-                wideD2.resize(static_cast<std::size_t>(k + 1));
-                outIds = wideIds.data();
-                outD2 = wideD2.data();
-            }
-            const int found = seeded.write(outIds, outD2);
-            if (found <= k || outD2[k - 1] < outD2[k]) {
-                const int kept = std::min(found, k);
-                std::copy_n(outIds, kept, indices);
-                std::copy_n(outD2, kept, distances2);
-                return kept;
-            }
-        }
-        Best best(k);
-        s.walk(rq.data(), best, nullptr, 0);
-        return best.write(indices, distances2);
+    const Eigen::Map<const Eigen::VectorXf> q(query, s.dims);
+    const Eigen::VectorXf rq = s.axes.transpose() * (q - s.mean);
+    if (seedCount > 0) {
+        const int found = s.seededSearch(rq.data(), k, seeds, seedCount, indices, distances2);
+        if (found >= 0) return found;
     }
     Best best(k);
-    std::vector<int32_t> candidates;
-    for (int t = 0; t < s.options.lshTables; ++t) {
-        const auto& table = s.tables[static_cast<std::size_t>(t)];
-        const uint64_t key = s.hashKey(query, t);
-        auto it = std::lower_bound(table.begin(), table.end(), std::make_pair(key, int32_t(-1)));
-        for (; it != table.end() && it->first == key; ++it) candidates.push_back(it->second);
-    }
-    std::sort(candidates.begin(), candidates.end());
-    candidates.erase(std::unique(candidates.begin(), candidates.end()), candidates.end());
-    for (const int32_t g : candidates)
-        best.offer(boundedDistance(query, s.original.data() + static_cast<std::size_t>(g) * dims, dims, best.worst()), g);
+    s.walk(rq.data(), best, nullptr, 0);
     return best.write(indices, distances2);
 }
 

@@ -13,15 +13,14 @@ PatchingUnits buildPatchingUnits(const RowMatrixX3f& points, int32_t firstSmooth
     const int32_t n = static_cast<int32_t>(points.rows());
     if (!(spacing > 0.0)) throw InputError("buildPatchingUnits: spacing must be positive");
     if (firstSmoothPoint < 0 || firstSmoothPoint > n) throw InputError("buildPatchingUnits: firstSmoothPoint out of range");
-    if (options.clusterScale <= 0.0 || options.overlapScale < 0.0)
-        throw InputError("buildPatchingUnits: clusterScale must be positive and overlapScale non-negative");
+    if (!(options.clusterScale > 0.0)) throw InputError("buildPatchingUnits: clusterScale must be positive");
     PatchingUnits units;
     units.clusterOfPoint.assign(static_cast<std::size_t>(n), -1);
     if (n == 0) return units;
 
     const KdTree tree(points);
     const double boundRadius = options.clusterScale * spacing;
-    const double grownRadius = (options.clusterScale + options.overlapScale) * spacing;
+    const double grownRadius = (options.clusterScale + kUnitOverlap) * spacing;
     units.grownRadius = grownRadius;
 
     // Region growing: candidates are the seed's neighbours nearest first; the cluster stops

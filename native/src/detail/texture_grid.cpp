@@ -47,11 +47,11 @@ GridStencil makeGridStencil(const float* projected, int64_t count, const GridFra
     GridStencil stencil;
     const int m = options.resolution;
     stencil.resolution = m;
-    stencil.perNode = std::max(1, options.nodeNeighbors);
+    stencil.perNode = kNodeNeighbors;
     const int per = stencil.perNode;
     stencil.slots.assign(static_cast<std::size_t>(m * m * per), -1);
     stencil.weights.assign(static_cast<std::size_t>(m * m * per), 0.0f);
-    const float sigma = options.nodeSigma * frame.radius;
+    const float sigma = kNodeSigma * frame.radius;
     const float inv2s2 = sigma > 0.0f ? 1.0f / (2.0f * sigma * sigma) : 0.0f;
     // The per nearest (distance^2, member) pairs of each node, ascending, kept by insertion
     // into a short sorted list (pairs are distinct: the same as sorting them all and taking

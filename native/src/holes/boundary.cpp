@@ -20,17 +20,21 @@ constexpr double kPi = 3.14159265358979323846;
 // r^2/4 along the cut and r^2 (1/4 - 16/(9 pi^2)) across it.
 constexpr double kHalfDiscRatio = (0.25 - 16.0 / (9.0 * kPi * kPi)) / 0.25;
 
-// Reverse neighbours are looked for within this many times the point's own k-th neighbour
-// distance (and each must have the point within its own k-th distance). Across a 10x density
-// step the sparse points that see a dense-side point lie within 1-3 of that point's k-th
-// distances.
+// Weights of the angle, half-disc and shape criteria (sum 1): the angle criterion is the most
+// reliable alone (a gap is a gap whatever the density), the half disc separates the rim from
+// the row just inside it, the shape criterion is the noisiest.
+constexpr double kAngleWeight = 0.5, kHalfDiscWeight = 0.3, kShapeWeight = 0.2;
+
+// Points at least this probable get the second look with their reverse neighbours: the strong
+// candidates only (the bridges too cost more and change nothing; docs/decisions.md).
+constexpr double kReverseFrom = 0.45;
+// Reverse neighbours are looked for within this many of the point's own k-th neighbour
+// distances: across a 10x density step the sparse points that see a dense-side point lie
+// within 1-3 of them.
 constexpr double kReverseReach = 3.0;
-// The second look takes the new measures only when reverse neighbours narrow the largest
-// angular gap to under this fraction of it: across a density step the sparse side's points
-// fall inside the dense side's half-plane gap, while at a rim they can only trim the gap's
-// edges (the hole has no points). Measured: 0.5 left the corpus sheet's loop along its step
-// (some of the step's points keep half their gap); 0.75 removes it and leaves 14 of the
-// benchmark's 16 cases bit for bit as they were.
+// The second look keeps the new measures only when they narrow the largest angular gap to
+// under this fraction of it: across a density step the sparse side fills the dense side's
+// half-plane gap, at a rim it can only trim the gap's edges (the hole has no points).
 constexpr double kGapNarrowing = 0.75;
 // Candidates per batch of the second look (small: a batch's radius is its widest point's).
 constexpr std::size_t kReverseBatch = 512;
@@ -83,8 +87,7 @@ struct PointMeasures {
 
 /// The three criteria of one point from its (self-excluded) neighbours.
 PointMeasures measurePoint(const RowMatrixX3f& points, Eigen::Index index, Eigen::Vector3d normal,
-                           const int32_t* neighbors, int count, const BoundaryOptions& options,
-                           double weightSum) {
+                           const int32_t* neighbors, int count) {
     PointMeasures result;
     if (count < 3) return result;
     if (!(normal.squaredNorm() > 1e-12) || !normal.allFinite()) normal = planeNormal(points, neighbors, count);
@@ -146,24 +149,22 @@ PointMeasures measurePoint(const RowMatrixX3f& points, Eigen::Index index, Eigen
                                              : clamp01(ratio / kHalfDiscRatio);
     }
 
-    result.probability = clamp01((options.angleWeight * angleScore + options.halfDiscWeight * halfDiscScore +
-                                  options.shapeWeight * shapeScore) /
-                                 weightSum);
+    result.probability = clamp01(kAngleWeight * angleScore + kHalfDiscWeight * halfDiscScore + kShapeWeight * shapeScore);
     if (offset > 0.0) result.inward = ((centroid.x() * u + centroid.y() * v) / offset).cast<float>();
     return result;
 }
 
-/// The second look of BoundaryOptions::reverseFrom: each likely boundary point measured again
+/// The second look of refineWithReverseNeighbours: each likely boundary point measured again
 /// with its reverse neighbours added; it takes the new measures when they narrow its largest
 /// angular gap to under kGapNarrowing of it.
 void addReverseNeighbours(const KdTree& tree, const RowMatrixX3f& normals, const BoundaryOptions& options,
-                          double weightSum, Interrupter* interrupter, BoundaryField& field) {
+                          Interrupter* interrupter, BoundaryField& field) {
     const RowMatrixX3f& points = tree.points();
     const int k = options.k;
     const double kthPerSpacing = 1.0 / std::sqrt(kPi / k);  // densitySpacing back to the k-th distance
     std::vector<uint32_t> candidates;
     for (uint32_t row : tree.spatialOrder())
-        if (field.probability[row] >= options.reverseFrom) candidates.push_back(row);
+        if (field.probability[row] >= kReverseFrom) candidates.push_back(row);
     RowMatrixX3f batch;
     for (std::size_t first = 0; first < candidates.size(); first += kReverseBatch) {
         throwIfInterrupted(interrupter, static_cast<int>(100 * first / candidates.size()));
@@ -198,9 +199,8 @@ void addReverseNeighbours(const KdTree& tree, const RowMatrixX3f& normals, const
                 }
                 if (static_cast<int>(others.size()) == ownCount) continue;
                 const Eigen::Vector3d normal = normals.row(index).cast<double>().transpose();
-                const PointMeasures before = measurePoint(points, index, normal, others.data(), ownCount, options, weightSum);
-                const PointMeasures after =
-                    measurePoint(points, index, normal, others.data(), static_cast<int>(others.size()), options, weightSum);
+                const PointMeasures before = measurePoint(points, index, normal, others.data(), ownCount);
+                const PointMeasures after = measurePoint(points, index, normal, others.data(), static_cast<int>(others.size()));
                 if (after.gap < kGapNarrowing * before.gap) {
                     field.probability[index] = after.probability;
                     field.inward.row(index) = after.inward.transpose();
@@ -223,9 +223,6 @@ BoundaryField computeBoundaryField(const KdTree& tree, const RowMatrixX3f& norma
     if (normals.rows() != n)
         throw InputError("boundary: " + std::to_string(normals.rows()) + " normals for " + std::to_string(n) +
                          " points");
-    const double weightSum = options.angleWeight + options.halfDiscWeight + options.shapeWeight;
-    if (!(options.angleWeight >= 0 && options.halfDiscWeight >= 0 && options.shapeWeight >= 0 && weightSum > 0))
-        throw InputError("boundary: criterion weights must be non-negative and not all zero");
 
     StageScope stage(interrupter, "boundary probability");
     BoundaryField field;
@@ -262,8 +259,8 @@ BoundaryField computeBoundaryField(const KdTree& tree, const RowMatrixX3f& norma
                     othersOf(found, static_cast<std::size_t>(local), static_cast<int32_t>(index), k, others, nearest2, farthest2);
                 field.nearestDistance[index] = nearest2 > 0 ? std::sqrt(nearest2) : 0.0f;
                 field.densitySpacing[index] = densitySpacing(std::sqrt(farthest2), std::max(1, otherCount));
-                const PointMeasures measures = measurePoint(points, index, normals.row(index).cast<double>().transpose(),
-                                                            others, otherCount, options, weightSum);
+                const PointMeasures measures =
+                    measurePoint(points, index, normals.row(index).cast<double>().transpose(), others, otherCount);
                 field.probability[index] = measures.probability;
                 field.inward.row(index) = measures.inward.transpose();
             }
@@ -274,13 +271,11 @@ BoundaryField computeBoundaryField(const KdTree& tree, const RowMatrixX3f& norma
 
 void refineWithReverseNeighbours(const KdTree& tree, const RowMatrixX3f& normals, const BoundaryOptions& options,
                                  BoundaryField& field, Interrupter* interrupter) {
-    if (!(options.reverseFrom <= 1.0)) return;
     if (field.probability.size() != tree.size() || field.densitySpacing.size() != tree.size() ||
         normals.rows() != static_cast<Eigen::Index>(tree.size()))
         throw InputError("boundary: the field or the normals do not match the cloud");
     StageScope stage(interrupter, "boundary probability, reverse neighbours");
-    const double weightSum = options.angleWeight + options.halfDiscWeight + options.shapeWeight;
-    addReverseNeighbours(tree, normals, options, weightSum, interrupter, field);
+    addReverseNeighbours(tree, normals, options, interrupter, field);
 }
 
 std::vector<float> boundaryProbability(const KdTree& tree, const RowMatrixX3f& normals,

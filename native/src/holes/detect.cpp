@@ -1,6 +1,7 @@
 #include "mend/holes/detect.h"
 
 #include "mend/holes/coincident_points.h"
+#include "mend/options.h"
 
 #include <algorithm>
 #include <numeric>
@@ -11,6 +12,7 @@ namespace mend {
 namespace {
 
 void validateInput(const PointCloud& cloud, const DetectOptions& options) {
+    validateOptions(options);
     const Eigen::Index n = cloud.positions.rows();
     if (n < options.boundary.k + 1)
         throw InputError("hole detection needs at least " + std::to_string(options.boundary.k + 1) +
@@ -126,7 +128,7 @@ DetectionResult detectHoles(const PointCloud& cloud, const DetectOptions& option
     }
     result.samplingRegularity = samplingRegularity(field.nearestDistance, field.densitySpacing);
     if (result.samplingRegularity < options.regularity.minRegularity) {
-        std::vector<int32_t> rows = blueNoiseSubset(tree, field.densitySpacing, options.regularity.exclusionRadius, interrupter);
+        std::vector<int32_t> rows = blueNoiseSubset(tree, field.densitySpacing, kSubsetExclusionRadius, interrupter);
         if (rows.size() >= static_cast<std::size_t>(options.boundary.k + 1) && rows.size() < cloud.size()) {
             DetectionResult subset = detectOnSubset(tree, normals, std::move(rows), options, interrupter);
             subset.spacing = result.spacing;
@@ -140,7 +142,7 @@ DetectionResult detectHoles(const PointCloud& cloud, const DetectOptions& option
     result.loops = extractBoundaryLoops(tree, normals, field, result.spacing, options.loops, interrupter);
     {
         StageScope stage(interrupter, "classify loops");
-        classifyLoops(result.loops, field, tree.points(), options.classify);
+        classifyLoops(result.loops, field, tree.points());
     }
     result.holeId = holeIdsPerPoint(result.loops, cloud.size());
     result.probability = std::move(field.probability);

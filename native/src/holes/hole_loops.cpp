@@ -27,8 +27,27 @@ constexpr std::size_t kExactDiameterPoints = 3000;
 // keepToTheRim: passes over a loop, and how much farther out (in spacings) a point must lie to
 // replace a loop point (less would trade one rim point for its neighbour along the rim).
 constexpr int kRimPasses = 3;
-// Cost factor of an edge to a bridge (a weak candidate, see LoopOptions::bridgeThreshold).
+// Points with kBridgeThreshold <= P < threshold within one link of a strong candidate join the
+// graph as bridges: they close the band where the rim dips below the threshold (the sharp tip
+// of an elongated hole), never seed a loop and are never linked to each other.
+constexpr double kBridgeThreshold = 0.3;
+// Cost factor of an edge to a bridge: a loop crosses one only where the strong band is open.
 constexpr double kBridgeCost = 4.0;
+// Added to 2 - P(p) - P(q) in the edge cost so that two certain points (P = 1) are not linked
+// for free: among equally likely paths the shorter wins.
+constexpr double kCostEpsilon = 0.05;
+// Geodesic radius (along the band, in spacings) of the gate that cuts the band at the seed so
+// that the shortest path has to go around the loop: more than the band's width plus one link.
+constexpr double kGateRadius = 6.0;
+// After a loop is taken, candidates within this many spacings of it leave the band (its inner
+// rows), so that a band holding two loops yields both and a loop is found once.
+constexpr double kPeelRadius = 2.0;
+// Seeds tried per band that fail to close before the rest of the band is given up.
+constexpr int kMaxFailures = 4;
+// |sideScore| below this is undecided (a loop seen edge on, like the equator of a hemisphere or
+// the end of a tube): such a loop is a border when it is the cloud's widest (up to rounding).
+constexpr double kUndecidedScore = 0.2;
+constexpr double kBorderExtent = 0.999;
 constexpr double kRimMargin = 0.25;
 // A loop point between two loop points at most kDentChord spacings apart that lies more than
 // kDentDepth spacings behind (inward of) their chord is a dent of the sampling and is dropped.
@@ -72,7 +91,7 @@ CandidateGraph buildCandidateGraph(const KdTree& tree, const BoundaryField& fiel
         if (field.probability[i] >= options.threshold) {
             graph.point.push_back(static_cast<int32_t>(i));
             graph.probability.push_back(field.probability[i]);
-        } else if (field.probability[i] >= options.bridgeThreshold) {
+        } else if (field.probability[i] >= kBridgeThreshold) {
             weak.push_back(static_cast<int32_t>(i));
         }
     }
@@ -149,7 +168,7 @@ CandidateGraph buildCandidateGraph(const KdTree& tree, const BoundaryField& fiel
         std::sort(list.begin(), list.end());
         for (const auto& [b, length] : list) {
             const double unit = 0.5 * (graph.spacing[a] + graph.spacing[b]);
-            const double certainty = 2.0 - graph.probability[a] - graph.probability[b] + options.costEpsilon;
+            const double certainty = 2.0 - graph.probability[a] - graph.probability[b] + kCostEpsilon;
             const double stretch = unit > 0 ? std::max(1.0, length / unit) : 1.0;
             graph.targets.push_back(b);
             graph.length.push_back(length);
@@ -211,11 +230,11 @@ class BandPeeler {
         std::vector<std::vector<int32_t>> loops;
         int failures = 0;
         while (aliveCount >= static_cast<std::size_t>(std::max(options_.minPoints, 3)) &&
-               failures < options_.maxFailures) {
+               failures < kMaxFailures) {
             const int32_t seed = bestSeed(band);
-            std::vector<int32_t> loop = traceLoop(seed, options_.gateRadius);
+            std::vector<int32_t> loop = traceLoop(seed, kGateRadius);
             // A narrow hole may be cut twice by a wide gate: retry with a narrower one.
-            if (loop.empty()) loop = traceLoop(seed, 0.5 * options_.gateRadius);
+            if (loop.empty()) loop = traceLoop(seed, 0.5 * kGateRadius);
             if (!loop.empty()) keepToTheRim(loop);
             const int32_t loopId = static_cast<int32_t>(loops.size());
             if (!loop.empty() && acceptable(loop)) {
@@ -466,7 +485,7 @@ class BandPeeler {
             if (strong(c)) ++removed;
         };
         for (int32_t a : loop) {
-            const double peel = options_.peelRadius * graph_.spacing[a];
+            const double peel = kPeelRadius * graph_.spacing[a];
             claim(a);
             for (int64_t e = graph_.offsets[a]; e < graph_.offsets[a + 1]; ++e)
                 if (graph_.length[e] <= peel) claim(graph_.targets[e]);
@@ -551,8 +570,7 @@ std::vector<HoleLoop> extractBoundaryLoops(const KdTree& tree, const RowMatrixX3
     if (normals.rows() != points.rows())
         throw InputError("boundary loops: " + std::to_string(normals.rows()) + " normals for " +
                          std::to_string(points.rows()) + " points");
-    if (!(options.linkRadius > 0 && options.gateRadius > 0 && options.peelRadius >= 0))
-        throw InputError("boundary loops: radii must be positive");
+    if (!(options.linkRadius > 0)) throw InputError("boundary loops: the link radius must be positive");
 
     StageScope stage(interrupter, "boundary loops");
     const CandidateGraph graph = buildCandidateGraph(tree, field, spacing, options);
@@ -580,8 +598,7 @@ std::vector<HoleLoop> extractBoundaryLoops(const KdTree& tree, const RowMatrixX3
     return loops;
 }
 
-void classifyLoops(std::vector<HoleLoop>& loops, const BoundaryField& field, const RowMatrixX3f& points,
-                   const ClassifyOptions& options) {
+void classifyLoops(std::vector<HoleLoop>& loops, const BoundaryField& field, const RowMatrixX3f& points) {
     double largest = 0.0;
     for (const HoleLoop& loop : loops) largest = std::max(largest, loop.diameter);
     for (HoleLoop& loop : loops) {
@@ -595,10 +612,10 @@ void classifyLoops(std::vector<HoleLoop>& loops, const BoundaryField& field, con
             length += tangent.norm();
         }
         loop.sideScore = length > 0.0 ? score / length : 0.0;
-        if (std::abs(loop.sideScore) >= options.undecidedScore)
+        if (std::abs(loop.sideScore) >= kUndecidedScore)
             loop.isBorder = loop.sideScore < 0.0;
         else
-            loop.isBorder = loop.diameter >= options.borderExtent * largest;
+            loop.isBorder = loop.diameter >= kBorderExtent * largest;
     }
 }
 

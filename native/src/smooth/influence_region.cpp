@@ -11,6 +11,31 @@
 namespace mend {
 namespace {
 
+// Weights of the rim's roughness E' and bending k' in the offset R (the paper's alpha and
+// beta, alpha + beta = 1), and how many spacings R grows per unit of their mix.
+constexpr double kAlpha = 0.5, kBeta = 0.5, kRoughnessGain = 4.0;
+// R in spacings is clamped to this range: a rim so rough that R would swallow the model is
+// still bounded.
+constexpr double kMinOffset = 3.0, kMaxOffset = 30.0;
+// The turning angle at knot i is taken between the chords to the knots this many before and
+// after it: stride 1 would measure the sampling's zig-zag (a traced rim of a jittered scan
+// turns ~30 degrees per knot) rather than the rim's shape.
+constexpr int kCurvatureStride = 3;
+// Neighbours per point of the graph the region grows along from the rim.
+constexpr int kGraphK = 10;
+// Graph edges longer than this many spacings are not followed (they jump gaps).
+constexpr double kMaxEdge = 3.0;
+// Graph edges between points whose normals agree less than this cosine are not followed: the
+// two sheets of a thin object face opposite ways, so the region stays on the rim's side.
+constexpr double kMinNormalCos = 0.3;
+// Points whose normal turns more than 90 degrees from the rim's (mean) normal face away from
+// the hole: the far side of a thin part such as an ear, reached around its edge.
+constexpr double kMinRimNormalCos = 0.0;
+// The rim is one-sided when its mean unit normal is at least this long; below, its normals
+// spread over more than a hemisphere (a cut across the tip of an ear) and each point is tested
+// against the rim point its growth started from.
+constexpr double kOneSidedRim = 0.5;
+
 double cross2(const Eigen::Vector2d& a, const Eigen::Vector2d& b) { return a.x() * b.y() - a.y() * b.x(); }
 
 /// Andrew's monotone chain; returns the hull counter-clockwise without repeating the first point.
@@ -104,7 +129,7 @@ InfluenceRegion computeInfluenceRegion(const KdTree& tree, const RowMatrixX3f& n
         Eigen::Vector3d meanNormal = Eigen::Vector3d::Zero();
         for (int32_t index : loop) meanNormal += normals.row(index).cast<double>().transpose();
         if (meanNormal.dot(normal) < 0) normal = -normal;
-        if (meanNormal.norm() >= options.oneSidedRim * double(loop.size()))
+        if (meanNormal.norm() >= kOneSidedRim * double(loop.size()))
             rimNormal = meanNormal.normalized().cast<float>();
     }
     region.origin = centroid;
@@ -122,7 +147,7 @@ InfluenceRegion computeInfluenceRegion(const KdTree& tree, const RowMatrixX3f& n
     meanDistance /= double(m);
     region.variance = std::max(0.0, meanSquare / double(m) - meanDistance * meanDistance);
     double curvatureSum = 0;
-    const std::size_t stride = std::clamp<std::size_t>(static_cast<std::size_t>(std::max(1, options.curvatureStride)), 1, std::max<std::size_t>(1, m / 4));
+    const std::size_t stride = std::clamp<std::size_t>(static_cast<std::size_t>(std::max(1, kCurvatureStride)), 1, std::max<std::size_t>(1, m / 4));
     for (std::size_t i = 0; i < m; ++i) {
         const Eigen::Vector3d before = loopPoint(i + m) - loopPoint(i + m - stride);
         const Eigen::Vector3d after = loopPoint(i + stride) - loopPoint(i);
@@ -136,9 +161,8 @@ InfluenceRegion computeInfluenceRegion(const KdTree& tree, const RowMatrixX3f& n
     // Step 3: R, projected loop, convex hull.
     const double roughness = std::sqrt(region.variance) / spacing;  // E'
     const double bending = region.curvature * spacing;              // k'
-    const double offsetSpacings = std::clamp(
-        options.baseOffset + options.roughnessGain * (options.alpha * roughness + options.beta * bending),
-        options.minOffset, options.maxOffset);
+    const double offsetSpacings =
+        std::clamp(options.baseOffset + kRoughnessGain * (kAlpha * roughness + kBeta * bending), kMinOffset, kMaxOffset);
     region.offset = offsetSpacings * spacing;
     region.loop2d.resize(m);
     for (std::size_t i = 0; i < m; ++i) {
@@ -173,8 +197,8 @@ InfluenceRegion computeInfluenceRegion(const KdTree& tree, const RowMatrixX3f& n
     for (std::size_t i = 0; i < candidates.size(); ++i)
         candidatePoints.row(static_cast<Eigen::Index>(i)) = points.row(candidates[i]);
     const KdTree candidateTree(candidatePoints);
-    const Neighborhoods graph = candidateTree.knnSelf(options.graphK);
-    const float maxEdge2 = static_cast<float>(std::pow(options.maxEdge * spacing, 2));
+    const Neighborhoods graph = candidateTree.knnSelf(kGraphK);
+    const float maxEdge2 = static_cast<float>(std::pow(kMaxEdge * spacing, 2));
     std::vector<uint8_t> reached(candidates.size(), 0);
     // Each reached point remembers the rim point its growth started from: on a rim that is not
     // one-sided (a cut-off ear tip faces opposite ways on its two sides) "facing away from the
@@ -196,12 +220,12 @@ InfluenceRegion computeInfluenceRegion(const KdTree& tree, const RowMatrixX3f& n
         for (int64_t j = graph.begin(current); j < graph.end(current); ++j) {
             const std::size_t next = static_cast<std::size_t>(graph.indices[j]);
             if (reached[next] || graph.distances2[j] > maxEdge2) continue;
-            if (useNormals && normals.row(candidates[current]).dot(normals.row(candidates[next])) < options.minNormalCos)
+            if (useNormals && normals.row(candidates[current]).dot(normals.row(candidates[next])) < kMinNormalCos)
                 continue;
             if (useNormals) {
                 const Eigen::RowVector3f facing =
                     rimNormal.squaredNorm() > 0 ? Eigen::RowVector3f(rimNormal.transpose()) : normals.row(source[current]);
-                if (normals.row(candidates[next]).dot(facing) < options.minRimNormalCos) continue;
+                if (normals.row(candidates[next]).dot(facing) < kMinRimNormalCos) continue;
             }
             reached[next] = 1;
             source[next] = source[current];

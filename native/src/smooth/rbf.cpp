@@ -33,7 +33,25 @@ struct Centre {
     }
 };
 
+// Queries per block of MultiLevelRbf::evaluate: bounds the memory of the radius queries.
 constexpr std::size_t kQueryBlock = 8192;
+// s_1 = kCoarsestSupport * L_B (L_B the diagonal of the points' bounding box), as in Ohtake.
+constexpr double kCoarsestSupport = 0.75;
+// Grid cell of a level above the finest, as a fraction of its support: about this many centres
+// across one support radius, so each level has a similar number per basis function.
+constexpr double kCellsPerSupport = 3.0;
+// Upper bound on the number of levels (the formula gives about log2(L_B / s0) + 1).
+constexpr int kMaxLevels = 12;
+// Fewer points than this within a centre's support: its local function is its tangent plane.
+constexpr int kMinQuadricPoints = 10;
+// Points whose normal turns more than 90 degrees from the centre's are another sheet (the far
+// side of a thin part, within a coarse level's support) and stay out of its quadric.
+constexpr double kSheetNormalCos = 0.0;
+// On the diagonal of every level's system: only guards against coincident points (the finest
+// level interpolates).
+constexpr double kRegularization = 1e-9;
+// Iteration cap of the conjugate-gradient fallback for a near-singular level.
+constexpr int kMaxConjugateGradientIterations = 1000;
 
 /// One algebraic quadric for the whole region, f(x) = c + b.y + y^T A y with y = (x - origin) /
 /// scale, fitted by least squares to f(p_i) = 0 and grad f(p_i) = n_i (the normal rows fix f's
@@ -104,6 +122,10 @@ struct MultiLevelRbf::Level {
     std::unique_ptr<KdTree> tree;
     double residual = 0;
 
+    /// lambda: sum_j lambda_j phi_ij = -f_{k-1}(p_i) - sum_j g_j(p_i) phi_ij, with
+    /// `regularization` on the diagonal (`previous`: f_{k-1} at the centres).
+    Eigen::VectorXd solveLambda(const std::vector<float>& previous, double regularization) const;
+
     /// Adds this level's o_k (and its gradient) at the queries; `neighbors` from tree->radius.
     void accumulate(PointsRef queries, const Neighborhoods& neighbors, float* values, float* gradients,
                     std::size_t first) const {
@@ -171,6 +193,127 @@ double MultiLevelRbf::value(const Eigen::Vector3f& query) const {
     return values[0];
 }
 
+namespace {
+
+/// Which points are level k's centres: all of them at the finest level; above it one per grid
+/// cell of s / kCellsPerSupport (the point nearest the cell's mean, so that the interpolation
+/// conditions stay on real points), increasing.
+std::vector<int32_t> chooseCentres(const RowMatrixX3f& points, const Eigen::Vector3f& lower, double support, bool finest) {
+    const Eigen::Index n = points.rows();
+    std::vector<int32_t> chosen;
+    if (finest) {
+        chosen.resize(static_cast<std::size_t>(n));
+        for (Eigen::Index i = 0; i < n; ++i) chosen[static_cast<std::size_t>(i)] = static_cast<int32_t>(i);
+        return chosen;
+    }
+    const double cell = support / kCellsPerSupport;
+    std::map<std::array<int64_t, 3>, std::vector<int32_t>> cells;  // ordered: deterministic
+    for (Eigen::Index i = 0; i < n; ++i) {
+        std::array<int64_t, 3> key;
+        for (int axis = 0; axis < 3; ++axis) key[axis] = static_cast<int64_t>(std::floor((points(i, axis) - lower[axis]) / cell));
+        cells[key].push_back(static_cast<int32_t>(i));
+    }
+    for (const auto& [key, members] : cells) {
+        Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+        for (int32_t i : members) mean += points.row(i).cast<double>().transpose();
+        mean /= double(members.size());
+        int32_t best = members.front();
+        double bestDistance = std::numeric_limits<double>::infinity();
+        for (int32_t i : members) {
+            const double d = (points.row(i).cast<double>().transpose() - mean).squaredNorm();
+            if (d < bestDistance) bestDistance = d, best = i;
+        }
+        chosen.push_back(best);
+    }
+    std::sort(chosen.begin(), chosen.end());
+    return chosen;
+}
+
+/// Centre c's frame and local quadric, fitted (weighted by phi_s) to the points of `support`
+/// (those within s of it) that face its way. Coordinates are scaled by s so that the normal
+/// equations stay well conditioned at every level.
+void fitCentreQuadric(Centre& c, const Eigen::Vector3d& centreNormal, const RowMatrixX3f& points, const RowMatrixX3f& normals,
+                      const Neighborhoods& support, std::size_t i, double s) {
+    Eigen::Vector3d normal = centreNormal;
+    if (normal.norm() < 1e-12) normal = Eigen::Vector3d::UnitZ();
+    c.normal = normal.normalized();
+    const Eigen::Vector3d helper = std::abs(c.normal.x()) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY();
+    c.axisU = c.normal.cross(helper).normalized();
+    c.axisV = c.normal.cross(c.axisU);
+    if (support.count(i) < kMinQuadricPoints) return;
+    Eigen::Matrix<double, 6, 6> normalMatrix = Eigen::Matrix<double, 6, 6>::Zero();
+    Eigen::Matrix<double, 6, 1> rhs = Eigen::Matrix<double, 6, 1>::Zero();
+    int sameSheet = 0;
+    for (int64_t j = support.begin(i); j < support.end(i); ++j) {
+        const Eigen::Vector3d d = points.row(support.indices[j]).cast<double>().transpose() - c.position;
+        const double weight = wendland(d.norm(), s);
+        if (weight <= 0) continue;
+        if (normals.row(support.indices[j]).cast<double>().dot(c.normal) < kSheetNormalCos * normals.row(support.indices[j]).norm())
+            continue;
+        ++sameSheet;
+        const double u = d.dot(c.axisU) / s, v = d.dot(c.axisV) / s, w = d.dot(c.normal) / s;
+        Eigen::Matrix<double, 6, 1> basis;
+        basis << u * u, 2 * u * v, v * v, u, v, 1.0;
+        normalMatrix += weight * basis * basis.transpose();
+        rhs += weight * w * basis;
+    }
+    auto solve = [&](int count) -> std::optional<Eigen::VectorXd> {
+        Eigen::MatrixXd system = normalMatrix.topLeftCorner(count, count);
+        system.diagonal().array() += 1e-6 * std::max(1e-30, system.trace() / count);
+        const Eigen::LDLT<Eigen::MatrixXd> solver(system);
+        if (solver.info() != Eigen::Success || !solver.isPositive()) return std::nullopt;
+        Eigen::VectorXd x = solver.solve(rhs.head(count));
+        if (!x.allFinite()) return std::nullopt;
+        return x;
+    };
+    if (sameSheet < kMinQuadricPoints) return;
+    std::optional<Eigen::VectorXd> x = solve(6);
+    // The linear and constant terms absorb a tilted normal; a fit that tilts the frame by more
+    // than 45 degrees or lifts it by more than a quarter of its radius is a badly posed
+    // neighbourhood (a strip, a thin part), not a tilt: Ohtake's form (3 terms) then.
+    if (x && (std::hypot((*x)[3], (*x)[4]) > 1.0 || std::abs((*x)[5]) > 0.25)) x = solve(3);
+    if (!x) return;
+    c.A = (*x)[0] / s, c.B = (*x)[1] / s, c.C = (*x)[2] / s;
+    if (x->size() == 6) c.D = (*x)[3], c.E = (*x)[4], c.F = (*x)[5] * s;
+}
+
+}  // namespace
+
+/// Direct (LDLT) solve; a near-singular system (coincident points) falls back to conjugate
+/// gradients, which still give a usable fit.
+Eigen::VectorXd MultiLevelRbf::Level::solveLambda(const std::vector<float>& previous, double regularization) const {
+    const std::size_t m = centres.size();
+    const double s = support;
+    const Neighborhoods pairs = tree->radius(tree->points(), static_cast<float>(s));
+    std::vector<Eigen::Triplet<double>> triplets;
+    triplets.reserve(pairs.indices.size());
+    Eigen::VectorXd b(static_cast<Eigen::Index>(m));
+    for (std::size_t i = 0; i < m; ++i) {
+        double right = -static_cast<double>(previous[i]);
+        const Centre& ci = centres[i];
+        for (int64_t j = pairs.begin(i); j < pairs.end(i); ++j) {
+            const std::size_t other = static_cast<std::size_t>(pairs.indices[j]);
+            const double phi = wendland(std::sqrt(double(pairs.distances2[j])), s);
+            if (phi <= 0 && other != i) continue;
+            right -= local(centres[other], ci.position, nullptr) * phi;
+            triplets.emplace_back(static_cast<int>(i), static_cast<int>(other), other == i ? phi + regularization : phi);
+        }
+        b[static_cast<Eigen::Index>(i)] = right;
+    }
+    Eigen::SparseMatrix<double> matrix(static_cast<Eigen::Index>(m), static_cast<Eigen::Index>(m));
+    matrix.setFromTriplets(triplets.begin(), triplets.end());
+    Eigen::VectorXd lambda;
+    Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> direct(matrix);
+    if (direct.info() == Eigen::Success) lambda = direct.solve(b);
+    if (direct.info() != Eigen::Success || !lambda.allFinite()) {
+        Eigen::ConjugateGradient<Eigen::SparseMatrix<double>, Eigen::Lower | Eigen::Upper> iterative(matrix);
+        iterative.setMaxIterations(kMaxConjugateGradientIterations);
+        lambda = iterative.solve(b);
+        if (!lambda.allFinite()) lambda.setZero(static_cast<Eigen::Index>(m));
+    }
+    return lambda;
+}
+
 MultiLevelRbf MultiLevelRbf::fit(const RowMatrixX3f& points, const RowMatrixX3f& normals, double spacing,
                                  const RbfOptions& options, Interrupter* interrupter) {
     const Eigen::Index n = points.rows();
@@ -182,156 +325,39 @@ MultiLevelRbf MultiLevelRbf::fit(const RowMatrixX3f& points, const RowMatrixX3f&
     const Eigen::Vector3f upper = points.colwise().maxCoeff().transpose();
     const double diagonal = (upper - lower).cast<double>().norm();
     const double finest = options.finestSupport * spacing;
-    double coarsest = options.coarsestSupport * diagonal;
+    double coarsest = kCoarsestSupport * diagonal;
     // Ohtake: M = ceil(-log2(s0 / (2 s1))), so that the finest support s_M lies in (s0/2, s0].
     int levelCount = coarsest > 0.5 * finest ? static_cast<int>(std::ceil(std::log2(2.0 * coarsest / finest))) : 1;
-    levelCount = std::clamp(levelCount, 1, std::max(1, options.maxLevels));
+    levelCount = std::clamp(levelCount, 1, kMaxLevels);
     if (levelCount == 1) coarsest = std::max(coarsest, finest);
 
     const KdTree allPoints(points);
-    const std::optional<RegionQuadric> regionQuadric =
-        options.regionQuadric ? RegionQuadric::fit(points, normals) : std::nullopt;
+    const std::optional<RegionQuadric> regionQuadric = RegionQuadric::fit(points, normals);
     MultiLevelRbf rbf;
     for (int k = 0; k < levelCount; ++k) {
         throwIfInterrupted(interrupter, 100 * k / levelCount);
         auto level = std::make_unique<Level>();
         const double s = coarsest / std::pow(2.0, k);
         level->support = s;
-
-        // Centres: all points at the finest level, one per grid cell (the point nearest the
-        // cell's mean, so that the interpolation conditions stay on real points) above it.
-        std::vector<int32_t> chosen;
-        if (k == levelCount - 1) {
-            chosen.resize(static_cast<std::size_t>(n));
-            for (Eigen::Index i = 0; i < n; ++i) chosen[static_cast<std::size_t>(i)] = static_cast<int32_t>(i);
-        } else {
-            const double cell = s / options.cellsPerSupport;
-            std::map<std::array<int64_t, 3>, std::vector<int32_t>> cells;  // ordered: deterministic
-            for (Eigen::Index i = 0; i < n; ++i) {
-                std::array<int64_t, 3> key;
-                for (int axis = 0; axis < 3; ++axis)
-                    key[axis] = static_cast<int64_t>(std::floor((points(i, axis) - lower[axis]) / cell));
-                cells[key].push_back(static_cast<int32_t>(i));
-            }
-            for (const auto& [key, members] : cells) {
-                Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-                for (int32_t i : members) mean += points.row(i).cast<double>().transpose();
-                mean /= double(members.size());
-                int32_t best = members.front();
-                double bestDistance = std::numeric_limits<double>::infinity();
-                for (int32_t i : members) {
-                    const double d = (points.row(i).cast<double>().transpose() - mean).squaredNorm();
-                    if (d < bestDistance) bestDistance = d, best = i;
-                }
-                chosen.push_back(best);
-            }
-            std::sort(chosen.begin(), chosen.end());
-        }
+        const std::vector<int32_t> chosen = chooseCentres(points, lower, s, k == levelCount - 1);
         const std::size_t m = chosen.size();
         RowMatrixX3f centrePoints(static_cast<Eigen::Index>(m), 3);
         for (std::size_t i = 0; i < m; ++i) centrePoints.row(static_cast<Eigen::Index>(i)) = points.row(chosen[i]);
 
-        // Local quadric of each centre, fitted (weighted by phi_s) to the points within s.
         level->centres.resize(m);
         if (k == 0 && levelCount > 1) level->shared = regionQuadric;
-        const double fitRadius = options.fitSupport * s;
-        const Neighborhoods support = allPoints.radius(centrePoints, static_cast<float>(fitRadius));
+        const Neighborhoods support = allPoints.radius(centrePoints, static_cast<float>(s));
         tbb::parallel_for(std::size_t(0), m, [&](std::size_t i) {
             Centre& c = level->centres[i];
             c.position = centrePoints.row(static_cast<Eigen::Index>(i)).cast<double>().transpose();
-
-            Eigen::Vector3d normal = normals.row(chosen[i]).cast<double>().transpose();
-            if (normal.norm() < 1e-12) normal = Eigen::Vector3d::UnitZ();
-            c.normal = normal.normalized();
-            if (options.averageNormals) {
-                Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-                for (int64_t j = support.begin(i); j < support.end(i); ++j) {
-                    const Eigen::Vector3d other = normals.row(support.indices[j]).cast<double>().transpose();
-                    if (other.dot(c.normal) >= options.sheetNormalCos * other.norm())
-                        mean += wendland(std::sqrt(double(support.distances2[j])), fitRadius) * other;
-                }
-                if (mean.norm() > 1e-12 && mean.dot(c.normal) > 0) c.normal = mean.normalized();
-            }
-            const Eigen::Vector3d helper =
-                std::abs(c.normal.x()) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY();
-            c.axisU = c.normal.cross(helper).normalized();
-            c.axisV = c.normal.cross(c.axisU);
-            if (support.count(i) < options.minQuadricPoints) return;
-            // Coordinates scaled by s keep the normal equations well conditioned at every level.
-            const int unknowns = options.tangentTerms ? 6 : 3;
-            Eigen::Matrix<double, 6, 6> normalMatrix = Eigen::Matrix<double, 6, 6>::Zero();
-            Eigen::Matrix<double, 6, 1> rhs = Eigen::Matrix<double, 6, 1>::Zero();
-            int sameSheet = 0;
-            for (int64_t j = support.begin(i); j < support.end(i); ++j) {
-                const Eigen::Vector3d d = points.row(support.indices[j]).cast<double>().transpose() - c.position;
-                const double weight = wendland(d.norm(), fitRadius);
-                if (weight <= 0) continue;
-                if (normals.row(support.indices[j]).cast<double>().dot(c.normal) < options.sheetNormalCos *
-                        normals.row(support.indices[j]).norm())
-                    continue;
-                ++sameSheet;
-                const double u = d.dot(c.axisU) / s, v = d.dot(c.axisV) / s, w = d.dot(c.normal) / s;
-                Eigen::Matrix<double, 6, 1> basis;
-                basis << u * u, 2 * u * v, v * v, u, v, 1.0;
-                normalMatrix += weight * basis * basis.transpose();
-                rhs += weight * w * basis;
-            }
-            auto solve = [&](int count) -> std::optional<Eigen::VectorXd> {
-                Eigen::MatrixXd system = normalMatrix.topLeftCorner(count, count);
-                system.diagonal().array() += 1e-6 * std::max(1e-30, system.trace() / count);
-                const Eigen::LDLT<Eigen::MatrixXd> solver(system);
-                if (solver.info() != Eigen::Success || !solver.isPositive()) return std::nullopt;
-                Eigen::VectorXd x = solver.solve(rhs.head(count));
-                if (!x.allFinite()) return std::nullopt;
-                return x;
-            };
-            if (sameSheet < options.minQuadricPoints) return;
-            std::optional<Eigen::VectorXd> x = solve(unknowns);
-            // The linear and constant terms absorb a tilted normal; a fit that tilts the frame
-            // by more than 45 degrees or lifts it by more than a quarter of its radius is a
-            // badly posed neighbourhood (a strip, a thin part), not a tilt: Ohtake's form then.
-            if (x && unknowns == 6 &&
-                (std::hypot((*x)[3], (*x)[4]) > 1.0 || std::abs((*x)[5]) > 0.25 * options.fitSupport))
-                x = solve(3);
-            if (!x) return;
-            c.A = (*x)[0] / s, c.B = (*x)[1] / s, c.C = (*x)[2] / s;
-            if (x->size() == 6) c.D = (*x)[3], c.E = (*x)[4], c.F = (*x)[5] * s;
+            fitCentreQuadric(c, normals.row(chosen[i]).cast<double>().transpose(), points, normals, support, i, s);
         });
         level->tree = std::make_unique<KdTree>(centrePoints);
 
-        const double levelRegularization = options.regularization + (k < levelCount - 1 ? options.coarseRegularization : 0.0);
-        // lambda: sum_j lambda_j phi_ij = -f_{k-1}(p_i) - sum_j g_j(p_i) phi_ij.
+        const double regularization = kRegularization + (k < levelCount - 1 ? options.coarseRegularization : 0.0);
         std::vector<float> previous;
         rbf.evaluate(centrePoints, previous);
-        const Neighborhoods pairs = level->tree->radius(centrePoints, static_cast<float>(s));
-        std::vector<Eigen::Triplet<double>> triplets;
-        triplets.reserve(pairs.indices.size());
-        Eigen::VectorXd b(static_cast<Eigen::Index>(m));
-        for (std::size_t i = 0; i < m; ++i) {
-            double right = -static_cast<double>(previous[i]);
-            const Centre& ci = level->centres[i];
-            for (int64_t j = pairs.begin(i); j < pairs.end(i); ++j) {
-                const std::size_t other = static_cast<std::size_t>(pairs.indices[j]);
-                const double phi = wendland(std::sqrt(double(pairs.distances2[j])), s);
-                if (phi <= 0 && other != i) continue;
-                right -= level->local(level->centres[other], ci.position, nullptr) * phi;
-                triplets.emplace_back(static_cast<int>(i), static_cast<int>(other),
-                                      other == i ? phi + levelRegularization : phi);
-            }
-            b[static_cast<Eigen::Index>(i)] = right;
-        }
-        Eigen::SparseMatrix<double> matrix(static_cast<Eigen::Index>(m), static_cast<Eigen::Index>(m));
-        matrix.setFromTriplets(triplets.begin(), triplets.end());
-        Eigen::VectorXd lambda;
-        Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> direct(matrix);
-        if (direct.info() == Eigen::Success) lambda = direct.solve(b);
-        if (direct.info() != Eigen::Success || !lambda.allFinite()) {
-            // Near-singular (coincident points): an iterative solve still gives a usable fit.
-            Eigen::ConjugateGradient<Eigen::SparseMatrix<double>, Eigen::Lower | Eigen::Upper> iterative(matrix);
-            iterative.setMaxIterations(1000);
-            lambda = iterative.solve(b);
-            if (!lambda.allFinite()) lambda.setZero(static_cast<Eigen::Index>(m));
-        }
+        const Eigen::VectorXd lambda = level->solveLambda(previous, regularization);
         for (std::size_t i = 0; i < m; ++i) level->centres[i].lambda = lambda[static_cast<Eigen::Index>(i)];
         rbf.levels_.push_back(std::move(level));
 

@@ -1,6 +1,7 @@
 #include "mend/smooth/resample.h"
 
 #include "mend/geometry/principal_axes.h"
+#include "mend/numeric.h"
 
 #include <openvdb/openvdb.h>
 #include <tbb/parallel_for.h>
@@ -14,6 +15,48 @@
 
 namespace mend {
 namespace {
+
+// Narrow band half width in voxels, measured as |f| / |grad f| (f is not a distance).
+constexpr double kBandVoxels = 2.0;
+// Crossings closer than this (in spacings) to an input point are not in the hole.
+constexpr double kMinInputDistance = 0.7;
+// Radius (in spacings) of the discs over which the input density near the rim is counted.
+constexpr double kDensityRadius = 4.0;
+// The band grows at most this many hole radii (plus the rim's own height spread) off the
+// reference plane: a smooth patch over a hole is a cap no higher than the hole is wide.
+constexpr double kCapHeight = 1.0;
+// The band grows within a ball around the loop's centroid of this many times the loop's largest
+// distance from it (plus a rim strip): room for a patch that bulges beyond the rim.
+constexpr double kGrowthReach = 1.25;
+// The band stops spreading from a voxel within kStopNearInput spacings of an input point and
+// farther than kRimStrip spacings from every loop point: that is the input surface around the
+// hole, whose crossings are dropped anyway.
+constexpr double kStopNearInput = 1.0;
+constexpr double kRimStrip = 3.0;
+// Crossings where |grad f| is below this fraction of its median at the loop points are not
+// surface: the interpolant is flat there, passing through zero far from its data (a phantom
+// sheet beside a thin part has 0.02-0.05; the middle of a real cap goes down to 0.18).
+constexpr double kWeakGradient = 0.05;
+// A crossing whose offset from its nearest input point lies within acos(kHoverCos), 26
+// degrees, of that point's normal hovers over surface that exists (a sheet carried on past a
+// crease, a second layer over the rim); a hole's surface continues the rim sideways.
+constexpr double kHoverCos = 0.9;
+// Zero crossings closer than this (in voxels) are one connected piece of the patch.
+constexpr double kLinkVoxels = 1.8;
+// A piece belongs to the hole when one of its crossings is this close (in spacings) to a loop
+// point.
+constexpr double kRimTouch = 1.5;
+// Crossings outside the loop's projection are kept only this far (in spacings) from every
+// input point: gaps of a sparse sampling next to the rim are not the hole.
+constexpr double kIslandClearance = 1.2;
+// A crossing nearer the input than kIslandClearance is also dropped when the input points
+// within kEnclosureRadius spacings leave no angular gap wider than kEnclosureGap (135
+// degrees) around it: it sits in a gap of a jittered sampling, not in the hole, whose rim
+// leaves about half a turn open. A slit narrower than about 3 spacings is not filled.
+constexpr double kEnclosureRadius = 1.5;
+constexpr double kEnclosureGap = 0.75 * M_PI;
+// The narrow band stops growing beyond this many voxels: a safety bound on memory and time.
+constexpr std::size_t kMaxVoxels = 20'000'000;
 
 void initializeOpenVdb() {
     static std::once_flag once;
@@ -100,21 +143,20 @@ double medianGradient(const MultiLevelRbf& surface, const RowMatrixX3f& points) 
 }
 
 /// The crossings that fill the hole: of the crossings far from the input (`far`), the
-/// connected pieces of the zero set (links shorter than linkVoxels voxels) that reach the rim.
+/// connected pieces of the zero set (links shorter than kLinkVoxels voxels) that reach the rim.
 /// Near the input the zero set runs through the input surface, whose crossings are not far,
 /// so the rim ring separates the hole's piece from everything outside it. Small islands in the
 /// gaps of a sparse input sampling near the rim are connected too; they are kept only when they
-/// lie over the loop's projection or are clearly apart from the input (islandClearance).
+/// lie over the loop's projection or are clearly apart from the input (kIslandClearance).
 std::vector<std::size_t> holeComponent(const std::vector<Eigen::Vector3d>& crossings, const std::vector<std::size_t>& far,
                                        const Neighborhoods& nearestInput, const InfluenceRegion& region,
-                                       const RowMatrixX3f& loopPoints, const KdTree& input, double h,
-                                       double spacing, const ResampleOptions& options) {
+                                       const RowMatrixX3f& loopPoints, const KdTree& input, double h, double spacing) {
     const RowMatrixX3f& inputPoints = input.points();
     if (far.empty()) return {};
     RowMatrixX3f farPoints(static_cast<Eigen::Index>(far.size()), 3);
     for (std::size_t i = 0; i < far.size(); ++i) farPoints.row(static_cast<Eigen::Index>(i)) = crossings[far[i]].cast<float>().transpose();
     const KdTree farTree(farPoints);
-    const Neighborhoods links = farTree.radius(farPoints, static_cast<float>(options.linkVoxels * h));
+    const Neighborhoods links = farTree.radius(farPoints, static_cast<float>(kLinkVoxels * h));
     std::vector<int32_t> parent(far.size());
     std::iota(parent.begin(), parent.end(), 0);
     auto findRoot = [&](int32_t a) {
@@ -126,15 +168,11 @@ std::vector<std::size_t> holeComponent(const std::vector<Eigen::Vector3d>& cross
             const int32_t a = findRoot(static_cast<int32_t>(i)), b = findRoot(links.indices[e]);
             if (a != b) parent[std::max(a, b)] = std::min(a, b);  // smaller root wins: deterministic
         }
-    // Pieces that reach the rim: a crossing within rimTouch of a loop point.
-    const Neighborhoods touching = farTree.radius(loopPoints, static_cast<float>(options.rimTouch * spacing));
+    // Pieces that reach the rim: a crossing within kRimTouch of a loop point.
+    const Neighborhoods touching = farTree.radius(loopPoints, static_cast<float>(kRimTouch * spacing));
     std::vector<uint8_t> reachesRim(far.size(), 0);
     for (int32_t index : touching.indices) reachesRim[findRoot(index)] = 1;
-    auto project = [&](const Eigen::Vector3d& x) {
-        const Eigen::Vector3d d = x - region.origin;
-        return Eigen::Vector2d(d.dot(region.axisU), d.dot(region.axisV));
-    };
-    const double clearance2 = std::pow(options.islandClearance * spacing, 2);
+    const double clearance2 = std::pow(kIslandClearance * spacing, 2);
     // Clear of the input: kept. Nearer: kept over the loop's projection unless the input
     // encloses it (tested in one batched query).
     std::vector<uint8_t> keep(far.size(), 0);
@@ -144,15 +182,15 @@ std::vector<std::size_t> holeComponent(const std::vector<Eigen::Vector3d>& cross
         const std::size_t c = far[i];
         const bool clear = nearestInput.count(c) == 0 || nearestInput.distances2[nearestInput.begin(c)] > clearance2;
         if (clear) keep[i] = 1;
-        else if (insidePolygon(region.loop2d, project(crossings[c]))) toTest.push_back(i);
+        else if (insidePolygon(region.loop2d, region.project(crossings[c]))) toTest.push_back(i);
     }
     RowMatrixX3f tested(static_cast<Eigen::Index>(toTest.size()), 3);
     for (std::size_t t = 0; t < toTest.size(); ++t)
         tested.row(static_cast<Eigen::Index>(t)) = crossings[far[toTest[t]]].cast<float>().transpose();
     const Neighborhoods around = input.knn(tested, 10);
     tbb::parallel_for(std::size_t(0), toTest.size(), [&](std::size_t t) {
-        keep[toTest[t]] = !enclosedByInput(crossings[far[toTest[t]]], inputPoints, around, t,
-                                           options.enclosureRadius * spacing, options.enclosureGap);
+        keep[toTest[t]] = !enclosedByInput(crossings[far[toTest[t]]], inputPoints, around, t, kEnclosureRadius * spacing,
+                                           kEnclosureGap);
     });
     std::vector<std::size_t> kept;
     for (std::size_t i = 0; i < far.size(); ++i)
@@ -160,97 +198,127 @@ std::vector<std::size_t> holeComponent(const std::vector<Eigen::Vector3d>& cross
     return kept;
 }
 
-}  // namespace
-
-ResampledPatch resampleHole(const MultiLevelRbf& surface, const InfluenceRegion& region, const KdTree& input,
-                            const RowMatrixX3f& inputNormals, const ResampleOptions& options,
-                            Interrupter* interrupter) {
-    initializeOpenVdb();
-    ResampledPatch patch;
-    const double spacing = region.spacing;
-    if (!(spacing > 0) || region.loop2d.size() < 3) return patch;
-    const double h = options.voxelSize * spacing;
-    const RowMatrixX3f& inputPoints = input.points();
-
-    auto project = [&](const Eigen::Vector3d& x) {
-        const Eigen::Vector3d d = x - region.origin;
-        return Eigen::Vector2d(d.dot(region.axisU), d.dot(region.axisV));
-    };
-    auto world = [&](const openvdb::Coord& c) { return Eigen::Vector3d(c.x() * h, c.y() * h, c.z() * h); };
-    // The band grows over the hole and a rim strip a few voxels wide (enough to reach in from
-    // the rim's voxels); farther out the zero set is not needed.
-    const double rimStrip = 3.0 * h + options.bandVoxels * h;
-    // The patch spans the hole like a cap at most as high as the hole is wide: the band does not
-    // follow other sheets of f = 0 (the far side of the object seen through the hole, or the
-    // zero set wandering where the RBF has no data) beyond that height above the plane.
-    double loopHeight = 0, holeRadius = 0;
-    for (std::size_t i = 0; i < region.loop.size(); ++i) {
-        const Eigen::Vector3d d = inputPoints.row(region.loop[i]).cast<double>().transpose() - region.origin;
-        loopHeight = std::max(loopHeight, std::abs(d.dot(region.normal)));
-        holeRadius = std::max(holeRadius, region.loop2d[i].norm());
+/// The stages of resampleHole over one hole, sharing its geometry: h is the voxel edge.
+class HoleResampler {
+  public:
+    HoleResampler(const MultiLevelRbf& surface, const InfluenceRegion& region, const KdTree& input,
+                  const RowMatrixX3f& inputNormals, const ResampleOptions& options)
+        : surface_(surface), region_(region), input_(input), inputPoints_(input.points()), inputNormals_(inputNormals),
+          options_(options), spacing_(region.spacing), h_(options.voxelSize * region.spacing),
+          loopPoints_(static_cast<Eigen::Index>(region.loop.size()), 3) {
+        for (std::size_t i = 0; i < region.loop.size(); ++i)
+            loopPoints_.row(static_cast<Eigen::Index>(i)) = inputPoints_.row(region.loop[i]);
     }
-    const double heightLimit = loopHeight + options.capHeight * holeRadius + rimStrip;
-    // Growth is bounded by a ball around the loop, not by the loop's projection: on a strongly
-    // curved hole (a cut over an ear or a crease) much of the missing surface projects outside
-    // the loop's plane polygon. Which crossings belong to the hole is decided afterwards by
-    // connectivity (see below).
-    double loopReach = 0;
-    for (int32_t index : region.loop)
-        loopReach = std::max(loopReach, (inputPoints.row(index).cast<double>().transpose() - region.origin).norm());
-    const double ballRadius2 = std::pow(options.growthReach * loopReach + rimStrip, 2);
-    auto mayGrow = [&](const Eigen::Vector3d& x) {
-        if (std::abs((x - region.origin).dot(region.normal)) > heightLimit) return false;
-        return (x - region.origin).squaredNorm() <= ballRadius2;
-    };
 
-    // Narrow band: f on a sparse grid, grown front by front from the rim's voxels.
-    openvdb::FloatGrid::Ptr values = openvdb::FloatGrid::create(0.0f);
-    values->setTransform(openvdb::math::Transform::createLinearTransform(h));
-    openvdb::MaskGrid visited;
-    auto valueAccessor = values->getAccessor();
-    auto visitedAccessor = visited.getAccessor();
+    /// f on a sparse grid, grown front by front from the rim's voxels along the zero set: a
+    /// voxel joins the band when |f| <= kBandVoxels h |grad f|. Returns the band; counts the
+    /// voxels evaluated.
+    openvdb::FloatGrid::Ptr growBand(std::size_t& voxels, Interrupter* interrupter) const;
+    /// Zero crossings on the edges between band voxels (linear interpolation).
+    std::vector<Eigen::Vector3d> zeroCrossings(const openvdb::FloatGrid& band) const;
+    /// Each crossing jittered within its voxel and moved back onto f = 0 by one Newton step;
+    /// crossings where f is flat (kWeakGradient) are dropped.
+    std::vector<Eigen::Vector3d> jitterOntoSurface(const std::vector<Eigen::Vector3d>& crossings) const;
+    /// Indices of the crossings far enough from the input and not hovering over it;
+    /// `nearestInput` gets every crossing's nearest input point.
+    std::vector<std::size_t> farFromInput(const std::vector<Eigen::Vector3d>& crossings, Neighborhoods& nearestInput) const;
+    /// Input points per area near the rim, in discs that stay clear of the hole.
+    double inputDensity() const;
+    /// Poisson-disk thinning of the candidates in a seeded random order, with the input points
+    /// near them already placed (so the patch joins the rim without a seam or a gap).
+    std::vector<Eigen::Vector3d> thin(const std::vector<Eigen::Vector3d>& crossings, std::vector<std::size_t> candidates,
+                                      double radius) const;
+    /// The kept samples moved onto f = 0 by one Newton step, with unit normals from grad f,
+    /// flipped when they disagree with the nearest input normals on average.
+    void project(const std::vector<Eigen::Vector3d>& kept, ResampledPatch& patch) const;
+
+    const RowMatrixX3f& loopPoints() const { return loopPoints_; }
+    double voxelEdge() const { return h_; }
+
+  private:
+    Eigen::Vector3d world(const openvdb::Coord& c) const { return Eigen::Vector3d(c.x() * h_, c.y() * h_, c.z() * h_); }
+    /// The band's first front: the voxels around every rim point (marked visited).
+    std::vector<openvdb::Coord> rimVoxels(openvdb::MaskGrid::Accessor& visited) const;
+
+    const MultiLevelRbf& surface_;
+    const InfluenceRegion& region_;
+    const KdTree& input_;
+    const RowMatrixX3f& inputPoints_;
+    const RowMatrixX3f& inputNormals_;
+    const ResampleOptions& options_;
+    const double spacing_, h_;
+    RowMatrixX3f loopPoints_;
+};
+
+std::vector<openvdb::Coord> HoleResampler::rimVoxels(openvdb::MaskGrid::Accessor& visited) const {
     std::vector<openvdb::Coord> front;
-    for (int32_t index : region.loop) {
-        const Eigen::Vector3f p = inputPoints.row(index).transpose();
-        const openvdb::Coord base(static_cast<int>(std::lround(p.x() / h)), static_cast<int>(std::lround(p.y() / h)),
-                                  static_cast<int>(std::lround(p.z() / h)));
+    for (int32_t index : region_.loop) {
+        const Eigen::Vector3f p = inputPoints_.row(index).transpose();
+        const openvdb::Coord base(static_cast<int>(std::lround(p.x() / h_)), static_cast<int>(std::lround(p.y() / h_)),
+                                  static_cast<int>(std::lround(p.z() / h_)));
         for (int dx = -1; dx <= 1; ++dx)
             for (int dy = -1; dy <= 1; ++dy)
                 for (int dz = -1; dz <= 1; ++dz) {
                     const openvdb::Coord c = base.offsetBy(dx, dy, dz);
-                    if (visitedAccessor.isValueOn(c)) continue;
-                    visitedAccessor.setValueOn(c);
+                    if (visited.isValueOn(c)) continue;
+                    visited.setValueOn(c);
                     front.push_back(c);
                 }
     }
+    return front;
+}
+
+openvdb::FloatGrid::Ptr HoleResampler::growBand(std::size_t& voxels, Interrupter* interrupter) const {
+    // The band grows over the hole and a rim strip a few voxels wide (enough to reach in from
+    // the rim's voxels); farther out the zero set is not needed. The patch spans the hole like
+    // a cap at most as high as the hole is wide: the band does not follow other sheets of f = 0
+    // (the far side of the object seen through the hole, the zero set wandering where the RBF
+    // has no data). Growth is bounded by a ball around the loop, not by the loop's projection:
+    // on a strongly curved hole (a cut over an ear or a crease) much of the missing surface
+    // projects outside the loop's polygon; connectivity decides afterwards (holeComponent).
+    const double strip = 3.0 * h_ + kBandVoxels * h_;
+    double loopHeight = 0, holeRadius = 0, loopReach = 0;
+    for (std::size_t i = 0; i < region_.loop.size(); ++i) {
+        const Eigen::Vector3d d = inputPoints_.row(region_.loop[i]).cast<double>().transpose() - region_.origin;
+        loopHeight = std::max(loopHeight, std::abs(d.dot(region_.normal)));
+        holeRadius = std::max(holeRadius, region_.loop2d[i].norm());
+    }
+    for (int32_t index : region_.loop)
+        loopReach = std::max(loopReach, (inputPoints_.row(index).cast<double>().transpose() - region_.origin).norm());
+    const double heightLimit = loopHeight + kCapHeight * holeRadius + strip;
+    const double ballRadius2 = std::pow(kGrowthReach * loopReach + strip, 2);
+    auto mayGrow = [&](const Eigen::Vector3d& x) {
+        if (std::abs((x - region_.origin).dot(region_.normal)) > heightLimit) return false;
+        return (x - region_.origin).squaredNorm() <= ballRadius2;
+    };
+    openvdb::FloatGrid::Ptr band = openvdb::FloatGrid::create(0.0f);
+    band->setTransform(openvdb::math::Transform::createLinearTransform(h_));
+    openvdb::MaskGrid visited;
+    auto bandAccessor = band->getAccessor();
+    auto visitedAccessor = visited.getAccessor();
+    std::vector<openvdb::Coord> front = rimVoxels(visitedAccessor);
     const openvdb::Coord steps[6] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
     std::vector<float> frontValues;
     RowMatrixX3f frontGradients;
-    // The band does not spread over the input surface: away from the rim, a voxel next to an
-    // input point is on the surface that exists, whose crossings are dropped anyway.
-    RowMatrixX3f loopPoints(static_cast<Eigen::Index>(region.loop.size()), 3);
-    for (std::size_t i = 0; i < region.loop.size(); ++i)
-        loopPoints.row(static_cast<Eigen::Index>(i)) = inputPoints.row(region.loop[i]);
-    const KdTree loopTree(loopPoints);
-    const float onInput2 = static_cast<float>(std::pow(options.stopNearInput * spacing, 2));
-    const float nearRim2 = static_cast<float>(std::pow(options.rimStrip * spacing, 2));
-    while (!front.empty() && patch.voxels < options.maxVoxels) {
+    const KdTree loopTree(loopPoints_);
+    const float onInput2 = static_cast<float>(std::pow(kStopNearInput * spacing_, 2));
+    const float nearRim2 = static_cast<float>(std::pow(kRimStrip * spacing_, 2));
+    while (!front.empty() && voxels < kMaxVoxels) {
         throwIfInterrupted(interrupter);
         RowMatrixX3f positions(static_cast<Eigen::Index>(front.size()), 3);
-        for (std::size_t i = 0; i < front.size(); ++i)
-            positions.row(static_cast<Eigen::Index>(i)) = world(front[i]).cast<float>().transpose();
-        surface.evaluate(positions, frontValues, &frontGradients);
-        const Neighborhoods nearestToFront = input.knn(positions, 1);
+        for (std::size_t i = 0; i < front.size(); ++i) positions.row(static_cast<Eigen::Index>(i)) = world(front[i]).cast<float>().transpose();
+        surface_.evaluate(positions, frontValues, &frontGradients);
+        const Neighborhoods nearestToFront = input_.knn(positions, 1);
         const Neighborhoods nearestLoop = loopTree.knn(positions, 1);
-        patch.voxels += front.size();
+        voxels += front.size();
         std::vector<openvdb::Coord> next;
         for (std::size_t i = 0; i < front.size(); ++i) {
             const double f = frontValues[i];
             const double gradient = frontGradients.row(static_cast<Eigen::Index>(i)).norm();
-            if (!(std::abs(f) <= options.bandVoxels * h * gradient)) continue;
-            valueAccessor.setValue(front[i], static_cast<float>(f));  // active: in the band
-            const bool onInputSurface = nearestToFront.count(i) > 0 &&
-                                        nearestToFront.distances2[nearestToFront.begin(i)] < onInput2 &&
+            if (!(std::abs(f) <= kBandVoxels * h_ * gradient)) continue;
+            bandAccessor.setValue(front[i], static_cast<float>(f));  // active: in the band
+            // Away from the rim, a voxel next to an input point is on the surface that exists.
+            const bool onInputSurface = nearestToFront.count(i) > 0 && nearestToFront.distances2[nearestToFront.begin(i)] < onInput2 &&
                                         nearestLoop.distances2[nearestLoop.begin(i)] > nearRim2;
             if (onInputSurface) continue;
             for (const openvdb::Coord& step : steps) {
@@ -262,151 +330,169 @@ ResampledPatch resampleHole(const MultiLevelRbf& surface, const InfluenceRegion&
         }
         front.swap(next);
     }
+    return band;
+}
 
-    // Zero crossings on the edges between band voxels, kept inside the projected loop.
+std::vector<Eigen::Vector3d> HoleResampler::zeroCrossings(const openvdb::FloatGrid& band) const {
     std::vector<Eigen::Vector3d> crossings;
-    for (auto voxel = values->cbeginValueOn(); voxel; ++voxel) {
+    auto accessor = band.getConstAccessor();
+    for (auto voxel = band.cbeginValueOn(); voxel; ++voxel) {
         const openvdb::Coord a = voxel.getCoord();
         const float fa = *voxel;
         for (int axis = 0; axis < 3; ++axis) {
             openvdb::Coord b = a;
             b[axis] += 1;
             float fb;
-            if (!valueAccessor.probeValue(b, fb)) continue;
+            if (!accessor.probeValue(b, fb)) continue;
             if ((fa < 0) == (fb < 0)) continue;
             const double t = double(fa) / (double(fa) - double(fb));
             crossings.push_back(world(a) + t * (world(b) - world(a)));
         }
     }
+    return crossings;
+}
+
+std::vector<Eigen::Vector3d> HoleResampler::jitterOntoSurface(const std::vector<Eigen::Vector3d>& crossings) const {
     // The crossings lie on grid lines; a dart throw over lattice-aligned candidates packs
     // differently from one over the continuous surface (a flat patch along the grid would get
-    // ~40% more points than a tilted one). Jittering each candidate within its voxel and
-    // projecting it back onto f = 0 (one Newton step) makes the candidates continuous.
-    {
-        std::mt19937_64 jitterRng(options.seed ^ 0x5DEECE66Dull);
-        std::uniform_real_distribution<double> jitter(-0.5 * h, 0.5 * h);
-        RowMatrixX3f moved(static_cast<Eigen::Index>(crossings.size()), 3);
-        for (std::size_t i = 0; i < crossings.size(); ++i) {
-            const Eigen::Vector3d offset(jitter(jitterRng), jitter(jitterRng), jitter(jitterRng));
-            moved.row(static_cast<Eigen::Index>(i)) = (crossings[i] + offset).cast<float>().transpose();
-        }
-        std::vector<float> f;
-        RowMatrixX3f gradients;
-        surface.evaluate(moved, f, &gradients);
-        // |grad f| at the rim is the scale of a real surface (f is a sum of unit-slope local
-        // functions times overlapping weights, so it is 10-20 there, not 1). Where the
-        // interpolant only passes through zero between the supports of its levels, far from the
-        // data, it is flat: such a zero set is not a surface (a phantom sheet beside a thin part).
-        const double weakGradient = options.weakGradient * medianGradient(surface, loopPoints);
-        std::vector<Eigen::Vector3d> projected;
-        projected.reserve(crossings.size());
-        for (std::size_t i = 0; i < crossings.size(); ++i) {
-            const Eigen::Vector3d g = gradients.row(static_cast<Eigen::Index>(i)).cast<double>().transpose();
-            const double g2 = g.squaredNorm();
-            if (!(g2 > 0) || g2 < weakGradient * weakGradient) continue;
-            const Eigen::Vector3d x = moved.row(static_cast<Eigen::Index>(i)).cast<double>().transpose() - (double(f[i]) / g2) * g;
-            // A step longer than the jitter means f is far from linear here: keep the crossing.
-            projected.push_back((x - crossings[i]).norm() <= h ? x : crossings[i]);
-        }
-        crossings.swap(projected);
+    // ~40% more points than a tilted one): jittered, the candidates are continuous.
+    std::mt19937_64 jitterRng(deriveSeed(options_.seed, SeedStream::Jitter));
+    std::uniform_real_distribution<double> jitter(-0.5 * h_, 0.5 * h_);
+    RowMatrixX3f moved(static_cast<Eigen::Index>(crossings.size()), 3);
+    for (std::size_t i = 0; i < crossings.size(); ++i) {
+        const Eigen::Vector3d offset(jitter(jitterRng), jitter(jitterRng), jitter(jitterRng));
+        moved.row(static_cast<Eigen::Index>(i)) = (crossings[i] + offset).cast<float>().transpose();
     }
+    std::vector<float> f;
+    RowMatrixX3f gradients;
+    surface_.evaluate(moved, f, &gradients);
+    // |grad f| at the rim is the scale of a real surface (f is a sum of unit-slope local
+    // functions times overlapping weights, so it is 10-20 there, not 1).
+    const double weakGradient = kWeakGradient * medianGradient(surface_, loopPoints_);
+    std::vector<Eigen::Vector3d> projected;
+    projected.reserve(crossings.size());
+    for (std::size_t i = 0; i < crossings.size(); ++i) {
+        const Eigen::Vector3d g = gradients.row(static_cast<Eigen::Index>(i)).cast<double>().transpose();
+        const double g2 = g.squaredNorm();
+        if (!(g2 > 0) || g2 < weakGradient * weakGradient) continue;
+        const Eigen::Vector3d x = moved.row(static_cast<Eigen::Index>(i)).cast<double>().transpose() - (double(f[i]) / g2) * g;
+        // A step longer than the jitter means f is far from linear here: keep the crossing.
+        projected.push_back((x - crossings[i]).norm() <= h_ ? x : crossings[i]);
+    }
+    return projected;
+}
 
-    // Away from the input points: not a duplicate of the rim.
+std::vector<std::size_t> HoleResampler::farFromInput(const std::vector<Eigen::Vector3d>& crossings,
+                                                     Neighborhoods& nearestInput) const {
     RowMatrixX3f candidates(static_cast<Eigen::Index>(crossings.size()), 3);
-    for (std::size_t i = 0; i < crossings.size(); ++i)
-        candidates.row(static_cast<Eigen::Index>(i)) = crossings[i].cast<float>().transpose();
-    const Neighborhoods nearestInput = input.knn(candidates, 1);
-    const double minDistance2 = std::pow(options.minInputDistance * spacing, 2);
+    for (std::size_t i = 0; i < crossings.size(); ++i) candidates.row(static_cast<Eigen::Index>(i)) = crossings[i].cast<float>().transpose();
+    nearestInput = input_.knn(candidates, 1);
+    const double minDistance2 = std::pow(kMinInputDistance * spacing_, 2);
+    const bool haveNormals = inputNormals_.rows() == inputPoints_.rows();
     std::vector<std::size_t> far;
-    // A hole's surface continues the rim sideways; a crossing whose offset from its nearest
-    // input point runs along that point's normal hovers over surface that exists.
-    const bool haveNormals = inputNormals.rows() == inputPoints.rows();
     for (std::size_t i = 0; i < crossings.size(); ++i) {
         if (nearestInput.count(i) > 0 && nearestInput.distances2[nearestInput.begin(i)] <= minDistance2) continue;
         if (haveNormals && nearestInput.count(i) > 0) {
             const int32_t nearest = nearestInput.indices[nearestInput.begin(i)];
-            const Eigen::Vector3d offset = crossings[i] - inputPoints.row(nearest).cast<double>().transpose();
-            const double along = std::abs(offset.dot(inputNormals.row(nearest).cast<double>().transpose()));
-            if (along > options.hoverCos * offset.norm()) continue;
+            const Eigen::Vector3d offset = crossings[i] - inputPoints_.row(nearest).cast<double>().transpose();
+            const double along = std::abs(offset.dot(inputNormals_.row(nearest).cast<double>().transpose()));
+            if (along > kHoverCos * offset.norm()) continue;
         }
         far.push_back(i);
     }
-    std::vector<std::size_t> inHole =
-        holeComponent(crossings, far, nearestInput, region, loopPoints, input, h, spacing, options);
-    patch.crossings = inHole.size();
+    return far;
+}
 
-    // Input density near the rim: points per area in discs that stay clear of the hole.
-    double probeRadius = options.densityRadius * spacing;
-    std::vector<double> clearance(region.points.size());
+double HoleResampler::inputDensity() const {
+    double probeRadius = kDensityRadius * spacing_;
+    std::vector<double> clearance(region_.points.size());
     double widest = 0;
-    for (std::size_t i = 0; i < region.points.size(); ++i) {
-        const Eigen::Vector2d p = project(inputPoints.row(region.points[i]).cast<double>().transpose());
-        clearance[i] = insidePolygon(region.loop2d, p) ? 0.0 : distanceToPolyline(region.loop2d, p);
+    for (std::size_t i = 0; i < region_.points.size(); ++i) {
+        const Eigen::Vector2d p = region_.project(inputPoints_.row(region_.points[i]).cast<double>().transpose());
+        clearance[i] = insidePolygon(region_.loop2d, p) ? 0.0 : distanceToPolyline(region_.loop2d, p);
         widest = std::max(widest, clearance[i]);
     }
-    probeRadius = std::max(spacing, std::min(probeRadius, 0.9 * widest));
+    probeRadius = std::max(spacing_, std::min(probeRadius, 0.9 * widest));
     std::vector<int32_t> probes;
-    for (std::size_t i = 0; i < region.points.size(); ++i)
-        if (clearance[i] >= probeRadius) probes.push_back(region.points[i]);
-    const std::size_t stride = std::max<std::size_t>(1, probes.size() / 128);
+    for (std::size_t i = 0; i < region_.points.size(); ++i)
+        if (clearance[i] >= probeRadius) probes.push_back(region_.points[i]);
+    const std::size_t stride = std::max<std::size_t>(1, probes.size() / 128);  // about 128 discs
     RowMatrixX3f probePoints(static_cast<Eigen::Index>((probes.size() + stride - 1) / stride), 3);
     for (std::size_t i = 0, row = 0; i < probes.size(); i += stride, ++row)
-        probePoints.row(static_cast<Eigen::Index>(row)) = inputPoints.row(probes[i]);
-    double density = 1.0 / (spacing * spacing);  // fallback: a unit grid of spacing |E|
-    if (probePoints.rows() > 0) {
-        const Neighborhoods counts = input.radius(probePoints, static_cast<float>(probeRadius));
-        density = double(counts.indices.size()) / double(probePoints.rows()) / (M_PI * probeRadius * probeRadius);
-    }
-    patch.density = density;
-    const double diskRadius = std::sqrt(options.diskPacking / density);
-    patch.diskRadius = diskRadius;
+        probePoints.row(static_cast<Eigen::Index>(row)) = inputPoints_.row(probes[i]);
+    if (probePoints.rows() == 0) return 1.0 / (spacing_ * spacing_);  // a unit grid of spacing |E|
+    const Neighborhoods counts = input_.radius(probePoints, static_cast<float>(probeRadius));
+    return double(counts.indices.size()) / double(probePoints.rows()) / (M_PI * probeRadius * probeRadius);
+}
 
-    // Poisson-disk thinning in a seeded random order; input points near the hole are pre-placed.
-    DiskGrid disks(diskRadius);
-    {
-        RowMatrixX3f holeCandidates(static_cast<Eigen::Index>(inHole.size()), 3);
-        for (std::size_t i = 0; i < inHole.size(); ++i)
-            holeCandidates.row(static_cast<Eigen::Index>(i)) = candidates.row(static_cast<Eigen::Index>(inHole[i]));
-        const Neighborhoods near = input.radius(holeCandidates, static_cast<float>(diskRadius));
-        std::vector<int32_t> nearInput(near.indices.begin(), near.indices.end());
-        std::sort(nearInput.begin(), nearInput.end());
-        nearInput.erase(std::unique(nearInput.begin(), nearInput.end()), nearInput.end());
-        for (int32_t index : nearInput) disks.insert(inputPoints.row(index).cast<double>().transpose());
-    }
-    std::mt19937_64 rng(options.seed);
-    std::shuffle(inHole.begin(), inHole.end(), rng);
+std::vector<Eigen::Vector3d> HoleResampler::thin(const std::vector<Eigen::Vector3d>& crossings,
+                                                 std::vector<std::size_t> candidates, double radius) const {
+    DiskGrid disks(radius);
+    RowMatrixX3f holeCandidates(static_cast<Eigen::Index>(candidates.size()), 3);
+    for (std::size_t i = 0; i < candidates.size(); ++i)
+        holeCandidates.row(static_cast<Eigen::Index>(i)) = crossings[candidates[i]].cast<float>().transpose();
+    const Neighborhoods near = input_.radius(holeCandidates, static_cast<float>(radius));
+    std::vector<int32_t> nearInput(near.indices.begin(), near.indices.end());
+    std::sort(nearInput.begin(), nearInput.end());
+    nearInput.erase(std::unique(nearInput.begin(), nearInput.end()), nearInput.end());
+    for (int32_t index : nearInput) disks.insert(inputPoints_.row(index).cast<double>().transpose());
+    std::mt19937_64 rng(options_.seed);
+    std::shuffle(candidates.begin(), candidates.end(), rng);
     std::vector<Eigen::Vector3d> kept;
-    for (std::size_t i : inHole) {
+    for (std::size_t i : candidates) {
         if (!disks.free(crossings[i])) continue;
         disks.insert(crossings[i]);
         kept.push_back(crossings[i]);
     }
+    return kept;
+}
 
-    // One Newton step onto f = 0, then normals from grad f.
+void HoleResampler::project(const std::vector<Eigen::Vector3d>& kept, ResampledPatch& patch) const {
     RowMatrixX3f samples(static_cast<Eigen::Index>(kept.size()), 3);
     for (std::size_t i = 0; i < kept.size(); ++i) samples.row(static_cast<Eigen::Index>(i)) = kept[i].cast<float>().transpose();
     std::vector<float> f;
     RowMatrixX3f gradients;
-    surface.evaluate(samples, f, &gradients);
+    surface_.evaluate(samples, f, &gradients);
     for (Eigen::Index i = 0; i < samples.rows(); ++i) {
         const double g2 = gradients.row(i).squaredNorm();
         if (g2 > 0) samples.row(i) -= (f[static_cast<std::size_t>(i)] / g2) * gradients.row(i);
     }
-    surface.evaluate(samples, f, &gradients);
+    surface_.evaluate(samples, f, &gradients);
     RowMatrixX3f normals(samples.rows(), 3);
     for (Eigen::Index i = 0; i < samples.rows(); ++i) {
         const float length = gradients.row(i).norm();
-        normals.row(i) = length > 0 ? Eigen::RowVector3f(gradients.row(i) / length) : Eigen::RowVector3f(region.normal.cast<float>().transpose());
+        normals.row(i) = length > 0 ? Eigen::RowVector3f(gradients.row(i) / length)
+                                    : Eigen::RowVector3f(region_.normal.cast<float>().transpose());
     }
-    if (inputNormals.rows() == inputPoints.rows() && samples.rows() > 0) {
-        const Neighborhoods nearest = input.knn(samples, 1);
+    if (inputNormals_.rows() == inputPoints_.rows() && samples.rows() > 0) {
+        const Neighborhoods nearest = input_.knn(samples, 1);
         double agreement = 0;
         for (Eigen::Index i = 0; i < samples.rows(); ++i)
-            agreement += normals.row(i).dot(inputNormals.row(nearest.indices[nearest.begin(static_cast<std::size_t>(i))]));
+            agreement += normals.row(i).dot(inputNormals_.row(nearest.indices[nearest.begin(static_cast<std::size_t>(i))]));
         if (agreement < 0) normals = -normals;
     }
     patch.points = std::move(samples);
     patch.normals = std::move(normals);
+}
+
+}  // namespace
+
+ResampledPatch resampleHole(const MultiLevelRbf& surface, const InfluenceRegion& region, const KdTree& input,
+                            const RowMatrixX3f& inputNormals, const ResampleOptions& options, Interrupter* interrupter) {
+    initializeOpenVdb();
+    ResampledPatch patch;
+    if (!(region.spacing > 0) || region.loop2d.size() < 3) return patch;
+    const HoleResampler resampler(surface, region, input, inputNormals, options);
+    const openvdb::FloatGrid::Ptr band = resampler.growBand(patch.voxels, interrupter);
+    const std::vector<Eigen::Vector3d> crossings = resampler.jitterOntoSurface(resampler.zeroCrossings(*band));
+    Neighborhoods nearestInput;
+    const std::vector<std::size_t> far = resampler.farFromInput(crossings, nearestInput);
+    std::vector<std::size_t> inHole =
+        holeComponent(crossings, far, nearestInput, region, resampler.loopPoints(), input, resampler.voxelEdge(), region.spacing);
+    patch.crossings = inHole.size();
+    patch.density = resampler.inputDensity();
+    patch.diskRadius = std::sqrt(options.diskPacking / patch.density);
+    resampler.project(resampler.thin(crossings, std::move(inHole), patch.diskRadius), patch);
     return patch;
 }
 

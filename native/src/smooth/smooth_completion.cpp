@@ -1,6 +1,7 @@
 #include "mend/smooth/smooth_completion.h"
 
 #include "mend/geometry/roughness.h"
+#include "mend/numeric.h"
 
 #include <tbb/parallel_for.h>
 
@@ -14,6 +15,15 @@
 namespace mend {
 namespace {
 
+// The shape ratio at which the coarse levels' regularization has faded to 0 (a region no
+// quadric holds: most of the bunny's measure 3.7-22, quadric-plus-relief rings 1.2-1.8).
+constexpr double kShapeRatioLimit = 3.0;
+// Window of the local quadrics that measure the relief, in spacings (the detail stage's and
+// the benchmark's roughness window).
+constexpr double kShapeWindow = 5.0;
+// Windows of the shape ratio's relief term are centred at up to this many region points.
+constexpr std::size_t kShapeCentres = 1000;
+
 double secondsSince(std::chrono::steady_clock::time_point start) {
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 }
@@ -23,8 +33,7 @@ double secondsSince(std::chrono::steady_clock::time_point start) {
 double shapeRatio(const KdTree& tree, const std::vector<int32_t>& region, double window, double spacing) {
     const RowMatrixX3f& points = tree.points();
     const QuadricResidual whole = quadricResidual(points, region.data(), static_cast<int64_t>(region.size()), window * spacing);
-    // Windows at up to 1000 of the region's points (every k-th): enough for a mean.
-    const std::size_t stride = std::max<std::size_t>(1, region.size() / 1000);
+    const std::size_t stride = std::max<std::size_t>(1, region.size() / kShapeCentres);
     RowMatrixX3f centres(static_cast<Eigen::Index>((region.size() + stride - 1) / stride), 3);
     for (std::size_t i = 0, r = 0; i < region.size(); i += stride, ++r) centres.row(static_cast<Eigen::Index>(r)) = points.row(region[i]);
     const RoughnessTerms local = quadricRoughnessTerms(points, tree, centres, static_cast<float>(window * spacing));
@@ -34,7 +43,7 @@ double shapeRatio(const KdTree& tree, const std::vector<int32_t>& region, double
 
 }  // namespace
 
-ResampledPatch completeHole(const KdTree& tree, const RowMatrixX3f& normals, const HoleToFill& hole,
+HoleCompletion completeHole(const KdTree& tree, const RowMatrixX3f& normals, const HoleToFill& hole,
                             const SmoothCompletionOptions& options, HolePatchStats* stats, Interrupter* interrupter) {
     HolePatchStats local;
     HolePatchStats& out = stats ? *stats : local;
@@ -42,7 +51,9 @@ ResampledPatch completeHole(const KdTree& tree, const RowMatrixX3f& normals, con
     out.loopPoints = hole.loop.size();
 
     auto start = std::chrono::steady_clock::now();
-    const InfluenceRegion region = computeInfluenceRegion(tree, normals, hole.loop, hole.spacing, options.influence);
+    HoleCompletion completion;
+    completion.region = computeInfluenceRegion(tree, normals, hole.loop, hole.spacing, options.influence);
+    const InfluenceRegion& region = completion.region;
     out.regionSeconds = secondsSince(start);
     out.regionPoints = region.points.size();
     out.variance = region.variance, out.curvature = region.curvature;
@@ -58,10 +69,10 @@ ResampledPatch completeHole(const KdTree& tree, const RowMatrixX3f& normals, con
         regionNormals.row(static_cast<Eigen::Index>(i)) = normals.row(region.points[i]);
     }
     RbfOptions rbf = options.rbf;
-    if (options.shapeRegularization > 0.0 && options.shapeRatioLimit > 1.0) {
-        out.shapeRatio = shapeRatio(tree, region.points, options.shapeWindow, region.spacing);
+    if (options.shapeRegularization > 0.0) {
+        out.shapeRatio = shapeRatio(tree, region.points, kShapeWindow, region.spacing);
         if (out.shapeRatio > 0.0) {
-            const double t = std::clamp((options.shapeRatioLimit - out.shapeRatio) / (options.shapeRatioLimit - 1.0), 0.0, 1.0);
+            const double t = std::clamp((kShapeRatioLimit - out.shapeRatio) / (kShapeRatioLimit - 1.0), 0.0, 1.0);
             rbf.coarseRegularization += options.shapeRegularization * t;
         }
     }
@@ -74,12 +85,12 @@ ResampledPatch completeHole(const KdTree& tree, const RowMatrixX3f& normals, con
 
     start = std::chrono::steady_clock::now();
     ResampleOptions resample = options.resample;
-    resample.seed = options.resample.seed ^ (0x9E3779B97F4A7C15ull * static_cast<uint64_t>(hole.id + 1));
-    ResampledPatch patch = resampleHole(surface, region, tree, normals, resample, interrupter);
+    resample.seed = deriveSeed(options.resample.seed, SeedStream::Thinning, hole.id);
+    completion.patch = resampleHole(surface, region, tree, normals, resample, interrupter);
     out.resampleSeconds = secondsSince(start);
-    out.voxels = patch.voxels;
-    out.added = static_cast<std::size_t>(patch.points.rows());
-    return patch;
+    out.voxels = completion.patch.voxels;
+    out.added = static_cast<std::size_t>(completion.patch.points.rows());
+    return completion;
 }
 
 namespace {
@@ -146,13 +157,16 @@ SmoothCompletion completeHoles(const KdTree& tree, const RowMatrixX3f& normals, 
                                const SmoothCompletionOptions& options, Interrupter* interrupter) {
     if (normals.rows() != tree.points().rows()) throw InputError("smooth completion: normals and points differ in count");
     std::vector<ResampledPatch> patches(holes.size());
+    std::vector<InfluenceRegion> regions(holes.size());
     std::vector<HolePatchStats> stats(holes.size());
     std::atomic<bool> cancelled{false};
     std::atomic<int> finished{0};
     auto fillOne = [&](std::size_t i) {
         if (cancelled.load()) return;
         try {
-            patches[i] = completeHole(tree, normals, holes[i], options, &stats[i], interrupter);
+            HoleCompletion completion = completeHole(tree, normals, holes[i], options, &stats[i], interrupter);
+            patches[i] = std::move(completion.patch);
+            regions[i] = std::move(completion.region);
         } catch (const Cancelled&) {
             cancelled.store(true);
         } catch (const std::exception& error) {
@@ -160,14 +174,12 @@ SmoothCompletion completeHoles(const KdTree& tree, const RowMatrixX3f& normals, 
             stats[i].id = holes[i].id;
             stats[i].error = error.what();
             patches[i] = ResampledPatch{};
+            regions[i] = InfluenceRegion{};
         }
         const int done = ++finished;
         if (interrupter && interrupter->wasInterrupted(100 * done / int(holes.size()))) cancelled.store(true);
     };
-    if (options.parallelHoles)
-        tbb::parallel_for(std::size_t(0), holes.size(), fillOne);
-    else
-        for (std::size_t i = 0; i < holes.size(); ++i) fillOne(i);
+    tbb::parallel_for(std::size_t(0), holes.size(), fillOne);
     if (cancelled.load()) throw Cancelled();
 
     dropOverlapsBetweenPatches(patches, stats);
@@ -188,6 +200,7 @@ SmoothCompletion completeHoles(const KdTree& tree, const RowMatrixX3f& normals, 
         row += patch.points.rows();
     }
     result.holes = std::move(stats);
+    result.regions = std::move(regions);
     return result;
 }
 

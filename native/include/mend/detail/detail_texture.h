@@ -18,17 +18,13 @@ enum class DetailOperator {
 struct DetailTextureOptions {
     DetailOperator op = DetailOperator::Trilateral;
     /// Neighbours of eq. 2 (N_k(p_i)). 16 is about 2.3 spacings: the scale of the relief the
-    /// texture describes; scale-free (counts, not lengths).
+    /// texture describes (counts, not lengths, so it follows the density).
     int k = 16;
-    /// Neighbours of the small quadric whose mean curvature feeds w_h (the feature scale).
-    int curvatureK = 16;
     /// Neighbours of the wide quadric standing for the smooth base surface (radius about 7
-    /// spacings): its curvature is subtracted from c, and the point's height above it is the
-    /// relief height. Must exceed k; wider keeps larger relief, narrower follows the shape.
+    /// spacings): its curvature term is subtracted from c (so that a sphere or any smooth
+    /// surface has detail ~0), and the point's height above it is the relief height. Must
+    /// exceed k; wider keeps larger relief, narrower follows the shape.
     int baseK = 160;
-    /// Subtract from c the value the smooth base surface alone would give (so that a sphere
-    /// or any smooth surface has detail ~0 and the detail is relief only).
-    bool compensateCurvature = true;
 };
 
 /// Per-point results, in the order of the query points.
@@ -39,20 +35,9 @@ struct DetailTexture {
     /// Height of the point above the wide base quadric fitted to its baseK neighbours (the
     /// point itself left out), along its normal: the relief in length units.
     std::vector<float> relief;
-    /// Mean curvature from the small quadric (positive where the surface bends away from the
-    /// normal, as mend::meanCurvature).
+    /// Mean curvature from the small (16-neighbour) quadric (positive where the surface bends
+    /// away from the normal, as mend::meanCurvature).
     std::vector<float> meanCurvature;
-};
-
-/// Row-normalised weights of eq. 2 (CSR): row r belongs to queryPoints[r] and holds its
-/// neighbours neighbors[offsets[r] .. offsets[r+1]) with weights summing to 1. The operator as
-/// a linear map: c_r = <n_r, p_r - sum_j w_rj q_j> (sign as DetailTexture::detail, before the
-/// base-surface compensation). Detail synthesis inverts it to put a synthesized texture back
-/// on the points.
-struct OperatorStencil {
-    std::vector<int64_t> offsets{0};
-    std::vector<int32_t> neighbors;
-    std::vector<float> weights;
 };
 
 /// Detail texture of selected points of a cloud.
@@ -62,12 +47,12 @@ struct OperatorStencil {
 /// @param[in] queryPoints indices of the points to evaluate; empty = every point
 /// @param[in] options     operator and neighbourhood sizes
 /// @param[in] interrupter progress / cancel (may be null)
-/// @param[out] stencil    optional: the weights the operator used, one row per query point
 /// Neighbours outside `queryPoints` take part in the means; their curvature (for w_h) is taken
-/// equal to the query point's, which is exact on the interior of a query region.
+/// equal to the query point's, which is exact on the interior of a query region. The feature
+/// curvature of w_h comes from a quadric over the 16 nearest neighbours; both quadrics leave out
+/// neighbours facing the other way (the far side of a thin part).
 DetailTexture computeDetailTexture(const RowMatrixX3f& positions, const RowMatrixX3f& normals, const KdTree& tree,
                                    const std::vector<int32_t>& queryPoints, const DetailTextureOptions& options = {},
-                                   Interrupter* interrupter = nullptr,
-                                   OperatorStencil* stencil = nullptr);
+                                   Interrupter* interrupter = nullptr);
 
 }  // namespace mend

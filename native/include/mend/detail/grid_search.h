@@ -8,34 +8,15 @@
 
 namespace mend {
 
-enum class GridSearchMethod {
-    /// Exact k-NN: grids rotated into their principal axes (distances unchanged), sorted on the
-    /// first axis; the scan walks outwards from the query and stops when the first-axis gap
-    /// alone exceeds the k-th best; partial distances stop early. Recall 1.
-    Exact,
-    /// p-stable locality-sensitive hashing (Datar et al. 2004), as the paper; candidates from
-    /// all tables re-ranked exactly. Approximate.
-    Lsh,
-};
-
-struct GridSearchOptions {
-    GridSearchMethod method = GridSearchMethod::Exact;
-    /// LSH tables (L); more raises recall and cost.
-    int lshTables = 24;
-    /// Hash functions per table (K); more makes buckets smaller (faster, lower recall).
-    int lshHashes = 6;
-    /// Bucket width w as a multiple of the database's RMS spread per hash direction (scale-free).
-    float lshWidthScale = 1.0f;
-    /// Seed of the LSH projections.
-    uint64_t seed = 1;
-};
-
-/// Index over a fixed set of equally sized grids (rows of `dims` floats); built once, queried
-/// many times from any thread (const queries).
+/// Exact k-nearest-neighbour index over a fixed set of equally sized grids (rows of `dims`
+/// floats); built once, queried many times from any thread (const queries). The grids are
+/// rotated into their principal axes (distances unchanged) and sorted on the first axis; a
+/// query walks outwards from its place and stops when the first-axis gap alone exceeds the
+/// k-th best, and partial distances stop early.
 class GridIndex {
   public:
     /// @param[in] grids count x dims values, copied
-    GridIndex(const float* grids, int64_t count, int dims, const GridSearchOptions& options = {});
+    GridIndex(const float* grids, int64_t count, int dims);
     ~GridIndex();
     GridIndex(GridIndex&&) noexcept;
     GridIndex& operator=(GridIndex&&) noexcept;
@@ -45,8 +26,8 @@ class GridIndex {
     /// The k nearest grids by eq. 4, nearest first.
     /// @param[out] indices, distances2 at least k entries each
     /// @param[in] seeds, seedCount grids likely near the query (e.g. its previous answer; up to
-    ///            32 are used): Exact only; they make the search faster, never different.
-    /// Returns how many were found (k, or fewer when the index is small / LSH finds fewer).
+    ///            32 are used): they make the search faster, never different.
+    /// Returns how many were found (k, or fewer when the index is smaller).
     int knn(const float* query, int k, int32_t* indices, float* distances2, const int32_t* seeds = nullptr,
             int seedCount = 0) const;
 

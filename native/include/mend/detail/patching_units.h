@@ -11,12 +11,14 @@ namespace mend {
 
 struct PatchingUnitOptions {
     /// s: a cluster stops growing when its bounding-sphere radius R_c (about its centroid)
-    /// would exceed s * |E|. Paper range [1.7, 4]; 2 gives ~15 points per cluster.
+    /// would exceed s * |E|. Paper range [1.7, 4]; 2 gives ~15 points per cluster. Larger
+    /// units copy larger pieces of relief (and blend more where they overlap).
     double clusterScale = 2.0;
-    /// delta: grown radius R_C = (s + delta) * |E|, so neighbouring units overlap by about
-    /// delta * |E| on each side. 1 keeps every point in ~2-4 units.
-    double overlapScale = 1.0;
 };
+
+/// delta: the grown radius is R_C = (s + delta) * |E|, so neighbouring units overlap by about
+/// delta * |E| on each side; 1 keeps every point in ~2-4 units.
+inline constexpr double kUnitOverlap = 1.0;
 
 /// Flat CSR output: unit u holds members[offsets[u] .. offsets[u+1]) (indices into the
 /// clustered points, nearest the centroid first).
@@ -42,7 +44,7 @@ struct PatchingUnits {
 ///                         completed points from index `firstSmoothPoint` on
 /// @param[in] firstSmoothPoint index of the first smooth completed point in `points`
 /// @param[in] spacing      |E|, the mean nearest-neighbour distance of the input
-/// @param[in] options      s and delta
+/// @param[in] options      s
 /// @param[in] interrupter  progress / cancel (may be null)
 /// Deterministic: seeds start at point 0 and follow the growth front.
 PatchingUnits buildPatchingUnits(const RowMatrixX3f& points, int32_t firstSmoothPoint, double spacing,

@@ -13,18 +13,18 @@ struct TextureGridOptions {
     /// M, nodes per side (paper: 5 or 7). 7 resolves relief down to ~1 spacing with the
     /// default R_C = 3 |E| (node step h = 2 R_G / (M - 1) ~ |E|); 5 is coarser and faster.
     int resolution = 7;
-    /// k of eq. 3: nearest projected neighbours averaged into one node.
-    int nodeNeighbors = 9;
-    /// sigma_t of eq. 3 as a fraction of R_G. The paper's 0.5 (R_G / 2 = 1.5 node steps at
-    /// M = 7) averages the 9 neighbours almost uniformly and blurs relief of ~1 spacing; 0.12
-    /// (~0.35 node steps) keeps it.
-    float nodeSigma = 0.12f;
-    /// In-plane orientation of the frames: zero (default) = the neighbourhood's principal axes
-    /// (random for a round neighbourhood); otherwise X = this direction projected onto the
-    /// tangent plane, so that grids of one hole share an orientation (PCA axes where the
-    /// direction lies within 60 degrees of the normal).
+    /// In-plane orientation of the frames: zero = the neighbourhood's principal axes (random
+    /// for a round neighbourhood); otherwise X = this direction projected onto the tangent
+    /// plane, so that the grids of one hole share an orientation (PCA axes where the direction
+    /// lies within 60 degrees of the normal).
     Eigen::Vector3f frameReference = Eigen::Vector3f::Zero();
 };
+
+/// k of eq. 3: the nearest projected neighbours averaged into one node.
+inline constexpr int kNodeNeighbors = 9;
+/// sigma_t of eq. 3 as a fraction of R_G: 0.12 (~0.35 node steps at M = 7) keeps relief of ~1
+/// spacing, which the paper's R_G / 2 (1.5 node steps) averages away.
+inline constexpr float kNodeSigma = 0.12f;
 
 /// Local frame of a grid: Z = smallest principal axis oriented with the point's normal,
 /// Y = middle axis, X = Y x Z (or X along a reference direction, Y = Z x X). Node (i, j) sits at origin + (-R + i h) X + (-R + j h) Y.
@@ -38,7 +38,8 @@ struct GridFrame {
 };
 
 /// The node weights of eq. 3 for one neighbourhood: node t uses slots[t*perNode + m] (an index
-/// into the neighbourhood, -1 = unused) with Gaussian weights (sigma_t = R_G / 2) summing to 1.
+/// into the neighbourhood, -1 = unused) with Gaussian weights (sigma_t = kNodeSigma R_G)
+/// summing to 1.
 /// Stored once so that grids of changing values are rebuilt cheaply.
 struct GridStencil {
     int resolution = 0;
@@ -97,7 +98,7 @@ struct TextureGrids {
 /// @param[in] centers     points receiving a grid; degenerate neighbourhoods are dropped
 /// @param[in] radius      R_C
 /// @param[in] channelValues per channel, a per-point array over the whole cloud
-/// @param[in] options     M and eq. 3's k
+/// @param[in] options     M and the frames' orientation
 TextureGrids buildTextureGrids(const RowMatrixX3f& positions, const RowMatrixX3f& normals, const KdTree& tree,
                                const std::vector<int32_t>& centers, float radius,
                                const std::vector<const float*>& channelValues, const TextureGridOptions& options = {},

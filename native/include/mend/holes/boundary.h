@@ -14,28 +14,6 @@ struct BoundaryOptions {
     /// Neighbours per point, projected onto the point's tangent plane. 16 sees a gap of one
     /// missing row of points while staying local (Bendels et al. use 12-20).
     int k = 16;
-    /// Weights of the three criteria; they are normalised to sum 1. The angle criterion is the
-    /// most reliable alone (a gap is a gap whatever the density), the half-disc criterion
-    /// separates the rim from the row just inside it, and the shape criterion is the noisiest.
-    double angleWeight = 0.5;
-    double halfDiscWeight = 0.3;
-    double shapeWeight = 0.2;
-    /// Points with a probability of at least this are measured once more with their reverse
-    /// neighbours added (the points that have them among their own k nearest; see
-    /// refineWithReverseNeighbours, which detection calls once it knows which points it works
-    /// on), and take the new probability when those narrow their largest angular gap by a
-    /// quarter or more. At a density step (two scans of different resolution side by side)
-    /// the dense side's k nearest all lie on the dense side, so it looked like a border; the
-    /// sparse points across the step do have it among their neighbours. A rim's gap is the
-    /// hole: nothing there has the rim point as a neighbour. Measured: on 12 sheets with a 10x
-    /// density step and no hole (white noise and jittered grids) 1 spurious hole instead of 20;
-    /// the corpus sheet gives its border and its hole and nothing else. 14 of the benchmark's
-    /// 16 cases are bit for bit the same; the bunny with three r = 0.1 holes (a merged scan,
-    /// whose overlaps are density steps) and the torus with three r = 0.1 holes (anisotropic
-    /// sampling) get other rim points: TR 3.32e-3 -> 3.23e-3 and 1.24e-3 -> 1.32e-3. 0.45 looks
-    /// at strong candidates only; 0.3 (the bridges too) cost 0.4 s more on 1M points and gave
-    /// the corpus sheet the same loops. Above 1: off.
-    double reverseFrom = 0.45;
 };
 
 /// Everything the boundary stage measures per point; the loop stage reuses it.
@@ -61,22 +39,25 @@ struct BoundaryField {
 ///  - shape: ratio t = l1/l2 of the eigenvalues of the projected neighbours' 2x2 covariance.
 ///    The ideal shapes are a line (t = 0), a half disc (t_b = 0.2795, the boundary) and a disc
 ///    (t = 1, the interior); P_shape is the half disc's barycentric coordinate on that segment.
-///  - P = w_a P_angle + w_h P_halfdisc + w_s P_shape.
+///  - P = w_a P_angle + w_h P_halfdisc + w_s P_shape (weights 0.5, 0.3, 0.2: the angle
+///    criterion is the most reliable alone, the shape criterion the noisiest).
 /// @param[in] tree kd-tree over the cloud
 /// @param[in] normals unit normals, one per tree point (orientation does not matter)
-/// @param[in] options neighbourhood size and weights
+/// @param[in] options neighbourhood size
 /// @param[in] interrupter progress and cancellation (may be null); throws Cancelled
 /// Throws InputError when the cloud has fewer than k + 1 points or the normals do not match.
 BoundaryField computeBoundaryField(const KdTree& tree, const RowMatrixX3f& normals,
                                    const BoundaryOptions& options = {},
                                    Interrupter* interrupter = nullptr);
 
-/// The second look of BoundaryOptions::reverseFrom on a field of computeBoundaryField: each
-/// point with a probability of at least reverseFrom is measured again with its reverse
-/// neighbours (the points within their own k-th neighbour distance of it, up to 3 of its own
-/// k-th distances away) added to its k nearest, and takes the new probability and inward
-/// direction when that narrows its largest angular gap by a quarter or more. Does nothing when
-/// reverseFrom > 1.
+/// The second look at likely boundary points (probability at least 0.45): each is measured
+/// again with its reverse neighbours (the points within their own k-th neighbour distance of
+/// it, up to 3 of its own k-th distances away) added to its k nearest, and takes the new
+/// probability and inward direction when that narrows its largest angular gap by a quarter or
+/// more. At a density step (two scans of different resolution side by side) the dense side's k
+/// nearest all lie on the dense side, so it looks like a border; the sparse points across the
+/// step do have it among their neighbours. A rim's gap is the hole: nothing there has the rim
+/// point as a neighbour.
 /// @param[in] tree, normals, options as for computeBoundaryField
 /// @param[in,out] field the measures of computeBoundaryField (its densitySpacing is used)
 /// @param[in] interrupter progress and cancellation (may be null); throws Cancelled

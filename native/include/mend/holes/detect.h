@@ -15,7 +15,6 @@ namespace mend {
 struct DetectOptions {
     BoundaryOptions boundary;  ///< per-point criteria
     LoopOptions loops;         ///< candidates, links, noise filter
-    ClassifyOptions classify;  ///< hole or border
     NormalOptions normals;     ///< used only when the cloud has no normals
     RegularityOptions regularity;  ///< irregular (white-noise) sampling: detect on a blue-noise subset
 };

@@ -36,44 +36,25 @@ struct HoleLoop {
 struct LoopOptions {
     /// Points with boundary probability >= threshold are boundary candidates. On blue-noise
     /// samples a point on the rim scores 0.85-1, one a spacing inside 0.55-0.75, interior
-    /// points 0.1-0.3; so the band is about two rows wide. Higher thresholds open gaps in the
-    /// band at the tips of star-shaped holes (0.6 already loses some).
+    /// points 0.1-0.3, so the band is about two rows wide.
     double threshold = 0.45;
-    /// Hysteresis: points with bridgeThreshold <= P < threshold that lie within one link of a
-    /// strong candidate join the graph as bridges. They close the band where the rim dips
-    /// below the threshold (the sharp tip of an elongated hole), never seed a loop, are never
-    /// linked to each other, and cost more to cross (their P is low), so a loop uses them only
-    /// where the strong band is open. A value >= threshold disables them.
-    double bridgeThreshold = 0.3;
-    /// Candidates closer than this are linked. A cut through blue-noise samples leaves gaps of
-    /// up to ~3 spacings between the rim's candidates (the tips of a star-shaped hole, where the
-    /// angle criterion is weaker); 3.5 bridges them. Bands of nearby holes that merge are
-    /// separated again by peeling.
+    /// Candidates closer than this are linked: a cut through blue-noise samples leaves gaps of
+    /// up to ~3 spacings between the rim's candidates (the tips of a star-shaped hole).
     double linkRadius = 3.5;
-    /// Geodesic radius (along the band) of the gate that cuts the band at the seed so that the
-    /// shortest path has to go around the loop. It must exceed the band's width plus one link.
-    double gateRadius = 6.0;
-    /// After a loop is taken, candidates within this distance of it are removed from the band
-    /// (its inner rows), so that a band holding two loops yields both and a loop is found once.
-    double peelRadius = 2.0;
     /// Loops with fewer points, or a shorter perimeter (in spacings), are noise and dropped.
     int minPoints = 10;
     double minPerimeter = 8.0;
-    /// Added to 2 - P(p) - P(q) in the edge cost so that two certain points (P = 1) are not
-    /// linked for free: among equally likely paths the shorter wins.
-    double costEpsilon = 0.05;
-    /// Seeds tried per band that fail to close before the rest of the band is given up.
-    int maxFailures = 4;
 };
 
 /// Boundary candidates linked into closed loops, unclassified (isBorder false, sideScore 0).
 ///
 /// Method: the candidates are the points with P >= threshold (strong) and, as bridges, the
-/// points with P >= bridgeThreshold within one link of a strong one (weak; linked only to
-/// strong candidates, their edges cost kBridgeCost = 4 times more, never seeds). Candidates
+/// points with P >= 0.3 within one link of a strong one (weak; linked only to strong
+/// candidates, their edges cost 4 times more, never seeds: they close the band where the rim
+/// dips below the threshold, at the sharp tip of an elongated hole). Candidates
 /// are linked to the candidates within linkRadius (times the smaller of
 /// the two local spacings, so a sparse region does not bridge a dense one), with the edge cost
-/// ||p - q|| (2 - P(p) - P(q) + costEpsilon)^2 max(1, ||p - q|| / spacing). That is the paper's
+/// ||p - q|| (2 - P(p) - P(q) + 0.05)^2 max(1, ||p - q|| / spacing). That is the paper's
 /// ||p - q|| (2 - P(p) - P(q)) with two changes: the certainty term is squared, so the path
 /// keeps to the outermost (most probable) row of the band instead of cutting through the row
 /// inside, and the last factor makes a chain of short hops cheaper than one long jump over the
@@ -81,7 +62,7 @@ struct LoopOptions {
 /// loop: the seed is the band's most probable point (ties: smallest position, so the result
 /// does not depend on the point order); the gate is the plane through the seed that contains
 /// the seed's normal and inward direction (it crosses the band there); edges across that plane
-/// within gateRadius (along the band) of the seed are removed, and Dijkstra from the seed,
+/// within 6 spacings (along the band) of the seed are removed, and Dijkstra from the seed,
 /// leaving on one side of the gate, finds the cheapest way back to it from the other side:
 /// that path around is the loop (when there is none, once more with half the gate, for a
 /// narrow hole). The loop is then moved onto the band's outermost row: a loop point is
@@ -89,7 +70,7 @@ struct LoopOptions {
 /// quarter spacing farther towards the missing surface (against the inward directions), and a
 /// point more than 0.4 spacings behind the chord of its two neighbours (at most 3.2 spacings
 /// apart) is dropped (a dent of the sampling, not a feature of the rim). A band that does not go around (an open chain) has no such path. Loops with too few points, too short, or mostly running beside a loop already found
-/// are dropped; the candidates within peelRadius of each loop (and of each failed seed) leave
+/// are dropped; the candidates within 2 spacings of each loop (and of each failed seed) leave
 /// the band before the next seed.
 /// Loops are returned in a deterministic order (by perimeter, largest first), ids 0, 1, ...
 /// @param[in] tree kd-tree over the cloud
@@ -103,13 +84,6 @@ std::vector<HoleLoop> extractBoundaryLoops(const KdTree& tree, const RowMatrixX3
                                            const LoopOptions& options = {},
                                            Interrupter* interrupter = nullptr);
 
-struct ClassifyOptions {
-    /// |sideScore| below this is undecided (a loop seen edge on, like the equator of a
-    /// hemisphere or the end of a tube); such a loop is a border when its diameter is at
-    /// least borderExtent times the largest loop diameter of the cloud, else a hole.
-    double undecidedScore = 0.2;
-    double borderExtent = 0.999;
-};
 
 /// Sets isBorder and sideScore of each loop.
 ///
@@ -120,12 +94,13 @@ struct ClassifyOptions {
 /// -d_i . (N x t_i) / |t_i|: positive when the missing region is enclosed by the loop (a hole),
 /// negative when the surface is enclosed and the missing region is outside (the border of an
 /// open scan). A hole has the missing region inside it whatever the surface's curvature, so
-/// the rule holds on spheres and tori as well as on planes.
+/// the rule holds on spheres and tori as well as on planes. A loop seen edge on (|sideScore|
+/// < 0.2: the equator of a hemisphere, the end of a tube) is a border when it is the cloud's
+/// widest loop, else a hole.
 /// @param[in,out] loops loops of extractBoundaryLoops
 /// @param[in] field the boundary stage's measures (inward directions)
 /// @param[in] points positions of the cloud
-void classifyLoops(std::vector<HoleLoop>& loops, const BoundaryField& field, const RowMatrixX3f& points,
-                   const ClassifyOptions& options = {});
+void classifyLoops(std::vector<HoleLoop>& loops, const BoundaryField& field, const RowMatrixX3f& points);
 
 /// Which loops to keep. Lengths are absolute (scene units; multiply by DetectionResult::spacing
 /// to give them in spacings); zero / infinity disable a bound.

@@ -18,19 +18,15 @@ namespace mend {
 
 struct RegularityOptions {
     /// Detection runs on a blue-noise subset when the regularity (see samplingRegularity) is
-    /// below this; 0 turns that off. Measured: regular clouds 0.74 (jittered grid) to 1.09
-    /// (icosphere), the bunny scan 0.78; a random half of the bunny 0.63 (22 loops found
-    /// instead of its 8), a random quarter 0.56, white noise 0.48-0.50.
+    /// below this; 0 turns that off. Regular clouds measure 0.74 (jittered grid) to 1.09
+    /// (icosphere), the bunny scan 0.78, white noise 0.48-0.50.
     double minRegularity = 0.7;
-    /// Radius of the subset's exclusion discs, in local density spacings. 1 brings white noise
-    /// to a regularity of about 0.72, near the floor of the clouds detection was designed on,
-    /// and keeps 40% of its points. Measured on 1M white-noise points with 3 holes (all found
-    /// at each radius): 0.9 leaves 31 loops of 10-12 points in the largest random gaps, 1.0
-    /// leaves 10, 1.1 one, but at 1.1 a random half of the bunny loses 3 of its 5 small natural
-    /// holes (1.0: 2); 0.75 and below leave spurious loops on the bunny's random half and
-    /// quarter (docs/robustness.md).
-    double exclusionRadius = 1.0;
 };
+
+/// Radius of the blue-noise subset's exclusion discs that detection uses, in local density
+/// spacings: it brings white noise to a regularity of about 0.72, near the floor of the clouds
+/// the boundary criteria were designed on, and keeps 40% of its points.
+inline constexpr double kSubsetExclusionRadius = 1.0;
 
 /// Local density spacing of each point from the distance r_k to its k-th nearest neighbour:
 /// r_k sqrt(pi / k), the spacing 1/sqrt(rho) of a uniform density rho with k points in the disc

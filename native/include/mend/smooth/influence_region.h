@@ -13,45 +13,10 @@
 namespace mend {
 
 struct InfluenceOptions {
-    /// Weights of roughness and curvature in R (the paper's alpha + beta = 1).
-    double alpha = 0.5;
-    double beta = 0.5;
-    /// Units of R. The paper's R = alpha*E + beta*k mixes a squared length (E) and an inverse
-    /// length (k). We use dimensionless forms: E' = sqrt(E) / |E| (the loop's distance spread
-    /// about its plane, in spacings) and k' = k * |E| (turning per spacing of loop: ~0 for a
-    /// smooth rim, ~1 for a zig-zag), and R = |E| * (baseOffset + roughnessGain *
-    /// (alpha*E' + beta*k')). So a flat round hole gets R ~ baseOffset spacings and R grows
-    /// with the roughness of the rim, both out of and within its plane.
-    /// baseOffset 8 rather than "a few": the ring is all the RBF sees of the surface, and on the
-    /// completion benchmark 8 spacings gave a geometric-mean error of 1.28x Poisson's against
-    /// 1.61x with 4 (the coarse levels need enough of the surface to find its course).
+    /// R of a flat round hole, in spacings: the ring is all the RBF sees of the surface, and
+    /// its coarse levels need enough of it to find the surface's course (wider for a hole
+    /// across a bend, narrower to keep unrelated surface out of the fit).
     double baseOffset = 8.0;
-    double roughnessGain = 4.0;
-    /// R is clamped to [minOffset, maxOffset] spacings (a rim so rough that R would swallow
-    /// the model is still bounded).
-    double minOffset = 3.0;
-    double maxOffset = 30.0;
-    /// k is measured at the scale of a few spacings: the turning angle at knot i is taken
-    /// between the chords to the knots curvatureStride before and after it, over their mean
-    /// length. Stride 1 would measure the sampling's zig-zag (any traced rim of a jittered
-    /// scan turns ~30 degrees per knot) rather than the shape of the rim.
-    int curvatureStride = 3;
-    /// Neighbours per point in the graph along which the region grows from the rim.
-    int graphK = 10;
-    /// Graph edges longer than this many spacings are not followed (they jump gaps).
-    double maxEdge = 3.0;
-    /// Graph edges between points whose normals agree less than this cosine are not followed:
-    /// the two sheets of a thin object face opposite ways, so the region stays on the rim's side.
-    double minNormalCos = 0.3;
-    /// Points whose normal makes more than acos(minRimNormalCos) with the rim's mean normal are
-    /// not part of the region: they face away from the hole (the far side of a thin part such as
-    /// an ear, reached around its edge), and a patch fitted to them bends towards that side.
-    double minRimNormalCos = 0.0;
-    /// The rim is one-sided when its mean normal is at least this long (unit normals): the test
-    /// above then uses that mean. Below it the rim's normals spread over more than a hemisphere
-    /// (a cut across the tip of an ear: 0.16 on the demo's, 0.6-1.0 on every other hole of the
-    /// benchmark and demo) and each point is tested against the rim point its growth started from.
-    double oneSidedRim = 0.5;
 };
 
 /// A hole's influence region and the reference frame it was measured in.
@@ -68,6 +33,12 @@ struct InfluenceRegion {
     double curvature = 0.0;  ///< k: mean curvature of the loop as a curve (1 / length)
     double offset = 0.0;     ///< R: offset of the hull (scene units)
     double spacing = 0.0;    ///< |E| used (mean nearest-neighbour distance along the loop)
+
+    /// Coordinates of x in the reference plane (axisU, axisV about origin).
+    Eigen::Vector2d project(const Eigen::Vector3d& x) const {
+        const Eigen::Vector3d d = x - origin;
+        return Eigen::Vector2d(d.dot(axisU), d.dot(axisV));
+    }
 };
 
 /// Which points lie in the offset hull's projection, in plane coordinates: the signed
@@ -81,12 +52,20 @@ bool insidePolygon(const std::vector<Eigen::Vector2d>& polygon, const Eigen::Vec
 ///
 /// Steps: (1) reference plane by PCA of the loop points B; (2) E = variance of the distances
 /// of B to the plane, k = mean |turning angle| / (mean of the two adjacent chord lengths) over
-/// the loop's knots (chords curvatureStride knots long); (3) the loop is projected onto the plane, its convex hull offset by R
-/// (see InfluenceOptions for the units). Candidates are the input points within a ball around
-/// the hull whose projection lies within R of the hull. The region is the candidates reached
-/// from the loop through the kNN graph over candidates (edges shorter than maxEdge spacings,
-/// normals agreeing when given): this keeps the surface on the rim's side and drops points
-/// of the far side of a sphere or of a thin sheet, whose projection may fall inside the hull.
+/// the loop's knots (chords 3 knots long, so that the sampling's zig-zag is not measured);
+/// (3) the loop is projected onto the plane and its convex hull offset by R. The paper's
+/// R = alpha E + beta k mixes a squared length and an inverse length; Mend uses E' = sqrt(E) /
+/// |E| (the rim's spread about its plane, in spacings) and k' = k |E| (turning per spacing),
+/// R = |E| clamp(baseOffset + 4 (E' + k') / 2, 3, 30): a flat round hole gets baseOffset
+/// spacings, a rough rim more. Candidates are the input points within a ball around the hull
+/// whose projection lies within R of the hull. The region is the candidates reached from the
+/// loop through the 10-nearest-neighbour graph over candidates (edges shorter than 3 spacings,
+/// normals agreeing by a cosine of 0.3 when given): this keeps the surface on the rim's side and
+/// drops points of the far side of a sphere or of a thin sheet, whose projection may fall
+/// inside the hull. Points facing away from the rim's mean normal (the far side of a thin part
+/// reached round its edge) are left out too; on a rim whose normals spread over more than a
+/// hemisphere (mean normal shorter than 0.5, a cut across the tip of an ear) each point is
+/// tested against the rim point its growth started from.
 /// Points just inside a loosely traced rim are kept (they are surface too), so "between the
 /// loop and the hull" is decided by connectivity, not by a point-in-loop test.
 /// Cost: a ball query and a kNN over the candidates, so it follows the region, not the cloud.

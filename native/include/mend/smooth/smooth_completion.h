@@ -18,21 +18,12 @@ struct SmoothCompletionOptions {
     ResampleOptions resample;
     /// Where the influence region is a quadric plus relief, the coarser RBF levels approximate
     /// instead of interpolating (RbfOptions::coarseRegularization), so that the patch does not
-    /// carry the rim's bumps into the hole: shape ratio = RMS residual of one height-field
-    /// quadric over the region / RMS residual of local quadrics over shapeWindow spacings (the
-    /// relief alone). At ratio 1 the coarse levels get shapeRegularization, falling linearly to
-    /// 0 at shapeRatioLimit (a region whose shape no quadric holds, such as most of the bunny's:
-    /// 3.7-22, keeps interpolating). Measured ratios: rippled plane, bumpy sphere and torus
-    /// 1.2-1.8 at r = 0.05 (the sphere 1.6-1.8 and the torus 2.9-4.4 at r = 0.1). 0 = off.
-    /// Session 9, benchmark seeds 1-3 (48 cases) against 0.3: 1.0 makes the smooth patch 6%
-    /// more accurate (geometric mean; 0.6: 4%; the procedural cases 5-20%, one bunny case 9%
-    /// worse) and TR 2.6%, but the fill calmer (detail in range on 36 of 48 instead of 39); with
-    /// DetailOptions::maxAmplitudeGain 1.25 as well, 40 of 48 but TR 2% less accurate. Kept.
+    /// carry the rim's bumps into the hole. Shape ratio = RMS residual of one height-field
+    /// quadric over the region / RMS residual of local quadrics over 5 spacings (the relief
+    /// alone); at ratio 1 the coarse levels get shapeRegularization, falling linearly to 0 at
+    /// ratio 3 (a region whose shape no quadric holds keeps interpolating). 0 = always
+    /// interpolate; larger smooths more over rough rims.
     double shapeRegularization = 0.3;
-    double shapeRatioLimit = 3.0;
-    double shapeWindow = 5.0;
-    /// Fill holes on several threads (results do not depend on it).
-    bool parallelHoles = true;
 };
 
 /// One hole to fill: its rim and its id (reported on the new points).
@@ -63,6 +54,15 @@ struct SmoothCompletion {
     RowMatrixX3f normals;          ///< their unit normals
     std::vector<int32_t> holeIds;  ///< hole id of each new point
     std::vector<HolePatchStats> holes;  ///< one per hole, same order as the input
+    /// The influence region of each hole, same order (empty for a hole whose fit failed): the
+    /// detail stage's constrained points.
+    std::vector<InfluenceRegion> regions;
+};
+
+/// One hole's smooth completion: the influence region it was fitted to and the new points.
+struct HoleCompletion {
+    InfluenceRegion region;
+    ResampledPatch patch;
 };
 
 /// Smooth completion of one hole.
@@ -72,12 +72,12 @@ struct SmoothCompletion {
 /// @param[in] options parameters of the three stages
 /// @param[out] stats what happened (may be null)
 /// @param[in] interrupter progress and cancellation (may be null); throws Cancelled
-ResampledPatch completeHole(const KdTree& tree, const RowMatrixX3f& normals, const HoleToFill& hole,
+HoleCompletion completeHole(const KdTree& tree, const RowMatrixX3f& normals, const HoleToFill& hole,
                             const SmoothCompletionOptions& options = {}, HolePatchStats* stats = nullptr,
                             Interrupter* interrupter = nullptr);
 
-/// Smooth completion of several holes (in parallel when options.parallelHoles; the output is
-/// the same either way). A hole whose fit fails is left unfilled with stats.error set; only
+/// Smooth completion of several holes, in parallel (the output does not depend on the thread
+/// count). A hole whose fit fails is left unfilled with stats.error set; only
 /// Cancelled escapes.
 /// @param[in] tree kd-tree over the input cloud
 /// @param[in] normals unit oriented normals of the input

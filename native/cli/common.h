@@ -1,0 +1,59 @@
+// What the subcommands share: Ctrl-C handling, number parsing, and the options of the registry
+// (mend/options.h) as command-line flags.
+#pragma once
+
+#include "mend/interrupter.h"
+#include "mend/options.h"
+
+#include <cstdint>
+#include <cstdio>
+#include <string>
+#include <vector>
+
+namespace mend::cli {
+
+/// While alive, SIGINT (Ctrl-C) asks the running call to stop: the stages throw Cancelled at
+/// their next check. The previous handler is restored on destruction (also on exceptions).
+class InterruptGuard {
+  public:
+    InterruptGuard();
+    ~InterruptGuard();
+    InterruptGuard(const InterruptGuard&) = delete;
+    InterruptGuard& operator=(const InterruptGuard&) = delete;
+
+  private:
+    void (*previous_)(int);
+};
+
+/// The interrupter the commands give the library: cancels once SIGINT arrived under an
+/// InterruptGuard, and prints each stage as it starts on stderr unless quiet.
+class CommandInterrupter : public Interrupter {
+  public:
+    CommandInterrupter(const char* command, bool quiet) : command_(command), quiet_(quiet) {}
+    void start(const char* name) override;
+    bool wasInterrupted(int percent = -1) override;
+
+  private:
+    const char* command_;
+    bool quiet_;
+};
+
+/// A whole decimal number (strtod syntax) into value; false when the text is not one.
+bool parseNumber(const char* text, double& value);
+
+/// Comma-separated non-negative ids ("0,3,4") appended to ids; false when malformed or empty.
+bool parseIds(const std::string& text, std::vector<int32_t>& ids);
+
+/// The command-line flag of an option: --name-with-dashes.
+std::string flagOf(const OptionSpec& spec);
+
+/// Whether argv[i] is an option of the registry within `scope` (`--<flag> VALUE`, a flag alone
+/// meaning on, or `--set name=value`), and if so sets it in `options` (i moves past its value).
+enum class ParseResult { NotAnOption, Set, Error };
+ParseResult parseRegistryOption(int argc, char** argv, int& i, OptionScope scope, FillOptions& options,
+                                const char* command);
+
+/// The registry's options of `scope` as usage lines: flag, value, default, range and help.
+void printRegistryOptions(std::FILE* out, OptionScope scope);
+
+}  // namespace mend::cli
