@@ -1,7 +1,8 @@
 #include "mend/detail/detail_synthesis.h"
 
 #include "mend/geometry/principal_axes.h"
-#include "mend/geometry/roughness.h"
+#include "mend/numeric.h"
+#include "mend/geometry/local_quadric.h"
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
@@ -277,7 +278,7 @@ void DetailSynthesizer::taperAtRim(DetailResult& result) const {
     const double length = kRimTaper * double(supportRadius_);
     for (std::size_t s = 0; s < result.displacement.size(); ++s) {
         const double t = std::min(1.0, std::sqrt(double(toInput.distances2[static_cast<std::size_t>(toInput.begin(s))])) / length);
-        result.displacement[s] = static_cast<float>(result.displacement[s] * t * t * (3.0 - 2.0 * t));
+        result.displacement[s] = static_cast<float>(result.displacement[s] * smoothstep(t));
     }
 }
 
@@ -350,7 +351,7 @@ void DetailSynthesizer::correctRim(const TextureSynthesisResult& synthesis, Deta
             weights += w;
         }
         const double t = std::min(1.0, std::sqrt(double(nearest2)) / double(supportRadius_));
-        const double fade = 1.0 - t * t * (3.0 - 2.0 * t);
+        const double fade = 1.0 - smoothstep(t);
         if (weights > 0.0) result.displacement[s] += static_cast<float>(fade * sum / weights);
     }
 }

@@ -1,5 +1,7 @@
 #include "mend/detail/detail_texture.h"
 
+#include "mend/geometry/local_quadric.h"
+
 #include <Eigen/Dense>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
@@ -14,66 +16,12 @@ namespace {
 // normals' k, so that one query serves both).
 constexpr int kCurvatureK = 16;
 
-/// Height field w = a u^2 + b uv + c v^2 + d u + e v + f over the tangent plane of a point.
-struct Quadric {
-    double a = 0, b = 0, c = 0, d = 0, e = 0, f = 0;
-    double height(double u, double v) const { return a * u * u + b * u * v + c * v * v + d * u + e * v + f; }
-    /// Mean curvature at (0, 0), positive where the surface bends away from +w.
-    double meanCurvature() const {
-        const double g = 1.0 + d * d + e * e;
-        const double towardNormal = ((1.0 + e * e) * 2.0 * a - 2.0 * d * e * b + (1.0 + d * d) * 2.0 * c) / (2.0 * std::pow(g, 1.5));
-        return -towardNormal;
-    }
-};
-
-/// Local coordinates (u, v, w) of a neighbour in the frame of the point's normal.
-struct LocalPoint {
-    double u, v, w;
-};
-
-/// Least-squares quadric through the local points (and the origin when includeOrigin).
-/// Coordinates are scaled by the neighbourhood radius so the normal equations stay well
-/// conditioned at any model scale. Returns false when the fit is degenerate.
-bool fitQuadric(const LocalPoint* pts, int count, bool includeOrigin, Quadric& out) {
-    double scale = 0.0;
-    for (int j = 0; j < count; ++j) scale = std::max(scale, std::sqrt(pts[j].u * pts[j].u + pts[j].v * pts[j].v));
-    if (scale <= 0.0 || count + (includeOrigin ? 1 : 0) < 6) return false;
-    Eigen::Matrix<double, 6, 6> normal = Eigen::Matrix<double, 6, 6>::Zero();
-    Eigen::Matrix<double, 6, 1> rhs = Eigen::Matrix<double, 6, 1>::Zero();
-    if (includeOrigin) normal(5, 5) = 1.0;
-    for (int j = 0; j < count; ++j) {
-        const double x = pts[j].u / scale, y = pts[j].v / scale, w = pts[j].w / scale;
-        Eigen::Matrix<double, 6, 1> basis;
-        basis << x * x, x * y, y * y, x, y, 1.0;
-        normal.selfadjointView<Eigen::Lower>().rankUpdate(basis);
-        rhs += basis * w;
-    }
-    normal.triangularView<Eigen::StrictlyUpper>() = normal.transpose();
-    const Eigen::Matrix<double, 6, 1> k = normal.ldlt().solve(rhs);
-    if (!k.allFinite()) return false;
-    out.a = k[0] / scale;
-    out.b = k[1] / scale;
-    out.c = k[2] / scale;
-    out.d = k[3];
-    out.e = k[4];
-    out.f = k[5] * scale;
-    return true;
-}
-
-Eigen::Vector3d orthogonalTo(const Eigen::Vector3d& n) {
-    const Eigen::Vector3d axis = std::abs(n.x()) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY();
-    return n.cross(axis).normalized();
-}
-
-/// Neighbours of one point in its normal frame.
-void localCoordinates(const RowMatrixX3f& positions, const Eigen::Vector3d& origin, const Eigen::Vector3d& normal,
-                      const int32_t* neighbors, int count, std::vector<LocalPoint>& out) {
-    const Eigen::Vector3d u = orthogonalTo(normal), v = normal.cross(u);
+/// Offsets of neighbours in the tangent frame of a point: (u, v, w).
+void localCoordinates(const RowMatrixX3f& positions, const Eigen::Vector3d& origin, const TangentFrame& frame,
+                      const int32_t* neighbors, int count, std::vector<Eigen::Vector3d>& out) {
     out.resize(static_cast<std::size_t>(count));
-    for (int j = 0; j < count; ++j) {
-        const Eigen::Vector3d d = positions.row(neighbors[j]).transpose().cast<double>() - origin;
-        out[static_cast<std::size_t>(j)] = {d.dot(u), d.dot(v), d.dot(normal)};
-    }
+    for (int j = 0; j < count; ++j)
+        out[static_cast<std::size_t>(j)] = frame.local(positions.row(neighbors[j]).transpose().cast<double>() - origin);
 }
 
 double standardDeviation(const double* values, int count) {
@@ -126,9 +74,9 @@ DetailTexture computeDetailTexture(const RowMatrixX3f& positions, const RowMatri
     throwIfInterrupted(interrupter, 20);
 
     // Pass 1: the two quadrics per point (feature curvature, smooth base surface).
-    std::vector<Quadric> base(n);
+    std::vector<HeightQuadric> base(n);
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 256), [&](const auto& range) {
-        std::vector<LocalPoint> local;
+        std::vector<Eigen::Vector3d> local;
         std::vector<int32_t> sameSheet;
         for (std::size_t i = range.begin(); i != range.end(); ++i) {
             const Eigen::Vector3d normal = normals.row(queries[i]).transpose().cast<double>();
@@ -139,16 +87,14 @@ DetailTexture computeDetailTexture(const RowMatrixX3f& positions, const RowMatri
             for (int64_t j = neighbors.begin(i); j < neighbors.end(i); ++j)
                 if (normals.row(neighbors.indices[j]).cast<double>().dot(normal) >= 0.0) sameSheet.push_back(neighbors.indices[j]);
             const int count = static_cast<int>(sameSheet.size());
-            localCoordinates(positions, positions.row(queries[i]).transpose().cast<double>(), normal.normalized(),
+            localCoordinates(positions, positions.row(queries[i]).transpose().cast<double>(), tangentFrame(normal.normalized()),
                              sameSheet.data(), count, local);
-            Quadric small;
-            if (fitQuadric(local.data(), std::min(count, kCurvatureK), true, small))
-                result.meanCurvature[i] = static_cast<float>(small.meanCurvature());
-            Quadric wide;
-            if (fitQuadric(local.data(), std::min(count, options.baseK), false, wide)) {
-                base[i] = wide;
-                // The point sits at the origin: its height above the base surface is -f.
-                result.relief[i] = static_cast<float>(-wide.f);
+            if (const auto small = fitLocalQuadric(local.data(), std::min(count, kCurvatureK), true))
+                result.meanCurvature[i] = static_cast<float>(small->meanCurvature());
+            if (const auto wide = fitLocalQuadric(local.data(), std::min(count, options.baseK), false)) {
+                base[i] = *wide;
+                // The point sits at the origin: its height above the base surface is -F.
+                result.relief[i] = static_cast<float>(-wide->F);
             }
         }
     });
@@ -159,7 +105,7 @@ DetailTexture computeDetailTexture(const RowMatrixX3f& positions, const RowMatri
 
     // Pass 2: eq. 2 and the same weighted mean taken over the base surface.
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 256), [&](const auto& range) {
-        std::vector<LocalPoint> local;
+        std::vector<Eigen::Vector3d> local;
         std::vector<double> offsets, curvatures;
         for (std::size_t i = range.begin(); i != range.end(); ++i) {
             const Eigen::Vector3d normal = normals.row(queries[i]).transpose().cast<double>();
@@ -167,15 +113,15 @@ DetailTexture computeDetailTexture(const RowMatrixX3f& positions, const RowMatri
             const int count = std::min(static_cast<int>(neighbors.count(i)), options.k);
             if (count < 1) continue;
             const int32_t* ids = &neighbors.indices[neighbors.begin(i)];
-            localCoordinates(positions, positions.row(queries[i]).transpose().cast<double>(), normal.normalized(), ids,
-                             count, local);
+            localCoordinates(positions, positions.row(queries[i]).transpose().cast<double>(), tangentFrame(normal.normalized()),
+                             ids, count, local);
             offsets.resize(static_cast<std::size_t>(count));
             curvatures.resize(static_cast<std::size_t>(count));
             double enclosing = 0.0;
             for (int j = 0; j < count; ++j) {
-                const LocalPoint& q = local[static_cast<std::size_t>(j)];
-                offsets[static_cast<std::size_t>(j)] = q.w;
-                enclosing = std::max(enclosing, q.u * q.u + q.v * q.v + q.w * q.w);
+                const Eigen::Vector3d& q = local[static_cast<std::size_t>(j)];
+                offsets[static_cast<std::size_t>(j)] = q.z();
+                enclosing = std::max(enclosing, q.squaredNorm());
                 const int32_t other = queryOf[static_cast<std::size_t>(ids[j])];
                 curvatures[static_cast<std::size_t>(j)] = other >= 0 ? result.meanCurvature[static_cast<std::size_t>(other)]
                                                                      : result.meanCurvature[i];
@@ -188,12 +134,12 @@ DetailTexture computeDetailTexture(const RowMatrixX3f& positions, const RowMatri
             const double ownCurvature = result.meanCurvature[i];
             double weightSum = 0.0, offsetSum = 0.0, baseSum = 0.0;
             for (int j = 0; j < count; ++j) {
-                const LocalPoint& q = local[static_cast<std::size_t>(j)];
+                const Eigen::Vector3d& q = local[static_cast<std::size_t>(j)];
                 double w = 1.0;
                 if (options.op == DetailOperator::Trilateral) {
-                    const double d2 = q.u * q.u + q.v * q.v + q.w * q.w;
+                    const double d2 = q.squaredNorm();
                     w = sigmaC > 0.0 ? std::exp(-d2 / (2.0 * sigmaC * sigmaC)) : 1.0;
-                    if (sigmaS > 0.0) w *= std::exp(-q.w * q.w / (2.0 * sigmaS * sigmaS));
+                    if (sigmaS > 0.0) w *= std::exp(-q.z() * q.z() / (2.0 * sigmaS * sigmaS));
                     // w_h grows with the curvature difference, from 1 (equal) towards 2 (the
                     // paper's stated intent; its printed formula is garbled).
                     if (sigmaK > 0.0) {
@@ -202,8 +148,8 @@ DetailTexture computeDetailTexture(const RowMatrixX3f& positions, const RowMatri
                     }
                 }
                 weightSum += w;
-                offsetSum += w * q.w;
-                baseSum += w * (base[i].height(q.u, q.v) - base[i].f);
+                offsetSum += w * q.z();
+                baseSum += w * (base[i].height(q.x(), q.y()) - base[i].F);
             }
             if (weightSum <= 0.0) continue;
             const double cPaper = offsetSum / weightSum;

@@ -1,6 +1,7 @@
 #include "mend/detail/texture_synthesis.h"
 
 #include "mend/geometry/neighbors.h"
+#include "mend/numeric.h"
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
@@ -118,7 +119,7 @@ std::vector<float> histogramBlend(const RowMatrixX3f& positions, const std::vect
     const double ramp = std::min(length, kHistogramFeatherDepth * holeDepth);
     for (std::size_t i = 0; i < free.size(); ++i) {
         const double t = ramp > 0.0 ? std::min(1.0, depth[i] / ramp) : 1.0;
-        blend[i] = static_cast<float>(t * t * (3.0 - 2.0 * t));  // smoothstep
+        blend[i] = static_cast<float>(smoothstep(t));
     }
     return blend;
 }

@@ -1,5 +1,6 @@
 #include "mend/holes/boundary.h"
 
+#include "mend/geometry/local_quadric.h"
 #include "mend/geometry/principal_axes.h"
 
 #include <Eigen/Geometry>
@@ -45,12 +46,6 @@ constexpr Eigen::Index kBatch = 1 << 13;
 
 float clamp01(double value) { return static_cast<float>(std::min(1.0, std::max(0.0, value))); }
 
-/// Any unit vector perpendicular to the unit vector n (with n x u it spans the tangent plane).
-Eigen::Vector3d perpendicular(const Eigen::Vector3d& n) {
-    const Eigen::Vector3d axis = std::abs(n.x()) < 0.6 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY();
-    return n.cross(axis).normalized();
-}
-
 /// The normal of a PCA plane fit: used when a given normal is zero or not finite.
 Eigen::Vector3d planeNormal(const RowMatrixX3f& points, const int32_t* neighbors, int count) {
     return principalAxes(points, neighbors, static_cast<std::size_t>(std::max(0, count))).axes.col(0);
@@ -91,9 +86,9 @@ PointMeasures measurePoint(const RowMatrixX3f& points, Eigen::Index index, Eigen
     PointMeasures result;
     if (count < 3) return result;
     if (!(normal.squaredNorm() > 1e-12) || !normal.allFinite()) normal = planeNormal(points, neighbors, count);
-    normal.normalize();
-    const Eigen::Vector3d u = perpendicular(normal);
-    const Eigen::Vector3d v = normal.cross(u);
+    const TangentFrame frame = tangentFrame(normal.normalized());
+    const Eigen::Vector3d& u = frame.u;
+    const Eigen::Vector3d& v = frame.v;
     const Eigen::Vector3d p = points.row(index).cast<double>().transpose();
 
     std::array<double, 64> angleStorage;

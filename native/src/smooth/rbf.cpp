@@ -1,5 +1,7 @@
 #include "mend/smooth/rbf.h"
 
+#include "mend/geometry/local_quadric.h"
+
 #include <Eigen/Dense>
 #include <Eigen/IterativeLinearSolvers>
 #include <Eigen/SparseCholesky>
@@ -16,20 +18,20 @@
 namespace mend {
 namespace {
 
-/// Per-centre record: position, frame (normal, u, v), quadric coefficients, lambda.
+/// Per-centre record: position, frame, local quadric, lambda.
 struct Centre {
     Eigen::Vector3d position;
-    Eigen::Vector3d normal, axisU, axisV;
-    double A = 0, B = 0, C = 0, D = 0, E = 0, F = 0;  ///< q = A u^2 + 2B uv + C v^2 + D u + E v + F
+    TangentFrame frame;
+    HeightQuadric q;  ///< zero: the tangent plane
     double lambda = 0;
 
     /// g(x) = w - q(u, v) in this centre's frame, and optionally its gradient.
     double local(const Eigen::Vector3d& x, Eigen::Vector3d* gradient) const {
         const Eigen::Vector3d d = x - position;
-        const double u = d.dot(axisU), v = d.dot(axisV), w = d.dot(normal);
+        const double u = d.dot(frame.u), v = d.dot(frame.v), w = d.dot(frame.n);
         if (gradient)
-            *gradient = normal - (2 * A * u + 2 * B * v + D) * axisU - (2 * B * u + 2 * C * v + E) * axisV;
-        return w - (A * u * u + 2 * B * u * v + C * v * v + D * u + E * v + F);
+            *gradient = frame.n - (2 * q.A * u + 2 * q.B * v + q.D) * frame.u - (2 * q.B * u + 2 * q.C * v + q.E) * frame.v;
+        return w - (q.A * u * u + 2 * q.B * u * v + q.C * v * v + q.D * u + q.E * v + q.F);
     }
 };
 
@@ -50,6 +52,9 @@ constexpr double kSheetNormalCos = 0.0;
 // On the diagonal of every level's system: only guards against coincident points (the finest
 // level interpolates).
 constexpr double kRegularization = 1e-9;
+// Ridge of a centre's quadric fit (times the mean diagonal): keeps a flat or sparse support
+// solvable without visibly biasing the fit.
+constexpr double kQuadricRidge = 1e-6;
 // Iteration cap of the conjugate-gradient fallback for a near-singular level.
 constexpr int kMaxConjugateGradientIterations = 1000;
 
@@ -236,45 +241,29 @@ void fitCentreQuadric(Centre& c, const Eigen::Vector3d& centreNormal, const RowM
                       const Neighborhoods& support, std::size_t i, double s) {
     Eigen::Vector3d normal = centreNormal;
     if (normal.norm() < 1e-12) normal = Eigen::Vector3d::UnitZ();
-    c.normal = normal.normalized();
-    const Eigen::Vector3d helper = std::abs(c.normal.x()) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY();
-    c.axisU = c.normal.cross(helper).normalized();
-    c.axisV = c.normal.cross(c.axisU);
+    c.frame = tangentFrame(normal.normalized());
     if (support.count(i) < kMinQuadricPoints) return;
-    Eigen::Matrix<double, 6, 6> normalMatrix = Eigen::Matrix<double, 6, 6>::Zero();
-    Eigen::Matrix<double, 6, 1> rhs = Eigen::Matrix<double, 6, 1>::Zero();
+    QuadricFit fit;
     int sameSheet = 0;
     for (int64_t j = support.begin(i); j < support.end(i); ++j) {
         const Eigen::Vector3d d = points.row(support.indices[j]).cast<double>().transpose() - c.position;
         const double weight = wendland(d.norm(), s);
         if (weight <= 0) continue;
-        if (normals.row(support.indices[j]).cast<double>().dot(c.normal) < kSheetNormalCos * normals.row(support.indices[j]).norm())
+        if (normals.row(support.indices[j]).cast<double>().dot(c.frame.n) < kSheetNormalCos * normals.row(support.indices[j]).norm())
             continue;
         ++sameSheet;
-        const double u = d.dot(c.axisU) / s, v = d.dot(c.axisV) / s, w = d.dot(c.normal) / s;
-        Eigen::Matrix<double, 6, 1> basis;
-        basis << u * u, 2 * u * v, v * v, u, v, 1.0;
-        normalMatrix += weight * basis * basis.transpose();
-        rhs += weight * w * basis;
+        const Eigen::Vector3d local = c.frame.local(d) / s;
+        fit.add(local.x(), local.y(), local.z(), weight);
     }
-    auto solve = [&](int count) -> std::optional<Eigen::VectorXd> {
-        Eigen::MatrixXd system = normalMatrix.topLeftCorner(count, count);
-        system.diagonal().array() += 1e-6 * std::max(1e-30, system.trace() / count);
-        const Eigen::LDLT<Eigen::MatrixXd> solver(system);
-        if (solver.info() != Eigen::Success || !solver.isPositive()) return std::nullopt;
-        Eigen::VectorXd x = solver.solve(rhs.head(count));
-        if (!x.allFinite()) return std::nullopt;
-        return x;
-    };
     if (sameSheet < kMinQuadricPoints) return;
-    std::optional<Eigen::VectorXd> x = solve(6);
+    std::optional<HeightQuadric> q = fit.solve(6, kQuadricRidge);
     // The linear and constant terms absorb a tilted normal; a fit that tilts the frame by more
     // than 45 degrees or lifts it by more than a quarter of its radius is a badly posed
     // neighbourhood (a strip, a thin part), not a tilt: Ohtake's form (3 terms) then.
-    if (x && (std::hypot((*x)[3], (*x)[4]) > 1.0 || std::abs((*x)[5]) > 0.25)) x = solve(3);
-    if (!x) return;
-    c.A = (*x)[0] / s, c.B = (*x)[1] / s, c.C = (*x)[2] / s;
-    if (x->size() == 6) c.D = (*x)[3], c.E = (*x)[4], c.F = (*x)[5] * s;
+    if (q && (std::hypot(q->D, q->E) > 1.0 || std::abs(q->F) > 0.25)) q = fit.solve(3, kQuadricRidge);
+    if (!q) return;
+    c.q = *q;
+    c.q.A /= s, c.q.B /= s, c.q.C /= s, c.q.F *= s;  // back from coordinates scaled by s
 }
 
 }  // namespace

@@ -1,6 +1,6 @@
 #include "mend/smooth/smooth_completion.h"
 
-#include "mend/geometry/roughness.h"
+#include "mend/geometry/local_quadric.h"
 #include "mend/numeric.h"
 
 #include <tbb/parallel_for.h>

@@ -1,10 +1,68 @@
-#include "mend/geometry/roughness.h"
+#include "mend/geometry/local_quadric.h"
 
 #include <Eigen/Dense>
+#include <cmath>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
 namespace mend {
+namespace {
+
+/// The monomials of HeightQuadric at (u, v): u^2, 2uv, v^2, u, v, 1.
+Eigen::Matrix<double, 6, 1> quadricBasis(double u, double v) {
+    Eigen::Matrix<double, 6, 1> basis;
+    basis << u * u, 2 * u * v, v * v, u, v, 1.0;
+    return basis;
+}
+
+}  // namespace
+
+TangentFrame tangentFrame(const Eigen::Vector3d& normal) {
+    const Eigen::Vector3d axis = std::abs(normal.x()) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY();
+    TangentFrame frame;
+    frame.n = normal;
+    frame.u = normal.cross(axis).normalized();
+    frame.v = normal.cross(frame.u);
+    return frame;
+}
+
+double HeightQuadric::meanCurvature() const {
+    const double g = 1.0 + D * D + E * E;
+    const double towardNormal = ((1.0 + E * E) * 2.0 * A - 2.0 * D * E * 2.0 * B + (1.0 + D * D) * 2.0 * C) / (2.0 * std::pow(g, 1.5));
+    return -towardNormal;
+}
+
+void QuadricFit::add(double u, double v, double w, double weight) {
+    const Eigen::Matrix<double, 6, 1> basis = quadricBasis(u, v);
+    normal_ += weight * basis * basis.transpose();
+    rhs_ += weight * w * basis;
+}
+
+std::optional<HeightQuadric> QuadricFit::solve(int terms, double ridge) const {
+    Eigen::MatrixXd system = normal_.topLeftCorner(terms, terms);
+    system.diagonal().array() += ridge * std::max(1e-30, system.trace() / terms);
+    const Eigen::LDLT<Eigen::MatrixXd> solver(system);
+    if (solver.info() != Eigen::Success || !solver.isPositive()) return std::nullopt;
+    const Eigen::VectorXd x = solver.solve(rhs_.head(terms));
+    if (!x.allFinite()) return std::nullopt;
+    HeightQuadric quadric;
+    quadric.A = x[0], quadric.B = x[1], quadric.C = x[2];
+    if (terms == 6) quadric.D = x[3], quadric.E = x[4], quadric.F = x[5];
+    return quadric;
+}
+
+std::optional<HeightQuadric> fitLocalQuadric(const Eigen::Vector3d* local, int count, bool pinOrigin) {
+    double scale = 0.0;
+    for (int j = 0; j < count; ++j) scale = std::max(scale, std::hypot(local[j].x(), local[j].y()));
+    if (!(scale > 0.0) || count + (pinOrigin ? 1 : 0) < 6) return std::nullopt;
+    QuadricFit fit;
+    if (pinOrigin) fit.pinOrigin();
+    for (int j = 0; j < count; ++j) fit.add(local[j].x() / scale, local[j].y() / scale, local[j].z() / scale);
+    std::optional<HeightQuadric> q = fit.solve();
+    if (!q) return std::nullopt;
+    q->A /= scale, q->B /= scale, q->C /= scale, q->F *= scale;  // back from the scaled coordinates
+    return q;
+}
 
 QuadricResidual quadricResidual(const RowMatrixX3f& points, const int32_t* members, int64_t count, double scale,
                                 const std::vector<float>* offsets, const RowMatrixX3f* directions) {
@@ -21,8 +79,7 @@ QuadricResidual quadricResidual(const RowMatrixX3f& points, const int32_t* membe
     Eigen::MatrixXd a(n, 6);
     Eigen::VectorXd own(n), moved = Eigen::VectorXd::Zero(n);
     for (Eigen::Index j = 0; j < n; ++j) {
-        const double x = local.row(j).dot(u) / scale, y = local.row(j).dot(v) / scale;
-        a.row(j) << x * x, x * y, y * y, x, y, 1.0;
+        a.row(j) = quadricBasis(local.row(j).dot(u) / scale, local.row(j).dot(v) / scale).transpose();
         own[j] = local.row(j).dot(w);
         if (offsets) {
             const int32_t i = members[j];
