@@ -1,5 +1,7 @@
 #include "common.h"
 
+#include "commands.h"
+
 #include <csignal>
 #include <cstdint>
 #include <cstdlib>
@@ -137,6 +139,47 @@ void printRegistryOptions(std::FILE* out, OptionScope scope) {
                      spec.describeRange().c_str(), spec.help.c_str());
     }
     std::fprintf(out, "\n  %-*s sets any option above by its name\n", kFlagColumn, "--set NAME=VALUE");
+}
+
+int parseCommandLine(int argc, char** argv, const char* command, OptionScope scope, void (*usage)(std::FILE*),
+                     const std::function<ParseResult(int& i)>& extra, CommandLine& line) {
+    for (int i = 1; i < argc; ++i) {
+        const std::string argument = argv[i];
+        ParseResult parsed = parseRegistryOption(argc, argv, i, scope, line.options, command);
+        if (parsed == ParseResult::NotAnOption && extra) parsed = extra(i);
+        if (parsed == ParseResult::Error) return kUsage;
+        if (parsed == ParseResult::Set) continue;
+        if (argument == "--help" || argument == "-h") {
+            usage(stdout);
+            return kOk;
+        } else if (argument == "-o" || argument == "--output") {
+            if (i + 1 >= argc) {
+                std::fprintf(stderr, "mend %s: %s needs a path\n", command, argument.c_str());
+                return kUsage;
+            }
+            line.output = argv[++i];
+        } else if (argument == "--ascii") {
+            line.ascii = true;
+        } else if (argument == "-q" || argument == "--quiet") {
+            line.quiet = true;
+        } else if (!argument.empty() && argument[0] == '-') {
+            std::fprintf(stderr, "mend %s: unknown option '%s'\n\n", command, argument.c_str());
+            usage(stderr);
+            return kUsage;
+        } else if (line.input.empty()) {
+            line.input = argument;
+        } else {
+            std::fprintf(stderr, "mend %s: expected one input, got '%s' and '%s'\n", command, line.input.c_str(),
+                         argument.c_str());
+            return kUsage;
+        }
+    }
+    if (line.input.empty() || line.output.empty()) {
+        std::fprintf(stderr, "mend %s: %s\n\n", command, line.input.empty() ? "no input file" : "no output file (-o)");
+        usage(stderr);
+        return kUsage;
+    }
+    return -1;
 }
 
 }  // namespace mend::cli

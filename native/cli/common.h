@@ -7,6 +7,7 @@
 
 #include <cstdint>
 #include <cstdio>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -55,5 +56,20 @@ ParseResult parseRegistryOption(int argc, char** argv, int& i, OptionScope scope
 
 /// The registry's options of `scope` as usage lines: flag, value, default, range and help.
 void printRegistryOptions(std::FILE* out, OptionScope scope);
+
+/// What a subcommand's command line gives: its input, -o output, --ascii, -q and the options.
+struct CommandLine {
+    std::string input, output;
+    FillOptions options;
+    bool ascii = false, quiet = false;
+};
+
+/// Parses argv (argv[0] the command's name) into `line`: the registry's options of `scope`,
+/// -o/--output, --ascii, -q/--quiet, -h/--help and one input; `extra` is offered every other
+/// argument first (it takes argv[i] and its values, moving i past them, and prints its own
+/// errors). Returns -1 to go on, else the exit code (kOk after --help, kUsage after an error,
+/// with the usage printed where it helps).
+int parseCommandLine(int argc, char** argv, const char* command, OptionScope scope, void (*usage)(std::FILE*),
+                     const std::function<ParseResult(int& i)>& extra, CommandLine& line);
 
 }  // namespace mend::cli

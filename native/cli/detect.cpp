@@ -44,43 +44,13 @@ void printLoops(const DetectionResult& result) {
 }  // namespace
 
 int runDetect(int argc, char** argv) {
-    std::string input, output;
-    FillOptions options;  // its detection options
-    bool ascii = false, quiet = false;
-    for (int i = 1; i < argc; ++i) {
-        const std::string argument = argv[i];
-        const ParseResult parsed = parseRegistryOption(argc, argv, i, OptionScope::Detect, options, "detect");
-        if (parsed == ParseResult::Error) return kUsage;
-        if (parsed == ParseResult::Set) continue;
-        if (argument == "--help" || argument == "-h") {
-            printDetectUsage(stdout);
-            return kOk;
-        } else if (argument == "-o" || argument == "--output") {
-            if (i + 1 >= argc) {
-                std::fprintf(stderr, "mend detect: %s needs a path\n", argument.c_str());
-                return kUsage;
-            }
-            output = argv[++i];
-        } else if (argument == "--ascii") {
-            ascii = true;
-        } else if (argument == "-q" || argument == "--quiet") {
-            quiet = true;
-        } else if (!argument.empty() && argument[0] == '-') {
-            std::fprintf(stderr, "mend detect: unknown option '%s'\n\n", argument.c_str());
-            printDetectUsage(stderr);
-            return kUsage;
-        } else if (input.empty()) {
-            input = argument;
-        } else {
-            std::fprintf(stderr, "mend detect: expected one input, got '%s' and '%s'\n", input.c_str(), argument.c_str());
-            return kUsage;
-        }
-    }
-    if (input.empty() || output.empty()) {
-        std::fprintf(stderr, "mend detect: %s\n\n", input.empty() ? "no input file" : "no output file (-o)");
-        printDetectUsage(stderr);
-        return kUsage;
-    }
+    CommandLine line;  // its options' detection part
+    const int code = parseCommandLine(argc, argv, "detect", OptionScope::Detect, printDetectUsage, nullptr, line);
+    if (code >= 0) return code;
+    const std::string& input = line.input;
+    const std::string& output = line.output;
+    const FillOptions& options = line.options;
+    const bool ascii = line.ascii, quiet = line.quiet;
 
     ply::PlyData data;
     DetectionResult result;

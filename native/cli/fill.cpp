@@ -59,67 +59,41 @@ void printFilled(const FillResult& result) {
     }
 }
 
+/// The fill's own arguments: --holes, --min-diameter, --max-diameter.
+ParseResult parseHoleChoice(int argc, char** argv, int& i, HoleSelection& select) {
+    const std::string argument = argv[i];
+    if (argument != "--holes" && argument != "--min-diameter" && argument != "--max-diameter") return ParseResult::NotAnOption;
+    if (i + 1 >= argc) {
+        std::fprintf(stderr, "mend fill: %s needs a value\n", argument.c_str());
+        return ParseResult::Error;
+    }
+    const char* text = argv[++i];
+    if (argument == "--holes") {
+        if (parseIds(text, select.ids)) return ParseResult::Set;
+        std::fprintf(stderr, "mend fill: --holes expects ids like 0,3,4, got '%s'\n", text);
+        return ParseResult::Error;
+    }
+    double number = 0;
+    if (!parseNumber(text, number) || !(number >= 0)) {
+        std::fprintf(stderr, "mend fill: %s expects a non-negative number, got '%s'\n", argument.c_str(), text);
+        return ParseResult::Error;
+    }
+    (argument == "--min-diameter" ? select.minDiameter : select.maxDiameter) = number;
+    return ParseResult::Set;
+}
+
 }  // namespace
 
 int runFill(int argc, char** argv) {
-    std::string input, output;
-    FillOptions options;
-    bool ascii = false, quiet = false;
-    for (int i = 1; i < argc; ++i) {
-        const std::string argument = argv[i];
-        const ParseResult parsed = parseRegistryOption(argc, argv, i, OptionScope::Fill, options, "fill");
-        if (parsed == ParseResult::Error) return kUsage;
-        if (parsed == ParseResult::Set) continue;
-        auto value = [&](const char* what) -> const char* {
-            if (i + 1 >= argc) {
-                std::fprintf(stderr, "mend fill: %s needs %s\n", argument.c_str(), what);
-                return nullptr;
-            }
-            return argv[++i];
-        };
-        if (argument == "--help" || argument == "-h") {
-            printFillUsage(stdout);
-            return kOk;
-        } else if (argument == "-o" || argument == "--output") {
-            const char* path = value("a path");
-            if (!path) return kUsage;
-            output = path;
-        } else if (argument == "--holes") {
-            const char* list = value("a list of ids");
-            if (!list) return kUsage;
-            if (!parseIds(list, options.select.ids)) {
-                std::fprintf(stderr, "mend fill: --holes expects ids like 0,3,4, got '%s'\n", list);
-                return kUsage;
-            }
-        } else if (argument == "--min-diameter" || argument == "--max-diameter") {
-            const char* text = value("a length");
-            double number = 0;
-            if (!text) return kUsage;
-            if (!parseNumber(text, number) || !(number >= 0)) {
-                std::fprintf(stderr, "mend fill: %s expects a non-negative number, got '%s'\n", argument.c_str(), text);
-                return kUsage;
-            }
-            (argument == "--min-diameter" ? options.select.minDiameter : options.select.maxDiameter) = number;
-        } else if (argument == "--ascii") {
-            ascii = true;
-        } else if (argument == "-q" || argument == "--quiet") {
-            quiet = true;
-        } else if (!argument.empty() && argument[0] == '-') {
-            std::fprintf(stderr, "mend fill: unknown option '%s'\n\n", argument.c_str());
-            printFillUsage(stderr);
-            return kUsage;
-        } else if (input.empty()) {
-            input = argument;
-        } else {
-            std::fprintf(stderr, "mend fill: expected one input, got '%s' and '%s'\n", input.c_str(), argument.c_str());
-            return kUsage;
-        }
-    }
-    if (input.empty() || output.empty()) {
-        std::fprintf(stderr, "mend fill: %s\n\n", input.empty() ? "no input file" : "no output file (-o)");
-        printFillUsage(stderr);
-        return kUsage;
-    }
+    CommandLine line;
+    const int code = parseCommandLine(
+        argc, argv, "fill", OptionScope::Fill, printFillUsage,
+        [&](int& i) { return parseHoleChoice(argc, argv, i, line.options.select); }, line);
+    if (code >= 0) return code;
+    const std::string& input = line.input;
+    const std::string& output = line.output;
+    const FillOptions& options = line.options;
+    const bool ascii = line.ascii, quiet = line.quiet;
     if (options.select.minDiameter > options.select.maxDiameter) {
         std::fprintf(stderr, "mend fill: --min-diameter exceeds --max-diameter\n");
         return kUsage;

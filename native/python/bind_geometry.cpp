@@ -7,7 +7,9 @@
 
 namespace mend::python {
 
-void bind_geometry(py::module_& module) {
+namespace {
+
+void bindNormals(py::module_& module) {
     module.def(
         "normal_defaults",
         [] {
@@ -18,6 +20,48 @@ void bind_geometry(py::module_& module) {
             return out;
         },
         "The library's neighbour counts of compute_normals (k, orient_k) and mean_curvature (curvature_k).");
+    module.def(
+        "compute_normals",
+        [](PointsRef positions, int k, int orientK, bool orient, const py::object& progress) {
+            Interrupter* interrupter = interrupterFrom(progress);
+            RowMatrixX3f normals;
+            {
+                py::gil_scoped_release release;
+                const KdTree tree(positions);
+                NormalOptions options;
+                options.k = k;
+                options.orientK = orientK;
+                normals = estimateNormals(tree, options, interrupter);
+                if (orient) orientNormals(tree, normals, options, interrupter);
+            }
+            return toNumpy(std::move(normals));
+        },
+        py::arg("positions").noconvert(), py::arg("k") = NormalOptions{}.k,
+        py::arg("orient_k") = NormalOptions{}.orientK, py::arg("orient") = true, py::arg("progress") = py::none(),
+        "PCA normals, oriented consistently (minimum spanning tree, highest point up) when orient is true.");
+    module.def(
+        "mean_curvature",
+        [](PointsRef positions, PointsRef normals, int k, const py::object& progress) {
+            if (normals.rows() != positions.rows()) throw InputError("normals and positions differ in count");
+            Interrupter* interrupter = interrupterFrom(progress);
+            std::vector<float> curvature;
+            {
+                py::gil_scoped_release release;
+                CurvatureOptions options;
+                options.k = k;
+                curvature = meanCurvature(KdTree(positions), RowMatrixX3f(normals), options, interrupter);
+            }
+            return toNumpy(std::move(curvature));
+        },
+        py::arg("positions").noconvert(), py::arg("normals").noconvert(), py::arg("k") = CurvatureOptions{}.k,
+        py::arg("progress") = py::none(),
+        "Mean curvature per point by local quadric fit; positive where the surface bends away from the normal.");
+}
+
+}  // namespace
+
+void bind_geometry(py::module_& module) {
+    bindNormals(module);
 
     module.def(
         "mean_spacing",
@@ -57,43 +101,7 @@ void bind_geometry(py::module_& module) {
         py::arg("exclude_self") = false,
         "k nearest positions of each query: (indices (Q, k) int32, squared distances (Q, k) float32).");
 
-    module.def(
-        "compute_normals",
-        [](PointsRef positions, int k, int orientK, bool orient, const py::object& progress) {
-            Interrupter* interrupter = interrupterFrom(progress);
-            RowMatrixX3f normals;
-            {
-                py::gil_scoped_release release;
-                const KdTree tree(positions);
-                NormalOptions options;
-                options.k = k;
-                options.orientK = orientK;
-                normals = estimateNormals(tree, options, interrupter);
-                if (orient) orientNormals(tree, normals, options, interrupter);
-            }
-            return toNumpy(std::move(normals));
-        },
-        py::arg("positions").noconvert(), py::arg("k") = NormalOptions{}.k,
-        py::arg("orient_k") = NormalOptions{}.orientK, py::arg("orient") = true, py::arg("progress") = py::none(),
-        "PCA normals, oriented consistently (minimum spanning tree, highest point up) when orient is true.");
 
-    module.def(
-        "mean_curvature",
-        [](PointsRef positions, PointsRef normals, int k, const py::object& progress) {
-            if (normals.rows() != positions.rows()) throw InputError("normals and positions differ in count");
-            Interrupter* interrupter = interrupterFrom(progress);
-            std::vector<float> curvature;
-            {
-                py::gil_scoped_release release;
-                CurvatureOptions options;
-                options.k = k;
-                curvature = meanCurvature(KdTree(positions), RowMatrixX3f(normals), options, interrupter);
-            }
-            return toNumpy(std::move(curvature));
-        },
-        py::arg("positions").noconvert(), py::arg("normals").noconvert(), py::arg("k") = CurvatureOptions{}.k,
-        py::arg("progress") = py::none(),
-        "Mean curvature per point by local quadric fit; positive where the surface bends away from the normal.");
 }
 
 }  // namespace mend::python

@@ -36,11 +36,7 @@ ply::Format formatFrom(const std::string& name) {
     return *format;
 }
 
-}  // namespace
-
-void bind_io(py::module_& module) {
-    py::register_exception<ply::WriteError>(module, "WriteError", PyExc_OSError);
-
+void bindPlyMetadata(py::module_& module) {
     py::class_<PlyMetadata, std::shared_ptr<PlyMetadata>>(
         module, "PlyMetadata",
         "What a PLY file holds besides its points (format, comments, property order, faces and other "
@@ -84,7 +80,13 @@ void bind_io(py::module_& module) {
                    std::to_string(self.metadata.vertexLayout.size()) + " vertex properties, " +
                    std::to_string(self.metadata.otherElements.size()) + " other elements>";
         });
+}
 
+}  // namespace
+
+void bind_io(py::module_& module) {
+    py::register_exception<ply::WriteError>(module, "WriteError", PyExc_OSError);
+    bindPlyMetadata(module);
     module.def(
         "read_ply",
         [](const std::string& path, bool keepOtherElements) {

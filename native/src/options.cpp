@@ -63,10 +63,10 @@ OptionSpec fill(std::string name, std::string group, OptionKind kind, double min
                  access);
 }
 
-std::vector<OptionSpec> makeRegistry() {
-    using K = OptionKind;
-    std::vector<OptionSpec> options = {
-        // Hole detection.
+using K = OptionKind;
+
+std::vector<OptionSpec> detectionOptions() {
+    return {
         detect("threshold", K::Real, 0.0, 1.0, "",
                "Boundary probability from which a point is a rim candidate: raise it when a noisy scan shows false "
                "holes, lower it when a rim is found in pieces",
@@ -92,7 +92,11 @@ std::vector<OptionSpec> makeRegistry() {
                "Below this sampling regularity (white-noise points, such as a random subsample of a scan) detection "
                "runs on a blue-noise subset of the points; 0 turns that off",
                [](auto& o) -> auto& { return o.detect.regularity.minRegularity; }),
-        // The fill: what and how.
+    };
+}
+
+std::vector<OptionSpec> fillOptions() {
+    std::vector<OptionSpec> options = {
         fill("detail", "fill", K::Flag, 0, 1, "",
              "Synthesize surface detail on the smooth patches, copied from the scan around each hole (off: smooth "
              "patches only, faster)",
@@ -114,7 +118,14 @@ std::vector<OptionSpec> makeRegistry() {
              "New points take the mean float attributes of this many nearest scan points (other attributes, such as "
              "colours and labels, the nearest one's)",
              [](auto& o) -> auto& { return o.attributeK; }),
-        // The smooth patch.
+    };
+    for (OptionSpec& spec : options)
+        if (spec.name == "operator") spec.choices = {"trilateral", "laplacian"};  // DetailOperator's order
+    return options;
+}
+
+std::vector<OptionSpec> smoothOptions() {
+    return {
         fill("base_offset", "smooth", K::Real, 1.0, 50.0, kSpacings,
              "Width of the ring of scan around a hole that the smooth patch is fitted to: wider for a hole across a "
              "bend, narrower to keep unrelated surface out of the fit",
@@ -134,7 +145,11 @@ std::vector<OptionSpec> makeRegistry() {
         fill("disk_packing", "smooth", K::Real, 0.1, 2.0, "",
              "Density of the new points: 0.55 reproduces the scan's density, larger gives fewer points, smaller more",
              [](auto& o) -> auto& { return o.smooth.resample.diskPacking; }),
-        // Detail synthesis.
+    };
+}
+
+std::vector<OptionSpec> detailOptions() {
+    return {
         fill("detail_k", "detail", K::Integer, 4, 64, "",
              "Neighbours of the detail texture (paper eq. 2): the scale of the relief that is copied",
              [](auto& o) -> auto& { return o.detailStage.texture.k; }),
@@ -168,9 +183,15 @@ std::vector<OptionSpec> makeRegistry() {
              "(1: the fill is only ever scaled down)",
              [](auto& o) -> auto& { return o.detailStage.maxAmplitudeGain; }),
     };
-    for (OptionSpec& spec : options)
-        if (spec.name == "operator") spec.choices = {"trilateral", "laplacian"};  // DetailOperator's order
-    return options;
+}
+
+std::vector<OptionSpec> makeRegistry() {
+    std::vector<OptionSpec> registry;
+    for (auto group : {detectionOptions, fillOptions, smoothOptions, detailOptions}) {
+        std::vector<OptionSpec> options = group();
+        registry.insert(registry.end(), std::make_move_iterator(options.begin()), std::make_move_iterator(options.end()));
+    }
+    return registry;
 }
 
 std::string number(double value) {

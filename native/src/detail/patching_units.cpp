@@ -6,25 +6,23 @@
 #include <deque>
 
 namespace mend {
+namespace {
 
-PatchingUnits buildPatchingUnits(const RowMatrixX3f& points, int32_t firstSmoothPoint, double spacing,
-                                 const PatchingUnitOptions& options, Interrupter* interrupter) {
-    StageScope stage(interrupter, "patching units");
+// A cluster's candidates are its seed's neighbours within this many bound radii: more than a
+// cluster can take, so that growth stops at the bound, not at the query.
+constexpr double kCandidateReach = 2.5;
+
+}  // namespace
+
+namespace {
+
+/// Region growing (Pauly et al.): each cluster takes its seed's neighbours nearest first and
+/// stops before its bounding sphere (about the centroid) exceeds boundRadius; the next seed is
+/// the neighbour that stopped it, else the oldest unassigned neighbour of an earlier cluster,
+/// else the first unassigned point. Fills units.clusterOfPoint; returns the clusters' centroids.
+std::vector<Eigen::Vector3d> growClusters(const RowMatrixX3f& points, const KdTree& tree, double boundRadius,
+                                          PatchingUnits& units, Interrupter* interrupter) {
     const int32_t n = static_cast<int32_t>(points.rows());
-    if (!(spacing > 0.0)) throw InputError("buildPatchingUnits: spacing must be positive");
-    if (firstSmoothPoint < 0 || firstSmoothPoint > n) throw InputError("buildPatchingUnits: firstSmoothPoint out of range");
-    if (!(options.clusterScale > 0.0)) throw InputError("buildPatchingUnits: clusterScale must be positive");
-    PatchingUnits units;
-    units.clusterOfPoint.assign(static_cast<std::size_t>(n), -1);
-    if (n == 0) return units;
-
-    const KdTree tree(points);
-    const double boundRadius = options.clusterScale * spacing;
-    const double grownRadius = (options.clusterScale + kUnitOverlap) * spacing;
-    units.grownRadius = grownRadius;
-
-    // Region growing: candidates are the seed's neighbours nearest first; the cluster stops
-    // before its bounding sphere (about the centroid) exceeds s|E|.
     std::vector<Eigen::Vector3d> centroids;
     std::deque<int32_t> front;  // unassigned neighbours of earlier clusters: later seeds
     int32_t scan = 0;
@@ -43,7 +41,7 @@ PatchingUnits buildPatchingUnits(const RowMatrixX3f& points, int32_t firstSmooth
             }
         }
         const int32_t id = static_cast<int32_t>(centroids.size());
-        const Neighborhoods candidates = tree.radius(points.row(seed), static_cast<float>(2.5 * boundRadius));
+        const Neighborhoods candidates = tree.radius(points.row(seed), static_cast<float>(kCandidateReach * boundRadius));
         cluster.assign(1, seed);
         units.clusterOfPoint[static_cast<std::size_t>(seed)] = id;
         Eigen::Vector3d sum = points.row(seed).transpose().cast<double>();
@@ -58,8 +56,7 @@ PatchingUnits buildPatchingUnits(const RowMatrixX3f& points, int32_t firstSmooth
             const Eigen::Vector3d p = points.row(q).transpose().cast<double>();
             const Eigen::Vector3d centroid = (sum + p) / static_cast<double>(cluster.size() + 1);
             double radius2 = (p - centroid).squaredNorm();
-            for (const int32_t m : cluster)
-                radius2 = std::max(radius2, (points.row(m).transpose().cast<double>() - centroid).squaredNorm());
+            for (const int32_t m : cluster) radius2 = std::max(radius2, (points.row(m).transpose().cast<double>() - centroid).squaredNorm());
             if (radius2 > boundRadius * boundRadius) {
                 next = q;  // the next seed is this neighbour of the cluster
                 continue;
@@ -72,6 +69,25 @@ PatchingUnits buildPatchingUnits(const RowMatrixX3f& points, int32_t firstSmooth
         seed = next;
         if ((centroids.size() & 63) == 0) throwIfInterrupted(interrupter);
     }
+    return centroids;
+}
+
+}  // namespace
+
+PatchingUnits buildPatchingUnits(const RowMatrixX3f& points, int32_t firstSmoothPoint, double spacing,
+                                 const PatchingUnitOptions& options, Interrupter* interrupter) {
+    StageScope stage(interrupter, "patching units");
+    const int32_t n = static_cast<int32_t>(points.rows());
+    if (!(spacing > 0.0)) throw InputError("buildPatchingUnits: spacing must be positive");
+    if (firstSmoothPoint < 0 || firstSmoothPoint > n) throw InputError("buildPatchingUnits: firstSmoothPoint out of range");
+    if (!(options.clusterScale > 0.0)) throw InputError("buildPatchingUnits: clusterScale must be positive");
+    PatchingUnits units;
+    units.clusterOfPoint.assign(static_cast<std::size_t>(n), -1);
+    if (n == 0) return units;
+    const KdTree tree(points);
+    const double grownRadius = (options.clusterScale + kUnitOverlap) * spacing;
+    units.grownRadius = grownRadius;
+    const std::vector<Eigen::Vector3d> centroids = growClusters(points, tree, options.clusterScale * spacing, units, interrupter);
     units.clusterCount = static_cast<int32_t>(centroids.size());
 
     // Growth to R_C about each centroid (the overlap); keep clusters touching smooth points.

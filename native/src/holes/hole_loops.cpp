@@ -1,5 +1,7 @@
 #include "mend/holes/hole_loops.h"
 
+#include "candidate_graph.h"
+
 #include "mend/geometry/principal_axes.h"
 
 #include <Eigen/Geometry>
@@ -16,26 +18,15 @@
 namespace mend {
 namespace {
 
+using namespace loops;
+
 constexpr double kInfinity = std::numeric_limits<double>::infinity();
 
-// Neighbours averaged for a candidate's local spacing: enough to smooth out one odd gap.
-constexpr int kSpacingNeighbours = 8;
-// Candidates per radius-query batch (sorted by local spacing so a batch's radius fits all).
-constexpr std::size_t kLinkBatch = 4096;
 // Loops up to this size get the exact O(m^2) diameter; larger ones a farthest-point sweep.
 constexpr std::size_t kExactDiameterPoints = 3000;
 // keepToTheRim: passes over a loop, and how much farther out (in spacings) a point must lie to
 // replace a loop point (less would trade one rim point for its neighbour along the rim).
 constexpr int kRimPasses = 3;
-// Points with kBridgeThreshold <= P < threshold within one link of a strong candidate join the
-// graph as bridges: they close the band where the rim dips below the threshold (the sharp tip
-// of an elongated hole), never seed a loop and are never linked to each other.
-constexpr double kBridgeThreshold = 0.3;
-// Cost factor of an edge to a bridge: a loop crosses one only where the strong band is open.
-constexpr double kBridgeCost = 4.0;
-// Added to 2 - P(p) - P(q) in the edge cost so that two certain points (P = 1) are not linked
-// for free: among equally likely paths the shorter wins.
-constexpr double kCostEpsilon = 0.05;
 // Geodesic radius (along the band, in spacings) of the gate that cuts the band at the seed so
 // that the shortest path has to go around the loop: more than the band's width plus one link.
 constexpr double kGateRadius = 6.0;
@@ -56,20 +47,6 @@ constexpr double kRimMargin = 0.25;
 constexpr double kDentChord = 3.2;
 constexpr double kDentDepth = 0.4;
 
-/// The candidates and their links, in CSR form.
-struct CandidateGraph {
-    std::vector<int32_t> point;        ///< candidate -> point index (strong ones first)
-    std::size_t strongCount = 0;       ///< candidates [0, strongCount) have P >= threshold
-    std::vector<float> probability;    ///< per candidate
-    std::vector<float> spacing;        ///< local spacing per candidate
-    std::vector<int64_t> offsets{0};   ///< CSR over candidates
-    std::vector<int32_t> targets;      ///< neighbouring candidate
-    std::vector<float> length;         ///< Euclidean edge length
-    std::vector<float> cost;           ///< path cost of the edge
-
-    std::size_t size() const { return point.size(); }
-};
-
 Eigen::Vector3d position(const RowMatrixX3f& points, int32_t index) {
     return points.row(index).cast<double>().transpose();
 }
@@ -80,135 +57,6 @@ bool lexicographicLess(const RowMatrixX3f& points, int32_t a, int32_t b) {
         if (points(a, c) != points(b, c)) return points(a, c) < points(b, c);
     }
     return a < b;
-}
-
-CandidateGraph buildCandidateGraph(const KdTree& tree, const BoundaryField& field, double spacing,
-                                   const LoopOptions& options) {
-    const RowMatrixX3f& points = tree.points();
-    CandidateGraph graph;
-    std::vector<int32_t> weak;  // bridgeThreshold <= P < threshold
-    for (std::size_t i = 0; i < field.probability.size(); ++i) {
-        if (field.probability[i] >= options.threshold) {
-            graph.point.push_back(static_cast<int32_t>(i));
-            graph.probability.push_back(field.probability[i]);
-        } else if (field.probability[i] >= kBridgeThreshold) {
-            weak.push_back(static_cast<int32_t>(i));
-        }
-    }
-    graph.strongCount = graph.size();
-    if (graph.strongCount == 0) return graph;
-
-    // Hysteresis: weak points within one link of a strong candidate join the graph as bridges
-    // (a sharp tip or a thin stretch of rim where the band has a gap); they are never seeds.
-    if (!weak.empty()) {
-        RowMatrixX3f strongPoints(static_cast<Eigen::Index>(graph.strongCount), 3);
-        for (std::size_t c = 0; c < graph.strongCount; ++c)
-            strongPoints.row(static_cast<Eigen::Index>(c)) = points.row(graph.point[c]);
-        const KdTree strongTree(strongPoints);
-        RowMatrixX3f weakPoints(static_cast<Eigen::Index>(weak.size()), 3);
-        for (std::size_t w = 0; w < weak.size(); ++w) weakPoints.row(static_cast<Eigen::Index>(w)) = points.row(weak[w]);
-        const Neighborhoods nearest = strongTree.knn(weakPoints, 1);
-        for (std::size_t w = 0; w < weak.size(); ++w) {
-            if (nearest.end(w) == nearest.begin(w)) continue;
-            // The link test proper (local spacings) is made below; this is a generous prefilter.
-            const double reach = options.linkRadius * std::max<double>(spacing, 2.0 * field.nearestDistance[weak[w]]);
-            if (nearest.distances2[nearest.begin(w)] <= reach * reach) {
-                graph.point.push_back(weak[w]);
-                graph.probability.push_back(field.probability[weak[w]]);
-            }
-        }
-    }
-    const std::size_t m = graph.size();
-
-    RowMatrixX3f candidatePoints(static_cast<Eigen::Index>(m), 3);
-    for (std::size_t c = 0; c < m; ++c) candidatePoints.row(static_cast<Eigen::Index>(c)) = points.row(graph.point[c]);
-
-    // Local spacing: mean nearest-neighbour distance around the candidate (in the whole cloud).
-    graph.spacing.assign(m, static_cast<float>(spacing));
-    {
-        const Neighborhoods around = tree.knn(candidatePoints, kSpacingNeighbours);
-        for (std::size_t c = 0; c < m; ++c) {
-            double sum = 0.0;
-            int count = 0;
-            for (int64_t e = around.begin(c); e < around.end(c); ++e, ++count) sum += field.nearestDistance[around.indices[e]];
-            if (count > 0 && sum > 0.0) graph.spacing[c] = static_cast<float>(sum / count);
-        }
-    }
-
-    // Links: pairs closer than linkRadius times the smaller local spacing (symmetric, and the
-    // denser side decides, so a sparse region does not bridge a dense one's holes).
-    const KdTree candidateTree(candidatePoints);
-    std::vector<int32_t> bySpacing(m);
-    std::iota(bySpacing.begin(), bySpacing.end(), 0);
-    std::stable_sort(bySpacing.begin(), bySpacing.end(),
-                     [&](int32_t a, int32_t b) { return graph.spacing[a] < graph.spacing[b]; });
-    std::vector<std::vector<std::pair<int32_t, float>>> adjacency(m);
-    auto isStrong = [&](int32_t c) { return static_cast<std::size_t>(c) < graph.strongCount; };
-    for (std::size_t first = 0; first < m; first += kLinkBatch) {
-        const std::size_t last = std::min(m, first + kLinkBatch);
-        RowMatrixX3f queries(static_cast<Eigen::Index>(last - first), 3);
-        for (std::size_t q = first; q < last; ++q) queries.row(static_cast<Eigen::Index>(q - first)) = candidatePoints.row(bySpacing[q]);
-        const float radius = static_cast<float>(options.linkRadius * graph.spacing[bySpacing[last - 1]]);
-        const Neighborhoods found = candidateTree.radius(queries, radius);
-        for (std::size_t q = first; q < last; ++q) {
-            const int32_t a = bySpacing[q];
-            for (int64_t e = found.begin(q - first); e < found.end(q - first); ++e) {
-                const int32_t b = found.indices[e];
-                if (b == a) continue;
-                const float limit = static_cast<float>(options.linkRadius * std::min(graph.spacing[a], graph.spacing[b]));
-                const float length = std::sqrt(found.distances2[e]);
-                // A weak candidate bridges strong ones; two weak ones are not linked.
-                if (length <= limit && (isStrong(a) || isStrong(b))) adjacency[a].push_back({b, length});
-            }
-        }
-    }
-
-    for (std::size_t a = 0; a < m; ++a) {
-        auto& list = adjacency[a];
-        std::sort(list.begin(), list.end());
-        for (const auto& [b, length] : list) {
-            const double unit = 0.5 * (graph.spacing[a] + graph.spacing[b]);
-            const double certainty = 2.0 - graph.probability[a] - graph.probability[b] + kCostEpsilon;
-            const double stretch = unit > 0 ? std::max(1.0, length / unit) : 1.0;
-            graph.targets.push_back(b);
-            graph.length.push_back(length);
-            // Squared: the path hugs the most probable (outermost) row of the band.
-            // A bridge (weak candidate) is for closing a gap, not for a shortcut past the rim.
-            const double bridge = isStrong(static_cast<int32_t>(a)) && isStrong(b) ? 1.0 : kBridgeCost;
-            graph.cost.push_back(static_cast<float>(length * certainty * certainty * stretch * bridge));
-        }
-        graph.offsets.push_back(static_cast<int64_t>(graph.targets.size()));
-        std::vector<std::pair<int32_t, float>>().swap(list);
-    }
-    return graph;
-}
-
-/// Connected components of the candidate graph, each a sorted list of candidates.
-std::vector<std::vector<int32_t>> bands(const CandidateGraph& graph) {
-    std::vector<int32_t> component(graph.size(), -1);
-    std::vector<std::vector<int32_t>> result;
-    std::vector<int32_t> stack;
-    for (std::size_t start = 0; start < graph.size(); ++start) {
-        if (component[start] >= 0) continue;
-        const int32_t id = static_cast<int32_t>(result.size());
-        result.emplace_back();
-        component[start] = id;
-        stack.assign(1, static_cast<int32_t>(start));
-        while (!stack.empty()) {
-            const int32_t a = stack.back();
-            stack.pop_back();
-            result.back().push_back(a);
-            for (int64_t e = graph.offsets[a]; e < graph.offsets[a + 1]; ++e) {
-                const int32_t b = graph.targets[e];
-                if (component[b] < 0) {
-                    component[b] = id;
-                    stack.push_back(b);
-                }
-            }
-        }
-        std::sort(result.back().begin(), result.back().end());
-    }
-    return result;
 }
 
 /// Finds the loops of one band by repeated gate-cut shortest cycles (see extractBoundaryLoops).
@@ -278,51 +126,57 @@ class BandPeeler {
         return principalAxes(points_, members.data(), members.size()).axes.col(2);
     }
 
-    /// The cheapest cycle through the seed that crosses its gate once, or empty.
-    std::vector<int32_t> traceLoop(int32_t seed, double gateRadius) {
-        using Entry = std::pair<double, int32_t>;
-        const double gate = gateRadius * graph_.spacing[seed];
-        const double link = options_.linkRadius * graph_.spacing[seed];
+    using Entry = std::pair<double, int32_t>;
+    using MinQueue = std::priority_queue<Entry, std::vector<Entry>, std::greater<Entry>>;
 
-        // 1. Geodesic distance along the band near the seed: the gate's extent.
+    /// The gate of a seed: the plane through it whose normal runs along the rim, cutting the
+    /// band within `radius` (geodesic, along the band) of the seed.
+    struct Gate {
+        Eigen::Vector3d origin, along;
+        double radius;
+    };
+
+    int8_t sideOf(const Gate& gate, int32_t c) const {
+        return (position(points_, graph_.point[c]) - gate.origin).dot(gate.along) >= 0.0 ? 1 : -1;
+    }
+    bool crossesGate(const Gate& gate, int32_t a, int32_t b) const {
+        if (std::min(geodesic_[a], geodesic_[b]) >= gate.radius) return false;
+        return sideOf(gate, a) != sideOf(gate, b);
+    }
+
+    /// Geodesic distance along the band from the seed (into geodesic_), up to `limit`; returns
+    /// the candidates reached, nearest first.
+    std::vector<int32_t> geodesicNear(int32_t seed, double limit) {
         std::vector<int32_t> near;
-        {
-            std::priority_queue<Entry, std::vector<Entry>, std::greater<Entry>> queue;
-            geodesic_[seed] = 0.0;
-            queue.push({0.0, seed});
-            touchedGeodesic_.push_back(seed);
-            while (!queue.empty()) {
-                const auto [d, a] = queue.top();
-                queue.pop();
-                if (d > geodesic_[a]) continue;
-                near.push_back(a);
-                if (d > gate + link) break;
-                for (int64_t e = graph_.offsets[a]; e < graph_.offsets[a + 1]; ++e) {
-                    const int32_t b = graph_.targets[e];
-                    if (!alive_[b]) continue;
-                    const double candidate = d + graph_.length[e];
-                    if (candidate < geodesic_[b]) {
-                        if (geodesic_[b] == kInfinity) touchedGeodesic_.push_back(b);
-                        geodesic_[b] = candidate;
-                        queue.push({candidate, b});
-                    }
+        MinQueue queue;
+        geodesic_[seed] = 0.0;
+        queue.push({0.0, seed});
+        touchedGeodesic_.push_back(seed);
+        while (!queue.empty()) {
+            const auto [d, a] = queue.top();
+            queue.pop();
+            if (d > geodesic_[a]) continue;
+            near.push_back(a);
+            if (d > limit) break;
+            for (int64_t e = graph_.offsets[a]; e < graph_.offsets[a + 1]; ++e) {
+                const int32_t b = graph_.targets[e];
+                if (!alive_[b]) continue;
+                const double candidate = d + graph_.length[e];
+                if (candidate < geodesic_[b]) {
+                    if (geodesic_[b] == kInfinity) touchedGeodesic_.push_back(b);
+                    geodesic_[b] = candidate;
+                    queue.push({candidate, b});
                 }
             }
         }
+        return near;
+    }
 
-        // 2. Sides of the gate plane (through the seed, normal along the rim).
-        const Eigen::Vector3d along = gateNormal(seed, near);
-        const Eigen::Vector3d origin = position(points_, graph_.point[seed]);
-        auto sideOf = [&](int32_t c) -> int8_t {
-            return (position(points_, graph_.point[c]) - origin).dot(along) >= 0.0 ? 1 : -1;
-        };
-        auto crossesGate = [&](int32_t a, int32_t b) {
-            if (std::min(geodesic_[a], geodesic_[b]) >= gate) return false;
-            return sideOf(a) != sideOf(b);
-        };
-
-        // 3. Dijkstra from the seed, leaving to the + side, returning from the - side.
-        std::priority_queue<Entry, std::vector<Entry>, std::greater<Entry>> queue;
+    /// Dijkstra from the seed, leaving to the + side of the gate and not crossing it elsewhere:
+    /// the last candidate (on the - side) of the cheapest way back to the seed, or -1; the path
+    /// is in previous_.
+    int32_t cheapestReturn(int32_t seed, const Gate& gate) {
+        MinQueue queue;
         distance_[seed] = 0.0;
         touchedDistance_.push_back(seed);
         queue.push({0.0, seed});
@@ -337,14 +191,14 @@ class BandPeeler {
                 const int32_t b = graph_.targets[e];
                 if (!alive_[b]) continue;
                 if (a == seed) {
-                    if (sideOf(b) < 0) continue;
+                    if (sideOf(gate, b) < 0) continue;
                 } else if (b == seed) {
-                    if (sideOf(a) < 0 && d + graph_.cost[e] < bestTotal) {
+                    if (sideOf(gate, a) < 0 && d + graph_.cost[e] < bestTotal) {
                         bestTotal = d + graph_.cost[e];
                         bestLast = a;
                     }
                     continue;
-                } else if (crossesGate(a, b)) {
+                } else if (crossesGate(gate, a, b)) {
                     continue;
                 }
                 const double candidate = d + graph_.cost[e];
@@ -356,10 +210,19 @@ class BandPeeler {
                 }
             }
         }
+        return bestLast;
+    }
 
+    /// The cheapest cycle through the seed that crosses its gate once, or empty.
+    std::vector<int32_t> traceLoop(int32_t seed, double gateRadius) {
+        const double gate = gateRadius * graph_.spacing[seed];
+        const double link = options_.linkRadius * graph_.spacing[seed];
+        const std::vector<int32_t> near = geodesicNear(seed, gate + link);
+        const Gate plane{position(points_, graph_.point[seed]), gateNormal(seed, near), gate};
+        const int32_t last = cheapestReturn(seed, plane);
         std::vector<int32_t> loop;
-        if (bestLast >= 0) {
-            for (int32_t c = bestLast; c != seed; c = previous_[c]) loop.push_back(c);
+        if (last >= 0) {
+            for (int32_t c = last; c != seed; c = previous_[c]) loop.push_back(c);
             loop.push_back(seed);
             std::reverse(loop.begin(), loop.end());
         }

@@ -94,120 +94,125 @@ bool insidePolygon(const std::vector<Eigen::Vector2d>& polygon, const Eigen::Vec
     return inside;
 }
 
-InfluenceRegion computeInfluenceRegion(const KdTree& tree, const RowMatrixX3f& normals,
-                                       const std::vector<int32_t>& loop, double spacing,
-                                       const InfluenceOptions& options) {
-    const RowMatrixX3f& points = tree.points();
-    if (loop.size() < 3) throw InputError("influence region: a loop needs at least 3 points");
-    for (int32_t index : loop)
-        if (index < 0 || index >= points.rows()) throw InputError("influence region: loop index out of range");
-    const bool useNormals = normals.rows() == points.rows() && normals.rows() > 0;
+namespace {
 
-    InfluenceRegion region;
-    region.loop = loop;
+/// The loop's point i (cyclic).
+Eigen::Vector3d loopPoint(const RowMatrixX3f& points, const std::vector<int32_t>& loop, std::size_t i) {
+    return points.row(loop[i % loop.size()]).cast<double>().transpose();
+}
+
+/// Mean distance of the rim points to their nearest other point.
+double rimSpacing(const KdTree& tree, const std::vector<int32_t>& loop) {
     const std::size_t m = loop.size();
-    auto loopPoint = [&](std::size_t i) -> Eigen::Vector3d { return points.row(loop[i % m]).cast<double>().transpose(); };
+    RowMatrixX3f rim(static_cast<Eigen::Index>(m), 3);
+    for (std::size_t i = 0; i < m; ++i) rim.row(static_cast<Eigen::Index>(i)) = tree.points().row(loop[i]);
+    const Neighborhoods nearest = tree.knn(rim, 2);
+    double sum = 0;
+    for (std::size_t i = 0; i < m; ++i) sum += std::sqrt(nearest.distances2[nearest.end(i) - 1]);
+    return sum / double(m);
+}
 
-    if (!(spacing > 0)) {
-        // Mean distance of the rim points to their nearest other point.
-        RowMatrixX3f rim(static_cast<Eigen::Index>(m), 3);
-        for (std::size_t i = 0; i < m; ++i) rim.row(static_cast<Eigen::Index>(i)) = points.row(loop[i]);
-        const Neighborhoods nearest = tree.knn(rim, 2);
-        double sum = 0;
-        for (std::size_t i = 0; i < m; ++i) sum += std::sqrt(nearest.distances2[nearest.end(i) - 1]);
-        spacing = sum / double(m);
-    }
-    region.spacing = spacing;
-
-    // Step 1: reference plane by PCA of B.
-    const PrincipalAxes pca = principalAxes(points, loop.data(), m);
-    const Eigen::Vector3d centroid = pca.mean;
+/// Step 1: the reference plane by PCA of the loop, facing the way the rim's normals do (so that
+/// "up" is the surface's outside). Returns the rim's mean unit normal when the rim is
+/// one-sided, else zero.
+Eigen::Vector3f referencePlane(const RowMatrixX3f& points, const RowMatrixX3f& normals, bool useNormals,
+                               const std::vector<int32_t>& loop, InfluenceRegion& region) {
+    const PrincipalAxes pca = principalAxes(points, loop.data(), loop.size());
     Eigen::Vector3d normal = pca.axes.col(0);
-    Eigen::Vector3f rimNormal = Eigen::Vector3f::Zero();  // the rim's mean normal (unit), when one-sided
+    Eigen::Vector3f rimNormal = Eigen::Vector3f::Zero();
     if (useNormals) {
-        // Face the plane the way the rim's normals do, so that "up" is the surface's outside.
         Eigen::Vector3d meanNormal = Eigen::Vector3d::Zero();
         for (int32_t index : loop) meanNormal += normals.row(index).cast<double>().transpose();
         if (meanNormal.dot(normal) < 0) normal = -normal;
-        if (meanNormal.norm() >= kOneSidedRim * double(loop.size()))
-            rimNormal = meanNormal.normalized().cast<float>();
+        if (meanNormal.norm() >= kOneSidedRim * double(loop.size())) rimNormal = meanNormal.normalized().cast<float>();
     }
-    region.origin = centroid;
+    region.origin = pca.mean;
     region.normal = normal;
     region.axisU = pca.axes.col(2);
     region.axisV = normal.cross(region.axisU);
+    return rimNormal;
+}
 
-    // Step 2: E and k.
+/// Step 2: E, the variance of the loop's distances to the plane, and k, the mean turning
+/// angle per length of the loop as a curve (chords kCurvatureStride knots long).
+void rimShape(const RowMatrixX3f& points, const std::vector<int32_t>& loop, InfluenceRegion& region) {
+    const std::size_t m = loop.size();
     double meanDistance = 0, meanSquare = 0;
     for (std::size_t i = 0; i < m; ++i) {
-        const double d = (loopPoint(i) - centroid).dot(normal);
+        const double d = (loopPoint(points, loop, i) - region.origin).dot(region.normal);
         meanDistance += d;
         meanSquare += d * d;
     }
     meanDistance /= double(m);
     region.variance = std::max(0.0, meanSquare / double(m) - meanDistance * meanDistance);
     double curvatureSum = 0;
-    const std::size_t stride = std::clamp<std::size_t>(static_cast<std::size_t>(std::max(1, kCurvatureStride)), 1, std::max<std::size_t>(1, m / 4));
+    const std::size_t stride =
+        std::clamp<std::size_t>(static_cast<std::size_t>(std::max(1, kCurvatureStride)), 1, std::max<std::size_t>(1, m / 4));
     for (std::size_t i = 0; i < m; ++i) {
-        const Eigen::Vector3d before = loopPoint(i + m) - loopPoint(i + m - stride);
-        const Eigen::Vector3d after = loopPoint(i + stride) - loopPoint(i);
+        const Eigen::Vector3d before = loopPoint(points, loop, i + m) - loopPoint(points, loop, i + m - stride);
+        const Eigen::Vector3d after = loopPoint(points, loop, i + stride) - loopPoint(points, loop, i);
         const double lengths = 0.5 * (before.norm() + after.norm());
         if (before.norm() == 0 || after.norm() == 0 || lengths == 0) continue;
         const double cosine = std::clamp(before.dot(after) / (before.norm() * after.norm()), -1.0, 1.0);
         curvatureSum += std::acos(cosine) / lengths;
     }
     region.curvature = curvatureSum / double(m);
+}
 
-    // Step 3: R, projected loop, convex hull.
-    const double roughness = std::sqrt(region.variance) / spacing;  // E'
-    const double bending = region.curvature * spacing;              // k'
+/// Step 3: R, the loop projected onto the plane and its convex hull; the candidates are the
+/// points whose projection lies within R of the hull (in a ball that holds the hull's prism up
+/// to as far off the plane as it is wide), the loop's own included. Sorted.
+std::vector<int32_t> hullCandidates(const KdTree& tree, const std::vector<int32_t>& loop, const InfluenceOptions& options,
+                                    InfluenceRegion& region) {
+    const RowMatrixX3f& points = tree.points();
+    const std::size_t m = loop.size();
+    const double roughness = std::sqrt(region.variance) / region.spacing;  // E'
+    const double bending = region.curvature * region.spacing;              // k'
     const double offsetSpacings =
         std::clamp(options.baseOffset + kRoughnessGain * (kAlpha * roughness + kBeta * bending), kMinOffset, kMaxOffset);
-    region.offset = offsetSpacings * spacing;
+    region.offset = offsetSpacings * region.spacing;
     region.loop2d.resize(m);
-    for (std::size_t i = 0; i < m; ++i) {
-        const Eigen::Vector3d d = loopPoint(i) - centroid;
-        region.loop2d[i] = Eigen::Vector2d(d.dot(region.axisU), d.dot(region.axisV));
-    }
+    for (std::size_t i = 0; i < m; ++i) region.loop2d[i] = region.project(loopPoint(points, loop, i));
     region.hull2d = convexHull(region.loop2d);
-
-    // Candidates: a ball that holds the offset hull's prism up to as far off the plane as it is wide.
     double hullRadius = 0;
     for (const auto& p : region.hull2d) hullRadius = std::max(hullRadius, p.norm());
-    for (std::size_t i = 0; i < m; ++i) hullRadius = std::max(hullRadius, (loopPoint(i) - centroid).norm());
+    for (std::size_t i = 0; i < m; ++i) hullRadius = std::max(hullRadius, (loopPoint(points, loop, i) - region.origin).norm());
     const double ballRadius = (hullRadius + region.offset) * std::sqrt(2.0);
     RowMatrixX3f centre(1, 3);
-    centre.row(0) = centroid.cast<float>().transpose();
+    centre.row(0) = region.origin.cast<float>().transpose();
     const Neighborhoods ball = tree.radius(centre, static_cast<float>(ballRadius));
     std::vector<int32_t> candidates;
     candidates.reserve(static_cast<std::size_t>(ball.count(0)));
     for (int64_t j = ball.begin(0); j < ball.end(0); ++j) {
         const int32_t index = ball.indices[j];
-        const Eigen::Vector3d d = points.row(index).cast<double>().transpose() - centroid;
-        const Eigen::Vector2d projected(d.dot(region.axisU), d.dot(region.axisV));
-        if (signedDistanceToConvex(region.hull2d, projected) <= region.offset) candidates.push_back(index);
+        if (signedDistanceToConvex(region.hull2d, region.project(points.row(index).cast<double>().transpose())) <= region.offset)
+            candidates.push_back(index);
     }
     std::sort(candidates.begin(), candidates.end());
     for (int32_t index : loop)
         if (!std::binary_search(candidates.begin(), candidates.end(), index))
             candidates.insert(std::lower_bound(candidates.begin(), candidates.end(), index), index);
+    return candidates;
+}
 
-    // Grow from the loop through the candidates' kNN graph.
+/// Step 4: the candidates reached from the loop through their kNN graph (edges shorter than
+/// kMaxEdge spacings, between normals that agree, to points that face the rim's way). Each
+/// reached point remembers the rim point its growth started from: on a rim that is not
+/// one-sided "facing away" is judged against that rim point's normal instead of the mean.
+std::vector<int32_t> growFromRim(const RowMatrixX3f& points, const RowMatrixX3f& normals, bool useNormals,
+                                 const std::vector<int32_t>& loop, const std::vector<int32_t>& candidates,
+                                 const Eigen::Vector3f& rimNormal, double spacing) {
     RowMatrixX3f candidatePoints(static_cast<Eigen::Index>(candidates.size()), 3);
-    for (std::size_t i = 0; i < candidates.size(); ++i)
-        candidatePoints.row(static_cast<Eigen::Index>(i)) = points.row(candidates[i]);
+    for (std::size_t i = 0; i < candidates.size(); ++i) candidatePoints.row(static_cast<Eigen::Index>(i)) = points.row(candidates[i]);
     const KdTree candidateTree(candidatePoints);
     const Neighborhoods graph = candidateTree.knnSelf(kGraphK);
     const float maxEdge2 = static_cast<float>(std::pow(kMaxEdge * spacing, 2));
     std::vector<uint8_t> reached(candidates.size(), 0);
-    // Each reached point remembers the rim point its growth started from: on a rim that is not
-    // one-sided (a cut-off ear tip faces opposite ways on its two sides) "facing away from the
-    // hole" is judged against that rim point's normal instead of the rim's mean.
     std::vector<int32_t> source(candidates.size(), -1);
     std::deque<std::size_t> queue;
     for (int32_t index : loop) {
-        const std::size_t local = static_cast<std::size_t>(
-            std::lower_bound(candidates.begin(), candidates.end(), index) - candidates.begin());
+        const std::size_t local =
+            static_cast<std::size_t>(std::lower_bound(candidates.begin(), candidates.end(), index) - candidates.begin());
         if (!reached[local]) {
             reached[local] = 1;
             source[local] = index;
@@ -220,9 +225,8 @@ InfluenceRegion computeInfluenceRegion(const KdTree& tree, const RowMatrixX3f& n
         for (int64_t j = graph.begin(current); j < graph.end(current); ++j) {
             const std::size_t next = static_cast<std::size_t>(graph.indices[j]);
             if (reached[next] || graph.distances2[j] > maxEdge2) continue;
-            if (useNormals && normals.row(candidates[current]).dot(normals.row(candidates[next])) < kMinNormalCos)
-                continue;
             if (useNormals) {
+                if (normals.row(candidates[current]).dot(normals.row(candidates[next])) < kMinNormalCos) continue;
                 const Eigen::RowVector3f facing =
                     rimNormal.squaredNorm() > 0 ? Eigen::RowVector3f(rimNormal.transpose()) : normals.row(source[current]);
                 if (normals.row(candidates[next]).dot(facing) < kMinRimNormalCos) continue;
@@ -232,8 +236,28 @@ InfluenceRegion computeInfluenceRegion(const KdTree& tree, const RowMatrixX3f& n
             queue.push_back(next);
         }
     }
+    std::vector<int32_t> region;
     for (std::size_t i = 0; i < candidates.size(); ++i)
-        if (reached[i]) region.points.push_back(candidates[i]);
+        if (reached[i]) region.push_back(candidates[i]);
+    return region;
+}
+
+}  // namespace
+
+InfluenceRegion computeInfluenceRegion(const KdTree& tree, const RowMatrixX3f& normals, const std::vector<int32_t>& loop,
+                                       double spacing, const InfluenceOptions& options) {
+    const RowMatrixX3f& points = tree.points();
+    if (loop.size() < 3) throw InputError("influence region: a loop needs at least 3 points");
+    for (int32_t index : loop)
+        if (index < 0 || index >= points.rows()) throw InputError("influence region: loop index out of range");
+    const bool useNormals = normals.rows() == points.rows() && normals.rows() > 0;
+    InfluenceRegion region;
+    region.loop = loop;
+    region.spacing = spacing > 0 ? spacing : rimSpacing(tree, loop);
+    const Eigen::Vector3f rimNormal = referencePlane(points, normals, useNormals, loop, region);
+    rimShape(points, loop, region);
+    const std::vector<int32_t> candidates = hullCandidates(tree, loop, options, region);
+    region.points = growFromRim(points, normals, useNormals, loop, candidates, rimNormal, region.spacing);
     return region;
 }
 
