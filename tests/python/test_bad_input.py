@@ -27,7 +27,7 @@ needs_cli = pytest.mark.skipif(not CLI.exists(), reason=f"{CLI} not built")
 
 #: Known bugs in other people's stages: (case, front end / check) -> reason. Each is an xfail
 #: (strict=False) so the suite stays green until the owner fixes it; docs/robustness.md lists them.
-KNOWN_BUGS: dict = {}  # none open (session 5 fixed the density-step case)
+KNOWN_BUGS: dict = {}  # none open
 
 
 def _xfail_if_known(case, check):

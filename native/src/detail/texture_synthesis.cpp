@@ -69,7 +69,7 @@ struct SourceSampler {
 /// Ascending sort of the values by three 11-bit radix passes over an order-preserving key of
 /// their bits: several times faster than std::sort on the ~300k source node values, and the
 /// same sequence, since values that compare equal are the same bits except -0 and +0 (with
-/// both present, or any NaN, it is std::sort as before, so the sequence stays the same).
+/// both present, or any NaN, it falls back to std::sort, which gives that sequence).
 void sortValues(std::vector<float>& values) {
     const std::size_t n = values.size();
     std::vector<uint32_t> keys(n), scratch(n);

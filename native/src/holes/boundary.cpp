@@ -228,8 +228,7 @@ BoundaryField computeBoundaryField(const KdTree& tree, const RowMatrixX3f& norma
 
     const int k = options.k;
     // Batches follow the tree's spatial order, so that a batch's searches share cache lines
-    // even when the cloud's own order is random (the benchmark's sphere: detection on 10M
-    // points took 41 s of CPU instead of 47, one run each under load; no change at 3M).
+    // even when the cloud's own order is random.
     const std::vector<uint32_t>& order = tree.spatialOrder();
     RowMatrixX3f batch;
     for (Eigen::Index first = 0; first < n; first += kBatch) {

@@ -15,8 +15,8 @@
 namespace mend {
 namespace {
 
-// The shape ratio at which the coarse levels' regularization has faded to 0 (a region no
-// quadric holds: most of the bunny's measure 3.7-22, quadric-plus-relief rings 1.2-1.8).
+// The shape ratio at which the coarse levels' regularization has faded to 0: a region no
+// quadric holds (a quadric plus relief measures 1.2-1.8) keeps interpolating.
 constexpr double kShapeRatioLimit = 3.0;
 // Window of the local quadrics that measure the relief, in spacings (the detail stage's and
 // the benchmark's roughness window).
@@ -99,9 +99,7 @@ namespace {
 /// same surface: one crosses the strip between them. Patches are taken smallest first (the
 /// one that spilled over is the larger); each drops its points closer than its Poisson-disk
 /// radius to a point the earlier ones kept, so the union has the input's density and no
-/// second sheet. Bunny, three r = 0.05 holes: one cut hole got 142 points for 84 removed
-/// (1.69x) from two loops; now 1.08x, and the mean error fell from 0.75x to 0.65x Poisson's
-/// (hole order instead of size: 0.83x, the spilled points being the less accurate).
+/// second sheet (smallest first: the spilled points are the less accurate ones).
 void dropOverlapsBetweenPatches(std::vector<ResampledPatch>& patches, std::vector<HolePatchStats>& stats) {
     struct Box {
         Eigen::Array3f lower, upper;

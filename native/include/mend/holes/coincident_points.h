@@ -1,8 +1,7 @@
 // Coincident points: rows of a cloud at exactly the same position, as a scanner's overlapping
 // passes or a merge of two scans leave them. Every stage measures neighbourhoods, and a
 // neighbour at distance 0 has no direction, takes one of the k neighbour slots and pulls the
-// mean spacing down (a sphere whose every 5th point is doubled lost its hole: spacing 0.041
-// instead of 0.062, too short a link for its rim). So detection and the fill run on one row
+// mean spacing down (too short a link for a rim). So detection and the fill run on one row
 // per position and give every copy the result of its position; the copies themselves are
 // kept, bit for bit, in the output.
 #pragma once

@@ -1,9 +1,8 @@
 // Sampling regularity: how evenly a cloud's points are spread, and a blue-noise subset of it
 // for hole detection when they are not. The boundary criteria were designed on regular
 // samplings (a scanner's grid, blue noise): uniformly random (white-noise) points, as a random
-// subsampling of a scan leaves them, have random gaps everywhere, and the criteria's floor
-// rises (interior probability median 0.39 and 90th percentile 0.59, against 0.20 and 0.28 for
-// a jittered grid), so the loops found are those gaps. On a blue-noise subset of the same
+// subsampling of a scan leaves them, have random gaps everywhere, the interior's boundary
+// probability rises, and the loops found are those gaps. On a blue-noise subset of the same
 // points the criteria see what they were designed for again.
 #pragma once
 
@@ -18,8 +17,8 @@ namespace mend {
 
 struct RegularityOptions {
     /// Detection runs on a blue-noise subset when the regularity (see samplingRegularity) is
-    /// below this; 0 turns that off. Regular clouds measure 0.74 (jittered grid) to 1.09
-    /// (icosphere), the bunny scan 0.78, white noise 0.48-0.50.
+    /// below this: between white noise (about 0.5) and regular samplings (0.74 for a jittered
+    /// grid and up); 0 turns that off.
     double minRegularity = 0.7;
 };
 
