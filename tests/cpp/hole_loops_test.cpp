@@ -297,5 +297,110 @@ TEST_P(HoleSeeds, StableUnderShuffling) {
     }
 }
 
+// ---------------------------------------------------------------------------------------------
+// extractBoundaryLoops on fields made by hand: the loop stage alone, without the criteria.
+
+/// A jittered 40 x 40 sheet (spacing 1) with round holes cut out, and a boundary field that
+/// marks exactly the points within 1.2 of each rim (probability `rim`) and of the sheet's edge,
+/// with inward directions pointing away from the missing surface.
+struct MarkedSheet {
+    PointCloud cloud;
+    BoundaryField field;
+    double spacing = 0.0;
+};
+
+MarkedSheet markedSheet(const std::vector<std::pair<Eigen::Vector2d, double>>& holes, float rim = 1.0f, float edge = 1.0f) {
+    MarkedSheet sheet;
+    const RowMatrixX3f grid = jitteredPlane(40, 1.0f, 0.2f, 17);
+    std::vector<Eigen::Index> kept;
+    for (Eigen::Index i = 0; i < grid.rows(); ++i) {
+        const Eigen::Vector2d p = grid.row(i).head<2>().cast<double>().transpose();
+        bool inside = false;
+        for (const auto& [centre, radius] : holes) inside |= (p - centre).norm() < radius;
+        if (!inside) kept.push_back(i);
+    }
+    PointCloud& cloud = sheet.cloud;
+    cloud.positions.resize(static_cast<Eigen::Index>(kept.size()), 3);
+    for (std::size_t r = 0; r < kept.size(); ++r) cloud.positions.row(static_cast<Eigen::Index>(r)) = grid.row(kept[r]);
+    cloud.normals = RowMatrixX3f::Constant(cloud.positions.rows(), 3, 0.0f).rowwise() + Eigen::RowVector3f(0, 0, 1);
+    const KdTree tree(cloud.positions);
+    const std::size_t n = cloud.size();
+    sheet.field.probability.assign(n, 0.0f);
+    sheet.field.inward.setZero(static_cast<Eigen::Index>(n), 3);
+    sheet.field.nearestDistance.assign(n, 0.0f);
+    sheet.field.densitySpacing.assign(n, 1.0f);
+    const Neighborhoods nearest = tree.knnSelf(1);
+    for (std::size_t i = 0; i < n; ++i) {
+        sheet.field.nearestDistance[i] = std::sqrt(nearest.distances2[static_cast<std::size_t>(nearest.begin(i))]);
+        sheet.spacing += sheet.field.nearestDistance[i] / double(n);
+        const Eigen::Vector2d p = cloud.positions.row(static_cast<Eigen::Index>(i)).head<2>().cast<double>().transpose();
+        for (const auto& [centre, radius] : holes)
+            if ((p - centre).norm() < radius + 1.2) {
+                sheet.field.probability[i] = rim;
+                const Eigen::Vector2d away = (p - centre).normalized();  // into the surface
+                sheet.field.inward.row(static_cast<Eigen::Index>(i)) << float(away.x()), float(away.y()), 0.0f;
+            }
+        const double toEdge = std::min({p.x(), 39.0 - p.x(), p.y(), 39.0 - p.y()});
+        if (toEdge < 1.0) {
+            sheet.field.probability[i] = edge;
+            const Eigen::Vector2d in = (Eigen::Vector2d(19.5, 19.5) - p).normalized();
+            sheet.field.inward.row(static_cast<Eigen::Index>(i)) << float(in.x()), float(in.y()), 0.0f;
+        }
+    }
+    return sheet;
+}
+
+std::vector<HoleLoop> loopsOf(const MarkedSheet& sheet, const LoopOptions& options = {}) {
+    const KdTree tree(sheet.cloud.positions);
+    std::vector<HoleLoop> loops = extractBoundaryLoops(tree, sheet.cloud.normals, sheet.field, sheet.spacing, options);
+    classifyLoops(loops, sheet.field, sheet.cloud.positions);
+    return loops;
+}
+
+TEST(BoundaryLoops, MarkedRimsBecomeClosedOrderedLoops) {
+    const Eigen::Vector2d centre(14.0, 20.0), other(28.0, 18.0);
+    const MarkedSheet sheet = markedSheet({{centre, 6.0}, {other, 4.0}});
+    const std::vector<HoleLoop> loops = loopsOf(sheet);
+    ASSERT_EQ(loops.size(), 3u);
+    EXPECT_TRUE(loops[0].isBorder) << "the sheet's edge is the longest loop and comes first";
+    for (std::size_t i = 0; i < loops.size(); ++i) EXPECT_EQ(loops[i].id, static_cast<int32_t>(i));
+    for (std::size_t i = 1; i < loops.size(); ++i) EXPECT_GE(loops[i - 1].perimeter, loops[i].perimeter);
+    for (const HoleLoop& loop : loops) {
+        // Every loop point is marked, and consecutive points (the closing pair too) are linked.
+        const std::size_t m = loop.points.size();
+        for (std::size_t i = 0; i < m; ++i) {
+            EXPECT_GT(sheet.field.probability[static_cast<std::size_t>(loop.points[i])], 0.5f);
+            const double step =
+                (sheet.cloud.positions.row(loop.points[i]) - sheet.cloud.positions.row(loop.points[(i + 1) % m])).norm();
+            EXPECT_LE(step, LoopOptions{}.linkRadius * 1.5 * sheet.spacing) << "loop " << loop.id << " point " << i;
+        }
+        if (loop.isBorder) continue;
+        const Eigen::Vector2d c = loop.centroid.head<2>();
+        const bool first = (c - centre).norm() < 1.0;
+        EXPECT_TRUE(first || (c - other).norm() < 1.0) << "a hole loop away from both holes";
+        const double radius = first ? 6.0 : 4.0;
+        // The outermost row of the band: the loop runs just outside the cut circle.
+        EXPECT_NEAR(loop.perimeter, 2.0 * M_PI * (radius + 0.5), 0.25 * 2.0 * M_PI * radius);
+        EXPECT_GT(loop.sideScore, 0.2) << "missing surface inside the loop";
+    }
+    EXPECT_EQ(std::count_if(loops.begin(), loops.end(), [](const HoleLoop& l) { return !l.isBorder; }), 2);
+}
+
+TEST(BoundaryLoops, ThresholdAndSizeFilterTheCandidates) {
+    const MarkedSheet weak = markedSheet({{Eigen::Vector2d(20.0, 20.0), 6.0}}, 0.35f, 0.35f);
+    EXPECT_TRUE(loopsOf(weak).empty()) << "bridges (0.3 <= P < threshold) never seed a loop";
+    LoopOptions lower;
+    lower.threshold = 0.3;
+    EXPECT_EQ(loopsOf(weak, lower).size(), 2u);
+    const MarkedSheet small = markedSheet({{Eigen::Vector2d(20.0, 20.0), 1.2}});
+    const std::vector<HoleLoop> loops = loopsOf(small);
+    ASSERT_EQ(loops.size(), 2u) << "the border and the small hole";
+    LoopOptions strict;
+    strict.minPoints = static_cast<int>(loops[1].points.size()) + 1;
+    const std::vector<HoleLoop> filtered = loopsOf(small, strict);
+    ASSERT_EQ(filtered.size(), 1u);
+    EXPECT_TRUE(filtered[0].isBorder);
+}
+
 }  // namespace
 }  // namespace mend
