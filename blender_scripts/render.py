@@ -79,14 +79,14 @@ def frame_camera(scene, obj):
     corners = [obj.matrix_world @ Vector(corner) for corner in obj.bound_box]
     low = Vector((min(c.x for c in corners), min(c.y for c in corners), min(c.z for c in corners)))
     high = Vector((max(c.x for c in corners), max(c.y for c in corners), max(c.z for c in corners)))
-    centre, radius = (low + high) / 2, max((high - low).length / 2, 1e-6)
+    center, radius = (low + high) / 2, max((high - low).length / 2, 1e-6)
     camera = bpy.data.objects.new("Camera", bpy.data.cameras.new("Camera"))
     camera.data.lens = 50
     camera.data.sensor_fit = "AUTO"
     fov = min(camera.data.angle_x, camera.data.angle_x * scene.render.resolution_y / scene.render.resolution_x)
     distance = radius / math.tan(fov / 2) * 1.02
     direction = Vector((1.0, -1.4, 0.9)).normalized()
-    camera.location = centre + direction * distance
+    camera.location = center + direction * distance
     camera.rotation_euler = (-direction).to_track_quat("-Z", "Y").to_euler()
     camera.data.clip_start = distance / 1000
     camera.data.clip_end = distance * 10

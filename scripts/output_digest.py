@@ -80,8 +80,8 @@ def unit_box(vertices):
 def cut(positions, radii, seeds):
     keep = np.ones(len(positions), dtype=bool)
     for radius, fraction in zip(radii, seeds):
-        centre = positions[int(fraction * (len(positions) - 1))]
-        keep &= np.linalg.norm(positions - centre, axis=1) > radius
+        center = positions[int(fraction * (len(positions) - 1))]
+        keep &= np.linalg.norm(positions - center, axis=1) > radius
     return keep
 
 
@@ -126,9 +126,9 @@ def bumpy_sphere(rng):
     phi = np.arccos(1 - 2 * index / count)
     theta = np.pi * (1 + 5**0.5) * index
     directions = np.column_stack([np.cos(theta) * np.sin(phi), np.sin(theta) * np.sin(phi), np.cos(phi)])
-    centres = rng.normal(size=(60, 3))
-    centres /= np.linalg.norm(centres, axis=1, keepdims=True)
-    bumps = np.exp(-((directions @ centres.T - 1.0) ** 2) / 2e-3).sum(axis=1) * 0.03
+    centers = rng.normal(size=(60, 3))
+    centers /= np.linalg.norm(centers, axis=1, keepdims=True)
+    bumps = np.exp(-((directions @ centers.T - 1.0) ** 2) / 2e-3).sum(axis=1) * 0.03
     positions = directions * (0.5 + bumps[:, None])
     keep = cut(positions, (0.15, 0.1), (0.25, 0.7))
     return positions[keep], directions[keep]

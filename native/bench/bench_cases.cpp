@@ -16,8 +16,8 @@ RowMatrixX3f bumpySphere(long n, unsigned seed, bool whiteNoise) {
     std::mt19937 rng(seed);
     std::uniform_real_distribution<double> unit(-1.0, 1.0);
     std::normal_distribution<double> gauss(0.0, 1.0);
-    std::vector<Eigen::Vector3d> centres(60);
-    for (auto& centre : centres) centre = Eigen::Vector3d(unit(rng), unit(rng), unit(rng)).normalized();
+    std::vector<Eigen::Vector3d> centers(60);
+    for (auto& center : centers) center = Eigen::Vector3d(unit(rng), unit(rng), unit(rng)).normalized();
     RowMatrixX3f points(n, 3);
     const double golden = M_PI * (3.0 - std::sqrt(5.0));
     for (long i = 0; i < n; ++i) {
@@ -25,7 +25,7 @@ RowMatrixX3f bumpySphere(long n, unsigned seed, bool whiteNoise) {
         Eigen::Vector3d direction(r * std::cos(phi), r * std::sin(phi), z);
         if (whiteNoise) direction = Eigen::Vector3d(gauss(rng), gauss(rng), gauss(rng)).normalized();
         double radius = 1.0;
-        for (const auto& centre : centres) radius += 0.02 * std::exp(-(direction - centre).squaredNorm() / 0.01);
+        for (const auto& center : centers) radius += 0.02 * std::exp(-(direction - center).squaredNorm() / 0.01);
         points.row(i) = (direction * radius).cast<float>().transpose();
     }
     return points;
@@ -73,19 +73,19 @@ FillResult timedFill(const HoledCloud& holed, const FillOptions& options, StageT
 HoledCloud holedSphere(long n, int holes, unsigned seed, bool whiteNoise) {
     std::mt19937 rng(seed);
     std::uniform_real_distribution<double> unit(-1.0, 1.0);
-    std::vector<Eigen::Vector3d> centres;
+    std::vector<Eigen::Vector3d> centers;
     std::vector<double> radii;
-    while (static_cast<int>(centres.size()) < holes) {
+    while (static_cast<int>(centers.size()) < holes) {
         const Eigen::Vector3d candidate = Eigen::Vector3d(unit(rng), unit(rng), unit(rng)).normalized();
         bool apart = true;
-        for (const auto& centre : centres) apart &= std::acos(std::clamp(candidate.dot(centre), -1.0, 1.0)) > 0.3;
+        for (const auto& center : centers) apart &= std::acos(std::clamp(candidate.dot(center), -1.0, 1.0)) > 0.3;
         if (!apart) continue;
-        centres.push_back(candidate);
+        centers.push_back(candidate);
         radii.push_back(0.03 + 0.09 * (0.5 + 0.5 * unit(rng)));
     }
     return sphereWithout(bumpySphere(n, seed, whiteNoise), [&](const Eigen::Vector3d& direction) {
-        for (std::size_t h = 0; h < centres.size(); ++h)
-            if (direction.dot(centres[h]) > std::cos(radii[h])) return true;
+        for (std::size_t h = 0; h < centers.size(); ++h)
+            if (direction.dot(centers[h]) > std::cos(radii[h])) return true;
         return false;
     });
 }

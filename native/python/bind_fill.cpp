@@ -30,7 +30,7 @@ py::dict statsToDict(const FilledHole& hole) {
     out["offset"] = hole.patch.offset;
     out["spacing"] = hole.patch.spacing;
     out["rbf_levels"] = hole.patch.rbfLevels;
-    out["rbf_centres"] = hole.patch.rbfCentres;
+    out["rbf_centers"] = hole.patch.rbfCenters;
     out["voxels"] = hole.patch.voxels;
     out["region_seconds"] = hole.patch.regionSeconds;
     out["rbf_seconds"] = hole.patch.rbfSeconds;

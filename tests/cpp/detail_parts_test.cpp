@@ -155,8 +155,8 @@ TEST(TextureGrid, TiltedPlaneReproducesLinearRamp) {
     std::vector<float> ramp(static_cast<std::size_t>(plane.rows()));
     for (Eigen::Index i = 0; i < plane.rows(); ++i) ramp[static_cast<std::size_t>(i)] = plane.row(i).dot(slope);
     const KdTree tree(plane);
-    const int centre = 20 * 40 + 20;
-    const TextureGrids grids = buildTextureGrids(plane, normals, tree, {centre}, 3.0f * h, {ramp.data()});
+    const int center = 20 * 40 + 20;
+    const TextureGrids grids = buildTextureGrids(plane, normals, tree, {center}, 3.0f * h, {ramp.data()});
     ASSERT_EQ(grids.size(), 1u);
     const GridFrame& f = grids.frames[0];
     EXPECT_GT(f.zAxis.dot(normals.row(0).transpose()), 0.999f);

@@ -28,12 +28,12 @@ inline HeightField randomBumps(float spacing, float extent, float sign, unsigned
     std::mt19937 rng(seed);
     std::uniform_real_distribution<float> place(0.0f, extent);
     const int count = static_cast<int>(extent * extent / (40.0f * spacing * spacing));
-    std::vector<Eigen::Vector2f> centres(static_cast<std::size_t>(count));
-    for (auto& c : centres) c = {place(rng), place(rng)};
+    std::vector<Eigen::Vector2f> centers(static_cast<std::size_t>(count));
+    for (auto& c : centers) c = {place(rng), place(rng)};
     const float sigma = 1.5f * spacing, height = 0.8f * spacing;
-    return [centres, sigma, height, sign](float x, float y) {
+    return [centers, sigma, height, sign](float x, float y) {
         float z = 0.0f;
-        for (const auto& c : centres) {
+        for (const auto& c : centers) {
             const float d2 = (x - c.x()) * (x - c.x()) + (y - c.y()) * (y - c.y());
             if (d2 < 16.0f * sigma * sigma) z += height * std::exp(-d2 / (2.0f * sigma * sigma));
         }
@@ -63,7 +63,7 @@ struct HoleScene {
     RowMatrixX3f input, inputNormals, smooth, smoothNormals;
     std::vector<int32_t> influence;  // the hole's influence region: the constrained points
     std::vector<float> trueHeight;   // at the smooth points
-    Eigen::Vector2f centre;
+    Eigen::Vector2f center;
     float holeRadius = 0, spacing = 0;
     HeightField height;
 };
@@ -77,9 +77,9 @@ inline void completeScene(HoleScene& scene) {
     const DetectionResult detection = detectHoles(cloud);
     const HoleLoop* hole = nullptr;
     for (const HoleLoop& loop : detection.loops) {
-        const float offCentre = (loop.centroid.head<2>().cast<float>() - scene.centre).norm();
-        if (!loop.isBorder && offCentre < scene.holeRadius &&
-            (!hole || offCentre < (hole->centroid.head<2>().cast<float>() - scene.centre).norm()))
+        const float offCenter = (loop.centroid.head<2>().cast<float>() - scene.center).norm();
+        if (!loop.isBorder && offCenter < scene.holeRadius &&
+            (!hole || offCenter < (hole->centroid.head<2>().cast<float>() - scene.center).norm()))
             hole = &loop;
     }
     if (!hole) throw std::runtime_error("the scene's hole was not detected");
@@ -97,10 +97,10 @@ inline HoleScene makeScene(const HeightField& height, int side, float spacing, f
     scene.height = height;
     scene.holeRadius = holeRadius;
     const RowMatrixX3f grid = testing::jitteredPlane(side, spacing, 0.15f, seed);
-    scene.centre = Eigen::Vector2f::Constant(0.5f * (side - 1) * spacing);
+    scene.center = Eigen::Vector2f::Constant(0.5f * (side - 1) * spacing);
     std::vector<int> kept;
     for (Eigen::Index i = 0; i < grid.rows(); ++i)
-        if ((grid.row(i).head<2>().transpose() - scene.centre).norm() > holeRadius) kept.push_back(static_cast<int>(i));
+        if ((grid.row(i).head<2>().transpose() - scene.center).norm() > holeRadius) kept.push_back(static_cast<int>(i));
     scene.input.resize(static_cast<Eigen::Index>(kept.size()), 3);
     for (std::size_t r = 0; r < kept.size(); ++r) {
         const Eigen::RowVector3f p = grid.row(kept[r]);
@@ -165,7 +165,7 @@ inline Evaluation evaluate(const HoleScene& scene, const DetailResult& result) {
     std::vector<Eigen::Vector2f> queries;
     std::vector<float> synthesizedInner, trueInner;
     for (Eigen::Index s = 0; s < scene.smooth.rows(); ++s) {
-        const float r = (scene.smooth.row(s).head<2>().transpose() - scene.centre).norm();
+        const float r = (scene.smooth.row(s).head<2>().transpose() - scene.center).norm();
         if (r < scene.holeRadius - 5.0f * h) {
             if (s % 3 == 0) queries.push_back(scene.smooth.row(s).head<2>().transpose());
             synthesizedInner.push_back(result.displacement[static_cast<std::size_t>(s)]);
@@ -193,7 +193,7 @@ inline Evaluation evaluate(const HoleScene& scene, const DetailResult& result) {
     const KdTree inputTree(scene.input);
     int counted = 0;
     for (Eigen::Index s = 0; s < scene.smooth.rows(); ++s) {
-        const float r = (scene.smooth.row(s).head<2>().transpose() - scene.centre).norm();
+        const float r = (scene.smooth.row(s).head<2>().transpose() - scene.center).norm();
         if (r < scene.holeRadius - h) continue;
         const Neighborhoods near = inputTree.radius(scene.smooth.row(s), 2.0f * h);
         if (near.count(0) == 0) continue;

@@ -128,10 +128,10 @@ TEST(DetailSynthesis, SmallHoleInCalmSurroundingsIsNotRougherThanThem) {
     // holds the hole (10 spacings) and its influence ring (about 10 spacings more).
     const float h = 0.01f;
     const HeightField rough = randomBumps(h, 1.1f, 1.0f, 31);
-    const Eigen::Vector2f centre = Eigen::Vector2f::Constant(0.5f * 109 * h);
+    const Eigen::Vector2f center = Eigen::Vector2f::Constant(0.5f * 109 * h);
     const float calm = 30.0f * h;
-    const HeightField field = [rough, centre, calm](float x, float y) {
-        const float r = (Eigen::Vector2f(x, y) - centre).norm() / calm;
+    const HeightField field = [rough, center, calm](float x, float y) {
+        const float r = (Eigen::Vector2f(x, y) - center).norm() / calm;
         const float t = std::clamp((r - 1.0f) / 0.5f, 0.0f, 1.0f);
         return rough(x, y) * (0.15f + 0.85f * t * t * (3.0f - 2.0f * t));
     };

@@ -104,7 +104,7 @@ TEST(HoleDetection, WhiteNoiseWithCoincidentPointsGivesTheLoopsOfTheCloudWithout
 /// The loops detection finds without the second look with reverse neighbours: the stages of
 /// detectHoles with refineWithReverseNeighbours left out (an irregular sampling on its
 /// blue-noise subset, as detectHoles does).
-std::vector<HoleLoop> loopsWithoutReverseNeighbours(const PointCloud& cloud, bool mayTakeSubset = true) {
+std::vector<HoleLoop> loopsWithoutReverseNeighbors(const PointCloud& cloud, bool mayTakeSubset = true) {
     const KdTree tree(cloud.positions);
     const BoundaryField field = computeBoundaryField(tree, cloud.normals);
     if (mayTakeSubset && samplingRegularity(field.nearestDistance, field.densitySpacing) < RegularityOptions{}.minRegularity) {
@@ -116,7 +116,7 @@ std::vector<HoleLoop> loopsWithoutReverseNeighbours(const PointCloud& cloud, boo
             subset.positions.row(static_cast<Eigen::Index>(i)) = cloud.positions.row(rows[i]);
             subset.normals.row(static_cast<Eigen::Index>(i)) = cloud.normals.row(rows[i]);
         }
-        return loopsWithoutReverseNeighbours(subset, false);
+        return loopsWithoutReverseNeighbors(subset, false);
     }
     double spacing = 0.0;
     for (float d : field.nearestDistance) spacing += d;
@@ -152,7 +152,7 @@ TEST(HoleDetection, DensityStepIsNeitherAHoleNorABorder) {
                     static_cast<float>(samples[i].y()), 0.0f;
             cloud.normals = RowMatrixX3f::Constant(cloud.positions.rows(), 3, 0.0f).rowwise() + Eigen::RowVector3f(0, 0, 1);
             const DetectionResult result = detectHoles(cloud);
-            const std::vector<HoleLoop> before = loopsWithoutReverseNeighbours(cloud);
+            const std::vector<HoleLoop> before = loopsWithoutReverseNeighbors(cloud);
             for (const HoleLoop& loop : result.loops) {
                 if (!loop.isBorder) {
                     ++holesWith;

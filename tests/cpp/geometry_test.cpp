@@ -68,7 +68,7 @@ TEST(KdTree, SmallTreesAndEmptyQueries) {
 TEST(PrincipalAxes, TiltedEllipseGivesItsNormalAxesAndSpreads) {
     // An ellipse of semi-axes 3 and 1 in a tilted plane, shifted off the origin: the axes come
     // out in ascending order of spread, the normal first.
-    const Eigen::Vector3d centre(1.0, -2.0, 0.5);
+    const Eigen::Vector3d center(1.0, -2.0, 0.5);
     const Eigen::Vector3d major = Eigen::Vector3d(1.0, 1.0, 0.0).normalized();
     const Eigen::Vector3d normal = Eigen::Vector3d(-1.0, 1.0, 1.0).normalized();
     const Eigen::Vector3d minor = normal.cross(major);
@@ -77,11 +77,11 @@ TEST(PrincipalAxes, TiltedEllipseGivesItsNormalAxesAndSpreads) {
     std::vector<int32_t> members(n);
     for (int i = 0; i < n; ++i) {
         const double t = 2.0 * M_PI * i / n;
-        points.row(i) = (centre + 3.0 * std::cos(t) * major + std::sin(t) * minor).cast<float>().transpose();
+        points.row(i) = (center + 3.0 * std::cos(t) * major + std::sin(t) * minor).cast<float>().transpose();
         members[i] = i;
     }
     const PrincipalAxes pca = principalAxes(points, members.data(), members.size());
-    EXPECT_LT((pca.mean - centre).norm(), 1e-5);
+    EXPECT_LT((pca.mean - center).norm(), 1e-5);
     EXPECT_GT(std::abs(pca.axes.col(0).dot(normal)), 1.0 - 1e-9);
     EXPECT_GT(std::abs(pca.axes.col(2).dot(major)), 1.0 - 1e-9);
     EXPECT_GT(std::abs(pca.axes.col(1).dot(minor)), 1.0 - 1e-9);

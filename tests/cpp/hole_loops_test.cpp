@@ -133,7 +133,7 @@ TEST_P(HoleSeeds, WhiteNoiseSamplingIsDetectedOnABlueNoiseSubset) {
         int count = 0;
         for (const HoleCut& cut : cuts)
             for (const HoleLoop& loop : found.loops)
-                if (!loop.isBorder && (loop.centroid - cut.centre).norm() < 0.3 * cut.maxRadius &&
+                if (!loop.isBorder && (loop.centroid - cut.center).norm() < 0.3 * cut.maxRadius &&
                     loop.diameter > cut.maxRadius) {
                     ++count;
                     break;
@@ -316,7 +316,7 @@ MarkedSheet markedSheet(const std::vector<std::pair<Eigen::Vector2d, double>>& h
     for (Eigen::Index i = 0; i < grid.rows(); ++i) {
         const Eigen::Vector2d p = grid.row(i).head<2>().cast<double>().transpose();
         bool inside = false;
-        for (const auto& [centre, radius] : holes) inside |= (p - centre).norm() < radius;
+        for (const auto& [center, radius] : holes) inside |= (p - center).norm() < radius;
         if (!inside) kept.push_back(i);
     }
     PointCloud& cloud = sheet.cloud;
@@ -334,10 +334,10 @@ MarkedSheet markedSheet(const std::vector<std::pair<Eigen::Vector2d, double>>& h
         sheet.field.nearestDistance[i] = std::sqrt(nearest.distances2[static_cast<std::size_t>(nearest.begin(i))]);
         sheet.spacing += sheet.field.nearestDistance[i] / double(n);
         const Eigen::Vector2d p = cloud.positions.row(static_cast<Eigen::Index>(i)).head<2>().cast<double>().transpose();
-        for (const auto& [centre, radius] : holes)
-            if ((p - centre).norm() < radius + 1.2) {
+        for (const auto& [center, radius] : holes)
+            if ((p - center).norm() < radius + 1.2) {
                 sheet.field.probability[i] = rim;
-                const Eigen::Vector2d away = (p - centre).normalized();  // into the surface
+                const Eigen::Vector2d away = (p - center).normalized();  // into the surface
                 sheet.field.inward.row(static_cast<Eigen::Index>(i)) << float(away.x()), float(away.y()), 0.0f;
             }
         const double toEdge = std::min({p.x(), 39.0 - p.x(), p.y(), 39.0 - p.y()});
@@ -358,8 +358,8 @@ std::vector<HoleLoop> loopsOf(const MarkedSheet& sheet, const LoopOptions& optio
 }
 
 TEST(BoundaryLoops, MarkedRimsBecomeClosedOrderedLoops) {
-    const Eigen::Vector2d centre(14.0, 20.0), other(28.0, 18.0);
-    const MarkedSheet sheet = markedSheet({{centre, 6.0}, {other, 4.0}});
+    const Eigen::Vector2d center(14.0, 20.0), other(28.0, 18.0);
+    const MarkedSheet sheet = markedSheet({{center, 6.0}, {other, 4.0}});
     const std::vector<HoleLoop> loops = loopsOf(sheet);
     ASSERT_EQ(loops.size(), 3u);
     EXPECT_TRUE(loops[0].isBorder) << "the sheet's edge is the longest loop and comes first";
@@ -376,7 +376,7 @@ TEST(BoundaryLoops, MarkedRimsBecomeClosedOrderedLoops) {
         }
         if (loop.isBorder) continue;
         const Eigen::Vector2d c = loop.centroid.head<2>();
-        const bool first = (c - centre).norm() < 1.0;
+        const bool first = (c - center).norm() < 1.0;
         EXPECT_TRUE(first || (c - other).norm() < 1.0) << "a hole loop away from both holes";
         const double radius = first ? 6.0 : 4.0;
         // The outermost row of the band: the loop runs just outside the cut circle.

@@ -36,7 +36,7 @@ struct Surface {
 /// A hole cut into a surface: the points whose projection onto the tangent plane at `centre`
 /// falls inside the star-shaped outline r < radius(theta) are removed. The rim is that outline.
 struct HoleCut {
-    Eigen::Vector3d centre, normal, axisU, axisV;
+    Eigen::Vector3d center, normal, axisU, axisV;
     std::function<double(double)> radius;  ///< outline in polar coordinates of (axisU, axisV)
     double maxRadius = 0.0;
     /// The outline lifted onto the surface along `normal` (set by cutCloud): the true rim.
@@ -51,7 +51,7 @@ struct HoleCut {
         const int samples = 1440;
         for (int s = 0; s < samples; ++s) {
             const Eigen::Vector2d q = outline(2.0 * kPi * s / samples);
-            const Eigen::Vector3d base = centre + q.x() * axisU + q.y() * axisV;
+            const Eigen::Vector3d base = center + q.x() * axisU + q.y() * axisV;
             double t = 0.0;
             for (int iteration = 0; iteration < 40; ++iteration) {
                 const double f = implicit(base + t * normal), step = 1e-6 * (1.0 + maxRadius);
@@ -64,12 +64,12 @@ struct HoleCut {
     }
 
     Eigen::Vector2d planar(const Eigen::Vector3d& p) const {
-        const Eigen::Vector3d d = p - centre;
+        const Eigen::Vector3d d = p - center;
         return {d.dot(axisU), d.dot(axisV)};
     }
     /// Only the sheet around the centre (not the far side of a sphere or torus).
     bool near(const Eigen::Vector3d& p) const {
-        return (p - centre).norm() < 2.0 * maxRadius && (p - centre).dot(normal) > -0.7 * maxRadius;
+        return (p - center).norm() < 2.0 * maxRadius && (p - center).dot(normal) > -0.7 * maxRadius;
     }
     bool contains(const Eigen::Vector3d& p) const {
         if (!near(p)) return false;
@@ -111,10 +111,10 @@ inline Eigen::Vector3d anyPerpendicular(const Eigen::Vector3d& n) {
     return n.cross(axis).normalized();
 }
 
-inline HoleCut makeCut(const Eigen::Vector3d& centre, const Eigen::Vector3d& normal, std::function<double(double)> radius,
+inline HoleCut makeCut(const Eigen::Vector3d& center, const Eigen::Vector3d& normal, std::function<double(double)> radius,
                 double maxRadius, double rotation = 0.0) {
     HoleCut cut;
-    cut.centre = centre;
+    cut.center = center;
     cut.normal = normal.normalized();
     const Eigen::Vector3d u = anyPerpendicular(cut.normal), v = cut.normal.cross(u);
     cut.axisU = std::cos(rotation) * u + std::sin(rotation) * v;
@@ -323,7 +323,7 @@ inline void expectOnRim(const std::vector<double>& distances, double tolerance, 
 inline std::set<int32_t> innermostRing(const HoleCut& cut, const KdTree& tree, double h) {
     std::set<int32_t> ring;
     for (const Eigen::Vector3d& x : cut.rim) {
-        const Eigen::Vector3d towards = (cut.centre - x).normalized();
+        const Eigen::Vector3d towards = (cut.center - x).normalized();
         for (double depth = 0.0; depth <= 1.0; depth += 0.125)
             ring.insert(tree.nearest((x + depth * h * towards).cast<float>()).first);
     }

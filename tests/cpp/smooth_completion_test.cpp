@@ -241,7 +241,7 @@ TEST(SmoothCompletion, HoleAcrossACreaseRoundsItWithoutStraySheets) {
     EXPECT_GE(check(cloud, patch).coverage, 0.7);
 }
 
-TEST(MultiLevelRbf, InterpolatesItsCentresAndHasTheNormalsSign) {
+TEST(MultiLevelRbf, InterpolatesItsCentersAndHasTheNormalsSign) {
     const RowMatrixX3f points = testing::fibonacciSphere(3000, 1.0f);
     const RowMatrixX3f normals = points.rowwise().normalized();
     const KdTree tree(points);
@@ -308,10 +308,10 @@ TEST(SmoothCompletion, SeveralHolesInParallelMatchSerial) {
     holes[0].id = 3, holes[1].id = 5;
     for (HoleToFill& hole : holes) {
         // Re-sort by angle around its own centre.
-        const Eigen::Vector2d centre = hole.id == 3 ? Eigen::Vector2d(-20, 0) : Eigen::Vector2d(20, 5);
+        const Eigen::Vector2d center = hole.id == 3 ? Eigen::Vector2d(-20, 0) : Eigen::Vector2d(20, 5);
         std::sort(hole.loop.begin(), hole.loop.end(), [&](int32_t a, int32_t b) {
-            return std::atan2(left.points(a, 1) - centre.y(), left.points(a, 0) - centre.x()) <
-                   std::atan2(left.points(b, 1) - centre.y(), left.points(b, 0) - centre.x());
+            return std::atan2(left.points(a, 1) - center.y(), left.points(a, 0) - center.x()) <
+                   std::atan2(left.points(b, 1) - center.y(), left.points(b, 0) - center.x());
         });
     }
     const KdTree tree(left.points);

@@ -32,7 +32,7 @@ struct HoledCloud {
 /// as the kept points with depth > -1.5 spacings, ordered by angle around `centre` in the plane
 /// with normal `axis`.
 inline HoledCloud cut(const RowMatrixX3f& all, const RowMatrixX3f& allNormals, const std::function<double(const Eigen::Vector3d&)>& depth,
-               const Eigen::Vector3d& centre, const Eigen::Vector3d& axis) {
+               const Eigen::Vector3d& center, const Eigen::Vector3d& axis) {
     HoledCloud cloud;
     {
         const KdTree tree(all);
@@ -53,14 +53,14 @@ inline HoledCloud cut(const RowMatrixX3f& all, const RowMatrixX3f& allNormals, c
     std::vector<std::pair<double, int32_t>> rim;
     for (Eigen::Index i = 0; i < cloud.points.rows(); ++i) {
         const Eigen::Vector3d p = cloud.points.row(i).cast<double>().transpose();
-        if (depth(p) > -1.5 * cloud.spacing) rim.push_back({std::atan2((p - centre).dot(v), (p - centre).dot(u)), int32_t(i)});
+        if (depth(p) > -1.5 * cloud.spacing) rim.push_back({std::atan2((p - center).dot(v), (p - center).dot(u)), int32_t(i)});
     }
     std::sort(rim.begin(), rim.end());
     for (const auto& [angle, index] : rim) cloud.loop.push_back(index);
     // The outline: per angular bin about one spacing wide, the rim point nearest the cut.
     double meanRadius = 0;
     for (const auto& [angle, index] : rim) {
-        const Eigen::Vector3d d = cloud.points.row(index).cast<double>().transpose() - centre;
+        const Eigen::Vector3d d = cloud.points.row(index).cast<double>().transpose() - center;
         meanRadius += (d - d.dot(axis) * axis).norm() / double(rim.size());
     }
     const int bins = std::max(16, int(std::lround(2 * M_PI * meanRadius / cloud.spacing)));

@@ -53,7 +53,7 @@ Problem makeProblem(const HoleScene& scene, const std::vector<float>& field) {
     problem.units = buildPatchingUnits(problem.positions, static_cast<int32_t>(problem.ring), scene.spacing);
     std::vector<int32_t> centers;
     for (Eigen::Index i = 0; i < scene.input.rows(); i += 7)
-        if ((scene.input.row(i).head<2>().transpose() - scene.centre).norm() > scene.holeRadius + 10.0f * scene.spacing)
+        if ((scene.input.row(i).head<2>().transpose() - scene.center).norm() > scene.holeRadius + 10.0f * scene.spacing)
             centers.push_back(static_cast<int32_t>(i));
     TextureGridOptions grid;
     grid.frameReference = Eigen::Vector3f::UnitX();

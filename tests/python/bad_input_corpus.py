@@ -72,8 +72,8 @@ def coplanar():
 
 def coplanar_with_hole():
     p = _grid()
-    centre = p[:, :2].mean(axis=0)
-    keep = np.linalg.norm(p[:, :2] - centre, axis=1) > 0.3
+    center = p[:, :2].mean(axis=0)
+    keep = np.linalg.norm(p[:, :2] - center, axis=1) > 0.3
     return _cloud(p[keep], np.tile([0, 0, 1], (int(keep.sum()), 1)))
 
 

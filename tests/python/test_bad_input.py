@@ -164,7 +164,7 @@ def test_api_fill(name):
 
 
 #: Where the holes of a case are (centres; each hole loop must have its centroid near one).
-HOLE_CENTRES = {"non_uniform_density": ([1.5, 0.5, 0.0], 0.1)}
+HOLE_CENTERS = {"non_uniform_density": ([1.5, 0.5, 0.0], 0.1)}
 
 #: What detection must find (holes, borders); None: any number.
 FINDS = {
@@ -181,8 +181,8 @@ def test_api_detect_finds_the_holes(name):
     result = mend.detect_holes(case["positions"], case["normals"])
     holes, borders = FINDS[name]
     found = (len(result.holes), len(result.borders))
-    centre, tolerance = HOLE_CENTRES.get(name, (None, None))
-    misplaced = centre is not None and any(np.linalg.norm(np.subtract(loop.centroid, centre)) > tolerance
+    center, tolerance = HOLE_CENTERS.get(name, (None, None))
+    misplaced = center is not None and any(np.linalg.norm(np.subtract(loop.centroid, center)) > tolerance
                                            for loop in result.holes)
     _xfail_if_known(name, "finds") if misplaced or (holes is not None and found[0] != holes) or (
         borders is not None and found[1] != borders) else None
@@ -218,8 +218,8 @@ def test_api_fill_patch_is_sane(name):
     if name == "coplanar_with_hole":
         assert np.abs(new[:, 2]).max() < 0.02
         return
-    centre, radius = (np.float64(1e6), 100.0) if name == "offset_1e6" else (0.0, 1.0)
-    error = np.abs(np.linalg.norm(new - centre, axis=1) - radius).max() / radius
+    center, radius = (np.float64(1e6), 100.0) if name == "offset_1e6" else (0.0, 1.0)
+    error = np.abs(np.linalg.norm(new - center, axis=1) - radius).max() / radius
     if error >= 0.05:
         _xfail_if_known(name, "sane")
     assert error < 0.05, error

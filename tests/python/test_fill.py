@@ -85,13 +85,13 @@ def _bumpy_plane_with_hole(radius=9.0, side=80, seed=11):
     grid = np.stack(np.meshgrid(np.arange(side), np.arange(side), indexing="ij"), -1).reshape(-1, 2).astype(np.float64)
     grid += rng.uniform(-0.15, 0.15, grid.shape)
     grid -= (side - 1) / 2.0
-    centres = rng.uniform(-side / 2.0, side / 2.0, (side * side // 40, 2))
+    centers = rng.uniform(-side / 2.0, side / 2.0, (side * side // 40, 2))
     z = np.zeros(len(grid))
-    for c in centres:
+    for c in centers:
         z += 0.8 * np.exp(-((grid - c) ** 2).sum(1) / (2 * 1.5 ** 2))
     points = np.column_stack([grid, z]).astype(np.float32)
     keep = np.hypot(points[:, 0], points[:, 1]) > radius
-    return points[keep], centres, radius
+    return points[keep], centers, radius
 
 
 def _plane_roughness(points, inner, outer):

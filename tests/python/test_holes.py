@@ -232,18 +232,18 @@ def test_random_subsample_of_a_scan_is_detected_on_a_blue_noise_subset():
     cloud, _ = mend.read_obj(BUNNY)
     points = np.asarray(cloud.positions, dtype=np.float64)
     diagonal = np.linalg.norm(points.max(0) - points.min(0))
-    centres = points[[1000, 20000, 30000]]
+    centers = points[[1000, 20000, 30000]]
     keep = np.ones(len(points), bool)
-    for centre in centres:
-        keep &= np.linalg.norm(points - centre, axis=1) > 0.05 * diagonal
+    for center in centers:
+        keep &= np.linalg.norm(points - center, axis=1) > 0.05 * diagonal
     full = mend.detect_holes(points[keep].astype(np.float32))
     assert full.subset_rows.size == 0 and full.sampling_regularity > 0.72
     rng = np.random.default_rng(5)
     quarter = points[keep & (rng.uniform(size=len(points)) < 0.25)].astype(np.float32)
 
     def found_cuts(detection):
-        return sum(any(np.linalg.norm(np.subtract(loop.centroid, centre)) < 0.03 * diagonal for loop in detection.holes)
-                   for centre in centres)
+        return sum(any(np.linalg.norm(np.subtract(loop.centroid, center)) < 0.03 * diagonal for loop in detection.holes)
+                   for center in centers)
 
     result = mend.detect_holes(quarter)
     assert 0.5 < result.sampling_regularity < 0.62
@@ -270,8 +270,8 @@ def test_fill_of_a_white_noise_sheet_reports_the_subset_and_fills_the_hole():
     # In the hole (radius 0.3; sample spacing 1 / sqrt(1500) = 0.026), at the sampling's density:
     # measured 362 points for the 424 of the removed area, 13 in white-noise gaps beyond the rim
     # (the farthest 0.087 out).
-    from_centre = np.linalg.norm(new[:, :2] - 1.0, axis=1)
-    assert np.percentile(from_centre, 99) < 0.3 + 2 * 0.026 and from_centre.max() < 0.3 + 4 * 0.026
+    from_center = np.linalg.norm(new[:, :2] - 1.0, axis=1)
+    assert np.percentile(from_center, 99) < 0.3 + 2 * 0.026 and from_center.max() < 0.3 + 4 * 0.026
     assert 0.8 * 424 < len(new) < 1.2 * 424
     # On every point the loops are gaps elsewhere (measured: 3 patches, 146 points, 134 outside).
     every_point = mend.fill_holes(points, normals, detail=False, min_regularity=0.0)

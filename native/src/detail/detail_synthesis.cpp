@@ -32,7 +32,7 @@ constexpr double kRoughnessWindow = 5.0;
 // the input (well inside the hole, as the benchmark scores), when there are at least
 // kMinInsideCentres of them.
 constexpr double kInsideDistance = 2.0;
-constexpr std::size_t kMinInsideCentres = 8;
+constexpr std::size_t kMinInsideCenters = 8;
 // The rim correction interpolates each smooth point's correction from this many nearest
 // constrained points (Gaussian weights of one spacing).
 constexpr int kRimNeighbors = 8;
@@ -297,25 +297,25 @@ void DetailSynthesizer::boundAmplitude(DetailResult& result) const {
     for (std::size_t s = 0; s < smoothCount; ++s)
         if (toInput.distances2[static_cast<std::size_t>(toInput.begin(s))] > kInsideDistance * kInsideDistance * spacing_ * spacing_)
             inside.push_back(static_cast<Eigen::Index>(s));
-    RowMatrixX3f patchCentres;
-    if (inside.size() >= kMinInsideCentres) {
-        patchCentres.resize(static_cast<Eigen::Index>(inside.size()), 3);
-        for (std::size_t r = 0; r < inside.size(); ++r) patchCentres.row(static_cast<Eigen::Index>(r)) = smoothPoints_.row(inside[r]);
+    RowMatrixX3f patchCenters;
+    if (inside.size() >= kMinInsideCenters) {
+        patchCenters.resize(static_cast<Eigen::Index>(inside.size()), 3);
+        for (std::size_t r = 0; r < inside.size(); ++r) patchCenters.row(static_cast<Eigen::Index>(r)) = smoothPoints_.row(inside[r]);
     } else {
-        patchCentres = smoothPoints_;
+        patchCenters = smoothPoints_;
     }
     const RoughnessTerms patch =
-        quadricRoughnessTerms(smoothPoints_, smoothTree_, patchCentres, window, &result.displacement, &smoothNormals_);
+        quadricRoughnessTerms(smoothPoints_, smoothTree_, patchCenters, window, &result.displacement, &smoothNormals_);
     // The ring's windows are full discs of the same radius.
-    RowMatrixX3f ringCentres(static_cast<Eigen::Index>(influence_.size()), 3);
-    for (std::size_t c = 0; c < influence_.size(); ++c) ringCentres.row(static_cast<Eigen::Index>(c)) = inputPositions_.row(influence_[c]);
-    const RoughnessTerms ring = quadricRoughnessTerms(inputPositions_, inputTree_, ringCentres, window);
+    RowMatrixX3f ringCenters(static_cast<Eigen::Index>(influence_.size()), 3);
+    for (std::size_t c = 0; c < influence_.size(); ++c) ringCenters.row(static_cast<Eigen::Index>(c)) = inputPositions_.row(influence_[c]);
+    const RoughnessTerms ring = quadricRoughnessTerms(inputPositions_, inputTree_, ringCenters, window);
     double scale = 1.0;
     const double ring2 = ring.uu, uu = patch.uu, uv = patch.uv, vv = patch.vv;
     // The s in [0, cap] with uu + 2 s uv + s^2 vv = ring2 (the larger root), or the end of the
     // range it lies beyond; no bound without a measure.
     const double cap = std::max(1.0, options_.maxAmplitudeGain);
-    if (ring.centres > 0 && patch.centres > 0 && vv > 0.0 && (uu + 2.0 * uv + vv > ring2 || cap > 1.0)) {
+    if (ring.centers > 0 && patch.centers > 0 && vv > 0.0 && (uu + 2.0 * uv + vv > ring2 || cap > 1.0)) {
         const double disc = uv * uv - vv * (uu - ring2);
         scale = disc > 0.0 ? std::clamp((-uv + std::sqrt(disc)) / vv, 0.0, cap) : 0.0;
     }

@@ -223,8 +223,8 @@ GridIndex::GridIndex(const float* grids, int64_t count, int dims) : impl_(std::m
     if (count == 0) return;
     const Eigen::Map<const Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> data(grids, count, dims);
     s.mean = data.colwise().mean().transpose();
-    const Eigen::MatrixXd centred = (data.rowwise() - s.mean.transpose()).cast<double>();
-    const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eigen(centred.transpose() * centred);
+    const Eigen::MatrixXd centerd = (data.rowwise() - s.mean.transpose()).cast<double>();
+    const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eigen(centerd.transpose() * centerd);
     s.axes = eigen.eigenvectors().rowwise().reverse().cast<float>();
     const Eigen::MatrixXf projected = (data.rowwise() - s.mean.transpose()) * s.axes;
     s.order.resize(static_cast<std::size_t>(count));

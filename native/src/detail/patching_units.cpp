@@ -91,9 +91,9 @@ PatchingUnits buildPatchingUnits(const RowMatrixX3f& points, int32_t firstSmooth
     units.clusterCount = static_cast<int32_t>(centroids.size());
 
     // Growth to R_C about each centroid (the overlap); keep clusters touching smooth points.
-    RowMatrixX3f centres(static_cast<Eigen::Index>(centroids.size()), 3);
-    for (std::size_t c = 0; c < centroids.size(); ++c) centres.row(static_cast<Eigen::Index>(c)) = centroids[c].transpose().cast<float>();
-    const Neighborhoods grown = tree.radius(centres, static_cast<float>(grownRadius));
+    RowMatrixX3f centers(static_cast<Eigen::Index>(centroids.size()), 3);
+    for (std::size_t c = 0; c < centroids.size(); ++c) centers.row(static_cast<Eigen::Index>(c)) = centroids[c].transpose().cast<float>();
+    const Neighborhoods grown = tree.radius(centers, static_cast<float>(grownRadius));
     for (std::size_t c = 0; c < centroids.size(); ++c) {
         bool hasSmooth = false;
         for (int64_t m = grown.begin(c); m < grown.end(c) && !hasSmooth; ++m)

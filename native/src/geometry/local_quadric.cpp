@@ -94,11 +94,11 @@ QuadricResidual quadricResidual(const RowMatrixX3f& points, const int32_t* membe
     return result;
 }
 
-RoughnessTerms quadricRoughnessTerms(const RowMatrixX3f& points, const KdTree& tree, const RowMatrixX3f& centres, float radius,
+RoughnessTerms quadricRoughnessTerms(const RowMatrixX3f& points, const KdTree& tree, const RowMatrixX3f& centers, float radius,
                                      const std::vector<float>* offsets, const RowMatrixX3f* directions) {
     RoughnessTerms terms;
-    if (centres.rows() == 0) return terms;
-    const Neighborhoods near = tree.radius(centres, radius);
+    if (centers.rows() == 0) return terms;
+    const Neighborhoods near = tree.radius(centers, radius);
     // Each centre's terms in parallel into its own slot, then summed in centre order (the
     // same sums as one loop).
     std::vector<QuadricResidual> each(near.size());
@@ -110,9 +110,9 @@ RoughnessTerms quadricRoughnessTerms(const RowMatrixX3f& points, const KdTree& t
     for (const QuadricResidual& r : each) {
         if (!r.measured) continue;
         terms.uu += r.uu, terms.uv += r.uv, terms.vv += r.vv;
-        ++terms.centres;
+        ++terms.centers;
     }
-    if (terms.centres) terms.uu /= terms.centres, terms.uv /= terms.centres, terms.vv /= terms.centres;
+    if (terms.centers) terms.uu /= terms.centers, terms.uv /= terms.centers, terms.vv /= terms.centers;
     return terms;
 }
 

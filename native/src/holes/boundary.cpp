@@ -152,7 +152,7 @@ PointMeasures measurePoint(const RowMatrixX3f& points, Eigen::Index index, Eigen
 /// The second look of refineWithReverseNeighbours: each likely boundary point measured again
 /// with its reverse neighbours added; it takes the new measures when they narrow its largest
 /// angular gap to under kGapNarrowing of it.
-void addReverseNeighbours(const KdTree& tree, const RowMatrixX3f& normals, const BoundaryOptions& options,
+void addReverseNeighbors(const KdTree& tree, const RowMatrixX3f& normals, const BoundaryOptions& options,
                           Interrupter* interrupter, BoundaryField& field) {
     const RowMatrixX3f& points = tree.points();
     const int k = options.k;
@@ -263,19 +263,19 @@ BoundaryField computeBoundaryField(const KdTree& tree, const RowMatrixX3f& norma
     return field;
 }
 
-void refineWithReverseNeighbours(const KdTree& tree, const RowMatrixX3f& normals, const BoundaryOptions& options,
+void refineWithReverseNeighbors(const KdTree& tree, const RowMatrixX3f& normals, const BoundaryOptions& options,
                                  BoundaryField& field, Interrupter* interrupter) {
     if (field.probability.size() != tree.size() || field.densitySpacing.size() != tree.size() ||
         normals.rows() != static_cast<Eigen::Index>(tree.size()))
         throw InputError("boundary: the field or the normals do not match the cloud");
     StageScope stage(interrupter, "boundary probability, reverse neighbours");
-    addReverseNeighbours(tree, normals, options, interrupter, field);
+    addReverseNeighbors(tree, normals, options, interrupter, field);
 }
 
 std::vector<float> boundaryProbability(const KdTree& tree, const RowMatrixX3f& normals,
                                        const BoundaryOptions& options, Interrupter* interrupter) {
     BoundaryField field = computeBoundaryField(tree, normals, options, interrupter);
-    refineWithReverseNeighbours(tree, normals, options, field, interrupter);
+    refineWithReverseNeighbors(tree, normals, options, field, interrupter);
     return field.probability;
 }
 

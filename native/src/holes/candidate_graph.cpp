@@ -8,7 +8,7 @@ namespace mend::loops {
 namespace {
 
 // Neighbours averaged for a candidate's local spacing: enough to smooth out one odd gap.
-constexpr int kSpacingNeighbours = 8;
+constexpr int kSpacingNeighbors = 8;
 // Candidates per radius-query batch (sorted by local spacing so a batch's radius fits all).
 constexpr std::size_t kLinkBatch = 4096;
 // Points with kBridgeThreshold <= P < threshold within one link of a strong candidate join the
@@ -60,7 +60,7 @@ void collectCandidates(const KdTree& tree, const BoundaryField& field, double sp
 void localSpacings(const KdTree& tree, const BoundaryField& field, const RowMatrixX3f& candidatePoints, double spacing,
                    CandidateGraph& graph) {
     graph.spacing.assign(graph.size(), static_cast<float>(spacing));
-    const Neighborhoods around = tree.knn(candidatePoints, kSpacingNeighbours);
+    const Neighborhoods around = tree.knn(candidatePoints, kSpacingNeighbors);
     for (std::size_t c = 0; c < graph.size(); ++c) {
         double sum = 0.0;
         int count = 0;

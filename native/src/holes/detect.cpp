@@ -138,7 +138,7 @@ DetectionResult detectHoles(const PointCloud& cloud, const DetectOptions& option
             return subset;
         }
     }
-    refineWithReverseNeighbours(tree, normals, options.boundary, field, interrupter);
+    refineWithReverseNeighbors(tree, normals, options.boundary, field, interrupter);
     result.loops = extractBoundaryLoops(tree, normals, field, result.spacing, options.loops, interrupter);
     {
         StageScope stage(interrupter, "classify loops");

@@ -178,9 +178,9 @@ std::vector<int32_t> hullCandidates(const KdTree& tree, const std::vector<int32_
     for (const auto& p : region.hull2d) hullRadius = std::max(hullRadius, p.norm());
     for (std::size_t i = 0; i < m; ++i) hullRadius = std::max(hullRadius, (loopPoint(points, loop, i) - region.origin).norm());
     const double ballRadius = (hullRadius + region.offset) * std::sqrt(2.0);
-    RowMatrixX3f centre(1, 3);
-    centre.row(0) = region.origin.cast<float>().transpose();
-    const Neighborhoods ball = tree.radius(centre, static_cast<float>(ballRadius));
+    RowMatrixX3f center(1, 3);
+    center.row(0) = region.origin.cast<float>().transpose();
+    const Neighborhoods ball = tree.radius(center, static_cast<float>(ballRadius));
     std::vector<int32_t> candidates;
     candidates.reserve(static_cast<std::size_t>(ball.count(0)));
     for (int64_t j = ball.begin(0); j < ball.end(0); ++j) {

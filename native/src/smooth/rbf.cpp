@@ -19,7 +19,7 @@ namespace mend {
 namespace {
 
 /// Per-centre record: position, frame, local quadric, lambda.
-struct Centre {
+struct Center {
     Eigen::Vector3d position;
     TangentFrame frame;
     HeightQuadric q;  ///< zero: the tangent plane
@@ -116,12 +116,12 @@ struct RegionQuadric {
 
 struct MultiLevelRbf::Level {
     double support = 0;
-    std::vector<Centre> centres;
+    std::vector<Center> centers;
     /// When set, every centre's local function is this one (the coarsest level with
     /// RbfOptions::regionQuadric); the centres then carry only their lambda.
     std::optional<RegionQuadric> shared;
 
-    double local(const Centre& c, const Eigen::Vector3d& x, Eigen::Vector3d* gradient) const {
+    double local(const Center& c, const Eigen::Vector3d& x, Eigen::Vector3d* gradient) const {
         return shared ? shared->value(x, gradient) : c.local(x, gradient);
     }
     std::unique_ptr<KdTree> tree;
@@ -141,7 +141,7 @@ struct MultiLevelRbf::Level {
                 double value = 0;
                 Eigen::Vector3d gradient = Eigen::Vector3d::Zero();
                 for (int64_t j = neighbors.begin(q); j < neighbors.end(q); ++j) {
-                    const Centre& c = centres[static_cast<std::size_t>(neighbors.indices[j])];
+                    const Center& c = centers[static_cast<std::size_t>(neighbors.indices[j])];
                     const Eigen::Vector3d d = x - c.position;
                     const double t = d.norm() / s;
                     if (t >= 1.0) continue;
@@ -172,7 +172,7 @@ MultiLevelRbf& MultiLevelRbf::operator=(MultiLevelRbf&&) noexcept = default;
 
 int MultiLevelRbf::levels() const { return static_cast<int>(levels_.size()); }
 double MultiLevelRbf::support(int level) const { return levels_.at(static_cast<std::size_t>(level))->support; }
-std::size_t MultiLevelRbf::centres(int level) const { return levels_.at(static_cast<std::size_t>(level))->centres.size(); }
+std::size_t MultiLevelRbf::centers(int level) const { return levels_.at(static_cast<std::size_t>(level))->centers.size(); }
 double MultiLevelRbf::residual(int level) const { return levels_.at(static_cast<std::size_t>(level))->residual; }
 
 void MultiLevelRbf::evaluate(PointsRef queries, std::vector<float>& values, RowMatrixX3f* gradients) const {
@@ -203,7 +203,7 @@ namespace {
 /// Which points are level k's centres: all of them at the finest level; above it one per grid
 /// cell of s / kCellsPerSupport (the point nearest the cell's mean, so that the interpolation
 /// conditions stay on real points), increasing.
-std::vector<int32_t> chooseCentres(const RowMatrixX3f& points, const Eigen::Vector3f& lower, double support, bool finest) {
+std::vector<int32_t> chooseCenters(const RowMatrixX3f& points, const Eigen::Vector3f& lower, double support, bool finest) {
     const Eigen::Index n = points.rows();
     std::vector<int32_t> chosen;
     if (finest) {
@@ -237,9 +237,9 @@ std::vector<int32_t> chooseCentres(const RowMatrixX3f& points, const Eigen::Vect
 /// Centre c's frame and local quadric, fitted (weighted by phi_s) to the points of `support`
 /// (those within s of it) that face its way. Coordinates are scaled by s so that the normal
 /// equations stay well conditioned at every level.
-void fitCentreQuadric(Centre& c, const Eigen::Vector3d& centreNormal, const RowMatrixX3f& points, const RowMatrixX3f& normals,
+void fitCenterQuadric(Center& c, const Eigen::Vector3d& centerNormal, const RowMatrixX3f& points, const RowMatrixX3f& normals,
                       const Neighborhoods& support, std::size_t i, double s) {
-    Eigen::Vector3d normal = centreNormal;
+    Eigen::Vector3d normal = centerNormal;
     if (normal.norm() < 1e-12) normal = Eigen::Vector3d::UnitZ();
     c.frame = tangentFrame(normal.normalized());
     if (support.count(i) < kMinQuadricPoints) return;
@@ -271,7 +271,7 @@ void fitCentreQuadric(Centre& c, const Eigen::Vector3d& centreNormal, const RowM
 /// Direct (LDLT) solve; a near-singular system (coincident points) falls back to conjugate
 /// gradients, which still give a usable fit.
 Eigen::VectorXd MultiLevelRbf::Level::solveLambda(const std::vector<float>& previous, double regularization) const {
-    const std::size_t m = centres.size();
+    const std::size_t m = centers.size();
     const double s = support;
     const Neighborhoods pairs = tree->radius(tree->points(), static_cast<float>(s));
     std::vector<Eigen::Triplet<double>> triplets;
@@ -279,12 +279,12 @@ Eigen::VectorXd MultiLevelRbf::Level::solveLambda(const std::vector<float>& prev
     Eigen::VectorXd b(static_cast<Eigen::Index>(m));
     for (std::size_t i = 0; i < m; ++i) {
         double right = -static_cast<double>(previous[i]);
-        const Centre& ci = centres[i];
+        const Center& ci = centers[i];
         for (int64_t j = pairs.begin(i); j < pairs.end(i); ++j) {
             const std::size_t other = static_cast<std::size_t>(pairs.indices[j]);
             const double phi = wendland(std::sqrt(double(pairs.distances2[j])), s);
             if (phi <= 0 && other != i) continue;
-            right -= local(centres[other], ci.position, nullptr) * phi;
+            right -= local(centers[other], ci.position, nullptr) * phi;
             triplets.emplace_back(static_cast<int>(i), static_cast<int>(other), other == i ? phi + regularization : phi);
         }
         b[static_cast<Eigen::Index>(i)] = right;
@@ -328,30 +328,30 @@ MultiLevelRbf MultiLevelRbf::fit(const RowMatrixX3f& points, const RowMatrixX3f&
         auto level = std::make_unique<Level>();
         const double s = coarsest / std::pow(2.0, k);
         level->support = s;
-        const std::vector<int32_t> chosen = chooseCentres(points, lower, s, k == levelCount - 1);
+        const std::vector<int32_t> chosen = chooseCenters(points, lower, s, k == levelCount - 1);
         const std::size_t m = chosen.size();
-        RowMatrixX3f centrePoints(static_cast<Eigen::Index>(m), 3);
-        for (std::size_t i = 0; i < m; ++i) centrePoints.row(static_cast<Eigen::Index>(i)) = points.row(chosen[i]);
+        RowMatrixX3f centerPoints(static_cast<Eigen::Index>(m), 3);
+        for (std::size_t i = 0; i < m; ++i) centerPoints.row(static_cast<Eigen::Index>(i)) = points.row(chosen[i]);
 
-        level->centres.resize(m);
+        level->centers.resize(m);
         if (k == 0 && levelCount > 1) level->shared = regionQuadric;
-        const Neighborhoods support = allPoints.radius(centrePoints, static_cast<float>(s));
+        const Neighborhoods support = allPoints.radius(centerPoints, static_cast<float>(s));
         tbb::parallel_for(std::size_t(0), m, [&](std::size_t i) {
-            Centre& c = level->centres[i];
-            c.position = centrePoints.row(static_cast<Eigen::Index>(i)).cast<double>().transpose();
-            fitCentreQuadric(c, normals.row(chosen[i]).cast<double>().transpose(), points, normals, support, i, s);
+            Center& c = level->centers[i];
+            c.position = centerPoints.row(static_cast<Eigen::Index>(i)).cast<double>().transpose();
+            fitCenterQuadric(c, normals.row(chosen[i]).cast<double>().transpose(), points, normals, support, i, s);
         });
-        level->tree = std::make_unique<KdTree>(centrePoints);
+        level->tree = std::make_unique<KdTree>(centerPoints);
 
         const double regularization = kRegularization + (k < levelCount - 1 ? options.coarseRegularization : 0.0);
         std::vector<float> previous;
-        rbf.evaluate(centrePoints, previous);
+        rbf.evaluate(centerPoints, previous);
         const Eigen::VectorXd lambda = level->solveLambda(previous, regularization);
-        for (std::size_t i = 0; i < m; ++i) level->centres[i].lambda = lambda[static_cast<Eigen::Index>(i)];
+        for (std::size_t i = 0; i < m; ++i) level->centers[i].lambda = lambda[static_cast<Eigen::Index>(i)];
         rbf.levels_.push_back(std::move(level));
 
         std::vector<float> after;
-        rbf.evaluate(centrePoints, after);
+        rbf.evaluate(centerPoints, after);
         double worst = 0;
         for (float value : after) worst = std::max(worst, std::abs(double(value)));
         rbf.levels_.back()->residual = worst / s;

@@ -22,7 +22,7 @@ constexpr double kShapeRatioLimit = 3.0;
 // the benchmark's roughness window).
 constexpr double kShapeWindow = 5.0;
 // Windows of the shape ratio's relief term are centred at up to this many region points.
-constexpr std::size_t kShapeCentres = 1000;
+constexpr std::size_t kShapeCenters = 1000;
 
 double secondsSince(std::chrono::steady_clock::time_point start) {
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
@@ -33,11 +33,11 @@ double secondsSince(std::chrono::steady_clock::time_point start) {
 double shapeRatio(const KdTree& tree, const std::vector<int32_t>& region, double window, double spacing) {
     const RowMatrixX3f& points = tree.points();
     const QuadricResidual whole = quadricResidual(points, region.data(), static_cast<int64_t>(region.size()), window * spacing);
-    const std::size_t stride = std::max<std::size_t>(1, region.size() / kShapeCentres);
-    RowMatrixX3f centres(static_cast<Eigen::Index>((region.size() + stride - 1) / stride), 3);
-    for (std::size_t i = 0, r = 0; i < region.size(); i += stride, ++r) centres.row(static_cast<Eigen::Index>(r)) = points.row(region[i]);
-    const RoughnessTerms local = quadricRoughnessTerms(points, tree, centres, static_cast<float>(window * spacing));
-    if (!whole.measured || local.centres == 0 || !(local.uu > 0.0)) return 0.0;
+    const std::size_t stride = std::max<std::size_t>(1, region.size() / kShapeCenters);
+    RowMatrixX3f centers(static_cast<Eigen::Index>((region.size() + stride - 1) / stride), 3);
+    for (std::size_t i = 0, r = 0; i < region.size(); i += stride, ++r) centers.row(static_cast<Eigen::Index>(r)) = points.row(region[i]);
+    const RoughnessTerms local = quadricRoughnessTerms(points, tree, centers, static_cast<float>(window * spacing));
+    if (!whole.measured || local.centers == 0 || !(local.uu > 0.0)) return 0.0;
     return std::sqrt(whole.uu / local.uu);
 }
 
@@ -80,8 +80,8 @@ HoleCompletion completeHole(const KdTree& tree, const RowMatrixX3f& normals, con
     const MultiLevelRbf surface = MultiLevelRbf::fit(regionPoints, regionNormals, region.spacing, rbf, interrupter);
     out.rbfSeconds = secondsSince(start);
     out.rbfLevels = surface.levels();
-    out.rbfCentres = 0;
-    for (int level = 0; level < surface.levels(); ++level) out.rbfCentres += surface.centres(level);
+    out.rbfCenters = 0;
+    for (int level = 0; level < surface.levels(); ++level) out.rbfCenters += surface.centers(level);
 
     start = std::chrono::steady_clock::now();
     ResampleOptions resample = options.resample;

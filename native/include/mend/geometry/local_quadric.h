@@ -84,11 +84,11 @@ QuadricResidual quadricResidual(const RowMatrixX3f& points, const int32_t* membe
 /// root of uu is the roughness over that window.
 struct RoughnessTerms {
     double uu = 0.0, uv = 0.0, vv = 0.0;
-    int centres = 0;
+    int centers = 0;
 };
 
 /// Parallel over the centres, summed in centre order (deterministic).
-RoughnessTerms quadricRoughnessTerms(const RowMatrixX3f& points, const KdTree& tree, const RowMatrixX3f& centres, float radius,
+RoughnessTerms quadricRoughnessTerms(const RowMatrixX3f& points, const KdTree& tree, const RowMatrixX3f& centers, float radius,
                                      const std::vector<float>* offsets = nullptr, const RowMatrixX3f* directions = nullptr);
 
 }  // namespace mend

@@ -61,7 +61,7 @@ BoundaryField computeBoundaryField(const KdTree& tree, const RowMatrixX3f& norma
 /// @param[in] tree, normals, options as for computeBoundaryField
 /// @param[in,out] field the measures of computeBoundaryField (its densitySpacing is used)
 /// @param[in] interrupter progress and cancellation (may be null); throws Cancelled
-void refineWithReverseNeighbours(const KdTree& tree, const RowMatrixX3f& normals, const BoundaryOptions& options,
+void refineWithReverseNeighbors(const KdTree& tree, const RowMatrixX3f& normals, const BoundaryOptions& options,
                                  BoundaryField& field, Interrupter* interrupter = nullptr);
 
 /// Only the combined probability of computeBoundaryField followed by

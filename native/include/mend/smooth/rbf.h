@@ -65,7 +65,7 @@ class MultiLevelRbf {
 
     int levels() const;                       ///< M
     double support(int level) const;          ///< s_k, level in [0, M)
-    std::size_t centres(int level) const;     ///< |P_k|
+    std::size_t centers(int level) const;     ///< |P_k|
     /// Largest |f(p_i)| / s_k over level k's own centres after that level (a fit check).
     double residual(int level) const;
 

@@ -43,7 +43,7 @@ struct HolePatchStats {
     double shapeRatio = 0;            ///< see SmoothCompletionOptions::shapeRegularization (0: not measured)
     double coarseRegularization = 0;  ///< what the coarser RBF levels got
     int rbfLevels = 0;
-    std::size_t rbfCentres = 0;    ///< sum over levels
+    std::size_t rbfCenters = 0;    ///< sum over levels
     std::size_t voxels = 0;        ///< narrow-band voxels evaluated
     double regionSeconds = 0, rbfSeconds = 0, resampleSeconds = 0;  ///< wall time per stage
     std::string error;             ///< empty, or why the hole was left unfilled
