@@ -22,7 +22,7 @@ py::dict loopToDict(const HoleLoop& loop) {
     out["spacing"] = loop.spacing;
     out["centroid"] = py::make_tuple(loop.centroid.x(), loop.centroid.y(), loop.centroid.z());
     out["normal"] = py::make_tuple(loop.normal.x(), loop.normal.y(), loop.normal.z());
-    out["points"] = toNumpy(std::vector<int32_t>(loop.points));
+    out["points"] = toNumpy(std::vector<PointIndex>(loop.points));
     return out;
 }
 
@@ -58,7 +58,7 @@ void bind_holes(py::module_& module) {
             out["spacing"] = result->spacing;
             out["normals_estimated"] = result->normalsEstimated;
             out["sampling_regularity"] = result->samplingRegularity;
-            out["subset_rows"] = toNumpy(std::vector<int32_t>(result->subsetRows));
+            out["subset_rows"] = toNumpy(std::vector<PointIndex>(result->subsetRows));
             out["loops"] = loops;
             out["result"] = result;
             return out;

@@ -120,16 +120,16 @@ DetectionResult restrictToDistinctRows(const DetectionResult& detection) {
     DetectionResult distinct;
     distinct.probability.reserve(coincident.distinctCount());
     distinct.holeId.reserve(coincident.distinctCount());
-    for (int32_t row : coincident.firstRow) {
+    for (PointIndex row : coincident.firstRow) {
         distinct.probability.push_back(detection.probability[static_cast<std::size_t>(row)]);
         distinct.holeId.push_back(detection.holeId[static_cast<std::size_t>(row)]);
     }
     distinct.loops = detection.loops;
     for (HoleLoop& loop : distinct.loops)
-        for (int32_t& point : loop.points) point = coincident.distinctOf[static_cast<std::size_t>(point)];
+        for (PointIndex& point : loop.points) point = coincident.distinctOf[static_cast<std::size_t>(point)];
     distinct.spacing = detection.spacing;
     distinct.samplingRegularity = detection.samplingRegularity;
-    for (int32_t row : detection.subsetRows) distinct.subsetRows.push_back(coincident.distinctOf[static_cast<std::size_t>(row)]);
+    for (PointIndex row : detection.subsetRows) distinct.subsetRows.push_back(coincident.distinctOf[static_cast<std::size_t>(row)]);
     distinct.normalsEstimated = detection.normalsEstimated;
     if (detection.normalsEstimated) {
         distinct.estimatedNormals.resize(static_cast<Eigen::Index>(coincident.distinctCount()), 3);
@@ -333,9 +333,9 @@ void detailStage(const PointCloud& input, const KdTree& tree, const RowMatrixX3f
 void detailEverywhere(const PointCloud& input, const KdTree& tree, const RowMatrixX3f& normals, const FillOptions& options,
                       FillColumns& columns, std::vector<StageTiming>& timings, Interrupter* interrupter) {
     TimedStage stage(timings, interrupter, "detail texture (every point)");
-    std::vector<int32_t> remaining;
+    std::vector<PointIndex> remaining;
     for (std::size_t i = 0; i < input.size(); ++i)
-        if (!columns.inputDetailKnown[i]) remaining.push_back(static_cast<int32_t>(i));
+        if (!columns.inputDetailKnown[i]) remaining.push_back(static_cast<PointIndex>(i));
     if (remaining.empty()) return;
     const DetailTexture texture =
         computeDetailTexture(input.positions, normals, tree, remaining, options.detailStage.texture, interrupter);

@@ -14,12 +14,16 @@ using RowMatrixX3f = Eigen::Matrix<float, Eigen::Dynamic, 3, Eigen::RowMajor>;
 using RowMatrixX3d = Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>;
 using PointsRef = Eigen::Ref<const RowMatrixX3f>;
 
+/// Index of a point (a row of a positions array). 32 bits: clouds stay under 2^31 points, and
+/// neighbour lists of 32-bit ids take half the memory of 64-bit ones.
+using PointIndex = int32_t;
+
 /// Neighbour lists in compressed sparse row form: the neighbours of query i are
 /// indices[offsets[i] .. offsets[i+1]), sorted by increasing distance, with their squared
 /// distances alongside.
 struct Neighborhoods {
     std::vector<int64_t> offsets{0};  ///< size = queries + 1
-    std::vector<int32_t> indices;     ///< neighbour point indices
+    std::vector<PointIndex> indices;  ///< neighbour point indices
     std::vector<float> distances2;    ///< squared Euclidean distances, same order
 
     std::size_t size() const { return offsets.size() - 1; }

@@ -47,13 +47,13 @@ double secondsSince(std::chrono::steady_clock::time_point start) {
 /// Input points near the hole: source candidates (the maxSources nearest the smooth points'
 /// centroid) and the region whose detail is needed (their grid supports plus the constraints).
 struct SourceRegion {
-    std::vector<int32_t> candidates;  ///< nearest the centroid first
+    std::vector<PointIndex> candidates;  ///< nearest the centroid first
     std::vector<float> candidateDistances;
-    std::vector<int32_t> detailPoints;  ///< the input points within detailRadius of the centroid, and the influence region
+    std::vector<PointIndex> detailPoints;  ///< the input points within detailRadius of the centroid, and the influence region
     float detailRadius = 0.0f;
 };
 
-SourceRegion selectRegion(const KdTree& tree, const RowMatrixX3f& smoothPoints, const std::vector<int32_t>& influence,
+SourceRegion selectRegion(const KdTree& tree, const RowMatrixX3f& smoothPoints, const std::vector<PointIndex>& influence,
                           int maxSources, float supportRadius) {
     SourceRegion region;
     const Eigen::RowVector3f centroid = smoothPoints.colwise().mean();
@@ -65,10 +65,10 @@ SourceRegion selectRegion(const KdTree& tree, const RowMatrixX3f& smoothPoints, 
     region.detailRadius = ballRadius + kDetailMargin * supportRadius;
     const Neighborhoods detail = tree.radius(centroid, region.detailRadius);
     std::vector<uint8_t> chosen(tree.size(), 0);
-    for (const int32_t i : detail.indices) chosen[static_cast<std::size_t>(i)] = 1;
-    for (const int32_t i : influence) chosen[static_cast<std::size_t>(i)] = 1;
+    for (const PointIndex i : detail.indices) chosen[static_cast<std::size_t>(i)] = 1;
+    for (const PointIndex i : influence) chosen[static_cast<std::size_t>(i)] = 1;
     for (std::size_t i = 0; i < chosen.size(); ++i)
-        if (chosen[i]) region.detailPoints.push_back(static_cast<int32_t>(i));
+        if (chosen[i]) region.detailPoints.push_back(static_cast<PointIndex>(i));
     return region;
 }
 
@@ -85,7 +85,7 @@ struct TargetCloud {
 class DetailSynthesizer {
   public:
     DetailSynthesizer(const RowMatrixX3f& inputPositions, const RowMatrixX3f& inputNormals, const KdTree& inputTree,
-                      const std::vector<int32_t>& influence, const RowMatrixX3f& smoothPoints,
+                      const std::vector<PointIndex>& influence, const RowMatrixX3f& smoothPoints,
                       const RowMatrixX3f& smoothNormals, double spacing, const DetailOptions& options)
         : inputPositions_(inputPositions), inputNormals_(inputNormals), inputTree_(inputTree), influence_(influence),
           smoothPoints_(smoothPoints), smoothNormals_(smoothNormals), spacing_(spacing), options_(options),
@@ -108,7 +108,7 @@ class DetailSynthesizer {
     void displace(const TextureSynthesisResult& synthesis, DetailResult& result) const;
 
   private:
-    std::vector<int32_t> clearCenters(float radius) const;
+    std::vector<PointIndex> clearCenters(float radius) const;
     void measureOnPatch(Interrupter* interrupter, DetailResult& result);
     void taperAtRim(DetailResult& result) const;
     void boundAmplitude(DetailResult& result) const;
@@ -117,7 +117,7 @@ class DetailSynthesizer {
     const RowMatrixX3f& inputPositions_;
     const RowMatrixX3f& inputNormals_;
     const KdTree& inputTree_;
-    const std::vector<int32_t>& influence_;
+    const std::vector<PointIndex>& influence_;
     const RowMatrixX3f& smoothPoints_;
     const RowMatrixX3f& smoothNormals_;
     const double spacing_;
@@ -150,10 +150,10 @@ void DetailSynthesizer::measureInput(DetailResult& result, Interrupter* interrup
 
 /// Source candidates whose grid square (its corner, sqrt 2 R from the centre) covers no
 /// smooth completed point, increasing.
-std::vector<int32_t> DetailSynthesizer::clearCenters(float radius) const {
-    std::vector<int32_t> centers;
+std::vector<PointIndex> DetailSynthesizer::clearCenters(float radius) const {
+    std::vector<PointIndex> centers;
     const float clearance2 = 2.0f * radius * radius;
-    for (const int32_t i : region_.candidates)
+    for (const PointIndex i : region_.candidates)
         if (smoothTree_.nearest(inputPositions_.row(i).transpose()).second > clearance2) centers.push_back(i);
     std::sort(centers.begin(), centers.end());
     return centers;
@@ -178,7 +178,7 @@ void DetailSynthesizer::buildSources(DetailResult& result, Interrupter* interrup
         // texture costs nothing more), clear of the hole by that support, then every k-th of
         // them (nearest the hole first) down to kCoarseSourceGrids: the large grids overlap.
         // None (a hole too large for the region): the fine pass alone.
-        std::vector<int32_t> clear;
+        std::vector<PointIndex> clear;
         const float clearance2 = 2.0f * coarseSupportRadius_ * coarseSupportRadius_;
         const float reach = region_.detailRadius - kDetailMargin * coarseSupportRadius_;
         for (std::size_t c = 0; c < region_.candidates.size() && region_.candidateDistances[c] <= reach; ++c)
@@ -186,7 +186,7 @@ void DetailSynthesizer::buildSources(DetailResult& result, Interrupter* interrup
                 clear.push_back(region_.candidates[c]);
         const std::size_t cap = static_cast<std::size_t>(kCoarseSourceGrids);
         const std::size_t stride = std::max<std::size_t>(1, (clear.size() + cap - 1) / cap);
-        std::vector<int32_t> coarseCenters;
+        std::vector<PointIndex> coarseCenters;
         for (std::size_t c = 0; c < clear.size(); c += stride) coarseCenters.push_back(clear[c]);
         std::sort(coarseCenters.begin(), coarseCenters.end());
         if (!coarseCenters.empty())
@@ -203,18 +203,18 @@ void DetailSynthesizer::measureOnPatch(Interrupter* interrupter, DetailResult& r
     const std::size_t constrainedCount = target_.constrainedCount, smoothCount = static_cast<std::size_t>(smoothPoints_.rows());
     const std::size_t regionCount = region_.detailPoints.size();
     RowMatrixX3f joint(static_cast<Eigen::Index>(regionCount + smoothCount), 3), jointNormals(joint.rows(), 3);
-    std::vector<int32_t> jointRow(static_cast<std::size_t>(inputPositions_.rows()), -1);
+    std::vector<PointIndex> jointRow(static_cast<std::size_t>(inputPositions_.rows()), -1);
     for (std::size_t r = 0; r < regionCount; ++r) {
-        const int32_t i = region_.detailPoints[r];
+        const PointIndex i = region_.detailPoints[r];
         joint.row(static_cast<Eigen::Index>(r)) = inputPositions_.row(i);
         jointNormals.row(static_cast<Eigen::Index>(r)) = inputNormals_.row(i);
-        jointRow[static_cast<std::size_t>(i)] = static_cast<int32_t>(r);
+        jointRow[static_cast<std::size_t>(i)] = static_cast<PointIndex>(r);
     }
     joint.bottomRows(static_cast<Eigen::Index>(smoothCount)) = smoothPoints_;
     jointNormals.bottomRows(static_cast<Eigen::Index>(smoothCount)) = smoothNormals_;
-    std::vector<int32_t> queries(constrainedCount + smoothCount);
+    std::vector<PointIndex> queries(constrainedCount + smoothCount);
     for (std::size_t c = 0; c < constrainedCount; ++c) queries[c] = jointRow[static_cast<std::size_t>(influence_[c])];
-    for (std::size_t s = 0; s < smoothCount; ++s) queries[constrainedCount + s] = static_cast<int32_t>(regionCount + s);
+    for (std::size_t s = 0; s < smoothCount; ++s) queries[constrainedCount + s] = static_cast<PointIndex>(regionCount + s);
     const KdTree jointTree(joint);
     const DetailTexture onPatch = computeDetailTexture(joint, jointNormals, jointTree, queries, options_.texture, interrupter);
     for (std::size_t c = 0; c < constrainedCount; ++c) {
@@ -234,7 +234,7 @@ void DetailSynthesizer::buildTargets(DetailResult& result, Interrupter* interrup
     target_.constrained.assign(target_.count, 0);
     target_.known.assign(kChannels * target_.count, 0.0f);
     for (std::size_t c = 0; c < target_.constrainedCount; ++c) {
-        const int32_t i = influence_[c];
+        const PointIndex i = influence_[c];
         target_.positions.row(static_cast<Eigen::Index>(c)) = inputPositions_.row(i);
         target_.normals.row(static_cast<Eigen::Index>(c)) = inputNormals_.row(i);
         target_.constrained[c] = 1;
@@ -243,7 +243,7 @@ void DetailSynthesizer::buildTargets(DetailResult& result, Interrupter* interrup
     target_.normals.bottomRows(static_cast<Eigen::Index>(smoothCount)) = smoothNormals_;
     result.smoothOwnRelief.assign(smoothCount, 0.0f);
     measureOnPatch(interrupter, result);
-    units_ = buildPatchingUnits(target_.positions, static_cast<int32_t>(target_.constrainedCount), spacing_, options_.units,
+    units_ = buildPatchingUnits(target_.positions, static_cast<PointIndex>(target_.constrainedCount), spacing_, options_.units,
                                 interrupter);
     result.unitCount = static_cast<int>(units_.size());
     result.timings.units = secondsSince(start);
@@ -256,7 +256,7 @@ TextureSynthesisResult DetailSynthesizer::synthesize(DetailResult& result, Inter
         const auto unitStart = std::chrono::steady_clock::now();
         PatchingUnitOptions coarseUnitOptions = options_.units;
         coarseUnitOptions.clusterScale = options_.coarseClusterScale;
-        const PatchingUnits coarseUnits = buildPatchingUnits(target_.positions, static_cast<int32_t>(target_.constrainedCount),
+        const PatchingUnits coarseUnits = buildPatchingUnits(target_.positions, static_cast<PointIndex>(target_.constrainedCount),
                                                              spacing_, coarseUnitOptions, interrupter);
         result.timings.units += secondsSince(unitStart);
         coarse = synthesizeTexture(target_.positions, target_.normals, coarseUnits, target_.constrained, target_.known,
@@ -375,7 +375,7 @@ void DetailSynthesizer::displace(const TextureSynthesisResult& synthesis, Detail
 }  // namespace
 
 DetailResult synthesizeDetail(const RowMatrixX3f& inputPositions, const RowMatrixX3f& inputNormals,
-                              const KdTree& inputTree, const std::vector<int32_t>& influenceRegion,
+                              const KdTree& inputTree, const std::vector<PointIndex>& influenceRegion,
                               const RowMatrixX3f& smoothPoints, const RowMatrixX3f& smoothNormals, double spacing,
                               const DetailOptions& options, Interrupter* interrupter) {
     StageScope stage(interrupter, "detail synthesis");
@@ -386,7 +386,7 @@ DetailResult synthesizeDetail(const RowMatrixX3f& inputPositions, const RowMatri
         throw InputError("synthesizeDetail: input positions, normals and tree differ in count");
     if (smoothNormals.rows() != smoothPoints.rows()) throw InputError("synthesizeDetail: smooth points and normals differ in count");
     if (!(spacing > 0.0)) throw InputError("synthesizeDetail: spacing must be positive");
-    for (const int32_t i : influenceRegion)
+    for (const PointIndex i : influenceRegion)
         if (i < 0 || static_cast<std::size_t>(i) >= inputCount) throw InputError("synthesizeDetail: influence index out of range");
 
     DetailResult result;

@@ -18,7 +18,7 @@ constexpr int kCurvatureK = 16;
 
 /// Offsets of neighbours in the tangent frame of a point: (u, v, w).
 void localCoordinates(const RowMatrixX3f& positions, const Eigen::Vector3d& origin, const TangentFrame& frame,
-                      const int32_t* neighbors, int count, std::vector<Eigen::Vector3d>& out) {
+                      const PointIndex* neighbors, int count, std::vector<Eigen::Vector3d>& out) {
     out.resize(static_cast<std::size_t>(count));
     for (int j = 0; j < count; ++j)
         out[static_cast<std::size_t>(j)] = frame.local(positions.row(neighbors[j]).transpose().cast<double>() - origin);
@@ -39,7 +39,7 @@ double standardDeviation(const double* values, int count) {
 struct TextureInputs {
     const RowMatrixX3f& positions;
     const RowMatrixX3f& normals;
-    const std::vector<int32_t>& queries;
+    const std::vector<PointIndex>& queries;
     const Neighborhoods& neighbors;
     const DetailTextureOptions& options;
     std::vector<int32_t> queryOf;  ///< per point of the cloud: its query, or -1
@@ -51,7 +51,7 @@ struct TextureInputs {
 /// Pass 1 at query i: the small quadric's mean curvature and the wide base quadric (its height
 /// at the point is the relief), both fitted to the neighbours that face the point's way (the far
 /// side of a thin part, within the base fit's neighbours, would put the fit between the sheets).
-void fitQuadrics(const TextureInputs& in, std::size_t i, std::vector<Eigen::Vector3d>& local, std::vector<int32_t>& sameSheet,
+void fitQuadrics(const TextureInputs& in, std::size_t i, std::vector<Eigen::Vector3d>& local, std::vector<PointIndex>& sameSheet,
                  DetailTexture& result, HeightQuadric& base) {
     const Eigen::Vector3d normal = in.normal(i);
     if (normal.squaredNorm() < 1e-12) return;
@@ -81,7 +81,7 @@ float detailAt(const TextureInputs& in, std::size_t i, const DetailTexture& pass
     if (normal.squaredNorm() < 1e-12) return 0.0f;
     const int count = std::min(static_cast<int>(in.neighbors.count(i)), in.options.k);
     if (count < 1) return 0.0f;
-    const int32_t* ids = &in.neighbors.indices[in.neighbors.begin(i)];
+    const PointIndex* ids = &in.neighbors.indices[in.neighbors.begin(i)];
     localCoordinates(in.positions, in.position(i), tangentFrame(normal.normalized()), ids, count, local);
     offsets.resize(static_cast<std::size_t>(count));
     curvatures.resize(static_cast<std::size_t>(count));
@@ -121,17 +121,17 @@ float detailAt(const TextureInputs& in, std::size_t i, const DetailTexture& pass
 }  // namespace
 
 DetailTexture computeDetailTexture(const RowMatrixX3f& positions, const RowMatrixX3f& normals, const KdTree& tree,
-                                   const std::vector<int32_t>& queryPoints, const DetailTextureOptions& options,
+                                   const std::vector<PointIndex>& queryPoints, const DetailTextureOptions& options,
                                    Interrupter* interrupter) {
     StageScope stage(interrupter, "detail texture");
     const Eigen::Index total = positions.rows();
     if (normals.rows() != total || static_cast<Eigen::Index>(tree.size()) != total)
         throw InputError("computeDetailTexture: positions, normals and tree differ in count");
     if (options.k < 3 || options.baseK < 6) throw InputError("computeDetailTexture: k >= 3 and baseK >= 6 are required");
-    std::vector<int32_t> queries = queryPoints;
+    std::vector<PointIndex> queries = queryPoints;
     if (queries.empty()) {
         queries.resize(static_cast<std::size_t>(total));
-        for (Eigen::Index i = 0; i < total; ++i) queries[static_cast<std::size_t>(i)] = static_cast<int32_t>(i);
+        for (Eigen::Index i = 0; i < total; ++i) queries[static_cast<std::size_t>(i)] = static_cast<PointIndex>(i);
     }
     const std::size_t n = queries.size();
     DetailTexture result;
@@ -156,7 +156,7 @@ DetailTexture computeDetailTexture(const RowMatrixX3f& positions, const RowMatri
     std::vector<HeightQuadric> base(n);
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 256), [&](const auto& range) {
         std::vector<Eigen::Vector3d> local;
-        std::vector<int32_t> sameSheet;
+        std::vector<PointIndex> sameSheet;
         for (std::size_t i = range.begin(); i != range.end(); ++i) fitQuadrics(in, i, local, sameSheet, result, base[i]);
     });
     throwIfInterrupted(interrupter, 60);

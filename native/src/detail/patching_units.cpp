@@ -22,12 +22,12 @@ namespace {
 /// else the first unassigned point. Fills units.clusterOfPoint; returns the clusters' centroids.
 std::vector<Eigen::Vector3d> growClusters(const RowMatrixX3f& points, const KdTree& tree, double boundRadius,
                                           PatchingUnits& units, Interrupter* interrupter) {
-    const int32_t n = static_cast<int32_t>(points.rows());
+    const PointIndex n = static_cast<PointIndex>(points.rows());
     std::vector<Eigen::Vector3d> centroids;
-    std::deque<int32_t> front;  // unassigned neighbours of earlier clusters: later seeds
-    int32_t scan = 0;
-    int32_t seed = 0;
-    std::vector<int32_t> cluster;
+    std::deque<PointIndex> front;  // unassigned neighbours of earlier clusters: later seeds
+    PointIndex scan = 0;
+    PointIndex seed = 0;
+    std::vector<PointIndex> cluster;
     while (true) {
         if (seed < 0) {
             while (!front.empty() && units.clusterOfPoint[static_cast<std::size_t>(front.front())] >= 0) front.pop_front();
@@ -45,9 +45,9 @@ std::vector<Eigen::Vector3d> growClusters(const RowMatrixX3f& points, const KdTr
         cluster.assign(1, seed);
         units.clusterOfPoint[static_cast<std::size_t>(seed)] = id;
         Eigen::Vector3d sum = points.row(seed).transpose().cast<double>();
-        int32_t next = -1;
+        PointIndex next = -1;
         for (int64_t c = candidates.begin(0); c < candidates.end(0); ++c) {
-            const int32_t q = candidates.indices[static_cast<std::size_t>(c)];
+            const PointIndex q = candidates.indices[static_cast<std::size_t>(c)];
             if (units.clusterOfPoint[static_cast<std::size_t>(q)] >= 0) continue;
             if (next >= 0) {  // growth has stopped: the rest are the front
                 front.push_back(q);
@@ -56,7 +56,7 @@ std::vector<Eigen::Vector3d> growClusters(const RowMatrixX3f& points, const KdTr
             const Eigen::Vector3d p = points.row(q).transpose().cast<double>();
             const Eigen::Vector3d centroid = (sum + p) / static_cast<double>(cluster.size() + 1);
             double radius2 = (p - centroid).squaredNorm();
-            for (const int32_t m : cluster) radius2 = std::max(radius2, (points.row(m).transpose().cast<double>() - centroid).squaredNorm());
+            for (const PointIndex m : cluster) radius2 = std::max(radius2, (points.row(m).transpose().cast<double>() - centroid).squaredNorm());
             if (radius2 > boundRadius * boundRadius) {
                 next = q;  // the next seed is this neighbour of the cluster
                 continue;
@@ -74,10 +74,10 @@ std::vector<Eigen::Vector3d> growClusters(const RowMatrixX3f& points, const KdTr
 
 }  // namespace
 
-PatchingUnits buildPatchingUnits(const RowMatrixX3f& points, int32_t firstSmoothPoint, double spacing,
+PatchingUnits buildPatchingUnits(const RowMatrixX3f& points, PointIndex firstSmoothPoint, double spacing,
                                  const PatchingUnitOptions& options, Interrupter* interrupter) {
     StageScope stage(interrupter, "patching units");
-    const int32_t n = static_cast<int32_t>(points.rows());
+    const PointIndex n = static_cast<PointIndex>(points.rows());
     if (!(spacing > 0.0)) throw InputError("buildPatchingUnits: spacing must be positive");
     if (firstSmoothPoint < 0 || firstSmoothPoint > n) throw InputError("buildPatchingUnits: firstSmoothPoint out of range");
     if (!(options.clusterScale > 0.0)) throw InputError("buildPatchingUnits: clusterScale must be positive");

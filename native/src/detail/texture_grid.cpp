@@ -124,7 +124,7 @@ float sampleGrid(const float* grid, int m, float gx, float gy) {
 }
 
 TextureGrids buildTextureGrids(const RowMatrixX3f& positions, const RowMatrixX3f& normals, const KdTree& tree,
-                               const std::vector<int32_t>& centers, float radius,
+                               const std::vector<PointIndex>& centers, float radius,
                                const std::vector<const float*>& channelValues, const TextureGridOptions& options,
                                Interrupter* interrupter) {
     StageScope stage(interrupter, "texture grids");
@@ -146,7 +146,7 @@ TextureGrids buildTextureGrids(const RowMatrixX3f& positions, const RowMatrixX3f
         std::vector<float> projected, values;
         for (std::size_t i = range.begin(); i != range.end(); ++i) {
             const int64_t count = support.count(i);
-            const int32_t* members = &support.indices[static_cast<std::size_t>(support.begin(i))];
+            const PointIndex* members = &support.indices[static_cast<std::size_t>(support.begin(i))];
             projected.resize(static_cast<std::size_t>(2 * count));
             if (!makeGridFrame(positions, members, count, positions.row(centers[i]).transpose(),
                                normals.row(centers[i]).transpose(), m, frames[i], projected.data(),

@@ -101,8 +101,8 @@ void sortValues(std::vector<float>& values) {
 
 /// The histogram matching's blend per unconstrained point (`free`): smoothstep from 0 at the
 /// constrained points to 1 at the feather's length from them.
-std::vector<float> histogramBlend(const RowMatrixX3f& positions, const std::vector<int32_t>& free,
-                                  const std::vector<int32_t>& fixed, const std::vector<UnitGeometry>& geometry) {
+std::vector<float> histogramBlend(const RowMatrixX3f& positions, const std::vector<PointIndex>& free,
+                                  const std::vector<PointIndex>& fixed, const std::vector<UnitGeometry>& geometry) {
     double radius = 0.0;
     int valid = 0;
     for (const UnitGeometry& g : geometry)
@@ -129,8 +129,8 @@ std::vector<float> histogramBlend(const RowMatrixX3f& positions, const std::vect
 void matchHistograms(const RowMatrixX3f& positions, const std::vector<uint8_t>& constrained, const TextureGrids& sources,
                      const std::vector<UnitGeometry>& geometry, std::vector<float>& x) {
     const std::size_t pointCount = constrained.size();
-    std::vector<int32_t> free, fixed;
-    for (std::size_t p = 0; p < pointCount; ++p) (constrained[p] ? fixed : free).push_back(static_cast<int32_t>(p));
+    std::vector<PointIndex> free, fixed;
+    for (std::size_t p = 0; p < pointCount; ++p) (constrained[p] ? fixed : free).push_back(static_cast<PointIndex>(p));
     if (free.size() < 2) return;
     const std::vector<float> blend = histogramBlend(positions, free, fixed, geometry);
     const std::size_t nodeCount = sources.size() * static_cast<std::size_t>(sources.nodes());
@@ -230,10 +230,10 @@ void TextureOptimizer::Impl::buildGeometry(const RowMatrixX3f& normals) {
         std::vector<float> projected;
         for (std::size_t u = range.begin(); u != range.end(); ++u) {
             const int64_t count = units.count(u);
-            const int32_t* members = &units.members[static_cast<std::size_t>(units.offsets[u])];
+            const PointIndex* members = &units.members[static_cast<std::size_t>(units.offsets[u])];
             projected.resize(static_cast<std::size_t>(2 * count));
             UnitGeometry& g = geometry[u];
-            const int32_t origin = units.origins[u];
+            const PointIndex origin = units.origins[u];
             g.valid = makeGridFrame(positions, members, count, positions.row(origin).transpose(),
                                     normals.row(origin).transpose(), m, g.frame, projected.data(), options.frameReference);
             if (!g.valid) continue;
@@ -274,7 +274,7 @@ void TextureOptimizer::Impl::buildDatabase() {
 /// same result.
 void TextureOptimizer::Impl::buildCovers() {
     coverOffsets.assign(pointCount + 1, 0);
-    for (const int32_t p : units.members) ++coverOffsets[static_cast<std::size_t>(p) + 1];
+    for (const PointIndex p : units.members) ++coverOffsets[static_cast<std::size_t>(p) + 1];
     for (std::size_t p = 0; p < pointCount; ++p) coverOffsets[p + 1] += coverOffsets[p];
     coverUnit.resize(units.members.size());
     coverSlot.resize(units.members.size());

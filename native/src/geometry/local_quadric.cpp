@@ -82,7 +82,7 @@ QuadricResidual quadricResidual(const RowMatrixX3f& points, const int32_t* membe
         a.row(j) = quadricBasis(local.row(j).dot(u) / scale, local.row(j).dot(v) / scale).transpose();
         own[j] = local.row(j).dot(w);
         if (offsets) {
-            const int32_t i = members[j];
+            const PointIndex i = members[j];
             moved[j] = double((*offsets)[static_cast<std::size_t>(i)]) * directions->row(i).cast<double>().dot(w);
         }
     }

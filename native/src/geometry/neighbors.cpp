@@ -6,6 +6,7 @@
 #include <tbb/parallel_sort.h>
 
 #include <algorithm>
+#include <limits>
 
 namespace mend {
 namespace {
@@ -43,13 +44,13 @@ uint64_t spreadBits(uint64_t v) {
 
 /// Point indices in Z-order (Morton) of their positions: nearby points end up nearby in
 /// memory, so tree searches and the queries' own order touch far fewer cache lines.
-std::vector<uint32_t> mortonOrder(const RowMatrixX3f& points) {
+std::vector<PointIndex> mortonOrder(const RowMatrixX3f& points) {
     const std::size_t n = static_cast<std::size_t>(points.rows());
-    std::vector<uint32_t> order(n);
+    std::vector<PointIndex> order(n);
     if (n == 0) return order;
     const Eigen::RowVector3f lo = points.colwise().minCoeff(), hi = points.colwise().maxCoeff();
     const float extent = std::max((hi - lo).maxCoeff(), 1e-30f);
-    std::vector<std::pair<uint64_t, uint32_t>> keyed(n);
+    std::vector<std::pair<uint64_t, PointIndex>> keyed(n);
     tbb::parallel_for(std::size_t(0), n, [&](std::size_t i) {
         uint64_t code = 0;
         for (int axis = 0; axis < 3; ++axis) {
@@ -57,18 +58,25 @@ std::vector<uint32_t> mortonOrder(const RowMatrixX3f& points) {
             const uint64_t cell = static_cast<uint64_t>(std::clamp(unit, 0.0f, 1.0f) * 2097151.0f);
             code |= spreadBits(cell) << axis;
         }
-        keyed[i] = {code, static_cast<uint32_t>(i)};
+        keyed[i] = {code, static_cast<PointIndex>(i)};
     });
     tbb::parallel_sort(keyed.begin(), keyed.end());
     for (std::size_t i = 0; i < n; ++i) order[i] = keyed[i].second;
     return order;
 }
 
+/// The tree's point ids are PointIndex: a larger cloud is refused before any copy is made.
+PointsRef checkedSize(PointsRef points) {
+    if (points.rows() > std::numeric_limits<PointIndex>::max())
+        throw InputError("KdTree: more than 2^31 - 1 points cannot be indexed");
+    return points;
+}
+
 }  // namespace
 
 struct KdTree::Impl {
     RowMatrixX3f points;           ///< the caller's order (what points() returns)
-    std::vector<uint32_t> order;   ///< tree slot -> original index (Morton order)
+    std::vector<PointIndex> order;  ///< tree slot -> original index (Morton order)
     RowMatrixX3f sortedPoints;     ///< points in Morton order: what the tree searches
     PointsAdaptor adaptor;
     std::unique_ptr<Index> index;
@@ -82,14 +90,14 @@ struct KdTree::Impl {
     }
 };
 
-KdTree::KdTree(PointsRef points) : impl_(std::make_unique<Impl>(points)) {}
+KdTree::KdTree(PointsRef points) : impl_(std::make_unique<Impl>(checkedSize(points))) {}
 KdTree::~KdTree() = default;
 KdTree::KdTree(KdTree&&) noexcept = default;
 KdTree& KdTree::operator=(KdTree&&) noexcept = default;
 
 std::size_t KdTree::size() const { return static_cast<std::size_t>(impl_->points.rows()); }
 const RowMatrixX3f& KdTree::points() const { return impl_->points; }
-const std::vector<uint32_t>& KdTree::spatialOrder() const { return impl_->order; }
+const std::vector<PointIndex>& KdTree::spatialOrder() const { return impl_->order; }
 
 Neighborhoods KdTree::knn(PointsRef queries, int k, bool excludeSelf) const {
     if (k < 0) throw InputError("knn: k must be non-negative");
@@ -113,16 +121,16 @@ Neighborhoods KdTree::knn(PointsRef queries, int k, bool excludeSelf) const {
         std::vector<uint32_t> indices(searched);
         std::vector<float> distances(searched);
         for (std::size_t visit = range.begin(); visit != range.end(); ++visit) {
-            const std::size_t q = selfQueries ? impl_->order[visit] : visit;
+            const std::size_t q = selfQueries ? static_cast<std::size_t>(impl_->order[visit]) : visit;
             const Eigen::Vector3f query = queries.row(static_cast<Eigen::Index>(q)).transpose();
             const std::size_t found = impl_->index->knnSearch(query.data(), searched, indices.data(),
                                                               distances.data());
             std::size_t written = 0;
             const std::size_t base = q * kept;
             for (std::size_t j = 0; j < found && written < kept; ++j) {
-                const uint32_t original = impl_->order[indices[j]];
-                if (excludeSelf && original == q) continue;
-                result.indices[base + written] = static_cast<int32_t>(original);
+                const PointIndex original = impl_->order[indices[j]];
+                if (excludeSelf && static_cast<std::size_t>(original) == q) continue;
+                result.indices[base + written] = original;
                 result.distances2[base + written] = distances[j];
                 ++written;
             }
@@ -139,7 +147,7 @@ Neighborhoods KdTree::radius(PointsRef queries, float radius) const {
     const std::size_t blocks = (queryCount + kBlock - 1) / kBlock;
     struct BlockResult {
         std::vector<int64_t> counts;
-        std::vector<int32_t> indices;
+        std::vector<PointIndex> indices;
         std::vector<float> distances2;
     };
     std::vector<BlockResult> perBlock(blocks);
@@ -157,7 +165,7 @@ Neighborhoods KdTree::radius(PointsRef queries, float radius) const {
                 impl_->index->radiusSearch(query.data(), radius2, matches, nanoflann::SearchParams(32, 0.0f, true));
             out.counts.push_back(static_cast<int64_t>(matches.size()));
             for (const auto& [slot, distance2] : matches) {
-                out.indices.push_back(static_cast<int32_t>(impl_->order[slot]));
+                out.indices.push_back(impl_->order[slot]);
                 out.distances2.push_back(distance2);
             }
         }
@@ -178,12 +186,12 @@ Neighborhoods KdTree::radius(PointsRef queries, float radius) const {
     return result;
 }
 
-std::pair<int32_t, float> KdTree::nearest(const Eigen::Vector3f& query) const {
+std::pair<PointIndex, float> KdTree::nearest(const Eigen::Vector3f& query) const {
     if (size() == 0) return {-1, std::numeric_limits<float>::infinity()};
     uint32_t index = 0;
     float distance2 = 0;
     impl_->index->knnSearch(query.data(), 1, &index, &distance2);
-    return {static_cast<int32_t>(impl_->order[index]), distance2};
+    return {impl_->order[index], distance2};
 }
 
 }  // namespace mend

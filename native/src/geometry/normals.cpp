@@ -36,7 +36,7 @@ Eigen::Vector3f planeNormal(const RowMatrixX3f& points, std::size_t self, const 
 /// Symmetrised neighbour graph in CSR form (an edge i-j if either lists the other).
 struct Graph {
     std::vector<int64_t> offsets;
-    std::vector<int32_t> targets;
+    std::vector<PointIndex> targets;
 };
 
 Graph symmetricGraph(const Neighborhoods& neighbors, int maxNeighbors) {
@@ -55,9 +55,9 @@ Graph symmetricGraph(const Neighborhoods& neighbors, int maxNeighbors) {
     std::vector<int64_t> cursor(graph.offsets.begin(), graph.offsets.end() - 1);
     for (std::size_t i = 0; i < n; ++i)
         for (int64_t e = neighbors.begin(i); e < edgeEnd(i); ++e) {
-            const int32_t j = neighbors.indices[e];
+            const PointIndex j = neighbors.indices[e];
             graph.targets[cursor[i]++] = j;
-            graph.targets[cursor[j]++] = static_cast<int32_t>(i);
+            graph.targets[cursor[j]++] = static_cast<PointIndex>(i);
         }
     return graph;
 }
@@ -105,32 +105,32 @@ void orientNormals(const RowMatrixX3f& points, const Neighborhoods& neighbors, R
 
     // Seeds in order of decreasing height: the first point reached in each connected component
     // is its highest, whose normal is made to point up (Hoppe et al.: outward when closed).
-    std::vector<int32_t> seeds(n);
+    std::vector<PointIndex> seeds(n);
     std::iota(seeds.begin(), seeds.end(), 0);
-    std::stable_sort(seeds.begin(), seeds.end(), [&](int32_t a, int32_t b) { return points(a, 2) > points(b, 2); });
+    std::stable_sort(seeds.begin(), seeds.end(), [&](PointIndex a, PointIndex b) { return points(a, 2) > points(b, 2); });
 
     // Prim's minimum spanning tree with cost 1 - |n_i . n_j|: each node takes the orientation
     // of the tree node that reached it, so flips follow the smoothest path. A node is pushed
     // only when its best cost improves (decrease-key without an indexed heap).
     std::vector<uint8_t> done(n, 0);
     std::vector<float> best(n, std::numeric_limits<float>::infinity());
-    std::vector<int32_t> parent(n, -1);
+    std::vector<PointIndex> parent(n, -1);
     std::priority_queue<uint64_t, std::vector<uint64_t>, std::greater<uint64_t>> frontier;
     std::size_t visited = 0;
-    for (int32_t seed : seeds) {
+    for (PointIndex seed : seeds) {
         if (done[seed]) continue;
         if (normals(seed, 2) < 0) normals.row(seed) *= -1.0f;
         best[seed] = 0.0f;
         frontier.push(heapKey(0.0f, seed));
         while (!frontier.empty()) {
-            const int32_t node = static_cast<int32_t>(frontier.top() & 0xFFFFFFFFu);
+            const PointIndex node = static_cast<PointIndex>(frontier.top() & 0xFFFFFFFFu);
             frontier.pop();
             if (done[node]) continue;
             done[node] = 1;
             if (parent[node] >= 0 && normals.row(node).dot(normals.row(parent[node])) < 0) normals.row(node) *= -1.0f;
             if ((++visited & 0xFFFF) == 0) throwIfInterrupted(interrupter, 20 + int(80 * visited / n));
             for (int64_t e = graph.offsets[node]; e < graph.offsets[node + 1]; ++e) {
-                const int32_t next = graph.targets[e];
+                const PointIndex next = graph.targets[e];
                 if (done[next]) continue;
                 const float cost = std::max(0.0f, 1.0f - std::abs(normals.row(node).dot(normals.row(next))));
                 if (cost < best[next]) {

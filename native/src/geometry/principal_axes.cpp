@@ -25,7 +25,7 @@ PrincipalAxes axesOf(std::size_t count, const PointAt& pointAt) {
 
 }  // namespace
 
-PrincipalAxes principalAxes(const RowMatrixX3f& positions, const int32_t* members, std::size_t count) {
+PrincipalAxes principalAxes(const RowMatrixX3f& positions, const PointIndex* members, std::size_t count) {
     return axesOf(count, [&](std::size_t j) -> Eigen::Vector3d { return positions.row(members[j]).transpose().cast<double>(); });
 }
 

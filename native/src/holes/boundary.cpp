@@ -47,7 +47,7 @@ constexpr Eigen::Index kBatch = 1 << 13;
 float clamp01(double value) { return static_cast<float>(std::min(1.0, std::max(0.0, value))); }
 
 /// The normal of a PCA plane fit: used when a given normal is zero or not finite.
-Eigen::Vector3d planeNormal(const RowMatrixX3f& points, const int32_t* neighbors, int count) {
+Eigen::Vector3d planeNormal(const RowMatrixX3f& points, const PointIndex* neighbors, int count) {
     return principalAxes(points, neighbors, static_cast<std::size_t>(std::max(0, count))).axes.col(0);
 }
 
@@ -55,7 +55,7 @@ Eigen::Vector3d planeNormal(const RowMatrixX3f& points, const int32_t* neighbors
 /// index: a coincident point may come first), written to `others`; returns how many. The
 /// squared distances of the nearest and of the last one kept go to nearest2 and farthest2
 /// (-1 and 0 when there is none).
-int othersOf(const Neighborhoods& found, std::size_t query, int32_t self, int k, int32_t* others, float& nearest2,
+int othersOf(const Neighborhoods& found, std::size_t query, PointIndex self, int k, PointIndex* others, float& nearest2,
              float& farthest2) {
     int count = 0;
     nearest2 = -1.0f;
@@ -82,7 +82,7 @@ struct PointMeasures {
 
 /// The three criteria of one point from its (self-excluded) neighbours.
 PointMeasures measurePoint(const RowMatrixX3f& points, Eigen::Index index, Eigen::Vector3d normal,
-                           const int32_t* neighbors, int count) {
+                           const PointIndex* neighbors, int count) {
     PointMeasures result;
     if (count < 3) return result;
     if (!(normal.squaredNorm() > 1e-12) || !normal.allFinite()) normal = planeNormal(points, neighbors, count);
@@ -157,8 +157,8 @@ void addReverseNeighbors(const KdTree& tree, const RowMatrixX3f& normals, const 
     const RowMatrixX3f& points = tree.points();
     const int k = options.k;
     const double kthPerSpacing = 1.0 / std::sqrt(kPi / k);  // densitySpacing back to the k-th distance
-    std::vector<uint32_t> candidates;
-    for (uint32_t row : tree.spatialOrder())
+    std::vector<PointIndex> candidates;
+    for (PointIndex row : tree.spatialOrder())
         if (field.probability[row] >= kReverseFrom) candidates.push_back(row);
     RowMatrixX3f batch;
     for (std::size_t first = 0; first < candidates.size(); first += kReverseBatch) {
@@ -174,17 +174,17 @@ void addReverseNeighbors(const KdTree& tree, const RowMatrixX3f& normals, const 
         const Neighborhoods own = tree.knn(batch, k + 1);
         const Neighborhoods around = tree.radius(batch, static_cast<float>(widest));
         tbb::parallel_for(tbb::blocked_range<std::size_t>(0, count, 32), [&](const auto& range) {
-            std::vector<int32_t> others;
+            std::vector<PointIndex> others;
             for (std::size_t local = range.begin(); local != range.end(); ++local) {
                 const uint32_t index = candidates[first + local];
                 others.resize(static_cast<std::size_t>(k));
                 float nearest2 = 0.0f, farthest2 = 0.0f;
-                const int ownCount = othersOf(own, local, static_cast<int32_t>(index), k, others.data(), nearest2, farthest2);
+                const int ownCount = othersOf(own, local, static_cast<PointIndex>(index), k, others.data(), nearest2, farthest2);
                 others.resize(static_cast<std::size_t>(ownCount));
                 const double reach = kReverseReach * kthPerSpacing * field.densitySpacing[index];
                 for (int64_t e = around.begin(local); e < around.end(local); ++e) {
-                    const int32_t j = around.indices[e];
-                    if (j == static_cast<int32_t>(index)) continue;
+                    const PointIndex j = around.indices[e];
+                    if (j == static_cast<PointIndex>(index)) continue;
                     const double d2 = around.distances2[e];
                     const double theirs = kthPerSpacing * field.densitySpacing[static_cast<std::size_t>(j)];
                     // j has the point among its k nearest (up to ties at its k-th distance).
@@ -229,7 +229,7 @@ BoundaryField computeBoundaryField(const KdTree& tree, const RowMatrixX3f& norma
     const int k = options.k;
     // Batches follow the tree's spatial order, so that a batch's searches share cache lines
     // even when the cloud's own order is random.
-    const std::vector<uint32_t>& order = tree.spatialOrder();
+    const std::vector<PointIndex>& order = tree.spatialOrder();
     RowMatrixX3f batch;
     for (Eigen::Index first = 0; first < n; first += kBatch) {
         throwIfInterrupted(interrupter, static_cast<int>(100 * first / n));
@@ -239,9 +239,9 @@ BoundaryField computeBoundaryField(const KdTree& tree, const RowMatrixX3f& norma
         // k + 1 so that the point itself can be dropped (by index: a coincident point may come first).
         const Neighborhoods found = tree.knn(batch, k + 1);
         tbb::parallel_for(tbb::blocked_range<Eigen::Index>(0, count, 512), [&](const auto& range) {
-            std::array<int32_t, 64> storage;
-            std::vector<int32_t> heap;
-            int32_t* others = storage.data();
+            std::array<PointIndex, 64> storage;
+            std::vector<PointIndex> heap;
+            PointIndex* others = storage.data();
             if (k + 1 > static_cast<int>(storage.size())) {
                 heap.resize(k + 1);
                 others = heap.data();
@@ -250,7 +250,7 @@ BoundaryField computeBoundaryField(const KdTree& tree, const RowMatrixX3f& norma
                 const Eigen::Index index = order[first + local];
                 float nearest2 = -1.0f, farthest2 = 0.0f;
                 const int otherCount =
-                    othersOf(found, static_cast<std::size_t>(local), static_cast<int32_t>(index), k, others, nearest2, farthest2);
+                    othersOf(found, static_cast<std::size_t>(local), static_cast<PointIndex>(index), k, others, nearest2, farthest2);
                 field.nearestDistance[index] = nearest2 > 0 ? std::sqrt(nearest2) : 0.0f;
                 field.densitySpacing[index] = densitySpacing(std::sqrt(farthest2), std::max(1, otherCount));
                 const PointMeasures measures =

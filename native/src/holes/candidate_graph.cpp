@@ -27,13 +27,13 @@ constexpr double kCostEpsilon = 0.05;
 void collectCandidates(const KdTree& tree, const BoundaryField& field, double spacing, const LoopOptions& options,
                        CandidateGraph& graph) {
     const RowMatrixX3f& points = tree.points();
-    std::vector<int32_t> weak;
+    std::vector<PointIndex> weak;
     for (std::size_t i = 0; i < field.probability.size(); ++i) {
         if (field.probability[i] >= options.threshold) {
-            graph.point.push_back(static_cast<int32_t>(i));
+            graph.point.push_back(static_cast<PointIndex>(i));
             graph.probability.push_back(field.probability[i]);
         } else if (field.probability[i] >= kBridgeThreshold) {
-            weak.push_back(static_cast<int32_t>(i));
+            weak.push_back(static_cast<PointIndex>(i));
         }
     }
     graph.strongCount = graph.size();

@@ -11,7 +11,7 @@ namespace mend::loops {
 
 /// The candidates and their links, in CSR form.
 struct CandidateGraph {
-    std::vector<int32_t> point;        ///< candidate -> point index (strong ones first)
+    std::vector<PointIndex> point;        ///< candidate -> point index (strong ones first)
     std::size_t strongCount = 0;       ///< candidates [0, strongCount) have P >= threshold
     std::vector<float> probability;    ///< per candidate
     std::vector<float> spacing;        ///< local spacing per candidate

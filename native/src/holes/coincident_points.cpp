@@ -24,15 +24,15 @@ std::array<uint32_t, 3> positionKey(const RowMatrixX3f& positions, Eigen::Index 
 
 CoincidentPoints findCoincidentPoints(const RowMatrixX3f& positions) {
     const Eigen::Index n = positions.rows();
-    std::vector<int32_t> order(static_cast<std::size_t>(n));
+    std::vector<PointIndex> order(static_cast<std::size_t>(n));
     std::iota(order.begin(), order.end(), 0);
     // Ties by row, so that a position's first row comes first within its run.
-    tbb::parallel_sort(order.begin(), order.end(), [&](int32_t a, int32_t b) {
+    tbb::parallel_sort(order.begin(), order.end(), [&](PointIndex a, PointIndex b) {
         const auto keyA = positionKey(positions, a), keyB = positionKey(positions, b);
         return keyA != keyB ? keyA < keyB : a < b;
     });
 
-    std::vector<int32_t> firstOf(static_cast<std::size_t>(n));  // per row: the first row at its position
+    std::vector<PointIndex> firstOf(static_cast<std::size_t>(n));  // per row: the first row at its position
     bool any = false;
     for (std::size_t i = 0; i < order.size(); ++i) {
         const bool repeats = i > 0 && positionKey(positions, order[i]) == positionKey(positions, order[i - 1]);
@@ -42,10 +42,10 @@ CoincidentPoints findCoincidentPoints(const RowMatrixX3f& positions) {
     CoincidentPoints result;
     if (!any) return result;
     result.distinctOf.resize(static_cast<std::size_t>(n));
-    for (int32_t row = 0; row < n; ++row) {
-        const int32_t first = firstOf[static_cast<std::size_t>(row)];
+    for (PointIndex row = 0; row < n; ++row) {
+        const PointIndex first = firstOf[static_cast<std::size_t>(row)];
         if (first == row) {
-            result.distinctOf[static_cast<std::size_t>(row)] = static_cast<int32_t>(result.firstRow.size());
+            result.distinctOf[static_cast<std::size_t>(row)] = static_cast<PointIndex>(result.firstRow.size());
             result.firstRow.push_back(row);
         } else {
             result.distinctOf[static_cast<std::size_t>(row)] = result.distinctOf[static_cast<std::size_t>(first)];

@@ -47,7 +47,7 @@ DetectionResult detectOnDistinctRows(const PointCloud& cloud, CoincidentPoints c
     }
     result.loops = std::move(found.loops);
     for (HoleLoop& loop : result.loops)
-        for (int32_t& point : loop.points) point = coincident.firstRow[static_cast<std::size_t>(point)];
+        for (PointIndex& point : loop.points) point = coincident.firstRow[static_cast<std::size_t>(point)];
     result.spacing = found.spacing;
     result.normalsEstimated = found.normalsEstimated;
     if (found.normalsEstimated) {
@@ -58,13 +58,13 @@ DetectionResult detectOnDistinctRows(const PointCloud& cloud, CoincidentPoints c
     }
     result.coincident = std::move(coincident);
     result.samplingRegularity = found.samplingRegularity;
-    for (int32_t row : found.subsetRows) result.subsetRows.push_back(result.coincident.firstRow[static_cast<std::size_t>(row)]);
+    for (PointIndex row : found.subsetRows) result.subsetRows.push_back(result.coincident.firstRow[static_cast<std::size_t>(row)]);
     return result;
 }
 
 /// Detection on the blue-noise subset `rows` of an irregularly sampled cloud, its results given
 /// back to every row. `normals` are the ones the full cloud's detection computes with.
-DetectionResult detectOnSubset(const KdTree& tree, const RowMatrixX3f& normals, std::vector<int32_t> rows,
+DetectionResult detectOnSubset(const KdTree& tree, const RowMatrixX3f& normals, std::vector<PointIndex> rows,
                                const DetectOptions& options, Interrupter* interrupter) {
     PointCloud subset;
     subset.positions.resize(static_cast<Eigen::Index>(rows.size()), 3);
@@ -91,7 +91,7 @@ DetectionResult detectOnSubset(const KdTree& tree, const RowMatrixX3f& normals, 
     }
     result.loops = std::move(found.loops);
     for (HoleLoop& loop : result.loops)
-        for (int32_t& point : loop.points) point = rows[static_cast<std::size_t>(point)];
+        for (PointIndex& point : loop.points) point = rows[static_cast<std::size_t>(point)];
     result.holeId = holeIdsPerPoint(result.loops, n);
     result.subsetRows = std::move(rows);
     return result;
@@ -128,7 +128,7 @@ DetectionResult detectHoles(const PointCloud& cloud, const DetectOptions& option
     }
     result.samplingRegularity = samplingRegularity(field.nearestDistance, field.densitySpacing);
     if (result.samplingRegularity < options.regularity.minRegularity) {
-        std::vector<int32_t> rows = blueNoiseSubset(tree, field.densitySpacing, kSubsetExclusionRadius, interrupter);
+        std::vector<PointIndex> rows = blueNoiseSubset(tree, field.densitySpacing, kSubsetExclusionRadius, interrupter);
         if (rows.size() >= static_cast<std::size_t>(options.boundary.k + 1) && rows.size() < cloud.size()) {
             DetectionResult subset = detectOnSubset(tree, normals, std::move(rows), options, interrupter);
             subset.spacing = result.spacing;

@@ -47,12 +47,12 @@ constexpr double kRimMargin = 0.25;
 constexpr double kDentChord = 3.2;
 constexpr double kDentDepth = 0.4;
 
-Eigen::Vector3d position(const RowMatrixX3f& points, int32_t index) {
+Eigen::Vector3d position(const RowMatrixX3f& points, PointIndex index) {
     return points.row(index).cast<double>().transpose();
 }
 
 /// Lexicographic order of positions: an order-independent tie break.
-bool lexicographicLess(const RowMatrixX3f& points, int32_t a, int32_t b) {
+bool lexicographicLess(const RowMatrixX3f& points, PointIndex a, PointIndex b) {
     for (int c = 0; c < 3; ++c) {
         if (points(a, c) != points(b, c)) return points(a, c) < points(b, c);
     }
@@ -114,13 +114,13 @@ class BandPeeler {
 
     /// The direction across which the gate plane is laid: along the rim at the seed.
     Eigen::Vector3d gateNormal(int32_t seed, const std::vector<int32_t>& near) const {
-        const int32_t p = graph_.point[seed];
+        const PointIndex p = graph_.point[seed];
         const Eigen::Vector3d normal = normals_.row(p).cast<double>().transpose();
         const Eigen::Vector3d inward = field_.inward.row(p).cast<double>().transpose();
         Eigen::Vector3d along = normal.cross(inward);
         if (along.norm() > 1e-6) return along.normalized();
         // No inward direction: the band's principal direction near the seed.
-        std::vector<int32_t> members;
+        std::vector<PointIndex> members;
         members.reserve(near.size());
         for (int32_t c : near) members.push_back(graph_.point[c]);
         return principalAxes(points_, members.data(), members.size()).axes.col(2);
@@ -369,11 +369,11 @@ class BandPeeler {
     std::vector<int32_t> touchedGeodesic_, touchedDistance_;
 };
 
-double loopDiameter(const RowMatrixX3f& points, const std::vector<int32_t>& loop) {
-    auto farthest = [&](int32_t from) {
+double loopDiameter(const RowMatrixX3f& points, const std::vector<PointIndex>& loop) {
+    auto farthest = [&](PointIndex from) {
         double best = -1.0;
-        int32_t which = from;
-        for (int32_t q : loop) {
+        PointIndex which = from;
+        for (PointIndex q : loop) {
             const double d = (points.row(from) - points.row(q)).squaredNorm();
             if (d > best) best = d, which = q;
         }
@@ -381,11 +381,11 @@ double loopDiameter(const RowMatrixX3f& points, const std::vector<int32_t>& loop
     };
     double diameter = 0.0;
     if (loop.size() <= kExactDiameterPoints) {
-        for (int32_t p : loop) diameter = std::max(diameter, farthest(p).second);
+        for (PointIndex p : loop) diameter = std::max(diameter, farthest(p).second);
         return diameter;
     }
     // Repeated farthest-point sweeps: exact for convex loops, a close lower bound otherwise.
-    int32_t from = loop.front();
+    PointIndex from = loop.front();
     for (int sweep = 0; sweep < 6; ++sweep) {
         const auto [to, d] = farthest(from);
         diameter = std::max(diameter, d);
@@ -406,7 +406,7 @@ HoleLoop describeLoop(const std::vector<int32_t>& candidates, const CandidateGra
     const double count = static_cast<double>(candidates.size());
     loop.meanProbability /= count;
     loop.spacing /= count;
-    for (int32_t p : loop.points) loop.centroid += position(points, p);
+    for (PointIndex p : loop.points) loop.centroid += position(points, p);
     loop.centroid /= count;
     Eigen::Vector3d vectorArea = Eigen::Vector3d::Zero();
     for (std::size_t i = 0; i < loop.points.size(); ++i) {
@@ -488,7 +488,7 @@ std::vector<int32_t> selectHoles(const std::vector<HoleLoop>& loops, const RowMa
     if (!filter.touching.empty()) {
         RowMatrixX3f touched(static_cast<Eigen::Index>(filter.touching.size()), 3);
         for (std::size_t i = 0; i < filter.touching.size(); ++i) {
-            const int32_t p = filter.touching[i];
+            const PointIndex p = filter.touching[i];
             if (p < 0 || p >= points.rows())
                 throw InputError("select holes: point index " + std::to_string(p) + " out of range [0, " +
                                  std::to_string(points.rows()) + ")");
@@ -505,7 +505,7 @@ std::vector<int32_t> selectHoles(const std::vector<HoleLoop>& loops, const RowMa
         if (count < filter.minPoints || count > filter.maxPoints) continue;
         if (touchTree) {
             bool touches = false;
-            for (int32_t p : loop.points) {
+            for (PointIndex p : loop.points) {
                 if (touchTree->nearest(points.row(p).transpose()).second <= touch2) {
                     touches = true;
                     break;
@@ -522,7 +522,7 @@ std::vector<int32_t> selectHoles(const std::vector<HoleLoop>& loops, const RowMa
 std::vector<int32_t> holeIdsPerPoint(const std::vector<HoleLoop>& loops, std::size_t pointCount) {
     std::vector<int32_t> ids(pointCount, -1);
     for (const HoleLoop& loop : loops)
-        for (int32_t p : loop.points)
+        for (PointIndex p : loop.points)
             if (p >= 0 && static_cast<std::size_t>(p) < pointCount) ids[p] = loop.id;
     return ids;
 }

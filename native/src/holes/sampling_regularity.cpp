@@ -24,16 +24,16 @@ double samplingRegularity(const std::vector<float>& nearestDistance, const std::
     return median(nearestDistance) / density;
 }
 
-std::vector<int32_t> blueNoiseSubset(const KdTree& tree, const std::vector<float>& densitySpacings,
+std::vector<PointIndex> blueNoiseSubset(const KdTree& tree, const std::vector<float>& densitySpacings,
                                      double exclusionRadius, Interrupter* interrupter) {
     const std::size_t n = tree.size();
     if (densitySpacings.size() != n) throw InputError("blue-noise subset: one density spacing per point is needed");
     if (!(exclusionRadius > 0.0)) throw InputError("blue-noise subset: the exclusion radius must be positive");
     StageScope stage(interrupter, "blue-noise subset");
     const RowMatrixX3f& points = tree.points();
-    const std::vector<uint32_t>& order = tree.spatialOrder();
+    const std::vector<PointIndex>& order = tree.spatialOrder();
     std::vector<char> excluded(n, 0);
-    std::vector<int32_t> kept;
+    std::vector<PointIndex> kept;
     RowMatrixX3f batch;
     for (std::size_t first = 0; first < n; first += kBatch) {
         throwIfInterrupted(interrupter, static_cast<int>(100 * first / n));
@@ -50,7 +50,7 @@ std::vector<int32_t> blueNoiseSubset(const KdTree& tree, const std::vector<float
         for (std::size_t local = 0; local < count; ++local) {
             const uint32_t row = order[first + local];
             if (excluded[row]) continue;
-            kept.push_back(static_cast<int32_t>(row));
+            kept.push_back(static_cast<PointIndex>(row));
             const double reach = exclusionRadius * densitySpacings[row];
             const float reach2 = static_cast<float>(reach * reach);
             for (int64_t e = around.begin(local); e < around.end(local); ++e)

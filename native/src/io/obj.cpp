@@ -94,7 +94,7 @@ int64_t resolve(int64_t index, std::size_t count, const LineParser& parser, cons
 Mesh parse(const char* text, std::size_t size) {
     std::vector<float> positions;
     std::vector<float> fileNormals;
-    std::vector<int32_t> triangles;
+    std::vector<PointIndex> triangles;
     std::vector<std::pair<int32_t, int32_t>> cornerNormals;  // (vertex, normal) per referencing corner
     std::vector<Corner> polygon;
 
@@ -124,11 +124,11 @@ Mesh parse(const char* text, std::size_t size) {
                 polygon.push_back(corner);
             }
             if (polygon.size() < 3) parser.fail("a face needs at least 3 vertices, got " + std::to_string(polygon.size()));
-            if (positions.size() / 3 > static_cast<std::size_t>(std::numeric_limits<int32_t>::max()))
+            if (positions.size() / 3 > static_cast<std::size_t>(std::numeric_limits<PointIndex>::max()))
                 parser.fail("too many vertices for 32-bit indices");
             for (std::size_t i = 1; i + 1 < polygon.size(); ++i)
                 for (const Corner* corner : {&polygon[0], &polygon[i], &polygon[i + 1]})
-                    triangles.push_back(static_cast<int32_t>(corner->vertex));
+                    triangles.push_back(static_cast<PointIndex>(corner->vertex));
             for (const Corner& corner : polygon)
                 if (corner.normal != 0)
                     cornerNormals.emplace_back(static_cast<int32_t>(corner.vertex), static_cast<int32_t>(corner.normal - 1));

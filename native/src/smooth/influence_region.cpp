@@ -97,12 +97,12 @@ bool insidePolygon(const std::vector<Eigen::Vector2d>& polygon, const Eigen::Vec
 namespace {
 
 /// The loop's point i (cyclic).
-Eigen::Vector3d loopPoint(const RowMatrixX3f& points, const std::vector<int32_t>& loop, std::size_t i) {
+Eigen::Vector3d loopPoint(const RowMatrixX3f& points, const std::vector<PointIndex>& loop, std::size_t i) {
     return points.row(loop[i % loop.size()]).cast<double>().transpose();
 }
 
 /// Mean distance of the rim points to their nearest other point.
-double rimSpacing(const KdTree& tree, const std::vector<int32_t>& loop) {
+double rimSpacing(const KdTree& tree, const std::vector<PointIndex>& loop) {
     const std::size_t m = loop.size();
     RowMatrixX3f rim(static_cast<Eigen::Index>(m), 3);
     for (std::size_t i = 0; i < m; ++i) rim.row(static_cast<Eigen::Index>(i)) = tree.points().row(loop[i]);
@@ -116,13 +116,13 @@ double rimSpacing(const KdTree& tree, const std::vector<int32_t>& loop) {
 /// "up" is the surface's outside). Returns the rim's mean unit normal when the rim is
 /// one-sided, else zero.
 Eigen::Vector3f referencePlane(const RowMatrixX3f& points, const RowMatrixX3f& normals, bool useNormals,
-                               const std::vector<int32_t>& loop, InfluenceRegion& region) {
+                               const std::vector<PointIndex>& loop, InfluenceRegion& region) {
     const PrincipalAxes pca = principalAxes(points, loop.data(), loop.size());
     Eigen::Vector3d normal = pca.axes.col(0);
     Eigen::Vector3f rimNormal = Eigen::Vector3f::Zero();
     if (useNormals) {
         Eigen::Vector3d meanNormal = Eigen::Vector3d::Zero();
-        for (int32_t index : loop) meanNormal += normals.row(index).cast<double>().transpose();
+        for (PointIndex index : loop) meanNormal += normals.row(index).cast<double>().transpose();
         if (meanNormal.dot(normal) < 0) normal = -normal;
         if (meanNormal.norm() >= kOneSidedRim * double(loop.size())) rimNormal = meanNormal.normalized().cast<float>();
     }
@@ -135,7 +135,7 @@ Eigen::Vector3f referencePlane(const RowMatrixX3f& points, const RowMatrixX3f& n
 
 /// Step 2: E, the variance of the loop's distances to the plane, and k, the mean turning
 /// angle per length of the loop as a curve (chords kCurvatureStride knots long).
-void rimShape(const RowMatrixX3f& points, const std::vector<int32_t>& loop, InfluenceRegion& region) {
+void rimShape(const RowMatrixX3f& points, const std::vector<PointIndex>& loop, InfluenceRegion& region) {
     const std::size_t m = loop.size();
     double meanDistance = 0, meanSquare = 0;
     for (std::size_t i = 0; i < m; ++i) {
@@ -162,7 +162,7 @@ void rimShape(const RowMatrixX3f& points, const std::vector<int32_t>& loop, Infl
 /// Step 3: R, the loop projected onto the plane and its convex hull; the candidates are the
 /// points whose projection lies within R of the hull (in a ball that holds the hull's prism up
 /// to as far off the plane as it is wide), the loop's own included. Sorted.
-std::vector<int32_t> hullCandidates(const KdTree& tree, const std::vector<int32_t>& loop, const InfluenceOptions& options,
+std::vector<PointIndex> hullCandidates(const KdTree& tree, const std::vector<PointIndex>& loop, const InfluenceOptions& options,
                                     InfluenceRegion& region) {
     const RowMatrixX3f& points = tree.points();
     const std::size_t m = loop.size();
@@ -181,15 +181,15 @@ std::vector<int32_t> hullCandidates(const KdTree& tree, const std::vector<int32_
     RowMatrixX3f center(1, 3);
     center.row(0) = region.origin.cast<float>().transpose();
     const Neighborhoods ball = tree.radius(center, static_cast<float>(ballRadius));
-    std::vector<int32_t> candidates;
+    std::vector<PointIndex> candidates;
     candidates.reserve(static_cast<std::size_t>(ball.count(0)));
     for (int64_t j = ball.begin(0); j < ball.end(0); ++j) {
-        const int32_t index = ball.indices[j];
+        const PointIndex index = ball.indices[j];
         if (signedDistanceToConvex(region.hull2d, region.project(points.row(index).cast<double>().transpose())) <= region.offset)
             candidates.push_back(index);
     }
     std::sort(candidates.begin(), candidates.end());
-    for (int32_t index : loop)
+    for (PointIndex index : loop)
         if (!std::binary_search(candidates.begin(), candidates.end(), index))
             candidates.insert(std::lower_bound(candidates.begin(), candidates.end(), index), index);
     return candidates;
@@ -199,8 +199,8 @@ std::vector<int32_t> hullCandidates(const KdTree& tree, const std::vector<int32_
 /// kMaxEdge spacings, between normals that agree, to points that face the rim's way). Each
 /// reached point remembers the rim point its growth started from: on a rim that is not
 /// one-sided "facing away" is judged against that rim point's normal instead of the mean.
-std::vector<int32_t> growFromRim(const RowMatrixX3f& points, const RowMatrixX3f& normals, bool useNormals,
-                                 const std::vector<int32_t>& loop, const std::vector<int32_t>& candidates,
+std::vector<PointIndex> growFromRim(const RowMatrixX3f& points, const RowMatrixX3f& normals, bool useNormals,
+                                 const std::vector<PointIndex>& loop, const std::vector<PointIndex>& candidates,
                                  const Eigen::Vector3f& rimNormal, double spacing) {
     RowMatrixX3f candidatePoints(static_cast<Eigen::Index>(candidates.size()), 3);
     for (std::size_t i = 0; i < candidates.size(); ++i) candidatePoints.row(static_cast<Eigen::Index>(i)) = points.row(candidates[i]);
@@ -210,7 +210,7 @@ std::vector<int32_t> growFromRim(const RowMatrixX3f& points, const RowMatrixX3f&
     std::vector<uint8_t> reached(candidates.size(), 0);
     std::vector<int32_t> source(candidates.size(), -1);
     std::deque<std::size_t> queue;
-    for (int32_t index : loop) {
+    for (PointIndex index : loop) {
         const std::size_t local =
             static_cast<std::size_t>(std::lower_bound(candidates.begin(), candidates.end(), index) - candidates.begin());
         if (!reached[local]) {
@@ -236,7 +236,7 @@ std::vector<int32_t> growFromRim(const RowMatrixX3f& points, const RowMatrixX3f&
             queue.push_back(next);
         }
     }
-    std::vector<int32_t> region;
+    std::vector<PointIndex> region;
     for (std::size_t i = 0; i < candidates.size(); ++i)
         if (reached[i]) region.push_back(candidates[i]);
     return region;
@@ -244,11 +244,11 @@ std::vector<int32_t> growFromRim(const RowMatrixX3f& points, const RowMatrixX3f&
 
 }  // namespace
 
-InfluenceRegion computeInfluenceRegion(const KdTree& tree, const RowMatrixX3f& normals, const std::vector<int32_t>& loop,
+InfluenceRegion computeInfluenceRegion(const KdTree& tree, const RowMatrixX3f& normals, const std::vector<PointIndex>& loop,
                                        double spacing, const InfluenceOptions& options) {
     const RowMatrixX3f& points = tree.points();
     if (loop.size() < 3) throw InputError("influence region: a loop needs at least 3 points");
-    for (int32_t index : loop)
+    for (PointIndex index : loop)
         if (index < 0 || index >= points.rows()) throw InputError("influence region: loop index out of range");
     const bool useNormals = normals.rows() == points.rows() && normals.rows() > 0;
     InfluenceRegion region;
@@ -256,7 +256,7 @@ InfluenceRegion computeInfluenceRegion(const KdTree& tree, const RowMatrixX3f& n
     region.spacing = spacing > 0 ? spacing : rimSpacing(tree, loop);
     const Eigen::Vector3f rimNormal = referencePlane(points, normals, useNormals, loop, region);
     rimShape(points, loop, region);
-    const std::vector<int32_t> candidates = hullCandidates(tree, loop, options, region);
+    const std::vector<PointIndex> candidates = hullCandidates(tree, loop, options, region);
     region.points = growFromRim(points, normals, useNormals, loop, candidates, rimNormal, region.spacing);
     return region;
 }

@@ -203,12 +203,12 @@ namespace {
 /// Which points are level k's centres: all of them at the finest level; above it one per grid
 /// cell of s / kCellsPerSupport (the point nearest the cell's mean, so that the interpolation
 /// conditions stay on real points), increasing.
-std::vector<int32_t> chooseCenters(const RowMatrixX3f& points, const Eigen::Vector3f& lower, double support, bool finest) {
+std::vector<PointIndex> chooseCenters(const RowMatrixX3f& points, const Eigen::Vector3f& lower, double support, bool finest) {
     const Eigen::Index n = points.rows();
-    std::vector<int32_t> chosen;
+    std::vector<PointIndex> chosen;
     if (finest) {
         chosen.resize(static_cast<std::size_t>(n));
-        for (Eigen::Index i = 0; i < n; ++i) chosen[static_cast<std::size_t>(i)] = static_cast<int32_t>(i);
+        for (Eigen::Index i = 0; i < n; ++i) chosen[static_cast<std::size_t>(i)] = static_cast<PointIndex>(i);
         return chosen;
     }
     const double cell = support / kCellsPerSupport;
@@ -216,15 +216,15 @@ std::vector<int32_t> chooseCenters(const RowMatrixX3f& points, const Eigen::Vect
     for (Eigen::Index i = 0; i < n; ++i) {
         std::array<int64_t, 3> key;
         for (int axis = 0; axis < 3; ++axis) key[axis] = static_cast<int64_t>(std::floor((points(i, axis) - lower[axis]) / cell));
-        cells[key].push_back(static_cast<int32_t>(i));
+        cells[key].push_back(static_cast<PointIndex>(i));
     }
     for (const auto& [key, members] : cells) {
         Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-        for (int32_t i : members) mean += points.row(i).cast<double>().transpose();
+        for (PointIndex i : members) mean += points.row(i).cast<double>().transpose();
         mean /= double(members.size());
-        int32_t best = members.front();
+        PointIndex best = members.front();
         double bestDistance = std::numeric_limits<double>::infinity();
-        for (int32_t i : members) {
+        for (PointIndex i : members) {
             const double d = (points.row(i).cast<double>().transpose() - mean).squaredNorm();
             if (d < bestDistance) bestDistance = d, best = i;
         }
@@ -328,7 +328,7 @@ MultiLevelRbf MultiLevelRbf::fit(const RowMatrixX3f& points, const RowMatrixX3f&
         auto level = std::make_unique<Level>();
         const double s = coarsest / std::pow(2.0, k);
         level->support = s;
-        const std::vector<int32_t> chosen = chooseCenters(points, lower, s, k == levelCount - 1);
+        const std::vector<PointIndex> chosen = chooseCenters(points, lower, s, k == levelCount - 1);
         const std::size_t m = chosen.size();
         RowMatrixX3f centerPoints(static_cast<Eigen::Index>(m), 3);
         for (std::size_t i = 0; i < m; ++i) centerPoints.row(static_cast<Eigen::Index>(i)) = points.row(chosen[i]);

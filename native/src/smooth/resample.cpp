@@ -157,28 +157,28 @@ std::vector<std::size_t> holeComponent(const std::vector<Eigen::Vector3d>& cross
     for (std::size_t i = 0; i < far.size(); ++i) farPoints.row(static_cast<Eigen::Index>(i)) = crossings[far[i]].cast<float>().transpose();
     const KdTree farTree(farPoints);
     const Neighborhoods links = farTree.radius(farPoints, static_cast<float>(kLinkVoxels * h));
-    std::vector<int32_t> parent(far.size());
+    std::vector<PointIndex> parent(far.size());
     std::iota(parent.begin(), parent.end(), 0);
-    auto findRoot = [&](int32_t a) {
+    auto findRoot = [&](PointIndex a) {
         while (parent[a] != a) a = parent[a] = parent[parent[a]];
         return a;
     };
     for (std::size_t i = 0; i < far.size(); ++i)
         for (int64_t e = links.begin(i); e < links.end(i); ++e) {
-            const int32_t a = findRoot(static_cast<int32_t>(i)), b = findRoot(links.indices[e]);
+            const PointIndex a = findRoot(static_cast<PointIndex>(i)), b = findRoot(links.indices[e]);
             if (a != b) parent[std::max(a, b)] = std::min(a, b);  // smaller root wins: deterministic
         }
     // Pieces that reach the rim: a crossing within kRimTouch of a loop point.
     const Neighborhoods touching = farTree.radius(loopPoints, static_cast<float>(kRimTouch * spacing));
     std::vector<uint8_t> reachesRim(far.size(), 0);
-    for (int32_t index : touching.indices) reachesRim[findRoot(index)] = 1;
+    for (PointIndex index : touching.indices) reachesRim[findRoot(index)] = 1;
     const double clearance2 = std::pow(kIslandClearance * spacing, 2);
     // Clear of the input: kept. Nearer: kept over the loop's projection unless the input
     // encloses it (tested in one batched query).
     std::vector<uint8_t> keep(far.size(), 0);
     std::vector<std::size_t> toTest;
     for (std::size_t i = 0; i < far.size(); ++i) {
-        if (!reachesRim[findRoot(static_cast<int32_t>(i))]) continue;
+        if (!reachesRim[findRoot(static_cast<PointIndex>(i))]) continue;
         const std::size_t c = far[i];
         const bool clear = nearestInput.count(c) == 0 || nearestInput.distances2[nearestInput.begin(c)] > clearance2;
         if (clear) keep[i] = 1;
@@ -252,7 +252,7 @@ class HoleResampler {
 
 std::vector<openvdb::Coord> HoleResampler::rimVoxels(openvdb::MaskGrid::Accessor& visited) const {
     std::vector<openvdb::Coord> front;
-    for (int32_t index : region_.loop) {
+    for (PointIndex index : region_.loop) {
         const Eigen::Vector3f p = inputPoints_.row(index).transpose();
         const openvdb::Coord base(static_cast<int>(std::lround(p.x() / h_)), static_cast<int>(std::lround(p.y() / h_)),
                                   static_cast<int>(std::lround(p.z() / h_)));
@@ -283,7 +283,7 @@ openvdb::FloatGrid::Ptr HoleResampler::growBand(std::size_t& voxels, Interrupter
         loopHeight = std::max(loopHeight, std::abs(d.dot(region_.normal)));
         holeRadius = std::max(holeRadius, region_.loop2d[i].norm());
     }
-    for (int32_t index : region_.loop)
+    for (PointIndex index : region_.loop)
         loopReach = std::max(loopReach, (inputPoints_.row(index).cast<double>().transpose() - region_.origin).norm());
     const double heightLimit = loopHeight + kCapHeight * holeRadius + strip;
     const double ballRadius2 = std::pow(kGrowthReach * loopReach + strip, 2);
@@ -393,7 +393,7 @@ std::vector<std::size_t> HoleResampler::farFromInput(const std::vector<Eigen::Ve
     for (std::size_t i = 0; i < crossings.size(); ++i) {
         if (nearestInput.count(i) > 0 && nearestInput.distances2[nearestInput.begin(i)] <= minDistance2) continue;
         if (haveNormals && nearestInput.count(i) > 0) {
-            const int32_t nearest = nearestInput.indices[nearestInput.begin(i)];
+            const PointIndex nearest = nearestInput.indices[nearestInput.begin(i)];
             const Eigen::Vector3d offset = crossings[i] - inputPoints_.row(nearest).cast<double>().transpose();
             const double along = std::abs(offset.dot(inputNormals_.row(nearest).cast<double>().transpose()));
             if (along > kHoverCos * offset.norm()) continue;
@@ -413,7 +413,7 @@ double HoleResampler::inputDensity() const {
         widest = std::max(widest, clearance[i]);
     }
     probeRadius = std::max(spacing_, std::min(probeRadius, 0.9 * widest));
-    std::vector<int32_t> probes;
+    std::vector<PointIndex> probes;
     for (std::size_t i = 0; i < region_.points.size(); ++i)
         if (clearance[i] >= probeRadius) probes.push_back(region_.points[i]);
     const std::size_t stride = std::max<std::size_t>(1, probes.size() / 128);  // about 128 discs
@@ -432,10 +432,10 @@ std::vector<Eigen::Vector3d> HoleResampler::thin(const std::vector<Eigen::Vector
     for (std::size_t i = 0; i < candidates.size(); ++i)
         holeCandidates.row(static_cast<Eigen::Index>(i)) = crossings[candidates[i]].cast<float>().transpose();
     const Neighborhoods near = input_.radius(holeCandidates, static_cast<float>(radius));
-    std::vector<int32_t> nearInput(near.indices.begin(), near.indices.end());
+    std::vector<PointIndex> nearInput(near.indices.begin(), near.indices.end());
     std::sort(nearInput.begin(), nearInput.end());
     nearInput.erase(std::unique(nearInput.begin(), nearInput.end()), nearInput.end());
-    for (int32_t index : nearInput) disks.insert(inputPoints_.row(index).cast<double>().transpose());
+    for (PointIndex index : nearInput) disks.insert(inputPoints_.row(index).cast<double>().transpose());
     std::mt19937_64 rng(options_.seed);
     std::shuffle(candidates.begin(), candidates.end(), rng);
     std::vector<Eigen::Vector3d> kept;

@@ -30,7 +30,7 @@ double secondsSince(std::chrono::steady_clock::time_point start) {
 
 /// The region's residual to one quadric over its residual to local quadrics (see
 /// SmoothCompletionOptions::shapeRegularization); 0 when either cannot be measured.
-double shapeRatio(const KdTree& tree, const std::vector<int32_t>& region, double window, double spacing) {
+double shapeRatio(const KdTree& tree, const std::vector<PointIndex>& region, double window, double spacing) {
     const RowMatrixX3f& points = tree.points();
     const QuadricResidual whole = quadricResidual(points, region.data(), static_cast<int64_t>(region.size()), window * spacing);
     const std::size_t stride = std::max<std::size_t>(1, region.size() / kShapeCenters);

@@ -83,7 +83,7 @@ struct DetailResult {
 /// @param[in] options          stage options (defaults scale with spacing)
 /// @param[in] interrupter      progress / cancel (may be null)
 DetailResult synthesizeDetail(const RowMatrixX3f& inputPositions, const RowMatrixX3f& inputNormals,
-                              const KdTree& inputTree, const std::vector<int32_t>& influenceRegion,
+                              const KdTree& inputTree, const std::vector<PointIndex>& influenceRegion,
                               const RowMatrixX3f& smoothPoints, const RowMatrixX3f& smoothNormals, double spacing,
                               const DetailOptions& options = {}, Interrupter* interrupter = nullptr);
 

@@ -52,7 +52,7 @@ struct DetailTexture {
 /// curvature of w_h comes from a quadric over the 16 nearest neighbours; both quadrics leave out
 /// neighbours facing the other way (the far side of a thin part).
 DetailTexture computeDetailTexture(const RowMatrixX3f& positions, const RowMatrixX3f& normals, const KdTree& tree,
-                                   const std::vector<int32_t>& queryPoints, const DetailTextureOptions& options = {},
+                                   const std::vector<PointIndex>& queryPoints, const DetailTextureOptions& options = {},
                                    Interrupter* interrupter = nullptr);
 
 }  // namespace mend

@@ -24,9 +24,9 @@ inline constexpr double kUnitOverlap = 1.0;
 /// clustered points, nearest the centroid first).
 struct PatchingUnits {
     std::vector<int64_t> offsets{0};
-    std::vector<int32_t> members;
+    std::vector<PointIndex> members;
     /// Per unit: the member closest to the unit's centroid (the origin of its texture grid).
-    std::vector<int32_t> origins;
+    std::vector<PointIndex> origins;
     /// Per unit: the disjoint cluster it was grown from.
     std::vector<int32_t> clusterOfUnit;
     /// Per clustered point: its disjoint cluster (every point has one).
@@ -47,7 +47,7 @@ struct PatchingUnits {
 /// @param[in] options      s
 /// @param[in] interrupter  progress / cancel (may be null)
 /// Deterministic: seeds start at point 0 and follow the growth front.
-PatchingUnits buildPatchingUnits(const RowMatrixX3f& points, int32_t firstSmoothPoint, double spacing,
+PatchingUnits buildPatchingUnits(const RowMatrixX3f& points, PointIndex firstSmoothPoint, double spacing,
                                  const PatchingUnitOptions& options = {}, Interrupter* interrupter = nullptr);
 
 }  // namespace mend

@@ -80,7 +80,7 @@ float sampleGrid(const float* grid, int resolution, float gx, float gy);
 struct TextureGrids {
     int resolution = 0;
     int channels = 0;
-    std::vector<int32_t> centers;   ///< point index of each grid's origin
+    std::vector<PointIndex> centers;  ///< point index of each grid's origin
     std::vector<GridFrame> frames;  ///< one per grid
     /// channels x grids x (M*M): grid g of channel c starts at (c * grids + g) * M * M.
     std::vector<float> values;
@@ -100,7 +100,7 @@ struct TextureGrids {
 /// @param[in] channelValues per channel, a per-point array over the whole cloud
 /// @param[in] options     M and the frames' orientation
 TextureGrids buildTextureGrids(const RowMatrixX3f& positions, const RowMatrixX3f& normals, const KdTree& tree,
-                               const std::vector<int32_t>& centers, float radius,
+                               const std::vector<PointIndex>& centers, float radius,
                                const std::vector<const float*>& channelValues, const TextureGridOptions& options = {},
                                Interrupter* interrupter = nullptr);
 

@@ -33,9 +33,9 @@ class KdTree {
     /// once. Callers that visit every point in batches go in this order so that a batch's
     /// searches touch nearby memory (a randomly ordered cloud otherwise misses the cache on
     /// almost every step).
-    const std::vector<uint32_t>& spatialOrder() const;
+    const std::vector<PointIndex>& spatialOrder() const;
     /// Nearest tree point to one query: index and squared distance.
-    std::pair<int32_t, float> nearest(const Eigen::Vector3f& query) const;
+    std::pair<PointIndex, float> nearest(const Eigen::Vector3f& query) const;
 
   private:
     struct Impl;

@@ -20,7 +20,7 @@ struct PrincipalAxes {
 
 /// PCA of positions[members[0]], ..., positions[members[count - 1]], in double precision.
 /// With no members: the defaults (mean 0, the identity's axes).
-PrincipalAxes principalAxes(const RowMatrixX3f& positions, const int32_t* members, std::size_t count);
+PrincipalAxes principalAxes(const RowMatrixX3f& positions, const PointIndex* members, std::size_t count);
 /// PCA of points already in double precision (offsets from a query point, say).
 PrincipalAxes principalAxes(const Eigen::Vector3d* points, std::size_t count);
 

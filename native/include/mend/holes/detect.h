@@ -39,7 +39,7 @@ struct DetectionResult {
     /// Set when the regularity was below RegularityOptions::minRegularity: the rows (increasing)
     /// of the blue-noise subset detection ran on. Loops list only these rows; every other row
     /// takes the boundary probability of its nearest subset row. Empty otherwise.
-    std::vector<int32_t> subsetRows;
+    std::vector<PointIndex> subsetRows;
 };
 
 /// Finds the holes (and the outer border, for an open scan) of a point cloud. The stages:

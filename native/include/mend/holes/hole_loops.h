@@ -13,7 +13,7 @@ namespace mend {
 /// One closed boundary: a hole's rim or the outer border of an open scan.
 struct HoleLoop {
     int32_t id = -1;              ///< index in the detection's loop list
-    std::vector<int32_t> points;  ///< point indices in loop order (the closing edge is implied)
+    std::vector<PointIndex> points;  ///< point indices in loop order (the closing edge is implied)
     double perimeter = 0.0;       ///< length of the closed polygon
     double diameter = 0.0;        ///< largest distance between two loop points
     /// Area of the polygon |1/2 sum p_i x p_(i+1)| (the vector area: the polygon's area in the
@@ -113,7 +113,7 @@ struct HoleFilter {
     int maxPoints = std::numeric_limits<int>::max();
     /// When not empty, only loops that pass within touchRadius of one of these points are kept
     /// (a user's selection of points on or near the rims to fill).
-    std::vector<int32_t> touching;
+    std::vector<PointIndex> touching;
     double touchRadius = 0.0;
 };
 

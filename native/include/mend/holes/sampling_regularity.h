@@ -47,7 +47,7 @@ double samplingRegularity(const std::vector<float>& nearestDistance, const std::
 /// @param[in] densitySpacing per tree point (see densitySpacing)
 /// @param[in] exclusionRadius in density spacings, > 0
 /// @param[in] interrupter progress and cancellation (may be null); throws Cancelled
-std::vector<int32_t> blueNoiseSubset(const KdTree& tree, const std::vector<float>& densitySpacing,
+std::vector<PointIndex> blueNoiseSubset(const KdTree& tree, const std::vector<float>& densitySpacing,
                                      double exclusionRadius, Interrupter* interrupter = nullptr);
 
 }  // namespace mend

@@ -13,7 +13,7 @@ namespace mend::obj {
 /// reference none, from the i-th "vn" for the i-th "v" if both counts match.
 struct Mesh {
     PointCloud cloud;
-    std::vector<int32_t> triangles;  ///< 3 vertex indices (0-based) per triangle
+    std::vector<PointIndex> triangles;  ///< 3 vertex indices (0-based) per triangle
 
     std::size_t triangleCount() const { return triangles.size() / 3; }
 };

@@ -21,8 +21,8 @@ struct InfluenceOptions {
 
 /// A hole's influence region and the reference frame it was measured in.
 struct InfluenceRegion {
-    std::vector<int32_t> points;  ///< input point indices, sorted (the loop points included)
-    std::vector<int32_t> loop;    ///< the loop as given (rim point indices in order)
+    std::vector<PointIndex> points;  ///< input point indices, sorted (the loop points included)
+    std::vector<PointIndex> loop;    ///< the loop as given (rim point indices in order)
     Eigen::Vector3d origin = Eigen::Vector3d::Zero();  ///< centroid of the loop points
     Eigen::Vector3d axisU = Eigen::Vector3d::UnitX();  ///< reference plane (PCA of the loop)
     Eigen::Vector3d axisV = Eigen::Vector3d::UnitY();
@@ -76,7 +76,7 @@ bool insidePolygon(const std::vector<Eigen::Vector2d>& polygon, const Eigen::Vec
 /// @param[in] options offset and graph parameters
 /// Throws InputError for a loop of fewer than 3 points or an index out of range.
 InfluenceRegion computeInfluenceRegion(const KdTree& tree, const RowMatrixX3f& normals,
-                                       const std::vector<int32_t>& loop, double spacing,
+                                       const std::vector<PointIndex>& loop, double spacing,
                                        const InfluenceOptions& options = {});
 
 }  // namespace mend

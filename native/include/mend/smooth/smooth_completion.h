@@ -29,7 +29,7 @@ struct SmoothCompletionOptions {
 /// One hole to fill: its rim and its id (reported on the new points).
 struct HoleToFill {
     int32_t id = -1;
-    std::vector<int32_t> loop;  ///< rim point indices in loop order
+    std::vector<PointIndex> loop;  ///< rim point indices in loop order
     double spacing = 0.0;       ///< |E| around the hole (<= 0: measured from the rim)
 };
 
