@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
-# Runs every test suite: C++ unit tests (ctest), the Python API (pytest with Debian's
-# /usr/bin/python3), the add-on inside Blender (pytest in blender -b). Prints each runner's
-# summary line and exits non-zero when any suite fails. Expects scripts/setup.sh to have run.
+# Runs every test suite: the C++ layout check (scripts/format.sh --check), the C++ unit
+# tests (ctest), the Python API (pytest with Debian's /usr/bin/python3), the add-on inside
+# Blender (pytest in blender -b) and a short fuzz run. Prints each runner's summary line and
+# exits non-zero when any suite fails. Expects scripts/setup.sh to have run.
 set -uo pipefail
 cd "$(dirname "$0")/.."
 mkdir -p build/test-logs
@@ -18,6 +19,7 @@ run_suite() {  # name, log file, command...
   summary+=("$name: exit $code")
 }
 
+run_suite "format (.clang-format)" build/test-logs/format.log bash scripts/format.sh --check
 run_suite "ctest" build/test-logs/ctest.log ctest --test-dir build --output-on-failure -j"$(nproc)"
 run_suite "pytest (python API)" build/test-logs/pytest.log /usr/bin/python3 -m pytest tests/python -q -p no:cacheprovider
 run_suite "pytest (blender -b)" build/test-logs/blender.log \
@@ -36,6 +38,7 @@ else
 fi
 
 echo "=== summary"
+tail -1 build/test-logs/format.log
 grep -h -E "tests passed|tests failed" build/test-logs/ctest.log | tail -1
 grep -h -E "^[=]* ?[0-9]+ (passed|failed)|(passed|failed|error).* in [0-9.]+s" build/test-logs/pytest.log | tail -1
 grep -h -E "^[=]* ?[0-9]+ (passed|failed)|(passed|failed|error).* in [0-9.]+s" build/test-logs/blender.log | tail -1

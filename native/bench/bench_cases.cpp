@@ -1,10 +1,10 @@
 #include "bench_cases.h"
 
 #include "mend/geometry/curvature.h"
-#include "mend/holes/detect.h"
-#include "mend/pipeline.h"
 #include "mend/geometry/normals.h"
 #include "mend/geometry/spacing.h"
+#include "mend/holes/detect.h"
+#include "mend/pipeline.h"
 
 #include <algorithm>
 #include <cmath>
@@ -125,7 +125,8 @@ std::string runFill(long n, int holes, StageTimer& timer) {
 std::string runHoleSize(long n, int missing, StageTimer& timer) {
     // A cap of area fraction missing/n around +x: 1 - cos(theta) = 2 * missing / n.
     const double cosTheta = 1.0 - 2.0 * double(missing) / double(n);
-    const HoledCloud holed = sphereWithout(bumpySphere(n, 7), [&](const Eigen::Vector3d& d) { return d.x() > cosTheta; });
+    const HoledCloud holed =
+        sphereWithout(bumpySphere(n, 7), [&](const Eigen::Vector3d& d) { return d.x() > cosTheta; });
     FillOptions options;
     options.detail = false;
     const FillResult result = timedFill(holed, options, timer);
@@ -156,11 +157,8 @@ std::string runGeometry(long n, int, StageTimer& timer) {
 
 const std::vector<Case>& cases() {
     static const std::vector<Case> all = {
-        {"geometry", runGeometry},
-        {"detect", runDetectRegular},
-        {"detect_white", runDetectWhiteNoise},
-        {"fill", runFill},
-        {"hole_size", runHoleSize},
+        {"geometry", runGeometry}, {"detect", runDetectRegular}, {"detect_white", runDetectWhiteNoise},
+        {"fill", runFill},         {"hole_size", runHoleSize},
     };
     return all;
 }

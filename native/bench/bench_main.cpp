@@ -50,8 +50,9 @@ int main(int argc, char** argv) {
         if (name != entry.name) continue;
         mend::bench::StageTimer timer;
         const std::string extra = entry.run(points, holes, timer);
-        std::printf("{\"case\": \"%s\", \"points\": %ld, \"holes\": %d, \"total_s\": %.4f, \"peak_mib\": %.1f, \"stages\": {",
-                    entry.name, points, holes, timer.total(), mend::bench::peakMemoryMiB());
+        std::printf(
+            "{\"case\": \"%s\", \"points\": %ld, \"holes\": %d, \"total_s\": %.4f, \"peak_mib\": %.1f, \"stages\": {",
+            entry.name, points, holes, timer.total(), mend::bench::peakMemoryMiB());
         for (std::size_t i = 0; i < timer.stages.size(); ++i)
             std::printf("%s\"%s\": %.4f", i ? ", " : "", timer.stages[i].first.c_str(), timer.stages[i].second);
         std::printf("}%s%s}\n", extra.empty() ? "" : ", ", extra.c_str());

@@ -78,7 +78,8 @@ std::string flagOf(const OptionSpec& spec) {
     return flag;
 }
 
-ParseResult parseRegistryOption(int argc, char** argv, int& i, OptionScope scope, FillOptions& options, const char* command) {
+ParseResult parseRegistryOption(int argc, char** argv, int& i, OptionScope scope, FillOptions& options,
+                                const char* command) {
     const std::string argument = argv[i];
     std::string name, value;
     bool haveValue = false;
@@ -114,7 +115,8 @@ ParseResult parseRegistryOption(int argc, char** argv, int& i, OptionScope scope
         return ParseResult::Error;
     }
     if (!haveValue) {
-        std::fprintf(stderr, "mend %s: %s needs a value (%s)\n", command, argument.c_str(), spec->describeRange().c_str());
+        std::fprintf(stderr, "mend %s: %s needs a value (%s)\n", command, argument.c_str(),
+                     spec->describeRange().c_str());
         return ParseResult::Error;
     }
     try {
@@ -135,8 +137,8 @@ void printRegistryOptions(std::FILE* out, OptionScope scope) {
             std::fprintf(out, "\n%s options:\n", group.c_str());
         }
         const std::string flag = flagOf(spec) + " " + valueHint(spec);
-        std::fprintf(out, "  %-*s default %s; %s\n      %s\n", kFlagColumn, flag.c_str(), spec.format(spec.defaultValue()).c_str(),
-                     spec.describeRange().c_str(), spec.help.c_str());
+        std::fprintf(out, "  %-*s default %s; %s\n      %s\n", kFlagColumn, flag.c_str(),
+                     spec.format(spec.defaultValue()).c_str(), spec.describeRange().c_str(), spec.help.c_str());
     }
     std::fprintf(out, "\n  %-*s sets any option above by its name\n", kFlagColumn, "--set NAME=VALUE");
 }

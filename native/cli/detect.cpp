@@ -37,8 +37,8 @@ void printLoops(const DetectionResult& result) {
     if (result.loops.empty()) return;
     std::printf("%4s  %-6s  %7s  %12s  %12s  %12s\n", "id", "kind", "points", "perimeter", "diameter", "area");
     for (const HoleLoop& loop : result.loops)
-        std::printf("%4d  %-6s  %7zu  %12.6g  %12.6g  %12.6g\n", loop.id, loop.kind(), loop.points.size(), loop.perimeter,
-                    loop.diameter, loop.area);
+        std::printf("%4d  %-6s  %7zu  %12.6g  %12.6g  %12.6g\n", loop.id, loop.kind(), loop.points.size(),
+                    loop.perimeter, loop.diameter, loop.area);
 }
 
 }  // namespace

@@ -3,8 +3,8 @@
 #include "commands.h"
 #include "common.h"
 
-#include "mend/pipeline.h"
 #include "mend/io/ply.h"
+#include "mend/pipeline.h"
 
 #include <cstdio>
 #include <exception>
@@ -46,23 +46,26 @@ void printFilled(const FillResult& result) {
         std::printf("irregular sampling (regularity %.2f): detected on a blue-noise subset of %zu of %zu points\n",
                     result.samplingRegularity, result.subsetPoints, result.inputPoints);
     if (result.holes.empty()) return;
-    std::printf("%4s  %-6s  %7s  %12s  %7s  %7s  %8s  %6s  %5s  %8s  %9s  %s\n", "id", "kind", "rim", "diameter", "region",
-                "added", "R/|E|", "levels", "iters", "energy", "|d|/|E|", "status");
+    std::printf("%4s  %-6s  %7s  %12s  %7s  %7s  %8s  %6s  %5s  %8s  %9s  %s\n", "id", "kind", "rim", "diameter",
+                "region", "added", "R/|E|", "levels", "iters", "energy", "|d|/|E|", "status");
     for (const FilledHole& hole : result.holes) {
         const std::string& error = hole.patch.error.empty() ? hole.detail.error : hole.patch.error;
         const double energyDrop = hole.detail.energyStart > 0 ? hole.detail.energyEnd / hole.detail.energyStart : 0.0;
-        std::printf("%4d  %-6s  %7zu  %12.6g  %7zu  %7zu  %8.2f  %6d  %5d  %8.3f  %9.3f  %s\n", hole.loop.id, hole.loop.kind(),
-                    hole.loop.points.size(), hole.loop.diameter, hole.patch.regionPoints, hole.patch.added,
-                    hole.patch.spacing > 0 ? hole.patch.offset / hole.patch.spacing : 0.0, hole.patch.rbfLevels,
-                    hole.detail.iterations, energyDrop, hole.detail.meanDisplacement,
-                    !error.empty() ? error.c_str() : hole.detail.ran ? "ok" : "ok (smooth)");
+        std::printf("%4d  %-6s  %7zu  %12.6g  %7zu  %7zu  %8.2f  %6d  %5d  %8.3f  %9.3f  %s\n", hole.loop.id,
+                    hole.loop.kind(), hole.loop.points.size(), hole.loop.diameter, hole.patch.regionPoints,
+                    hole.patch.added, hole.patch.spacing > 0 ? hole.patch.offset / hole.patch.spacing : 0.0,
+                    hole.patch.rbfLevels, hole.detail.iterations, energyDrop, hole.detail.meanDisplacement,
+                    !error.empty()    ? error.c_str()
+                    : hole.detail.ran ? "ok"
+                                      : "ok (smooth)");
     }
 }
 
 /// The fill's own arguments: --holes, --min-diameter, --max-diameter.
 ParseResult parseHoleChoice(int argc, char** argv, int& i, HoleSelection& select) {
     const std::string argument = argv[i];
-    if (argument != "--holes" && argument != "--min-diameter" && argument != "--max-diameter") return ParseResult::NotAnOption;
+    if (argument != "--holes" && argument != "--min-diameter" && argument != "--max-diameter")
+        return ParseResult::NotAnOption;
     if (i + 1 >= argc) {
         std::fprintf(stderr, "mend fill: %s needs a value\n", argument.c_str());
         return ParseResult::Error;

@@ -2,9 +2,9 @@
 #include "commands.h"
 
 #include "mend/geometry/neighbors.h"
+#include "mend/geometry/spacing.h"
 #include "mend/io/obj.h"
 #include "mend/io/ply.h"
-#include "mend/geometry/spacing.h"
 
 #include <algorithm>
 #include <cctype>
@@ -92,8 +92,7 @@ int runInfo(int argc, char** argv) {
             if (property.isList)
                 std::printf("  %-20s list of %s (count %s)\n", property.name.c_str(), scalarName(property.type),
                             scalarName(property.countType));
-            else
-                std::printf("  %-20s %s\n", property.name.c_str(), scalarName(property.type));
+            else std::printf("  %-20s %s\n", property.name.c_str(), scalarName(property.type));
         }
         if (!metadata.otherElements.empty()) {
             std::printf("other elements:\n");

@@ -5,9 +5,9 @@
 #include "mend/types.h"
 
 #include <cstdio>
+#include <cstring>
 #include <exception>
 #include <new>
-#include <cstring>
 #include <string>
 
 namespace {
@@ -19,10 +19,8 @@ struct Command {
 };
 
 const Command kCommands[] = {
-    {"info", "print points, properties, bounding box and spacing of a PLY file",
-     mend::cli::runInfo},
-    {"detect", "find hole boundaries; write boundary_probability and hole_id",
-     mend::cli::runDetect},
+    {"info", "print points, properties, bounding box and spacing of a PLY file", mend::cli::runInfo},
+    {"detect", "find hole boundaries; write boundary_probability and hole_id", mend::cli::runDetect},
     {"fill", "fill holes with a smooth patch and synthesized detail", mend::cli::runFill},
 };
 
@@ -31,8 +29,7 @@ void printUsage(std::FILE* out) {
                  "usage: mend <command> [options]\n\n"
                  "Mend fills holes of scanned point clouds with detail copied from the scan.\n\n"
                  "commands:\n");
-    for (const Command& command : kCommands)
-        std::fprintf(out, "  %-8s %s\n", command.name, command.summary);
+    for (const Command& command : kCommands) std::fprintf(out, "  %-8s %s\n", command.name, command.summary);
     std::fprintf(out, "\n'mend <command> --help' describes a command's options.\n");
 }
 

@@ -1,5 +1,5 @@
-// libFuzzer target on the PLY reader (and the OBJ reader, on the same bytes): mend::ply::parse must either return a valid cloud or throw
-// ParseError (an InputError) -- never crash, hang, leak or allocate more than the input can hold.
+// libFuzzer target on the PLY reader (and the OBJ reader, on the same bytes): mend::ply::parse must either return a
+// valid cloud or throw ParseError (an InputError) -- never crash, hang, leak or allocate more than the input can hold.
 // A parsed cloud is re-encoded in all three formats and parsed back: the binary round trips
 // must give the same positions bit for bit, ascii the same values (NaN payloads aside).
 //
@@ -62,8 +62,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, std::size_t size) {
         for (int32_t index : mesh.triangles)
             check(index >= 0 && static_cast<std::size_t>(index) < mesh.cloud.size(), "OBJ triangle indices in range");
         mesh.cloud.validate();
-    } catch (const mend::InputError&) {
-    }
+    } catch (const mend::InputError&) {}
     mend::ply::PlyData parsed;
     try {
         parsed = mend::ply::parse(data, size);

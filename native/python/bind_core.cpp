@@ -56,7 +56,6 @@ Attribute attributeFromNumpy(const std::string& name, const py::array& array, st
     return attribute;
 }
 
-
 py::array_t<float> toNumpy(RowMatrixX3f&& matrix) {
     auto* owned = new RowMatrixX3f(std::move(matrix));
     py::capsule free(owned, [](void* p) { delete static_cast<RowMatrixX3f*>(p); });
@@ -92,8 +91,7 @@ void bind_core(py::module_& module) {
         .def(py::init<>())
         .def("cancel", &ProgressInterrupter::cancel, "Ask the running call to stop.")
         .def_property_readonly("cancelled", &ProgressInterrupter::cancelled)
-        .def_property_readonly("percent", &ProgressInterrupter::percent,
-                               "Progress of the current stage, 0-100.")
+        .def_property_readonly("percent", &ProgressInterrupter::percent, "Progress of the current stage, 0-100.")
         .def_property_readonly("stage", &ProgressInterrupter::stage, "Name of the current stage.")
         .def_property_readonly("stages_started", &ProgressInterrupter::stagesStarted,
                                "How many stages have started so far.");

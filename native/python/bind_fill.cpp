@@ -91,9 +91,9 @@ py::dict resultToDict(FillResult&& result) {
 }
 
 // The return value both fill bindings describe (a macro so that it joins their docstrings).
-#define MEND_FILL_RESULT_DOC                                                                                               \
-    "a dict with positions (N+M, 3), normals (N+M, 3), attributes [(name, column)] (the input's, extended to the new "   \
-    "rows, then filled uint8, hole_id int32 and detail float32), holes (per-hole dicts), timings (stage -> seconds), "   \
+#define MEND_FILL_RESULT_DOC                                                                                           \
+    "a dict with positions (N+M, 3), normals (N+M, 3), attributes [(name, column)] (the input's, extended to the new " \
+    "rows, then filled uint8, hole_id int32 and detail float32), holes (per-hole dicts), timings (stage -> seconds), " \
     "spacing, loops_detected, sampling_regularity and detection_rows."
 
 }  // namespace
@@ -113,8 +113,8 @@ void bind_fill(py::module_& module) {
             }
             return resultToDict(std::move(result));
         },
-        py::arg("positions").noconvert(), py::arg("normals").noconvert() = py::none(), py::arg("attributes") = Columns{},
-        py::arg("holes") = std::vector<int32_t>{}, py::arg("min_diameter") = 0.0,
+        py::arg("positions").noconvert(), py::arg("normals").noconvert() = py::none(),
+        py::arg("attributes") = Columns{}, py::arg("holes") = std::vector<int32_t>{}, py::arg("min_diameter") = 0.0,
         py::arg("max_diameter") = std::numeric_limits<double>::infinity(), py::arg("options") = py::dict(),
         py::arg("progress") = py::none(),
         "Hole filling (detection, then the fill) with the options {name: value} of options(): " MEND_FILL_RESULT_DOC);
@@ -134,12 +134,12 @@ void bind_fill(py::module_& module) {
             }
             return resultToDict(std::move(result));
         },
-        py::arg("positions").noconvert(), py::arg("normals").noconvert() = py::none(), py::arg("attributes") = Columns{},
-        py::arg("detection"), py::arg("holes") = std::vector<int32_t>{}, py::arg("min_diameter") = 0.0,
-        py::arg("max_diameter") = std::numeric_limits<double>::infinity(), py::arg("options") = py::dict(),
-        py::arg("progress") = py::none(),
-        "Fills the loops of a Detection of the same cloud (detection already ran: its options are not used): "
-        MEND_FILL_RESULT_DOC);
+        py::arg("positions").noconvert(), py::arg("normals").noconvert() = py::none(),
+        py::arg("attributes") = Columns{}, py::arg("detection"), py::arg("holes") = std::vector<int32_t>{},
+        py::arg("min_diameter") = 0.0, py::arg("max_diameter") = std::numeric_limits<double>::infinity(),
+        py::arg("options") = py::dict(), py::arg("progress") = py::none(),
+        "Fills the loops of a Detection of the same cloud (detection already ran: its options are not "
+        "used): " MEND_FILL_RESULT_DOC);
 }
 
 }  // namespace mend::python

@@ -97,11 +97,8 @@ void bind_geometry(py::module_& module) {
             py::array_t<float> distances = toNumpy(std::move(found.distances2));
             return py::make_tuple(indices.reshape({rows, width}), distances.reshape({rows, width}));
         },
-        py::arg("positions").noconvert(), py::arg("queries").noconvert(), py::arg("k"),
-        py::arg("exclude_self") = false,
+        py::arg("positions").noconvert(), py::arg("queries").noconvert(), py::arg("k"), py::arg("exclude_self") = false,
         "k nearest positions of each query: (indices (Q, k) int32, squared distances (Q, k) float32).");
-
-
 }
 
 }  // namespace mend::python

@@ -33,11 +33,12 @@ void bind_holes(py::module_& module) {
         module, "Detection",
         "The whole result of detect_holes as the library keeps it (opaque): fill_detected_holes fills its loops "
         "without detecting again.")
-        .def_property_readonly("points", [](const DetectionResult& self) { return self.holeId.size(); },
-                               "Rows of the cloud it was detected on.")
+        .def_property_readonly(
+            "points", [](const DetectionResult& self) { return self.holeId.size(); },
+            "Rows of the cloud it was detected on.")
         .def("__repr__", [](const DetectionResult& self) {
-            return "<Detection of " + std::to_string(self.holeId.size()) + " points, " + std::to_string(self.loops.size()) +
-                   " loops>";
+            return "<Detection of " + std::to_string(self.holeId.size()) + " points, " +
+                   std::to_string(self.loops.size()) + " loops>";
         });
     module.def(
         "detect_holes",

@@ -45,8 +45,9 @@ void bindPlyMetadata(py::module_& module) {
         .def_property_readonly("comments", [](const PlyMetadata& self) { return self.metadata.comments; })
         .def_property_readonly("obj_info", [](const PlyMetadata& self) { return self.metadata.objInfo; })
         .def_property_readonly("warnings", [](const PlyMetadata& self) { return self.warnings; })
-        .def_property_readonly("vertex_count", [](const PlyMetadata& self) { return self.metadata.vertexCount; },
-                               "Rows of the vertex element in the file.")
+        .def_property_readonly(
+            "vertex_count", [](const PlyMetadata& self) { return self.metadata.vertexCount; },
+            "Rows of the vertex element in the file.")
         .def_property_readonly(
             "vertex_properties",
             [](const PlyMetadata& self) {
@@ -68,7 +69,8 @@ void bindPlyMetadata(py::module_& module) {
                     if (i == std::min(metadata.vertexElementIndex, metadata.otherElements.size()))
                         elements.append(py::make_tuple("vertex", metadata.vertexCount));
                     if (i < metadata.otherElements.size())
-                        elements.append(py::make_tuple(metadata.otherElements[i].name, metadata.otherElements[i].count));
+                        elements.append(
+                            py::make_tuple(metadata.otherElements[i].name, metadata.otherElements[i].count));
                 }
                 return elements;
             },
@@ -124,8 +126,8 @@ void bind_io(py::module_& module) {
                 cloud.attributes.push_back(attributeFromNumpy(name, array, cloud.size()));
             const ply::Metadata empty;
             const ply::Metadata& layout = metadata ? metadata->metadata : empty;
-            const ply::Format chosen = format ? formatFrom(*format)
-                                              : (metadata ? layout.format : ply::Format::BinaryLittleEndian);
+            const ply::Format chosen =
+                format ? formatFrom(*format) : (metadata ? layout.format : ply::Format::BinaryLittleEndian);
             py::gil_scoped_release release;
             ply::write(path, cloud, layout, chosen);
         },

@@ -53,7 +53,8 @@ void setFromPython(FillOptions& options, const OptionSpec& spec, const py::handl
     if (spec.kind == OptionKind::Flag && !py::hasattr(value, "__float__"))
         throw InputError(spec.name + " must be on or off (True or False), got " + std::string(py::repr(value)));
     if (py::isinstance<py::str>(value) || !py::hasattr(value, "__float__"))
-        throw InputError(spec.name + " expects a number (" + spec.describeRange() + "), got " + std::string(py::repr(value)));
+        throw InputError(spec.name + " expects a number (" + spec.describeRange() + "), got " +
+                         std::string(py::repr(value)));
     double number = 0.0;
     try {
         number = py::float_(py::reinterpret_borrow<py::object>(value)).cast<double>();

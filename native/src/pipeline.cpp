@@ -1,16 +1,16 @@
 #include "mend/pipeline.h"
 
-#include "mend/holes/coincident_points.h"
 #include "mend/detail/detail_texture.h"
-#include "mend/smooth/influence_region.h"
 #include "mend/geometry/normals.h"
 #include "mend/geometry/principal_axes.h"
+#include "mend/holes/coincident_points.h"
 #include "mend/numeric.h"
 #include "mend/options.h"
+#include "mend/smooth/influence_region.h"
 
 #include <algorithm>
-#include <cmath>
 #include <chrono>
+#include <cmath>
 #include <cstring>
 
 namespace mend {
@@ -56,7 +56,8 @@ void extendAttributes(PointCloud& cloud, std::size_t inputCount, const KdTree& t
             const RowMatrixX3f& source = which < 3 ? cloud.positions : cloud.normals;
             if (source.rows() == static_cast<Eigen::Index>(cloud.size()))
                 for (Eigen::Index i = 0; i < added; ++i)
-                    attribute.set(inputCount + static_cast<std::size_t>(i), 0, source(static_cast<Eigen::Index>(inputCount) + i, which % 3));
+                    attribute.set(inputCount + static_cast<std::size_t>(i), 0,
+                                  source(static_cast<Eigen::Index>(inputCount) + i, which % 3));
             continue;
         }
         const std::size_t rowSize = attribute.rowSize();
@@ -68,13 +69,15 @@ void extendAttributes(PointCloud& cloud, std::size_t inputCount, const KdTree& t
                 const int64_t last = nearest.end(static_cast<std::size_t>(i));
                 for (int component = 0; component < attribute.components; ++component) {
                     double sum = 0;
-                    for (int64_t j = first; j < last; ++j) sum += attribute.get(static_cast<std::size_t>(nearest.indices[j]), component);
+                    for (int64_t j = first; j < last; ++j)
+                        sum += attribute.get(static_cast<std::size_t>(nearest.indices[j]), component);
                     attribute.set(row, component, sum / double(last - first));
                 }
             } else {
                 // Labels and colours: a copy of the nearest point's bytes (means make no sense).
                 std::memcpy(attribute.bytes.data() + row * rowSize,
-                            attribute.bytes.data() + static_cast<std::size_t>(nearest.indices[first]) * rowSize, rowSize);
+                            attribute.bytes.data() + static_cast<std::size_t>(nearest.indices[first]) * rowSize,
+                            rowSize);
             }
         }
     }
@@ -104,7 +107,8 @@ void reestimateNormals(const RowMatrixX3f& input, const KdTree& inputTree, const
         candidates.resize(std::min<std::size_t>(candidates.size(), k));
         if (candidates.size() < 3) continue;
         Eigen::Vector3d nearest[k];
-        for (std::size_t c = 0; c < candidates.size(); ++c) nearest[c] = candidates[c].second.transpose().cast<double>();
+        for (std::size_t c = 0; c < candidates.size(); ++c)
+            nearest[c] = candidates[c].second.transpose().cast<double>();
         Eigen::Vector3f normal = principalAxes(nearest, candidates.size()).axes.col(0).cast<float>();
         const Eigen::Index row = static_cast<Eigen::Index>(first) + i;
         if (!normal.allFinite() || normal.norm() < 0.5f) continue;
@@ -129,12 +133,14 @@ DetectionResult restrictToDistinctRows(const DetectionResult& detection) {
         for (PointIndex& point : loop.points) point = coincident.distinctOf[static_cast<std::size_t>(point)];
     distinct.spacing = detection.spacing;
     distinct.samplingRegularity = detection.samplingRegularity;
-    for (PointIndex row : detection.subsetRows) distinct.subsetRows.push_back(coincident.distinctOf[static_cast<std::size_t>(row)]);
+    for (PointIndex row : detection.subsetRows)
+        distinct.subsetRows.push_back(coincident.distinctOf[static_cast<std::size_t>(row)]);
     distinct.normalsEstimated = detection.normalsEstimated;
     if (detection.normalsEstimated) {
         distinct.estimatedNormals.resize(static_cast<Eigen::Index>(coincident.distinctCount()), 3);
         for (std::size_t i = 0; i < coincident.distinctCount(); ++i)
-            distinct.estimatedNormals.row(static_cast<Eigen::Index>(i)) = detection.estimatedNormals.row(coincident.firstRow[i]);
+            distinct.estimatedNormals.row(static_cast<Eigen::Index>(i)) =
+                detection.estimatedNormals.row(coincident.firstRow[i]);
     }
     return distinct;
 }
@@ -175,8 +181,9 @@ FillResult expandToInput(FillResult distinct, const PointCloud& input, const Det
         const bool produced = column.name == "filled" || column.name == "hole_id" || column.name == "detail";
         const Attribute* own = produced ? nullptr : input.find(column.name);
         for (std::size_t i = 0; i < n; ++i) {
-            const uint8_t* source = own ? own->bytes.data() + i * rowSize
-                                        : column.bytes.data() + static_cast<std::size_t>(coincident.distinctOf[i]) * rowSize;
+            const uint8_t* source =
+                own ? own->bytes.data() + i * rowSize
+                    : column.bytes.data() + static_cast<std::size_t>(coincident.distinctOf[i]) * rowSize;
             std::memcpy(out.bytes.data() + i * rowSize, source, rowSize);
         }
         std::memcpy(out.bytes.data() + n * rowSize, column.bytes.data() + m * rowSize,
@@ -191,7 +198,8 @@ std::vector<int32_t> selectLoops(const std::vector<HoleLoop>& loops, const HoleS
     std::vector<int32_t> chosen;
     if (!selection.ids.empty()) {
         for (int32_t id : selection.ids) {
-            const bool known = std::any_of(loops.begin(), loops.end(), [&](const HoleLoop& loop) { return loop.id == id; });
+            const bool known =
+                std::any_of(loops.begin(), loops.end(), [&](const HoleLoop& loop) { return loop.id == id; });
             if (!known) throw InputError("no detected hole has id " + std::to_string(id));
         }
     }
@@ -233,20 +241,20 @@ struct FillColumns {
 
 /// The kd-tree and the normals the stages compute with: the input's own when usable (they are
 /// output as they are), else the ones detection estimated, else estimated now.
-std::unique_ptr<KdTree> prepareGeometry(const PointCloud& input, const DetectionResult& detection, const FillOptions& options,
-                                        RowMatrixX3f& normals, std::vector<StageTiming>& timings, Interrupter* interrupter) {
+std::unique_ptr<KdTree> prepareGeometry(const PointCloud& input, const DetectionResult& detection,
+                                        const FillOptions& options, RowMatrixX3f& normals,
+                                        std::vector<StageTiming>& timings, Interrupter* interrupter) {
     TimedStage stage(timings, interrupter, "neighbours");
     auto tree = std::make_unique<KdTree>(input.positions);
     if (detection.normalsEstimated && detection.estimatedNormals.rows() == input.positions.rows())
         normals = detection.estimatedNormals;  // detection estimated them already
-    else
-        normals = normalsForComputation(*tree, input.normals, options.detect.normals, interrupter);
+    else normals = normalsForComputation(*tree, input.normals, options.detect.normals, interrupter);
     return tree;
 }
 
 SmoothCompletion smoothStage(const KdTree& tree, const RowMatrixX3f& normals, const DetectionResult& detection,
-                             const std::vector<int32_t>& chosen, const FillOptions& options, std::vector<StageTiming>& timings,
-                             Interrupter* interrupter) {
+                             const std::vector<int32_t>& chosen, const FillOptions& options,
+                             std::vector<StageTiming>& timings, Interrupter* interrupter) {
     TimedStage stage(timings, interrupter, "smooth completion");
     std::vector<HoleToFill> holes;
     for (int32_t id : chosen) {
@@ -268,16 +276,16 @@ SmoothCompletion smoothStage(const KdTree& tree, const RowMatrixX3f& normals, co
 
 /// One hole's detail synthesis: its new points [first, first + added) of the completion move
 /// (and get normals of the displaced neighbourhood); the detail values go to `columns`.
-void detailForHole(const PointCloud& input, const KdTree& tree, const RowMatrixX3f& normals, const InfluenceRegion& region,
-                   std::size_t first, const FillOptions& options, FilledHole& hole, SmoothCompletion& completion,
-                   FillColumns& columns, Interrupter* interrupter) {
+void detailForHole(const PointCloud& input, const KdTree& tree, const RowMatrixX3f& normals,
+                   const InfluenceRegion& region, std::size_t first, const FillOptions& options, FilledHole& hole,
+                   SmoothCompletion& completion, FillColumns& columns, Interrupter* interrupter) {
     const Eigen::Index rows = static_cast<Eigen::Index>(hole.patch.added);
     DetailOptions detailOptions = options.detailStage;
     detailOptions.synthesis.seed = deriveSeed(options.seed, SeedStream::Detail, hole.loop.id);
     const RowMatrixX3f smoothPoints = completion.points.middleRows(static_cast<Eigen::Index>(first), rows);
     const RowMatrixX3f smoothNormals = completion.normals.middleRows(static_cast<Eigen::Index>(first), rows);
-    const DetailResult detail = synthesizeDetail(input.positions, normals, tree, region.points, smoothPoints, smoothNormals,
-                                                 region.spacing, detailOptions, interrupter);
+    const DetailResult detail = synthesizeDetail(input.positions, normals, tree, region.points, smoothPoints,
+                                                 smoothNormals, region.spacing, detailOptions, interrupter);
     completion.points.middleRows(static_cast<Eigen::Index>(first), rows) = detail.displacedPositions;
     double displacement = 0.0;
     for (Eigen::Index i = 0; i < rows; ++i) {
@@ -285,7 +293,8 @@ void detailForHole(const PointCloud& input, const KdTree& tree, const RowMatrixX
         displacement += std::abs(detail.displacement[static_cast<std::size_t>(i)]);
     }
     for (std::size_t i = 0; i < input.size(); ++i)
-        if (detail.inputDetailComputed[i]) columns.inputDetail[i] = detail.inputDetail[i], columns.inputDetailKnown[i] = 1;
+        if (detail.inputDetailComputed[i])
+            columns.inputDetail[i] = detail.inputDetail[i], columns.inputDetailKnown[i] = 1;
     reestimateNormals(input.positions, tree, completion.points, first, first + hole.patch.added, completion.normals);
     FilledHole::Detail& stats = hole.detail;
     stats.ran = true;
@@ -313,7 +322,8 @@ void detailStage(const PointCloud& input, const KdTree& tree, const RowMatrixX3f
         const std::size_t last = first + hole.patch.added;
         if (hole.patch.added > 0 && hole.patch.error.empty()) {
             try {
-                detailForHole(input, tree, normals, completion.regions[h], first, options, hole, completion, columns, interrupter);
+                detailForHole(input, tree, normals, completion.regions[h], first, options, hole, completion, columns,
+                              interrupter);
                 const DetailTimings& t = hole.detail.timings;
                 sum.texture += t.texture, sum.grids += t.grids, sum.units += t.units, sum.synthesis += t.synthesis;
             } catch (const InputError& error) {
@@ -330,8 +340,9 @@ void detailStage(const PointCloud& input, const KdTree& tree, const RowMatrixX3f
 
 /// The rest of the scan's detail texture; the holes' regions keep the values their synthesis
 /// copied from.
-void detailEverywhere(const PointCloud& input, const KdTree& tree, const RowMatrixX3f& normals, const FillOptions& options,
-                      FillColumns& columns, std::vector<StageTiming>& timings, Interrupter* interrupter) {
+void detailEverywhere(const PointCloud& input, const KdTree& tree, const RowMatrixX3f& normals,
+                      const FillOptions& options, FillColumns& columns, std::vector<StageTiming>& timings,
+                      Interrupter* interrupter) {
     TimedStage stage(timings, interrupter, "detail texture (every point)");
     std::vector<PointIndex> remaining;
     for (std::size_t i = 0; i < input.size(); ++i)
@@ -339,13 +350,15 @@ void detailEverywhere(const PointCloud& input, const KdTree& tree, const RowMatr
     if (remaining.empty()) return;
     const DetailTexture texture =
         computeDetailTexture(input.positions, normals, tree, remaining, options.detailStage.texture, interrupter);
-    for (std::size_t r = 0; r < remaining.size(); ++r) columns.inputDetail[static_cast<std::size_t>(remaining[r])] = texture.detail[r];
+    for (std::size_t r = 0; r < remaining.size(); ++r)
+        columns.inputDetail[static_cast<std::size_t>(remaining[r])] = texture.detail[r];
 }
 
 /// Every input row first (positions, normals and attributes as they came), then the new rows;
 /// the existing attributes extended to them, then filled, hole_id and detail.
-PointCloud assemble(const PointCloud& input, const RowMatrixX3f& normals, const KdTree& tree, const DetectionResult& detection,
-                    const SmoothCompletion& completion, const FillColumns& columns, int attributeK) {
+PointCloud assemble(const PointCloud& input, const RowMatrixX3f& normals, const KdTree& tree,
+                    const DetectionResult& detection, const SmoothCompletion& completion, const FillColumns& columns,
+                    int attributeK) {
     const std::size_t n = input.size();
     const Eigen::Index added = completion.points.rows();
     PointCloud cloud;
@@ -388,11 +401,12 @@ FillResult fillDetectedHoles(const PointCloud& input, const DetectionResult& det
     validateOptions(options);
     if (detection.coincident.any()) {
         if (detection.coincident.distinctOf.size() != input.size())
-            throw InputError("the detection was run on another cloud (" + std::to_string(detection.coincident.distinctOf.size()) +
-                             " points, this one has " + std::to_string(input.size()) + ")");
+            throw InputError("the detection was run on another cloud (" +
+                             std::to_string(detection.coincident.distinctOf.size()) + " points, this one has " +
+                             std::to_string(input.size()) + ")");
         // Coincident points: the fill works on one row per position, like detection did.
-        return expandToInput(fillDetectedHoles(distinctRows(input, detection.coincident), restrictToDistinctRows(detection),
-                                               options, interrupter),
+        return expandToInput(fillDetectedHoles(distinctRows(input, detection.coincident),
+                                               restrictToDistinctRows(detection), options, interrupter),
                              input, detection);
     }
     if (detection.holeId.size() != input.size())

@@ -41,14 +41,12 @@ std::optional<ScalarType> parseScalarType(const std::string& name) {
         ScalarType type;
     };
     static const Alias kAliases[] = {
-        {"char", ScalarType::Int8},       {"int8", ScalarType::Int8},
-        {"uchar", ScalarType::UInt8},     {"uint8", ScalarType::UInt8},
-        {"short", ScalarType::Int16},     {"int16", ScalarType::Int16},
-        {"ushort", ScalarType::UInt16},   {"uint16", ScalarType::UInt16},
-        {"int", ScalarType::Int32},       {"int32", ScalarType::Int32},
-        {"uint", ScalarType::UInt32},     {"uint32", ScalarType::UInt32},
-        {"float", ScalarType::Float32},   {"float32", ScalarType::Float32},
-        {"double", ScalarType::Float64},  {"float64", ScalarType::Float64},
+        {"char", ScalarType::Int8},       {"int8", ScalarType::Int8},       {"uchar", ScalarType::UInt8},
+        {"uint8", ScalarType::UInt8},     {"short", ScalarType::Int16},     {"int16", ScalarType::Int16},
+        {"ushort", ScalarType::UInt16},   {"uint16", ScalarType::UInt16},   {"int", ScalarType::Int32},
+        {"int32", ScalarType::Int32},     {"uint", ScalarType::UInt32},     {"uint32", ScalarType::UInt32},
+        {"float", ScalarType::Float32},   {"float32", ScalarType::Float32}, {"double", ScalarType::Float64},
+        {"float64", ScalarType::Float64},
     };
     for (const Alias& alias : kAliases)
         if (name == alias.name) return alias.type;
@@ -130,9 +128,9 @@ const Attribute* PointCloud::find(const std::string& name) const {
 Attribute& PointCloud::addAttribute(const std::string& name, ScalarType type, int components) {
     if (Attribute* existing = find(name)) {
         if (existing->type != type || existing->components != components)
-            throw InputError("attribute '" + name + "' already exists as " + scalarName(existing->type) +
-                             " x" + std::to_string(existing->components) + ", not " + scalarName(type) +
-                             " x" + std::to_string(components));
+            throw InputError("attribute '" + name + "' already exists as " + scalarName(existing->type) + " x" +
+                             std::to_string(existing->components) + ", not " + scalarName(type) + " x" +
+                             std::to_string(components));
         existing->resize(size());  // keeps the invariant should positions have grown
         return *existing;
     }
@@ -161,12 +159,10 @@ void PointCloud::validate() const {
                          std::to_string(points));
     for (const Attribute& attribute : attributes) {
         if (attribute.name.empty()) throw InputError("an attribute has an empty name");
-        if (attribute.components < 1)
-            throw InputError("attribute '" + attribute.name + "' has no components");
+        if (attribute.components < 1) throw InputError("attribute '" + attribute.name + "' has no components");
         if (attribute.bytes.size() != points * attribute.rowSize())
-            throw InputError("attribute '" + attribute.name + "' has " +
-                             std::to_string(attribute.bytes.size()) + " bytes, expected " +
-                             std::to_string(points * attribute.rowSize()) + " for " +
+            throw InputError("attribute '" + attribute.name + "' has " + std::to_string(attribute.bytes.size()) +
+                             " bytes, expected " + std::to_string(points * attribute.rowSize()) + " for " +
                              std::to_string(points) + " points");
     }
     for (std::size_t i = 0; i < attributes.size(); ++i)

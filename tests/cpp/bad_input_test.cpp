@@ -5,8 +5,8 @@
 #include "procedural.h"
 
 #include "mend/holes/detect.h"
-#include "mend/pipeline.h"
 #include "mend/io/ply.h"
+#include "mend/pipeline.h"
 
 #include <gtest/gtest.h>
 
@@ -20,8 +20,8 @@
 namespace mend {
 namespace {
 
-using testing::fibonacciSphere;
 using ply::PlyData;
+using testing::fibonacciSphere;
 
 PointCloud cloudOf(const RowMatrixX3f& positions, bool radialNormals) {
     PointCloud cloud;
@@ -45,7 +45,6 @@ PointCloud sphereWithHole(bool normals = true) {
     return cloudOf(keepRows(fibonacciSphere(2000, 1.0f), [](const Eigen::RowVector3f& p) { return p.z() < 0.8f; }),
                    normals);
 }
-
 
 std::string inputErrorOf(const std::function<void()>& call) {
     try {
@@ -160,7 +159,8 @@ TEST(BadInput, ZeroNormalsKeepEveryRowAndGiveFinitePoints) {
 TEST(BadInput, DuplicatePointsAreKept) {
     const PointCloud base = sphereWithHole();
     RowMatrixX3f doubled(base.positions.rows() * 2, 3);
-    for (Eigen::Index i = 0; i < base.positions.rows(); ++i) doubled.row(2 * i) = doubled.row(2 * i + 1) = base.positions.row(i);
+    for (Eigen::Index i = 0; i < base.positions.rows(); ++i)
+        doubled.row(2 * i) = doubled.row(2 * i + 1) = base.positions.row(i);
     const PointCloud cloud = cloudOf(doubled, true);
     const FillResult result = fillHoles(cloud, FillOptions{});
     expectInputRowsKept(cloud, result.cloud);
@@ -180,7 +180,8 @@ TEST(BadInput, DuplicatePointsGiveTheLoopsAndFillOfTheCloudWithoutThem) {
     more.conservativeResize(n, 3);
     PointCloud cloud = cloudOf(more, true);
     // The copies may differ in their own attributes; each keeps its own.
-    for (std::size_t i = 0; i < cloud.size(); ++i) cloud.find("intensity")->data<uint8_t>()[i] = static_cast<uint8_t>(i % 7);
+    for (std::size_t i = 0; i < cloud.size(); ++i)
+        cloud.find("intensity")->data<uint8_t>()[i] = static_cast<uint8_t>(i % 7);
 
     const DetectionResult alone = detectHoles(base), doubled = detectHoles(cloud);
     ASSERT_EQ(alone.loops.size(), 1u);
@@ -263,7 +264,8 @@ TEST(BadInputPly, LyingCountsFailBeforeAllocating) {
     EXPECT_NE(parseErrorOf(header + "1000" + xyz + body).find("row 20"), std::string::npos);
     EXPECT_NE(parseErrorOf(header + "4000000000000" + xyz + body).find("truncated"), std::string::npos);
     EXPECT_NE(parseErrorOf(header + "99999999999999999999999" + xyz + body).find("too large"), std::string::npos);
-    const std::string lists = "ply\nformat binary_little_endian 1.0\nelement vertex 1" + xyz.substr(0, xyz.size() - 11) +
+    const std::string lists = "ply\nformat binary_little_endian 1.0\nelement vertex 1" +
+                              xyz.substr(0, xyz.size() - 11) +
                               "element face 1\nproperty list uint int vertex_indices\nend_header\n" +
                               std::string(12, '\0') + std::string("\xff\xff\xff\x7f", 4);
     EXPECT_NE(parseErrorOf(lists).find("face"), std::string::npos);

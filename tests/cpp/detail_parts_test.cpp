@@ -67,7 +67,8 @@ TEST(DetailTexture, ThinPlateHasNoReliefFromItsFarSide) {
     // Two flat sheets 1.5 spacings apart facing away from each other (a thin part such as an
     // ear): the far sheet is within the base fit's 160 neighbours, and a quadric fitted to both
     // would lie between them, giving every point a relief of about 0.75 spacings.
-    const RowMatrixX3f top = testing::jitteredPlane(60, 0.01f, 0.2f, 3), bottom = testing::jitteredPlane(60, 0.01f, 0.2f, 4);
+    const RowMatrixX3f top = testing::jitteredPlane(60, 0.01f, 0.2f, 3),
+                       bottom = testing::jitteredPlane(60, 0.01f, 0.2f, 4);
     RowMatrixX3f plate(top.rows() + bottom.rows(), 3), normals(plate.rows(), 3);
     plate << top, bottom;
     plate.bottomRows(bottom.rows()).col(2).setConstant(-0.015f);
@@ -111,7 +112,8 @@ TEST(DetailTexture, BumpHasPositiveDetailAtItsTop) {
 TEST(PatchingUnits, CoverEverySmoothPointWithOverlap) {
     const HoleScene scene = makeScene(randomBumps(0.01f, 0.8f, 1.0f, 1), 80, 0.01f, 0.12f, 2);
     RowMatrixX3f points(static_cast<Eigen::Index>(scene.influence.size()) + scene.smooth.rows(), 3);
-    for (std::size_t i = 0; i < scene.influence.size(); ++i) points.row(static_cast<Eigen::Index>(i)) = scene.input.row(scene.influence[i]);
+    for (std::size_t i = 0; i < scene.influence.size(); ++i)
+        points.row(static_cast<Eigen::Index>(i)) = scene.input.row(scene.influence[i]);
     points.bottomRows(scene.smooth.rows()) = scene.smooth;
     const int32_t first = static_cast<int32_t>(scene.influence.size());
     PatchingUnitOptions options;
@@ -128,8 +130,10 @@ TEST(PatchingUnits, CoverEverySmoothPointWithOverlap) {
         centroid /= clusterSize;
         for (Eigen::Index p = 0; p < points.rows(); ++p)
             if (units.clusterOfPoint[static_cast<std::size_t>(p)] == units.clusterOfUnit[u])
-                EXPECT_LE((points.row(p).transpose().cast<double>() - centroid).norm(), options.clusterScale * scene.spacing * 1.0001);
-        for (int64_t m = units.offsets[u]; m < units.offsets[u + 1]; ++m) ++cover[static_cast<std::size_t>(units.members[static_cast<std::size_t>(m)])];
+                EXPECT_LE((points.row(p).transpose().cast<double>() - centroid).norm(),
+                          options.clusterScale * scene.spacing * 1.0001);
+        for (int64_t m = units.offsets[u]; m < units.offsets[u + 1]; ++m)
+            ++cover[static_cast<std::size_t>(units.members[static_cast<std::size_t>(m)])];
     }
     double meanCover = 0.0;
     for (Eigen::Index s = first; s < points.rows(); ++s) {
@@ -139,7 +143,8 @@ TEST(PatchingUnits, CoverEverySmoothPointWithOverlap) {
     meanCover /= scene.smooth.rows();
     EXPECT_GT(meanCover, 1.8);  // (s + delta)^2 / s^2 = 2.25 for the defaults
     EXPECT_NEAR(units.grownRadius, 3.0 * scene.spacing, 1e-9);
-    std::printf("[units] %d clusters, %zu units, %.2f units per smooth point\n", units.clusterCount, units.size(), meanCover);
+    std::printf("[units] %d clusters, %zu units, %.2f units per smooth point\n", units.clusterCount, units.size(),
+                meanCover);
 }
 
 // ---------------------------------------------------------------- texture grid
@@ -174,7 +179,8 @@ TEST(TextureGrid, TiltedPlaneReproducesLinearRamp) {
     // Relative to the ramp's change over one node step.
     const double perStep = slope.norm() * f.step;
     EXPECT_LT(worst, 0.25 * perStep);
-    std::printf("[grid] R_G %.2f h, worst interior node error %.3f of the ramp per node step\n", f.radius / h, worst / perStep);
+    std::printf("[grid] R_G %.2f h, worst interior node error %.3f of the ramp per node step\n", f.radius / h,
+                worst / perStep);
 }
 
 TEST(TextureGrid, ReferenceDirectionOrientsTheFrame) {
@@ -189,17 +195,18 @@ TEST(TextureGrid, ReferenceDirectionOrientsTheFrame) {
     std::vector<float> projected(2 * members.size());
     const Eigen::Vector3f origin = plane.row(15 * 30 + 15).transpose();
     GridFrame pca, along, steep;
-    ASSERT_TRUE(makeGridFrame(plane, members.data(), plane.rows(), origin, Eigen::Vector3f::UnitZ(), 7, pca, projected.data()));
+    ASSERT_TRUE(
+        makeGridFrame(plane, members.data(), plane.rows(), origin, Eigen::Vector3f::UnitZ(), 7, pca, projected.data()));
     const Eigen::Vector3f reference(1.0f, 1.0f, 0.8f);  // 30 degrees out of the plane
-    ASSERT_TRUE(makeGridFrame(plane, members.data(), plane.rows(), origin, Eigen::Vector3f::UnitZ(), 7, along, projected.data(),
-                              reference));
+    ASSERT_TRUE(makeGridFrame(plane, members.data(), plane.rows(), origin, Eigen::Vector3f::UnitZ(), 7, along,
+                              projected.data(), reference));
     const Eigen::Vector3f expected = Eigen::Vector3f(1.0f, 1.0f, 0.0f).normalized();
     EXPECT_GT(along.xAxis.dot(expected), 0.999f);
     EXPECT_GT(along.zAxis.dot(Eigen::Vector3f::UnitZ()), 0.999f);
     EXPECT_GT(along.xAxis.cross(along.yAxis).dot(along.zAxis), 0.999f) << "right-handed";
     EXPECT_LT(std::abs(along.xAxis.dot(along.yAxis)), 1e-5f);
-    ASSERT_TRUE(makeGridFrame(plane, members.data(), plane.rows(), origin, Eigen::Vector3f::UnitZ(), 7, steep, projected.data(),
-                              Eigen::Vector3f(0.1f, 0.0f, 1.0f)));
+    ASSERT_TRUE(makeGridFrame(plane, members.data(), plane.rows(), origin, Eigen::Vector3f::UnitZ(), 7, steep,
+                              projected.data(), Eigen::Vector3f(0.1f, 0.0f, 1.0f)));
     EXPECT_EQ(steep.xAxis, pca.xAxis) << "a reference near the normal keeps the principal axes";
     EXPECT_EQ(steep.yAxis, pca.yAxis);
 }
@@ -216,7 +223,8 @@ std::vector<float> randomGrids(int count, int m, unsigned seed) {
             const float cx = pos(rng), cy = pos(rng), a = amp(rng);
             for (int j = 0; j < m; ++j)
                 for (int i = 0; i < m; ++i)
-                    grids[static_cast<std::size_t>(g * m * m + j * m + i)] += a * std::exp(-((i - cx) * (i - cx) + (j - cy) * (j - cy)) / 3.0f);
+                    grids[static_cast<std::size_t>(g * m * m + j * m + i)] +=
+                        a * std::exp(-((i - cx) * (i - cx) + (j - cy) * (j - cy)) / 3.0f);
         }
     return grids;
 }
@@ -238,7 +246,8 @@ SearchFigures measureSearch(int k) {
     int hits = 0;
     for (int q = 0; q < queries; ++q) {
         const int source = (q * 7919) % count;
-        for (int d = 0; d < dims; ++d) query[static_cast<std::size_t>(d)] = grids[static_cast<std::size_t>(source * dims + d)] + noise(rng);
+        for (int d = 0; d < dims; ++d)
+            query[static_cast<std::size_t>(d)] = grids[static_cast<std::size_t>(source * dims + d)] + noise(rng);
         auto t0 = std::chrono::steady_clock::now();
         const int n = index.knn(query.data(), k, found.data(), d2.data());
         auto t1 = std::chrono::steady_clock::now();
@@ -247,7 +256,8 @@ SearchFigures measureSearch(int k) {
         figures.seconds += std::chrono::duration<double>(t1 - t0).count();
         figures.bruteSeconds += std::chrono::duration<double>(t2c - t1).count();
         for (int a = 0; a < k; ++a)
-            for (int b = 0; b < n; ++b) hits += truth[static_cast<std::size_t>(a)] == found[static_cast<std::size_t>(b)];
+            for (int b = 0; b < n; ++b)
+                hits += truth[static_cast<std::size_t>(a)] == found[static_cast<std::size_t>(b)];
     }
     figures.recall = double(hits) / (queries * k);
     return figures;
@@ -278,17 +288,21 @@ TEST(GridSearch, SeedsChangeNothingEvenOnTies) {
         std::vector<float> plainD2(k), seededD2(k);
         for (int q = 0; q < 200; ++q) {
             const int source = (q * 7919) % count;
-            for (int d = 0; d < dims; ++d) query[static_cast<std::size_t>(d)] = grids[static_cast<std::size_t>(source * dims + d)] + noise(rng);
+            for (int d = 0; d < dims; ++d)
+                query[static_cast<std::size_t>(d)] = grids[static_cast<std::size_t>(source * dims + d)] + noise(rng);
             const int n = index.knn(query.data(), k, plain.data(), plainD2.data());
             // Seeds: the answer itself on even queries, random grids on odd ones; an invalid id.
             if (q % 2 == 0) std::copy(plain.begin(), plain.end(), seeds.begin());
-            else for (int32_t& g : seeds) g = anyGrid(rng);
+            else
+                for (int32_t& g : seeds) g = anyGrid(rng);
             seeds[static_cast<std::size_t>(k)] = -1;
             const int ns = index.knn(query.data(), k, seeded.data(), seededD2.data(), seeds.data(), k + 1);
             ASSERT_EQ(n, ns);
             for (int t = 0; t < n; ++t) {
-                EXPECT_EQ(plain[static_cast<std::size_t>(t)], seeded[static_cast<std::size_t>(t)]) << "k " << k << " query " << q;
-                EXPECT_EQ(plainD2[static_cast<std::size_t>(t)], seededD2[static_cast<std::size_t>(t)]) << "k " << k << " query " << q;
+                EXPECT_EQ(plain[static_cast<std::size_t>(t)], seeded[static_cast<std::size_t>(t)])
+                    << "k " << k << " query " << q;
+                EXPECT_EQ(plainD2[static_cast<std::size_t>(t)], seededD2[static_cast<std::size_t>(t)])
+                    << "k " << k << " query " << q;
             }
         }
     }

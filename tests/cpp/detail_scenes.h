@@ -44,7 +44,8 @@ inline HeightField randomBumps(float spacing, float extent, float sign, unsigned
 inline HeightField ripples(float spacing) {
     const float wavelength = 7.0f * spacing, amplitude = 0.4f * spacing;
     return [=](float x, float y) {
-        return amplitude * std::sin(2.0f * float(M_PI) * x / wavelength) * std::sin(2.0f * float(M_PI) * y / wavelength);
+        return amplitude * std::sin(2.0f * float(M_PI) * x / wavelength) *
+               std::sin(2.0f * float(M_PI) * y / wavelength);
     };
 }
 
@@ -89,7 +90,8 @@ inline void completeScene(HoleScene& scene) {
     scene.smooth = completion.patch.points;
     scene.smoothNormals = completion.patch.normals;
     scene.trueHeight.clear();
-    for (Eigen::Index s = 0; s < scene.smooth.rows(); ++s) scene.trueHeight.push_back(scene.height(scene.smooth(s, 0), scene.smooth(s, 1)));
+    for (Eigen::Index s = 0; s < scene.smooth.rows(); ++s)
+        scene.trueHeight.push_back(scene.height(scene.smooth(s, 0), scene.smooth(s, 1)));
 }
 
 inline HoleScene makeScene(const HeightField& height, int side, float spacing, float holeRadius, unsigned seed) {
@@ -161,7 +163,8 @@ inline Evaluation evaluate(const HoleScene& scene, const DetailResult& result) {
     RowMatrixX3f synthesized(scene.input.rows() + scene.smooth.rows(), 3), truth(synthesized.rows(), 3);
     synthesized << scene.input, result.displacedPositions;
     truth << scene.input, scene.smooth;
-    for (Eigen::Index s = 0; s < scene.smooth.rows(); ++s) truth(scene.input.rows() + s, 2) = scene.trueHeight[static_cast<std::size_t>(s)];
+    for (Eigen::Index s = 0; s < scene.smooth.rows(); ++s)
+        truth(scene.input.rows() + s, 2) = scene.trueHeight[static_cast<std::size_t>(s)];
     std::vector<Eigen::Vector2f> queries;
     std::vector<float> synthesizedInner, trueInner;
     for (Eigen::Index s = 0; s < scene.smooth.rows(); ++s) {
@@ -179,11 +182,13 @@ inline Evaluation evaluate(const HoleScene& scene, const DetailResult& result) {
         // Over every smooth point: the displacement against the true height above the patch.
         const std::size_t n = static_cast<std::size_t>(scene.smooth.rows());
         double md = 0.0, mt = 0.0;
-        for (std::size_t s = 0; s < n; ++s) md += result.displacement[s], mt += scene.trueHeight[s] - scene.smooth(static_cast<Eigen::Index>(s), 2);
+        for (std::size_t s = 0; s < n; ++s)
+            md += result.displacement[s], mt += scene.trueHeight[s] - scene.smooth(static_cast<Eigen::Index>(s), 2);
         md /= double(n), mt /= double(n);
         double dd = 0.0, tt = 0.0, dt = 0.0;
         for (std::size_t s = 0; s < n; ++s) {
-            const double d = result.displacement[s] - md, t = scene.trueHeight[s] - scene.smooth(static_cast<Eigen::Index>(s), 2) - mt;
+            const double d = result.displacement[s] - md,
+                         t = scene.trueHeight[s] - scene.smooth(static_cast<Eigen::Index>(s), 2) - mt;
             dd += d * d, tt += t * t, dt += d * t;
         }
         e.phaseCorrelation = dd > 0.0 && tt > 0.0 ? dt / std::sqrt(dd * tt) : 0.0;

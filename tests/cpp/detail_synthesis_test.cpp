@@ -36,24 +36,28 @@ void endToEnd(const char* name, const HeightField& height, int expectedSkewSign,
         options.synthesis.seed = static_cast<uint64_t>(seed);
         const DetailResult result = run(scene, options);
         const Evaluation e = evaluate(scene, result);
-        std::printf("[%s seed %d] smooth %lld, units %d, sources %d, iterations %d, energy %.3g -> %.3g, detail ratio %.3f, "
-                    "skew %.2f (true %.2f), rim step %.3f h (true surface %.3f h), %.0f ms\n",
-                    name, seed, (long long)scene.smooth.rows(), result.unitCount, result.sourceGridCount, result.iterations,
-                    result.energy.front(), result.energy.back(), e.detailRatio, e.synthesizedSkew, e.trueSkew, e.rimStep,
-                    e.trueRimStep, 1e3 * result.timings.total);
+        std::printf(
+            "[%s seed %d] smooth %lld, units %d, sources %d, iterations %d, energy %.3g -> %.3g, detail ratio %.3f, "
+            "skew %.2f (true %.2f), rim step %.3f h (true surface %.3f h), %.0f ms\n",
+            name, seed, (long long)scene.smooth.rows(), result.unitCount, result.sourceGridCount, result.iterations,
+            result.energy.front(), result.energy.back(), e.detailRatio, e.synthesizedSkew, e.trueSkew, e.rimStep,
+            e.trueRimStep, 1e3 * result.timings.total);
         meanRatio += e.detailRatio / seeds;
         EXPECT_GT(e.detailRatio, 0.5 * minRatio) << name << " seed " << seed;
         EXPECT_LT(e.detailRatio, 1.4) << name << " seed " << seed;
         if (expectedSkewSign != 0) EXPECT_GT(expectedSkewSign * e.synthesizedSkew, 0.3) << name << " seed " << seed;
         EXPECT_LT(e.rimStep, e.trueRimStep + 0.1) << name << " seed " << seed;
-        for (std::size_t i = 1; i < result.energy.size(); ++i) EXPECT_LE(result.energy[i], result.energy[i - 1] * (1.0 + 1e-9));
+        for (std::size_t i = 1; i < result.energy.size(); ++i)
+            EXPECT_LE(result.energy[i], result.energy[i - 1] * (1.0 + 1e-9));
     }
     std::printf("[%s] mean detail ratio %.3f\n", name, meanRatio);
     EXPECT_GT(meanRatio, minRatio) << name;
     EXPECT_LT(meanRatio, 1.25) << name;
 }
 
-TEST(DetailSynthesis, RandomBumpsKeepTheirAmplitudeAndSign) { endToEnd("bumps", randomBumps(0.01f, 1.1f, 1.0f, 7), +1); }
+TEST(DetailSynthesis, RandomBumpsKeepTheirAmplitudeAndSign) {
+    endToEnd("bumps", randomBumps(0.01f, 1.1f, 1.0f, 7), +1);
+}
 // Dents measure ~0.68 over seeds (the relief channel, height above a 160-neighbour base
 // quadric, keeps ~70% of a dense dent field's amplitude): bound 0.65 until that is fixed.
 TEST(DetailSynthesis, RandomDentsKeepTheirSign) { endToEnd("dents", randomBumps(0.01f, 1.1f, -1.0f, 8), -1, 0.65); }
@@ -71,7 +75,8 @@ TEST(DetailSynthesis, OneGridOrientationCarriesOrientedReliefInPhase) {
         const char* name;
         testing::HeightField height;
     };
-    for (const Relief& relief : {Relief{"ripples", testing::ripples(0.01f)}, Relief{"grooves", testing::grooves(0.01f)}}) {
+    for (const Relief& relief :
+         {Relief{"ripples", testing::ripples(0.01f)}, Relief{"grooves", testing::grooves(0.01f)}}) {
         const testing::HoleScene scene = makeScene(relief.height, 110, 0.01f, 0.2f, 11);
         double correlation = 0.0, ratio = 0.0;
         for (int seed = 1; seed <= 3; ++seed) {
@@ -81,7 +86,8 @@ TEST(DetailSynthesis, OneGridOrientationCarriesOrientedReliefInPhase) {
             correlation += e.phaseCorrelation / 3.0;
             ratio += e.detailRatio / 3.0;
         }
-        std::printf("[phase] %s: correlation with the true relief %.3f, detail ratio %.3f\n", relief.name, correlation, ratio);
+        std::printf("[phase] %s: correlation with the true relief %.3f, detail ratio %.3f\n", relief.name, correlation,
+                    ratio);
         if (std::string(relief.name) == "ripples") EXPECT_GT(correlation, 0.25) << relief.name;
         EXPECT_GT(ratio, 0.8) << relief.name;
         EXPECT_LT(ratio, 1.25) << relief.name;
@@ -152,11 +158,12 @@ TEST(DetailSynthesis, LargeCloudSpeed) {
     const HoleScene scene = makeScene(randomBumps(h, side * h, 1.0f, 21), side, h, holeRadius, 22);
     const DetailResult result = run(scene);
     const Evaluation e = evaluate(scene, result);
-    std::printf("[speed] input %lld, smooth %lld, influence %zu, sources %d, units %d, iterations %d, detail ratio %.3f: "
-                "texture %.0f ms, grids %.0f ms, units %.0f ms, synthesis %.0f ms, total %.0f ms\n",
-                (long long)scene.input.rows(), (long long)scene.smooth.rows(), scene.influence.size(), result.sourceGridCount,
-                result.unitCount, result.iterations, e.detailRatio, 1e3 * result.timings.texture, 1e3 * result.timings.grids,
-                1e3 * result.timings.units, 1e3 * result.timings.synthesis, 1e3 * result.timings.total);
+    std::printf(
+        "[speed] input %lld, smooth %lld, influence %zu, sources %d, units %d, iterations %d, detail ratio %.3f: "
+        "texture %.0f ms, grids %.0f ms, units %.0f ms, synthesis %.0f ms, total %.0f ms\n",
+        (long long)scene.input.rows(), (long long)scene.smooth.rows(), scene.influence.size(), result.sourceGridCount,
+        result.unitCount, result.iterations, e.detailRatio, 1e3 * result.timings.texture, 1e3 * result.timings.grids,
+        1e3 * result.timings.units, 1e3 * result.timings.synthesis, 1e3 * result.timings.total);
     // Speed targets live in bench/run.py, not in timed tests (they flake on a loaded or
     // sanitized build); this test prints the figures and checks the result.
     EXPECT_GT(result.iterations, 0);
@@ -164,4 +171,3 @@ TEST(DetailSynthesis, LargeCloudSpeed) {
 
 }  // namespace
 }  // namespace mend
-

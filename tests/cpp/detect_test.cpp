@@ -29,8 +29,8 @@ TEST(SamplingRegularity, GridWhiteNoiseAndTheBlueNoiseSubset) {
     // A square grid: nearest distance 1, 16th neighbour at sqrt(5), so 1 / (sqrt(5) sqrt(pi/16)).
     const RowMatrixX3f grid = testing::jitteredPlane(40, 1.0f, 0.0f, 1);
     const KdTree gridTree(grid);
-    const BoundaryField gridField = computeBoundaryField(gridTree, RowMatrixX3f::Constant(grid.rows(), 3, 0.0f).rowwise() +
-                                                                       Eigen::RowVector3f(0, 0, 1));
+    const BoundaryField gridField = computeBoundaryField(
+        gridTree, RowMatrixX3f::Constant(grid.rows(), 3, 0.0f).rowwise() + Eigen::RowVector3f(0, 0, 1));
     EXPECT_NEAR(samplingRegularity(gridField.nearestDistance, gridField.densitySpacing),
                 1.0 / (std::sqrt(5.0) * std::sqrt(kPi / 16.0)), 0.01);
 
@@ -72,10 +72,12 @@ TEST(SamplingRegularity, GridWhiteNoiseAndTheBlueNoiseSubset) {
     }
     // The subset is about as regular as the clouds the criteria were designed on (0.74 and up).
     std::vector<float> keptNearest, keptDensity;
-    const BoundaryField keptField = computeBoundaryField(keptTree, RowMatrixX3f::Constant(static_cast<Eigen::Index>(kept.size()), 3, 0.0f).rowwise() +
-                                                                        Eigen::RowVector3f(0, 0, 1));
+    const BoundaryField keptField = computeBoundaryField(
+        keptTree, RowMatrixX3f::Constant(static_cast<Eigen::Index>(kept.size()), 3, 0.0f).rowwise() +
+                      Eigen::RowVector3f(0, 0, 1));
     const double keptRegularity = samplingRegularity(keptField.nearestDistance, keptField.densitySpacing);
-    std::printf("white noise regularity %.3f, subset of %zu / %zu: %.3f\n", regularity, kept.size(), cloud.size(), keptRegularity);
+    std::printf("white noise regularity %.3f, subset of %zu / %zu: %.3f\n", regularity, kept.size(), cloud.size(),
+                keptRegularity);
     EXPECT_GT(keptRegularity, 0.66);
 }
 
@@ -98,7 +100,8 @@ TEST(HoleDetection, WhiteNoiseWithCoincidentPointsGivesTheLoopsOfTheCloudWithout
     ASSERT_EQ(copies.loops.size(), plain.loops.size());
     for (std::size_t i = 0; i < plain.loops.size(); ++i) EXPECT_EQ(copies.loops[i].points, plain.loops[i].points);
     for (Eigen::Index i = 0; i < extra; ++i)
-        EXPECT_EQ(copies.probability[static_cast<std::size_t>(n + i)], plain.probability[static_cast<std::size_t>(5 * i)]);
+        EXPECT_EQ(copies.probability[static_cast<std::size_t>(n + i)],
+                  plain.probability[static_cast<std::size_t>(5 * i)]);
 }
 
 /// The loops detection finds without the second look with reverse neighbours: the stages of
@@ -107,7 +110,8 @@ TEST(HoleDetection, WhiteNoiseWithCoincidentPointsGivesTheLoopsOfTheCloudWithout
 std::vector<HoleLoop> loopsWithoutReverseNeighbors(const PointCloud& cloud, bool mayTakeSubset = true) {
     const KdTree tree(cloud.positions);
     const BoundaryField field = computeBoundaryField(tree, cloud.normals);
-    if (mayTakeSubset && samplingRegularity(field.nearestDistance, field.densitySpacing) < RegularityOptions{}.minRegularity) {
+    if (mayTakeSubset &&
+        samplingRegularity(field.nearestDistance, field.densitySpacing) < RegularityOptions{}.minRegularity) {
         const std::vector<int32_t> rows = blueNoiseSubset(tree, field.densitySpacing, kSubsetExclusionRadius);
         PointCloud subset;
         subset.positions.resize(static_cast<Eigen::Index>(rows.size()), 3);
@@ -150,7 +154,8 @@ TEST(HoleDetection, DensityStepIsNeitherAHoleNorABorder) {
             for (std::size_t i = 0; i < samples.size(); ++i)
                 cloud.positions.row(static_cast<Eigen::Index>(i)) << static_cast<float>(samples[i].x()),
                     static_cast<float>(samples[i].y()), 0.0f;
-            cloud.normals = RowMatrixX3f::Constant(cloud.positions.rows(), 3, 0.0f).rowwise() + Eigen::RowVector3f(0, 0, 1);
+            cloud.normals =
+                RowMatrixX3f::Constant(cloud.positions.rows(), 3, 0.0f).rowwise() + Eigen::RowVector3f(0, 0, 1);
             const DetectionResult result = detectHoles(cloud);
             const std::vector<HoleLoop> before = loopsWithoutReverseNeighbors(cloud);
             for (const HoleLoop& loop : result.loops) {
@@ -165,8 +170,8 @@ TEST(HoleDetection, DensityStepIsNeitherAHoleNorABorder) {
             for (const HoleLoop& loop : before) holesWithout += loop.isBorder ? 0 : 1;
         }
     }
-    std::printf("density step, 12 clouds: holes %d (without reverse neighbours %d), whole-sheet borders %d\n", holesWith,
-                holesWithout, borders);
+    std::printf("density step, 12 clouds: holes %d (without reverse neighbours %d), whole-sheet borders %d\n",
+                holesWith, holesWithout, borders);
     // Measured: 1 hole (a 12-point loop on one jittered seed) against 20; the border is lost on
     // 3 of the 12 (its candidates across the step are too far apart to be linked).
     EXPECT_LE(holesWith, 2);
@@ -177,7 +182,8 @@ TEST(HoleDetection, DensityStepIsNeitherAHoleNorABorder) {
 TEST(HoleDetection, RegularSamplingsRunOnEveryPoint) {
     // The bunny scan (regularity 0.78) and a jittered plane: no subset, and the same loops
     // as with the subset turned off.
-    for (const RowMatrixX3f& positions : {testing::objVertices(testing::kBunnyPath), testing::jitteredPlane(80, 1.0f, 0.3f, 3)}) {
+    for (const RowMatrixX3f& positions :
+         {testing::objVertices(testing::kBunnyPath), testing::jitteredPlane(80, 1.0f, 0.3f, 3)}) {
         if (positions.rows() == 0) continue;
         PointCloud cloud;
         cloud.positions = positions;
@@ -250,7 +256,8 @@ std::vector<Eigen::Vector3d> unsampledPatches(const obj::Mesh& mesh, double fact
     std::vector<double> longest(triangles), edges;
     for (std::size_t t = 0; t < triangles; ++t)
         for (int e = 0; e < 3; ++e) {
-            const double length = (v.row(mesh.triangles[3 * t + e]) - v.row(mesh.triangles[3 * t + (e + 1) % 3])).norm();
+            const double length =
+                (v.row(mesh.triangles[3 * t + e]) - v.row(mesh.triangles[3 * t + (e + 1) % 3])).norm();
             edges.push_back(length);
             longest[t] = std::max(longest[t], length);
         }
@@ -305,7 +312,8 @@ TEST(HoleDetection, BunnyFindsItsUnsampledPatches) {
     cloud.positions = mesh.cloud.positions;  // a point cloud: no mesh normals either
     const auto start = std::chrono::steady_clock::now();
     const DetectionResult result = detectHoles(cloud);
-    std::printf("bunny detection: %.2f s\n", std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+    std::printf("bunny detection: %.2f s\n",
+                std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
     printLoops("bunny", result);
     // Each of the two clear patches is found once; every other loop also lies on a region the
     // mesh spans with large triangles (under-sampled: longest edge > 4x the median).
@@ -315,12 +323,12 @@ TEST(HoleDetection, BunnyFindsItsUnsampledPatches) {
         EXPECT_FALSE(loop.isBorder);
         for (std::size_t k = 0; k < patches.size(); ++k)
             if ((loop.centroid - patches[k]).norm() < 0.3 * loop.diameter) ++found[k];
-        EXPECT_TRUE(std::any_of(sparse.begin(), sparse.end(), [&](const Eigen::Vector3d& c) {
-            return (loop.centroid - c).norm() < 0.5 * loop.diameter;
-        })) << "loop " << loop.id << " is not on an under-sampled region";
+        EXPECT_TRUE(
+            std::any_of(sparse.begin(), sparse.end(),
+                        [&](const Eigen::Vector3d& c) { return (loop.centroid - c).norm() < 0.5 * loop.diameter; }))
+            << "loop " << loop.id << " is not on an under-sampled region";
     }
-    for (std::size_t k = 0; k < patches.size(); ++k)
-        EXPECT_EQ(found[k], 1) << "patch at " << patches[k].transpose();
+    for (std::size_t k = 0; k < patches.size(); ++k) EXPECT_EQ(found[k], 1) << "patch at " << patches[k].transpose();
     EXPECT_LE(result.loops.size(), sparse.size());
 
     // The same on a shuffled copy.
@@ -329,7 +337,8 @@ TEST(HoleDetection, BunnyFindsItsUnsampledPatches) {
     std::shuffle(order.begin(), order.end(), std::mt19937(30));
     PointCloud shuffled;
     shuffled.positions.resize(cloud.positions.rows(), 3);
-    for (std::size_t i = 0; i < order.size(); ++i) shuffled.positions.row(static_cast<Eigen::Index>(i)) = cloud.positions.row(order[i]);
+    for (std::size_t i = 0; i < order.size(); ++i)
+        shuffled.positions.row(static_cast<Eigen::Index>(i)) = cloud.positions.row(order[i]);
     const DetectionResult again = detectHoles(shuffled);
     ASSERT_EQ(again.loops.size(), result.loops.size());
     for (std::size_t l = 0; l < result.loops.size(); ++l) {
@@ -385,8 +394,9 @@ TEST(HoleDetection, DISABLED_MillionPointsTwentyHoles) {
     std::printf("1M detection with normals: %.2f s\n", seconds);
     printLoops("1M", result);
     // A jittered grid's mean nearest-neighbour distance (0.76) is well below its pitch (1).
-    expectHoles(result, cloud, cuts, 1, [side](const Eigen::Vector3d& p) { return rectangleBorderDistance(p, side, side); },
-                2.0);
+    expectHoles(
+        result, cloud, cuts, 1, [side](const Eigen::Vector3d& p) { return rectangleBorderDistance(p, side, side); },
+        2.0);
 }
 
 }  // namespace

@@ -6,8 +6,8 @@
 #include "mend/geometry/principal_axes.h"
 #include "mend/geometry/spacing.h"
 
-#include <Eigen/Geometry>
 #include <gtest/gtest.h>
+#include <Eigen/Geometry>
 
 #include <algorithm>
 #include <numeric>
@@ -227,7 +227,8 @@ TEST(Curvature, CylinderHasHalfTheInverseRadius) {
         }
     const KdTree tree(points);
     RowMatrixX3f normals(points.rows(), 3);
-    for (Eigen::Index i = 0; i < points.rows(); ++i) normals.row(i) << points(i, 0) / radius, points(i, 1) / radius, 0.0f;
+    for (Eigen::Index i = 0; i < points.rows(); ++i)
+        normals.row(i) << points(i, 0) / radius, points(i, 1) / radius, 0.0f;
     const std::vector<float> curvature = meanCurvature(tree, normals);
     for (int a = 0; a < 200; a += 7) {
         const int i = a * 120 + 60;  // away from the open ends

@@ -12,7 +12,9 @@ namespace {
 using namespace testing;
 
 INSTANTIATE_TEST_SUITE_P(, HoleSeeds, ::testing::Values(0u, 100u, 200u, 300u, 400u, 500u),
-                         [](const ::testing::TestParamInfo<unsigned>& info) { return "seed" + std::to_string(info.param); });
+                         [](const ::testing::TestParamInfo<unsigned>& info) {
+                             return "seed" + std::to_string(info.param);
+                         });
 
 TEST_P(HoleSeeds, StraightBorderScoresHighInteriorLow) {
     const Surface surface = plane(40, 40, 1.0, 1.0, seed(1));
@@ -86,8 +88,8 @@ TEST_P(HoleSeeds, NonUniformDensityWithNoise) {
     const DetectionResult result = detectHoles(cloud);
     printLoops("non-uniform", result);
     // Spacing here varies by 2.3x around the mean: the rim tolerance is in local spacings.
-    expectHoles(result, cloud, cuts, 1, [](const Eigen::Vector3d& p) { return rectangleBorderDistance(p, 120, 60); },
-                2.0);
+    expectHoles(
+        result, cloud, cuts, 1, [](const Eigen::Vector3d& p) { return rectangleBorderDistance(p, 120, 60); }, 2.0);
 }
 
 TEST_P(HoleSeeds, WhiteNoiseSamplingIsDetectedOnABlueNoiseSubset) {
@@ -157,8 +159,10 @@ TEST_P(HoleSeeds, SphereWithHolesAndNoise) {
     const Surface surface = sphere(30000, 1.0, seed(13));
     const double h = std::sqrt(4.0 * kPi / 30000);  // about the spacing
     std::vector<HoleCut> cuts;
-    const Eigen::Vector3d a = Eigen::Vector3d(1, 0.2, 0.3).normalized(), b = Eigen::Vector3d(-0.3, 1, -0.2).normalized(),
-                          c = Eigen::Vector3d(-0.2, -0.5, 1).normalized(), d = Eigen::Vector3d(-0.6, -0.7, -0.4).normalized();
+    const Eigen::Vector3d a = Eigen::Vector3d(1, 0.2, 0.3).normalized(),
+                          b = Eigen::Vector3d(-0.3, 1, -0.2).normalized(),
+                          c = Eigen::Vector3d(-0.2, -0.5, 1).normalized(),
+                          d = Eigen::Vector3d(-0.6, -0.7, -0.4).normalized();
     cuts.push_back(makeCut(a, a, round(10 * h), 10 * h));
     cuts.push_back(makeCut(b, b, ellipse(16 * h, 5 * h), 16 * h, 0.3));
     cuts.push_back(makeCut(c, c, star(10 * h, 0.35, 6), 13.5 * h));
@@ -194,11 +198,13 @@ TEST_P(HoleSeeds, BumpySurfaceWithHoles) {
     const Surface surface = bumpy(90, 70, 1.0, 3.0, 6.0, seed(17));
     auto at = [](double x, double y) {
         const double z = 3.0 * std::sin(x / 6.0) * std::cos(y / 6.0);
-        const double dx = 0.5 * std::cos(x / 6.0) * std::cos(y / 6.0), dy = -0.5 * std::sin(x / 6.0) * std::sin(y / 6.0);
+        const double dx = 0.5 * std::cos(x / 6.0) * std::cos(y / 6.0),
+                     dy = -0.5 * std::sin(x / 6.0) * std::sin(y / 6.0);
         return std::make_pair(Eigen::Vector3d(x, y, z), Eigen::Vector3d(-dx, -dy, 1.0).normalized());
     };
     std::vector<HoleCut> cuts;
-    for (const auto& [x, y, shape] : std::vector<std::tuple<double, double, int>>{{25, 25, 0}, {60, 30, 1}, {40, 52, 2}}) {
+    for (const auto& [x, y, shape] :
+         std::vector<std::tuple<double, double, int>>{{25, 25, 0}, {60, 30, 1}, {40, 52, 2}}) {
         const auto [c, n] = at(x, y);
         if (shape == 0) cuts.push_back(makeCut(c, n, round(6.0), 6.0));
         if (shape == 1) cuts.push_back(makeCut(c, n, ellipse(12.0, 4.0), 12.0, 0.8));
@@ -237,7 +243,8 @@ TEST_P(HoleSeeds, HoleIdsAndSelection) {
     for (const HoleLoop& loop : result.loops) {
         for (int32_t p : loop.points) EXPECT_EQ(result.holeId[p], loop.id);
     }
-    const std::size_t tagged = std::count_if(result.holeId.begin(), result.holeId.end(), [](int32_t id) { return id >= 0; });
+    const std::size_t tagged =
+        std::count_if(result.holeId.begin(), result.holeId.end(), [](int32_t id) { return id >= 0; });
     std::size_t loopPoints = 0;
     for (const HoleLoop& loop : result.loops) loopPoints += loop.points.size();
     EXPECT_EQ(tagged, loopPoints);
@@ -291,7 +298,8 @@ TEST_P(HoleSeeds, StableUnderShuffling) {
         std::set<int32_t> pointsA(a.loops[l].points.begin(), a.loops[l].points.end()), pointsB;
         for (int32_t p : b.loops[l].points) pointsB.insert(order[p]);
         std::vector<int32_t> common;
-        std::set_intersection(pointsA.begin(), pointsA.end(), pointsB.begin(), pointsB.end(), std::back_inserter(common));
+        std::set_intersection(pointsA.begin(), pointsA.end(), pointsB.begin(), pointsB.end(),
+                              std::back_inserter(common));
         EXPECT_GE(common.size(), 0.9 * std::max(pointsA.size(), pointsB.size())) << "loop " << l;
         EXPECT_NEAR(a.loops[l].perimeter, b.loops[l].perimeter, 0.05 * a.loops[l].perimeter);
     }
@@ -309,7 +317,8 @@ struct MarkedSheet {
     double spacing = 0.0;
 };
 
-MarkedSheet markedSheet(const std::vector<std::pair<Eigen::Vector2d, double>>& holes, float rim = 1.0f, float edge = 1.0f) {
+MarkedSheet markedSheet(const std::vector<std::pair<Eigen::Vector2d, double>>& holes, float rim = 1.0f,
+                        float edge = 1.0f) {
     MarkedSheet sheet;
     const RowMatrixX3f grid = jitteredPlane(40, 1.0f, 0.2f, 17);
     std::vector<Eigen::Index> kept;
@@ -333,7 +342,8 @@ MarkedSheet markedSheet(const std::vector<std::pair<Eigen::Vector2d, double>>& h
     for (std::size_t i = 0; i < n; ++i) {
         sheet.field.nearestDistance[i] = std::sqrt(nearest.distances2[static_cast<std::size_t>(nearest.begin(i))]);
         sheet.spacing += sheet.field.nearestDistance[i] / double(n);
-        const Eigen::Vector2d p = cloud.positions.row(static_cast<Eigen::Index>(i)).head<2>().cast<double>().transpose();
+        const Eigen::Vector2d p =
+            cloud.positions.row(static_cast<Eigen::Index>(i)).head<2>().cast<double>().transpose();
         for (const auto& [center, radius] : holes)
             if ((p - center).norm() < radius + 1.2) {
                 sheet.field.probability[i] = rim;
@@ -371,7 +381,8 @@ TEST(BoundaryLoops, MarkedRimsBecomeClosedOrderedLoops) {
         for (std::size_t i = 0; i < m; ++i) {
             EXPECT_GT(sheet.field.probability[static_cast<std::size_t>(loop.points[i])], 0.5f);
             const double step =
-                (sheet.cloud.positions.row(loop.points[i]) - sheet.cloud.positions.row(loop.points[(i + 1) % m])).norm();
+                (sheet.cloud.positions.row(loop.points[i]) - sheet.cloud.positions.row(loop.points[(i + 1) % m]))
+                    .norm();
             EXPECT_LE(step, LoopOptions{}.linkRadius * 1.5 * sheet.spacing) << "loop " << loop.id << " point " << i;
         }
         if (loop.isBorder) continue;

@@ -9,8 +9,8 @@
 #include "mend/holes/detect.h"
 #include "mend/holes/hole_loops.h"
 
-#include <Eigen/Geometry>
 #include <gtest/gtest.h>
+#include <Eigen/Geometry>
 
 #include <algorithm>
 #include <cmath>
@@ -111,8 +111,8 @@ inline Eigen::Vector3d anyPerpendicular(const Eigen::Vector3d& n) {
     return n.cross(axis).normalized();
 }
 
-inline HoleCut makeCut(const Eigen::Vector3d& center, const Eigen::Vector3d& normal, std::function<double(double)> radius,
-                double maxRadius, double rotation = 0.0) {
+inline HoleCut makeCut(const Eigen::Vector3d& center, const Eigen::Vector3d& normal,
+                       std::function<double(double)> radius, double maxRadius, double rotation = 0.0) {
     HoleCut cut;
     cut.center = center;
     cut.normal = normal.normalized();
@@ -136,12 +136,14 @@ inline std::function<double(double)> star(double r, double depth, int arms) {
 
 /// Blue-noise samples of a rectangle (Bridson's dart throwing) with a spacing that may vary
 /// with x: radius(x) is the smallest distance between two samples there.
-inline std::vector<Eigen::Vector2d> poissonDisk(double width, double height, const std::function<double(double)>& radiusAt,
-                                         double minRadius, double maxRadius, unsigned seed) {
+inline std::vector<Eigen::Vector2d> poissonDisk(double width, double height,
+                                                const std::function<double(double)>& radiusAt, double minRadius,
+                                                double maxRadius, unsigned seed) {
     std::mt19937 rng(seed);
     std::uniform_real_distribution<double> unit(0.0, 1.0);
     const double cell = minRadius / std::sqrt(2.0);
-    const int columns = static_cast<int>(std::ceil(width / cell)) + 1, rows = static_cast<int>(std::ceil(height / cell)) + 1;
+    const int columns = static_cast<int>(std::ceil(width / cell)) + 1,
+              rows = static_cast<int>(std::ceil(height / cell)) + 1;
     std::vector<int> grid(static_cast<std::size_t>(columns) * rows, -1);
     std::vector<Eigen::Vector2d> samples;
     std::vector<int> active;
@@ -218,7 +220,8 @@ inline Surface whiteNoisePlane(double width, double height, int count, unsigned 
 
 inline Surface bumpy(double width, double height, double r, double amplitude, double wavelength, unsigned seed) {
     Surface surface;
-    for (const Eigen::Vector2d& p : poissonDisk(width, height, [r](double) { return r; }, r, r, seed)) {
+    for (const Eigen::Vector2d& p : poissonDisk(
+             width, height, [r](double) { return r; }, r, r, seed)) {
         const double z = amplitude * std::sin(p.x() / wavelength) * std::cos(p.y() / wavelength);
         const double dx = amplitude / wavelength * std::cos(p.x() / wavelength) * std::cos(p.y() / wavelength);
         const double dy = -amplitude / wavelength * std::sin(p.x() / wavelength) * std::sin(p.y() / wavelength);
@@ -297,7 +300,7 @@ inline double meanSpacingOf(const PointCloud& cloud) { return meanSpacing(KdTree
 
 /// Distances (in spacings) of a loop's points to a rim, sorted.
 inline std::vector<double> sortedDistances(const HoleLoop& loop, const PointCloud& cloud, double h,
-                                    const std::function<double(const Eigen::Vector3d&)>& distance) {
+                                           const std::function<double(const Eigen::Vector3d&)>& distance) {
     std::vector<double> distances;
     for (int32_t p : loop.points) distances.push_back(distance(cloud.positions.row(p).cast<double>().transpose()) / h);
     std::sort(distances.begin(), distances.end());
@@ -307,8 +310,8 @@ inline std::vector<double> sortedDistances(const HoleLoop& loop, const PointClou
 /// Every loop point lies on the rim: within `tolerance` spacings of it.
 inline void expectOnRim(const std::vector<double>& distances, double tolerance, const char* what) {
     const long beyond = std::count_if(distances.begin(), distances.end(), [&](double d) { return d > tolerance; });
-    std::printf("  rim check %-8s %4zu pts, farthest %.2f, beyond %.1f: %ld\n", what, distances.size(), distances.back(),
-                tolerance, beyond);
+    std::printf("  rim check %-8s %4zu pts, farthest %.2f, beyond %.1f: %ld\n", what, distances.size(),
+                distances.back(), tolerance, beyond);
     EXPECT_EQ(beyond, 0) << what << ": " << beyond << " of " << distances.size() << " points off the rim, farthest "
                          << distances.back() << " spacings";
 }
@@ -339,8 +342,9 @@ constexpr double kResidualLimit = 1.75;
 /// A hole loop lies on its cut's rim: each point within `tolerance` spacings of the cut curve
 /// or, where no input point is that close, on the innermost surviving ring (see above) and
 /// within kRingLimit spacings of the curve.
-inline void expectHoleOnRim(const HoleLoop& loop, const PointCloud& cloud, double h, const HoleCut& cut, const KdTree& tree,
-                     double tolerance, const std::string& what, const std::vector<float>& probability) {
+inline void expectHoleOnRim(const HoleLoop& loop, const PointCloud& cloud, double h, const HoleCut& cut,
+                            const KdTree& tree, double tolerance, const std::string& what,
+                            const std::vector<float>& probability) {
     const std::set<int32_t> ring = innermostRing(cut, tree, h);
     long beyond = 0, onRing = 0, off = 0;
     double farthest = 0.0, farthestOff = 0.0;
@@ -357,13 +361,19 @@ inline void expectHoleOnRim(const HoleLoop& loop, const PointCloud& cloud, doubl
             if (std::getenv("MEND_DEBUG_RIM")) {
                 const std::size_t at = std::find(loop.points.begin(), loop.points.end(), p) - loop.points.begin();
                 const std::size_t m = loop.points.size();
-                auto rd = [&](int32_t q) { return cut.rimDistance(cloud.positions.row(q).cast<double>().transpose()) / h; };
-                std::printf("    P %.2f off point %d d %.2f (loop spacing %.3f, h %.3f) prev %.2f next %.2f\n", probability[p], p, d, h, h, rd(loop.points[(at + m - 1) % m]), rd(loop.points[(at + 1) % m]));
+                auto rd = [&](int32_t q) {
+                    return cut.rimDistance(cloud.positions.row(q).cast<double>().transpose()) / h;
+                };
+                std::printf("    P %.2f off point %d d %.2f (loop spacing %.3f, h %.3f) prev %.2f next %.2f\n",
+                            probability[p], p, d, h, h, rd(loop.points[(at + m - 1) % m]),
+                            rd(loop.points[(at + 1) % m]));
                 const Neighborhoods near = tree.radius(cloud.positions.row(p), static_cast<float>(3.0 * h));
                 for (int64_t e = near.begin(0); e < near.end(0); ++e) {
                     const int32_t q = near.indices[e];
-                    if (rd(q) < d) std::printf("      nearby %d at %.2f from p, rim %.2f, P %.2f, on loop %d\n", q, std::sqrt(near.distances2[e]) / h, rd(q), probability[q],
-                                               static_cast<int>(std::count(loop.points.begin(), loop.points.end(), q)));
+                    if (rd(q) < d)
+                        std::printf("      nearby %d at %.2f from p, rim %.2f, P %.2f, on loop %d\n", q,
+                                    std::sqrt(near.distances2[e]) / h, rd(q), probability[q],
+                                    static_cast<int>(std::count(loop.points.begin(), loop.points.end(), q)));
                 }
             }
         }
@@ -381,8 +391,8 @@ inline void expectHoleOnRim(const HoleLoop& loop, const PointCloud& cloud, doubl
 /// Checks that every cut is found exactly once as a hole running along its rim, that there are
 /// `borders` border loops (running along borderDistance == 0), and no other loop.
 inline void expectHoles(const DetectionResult& result, const PointCloud& cloud, const std::vector<HoleCut>& cuts,
-                 int borders, const std::function<double(const Eigen::Vector3d&)>& borderDistance = {},
-                 double tolerance = 1.5) {
+                        int borders, const std::function<double(const Eigen::Vector3d&)>& borderDistance = {},
+                        double tolerance = 1.5) {
     const double h = result.spacing;
     const KdTree tree(cloud.positions);
     std::vector<int> matches(cuts.size(), 0);
@@ -390,8 +400,8 @@ inline void expectHoles(const DetectionResult& result, const PointCloud& cloud, 
     for (const HoleLoop& loop : result.loops) {
         SCOPED_TRACE("loop " + std::to_string(loop.id) + " (" + loop.kind() + ", " +
                      std::to_string(loop.points.size()) + " points, centroid " + std::to_string(loop.centroid.x()) +
-                     " " + std::to_string(loop.centroid.y()) + " " + std::to_string(loop.centroid.z()) +
-                     ", side " + std::to_string(loop.sideScore) + ")");
+                     " " + std::to_string(loop.centroid.y()) + " " + std::to_string(loop.centroid.z()) + ", side " +
+                     std::to_string(loop.sideScore) + ")");
         if (loop.isBorder) {
             ++borderCount;
             if (borderDistance) expectOnRim(sortedDistances(loop, cloud, h, borderDistance), tolerance, "border");
@@ -412,10 +422,12 @@ inline void expectHoles(const DetectionResult& result, const PointCloud& cloud, 
         if (median <= tolerance) {
             ++matches[best];
             // In the loop's local spacing (the density may vary across the cloud).
-            expectHoleOnRim(loop, cloud, loop.spacing, cuts[best], tree, tolerance, "cut " + std::to_string(best), result.probability);
+            expectHoleOnRim(loop, cloud, loop.spacing, cuts[best], tree, tolerance, "cut " + std::to_string(best),
+                            result.probability);
         }
     }
-    for (std::size_t c = 0; c < cuts.size(); ++c) EXPECT_EQ(matches[c], 1) << "cut " << c << " found " << matches[c] << " times";
+    for (std::size_t c = 0; c < cuts.size(); ++c)
+        EXPECT_EQ(matches[c], 1) << "cut " << c << " found " << matches[c] << " times";
     EXPECT_EQ(borderCount, borders);
 }
 

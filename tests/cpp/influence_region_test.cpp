@@ -33,15 +33,18 @@ TEST(InfluenceRegion, OffsetIsAFewSpacingsForAFlatRoundHoleAndGrowsWithRoughness
     const HoledCloud starCloud = [] {
         RowMatrixX3f points, normals;
         heightField([](double, double) { return 0.0; }, points, normals);
-        return cut(points, normals,
-                   [](const Eigen::Vector3d& p) { return 12.0 + 3.0 * std::sin(10 * std::atan2(p.y(), p.x())) - p.head<2>().norm(); },
-                   Eigen::Vector3d::Zero(), Eigen::Vector3d::UnitZ());
+        return cut(
+            points, normals,
+            [](const Eigen::Vector3d& p) {
+                return 12.0 + 3.0 * std::sin(10 * std::atan2(p.y(), p.x())) - p.head<2>().norm();
+            },
+            Eigen::Vector3d::Zero(), Eigen::Vector3d::UnitZ());
     }();
     const KdTree starTree(starCloud.points);
     const InfluenceRegion star = computeInfluenceRegion(starTree, starCloud.normals, starCloud.outline, 0.0);
-    std::printf("R (spacings): flat round %.2f (k' %.3f), z-jittered rim %.2f (E' %.3f), star rim %.2f (k' %.3f)\n", flatR,
-                flat.curvature * flat.spacing, rough.offset / rough.spacing, std::sqrt(rough.variance) / rough.spacing,
-                star.offset / star.spacing, star.curvature * star.spacing);
+    std::printf("R (spacings): flat round %.2f (k' %.3f), z-jittered rim %.2f (E' %.3f), star rim %.2f (k' %.3f)\n",
+                flatR, flat.curvature * flat.spacing, rough.offset / rough.spacing,
+                std::sqrt(rough.variance) / rough.spacing, star.offset / star.spacing, star.curvature * star.spacing);
     // R = |E| (base + gain * roughness): the rough rims add to the flat one's R.
     EXPECT_GT(rough.offset - flat.offset, 0.5 * flat.spacing);
     EXPECT_GT(star.offset - flat.offset, 0.2 * flat.spacing);

@@ -54,7 +54,8 @@ TEST(ObjRead, NormalsByIndexWhenFacesNameNone) {
     EXPECT_EQ(points.cloud.normals(0, 2), 2.0f);  // as written: no faces to average over
     EXPECT_TRUE(points.triangles.empty());
     // Averaged over the corners that reference them, then normalised.
-    const Mesh averaged = parseText("v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 1 0 0\nvn 0 1 0\nf 1//1 2//1 3//1\nf 1//2 3//2 2//2\n");
+    const Mesh averaged =
+        parseText("v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 1 0 0\nvn 0 1 0\nf 1//1 2//1 3//1\nf 1//2 3//2 2//2\n");
     ASSERT_TRUE(averaged.cloud.hasNormals());
     EXPECT_NEAR(averaged.cloud.normals(0, 0), std::sqrt(0.5f), 1e-6f);
     // Only some vertices have normals: none are reported.

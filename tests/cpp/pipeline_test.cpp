@@ -54,9 +54,11 @@ TEST(Pipeline, KeepsInputRowsAndLabelsNewPoints) {
         EXPECT_NEAR(outIntensity->get(i), mean, 1e-4);
         EXPECT_LT(std::hypot(out.positions(Eigen::Index(i), 0), out.positions(Eigen::Index(i), 1)), 10.5);
     }
-    std::printf("pipeline: %zu loops, added %d for %ld removed\n", result.loops.size(), added, long(holed.removed.rows()));
+    std::printf("pipeline: %zu loops, added %d for %ld removed\n", result.loops.size(), added,
+                long(holed.removed.rows()));
     EXPECT_GT(added, 0.8 * holed.removed.rows());
-    for (const StageTiming& timing : result.timings) std::printf("  %-36s %.3fs\n", timing.name.c_str(), timing.seconds);
+    for (const StageTiming& timing : result.timings)
+        std::printf("  %-36s %.3fs\n", timing.name.c_str(), timing.seconds);
 
     const Attribute* detail = out.find("detail");
     ASSERT_TRUE(detail && detail->type == ScalarType::Float32);
@@ -70,7 +72,8 @@ TEST(Pipeline, DetailOnEveryPointOnlyFillsTheAttribute) {
     // The scan's detail texture on every input point (for viewing): the geometry is the
     // default's bit for bit, the holes' regions keep the values their synthesis used, and the
     // rest of the scan, 0 by default, gets the operator's value (non-zero on a rippled field).
-    const HoledCloud holed = fieldWithHole([](double x, double y) { return 0.3 * std::sin(0.9 * x) * std::sin(0.9 * y); }, 8, 8);
+    const HoledCloud holed =
+        fieldWithHole([](double x, double y) { return 0.3 * std::sin(0.9 * x) * std::sin(0.9 * y); }, 8, 8);
     PointCloud input;
     input.positions = holed.points;
     input.normals = holed.normals;
@@ -93,7 +96,8 @@ TEST(Pipeline, DetailOnEveryPointOnlyFillsTheAttribute) {
         zeroByDefault += a->get(i) == 0.0;
         nonZero += b->get(i) != 0.0;
     }
-    std::printf("detail everywhere: %zu of %zu input points 0 by default, %zu non-zero with the option\n", zeroByDefault, n, nonZero);
+    std::printf("detail everywhere: %zu of %zu input points 0 by default, %zu non-zero with the option\n",
+                zeroByDefault, n, nonZero);
     EXPECT_GT(zeroByDefault, n / 2);
     EXPECT_GT(nonZero, 0.99 * double(n));
     const bool stage = std::any_of(full.timings.begin(), full.timings.end(),

@@ -28,7 +28,8 @@ TEST(PlyErrors, HeaderProblemsNameTheLine) {
     EXPECT_TRUE(contains(parseError("plx\nformat ascii 1.0\nend_header\n"), "not a PLY file"));
     EXPECT_TRUE(contains(parseError(""), "not a PLY file"));
     EXPECT_TRUE(contains(parseError("ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\n"), "end_header"));
-    const std::string unknownType = parseError("ply\nformat ascii 1.0\nelement vertex 1\nproperty flaot x\nend_header\n");
+    const std::string unknownType =
+        parseError("ply\nformat ascii 1.0\nelement vertex 1\nproperty flaot x\nend_header\n");
     EXPECT_TRUE(contains(unknownType, "line 4")) << unknownType;
     EXPECT_TRUE(contains(unknownType, "flaot")) << unknownType;
     EXPECT_TRUE(contains(parseError("ply\nformat binary_middle_endian 1.0\nend_header\n"), "unknown format"));
@@ -39,8 +40,8 @@ TEST(PlyErrors, HeaderProblemsNameTheLine) {
                          "integer"));
     EXPECT_TRUE(contains(parseError("ply\nformat ascii 1.0\nproperty float x\nend_header\n"), "before any element"));
     EXPECT_TRUE(contains(parseError("ply\nformat ascii 1.0\nelement face 0\nend_header\n"), "no 'vertex' element"));
-    const std::string noZ = parseError(
-        "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nend_header\n1 2\n");
+    const std::string noZ =
+        parseError("ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nend_header\n1 2\n");
     EXPECT_TRUE(contains(noZ, "'z'")) << noZ;
 }
 
@@ -68,7 +69,8 @@ TEST(PlyErrors, AsciiValueProblemsNameElementRowPropertyAndLine) {
 TEST(PlyErrors, LyingCountsFailBeforeAllocating) {
     const std::string lie =
         "ply\nformat binary_little_endian 1.0\nelement vertex 4000000000000000000\nproperty double x\n"
-        "property double y\nproperty double z\nend_header\n" + std::string(48, '\0');
+        "property double y\nproperty double z\nend_header\n" +
+        std::string(48, '\0');
     const std::string message = parseError(lie);
     EXPECT_TRUE(contains(message, "element 'vertex', row 2")) << message;
     EXPECT_TRUE(contains(message, "truncated")) << message;
@@ -79,7 +81,8 @@ TEST(PlyErrors, LyingCountsFailBeforeAllocating) {
     // A list count that promises more items than the file holds.
     std::string faces =
         "ply\nformat binary_big_endian 1.0\nelement vertex 1\nproperty float x\nproperty float y\nproperty float z\n"
-        "element face 1\nproperty list uint int vertex_indices\nend_header\n" + std::string(12, '\0');
+        "element face 1\nproperty list uint int vertex_indices\nend_header\n" +
+        std::string(12, '\0');
     faces += std::string("\xff\xff\xff\xf0", 4) + std::string(8, '\0');
     const std::string listLie = parseError(faces);
     EXPECT_TRUE(contains(listLie, "element 'face', row 0, property 'vertex_indices'")) << listLie;
@@ -93,7 +96,8 @@ TEST(PlyErrors, LyingCountsFailBeforeAllocating) {
 TEST(PlyErrors, NegativeBinaryListCount) {
     std::string file =
         "ply\nformat binary_little_endian 1.0\nelement vertex 1\nproperty float x\nproperty float y\n"
-        "property float z\nelement face 2\nproperty list char int vertex_indices\nend_header\n" + std::string(12, '\0');
+        "property float z\nelement face 2\nproperty list char int vertex_indices\nend_header\n" +
+        std::string(12, '\0');
     file += std::string("\x01\x00\x00\x00\x00", 5) + "\xfe";
     const std::string message = parseError(file);
     EXPECT_TRUE(contains(message, "element 'face', row 1")) << message;
@@ -136,12 +140,10 @@ TEST(PlyErrors, GarbledBytesNeverCrash) {
         for (int trial = 0; trial < 3000; ++trial) {
             std::vector<uint8_t> bytes = original;
             const int flips = 1 + static_cast<int>(random() % 4);
-            for (int flip = 0; flip < flips; ++flip)
-                bytes[random() % bytes.size()] = static_cast<uint8_t>(random());
+            for (int flip = 0; flip < flips; ++flip) bytes[random() % bytes.size()] = static_cast<uint8_t>(random());
             try {
                 parse(bytes.data(), bytes.size());
-            } catch (const ParseError&) {
-            }
+            } catch (const ParseError&) {}
         }
     }
 }

@@ -1,6 +1,6 @@
 // PointCloud, Attribute and scalar-type basics.
-#include "mend/holes/coincident_points.h"
 #include "mend/point_cloud.h"
+#include "mend/holes/coincident_points.h"
 
 #include <gtest/gtest.h>
 
@@ -11,11 +11,11 @@ namespace {
 
 TEST(PointCloudScalarTypes, SizesNamesAndAliases) {
     const std::pair<const char*, ScalarType> names[] = {
-        {"char", ScalarType::Int8},     {"int8", ScalarType::Int8},       {"uchar", ScalarType::UInt8},
-        {"uint8", ScalarType::UInt8},   {"short", ScalarType::Int16},     {"int16", ScalarType::Int16},
-        {"ushort", ScalarType::UInt16}, {"uint16", ScalarType::UInt16},   {"int", ScalarType::Int32},
-        {"int32", ScalarType::Int32},   {"uint", ScalarType::UInt32},     {"uint32", ScalarType::UInt32},
-        {"float", ScalarType::Float32}, {"float32", ScalarType::Float32}, {"double", ScalarType::Float64},
+        {"char", ScalarType::Int8},      {"int8", ScalarType::Int8},       {"uchar", ScalarType::UInt8},
+        {"uint8", ScalarType::UInt8},    {"short", ScalarType::Int16},     {"int16", ScalarType::Int16},
+        {"ushort", ScalarType::UInt16},  {"uint16", ScalarType::UInt16},   {"int", ScalarType::Int32},
+        {"int32", ScalarType::Int32},    {"uint", ScalarType::UInt32},     {"uint32", ScalarType::UInt32},
+        {"float", ScalarType::Float32},  {"float32", ScalarType::Float32}, {"double", ScalarType::Float64},
         {"float64", ScalarType::Float64}};
     for (const auto& [name, type] : names) {
         ASSERT_TRUE(parseScalarType(name).has_value()) << name;
@@ -100,11 +100,11 @@ namespace {
 
 TEST(CoincidentPoints, FirstRowPerPositionInInputOrder) {
     RowMatrixX3f positions(6, 3);
-    positions << 1, 2, 3,   //
-        0, 0, 0,            //
-        1, 2, 3,            //
-        -0.0f, 0, -0.0f,    // the same position as row 1: -0 is 0
-        1, 2, 3.0000002f,   // one ulp away: its own position
+    positions << 1, 2, 3,  //
+        0, 0, 0,           //
+        1, 2, 3,           //
+        -0.0f, 0, -0.0f,   // the same position as row 1: -0 is 0
+        1, 2, 3.0000002f,  // one ulp away: its own position
         0, 0, 0;
     const CoincidentPoints coincident = findCoincidentPoints(positions);
     ASSERT_TRUE(coincident.any());

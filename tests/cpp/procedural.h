@@ -47,7 +47,8 @@ inline RowMatrixX3f objVertices(const std::string& path) {
         if (fields >> x >> y >> z) values.insert(values.end(), {x, y, z});
     }
     RowMatrixX3f points(static_cast<Eigen::Index>(values.size() / 3), 3);
-    for (Eigen::Index i = 0; i < points.rows(); ++i) points.row(i) << values[3 * i], values[3 * i + 1], values[3 * i + 2];
+    for (Eigen::Index i = 0; i < points.rows(); ++i)
+        points.row(i) << values[3 * i], values[3 * i + 1], values[3 * i + 2];
     return points;
 }
 

@@ -1,8 +1,8 @@
 // resampleHole on its own: the zero set of a known implicit, sampled inside the hole only, at
 // the input's density, with normals from the gradient, deterministic for a seed.
+#include "mend/smooth/resample.h"
 #include "mend/smooth/influence_region.h"
 #include "mend/smooth/rbf.h"
-#include "mend/smooth/resample.h"
 
 #include "smooth_scenes.h"
 
@@ -27,7 +27,8 @@ struct SphereHole {
         : cloud(sphereWithCap(0.6, 8000)),
           truth(MultiLevelRbf::fit(fibonacciSphere(8000, 1.0f), fibonacciSphere(8000, 1.0f).rowwise().normalized(),
                                    cloud.spacing)),
-          region(computeInfluenceRegion(KdTree(cloud.points), cloud.normals, cloud.loop, cloud.spacing)), tree(cloud.points) {}
+          region(computeInfluenceRegion(KdTree(cloud.points), cloud.normals, cloud.loop, cloud.spacing)),
+          tree(cloud.points) {}
 };
 
 const SphereHole& sphereHole() {
@@ -50,11 +51,12 @@ TEST(Resample, SamplesTheZeroSetInsideTheHoleOnly) {
         EXPECT_NEAR(patch.normals.row(i).norm(), 1.0f, 1e-5f);
         EXPECT_GT(patch.normals.row(i).cast<double>().dot(p.normalized()), 0.99) << "normal along grad f, outward";
     }
-    std::printf("[resample] %td samples for %td removed, %zu voxels, %zu crossings, farthest %.2e off the sphere, "
-                "nearest input %.2f spacings\n",
-                patch.points.rows(), s.cloud.removed.rows(), patch.voxels, patch.crossings, worstOff, closest / h);
-    EXPECT_LT(worstOff, 0.05 * h);         // on f = 0 after the Newton step (f fits the sphere)
-    EXPECT_GT(closest, 0.7 * h * 0.999);   // no duplicate of the rim
+    std::printf(
+        "[resample] %td samples for %td removed, %zu voxels, %zu crossings, farthest %.2e off the sphere, "
+        "nearest input %.2f spacings\n",
+        patch.points.rows(), s.cloud.removed.rows(), patch.voxels, patch.crossings, worstOff, closest / h);
+    EXPECT_LT(worstOff, 0.05 * h);        // on f = 0 after the Newton step (f fits the sphere)
+    EXPECT_GT(closest, 0.7 * h * 0.999);  // no duplicate of the rim
     EXPECT_GE(patch.crossings, static_cast<std::size_t>(patch.points.rows()));
     // At the input's density: the removed cap held as many points as the patch should.
     EXPECT_NEAR(double(patch.points.rows()) / double(s.cloud.removed.rows()), 1.0, 0.15);

@@ -1,7 +1,7 @@
 // Smooth completion (multi-level RBF, OpenVDB resampling, several holes) on procedural clouds
 // whose true surface, hole and rim are known.
-#include "mend/smooth/rbf.h"
 #include "mend/smooth/smooth_completion.h"
+#include "mend/smooth/rbf.h"
 
 #include "smooth_scenes.h"
 
@@ -41,12 +41,13 @@ TEST(SmoothCompletion, SphereCapIsFilledOnTheSphere) {
             worstNormal = std::max(worstNormal, std::acos(std::clamp(n.dot(rimNormal), -1.0, 1.0)));
     }
     const PatchChecks checks = check(cloud, patch);
-    std::printf("sphere cap: removed %ld, added %ld, region %zu, R %.2f spacings, levels %d, "
-                "max |r-1| %.2e, max normal angle: to the sphere's %.2f deg, to the nearest rim normal %.2f deg, "
-                "coverage %.4f, density %.3f, min dist %.2f\n",
-                long(cloud.removed.rows()), long(patch.points.rows()), stats.regionPoints, stats.offset / stats.spacing,
-                stats.rbfLevels, worstRadius, worstTrueNormal * 180 / M_PI, worstNormal * 180 / M_PI, checks.coverage,
-                checks.densityRatio, checks.minInputDistance);
+    std::printf(
+        "sphere cap: removed %ld, added %ld, region %zu, R %.2f spacings, levels %d, "
+        "max |r-1| %.2e, max normal angle: to the sphere's %.2f deg, to the nearest rim normal %.2f deg, "
+        "coverage %.4f, density %.3f, min dist %.2f\n",
+        long(cloud.removed.rows()), long(patch.points.rows()), stats.regionPoints, stats.offset / stats.spacing,
+        stats.rbfLevels, worstRadius, worstTrueNormal * 180 / M_PI, worstNormal * 180 / M_PI, checks.coverage,
+        checks.densityRatio, checks.minInputDistance);
     EXPECT_LT(worstRadius, 0.002);  // 0.2% of the radius
     EXPECT_LT(worstTrueNormal * 180 / M_PI, 2.0);
     EXPECT_LT(worstNormal * 180 / M_PI, 10.0);
@@ -68,8 +69,8 @@ TEST(SmoothCompletion, PlaneHoleIsFilledFlat) {
     }
     const PatchChecks checks = check(cloud, patch);
     std::printf("plane: removed %ld added %ld max |z| %.2e max normal tilt %.3f deg coverage %.4f min dist %.2f\n",
-                long(cloud.removed.rows()), long(patch.points.rows()), worstZ, worstNormal * 180 / M_PI, checks.coverage,
-                checks.minInputDistance);
+                long(cloud.removed.rows()), long(patch.points.rows()), worstZ, worstNormal * 180 / M_PI,
+                checks.coverage, checks.minInputDistance);
     EXPECT_LT(worstZ, 1e-3 * cloud.spacing);
     EXPECT_LT(worstNormal * 180 / M_PI, 0.5);
     EXPECT_GE(checks.coverage, 0.98);
@@ -103,10 +104,11 @@ TEST(SmoothCompletion, RelievedPlaneGetsApproximatingCoarseLevels) {
     double height, error, plainHeight, plainError;
     measure(patch, height, error);
     measure(reference, plainHeight, plainError);
-    std::printf("rippled plane: shape ratio %.2f, coarse regularization %.3f; mean |z| %.3f (interpolating %.3f), "
-                "mean error to the ripples %.3f (%.3f) spacings\n",
-                adaptive.shapeRatio, adaptive.coarseRegularization, height / cloud.spacing, plainHeight / cloud.spacing,
-                error / cloud.spacing, plainError / cloud.spacing);
+    std::printf(
+        "rippled plane: shape ratio %.2f, coarse regularization %.3f; mean |z| %.3f (interpolating %.3f), "
+        "mean error to the ripples %.3f (%.3f) spacings\n",
+        adaptive.shapeRatio, adaptive.coarseRegularization, height / cloud.spacing, plainHeight / cloud.spacing,
+        error / cloud.spacing, plainError / cloud.spacing);
     EXPECT_LT(adaptive.shapeRatio, 2.0);
     EXPECT_GT(adaptive.coarseRegularization, 0.15);
     EXPECT_EQ(plain.coarseRegularization, 0.0);
@@ -125,7 +127,8 @@ TEST(SmoothCompletion, CurvedCleanShapeKeepsInterpolating) {
     SmoothCompletionOptions off;
     off.shapeRegularization = 0.0;
     const ResampledPatch reference = fill(cloud, nullptr, off);
-    std::printf("sphere cap: shape ratio %.1f, coarse regularization %.3f\n", stats.shapeRatio, stats.coarseRegularization);
+    std::printf("sphere cap: shape ratio %.1f, coarse regularization %.3f\n", stats.shapeRatio,
+                stats.coarseRegularization);
     EXPECT_GT(stats.shapeRatio, 3.0);
     EXPECT_EQ(stats.coarseRegularization, 0.0);
     ASSERT_EQ(patch.points.rows(), reference.points.rows());
@@ -144,8 +147,8 @@ TEST(SmoothCompletion, SaddleHoleWithNonPlanarRimFollowsTheSaddle) {
         worst = std::max(worst, std::abs(patch.points(i, 2) - saddle(patch.points(i, 0), patch.points(i, 1))));
     const PatchChecks checks = check(cloud, patch);
     std::printf("saddle: removed %ld added %ld max |z - saddle| %.3e spacings, R %.2f, coverage %.4f, min dist %.2f\n",
-                long(cloud.removed.rows()), long(patch.points.rows()), worst / cloud.spacing, stats.offset / stats.spacing,
-                checks.coverage, checks.minInputDistance);
+                long(cloud.removed.rows()), long(patch.points.rows()), worst / cloud.spacing,
+                stats.offset / stats.spacing, checks.coverage, checks.minInputDistance);
     // The rim's normals tilt by up to 25 degrees; quadrics in those tilted frames do not
     // reproduce a saddle exactly: the patch sits ~0.09 spacings low at the centre (3% of the
     // rim's +-2.9 spacings of height).
@@ -166,7 +169,8 @@ TEST(SmoothCompletion, ElongatedHoleOnACurvedSheet) {
         const double x = patch.points(i, 0), y = patch.points(i, 1);
         worst = std::max(worst, std::abs(patch.points(i, 2) - trough(x, y)));
         EXPECT_LT(std::pow(x / 21.5, 2) + std::pow(y / 6.5, 2), 1.0)
-            << "at " << x << " " << y << " " << patch.points(i, 2) << " trough " << trough(x, y);  // inside the rim's ellipse
+            << "at " << x << " " << y << " " << patch.points(i, 2) << " trough "
+            << trough(x, y);  // inside the rim's ellipse
     }
     const PatchChecks checks = check(cloud, patch);
     std::printf("elongated: removed %ld added %ld max |z - trough| %.3e spacings coverage %.4f density %.3f\n",
@@ -219,9 +223,11 @@ TEST(SmoothCompletion, HoleAcrossACreaseRoundsItWithoutStraySheets) {
         if (w > 0.5f) points.emplace_back(0.0f, v, w), normals.emplace_back(1.0f, 0.0f, 0.0f);
     }
     RowMatrixX3f all(static_cast<Eigen::Index>(points.size()), 3), allNormals(all.rows(), 3);
-    for (std::size_t i = 0; i < points.size(); ++i) all.row(Eigen::Index(i)) = points[i], allNormals.row(Eigen::Index(i)) = normals[i];
-    const HoledCloud cloud = cut(all, allNormals, [](const Eigen::Vector3d& p) { return 9.0 - p.norm(); },
-                                 Eigen::Vector3d::Zero(), Eigen::Vector3d(1, 0, -1).normalized());
+    for (std::size_t i = 0; i < points.size(); ++i)
+        all.row(Eigen::Index(i)) = points[i], allNormals.row(Eigen::Index(i)) = normals[i];
+    const HoledCloud cloud = cut(
+        all, allNormals, [](const Eigen::Vector3d& p) { return 9.0 - p.norm(); }, Eigen::Vector3d::Zero(),
+        Eigen::Vector3d(1, 0, -1).normalized());
     auto offSurface = [](const Eigen::Vector3d& p) {
         // Distance to the L: the floor for x < 0, the wall for z > 0, the edge line otherwise.
         if (p.x() <= 0 && p.z() <= 0) return -p.z();
@@ -233,8 +239,8 @@ TEST(SmoothCompletion, HoleAcrossACreaseRoundsItWithoutStraySheets) {
     const ResampledPatch patch = fill(cloud);
     for (Eigen::Index i = 0; i < patch.points.rows(); ++i)
         worst = std::max(worst, offSurface(patch.points.row(i).cast<double>().transpose()));
-    std::printf("crease: added %td, farthest %.2f spacings off, coverage %.3f\n", patch.points.rows(), worst / cloud.spacing,
-                check(cloud, patch).coverage);
+    std::printf("crease: added %td, farthest %.2f spacings off, coverage %.3f\n", patch.points.rows(),
+                worst / cloud.spacing, check(cloud, patch).coverage);
     // A patch that rounds the crease stays within a few spacings of the corner; the flat
     // parts of the hole are covered (the rounded corner's 2-spacing band is not: 0.79).
     EXPECT_LT(worst, 4.0 * cloud.spacing);
@@ -254,8 +260,8 @@ TEST(MultiLevelRbf, InterpolatesItsCentersAndHasTheNormalsSign) {
     double worst = 0;
     for (Eigen::Index i = 0; i < points.rows(); ++i)
         worst = std::max(worst, std::abs(double(values[i])) / gradients.row(i).norm());
-    std::printf("rbf: %d levels, finest support %.2f spacings, max |f|/|grad f| at centres %.2e spacings\n", rbf.levels(),
-                rbf.support(rbf.levels() - 1) / spacing, worst / spacing);
+    std::printf("rbf: %d levels, finest support %.2f spacings, max |f|/|grad f| at centres %.2e spacings\n",
+                rbf.levels(), rbf.support(rbf.levels() - 1) / spacing, worst / spacing);
     EXPECT_LT(worst, 1e-3 * spacing);
     // Outside positive, inside negative, gradient along the normal.
     EXPECT_GT(rbf.value(Eigen::Vector3f(0, 0, 1.05f)), 0);
@@ -264,7 +270,8 @@ TEST(MultiLevelRbf, InterpolatesItsCentersAndHasTheNormalsSign) {
         EXPECT_GT(gradients.row(i).normalized().dot(normals.row(i)), 0.99f);
     // Levels: s_1 = 0.75 L_B, halving; the finest in (s0/2, s0].
     EXPECT_NEAR(rbf.support(0), 0.75 * 2 * std::sqrt(3.0), 0.01);
-    for (int level = 1; level < rbf.levels(); ++level) EXPECT_NEAR(rbf.support(level), rbf.support(level - 1) / 2, 1e-9);
+    for (int level = 1; level < rbf.levels(); ++level)
+        EXPECT_NEAR(rbf.support(level), rbf.support(level - 1) / 2, 1e-9);
     const double s0 = RbfOptions{}.finestSupport * spacing;
     EXPECT_LE(rbf.support(rbf.levels() - 1), s0 + 1e-9);
     EXPECT_GT(rbf.support(rbf.levels() - 1), s0 / 2);
@@ -296,7 +303,8 @@ TEST(SmoothCompletion, SeveralHolesInParallelMatchSerial) {
     RowMatrixX3f points, normals;
     heightField([](double x, double y) { return 0.01 * (x * x + y * y); }, points, normals);
     auto depth = [](const Eigen::Vector3d& p) {
-        return std::max(6.0 - (p.head<2>() - Eigen::Vector2d(-20, 0)).norm(), 8.0 - (p.head<2>() - Eigen::Vector2d(20, 5)).norm());
+        return std::max(6.0 - (p.head<2>() - Eigen::Vector2d(-20, 0)).norm(),
+                        8.0 - (p.head<2>() - Eigen::Vector2d(20, 5)).norm());
     };
     // Two holes: trace each rim separately.
     const HoledCloud left = cut(points, normals, depth, Eigen::Vector3d(-20, 0, 0), Eigen::Vector3d::UnitZ());
@@ -344,10 +352,11 @@ TEST(SmoothCompletion, TimeFollowsTheRegionNotTheCloud) {
     const double cpu = double(std::clock() - cpuStart) / CLOCKS_PER_SEC;
     const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wallStart).count();
     const PatchChecks checks = check(cloud, patch);
-    std::printf("134k sphere: removed %ld, added %ld, region %zu, voxels %zu, region %.3fs rbf %.3fs resample %.3fs, "
-                "wall %.3fs, process cpu %.3fs, coverage %.4f density %.3f\n",
-                long(cloud.removed.rows()), long(patch.points.rows()), stats.regionPoints, stats.voxels, stats.regionSeconds,
-                stats.rbfSeconds, stats.resampleSeconds, wall, cpu, checks.coverage, checks.densityRatio);
+    std::printf(
+        "134k sphere: removed %ld, added %ld, region %zu, voxels %zu, region %.3fs rbf %.3fs resample %.3fs, "
+        "wall %.3fs, process cpu %.3fs, coverage %.4f density %.3f\n",
+        long(cloud.removed.rows()), long(patch.points.rows()), stats.regionPoints, stats.voxels, stats.regionSeconds,
+        stats.rbfSeconds, stats.resampleSeconds, wall, cpu, checks.coverage, checks.densityRatio);
     EXPECT_GE(checks.coverage, 0.98);
     // The 1 s target is measured by bench/run.py (fill 134,000); timed asserts flake under load.
 }

@@ -20,10 +20,10 @@ namespace mend::testing {
 
 /// A cloud with a hole cut out of it, and everything the checks need to know about it.
 struct HoledCloud {
-    RowMatrixX3f points;    ///< kept points
-    RowMatrixX3f normals;   ///< their true normals
-    RowMatrixX3f removed;   ///< the cut-out true points
-    std::vector<int32_t> loop;  ///< rim: kept points within 1.5 spacings of the cut, by angle
+    RowMatrixX3f points;           ///< kept points
+    RowMatrixX3f normals;          ///< their true normals
+    RowMatrixX3f removed;          ///< the cut-out true points
+    std::vector<int32_t> loop;     ///< rim: kept points within 1.5 spacings of the cut, by angle
     std::vector<int32_t> outline;  ///< a cleaner rim: one point per spacing of angle
     double spacing = 0;
 };
@@ -31,8 +31,9 @@ struct HoledCloud {
 /// Cuts the points for which `depth` > 0 (depth ~ distance inside the cut) and traces the rim
 /// as the kept points with depth > -1.5 spacings, ordered by angle around `centre` in the plane
 /// with normal `axis`.
-inline HoledCloud cut(const RowMatrixX3f& all, const RowMatrixX3f& allNormals, const std::function<double(const Eigen::Vector3d&)>& depth,
-               const Eigen::Vector3d& center, const Eigen::Vector3d& axis) {
+inline HoledCloud cut(const RowMatrixX3f& all, const RowMatrixX3f& allNormals,
+                      const std::function<double(const Eigen::Vector3d&)>& depth, const Eigen::Vector3d& center,
+                      const Eigen::Vector3d& axis) {
     HoledCloud cloud;
     {
         const KdTree tree(all);
@@ -48,12 +49,14 @@ inline HoledCloud cut(const RowMatrixX3f& all, const RowMatrixX3f& allNormals, c
         cloud.normals.row(static_cast<Eigen::Index>(i)) = allNormals.row(kept[i]);
     }
     cloud.removed.resize(static_cast<Eigen::Index>(removed.size()), 3);
-    for (std::size_t i = 0; i < removed.size(); ++i) cloud.removed.row(static_cast<Eigen::Index>(i)) = all.row(removed[i]);
+    for (std::size_t i = 0; i < removed.size(); ++i)
+        cloud.removed.row(static_cast<Eigen::Index>(i)) = all.row(removed[i]);
     const Eigen::Vector3d u = axis.unitOrthogonal(), v = axis.cross(u);
     std::vector<std::pair<double, int32_t>> rim;
     for (Eigen::Index i = 0; i < cloud.points.rows(); ++i) {
         const Eigen::Vector3d p = cloud.points.row(i).cast<double>().transpose();
-        if (depth(p) > -1.5 * cloud.spacing) rim.push_back({std::atan2((p - center).dot(v), (p - center).dot(u)), int32_t(i)});
+        if (depth(p) > -1.5 * cloud.spacing)
+            rim.push_back({std::atan2((p - center).dot(v), (p - center).dot(u)), int32_t(i)});
     }
     std::sort(rim.begin(), rim.end());
     for (const auto& [angle, index] : rim) cloud.loop.push_back(index);
@@ -81,14 +84,16 @@ inline HoledCloud sphereWithCap(double angle, int n = 20000) {
     RowMatrixX3f normals = all.rowwise().normalized();
     const double height = std::cos(angle);
     // Depth: the arc distance inside the cut circle (negative outside it).
-    auto depth = [angle](const Eigen::Vector3d& p) { return angle - std::acos(std::clamp(p.z() / p.norm(), -1.0, 1.0)); };
-    return cut(all, normals, depth,
-               Eigen::Vector3d(0, 0, height), Eigen::Vector3d::UnitZ());
+    auto depth = [angle](const Eigen::Vector3d& p) {
+        return angle - std::acos(std::clamp(p.z() / p.norm(), -1.0, 1.0));
+    };
+    return cut(all, normals, depth, Eigen::Vector3d(0, 0, height), Eigen::Vector3d::UnitZ());
 }
 
 /// A height field z = height(x, y) sampled on a jittered 100 x 100 grid of spacing 1, centred at
 /// the origin, with true normals.
-inline void heightField(const std::function<double(double, double)>& height, RowMatrixX3f& points, RowMatrixX3f& normals) {
+inline void heightField(const std::function<double(double, double)>& height, RowMatrixX3f& points,
+                        RowMatrixX3f& normals) {
     points = jitteredPlane(100, 1.0f, 0.25f, 7);
     points.col(0).array() -= 49.5f;
     points.col(1).array() -= 49.5f;
@@ -115,8 +120,8 @@ inline HoledCloud fieldWithHole(const std::function<double(double, double)>& hei
 }
 
 struct PatchChecks {
-    double coverage = 0;        ///< removed points with an added point within 2 spacings
-    double densityRatio = 0;    ///< added / removed
+    double coverage = 0;          ///< removed points with an added point within 2 spacings
+    double densityRatio = 0;      ///< added / removed
     double minInputDistance = 0;  ///< in spacings
 };
 
@@ -138,7 +143,8 @@ inline PatchChecks check(const HoledCloud& cloud, const ResampledPatch& patch) {
     return result;
 }
 
-inline ResampledPatch fill(const HoledCloud& cloud, HolePatchStats* stats = nullptr, const SmoothCompletionOptions& options = {}) {
+inline ResampledPatch fill(const HoledCloud& cloud, HolePatchStats* stats = nullptr,
+                           const SmoothCompletionOptions& options = {}) {
     const KdTree tree(cloud.points);
     return completeHole(tree, cloud.normals, {0, cloud.loop, 0.0}, options, stats).patch;
 }
@@ -155,8 +161,9 @@ inline HoledCloud tongueWithoutItsTip(int n = 40000) {
         all.row(i) = (unit * radii).matrix().transpose();
         normals.row(i) = (unit / radii).matrix().normalized().transpose();
     }
-    return cut(all, normals, [](const Eigen::Vector3d& p) { return p.x() - 1.8; }, Eigen::Vector3d(1.8, 0, 0),
-               Eigen::Vector3d::UnitX());
+    return cut(
+        all, normals, [](const Eigen::Vector3d& p) { return p.x() - 1.8; }, Eigen::Vector3d(1.8, 0, 0),
+        Eigen::Vector3d::UnitX());
 }
 
 /// Distance of p from the tongue's surface, to first order (|F| / |grad F|).

@@ -1,8 +1,8 @@
 // Constrained texture optimization (paper 5.4): the optimizer's steps on small problems with
 // a known answer, and the synthesis as the detail stage runs it.
+#include "mend/detail/texture_synthesis.h"
 #include "mend/detail/patching_units.h"
 #include "mend/detail/texture_grid.h"
-#include "mend/detail/texture_synthesis.h"
 
 #include "detail_scenes.h"
 
@@ -15,8 +15,8 @@
 namespace mend {
 namespace {
 
-using testing::Evaluation;
 using testing::evaluate;
+using testing::Evaluation;
 using testing::HoleScene;
 using testing::makeScene;
 using testing::randomBumps;
@@ -58,7 +58,8 @@ Problem makeProblem(const HoleScene& scene, const std::vector<float>& field) {
     TextureGridOptions grid;
     grid.frameReference = Eigen::Vector3f::UnitX();
     const KdTree tree(scene.input);
-    problem.sources = buildTextureGrids(scene.input, scene.inputNormals, tree, centers, 3.0f * scene.spacing, {field.data()}, grid);
+    problem.sources =
+        buildTextureGrids(scene.input, scene.inputNormals, tree, centers, 3.0f * scene.spacing, {field.data()}, grid);
     return problem;
 }
 
@@ -92,7 +93,8 @@ TEST(TextureOptimizer, EStepIsTheWeightedMeanOfTheSamplesAndTheKnownValue) {
     std::vector<int> covered(x.size(), 0);
     for (std::size_t u = 0; u < p.units.size(); ++u)
         if (optimizer.matches()[u] >= 0)
-            for (int64_t m = p.units.offsets[u]; m < p.units.offsets[u + 1]; ++m) covered[static_cast<std::size_t>(p.units.members[m])] = 1;
+            for (int64_t m = p.units.offsets[u]; m < p.units.offsets[u + 1]; ++m)
+                covered[static_cast<std::size_t>(p.units.members[m])] = 1;
     int checked = 0;
     for (std::size_t i = 0; i < x.size(); ++i) {
         if (!covered[i]) continue;
@@ -143,7 +145,8 @@ TEST(TextureOptimizer, StepsNeverRaiseTheEnergyAndConverge) {
         EXPECT_LE(next, energy * (1.0 + 1e-9)) << "iteration " << iterations;
         energy = next;
     }
-    std::printf("[optimizer] %zu units, %zu sources: converged in %d iterations\n", p.units.size(), p.sources.size(), iterations);
+    std::printf("[optimizer] %zu units, %zu sources: converged in %d iterations\n", p.units.size(), p.sources.size(),
+                iterations);
     EXPECT_EQ(changed, 0) << "the matches still change after 50 iterations";
 }
 
@@ -189,7 +192,8 @@ TEST(TextureOptimizer, OutputMapsDeepPointsOntoTheSourcesDistribution) {
     RowMatrixX3f ring = p.positions.topRows(static_cast<Eigen::Index>(p.ring));
     const KdTree ringTree(ring);
     std::vector<double> depth(free.size());
-    for (std::size_t i = 0; i < free.size(); ++i) depth[i] = std::sqrt(ringTree.nearest(p.positions.row(free[i]).transpose()).second);
+    for (std::size_t i = 0; i < free.size(); ++i)
+        depth[i] = std::sqrt(ringTree.nearest(p.positions.row(free[i]).transpose()).second);
     const double holeDepth = *std::max_element(depth.begin(), depth.end());
     int deep = 0;
     for (std::size_t r = 0; r < order.size(); ++r) {
@@ -208,7 +212,8 @@ TEST(TextureSynthesis, EnergyFallsAndSeedsAreReproducible) {
     const HoleScene scene = makeScene(randomBumps(0.01f, 1.0f, 1.0f, 3), 100, 0.01f, 0.15f, 4);
     const DetailResult a = run(scene), b = run(scene);
     ASSERT_GE(a.energy.size(), 2u);
-    for (std::size_t i = 1; i < a.energy.size(); ++i) EXPECT_LE(a.energy[i], a.energy[i - 1] * (1.0 + 1e-9)) << "iteration " << i;
+    for (std::size_t i = 1; i < a.energy.size(); ++i)
+        EXPECT_LE(a.energy[i], a.energy[i - 1] * (1.0 + 1e-9)) << "iteration " << i;
     EXPECT_LT(a.energy.back(), a.energy.front());
     EXPECT_EQ(a.displacement, b.displacement) << "same seed, same output";
     DetailOptions other;
@@ -229,15 +234,19 @@ TEST(TextureSynthesis, CoarseToFineStartsFromTheCoarsePass) {
     const DetailResult single = run(scene, onePass), a = run(scene, coarseToFine), b = run(scene, coarseToFine);
     EXPECT_EQ(a.displacement, b.displacement) << "same seed, same output";
     EXPECT_NE(a.displacement, single.displacement) << "the coarse pass changes the start";
-    for (std::size_t i = 1; i < a.energy.size(); ++i) EXPECT_LE(a.energy[i], a.energy[i - 1] * (1.0 + 1e-9)) << "iteration " << i;
+    for (std::size_t i = 1; i < a.energy.size(); ++i)
+        EXPECT_LE(a.energy[i], a.energy[i - 1] * (1.0 + 1e-9)) << "iteration " << i;
     const Evaluation e = evaluate(scene, a);
     EXPECT_GT(e.detailRatio, 0.5);
     EXPECT_LT(e.detailRatio, 1.4);
-    std::printf("[coarse to fine] detail ratio %.3f (one pass %.3f), %d iterations, %.0f ms (one pass %.0f ms; texture %.0f / %.0f, "
-                "grids %.0f / %.0f, units %.0f / %.0f, synthesis %.0f / %.0f)\n",
-                e.detailRatio, evaluate(scene, single).detailRatio, a.iterations, 1e3 * a.timings.total, 1e3 * single.timings.total,
-                1e3 * a.timings.texture, 1e3 * single.timings.texture, 1e3 * a.timings.grids, 1e3 * single.timings.grids,
-                1e3 * a.timings.units, 1e3 * single.timings.units, 1e3 * a.timings.synthesis, 1e3 * single.timings.synthesis);
+    std::printf(
+        "[coarse to fine] detail ratio %.3f (one pass %.3f), %d iterations, %.0f ms (one pass %.0f ms; texture %.0f / "
+        "%.0f, "
+        "grids %.0f / %.0f, units %.0f / %.0f, synthesis %.0f / %.0f)\n",
+        e.detailRatio, evaluate(scene, single).detailRatio, a.iterations, 1e3 * a.timings.total,
+        1e3 * single.timings.total, 1e3 * a.timings.texture, 1e3 * single.timings.texture, 1e3 * a.timings.grids,
+        1e3 * single.timings.grids, 1e3 * a.timings.units, 1e3 * single.timings.units, 1e3 * a.timings.synthesis,
+        1e3 * single.timings.synthesis);
 }
 
 }  // namespace

@@ -58,8 +58,8 @@ struct StageTiming {
 
 /// One filled (selected) hole.
 struct FilledHole {
-    HoleLoop loop;           ///< the detected loop (id, kind, perimeter, diameter, area, ...)
-    HolePatchStats patch;    ///< what the smooth completion did (added points, region, timings)
+    HoleLoop loop;         ///< the detected loop (id, kind, perimeter, diameter, area, ...)
+    HolePatchStats patch;  ///< what the smooth completion did (added points, region, timings)
     /// What the detail stage did (all zero when detail is off or the hole added no point).
     struct Detail {
         bool ran = false;
@@ -70,7 +70,7 @@ struct FilledHole {
         double meanDisplacement = 0;  ///< mean |displacement| / |E|
         double amplitudeScale = 1;    ///< factor of DetailOptions::boundAmplitude (1 = not bounded)
         DetailTimings timings;
-        std::string error;            ///< empty, or why the patch was left smooth
+        std::string error;  ///< empty, or why the patch was left smooth
     } detail;
 };
 
@@ -87,10 +87,10 @@ struct FillResult {
     /// input had no normals, the estimated ones are given for its rows.
     PointCloud cloud;
     std::size_t inputPoints = 0;
-    std::vector<HoleLoop> loops;     ///< every detected loop (filled or not)
-    std::vector<FilledHole> holes;   ///< the selected holes, in increasing id order
+    std::vector<HoleLoop> loops;    ///< every detected loop (filled or not)
+    std::vector<FilledHole> holes;  ///< the selected holes, in increasing id order
     std::vector<StageTiming> timings;
-    double spacing = 0.0;            ///< |E| of the input
+    double spacing = 0.0;  ///< |E| of the input
     /// The detection's sampling regularity, and the size of the blue-noise subset it ran on
     /// when that was below RegularityOptions::minRegularity (0: it ran on every point; see
     /// detect.h).
@@ -122,7 +122,7 @@ FillResult fillHoles(const PointCloud& input, const FillOptions& options = {}, I
 
 /// The same after a detection the caller already ran (the Blender flow: detect, look, pick).
 /// @param[in] detection result of detectHoles on `input` with the same normals
-FillResult fillDetectedHoles(const PointCloud& input, const DetectionResult& detection,
-                             const FillOptions& options = {}, Interrupter* interrupter = nullptr);
+FillResult fillDetectedHoles(const PointCloud& input, const DetectionResult& detection, const FillOptions& options = {},
+                             Interrupter* interrupter = nullptr);
 
 }  // namespace mend

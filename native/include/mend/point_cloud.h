@@ -44,9 +44,13 @@ struct Attribute {
     void resize(std::size_t points) { bytes.resize(points * rowSize(), 0); }
 
     template <typename T>
-    T* data() { return reinterpret_cast<T*>(bytes.data()); }
+    T* data() {
+        return reinterpret_cast<T*>(bytes.data());
+    }
     template <typename T>
-    const T* data() const { return reinterpret_cast<const T*>(bytes.data()); }
+    const T* data() const {
+        return reinterpret_cast<const T*>(bytes.data());
+    }
 };
 
 /// Points with optional normals and attributes. Invariant: every attribute and the normals

@@ -1,8 +1,8 @@
 #include "mend/detail/detail_synthesis.h"
 
+#include "mend/geometry/local_quadric.h"
 #include "mend/geometry/principal_axes.h"
 #include "mend/numeric.h"
-#include "mend/geometry/local_quadric.h"
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
@@ -49,15 +49,17 @@ double secondsSince(std::chrono::steady_clock::time_point start) {
 struct SourceRegion {
     std::vector<PointIndex> candidates;  ///< nearest the centroid first
     std::vector<float> candidateDistances;
-    std::vector<PointIndex> detailPoints;  ///< the input points within detailRadius of the centroid, and the influence region
+    std::vector<PointIndex>
+        detailPoints;  ///< the input points within detailRadius of the centroid, and the influence region
     float detailRadius = 0.0f;
 };
 
-SourceRegion selectRegion(const KdTree& tree, const RowMatrixX3f& smoothPoints, const std::vector<PointIndex>& influence,
-                          int maxSources, float supportRadius) {
+SourceRegion selectRegion(const KdTree& tree, const RowMatrixX3f& smoothPoints,
+                          const std::vector<PointIndex>& influence, int maxSources, float supportRadius) {
     SourceRegion region;
     const Eigen::RowVector3f centroid = smoothPoints.colwise().mean();
-    const int take = static_cast<int>(std::min<std::size_t>(static_cast<std::size_t>(std::max(1, maxSources)), tree.size()));
+    const int take =
+        static_cast<int>(std::min<std::size_t>(static_cast<std::size_t>(std::max(1, maxSources)), tree.size()));
     const Neighborhoods nearest = tree.knn(centroid, take);
     region.candidates.assign(nearest.indices.begin(), nearest.indices.end());
     for (const float d2 : nearest.distances2) region.candidateDistances.push_back(std::sqrt(d2));
@@ -87,8 +89,14 @@ class DetailSynthesizer {
     DetailSynthesizer(const RowMatrixX3f& inputPositions, const RowMatrixX3f& inputNormals, const KdTree& inputTree,
                       const std::vector<PointIndex>& influence, const RowMatrixX3f& smoothPoints,
                       const RowMatrixX3f& smoothNormals, double spacing, const DetailOptions& options)
-        : inputPositions_(inputPositions), inputNormals_(inputNormals), inputTree_(inputTree), influence_(influence),
-          smoothPoints_(smoothPoints), smoothNormals_(smoothNormals), spacing_(spacing), options_(options),
+        : inputPositions_(inputPositions),
+          inputNormals_(inputNormals),
+          inputTree_(inputTree),
+          influence_(influence),
+          smoothPoints_(smoothPoints),
+          smoothNormals_(smoothNormals),
+          spacing_(spacing),
+          options_(options),
           smoothTree_(smoothPoints),
           supportRadius_(static_cast<float>((options.units.clusterScale + kUnitOverlap) * spacing)),
           coarseSupportRadius_(options.coarseClusterScale > 0.0
@@ -136,8 +144,8 @@ class DetailSynthesizer {
 void DetailSynthesizer::measureInput(DetailResult& result, Interrupter* interrupter) {
     const auto start = std::chrono::steady_clock::now();
     region_ = selectRegion(inputTree_, smoothPoints_, influence_, options_.maxSourceGrids, supportRadius_);
-    const DetailTexture texture =
-        computeDetailTexture(inputPositions_, inputNormals_, inputTree_, region_.detailPoints, options_.texture, interrupter);
+    const DetailTexture texture = computeDetailTexture(inputPositions_, inputNormals_, inputTree_, region_.detailPoints,
+                                                       options_.texture, interrupter);
     relief_.assign(static_cast<std::size_t>(inputPositions_.rows()), 0.0f);
     for (std::size_t r = 0; r < region_.detailPoints.size(); ++r) {
         const std::size_t i = static_cast<std::size_t>(region_.detailPoints[r]);
@@ -164,15 +172,18 @@ void DetailSynthesizer::buildSources(DetailResult& result, Interrupter* interrup
     gridOptions_ = options_.grid;
     synthesisOptions_ = options_.synthesis;
     if (influence_.size() >= 3) {
-        const Eigen::Vector3f axis = principalAxes(inputPositions_, influence_.data(), influence_.size()).axes.col(2).cast<float>();
+        const Eigen::Vector3f axis =
+            principalAxes(inputPositions_, influence_.data(), influence_.size()).axes.col(2).cast<float>();
         gridOptions_.frameReference = axis;
         synthesisOptions_.frameReference = axis;
     }
-    const std::vector<const float*> channels{result.inputDetail.data(), relief_.data()};  // kDetailChannel, kReliefChannel
-    sources_ = buildTextureGrids(inputPositions_, inputNormals_, inputTree_, clearCenters(supportRadius_), supportRadius_,
-                                 channels, gridOptions_, interrupter);
+    const std::vector<const float*> channels{result.inputDetail.data(),
+                                             relief_.data()};  // kDetailChannel, kReliefChannel
+    sources_ = buildTextureGrids(inputPositions_, inputNormals_, inputTree_, clearCenters(supportRadius_),
+                                 supportRadius_, channels, gridOptions_, interrupter);
     result.sourceGridCount = static_cast<int>(sources_.size());
-    if (sources_.size() == 0) throw InputError("synthesizeDetail: no input region far enough from the hole to copy detail from");
+    if (sources_.size() == 0)
+        throw InputError("synthesizeDetail: no input region far enough from the hole to copy detail from");
     if (coarseSupportRadius_ > 0.0f) {
         // Centres whose larger support lies inside the region whose detail is known (so the
         // texture costs nothing more), clear of the hole by that support, then every k-th of
@@ -190,8 +201,8 @@ void DetailSynthesizer::buildSources(DetailResult& result, Interrupter* interrup
         for (std::size_t c = 0; c < clear.size(); c += stride) coarseCenters.push_back(clear[c]);
         std::sort(coarseCenters.begin(), coarseCenters.end());
         if (!coarseCenters.empty())
-            coarseSources_ = buildTextureGrids(inputPositions_, inputNormals_, inputTree_, coarseCenters, coarseSupportRadius_,
-                                               channels, gridOptions_, interrupter);
+            coarseSources_ = buildTextureGrids(inputPositions_, inputNormals_, inputTree_, coarseCenters,
+                                               coarseSupportRadius_, channels, gridOptions_, interrupter);
     }
     result.timings.grids = secondsSince(start);
 }
@@ -200,7 +211,8 @@ void DetailSynthesizer::buildSources(DetailResult& result, Interrupter* interrup
 /// sources') on the input around the hole joined with the smooth patch, and the relief the
 /// patch already has (it interpolates the rim, so near the rim it carries the rim's relief).
 void DetailSynthesizer::measureOnPatch(Interrupter* interrupter, DetailResult& result) {
-    const std::size_t constrainedCount = target_.constrainedCount, smoothCount = static_cast<std::size_t>(smoothPoints_.rows());
+    const std::size_t constrainedCount = target_.constrainedCount,
+                      smoothCount = static_cast<std::size_t>(smoothPoints_.rows());
     const std::size_t regionCount = region_.detailPoints.size();
     RowMatrixX3f joint(static_cast<Eigen::Index>(regionCount + smoothCount), 3), jointNormals(joint.rows(), 3);
     std::vector<PointIndex> jointRow(static_cast<std::size_t>(inputPositions_.rows()), -1);
@@ -214,9 +226,11 @@ void DetailSynthesizer::measureOnPatch(Interrupter* interrupter, DetailResult& r
     jointNormals.bottomRows(static_cast<Eigen::Index>(smoothCount)) = smoothNormals_;
     std::vector<PointIndex> queries(constrainedCount + smoothCount);
     for (std::size_t c = 0; c < constrainedCount; ++c) queries[c] = jointRow[static_cast<std::size_t>(influence_[c])];
-    for (std::size_t s = 0; s < smoothCount; ++s) queries[constrainedCount + s] = static_cast<PointIndex>(regionCount + s);
+    for (std::size_t s = 0; s < smoothCount; ++s)
+        queries[constrainedCount + s] = static_cast<PointIndex>(regionCount + s);
     const KdTree jointTree(joint);
-    const DetailTexture onPatch = computeDetailTexture(joint, jointNormals, jointTree, queries, options_.texture, interrupter);
+    const DetailTexture onPatch =
+        computeDetailTexture(joint, jointNormals, jointTree, queries, options_.texture, interrupter);
     for (std::size_t c = 0; c < constrainedCount; ++c) {
         target_.known[kDetailChannel * target_.count + c] = onPatch.detail[c];
         target_.known[kReliefChannel * target_.count + c] = onPatch.relief[c];
@@ -243,8 +257,8 @@ void DetailSynthesizer::buildTargets(DetailResult& result, Interrupter* interrup
     target_.normals.bottomRows(static_cast<Eigen::Index>(smoothCount)) = smoothNormals_;
     result.smoothOwnRelief.assign(smoothCount, 0.0f);
     measureOnPatch(interrupter, result);
-    units_ = buildPatchingUnits(target_.positions, static_cast<PointIndex>(target_.constrainedCount), spacing_, options_.units,
-                                interrupter);
+    units_ = buildPatchingUnits(target_.positions, static_cast<PointIndex>(target_.constrainedCount), spacing_,
+                                options_.units, interrupter);
     result.unitCount = static_cast<int>(units_.size());
     result.timings.units = secondsSince(start);
 }
@@ -256,8 +270,9 @@ TextureSynthesisResult DetailSynthesizer::synthesize(DetailResult& result, Inter
         const auto unitStart = std::chrono::steady_clock::now();
         PatchingUnitOptions coarseUnitOptions = options_.units;
         coarseUnitOptions.clusterScale = options_.coarseClusterScale;
-        const PatchingUnits coarseUnits = buildPatchingUnits(target_.positions, static_cast<PointIndex>(target_.constrainedCount),
-                                                             spacing_, coarseUnitOptions, interrupter);
+        const PatchingUnits coarseUnits =
+            buildPatchingUnits(target_.positions, static_cast<PointIndex>(target_.constrainedCount), spacing_,
+                               coarseUnitOptions, interrupter);
         result.timings.units += secondsSince(unitStart);
         coarse = synthesizeTexture(target_.positions, target_.normals, coarseUnits, target_.constrained, target_.known,
                                    coarseSources_, synthesisOptions_, interrupter);
@@ -277,7 +292,8 @@ void DetailSynthesizer::taperAtRim(DetailResult& result) const {
     const Neighborhoods toInput = inputTree_.knn(smoothPoints_, 1);
     const double length = kRimTaper * double(supportRadius_);
     for (std::size_t s = 0; s < result.displacement.size(); ++s) {
-        const double t = std::min(1.0, std::sqrt(double(toInput.distances2[static_cast<std::size_t>(toInput.begin(s))])) / length);
+        const double t =
+            std::min(1.0, std::sqrt(double(toInput.distances2[static_cast<std::size_t>(toInput.begin(s))])) / length);
         result.displacement[s] = static_cast<float>(result.displacement[s] * smoothstep(t));
     }
 }
@@ -295,12 +311,14 @@ void DetailSynthesizer::boundAmplitude(DetailResult& result) const {
     const Neighborhoods toInput = inputTree_.knn(smoothPoints_, 1);
     std::vector<Eigen::Index> inside;
     for (std::size_t s = 0; s < smoothCount; ++s)
-        if (toInput.distances2[static_cast<std::size_t>(toInput.begin(s))] > kInsideDistance * kInsideDistance * spacing_ * spacing_)
+        if (toInput.distances2[static_cast<std::size_t>(toInput.begin(s))] >
+            kInsideDistance * kInsideDistance * spacing_ * spacing_)
             inside.push_back(static_cast<Eigen::Index>(s));
     RowMatrixX3f patchCenters;
     if (inside.size() >= kMinInsideCenters) {
         patchCenters.resize(static_cast<Eigen::Index>(inside.size()), 3);
-        for (std::size_t r = 0; r < inside.size(); ++r) patchCenters.row(static_cast<Eigen::Index>(r)) = smoothPoints_.row(inside[r]);
+        for (std::size_t r = 0; r < inside.size(); ++r)
+            patchCenters.row(static_cast<Eigen::Index>(r)) = smoothPoints_.row(inside[r]);
     } else {
         patchCenters = smoothPoints_;
     }
@@ -308,7 +326,8 @@ void DetailSynthesizer::boundAmplitude(DetailResult& result) const {
         quadricRoughnessTerms(smoothPoints_, smoothTree_, patchCenters, window, &result.displacement, &smoothNormals_);
     // The ring's windows are full discs of the same radius.
     RowMatrixX3f ringCenters(static_cast<Eigen::Index>(influence_.size()), 3);
-    for (std::size_t c = 0; c < influence_.size(); ++c) ringCenters.row(static_cast<Eigen::Index>(c)) = inputPositions_.row(influence_[c]);
+    for (std::size_t c = 0; c < influence_.size(); ++c)
+        ringCenters.row(static_cast<Eigen::Index>(c)) = inputPositions_.row(influence_[c]);
     const RoughnessTerms ring = quadricRoughnessTerms(inputPositions_, inputTree_, ringCenters, window);
     double scale = 1.0;
     const double ring2 = ring.uu, uu = patch.uu, uv = patch.uv, vv = patch.vv;
@@ -337,7 +356,8 @@ void DetailSynthesizer::correctRim(const TextureSynthesisResult& synthesis, Deta
     std::vector<float> rimError(constrainedCount, 0.0f);
     for (std::size_t k = 0; k < constrainedCount; ++k) {
         const double rimHeight = 0.0, own = target_.known[kReliefChannel * count + k];
-        rimError[k] = static_cast<float>(rimHeight - result.amplitudeScale * (matched[kReliefChannel * count + k] - own));
+        rimError[k] =
+            static_cast<float>(rimHeight - result.amplitudeScale * (matched[kReliefChannel * count + k] - own));
     }
     const KdTree rimTree(rim);
     const Neighborhoods nearest = rimTree.knn(smoothPoints_, kRimNeighbors);
@@ -346,7 +366,8 @@ void DetailSynthesizer::correctRim(const TextureSynthesisResult& synthesis, Deta
         const float nearest2 = nearest.count(s) ? nearest.distances2[static_cast<std::size_t>(nearest.begin(s))] : 0.0f;
         for (int64_t e = nearest.begin(s); e < nearest.end(s); ++e) {
             const std::size_t k = static_cast<std::size_t>(nearest.indices[static_cast<std::size_t>(e)]);
-            const double w = std::exp(-(nearest.distances2[static_cast<std::size_t>(e)] - nearest2) / (2.0 * spacing_ * spacing_));
+            const double w =
+                std::exp(-(nearest.distances2[static_cast<std::size_t>(e)] - nearest2) / (2.0 * spacing_ * spacing_));
             sum += w * rimError[k];
             weights += w;
         }
@@ -384,10 +405,12 @@ DetailResult synthesizeDetail(const RowMatrixX3f& inputPositions, const RowMatri
     const std::size_t smoothCount = static_cast<std::size_t>(smoothPoints.rows());
     if (inputNormals.rows() != inputPositions.rows() || inputTree.size() != inputCount)
         throw InputError("synthesizeDetail: input positions, normals and tree differ in count");
-    if (smoothNormals.rows() != smoothPoints.rows()) throw InputError("synthesizeDetail: smooth points and normals differ in count");
+    if (smoothNormals.rows() != smoothPoints.rows())
+        throw InputError("synthesizeDetail: smooth points and normals differ in count");
     if (!(spacing > 0.0)) throw InputError("synthesizeDetail: spacing must be positive");
     for (const PointIndex i : influenceRegion)
-        if (i < 0 || static_cast<std::size_t>(i) >= inputCount) throw InputError("synthesizeDetail: influence index out of range");
+        if (i < 0 || static_cast<std::size_t>(i) >= inputCount)
+            throw InputError("synthesizeDetail: influence index out of range");
 
     DetailResult result;
     result.displacedPositions = smoothPoints;
@@ -397,8 +420,8 @@ DetailResult synthesizeDetail(const RowMatrixX3f& inputPositions, const RowMatri
     result.smoothRelief.assign(smoothCount, 0.0f);
     result.displacement.assign(smoothCount, 0.0f);
     if (smoothCount == 0 || inputCount < 16) return result;
-    DetailSynthesizer synthesizer(inputPositions, inputNormals, inputTree, influenceRegion, smoothPoints, smoothNormals, spacing,
-                                  options);
+    DetailSynthesizer synthesizer(inputPositions, inputNormals, inputTree, influenceRegion, smoothPoints, smoothNormals,
+                                  spacing, options);
     synthesizer.measureInput(result, interrupter);
     synthesizer.buildSources(result, interrupter);
     synthesizer.buildTargets(result, interrupter);

@@ -2,9 +2,9 @@
 
 #include "mend/geometry/local_quadric.h"
 
-#include <Eigen/Dense>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
+#include <Eigen/Dense>
 
 #include <algorithm>
 #include <cmath>
@@ -51,13 +51,14 @@ struct TextureInputs {
 /// Pass 1 at query i: the small quadric's mean curvature and the wide base quadric (its height
 /// at the point is the relief), both fitted to the neighbours that face the point's way (the far
 /// side of a thin part, within the base fit's neighbours, would put the fit between the sheets).
-void fitQuadrics(const TextureInputs& in, std::size_t i, std::vector<Eigen::Vector3d>& local, std::vector<PointIndex>& sameSheet,
-                 DetailTexture& result, HeightQuadric& base) {
+void fitQuadrics(const TextureInputs& in, std::size_t i, std::vector<Eigen::Vector3d>& local,
+                 std::vector<PointIndex>& sameSheet, DetailTexture& result, HeightQuadric& base) {
     const Eigen::Vector3d normal = in.normal(i);
     if (normal.squaredNorm() < 1e-12) return;
     sameSheet.clear();
     for (int64_t j = in.neighbors.begin(i); j < in.neighbors.end(i); ++j)
-        if (in.normals.row(in.neighbors.indices[j]).cast<double>().dot(normal) >= 0.0) sameSheet.push_back(in.neighbors.indices[j]);
+        if (in.normals.row(in.neighbors.indices[j]).cast<double>().dot(normal) >= 0.0)
+            sameSheet.push_back(in.neighbors.indices[j]);
     const int count = static_cast<int>(sameSheet.size());
     localCoordinates(in.positions, in.position(i), tangentFrame(normal.normalized()), sameSheet.data(), count, local);
     if (const auto small = fitLocalQuadric(local.data(), std::min(count, kCurvatureK), true))
@@ -127,7 +128,8 @@ DetailTexture computeDetailTexture(const RowMatrixX3f& positions, const RowMatri
     const Eigen::Index total = positions.rows();
     if (normals.rows() != total || static_cast<Eigen::Index>(tree.size()) != total)
         throw InputError("computeDetailTexture: positions, normals and tree differ in count");
-    if (options.k < 3 || options.baseK < 6) throw InputError("computeDetailTexture: k >= 3 and baseK >= 6 are required");
+    if (options.k < 3 || options.baseK < 6)
+        throw InputError("computeDetailTexture: k >= 3 and baseK >= 6 are required");
     std::vector<PointIndex> queries = queryPoints;
     if (queries.empty()) {
         queries.resize(static_cast<std::size_t>(total));
@@ -150,14 +152,16 @@ DetailTexture computeDetailTexture(const RowMatrixX3f& positions, const RowMatri
     // bilateral filter: it damps c by about a seventh.
     const Neighborhoods neighbors = tree.knn(queryPositions, std::max({options.k, kCurvatureK, options.baseK}));
     throwIfInterrupted(interrupter, 20);
-    TextureInputs in{positions, normals, queries, neighbors, options, std::vector<int32_t>(static_cast<std::size_t>(total), -1)};
+    TextureInputs in{positions, normals, queries,
+                     neighbors, options, std::vector<int32_t>(static_cast<std::size_t>(total), -1)};
     for (std::size_t i = 0; i < n; ++i) in.queryOf[static_cast<std::size_t>(queries[i])] = static_cast<int32_t>(i);
 
     std::vector<HeightQuadric> base(n);
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 256), [&](const auto& range) {
         std::vector<Eigen::Vector3d> local;
         std::vector<PointIndex> sameSheet;
-        for (std::size_t i = range.begin(); i != range.end(); ++i) fitQuadrics(in, i, local, sameSheet, result, base[i]);
+        for (std::size_t i = range.begin(); i != range.end(); ++i)
+            fitQuadrics(in, i, local, sameSheet, result, base[i]);
     });
     throwIfInterrupted(interrupter, 60);
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 256), [&](const auto& range) {

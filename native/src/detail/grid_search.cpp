@@ -71,10 +71,10 @@ struct GridIndex::Impl {
     int dims = 0;
     // Exact: principal-axis coordinates, sorted on the first axis.
     Eigen::VectorXf mean;
-    Eigen::MatrixXf axes;          // dims x dims, columns by decreasing variance
-    std::vector<float> rotated;    // count x dims, in sorted order
-    std::vector<float> firstAxis;  // sorted
-    std::vector<int32_t> order;    // sorted position -> grid index
+    Eigen::MatrixXf axes;             // dims x dims, columns by decreasing variance
+    std::vector<float> rotated;       // count x dims, in sorted order
+    std::vector<float> firstAxis;     // sorted
+    std::vector<int32_t> order;       // sorted position -> grid index
     std::vector<int64_t> positionOf;  // grid index -> sorted position
     std::vector<float> leadColumns;   // first leadDims() coordinates, coordinate-major, sorted order
 
@@ -94,7 +94,8 @@ struct GridIndex::Impl {
                 for (int t = 0; t < n; ++t) secondChunk[t] = firstChunk[t];
             float* out = d < kChunk ? firstChunk : secondChunk;
             const float r = rq[d];
-            const float* column = leadColumns.data() + static_cast<std::size_t>(d) * static_cast<std::size_t>(count) + first;
+            const float* column =
+                leadColumns.data() + static_cast<std::size_t>(d) * static_cast<std::size_t>(count) + first;
             for (int t = 0; t < n; ++t) out[t] += (r - column[t]) * (r - column[t]);
         }
         if (lead <= kChunk)
@@ -137,7 +138,8 @@ struct GridIndex::Impl {
                 leadSums(rq, first, static_cast<int>(end - first), sums, sums2);
                 for (int64_t t = 0; t < end - first; ++t) {
                     const int64_t p = side.left ? end - 1 - t : first + t;
-                    const float gap = side.left ? key - firstAxis[static_cast<std::size_t>(p)] : firstAxis[static_cast<std::size_t>(p)] - key;
+                    const float gap = side.left ? key - firstAxis[static_cast<std::size_t>(p)]
+                                                : firstAxis[static_cast<std::size_t>(p)] - key;
                     if (gap * gap >= worst) {  // this side's walk ends here
                         side.done = true;
                         break;
@@ -170,7 +172,8 @@ struct GridIndex::Impl {
             if (side.sum[at] > worst || side.sum2[at] > worst) continue;
             if (skipCount > 0 && std::find(skip, skip + skipCount, p) != skip + skipCount) continue;
             const float* row = rotated.data() + p * dims;
-            const float d = lead <= kChunk ? side.sum[at] : continueBoundedDistance(rq, row, lead, dims, side.sum2[at], worst);
+            const float d =
+                lead <= kChunk ? side.sum[at] : continueBoundedDistance(rq, row, lead, dims, side.sum2[at], worst);
             best.offer(d, order[static_cast<std::size_t>(p)]);
         }
     }
@@ -180,7 +183,8 @@ struct GridIndex::Impl {
     /// distances differ, the k nearest are one set whatever the order grids were seen in, the
     /// set the walk alone finds; the count is returned. On a tie there it returns -1 and the
     /// walk alone decides.
-    int seededSearch(const float* rq, int k, const int32_t* seeds, int seedCount, int32_t* indices, float* distances2) const {
+    int seededSearch(const float* rq, int k, const int32_t* seeds, int seedCount, int32_t* indices,
+                     float* distances2) const {
         Best seeded(k + 1);
         constexpr int kMaxSeeds = 32;
         int64_t seedPositions[kMaxSeeds];
@@ -189,7 +193,8 @@ struct GridIndex::Impl {
             const int32_t g = seeds[t];
             if (g < 0 || g >= count) continue;
             const int64_t position = positionOf[static_cast<std::size_t>(g)];
-            if (std::find(seedPositions, seedPositions + seededCount, position) != seedPositions + seededCount) continue;
+            if (std::find(seedPositions, seedPositions + seededCount, position) != seedPositions + seededCount)
+                continue;
             seedPositions[seededCount++] = position;
             seeded.offer(boundedDistance(rq, rotated.data() + position * dims, dims, INFINITY), g);
         }
@@ -221,7 +226,8 @@ GridIndex::GridIndex(const float* grids, int64_t count, int dims) : impl_(std::m
     s.count = count;
     s.dims = dims;
     if (count == 0) return;
-    const Eigen::Map<const Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> data(grids, count, dims);
+    const Eigen::Map<const Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> data(grids, count,
+                                                                                                       dims);
     s.mean = data.colwise().mean().transpose();
     const Eigen::MatrixXd centerd = (data.rowwise() - s.mean.transpose()).cast<double>();
     const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eigen(centerd.transpose() * centerd);
@@ -233,7 +239,8 @@ GridIndex::GridIndex(const float* grids, int64_t count, int dims) : impl_(std::m
         return projected(a, 0) < projected(b, 0) || (projected(a, 0) == projected(b, 0) && a < b);
     });
     s.positionOf.resize(static_cast<std::size_t>(count));
-    for (int64_t p = 0; p < count; ++p) s.positionOf[static_cast<std::size_t>(s.order[static_cast<std::size_t>(p)])] = p;
+    for (int64_t p = 0; p < count; ++p)
+        s.positionOf[static_cast<std::size_t>(s.order[static_cast<std::size_t>(p)])] = p;
     s.rotated.resize(static_cast<std::size_t>(count * dims));
     s.firstAxis.resize(static_cast<std::size_t>(count));
     const int lead = s.leadDims();
@@ -270,7 +277,8 @@ int GridIndex::knn(const float* query, int k, int32_t* indices, float* distances
 int bruteForceGridKnn(const float* grids, int64_t count, int dims, const float* query, int k, int32_t* indices,
                       float* distances2) {
     Best best(k);
-    for (int64_t g = 0; g < count; ++g) best.offer(squaredDistance(query, grids + g * dims, dims), static_cast<int32_t>(g));
+    for (int64_t g = 0; g < count; ++g)
+        best.offer(squaredDistance(query, grids + g * dims, dims), static_cast<int32_t>(g));
     return best.write(indices, distances2);
 }
 
@@ -292,8 +300,7 @@ float gridMatchCost(const float* a, const float* b, int m) {
     gridDerivatives(a, m, ax, ay);
     gridDerivatives(b, m, bx, by);
     float cost = 0.0f;
-    for (int t = 0; t < nodes; ++t)
-        cost += std::abs(a[t] - b[t]) + std::abs(ax[t] - bx[t]) + std::abs(ay[t] - by[t]);
+    for (int t = 0; t < nodes; ++t) cost += std::abs(a[t] - b[t]) + std::abs(ax[t] - bx[t]) + std::abs(ay[t] - by[t]);
     return cost;
 }
 

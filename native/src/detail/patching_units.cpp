@@ -30,7 +30,8 @@ std::vector<Eigen::Vector3d> growClusters(const RowMatrixX3f& points, const KdTr
     std::vector<PointIndex> cluster;
     while (true) {
         if (seed < 0) {
-            while (!front.empty() && units.clusterOfPoint[static_cast<std::size_t>(front.front())] >= 0) front.pop_front();
+            while (!front.empty() && units.clusterOfPoint[static_cast<std::size_t>(front.front())] >= 0)
+                front.pop_front();
             if (!front.empty()) {
                 seed = front.front();
                 front.pop_front();
@@ -41,7 +42,8 @@ std::vector<Eigen::Vector3d> growClusters(const RowMatrixX3f& points, const KdTr
             }
         }
         const int32_t id = static_cast<int32_t>(centroids.size());
-        const Neighborhoods candidates = tree.radius(points.row(seed), static_cast<float>(kCandidateReach * boundRadius));
+        const Neighborhoods candidates =
+            tree.radius(points.row(seed), static_cast<float>(kCandidateReach * boundRadius));
         cluster.assign(1, seed);
         units.clusterOfPoint[static_cast<std::size_t>(seed)] = id;
         Eigen::Vector3d sum = points.row(seed).transpose().cast<double>();
@@ -56,7 +58,8 @@ std::vector<Eigen::Vector3d> growClusters(const RowMatrixX3f& points, const KdTr
             const Eigen::Vector3d p = points.row(q).transpose().cast<double>();
             const Eigen::Vector3d centroid = (sum + p) / static_cast<double>(cluster.size() + 1);
             double radius2 = (p - centroid).squaredNorm();
-            for (const PointIndex m : cluster) radius2 = std::max(radius2, (points.row(m).transpose().cast<double>() - centroid).squaredNorm());
+            for (const PointIndex m : cluster)
+                radius2 = std::max(radius2, (points.row(m).transpose().cast<double>() - centroid).squaredNorm());
             if (radius2 > boundRadius * boundRadius) {
                 next = q;  // the next seed is this neighbour of the cluster
                 continue;
@@ -79,7 +82,8 @@ PatchingUnits buildPatchingUnits(const RowMatrixX3f& points, PointIndex firstSmo
     StageScope stage(interrupter, "patching units");
     const PointIndex n = static_cast<PointIndex>(points.rows());
     if (!(spacing > 0.0)) throw InputError("buildPatchingUnits: spacing must be positive");
-    if (firstSmoothPoint < 0 || firstSmoothPoint > n) throw InputError("buildPatchingUnits: firstSmoothPoint out of range");
+    if (firstSmoothPoint < 0 || firstSmoothPoint > n)
+        throw InputError("buildPatchingUnits: firstSmoothPoint out of range");
     if (!(options.clusterScale > 0.0)) throw InputError("buildPatchingUnits: clusterScale must be positive");
     PatchingUnits units;
     units.clusterOfPoint.assign(static_cast<std::size_t>(n), -1);
@@ -87,19 +91,22 @@ PatchingUnits buildPatchingUnits(const RowMatrixX3f& points, PointIndex firstSmo
     const KdTree tree(points);
     const double grownRadius = (options.clusterScale + kUnitOverlap) * spacing;
     units.grownRadius = grownRadius;
-    const std::vector<Eigen::Vector3d> centroids = growClusters(points, tree, options.clusterScale * spacing, units, interrupter);
+    const std::vector<Eigen::Vector3d> centroids =
+        growClusters(points, tree, options.clusterScale * spacing, units, interrupter);
     units.clusterCount = static_cast<int32_t>(centroids.size());
 
     // Growth to R_C about each centroid (the overlap); keep clusters touching smooth points.
     RowMatrixX3f centers(static_cast<Eigen::Index>(centroids.size()), 3);
-    for (std::size_t c = 0; c < centroids.size(); ++c) centers.row(static_cast<Eigen::Index>(c)) = centroids[c].transpose().cast<float>();
+    for (std::size_t c = 0; c < centroids.size(); ++c)
+        centers.row(static_cast<Eigen::Index>(c)) = centroids[c].transpose().cast<float>();
     const Neighborhoods grown = tree.radius(centers, static_cast<float>(grownRadius));
     for (std::size_t c = 0; c < centroids.size(); ++c) {
         bool hasSmooth = false;
         for (int64_t m = grown.begin(c); m < grown.end(c) && !hasSmooth; ++m)
             hasSmooth = grown.indices[static_cast<std::size_t>(m)] >= firstSmoothPoint;
         if (!hasSmooth) continue;
-        units.members.insert(units.members.end(), grown.indices.begin() + grown.begin(c), grown.indices.begin() + grown.end(c));
+        units.members.insert(units.members.end(), grown.indices.begin() + grown.begin(c),
+                             grown.indices.begin() + grown.end(c));
         units.offsets.push_back(static_cast<int64_t>(units.members.size()));
         units.origins.push_back(grown.indices[static_cast<std::size_t>(grown.begin(c))]);
         units.clusterOfUnit.push_back(static_cast<int32_t>(c));

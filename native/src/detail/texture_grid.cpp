@@ -2,9 +2,9 @@
 
 #include "mend/geometry/principal_axes.h"
 
-#include <Eigen/Geometry>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
+#include <Eigen/Geometry>
 
 #include <algorithm>
 #include <cmath>
@@ -85,7 +85,8 @@ GridStencil makeGridStencil(const float* projected, int64_t count, const GridFra
                 stencil.weights[base + static_cast<std::size_t>(t)] = w;
                 sum += w;
             }
-            for (int t = 0; t < take; ++t) stencil.weights[base + static_cast<std::size_t>(t)] /= (sum > 0.0f ? sum : 1.0f);
+            for (int t = 0; t < take; ++t)
+                stencil.weights[base + static_cast<std::size_t>(t)] /= (sum > 0.0f ? sum : 1.0f);
         }
     return stencil;
 }
@@ -155,8 +156,10 @@ TextureGrids buildTextureGrids(const RowMatrixX3f& positions, const RowMatrixX3f
             const GridStencil stencil = makeGridStencil(projected.data(), count, frames[i], options);
             values.resize(static_cast<std::size_t>(count));
             for (int c = 0; c < channels; ++c) {
-                for (int64_t q = 0; q < count; ++q) values[static_cast<std::size_t>(q)] = channelValues[static_cast<std::size_t>(c)][members[q]];
-                applyGridStencil(stencil, values.data(), scratch.data() + (static_cast<std::size_t>(c) * n + i) * nodes);
+                for (int64_t q = 0; q < count; ++q)
+                    values[static_cast<std::size_t>(q)] = channelValues[static_cast<std::size_t>(c)][members[q]];
+                applyGridStencil(stencil, values.data(),
+                                 scratch.data() + (static_cast<std::size_t>(c) * n + i) * nodes);
             }
             valid[i] = 1;
         }

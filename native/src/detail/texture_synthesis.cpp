@@ -114,7 +114,8 @@ std::vector<float> histogramBlend(const RowMatrixX3f& positions, const std::vect
     for (std::size_t i = 0; i < fixed.size(); ++i) rim.row(static_cast<Eigen::Index>(i)) = positions.row(fixed[i]);
     const KdTree rimTree(rim);
     std::vector<double> depth(free.size());
-    for (std::size_t i = 0; i < free.size(); ++i) depth[i] = std::sqrt(rimTree.nearest(positions.row(free[i]).transpose()).second);
+    for (std::size_t i = 0; i < free.size(); ++i)
+        depth[i] = std::sqrt(rimTree.nearest(positions.row(free[i]).transpose()).second);
     const double holeDepth = *std::max_element(depth.begin(), depth.end());
     const double ramp = std::min(length, kHistogramFeatherDepth * holeDepth);
     for (std::size_t i = 0; i < free.size(); ++i) {
@@ -126,8 +127,8 @@ std::vector<float> histogramBlend(const RowMatrixX3f& positions, const std::vect
 
 /// Rank-preserving map of the unconstrained values of every channel onto the distribution of
 /// the source grids' node values, feathered in from the constrained points.
-void matchHistograms(const RowMatrixX3f& positions, const std::vector<uint8_t>& constrained, const TextureGrids& sources,
-                     const std::vector<UnitGeometry>& geometry, std::vector<float>& x) {
+void matchHistograms(const RowMatrixX3f& positions, const std::vector<uint8_t>& constrained,
+                     const TextureGrids& sources, const std::vector<UnitGeometry>& geometry, std::vector<float>& x) {
     const std::size_t pointCount = constrained.size();
     std::vector<PointIndex> free, fixed;
     for (std::size_t p = 0; p < pointCount; ++p) (constrained[p] ? fixed : free).push_back(static_cast<PointIndex>(p));
@@ -151,7 +152,8 @@ void matchHistograms(const RowMatrixX3f& positions, const std::vector<uint8_t>& 
             const double at = (static_cast<double>(r) + 0.5) / (last + 1.0) * static_cast<double>(nodeCount - 1);
             const std::size_t lo = static_cast<std::size_t>(at);
             const std::size_t hi = std::min(lo + 1, nodeCount - 1);
-            const float target = static_cast<float>(reference[lo] + (at - double(lo)) * (reference[hi] - reference[lo]));
+            const float target =
+                static_cast<float>(reference[lo] + (at - double(lo)) * (reference[hi] - reference[lo]));
             const std::size_t i = static_cast<std::size_t>(order[r]);
             float& v = values[free[i]];
             v += blend[i] * (target - v);
@@ -178,8 +180,8 @@ struct TextureOptimizer::Impl {
     std::vector<UnitGeometry> geometry;  ///< per unit: frame, stencil, members' node coordinates
     std::vector<float> entries;          ///< the database: every source grid in kRotations turns
     std::unique_ptr<GridIndex> index;
-    double sourceSquare = 0.0;           ///< mean square of the sources' node values
-    std::vector<float> x;                ///< channels x points
+    double sourceSquare = 0.0;  ///< mean square of the sources' node values
+    std::vector<float> x;       ///< channels x points
     std::vector<int32_t> matches;
     std::vector<double> unitWeight, distance;
     std::vector<int32_t> lastCandidates;  ///< per unit: its last candidates and match, seeds of its next search
@@ -203,9 +205,17 @@ struct TextureOptimizer::Impl {
 TextureOptimizer::Impl::Impl(const RowMatrixX3f& positions_, const RowMatrixX3f& normals, const PatchingUnits& units_,
                              const std::vector<uint8_t>& constrained_, const std::vector<float>& knownValues_,
                              const TextureGrids& sources_, const TextureSynthesisOptions& options_)
-    : positions(positions_), units(units_), constrained(constrained_), knownValues(knownValues_), sources(sources_),
-      options(options_), pointCount(static_cast<std::size_t>(positions_.rows())), unitCount(units_.size()),
-      channels(sources_.channels), m(sources_.resolution), nodes(sources_.resolution * sources_.resolution),
+    : positions(positions_),
+      units(units_),
+      constrained(constrained_),
+      knownValues(knownValues_),
+      sources(sources_),
+      options(options_),
+      pointCount(static_cast<std::size_t>(positions_.rows())),
+      unitCount(units_.size()),
+      channels(sources_.channels),
+      m(sources_.resolution),
+      nodes(sources_.resolution * sources_.resolution),
       sampler{sources_, kRotations} {
     if (normals.rows() != positions.rows() || constrained.size() != pointCount ||
         knownValues.size() != pointCount * static_cast<std::size_t>(channels))
@@ -234,8 +244,9 @@ void TextureOptimizer::Impl::buildGeometry(const RowMatrixX3f& normals) {
             projected.resize(static_cast<std::size_t>(2 * count));
             UnitGeometry& g = geometry[u];
             const PointIndex origin = units.origins[u];
-            g.valid = makeGridFrame(positions, members, count, positions.row(origin).transpose(),
-                                    normals.row(origin).transpose(), m, g.frame, projected.data(), options.frameReference);
+            g.valid =
+                makeGridFrame(positions, members, count, positions.row(origin).transpose(),
+                              normals.row(origin).transpose(), m, g.frame, projected.data(), options.frameReference);
             if (!g.valid) continue;
             g.stencil = makeGridStencil(projected.data(), count, g.frame, gridOptions);
             g.gridX.resize(static_cast<std::size_t>(count));
@@ -243,10 +254,12 @@ void TextureOptimizer::Impl::buildGeometry(const RowMatrixX3f& normals) {
             g.falloff.assign(static_cast<std::size_t>(count), 1.0f);
             const float spread = kCenterFalloff * g.frame.radius;
             for (int64_t q = 0; q < count; ++q) {
-                const float px = projected[static_cast<std::size_t>(2 * q)], py = projected[static_cast<std::size_t>(2 * q + 1)];
+                const float px = projected[static_cast<std::size_t>(2 * q)],
+                            py = projected[static_cast<std::size_t>(2 * q + 1)];
                 g.gridX[static_cast<std::size_t>(q)] = (px + g.frame.radius) / g.frame.step;
                 g.gridY[static_cast<std::size_t>(q)] = (py + g.frame.radius) / g.frame.step;
-                if (spread > 0.0f) g.falloff[static_cast<std::size_t>(q)] = std::exp(-(px * px + py * py) / (2.0f * spread * spread));
+                if (spread > 0.0f)
+                    g.falloff[static_cast<std::size_t>(q)] = std::exp(-(px * px + py * py) / (2.0f * spread * spread));
             }
         }
     });
@@ -281,7 +294,8 @@ void TextureOptimizer::Impl::buildCovers() {
     std::vector<int64_t> next(coverOffsets.begin(), coverOffsets.end() - 1);
     for (std::size_t u = 0; u < unitCount; ++u)
         for (int64_t q = 0; q < units.count(u); ++q) {
-            const std::size_t p = static_cast<std::size_t>(units.members[static_cast<std::size_t>(units.offsets[u] + q)]);
+            const std::size_t p =
+                static_cast<std::size_t>(units.members[static_cast<std::size_t>(units.offsets[u] + q)]);
             const std::size_t slot = static_cast<std::size_t>(next[p]++);
             coverUnit[slot] = static_cast<int32_t>(u);
             coverSlot[slot] = static_cast<int32_t>(q);
@@ -292,7 +306,8 @@ void TextureOptimizer::Impl::memberValues(std::size_t u, std::vector<float>& out
     const int64_t begin = units.offsets[u], count = units.count(u);
     out.resize(static_cast<std::size_t>(count));
     for (int64_t q = 0; q < count; ++q)
-        out[static_cast<std::size_t>(q)] = x[static_cast<std::size_t>(units.members[static_cast<std::size_t>(begin + q)])];
+        out[static_cast<std::size_t>(q)] =
+            x[static_cast<std::size_t>(units.members[static_cast<std::size_t>(begin + q)])];
 }
 
 /// ||x_u - z_u||^2 over the unit's points (channel 0, falloff-weighted): the quantity the
@@ -302,7 +317,8 @@ double TextureOptimizer::Impl::sampleDistance(std::size_t u, int32_t entry) cons
     const UnitGeometry& g = geometry[u];
     double sum = 0.0;
     for (int64_t q = 0; q < count; ++q) {
-        const float z = sampler.sample(entry, 0, g.gridX[static_cast<std::size_t>(q)], g.gridY[static_cast<std::size_t>(q)]);
+        const float z =
+            sampler.sample(entry, 0, g.gridX[static_cast<std::size_t>(q)], g.gridY[static_cast<std::size_t>(q)]);
         const double d = x[static_cast<std::size_t>(units.members[static_cast<std::size_t>(begin + q)])] - z;
         sum += g.falloff[static_cast<std::size_t>(q)] * d * d;
     }
@@ -334,25 +350,28 @@ int32_t TextureOptimizer::Impl::bestMatch(std::size_t u, const float* targetGrid
 
 /// A unit's first match from a grid of its known points only (eq. 3 over them); -1 when it has
 /// none or the search finds nothing.
-int32_t TextureOptimizer::Impl::matchKnownPoints(std::size_t u, const std::vector<uint8_t>& known, std::vector<float>& values,
-                                                 std::vector<float>& grid, std::vector<uint8_t>& usable,
-                                                 std::vector<float>& projected) {
+int32_t TextureOptimizer::Impl::matchKnownPoints(std::size_t u, const std::vector<uint8_t>& known,
+                                                 std::vector<float>& values, std::vector<float>& grid,
+                                                 std::vector<uint8_t>& usable, std::vector<float>& projected) {
     const int64_t begin = units.offsets[u], count = units.count(u);
     usable.resize(static_cast<std::size_t>(count));
     int usableCount = 0;
     for (int64_t q = 0; q < count; ++q) {
-        usable[static_cast<std::size_t>(q)] = known[static_cast<std::size_t>(units.members[static_cast<std::size_t>(begin + q)])];
+        usable[static_cast<std::size_t>(q)] =
+            known[static_cast<std::size_t>(units.members[static_cast<std::size_t>(begin + q)])];
         usableCount += usable[static_cast<std::size_t>(q)];
     }
     if (usableCount == 0) return -1;
     const UnitGeometry& g = geometry[u];
     projected.resize(static_cast<std::size_t>(2 * count));
     for (int64_t q = 0; q < count; ++q) {
-        projected[static_cast<std::size_t>(2 * q)] = g.gridX[static_cast<std::size_t>(q)] * g.frame.step - g.frame.radius;
-        projected[static_cast<std::size_t>(2 * q + 1)] = g.gridY[static_cast<std::size_t>(q)] * g.frame.step - g.frame.radius;
+        projected[static_cast<std::size_t>(2 * q)] =
+            g.gridX[static_cast<std::size_t>(q)] * g.frame.step - g.frame.radius;
+        projected[static_cast<std::size_t>(2 * q + 1)] =
+            g.gridY[static_cast<std::size_t>(q)] * g.frame.step - g.frame.radius;
     }
-    const GridStencil partial = makeGridStencil(projected.data(), count, g.frame, TextureGridOptions{m, options.frameReference},
-                                                usable.data());
+    const GridStencil partial =
+        makeGridStencil(projected.data(), count, g.frame, TextureGridOptions{m, options.frameReference}, usable.data());
     memberValues(u, values);
     grid.resize(static_cast<std::size_t>(nodes));
     applyGridStencil(partial, values.data(), grid.data());
@@ -360,15 +379,15 @@ int32_t TextureOptimizer::Impl::matchKnownPoints(std::size_t u, const std::vecto
 }
 
 void TextureOptimizer::Impl::computeDistances() {
-    tbb::parallel_for(std::size_t(0), unitCount, [&](std::size_t u) {
-        distance[u] = matches[u] >= 0 ? sampleDistance(u, matches[u]) : 0.0;
-    });
+    tbb::parallel_for(std::size_t(0), unitCount,
+                      [&](std::size_t u) { distance[u] = matches[u] >= 0 ? sampleDistance(u, matches[u]) : 0.0; });
 }
 
 /// Sums over the matched units covering point p, in unit order, of weight(u, q) times their
 /// samples (into numerator, one per channel); returns the sum of the weights.
 template <class Weight>
-double TextureOptimizer::Impl::gatherSamples(std::size_t p, const Weight& weight, std::vector<double>& numerator) const {
+double TextureOptimizer::Impl::gatherSamples(std::size_t p, const Weight& weight,
+                                             std::vector<double>& numerator) const {
     double denominator = 0.0;
     std::fill(numerator.begin(), numerator.end(), 0.0);
     for (int64_t e = coverOffsets[p]; e < coverOffsets[p + 1]; ++e) {
@@ -384,9 +403,10 @@ double TextureOptimizer::Impl::gatherSamples(std::size_t p, const Weight& weight
     return denominator;
 }
 
-TextureOptimizer::TextureOptimizer(const RowMatrixX3f& positions, const RowMatrixX3f& normals, const PatchingUnits& units,
-                                   const std::vector<uint8_t>& constrained, const std::vector<float>& knownValues,
-                                   const TextureGrids& sources, const TextureSynthesisOptions& options)
+TextureOptimizer::TextureOptimizer(const RowMatrixX3f& positions, const RowMatrixX3f& normals,
+                                   const PatchingUnits& units, const std::vector<uint8_t>& constrained,
+                                   const std::vector<float>& knownValues, const TextureGrids& sources,
+                                   const TextureSynthesisOptions& options)
     : impl_(std::make_unique<Impl>(positions, normals, units, constrained, knownValues, sources, options)) {}
 TextureOptimizer::~TextureOptimizer() = default;
 TextureOptimizer::TextureOptimizer(TextureOptimizer&&) noexcept = default;
@@ -457,7 +477,8 @@ void TextureOptimizer::reweight() {
     tbb::parallel_for(std::size_t(0), s.unitCount, [&](std::size_t u) {
         // Majorizer of ||e||^r at the current residual (IRLS): (r/2) ||e||^(r-2).
         const double floor = kWeightFloor * s.sourceSquare * static_cast<double>(s.units.count(u)) + 1e-30;
-        s.unitWeight[u] = 0.5 * kRobustExponent * std::pow(std::max(s.distance[u], floor), 0.5 * (kRobustExponent - 2.0));
+        s.unitWeight[u] =
+            0.5 * kRobustExponent * std::pow(std::max(s.distance[u], floor), 0.5 * (kRobustExponent - 2.0));
     });
 }
 

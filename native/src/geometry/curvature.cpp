@@ -2,9 +2,9 @@
 
 #include "mend/geometry/local_quadric.h"
 
-#include <Eigen/Dense>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
+#include <Eigen/Dense>
 
 #include <cmath>
 #include <optional>
@@ -27,8 +27,8 @@ float quadricMeanCurvature(const RowMatrixX3f& points, const Eigen::Vector3d& or
 
 }  // namespace
 
-std::vector<float> meanCurvature(const RowMatrixX3f& points, const RowMatrixX3f& normals, const Neighborhoods& neighbors,
-                                 Interrupter* interrupter) {
+std::vector<float> meanCurvature(const RowMatrixX3f& points, const RowMatrixX3f& normals,
+                                 const Neighborhoods& neighbors, Interrupter* interrupter) {
     const std::size_t n = static_cast<std::size_t>(points.rows());
     if (static_cast<std::size_t>(normals.rows()) != n || neighbors.size() != n)
         throw InputError("meanCurvature: points, normals and neighbourhoods differ in count");
@@ -38,9 +38,9 @@ std::vector<float> meanCurvature(const RowMatrixX3f& points, const RowMatrixX3f&
         for (std::size_t i = range.begin(); i != range.end(); ++i) {
             const Eigen::Vector3d normal = normals.row(static_cast<Eigen::Index>(i)).transpose().cast<double>();
             if (normal.squaredNorm() < 1e-12 || neighbors.count(i) < 5) continue;
-            curvature[i] = quadricMeanCurvature(points, points.row(static_cast<Eigen::Index>(i)).transpose().cast<double>(),
-                                                normal.normalized(), &neighbors.indices[neighbors.begin(i)],
-                                                neighbors.count(i));
+            curvature[i] =
+                quadricMeanCurvature(points, points.row(static_cast<Eigen::Index>(i)).transpose().cast<double>(),
+                                     normal.normalized(), &neighbors.indices[neighbors.begin(i)], neighbors.count(i));
         }
     });
     throwIfInterrupted(interrupter, 100);

@@ -1,9 +1,9 @@
 #include "mend/geometry/local_quadric.h"
 
-#include <Eigen/Dense>
-#include <cmath>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
+#include <Eigen/Dense>
+#include <cmath>
 
 namespace mend {
 namespace {
@@ -28,7 +28,8 @@ TangentFrame tangentFrame(const Eigen::Vector3d& normal) {
 
 double HeightQuadric::meanCurvature() const {
     const double g = 1.0 + D * D + E * E;
-    const double towardNormal = ((1.0 + E * E) * 2.0 * A - 2.0 * D * E * 2.0 * B + (1.0 + D * D) * 2.0 * C) / (2.0 * std::pow(g, 1.5));
+    const double towardNormal =
+        ((1.0 + E * E) * 2.0 * A - 2.0 * D * E * 2.0 * B + (1.0 + D * D) * 2.0 * C) / (2.0 * std::pow(g, 1.5));
     return -towardNormal;
 }
 
@@ -75,7 +76,8 @@ QuadricResidual quadricResidual(const RowMatrixX3f& points, const int32_t* membe
     const Eigen::RowVector3d centroid = local.colwise().mean();
     local.rowwise() -= centroid;
     const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eigen(local.transpose() * local);
-    const Eigen::Vector3d w = eigen.eigenvectors().col(0), v = eigen.eigenvectors().col(1), u = eigen.eigenvectors().col(2);
+    const Eigen::Vector3d w = eigen.eigenvectors().col(0), v = eigen.eigenvectors().col(1),
+                          u = eigen.eigenvectors().col(2);
     Eigen::MatrixXd a(n, 6);
     Eigen::VectorXd own(n), moved = Eigen::VectorXd::Zero(n);
     for (Eigen::Index j = 0; j < n; ++j) {
@@ -89,13 +91,14 @@ QuadricResidual quadricResidual(const RowMatrixX3f& points, const int32_t* membe
     const Eigen::HouseholderQR<Eigen::MatrixXd> qr(a);
     const Eigen::MatrixXd q = qr.householderQ() * Eigen::MatrixXd::Identity(n, 6);
     const Eigen::VectorXd ru = own - q * (q.transpose() * own), rv = moved - q * (q.transpose() * moved);
-    result.uu = ru.squaredNorm() / double(n), result.uv = ru.dot(rv) / double(n), result.vv = rv.squaredNorm() / double(n);
+    result.uu = ru.squaredNorm() / double(n), result.uv = ru.dot(rv) / double(n),
+    result.vv = rv.squaredNorm() / double(n);
     result.measured = true;
     return result;
 }
 
-RoughnessTerms quadricRoughnessTerms(const RowMatrixX3f& points, const KdTree& tree, const RowMatrixX3f& centers, float radius,
-                                     const std::vector<float>* offsets, const RowMatrixX3f* directions) {
+RoughnessTerms quadricRoughnessTerms(const RowMatrixX3f& points, const KdTree& tree, const RowMatrixX3f& centers,
+                                     float radius, const std::vector<float>* offsets, const RowMatrixX3f* directions) {
     RoughnessTerms terms;
     if (centers.rows() == 0) return terms;
     const Neighborhoods near = tree.radius(centers, radius);
@@ -104,8 +107,8 @@ RoughnessTerms quadricRoughnessTerms(const RowMatrixX3f& points, const KdTree& t
     std::vector<QuadricResidual> each(near.size());
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, near.size(), 16), [&](const auto& range) {
         for (std::size_t c = range.begin(); c != range.end(); ++c)
-            each[c] = quadricResidual(points, &near.indices[static_cast<std::size_t>(near.begin(c))], near.count(c), radius,
-                                      offsets, directions);
+            each[c] = quadricResidual(points, &near.indices[static_cast<std::size_t>(near.begin(c))], near.count(c),
+                                      radius, offsets, directions);
     });
     for (const QuadricResidual& r : each) {
         if (!r.measured) continue;

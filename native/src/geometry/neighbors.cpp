@@ -1,9 +1,9 @@
 #include "mend/geometry/neighbors.h"
 
-#include <nanoflann.hpp>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_sort.h>
+#include <nanoflann.hpp>
 
 #include <algorithm>
 #include <limits>
@@ -24,8 +24,8 @@ struct PointsAdaptor {
     }
 };
 
-using Index = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<float, PointsAdaptor>,
-                                                  PointsAdaptor, 3, uint32_t>;
+using Index =
+    nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<float, PointsAdaptor>, PointsAdaptor, 3, uint32_t>;
 
 // Queries are processed in blocks so that variable-length results (radius queries) can be
 // gathered per block and concatenated in order: deterministic whatever the thread count.
@@ -75,9 +75,9 @@ PointsRef checkedSize(PointsRef points) {
 }  // namespace
 
 struct KdTree::Impl {
-    RowMatrixX3f points;           ///< the caller's order (what points() returns)
+    RowMatrixX3f points;            ///< the caller's order (what points() returns)
     std::vector<PointIndex> order;  ///< tree slot -> original index (Morton order)
-    RowMatrixX3f sortedPoints;     ///< points in Morton order: what the tree searches
+    RowMatrixX3f sortedPoints;      ///< points in Morton order: what the tree searches
     PointsAdaptor adaptor;
     std::unique_ptr<Index> index;
 
@@ -123,8 +123,7 @@ Neighborhoods KdTree::knn(PointsRef queries, int k, bool excludeSelf) const {
         for (std::size_t visit = range.begin(); visit != range.end(); ++visit) {
             const std::size_t q = selfQueries ? static_cast<std::size_t>(impl_->order[visit]) : visit;
             const Eigen::Vector3f query = queries.row(static_cast<Eigen::Index>(q)).transpose();
-            const std::size_t found = impl_->index->knnSearch(query.data(), searched, indices.data(),
-                                                              distances.data());
+            const std::size_t found = impl_->index->knnSearch(query.data(), searched, indices.data(), distances.data());
             std::size_t written = 0;
             const std::size_t base = q * kept;
             for (std::size_t j = 0; j < found && written < kept; ++j) {

@@ -1,8 +1,8 @@
 #include "mend/geometry/normals.h"
 
-#include <Eigen/Eigenvalues>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
+#include <Eigen/Eigenvalues>
 
 #include <algorithm>
 #include <cmath>
@@ -107,7 +107,8 @@ void orientNormals(const RowMatrixX3f& points, const Neighborhoods& neighbors, R
     // is its highest, whose normal is made to point up (Hoppe et al.: outward when closed).
     std::vector<PointIndex> seeds(n);
     std::iota(seeds.begin(), seeds.end(), 0);
-    std::stable_sort(seeds.begin(), seeds.end(), [&](PointIndex a, PointIndex b) { return points(a, 2) > points(b, 2); });
+    std::stable_sort(seeds.begin(), seeds.end(),
+                     [&](PointIndex a, PointIndex b) { return points(a, 2) > points(b, 2); });
 
     // Prim's minimum spanning tree with cost 1 - |n_i . n_j|: each node takes the orientation
     // of the tree node that reached it, so flips follow the smoothest path. A node is pushed

@@ -26,7 +26,8 @@ PrincipalAxes axesOf(std::size_t count, const PointAt& pointAt) {
 }  // namespace
 
 PrincipalAxes principalAxes(const RowMatrixX3f& positions, const PointIndex* members, std::size_t count) {
-    return axesOf(count, [&](std::size_t j) -> Eigen::Vector3d { return positions.row(members[j]).transpose().cast<double>(); });
+    return axesOf(
+        count, [&](std::size_t j) -> Eigen::Vector3d { return positions.row(members[j]).transpose().cast<double>(); });
 }
 
 PrincipalAxes principalAxes(const Eigen::Vector3d* points, std::size_t count) {

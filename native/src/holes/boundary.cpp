@@ -3,9 +3,9 @@
 #include "mend/geometry/local_quadric.h"
 #include "mend/geometry/principal_axes.h"
 
-#include <Eigen/Geometry>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
+#include <Eigen/Geometry>
 
 #include <algorithm>
 #include <array>
@@ -140,11 +140,12 @@ PointMeasures measurePoint(const RowMatrixX3f& points, Eigen::Index index, Eigen
     float shapeScore = 0.0f;
     if (large > 0.0) {
         const double ratio = small / large;
-        shapeScore = ratio >= kHalfDiscRatio ? clamp01((1.0 - ratio) / (1.0 - kHalfDiscRatio))
-                                             : clamp01(ratio / kHalfDiscRatio);
+        shapeScore =
+            ratio >= kHalfDiscRatio ? clamp01((1.0 - ratio) / (1.0 - kHalfDiscRatio)) : clamp01(ratio / kHalfDiscRatio);
     }
 
-    result.probability = clamp01(kAngleWeight * angleScore + kHalfDiscWeight * halfDiscScore + kShapeWeight * shapeScore);
+    result.probability =
+        clamp01(kAngleWeight * angleScore + kHalfDiscWeight * halfDiscScore + kShapeWeight * shapeScore);
     if (offset > 0.0) result.inward = ((centroid.x() * u + centroid.y() * v) / offset).cast<float>();
     return result;
 }
@@ -153,7 +154,7 @@ PointMeasures measurePoint(const RowMatrixX3f& points, Eigen::Index index, Eigen
 /// with its reverse neighbours added; it takes the new measures when they narrow its largest
 /// angular gap to under kGapNarrowing of it.
 void addReverseNeighbors(const KdTree& tree, const RowMatrixX3f& normals, const BoundaryOptions& options,
-                          Interrupter* interrupter, BoundaryField& field) {
+                         Interrupter* interrupter, BoundaryField& field) {
     const RowMatrixX3f& points = tree.points();
     const int k = options.k;
     const double kthPerSpacing = 1.0 / std::sqrt(kPi / k);  // densitySpacing back to the k-th distance
@@ -179,7 +180,8 @@ void addReverseNeighbors(const KdTree& tree, const RowMatrixX3f& normals, const 
                 const uint32_t index = candidates[first + local];
                 others.resize(static_cast<std::size_t>(k));
                 float nearest2 = 0.0f, farthest2 = 0.0f;
-                const int ownCount = othersOf(own, local, static_cast<PointIndex>(index), k, others.data(), nearest2, farthest2);
+                const int ownCount =
+                    othersOf(own, local, static_cast<PointIndex>(index), k, others.data(), nearest2, farthest2);
                 others.resize(static_cast<std::size_t>(ownCount));
                 const double reach = kReverseReach * kthPerSpacing * field.densitySpacing[index];
                 for (int64_t e = around.begin(local); e < around.end(local); ++e) {
@@ -195,7 +197,8 @@ void addReverseNeighbors(const KdTree& tree, const RowMatrixX3f& normals, const 
                 if (static_cast<int>(others.size()) == ownCount) continue;
                 const Eigen::Vector3d normal = normals.row(index).cast<double>().transpose();
                 const PointMeasures before = measurePoint(points, index, normal, others.data(), ownCount);
-                const PointMeasures after = measurePoint(points, index, normal, others.data(), static_cast<int>(others.size()));
+                const PointMeasures after =
+                    measurePoint(points, index, normal, others.data(), static_cast<int>(others.size()));
                 if (after.gap < kGapNarrowing * before.gap) {
                     field.probability[index] = after.probability;
                     field.inward.row(index) = after.inward.transpose();
@@ -207,8 +210,8 @@ void addReverseNeighbors(const KdTree& tree, const RowMatrixX3f& normals, const 
 
 }  // namespace
 
-BoundaryField computeBoundaryField(const KdTree& tree, const RowMatrixX3f& normals,
-                                   const BoundaryOptions& options, Interrupter* interrupter) {
+BoundaryField computeBoundaryField(const KdTree& tree, const RowMatrixX3f& normals, const BoundaryOptions& options,
+                                   Interrupter* interrupter) {
     const RowMatrixX3f& points = tree.points();
     const Eigen::Index n = points.rows();
     if (options.k < 3) throw InputError("boundary: k must be at least 3");
@@ -249,8 +252,8 @@ BoundaryField computeBoundaryField(const KdTree& tree, const RowMatrixX3f& norma
             for (Eigen::Index local = range.begin(); local != range.end(); ++local) {
                 const Eigen::Index index = order[first + local];
                 float nearest2 = -1.0f, farthest2 = 0.0f;
-                const int otherCount =
-                    othersOf(found, static_cast<std::size_t>(local), static_cast<PointIndex>(index), k, others, nearest2, farthest2);
+                const int otherCount = othersOf(found, static_cast<std::size_t>(local), static_cast<PointIndex>(index),
+                                                k, others, nearest2, farthest2);
                 field.nearestDistance[index] = nearest2 > 0 ? std::sqrt(nearest2) : 0.0f;
                 field.densitySpacing[index] = densitySpacing(std::sqrt(farthest2), std::max(1, otherCount));
                 const PointMeasures measures =
@@ -264,7 +267,7 @@ BoundaryField computeBoundaryField(const KdTree& tree, const RowMatrixX3f& norma
 }
 
 void refineWithReverseNeighbors(const KdTree& tree, const RowMatrixX3f& normals, const BoundaryOptions& options,
-                                 BoundaryField& field, Interrupter* interrupter) {
+                                BoundaryField& field, Interrupter* interrupter) {
     if (field.probability.size() != tree.size() || field.densitySpacing.size() != tree.size() ||
         normals.rows() != static_cast<Eigen::Index>(tree.size()))
         throw InputError("boundary: the field or the normals do not match the cloud");
@@ -272,8 +275,8 @@ void refineWithReverseNeighbors(const KdTree& tree, const RowMatrixX3f& normals,
     addReverseNeighbors(tree, normals, options, interrupter, field);
 }
 
-std::vector<float> boundaryProbability(const KdTree& tree, const RowMatrixX3f& normals,
-                                       const BoundaryOptions& options, Interrupter* interrupter) {
+std::vector<float> boundaryProbability(const KdTree& tree, const RowMatrixX3f& normals, const BoundaryOptions& options,
+                                       Interrupter* interrupter) {
     BoundaryField field = computeBoundaryField(tree, normals, options, interrupter);
     refineWithReverseNeighbors(tree, normals, options, field, interrupter);
     return field.probability;

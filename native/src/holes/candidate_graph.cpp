@@ -39,7 +39,8 @@ void collectCandidates(const KdTree& tree, const BoundaryField& field, double sp
     graph.strongCount = graph.size();
     if (graph.strongCount == 0 || weak.empty()) return;
     RowMatrixX3f strongPoints(static_cast<Eigen::Index>(graph.strongCount), 3);
-    for (std::size_t c = 0; c < graph.strongCount; ++c) strongPoints.row(static_cast<Eigen::Index>(c)) = points.row(graph.point[c]);
+    for (std::size_t c = 0; c < graph.strongCount; ++c)
+        strongPoints.row(static_cast<Eigen::Index>(c)) = points.row(graph.point[c]);
     const KdTree strongTree(strongPoints);
     RowMatrixX3f weakPoints(static_cast<Eigen::Index>(weak.size()), 3);
     for (std::size_t w = 0; w < weak.size(); ++w) weakPoints.row(static_cast<Eigen::Index>(w)) = points.row(weak[w]);
@@ -64,7 +65,8 @@ void localSpacings(const KdTree& tree, const BoundaryField& field, const RowMatr
     for (std::size_t c = 0; c < graph.size(); ++c) {
         double sum = 0.0;
         int count = 0;
-        for (int64_t e = around.begin(c); e < around.end(c); ++e, ++count) sum += field.nearestDistance[around.indices[e]];
+        for (int64_t e = around.begin(c); e < around.end(c); ++e, ++count)
+            sum += field.nearestDistance[around.indices[e]];
         if (count > 0 && sum > 0.0) graph.spacing[c] = static_cast<float>(sum / count);
     }
 }
@@ -73,18 +75,20 @@ void localSpacings(const KdTree& tree, const BoundaryField& field, const RowMatr
 /// denser side decides, so a sparse region does not bridge a dense one's holes); a weak
 /// candidate bridges strong ones, two weak ones are not linked. Per candidate: (neighbour,
 /// length), unsorted.
-std::vector<std::vector<std::pair<int32_t, float>>> findLinks(const RowMatrixX3f& candidatePoints, const LoopOptions& options,
-                                                              const CandidateGraph& graph) {
+std::vector<std::vector<std::pair<int32_t, float>>> findLinks(const RowMatrixX3f& candidatePoints,
+                                                              const LoopOptions& options, const CandidateGraph& graph) {
     const std::size_t m = graph.size();
     const KdTree candidateTree(candidatePoints);
     std::vector<int32_t> bySpacing(m);
     std::iota(bySpacing.begin(), bySpacing.end(), 0);
-    std::stable_sort(bySpacing.begin(), bySpacing.end(), [&](int32_t a, int32_t b) { return graph.spacing[a] < graph.spacing[b]; });
+    std::stable_sort(bySpacing.begin(), bySpacing.end(),
+                     [&](int32_t a, int32_t b) { return graph.spacing[a] < graph.spacing[b]; });
     std::vector<std::vector<std::pair<int32_t, float>>> adjacency(m);
     for (std::size_t first = 0; first < m; first += kLinkBatch) {
         const std::size_t last = std::min(m, first + kLinkBatch);
         RowMatrixX3f queries(static_cast<Eigen::Index>(last - first), 3);
-        for (std::size_t q = first; q < last; ++q) queries.row(static_cast<Eigen::Index>(q - first)) = candidatePoints.row(bySpacing[q]);
+        for (std::size_t q = first; q < last; ++q)
+            queries.row(static_cast<Eigen::Index>(q - first)) = candidatePoints.row(bySpacing[q]);
         const float radius = static_cast<float>(options.linkRadius * graph.spacing[bySpacing[last - 1]]);
         const Neighborhoods found = candidateTree.radius(queries, radius);
         for (std::size_t q = first; q < last; ++q) {
@@ -92,7 +96,8 @@ std::vector<std::vector<std::pair<int32_t, float>>> findLinks(const RowMatrixX3f
             for (int64_t e = found.begin(q - first); e < found.end(q - first); ++e) {
                 const int32_t b = found.indices[e];
                 if (b == a) continue;
-                const float limit = static_cast<float>(options.linkRadius * std::min(graph.spacing[a], graph.spacing[b]));
+                const float limit =
+                    static_cast<float>(options.linkRadius * std::min(graph.spacing[a], graph.spacing[b]));
                 const float length = std::sqrt(found.distances2[e]);
                 if (length <= limit && (graph.strong(a) || graph.strong(b))) adjacency[a].push_back({b, length});
             }
@@ -103,13 +108,15 @@ std::vector<std::vector<std::pair<int32_t, float>>> findLinks(const RowMatrixX3f
 
 }  // namespace
 
-CandidateGraph buildCandidateGraph(const KdTree& tree, const BoundaryField& field, double spacing, const LoopOptions& options) {
+CandidateGraph buildCandidateGraph(const KdTree& tree, const BoundaryField& field, double spacing,
+                                   const LoopOptions& options) {
     CandidateGraph graph;
     collectCandidates(tree, field, spacing, options, graph);
     if (graph.strongCount == 0) return graph;
     const std::size_t m = graph.size();
     RowMatrixX3f candidatePoints(static_cast<Eigen::Index>(m), 3);
-    for (std::size_t c = 0; c < m; ++c) candidatePoints.row(static_cast<Eigen::Index>(c)) = tree.points().row(graph.point[c]);
+    for (std::size_t c = 0; c < m; ++c)
+        candidatePoints.row(static_cast<Eigen::Index>(c)) = tree.points().row(graph.point[c]);
     localSpacings(tree, field, candidatePoints, spacing, graph);
     std::vector<std::vector<std::pair<int32_t, float>>> adjacency = findLinks(candidatePoints, options, graph);
     for (std::size_t a = 0; a < m; ++a) {

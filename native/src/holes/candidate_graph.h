@@ -11,14 +11,14 @@ namespace mend::loops {
 
 /// The candidates and their links, in CSR form.
 struct CandidateGraph {
-    std::vector<PointIndex> point;        ///< candidate -> point index (strong ones first)
-    std::size_t strongCount = 0;       ///< candidates [0, strongCount) have P >= threshold
-    std::vector<float> probability;    ///< per candidate
-    std::vector<float> spacing;        ///< local spacing per candidate
-    std::vector<int64_t> offsets{0};   ///< CSR over candidates
-    std::vector<int32_t> targets;      ///< neighbouring candidate
-    std::vector<float> length;         ///< Euclidean edge length
-    std::vector<float> cost;           ///< path cost of the edge
+    std::vector<PointIndex> point;    ///< candidate -> point index (strong ones first)
+    std::size_t strongCount = 0;      ///< candidates [0, strongCount) have P >= threshold
+    std::vector<float> probability;   ///< per candidate
+    std::vector<float> spacing;       ///< local spacing per candidate
+    std::vector<int64_t> offsets{0};  ///< CSR over candidates
+    std::vector<int32_t> targets;     ///< neighbouring candidate
+    std::vector<float> length;        ///< Euclidean edge length
+    std::vector<float> cost;          ///< path cost of the edge
 
     std::size_t size() const { return point.size(); }
     bool strong(int32_t c) const { return static_cast<std::size_t>(c) < strongCount; }
@@ -26,7 +26,8 @@ struct CandidateGraph {
 
 /// The candidates of a field (see extractBoundaryLoops) and their links, with edge costs.
 /// @param[in] spacing the cloud's mean spacing (where a local one is 0)
-CandidateGraph buildCandidateGraph(const KdTree& tree, const BoundaryField& field, double spacing, const LoopOptions& options);
+CandidateGraph buildCandidateGraph(const KdTree& tree, const BoundaryField& field, double spacing,
+                                   const LoopOptions& options);
 
 /// Connected components of the candidate graph, each a sorted list of candidates.
 std::vector<std::vector<int32_t>> bands(const CandidateGraph& graph);

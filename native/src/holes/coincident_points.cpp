@@ -36,7 +36,8 @@ CoincidentPoints findCoincidentPoints(const RowMatrixX3f& positions) {
     bool any = false;
     for (std::size_t i = 0; i < order.size(); ++i) {
         const bool repeats = i > 0 && positionKey(positions, order[i]) == positionKey(positions, order[i - 1]);
-        firstOf[static_cast<std::size_t>(order[i])] = repeats ? firstOf[static_cast<std::size_t>(order[i - 1])] : order[i];
+        firstOf[static_cast<std::size_t>(order[i])] =
+            repeats ? firstOf[static_cast<std::size_t>(order[i - 1])] : order[i];
         any = any || repeats;
     }
     CoincidentPoints result;

@@ -21,8 +21,8 @@ void validateInput(const PointCloud& cloud, const DetectOptions& options) {
         if (!cloud.positions.row(i).allFinite())
             throw InputError("point " + std::to_string(i) + " has a non-finite coordinate");
     if (cloud.normals.rows() != 0 && cloud.normals.rows() != n)
-        throw InputError("the cloud has " + std::to_string(cloud.normals.rows()) + " normals for " +
-                         std::to_string(n) + " points");
+        throw InputError("the cloud has " + std::to_string(cloud.normals.rows()) + " normals for " + std::to_string(n) +
+                         " points");
 }
 
 /// Detection on one row per position (the first), its results given to every row.
@@ -58,7 +58,8 @@ DetectionResult detectOnDistinctRows(const PointCloud& cloud, CoincidentPoints c
     }
     result.coincident = std::move(coincident);
     result.samplingRegularity = found.samplingRegularity;
-    for (PointIndex row : found.subsetRows) result.subsetRows.push_back(result.coincident.firstRow[static_cast<std::size_t>(row)]);
+    for (PointIndex row : found.subsetRows)
+        result.subsetRows.push_back(result.coincident.firstRow[static_cast<std::size_t>(row)]);
     return result;
 }
 
@@ -108,8 +109,8 @@ DetectionResult detectHoles(const PointCloud& cloud, const DetectOptions& option
         return KdTree(cloud.positions);
     }();
     // Missing, zero or non-finite normals are estimated; the cloud's own are left untouched.
-    RowMatrixX3f normals = normalsForComputation(tree, cloud.normals, options.normals, interrupter,
-                                                 &result.normalsEstimated);
+    RowMatrixX3f normals =
+        normalsForComputation(tree, cloud.normals, options.normals, interrupter, &result.normalsEstimated);
 
     BoundaryField field = computeBoundaryField(tree, normals, options.boundary, interrupter);
     // A zero nearest-neighbour distance is a coincident point: start again on one row per

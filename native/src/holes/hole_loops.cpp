@@ -64,9 +64,17 @@ class BandPeeler {
   public:
     BandPeeler(const CandidateGraph& graph, const RowMatrixX3f& points, const RowMatrixX3f& normals,
                const BoundaryField& field, const LoopOptions& options)
-        : graph_(graph), points_(points), normals_(normals), field_(field), options_(options),
-          alive_(graph.size(), 0), inLoop_(graph.size(), 0), claimedBy_(graph.size(), -1), distance_(graph.size(), kInfinity),
-          geodesic_(graph.size(), kInfinity), previous_(graph.size(), -1) {}
+        : graph_(graph),
+          points_(points),
+          normals_(normals),
+          field_(field),
+          options_(options),
+          alive_(graph.size(), 0),
+          inLoop_(graph.size(), 0),
+          claimedBy_(graph.size(), -1),
+          distance_(graph.size(), kInfinity),
+          geodesic_(graph.size(), kInfinity),
+          previous_(graph.size(), -1) {}
 
     /// Loops (as candidate lists in order) of the band with these candidates.
     std::vector<std::vector<int32_t>> peel(const std::vector<int32_t>& band) {
@@ -77,8 +85,7 @@ class BandPeeler {
         }
         std::vector<std::vector<int32_t>> loops;
         int failures = 0;
-        while (aliveCount >= static_cast<std::size_t>(std::max(options_.minPoints, 3)) &&
-               failures < kMaxFailures) {
+        while (aliveCount >= static_cast<std::size_t>(std::max(options_.minPoints, 3)) && failures < kMaxFailures) {
             const int32_t seed = bestSeed(band);
             std::vector<int32_t> loop = traceLoop(seed, kGateRadius);
             // A narrow hole may be cut twice by a wide gate: retry with a narrower one.
@@ -268,7 +275,8 @@ class BandPeeler {
                     if (!alive_[d] || inLoop_[d]) continue;
                     const double gain = (position(points_, graph_.point[d]) - pb).dot(out);
                     if (gain < bestGain) continue;
-                    if (best >= 0 && gain == bestGain && !lexicographicLess(points_, graph_.point[d], graph_.point[best]))
+                    if (best >= 0 && gain == bestGain &&
+                        !lexicographicLess(points_, graph_.point[d], graph_.point[best]))
                         continue;
                     if (inward(d).dot(inward(b)) <= 0.0) continue;
                     if (!linked(a, d) || !linked(d, c)) continue;
@@ -394,8 +402,7 @@ double loopDiameter(const RowMatrixX3f& points, const std::vector<PointIndex>& l
     return diameter;
 }
 
-HoleLoop describeLoop(const std::vector<int32_t>& candidates, const CandidateGraph& graph,
-                      const RowMatrixX3f& points) {
+HoleLoop describeLoop(const std::vector<int32_t>& candidates, const CandidateGraph& graph, const RowMatrixX3f& points) {
     HoleLoop loop;
     loop.points.reserve(candidates.size());
     for (int32_t c : candidates) {
@@ -423,9 +430,8 @@ HoleLoop describeLoop(const std::vector<int32_t>& candidates, const CandidateGra
 
 }  // namespace
 
-std::vector<HoleLoop> extractBoundaryLoops(const KdTree& tree, const RowMatrixX3f& normals,
-                                           const BoundaryField& field, double spacing,
-                                           const LoopOptions& options, Interrupter* interrupter) {
+std::vector<HoleLoop> extractBoundaryLoops(const KdTree& tree, const RowMatrixX3f& normals, const BoundaryField& field,
+                                           double spacing, const LoopOptions& options, Interrupter* interrupter) {
     const RowMatrixX3f& points = tree.points();
     if (field.probability.size() != tree.size() || field.inward.rows() != points.rows() ||
         field.nearestDistance.size() != tree.size())
@@ -475,10 +481,8 @@ void classifyLoops(std::vector<HoleLoop>& loops, const BoundaryField& field, con
             length += tangent.norm();
         }
         loop.sideScore = length > 0.0 ? score / length : 0.0;
-        if (std::abs(loop.sideScore) >= kUndecidedScore)
-            loop.isBorder = loop.sideScore < 0.0;
-        else
-            loop.isBorder = loop.diameter >= kBorderExtent * largest;
+        if (std::abs(loop.sideScore) >= kUndecidedScore) loop.isBorder = loop.sideScore < 0.0;
+        else loop.isBorder = loop.diameter >= kBorderExtent * largest;
     }
 }
 

@@ -25,7 +25,7 @@ double samplingRegularity(const std::vector<float>& nearestDistance, const std::
 }
 
 std::vector<PointIndex> blueNoiseSubset(const KdTree& tree, const std::vector<float>& densitySpacings,
-                                     double exclusionRadius, Interrupter* interrupter) {
+                                        double exclusionRadius, Interrupter* interrupter) {
     const std::size_t n = tree.size();
     if (densitySpacings.size() != n) throw InputError("blue-noise subset: one density spacing per point is needed");
     if (!(exclusionRadius > 0.0)) throw InputError("blue-noise subset: the exclusion radius must be positive");

@@ -120,10 +120,12 @@ Mesh parse(const char* text, std::size_t size) {
                 auto [begin, wordEnd] = parser.word();
                 Corner corner = parser.corner(begin, wordEnd);
                 corner.vertex = resolve(corner.vertex, positions.size() / 3, parser, "vertex");
-                if (corner.normal != 0) corner.normal = resolve(corner.normal, fileNormals.size() / 3, parser, "normal") + 1;
+                if (corner.normal != 0)
+                    corner.normal = resolve(corner.normal, fileNormals.size() / 3, parser, "normal") + 1;
                 polygon.push_back(corner);
             }
-            if (polygon.size() < 3) parser.fail("a face needs at least 3 vertices, got " + std::to_string(polygon.size()));
+            if (polygon.size() < 3)
+                parser.fail("a face needs at least 3 vertices, got " + std::to_string(polygon.size()));
             if (positions.size() / 3 > static_cast<std::size_t>(std::numeric_limits<PointIndex>::max()))
                 parser.fail("too many vertices for 32-bit indices");
             for (std::size_t i = 1; i + 1 < polygon.size(); ++i)
@@ -131,7 +133,8 @@ Mesh parse(const char* text, std::size_t size) {
                     triangles.push_back(static_cast<PointIndex>(corner->vertex));
             for (const Corner& corner : polygon)
                 if (corner.normal != 0)
-                    cornerNormals.emplace_back(static_cast<int32_t>(corner.vertex), static_cast<int32_t>(corner.normal - 1));
+                    cornerNormals.emplace_back(static_cast<int32_t>(corner.vertex),
+                                               static_cast<int32_t>(corner.normal - 1));
         }
         // everything else (vt, o, g, s, usemtl, mtllib, l, p, ...) carries nothing we use
     }

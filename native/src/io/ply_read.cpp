@@ -74,14 +74,16 @@ HeaderElement parseElementLine(const std::vector<std::string>& words, std::size_
     HeaderElement element;
     element.name = words[1];
     const std::string& count = words[2];
-    if (!count.empty() && count[0] == '-') headerError(lineNumber, "element " + quoted(element.name) + " has a negative count");
+    if (!count.empty() && count[0] == '-')
+        headerError(lineNumber, "element " + quoted(element.name) + " has a negative count");
     auto [end, error] = std::from_chars(count.data(), count.data() + count.size(), element.count);
     if (error == std::errc::result_out_of_range)
         headerError(lineNumber, "element " + quoted(element.name) + " count " + count + " is too large");
     if (error != std::errc() || end != count.data() + count.size())
         headerError(lineNumber, "element " + quoted(element.name) + " count " + quoted(count) + " is not a number");
     for (const HeaderElement& other : header.elements)
-        if (other.name == element.name) headerError(lineNumber, "element " + quoted(element.name) + " is declared twice");
+        if (other.name == element.name)
+            headerError(lineNumber, "element " + quoted(element.name) + " is declared twice");
     return element;
 }
 
@@ -92,7 +94,8 @@ Property parsePropertyLine(const std::vector<std::string>& words, std::size_t li
         if (words.size() != 5) headerError(lineNumber, "expected 'property list <count type> <item type> <name>'");
         property.isList = true;
         property.countType = headerType(words[2], lineNumber);
-        if (!isInteger(property.countType)) headerError(lineNumber, "list count type must be an integer type, not " + words[2]);
+        if (!isInteger(property.countType))
+            headerError(lineNumber, "list count type must be an integer type, not " + words[2]);
         property.type = headerType(words[3], lineNumber);
         property.name = words[4];
     } else {
@@ -120,8 +123,7 @@ Header parseHeader(const uint8_t* data, std::size_t size) {
     };
 
     std::string line;
-    if (!nextLine(line) || line != "ply")
-        throw ParseError("not a PLY file: the first line must be 'ply'");
+    if (!nextLine(line) || line != "ply") throw ParseError("not a PLY file: the first line must be 'ply'");
     while (true) {
         if (!nextLine(line)) headerError(lineNumber, "the header has no end_header line");
         const std::vector<std::string> words = splitWords(line);
@@ -210,9 +212,8 @@ class BinaryDecoder {
             // The header promises more than the file holds: say where the data runs out.
             if (hasLists(element))
                 throw ParseError(where(element, remaining / minRow, nullptr) + ": file truncated at byte " +
-                                 std::to_string(size_) + " (" + std::to_string(element.count) +
-                                 " rows of at least " + std::to_string(minRow) + " bytes declared from byte " +
-                                 std::to_string(pos_) + ")");
+                                 std::to_string(size_) + " (" + std::to_string(element.count) + " rows of at least " +
+                                 std::to_string(minRow) + " bytes declared from byte " + std::to_string(pos_) + ")");
             const uint64_t row = remaining / minRow;
             std::size_t within = remaining % minRow;
             const Property* property = &element.properties.front();
@@ -292,8 +293,8 @@ class BinaryDecoder {
                     return static_cast<int64_t>(load<typename decltype(tag)::type>(native));
                 });
                 if (items < 0)
-                    throw ParseError(where(element, row, &property) + ": negative list count " +
-                                     std::to_string(items) + " at byte " + std::to_string(pos_));
+                    throw ParseError(where(element, row, &property) + ": negative list count " + std::to_string(items) +
+                                     " at byte " + std::to_string(pos_));
                 pos_ += countSize;
                 const std::size_t itemSize = scalarSize(property.type);
                 if (static_cast<uint64_t>(items) > (size_ - pos_) / itemSize)
@@ -340,8 +341,8 @@ bool parseAsciiValue(const char* begin, const char* end, ScalarType type, uint8_
             if (error != std::errc() || stop != end) {
                 double real = 0;
                 auto [realStop, realError] = std::from_chars(begin, end, real);
-                if (realError != std::errc() || realStop != end || !std::isfinite(real) ||
-                    real != std::floor(real) || std::fabs(real) > 9.0e15)
+                if (realError != std::errc() || realStop != end || !std::isfinite(real) || real != std::floor(real) ||
+                    std::fabs(real) > 9.0e15)
                     return false;
                 wide = static_cast<int64_t>(real);
             }
@@ -373,7 +374,8 @@ class AsciiDecoder {
         const std::size_t count = element.count;
         if (keep)
             for (std::size_t i = 0; i < element.properties.size(); ++i) {
-                if (!element.properties[i].isList) columns[i].values.reserve(count * scalarSize(element.properties[i].type));
+                if (!element.properties[i].isList)
+                    columns[i].values.reserve(count * scalarSize(element.properties[i].type));
             }
         uint8_t scratch[8];
         for (uint64_t row = 0; row < count; ++row) {
@@ -381,7 +383,8 @@ class AsciiDecoder {
                 const Property& property = element.properties[i];
                 Column& column = columns[i];
                 if (!property.isList) {
-                    readValue(element, row, property, property.type, keep ? append(column.values, property.type) : scratch);
+                    readValue(element, row, property, property.type,
+                              keep ? append(column.values, property.type) : scratch);
                     continue;
                 }
                 readValue(element, row, property, property.countType, scratch);
@@ -389,13 +392,14 @@ class AsciiDecoder {
                     return static_cast<int64_t>(load<typename decltype(tag)::type>(scratch));
                 });
                 if (items < 0)
-                    throw ParseError(where(element, row, &property) + ": negative list count " +
-                                     std::to_string(items) + " at line " + std::to_string(line_));
+                    throw ParseError(where(element, row, &property) + ": negative list count " + std::to_string(items) +
+                                     " at line " + std::to_string(line_));
                 if (static_cast<uint64_t>(items) > size_ - pos_)
                     throw ParseError(where(element, row, &property) + ": list of " + std::to_string(items) +
                                      " items at line " + std::to_string(line_) + " runs past the end of the file");
                 for (int64_t item = 0; item < items; ++item)
-                    readValue(element, row, property, property.type, keep ? append(column.values, property.type) : scratch);
+                    readValue(element, row, property, property.type,
+                              keep ? append(column.values, property.type) : scratch);
                 if (keep) column.listOffsets.push_back(column.listOffsets.back() + static_cast<uint64_t>(items));
             }
         }
@@ -442,8 +446,8 @@ class AsciiDecoder {
         }
         if (!parseAsciiValue(text_ + start, text_ + pos_, type, out)) {
             std::string token(text_ + start, std::min<std::size_t>(pos_ - start, 40));
-            throw ParseError(where(element, row, &property) + ", line " + std::to_string(line_) + ": " +
-                             quoted(token) + " is not a valid " + scalarName(type));
+            throw ParseError(where(element, row, &property) + ", line " + std::to_string(line_) + ": " + quoted(token) +
+                             " is not a valid " + scalarName(type));
         }
     }
 
@@ -503,7 +507,8 @@ PlyData assemble(const Header& header, std::vector<std::vector<Column>>&& decode
     metadata.vertexCount = static_cast<std::size_t>(vertex.count);
 
     const int coordinates[3] = {propertyIndex(vertex, "x"), propertyIndex(vertex, "y"), propertyIndex(vertex, "z")};
-    const int normalColumns[3] = {propertyIndex(vertex, "nx"), propertyIndex(vertex, "ny"), propertyIndex(vertex, "nz")};
+    const int normalColumns[3] = {propertyIndex(vertex, "nx"), propertyIndex(vertex, "ny"),
+                                  propertyIndex(vertex, "nz")};
     for (int axis = 0; axis < 3; ++axis)
         if (coordinates[axis] < 0)
             throw ParseError(std::string("PLY element 'vertex' has no scalar property '") + "xyz"[axis] + "'");
@@ -517,7 +522,8 @@ PlyData assemble(const Header& header, std::vector<std::vector<Column>>&& decode
     if (hasNormals) {
         cloud.normals.resize(count, 3);
         for (int axis = 0; axis < 3; ++axis)
-            fillMatrixColumn(cloud.normals, axis, columns[normalColumns[axis]], vertex.properties[normalColumns[axis]].type);
+            fillMatrixColumn(cloud.normals, axis, columns[normalColumns[axis]],
+                             vertex.properties[normalColumns[axis]].type);
     }
 
     for (std::size_t i = 0; i < vertex.properties.size(); ++i) {
@@ -526,9 +532,10 @@ PlyData assemble(const Header& header, std::vector<std::vector<Column>>&& decode
             metadata.vertexLists.emplace_back(property.name, std::move(columns[i]));
             continue;
         }
-        const bool isCoordinate = std::find(std::begin(coordinates), std::end(coordinates), int(i)) != std::end(coordinates) ||
-                                  (hasNormals && std::find(std::begin(normalColumns), std::end(normalColumns), int(i)) !=
-                                                     std::end(normalColumns));
+        const bool isCoordinate =
+            std::find(std::begin(coordinates), std::end(coordinates), int(i)) != std::end(coordinates) ||
+            (hasNormals &&
+             std::find(std::begin(normalColumns), std::end(normalColumns), int(i)) != std::end(normalColumns));
         // A float32 coordinate lives on exactly in positions/normals; anything else is kept too.
         if (isCoordinate && property.type == ScalarType::Float32) continue;
         Attribute attribute;

@@ -4,8 +4,8 @@
 #include "ply_values.h"
 
 #include <algorithm>
-#include <charconv>
 #include <cerrno>
+#include <charconv>
 #include <cstdio>
 #include <cstring>
 #include <list>
@@ -30,7 +30,8 @@ struct OutputProperty {
 
 class Encoder {
   public:
-    explicit Encoder(Format format) : format_(format), swap_((format == Format::BinaryBigEndian) == kNativeLittleEndian) {}
+    explicit Encoder(Format format)
+        : format_(format), swap_((format == Format::BinaryBigEndian) == kNativeLittleEndian) {}
 
     std::vector<uint8_t>& bytes() { return out_; }
 
@@ -43,7 +44,8 @@ class Encoder {
         if (format_ == Format::Ascii) {
             char buffer[64];
             std::to_chars_result result;
-            if constexpr (sizeof(To) == 1) result = std::to_chars(buffer, buffer + sizeof buffer, static_cast<int>(converted));
+            if constexpr (sizeof(To) == 1)
+                result = std::to_chars(buffer, buffer + sizeof buffer, static_cast<int>(converted));
             else result = std::to_chars(buffer, buffer + sizeof buffer, converted);
             out_.insert(out_.end(), buffer, result.ptr);
             out_.push_back(' ');
@@ -101,7 +103,8 @@ constexpr const char* kCoordinateNames[6] = {"x", "y", "z", "nx", "ny", "nz"};
 /// `storage` owns columns built on the way (coordinates merged from attribute and positions).
 class VertexLayout {
   public:
-    VertexLayout(const PointCloud& cloud, std::list<std::vector<uint8_t>>& storage) : cloud_(cloud), storage_(storage) {}
+    VertexLayout(const PointCloud& cloud, std::list<std::vector<uint8_t>>& storage)
+        : cloud_(cloud), storage_(storage) {}
 
     std::vector<OutputProperty> resolve(const Metadata& metadata);
 
@@ -167,7 +170,8 @@ void VertexLayout::addAttribute(const Attribute& attribute) {
     usedAttributes_.insert(attribute.name);
     for (int component = 0; component < attribute.components; ++component) {
         OutputProperty out;
-        out.property.name = attribute.components == 1 ? attribute.name : attribute.name + "_" + std::to_string(component);
+        out.property.name =
+            attribute.components == 1 ? attribute.name : attribute.name + "_" + std::to_string(component);
         out.property.type = attribute.type;
         out.base = attribute.bytes.empty()
                        ? nullptr
@@ -182,7 +186,8 @@ std::vector<OutputProperty> VertexLayout::resolve(const Metadata& metadata) {
     const int coordinates = cloud_.hasNormals() ? 6 : 3;
     std::vector<Property> layout = metadata.vertexLayout;
     if (layout.empty())
-        for (int i = 0; i < coordinates; ++i) layout.push_back({kCoordinateNames[i], ScalarType::Float32, false, ScalarType::UInt8});
+        for (int i = 0; i < coordinates; ++i)
+            layout.push_back({kCoordinateNames[i], ScalarType::Float32, false, ScalarType::UInt8});
     for (const Property& property : layout) {
         if (property.isList) {
             for (const auto& [name, column] : metadata.vertexLists)
@@ -200,7 +205,8 @@ std::vector<OutputProperty> VertexLayout::resolve(const Metadata& metadata) {
             continue;
         }
         const Attribute* attribute = cloud_.find(property.name);
-        if (attribute && attribute->components == 1 && !usedAttributes_.count(attribute->name)) addAttribute(*attribute);
+        if (attribute && attribute->components == 1 && !usedAttributes_.count(attribute->name))
+            addAttribute(*attribute);
         // else: the column's source is gone; leave it out
     }
     for (int slot = 0; slot < coordinates; ++slot)
@@ -295,9 +301,10 @@ void encodeElement(Encoder& encoder, const Element& element) {
     for (std::size_t i = 0; i < element.properties.size(); ++i) {
         const Property& property = element.properties[i];
         const Column& column = element.columns[i];
-        const bool complete = property.isList ? column.listOffsets.size() == element.count + 1 &&
-                                                    column.listOffsets.back() * scalarSize(property.type) == column.values.size()
-                                              : column.values.size() == element.count * scalarSize(property.type);
+        const bool complete = property.isList
+                                  ? column.listOffsets.size() == element.count + 1 &&
+                                        column.listOffsets.back() * scalarSize(property.type) == column.values.size()
+                                  : column.values.size() == element.count * scalarSize(property.type);
         if (!complete)
             throw InputError("element " + quoted(element.name) + " property " + quoted(property.name) +
                              " does not hold " + std::to_string(element.count) + " rows");
@@ -307,8 +314,9 @@ void encodeElement(Encoder& encoder, const Element& element) {
         for (std::size_t i = 0; i < element.properties.size(); ++i) {
             const Property& property = element.properties[i];
             if (property.isList) putList(encoder, property, &element.columns[i], row);
-            else encoder.putConverted(element.columns[i].values.data() + row * scalarSize(property.type), property.type,
-                                      property.type);
+            else
+                encoder.putConverted(element.columns[i].values.data() + row * scalarSize(property.type), property.type,
+                                     property.type);
         }
         encoder.endRow();
     }
@@ -368,8 +376,6 @@ void write(const std::string& path, const PlyData& data) {
     write(path, data.cloud, data.metadata, data.metadata.format);
 }
 
-void write(const std::string& path, const PointCloud& cloud, Format format) {
-    write(path, cloud, Metadata{}, format);
-}
+void write(const std::string& path, const PointCloud& cloud, Format format) { write(path, cloud, Metadata{}, format); }
 
 }  // namespace mend::ply

@@ -146,8 +146,8 @@ void rimShape(const RowMatrixX3f& points, const std::vector<PointIndex>& loop, I
     meanDistance /= double(m);
     region.variance = std::max(0.0, meanSquare / double(m) - meanDistance * meanDistance);
     double curvatureSum = 0;
-    const std::size_t stride =
-        std::clamp<std::size_t>(static_cast<std::size_t>(std::max(1, kCurvatureStride)), 1, std::max<std::size_t>(1, m / 4));
+    const std::size_t stride = std::clamp<std::size_t>(static_cast<std::size_t>(std::max(1, kCurvatureStride)), 1,
+                                                       std::max<std::size_t>(1, m / 4));
     for (std::size_t i = 0; i < m; ++i) {
         const Eigen::Vector3d before = loopPoint(points, loop, i + m) - loopPoint(points, loop, i + m - stride);
         const Eigen::Vector3d after = loopPoint(points, loop, i + stride) - loopPoint(points, loop, i);
@@ -162,21 +162,22 @@ void rimShape(const RowMatrixX3f& points, const std::vector<PointIndex>& loop, I
 /// Step 3: R, the loop projected onto the plane and its convex hull; the candidates are the
 /// points whose projection lies within R of the hull (in a ball that holds the hull's prism up
 /// to as far off the plane as it is wide), the loop's own included. Sorted.
-std::vector<PointIndex> hullCandidates(const KdTree& tree, const std::vector<PointIndex>& loop, const InfluenceOptions& options,
-                                    InfluenceRegion& region) {
+std::vector<PointIndex> hullCandidates(const KdTree& tree, const std::vector<PointIndex>& loop,
+                                       const InfluenceOptions& options, InfluenceRegion& region) {
     const RowMatrixX3f& points = tree.points();
     const std::size_t m = loop.size();
     const double roughness = std::sqrt(region.variance) / region.spacing;  // E'
     const double bending = region.curvature * region.spacing;              // k'
-    const double offsetSpacings =
-        std::clamp(options.baseOffset + kRoughnessGain * (kAlpha * roughness + kBeta * bending), kMinOffset, kMaxOffset);
+    const double offsetSpacings = std::clamp(
+        options.baseOffset + kRoughnessGain * (kAlpha * roughness + kBeta * bending), kMinOffset, kMaxOffset);
     region.offset = offsetSpacings * region.spacing;
     region.loop2d.resize(m);
     for (std::size_t i = 0; i < m; ++i) region.loop2d[i] = region.project(loopPoint(points, loop, i));
     region.hull2d = convexHull(region.loop2d);
     double hullRadius = 0;
     for (const auto& p : region.hull2d) hullRadius = std::max(hullRadius, p.norm());
-    for (std::size_t i = 0; i < m; ++i) hullRadius = std::max(hullRadius, (loopPoint(points, loop, i) - region.origin).norm());
+    for (std::size_t i = 0; i < m; ++i)
+        hullRadius = std::max(hullRadius, (loopPoint(points, loop, i) - region.origin).norm());
     const double ballRadius = (hullRadius + region.offset) * std::sqrt(2.0);
     RowMatrixX3f center(1, 3);
     center.row(0) = region.origin.cast<float>().transpose();
@@ -185,7 +186,8 @@ std::vector<PointIndex> hullCandidates(const KdTree& tree, const std::vector<Poi
     candidates.reserve(static_cast<std::size_t>(ball.count(0)));
     for (int64_t j = ball.begin(0); j < ball.end(0); ++j) {
         const PointIndex index = ball.indices[j];
-        if (signedDistanceToConvex(region.hull2d, region.project(points.row(index).cast<double>().transpose())) <= region.offset)
+        if (signedDistanceToConvex(region.hull2d, region.project(points.row(index).cast<double>().transpose())) <=
+            region.offset)
             candidates.push_back(index);
     }
     std::sort(candidates.begin(), candidates.end());
@@ -200,10 +202,11 @@ std::vector<PointIndex> hullCandidates(const KdTree& tree, const std::vector<Poi
 /// reached point remembers the rim point its growth started from: on a rim that is not
 /// one-sided "facing away" is judged against that rim point's normal instead of the mean.
 std::vector<PointIndex> growFromRim(const RowMatrixX3f& points, const RowMatrixX3f& normals, bool useNormals,
-                                 const std::vector<PointIndex>& loop, const std::vector<PointIndex>& candidates,
-                                 const Eigen::Vector3f& rimNormal, double spacing) {
+                                    const std::vector<PointIndex>& loop, const std::vector<PointIndex>& candidates,
+                                    const Eigen::Vector3f& rimNormal, double spacing) {
     RowMatrixX3f candidatePoints(static_cast<Eigen::Index>(candidates.size()), 3);
-    for (std::size_t i = 0; i < candidates.size(); ++i) candidatePoints.row(static_cast<Eigen::Index>(i)) = points.row(candidates[i]);
+    for (std::size_t i = 0; i < candidates.size(); ++i)
+        candidatePoints.row(static_cast<Eigen::Index>(i)) = points.row(candidates[i]);
     const KdTree candidateTree(candidatePoints);
     const Neighborhoods graph = candidateTree.knnSelf(kGraphK);
     const float maxEdge2 = static_cast<float>(std::pow(kMaxEdge * spacing, 2));
@@ -211,8 +214,8 @@ std::vector<PointIndex> growFromRim(const RowMatrixX3f& points, const RowMatrixX
     std::vector<int32_t> source(candidates.size(), -1);
     std::deque<std::size_t> queue;
     for (PointIndex index : loop) {
-        const std::size_t local =
-            static_cast<std::size_t>(std::lower_bound(candidates.begin(), candidates.end(), index) - candidates.begin());
+        const std::size_t local = static_cast<std::size_t>(
+            std::lower_bound(candidates.begin(), candidates.end(), index) - candidates.begin());
         if (!reached[local]) {
             reached[local] = 1;
             source[local] = index;
@@ -227,8 +230,9 @@ std::vector<PointIndex> growFromRim(const RowMatrixX3f& points, const RowMatrixX
             if (reached[next] || graph.distances2[j] > maxEdge2) continue;
             if (useNormals) {
                 if (normals.row(candidates[current]).dot(normals.row(candidates[next])) < kMinNormalCos) continue;
-                const Eigen::RowVector3f facing =
-                    rimNormal.squaredNorm() > 0 ? Eigen::RowVector3f(rimNormal.transpose()) : normals.row(source[current]);
+                const Eigen::RowVector3f facing = rimNormal.squaredNorm() > 0
+                                                      ? Eigen::RowVector3f(rimNormal.transpose())
+                                                      : normals.row(source[current]);
                 if (normals.row(candidates[next]).dot(facing) < kMinRimNormalCos) continue;
             }
             reached[next] = 1;
@@ -244,8 +248,9 @@ std::vector<PointIndex> growFromRim(const RowMatrixX3f& points, const RowMatrixX
 
 }  // namespace
 
-InfluenceRegion computeInfluenceRegion(const KdTree& tree, const RowMatrixX3f& normals, const std::vector<PointIndex>& loop,
-                                       double spacing, const InfluenceOptions& options) {
+InfluenceRegion computeInfluenceRegion(const KdTree& tree, const RowMatrixX3f& normals,
+                                       const std::vector<PointIndex>& loop, double spacing,
+                                       const InfluenceOptions& options) {
     const RowMatrixX3f& points = tree.points();
     if (loop.size() < 3) throw InputError("influence region: a loop needs at least 3 points");
     for (PointIndex index : loop)

@@ -2,11 +2,11 @@
 
 #include "mend/geometry/local_quadric.h"
 
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
 #include <Eigen/Dense>
 #include <Eigen/IterativeLinearSolvers>
 #include <Eigen/SparseCholesky>
-#include <tbb/blocked_range.h>
-#include <tbb/parallel_for.h>
 
 #include <algorithm>
 #include <array>
@@ -30,7 +30,8 @@ struct Center {
         const Eigen::Vector3d d = x - position;
         const double u = d.dot(frame.u), v = d.dot(frame.v), w = d.dot(frame.n);
         if (gradient)
-            *gradient = frame.n - (2 * q.A * u + 2 * q.B * v + q.D) * frame.u - (2 * q.B * u + 2 * q.C * v + q.E) * frame.v;
+            *gradient =
+                frame.n - (2 * q.A * u + 2 * q.B * v + q.D) * frame.u - (2 * q.B * u + 2 * q.C * v + q.E) * frame.v;
         return w - (q.A * u * u + 2 * q.B * u * v + q.C * v * v + q.D * u + q.E * v + q.F);
     }
 };
@@ -94,10 +95,10 @@ struct RegionQuadric {
                 2 * y.x() * y.z(), 2 * y.y() * y.z();
             normalMatrix += row * row.transpose();
             // grad f = b + 2 A y, one row per axis
-            const Eigen::Matrix<double, 3, 10> gradientRows = (Eigen::Matrix<double, 3, 10>() <<
-                0, 1, 0, 0, 2 * y.x(), 0, 0, 2 * y.y(), 2 * y.z(), 0,
-                0, 0, 1, 0, 0, 2 * y.y(), 0, 2 * y.x(), 0, 2 * y.z(),
-                0, 0, 0, 1, 0, 0, 2 * y.z(), 0, 2 * y.x(), 2 * y.y()).finished();
+            const Eigen::Matrix<double, 3, 10> gradientRows =
+                (Eigen::Matrix<double, 3, 10>() << 0, 1, 0, 0, 2 * y.x(), 0, 0, 2 * y.y(), 2 * y.z(), 0, 0, 0, 1, 0, 0,
+                 2 * y.y(), 0, 2 * y.x(), 0, 2 * y.z(), 0, 0, 0, 1, 0, 0, 2 * y.z(), 0, 2 * y.x(), 2 * y.y())
+                    .finished();
             normalMatrix += gradientRows.transpose() * gradientRows;
             rhs += gradientRows.transpose() * normal;
         }
@@ -159,7 +160,8 @@ struct MultiLevelRbf::Level {
                 }
                 values[first + q] += static_cast<float>(value);
                 if (gradients)
-                    for (int axis = 0; axis < 3; ++axis) gradients[3 * (first + q) + axis] += static_cast<float>(gradient[axis]);
+                    for (int axis = 0; axis < 3; ++axis)
+                        gradients[3 * (first + q) + axis] += static_cast<float>(gradient[axis]);
             }
         });
     }
@@ -172,7 +174,9 @@ MultiLevelRbf& MultiLevelRbf::operator=(MultiLevelRbf&&) noexcept = default;
 
 int MultiLevelRbf::levels() const { return static_cast<int>(levels_.size()); }
 double MultiLevelRbf::support(int level) const { return levels_.at(static_cast<std::size_t>(level))->support; }
-std::size_t MultiLevelRbf::centers(int level) const { return levels_.at(static_cast<std::size_t>(level))->centers.size(); }
+std::size_t MultiLevelRbf::centers(int level) const {
+    return levels_.at(static_cast<std::size_t>(level))->centers.size();
+}
 double MultiLevelRbf::residual(int level) const { return levels_.at(static_cast<std::size_t>(level))->residual; }
 
 void MultiLevelRbf::evaluate(PointsRef queries, std::vector<float>& values, RowMatrixX3f* gradients) const {
@@ -203,7 +207,8 @@ namespace {
 /// Which points are level k's centres: all of them at the finest level; above it one per grid
 /// cell of s / kCellsPerSupport (the point nearest the cell's mean, so that the interpolation
 /// conditions stay on real points), increasing.
-std::vector<PointIndex> chooseCenters(const RowMatrixX3f& points, const Eigen::Vector3f& lower, double support, bool finest) {
+std::vector<PointIndex> chooseCenters(const RowMatrixX3f& points, const Eigen::Vector3f& lower, double support,
+                                      bool finest) {
     const Eigen::Index n = points.rows();
     std::vector<PointIndex> chosen;
     if (finest) {
@@ -215,7 +220,8 @@ std::vector<PointIndex> chooseCenters(const RowMatrixX3f& points, const Eigen::V
     std::map<std::array<int64_t, 3>, std::vector<int32_t>> cells;  // ordered: deterministic
     for (Eigen::Index i = 0; i < n; ++i) {
         std::array<int64_t, 3> key;
-        for (int axis = 0; axis < 3; ++axis) key[axis] = static_cast<int64_t>(std::floor((points(i, axis) - lower[axis]) / cell));
+        for (int axis = 0; axis < 3; ++axis)
+            key[axis] = static_cast<int64_t>(std::floor((points(i, axis) - lower[axis]) / cell));
         cells[key].push_back(static_cast<PointIndex>(i));
     }
     for (const auto& [key, members] : cells) {
@@ -237,8 +243,8 @@ std::vector<PointIndex> chooseCenters(const RowMatrixX3f& points, const Eigen::V
 /// Centre c's frame and local quadric, fitted (weighted by phi_s) to the points of `support`
 /// (those within s of it) that face its way. Coordinates are scaled by s so that the normal
 /// equations stay well conditioned at every level.
-void fitCenterQuadric(Center& c, const Eigen::Vector3d& centerNormal, const RowMatrixX3f& points, const RowMatrixX3f& normals,
-                      const Neighborhoods& support, std::size_t i, double s) {
+void fitCenterQuadric(Center& c, const Eigen::Vector3d& centerNormal, const RowMatrixX3f& points,
+                      const RowMatrixX3f& normals, const Neighborhoods& support, std::size_t i, double s) {
     Eigen::Vector3d normal = centerNormal;
     if (normal.norm() < 1e-12) normal = Eigen::Vector3d::UnitZ();
     c.frame = tangentFrame(normal.normalized());
@@ -249,7 +255,8 @@ void fitCenterQuadric(Center& c, const Eigen::Vector3d& centerNormal, const RowM
         const Eigen::Vector3d d = points.row(support.indices[j]).cast<double>().transpose() - c.position;
         const double weight = wendland(d.norm(), s);
         if (weight <= 0) continue;
-        if (normals.row(support.indices[j]).cast<double>().dot(c.frame.n) < kSheetNormalCos * normals.row(support.indices[j]).norm())
+        if (normals.row(support.indices[j]).cast<double>().dot(c.frame.n) <
+            kSheetNormalCos * normals.row(support.indices[j]).norm())
             continue;
         ++sameSheet;
         const Eigen::Vector3d local = c.frame.local(d) / s;
@@ -285,7 +292,8 @@ Eigen::VectorXd MultiLevelRbf::Level::solveLambda(const std::vector<float>& prev
             const double phi = wendland(std::sqrt(double(pairs.distances2[j])), s);
             if (phi <= 0 && other != i) continue;
             right -= local(centers[other], ci.position, nullptr) * phi;
-            triplets.emplace_back(static_cast<int>(i), static_cast<int>(other), other == i ? phi + regularization : phi);
+            triplets.emplace_back(static_cast<int>(i), static_cast<int>(other),
+                                  other == i ? phi + regularization : phi);
         }
         b[static_cast<Eigen::Index>(i)] = right;
     }

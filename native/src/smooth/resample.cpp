@@ -148,13 +148,15 @@ double medianGradient(const MultiLevelRbf& surface, const RowMatrixX3f& points) 
 /// so the rim ring separates the hole's piece from everything outside it. Small islands in the
 /// gaps of a sparse input sampling near the rim are connected too; they are kept only when they
 /// lie over the loop's projection or are clearly apart from the input (kIslandClearance).
-std::vector<std::size_t> holeComponent(const std::vector<Eigen::Vector3d>& crossings, const std::vector<std::size_t>& far,
-                                       const Neighborhoods& nearestInput, const InfluenceRegion& region,
-                                       const RowMatrixX3f& loopPoints, const KdTree& input, double h, double spacing) {
+std::vector<std::size_t> holeComponent(const std::vector<Eigen::Vector3d>& crossings,
+                                       const std::vector<std::size_t>& far, const Neighborhoods& nearestInput,
+                                       const InfluenceRegion& region, const RowMatrixX3f& loopPoints,
+                                       const KdTree& input, double h, double spacing) {
     const RowMatrixX3f& inputPoints = input.points();
     if (far.empty()) return {};
     RowMatrixX3f farPoints(static_cast<Eigen::Index>(far.size()), 3);
-    for (std::size_t i = 0; i < far.size(); ++i) farPoints.row(static_cast<Eigen::Index>(i)) = crossings[far[i]].cast<float>().transpose();
+    for (std::size_t i = 0; i < far.size(); ++i)
+        farPoints.row(static_cast<Eigen::Index>(i)) = crossings[far[i]].cast<float>().transpose();
     const KdTree farTree(farPoints);
     const Neighborhoods links = farTree.radius(farPoints, static_cast<float>(kLinkVoxels * h));
     std::vector<PointIndex> parent(far.size());
@@ -189,8 +191,8 @@ std::vector<std::size_t> holeComponent(const std::vector<Eigen::Vector3d>& cross
         tested.row(static_cast<Eigen::Index>(t)) = crossings[far[toTest[t]]].cast<float>().transpose();
     const Neighborhoods around = input.knn(tested, 10);
     tbb::parallel_for(std::size_t(0), toTest.size(), [&](std::size_t t) {
-        keep[toTest[t]] = !enclosedByInput(crossings[far[toTest[t]]], inputPoints, around, t, kEnclosureRadius * spacing,
-                                           kEnclosureGap);
+        keep[toTest[t]] = !enclosedByInput(crossings[far[toTest[t]]], inputPoints, around, t,
+                                           kEnclosureRadius * spacing, kEnclosureGap);
     });
     std::vector<std::size_t> kept;
     for (std::size_t i = 0; i < far.size(); ++i)
@@ -203,8 +205,14 @@ class HoleResampler {
   public:
     HoleResampler(const MultiLevelRbf& surface, const InfluenceRegion& region, const KdTree& input,
                   const RowMatrixX3f& inputNormals, const ResampleOptions& options)
-        : surface_(surface), region_(region), input_(input), inputPoints_(input.points()), inputNormals_(inputNormals),
-          options_(options), spacing_(region.spacing), h_(options.voxelSize * region.spacing),
+        : surface_(surface),
+          region_(region),
+          input_(input),
+          inputPoints_(input.points()),
+          inputNormals_(inputNormals),
+          options_(options),
+          spacing_(region.spacing),
+          h_(options.voxelSize * region.spacing),
           loopPoints_(static_cast<Eigen::Index>(region.loop.size()), 3) {
         for (std::size_t i = 0; i < region.loop.size(); ++i)
             loopPoints_.row(static_cast<Eigen::Index>(i)) = inputPoints_.row(region.loop[i]);
@@ -221,13 +229,14 @@ class HoleResampler {
     std::vector<Eigen::Vector3d> jitterOntoSurface(const std::vector<Eigen::Vector3d>& crossings) const;
     /// Indices of the crossings far enough from the input and not hovering over it;
     /// `nearestInput` gets every crossing's nearest input point.
-    std::vector<std::size_t> farFromInput(const std::vector<Eigen::Vector3d>& crossings, Neighborhoods& nearestInput) const;
+    std::vector<std::size_t> farFromInput(const std::vector<Eigen::Vector3d>& crossings,
+                                          Neighborhoods& nearestInput) const;
     /// Input points per area near the rim, in discs that stay clear of the hole.
     double inputDensity() const;
     /// Poisson-disk thinning of the candidates in a seeded random order, with the input points
     /// near them already placed (so the patch joins the rim without a seam or a gap).
-    std::vector<Eigen::Vector3d> thin(const std::vector<Eigen::Vector3d>& crossings, std::vector<std::size_t> candidates,
-                                      double radius) const;
+    std::vector<Eigen::Vector3d> thin(const std::vector<Eigen::Vector3d>& crossings,
+                                      std::vector<std::size_t> candidates, double radius) const;
     /// The kept samples moved onto f = 0 by one Newton step, with unit normals from grad f,
     /// flipped when they disagree with the nearest input normals on average.
     void project(const std::vector<Eigen::Vector3d>& kept, ResampledPatch& patch) const;
@@ -306,7 +315,8 @@ openvdb::FloatGrid::Ptr HoleResampler::growBand(std::size_t& voxels, Interrupter
     while (!front.empty() && voxels < kMaxVoxels) {
         throwIfInterrupted(interrupter);
         RowMatrixX3f positions(static_cast<Eigen::Index>(front.size()), 3);
-        for (std::size_t i = 0; i < front.size(); ++i) positions.row(static_cast<Eigen::Index>(i)) = world(front[i]).cast<float>().transpose();
+        for (std::size_t i = 0; i < front.size(); ++i)
+            positions.row(static_cast<Eigen::Index>(i)) = world(front[i]).cast<float>().transpose();
         surface_.evaluate(positions, frontValues, &frontGradients);
         const Neighborhoods nearestToFront = input_.knn(positions, 1);
         const Neighborhoods nearestLoop = loopTree.knn(positions, 1);
@@ -318,7 +328,8 @@ openvdb::FloatGrid::Ptr HoleResampler::growBand(std::size_t& voxels, Interrupter
             if (!(std::abs(f) <= kBandVoxels * h_ * gradient)) continue;
             bandAccessor.setValue(front[i], static_cast<float>(f));  // active: in the band
             // Away from the rim, a voxel next to an input point is on the surface that exists.
-            const bool onInputSurface = nearestToFront.count(i) > 0 && nearestToFront.distances2[nearestToFront.begin(i)] < onInput2 &&
+            const bool onInputSurface = nearestToFront.count(i) > 0 &&
+                                        nearestToFront.distances2[nearestToFront.begin(i)] < onInput2 &&
                                         nearestLoop.distances2[nearestLoop.begin(i)] > nearRim2;
             if (onInputSurface) continue;
             for (const openvdb::Coord& step : steps) {
@@ -375,7 +386,8 @@ std::vector<Eigen::Vector3d> HoleResampler::jitterOntoSurface(const std::vector<
         const Eigen::Vector3d g = gradients.row(static_cast<Eigen::Index>(i)).cast<double>().transpose();
         const double g2 = g.squaredNorm();
         if (!(g2 > 0) || g2 < weakGradient * weakGradient) continue;
-        const Eigen::Vector3d x = moved.row(static_cast<Eigen::Index>(i)).cast<double>().transpose() - (double(f[i]) / g2) * g;
+        const Eigen::Vector3d x =
+            moved.row(static_cast<Eigen::Index>(i)).cast<double>().transpose() - (double(f[i]) / g2) * g;
         // A step longer than the jitter means f is far from linear here: keep the crossing.
         projected.push_back((x - crossings[i]).norm() <= h_ ? x : crossings[i]);
     }
@@ -385,7 +397,8 @@ std::vector<Eigen::Vector3d> HoleResampler::jitterOntoSurface(const std::vector<
 std::vector<std::size_t> HoleResampler::farFromInput(const std::vector<Eigen::Vector3d>& crossings,
                                                      Neighborhoods& nearestInput) const {
     RowMatrixX3f candidates(static_cast<Eigen::Index>(crossings.size()), 3);
-    for (std::size_t i = 0; i < crossings.size(); ++i) candidates.row(static_cast<Eigen::Index>(i)) = crossings[i].cast<float>().transpose();
+    for (std::size_t i = 0; i < crossings.size(); ++i)
+        candidates.row(static_cast<Eigen::Index>(i)) = crossings[i].cast<float>().transpose();
     nearestInput = input_.knn(candidates, 1);
     const double minDistance2 = std::pow(kMinInputDistance * spacing_, 2);
     const bool haveNormals = inputNormals_.rows() == inputPoints_.rows();
@@ -449,7 +462,8 @@ std::vector<Eigen::Vector3d> HoleResampler::thin(const std::vector<Eigen::Vector
 
 void HoleResampler::project(const std::vector<Eigen::Vector3d>& kept, ResampledPatch& patch) const {
     RowMatrixX3f samples(static_cast<Eigen::Index>(kept.size()), 3);
-    for (std::size_t i = 0; i < kept.size(); ++i) samples.row(static_cast<Eigen::Index>(i)) = kept[i].cast<float>().transpose();
+    for (std::size_t i = 0; i < kept.size(); ++i)
+        samples.row(static_cast<Eigen::Index>(i)) = kept[i].cast<float>().transpose();
     std::vector<float> f;
     RowMatrixX3f gradients;
     surface_.evaluate(samples, f, &gradients);
@@ -468,7 +482,8 @@ void HoleResampler::project(const std::vector<Eigen::Vector3d>& kept, ResampledP
         const Neighborhoods nearest = input_.knn(samples, 1);
         double agreement = 0;
         for (Eigen::Index i = 0; i < samples.rows(); ++i)
-            agreement += normals.row(i).dot(inputNormals_.row(nearest.indices[nearest.begin(static_cast<std::size_t>(i))]));
+            agreement +=
+                normals.row(i).dot(inputNormals_.row(nearest.indices[nearest.begin(static_cast<std::size_t>(i))]));
         if (agreement < 0) normals = -normals;
     }
     patch.points = std::move(samples);
@@ -478,7 +493,8 @@ void HoleResampler::project(const std::vector<Eigen::Vector3d>& kept, ResampledP
 }  // namespace
 
 ResampledPatch resampleHole(const MultiLevelRbf& surface, const InfluenceRegion& region, const KdTree& input,
-                            const RowMatrixX3f& inputNormals, const ResampleOptions& options, Interrupter* interrupter) {
+                            const RowMatrixX3f& inputNormals, const ResampleOptions& options,
+                            Interrupter* interrupter) {
     initializeOpenVdb();
     ResampledPatch patch;
     if (!(region.spacing > 0) || region.loop2d.size() < 3) return patch;
@@ -487,8 +503,8 @@ ResampledPatch resampleHole(const MultiLevelRbf& surface, const InfluenceRegion&
     const std::vector<Eigen::Vector3d> crossings = resampler.jitterOntoSurface(resampler.zeroCrossings(*band));
     Neighborhoods nearestInput;
     const std::vector<std::size_t> far = resampler.farFromInput(crossings, nearestInput);
-    std::vector<std::size_t> inHole =
-        holeComponent(crossings, far, nearestInput, region, resampler.loopPoints(), input, resampler.voxelEdge(), region.spacing);
+    std::vector<std::size_t> inHole = holeComponent(crossings, far, nearestInput, region, resampler.loopPoints(), input,
+                                                    resampler.voxelEdge(), region.spacing);
     patch.crossings = inHole.size();
     patch.density = resampler.inputDensity();
     patch.diskRadius = std::sqrt(options.diskPacking / patch.density);

@@ -7,8 +7,8 @@
 
 #include <algorithm>
 #include <atomic>
-#include <cmath>
 #include <chrono>
+#include <cmath>
 #include <exception>
 #include <memory>
 
@@ -32,10 +32,12 @@ double secondsSince(std::chrono::steady_clock::time_point start) {
 /// SmoothCompletionOptions::shapeRegularization); 0 when either cannot be measured.
 double shapeRatio(const KdTree& tree, const std::vector<PointIndex>& region, double window, double spacing) {
     const RowMatrixX3f& points = tree.points();
-    const QuadricResidual whole = quadricResidual(points, region.data(), static_cast<int64_t>(region.size()), window * spacing);
+    const QuadricResidual whole =
+        quadricResidual(points, region.data(), static_cast<int64_t>(region.size()), window * spacing);
     const std::size_t stride = std::max<std::size_t>(1, region.size() / kShapeCenters);
     RowMatrixX3f centers(static_cast<Eigen::Index>((region.size() + stride - 1) / stride), 3);
-    for (std::size_t i = 0, r = 0; i < region.size(); i += stride, ++r) centers.row(static_cast<Eigen::Index>(r)) = points.row(region[i]);
+    for (std::size_t i = 0, r = 0; i < region.size(); i += stride, ++r)
+        centers.row(static_cast<Eigen::Index>(r)) = points.row(region[i]);
     const RoughnessTerms local = quadricRoughnessTerms(points, tree, centers, static_cast<float>(window * spacing));
     if (!whole.measured || local.centers == 0 || !(local.uu > 0.0)) return 0.0;
     return std::sqrt(whole.uu / local.uu);
@@ -111,9 +113,8 @@ void dropOverlapsBetweenPatches(std::vector<ResampledPatch>& patches, std::vecto
     std::vector<std::unique_ptr<KdTree>> trees(patches.size());
     std::vector<std::size_t> order(patches.size());
     for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
-    std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
-        return patches[a].points.rows() < patches[b].points.rows();
-    });
+    std::stable_sort(order.begin(), order.end(),
+                     [&](std::size_t a, std::size_t b) { return patches[a].points.rows() < patches[b].points.rows(); });
     for (std::size_t rank = 0; rank < order.size(); ++rank) {
         const std::size_t i = order[rank];
         ResampledPatch& patch = patches[i];
@@ -125,11 +126,13 @@ void dropOverlapsBetweenPatches(std::vector<ResampledPatch>& patches, std::vecto
         for (std::size_t earlier = 0; earlier < rank; ++earlier) {
             const std::size_t j = order[earlier];
             if (!trees[j]) continue;
-            if (((boxes[j].lower - radius) > boxes[i].upper).any() || ((boxes[j].upper + radius) < boxes[i].lower).any())
+            if (((boxes[j].lower - radius) > boxes[i].upper).any() ||
+                ((boxes[j].upper + radius) < boxes[i].lower).any())
                 continue;
             const Neighborhoods nearest = trees[j]->knn(patch.points, 1);
             for (std::size_t k = 0; k < keep.size(); ++k)
-                if (nearest.count(k) > 0 && nearest.distances2[nearest.begin(k)] < radius * radius) keep[k] = 0, dropped = true;
+                if (nearest.count(k) > 0 && nearest.distances2[nearest.begin(k)] < radius * radius)
+                    keep[k] = 0, dropped = true;
         }
         if (dropped) {
             Eigen::Index kept = 0;
@@ -153,7 +156,8 @@ void dropOverlapsBetweenPatches(std::vector<ResampledPatch>& patches, std::vecto
 
 SmoothCompletion completeHoles(const KdTree& tree, const RowMatrixX3f& normals, const std::vector<HoleToFill>& holes,
                                const SmoothCompletionOptions& options, Interrupter* interrupter) {
-    if (normals.rows() != tree.points().rows()) throw InputError("smooth completion: normals and points differ in count");
+    if (normals.rows() != tree.points().rows())
+        throw InputError("smooth completion: normals and points differ in count");
     std::vector<ResampledPatch> patches(holes.size());
     std::vector<InfluenceRegion> regions(holes.size());
     std::vector<HolePatchStats> stats(holes.size());

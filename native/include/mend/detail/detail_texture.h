@@ -2,8 +2,8 @@
 // neighbourhood, by the trilateral filtering operator or the uniform Laplacian.
 #pragma once
 
-#include "mend/interrupter.h"
 #include "mend/geometry/neighbors.h"
+#include "mend/interrupter.h"
 
 #include <vector>
 

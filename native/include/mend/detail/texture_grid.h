@@ -2,8 +2,8 @@
 // PCA frame of a neighbourhood, the point-cloud counterpart of an image patch.
 #pragma once
 
-#include "mend/interrupter.h"
 #include "mend/geometry/neighbors.h"
+#include "mend/interrupter.h"
 
 #include <vector>
 
@@ -27,7 +27,8 @@ inline constexpr int kNodeNeighbors = 9;
 inline constexpr float kNodeSigma = 0.12f;
 
 /// Local frame of a grid: Z = smallest principal axis oriented with the point's normal,
-/// Y = middle axis, X = Y x Z (or X along a reference direction, Y = Z x X). Node (i, j) sits at origin + (-R + i h) X + (-R + j h) Y.
+/// Y = middle axis, X = Y x Z (or X along a reference direction, Y = Z x X).
+/// Node (i, j) sits at origin + (-R + i h) X + (-R + j h) Y.
 struct GridFrame {
     Eigen::Vector3f origin = Eigen::Vector3f::Zero();
     Eigen::Vector3f xAxis = Eigen::Vector3f::UnitX();
@@ -81,7 +82,7 @@ struct TextureGrids {
     int resolution = 0;
     int channels = 0;
     std::vector<PointIndex> centers;  ///< point index of each grid's origin
-    std::vector<GridFrame> frames;  ///< one per grid
+    std::vector<GridFrame> frames;    ///< one per grid
     /// channels x grids x (M*M): grid g of channel c starts at (c * grids + g) * M * M.
     std::vector<float> values;
 

@@ -117,7 +117,8 @@ class TextureOptimizer {
 TextureSynthesisResult synthesizeTexture(const RowMatrixX3f& positions, const RowMatrixX3f& normals,
                                          const PatchingUnits& units, const std::vector<uint8_t>& constrained,
                                          const std::vector<float>& knownValues, const TextureGrids& sources,
-                                         const TextureSynthesisOptions& options = {}, Interrupter* interrupter = nullptr,
+                                         const TextureSynthesisOptions& options = {},
+                                         Interrupter* interrupter = nullptr,
                                          const std::vector<float>* initialValues = nullptr);
 
 }  // namespace mend

@@ -1,8 +1,8 @@
 // Mean curvature per point by a local quadric fit (needed by the trilateral operator).
 #pragma once
 
-#include "mend/interrupter.h"
 #include "mend/geometry/neighbors.h"
+#include "mend/interrupter.h"
 
 namespace mend {
 
@@ -17,8 +17,7 @@ struct CurvatureOptions {
 /// fitted in the frame of the point's normal. Sign: positive where the surface bends away from
 /// the normal (a sphere with outward normals has H = +1/r everywhere).
 /// @param[in] normals unit normals, one per tree point (oriented; the sign of H follows them)
-std::vector<float> meanCurvature(const KdTree& tree, const RowMatrixX3f& normals,
-                                 const CurvatureOptions& options = {},
+std::vector<float> meanCurvature(const KdTree& tree, const RowMatrixX3f& normals, const CurvatureOptions& options = {},
                                  Interrupter* interrupter = nullptr);
 
 /// The same from precomputed neighbourhoods (KdTree::knnSelf); the point itself is added.

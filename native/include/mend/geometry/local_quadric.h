@@ -88,7 +88,8 @@ struct RoughnessTerms {
 };
 
 /// Parallel over the centres, summed in centre order (deterministic).
-RoughnessTerms quadricRoughnessTerms(const RowMatrixX3f& points, const KdTree& tree, const RowMatrixX3f& centers, float radius,
-                                     const std::vector<float>* offsets = nullptr, const RowMatrixX3f* directions = nullptr);
+RoughnessTerms quadricRoughnessTerms(const RowMatrixX3f& points, const KdTree& tree, const RowMatrixX3f& centers,
+                                     float radius, const std::vector<float>* offsets = nullptr,
+                                     const RowMatrixX3f* directions = nullptr);
 
 }  // namespace mend

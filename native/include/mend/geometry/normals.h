@@ -1,8 +1,8 @@
 // Normals: PCA estimation and consistent orientation (Hoppe et al. 1992).
 #pragma once
 
-#include "mend/interrupter.h"
 #include "mend/geometry/neighbors.h"
+#include "mend/interrupter.h"
 
 namespace mend {
 
@@ -16,8 +16,7 @@ struct NormalOptions {
 
 /// Unit normals by PCA of each point's k nearest neighbours; orientation arbitrary.
 /// Degenerate neighbourhoods (all neighbours coincident) get (0, 0, 1).
-RowMatrixX3f estimateNormals(const KdTree& tree, const NormalOptions& options = {},
-                             Interrupter* interrupter = nullptr);
+RowMatrixX3f estimateNormals(const KdTree& tree, const NormalOptions& options = {}, Interrupter* interrupter = nullptr);
 
 /// The same from precomputed neighbourhoods of every point (itself excluded, as
 /// KdTree::knnSelf gives them); the point itself is added to each plane fit.
@@ -32,8 +31,8 @@ void orientNormals(const KdTree& tree, RowMatrixX3f& normals, const NormalOption
 
 /// The same over a precomputed neighbour graph (KdTree::knnSelf); only the first
 /// `maxNeighbors` neighbours of each point are used as graph edges.
-void orientNormals(const RowMatrixX3f& points, const Neighborhoods& neighbors, RowMatrixX3f& normals,
-                   int maxNeighbors, Interrupter* interrupter = nullptr);
+void orientNormals(const RowMatrixX3f& points, const Neighborhoods& neighbors, RowMatrixX3f& normals, int maxNeighbors,
+                   Interrupter* interrupter = nullptr);
 
 /// Whether given normals can be computed with: one row per point, every row finite and
 /// non-zero (a scanner that wrote zeros or NaN for unknown normals fails this).

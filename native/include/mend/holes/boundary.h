@@ -2,9 +2,9 @@
 // surfaces"): how likely a point lies on the rim of a hole or on the border of an open scan.
 #pragma once
 
-#include "mend/interrupter.h"
 #include "mend/geometry/neighbors.h"
 #include "mend/holes/sampling_regularity.h"
+#include "mend/interrupter.h"
 
 #include <vector>
 
@@ -46,8 +46,7 @@ struct BoundaryField {
 /// @param[in] options neighbourhood size
 /// @param[in] interrupter progress and cancellation (may be null); throws Cancelled
 /// Throws InputError when the cloud has fewer than k + 1 points or the normals do not match.
-BoundaryField computeBoundaryField(const KdTree& tree, const RowMatrixX3f& normals,
-                                   const BoundaryOptions& options = {},
+BoundaryField computeBoundaryField(const KdTree& tree, const RowMatrixX3f& normals, const BoundaryOptions& options = {},
                                    Interrupter* interrupter = nullptr);
 
 /// The second look at likely boundary points (probability at least 0.45): each is measured
@@ -62,12 +61,11 @@ BoundaryField computeBoundaryField(const KdTree& tree, const RowMatrixX3f& norma
 /// @param[in,out] field the measures of computeBoundaryField (its densitySpacing is used)
 /// @param[in] interrupter progress and cancellation (may be null); throws Cancelled
 void refineWithReverseNeighbors(const KdTree& tree, const RowMatrixX3f& normals, const BoundaryOptions& options,
-                                 BoundaryField& field, Interrupter* interrupter = nullptr);
+                                BoundaryField& field, Interrupter* interrupter = nullptr);
 
 /// Only the combined probability of computeBoundaryField followed by
 /// refineWithReverseNeighbours (same parameters).
 std::vector<float> boundaryProbability(const KdTree& tree, const RowMatrixX3f& normals,
-                                       const BoundaryOptions& options = {},
-                                       Interrupter* interrupter = nullptr);
+                                       const BoundaryOptions& options = {}, Interrupter* interrupter = nullptr);
 
 }  // namespace mend

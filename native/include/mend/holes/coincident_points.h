@@ -16,7 +16,7 @@ namespace mend {
 /// Which rows share a position. Empty (both lists empty) when every row has its own position.
 struct CoincidentPoints {
     std::vector<PointIndex> distinctOf;  ///< per input row: index of its position among the distinct ones
-    std::vector<PointIndex> firstRow;  ///< per distinct position: the first input row at it
+    std::vector<PointIndex> firstRow;    ///< per distinct position: the first input row at it
 
     bool any() const { return !distinctOf.empty(); }
     std::size_t distinctCount() const { return firstRow.size(); }

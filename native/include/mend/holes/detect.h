@@ -1,21 +1,21 @@
 // Hole detection, the whole stage: boundary probability, boundary loops, hole or border.
 #pragma once
 
+#include "mend/geometry/normals.h"
 #include "mend/holes/boundary.h"
 #include "mend/holes/coincident_points.h"
 #include "mend/holes/hole_loops.h"
-#include "mend/geometry/normals.h"
-#include "mend/point_cloud.h"
 #include "mend/holes/sampling_regularity.h"
+#include "mend/point_cloud.h"
 
 #include <vector>
 
 namespace mend {
 
 struct DetectOptions {
-    BoundaryOptions boundary;  ///< per-point criteria
-    LoopOptions loops;         ///< candidates, links, noise filter
-    NormalOptions normals;     ///< used only when the cloud has no normals
+    BoundaryOptions boundary;      ///< per-point criteria
+    LoopOptions loops;             ///< candidates, links, noise filter
+    NormalOptions normals;         ///< used only when the cloud has no normals
     RegularityOptions regularity;  ///< irregular (white-noise) sampling: detect on a blue-noise subset
 };
 

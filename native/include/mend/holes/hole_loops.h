@@ -12,19 +12,19 @@ namespace mend {
 
 /// One closed boundary: a hole's rim or the outer border of an open scan.
 struct HoleLoop {
-    int32_t id = -1;              ///< index in the detection's loop list
+    int32_t id = -1;                 ///< index in the detection's loop list
     std::vector<PointIndex> points;  ///< point indices in loop order (the closing edge is implied)
-    double perimeter = 0.0;       ///< length of the closed polygon
-    double diameter = 0.0;        ///< largest distance between two loop points
+    double perimeter = 0.0;          ///< length of the closed polygon
+    double diameter = 0.0;           ///< largest distance between two loop points
     /// Area of the polygon |1/2 sum p_i x p_(i+1)| (the vector area: the polygon's area in the
     /// plane it spans best). For a hole it estimates the missing area; for a border, the scan's.
     double area = 0.0;
-    bool isBorder = false;        ///< outer border of an open scan rather than a hole
+    bool isBorder = false;  ///< outer border of an open scan rather than a hole
     /// Which side the missing surface is on, in [-1, 1]: > 0 inside the loop (a hole), < 0
     /// outside (a border); near 0 when the loop is seen edge on (see classifyLoops).
     double sideScore = 0.0;
-    double meanProbability = 0.0;                      ///< mean boundary probability of the points
-    double spacing = 0.0;                              ///< mean local point spacing along the loop
+    double meanProbability = 0.0;                        ///< mean boundary probability of the points
+    double spacing = 0.0;                                ///< mean local point spacing along the loop
     Eigen::Vector3d centroid = Eigen::Vector3d::Zero();  ///< mean of the loop points
     Eigen::Vector3d normal = Eigen::Vector3d::Zero();    ///< unit vector area (right-handed with the order)
 
@@ -69,21 +69,19 @@ struct LoopOptions {
 /// replaced by a band point linked to it and its two loop neighbours that lies more than a
 /// quarter spacing farther towards the missing surface (against the inward directions), and a
 /// point more than 0.4 spacings behind the chord of its two neighbours (at most 3.2 spacings
-/// apart) is dropped (a dent of the sampling, not a feature of the rim). A band that does not go around (an open chain) has no such path. Loops with too few points, too short, or mostly running beside a loop already found
-/// are dropped; the candidates within 2 spacings of each loop (and of each failed seed) leave
-/// the band before the next seed.
-/// Loops are returned in a deterministic order (by perimeter, largest first), ids 0, 1, ...
+/// apart) is dropped (a dent of the sampling, not a feature of the rim). A band that does not go around (an open chain)
+/// has no such path. Loops with too few points, too short, or mostly running beside a loop already found are dropped;
+/// the candidates within 2 spacings of each loop (and of each failed seed) leave the band before the next seed. Loops
+/// are returned in a deterministic order (by perimeter, largest first), ids 0, 1, ...
 /// @param[in] tree kd-tree over the cloud
 /// @param[in] normals unit normals, one per tree point (they orient the gate)
 /// @param[in] field the boundary stage's measures of every tree point
 /// @param[in] spacing mean spacing of the cloud (fallback where the local spacing is 0)
 /// @param[in] options thresholds and radii
 /// @param[in] interrupter progress and cancellation (may be null); throws Cancelled
-std::vector<HoleLoop> extractBoundaryLoops(const KdTree& tree, const RowMatrixX3f& normals,
-                                           const BoundaryField& field, double spacing,
-                                           const LoopOptions& options = {},
+std::vector<HoleLoop> extractBoundaryLoops(const KdTree& tree, const RowMatrixX3f& normals, const BoundaryField& field,
+                                           double spacing, const LoopOptions& options = {},
                                            Interrupter* interrupter = nullptr);
-
 
 /// Sets isBorder and sideScore of each loop.
 ///

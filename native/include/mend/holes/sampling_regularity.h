@@ -6,8 +6,8 @@
 // points the criteria see what they were designed for again.
 #pragma once
 
-#include "mend/interrupter.h"
 #include "mend/geometry/neighbors.h"
+#include "mend/interrupter.h"
 
 #include <cmath>
 #include <cstdint>
@@ -48,6 +48,6 @@ double samplingRegularity(const std::vector<float>& nearestDistance, const std::
 /// @param[in] exclusionRadius in density spacings, > 0
 /// @param[in] interrupter progress and cancellation (may be null); throws Cancelled
 std::vector<PointIndex> blueNoiseSubset(const KdTree& tree, const std::vector<float>& densitySpacing,
-                                     double exclusionRadius, Interrupter* interrupter = nullptr);
+                                        double exclusionRadius, Interrupter* interrupter = nullptr);
 
 }  // namespace mend

@@ -2,8 +2,8 @@
 // rim that the smooth patch is fitted to.
 #pragma once
 
-#include "mend/interrupter.h"
 #include "mend/geometry/neighbors.h"
+#include "mend/interrupter.h"
 
 #include <Eigen/Core>
 
@@ -21,14 +21,14 @@ struct InfluenceOptions {
 
 /// A hole's influence region and the reference frame it was measured in.
 struct InfluenceRegion {
-    std::vector<PointIndex> points;  ///< input point indices, sorted (the loop points included)
-    std::vector<PointIndex> loop;    ///< the loop as given (rim point indices in order)
+    std::vector<PointIndex> points;                    ///< input point indices, sorted (the loop points included)
+    std::vector<PointIndex> loop;                      ///< the loop as given (rim point indices in order)
     Eigen::Vector3d origin = Eigen::Vector3d::Zero();  ///< centroid of the loop points
     Eigen::Vector3d axisU = Eigen::Vector3d::UnitX();  ///< reference plane (PCA of the loop)
     Eigen::Vector3d axisV = Eigen::Vector3d::UnitY();
     Eigen::Vector3d normal = Eigen::Vector3d::UnitZ();  ///< plane normal (smallest eigenvector)
-    std::vector<Eigen::Vector2d> loop2d;  ///< loop projected onto the plane, loop order
-    std::vector<Eigen::Vector2d> hull2d;  ///< convex hull of loop2d, counter-clockwise
+    std::vector<Eigen::Vector2d> loop2d;                ///< loop projected onto the plane, loop order
+    std::vector<Eigen::Vector2d> hull2d;                ///< convex hull of loop2d, counter-clockwise
     double variance = 0.0;   ///< E: variance of the loop points' signed distances to the plane
     double curvature = 0.0;  ///< k: mean curvature of the loop as a curve (1 / length)
     double offset = 0.0;     ///< R: offset of the hull (scene units)

@@ -3,8 +3,8 @@
 // functions"): the smooth implicit surface through a hole's influence region.
 #pragma once
 
-#include "mend/interrupter.h"
 #include "mend/geometry/neighbors.h"
+#include "mend/interrupter.h"
 
 #include <Eigen/Core>
 
@@ -63,9 +63,9 @@ class MultiLevelRbf {
     /// f at one point (convenience; batch evaluate is much faster for many points).
     double value(const Eigen::Vector3f& query) const;
 
-    int levels() const;                       ///< M
-    double support(int level) const;          ///< s_k, level in [0, M)
-    std::size_t centers(int level) const;     ///< |P_k|
+    int levels() const;                    ///< M
+    double support(int level) const;       ///< s_k, level in [0, M)
+    std::size_t centers(int level) const;  ///< |P_k|
     /// Largest |f(p_i)| / s_k over level k's own centres after that level (a fit check).
     double residual(int level) const;
 

@@ -24,12 +24,12 @@ struct ResampleOptions {
 };
 
 struct ResampledPatch {
-    RowMatrixX3f points;   ///< new samples inside the hole
-    RowMatrixX3f normals;  ///< unit normals (grad f, oriented like the rim's normals)
-    std::size_t voxels = 0;      ///< voxels evaluated
-    std::size_t crossings = 0;   ///< zero crossings inside the hole before thinning
-    double diskRadius = 0;       ///< Poisson-disk radius used
-    double density = 0;          ///< input points per unit area near the rim
+    RowMatrixX3f points;        ///< new samples inside the hole
+    RowMatrixX3f normals;       ///< unit normals (grad f, oriented like the rim's normals)
+    std::size_t voxels = 0;     ///< voxels evaluated
+    std::size_t crossings = 0;  ///< zero crossings inside the hole before thinning
+    double diskRadius = 0;      ///< Poisson-disk radius used
+    double density = 0;         ///< input points per unit area near the rim
 };
 
 /// Samples the zero set of `surface` inside the hole.

@@ -30,29 +30,29 @@ struct SmoothCompletionOptions {
 struct HoleToFill {
     int32_t id = -1;
     std::vector<PointIndex> loop;  ///< rim point indices in loop order
-    double spacing = 0.0;       ///< |E| around the hole (<= 0: measured from the rim)
+    double spacing = 0.0;          ///< |E| around the hole (<= 0: measured from the rim)
 };
 
 /// What happened to one hole.
 struct HolePatchStats {
     int32_t id = -1;
     std::size_t loopPoints = 0;
-    std::size_t regionPoints = 0;  ///< influence region size
-    std::size_t added = 0;         ///< new points
+    std::size_t regionPoints = 0;                                 ///< influence region size
+    std::size_t added = 0;                                        ///< new points
     double variance = 0, curvature = 0, offset = 0, spacing = 0;  ///< E, k, R, |E|
     double shapeRatio = 0;            ///< see SmoothCompletionOptions::shapeRegularization (0: not measured)
     double coarseRegularization = 0;  ///< what the coarser RBF levels got
     int rbfLevels = 0;
-    std::size_t rbfCenters = 0;    ///< sum over levels
-    std::size_t voxels = 0;        ///< narrow-band voxels evaluated
+    std::size_t rbfCenters = 0;                                     ///< sum over levels
+    std::size_t voxels = 0;                                         ///< narrow-band voxels evaluated
     double regionSeconds = 0, rbfSeconds = 0, resampleSeconds = 0;  ///< wall time per stage
-    std::string error;             ///< empty, or why the hole was left unfilled
+    std::string error;                                              ///< empty, or why the hole was left unfilled
 };
 
 struct SmoothCompletion {
-    RowMatrixX3f points;           ///< new points of all holes, hole after hole (input order of holes)
-    RowMatrixX3f normals;          ///< their unit normals
-    std::vector<int32_t> holeIds;  ///< hole id of each new point
+    RowMatrixX3f points;                ///< new points of all holes, hole after hole (input order of holes)
+    RowMatrixX3f normals;               ///< their unit normals
+    std::vector<int32_t> holeIds;       ///< hole id of each new point
     std::vector<HolePatchStats> holes;  ///< one per hole, same order as the input
     /// The influence region of each hole, same order (empty for a hole whose fit failed): the
     /// detail stage's constrained points.
