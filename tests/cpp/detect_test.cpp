@@ -105,7 +105,7 @@ TEST(HoleDetection, WhiteNoiseWithCoincidentPointsGivesTheLoopsOfTheCloudWithout
 }
 
 /// The loops detection finds without the second look with reverse neighbours: the stages of
-/// detectHoles with refineWithReverseNeighbours left out (an irregular sampling on its
+/// detectHoles with refineWithReverseNeighbors left out (an irregular sampling on its
 /// blue-noise subset, as detectHoles does).
 std::vector<HoleLoop> loopsWithoutReverseNeighbors(const PointCloud& cloud, bool mayTakeSubset = true) {
     const KdTree tree(cloud.positions);

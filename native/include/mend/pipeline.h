@@ -68,7 +68,7 @@ struct FilledHole {
         int units = 0;
         double energyStart = 0, energyEnd = 0;
         double meanDisplacement = 0;  ///< mean |displacement| / |E|
-        double amplitudeScale = 1;    ///< factor of DetailOptions::boundAmplitude (1 = not bounded)
+        double amplitudeScale = 1;    ///< factor on the displacements from the roughness bound (1 = as matched)
         DetailTimings timings;
         std::string error;  ///< empty, or why the patch was left smooth
     } detail;

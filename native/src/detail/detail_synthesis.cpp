@@ -30,7 +30,7 @@ constexpr double kRimTaper = 1.0;
 constexpr double kRoughnessWindow = 5.0;
 // The amplitude bound measures the patch at its points farther than this many spacings from
 // the input (well inside the hole, as the benchmark scores), when there are at least
-// kMinInsideCentres of them.
+// kMinInsideCenters of them.
 constexpr double kInsideDistance = 2.0;
 constexpr std::size_t kMinInsideCenters = 8;
 // The rim correction interpolates each smooth point's correction from this many nearest

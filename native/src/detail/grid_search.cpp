@@ -102,7 +102,7 @@ struct GridIndex::Impl {
             for (int t = 0; t < n; ++t) secondChunk[t] = firstChunk[t];
     }
 
-    /// The exact search's walk (see GridSearchMethod::Exact) from the query's rotated
+    /// The exact search's walk from the query's rotated
     /// coordinates rq into best; the grids at the sorted positions in skip are not offered
     /// (they already were). Each side of the walk is read kBlock positions at a time: their
     /// first two chunks' sums side by side (leadSums), and only the grids those sums do not

@@ -150,7 +150,7 @@ PointMeasures measurePoint(const RowMatrixX3f& points, Eigen::Index index, Eigen
     return result;
 }
 
-/// The second look of refineWithReverseNeighbours: each likely boundary point measured again
+/// The second look of refineWithReverseNeighbors: each likely boundary point measured again
 /// with its reverse neighbours added; it takes the new measures when they narrow its largest
 /// angular gap to under kGapNarrowing of it.
 void addReverseNeighbors(const KdTree& tree, const RowMatrixX3f& normals, const BoundaryOptions& options,

@@ -345,7 +345,7 @@ class BandPeeler {
         return 2 * shadowed < loop.size();
     }
 
-    /// Removes the loop's candidates and those within peelRadius of them from the band; returns
+    /// Removes the loop's candidates and those within kPeelRadius spacings of them from the band; returns
     /// how many of them were strong.
     std::size_t claimAround(const std::vector<int32_t>& loop, int32_t loopId) {
         std::size_t removed = 0;

@@ -118,8 +118,8 @@ struct RegionQuadric {
 struct MultiLevelRbf::Level {
     double support = 0;
     std::vector<Center> centers;
-    /// When set, every centre's local function is this one (the coarsest level with
-    /// RbfOptions::regionQuadric); the centres then carry only their lambda.
+    /// When set, every centre's local function is this one (the coarsest level of a fit with
+    /// more than one level); the centres then carry only their lambda.
     std::optional<RegionQuadric> shared;
 
     double local(const Center& c, const Eigen::Vector3d& x, Eigen::Vector3d* gradient) const {

@@ -64,7 +64,7 @@ void refineWithReverseNeighbors(const KdTree& tree, const RowMatrixX3f& normals,
                                 BoundaryField& field, Interrupter* interrupter = nullptr);
 
 /// Only the combined probability of computeBoundaryField followed by
-/// refineWithReverseNeighbours (same parameters).
+/// refineWithReverseNeighbors (same parameters).
 std::vector<float> boundaryProbability(const KdTree& tree, const RowMatrixX3f& normals,
                                        const BoundaryOptions& options = {}, Interrupter* interrupter = nullptr);
 

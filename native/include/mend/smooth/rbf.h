@@ -36,8 +36,8 @@ struct RbfOptions {
 /// linear and constant terms, but on scanned detail a rim point's normal is its bump's,
 /// tilted up to 30 degrees, and a quadric forced tangent to it tilts the patch. The coarsest
 /// level's centres share one algebraic quadric of the whole region, which averages the rim's
-/// detail out and holds spheres, cylinders and saddles exactly. Built once, evaluated at many points; evaluation is
-/// const and thread-safe.
+/// detail out and holds spheres, cylinders and saddles exactly.
+/// Built once, evaluated at many points; evaluation is const and thread-safe.
 class MultiLevelRbf {
   public:
     /// Fits f to oriented points.
