@@ -1,4 +1,4 @@
-// Subcommands of build/bin/mend. Each returns the process exit code (see exit_codes below).
+// Subcommands of build/bin/mend. Each returns the process exit code (ExitCode below).
 #pragma once
 
 namespace mend::cli {
@@ -12,6 +12,10 @@ enum ExitCode : int {
     kCancelled = 5,    ///< interrupted (SIGINT)
     kInternal = 70,    ///< unexpected failure (a bug)
 };
+
+/// The closing line of each command's --help.
+inline constexpr const char* kExitCodesHelp =
+    "exit codes: 0 ok, 2 usage, 3 bad input, 4 output not written, 5 interrupted, 70 internal error.\n";
 
 int runInfo(int argc, char** argv);
 int runDetect(int argc, char** argv);

@@ -26,7 +26,7 @@ void printDetectUsage(std::FILE* out) {
                  "  -q, --quiet            no loop table\n"
                  "  -h, --help             this text\n");
     printRegistryOptions(out, OptionScope::Detect);
-    std::fprintf(out, "\nexit codes: 0 ok, 2 usage, 3 bad input, 4 output not written, 5 interrupted.\n");
+    std::fprintf(out, "\n%s", kExitCodesHelp);
 }
 
 void printLoops(const DetectionResult& result) {

@@ -34,7 +34,7 @@ void printFillUsage(std::FILE* out) {
                  "  -q, --quiet            no progress lines\n"
                  "  -h, --help             this text\n");
     printRegistryOptions(out, OptionScope::Fill);
-    std::fprintf(out, "\nexit codes: 0 ok, 2 usage, 3 bad input, 4 output not written, 5 interrupted.\n");
+    std::fprintf(out, "\n%s", kExitCodesHelp);
 }
 
 void printFilled(const FillResult& result) {
