@@ -37,8 +37,9 @@ def _flag(option) -> str:
     return "--" + option.name.replace("_", "-")
 
 
-def parse(argv, options):
-    """The command line; ``options`` is mend.OPTIONS (each becomes --name-with-dashes)."""
+def make_parser(options):
+    """The script's argument parser; ``options`` is mend.OPTIONS (each becomes
+    --name-with-dashes, its help the CLI's: default, valid values and the option's help)."""
     parser = Parser(prog="blender -b --python blender_scripts/fill.py --", description="Fill the holes of a PLY cloud")
     parser.add_argument("input")
     parser.add_argument("output")
@@ -46,17 +47,23 @@ def parse(argv, options):
     parser.add_argument("--min-diameter", type=float)
     parser.add_argument("--max-diameter", type=float)
     for option in options.values():
+        text = f"default {option.default_text}; {option.range_text}. {option.help}"
         if option.kind == "flag":
             parser.add_argument(_flag(option), dest=option.name, nargs="?", const="on", choices=("on", "off"),
-                                help=option.help)
+                                help=text)
         elif option.kind == "choice":
-            parser.add_argument(_flag(option), dest=option.name, choices=option.choices, help=option.help)
+            parser.add_argument(_flag(option), dest=option.name, choices=option.choices, help=text)
         else:
-            parser.add_argument(_flag(option), dest=option.name, help=option.help)
+            parser.add_argument(_flag(option), dest=option.name, help=text)
     parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE")
     parser.add_argument("--ascii", action="store_true")
     parser.add_argument("-q", "--quiet", action="store_true")
-    args = parser.parse_args(argv)
+    return parser
+
+
+def parse(argv, options):
+    """The command line; ``options`` is mend.OPTIONS."""
+    args = make_parser(options).parse_args(argv)
     if args.holes is not None:
         try:
             args.holes = sorted({int(part) for part in args.holes.split(",") if part.strip()})
@@ -195,4 +202,5 @@ def run(argv) -> int:
     return OK
 
 
-main(run)
+if __name__ == "__main__":  # as Blender runs --python scripts; tests import make_parser
+    main(run)

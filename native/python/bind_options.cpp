@@ -40,6 +40,9 @@ py::dict describe(const OptionSpec& spec) {
     out["unit"] = spec.unit;
     out["help"] = spec.help;
     out["choices"] = spec.choices;
+    // The texts `mend --help` prints, so that every front end shows the same ones.
+    out["default_text"] = spec.format(spec.defaultValue());
+    out["range_text"] = spec.describeRange();
     return out;
 }
 

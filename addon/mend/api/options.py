@@ -33,6 +33,8 @@ class Option:
     unit: str  #: "spacings" (the mean point spacing) or ""
     help: str
     choices: tuple = ()  #: a choice's names
+    default_text: str = ""  #: the default as ``mend --help`` prints it ("0.45", "on", "trilateral")
+    range_text: str = ""  #: the valid values as ``mend --help`` prints it ("[0.5, 20] spacings")
 
     @property
     def detection(self) -> bool:
@@ -57,9 +59,5 @@ def option_table(scope: str = "fill") -> str:
     for option in OPTIONS.values():
         if scope == "detect" and not option.detection:
             continue
-        if option.kind in ("real", "integer"):
-            bounds = f"[{option.minimum}, {option.maximum}]" + (f" {option.unit}" if option.unit else "")
-        else:
-            bounds = " or ".join(option.choices) if option.kind == "choice" else "True or False"
-        lines.append(f"    {option.name} (default {option.default!r}; {bounds}): {option.help}.")
+        lines.append(f"    {option.name} (default {option.default_text}; {option.range_text}): {option.help}.")
     return "\n".join(lines)
