@@ -4,9 +4,9 @@
 // its documented message or succeeds with the input rows first, in order, bit for bit.
 #include "procedural.h"
 
-#include "mend/detect.h"
+#include "mend/holes/detect.h"
+#include "mend/io/ply.h"
 #include "mend/pipeline.h"
-#include "mend/ply.h"
 
 #include <gtest/gtest.h>
 
@@ -20,8 +20,8 @@
 namespace mend {
 namespace {
 
-using testing::fibonacciSphere;
 using ply::PlyData;
+using testing::fibonacciSphere;
 
 PointCloud cloudOf(const RowMatrixX3f& positions, bool radialNormals) {
     PointCloud cloud;
@@ -44,12 +44,6 @@ RowMatrixX3f keepRows(const RowMatrixX3f& points, bool (*keep)(const Eigen::RowV
 PointCloud sphereWithHole(bool normals = true) {
     return cloudOf(keepRows(fibonacciSphere(2000, 1.0f), [](const Eigen::RowVector3f& p) { return p.z() < 0.8f; }),
                    normals);
-}
-
-FillOptions fastFill() {
-    FillOptions options;
-    options.smooth.parallelHoles = false;
-    return options;
 }
 
 std::string inputErrorOf(const std::function<void()>& call) {
@@ -81,14 +75,14 @@ void expectInputRowsKept(const PointCloud& input, const PointCloud& out) {
 TEST(BadInput, EmptyCloudIsAnInputError) {
     PointCloud empty;
     EXPECT_NE(inputErrorOf([&] { detectHoles(empty); }).find("got 0"), std::string::npos);
-    EXPECT_NE(inputErrorOf([&] { fillHoles(empty, fastFill()); }).find("got 0"), std::string::npos);
+    EXPECT_NE(inputErrorOf([&] { fillHoles(empty, FillOptions{}); }).find("got 0"), std::string::npos);
 }
 
 TEST(BadInput, OneToTenPointsAreAnInputError) {
     for (int n = 1; n <= 10; ++n) {
         PointCloud cloud = cloudOf(fibonacciSphere(n, 1.0f), n % 2 == 0);
         EXPECT_NE(inputErrorOf([&] { detectHoles(cloud); }).find("at least 17 points"), std::string::npos) << n;
-        EXPECT_NE(inputErrorOf([&] { fillHoles(cloud, fastFill()); }).find("at least 17 points"), std::string::npos)
+        EXPECT_NE(inputErrorOf([&] { fillHoles(cloud, FillOptions{}); }).find("at least 17 points"), std::string::npos)
             << n;
     }
 }
@@ -99,7 +93,7 @@ TEST(BadInput, NonFiniteCoordinateNamesTheRow) {
         PointCloud cloud = sphereWithHole();
         cloud.positions(17, 1) = bad;
         EXPECT_EQ(inputErrorOf([&] { detectHoles(cloud); }), "point 17 has a non-finite coordinate");
-        EXPECT_EQ(inputErrorOf([&] { fillHoles(cloud, fastFill()); }), "point 17 has a non-finite coordinate");
+        EXPECT_EQ(inputErrorOf([&] { fillHoles(cloud, FillOptions{}); }), "point 17 has a non-finite coordinate");
     }
 }
 
@@ -107,7 +101,7 @@ TEST(BadInput, MismatchedNormalsAreAnInputError) {
     PointCloud cloud = sphereWithHole();
     cloud.normals.conservativeResize(cloud.normals.rows() - 1, 3);
     EXPECT_NE(inputErrorOf([&] { detectHoles(cloud); }).find("normals"), std::string::npos);
-    EXPECT_NE(inputErrorOf([&] { fillHoles(cloud, fastFill()); }).find("normals"), std::string::npos);
+    EXPECT_NE(inputErrorOf([&] { fillHoles(cloud, FillOptions{}); }).find("normals"), std::string::npos);
 }
 
 // ------------------------------------------------------------------------------------ degenerate but valid
@@ -119,7 +113,7 @@ TEST(BadInput, CollinearPointsGiveNoLoopsAndKeepEveryRow) {
     const DetectionResult detection = detectHoles(cloud);
     EXPECT_TRUE(detection.loops.empty());
     for (float p : detection.probability) EXPECT_TRUE(p >= 0.0f && p <= 1.0f);
-    const FillResult result = fillHoles(cloud, fastFill());
+    const FillResult result = fillHoles(cloud, FillOptions{});
     expectInputRowsKept(cloud, result.cloud);
     EXPECT_EQ(result.cloud.size(), cloud.size());
 }
@@ -131,7 +125,7 @@ TEST(BadInput, AllPointsCoincidentKeepEveryRow) {
     const DetectionResult detection = detectHoles(cloud);
     EXPECT_TRUE(detection.loops.empty());
     for (float p : detection.probability) EXPECT_TRUE(std::isfinite(p));
-    const FillResult result = fillHoles(cloud, fastFill());
+    const FillResult result = fillHoles(cloud, FillOptions{});
     expectInputRowsKept(cloud, result.cloud);
 }
 
@@ -140,7 +134,7 @@ TEST(BadInput, FlatSheetHasOneBorderAndNothingIsFilled) {
     for (int i = 0; i < 40; ++i)
         for (int j = 0; j < 40; ++j) grid.row(i * 40 + j) << 0.05f * i, 0.05f * j, 0.0f;
     const PointCloud cloud = cloudOf(grid, false);
-    const FillResult result = fillHoles(cloud, fastFill());
+    const FillResult result = fillHoles(cloud, FillOptions{});
     expectInputRowsKept(cloud, result.cloud);
     EXPECT_EQ(result.cloud.size(), cloud.size());
     ASSERT_EQ(result.loops.size(), 1u);
@@ -149,7 +143,7 @@ TEST(BadInput, FlatSheetHasOneBorderAndNothingIsFilled) {
 
 TEST(BadInput, ClosedSphereHasNoHoleAndNothingIsAdded) {
     const PointCloud cloud = cloudOf(fibonacciSphere(2000, 1.0f), true);
-    const FillResult result = fillHoles(cloud, fastFill());
+    const FillResult result = fillHoles(cloud, FillOptions{});
     EXPECT_TRUE(result.loops.empty());
     expectInputRowsKept(cloud, result.cloud);
     EXPECT_EQ(result.cloud.size(), cloud.size());
@@ -158,16 +152,17 @@ TEST(BadInput, ClosedSphereHasNoHoleAndNothingIsAdded) {
 TEST(BadInput, ZeroNormalsKeepEveryRowAndGiveFinitePoints) {
     PointCloud cloud = sphereWithHole();
     cloud.normals.setZero();
-    const FillResult result = fillHoles(cloud, fastFill());
+    const FillResult result = fillHoles(cloud, FillOptions{});
     expectInputRowsKept(cloud, result.cloud);
 }
 
 TEST(BadInput, DuplicatePointsAreKept) {
     const PointCloud base = sphereWithHole();
     RowMatrixX3f doubled(base.positions.rows() * 2, 3);
-    for (Eigen::Index i = 0; i < base.positions.rows(); ++i) doubled.row(2 * i) = doubled.row(2 * i + 1) = base.positions.row(i);
+    for (Eigen::Index i = 0; i < base.positions.rows(); ++i)
+        doubled.row(2 * i) = doubled.row(2 * i + 1) = base.positions.row(i);
     const PointCloud cloud = cloudOf(doubled, true);
-    const FillResult result = fillHoles(cloud, fastFill());
+    const FillResult result = fillHoles(cloud, FillOptions{});
     expectInputRowsKept(cloud, result.cloud);
 }
 
@@ -185,7 +180,8 @@ TEST(BadInput, DuplicatePointsGiveTheLoopsAndFillOfTheCloudWithoutThem) {
     more.conservativeResize(n, 3);
     PointCloud cloud = cloudOf(more, true);
     // The copies may differ in their own attributes; each keeps its own.
-    for (std::size_t i = 0; i < cloud.size(); ++i) cloud.find("intensity")->data<uint8_t>()[i] = static_cast<uint8_t>(i % 7);
+    for (std::size_t i = 0; i < cloud.size(); ++i)
+        cloud.find("intensity")->data<uint8_t>()[i] = static_cast<uint8_t>(i % 7);
 
     const DetectionResult alone = detectHoles(base), doubled = detectHoles(cloud);
     ASSERT_EQ(alone.loops.size(), 1u);
@@ -200,7 +196,7 @@ TEST(BadInput, DuplicatePointsGiveTheLoopsAndFillOfTheCloudWithoutThem) {
         EXPECT_EQ(doubled.holeId[i], alone.holeId[static_cast<std::size_t>(baseRow[i])]);
     }
 
-    const FillResult fillAlone = fillHoles(base, fastFill()), fillDoubled = fillHoles(cloud, fastFill());
+    const FillResult fillAlone = fillHoles(base, FillOptions{}), fillDoubled = fillHoles(cloud, FillOptions{});
     expectInputRowsKept(cloud, fillDoubled.cloud);
     const Eigen::Index added = static_cast<Eigen::Index>(fillAlone.cloud.size() - base.size());
     ASSERT_GT(added, 0);
@@ -216,7 +212,7 @@ TEST(BadInput, DuplicatePointsGiveTheLoopsAndFillOfTheCloudWithoutThem) {
 TEST(BadInput, OffsetBy1e6KeepsEveryRowBitForBit) {
     PointCloud cloud = sphereWithHole();
     cloud.positions = (cloud.positions * 100.0f).array() + 1.0e6f;
-    const FillResult result = fillHoles(cloud, fastFill());
+    const FillResult result = fillHoles(cloud, FillOptions{});
     expectInputRowsKept(cloud, result.cloud);
     ASSERT_EQ(result.holes.size(), 1u);
     EXPECT_GT(result.holes[0].patch.added, 0u);
@@ -268,7 +264,8 @@ TEST(BadInputPly, LyingCountsFailBeforeAllocating) {
     EXPECT_NE(parseErrorOf(header + "1000" + xyz + body).find("row 20"), std::string::npos);
     EXPECT_NE(parseErrorOf(header + "4000000000000" + xyz + body).find("truncated"), std::string::npos);
     EXPECT_NE(parseErrorOf(header + "99999999999999999999999" + xyz + body).find("too large"), std::string::npos);
-    const std::string lists = "ply\nformat binary_little_endian 1.0\nelement vertex 1" + xyz.substr(0, xyz.size() - 11) +
+    const std::string lists = "ply\nformat binary_little_endian 1.0\nelement vertex 1" +
+                              xyz.substr(0, xyz.size() - 11) +
                               "element face 1\nproperty list uint int vertex_indices\nend_header\n" +
                               std::string(12, '\0') + std::string("\xff\xff\xff\x7f", 4);
     EXPECT_NE(parseErrorOf(lists).find("face"), std::string::npos);

@@ -190,27 +190,34 @@ def test_releases_the_gil():
     assert len(ticks) > 5
 
 
-@pytest.mark.parametrize("option, bad", [("gate_radius", 0.0), ("peel_radius", -1.0), ("undecided_score", 1.5),
-                                         ("normal_k", 2)])
+@pytest.mark.parametrize("option, bad", [("threshold", 1.5), ("link_radius", 0.0), ("boundary_k", 2), ("normal_k", 10**9),
+                                         ("min_regularity", float("nan"))])
 def test_detection_options_are_checked(plane_with_holes, option, bad):
     points, _ = plane_with_holes
-    with pytest.raises(ValueError, match=option):
+    with pytest.raises(ValueError, match=f"{option} must be"):
         mend.detect_holes(points, up_normals(points), **{option: bad})
 
 
+def test_detection_takes_only_its_options(plane_with_holes):
+    points, _ = plane_with_holes
+    with pytest.raises(ValueError, match="'detail' is an option of the fill"):
+        mend.detect_holes(points, up_normals(points), detail=False)
+    with pytest.raises(ValueError, match="unknown option 'gate_radius'"):
+        mend.detect_holes(points, up_normals(points), gate_radius=6.0)
+
+
 def test_detection_options_reach_the_library(plane_with_holes):
-    # A peel radius of 0 leaves every candidate in the band after a loop is found, a huge gate
-    # swallows the band: either changes the probabilities' loops. normal_k changes the estimated
-    # normals, hence the boundary probabilities, when no normals are given.
+    # A higher threshold or a shorter link radius changes the loops; normal_k changes the
+    # estimated normals, hence the boundary probabilities, when no normals are given.
     points, base = plane_with_holes
-    wide_gate = mend.detect_holes(points, up_normals(points), gate_radius=60.0)
-    assert [len(l.points) for l in wide_gate.loops] != [len(l.points) for l in base.loops]
+    strict = mend.detect_holes(points, up_normals(points), threshold=0.8)
+    assert [len(l.points) for l in strict.loops] != [len(l.points) for l in base.loops]
     curved = points.copy()
     curved[:, 2] = 0.02 * (curved[:, 0] - 30.0) ** 2  # on a flat sheet every k gives the same normal
     few = mend.detect_holes(curved, None, normal_k=5)
     many = mend.detect_holes(curved, None, normal_k=40)
     assert not np.array_equal(few.boundary_probability, many.boundary_probability)
-    assert {"gate_radius", "peel_radius", "undecided_score", "normal_k"} <= mend.FILL_HOLES_OPTIONS
+    assert all(mend.OPTIONS[name].detection for name in ("threshold", "boundary_k", "link_radius", "normal_k"))
 
 
 BUNNY = "/usr/share/glmark2/models/bunny.obj"
@@ -225,18 +232,18 @@ def test_random_subsample_of_a_scan_is_detected_on_a_blue_noise_subset():
     cloud, _ = mend.read_obj(BUNNY)
     points = np.asarray(cloud.positions, dtype=np.float64)
     diagonal = np.linalg.norm(points.max(0) - points.min(0))
-    centres = points[[1000, 20000, 30000]]
+    centers = points[[1000, 20000, 30000]]
     keep = np.ones(len(points), bool)
-    for centre in centres:
-        keep &= np.linalg.norm(points - centre, axis=1) > 0.05 * diagonal
+    for center in centers:
+        keep &= np.linalg.norm(points - center, axis=1) > 0.05 * diagonal
     full = mend.detect_holes(points[keep].astype(np.float32))
     assert full.subset_rows.size == 0 and full.sampling_regularity > 0.72
     rng = np.random.default_rng(5)
     quarter = points[keep & (rng.uniform(size=len(points)) < 0.25)].astype(np.float32)
 
     def found_cuts(detection):
-        return sum(any(np.linalg.norm(np.subtract(loop.centroid, centre)) < 0.03 * diagonal for loop in detection.holes)
-                   for centre in centres)
+        return sum(any(np.linalg.norm(np.subtract(loop.centroid, center)) < 0.03 * diagonal for loop in detection.holes)
+                   for center in centers)
 
     result = mend.detect_holes(quarter)
     assert 0.5 < result.sampling_regularity < 0.62
@@ -263,8 +270,8 @@ def test_fill_of_a_white_noise_sheet_reports_the_subset_and_fills_the_hole():
     # In the hole (radius 0.3; sample spacing 1 / sqrt(1500) = 0.026), at the sampling's density:
     # measured 362 points for the 424 of the removed area, 13 in white-noise gaps beyond the rim
     # (the farthest 0.087 out).
-    from_centre = np.linalg.norm(new[:, :2] - 1.0, axis=1)
-    assert np.percentile(from_centre, 99) < 0.3 + 2 * 0.026 and from_centre.max() < 0.3 + 4 * 0.026
+    from_center = np.linalg.norm(new[:, :2] - 1.0, axis=1)
+    assert np.percentile(from_center, 99) < 0.3 + 2 * 0.026 and from_center.max() < 0.3 + 4 * 0.026
     assert 0.8 * 424 < len(new) < 1.2 * 424
     # On every point the loops are gaps elsewhere (measured: 3 patches, 146 points, 134 outside).
     every_point = mend.fill_holes(points, normals, detail=False, min_regularity=0.0)

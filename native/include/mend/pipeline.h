@@ -2,10 +2,10 @@
 // smooth RBF patch -> OpenVDB resampling) -> per hole detail synthesis -> assemble output.
 #pragma once
 
-#include "mend/detail_synthesis.h"
-#include "mend/detect.h"
+#include "mend/detail/detail_synthesis.h"
+#include "mend/holes/detect.h"
 #include "mend/point_cloud.h"
-#include "mend/smooth_completion.h"
+#include "mend/smooth/smooth_completion.h"
 
 #include <cstdint>
 #include <limits>
@@ -26,23 +26,17 @@ struct HoleSelection {
 };
 
 struct FillOptions {
-    DetectOptions detect;          ///< hole detection (also the normals used when the cloud has none)
-    HoleSelection select;          ///< which holes
+    DetectOptions detect;            ///< hole detection (also the normals used when the cloud has none)
+    HoleSelection select;            ///< which holes
     SmoothCompletionOptions smooth;  ///< influence region, RBF, resampling
     /// Detail synthesis on the smooth patch (paper section 5): the new points of each hole move
-    /// along their smooth normals by the relief synthesized from the scan around the hole.
-    /// Input points never move. false: smooth patches only.
+    /// along their smooth normals by the relief synthesized from the scan around the hole, and
+    /// their normals are estimated again from the displaced neighbourhood. Input points never
+    /// move. false: smooth patches only.
     bool detail = true;
-    /// Detail texture operator (paper eq. 2): trilateral (default) or uniform Laplacian. It
-    /// overrides detailStage.texture.op.
-    DetailOperator detailOperator = DetailOperator::Trilateral;
-    /// Parameters of the detail stage (units, grids, optimisation); its seed is derived from
-    /// `seed` and the hole id.
+    /// Parameters of the detail stage (operator, units, grids, optimisation); its seed is
+    /// derived from `seed` and the hole id.
     DetailOptions detailStage;
-    /// Normals of the displaced points: true (default) re-estimated by PCA over the displaced
-    /// neighbourhood (new and input points), oriented like the smooth normal; false keeps the
-    /// smooth patch's normal.
-    bool reestimateDetailNormals = true;
     /// The output's `detail` attribute on input points: false (default) only where a hole's
     /// detail stage evaluated it (the region around each filled hole; 0 elsewhere); true on
     /// every input point (the scan's whole detail texture, with the same operator, for viewing
@@ -51,8 +45,8 @@ struct FillOptions {
     bool detailOnEveryPoint = false;
     /// Seed of every random choice (thinning order, detail initialisation).
     uint64_t seed = 0;
-    /// Float attributes of a new point are the mean over its attributeK nearest input points;
-    /// integer attributes (labels, colours) are copied from the nearest one.
+    /// Attributes of a new point come from its attributeK nearest input points (see
+    /// extendAttributes in point_cloud.h).
     int attributeK = 4;
 };
 
@@ -64,8 +58,8 @@ struct StageTiming {
 
 /// One filled (selected) hole.
 struct FilledHole {
-    HoleLoop loop;           ///< the detected loop (id, kind, perimeter, diameter, area, ...)
-    HolePatchStats patch;    ///< what the smooth completion did (added points, region, timings)
+    HoleLoop loop;         ///< the detected loop (id, kind, perimeter, diameter, area, ...)
+    HolePatchStats patch;  ///< what the smooth completion did (added points, region, timings)
     /// What the detail stage did (all zero when detail is off or the hole added no point).
     struct Detail {
         bool ran = false;
@@ -74,9 +68,9 @@ struct FilledHole {
         int units = 0;
         double energyStart = 0, energyEnd = 0;
         double meanDisplacement = 0;  ///< mean |displacement| / |E|
-        double amplitudeScale = 1;    ///< factor of DetailOptions::boundAmplitude (1 = not bounded)
+        double amplitudeScale = 1;    ///< factor on the displacements from the roughness bound (1 = as matched)
         DetailTimings timings;
-        std::string error;            ///< empty, or why the patch was left smooth
+        std::string error;  ///< empty, or why the patch was left smooth
     } detail;
 };
 
@@ -93,16 +87,25 @@ struct FillResult {
     /// input had no normals, the estimated ones are given for its rows.
     PointCloud cloud;
     std::size_t inputPoints = 0;
-    std::vector<HoleLoop> loops;     ///< every detected loop (filled or not)
-    std::vector<FilledHole> holes;   ///< the selected holes, in increasing id order
+    std::vector<HoleLoop> loops;    ///< every detected loop (filled or not)
+    std::vector<FilledHole> holes;  ///< the selected holes, in increasing id order
     std::vector<StageTiming> timings;
-    double spacing = 0.0;            ///< |E| of the input
+    double spacing = 0.0;  ///< |E| of the input
     /// The detection's sampling regularity, and the size of the blue-noise subset it ran on
     /// when that was below RegularityOptions::minRegularity (0: it ran on every point; see
     /// detect.h).
     double samplingRegularity = 1.0;
     std::size_t subsetPoints = 0;
 };
+
+/// The values new points get for the existing attributes of a cloud (the one rule every front
+/// end uses): rows [inputCount, cloud.size()) are the new points. Float columns take the mean
+/// of the k nearest input points (per component, summed in double); other columns (labels,
+/// colours) copy the nearest input point's bytes; the scalar columns named x, y, z, nx, ny, nz
+/// (a PLY's coordinates stored in double, say) take the new points' own positions and normals.
+/// @param[in,out] cloud the input rows followed by the new rows (attributes sized to either)
+/// @param[in] tree kd-tree over the input rows' positions
+void extendAttributes(PointCloud& cloud, std::size_t inputCount, const KdTree& tree, int k);
 
 /// Ids of the detected loops that `selection` picks, increasing.
 /// Throws InputError for a requested id that no loop has.
@@ -119,7 +122,7 @@ FillResult fillHoles(const PointCloud& input, const FillOptions& options = {}, I
 
 /// The same after a detection the caller already ran (the Blender flow: detect, look, pick).
 /// @param[in] detection result of detectHoles on `input` with the same normals
-FillResult fillDetectedHoles(const PointCloud& input, const DetectionResult& detection,
-                             const FillOptions& options = {}, Interrupter* interrupter = nullptr);
+FillResult fillDetectedHoles(const PointCloud& input, const DetectionResult& detection, const FillOptions& options = {},
+                             Interrupter* interrupter = nullptr);
 
 }  // namespace mend

@@ -1,0 +1,90 @@
+// Detail synthesis (paper section 5): the relief of the scan copied onto the smooth completed
+// points of one hole by constrained texture optimization.
+#pragma once
+
+#include "mend/detail/detail_texture.h"
+#include "mend/detail/patching_units.h"
+#include "mend/detail/texture_grid.h"
+#include "mend/detail/texture_synthesis.h"
+
+#include <vector>
+
+namespace mend {
+
+/// Parameters of the detail stage. The new points move along their normals by the relief
+/// height copied with the matches (the source points' height above their smooth base quadric),
+/// the matches being made on the operator's detail texture c, so the operator decides which
+/// relief goes where. The relief of the constrained points and the relief the smooth patch
+/// already has are measured on the input around the hole joined with the patch (the patch
+/// interpolates the rim, so near the rim it carries the rim's relief), and each new point moves
+/// by the copied relief minus its own. The displacement fades in from the input over one unit
+/// radius, is scaled so that the fill is no rougher than the ring around the hole (local quadric
+/// residuals over 5 spacings), and is corrected near the rim so that the fill meets the rim
+/// without a step. Every grid of a hole is oriented along the influence region's principal
+/// axis, so that oriented relief (ripples, grooves) continues across the rim in phase.
+struct DetailOptions {
+    DetailTextureOptions texture;
+    /// Patching units of the (fine) synthesis: s = 2, as the paper.
+    PatchingUnitOptions units;
+    /// Coarse-to-fine synthesis: > 0 runs a first synthesis with patching units (and source
+    /// grids) of this cluster scale s, and starts the fine synthesis from its result (its
+    /// values make every unit's first match): the large units carry the rim's relief farther
+    /// into the hole in phase, the fine pass keeps the fine units' statistics. 0 = one pass (the
+    /// paper; the detail stage then takes about 15% less time).
+    double coarseClusterScale = 5.0;
+    TextureGridOptions grid;
+    TextureSynthesisOptions synthesis;
+    /// The amplitude bound also raises a fill calmer than the ring around the hole, by at most
+    /// this factor (1: only ever scaled down). The synthesis blends overlapping copies and can
+    /// come out calmer than its sources; raising it costs accuracy where the copied relief does
+    /// not match the truth's phase.
+    double maxAmplitudeGain = 1.0;
+    /// Source grids are taken among this many input points nearest the hole's centroid (all
+    /// points when the cloud is smaller): local sources are the relevant ones, and the stage's
+    /// cost stays independent of the cloud's size. More gives the synthesis more to choose
+    /// from at a linear cost.
+    int maxSourceGrids = 6000;
+};
+
+struct DetailTimings {
+    double texture = 0, units = 0, grids = 0, synthesis = 0, total = 0;  ///< seconds
+};
+
+struct DetailResult {
+    /// Per smooth point: synthesized detail texture (same convention as inputDetail).
+    std::vector<float> smoothDetail;
+    /// Per smooth point: synthesized relief height (length units).
+    std::vector<float> smoothRelief;
+    /// Per smooth point: its own relief height, measured on the input joined with the patch.
+    std::vector<float> smoothOwnRelief;
+    /// Per smooth point: the displacement applied along its normal.
+    std::vector<float> displacement;
+    /// p' = p + displacement * n, one row per smooth point.
+    RowMatrixX3f displacedPositions;
+    /// Detail texture of every input point; 0 outside the evaluated region around the hole
+    /// (inputDetailComputed tells which were evaluated).
+    std::vector<float> inputDetail;
+    std::vector<uint8_t> inputDetailComputed;
+    /// Factor of the amplitude bound (1 = not bounded).
+    double amplitudeScale = 1.0;
+    int iterations = 0;
+    std::vector<double> energy;  ///< after initialisation, then per iteration
+    int sourceGridCount = 0;
+    int unitCount = 0;
+    DetailTimings timings;
+};
+
+/// Synthesizes detail over the smooth completion of one hole.
+/// @param[in] inputPositions, inputNormals the scan (unit, oriented normals)
+/// @param[in] inputTree        kd-tree over inputPositions
+/// @param[in] influenceRegion  input points around the hole: the constrained points
+/// @param[in] smoothPoints, smoothNormals smooth completed points and their unit normals
+/// @param[in] spacing          |E|, mean nearest-neighbour distance of the input
+/// @param[in] options          stage options (defaults scale with spacing)
+/// @param[in] interrupter      progress / cancel (may be null)
+DetailResult synthesizeDetail(const RowMatrixX3f& inputPositions, const RowMatrixX3f& inputNormals,
+                              const KdTree& inputTree, const std::vector<PointIndex>& influenceRegion,
+                              const RowMatrixX3f& smoothPoints, const RowMatrixX3f& smoothNormals, double spacing,
+                              const DetailOptions& options = {}, Interrupter* interrupter = nullptr);
+
+}  // namespace mend
