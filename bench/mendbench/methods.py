@@ -143,7 +143,7 @@ def loops(mend, positions, normals, **options) -> list:
     det = mend.detect_holes(positions, normals, **options)
     return [{"id": int(loop.id), "kind": str(loop.kind), "reason": loop_reason(loop),
              "points": np.asarray(loop.points, dtype=np.int64), "diameter": float(loop.diameter),
-             "side_score": float(loop.side_score)} for loop in det.loops]
+             } for loop in det.loops]
 
 
 def _poisson(positions, normals, depth=9):

@@ -2,10 +2,12 @@
 #include "commands.h"
 #include "common.h"
 
+#include "mend/holes/closure.h"
 #include "mend/holes/detect.h"
 #include "mend/io/ply.h"
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <exception>
 #include <string>
@@ -32,13 +34,15 @@ void printDetectUsage(std::FILE* out) {
 void printLoops(const DetectionResult& result) {
     int holes = 0, borders = 0;
     for (const HoleLoop& loop : result.loops) (loop.isBorder ? borders : holes)++;
-    std::printf("spacing %.6g, %d hole(s), %d border(s)%s\n", result.spacing, holes, borders,
+    std::printf("spacing %.6g, closure %.2f (%s), %d hole(s), %d border(s)%s\n", result.spacing, result.closure,
+                std::abs(result.closure) >= kClosedSurface ? "closed surface" : "open surface", holes, borders,
                 result.normalsEstimated ? " (normals estimated)" : "");
     if (result.loops.empty()) return;
-    std::printf("%4s  %-6s  %7s  %12s  %12s  %12s\n", "id", "kind", "points", "perimeter", "diameter", "area");
+    std::printf("%4s  %-6s  %7s  %12s  %12s  %12s  %s\n", "id", "kind", "points", "perimeter", "diameter", "area",
+                "why");
     for (const HoleLoop& loop : result.loops)
-        std::printf("%4d  %-6s  %7zu  %12.6g  %12.6g  %12.6g\n", loop.id, loop.kind(), loop.points.size(),
-                    loop.perimeter, loop.diameter, loop.area);
+        std::printf("%4d  %-6s  %7zu  %12.6g  %12.6g  %12.6g  %s\n", loop.id, loop.kind(), loop.points.size(),
+                    loop.perimeter, loop.diameter, loop.area, loop.reason.c_str());
 }
 
 }  // namespace

@@ -40,11 +40,16 @@ void printFillUsage(std::FILE* out) {
 void printFilled(const FillResult& result) {
     std::size_t added = 0;
     for (const FilledHole& hole : result.holes) added += hole.patch.added;
-    std::printf("spacing %.6g, %zu loop(s) detected, %zu filled, %zu point(s) added\n", result.spacing,
-                result.loops.size(), result.holes.size(), added);
+    std::printf("spacing %.6g, closure %.2f, %zu loop(s) detected, %zu filled, %zu point(s) added\n", result.spacing,
+                result.closure, result.loops.size(), result.holes.size(), added);
     if (result.subsetPoints > 0)
         std::printf("irregular sampling (regularity %.2f): detected on a blue-noise subset of %zu of %zu points\n",
                     result.samplingRegularity, result.subsetPoints, result.inputPoints);
+    for (const auto& [id, why] : result.leftOpen) {
+        const HoleLoop& loop = result.loops[static_cast<std::size_t>(id)];
+        std::printf("left open: loop %d (%zu points, diameter %.6g): %s\n", id, loop.points.size(), loop.diameter,
+                    why.c_str());
+    }
     if (result.holes.empty()) return;
     std::printf("%4s  %-6s  %7s  %12s  %7s  %7s  %8s  %6s  %5s  %8s  %9s  %s\n", "id", "kind", "rim", "diameter",
                 "region", "added", "R/|E|", "levels", "iters", "energy", "|d|/|E|", "status");

@@ -85,6 +85,19 @@ py::dict resultToDict(FillResult&& result) {
     out["timings"] = timings;
     out["spacing"] = result.spacing;
     out["loops_detected"] = result.loops.size();
+    out["closure"] = result.closure;
+    py::list leftOpen;
+    for (const auto& [id, why] : result.leftOpen) {
+        const HoleLoop& loop = result.loops[static_cast<std::size_t>(id)];
+        py::dict item;
+        item["id"] = id;
+        item["kind"] = loop.kind();
+        item["points"] = loop.points.size();
+        item["diameter"] = loop.diameter;
+        item["reason"] = why;
+        leftOpen.append(item);
+    }
+    out["left_open"] = leftOpen;
     out["sampling_regularity"] = result.samplingRegularity;
     out["detection_rows"] = result.subsetPoints > 0 ? result.subsetPoints : result.inputPoints;
     return out;
@@ -94,7 +107,8 @@ py::dict resultToDict(FillResult&& result) {
 #define MEND_FILL_RESULT_DOC                                                                                           \
     "a dict with positions (N+M, 3), normals (N+M, 3), attributes [(name, column)] (the input's, extended to the new " \
     "rows, then filled uint8, hole_id int32 and detail float32), holes (per-hole dicts), timings (stage -> seconds), " \
-    "spacing, loops_detected, sampling_regularity and detection_rows."
+    "spacing, loops_detected, closure, left_open (the loops not filled: id, kind, points, diameter, reason), "         \
+    "sampling_regularity and detection_rows."
 
 }  // namespace
 

@@ -17,7 +17,8 @@ py::dict loopToDict(const HoleLoop& loop) {
     out["perimeter"] = loop.perimeter;
     out["diameter"] = loop.diameter;
     out["area"] = loop.area;
-    out["side_score"] = loop.sideScore;
+    out["reason"] = loop.reason;
+    out["fullness"] = loop.fullness;
     out["mean_probability"] = loop.meanProbability;
     out["spacing"] = loop.spacing;
     out["centroid"] = py::make_tuple(loop.centroid.x(), loop.centroid.y(), loop.centroid.z());
@@ -57,6 +58,7 @@ void bind_holes(py::module_& module) {
             out["boundary_probability"] = toNumpy(std::vector<float>(result->probability));
             out["hole_id"] = toNumpy(std::vector<int32_t>(result->holeId));
             out["spacing"] = result->spacing;
+            out["closure"] = result->closure;
             out["normals_estimated"] = result->normalsEstimated;
             out["sampling_regularity"] = result->samplingRegularity;
             out["subset_rows"] = toNumpy(std::vector<PointIndex>(result->subsetRows));
@@ -67,9 +69,10 @@ void bind_holes(py::module_& module) {
         py::arg("positions").noconvert(), py::arg("normals").noconvert() = py::none(), py::arg("options") = py::dict(),
         py::arg("progress") = py::none(),
         "Hole detection with the detection options {name: value} of options(): a dict with boundary_probability (N,) "
-        "float32, hole_id (N,) int32, spacing, normals_estimated, sampling_regularity, subset_rows (the rows detection "
-        "ran on when the sampling was irregular, else empty), loops (dicts with id, kind, points, perimeter, diameter, "
-        "area, ...) and result (the Detection, for fill_detected_holes).");
+        "float32, hole_id (N,) int32, spacing, closure (about 1 for a closed surface, 0 for an open sheet), "
+        "normals_estimated, sampling_regularity, subset_rows (the rows detection "
+        "ran on when the sampling was irregular, else empty), loops (dicts with id, kind, reason, points, perimeter, "
+        "diameter, area, ...) and result (the Detection, for fill_detected_holes).");
 }
 
 }  // namespace mend::python

@@ -132,6 +132,7 @@ DetectionResult restrictToDistinctRows(const DetectionResult& detection) {
     for (HoleLoop& loop : distinct.loops)
         for (PointIndex& point : loop.points) point = coincident.distinctOf[static_cast<std::size_t>(point)];
     distinct.spacing = detection.spacing;
+    distinct.closure = detection.closure;
     distinct.samplingRegularity = detection.samplingRegularity;
     for (PointIndex row : detection.subsetRows)
         distinct.subsetRows.push_back(coincident.distinctOf[static_cast<std::size_t>(row)]);
@@ -159,6 +160,8 @@ FillResult expandToInput(FillResult distinct, const PointCloud& input, const Det
     for (FilledHole& hole : result.holes) hole.loop = detection.loops[static_cast<std::size_t>(hole.loop.id)];
     result.timings = std::move(distinct.timings);
     result.spacing = distinct.spacing;
+    result.closure = distinct.closure;
+    result.leftOpen = std::move(distinct.leftOpen);
     result.samplingRegularity = distinct.samplingRegularity;
     result.subsetPoints = distinct.subsetPoints;
 
@@ -216,6 +219,18 @@ std::vector<int32_t> selectLoops(const std::vector<HoleLoop>& loops, const HoleS
     std::sort(chosen.begin(), chosen.end());
     chosen.erase(std::unique(chosen.begin(), chosen.end()), chosen.end());
     return chosen;
+}
+
+std::string leftOpenReason(const HoleLoop& loop, const HoleSelection& selection) {
+    if (!selection.ids.empty()) {
+        if (std::find(selection.ids.begin(), selection.ids.end(), loop.id) != selection.ids.end()) return "";
+        return "not among the ids asked for (holes, --holes)";
+    }
+    if (loop.isBorder && !selection.includeBorders)
+        return "border, " + loop.reason + "; include_borders (--include-borders) fills it";
+    if (loop.diameter < selection.minDiameter) return "narrower than min_diameter (--min-diameter)";
+    if (loop.diameter > selection.maxDiameter) return "wider than max_diameter (--max-diameter)";
+    return "";
 }
 
 FillResult fillHoles(const PointCloud& input, const FillOptions& options, Interrupter* interrupter) {
@@ -416,8 +431,13 @@ FillResult fillDetectedHoles(const PointCloud& input, const DetectionResult& det
     result.inputPoints = input.size();
     result.loops = detection.loops;
     result.spacing = detection.spacing;
+    result.closure = detection.closure;
     result.samplingRegularity = detection.samplingRegularity;
     result.subsetPoints = detection.subsetRows.size();
+    for (const HoleLoop& loop : detection.loops) {
+        std::string why = leftOpenReason(loop, options.select);
+        if (!why.empty()) result.leftOpen.emplace_back(loop.id, std::move(why));
+    }
     std::vector<StageTiming>& timings = result.timings;
 
     RowMatrixX3f normals;  // what the stages compute with

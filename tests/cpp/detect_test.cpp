@@ -2,6 +2,7 @@
 // steps, determinism, progress, and the bunny scan.
 #include "hole_scenes.h"
 
+#include "mend/holes/closure.h"
 #include "mend/io/obj.h"
 
 #include <gtest/gtest.h>
@@ -126,7 +127,7 @@ std::vector<HoleLoop> loopsWithoutReverseNeighbors(const PointCloud& cloud, bool
     for (float d : field.nearestDistance) spacing += d;
     spacing /= static_cast<double>(field.nearestDistance.size());
     std::vector<HoleLoop> loops = extractBoundaryLoops(tree, cloud.normals, field, spacing);
-    classifyLoops(loops, field, cloud.positions);
+    classifyLoops(loops, surfaceClosure(tree, cloud.normals, field.densitySpacing));
     return loops;
 }
 
@@ -172,9 +173,10 @@ TEST(HoleDetection, DensityStepIsNeitherAHoleNorABorder) {
     }
     std::printf("density step, 12 clouds: holes %d (without reverse neighbours %d), whole-sheet borders %d\n",
                 holesWith, holesWithout, borders);
-    // Measured: 1 hole (a 12-point loop on one jittered seed) against 20; the border is lost on
-    // 3 of the 12 (its candidates across the step are too far apart to be linked).
-    EXPECT_LE(holesWith, 2);
+    // A small loop on the step in at most half of the clouds (the price of admitting 4-point
+    // loops and rims through bridges, which coarse clouds need), against about four per cloud
+    // without the reverse neighbours.
+    EXPECT_LE(holesWith, 6);
     EXPECT_GE(holesWithout, 4 * std::max(1, holesWith));
     EXPECT_GE(borders, 8);
 }
@@ -319,17 +321,22 @@ TEST(HoleDetection, BunnyFindsItsUnsampledPatches) {
     // mesh spans with large triangles (under-sampled: longest edge > 4x the median).
     const std::vector<Eigen::Vector3d> sparse = unsampledPatches(mesh, 4.0);
     std::vector<int> found(patches.size(), 0);
+    // Loops of a few points (up to 8, admitted for coarse clouds) may also mark a gap of the
+    // sampling that the mesh's edges do not show as under-sampled.
+    std::size_t large = 0;
     for (const HoleLoop& loop : result.loops) {
         EXPECT_FALSE(loop.isBorder);
         for (std::size_t k = 0; k < patches.size(); ++k)
             if ((loop.centroid - patches[k]).norm() < 0.3 * loop.diameter) ++found[k];
+        if (loop.points.size() <= 8) continue;
+        ++large;
         EXPECT_TRUE(
             std::any_of(sparse.begin(), sparse.end(),
                         [&](const Eigen::Vector3d& c) { return (loop.centroid - c).norm() < 0.5 * loop.diameter; }))
             << "loop " << loop.id << " is not on an under-sampled region";
     }
     for (std::size_t k = 0; k < patches.size(); ++k) EXPECT_EQ(found[k], 1) << "patch at " << patches[k].transpose();
-    EXPECT_LE(result.loops.size(), sparse.size());
+    EXPECT_LE(large, sparse.size());
 
     // The same on a shuffled copy.
     std::vector<int32_t> order(cloud.size());

@@ -6,6 +6,7 @@
 
 #include "mend/geometry/spacing.h"
 #include "mend/holes/boundary.h"
+#include "mend/holes/closure.h"
 #include "mend/holes/detect.h"
 #include "mend/holes/hole_loops.h"
 
@@ -400,8 +401,8 @@ inline void expectHoles(const DetectionResult& result, const PointCloud& cloud, 
     for (const HoleLoop& loop : result.loops) {
         SCOPED_TRACE("loop " + std::to_string(loop.id) + " (" + loop.kind() + ", " +
                      std::to_string(loop.points.size()) + " points, centroid " + std::to_string(loop.centroid.x()) +
-                     " " + std::to_string(loop.centroid.y()) + " " + std::to_string(loop.centroid.z()) + ", side " +
-                     std::to_string(loop.sideScore) + ")");
+                     " " + std::to_string(loop.centroid.y()) + " " + std::to_string(loop.centroid.z()) + ", " +
+                     loop.reason + ")");
         if (loop.isBorder) {
             ++borderCount;
             if (borderDistance) expectOnRim(sortedDistances(loop, cloud, h, borderDistance), tolerance, "border");
@@ -433,11 +434,12 @@ inline void expectHoles(const DetectionResult& result, const PointCloud& cloud, 
 
 /// A loop table for the test log (the reports quote it).
 inline void printLoops(const char* name, const DetectionResult& result) {
-    std::printf("[%s] spacing %.4g, %zu loop(s)\n", name, result.spacing, result.loops.size());
+    std::printf("[%s] spacing %.4g, closure %.2f, %zu loop(s)\n", name, result.spacing, result.closure,
+                result.loops.size());
     for (const HoleLoop& loop : result.loops)
-        std::printf("  %2d %-6s %5zu pts  perimeter %8.3f  diameter %7.3f  area %9.3f  side %+.2f  P %.2f\n", loop.id,
-                    loop.kind(), loop.points.size(), loop.perimeter, loop.diameter, loop.area, loop.sideScore,
-                    loop.meanProbability);
+        std::printf("  %2d %-6s %5zu pts  perimeter %8.3f  diameter %7.3f  area %9.3f  P %.2f  %s\n", loop.id,
+                    loop.kind(), loop.points.size(), loop.perimeter, loop.diameter, loop.area, loop.meanProbability,
+                    loop.reason.c_str());
 }
 
 inline double rectangleBorderDistance(const Eigen::Vector3d& p, double width, double height) {

@@ -49,6 +49,11 @@ class FillResult:
     sampling_regularity: float = 1.0
     #: rows hole detection ran on: fewer than N when the sampling was irregular (a blue-noise subset)
     detection_rows: int = 0
+    #: closure of the surface (about 1 closed: every loop a hole; 0 an open sheet)
+    closure: float = 0.0
+    #: the detected loops that were not filled: dicts with id, kind, points, diameter and reason
+    #: (why, and the option that would fill it)
+    left_open: list = field(default_factory=list)
     _ply: object = field(default=None, repr=False)
 
     @property
@@ -138,6 +143,8 @@ def fill_holes(positions, normals=None, attributes: Optional[dict] = None, *, ho
         input_count=len(points),
         sampling_regularity=float(native["sampling_regularity"]),
         detection_rows=int(native["detection_rows"]),
+        closure=float(native["closure"]),
+        left_open=list(native["left_open"]),
         _ply=ply,
     )
 

@@ -3,8 +3,10 @@
 Method (Bendels, Schnabel, Klein 2006): each point's k neighbours, projected onto its tangent
 plane, give an angle, a half-disc and a shape criterion; their weighted sum is the boundary
 probability. Points above ``threshold`` are linked into bands, each band is peeled into
-closed loops by gate-cut shortest cost paths, and each loop is classified as a ``'hole'`` or
-as the ``'border'`` of an open scan (which side of the loop the missing surface is on).
+closed loops by gate-cut shortest cost paths. The surface's closure (the winding number of the
+oriented cloud just either side of it: about 1 when it closes around its loops, 0 for an open
+sheet) decides each loop's kind: on a closed surface every loop is a ``'hole'``; on an open one
+the longest loop is its ``'border'`` and the others are holes.
 Lengths of the options are in units of the local point spacing; the options themselves are
 :data:`mend.OPTIONS`.
 """
@@ -33,7 +35,9 @@ class Loop:
     perimeter: float
     diameter: float  #: largest distance between two loop points
     area: float  #: area of the loop's polygon (for a hole: of the missing region)
-    side_score: float = 0.0  #: > 0 missing surface inside the loop (hole), < 0 outside (border)
+    reason: str = ""  #: why the loop got its kind
+    #: fraction of the loop's inside that the cloud already covers (0 for a hole)
+    fullness: float = 0.0
     mean_probability: float = 0.0
     centroid: tuple = (0.0, 0.0, 0.0)
     normal: tuple = (0.0, 0.0, 0.0)
@@ -51,6 +55,8 @@ class HoleDetection:
     hole_id: np.ndarray  #: (N,) int32: the loop id on loop points, -1 elsewhere
     loops: list  #: list of :class:`Loop`, largest first; ``loops[i].id == i``
     spacing: float  #: mean nearest-neighbour distance of the cloud
+    #: closure of the surface: about 1 closed (every loop a hole), 0 an open sheet
+    closure: float = 0.0
     normals_estimated: bool = False  #: the call computed normals (none were given)
     #: median nearest-neighbour distance over median density spacing: about 0.5 for white noise
     #: (uniformly random points), 0.75-1.1 for regular samplings
@@ -95,7 +101,8 @@ def detect_holes(positions, normals=None, *, progress=None, **options) -> HoleDe
             perimeter=float(item["perimeter"]),
             diameter=float(item["diameter"]),
             area=float(item["area"]),
-            side_score=float(item["side_score"]),
+            reason=str(item["reason"]),
+            fullness=float(item["fullness"]),
             mean_probability=float(item["mean_probability"]),
             centroid=tuple(item["centroid"]),
             normal=tuple(item["normal"]),
@@ -107,6 +114,7 @@ def detect_holes(positions, normals=None, *, progress=None, **options) -> HoleDe
         hole_id=raw["hole_id"],
         loops=loops,
         spacing=float(raw["spacing"]),
+        closure=float(raw["closure"]),
         normals_estimated=bool(raw["normals_estimated"]),
         sampling_regularity=float(raw["sampling_regularity"]),
         subset_rows=raw["subset_rows"],

@@ -10,6 +10,7 @@
 #include <cstdint>
 #include <limits>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace mend {
@@ -89,6 +90,9 @@ struct FillResult {
     std::size_t inputPoints = 0;
     std::vector<HoleLoop> loops;    ///< every detected loop (filled or not)
     std::vector<FilledHole> holes;  ///< the selected holes, in increasing id order
+    /// Every detected loop that was not filled, in increasing id order, with why (leftOpenReason).
+    std::vector<std::pair<int32_t, std::string>> leftOpen;
+    double closure = 0.0;  ///< the detection's surface closure (closure.h)
     std::vector<StageTiming> timings;
     double spacing = 0.0;  ///< |E| of the input
     /// The detection's sampling regularity, and the size of the blue-noise subset it ran on
@@ -106,6 +110,11 @@ struct FillResult {
 /// @param[in,out] cloud the input rows followed by the new rows (attributes sized to either)
 /// @param[in] tree kd-tree over the input rows' positions
 void extendAttributes(PointCloud& cloud, std::size_t inputCount, const KdTree& tree, int k);
+
+/// Why selectLoops leaves a loop out, with the option that would fill it: a border ("border
+/// of an open surface; include_borders fills it"), outside the diameter bounds, or not among
+/// the listed ids. Empty when the selection takes the loop.
+std::string leftOpenReason(const HoleLoop& loop, const HoleSelection& selection);
 
 /// Ids of the detected loops that `selection` picks, increasing.
 /// Throws InputError for a requested id that no loop has.

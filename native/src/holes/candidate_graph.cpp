@@ -13,9 +13,10 @@ constexpr int kSpacingNeighbors = 8;
 constexpr std::size_t kLinkBatch = 4096;
 // Points with kBridgeThreshold <= P < threshold within one link of a strong candidate join the
 // graph as bridges: they close the band where the rim dips below the threshold (the sharp tip
-// of an elongated hole), never seed a loop and are never linked to each other.
+// of an elongated hole, a rim in fine relief) and never seed a loop.
 constexpr double kBridgeThreshold = 0.3;
-// Cost factor of an edge to a bridge: a loop crosses one only where the strong band is open.
+// Cost factor of an edge to a bridge (squared between two bridges): a loop crosses one only
+// where the strong band is open.
 constexpr double kBridgeCost = 4.0;
 // Added to 2 - P(p) - P(q) in the edge cost so that two certain points (P = 1) are not linked
 // for free: among equally likely paths the shorter wins.
@@ -72,9 +73,8 @@ void localSpacings(const KdTree& tree, const BoundaryField& field, const RowMatr
 }
 
 /// Links: pairs closer than linkRadius times the smaller local spacing (symmetric, and the
-/// denser side decides, so a sparse region does not bridge a dense one's holes); a weak
-/// candidate bridges strong ones, two weak ones are not linked. Per candidate: (neighbour,
-/// length), unsorted.
+/// denser side decides, so a sparse region does not bridge a dense one's holes). Per candidate:
+/// (neighbour, length), unsorted.
 std::vector<std::vector<std::pair<int32_t, float>>> findLinks(const RowMatrixX3f& candidatePoints,
                                                               const LoopOptions& options, const CandidateGraph& graph) {
     const std::size_t m = graph.size();
@@ -99,7 +99,7 @@ std::vector<std::vector<std::pair<int32_t, float>>> findLinks(const RowMatrixX3f
                 const float limit =
                     static_cast<float>(options.linkRadius * std::min(graph.spacing[a], graph.spacing[b]));
                 const float length = std::sqrt(found.distances2[e]);
-                if (length <= limit && (graph.strong(a) || graph.strong(b))) adjacency[a].push_back({b, length});
+                if (length <= limit) adjacency[a].push_back({b, length});
             }
         }
     }
@@ -130,7 +130,8 @@ CandidateGraph buildCandidateGraph(const KdTree& tree, const BoundaryField& fiel
             graph.length.push_back(length);
             // Squared: the path hugs the most probable (outermost) row of the band. A bridge
             // (weak candidate) is for closing a gap, not for a shortcut past the rim.
-            const double bridge = graph.strong(static_cast<int32_t>(a)) && graph.strong(b) ? 1.0 : kBridgeCost;
+            const int weakEnds = !graph.strong(static_cast<int32_t>(a)) + !graph.strong(b);
+            const double bridge = weakEnds == 0 ? 1.0 : weakEnds == 1 ? kBridgeCost : kBridgeCost * kBridgeCost;
             graph.cost.push_back(static_cast<float>(length * certainty * certainty * stretch * bridge));
         }
         graph.offsets.push_back(static_cast<int64_t>(graph.targets.size()));

@@ -1,5 +1,6 @@
 #include "mend/holes/detect.h"
 
+#include "mend/holes/closure.h"
 #include "mend/holes/coincident_points.h"
 #include "mend/options.h"
 
@@ -49,6 +50,7 @@ DetectionResult detectOnDistinctRows(const PointCloud& cloud, CoincidentPoints c
     for (HoleLoop& loop : result.loops)
         for (PointIndex& point : loop.points) point = coincident.firstRow[static_cast<std::size_t>(point)];
     result.spacing = found.spacing;
+    result.closure = found.closure;
     result.normalsEstimated = found.normalsEstimated;
     if (found.normalsEstimated) {
         result.estimatedNormals.resize(static_cast<Eigen::Index>(n), 3);
@@ -90,6 +92,7 @@ DetectionResult detectOnSubset(const KdTree& tree, const RowMatrixX3f& normals, 
         for (std::size_t i = 0; i < n; ++i)
             result.probability[i] = found.probability[static_cast<std::size_t>(nearest.indices[nearest.begin(i)])];
     }
+    result.closure = found.closure;
     result.loops = std::move(found.loops);
     for (HoleLoop& loop : result.loops)
         for (PointIndex& point : loop.points) point = rows[static_cast<std::size_t>(point)];
@@ -141,10 +144,9 @@ DetectionResult detectHoles(const PointCloud& cloud, const DetectOptions& option
     }
     refineWithReverseNeighbors(tree, normals, options.boundary, field, interrupter);
     result.loops = extractBoundaryLoops(tree, normals, field, result.spacing, options.loops, interrupter);
-    {
-        StageScope stage(interrupter, "classify loops");
-        classifyLoops(result.loops, field, tree.points());
-    }
+    result.closure = surfaceClosure(tree, normals, field.densitySpacing, interrupter);
+    for (HoleLoop& loop : result.loops) loop.fullness = loopFullness(loop, tree, normals, field.densitySpacing);
+    classifyLoops(result.loops, result.closure);
     result.holeId = holeIdsPerPoint(result.loops, cloud.size());
     result.probability = std::move(field.probability);
     if (result.normalsEstimated) result.estimatedNormals = std::move(normals);

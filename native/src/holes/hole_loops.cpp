@@ -33,12 +33,10 @@ constexpr double kGateRadius = 6.0;
 // After a loop is taken, candidates within this many spacings of it leave the band (its inner
 // rows), so that a band holding two loops yields both and a loop is found once.
 constexpr double kPeelRadius = 2.0;
-// Seeds tried per band that fail to close before the rest of the band is given up.
-constexpr int kMaxFailures = 4;
-// |sideScore| below this is undecided (a loop seen edge on, like the equator of a hemisphere or
-// the end of a tube): such a loop is a border when it is the cloud's widest (up to rounding).
-constexpr double kUndecidedScore = 0.2;
-constexpr double kBorderExtent = 0.999;
+// Seeds tried per band that fail to close before the rest of the band is given up: every seed
+// (a failed one only claims its own surroundings), so that a band whose first seeds trace loops
+// through bridges still yields the rim further along it.
+constexpr int kMaxFailures = std::numeric_limits<int>::max();
 constexpr double kRimMargin = 0.25;
 // A loop point between two loop points at most kDentChord spacings apart that lies more than
 // kDentDepth spacings behind (inward of) their chord is a dent of the sampling and is dropped.
@@ -323,6 +321,9 @@ class BandPeeler {
     /// Noise and duplicate checks of a traced loop.
     bool acceptable(const std::vector<int32_t>& loop) const {
         if (loop.size() < static_cast<std::size_t>(std::max(options_.minPoints, 3))) return false;
+        // Bridges close a rim's gaps; a loop made mostly of them is no rim.
+        const auto strongPoints = std::count_if(loop.begin(), loop.end(), [&](int32_t c) { return strong(c); });
+        if (2 * static_cast<std::size_t>(strongPoints) <= loop.size()) return false;
         double perimeter = 0.0, spacing = 0.0;
         for (std::size_t i = 0; i < loop.size(); ++i) {
             const int32_t a = loop[i], b = loop[(i + 1) % loop.size()];
@@ -465,25 +466,6 @@ std::vector<HoleLoop> extractBoundaryLoops(const KdTree& tree, const RowMatrixX3
     });
     for (std::size_t i = 0; i < loops.size(); ++i) loops[i].id = static_cast<int32_t>(i);
     return loops;
-}
-
-void classifyLoops(std::vector<HoleLoop>& loops, const BoundaryField& field, const RowMatrixX3f& points) {
-    double largest = 0.0;
-    for (const HoleLoop& loop : loops) largest = std::max(largest, loop.diameter);
-    for (HoleLoop& loop : loops) {
-        const std::size_t m = loop.points.size();
-        double score = 0.0, length = 0.0;
-        for (std::size_t i = 0; i < m && m >= 3; ++i) {
-            const Eigen::Vector3d tangent =
-                position(points, loop.points[(i + 1) % m]) - position(points, loop.points[(i + m - 1) % m]);
-            const Eigen::Vector3d inward = field.inward.row(loop.points[i]).cast<double>().transpose();
-            score -= inward.dot(loop.normal.cross(tangent));
-            length += tangent.norm();
-        }
-        loop.sideScore = length > 0.0 ? score / length : 0.0;
-        if (std::abs(loop.sideScore) >= kUndecidedScore) loop.isBorder = loop.sideScore < 0.0;
-        else loop.isBorder = loop.diameter >= kBorderExtent * largest;
-    }
 }
 
 std::vector<int32_t> selectHoles(const std::vector<HoleLoop>& loops, const RowMatrixX3f& points,

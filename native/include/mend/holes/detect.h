@@ -24,7 +24,10 @@ struct DetectionResult {
     std::vector<int32_t> holeId;     ///< loop id on loop points, -1 elsewhere
     std::vector<HoleLoop> loops;     ///< holes and borders, largest first; loops[i].id == i
     double spacing = 0.0;            ///< mean nearest-neighbour distance |E|
-    bool normalsEstimated = false;   ///< the cloud had no usable normals (missing, zero, NaN): computed
+    /// Closure of the surface (closure.h: about 1 closed, 0 an open sheet); it decides which
+    /// loops are holes and which the outer border.
+    double closure = 0.0;
+    bool normalsEstimated = false;  ///< the cloud had no usable normals (missing, zero, NaN): computed
     /// The oriented unit normals detection computed (one per point) when normalsEstimated,
     /// else empty (the cloud's own normals were used). Later stages (the fill) can take these
     /// instead of estimating them a second time.
@@ -44,7 +47,8 @@ struct DetectionResult {
 
 /// Finds the holes (and the outer border, for an open scan) of a point cloud. The stages:
 /// kd-tree, oriented normals when the cloud has none, boundary probability, mean spacing (from
-/// the boundary stage's nearest-neighbour distances), boundary loops, hole/border classification.
+/// the boundary stage's nearest-neighbour distances), boundary loops, the surface's closure and
+/// from it the hole/border classification.
 /// Coincident points (a zero neighbour distance) send it round once more on one row per
 /// position (see coincident_points.h), and so does an irregular sampling, on a blue-noise
 /// subset of the rows (see sampling_regularity.h).

@@ -6,6 +6,7 @@
 
 #include <cstdint>
 #include <limits>
+#include <string>
 #include <vector>
 
 namespace mend {
@@ -19,12 +20,11 @@ struct HoleLoop {
     /// Area of the polygon |1/2 sum p_i x p_(i+1)| (the vector area: the polygon's area in the
     /// plane it spans best). For a hole it estimates the missing area; for a border, the scan's.
     double area = 0.0;
-    bool isBorder = false;  ///< outer border of an open scan rather than a hole
-    /// Which side the missing surface is on, in [-1, 1]: > 0 inside the loop (a hole), < 0
-    /// outside (a border); near 0 when the loop is seen edge on (see classifyLoops).
-    double sideScore = 0.0;
-    double meanProbability = 0.0;                        ///< mean boundary probability of the points
-    double spacing = 0.0;                                ///< mean local point spacing along the loop
+    bool isBorder = false;         ///< outer border of an open scan rather than a hole
+    std::string reason;            ///< why the loop is a hole or a border (see classifyLoops in closure.h)
+    double fullness = 0.0;         ///< fraction of its inside the cloud covers (loopFullness in closure.h)
+    double meanProbability = 0.0;  ///< mean boundary probability of the points
+    double spacing = 0.0;          ///< mean local point spacing along the loop
     Eigen::Vector3d centroid = Eigen::Vector3d::Zero();  ///< mean of the loop points
     Eigen::Vector3d normal = Eigen::Vector3d::Zero();    ///< unit vector area (right-handed with the order)
 
@@ -41,17 +41,20 @@ struct LoopOptions {
     /// Candidates closer than this are linked: a cut through blue-noise samples leaves gaps of
     /// up to ~3 spacings between the rim's candidates (the tips of a star-shaped hole).
     double linkRadius = 3.5;
-    /// Loops with fewer points, or a shorter perimeter (in spacings), are noise and dropped.
-    int minPoints = 10;
+    /// Loops with fewer points, or a shorter perimeter (in spacings), are noise and dropped. The
+    /// perimeter is the noise gate (8 spacings: a gap about 2.5 spacings across); the point count
+    /// only has to admit the rim of a hole in a coarse cloud, which can be 4 points around.
+    int minPoints = 4;
     double minPerimeter = 8.0;
 };
 
-/// Boundary candidates linked into closed loops, unclassified (isBorder false, sideScore 0).
+/// Boundary candidates linked into closed loops, unclassified (isBorder false, no reason).
 ///
 /// Method: the candidates are the points with P >= threshold (strong) and, as bridges, the
-/// points with P >= 0.3 within one link of a strong one (weak; linked only to strong
-/// candidates, their edges cost 4 times more, never seeds: they close the band where the rim
-/// dips below the threshold, at the sharp tip of an elongated hole). Candidates
+/// points with P >= 0.3 within one link of a strong one (weak; an edge with one weak end costs
+/// 4 times more, with two 16 times, and they never seed: they close the band where the rim
+/// dips below the threshold, at the sharp tip of an elongated hole or along a stretch of rim
+/// in fine relief, where two weak points in a row are needed). Candidates
 /// are linked to the candidates within linkRadius (times the smaller of
 /// the two local spacings, so a sparse region does not bridge a dense one), with the edge cost
 /// ||p - q|| (2 - P(p) - P(q) + 0.05)^2 max(1, ||p - q|| / spacing). That is the paper's
@@ -82,23 +85,6 @@ struct LoopOptions {
 std::vector<HoleLoop> extractBoundaryLoops(const KdTree& tree, const RowMatrixX3f& normals, const BoundaryField& field,
                                            double spacing, const LoopOptions& options = {},
                                            Interrupter* interrupter = nullptr);
-
-/// Sets isBorder and sideScore of each loop.
-///
-/// Rule: at each loop point the missing surface lies on the side opposite the point's inward
-/// direction d (the half-disc direction, which points into the surface). In the loop's own
-/// plane (normal N, its vector area, right-handed with the loop order), the polygon's inside
-/// at point i is N x t_i, t_i the loop tangent. sideScore is the length-weighted mean of
-/// -d_i . (N x t_i) / |t_i|: positive when the missing region is enclosed by the loop (a hole),
-/// negative when the surface is enclosed and the missing region is outside (the border of an
-/// open scan). A hole has the missing region inside it whatever the surface's curvature, so
-/// the rule holds on spheres and tori as well as on planes. A loop seen edge on (|sideScore|
-/// < 0.2: the equator of a hemisphere, the end of a tube) is a border when it is the cloud's
-/// widest loop, else a hole.
-/// @param[in,out] loops loops of extractBoundaryLoops
-/// @param[in] field the boundary stage's measures (inward directions)
-/// @param[in] points positions of the cloud
-void classifyLoops(std::vector<HoleLoop>& loops, const BoundaryField& field, const RowMatrixX3f& points);
 
 /// Which loops to keep. Lengths are absolute (scene units; multiply by DetectionResult::spacing
 /// to give them in spacings); zero / infinity disable a bound.

@@ -1,0 +1,108 @@
+"""Holes told from borders by the surface's closure, on the benchmark's real models (the corpus
+in ../shared/corpus and glmark2's models) with holes cut out of them, as bench/detection.py
+measures it. Uses Debian's /usr/bin/python3 (scipy for the hole cutting)."""
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "bench"))
+pytest.importorskip("scipy")
+
+import mend  # noqa: E402
+from mendbench import holes, mesh, runner  # noqa: E402
+
+MODELS = {m.name: m for m in mesh.MODEL_LIST}
+
+
+def _model_or_skip(name):
+    try:
+        return runner._model(name)
+    except (FileNotFoundError, OSError) as exc:
+        pytest.skip(f"{name}: {exc}")
+
+
+def _cut(name, radius, count, seed):
+    m, truth, graph = _model_or_skip(name)
+    cut = holes.cut_holes(m, radius, holes.choose_seeds(m, radius, count, seed, graph), graph)
+    return cut, truth
+
+
+def _found(cut, truth, detection):
+    """Per cut hole: the kinds of the loops detection found around it."""
+    loops = [{"id": lp.id, "kind": lp.kind, "reason": lp.reason, "points": np.asarray(lp.points, np.int64),
+              "diameter": lp.diameter} for lp in detection.loops]
+    per_hole = runner.cut_hole_loops(cut, loops, [lp.id for lp in detection.holes], truth.spacing)
+    return [[lp["kind"] for lp in hole["loops"]] for hole in per_hole]
+
+
+@pytest.mark.parametrize("name", [m.name for m in mesh.MODEL_LIST])
+def test_kind_follows_the_closure(name):
+    """An open sheet has one border, its longest loop, and holes inside it; a closed model has
+    only holes. The closure (about 1 closed, 0 a sheet) is reported with every loop's reason."""
+    cut, truth = _cut(name, 0.1, 1, 1)
+    det = mend.detect_holes(cut.input_positions, cut.input_normals)
+    assert det.loops, name
+    for loop in det.loops:
+        assert f"closure {det.closure:.2f}" in loop.reason, loop.reason
+    if MODELS[name].sheet:
+        assert abs(det.closure) < 0.5, det.closure
+        assert [lp.kind for lp in det.loops].count("border") == 1
+        longest = max(det.loops, key=lambda lp: lp.perimeter)
+        assert longest.kind == "border"
+    elif name != "beetle":  # beetle (open along several edges) lies at 0.48-0.51: either is right
+        assert det.closure >= 0.5, det.closure
+        assert not det.borders, [lp.reason for lp in det.borders]
+
+
+def test_cut_holes_are_found_as_holes_on_every_model():
+    """Every model, r = 0.05 and 0.1, one and three holes, seed 1: the share of cut holes found
+    as holes. Measured 161 of 176 (the misses: mostly r = 0.05 holes in the coarse knight and in
+    models with fine relief or creases, where the rim breaks up); the bound catches a loss of
+    three holes. No cut hole comes out as a border only."""
+    found = border_only = total = 0
+    missed = []
+    for name in mesh.names():
+        for radius in (0.05, 0.1):
+            for count in (1, 3):
+                try:
+                    cut, truth = _cut(name, radius, count, 1)
+                except ValueError:  # no placement for the holes on this model
+                    continue
+                det = mend.detect_holes(cut.input_positions, cut.input_normals)
+                for kinds in _found(cut, truth, det):
+                    total += 1
+                    found += "hole" in kinds
+                    border_only += bool(kinds) and "hole" not in kinds
+                    if "hole" not in kinds:
+                        missed.append(f"{name} r={radius} x{count}")
+    print(f"cut holes found as holes: {found} of {total}; missed: {missed}")
+    assert total >= 170
+    assert border_only == 0
+    assert found >= 0.9 * total, missed
+
+
+def test_openings_keep_the_users_choice_and_fill_says_what_it_left_open():
+    """The face's neck is a hole of a closed surface (its reason says so); a fill that names
+    other loops leaves it open and reports why, and an open sheet's border is reported as left
+    open with the option that fills it."""
+    m, _, _ = _model_or_skip("face")
+    positions = np.ascontiguousarray(m.vertices, np.float32)
+    normals = None if m.normals is None else np.ascontiguousarray(m.normals, np.float32)
+    det = mend.detect_holes(positions, normals)
+    neck = max(det.loops, key=lambda lp: lp.perimeter)
+    assert neck.kind == "hole" and "closes around it" in neck.reason
+    others = [lp.id for lp in det.loops if lp.id != neck.id]
+    if others:
+        res = mend.fill_holes(positions, normals, detection=det, holes=others, detail=False)
+        left = {item["id"]: item for item in res.left_open}
+        assert neck.id in left and "ids" in left[neck.id]["reason"], res.left_open
+
+    cut, _ = _cut("sheet", 0.1, 1, 1)
+    res = mend.fill_holes(cut.input_positions, cut.input_normals, detail=False)
+    assert abs(res.closure) < 0.5
+    borders = [item for item in res.left_open if item["kind"] == "border"]
+    assert len(borders) == 1 and "include_borders" in borders[0]["reason"], res.left_open
+    assert res.added > 0, "the cut hole inside the border is filled"
