@@ -9,7 +9,7 @@ PACKAGES=(
   build-essential cmake ninja-build pkg-config
   libeigen3-dev libnanoflann-dev libopenvdb-dev libtbb-dev libboost-iostreams-dev
   libgtest-dev pybind11-dev python3-dev python3-numpy python3-pytest python3-scipy
-  python3-open3d xvfb xauth libgl1-mesa-dri clang libclang-rt-14-dev clang-format
+  python3-hypothesis python3-open3d xvfb xauth libgl1-mesa-dri clang libclang-rt-14-dev clang-format
   blender glmark2-data
 )
 missing=()

@@ -10,12 +10,14 @@ enum ExitCode : int {
     kInputError = 3,   ///< unreadable or invalid input file / cloud
     kOutputError = 4,  ///< output could not be written
     kCancelled = 5,    ///< interrupted (SIGINT)
+    kHolesFailed = 6,  ///< output written, but some selected holes could not be filled
     kInternal = 70,    ///< unexpected failure (a bug)
 };
 
 /// The closing line of each command's --help.
 inline constexpr const char* kExitCodesHelp =
-    "exit codes: 0 ok, 2 usage, 3 bad input, 4 output not written, 5 interrupted, 70 internal error.\n";
+    "exit codes: 0 ok, 2 usage, 3 bad input, 4 output not written, 5 interrupted, 6 output written but a hole\n"
+    "could not be filled, 70 internal error.\n";
 
 int runInfo(int argc, char** argv);
 int runDetect(int argc, char** argv);

@@ -2,9 +2,11 @@
 
 #include "commands.h"
 
+#include <charconv>
 #include <csignal>
 #include <cstdint>
 #include <cstdlib>
+#include <cstring>
 #include <sstream>
 
 namespace mend::cli {
@@ -33,6 +35,12 @@ std::string valueHint(const OptionSpec& spec) {
     return "X";
 }
 
+ply::Property* findLayout(ply::Metadata& metadata, const std::string& name) {
+    for (ply::Property& property : metadata.vertexLayout)
+        if (property.name == name && !property.isList) return &property;
+    return nullptr;
+}
+
 bool isFlagWord(const char* text) {
     const std::string word = text;
     return word == "on" || word == "off" || word == "true" || word == "false" || word == "yes" || word == "no";
@@ -54,21 +62,62 @@ void CommandInterrupter::start(const char* name) {
 bool CommandInterrupter::wasInterrupted(int) { return gInterrupted != 0; }
 
 bool parseNumber(const char* text, double& value) {
-    char* end = nullptr;
-    value = std::strtod(text, &end);
-    return end != text && *end == '\0';
+    const char* begin = text[0] == '+' && text[1] != '-' ? text + 1 : text;
+    const char* end = begin + std::strlen(begin);
+    const auto [stop, error] = std::from_chars(begin, end, value);
+    if (error == std::errc::result_out_of_range) {
+        // from_chars leaves value unset on overflow and underflow: strtod rounds them (to +-inf
+        // or to a tiny or zero value), which the ranges then judge.
+        value = std::strtod(begin, nullptr);
+        return stop == end;
+    }
+    return begin != end && error == std::errc() && stop == end;
+}
+
+bool parseInteger(const char* text, int64_t& value) {
+    const char* begin = text[0] == '+' && text[1] != '-' ? text + 1 : text;
+    const char* end = begin + std::strlen(begin);
+    const auto [stop, error] = std::from_chars(begin, end, value);
+    return begin != end && error == std::errc() && stop == end;
 }
 
 bool parseIds(const std::string& text, std::vector<int32_t>& ids) {
     std::stringstream stream(text);
     std::string item;
     while (std::getline(stream, item, ',')) {
-        char* end = nullptr;
-        const long id = std::strtol(item.c_str(), &end, 10);
-        if (item.empty() || *end != '\0' || id < 0 || id > INT32_MAX) return false;
+        int64_t id = 0;
+        if (!parseInteger(item.c_str(), id) || id < 0 || id > INT32_MAX) return false;
         ids.push_back(static_cast<int32_t>(id));
     }
     return !ids.empty();
+}
+
+ply::PlyData readInput(const std::string& path, const char* command) {
+    ply::PlyData data;
+    try {
+        data = ply::read(path);
+    } catch (const std::exception&) {
+        if (gInterrupted) throw Cancelled();  // Ctrl-C cut a pipe short: that is the cause
+        throw;
+    }
+    if (gInterrupted) throw Cancelled();
+    for (const std::string& warning : data.warnings)
+        std::fprintf(stderr, "mend %s: warning: %s\n", command, warning.c_str());
+    return data;
+}
+
+void keepClashingProperties(ply::PlyData& data, const std::vector<std::string>& names, const char* command) {
+    for (const std::string& name : names) {
+        Attribute* attribute = data.cloud.find(name);
+        if (!attribute) continue;
+        std::string kept = name + "_input";
+        for (int n = 2; data.cloud.find(kept) || findLayout(data.metadata, kept); ++n)
+            kept = name + "_input_" + std::to_string(n);
+        attribute->name = kept;
+        if (ply::Property* property = findLayout(data.metadata, name)) property->name = kept;
+        std::fprintf(stderr, "mend %s: the input's property '%s' is kept as '%s' (Mend writes its own '%s')\n", command,
+                     name.c_str(), kept.c_str(), name.c_str());
+    }
 }
 
 std::string flagOf(const OptionSpec& spec) {
@@ -120,7 +169,21 @@ ParseResult parseRegistryOption(int argc, char** argv, int& i, OptionScope scope
         return ParseResult::Error;
     }
     try {
-        setOption(options, name, std::string_view(value));
+        if (spec->kind == OptionKind::Integer || spec->kind == OptionKind::Real) {
+            // Exact parsing here (strtod would take " -1", "0x10" or a wrapped 2^64).
+            double number = 0;
+            int64_t whole = 0;
+            const bool parsed = spec->kind == OptionKind::Integer ? parseInteger(value.c_str(), whole)
+                                                                  : parseNumber(value.c_str(), number);
+            if (!parsed)
+                throw InputError(spec->name + " expects " +
+                                 (spec->kind == OptionKind::Integer ? "a whole number" : "a number") + " (" +
+                                 spec->describeRange() + "), got '" + value + "'");
+            if (spec->kind == OptionKind::Integer) number = static_cast<double>(whole);
+            setOption(options, name, number);
+        } else {
+            setOption(options, name, std::string_view(value));
+        }
     } catch (const InputError& error) {
         std::fprintf(stderr, "mend %s: %s\n", command, error.what());
         return ParseResult::Error;

@@ -3,6 +3,7 @@
 #pragma once
 
 #include "mend/interrupter.h"
+#include "mend/io/ply.h"
 #include "mend/options.h"
 
 #include <cstdint>
@@ -39,11 +40,26 @@ class CommandInterrupter : public Interrupter {
     bool quiet_;
 };
 
-/// A whole decimal number (strtod syntax) into value; false when the text is not one.
+/// A decimal number ("12", "-0.5", "+3e-4", "inf") into value, the whole text and nothing
+/// else (no blanks, no hexadecimal); false when the text is not one.
 bool parseNumber(const char* text, double& value);
+
+/// A whole decimal number ("42", "-7"), the whole text and nothing else, into value; false when
+/// the text is not one or does not fit in 64 bits.
+bool parseInteger(const char* text, int64_t& value);
 
 /// Comma-separated non-negative ids ("0,3,4") appended to ids; false when malformed or empty.
 bool parseIds(const std::string& text, std::vector<int32_t>& ids);
+
+/// Reads the input PLY of a command: the reader's warnings go to stderr (even with -q: they say
+/// what of the input is not used as the user may expect). Throws what ply::read throws, and
+/// Cancelled when Ctrl-C came while reading.
+ply::PlyData readInput(const std::string& path, const char* command);
+
+/// Input vertex properties named like the columns a command writes (`names`) are kept under
+/// the first free name `<name>_input`, `<name>_input_2`, ..., in their place, with a note on
+/// stderr: Mend's columns never overwrite the user's.
+void keepClashingProperties(ply::PlyData& data, const std::vector<std::string>& names, const char* command);
 
 /// The command-line flag of an option: --name-with-dashes.
 std::string flagOf(const OptionSpec& spec);

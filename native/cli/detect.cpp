@@ -4,6 +4,7 @@
 
 #include "mend/holes/detect.h"
 #include "mend/io/ply.h"
+#include "mend/pipeline.h"
 
 #include <algorithm>
 #include <cstdio>
@@ -52,25 +53,27 @@ int runDetect(int argc, char** argv) {
     const FillOptions& options = line.options;
     const bool ascii = line.ascii, quiet = line.quiet;
 
+    const InterruptGuard guard;  // from the start: Ctrl-C while reading is exit 5 too
     ply::PlyData data;
     DetectionResult result;
     try {
-        data = ply::read(input);
+        io::checkWritable(output);
+        data = readInput(input, "detect");
         if (data.cloud.size() == 0) throw InputError(input + " has no points");
-        {
-            const InterruptGuard guard;
-            CommandInterrupter interrupter("detect", true);
-            result = detectHoles(data.cloud, options.detect, &interrupter);
-        }
+        keepClashingProperties(data, {"boundary_probability", "hole_id"}, "detect");
+        CommandInterrupter interrupter("detect", true);
+        result = detectHolesScaleFree(data.cloud, options.detect, &interrupter);
         Attribute& probability = data.cloud.scalarAttribute("boundary_probability", ScalarType::Float32);
         std::copy(result.probability.begin(), result.probability.end(), probability.data<float>());
         Attribute& holeId = data.cloud.scalarAttribute("hole_id", ScalarType::Int32);
         std::copy(result.holeId.begin(), result.holeId.end(), holeId.data<int32_t>());
+    } catch (const ply::WriteError& error) {
+        std::fprintf(stderr, "mend detect: %s\n", error.what());
+        return kOutputError;
     } catch (const Cancelled&) {
         std::fprintf(stderr, "mend detect: interrupted\n");
         return kCancelled;
     } catch (const InputError& error) {
-        std::fflush(stdout);
         std::fprintf(stderr, "mend detect: %s\n", error.what());
         return kInputError;
     } catch (const std::bad_alloc&) {
@@ -85,7 +88,7 @@ int runDetect(int argc, char** argv) {
         if (ascii) data.metadata.format = ply::Format::Ascii;
         ply::write(output, data);
     } catch (const std::exception& error) {
-        std::fprintf(stderr, "mend detect: cannot write %s: %s\n", output.c_str(), error.what());
+        std::fprintf(stderr, "mend detect: %s\n", error.what());
         return kOutputError;
     }
     // Said even with -q: the loops then name only the subset's points.

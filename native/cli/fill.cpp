@@ -8,6 +8,7 @@
 
 #include <cstdio>
 #include <exception>
+#include <new>
 #include <string>
 
 namespace mend::cli {
@@ -38,10 +39,13 @@ void printFillUsage(std::FILE* out) {
 }
 
 void printFilled(const FillResult& result) {
-    std::size_t added = 0;
-    for (const FilledHole& hole : result.holes) added += hole.patch.added;
-    std::printf("spacing %.6g, %zu loop(s) detected, %zu filled, %zu point(s) added\n", result.spacing,
-                result.loops.size(), result.holes.size(), added);
+    std::size_t added = 0, failed = 0;
+    for (const FilledHole& hole : result.holes) {
+        added += hole.patch.added;
+        failed += hole.patch.error.empty() ? 0 : 1;
+    }
+    std::printf("spacing %.6g, %zu loop(s) detected, %zu filled, %zu failed, %zu point(s) added\n", result.spacing,
+                result.loops.size(), result.holes.size() - failed, failed, added);
     if (result.subsetPoints > 0)
         std::printf("irregular sampling (regularity %.2f): detected on a blue-noise subset of %zu of %zu points\n",
                     result.samplingRegularity, result.subsetPoints, result.inputPoints);
@@ -49,15 +53,16 @@ void printFilled(const FillResult& result) {
     std::printf("%4s  %-6s  %7s  %12s  %7s  %7s  %8s  %6s  %5s  %8s  %9s  %s\n", "id", "kind", "rim", "diameter",
                 "region", "added", "R/|E|", "levels", "iters", "energy", "|d|/|E|", "status");
     for (const FilledHole& hole : result.holes) {
-        const std::string& error = hole.patch.error.empty() ? hole.detail.error : hole.patch.error;
+        const std::string status = !hole.patch.error.empty()    ? "FAILED: " + hole.patch.error
+                                   : !hole.detail.error.empty() ? hole.detail.error
+                                   : hole.detail.ran            ? "ok"
+                                                                : "ok (smooth)";
         const double energyDrop = hole.detail.energyStart > 0 ? hole.detail.energyEnd / hole.detail.energyStart : 0.0;
         std::printf("%4d  %-6s  %7zu  %12.6g  %7zu  %7zu  %8.2f  %6d  %5d  %8.3f  %9.3f  %s\n", hole.loop.id,
                     hole.loop.kind(), hole.loop.points.size(), hole.loop.diameter, hole.patch.regionPoints,
                     hole.patch.added, hole.patch.spacing > 0 ? hole.patch.offset / hole.patch.spacing : 0.0,
                     hole.patch.rbfLevels, hole.detail.iterations, energyDrop, hole.detail.meanDisplacement,
-                    !error.empty()    ? error.c_str()
-                    : hole.detail.ran ? "ok"
-                                      : "ok (smooth)");
+                    status.c_str());
     }
 }
 
@@ -88,44 +93,67 @@ ParseResult parseHoleChoice(int argc, char** argv, int& i, HoleSelection& select
 }  // namespace
 
 int runFill(int argc, char** argv) {
+    const InterruptGuard guard;  // from the start: Ctrl-C while reading is exit 5 too
     CommandLine line;
+    bool byId = false, bySize = false;
     const int code = parseCommandLine(
         argc, argv, "fill", OptionScope::Fill, printFillUsage,
-        [&](int& i) { return parseHoleChoice(argc, argv, i, line.options.select); }, line);
+        [&](int& i) {
+            const std::string argument = argv[i];
+            const ParseResult parsed = parseHoleChoice(argc, argv, i, line.options.select);
+            if (parsed == ParseResult::Set) (argument == "--holes" ? byId : bySize) = true;
+            return parsed;
+        },
+        line);
     if (code >= 0) return code;
     const std::string& input = line.input;
     const std::string& output = line.output;
-    const FillOptions& options = line.options;
     const bool ascii = line.ascii, quiet = line.quiet;
-    if (options.select.minDiameter > options.select.maxDiameter) {
+    if (byId && bySize) {
+        std::fprintf(stderr,
+                     "mend fill: --holes picks holes by id; it cannot be combined with --min-diameter or "
+                     "--max-diameter\n");
+        return kUsage;
+    }
+    if (line.options.select.minDiameter > line.options.select.maxDiameter) {
         std::fprintf(stderr, "mend fill: --min-diameter exceeds --max-diameter\n");
         return kUsage;
     }
 
     ply::PlyData data;
-    try {
-        data = ply::read(input);
-    } catch (const std::exception& error) {
-        std::fprintf(stderr, "mend fill: %s\n", error.what());
-        return kInputError;
-    }
-
     FillResult result;
     try {
-        const InterruptGuard guard;
+        io::checkWritable(output);
+        data = readInput(input, "fill");
+        keepClashingProperties(data, {"filled", "hole_id", "detail"}, "fill");
         CommandInterrupter printer("fill", quiet);
-        result = fillHoles(data.cloud, options, &printer);
+        result = fillHoles(data.cloud, line.options, &printer);
+    } catch (const ply::WriteError& error) {
+        std::fprintf(stderr, "mend fill: %s\n", error.what());
+        return kOutputError;
     } catch (const Cancelled&) {
         std::fprintf(stderr, "mend fill: interrupted\n");
         return kCancelled;
     } catch (const InputError& error) {
         std::fprintf(stderr, "mend fill: %s\n", error.what());
         return kInputError;
+    } catch (const std::bad_alloc&) {
+        std::fprintf(stderr, "mend fill: out of memory\n");
+        return kInputError;
     } catch (const std::exception& error) {
         std::fprintf(stderr, "mend fill: internal error: %s\n", error.what());
         return kInternal;
     }
 
+    // The file first, then the talk: a closed stdout (| head) must never cost the result.
+    try {
+        ply::write(output, result.cloud, data.metadata, ascii ? ply::Format::Ascii : data.metadata.format);
+    } catch (const std::exception& error) {
+        std::fprintf(stderr, "mend fill: %s\n", error.what());
+        return kOutputError;
+    }
+    for (const std::string& warning : result.warnings)
+        std::fprintf(stderr, "mend fill: warning: %s\n", warning.c_str());
     printFilled(result);
     if (!quiet) {
         // energy = final / initial texture energy of the detail stage; |d|/|E| = mean displacement.
@@ -133,14 +161,16 @@ int runFill(int argc, char** argv) {
         for (const StageTiming& timing : result.timings)
             std::fprintf(stderr, "mend fill: %-40s %8.3f\n", timing.name.c_str(), timing.seconds);
     }
-
-    try {
-        ply::write(output, result.cloud, data.metadata, ascii ? ply::Format::Ascii : data.metadata.format);
-    } catch (const std::exception& error) {
-        std::fprintf(stderr, "mend fill: cannot write %s: %s\n", output.c_str(), error.what());
-        return kOutputError;
-    }
-    return kOk;
+    std::size_t failed = 0;
+    for (const FilledHole& hole : result.holes)
+        if (!hole.patch.error.empty()) {
+            ++failed;
+            std::fprintf(stderr, "mend fill: hole %d was not filled: %s\n", hole.loop.id, hole.patch.error.c_str());
+        }
+    if (failed == 0) return kOk;
+    std::fprintf(stderr, "mend fill: %zu of %zu hole(s) could not be filled (%s written with the others)\n", failed,
+                 result.holes.size(), output.c_str());
+    return kHolesFailed;
 }
 
 }  // namespace mend::cli

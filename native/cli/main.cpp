@@ -4,6 +4,7 @@
 #include "mend/interrupter.h"
 #include "mend/types.h"
 
+#include <csignal>
 #include <cstdio>
 #include <cstring>
 #include <exception>
@@ -36,6 +37,9 @@ void printUsage(std::FILE* out) {
 }  // namespace
 
 int main(int argc, char** argv) {
+    // A closed stdout (mend fill ... | head -1) makes printing fail with EPIPE instead of
+    // killing the process, so the output file is always finished and the exit code is ours.
+    std::signal(SIGPIPE, SIG_IGN);
     if (argc < 2) {
         printUsage(stderr);
         return mend::cli::kUsage;

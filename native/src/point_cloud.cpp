@@ -4,6 +4,8 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <string_view>
+#include <unordered_set>
 
 namespace mend {
 
@@ -165,10 +167,9 @@ void PointCloud::validate() const {
                              " bytes, expected " + std::to_string(points * attribute.rowSize()) + " for " +
                              std::to_string(points) + " points");
     }
-    for (std::size_t i = 0; i < attributes.size(); ++i)
-        for (std::size_t j = i + 1; j < attributes.size(); ++j)
-            if (attributes[i].name == attributes[j].name)
-                throw InputError("attribute '" + attributes[i].name + "' appears twice");
+    std::unordered_set<std::string_view> names;  // linear in the attribute count
+    for (const Attribute& attribute : attributes)
+        if (!names.insert(attribute.name).second) throw InputError("attribute '" + attribute.name + "' appears twice");
 }
 
 }  // namespace mend

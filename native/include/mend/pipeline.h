@@ -90,6 +90,9 @@ struct FillResult {
     std::vector<HoleLoop> loops;    ///< every detected loop (filled or not)
     std::vector<FilledHole> holes;  ///< the selected holes, in increasing id order
     std::vector<StageTiming> timings;
+    /// What the caller should know about the input (inconsistently oriented normals that were
+    /// re-oriented for the computation, ...); front ends show them.
+    std::vector<std::string> warnings;
     double spacing = 0.0;  ///< |E| of the input
     /// The detection's sampling regularity, and the size of the blue-noise subset it ran on
     /// when that was below RegularityOptions::minRegularity (0: it ran on every point; see
@@ -111,17 +114,47 @@ void extendAttributes(PointCloud& cloud, std::size_t inputCount, const KdTree& t
 /// Throws InputError for a requested id that no loop has.
 std::vector<int32_t> selectLoops(const std::vector<HoleLoop>& loops, const HoleSelection& selection);
 
+/// The similarity into the frame every stage computes in, so that results do not depend on the
+/// scan's units: frame = (scene - centre) / scale. The scale is the power of two nearest the
+/// mean point spacing (so the spacing is 0.7-1.4 in the frame and the scaling is exact in
+/// floating point); the centre is the bounding box's centre when the cloud lies farther from
+/// the origin than its size, else 0 (a cloud around the origin keeps its coordinates' bits).
+struct ComputingFrame {
+    Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+    double scale = 1.0;
+
+    bool identity() const { return scale == 1.0 && centre.isZero(); }
+    /// Positions into the frame (computed in double).
+    RowMatrixX3f toFrame(const RowMatrixX3f& scene) const;
+    /// Positions back into scene units.
+    RowMatrixX3f toScene(const RowMatrixX3f& framed) const;
+};
+
+/// The frame of a cloud (identity for fewer than two distinct points). Finite coordinates up to
+/// float's range are handled: the spacing is measured after an exact scaling to the unit box.
+ComputingFrame computingFrame(const RowMatrixX3f& positions);
+
+/// detectHoles run in the cloud's computing frame, its lengths (spacing, loop perimeters,
+/// diameters, areas, centroids) given back in scene units: works at any scale (spacings of
+/// 1e-9 and 1e9 alike) where detectHoles on the raw coordinates underflows or overflows.
+DetectionResult detectHolesScaleFree(const PointCloud& cloud, const DetectOptions& options = {},
+                                     Interrupter* interrupter = nullptr);
+
 /// Fills the holes of a cloud. Stages: detect, select, smooth completion (per hole: influence
 /// region, RBF patch, resampling), detail synthesis (per hole), assemble.
 /// @param[in] input positions, optional normals (estimated when missing), attributes
 /// @param[in] options every stage's parameters and the hole choice
 /// @param[in] interrupter progress and cancellation (may be null); throws Cancelled
 /// Throws InputError for an invalid cloud or a bad hole id. A hole whose detail stage fails
-/// (e.g. no source region) keeps its smooth patch, with FilledHole::detail.error set.
+/// (e.g. no source region) keeps its smooth patch, with FilledHole::detail.error set; a hole
+/// whose smooth completion fails adds no point and has FilledHole::patch.error set (front ends
+/// report it as a failure). Every stage runs in computingFrame(input.positions); the result is
+/// in scene units, its input rows bit-identical.
 FillResult fillHoles(const PointCloud& input, const FillOptions& options = {}, Interrupter* interrupter = nullptr);
 
 /// The same after a detection the caller already ran (the Blender flow: detect, look, pick).
-/// @param[in] detection result of detectHoles on `input` with the same normals
+/// @param[in] detection result of detectHoles (or detectHolesScaleFree) on `input` with the
+/// same normals, in scene units
 FillResult fillDetectedHoles(const PointCloud& input, const DetectionResult& detection, const FillOptions& options = {},
                              Interrupter* interrupter = nullptr);
 

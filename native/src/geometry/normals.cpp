@@ -161,12 +161,40 @@ bool normalsUsable(const RowMatrixX3f& normals, std::size_t points) {
     return true;
 }
 
+double contradictedFraction(const RowMatrixX3f& normals, const Neighborhoods& neighbors) {
+    const std::size_t n = static_cast<std::size_t>(normals.rows());
+    if (n == 0) return 0.0;
+    std::size_t contradicted = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+        int against = 0, along = 0;
+        for (int64_t e = neighbors.begin(i); e < neighbors.end(i); ++e) {
+            const float dot = normals.row(static_cast<Eigen::Index>(i)).dot(normals.row(neighbors.indices[e]));
+            against += dot<0.0f, along += dot> 0.0f;
+        }
+        contradicted += against > along;
+    }
+    return double(contradicted) / double(n);
+}
+
 RowMatrixX3f normalsForComputation(const KdTree& tree, const RowMatrixX3f& given, const NormalOptions& options,
-                                   Interrupter* interrupter, bool* estimated) {
+                                   Interrupter* interrupter, bool* estimated, NormalsCheck* check) {
     const bool usable = normalsUsable(given, tree.size());
     if (estimated) *estimated = !usable;
     if (!usable) return computeOrientedNormals(tree, options, interrupter);
-    return given.rowwise().normalized();
+    RowMatrixX3f normals = given.rowwise().normalized();
+    if (tree.size() < 2) return normals;
+    const Neighborhoods neighbors = tree.knnSelf(std::max(1, options.orientK));
+    const double contradicted = contradictedFraction(normals, neighbors);
+    if (check) check->contradicted = contradicted;
+    if (!(contradicted > kMaxContradictedNormals)) return normals;
+    // Inconsistent: orient them by propagation, then give the whole cloud the sign most of the
+    // given normals agree with (propagation alone points the highest point up).
+    orientNormals(tree.points(), neighbors, normals, options.orientK, interrupter);
+    double agreement = 0.0;
+    for (Eigen::Index i = 0; i < normals.rows(); ++i) agreement += normals.row(i).dot(given.row(i)) > 0.0f ? 1 : -1;
+    if (agreement < 0.0) normals = -normals;
+    if (check) check->reoriented = true;
+    return normals;
 }
 
 RowMatrixX3f computeOrientedNormals(const KdTree& tree, const NormalOptions& options, Interrupter* interrupter) {

@@ -1,10 +1,12 @@
 // Wavefront OBJ reader: one pass over the text, numbers parsed with std::from_chars.
 #include "mend/io/obj.h"
 
+#include "mend/io/files.h"
+
 #include <algorithm>
 #include <charconv>
 #include <cmath>
-#include <fstream>
+#include <cstring>
 #include <limits>
 
 namespace mend::obj {
@@ -165,15 +167,12 @@ Mesh parse(const char* text, std::size_t size) {
 }
 
 Mesh read(const std::string& path) {
-    std::ifstream file(path, std::ios::binary | std::ios::ate);
-    if (!file) throw InputError("cannot open " + path);
-    const std::streamoff size = file.tellg();
-    if (size < 0) throw InputError("cannot read " + path);
-    std::string text(static_cast<std::size_t>(size), '\0');
-    file.seekg(0);
-    if (size > 0 && !file.read(text.data(), size)) throw InputError("cannot read " + path);
+    const io::FileBytes file = io::readFile(path);
+    const char* text = reinterpret_cast<const char*>(file.data.get());
+    if (file.size >= 4 && std::memcmp(text, "ply", 3) == 0 && (text[3] == '\n' || text[3] == '\r'))
+        throw InputError(path + " holds a PLY file (it starts with 'ply'), not OBJ: give it a .ply name");
     try {
-        return parse(text.data(), text.size());
+        return parse(text, file.size);
     } catch (const ParseError& error) {
         throw ParseError(path + ": " + error.what());
     }

@@ -7,6 +7,7 @@
 #include <charconv>
 #include <cstring>
 #include <optional>
+#include <unordered_set>
 
 namespace mend::ply::detail {
 namespace {
@@ -41,8 +42,9 @@ ScalarType headerType(const std::string& word, std::size_t line) {
     return *type;
 }
 
-/// "element <name> <count>", a name not declared before.
-HeaderElement parseElementLine(const std::vector<std::string>& words, std::size_t lineNumber, const Header& header) {
+/// "element <name> <count>", a name not declared before (`declared`: the names so far).
+HeaderElement parseElementLine(const std::vector<std::string>& words, std::size_t lineNumber,
+                               std::unordered_set<std::string>& declared) {
     if (words.size() != 3) headerError(lineNumber, "expected 'element <name> <count>'");
     HeaderElement element;
     element.name = words[1];
@@ -54,9 +56,8 @@ HeaderElement parseElementLine(const std::vector<std::string>& words, std::size_
         headerError(lineNumber, "element " + quoted(element.name) + " count " + count + " is too large");
     if (error != std::errc() || end != count.data() + count.size())
         headerError(lineNumber, "element " + quoted(element.name) + " count " + quoted(count) + " is not a number");
-    for (const HeaderElement& other : header.elements)
-        if (other.name == element.name)
-            headerError(lineNumber, "element " + quoted(element.name) + " is declared twice");
+    if (!declared.insert(element.name).second)
+        headerError(lineNumber, "element " + quoted(element.name) + " is declared twice");
     return element;
 }
 
@@ -97,6 +98,9 @@ Header parseHeader(const uint8_t* data, std::size_t size) {
         return true;
     };
 
+    // Names seen so far (of elements, and of the last element's properties): the duplicate
+    // checks stay linear in the header's length.
+    std::unordered_set<std::string> elementNames, propertyNames;
     std::string line;
     if (!nextLine(line) || line != "ply") throw ParseError("not a PLY file: the first line must be 'ply'");
     while (true) {
@@ -118,15 +122,15 @@ Header parseHeader(const uint8_t* data, std::size_t size) {
         } else if (keyword == "obj_info") {
             header.objInfo.push_back(restAfterKeyword(line, 8));
         } else if (keyword == "element") {
-            header.elements.push_back(parseElementLine(words, lineNumber, header));
+            header.elements.push_back(parseElementLine(words, lineNumber, elementNames));
+            if (!propertyNames.empty()) propertyNames = {};  // clear() would cost its bucket count
         } else if (keyword == "property") {
             if (header.elements.empty()) headerError(lineNumber, "property before any element");
             HeaderElement& element = header.elements.back();
             Property property = parsePropertyLine(words, lineNumber);
-            for (const Property& other : element.properties)
-                if (other.name == property.name)
-                    headerError(lineNumber, "property " + quoted(property.name) + " appears twice in element " +
-                                                quoted(element.name));
+            if (!propertyNames.insert(property.name).second)
+                headerError(lineNumber,
+                            "property " + quoted(property.name) + " appears twice in element " + quoted(element.name));
             element.properties.push_back(std::move(property));
         } else {
             headerError(lineNumber, "unknown keyword " + quoted(keyword));

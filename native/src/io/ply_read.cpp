@@ -9,8 +9,8 @@
 #include <charconv>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
-#include <fstream>
 #include <limits>
 #include <memory>
 
@@ -193,7 +193,15 @@ bool parseAsciiValue(const char* begin, const char* end, ScalarType type, uint8_
         T value{};
         if constexpr (std::is_floating_point_v<T>) {
             auto [stop, error] = std::from_chars(begin, end, value);
-            if (error != std::errc() || stop != end) return false;
+            if (error == std::errc::result_out_of_range && stop == end) {
+                // Below the type's smallest value (1e-50 in a float): rounded to the nearest
+                // float, a subnormal or zero, as strtof does. Beyond its largest: refused.
+                const double wide = std::strtod(std::string(begin, end).c_str(), nullptr);
+                if (!(std::fabs(wide) <= static_cast<double>(std::numeric_limits<T>::max()))) return false;
+                value = static_cast<T>(wide);
+            } else if (error != std::errc() || stop != end) {
+                return false;
+            }
         } else {
             int64_t wide = 0;
             auto [stop, error] = std::from_chars(begin, end, wide);
@@ -305,8 +313,12 @@ class AsciiDecoder {
         }
         if (!parseAsciiValue(text_ + start, text_ + pos_, type, out)) {
             std::string token(text_ + start, std::min<std::size_t>(pos_ - start, 40));
+            double wide = 0;
+            const auto [stop, error] = std::from_chars(text_ + start, text_ + pos_, wide);
+            const bool number =
+                stop == text_ + pos_ && (error == std::errc() || error == std::errc::result_out_of_range);
             throw ParseError(where(element, row, &property) + ", line " + std::to_string(line_) + ": " + quoted(token) +
-                             " is not a valid " + scalarName(type));
+                             (number ? " is out of the range of " : " is not a valid ") + scalarName(type));
         }
     }
 
@@ -372,6 +384,18 @@ PlyData assemble(const Header& header, std::vector<std::vector<Column>>&& decode
         if (coordinates[axis] < 0)
             throw ParseError(std::string("PLY element 'vertex' has no scalar property '") + "xyz"[axis] + "'");
     const bool hasNormals = normalColumns[0] >= 0 && normalColumns[1] >= 0 && normalColumns[2] >= 0;
+    const int normalNames = (normalColumns[0] >= 0) + (normalColumns[1] >= 0) + (normalColumns[2] >= 0);
+    if (normalNames > 0 && !hasNormals) {
+        metadata.partialNormals = true;
+        std::string present, missing;
+        for (int axis = 0; axis < 3; ++axis) {
+            std::string& list = normalColumns[axis] >= 0 ? present : missing;
+            list += std::string(list.empty() ? "" : ", ") + "n" + "xyz"[axis];
+        }
+        result.warnings.push_back("the vertex element has " + present + " but no " + missing +
+                                  ": these are not used as normals (normals are estimated where needed) and are "
+                                  "kept unchanged as plain properties");
+    }
 
     PointCloud& cloud = result.cloud;
     const auto count = static_cast<Eigen::Index>(vertex.count);
@@ -430,7 +454,7 @@ PlyData parse(const uint8_t* data, std::size_t size, const ReadOptions& options)
                                    " bytes after the last element were ignored");
         }
         PlyData result = assemble(header, std::move(decoded), options);
-        result.warnings = std::move(warnings);
+        result.warnings.insert(result.warnings.end(), warnings.begin(), warnings.end());
         return result;
     } catch (const ParseError&) {
         throw;
@@ -442,16 +466,9 @@ PlyData parse(const uint8_t* data, std::size_t size, const ReadOptions& options)
 }
 
 PlyData read(const std::string& path, const ReadOptions& options) {
-    std::ifstream file(path, std::ios::binary | std::ios::ate);
-    if (!file) throw InputError("cannot open " + path);
-    const std::streamoff size = file.tellg();
-    if (size < 0) throw InputError("cannot read " + path);
-    // Uninitialised buffer: zero-filling tens of megabytes only to overwrite them costs time.
-    std::unique_ptr<uint8_t[]> bytes(new uint8_t[static_cast<std::size_t>(size) + 1]);
-    file.seekg(0);
-    if (size > 0 && !file.read(reinterpret_cast<char*>(bytes.get()), size)) throw InputError("cannot read " + path);
+    const io::FileBytes file = io::readFile(path);
     try {
-        return parse(bytes.get(), static_cast<std::size_t>(size), options);
+        return parse(file.data.get(), file.size, options);
     } catch (const ParseError& error) {
         throw ParseError(path + ": " + error.what());
     }

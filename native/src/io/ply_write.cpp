@@ -4,12 +4,12 @@
 #include "ply_values.h"
 
 #include <algorithm>
-#include <cerrno>
 #include <charconv>
 #include <cstdio>
 #include <cstring>
 #include <list>
-#include <set>
+#include <unordered_map>
+#include <unordered_set>
 
 namespace mend::ply {
 namespace {
@@ -103,8 +103,9 @@ constexpr const char* kCoordinateNames[6] = {"x", "y", "z", "nx", "ny", "nz"};
 /// `storage` owns columns built on the way (coordinates merged from attribute and positions).
 class VertexLayout {
   public:
-    VertexLayout(const PointCloud& cloud, std::list<std::vector<uint8_t>>& storage)
-        : cloud_(cloud), storage_(storage) {}
+    VertexLayout(const PointCloud& cloud, std::list<std::vector<uint8_t>>& storage) : cloud_(cloud), storage_(storage) {
+        for (const Attribute& attribute : cloud.attributes) byName_.emplace(attribute.name, &attribute);
+    }
 
     std::vector<OutputProperty> resolve(const Metadata& metadata);
 
@@ -116,11 +117,16 @@ class VertexLayout {
     }
     void addCoordinate(int slot, ScalarType layoutType);
     void addAttribute(const Attribute& attribute);
+    const Attribute* find(const std::string& name) const {
+        const auto found = byName_.find(name);
+        return found == byName_.end() ? nullptr : found->second;
+    }
 
     const PointCloud& cloud_;
     std::list<std::vector<uint8_t>>& storage_;
     std::vector<OutputProperty> output_;
-    std::set<std::string> usedAttributes_;
+    std::unordered_map<std::string, const Attribute*> byName_;  ///< the cloud's attributes (linear lookups)
+    std::unordered_set<std::string> usedAttributes_;
     bool written_[6] = {false, false, false, false, false, false};
 };
 
@@ -131,7 +137,7 @@ void VertexLayout::addCoordinate(int slot, ScalarType layoutType) {
     const RowMatrixX3f& matrix = slot < 3 ? cloud_.positions : cloud_.normals;
     // No rows: data() is null and even "null + 1" is undefined behaviour (UBSan).
     const float* floats = matrix.rows() ? matrix.data() + slot % 3 : nullptr;
-    const Attribute* attribute = cloud_.find(kCoordinateNames[slot]);
+    const Attribute* attribute = find(kCoordinateNames[slot]);
     OutputProperty out;
     out.property.name = kCoordinateNames[slot];
     if (attribute && attribute->components == 1) {
@@ -183,28 +189,33 @@ void VertexLayout::addAttribute(const Attribute& attribute) {
 }
 
 std::vector<OutputProperty> VertexLayout::resolve(const Metadata& metadata) {
-    const int coordinates = cloud_.hasNormals() ? 6 : 3;
+    // A file whose normal triple was incomplete keeps its nx/ny/nz as plain columns; normals the
+    // cloud got since (estimated) would clash with them and are not written.
+    const bool clash = metadata.partialNormals && (find("nx") || find("ny") || find("nz"));
+    const bool normals = cloud_.hasNormals() && !clash;
+    const int coordinates = normals ? 6 : 3;
     std::vector<Property> layout = metadata.vertexLayout;
     if (layout.empty())
         for (int i = 0; i < coordinates; ++i)
             layout.push_back({kCoordinateNames[i], ScalarType::Float32, false, ScalarType::UInt8});
+    std::unordered_map<std::string, const Column*> lists;
+    for (const auto& [name, column] : metadata.vertexLists) lists.emplace(name, &column);
     for (const Property& property : layout) {
         if (property.isList) {
-            for (const auto& [name, column] : metadata.vertexLists)
-                if (name == property.name) {
-                    OutputProperty out;
-                    out.property = property;
-                    out.list = &column;
-                    output_.push_back(std::move(out));
-                }
+            if (const auto found = lists.find(property.name); found != lists.end()) {
+                OutputProperty out;
+                out.property = property;
+                out.list = found->second;
+                output_.push_back(std::move(out));
+            }
             continue;
         }
         const int slot = coordinateSlot(property.name);
-        if (slot >= 0 && (slot < 3 || cloud_.hasNormals())) {
+        if (slot >= 0 && (slot < 3 || normals)) {
             if (!written_[slot]) addCoordinate(slot, property.type);
             continue;
         }
-        const Attribute* attribute = cloud_.find(property.name);
+        const Attribute* attribute = find(property.name);
         if (attribute && attribute->components == 1 && !usedAttributes_.count(attribute->name))
             addAttribute(*attribute);
         // else: the column's source is gone; leave it out
@@ -213,7 +224,7 @@ std::vector<OutputProperty> VertexLayout::resolve(const Metadata& metadata) {
         if (!written_[slot]) addCoordinate(slot, ScalarType::Float32);
     for (const Attribute& attribute : cloud_.attributes)
         if (!usedAttributes_.count(attribute.name)) addAttribute(attribute);
-    std::set<std::string> names;
+    std::unordered_set<std::string> names;
     for (const OutputProperty& out : output_) {
         checkName(out.property.name);
         if (!names.insert(out.property.name).second)
@@ -322,14 +333,6 @@ void encodeElement(Encoder& encoder, const Element& element) {
     }
 }
 
-void writeFile(const std::string& path, const std::vector<uint8_t>& bytes) {
-    std::FILE* file = std::fopen(path.c_str(), "wb");
-    if (!file) throw WriteError("cannot create " + path + ": " + std::strerror(errno));
-    const std::size_t written = std::fwrite(bytes.data(), 1, bytes.size(), file);
-    const bool closed = std::fclose(file) == 0;
-    if (written != bytes.size() || !closed) throw WriteError("cannot write " + path + ": " + std::strerror(errno));
-}
-
 }  // namespace
 
 std::vector<uint8_t> encode(const PointCloud& cloud, const Metadata& metadata, Format format) {
@@ -369,7 +372,8 @@ std::vector<uint8_t> encode(const PointCloud& cloud, const Metadata& metadata, F
 }
 
 void write(const std::string& path, const PointCloud& cloud, const Metadata& metadata, Format format) {
-    writeFile(path, encode(cloud, metadata, format));
+    const std::vector<uint8_t> bytes = encode(cloud, metadata, format);
+    io::writeFileAtomically(path, bytes.data(), bytes.size());
 }
 
 void write(const std::string& path, const PlyData& data) {

@@ -38,12 +38,32 @@ void orientNormals(const RowMatrixX3f& points, const Neighborhoods& neighbors, R
 /// non-zero (a scanner that wrote zeros or NaN for unknown normals fails this).
 bool normalsUsable(const RowMatrixX3f& normals, std::size_t points);
 
+/// Fraction of points whose normal faces away from (negative dot product) more of their
+/// neighbours than it faces along: 0 for consistently oriented normals of a smooth surface,
+/// about the flipped fraction for normals flipped at random (0.5 for random signs).
+double contradictedFraction(const RowMatrixX3f& normals, const Neighborhoods& neighbors);
+
+/// Above this contradicted fraction (of the orientK nearest neighbours) given normals are not
+/// trusted as oriented. Consistent normals give 0 on smooth surfaces and only creases sharper
+/// than 90 degrees or sheets thinner than a spacing give any; one point in a hundred is beyond
+/// that, and a flipped normal in the ring around a hole bends the patch fitted to it.
+inline constexpr double kMaxContradictedNormals = 0.01;
+
+/// What normalsForComputation found in usable given normals.
+struct NormalsCheck {
+    double contradicted = 0.0;  ///< contradictedFraction of the given normals
+    bool reoriented = false;    ///< above kMaxContradictedNormals: re-oriented for the computation
+};
+
 /// The normals the pipeline computes with: the given ones made unit length when they are
-/// usable, else estimated and oriented (computeOrientedNormals). The caller's normals are never
-/// changed, so they are written back bit-identical.
+/// usable and consistently oriented; usable but inconsistent ones (contradictedFraction above
+/// kMaxContradictedNormals) oriented by propagation (orientNormals), with the sign most given
+/// normals agree with; else estimated and oriented (computeOrientedNormals). The caller's
+/// normals are never changed, so they are written back bit-identical.
 /// @param[out] estimated set to whether the normals were estimated
+/// @param[out] check what the orientation check found (may be null)
 RowMatrixX3f normalsForComputation(const KdTree& tree, const RowMatrixX3f& given, const NormalOptions& options,
-                                   Interrupter* interrupter, bool* estimated = nullptr);
+                                   Interrupter* interrupter, bool* estimated = nullptr, NormalsCheck* check = nullptr);
 
 /// estimateNormals followed by orientNormals.
 RowMatrixX3f computeOrientedNormals(const KdTree& tree, const NormalOptions& options = {},

@@ -30,6 +30,7 @@
 // property. Vertex list rows are matched to points by index (the pipeline only appends).
 #pragma once
 
+#include "mend/io/files.h"
 #include "mend/point_cloud.h"
 
 #include <string>
@@ -51,11 +52,8 @@ class ParseError : public InputError {
     using InputError::InputError;
 };
 
-/// Thrown when a file cannot be created or written.
-class WriteError : public std::runtime_error {
-  public:
-    using std::runtime_error::runtime_error;
-};
+/// Thrown when a file cannot be created or written (writes are atomic: see mend/io/files.h).
+using WriteError = io::WriteError;
 
 /// One property of an element: a scalar, or a list of `type` values preceded by a count of
 /// `countType` (an integer type).
@@ -96,6 +94,10 @@ struct Metadata {
     std::vector<std::pair<std::string, Column>> vertexLists;
     std::vector<Element> otherElements;  ///< in file order, the vertex element excluded
     std::size_t vertexElementIndex = 0;  ///< position of the vertex element among all elements
+    /// The vertex element had some but not all of nx, ny, nz as scalars: they were read as plain
+    /// attributes (not normals) and are written back as such, and normals the cloud got since
+    /// are not written over them.
+    bool partialNormals = false;
 };
 
 struct PlyData {
@@ -127,7 +129,8 @@ PlyData parse(const uint8_t* data, std::size_t size, const ReadOptions& options 
 /// @param[in] format encoding to write (need not be the original one)
 std::vector<uint8_t> encode(const PointCloud& cloud, const Metadata& metadata, Format format);
 
-/// Writes `data` with its metadata's format. Throws WriteError when the file cannot be written.
+/// Writes `data` with its metadata's format, atomically (io::writeFileAtomically: a failed
+/// write leaves `path` as it was and no partial file). Throws WriteError when it cannot.
 void write(const std::string& path, const PlyData& data);
 /// Writes a cloud with a layout taken from `metadata` in the given format.
 void write(const std::string& path, const PointCloud& cloud, const Metadata& metadata, Format format);
