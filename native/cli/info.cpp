@@ -5,6 +5,7 @@
 #include "mend/geometry/spacing.h"
 #include "mend/io/obj.h"
 #include "mend/io/ply.h"
+#include "mend/pipeline.h"
 
 #include <algorithm>
 #include <cctype>
@@ -40,8 +41,10 @@ void printGeometry(const PointCloud& cloud) {
         std::printf("mean spacing: n/a (non-finite coordinates)\n");
         return;
     }
-    KdTree tree(cloud.positions);
-    std::printf("mean spacing: %.9g\n", meanSpacing(tree));
+    // Measured in the computing frame: raw float coordinates of 1e-30 or 1e30 would underflow
+    // or overflow the squared distances.
+    const ComputingFrame frame = computingFrame(cloud.positions);
+    std::printf("mean spacing: %.9g\n", meanSpacing(KdTree(frame.toFrame(cloud.positions))) * frame.scale);
 }
 
 }  // namespace

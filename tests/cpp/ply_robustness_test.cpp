@@ -10,8 +10,8 @@
 
 #include <chrono>
 #include <cstdlib>
-#include <functional>
 #include <filesystem>
+#include <functional>
 #include <string>
 
 #include <sys/stat.h>
@@ -155,8 +155,9 @@ TEST(PlyRobustness, AsciiValuesBeyondATypeAreRoundedOrNamed) {
     const std::string huge =
         "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nproperty float z\n"
         "end_header\n1e50 0 0\n";
-    EXPECT_NE(message([&] { parseBytes(std::vector<uint8_t>(huge.begin(), huge.end())); })
-                  .find("'1e50' is out of the range of float"),
+    EXPECT_NE(message([&] {
+                  parseBytes(std::vector<uint8_t>(huge.begin(), huge.end()));
+              }).find("'1e50' is out of the range of float"),
               std::string::npos);
 }
 

@@ -165,10 +165,55 @@ def mesh_with_faces():
     return _cloud(base["positions"], base["normals"], faces=faces)
 
 
+def _scaled(factor):
+    """The holed sphere scaled by `factor` (its spacing 0.062 * factor), same normals."""
+    base = sphere_with_hole()
+    return _cloud((base["positions"].astype(np.float64) * factor).astype(np.float32), base["normals"])
+
+
+def scale_1e_minus_4():
+    """The holed sphere in units of 1e-4 (a scan in metres at 6 micrometre spacing): the fill must
+    match the unit sphere's, point for point up to scale."""
+    return _scaled(1e-4)
+
+
+def spacing_1e_minus_9():
+    return _scaled(1e-9 / 0.062)
+
+
+def spacing_1e9():
+    return _scaled(1e9 / 0.062)
+
+
+def coordinates_1e30():
+    """Radius 1e30: squared distances overflow float32."""
+    return _scaled(1e30)
+
+
+def random_sign_normals():
+    """Scanner normals with a random sign per point: unusable as oriented normals."""
+    base = sphere_with_hole()
+    signs = np.where(np.random.default_rng(3).random(len(base["normals"])) < 0.5, -1.0, 1.0).astype(np.float32)
+    return _cloud(base["positions"], base["normals"] * signs[:, None])
+
+
+def alternating_normals():
+    """Every other normal flipped."""
+    base = sphere_with_hole()
+    signs = np.where(np.arange(len(base["normals"])) % 2 == 0, 1.0, -1.0).astype(np.float32)
+    return _cloud(base["positions"], base["normals"] * signs[:, None])
+
+
 CLOUD_CASES = {f.__name__: f for f in (
     empty, one_point, ten_points, collinear, coplanar, coplanar_with_hole, nan_coordinate, inf_coordinate,
     duplicate_points, all_duplicates, zero_normals, some_zero_normals, missing_normals, offset_1e6,
-    non_uniform_density, no_hole, hole_larger_than_half, two_touching_holes, mesh_with_faces)}
+    non_uniform_density, no_hole, hole_larger_than_half, two_touching_holes, mesh_with_faces, scale_1e_minus_4,
+    spacing_1e_minus_9, spacing_1e9, coordinates_1e30, random_sign_normals, alternating_normals)}
+
+#: sphere cases -> (centre, radius) of the sphere their hole was cut from (new points belong on it)
+SPHERES = {"offset_1e6": (1e6, 100.0), "scale_1e_minus_4": (0.0, 1e-4), "spacing_1e_minus_9": (0.0, 1e-9 / 0.062),
+           "spacing_1e9": (0.0, 1e9 / 0.062), "coordinates_1e30": (0.0, 1e30), "random_sign_normals": (0.0, 1.0),
+           "alternating_normals": (0.0, 1.0)}
 
 
 # --------------------------------------------------------------------------- file cases
@@ -233,6 +278,12 @@ EXPECTED = {
     "hole_larger_than_half": (OK, OK),
     "two_touching_holes": (OK, OK),
     "mesh_with_faces": (OK, OK),
+    "scale_1e_minus_4": (OK, OK),
+    "spacing_1e_minus_9": (OK, OK),
+    "spacing_1e9": (OK, OK),
+    "coordinates_1e30": (OK, OK),
+    "random_sign_normals": (OK, OK),
+    "alternating_normals": (OK, OK),
 }
 
 #: the row named in the non-finite error

@@ -207,7 +207,9 @@ def test_offset_does_not_change_detection():
 
 
 @pytest.mark.parametrize("name", ["zero_normals", "some_zero_normals", "missing_normals", "offset_1e6",
-                                  "duplicate_points", "coplanar_with_hole", "mesh_with_faces"])
+                                  "duplicate_points", "coplanar_with_hole", "mesh_with_faces", "scale_1e_minus_4",
+                                  "spacing_1e_minus_9", "spacing_1e9", "coordinates_1e30", "random_sign_normals",
+                                  "alternating_normals"])
 def test_api_fill_patch_is_sane(name):
     """New points lie near the surface the hole was cut from."""
     case = corpus.CLOUD_CASES[name]()
@@ -218,7 +220,7 @@ def test_api_fill_patch_is_sane(name):
     if name == "coplanar_with_hole":
         assert np.abs(new[:, 2]).max() < 0.02
         return
-    center, radius = (np.float64(1e6), 100.0) if name == "offset_1e6" else (0.0, 1.0)
+    center, radius = corpus.SPHERES.get(name, (0.0, 1.0))
     error = np.abs(np.linalg.norm(new - center, axis=1) - radius).max() / radius
     if error >= 0.05:
         _xfail_if_known(name, "sane")

@@ -151,8 +151,7 @@ void writeFileAtomically(const std::string& path, const uint8_t* data, std::size
     if (exists && !S_ISREG(existing.st_mode)) {
         Descriptor fd(::open(target.c_str(), O_WRONLY | O_CLOEXEC));
         if (fd.get() < 0) throw WriteError("cannot write " + path + ": " + reason());
-        if (!writeAll(fd.get(), data, size) || !fd.close())
-            throw WriteError("cannot write " + path + ": " + reason());
+        if (!writeAll(fd.get(), data, size) || !fd.close()) throw WriteError("cannot write " + path + ": " + reason());
         return;
     }
     std::string temporary;
