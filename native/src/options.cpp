@@ -78,7 +78,7 @@ std::vector<OptionSpec> detectionOptions() {
             "fewer to find narrower holes",
             [](auto& o) -> auto& { return o.detect.boundary.k; }),
         detect(
-            "link_radius", K::Real, 0.5, 20.0, kSpacings,
+            "link_radius", K::Real, 0.5, 10.0, kSpacings,
             "Rim candidates closer than this are linked into one loop: raise it when a sparse rim comes out in pieces",
             [](auto& o) -> auto& { return o.detect.loops.linkRadius; }),
         detect(
