@@ -602,6 +602,8 @@ FillResult fillDetectedHoles(const PointCloud& input, const DetectionResult& det
     FillResult result = fillInFrame(framedCloud(input, frame), detectionInFrame(detection, frame),
                                     optionsInFrame(options, frame), interrupter);
     resultToScene(result, input, frame);
+    result.loops = detection.loops;  // the caller's own, bit for bit
+    for (FilledHole& hole : result.holes) hole.loop = detection.loops[static_cast<std::size_t>(hole.loop.id)];
     return result;
 }
 

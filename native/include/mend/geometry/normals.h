@@ -40,14 +40,16 @@ bool normalsUsable(const RowMatrixX3f& normals, std::size_t points);
 
 /// Fraction of points whose normal faces away from (negative dot product) more of their
 /// neighbours than it faces along: 0 for consistently oriented normals of a smooth surface,
-/// about the flipped fraction for normals flipped at random (0.5 for random signs).
+/// about the flipped fraction when a few are flipped at random (0.37 for random signs).
 double contradictedFraction(const RowMatrixX3f& normals, const Neighborhoods& neighbors);
 
 /// Above this contradicted fraction (of the orientK nearest neighbours) given normals are not
-/// trusted as oriented. Consistent normals give 0 on smooth surfaces and only creases sharper
-/// than 90 degrees or sheets thinner than a spacing give any; one point in a hundred is beyond
-/// that, and a flipped normal in the ring around a hole bends the patch fitted to it.
-inline constexpr double kMaxContradictedNormals = 0.01;
+/// trusted as oriented. Consistent normals give 0 on smooth surfaces; creases sharper than 90
+/// degrees and parts thinner than a spacing give some (up to 0.9% on the real models of the
+/// benchmark corpus, docs/robustness.md), random signs 37%. Twice the
+/// largest consistent figure: re-orienting by propagation when it is not needed flips correct
+/// normals on thin parts, so the bar stays clear of consistent scans.
+inline constexpr double kMaxContradictedNormals = 0.02;
 
 /// What normalsForComputation found in usable given normals.
 struct NormalsCheck {
