@@ -64,9 +64,10 @@ def test_cli_fills_the_small_sphere(tmp_path):
 
 
 @needs_cli
-@pytest.mark.parametrize("name", ["spacing_1e_minus_9", "coordinates_1e30"])
-def test_cli_detect_and_info_at_extreme_scales(tmp_path, name):
-    case = corpus.CLOUD_CASES[name]()
+@pytest.mark.parametrize("radius", [1e-30, 1e-9 / 0.062, 1e30, 1e37])
+def test_cli_detect_and_info_at_extreme_scales(tmp_path, radius):
+    """Radius 1e37 and 1e-30 gave "mean spacing: 0" and no loop."""
+    case = corpus._scaled(radius)
     source = tmp_path / "in.ply"
     corpus.write_cloud_ply(source, case)
     run = _run("detect", source, "-o", tmp_path / "out.ply")
@@ -74,7 +75,11 @@ def test_cli_detect_and_info_at_extreme_scales(tmp_path, name):
     assert "1 hole(s)" in run.stdout, run.stdout
     info = _run("info", source)
     spacing = float(info.stdout.split("mean spacing:")[1].split()[0])
-    assert spacing == pytest.approx(0.062 * corpus.SPHERES[name][1], rel=0.05)
+    assert spacing == pytest.approx(0.062 * radius, rel=0.05)
+    run = _run("fill", source, "-o", tmp_path / "filled.ply", "-q", "--detail", "off")
+    assert run.returncode == 0 and "1 filled, 0 failed" in run.stdout, run.stdout + run.stderr
+    new = mend.read_ply(tmp_path / "filled.ply").positions[len(case["positions"]):].astype(np.float64)
+    assert len(new) > 0 and np.abs(np.linalg.norm(new, axis=1) / radius - 1.0).max() < 0.05
 
 
 def test_computing_frame_keeps_unit_clouds_bit_for_bit():
