@@ -110,6 +110,11 @@ TEST(PlyRobustness, WritesKeepTheModeAndFollowLinks) {
     struct stat status;
     ASSERT_EQ(::stat(target.c_str(), &status), 0);
     EXPECT_EQ(status.st_mode & 0777, 0640u);
+    if (geteuid() != 0) {  // root may write anything
+        ::chmod(target.c_str(), 0444);
+        EXPECT_THROW(write(target.string(), smallCloud()), WriteError);
+        EXPECT_EQ(read(target.string()).cloud.size(), 20u);
+    }
     fs::remove_all(directory);
 }
 

@@ -83,6 +83,12 @@ int createTemporary(const std::string& target, std::string& temporary) {
     return fd;
 }
 
+/// A file the user may not write is not replaced either (renaming over it would be allowed).
+void refuseWriteProtected(const std::string& path, const std::string& target) {
+    if (::access(target.c_str(), F_OK) == 0 && ::access(target.c_str(), W_OK) != 0)
+        throw WriteError("cannot write " + path + ": " + reason());
+}
+
 mode_t newFileMode(const struct stat* existing) {
     if (existing) return existing->st_mode & 07777;
     const mode_t mask = ::umask(0);
@@ -136,6 +142,7 @@ void checkWritable(const std::string& path) {
             return;
         }
     }
+    refuseWriteProtected(path, target);
     std::string temporary;
     const int fd = createTemporary(target, temporary);
     ::close(fd);
@@ -154,6 +161,7 @@ void writeFileAtomically(const std::string& path, const uint8_t* data, std::size
         if (!writeAll(fd.get(), data, size) || !fd.close()) throw WriteError("cannot write " + path + ": " + reason());
         return;
     }
+    if (exists) refuseWriteProtected(path, target);
     std::string temporary;
     Descriptor fd(createTemporary(target, temporary));
     auto fail = [&](const std::string& what) {

@@ -38,7 +38,8 @@ void checkWritable(const std::string& path);
 
 /// Writes `size` bytes to `path` atomically: into a new file in the same directory, flushed
 /// and synced to disk, then renamed over `path` (a symbolic link is followed: its target is
-/// replaced). On any failure the temporary file is removed and `path` is as it was. A path
+/// replaced; a file the user may not write is refused, as an in-place write would be). On any
+/// failure the temporary file is removed and `path` is as it was. A path
 /// that is not a regular file (a pipe, /dev/stdout, /dev/null) is written in place. The new
 /// file gets the mode of the file it replaces, else 0666 less the umask. Throws WriteError.
 void writeFileAtomically(const std::string& path, const uint8_t* data, std::size_t size);
