@@ -2,6 +2,7 @@
 #include "bindings.h"
 
 #include "mend/holes/detect.h"
+#include "mend/pipeline.h"
 
 #include <memory>
 #include <optional>
@@ -50,7 +51,7 @@ void bind_holes(py::module_& module) {
             {
                 py::gil_scoped_release release;
                 const PointCloud cloud = cloudFrom(positions, normals);
-                *result = detectHoles(cloud, detect, interrupter);
+                *result = detectHolesScaleFree(cloud, detect, interrupter);
             }
             py::list loops;
             for (const HoleLoop& loop : result->loops) loops.append(loopToDict(loop));
