@@ -43,6 +43,13 @@ find_path(NANOFLANN_INCLUDE_DIR nanoflann.hpp REQUIRED)
 
 add_subdirectory(native)
 
+# The wheel of the native module (pyproject.toml, scikit-build-core sets SKBUILD): the module as
+# mend_native/_native, installed by the "wheel" component only.
+if(SKBUILD AND MEND_BUILD_PYTHON)
+  install(TARGETS _native LIBRARY DESTINATION mend_native COMPONENT wheel)
+  install(FILES packaging/mend_native/__init__.py DESTINATION mend_native COMPONENT wheel)
+endif()
+
 if(MEND_BUILD_FUZZERS)
   foreach(fuzzer fuzz_ply fuzz_pipeline)
     add_executable(${fuzzer} ${CMAKE_CURRENT_SOURCE_DIR}/native/fuzz/${fuzzer}.cpp)

@@ -4,8 +4,8 @@
 
 Imports INPUT (mend.read_ply, every vertex property kept), detects the holes, fills them and
 exports OUTPUT (mend.write_ply): the input rows first, unchanged, then the new points; the
-results are the columns mend_boundary_probability, mend_hole_id, mend_filled, mend_detail
-and normals (nx ny nz). It runs the add-on's own operators (in
+results are the columns boundary_probability, hole_id, filled, detail (the names ``mend
+fill`` writes) and normals (nx ny nz). It runs the add-on's own operators (in
 background mode they run synchronously), so it is the Blender code path minus the UI.
 
 Finds the ``mend`` package in <repo>/addon from this file's location (no installation needed);
@@ -17,6 +17,7 @@ e.g. --detail off, --operator laplacian, --seed 7, --include-borders, and --set 
   --min-diameter D        do not fill smaller loops (scene units)
   --max-diameter D        do not fill larger loops
   --ascii                 write an ASCII PLY (default: binary little-endian)
+  --forward AXIS, --up AXIS  the file's axes, for import and export (default Y and Z: as is)
   -q, --quiet             no loop table
 
 Exit codes (as the CLI): 0 ok, 2 usage, 3 bad input or failed fill, 4 output not written,
@@ -31,6 +32,9 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from headless import (  # noqa: E402  (the scripts' shared boilerplate, beside them)
     CANCELLED, INPUT_ERROR, OK, OUTPUT_ERROR, USAGE, Parser, UsageError, add_addon_to_path, main,
 )
+
+
+AXES = ("X", "Y", "Z", "-X", "-Y", "-Z")
 
 
 def _flag(option) -> str:
@@ -57,6 +61,8 @@ def make_parser(options):
             parser.add_argument(_flag(option), dest=option.name, help=text)
     parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE")
     parser.add_argument("--ascii", action="store_true")
+    parser.add_argument("--forward", default="Y", choices=AXES, help="the file's forward axis (default Y)")
+    parser.add_argument("--up", default="Z", choices=AXES, help="the file's up axis (default Z)")
     parser.add_argument("-q", "--quiet", action="store_true")
     return parser
 
@@ -69,6 +75,8 @@ def parse(argv, options):
             args.holes = sorted({int(part) for part in args.holes.split(",") if part.strip()})
         except ValueError:
             raise UsageError(f"--holes expects comma-separated integers, got {args.holes!r}") from None
+    if args.forward.lstrip("-") == args.up.lstrip("-"):
+        raise UsageError(f"--forward {args.forward} and --up {args.up} must be different axes")
     for name in ("min_diameter", "max_diameter"):
         value = getattr(args, name)
         if value is not None and not value >= 0:
@@ -157,7 +165,7 @@ def run(argv) -> int:
         print(f"mend fill.py: no such file: {args.input}", file=sys.stderr)
         return INPUT_ERROR
     try:
-        bpy.ops.mend.import_ply(filepath=os.path.abspath(args.input))
+        bpy.ops.mend.import_ply(filepath=os.path.abspath(args.input), axis_forward=args.forward, axis_up=args.up)
     except RuntimeError as error:
         print(f"mend fill.py: {_message(error)}", file=sys.stderr)
         return INPUT_ERROR
@@ -192,7 +200,8 @@ def run(argv) -> int:
 
     try:
         output = os.path.abspath(args.output)
-        bpy.ops.mend.export_ply(filepath=output, file_format="ASCII" if args.ascii else "BINARY")
+        bpy.ops.mend.export_ply(filepath=output, file_format="ASCII" if args.ascii else "BINARY",
+                                axis_forward=args.forward, axis_up=args.up)
     except RuntimeError as error:
         print(f"mend fill.py: {_message(error)}", file=sys.stderr)
         return OUTPUT_ERROR

@@ -1,17 +1,22 @@
 """Render a point cloud before / after its fill and coloured by an attribute, headless:
 
     blender -b [--factory-startup] --python blender_scripts/render.py -- INPUT.ply OUT_PREFIX
-        [--attribute mend_detail] [--size 640x480] [--samples 16] [--radius R]
+        [--attribute detail] [--engine cycles|eevee|workbench] [--size 640x480] [--samples 16]
+        [--radius R] [--forward Y --up Z]
 
-Writes OUT_PREFIX_before.png (the points with mend_filled = 0, grey), OUT_PREFIX_after.png
-(every point; new ones orange when mend_filled exists) and OUT_PREFIX_<attribute>.png (coloured
-by the attribute with the Mend display palettes: diverging blue-white-red for mend_detail and
-signed attributes, dark blue -> yellow for the others). INPUT is typically the output of
-blender_scripts/fill.py.
+Writes OUT_PREFIX_before.png (the points with filled = 0, grey), OUT_PREFIX_after.png (every
+point; new ones orange when ``filled`` exists) and OUT_PREFIX_<attribute>.png (coloured by the
+attribute with the Mend display palettes: diverging blue-white-red for ``detail`` and signed
+attributes, dark blue -> yellow for the others). INPUT is typically the output of
+blender_scripts/fill.py or of ``mend fill``.
 
-Cycles on the CPU, few samples, small images. Points are spheres (geometry nodes Mesh to
-Points) of radius ``--radius`` (default 0.6 x the mean point spacing); the camera looks at the
-bounding box from the front-right, above, and frames all of it.
+Points are small spheres of radius ``--radius`` (default 0.6 x the mean point spacing) carrying
+the colour attribute of :mod:`mend.display`, so the pictures show what the add-on's display
+shows: ``--engine workbench`` is the Solid view coloured by Attribute, ``eevee`` Material
+Preview, ``cycles`` (default; CPU, few samples) a final render. The camera looks at the bounding
+box from the front-right, above, and frames all of it. ``--forward/--up`` are the file's axes
+(as the importer's options). Workbench and EEVEE need an OpenGL context: on Blender 3.4 run
+under xvfb-run; the bpy module renders offscreen by itself.
 
 Exit codes: 0 ok, 2 usage, 3 bad input (also: an --attribute the cloud does not have),
 4 image not written, 70 unexpected error.
@@ -28,11 +33,17 @@ from headless import (  # noqa: E402  (the scripts' shared boilerplate, beside t
 )
 
 
+AXES = ("X", "Y", "Z", "-X", "-Y", "-Z")
+
+
 def parse(argv):
     parser = Parser(prog="blender -b --python blender_scripts/render.py --")
     parser.add_argument("input")
     parser.add_argument("prefix")
-    parser.add_argument("--attribute", default=None, help="point attribute to colour by (default mend_detail if present)")
+    parser.add_argument("--attribute", default=None, help="point attribute to colour by (default detail if present)")
+    parser.add_argument("--engine", choices=("cycles", "eevee", "workbench"), default="cycles")
+    parser.add_argument("--forward", default="Y", choices=AXES, help="the file's forward axis")
+    parser.add_argument("--up", default="Z", choices=AXES, help="the file's up axis")
     parser.add_argument("--size", default="640x480")
     parser.add_argument("--samples", type=int, default=16)
     parser.add_argument("--radius", type=float, default=0.0)
@@ -48,11 +59,23 @@ def parse(argv):
 
 
 def setup_scene(scene, args):
-    scene.render.engine = "CYCLES"
-    scene.cycles.device = "CPU"
-    scene.cycles.samples = args.samples
-    scene.cycles.use_denoising = False
-    scene.cycles.max_bounces = 2
+    from mend import compat
+
+    if args.engine == "cycles":
+        scene.render.engine = "CYCLES"
+        scene.cycles.device = "CPU"
+        scene.cycles.samples = args.samples
+        scene.cycles.use_denoising = False
+        scene.cycles.max_bounces = 2
+    elif args.engine == "eevee":
+        scene.render.engine = compat.eevee_engine()
+        if hasattr(scene.eevee, "taa_render_samples"):
+            scene.eevee.taa_render_samples = args.samples
+    else:
+        scene.render.engine = "BLENDER_WORKBENCH"
+        scene.display.shading.light = "STUDIO"
+        scene.display.shading.color_type = "VERTEX"  # Solid view coloured by Attribute
+        scene.display.shading.background_type = "WORLD"
     scene.render.resolution_x, scene.render.resolution_y = args.width, args.height
     scene.render.resolution_percentage = 100
     scene.render.image_settings.file_format = "PNG"
@@ -95,23 +118,17 @@ def frame_camera(scene, obj):
     return camera
 
 
-def plain_material(name, colour):
-    import bpy
-
-    material = bpy.data.materials.new(name)
-    material.use_nodes = True
-    shader = material.node_tree.nodes["Principled BSDF"]
-    shader.inputs["Base Color"].default_value = colour
-    shader.inputs["Roughness"].default_value = 0.6
-    return material
-
-
 def show_with(obj, group, radius):
+    from mend import compat
+
     for modifier in list(obj.modifiers):
         obj.modifiers.remove(modifier)
     modifier = obj.modifiers.new("Mend Render", "NODES")
     modifier.node_group = group
-    modifier[group.inputs["Radius"].identifier] = radius
+    modifier[compat.group_inputs(group)["Radius"].identifier] = radius
+
+
+GREY = (0.55, 0.55, 0.55, 1.0)
 
 
 def render(scene, path):
@@ -134,6 +151,8 @@ def run(argv) -> int:
     add_addon_to_path()
     import bpy
 
+    import numpy as np
+
     bpy.ops.wm.read_factory_settings(use_empty=True)
     import mend
     from mend import bridge, display
@@ -144,11 +163,12 @@ def run(argv) -> int:
         print(f"mend render.py: no such file: {args.input}", file=sys.stderr)
         return INPUT_ERROR
     try:
-        cloud = mend.read_ply(args.input)
-        obj = bridge.object_from_cloud(cloud, name="cloud", collection=bpy.context.scene.collection)
-    except (OSError, ValueError) as error:
+        bpy.ops.mend.import_ply(filepath=os.path.abspath(args.input), axis_forward=args.forward, axis_up=args.up)
+    except RuntimeError as error:
         print(f"mend render.py: cannot read {args.input}: {error}", file=sys.stderr)
         return INPUT_ERROR
+    obj = bpy.context.view_layer.objects.active
+    count = len(obj.data.vertices)
     attributes = obj.data.attributes
     attribute = args.attribute or display.MODES["DETAIL"]
     if attributes.get(attribute) is None:
@@ -161,17 +181,18 @@ def run(argv) -> int:
     scene = bpy.context.scene
     setup_scene(scene, args)
     frame_camera(scene, obj)
-    radius = args.radius or 0.6 * (mend.mean_spacing(cloud.positions) or 0.01)
-    has_filled = attributes.get(display.MODES["FILLED"]) is not None
-    grey = plain_material("Mend render grey", (0.55, 0.55, 0.55, 1.0))
-    images = [("before", display.build_node_group("Mend render before", grey, only_original=True))]
-    if has_filled:
-        after = display.build_material("Mend render after", display.MODES["FILLED"], "FILLED", 0.0, 1.0)
-        images.append(("after", display.build_node_group("Mend render after", after)))
+    radius = args.radius or 0.6 * (mend.mean_spacing(bridge.get_positions(obj)) or 0.01)
+    material = display.build_material("Mend render")
+    grey = np.tile(np.array(GREY, np.float32), (count, 1))
+    filled = attributes.get(display.MODES["FILLED"])
+    # (suffix, colours, keep only the input points)
+    images = [("before", grey, True)]
+    if filled is not None:
+        images.append(("after", display.palette_colors("FILLED", bridge.read_attribute(filled), 0.0, 1.0), False))
     else:
-        images.append(("after", display.build_node_group("Mend render after", grey)))
+        images.append(("after", grey, False))
     if attribute is not None:
-        values = bridge.read_attribute(attributes[attribute]).astype("float32").reshape(len(obj.data.vertices), -1)[:, 0]
+        values = bridge.read_attribute(attributes[attribute]).astype(np.float32).reshape(count, -1)[:, 0]
         if attribute == display.MODES["FILLED"]:
             mode, (low, high) = "FILLED", (0.0, 1.0)
         elif attribute == display.MODES["PROBABILITY"]:
@@ -180,12 +201,13 @@ def run(argv) -> int:
             mode, (low, high) = "DETAIL", display.value_range("DETAIL", values)
         else:
             mode, low, high = "PROBABILITY", float(values.min()), float(values.max()) or 1.0
-        material = display.build_material(f"Mend render {attribute}", attribute, mode, low, high)
-        images.append((attribute, display.build_node_group("Mend render attribute", material)))
+        images.append((attribute, display.palette_colors(mode, values, low, high), False))
+    groups = {only: display.build_node_group(f"Mend render {only}", material, only_original=only) for only in (True, False)}
 
     total = 0.0
-    for suffix, group in images:
-        show_with(obj, group, radius)
+    for suffix, colors, only_original in images:
+        display.write_colors(obj.data, colors)
+        show_with(obj, groups[only_original], radius)
         path = os.path.abspath(f"{args.prefix}_{suffix}.png")
         try:
             seconds = render(scene, path)
@@ -194,8 +216,8 @@ def run(argv) -> int:
             return OUTPUT_ERROR
         total += seconds
         print(f"mend render.py: {path} ({seconds:.1f} s)")
-    print(f"mend render.py: {len(images)} image(s) of {len(cloud):,} points, {args.width}x{args.height}, "
-          f"{args.samples} samples, {total:.1f} s")
+    print(f"mend render.py: {len(images)} image(s) of {count:,} points, {args.width}x{args.height}, "
+          f"{args.engine}, {args.samples} samples, {total:.1f} s")
     return OK
 
 

@@ -27,7 +27,7 @@ echo "== 4. score against the removed surface"
 
 echo "== 5. pictures"
 blender -b --factory-startup --python-exit-code 1 --python blender_scripts/render.py -- \
-  "$out/bunny_filled.ply" "$out/bunny" --attribute mend_detail 2>/dev/null | tail -3 \
+  "$out/bunny_filled.ply" "$out/bunny" --attribute detail 2>/dev/null | tail -3 \
   || blender -b --factory-startup --python-exit-code 1 --python blender_scripts/render.py -- \
   "$out/bunny_filled.ply" "$out/bunny" 2>/dev/null | tail -3
 ls "$out"/*.png

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Runs every test suite: the C++ layout check (scripts/format.sh --check), the C++ unit
 # tests (ctest), the Python API (pytest with Debian's /usr/bin/python3), the add-on inside
-# Blender (pytest in blender -b) and a short fuzz run. Prints each runner's summary line and
+# Blender (pytest in Debian's blender -b, then in each bpy module under build/bpy-*) and a short
+# fuzz run. Prints each runner's summary line and
 # exits non-zero when any suite fails. Expects scripts/setup.sh to have run.
 set -uo pipefail
 cd "$(dirname "$0")/.."
@@ -25,6 +26,17 @@ run_suite "pytest (python API)" build/test-logs/pytest.log /usr/bin/python3 -m p
 run_suite "pytest (blender -b)" build/test-logs/blender.log \
   blender -b --factory-startup --python-exit-code 1 -P tests/blender/run.py -- -q -p no:cacheprovider
 
+# The same add-on suite in each Blender-as-a-module under build/bpy-<version> (scripts/setup.sh),
+# with that venv's Python (Debian's /usr/bin/python3 3.11 underneath).
+bpy_logs=()
+for venv in build/bpy-*/; do
+  [ -x "$venv/bin/python" ] || continue
+  version=$(basename "$venv")
+  bpy_logs+=("build/test-logs/$version.log")
+  run_suite "pytest ($version module)" "build/test-logs/$version.log" \
+    "$venv/bin/python" tests/blender/run.py -q -p no:cacheprovider
+done
+
 # A short fuzz run (20 s per libFuzzer target, plus the clang build into build-fuzz/ the first
 # time) when clang and libFuzzer are installed; MEND_FUZZ_SECONDS=0 skips it. The longer run
 # is documented in docs/robustness.md.
@@ -42,6 +54,9 @@ tail -1 build/test-logs/format.log
 grep -h -E "tests passed|tests failed" build/test-logs/ctest.log | tail -1
 grep -h -E "^[=]* ?[0-9]+ (passed|failed)|(passed|failed|error).* in [0-9.]+s" build/test-logs/pytest.log | tail -1
 grep -h -E "^[=]* ?[0-9]+ (passed|failed)|(passed|failed|error).* in [0-9.]+s" build/test-logs/blender.log | tail -1
+for log in "${bpy_logs[@]}"; do
+  grep -h -E "^[=]* ?[0-9]+ (passed|failed)|(passed|failed|error).* in [0-9.]+s" "$log" | tail -1
+done
 grep -h -E "^fuzz_[a-z]+: (ok|FAILED)" build/test-logs/fuzz.log 2>/dev/null
 printf '%s\n' "${summary[@]}"
 exit $status

@@ -14,6 +14,27 @@ bl_info = {
     "category": "Import-Export",
 }
 
+import importlib as _importlib  # noqa: E402
+import sys as _sys  # noqa: E402
+
+
+def _find_native():
+    """The native module: ``mend/_native*.so`` in a source tree (scripts/setup.sh builds it
+    there), else ``mend_native._native`` from the wheel the extension package installs (Blender
+    installs an extension's wheels into its own site-packages, not into the add-on's folder)."""
+    try:
+        return _importlib.import_module(f"{__name__}._native")
+    except ImportError as in_tree:
+        try:
+            native = _importlib.import_module("mend_native._native")
+        except ImportError:
+            raise in_tree from None
+        _sys.modules[f"{__name__}._native"] = native
+        return native
+
+
+_native = _find_native()
+
 from .api import *  # noqa: E402,F401,F403  (the public bpy-free API)
 from .api import __all__  # noqa: E402,F401
 

@@ -18,11 +18,11 @@ so an import -> export round trip writes the coordinates that were read.
 
 Normals
 -------
-Loose vertices have no usable vertex normals in 3.4, and ``normal`` is a reserved built-in
-attribute name on meshes (``attributes.new("normal", ...)`` returns None, like ``position``).
-Normals are therefore stored as the FLOAT_VECTOR point
-attribute :data:`NORMAL_ATTRIBUTE` (``"mend_normal"``). A mesh with faces and no such attribute
-gives its vertex normals instead.
+Loose vertices have no usable vertex normals, so normals are the FLOAT_VECTOR point attribute
+:data:`NORMAL_ATTRIBUTE`: ``normal`` from Blender 4.1 on (the name Blender's own PLY importer
+writes), ``mend_normal`` in 3.4, which reserves ``normal`` on meshes (``attributes.new`` returns
+None). Reading accepts either name (:data:`mend.compat.NORMAL_NAMES`); a mesh with faces and no
+such attribute gives its vertex normals instead.
 
 PLY columns (PointCloud.attributes) as Blender point attributes
 ---------------------------------------------------------------
@@ -54,6 +54,11 @@ together on export. A name Blender 3.4 reserves on mesh points (``position``, ``
 *is* Blender's built-in ``id``), an internal ``.name``, or one already taken becomes
 ``ply_<name>`` (``ply_<name>.001`` ... if needed); export writes the original name.
 
+Colours made in Blender (a point colour attribute the layout does not know, the active one
+first) are exported as uchar ``red green blue`` (and ``alpha`` when not opaque), the columns
+other programs read, unless the cloud already has such columns. Mend's own display colour
+(:data:`mend.display.COLOR_ATTRIBUTE`) is never exported.
+
 uchar ``red``/``green``/``blue`` (optionally ``alpha``; or the ``diffuse_`` spellings) also
 give a BYTE_COLOR attribute :data:`DISPLAY_COLOR_ATTRIBUTE` (``"Col"``) for display; the
 scalar columns stay and are what export writes (the display colour is not exported).
@@ -84,9 +89,12 @@ import uuid
 import bpy
 import numpy as np
 
-from . import api
+from . import api, compat
+from .api import names
 
-NORMAL_ATTRIBUTE = "mend_normal"
+NORMAL_ATTRIBUTE = compat.NORMAL_ATTRIBUTE
+#: Mend's display colour (written by mend.display; never exported).
+DISPLAY_ONLY_ATTRIBUTE = "mend_display_color"
 DISPLAY_COLOR_ATTRIBUTE = "Col"
 LAYOUT_PROPERTY = "mend_ply"
 RENAMED_PREFIX = "ply_"
@@ -245,21 +253,30 @@ def set_positions(target, positions) -> None:
     _changed(data)
 
 
+def normal_attribute(target):
+    """The point attribute holding the normals (``normal`` or ``mend_normal``), or None."""
+    attributes = _data_of(target).attributes
+    for name in compat.NORMAL_NAMES:
+        attribute = attributes.get(name)
+        if attribute is not None and attribute.domain == "POINT" and attribute.data_type == "FLOAT_VECTOR":
+            return attribute
+    return None
+
+
 def has_normals(target) -> bool:
-    """True when the points carry Mend normals (or are the vertices of a mesh with faces)."""
+    """True when the points carry normals (or are the vertices of a mesh with faces)."""
     data = _data_of(target)
-    attribute = data.attributes.get(NORMAL_ATTRIBUTE)
-    if attribute is not None and attribute.domain == "POINT" and attribute.data_type == "FLOAT_VECTOR":
+    if normal_attribute(data) is not None:
         return True
     return isinstance(data, bpy.types.Mesh) and len(data.polygons) > 0
 
 
 def get_normals(target) -> np.ndarray | None:
-    """The :data:`NORMAL_ATTRIBUTE` normals, float32 (N, 3); vertex normals of a mesh with
-    faces when it has no such attribute; None otherwise."""
+    """The normals attribute (:func:`normal_attribute`), float32 (N, 3); vertex normals of a mesh
+    with faces when it has none; None otherwise."""
     data = _data_of(target)
-    attribute = data.attributes.get(NORMAL_ATTRIBUTE)
-    if attribute is not None and attribute.domain == "POINT" and attribute.data_type == "FLOAT_VECTOR":
+    attribute = normal_attribute(data)
+    if attribute is not None:
         return read_attribute(attribute)
     if isinstance(data, bpy.types.Mesh) and len(data.polygons) > 0:
         normals = np.empty(len(data.vertices) * 3, dtype=np.float32)
@@ -269,9 +286,14 @@ def get_normals(target) -> np.ndarray | None:
 
 
 def set_normals(target, normals) -> None:
-    """Store normals (N, 3) as the :data:`NORMAL_ATTRIBUTE` point attribute."""
+    """Store normals (N, 3) as the :data:`NORMAL_ATTRIBUTE` point attribute (replacing normals
+    stored under the other name)."""
     data = _data_of(target)
     write_attribute(data.attributes, NORMAL_ATTRIBUTE, "FLOAT_VECTOR", normals)
+    for name in compat.NORMAL_NAMES:
+        other = data.attributes.get(name)
+        if name != NORMAL_ATTRIBUTE and other is not None:
+            data.attributes.remove(other)
     _changed(data)
 
 
@@ -372,8 +394,7 @@ def mesh_from_cloud(cloud, name: str = "PointCloud"):
         color = _display_color(columns)
         if color is not None:
             display = _new_point_attribute(attributes, DISPLAY_COLOR_ATTRIBUTE, "BYTE_COLOR", color, taken)
-            attributes.active_color = attributes[display]
-            attributes.render_color_index = attributes.active_color_index
+            compat.set_active_color(attributes, attributes[display])
 
         layout = {"version": _LAYOUT_VERSION, "attributes": records, "display_color": display}
         metadata = _cloud_metadata(cloud)
@@ -491,7 +512,32 @@ def _restore(attributes, record: dict):
 
 
 _NATURAL = {"BOOLEAN": np.uint8, "BYTE_COLOR": np.uint8}
+_NATURAL_BY_NAME = {names.FILLED: np.uint8}  # the CLI's type for Mend's own outputs
+_COLOR_TYPES = ("BYTE_COLOR", "FLOAT_COLOR")
 _COORDINATE_COLUMNS = {"x", "y", "z", "nx", "ny", "nz"}  # written from positions and normals
+
+
+def _export_color(attributes, candidates: list, columns: dict):
+    """Write the colour attribute made in Blender as uchar red/green/blue(/alpha) columns.
+
+    Takes the active colour attribute when it is a candidate, else the first colour candidate;
+    nothing when the cloud already has red/green/blue columns. Returns the attribute used or None.
+    """
+    if any(name in columns for name in ("red", "green", "blue")):
+        return None
+    colors = [attribute for attribute in candidates if attribute.data_type in _COLOR_TYPES]
+    if not colors:
+        return None
+    active = attributes.active_color
+    chosen = next((attribute for attribute in colors if active is not None and attribute.name == active.name), colors[0])
+    srgb = np.empty(len(chosen.data) * 4, dtype=np.float32)
+    chosen.data.foreach_get("color_srgb", srgb)
+    rgba = np.clip(np.rint(srgb.reshape(-1, 4) * 255.0), 0, 255).astype(np.uint8)
+    for channel, name in enumerate(("red", "green", "blue")):
+        columns[name] = np.ascontiguousarray(rgba[:, channel])
+    if (rgba[:, 3] != 255).any():
+        columns["alpha"] = np.ascontiguousarray(rgba[:, 3])
+    return chosen
 
 
 def cloud_from_object(target):
@@ -512,7 +558,7 @@ def cloud_from_object(target):
     layout = _layout(data)
 
     columns: dict[str, np.ndarray] = {}
-    used = {NORMAL_ATTRIBUTE, "position"}
+    used = {*compat.NORMAL_NAMES, "position", DISPLAY_ONLY_ATTRIBUTE}
     for record in layout.get("attributes", []):
         try:
             values = _restore(attributes, record)
@@ -528,15 +574,20 @@ def cloud_from_object(target):
     if layout.get("display_color"):
         used.add(layout["display_color"])
 
-    for attribute in attributes:
+    extra = [attribute for attribute in attributes
+             if attribute.name not in used and not attribute.name.startswith(".") and attribute.domain == "POINT"
+             and attribute.data_type in _ACCESS]
+    color = _export_color(attributes, extra, columns)
+    for attribute in extra:
         name = attribute.name
-        if name in used or name.startswith(".") or attribute.domain != "POINT" or attribute.data_type not in _ACCESS:
+        if attribute == color:
             continue
         if name in columns or name in _COORDINATE_COLUMNS:
             notes.append(f"attribute {name!r} clashes with a PLY column of that name; not exported")
             continue
         values = read_attribute(attribute)
-        columns[name] = values.astype(_NATURAL.get(attribute.data_type, values.dtype), copy=False)
+        natural = _NATURAL_BY_NAME.get(name, _NATURAL.get(attribute.data_type, values.dtype))
+        columns[name] = _convert(values, np.dtype(natural))
 
     metadata = _metadata_for(_METADATA.get(layout.get("metadata_id")), len(positions), notes)
     return api.PointCloud(positions=positions, normals=normals, attributes=columns, _ply=metadata), notes
@@ -557,7 +608,7 @@ def describe(obj) -> dict:
             "points": len(mesh.vertices),
             "faces": faces,
             "normals": has_normals(mesh),
-            "normal_attribute": mesh.attributes.get(NORMAL_ATTRIBUTE) is not None,
+            "normal_attribute": normal_attribute(mesh) is not None,
         }
     if obj.type == "POINTCLOUD":
         return {
@@ -565,6 +616,6 @@ def describe(obj) -> dict:
             "points": len(obj.data.points),
             "faces": 0,
             "normals": has_normals(obj.data),
-            "normal_attribute": obj.data.attributes.get(NORMAL_ATTRIBUTE) is not None,
+            "normal_attribute": normal_attribute(obj.data) is not None,
         }
     return {"kind": "OTHER", "type": obj.type}

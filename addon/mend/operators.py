@@ -7,15 +7,18 @@ object on the main thread only after success (:func:`write_detection`, :func:`wr
 Fill Holes with "Checked Loops" fills the loops of the detection that Detect Holes kept for the
 object (:func:`kept_detection`), without detecting again. Every output is a point attribute:
 
-========================== ============ ===============================================
-attribute                  type         meaning
-========================== ============ ===============================================
-mend_boundary_probability  FLOAT        boundary probability (detect; 0 on new points)
-mend_hole_id               INT          loop id on loop points / filled hole on new points, else -1
-mend_filled                INT          1 on points added by the fill, 0 on input points
-mend_detail                FLOAT        detail texture (fill)
-mend_normal                FLOAT_VECTOR normals (new points get the patch normals)
-========================== ============ ===============================================
+the names the CLI writes (:mod:`mend.api.names`):
+
+==================== ============ ===============================================
+attribute            type         meaning
+==================== ============ ===============================================
+boundary_probability FLOAT        boundary probability (detect; 0 on new points)
+hole_id              INT          loop id on loop points / filled hole on new points, else -1
+filled               INT          1 on points added by the fill, 0 on input points
+detail               FLOAT        detail texture (fill)
+normal (mend_normal) FLOAT_VECTOR normals (new points get the patch normals); name per
+                                  version, :data:`mend.compat.NORMAL_ATTRIBUTE`
+==================== ============ ===============================================
 """
 
 from __future__ import annotations
@@ -24,14 +27,16 @@ import bpy
 import numpy as np
 from bpy.props import EnumProperty
 
-from . import api, bridge, display, jobs, properties
+from . import api, bridge, compat, display, jobs, properties
+from .api import names
 
-PROBABILITY_ATTRIBUTE = "mend_boundary_probability"
-HOLE_ID_ATTRIBUTE = properties.HOLE_ID_ATTRIBUTE
-FILLED_ATTRIBUTE = "mend_filled"
-DETAIL_ATTRIBUTE = "mend_detail"
-#: Written by the operators themselves; not handed to fill_holes as attributes to extend.
-OUTPUT_ATTRIBUTES = (PROBABILITY_ATTRIBUTE, HOLE_ID_ATTRIBUTE, FILLED_ATTRIBUTE, DETAIL_ATTRIBUTE, bridge.NORMAL_ATTRIBUTE)
+PROBABILITY_ATTRIBUTE = names.BOUNDARY_PROBABILITY
+HOLE_ID_ATTRIBUTE = names.HOLE_ID
+FILLED_ATTRIBUTE = names.FILLED
+DETAIL_ATTRIBUTE = names.DETAIL
+#: Written by the operators themselves (or display only); not handed to fill_holes as attributes
+#: to extend.
+OUTPUT_ATTRIBUTES = (*names.OUTPUTS, *compat.NORMAL_NAMES, bridge.DISPLAY_ONLY_ATTRIBUTE)
 
 # Blender data type -> dtype of the column handed to fill_holes (BOOLEAN as uint8).
 _COLUMN_DTYPE = {
@@ -203,6 +208,9 @@ def write_fill(obj, inputs: Inputs, columns: dict, added: int, previous_probabil
     for name, (data_type, values) in columns.items():
         if name == "positions":
             continue
+        if name == bridge.NORMAL_ATTRIBUTE:
+            bridge.set_normals(mesh, values)
+            continue
         bridge.write_attribute(attributes, name, data_type, values)
     if previous_probability is not None:  # new points are inside the surface now
         bridge.write_attribute(attributes, PROBABILITY_ATTRIBUTE, "FLOAT",
@@ -355,7 +363,7 @@ class MEND_OT_fill_holes(jobs.JobOperator, bpy.types.Operator):
 
 
 def _shown_hole_ids(obj):
-    """The mend_hole_id the object shows (int32 per point), or None."""
+    """The hole_id the object shows (int32 per point), or None."""
     attribute = obj.data.attributes.get(HOLE_ID_ATTRIBUTE)
     if attribute is None or attribute.domain != "POINT" or attribute.data_type != "INT":
         return None

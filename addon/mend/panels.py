@@ -24,7 +24,7 @@ from . import api, bridge, display, operators, properties
 
 
 class MEND_OT_compute_normals(bpy.types.Operator):
-    """Estimate point normals (PCA of the k nearest neighbours, consistently oriented) into the "mend_normal" attribute"""
+    """Estimate point normals (PCA of the k nearest neighbours, consistently oriented) into the normals attribute ("normal", or "mend_normal" before Blender 4.1)"""
 
     bl_idname = "mend.compute_normals"
     bl_label = "Compute Normals"
@@ -93,7 +93,7 @@ class MEND_PT_main(bpy.types.Panel):
         if info["kind"] == "MESH_FACES":
             column.label(text=f"{info['faces']:,} faces (ignored)")
         if info["normal_attribute"]:
-            column.label(text=f"Normals: {bridge.NORMAL_ATTRIBUTE}", icon="CHECKMARK")
+            column.label(text=f"Normals: {bridge.normal_attribute(obj).name}", icon="CHECKMARK")
         elif info["normals"]:
             column.label(text="Normals: vertex normals of the faces", icon="CHECKMARK")
         else:

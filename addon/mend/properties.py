@@ -15,8 +15,9 @@ import numpy as np
 from bpy.props import BoolProperty, CollectionProperty, EnumProperty, FloatProperty, IntProperty, StringProperty
 
 from . import api
+from .api import names
 
-HOLE_ID_ATTRIBUTE = "mend_hole_id"
+HOLE_ID_ATTRIBUTE = names.HOLE_ID
 
 #: The panels' sections: (registry group, label), in drawing order.
 OPTION_GROUPS = (("detect", "Detect"), ("fill", "Fill"), ("smooth", "Smooth Patch"), ("detail", "Detail Synthesis"))
@@ -64,7 +65,7 @@ def _select_loop_points(settings, context):
 class MendLoop(bpy.types.PropertyGroup):
     """One boundary loop of the last detection (read-only record, except ``fill``)."""
 
-    loop_id: IntProperty(name="Id", description="Loop id (the value of mend_hole_id on its points)", default=-1)
+    loop_id: IntProperty(name="Id", description="Loop id (the value of hole_id on its points)", default=-1)
     kind: EnumProperty(
         name="Kind",
         items=(("HOLE", "Hole", "A hole in the surface"), ("BORDER", "Border", "The outer border of an open scan")),
@@ -136,9 +137,9 @@ class MendObjectSettings(bpy.types.PropertyGroup):
     display_mode: EnumProperty(
         name="Colour By",
         items=_enum(
-            ("DETAIL", "Detail", "Detail texture (mend_detail), diverging blue-white-red"),
-            ("PROBABILITY", "Boundary Probability", "mend_boundary_probability, 0 to 1"),
-            ("FILLED", "Filled", "New points (mend_filled = 1) against the original ones"),
+            ("DETAIL", "Detail", "Detail texture (detail), diverging blue-white-red"),
+            ("PROBABILITY", "Boundary Probability", "boundary_probability, 0 to 1"),
+            ("FILLED", "Filled", "New points (filled = 1) against the original ones"),
         ),
         default="DETAIL",
     )

@@ -84,12 +84,12 @@ def test_operator(name, operator):
     assert_input_rows_kept(obj, case)
     n = len(case["positions"])
     if operator == "fill_holes":
-        filled = bridge.read_attribute(obj.data.attributes["mend_filled"])
+        filled = bridge.read_attribute(obj.data.attributes["filled"])
         assert (filled[:n] == 0).all() and (filled[n:] == 1).all()
         assert np.isfinite(bridge.get_positions(obj)).all()
     else:
         assert len(obj.data.vertices) == n
-        probability = bridge.read_attribute(obj.data.attributes["mend_boundary_probability"])
+        probability = bridge.read_attribute(obj.data.attributes["boundary_probability"])
         assert np.isfinite(probability).all()
 
 

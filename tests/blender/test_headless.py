@@ -1,5 +1,6 @@
 """blender_scripts/fill.py and render.py as a user runs them: a separate `blender -b
---factory-startup` process each, checked through exit codes and the files written.
+--factory-startup` process each (with the bpy module: `python SCRIPT -- ARGS`), checked through
+exit codes and the files written.
 
 Input files are written and output files parsed with test_addon's own PLY helpers (numpy
 structured arrays), not with mend.read_ply/write_ply.
@@ -9,6 +10,7 @@ import json
 import os
 import shutil
 import subprocess
+import sys
 
 import bpy
 import numpy as np
@@ -24,6 +26,17 @@ FILL = os.path.join(REPO, "blender_scripts", "fill.py")
 RENDER = os.path.join(REPO, "blender_scripts", "render.py")
 
 
+#: Blender as a Python module (bpy from PyPI) has no blender binary and no window.
+BPY_MODULE = not bpy.app.binary_path
+
+
+def blender_command(script):
+    """How a user runs ``script`` headless with this Blender."""
+    if BPY_MODULE:
+        return [sys.executable, script]
+    return [bpy.app.binary_path, "-b", "--factory-startup", "--python", script]
+
+
 def run_script(script, *args, timeout=300):
     env = dict(os.environ)
     addon_dir = os.path.dirname(os.path.dirname(os.path.abspath(mend.__file__)))
@@ -31,7 +44,7 @@ def run_script(script, *args, timeout=300):
         env["MEND_ADDON_DIR"] = addon_dir  # the suite runs another copy of the add-on
     else:
         env.pop("MEND_ADDON_DIR", None)  # the script must find <repo>/addon by itself
-    command = [bpy.app.binary_path, "-b", "--factory-startup", "--python", script, "--", *map(str, args)]
+    command = [*blender_command(script), "--", *map(str, args)]
     return subprocess.run(command, capture_output=True, text=True, timeout=timeout, env=env, cwd="/")
 
 
@@ -66,8 +79,8 @@ def test_fill_script_writes_input_rows_unchanged_plus_new_points(tmp_path, scan)
     for name, values in columns.items():
         assert written[name].dtype == values.dtype, name
         assert written[name][:count].tobytes() == values.tobytes(), name
-    assert written["mend_filled"][:count].sum() == 0 and written["mend_filled"][count:].all()
-    assert (written["mend_hole_id"][count:] >= 0).all()
+    assert written["filled"][:count].sum() == 0 and written["filled"][count:].all()
+    assert (written["hole_id"][count:] >= 0).all()
     assert written["z"][count:].min() > 0.6  # in the cap
     assert written["blue"][count:].min() == 250  # colour from the neighbours
 
@@ -111,9 +124,9 @@ def test_render_script_writes_before_after_and_attribute_images(tmp_path, scan):
     filled = tmp_path / "filled.ply"
     assert run_script(FILL, scan[0], filled, "--detail", "off", "-q").returncode == 0
     prefix = tmp_path / "shot"
-    done = run_script(RENDER, filled, prefix, "--attribute", "mend_hole_id", "--size", "160x120", "--samples", "2")
+    done = run_script(RENDER, filled, prefix, "--attribute", "hole_id", "--size", "160x120", "--samples", "2")
     assert done.returncode == 0, done.stdout + done.stderr
-    for suffix in ("before", "after", "mend_hole_id"):
+    for suffix in ("before", "after", "hole_id"):
         image = tmp_path / f"shot_{suffix}.png"
         assert image.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", suffix
     assert run_script(RENDER, filled, prefix, "--attribute", "no_such").returncode == 3
@@ -211,7 +224,7 @@ bpy.app.timers.register(step, first_interval=1.0, persistent=True)
 '''
 
 
-@pytest.mark.skipif(shutil.which("xvfb-run") is None, reason="needs xvfb-run for a Blender window")
+@pytest.mark.skipif(shutil.which("xvfb-run") is None or BPY_MODULE, reason="needs xvfb-run and a Blender binary for a window")
 def test_modal_operators_in_a_window(tmp_path):
     """The real modal path (invoke -> worker thread -> timer -> results), undo through the UI
     undo stack and Esc through the event system, in a Blender window on a virtual display."""

@@ -15,7 +15,7 @@ import pytest
 import mend
 from mend import bridge, display, jobs, operators, panels, properties
 
-FILL_ATTRIBUTES = ("mend_filled", "mend_hole_id", "mend_normal")
+FILL_ATTRIBUTES = ("filled", "hole_id", bridge.NORMAL_ATTRIBUTE)
 
 
 def sphere_with_cap_cut(n=6600, cap=0.8):
@@ -73,8 +73,8 @@ def test_detect_operator_matches_api():
     positions, normals = bridge.get_positions(obj), bridge.get_normals(obj)
     assert bpy.ops.mend.detect_holes() == {"FINISHED"}
     expected = mend.detect_holes(positions, normals, **detect_keywords(obj))
-    assert np.array_equal(values(obj, "mend_boundary_probability"), expected.boundary_probability)
-    assert np.array_equal(values(obj, "mend_hole_id"), expected.hole_id)
+    assert np.array_equal(values(obj, "boundary_probability"), expected.boundary_probability)
+    assert np.array_equal(values(obj, "hole_id"), expected.hole_id)
     loops = obj.mend.loops
     assert len(loops) == len(expected.loops) >= 1
     for record, loop in zip(loops, expected.loops):
@@ -98,7 +98,7 @@ def test_detect_reports_a_blue_noise_subset_on_white_noise():
     assert bpy.ops.mend.detect_holes() == {"FINISHED"}
     assert "blue-noise subset" in obj.mend.last_report
     assert sorted(record.kind for record in obj.mend.loops) == ["BORDER", "HOLE"]
-    assert len(values(obj, "mend_boundary_probability")) == len(points)  # every point gets one
+    assert len(values(obj, "boundary_probability")) == len(points)  # every point gets one
     obj.mend.min_regularity = 0.0  # the panel's switch: every point, and the gaps pass for holes
     assert bpy.ops.mend.detect_holes() == {"FINISHED"}
     assert "blue-noise subset" not in obj.mend.last_report
@@ -111,7 +111,7 @@ def test_picking_a_loop_selects_its_points():
     obj.mend.loops_index = 0
     selected = np.empty(len(obj.data.vertices), dtype=bool)
     obj.data.vertices.foreach_get("select", selected)
-    assert np.array_equal(selected, values(obj, "mend_hole_id") == obj.mend.loops[0].loop_id)
+    assert np.array_equal(selected, values(obj, "hole_id") == obj.mend.loops[0].loop_id)
     assert selected.sum() == obj.mend.loops[0].points
     assert bpy.ops.mend.select_loop(index=0) == {"FINISHED"}
 
@@ -147,14 +147,14 @@ def test_fill_operator_matches_api_and_extends_attributes(mode):
     positions = bridge.get_positions(obj)
     assert positions.tobytes() == np.ascontiguousarray(result.positions, np.float32).tobytes()
     assert positions[:count].tobytes() == before["positions"]
-    filled = values(obj, "mend_filled")
+    filled = values(obj, "filled")
     assert np.array_equal(filled, np.asarray(result.filled).astype(np.int32))
     assert filled[:count].sum() == 0 and filled[count:].all()
-    assert np.array_equal(values(obj, "mend_hole_id"), result.hole_id)
-    assert np.array_equal(values(obj, "mend_normal"), result.normals)
-    assert np.array_equal(values(obj, "mend_detail"), result.detail)
+    assert np.array_equal(values(obj, "hole_id"), result.hole_id)
+    assert np.array_equal(values(obj, bridge.NORMAL_ATTRIBUTE), result.normals)
+    assert np.array_equal(values(obj, "detail"), result.detail)
     if everywhere:  # the scan's detail texture on every input row
-        assert np.mean(values(obj, "mend_detail")[:count] != 0) > 0.99
+        assert np.mean(values(obj, "detail")[:count] != 0) > 0.99
     # new points are in the cap hole
     assert positions[count:, 2].min() > 0.6
     # existing attributes kept on the input rows, extended from the surroundings on new rows
@@ -201,7 +201,7 @@ def test_fill_checked_uses_the_detection_that_was_shown(monkeypatch):
     obj = make_cloud_object()
     obj.mend.detail = False
     assert bpy.ops.mend.detect_holes() == {"FINISHED"}
-    shown = values(obj, "mend_hole_id")
+    shown = values(obj, "hole_id")
     obj.mend.threshold = 0.9
     calls = []
     original = mend.api.detect_holes
@@ -209,7 +209,7 @@ def test_fill_checked_uses_the_detection_that_was_shown(monkeypatch):
     count = len(obj.data.vertices)
     assert bpy.ops.mend.fill_holes() == {"FINISHED"}
     assert calls == [] and len(obj.data.vertices) > count
-    assert np.array_equal(values(obj, "mend_hole_id")[:count], shown)
+    assert np.array_equal(values(obj, "hole_id")[:count], shown)
 
 
 def test_fill_checked_after_a_reload_detects_again_and_checks_the_loops():
@@ -507,8 +507,8 @@ def _filled_object():
 @pytest.mark.parametrize("mode", ["DETAIL", "PROBABILITY", "FILLED"])
 def test_display_builds_and_removes_its_nodes(mode):
     obj = _filled_object()
-    if mode == "DETAIL" and "mend_detail" not in obj.data.attributes:
-        bridge.write_attribute(obj.data.attributes, "mend_detail", "FLOAT",
+    if mode == "DETAIL" and "detail" not in obj.data.attributes:
+        bridge.write_attribute(obj.data.attributes, "detail", "FLOAT",
                                np.linspace(-0.01, 0.02, len(obj.data.vertices)))  # until fill gives the detail
     other_material = bpy.data.materials.new("user material")
     obj.data.materials.append(other_material)
