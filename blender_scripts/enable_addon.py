@@ -1,9 +1,14 @@
 """Enable the Mend add-on from the source tree: blender -b [--factory-startup] -P blender_scripts/enable_addon.py
 
-Puts <repo>/addon on sys.path (the repository is found from this file's location), enables the
-``mend`` add-on through addon_utils (no installation needed), checks that its classes are
-registered and prints a confirmation. Exits non-zero when anything fails, so it can come first
-in a chain of ``-P`` scripts.
+Puts <repo>/addon on sys.path (the repository is found from this file's location), loads and
+registers the ``mend`` add-on through addon_utils for this Blender session only (no
+installation needed), checks that its classes are registered and prints a confirmation. Exits
+non-zero when anything fails, so it can come first in a chain of ``-P`` scripts.
+
+The add-on is not added to the user's preferences (``default_set=False``): a later Blender start,
+or the preferences being saved, does not try to load ``mend`` from a path it no longer has. To
+keep it enabled for good, install it (README: the extension zip, or a symlink into
+``<scripts>/addons/``).
 """
 
 import os
@@ -21,7 +26,7 @@ def main() -> int:
     import bpy
 
     errors = []
-    module = addon_utils.enable("mend", default_set=True, handle_error=lambda error: errors.append(error))
+    module = addon_utils.enable("mend", default_set=False, handle_error=lambda error: errors.append(error))
     if module is None or errors:
         if errors:
             traceback.print_exception(errors[0])
@@ -31,7 +36,7 @@ def main() -> int:
         print("Mend: the add-on loaded but its classes are not registered", file=sys.stderr)
         return 1
     version = ".".join(map(str, module.bl_info["version"]))
-    print(f"Mend {version} enabled from {os.path.dirname(module.__file__)}")
+    print(f"Mend {version} enabled from {os.path.dirname(module.__file__)} (this session only)")
     return 0
 
 

@@ -26,7 +26,7 @@ rm -rf build/wheel-raw build/wheel build/extension
 echo "package: building the mend-native wheel (scikit-build-core)"
 PATH="$PWD/$TOOLS/bin:$PATH" "$TOOLS/bin/python" -m pip wheel . -q --no-build-isolation --no-deps \
   --disable-pip-version-check -w build/wheel-raw \
-  -C build-dir=build -C cmake.define.Python_EXECUTABLE=/usr/bin/python3
+  --config-settings=build-dir=build --config-settings=cmake.define.Python_EXECUTABLE=/usr/bin/python3
 echo "package: bundling shared libraries (auditwheel repair)"
 PATH="$PWD/$TOOLS/bin:$PATH" "$TOOLS/bin/auditwheel" repair -w build/wheel build/wheel-raw/mend_native-*.whl
 wheel=$(ls build/wheel/mend_native-*.whl)

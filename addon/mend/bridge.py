@@ -365,7 +365,7 @@ def mesh_from_cloud(cloud, name: str = "PointCloud"):
         mesh.vertices.add(count)
         mesh.vertices.foreach_set("co", positions.reshape(-1))
         attributes = mesh.attributes
-        taken: set[str] = set()
+        taken: set[str] = set(compat.NORMAL_NAMES)  # a column of that name would read as normals
         if normals is not None:
             write_attribute(attributes, NORMAL_ATTRIBUTE, "FLOAT_VECTOR", normals)
             taken.add(NORMAL_ATTRIBUTE)

@@ -13,19 +13,11 @@ import numpy as np
 import pytest
 
 import mend
-from mend import bridge, display, jobs, operators, panels, properties
+from mend import bridge, compat, display, jobs, operators, panels, properties
+
+from clouds import sphere_with_cap_cut  # noqa: F401  (also used by other test modules)
 
 FILL_ATTRIBUTES = ("filled", "hole_id", bridge.NORMAL_ATTRIBUTE)
-
-
-def sphere_with_cap_cut(n=6600, cap=0.8):
-    i = np.arange(n) + 0.5
-    z = 1.0 - 2.0 * i / n
-    r = np.sqrt(1.0 - z * z)
-    phi = np.pi * (1.0 + 5.0 ** 0.5) * i
-    points = np.stack([r * np.cos(phi), r * np.sin(phi), z], axis=1).astype(np.float32)
-    points = points[points[:, 2] < cap]
-    return np.ascontiguousarray(points), np.ascontiguousarray(points / np.linalg.norm(points, axis=1, keepdims=True))
 
 
 def make_cloud_object(name="scan", with_colour=True):
@@ -507,34 +499,63 @@ def _filled_object():
 @pytest.mark.parametrize("mode", ["DETAIL", "PROBABILITY", "FILLED"])
 def test_display_builds_and_removes_its_nodes(mode):
     obj = _filled_object()
-    if mode == "DETAIL" and "detail" not in obj.data.attributes:
-        bridge.write_attribute(obj.data.attributes, "detail", "FLOAT",
-                               np.linspace(-0.01, 0.02, len(obj.data.vertices)))  # until fill gives the detail
+    if mode == "DETAIL":  # the fill ran without detail (all 0): signed values to colour
+        bridge.write_attribute(obj.data.attributes, "detail", "FLOAT", np.linspace(-0.01, 0.02, len(obj.data.vertices)))
     other_material = bpy.data.materials.new("user material")
     obj.data.materials.append(other_material)
     obj.modifiers.new("user weld", "WELD")
     groups, materials = set(bpy.data.node_groups), set(bpy.data.materials)
     before = snapshot(obj)
 
+    active_before = obj.data.attributes.active_color.name
+    scene = bpy.context.scene
+    assert scene.display.shading.color_type != "VERTEX"
     assert bpy.ops.mend.display(mode=mode) == {"FINISHED"}
     modifier = obj.modifiers[display.MODIFIER]
     assert modifier.type == "NODES"
     group = modifier.node_group
     kinds = {node.bl_idname for node in group.nodes}
-    assert {"GeometryNodeMeshToPoints", "GeometryNodeSetMaterial", "NodeGroupInput", "NodeGroupOutput"} <= kinds
+    assert {"GeometryNodeInstanceOnPoints", "GeometryNodeRealizeInstances", "GeometryNodeSetMaterial",
+            "NodeGroupInput", "NodeGroupOutput"} <= kinds
     (set_material,) = [n for n in group.nodes if n.bl_idname == "GeometryNodeSetMaterial"]
     material = set_material.inputs["Material"].default_value
     shader_nodes = {node.bl_idname: node for node in material.node_tree.nodes}
-    assert {"ShaderNodeAttribute", "ShaderNodeMapRange", "ShaderNodeValToRGB"} <= set(shader_nodes)
-    assert shader_nodes["ShaderNodeAttribute"].attribute_name == display.MODES[mode]
-    assert modifier[group.inputs["Radius"].identifier] == pytest.approx(0.5 * obj.mend.spacing or display.point_radius(obj))
+    assert shader_nodes["ShaderNodeAttribute"].attribute_name == display.COLOR_ATTRIBUTE
+    principled = shader_nodes["ShaderNodeBsdfPrincipled"]
+    assert principled.inputs["Base Color"].is_linked and compat.emission_color_input(principled).is_linked
+    radius = modifier[compat.group_inputs(group)["Radius"].identifier]
+    assert radius == pytest.approx(0.5 * obj.mend.spacing or display.point_radius(obj))
+
+    # The colours: the palette of the attribute's values, the mesh's active colour ...
+    values = bridge.read_attribute(obj.data.attributes[display.MODES[mode]]).astype(np.float32)
+    low, high = display.value_range(mode, values)
+    colors = bridge.read_attribute(obj.data.attributes[display.COLOR_ATTRIBUTE])
+    assert np.allclose(colors, display.palette_colors(mode, values, low, high), atol=1e-6)
+    assert obj.data.attributes.active_color.name == display.COLOR_ATTRIBUTE
     if mode == "DETAIL":
-        low, high = (shader_nodes["ShaderNodeMapRange"].inputs[name].default_value for name in ("From Min", "From Max"))
         assert low == pytest.approx(-high) and high > 0
-        ramp = shader_nodes["ShaderNodeValToRGB"].color_ramp.elements
-        assert ramp[0].color[2] > ramp[0].color[0] and ramp[-1].color[0] > ramp[-1].color[2]  # blue ... red
-    evaluated = obj.evaluated_get(bpy.context.evaluated_depsgraph_get())
-    assert evaluated is not None
+        lowest, highest = colors[np.argmin(values)], colors[np.argmax(values)]
+        assert lowest[2] > lowest[0] and highest[0] > highest[2]  # blue ... red
+    if mode == "FILLED":
+        filled = values > 0.5
+        assert filled.any() and not filled.all()
+        assert np.allclose(colors[filled], display.PALETTES["FILLED"][1][1])
+        assert np.allclose(colors[~filled], display.PALETTES["FILLED"][0][1])
+    # ... and what the viewport draws: one 20-face sphere per point carrying that colour, in a
+    # mesh whose active colour it is (Solid view, Attribute), with Solid view set to Attribute.
+    evaluated = obj.evaluated_get(bpy.context.evaluated_depsgraph_get()).data
+    count = len(obj.data.vertices)
+    assert len(evaluated.polygons) == 20 * count
+    assert evaluated.attributes.active_color is not None
+    assert evaluated.attributes.active_color.name == display.COLOR_ATTRIBUTE
+    drawn = bridge.read_attribute(evaluated.attributes[display.COLOR_ATTRIBUTE])
+    corners = np.empty(len(evaluated.loops), dtype=np.int32)
+    evaluated.loops.foreach_get("vertex_index", corners)
+    spheres = np.unique(corners)  # the sphere vertices, point by point (the input's are loose)
+    assert len(spheres) == 12 * count and len(drawn) == 13 * count
+    drawn = drawn[spheres].reshape(count, 12, 4)
+    assert np.allclose(drawn, colors[:, None, :], atol=1e-6)
+    assert scene.display.shading.color_type == "VERTEX"
     # a second show replaces the first
     assert bpy.ops.mend.display(mode=mode) == {"FINISHED"}
     assert [m.name for m in obj.modifiers].count(display.MODIFIER) == 1
@@ -543,7 +564,25 @@ def test_display_builds_and_removes_its_nodes(mode):
     assert display.MODIFIER not in obj.modifiers
     assert set(bpy.data.node_groups) == groups and set(bpy.data.materials) == materials
     assert snapshot(obj) == before and list(obj.data.materials) == [other_material]
+    assert display.COLOR_ATTRIBUTE not in obj.data.attributes
+    assert obj.data.attributes.active_color.name == active_before
+    assert scene.display.shading.color_type != "VERTEX"
     assert not bpy.ops.mend.display_clear.poll()
+
+
+def test_display_node_group_only_original_keeps_the_input_points():
+    """The "before" picture: a sphere on every input point (filled = 0), none on new points."""
+    obj = _filled_object()
+    filled = bridge.read_attribute(obj.data.attributes["filled"])
+    original = int((filled == 0).sum())
+    assert 0 < original < len(filled)
+    material = display.build_material("before")
+    group = display.build_node_group("before", material, only_original=True)
+    modifier = obj.modifiers.new("before", "NODES")
+    modifier.node_group = group
+    modifier[compat.group_inputs(group)["Radius"].identifier] = 0.01
+    evaluated = obj.evaluated_get(bpy.context.evaluated_depsgraph_get()).data
+    assert len(evaluated.polygons) == 20 * original
 
 
 def test_display_without_attribute_reports():
