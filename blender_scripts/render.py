@@ -83,7 +83,7 @@ def setup_scene(scene, args):
     import bpy
 
     world = bpy.data.worlds.new("Mend render world")
-    world.use_nodes = True
+    compat.use_nodes(world)
     background = world.node_tree.nodes["Background"]
     background.inputs["Color"].default_value = (0.8, 0.82, 0.85, 1.0)
     background.inputs["Strength"].default_value = 0.7

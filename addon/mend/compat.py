@@ -6,6 +6,7 @@ in one place so the rest of the add-on has a single code path.
 * Principled BSDF: 4.0 renamed the "Emission" input to "Emission Color".
 * Normals of loose vertices: from 4.1 the point attribute may be called ``normal`` (Blender's own
   PLY importer writes that name); 3.4 reserves the name, so Mend uses ``mend_normal`` there.
+* Node trees of materials and worlds: 5.0 makes them always (``use_nodes`` is deprecated).
 * Render engines: EEVEE is ``BLENDER_EEVEE_NEXT`` in 4.2 to 4.5 and ``BLENDER_EEVEE`` elsewhere.
 """
 
@@ -62,6 +63,12 @@ def set_active_color(attributes, attribute) -> None:
         attributes.render_color_index = index
     if hasattr(attributes, "default_color_name"):
         attributes.default_color_name = attribute.name
+
+
+def use_nodes(datablock) -> None:
+    """Give a material or world its node tree (5.0: it always has one)."""
+    if VERSION < (5, 0, 0) or datablock.node_tree is None:
+        datablock.use_nodes = True
 
 
 def eevee_engine() -> str:

@@ -63,10 +63,11 @@ def is_shown(obj) -> bool:
 
 
 def value_range(mode: str, values: np.ndarray) -> tuple[float, float]:
-    """The attribute values mapped to the ends of the palette."""
+    """The attribute values mapped to the ends of the palette: for detail, ±(90th percentile of
+    |detail|), so that the relief reads; larger values take the end colours."""
     if mode == "DETAIL":
         finite = np.abs(values[np.isfinite(values)])
-        extent = float(np.percentile(finite, 98)) if finite.size else 0.0
+        extent = float(np.percentile(finite, 90)) if finite.size else 0.0
         extent = extent if extent > 0 else (float(finite.max()) if finite.size and finite.max() > 0 else 1.0)
         return -extent, extent
     return 0.0, 1.0
@@ -150,7 +151,7 @@ def build_material(name: str, color_attribute: str = COLOR_ATTRIBUTE) -> bpy.typ
     """Attribute ``color_attribute`` (linear RGBA) -> Principled BSDF base colour and emission."""
     material = bpy.data.materials.new(name)
     material[TAG] = True
-    material.use_nodes = True
+    compat.use_nodes(material)
     nodes, links = material.node_tree.nodes, material.node_tree.links
     nodes.clear()
     read = nodes.new("ShaderNodeAttribute")

@@ -103,6 +103,8 @@ def test_symlink_into_scripts_addons_stays_enabled(tmp_path):
               "print('MEND_RESULT ' + json.dumps({'file': module.__file__ if module else None}))\n")
     first = result_of(blender(enable, env))
     assert first["file"] == os.path.join(addons, "mend", "__init__.py")
+    if BPY_MODULE and bpy.app.version < (4, 5, 0):
+        pytest.skip("the bpy 4.2 module crashes in wm.read_userpref, with or without Mend: no next start to check")
     # The next start loads it from the preferences by itself (the bpy module loads the enabled
     # add-ons when the preferences are read, as Blender does at start).
     code = ("import bpy\n" + ("bpy.ops.wm.read_userpref()\n" if BPY_MODULE else "") + PROBE)
