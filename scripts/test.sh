@@ -23,6 +23,8 @@ run_suite() {  # name, log file, command...
 run_suite "format (.clang-format)" build/test-logs/format.log bash scripts/format.sh --check
 run_suite "ctest" build/test-logs/ctest.log ctest --test-dir build --output-on-failure -j"$(nproc)"
 run_suite "pytest (python API)" build/test-logs/pytest.log /usr/bin/python3 -m pytest tests/python -q -p no:cacheprovider
+# The extension zip that tests/blender/test_install.py installs (reuses build/: no rebuild).
+run_suite "package (dist/mend-*.zip)" build/test-logs/package.log bash scripts/package.sh
 run_suite "pytest (blender -b)" build/test-logs/blender.log \
   blender -b --factory-startup --python-exit-code 1 -P tests/blender/run.py -- -q -p no:cacheprovider
 
@@ -52,6 +54,7 @@ fi
 echo "=== summary"
 tail -1 build/test-logs/format.log
 grep -h -E "tests passed|tests failed" build/test-logs/ctest.log | tail -1
+tail -1 build/test-logs/package.log
 grep -h -E "^[=]* ?[0-9]+ (passed|failed)|(passed|failed|error).* in [0-9.]+s" build/test-logs/pytest.log | tail -1
 grep -h -E "^[=]* ?[0-9]+ (passed|failed)|(passed|failed|error).* in [0-9.]+s" build/test-logs/blender.log | tail -1
 for log in "${bpy_logs[@]}"; do

@@ -245,3 +245,36 @@ def test_modal_operators_in_a_window(tmp_path):
     assert outcome["count_after_undo"] == outcome["count_before_fill"]
     assert outcome["big_invoke"] == ["RUNNING_MODAL"] and outcome["big_result"] == ["CANCELLED"]
     assert outcome["big_cancelled"] and outcome["big_unchanged"]
+
+
+def _orange_pixels(path) -> int:
+    """Pixels of the "filled" orange (bright, red over green over blue) in a PNG."""
+    image = bpy.data.images.load(str(path))
+    try:
+        pixels = np.array(image.pixels[:], dtype=np.float32).reshape(-1, 4)
+    finally:
+        bpy.data.images.remove(image)
+    r, g, b = pixels[:, 0], pixels[:, 1], pixels[:, 2]
+    return int(((r > 0.5) & (g < 0.8 * r) & (g > 1.5 * b)).sum())
+
+
+@pytest.mark.skipif(not BPY_MODULE and shutil.which("xvfb-run") is None, reason="Blender 3.4's Workbench needs a display")
+def test_solid_view_picture_shows_the_new_points_in_orange(tmp_path, scan):
+    """render.py --engine workbench is the Solid view coloured by Attribute: the new points of
+    the "after" picture are orange, the "before" picture has points and no orange."""
+    filled = tmp_path / "filled.ply"
+    assert run_script(FILL, scan[0], filled, "--detail", "off", "-q").returncode == 0
+    prefix = tmp_path / "solid"
+    args = [filled, prefix, "--attribute", "filled", "--engine", "workbench", "--size", "200x150"]
+    if BPY_MODULE:
+        done = run_script(RENDER, *args)
+    else:
+        command = ["xvfb-run", "-a", *blender_command(RENDER), "--", *map(str, args)]
+        done = subprocess.run(command, capture_output=True, text=True, timeout=300, cwd="/")
+    assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-2000:]
+    after, before = _orange_pixels(f"{prefix}_after.png"), _orange_pixels(f"{prefix}_before.png")
+    assert after > 100 and before == 0, (after, before)
+    image = bpy.data.images.load(f"{prefix}_before.png")
+    pixels = np.array(image.pixels[:], dtype=np.float32).reshape(-1, 4)
+    background = pixels[0, :3]
+    assert (np.abs(pixels[:, :3] - background).max(axis=1) > 0.1).sum() > 1000  # the points are drawn
