@@ -13,19 +13,11 @@ import numpy as np
 import pytest
 
 import mend
-from mend import bridge, display, jobs, operators, panels, properties
+from mend import bridge, compat, display, jobs, operators, panels, properties
 
-FILL_ATTRIBUTES = ("mend_filled", "mend_hole_id", "mend_normal")
+from clouds import sphere_with_cap_cut  # noqa: F401  (also used by other test modules)
 
-
-def sphere_with_cap_cut(n=6600, cap=0.8):
-    i = np.arange(n) + 0.5
-    z = 1.0 - 2.0 * i / n
-    r = np.sqrt(1.0 - z * z)
-    phi = np.pi * (1.0 + 5.0 ** 0.5) * i
-    points = np.stack([r * np.cos(phi), r * np.sin(phi), z], axis=1).astype(np.float32)
-    points = points[points[:, 2] < cap]
-    return np.ascontiguousarray(points), np.ascontiguousarray(points / np.linalg.norm(points, axis=1, keepdims=True))
+FILL_ATTRIBUTES = ("filled", "hole_id", bridge.NORMAL_ATTRIBUTE)
 
 
 def make_cloud_object(name="scan", with_colour=True):
@@ -73,8 +65,8 @@ def test_detect_operator_matches_api():
     positions, normals = bridge.get_positions(obj), bridge.get_normals(obj)
     assert bpy.ops.mend.detect_holes() == {"FINISHED"}
     expected = mend.detect_holes(positions, normals, **detect_keywords(obj))
-    assert np.array_equal(values(obj, "mend_boundary_probability"), expected.boundary_probability)
-    assert np.array_equal(values(obj, "mend_hole_id"), expected.hole_id)
+    assert np.array_equal(values(obj, "boundary_probability"), expected.boundary_probability)
+    assert np.array_equal(values(obj, "hole_id"), expected.hole_id)
     loops = obj.mend.loops
     assert len(loops) == len(expected.loops) >= 1
     for record, loop in zip(loops, expected.loops):
@@ -98,7 +90,7 @@ def test_detect_reports_a_blue_noise_subset_on_white_noise():
     assert bpy.ops.mend.detect_holes() == {"FINISHED"}
     assert "blue-noise subset" in obj.mend.last_report
     assert sorted(record.kind for record in obj.mend.loops) == ["BORDER", "HOLE"]
-    assert len(values(obj, "mend_boundary_probability")) == len(points)  # every point gets one
+    assert len(values(obj, "boundary_probability")) == len(points)  # every point gets one
     obj.mend.min_regularity = 0.0  # the panel's switch: every point, and the gaps pass for holes
     assert bpy.ops.mend.detect_holes() == {"FINISHED"}
     assert "blue-noise subset" not in obj.mend.last_report
@@ -111,7 +103,7 @@ def test_picking_a_loop_selects_its_points():
     obj.mend.loops_index = 0
     selected = np.empty(len(obj.data.vertices), dtype=bool)
     obj.data.vertices.foreach_get("select", selected)
-    assert np.array_equal(selected, values(obj, "mend_hole_id") == obj.mend.loops[0].loop_id)
+    assert np.array_equal(selected, values(obj, "hole_id") == obj.mend.loops[0].loop_id)
     assert selected.sum() == obj.mend.loops[0].points
     assert bpy.ops.mend.select_loop(index=0) == {"FINISHED"}
 
@@ -147,14 +139,14 @@ def test_fill_operator_matches_api_and_extends_attributes(mode):
     positions = bridge.get_positions(obj)
     assert positions.tobytes() == np.ascontiguousarray(result.positions, np.float32).tobytes()
     assert positions[:count].tobytes() == before["positions"]
-    filled = values(obj, "mend_filled")
+    filled = values(obj, "filled")
     assert np.array_equal(filled, np.asarray(result.filled).astype(np.int32))
     assert filled[:count].sum() == 0 and filled[count:].all()
-    assert np.array_equal(values(obj, "mend_hole_id"), result.hole_id)
-    assert np.array_equal(values(obj, "mend_normal"), result.normals)
-    assert np.array_equal(values(obj, "mend_detail"), result.detail)
+    assert np.array_equal(values(obj, "hole_id"), result.hole_id)
+    assert np.array_equal(values(obj, bridge.NORMAL_ATTRIBUTE), result.normals)
+    assert np.array_equal(values(obj, "detail"), result.detail)
     if everywhere:  # the scan's detail texture on every input row
-        assert np.mean(values(obj, "mend_detail")[:count] != 0) > 0.99
+        assert np.mean(values(obj, "detail")[:count] != 0) > 0.99
     # new points are in the cap hole
     assert positions[count:, 2].min() > 0.6
     # existing attributes kept on the input rows, extended from the surroundings on new rows
@@ -201,7 +193,7 @@ def test_fill_checked_uses_the_detection_that_was_shown(monkeypatch):
     obj = make_cloud_object()
     obj.mend.detail = False
     assert bpy.ops.mend.detect_holes() == {"FINISHED"}
-    shown = values(obj, "mend_hole_id")
+    shown = values(obj, "hole_id")
     obj.mend.threshold = 0.9
     calls = []
     original = mend.api.detect_holes
@@ -209,7 +201,7 @@ def test_fill_checked_uses_the_detection_that_was_shown(monkeypatch):
     count = len(obj.data.vertices)
     assert bpy.ops.mend.fill_holes() == {"FINISHED"}
     assert calls == [] and len(obj.data.vertices) > count
-    assert np.array_equal(values(obj, "mend_hole_id")[:count], shown)
+    assert np.array_equal(values(obj, "hole_id")[:count], shown)
 
 
 def test_fill_checked_after_a_reload_detects_again_and_checks_the_loops():
@@ -507,34 +499,63 @@ def _filled_object():
 @pytest.mark.parametrize("mode", ["DETAIL", "PROBABILITY", "FILLED"])
 def test_display_builds_and_removes_its_nodes(mode):
     obj = _filled_object()
-    if mode == "DETAIL" and "mend_detail" not in obj.data.attributes:
-        bridge.write_attribute(obj.data.attributes, "mend_detail", "FLOAT",
-                               np.linspace(-0.01, 0.02, len(obj.data.vertices)))  # until fill gives the detail
+    if mode == "DETAIL":  # the fill ran without detail (all 0): signed values to colour
+        bridge.write_attribute(obj.data.attributes, "detail", "FLOAT", np.linspace(-0.01, 0.02, len(obj.data.vertices)))
     other_material = bpy.data.materials.new("user material")
     obj.data.materials.append(other_material)
     obj.modifiers.new("user weld", "WELD")
     groups, materials = set(bpy.data.node_groups), set(bpy.data.materials)
     before = snapshot(obj)
 
+    active_before = obj.data.attributes.active_color.name
+    scene = bpy.context.scene
+    assert scene.display.shading.color_type != "VERTEX"
     assert bpy.ops.mend.display(mode=mode) == {"FINISHED"}
     modifier = obj.modifiers[display.MODIFIER]
     assert modifier.type == "NODES"
     group = modifier.node_group
     kinds = {node.bl_idname for node in group.nodes}
-    assert {"GeometryNodeMeshToPoints", "GeometryNodeSetMaterial", "NodeGroupInput", "NodeGroupOutput"} <= kinds
+    assert {"GeometryNodeInstanceOnPoints", "GeometryNodeRealizeInstances", "GeometryNodeSetMaterial",
+            "NodeGroupInput", "NodeGroupOutput"} <= kinds
     (set_material,) = [n for n in group.nodes if n.bl_idname == "GeometryNodeSetMaterial"]
     material = set_material.inputs["Material"].default_value
     shader_nodes = {node.bl_idname: node for node in material.node_tree.nodes}
-    assert {"ShaderNodeAttribute", "ShaderNodeMapRange", "ShaderNodeValToRGB"} <= set(shader_nodes)
-    assert shader_nodes["ShaderNodeAttribute"].attribute_name == display.MODES[mode]
-    assert modifier[group.inputs["Radius"].identifier] == pytest.approx(0.5 * obj.mend.spacing or display.point_radius(obj))
+    assert shader_nodes["ShaderNodeAttribute"].attribute_name == display.COLOR_ATTRIBUTE
+    principled = shader_nodes["ShaderNodeBsdfPrincipled"]
+    assert principled.inputs["Base Color"].is_linked and compat.emission_color_input(principled).is_linked
+    radius = modifier[compat.group_inputs(group)["Radius"].identifier]
+    assert radius == pytest.approx(0.5 * obj.mend.spacing or display.point_radius(obj))
+
+    # The colours: the palette of the attribute's values, the mesh's active colour ...
+    values = bridge.read_attribute(obj.data.attributes[display.MODES[mode]]).astype(np.float32)
+    low, high = display.value_range(mode, values)
+    colors = bridge.read_attribute(obj.data.attributes[display.COLOR_ATTRIBUTE])
+    assert np.allclose(colors, display.palette_colors(mode, values, low, high), atol=1e-6)
+    assert obj.data.attributes.active_color.name == display.COLOR_ATTRIBUTE
     if mode == "DETAIL":
-        low, high = (shader_nodes["ShaderNodeMapRange"].inputs[name].default_value for name in ("From Min", "From Max"))
         assert low == pytest.approx(-high) and high > 0
-        ramp = shader_nodes["ShaderNodeValToRGB"].color_ramp.elements
-        assert ramp[0].color[2] > ramp[0].color[0] and ramp[-1].color[0] > ramp[-1].color[2]  # blue ... red
-    evaluated = obj.evaluated_get(bpy.context.evaluated_depsgraph_get())
-    assert evaluated is not None
+        lowest, highest = colors[np.argmin(values)], colors[np.argmax(values)]
+        assert lowest[2] > lowest[0] and highest[0] > highest[2]  # blue ... red
+    if mode == "FILLED":
+        filled = values > 0.5
+        assert filled.any() and not filled.all()
+        assert np.allclose(colors[filled], display.PALETTES["FILLED"][1][1])
+        assert np.allclose(colors[~filled], display.PALETTES["FILLED"][0][1])
+    # ... and what the viewport draws: one 20-face sphere per point carrying that colour, in a
+    # mesh whose active colour it is (Solid view, Attribute), with Solid view set to Attribute.
+    evaluated = obj.evaluated_get(bpy.context.evaluated_depsgraph_get()).data
+    count = len(obj.data.vertices)
+    assert len(evaluated.polygons) == 20 * count
+    assert evaluated.attributes.active_color is not None
+    assert evaluated.attributes.active_color.name == display.COLOR_ATTRIBUTE
+    drawn = bridge.read_attribute(evaluated.attributes[display.COLOR_ATTRIBUTE])
+    corners = np.empty(len(evaluated.loops), dtype=np.int32)
+    evaluated.loops.foreach_get("vertex_index", corners)
+    spheres = np.unique(corners)  # the sphere vertices, point by point (the input's are loose)
+    assert len(spheres) == 12 * count and len(drawn) == 13 * count
+    drawn = drawn[spheres].reshape(count, 12, 4)
+    assert np.allclose(drawn, colors[:, None, :], atol=1e-6)
+    assert scene.display.shading.color_type == "VERTEX"
     # a second show replaces the first
     assert bpy.ops.mend.display(mode=mode) == {"FINISHED"}
     assert [m.name for m in obj.modifiers].count(display.MODIFIER) == 1
@@ -543,7 +564,25 @@ def test_display_builds_and_removes_its_nodes(mode):
     assert display.MODIFIER not in obj.modifiers
     assert set(bpy.data.node_groups) == groups and set(bpy.data.materials) == materials
     assert snapshot(obj) == before and list(obj.data.materials) == [other_material]
+    assert display.COLOR_ATTRIBUTE not in obj.data.attributes
+    assert obj.data.attributes.active_color.name == active_before
+    assert scene.display.shading.color_type != "VERTEX"
     assert not bpy.ops.mend.display_clear.poll()
+
+
+def test_display_node_group_only_original_keeps_the_input_points():
+    """The "before" picture: a sphere on every input point (filled = 0), none on new points."""
+    obj = _filled_object()
+    filled = bridge.read_attribute(obj.data.attributes["filled"])
+    original = int((filled == 0).sum())
+    assert 0 < original < len(filled)
+    material = display.build_material("before")
+    group = display.build_node_group("before", material, only_original=True)
+    modifier = obj.modifiers.new("before", "NODES")
+    modifier.node_group = group
+    modifier[compat.group_inputs(group)["Radius"].identifier] = 0.01
+    evaluated = obj.evaluated_get(bpy.context.evaluated_depsgraph_get()).data
+    assert len(evaluated.polygons) == 20 * original
 
 
 def test_display_without_attribute_reports():
