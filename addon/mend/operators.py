@@ -271,7 +271,8 @@ class MEND_OT_detect_holes(jobs.JobOperator, bpy.types.Operator):
         for note in self._inputs.notes:
             self.report({"INFO"}, note)
         text = (f"Detected {counts['holes']} hole(s) and {counts['borders']} border(s) in "
-                f"{len(self._inputs):,} points ({seconds:.2f} s)")
+                f"{len(self._inputs):,} points ({seconds:.2f} s); closure {detection.closure:.2f} "
+                f"({'closed surface: every loop a hole' if abs(detection.closure) >= 0.5 else 'open surface: its longest loop is the border'})")
         subset = len(getattr(detection, "subset_rows", ()))
         if subset:  # white-noise-like sampling: say so, the loops name only the subset's points
             text += (f"; irregular sampling (regularity {detection.sampling_regularity:.2f}): detected on a "
@@ -357,8 +358,13 @@ class MEND_OT_fill_holes(jobs.JobOperator, bpy.types.Operator):
         text = f"Filled {len(holes) - len(failed)} hole(s): {added:,} points added{where} ({seconds:.2f} s)"
         if failed:
             text += f"; {len(failed)} left unfilled ({_hole_field(failed[0], 'error')})"
+        left_open = list(getattr(result, "left_open", None) or [])
+        if left_open:
+            text += f"; {len(left_open)} loop(s) left open"
         target.mend.last_report = text
         self.report({"WARNING"} if failed else {"INFO"}, text)
+        for item in left_open:  # every loop not filled, why, and what would fill it
+            self.report({"INFO"}, f"Left open: loop {item['id']} ({item['points']} points): {item['reason']}")
         return {"FINISHED"}
 
 

@@ -97,6 +97,28 @@ def test_detect_reports_a_blue_noise_subset_on_white_noise():
     assert len(obj.mend.loops) > 2  # measured: 5 (4 "borders" in the gaps)
 
 
+def test_reports_say_the_closure_and_what_was_left_open():
+    # an open sheet (a jittered grid) with a round hole: its outer loop is the border, which a
+    # fill of every hole leaves open and names, with the option that would fill it
+    rng = np.random.default_rng(5)
+    g = np.arange(60, dtype=np.float32) / 30.0
+    x, y = np.meshgrid(g, g)
+    points = np.column_stack([x.ravel(), y.ravel(), np.zeros(x.size)]).astype(np.float32)
+    points[:, :2] += rng.uniform(-0.005, 0.005, (len(points), 2)).astype(np.float32)
+    points = np.ascontiguousarray(points[np.linalg.norm(points[:, :2] - 1.0, axis=1) > 0.3])
+    cloud = mend.PointCloud(positions=points, normals=np.tile(np.float32([0, 0, 1]), (len(points), 1)))
+    obj = bridge.object_from_cloud(cloud, name="sheet with a hole")
+    bpy.context.view_layer.objects.active = obj
+    assert bpy.ops.mend.detect_holes() == {"FINISHED"}
+    assert "closure 0.00" in obj.mend.last_report and "open surface" in obj.mend.last_report
+    assert sorted(record.kind for record in obj.mend.loops) == ["BORDER", "HOLE"]
+    obj.mend.hole_choice = "ALL"
+    obj.mend.detail = False
+    assert bpy.ops.mend.fill_holes() == {"FINISHED"}
+    target = bpy.context.view_layer.objects.active
+    assert "1 loop(s) left open" in target.mend.last_report, target.mend.last_report
+
+
 def test_picking_a_loop_selects_its_points():
     obj = make_cloud_object()
     assert bpy.ops.mend.detect_holes() == {"FINISHED"}
