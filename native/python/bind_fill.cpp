@@ -44,6 +44,10 @@ py::dict statsToDict(const FilledHole& hole) {
     out["detail_energy_end"] = hole.detail.energyEnd;
     out["detail_mean_displacement"] = hole.detail.meanDisplacement;
     out["detail_amplitude_scale"] = hole.detail.amplitudeScale;
+    out["detail_relief"] = hole.detail.relief;
+    out["detail_low_pass_left"] = hole.detail.lowPassLeft;
+    out["detail_amplitude"] = hole.detail.amplitude;
+    out["detail_fallback"] = hole.detail.fallback;
     out["detail_seconds"] = hole.detail.timings.total;
     out["detail_error"] = hole.detail.error;
     return out;

@@ -306,6 +306,10 @@ void detailForHole(const PointCloud& input, const KdTree& tree, const RowMatrixX
     stats.meanDisplacement = displacement / (double(rows) * std::max(region.spacing, 1e-30));
     stats.timings = detail.timings;
     stats.amplitudeScale = detail.amplitudeScale;
+    stats.relief = detail.ringRelief;
+    stats.lowPassLeft = detail.lowPassLeft;
+    stats.amplitude = detail.amplitudeReason;
+    stats.fallback = detail.fallback;
 }
 
 /// Detail synthesis (paper section 5), hole by hole: the new points of a hole move along their

@@ -1,5 +1,7 @@
 #include "mend/detail/detail_synthesis.h"
 
+#include "mend/detail/low_pass.h"
+
 #include "mend/geometry/local_quadric.h"
 #include "mend/geometry/principal_axes.h"
 #include "mend/numeric.h"
@@ -33,6 +35,16 @@ constexpr double kRoughnessWindow = 5.0;
 // kMinInsideCenters of them.
 constexpr double kInsideDistance = 2.0;
 constexpr std::size_t kMinInsideCenters = 8;
+// The displacement's low-pass part is taken out over this many spacings (the window of the
+// benchmark's low-pass error and relief: detail moves what is shorter than it), the spacing
+// being the larger of the hole's and the ring's median nearest-neighbour distance. The removal's
+// penalty leaves about 1 / kLowPassPenalty of it.
+constexpr double kLowPassWindow = 5.0;
+constexpr double kLowPassPenalty = 400.0;
+constexpr int kLowPassIterations = 200;
+// After the passes, the low-pass part left (mean |L d|) may be at most this fraction of the
+// displacement's RMS; otherwise the hole keeps its smooth patch.
+constexpr double kLowPassTolerance = 0.05;
 // The rim correction interpolates each smooth point's correction from this many nearest
 // constrained points (Gaussian weights of one spacing).
 constexpr int kRimNeighbors = 8;
@@ -121,6 +133,8 @@ class DetailSynthesizer {
     void taperAtRim(DetailResult& result) const;
     void boundAmplitude(DetailResult& result) const;
     void correctRim(const TextureSynthesisResult& synthesis, DetailResult& result) const;
+    void removeLowPass(DetailResult& result) const;
+    double windowSpacing() const;
 
     const RowMatrixX3f& inputPositions_;
     const RowMatrixX3f& inputNormals_;
@@ -377,6 +391,44 @@ void DetailSynthesizer::correctRim(const TextureSynthesisResult& synthesis, Deta
     }
 }
 
+/// The spacing of the windows that judge relief: the larger of the hole's |E| and the median
+/// nearest-neighbour distance over the ring (a mesh's vertices can be much denser at the rim than
+/// around it).
+double DetailSynthesizer::windowSpacing() const {
+    if (influence_.size() < 2) return spacing_;
+    RowMatrixX3f ring(static_cast<Eigen::Index>(influence_.size()), 3);
+    for (std::size_t c = 0; c < influence_.size(); ++c)
+        ring.row(static_cast<Eigen::Index>(c)) = inputPositions_.row(influence_[c]);
+    const Neighborhoods nearest = inputTree_.knn(ring, 2);  // the point itself, then its nearest
+    std::vector<float> d2;
+    for (std::size_t c = 0; c < nearest.size(); ++c)
+        if (nearest.count(c) == 2) d2.push_back(nearest.distances2[static_cast<std::size_t>(nearest.begin(c)) + 1]);
+    if (d2.empty()) return spacing_;
+    std::nth_element(d2.begin(), d2.begin() + d2.size() / 2, d2.end());
+    return std::max(spacing_, std::sqrt(double(d2[d2.size() / 2])));
+}
+
+/// Detail moves relief only: the displacement's part that a quadric over kLowPassWindow
+/// spacings sees (input points fixed at 0) is taken out; what is left after the passes is the
+/// check. A hole whose displacement keeps more is left smooth (result.fallback says why).
+void DetailSynthesizer::removeLowPass(DetailResult& result) const {
+    const LowPassOperator lowPass(smoothPoints_, smoothNormals_, smoothTree_, inputPositions_, inputNormals_,
+                                  inputTree_, static_cast<float>(kLowPassWindow * windowSpacing()));
+    lowPass.removeFrom(result.displacement, kLowPassPenalty, kLowPassIterations);
+    const std::vector<float> left = lowPass.apply(result.displacement);
+    double sumLeft = 0.0, sum2 = 0.0;
+    for (std::size_t s = 0; s < left.size(); ++s)
+        sumLeft += std::abs(left[s]), sum2 += double(result.displacement[s]) * result.displacement[s];
+    const double n = std::max<std::size_t>(1, left.size());
+    const double rms = std::sqrt(sum2 / n);
+    result.lowPassLeft = sumLeft / n / spacing_;
+    if (sumLeft / n > kLowPassTolerance * rms) {
+        result.fallback = "the displacement kept low-pass content (mean " + std::to_string(result.lowPassLeft) +
+                          " spacings over 5 spacings); smooth patch kept";
+        std::fill(result.displacement.begin(), result.displacement.end(), 0.0f);
+    }
+}
+
 void DetailSynthesizer::displace(const TextureSynthesisResult& synthesis, DetailResult& result) const {
     const std::size_t smoothCount = static_cast<std::size_t>(smoothPoints_.rows());
     const std::size_t offset = target_.constrainedCount;
@@ -386,8 +438,9 @@ void DetailSynthesizer::displace(const TextureSynthesisResult& synthesis, Detail
         result.displacement[s] = result.smoothRelief[s] - result.smoothOwnRelief[s];
     }
     taperAtRim(result);
-    if (!influence_.empty()) boundAmplitude(result);
     if (target_.constrainedCount > 0) correctRim(synthesis, result);
+    removeLowPass(result);
+    if (!influence_.empty()) boundAmplitude(result);
     for (std::size_t s = 0; s < smoothCount; ++s)
         result.displacedPositions.row(static_cast<Eigen::Index>(s)) +=
             result.displacement[s] * smoothNormals_.row(static_cast<Eigen::Index>(s));

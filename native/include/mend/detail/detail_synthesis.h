@@ -7,6 +7,7 @@
 #include "mend/detail/texture_grid.h"
 #include "mend/detail/texture_synthesis.h"
 
+#include <string>
 #include <vector>
 
 namespace mend {
@@ -67,6 +68,15 @@ struct DetailResult {
     std::vector<uint8_t> inputDetailComputed;
     /// Factor of the amplitude bound (1 = not bounded).
     double amplitudeScale = 1.0;
+    /// Mean |L d| / spacing of the final displacement: its low-pass part over 5 spacings
+    /// (LowPassOperator) left after the removal.
+    double lowPassLeft = 0.0;
+    /// The ring's relief measure in spacings (see synthesizeDetail) and the amplitude chosen
+    /// from it, in words ("relief measured ..." or "none: ...").
+    double ringRelief = 0.0;
+    std::string amplitudeReason;
+    /// Empty, or why the displacement was dropped and the smooth patch kept.
+    std::string fallback;
     int iterations = 0;
     std::vector<double> energy;  ///< after initialisation, then per iteration
     int sourceGridCount = 0;
