@@ -12,6 +12,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 
 namespace mend {
 namespace {
@@ -321,7 +322,8 @@ void DetailSynthesizer::taperAtRim(DetailResult& result) const {
 /// own (resampling).
 void DetailSynthesizer::boundAmplitude(DetailResult& result) const {
     const std::size_t smoothCount = static_cast<std::size_t>(smoothPoints_.rows());
-    const float window = static_cast<float>(kRoughnessWindow * spacing_);
+    const double unit = windowSpacing();
+    const float window = static_cast<float>(kRoughnessWindow * unit);
     const Neighborhoods toInput = inputTree_.knn(smoothPoints_, 1);
     std::vector<Eigen::Index> inside;
     for (std::size_t s = 0; s < smoothCount; ++s)
@@ -353,6 +355,15 @@ void DetailSynthesizer::boundAmplitude(DetailResult& result) const {
         scale = disc > 0.0 ? std::clamp((-uv + std::sqrt(disc)) / vv, 0.0, cap) : 0.0;
     }
     result.amplitudeScale = scale;
+    result.ringRelief = ring.centers > 0 ? std::sqrt(ring2) / unit : 0.0;
+    char text[160];
+    if (scale <= 0.0)
+        std::snprintf(text, sizeof text, "none: the smooth patch (%.3f spacings) is as rough as the ring (%.3f)",
+                      std::sqrt(uu) / unit, result.ringRelief);
+    else
+        std::snprintf(text, sizeof text, "relief measured: ring %.3f spacings, patch %.3f, displacement scaled by %.2f",
+                      result.ringRelief, std::sqrt(uu) / unit, scale);
+    result.amplitudeReason = text;
     for (float& d : result.displacement) d = static_cast<float>(d * scale);
 }
 

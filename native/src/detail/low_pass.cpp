@@ -17,8 +17,8 @@ Eigen::Matrix<double, 6, 1> designRow(double u, double v) { return {u * u, u * v
 }  // namespace
 
 LowPassOperator::LowPassOperator(const RowMatrixX3f& points, const RowMatrixX3f& normals, const KdTree& pointTree,
-                                 const RowMatrixX3f& input, const RowMatrixX3f& inputNormals,
-                                 const KdTree& inputTree, float window) {
+                                 const RowMatrixX3f& input, const RowMatrixX3f& inputNormals, const KdTree& inputTree,
+                                 float window) {
     const std::size_t count = static_cast<std::size_t>(points.rows());
     const Neighborhoods near = pointTree.radius(points, window);
     const Neighborhoods fixed = inputTree.radius(points, window);
