@@ -25,9 +25,10 @@ using testing::run;
 // ---------------------------------------------------------------- the whole stage
 
 /// The whole stage on one relief, three seeds: the detail ratio averaged over them within
-/// [minRatio, 1.25]; per seed the relief's sign (skewness), no step at the rim (within 0.1 |E|
-/// of the true surface's own step there) and a non-increasing energy.
-void endToEnd(const char* name, const HeightField& height, int expectedSkewSign, double minRatio = 0.8,
+/// [minRatio, 1.25] (the low-pass removal takes the part of the relief a 5-spacing quadric sees,
+/// so these flat-patch reliefs keep 0.57-0.75 of it: docs/decisions.md, "Detail amplitude"); per seed the relief's sign
+/// (skewness), no step at the rim (within 0.1 |E| of the true surface's own step there) and a non-increasing energy.
+void endToEnd(const char* name, const HeightField& height, int expectedSkewSign, double minRatio = 0.6,
               DetailOptions options = {}) {
     const HoleScene scene = makeScene(height, 110, 0.01f, 0.2f, 11);
     double meanRatio = 0.0;
@@ -58,11 +59,11 @@ void endToEnd(const char* name, const HeightField& height, int expectedSkewSign,
 TEST(DetailSynthesis, RandomBumpsKeepTheirAmplitudeAndSign) {
     endToEnd("bumps", randomBumps(0.01f, 1.1f, 1.0f, 7), +1);
 }
-// Dents measure ~0.68 over seeds (the relief channel, height above a 160-neighbour base
-// quadric, keeps ~70% of a dense dent field's amplitude): bound 0.65 until that is fixed.
-TEST(DetailSynthesis, RandomDentsKeepTheirSign) { endToEnd("dents", randomBumps(0.01f, 1.1f, -1.0f, 8), -1, 0.65); }
-TEST(DetailSynthesis, Ripples) { endToEnd("ripples", ripples(0.01f), 0); }
-TEST(DetailSynthesis, Grooves) { endToEnd("grooves", grooves(0.01f), -1); }
+// Dents keep less (the relief channel, height above a 160-neighbour base quadric, keeps ~70% of
+// a dense dent field's amplitude before the low-pass removal).
+TEST(DetailSynthesis, RandomDentsKeepTheirSign) { endToEnd("dents", randomBumps(0.01f, 1.1f, -1.0f, 8), -1, 0.5); }
+TEST(DetailSynthesis, Ripples) { endToEnd("ripples", ripples(0.01f), 0, 0.55); }
+TEST(DetailSynthesis, Grooves) { endToEnd("grooves", grooves(0.01f), -1, 0.65); }
 
 TEST(DetailSynthesis, OneGridOrientationCarriesOrientedReliefInPhase) {
     // Every grid of the hole is oriented along the influence region's principal axis, so that
@@ -89,7 +90,7 @@ TEST(DetailSynthesis, OneGridOrientationCarriesOrientedReliefInPhase) {
         std::printf("[phase] %s: correlation with the true relief %.3f, detail ratio %.3f\n", relief.name, correlation,
                     ratio);
         if (std::string(relief.name) == "ripples") EXPECT_GT(correlation, 0.25) << relief.name;
-        EXPECT_GT(ratio, 0.8) << relief.name;
+        EXPECT_GT(ratio, 0.55) << relief.name;  // after the low-pass removal, as endToEnd
         EXPECT_LT(ratio, 1.25) << relief.name;
     }
 }
@@ -125,7 +126,7 @@ TEST(DetailSynthesis, BoundLeavesAFillAsRoughAsItsSurroundings) {
     const Evaluation ea = evaluate(scene, a);
     std::printf("[uniform ripples] detail ratio %.3f (scale %.2f)\n", ea.detailRatio, a.amplitudeScale);
     EXPECT_GT(a.amplitudeScale, 0.9);
-    EXPECT_GT(ea.detailRatio, 0.8);
+    EXPECT_GT(ea.detailRatio, 0.55);  // after the low-pass removal, as endToEnd
 }
 
 TEST(DetailSynthesis, SmallHoleInCalmSurroundingsIsNotRougherThanThem) {

@@ -237,7 +237,7 @@ TEST(TextureSynthesis, CoarseToFineStartsFromTheCoarsePass) {
     for (std::size_t i = 1; i < a.energy.size(); ++i)
         EXPECT_LE(a.energy[i], a.energy[i - 1] * (1.0 + 1e-9)) << "iteration " << i;
     const Evaluation e = evaluate(scene, a);
-    EXPECT_GT(e.detailRatio, 0.5);
+    EXPECT_GT(e.detailRatio, 0.4);  // after the low-pass removal (docs/decisions.md, "Detail amplitude")
     EXPECT_LT(e.detailRatio, 1.4);
     std::printf(
         "[coarse to fine] detail ratio %.3f (one pass %.3f), %d iterations, %.0f ms (one pass %.0f ms; texture %.0f / "

@@ -114,3 +114,30 @@ def test_histogram_matching_reaches_the_middle_of_a_small_hole():
         scored = metrics.score(cut, result.positions, result.filled, dist=dist)
         assert scored["lost"] == 0 and scored["moved"] == 0
         assert 0.8 <= scored["detail_ratio"] <= 1.25, f"seed {seed}: detail ratio {scored['detail_ratio']:.2f}"
+
+
+def test_detail_moves_relief_only_and_reports_it(scores):
+    # The displacement's low-pass part over 5 spacings is taken out (docs/decisions.md, "Detail
+    # amplitude"): the fill's low-pass error stays the smooth patch's (measured 0.98-1.00 on
+    # these cases), and each hole says what amplitude it got and whether it fell back.
+    model, smooth, detail = scores
+    ratio = detail["lowpass_error"] / smooth["lowpass_error"]
+    assert ratio <= 1.05, f"{model}: low-pass error {ratio:.2f} x smooth's"
+
+
+def test_report_gives_amplitude_and_fallback_per_hole():
+    m = mesh.load("sphere")
+    graph = holes.edge_graph(m.vertices, m.faces)
+    cut = holes.cut_holes(m, 0.05, holes.choose_seeds(m, 0.05, 1, 1, graph), graph)
+    result = mend.fill_holes(cut.input_positions, cut.input_normals, detail=True)
+    assert result.holes
+    for hole in result.holes:
+        reason, fallback = hole["detail_amplitude"], hole["detail_fallback"]
+        assert reason.startswith("relief measured") or reason.startswith("none"), reason
+        assert (fallback == "") == (hole["detail_low_pass_left"] <= 0.02), (fallback, hole["detail_low_pass_left"])
+        if fallback:
+            assert reason.startswith("none")
+        if reason.startswith("none"):
+            assert hole["detail_amplitude_scale"] == 0.0
+        else:
+            assert 0.0 < hole["detail_amplitude_scale"] <= 1.0 and hole["detail_relief"] > 0.0

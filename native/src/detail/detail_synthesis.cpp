@@ -38,14 +38,16 @@ constexpr double kInsideDistance = 2.0;
 constexpr std::size_t kMinInsideCenters = 8;
 // The displacement's low-pass part is taken out over this many spacings (the window of the
 // benchmark's low-pass error and relief: detail moves what is shorter than it), the spacing
-// being the larger of the hole's and the ring's median nearest-neighbour distance. The removal's
-// penalty leaves about 1 / kLowPassPenalty of it.
+// being the larger of the hole's and the ring's median nearest-neighbour distance. The penalty
+// divides the part the quadric sees fully by about 1 + kLowPassPenalty and leaves relief the
+// quadric barely sees (singular value s of L: factor 1 / (1 + penalty s^2)) nearly whole.
 constexpr double kLowPassWindow = 5.0;
-constexpr double kLowPassPenalty = 400.0;
+constexpr double kLowPassPenalty = 20.0;
 constexpr int kLowPassIterations = 200;
-// After the passes, the low-pass part left (mean |L d|) may be at most this fraction of the
-// displacement's RMS; otherwise the hole keeps its smooth patch.
-constexpr double kLowPassTolerance = 0.05;
+// The low-pass part left (mean |L d|, in spacings) may be at most this: a few percent of the
+// smooth patch's own low-pass error on the benchmark's models (0.08-1.3 spacings); otherwise
+// the hole keeps its smooth patch.
+constexpr double kLowPassTolerance = 0.02;
 // The rim correction interpolates each smooth point's correction from this many nearest
 // constrained points (Gaussian weights of one spacing).
 constexpr int kRimNeighbors = 8;
@@ -420,20 +422,17 @@ double DetailSynthesizer::windowSpacing() const {
 }
 
 /// Detail moves relief only: the displacement's part that a quadric over kLowPassWindow
-/// spacings sees (input points fixed at 0) is taken out; what is left after the passes is the
-/// check. A hole whose displacement keeps more is left smooth (result.fallback says why).
+/// spacings sees (input points fixed at 0) is taken out; what is left is the check. A hole
+/// whose displacement keeps more than kLowPassTolerance is left smooth (result.fallback says why).
 void DetailSynthesizer::removeLowPass(DetailResult& result) const {
     const LowPassOperator lowPass(smoothPoints_, smoothNormals_, smoothTree_, inputPositions_, inputNormals_,
                                   inputTree_, static_cast<float>(kLowPassWindow * windowSpacing()));
     lowPass.removeFrom(result.displacement, kLowPassPenalty, kLowPassIterations);
     const std::vector<float> left = lowPass.apply(result.displacement);
-    double sumLeft = 0.0, sum2 = 0.0;
-    for (std::size_t s = 0; s < left.size(); ++s)
-        sumLeft += std::abs(left[s]), sum2 += double(result.displacement[s]) * result.displacement[s];
-    const double n = std::max<std::size_t>(1, left.size());
-    const double rms = std::sqrt(sum2 / n);
-    result.lowPassLeft = sumLeft / n / spacing_;
-    if (sumLeft / n > kLowPassTolerance * rms) {
+    double sumLeft = 0.0;
+    for (const float value : left) sumLeft += std::abs(value);
+    result.lowPassLeft = sumLeft / double(std::max<std::size_t>(1, left.size())) / spacing_;
+    if (result.lowPassLeft > kLowPassTolerance) {
         result.fallback = "the displacement kept low-pass content (mean " + std::to_string(result.lowPassLeft) +
                           " spacings over 5 spacings); smooth patch kept";
         std::fill(result.displacement.begin(), result.displacement.end(), 0.0f);
@@ -451,7 +450,12 @@ void DetailSynthesizer::displace(const TextureSynthesisResult& synthesis, Detail
     taperAtRim(result);
     if (target_.constrainedCount > 0) correctRim(synthesis, result);
     removeLowPass(result);
-    if (!influence_.empty()) boundAmplitude(result);
+    if (!result.fallback.empty()) {
+        result.amplitudeScale = 0.0;
+        result.amplitudeReason = "none: " + result.fallback;
+    } else if (!influence_.empty()) {
+        boundAmplitude(result);
+    }
     for (std::size_t s = 0; s < smoothCount; ++s)
         result.displacedPositions.row(static_cast<Eigen::Index>(s)) +=
             result.displacement[s] * smoothNormals_.row(static_cast<Eigen::Index>(s));
