@@ -141,7 +141,7 @@ def test_fill_with_detail_keeps_input_and_adds_relief(operator):
     flat = _plane_roughness(smooth.positions, 0.0, inner)
     detailed = _plane_roughness(first.positions, 0.0, inner)
     print(f"[{operator}] roughness: scan {scan:.3f}, smooth fill {flat:.3f}, detailed fill {detailed:.3f}")
-    assert detailed > 2.0 * flat
+    assert detailed > 1.5 * flat  # relief only: the low-pass removal keeps ~0.6-0.75 of it
     assert 0.4 * scan < detailed < 1.6 * scan
     # Another seed, another relief.
     other = mend.fill_holes(points, detail=True, operator=operator, seed=5)
