@@ -76,7 +76,7 @@ TEST(LowPass, FixedInputPointsCountAsZero) {
     const std::vector<float> l = lowPass.apply(ones);
     const int n = 30;
     EXPECT_NEAR(l[0 * n + 15], 1.0f, 1e-4);  // far from the input: the constant is seen whole
-    EXPECT_LT(l[29 * n + 15], 0.9f);  // one spacing from the input: seen in part
+    EXPECT_LT(l[29 * n + 15], 0.9f);         // one spacing from the input: seen in part
     EXPECT_GT(l[29 * n + 15], 0.2f);
 }
 
