@@ -1,5 +1,7 @@
 #include "mend/detail/detail_synthesis.h"
 
+#include "mend/detail/low_pass.h"
+
 #include "mend/geometry/local_quadric.h"
 #include "mend/geometry/principal_axes.h"
 #include "mend/numeric.h"
@@ -10,6 +12,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 
 namespace mend {
 namespace {
@@ -33,6 +36,18 @@ constexpr double kRoughnessWindow = 5.0;
 // kMinInsideCenters of them.
 constexpr double kInsideDistance = 2.0;
 constexpr std::size_t kMinInsideCenters = 8;
+// The displacement's low-pass part is taken out over this many spacings (the window of the
+// benchmark's low-pass error and relief: detail moves what is shorter than it), the spacing
+// being the larger of the hole's and the ring's median nearest-neighbour distance. The penalty
+// divides the part the quadric sees fully by about 1 + kLowPassPenalty and leaves relief the
+// quadric barely sees (singular value s of L: factor 1 / (1 + penalty s^2)) nearly whole.
+constexpr double kLowPassWindow = 5.0;
+constexpr double kLowPassPenalty = 20.0;
+constexpr int kLowPassIterations = 200;
+// The low-pass part left (mean |L d|, in spacings) may be at most this: a few percent of the
+// smooth patch's own low-pass error on the benchmark's models (0.08-1.3 spacings); otherwise
+// the hole keeps its smooth patch.
+constexpr double kLowPassTolerance = 0.02;
 // The rim correction interpolates each smooth point's correction from this many nearest
 // constrained points (Gaussian weights of one spacing).
 constexpr int kRimNeighbors = 8;
@@ -121,6 +136,8 @@ class DetailSynthesizer {
     void taperAtRim(DetailResult& result) const;
     void boundAmplitude(DetailResult& result) const;
     void correctRim(const TextureSynthesisResult& synthesis, DetailResult& result) const;
+    void removeLowPass(DetailResult& result) const;
+    double windowSpacing() const;
 
     const RowMatrixX3f& inputPositions_;
     const RowMatrixX3f& inputNormals_;
@@ -307,7 +324,8 @@ void DetailSynthesizer::taperAtRim(DetailResult& result) const {
 /// own (resampling).
 void DetailSynthesizer::boundAmplitude(DetailResult& result) const {
     const std::size_t smoothCount = static_cast<std::size_t>(smoothPoints_.rows());
-    const float window = static_cast<float>(kRoughnessWindow * spacing_);
+    const double unit = windowSpacing();
+    const float window = static_cast<float>(kRoughnessWindow * unit);
     const Neighborhoods toInput = inputTree_.knn(smoothPoints_, 1);
     std::vector<Eigen::Index> inside;
     for (std::size_t s = 0; s < smoothCount; ++s)
@@ -339,6 +357,15 @@ void DetailSynthesizer::boundAmplitude(DetailResult& result) const {
         scale = disc > 0.0 ? std::clamp((-uv + std::sqrt(disc)) / vv, 0.0, cap) : 0.0;
     }
     result.amplitudeScale = scale;
+    result.ringRelief = ring.centers > 0 ? std::sqrt(ring2) / unit : 0.0;
+    char text[160];
+    if (scale <= 0.0)
+        std::snprintf(text, sizeof text, "none: the smooth patch (%.3f spacings) is as rough as the ring (%.3f)",
+                      std::sqrt(uu) / unit, result.ringRelief);
+    else
+        std::snprintf(text, sizeof text, "relief measured: ring %.3f spacings, patch %.3f, displacement scaled by %.2f",
+                      result.ringRelief, std::sqrt(uu) / unit, scale);
+    result.amplitudeReason = text;
     for (float& d : result.displacement) d = static_cast<float>(d * scale);
 }
 
@@ -377,6 +404,41 @@ void DetailSynthesizer::correctRim(const TextureSynthesisResult& synthesis, Deta
     }
 }
 
+/// The spacing of the windows that judge relief: the larger of the hole's |E| and the median
+/// nearest-neighbour distance over the ring (a mesh's vertices can be much denser at the rim than
+/// around it).
+double DetailSynthesizer::windowSpacing() const {
+    if (influence_.size() < 2) return spacing_;
+    RowMatrixX3f ring(static_cast<Eigen::Index>(influence_.size()), 3);
+    for (std::size_t c = 0; c < influence_.size(); ++c)
+        ring.row(static_cast<Eigen::Index>(c)) = inputPositions_.row(influence_[c]);
+    const Neighborhoods nearest = inputTree_.knn(ring, 2);  // the point itself, then its nearest
+    std::vector<float> d2;
+    for (std::size_t c = 0; c < nearest.size(); ++c)
+        if (nearest.count(c) == 2) d2.push_back(nearest.distances2[static_cast<std::size_t>(nearest.begin(c)) + 1]);
+    if (d2.empty()) return spacing_;
+    std::nth_element(d2.begin(), d2.begin() + d2.size() / 2, d2.end());
+    return std::max(spacing_, std::sqrt(double(d2[d2.size() / 2])));
+}
+
+/// Detail moves relief only: the displacement's part that a quadric over kLowPassWindow
+/// spacings sees (input points fixed at 0) is taken out; what is left is the check. A hole
+/// whose displacement keeps more than kLowPassTolerance is left smooth (result.fallback says why).
+void DetailSynthesizer::removeLowPass(DetailResult& result) const {
+    const LowPassOperator lowPass(smoothPoints_, smoothNormals_, smoothTree_, inputPositions_, inputNormals_,
+                                  inputTree_, static_cast<float>(kLowPassWindow * windowSpacing()));
+    lowPass.removeFrom(result.displacement, kLowPassPenalty, kLowPassIterations);
+    const std::vector<float> left = lowPass.apply(result.displacement);
+    double sumLeft = 0.0;
+    for (const float value : left) sumLeft += std::abs(value);
+    result.lowPassLeft = sumLeft / double(std::max<std::size_t>(1, left.size())) / spacing_;
+    if (result.lowPassLeft > kLowPassTolerance) {
+        result.fallback = "the displacement kept low-pass content (mean " + std::to_string(result.lowPassLeft) +
+                          " spacings over 5 spacings); smooth patch kept";
+        std::fill(result.displacement.begin(), result.displacement.end(), 0.0f);
+    }
+}
+
 void DetailSynthesizer::displace(const TextureSynthesisResult& synthesis, DetailResult& result) const {
     const std::size_t smoothCount = static_cast<std::size_t>(smoothPoints_.rows());
     const std::size_t offset = target_.constrainedCount;
@@ -386,8 +448,14 @@ void DetailSynthesizer::displace(const TextureSynthesisResult& synthesis, Detail
         result.displacement[s] = result.smoothRelief[s] - result.smoothOwnRelief[s];
     }
     taperAtRim(result);
-    if (!influence_.empty()) boundAmplitude(result);
     if (target_.constrainedCount > 0) correctRim(synthesis, result);
+    removeLowPass(result);
+    if (!result.fallback.empty()) {
+        result.amplitudeScale = 0.0;
+        result.amplitudeReason = "none: " + result.fallback;
+    } else if (!influence_.empty()) {
+        boundAmplitude(result);
+    }
     for (std::size_t s = 0; s < smoothCount; ++s)
         result.displacedPositions.row(static_cast<Eigen::Index>(s)) +=
             result.displacement[s] * smoothNormals_.row(static_cast<Eigen::Index>(s));
