@@ -87,7 +87,6 @@ void extendAttributes(PointCloud& cloud, std::size_t inputCount, const KdTree& t
     }
 }
 
-
 namespace {
 
 /// Unit normals of the displaced new points [first, last) of `points`: PCA over their k nearest

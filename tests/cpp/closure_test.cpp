@@ -47,10 +47,9 @@ TEST(SurfaceClosure, ClosedSurfacesNearOneSheetsNearZero) {
 }
 
 TEST(SurfaceClosure, ClosedSurfaceHasOnlyHolesOpenSheetOneBorder) {
-    const PointCloud holed = cutCloud(testing::sphere(8000, 1.0, 7),
-                                      {makeCut({0, 0, 1}, {0, 0, 1}, round(0.35), 0.35),
-                                       makeCut({1, 0, 0}, {1, 0, 0}, round(0.3), 0.3)},
-                                      0.0, 8);
+    const PointCloud holed = cutCloud(
+        testing::sphere(8000, 1.0, 7),
+        {makeCut({0, 0, 1}, {0, 0, 1}, round(0.35), 0.35), makeCut({1, 0, 0}, {1, 0, 0}, round(0.3), 0.3)}, 0.0, 8);
     const DetectionResult closed = detectHoles(holed);
     printLoops("sphere, 2 holes", closed);
     ASSERT_EQ(closed.loops.size(), 2u);
@@ -59,10 +58,9 @@ TEST(SurfaceClosure, ClosedSurfaceHasOnlyHolesOpenSheetOneBorder) {
         EXPECT_NE(loop.reason.find("closes around it"), std::string::npos) << loop.reason;
     }
 
-    const PointCloud sheet = cutCloud(plane(60, 60, 1.0, 1.0, 9),
-                                      {makeCut({20, 30, 0}, {0, 0, 1}, round(6.0), 6.0),
-                                       makeCut({42, 30, 0}, {0, 0, 1}, round(5.0), 5.0)},
-                                      0.0, 10);
+    const PointCloud sheet = cutCloud(
+        plane(60, 60, 1.0, 1.0, 9),
+        {makeCut({20, 30, 0}, {0, 0, 1}, round(6.0), 6.0), makeCut({42, 30, 0}, {0, 0, 1}, round(5.0), 5.0)}, 0.0, 10);
     const DetectionResult open = detectHoles(sheet);
     printLoops("sheet, 2 holes", open);
     ASSERT_EQ(open.loops.size(), 3u);
@@ -78,7 +76,8 @@ TEST(LoopFullness, EmptyInsideIsZeroCoveredInsideIsOne) {
     const Surface surface = plane(40, 40, 1.0, 1.0, 11);
     const PointCloud holed = cutCloud(surface, {makeCut({20, 20, 0}, {0, 0, 1}, round(7.0), 7.0)}, 0.0, 12);
     const DetectionResult found = detectHoles(holed);
-    const auto hole = std::find_if(found.loops.begin(), found.loops.end(), [](const HoleLoop& l) { return !l.isBorder; });
+    const auto hole =
+        std::find_if(found.loops.begin(), found.loops.end(), [](const HoleLoop& l) { return !l.isBorder; });
     ASSERT_NE(hole, found.loops.end());
     const KdTree holedTree(holed.positions);
     const BoundaryField holedField = computeBoundaryField(holedTree, holed.normals);
