@@ -24,61 +24,10 @@ writes), ``mend_normal`` in 3.4, which reserves ``normal`` on meshes (``attribut
 None). Reading accepts either name (:data:`mend.compat.NORMAL_NAMES`); a mesh with faces and no
 such attribute gives its vertex normals instead.
 
-PLY columns (PointCloud.attributes) as Blender point attributes
----------------------------------------------------------------
-Scalar columns keep their name; their type maps as follows (``uint8`` etc. are numpy dtypes):
-
-========  ============  ==========================================================
-column    Blender type  how
-========  ============  ==========================================================
-float32   FLOAT         exact
-int32     INT           exact
-int8      INT8          exact
-uint8     INT           widened (exact; values 0..255)
-int16     INT           widened (exact)
-uint16    INT           widened (exact)
-uint32    INT           same 32 bits reinterpreted: exact round trip, but values of
-                        2**31 and above show as negative numbers in Blender
-float64   FLOAT         rounded to float32 for display and use; the full 64 bits are
-                        kept in two hidden INT attributes ``.mend_f64lo.<name>`` and
-                        ``.mend_f64hi.<name>``. Export writes the double where the
-                        FLOAT value still equals the rounded double, else the edited
-                        float32 value as a double
-bool      BOOLEAN       exact (written back as uint8 by other code paths)
-========  ============  ==========================================================
-
-A column of shape (N, 3) float32 becomes a FLOAT_VECTOR, (N, 2) float32 a FLOAT2; other (N, c)
-columns are split into c scalar attributes ``<name>_0`` .. ``<name>_<c-1>`` and put back
-together on export. A name Blender 3.4 reserves on mesh points (``position``, ``normal``,
-``material_index``, ``shade_smooth``, ``crease``; ``id`` for anything but INT, as an INT it
-*is* Blender's built-in ``id``), an internal ``.name``, or one already taken becomes
-``ply_<name>`` (``ply_<name>.001`` ... if needed); export writes the original name.
-
-Colours made in Blender (a point colour attribute the layout does not know, the active one
-first) are exported as uchar ``red green blue`` (and ``alpha`` when not opaque), the columns
-other programs read, unless the cloud already has such columns. Mend's own display colour
-(:data:`mend.display.COLOR_ATTRIBUTE`) is never exported.
-
-uchar ``red``/``green``/``blue`` (optionally ``alpha``; or the ``diffuse_`` spellings) also
-give a BYTE_COLOR attribute :data:`DISPLAY_COLOR_ATTRIBUTE` (``"Col"``) for display; the
-scalar columns stay and are what export writes (the display colour is not exported).
-
-How each column was stored (original name, dtype, width, Blender names) is kept as JSON in the
-custom property :data:`LAYOUT_PROPERTY` (``"mend_ply"``) on the mesh, saved with the .blend;
-export uses it to write every column back under its name with its original type. Point
-attributes added in Blender that the layout does not know are exported too, with their natural
-type (FLOAT float32, INT int32, INT8 int8, BOOLEAN uint8, FLOAT2/FLOAT_VECTOR/FLOAT_COLOR as
-c float32 columns, BYTE_COLOR as 4 uint8 columns). Internal attributes (names starting with
-"."), non-point domains and STRING attributes are never exported, nor are added attributes
-named like a coordinate column (x y z nx ny nz: those come from positions and normals).
-
-The PLY metadata of the file (``PointCloud._ply``: format, comments, property order, faces and
-other elements) is opaque and cannot be saved in a .blend: it is kept in memory for the Blender
-session, keyed by an id in the layout (a duplicated mesh shares it), so an export in the same
-session writes the original header back. After a reload, export writes x y z (nx ny nz) then
-the columns in their original order, binary unless ASCII is chosen. When points were added or
-deleted and the file had faces, other elements or vertex list properties (which refer to the
-file's rows), the metadata is not used and a note says so.
+PLY columns as Blender point attributes
+---------------------------------------
+How every PLY column type, colour, reserved name and the file's metadata map to Blender point
+attributes and back is described in ``docs/blender_attributes.md``.
 """
 
 from __future__ import annotations
