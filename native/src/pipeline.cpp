@@ -211,16 +211,9 @@ std::vector<int32_t> selectLoops(const std::vector<HoleLoop>& loops, const HoleS
             if (!known) throw InputError("no detected hole has id " + std::to_string(id));
         }
     }
-    for (const HoleLoop& loop : loops) {
-        const bool listed = std::find(selection.ids.begin(), selection.ids.end(), loop.id) != selection.ids.end();
-        if (!selection.ids.empty()) {
-            if (listed) chosen.push_back(loop.id);  // an explicit id overrides kind and size rules
-            continue;
-        }
-        if (loop.isBorder && !selection.includeBorders) continue;
-        if (loop.diameter < selection.minDiameter || loop.diameter > selection.maxDiameter) continue;
-        chosen.push_back(loop.id);
-    }
+    // The loops the selection does not leave open (an explicit id overrides kind and size rules).
+    for (const HoleLoop& loop : loops)
+        if (leftOpenReason(loop, selection).empty()) chosen.push_back(loop.id);
     std::sort(chosen.begin(), chosen.end());
     chosen.erase(std::unique(chosen.begin(), chosen.end()), chosen.end());
     return chosen;

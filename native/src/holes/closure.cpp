@@ -1,5 +1,7 @@
 #include "mend/holes/closure.h"
 
+#include "mend/smooth/influence_region.h"  // insidePolygon
+
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 #include <Eigen/Geometry>
@@ -30,20 +32,16 @@ constexpr std::size_t kFullnessCells = 2000;
 constexpr double kCoverRadius = 0.75;
 constexpr double kCoverDepth = 3.0;
 
-/// Distance from a 2D point to the closed polygon's edges, and whether it is inside (even-odd).
-std::pair<double, bool> polygonDistance(const std::vector<Eigen::Vector2d>& polygon, const Eigen::Vector2d& x) {
+/// Distance from a 2D point to the closed polygon's edges.
+double edgeDistance(const std::vector<Eigen::Vector2d>& polygon, const Eigen::Vector2d& x) {
     double best = std::numeric_limits<double>::infinity();
-    bool inside = false;
     for (std::size_t i = 0, j = polygon.size() - 1; i < polygon.size(); j = i++) {
         const Eigen::Vector2d& a = polygon[j];
-        const Eigen::Vector2d& b = polygon[i];
-        if ((b.y() > x.y()) != (a.y() > x.y()) && x.x() < a.x() + (x.y() - a.y()) * (b.x() - a.x()) / (b.y() - a.y()))
-            inside = !inside;
-        const Eigen::Vector2d ab = b - a;
+        const Eigen::Vector2d ab = polygon[i] - a;
         const double t = std::clamp((x - a).dot(ab) / std::max(1e-300, ab.squaredNorm()), 0.0, 1.0);
         best = std::min(best, (a + t * ab - x).norm());
     }
-    return {best, inside};
+    return best;
 }
 
 std::string formatted(const char* format, double value) {
@@ -128,8 +126,9 @@ double loopFullness(const HoleLoop& loop, const KdTree& tree, const RowMatrixX3f
     std::size_t inside = 0;
     for (int j = 0; j < ny; ++j)
         for (int i = 0; i < nx; ++i) {
-            const auto [distance, in] = polygonDistance(polygon, low + step * Eigen::Vector2d(i + 0.5, j + 0.5));
-            if (in && distance >= s) cell[static_cast<std::size_t>(j) * nx + i] = 0, ++inside;
+            const Eigen::Vector2d centre = low + step * Eigen::Vector2d(i + 0.5, j + 0.5);
+            if (insidePolygon(polygon, centre) && edgeDistance(polygon, centre) >= s)
+                cell[static_cast<std::size_t>(j) * nx + i] = 0, ++inside;
         }
     if (inside < 4) return 0.0;
 
