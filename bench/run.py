@@ -7,7 +7,8 @@ that its peak memory is its own, and prints a markdown table.
     /usr/bin/python3 bench/run.py --json out/bench/speed.json
 
 Targets (this 2-core machine): kNN(16) + normals + curvature on 1M points < 2 s; detection on
-1M points with 20 holes < 3 s; 10M points detect + fill with detail < 120 s and < 8 GB.
+1M points with 20 holes < 3 s; 10M points detect + fill with detail < 60 s and < 100 bytes a point
+(--scale); 500 tiny holes with detail at most 3x the smooth-only time (--tiny-holes).
 """
 
 from __future__ import annotations
@@ -33,6 +34,9 @@ DEFAULT_ROWS = [
 # time per hole as the hole grows (the third number is the missing points), in a 1M cloud
 HOLE_SIZE_ROWS = [("hole_size", 1_000_000, missing) for missing in (100, 1_000, 10_000, 100_000)]
 SCALE_ROWS = [("fill", 1_000_000, 20), ("fill", 3_000_000, 20), ("fill", 10_000_000, 20)]
+# 500 holes of about 3 spacings' radius in a 295k-point bumpy sphere, with and without detail: the
+# per-hole overhead of the detail stage (target: with detail at most 3x the smooth-only time)
+TINY_ROWS = [("tiny_holes_smooth", 295_000, 500), ("tiny_holes", 295_000, 500)]
 
 
 def run_case(case: str, points: int, holes: int) -> dict:
@@ -76,6 +80,8 @@ def main(argv=None) -> int:
     parser.add_argument("--holes", type=int, help="holes to cut (cases that use holes)")
     parser.add_argument("--scale", action="store_true", help="the 1M / 3M / 10M fill rows (minutes)")
     parser.add_argument("--hole-size", action="store_true", help="one hole of 100 .. 100,000 missing points in 1M")
+    parser.add_argument("--tiny-holes", action="store_true",
+                        help="500 tiny holes in 295k points, smooth only and with detail (minutes)")
     parser.add_argument("--json", type=Path, help="also write the rows as JSON here")
     args = parser.parse_args(argv)
     if not BENCH.exists():
@@ -85,12 +91,17 @@ def main(argv=None) -> int:
         plan = [(case, points, args.holes if args.holes is not None else (0 if case == "geometry" else 20))
                 for case in args.case for points in (args.points or [100_000])]
     else:
-        plan = SCALE_ROWS if args.scale else HOLE_SIZE_ROWS if args.hole_size else DEFAULT_ROWS
+        plan = (SCALE_ROWS if args.scale else HOLE_SIZE_ROWS if args.hole_size else TINY_ROWS if args.tiny_holes
+                else DEFAULT_ROWS)
     rows = []
     for case, points, holes in plan:
         rows.append(run_case(case, points, holes))
         print(f"  {case} {points:,} ({holes} holes): {rows[-1]['total_s']:.2f} s", file=sys.stderr)
     print(table(rows))
+    totals = {row["case"]: row["total_s"] for row in rows if row["points"] == 295_000 and row["holes"] == 500}
+    if "tiny_holes" in totals and "tiny_holes_smooth" in totals:
+        print(f"\n500 tiny holes: with detail {totals['tiny_holes']:.1f} s, smooth only {totals['tiny_holes_smooth']:.1f} s,"
+              f" ratio {totals['tiny_holes'] / totals['tiny_holes_smooth']:.2f} (target at most 3)")
     print("\nStage times in seconds; * = summed over holes (holes run in parallel, so the sum can exceed the"
           " wall time). total = wall time of the case.")
     if args.json:

@@ -354,6 +354,8 @@ class MEND_OT_fill_holes(jobs.JobOperator, bpy.types.Operator):
             target, where = obj, ""
         for note in self._inputs.notes:
             self.report({"INFO"}, note)
+        for warning in getattr(result, "warnings", None) or []:
+            self.report({"WARNING"}, warning)
         failed = [h for h in holes if _hole_field(h, "error")]
         text = f"Filled {len(holes) - len(failed)} hole(s): {added:,} points added{where} ({seconds:.2f} s)"
         if failed:

@@ -135,6 +135,38 @@ std::string runHoleSize(long n, int missing, StageTimer& timer) {
            ", \"holes_filled\": " + std::to_string(result.holes.size());
 }
 
+/// `holes` small round holes (angular radius 0.02 rad, about 3 spacings at 295k points; centres
+/// at least 0.06 rad apart) in a bumpy sphere of n points: the per-hole overhead of each stage.
+HoledCloud tinyHoles(long n, int holes) {
+    std::mt19937 rng(3);
+    std::uniform_real_distribution<double> unit(-1.0, 1.0);
+    std::vector<Eigen::Vector3d> centers;
+    for (int attempt = 0; static_cast<int>(centers.size()) < holes && attempt < 1000 * holes; ++attempt) {
+        const Eigen::Vector3d candidate = Eigen::Vector3d(unit(rng), unit(rng), unit(rng)).normalized();
+        bool apart = true;
+        for (const auto& center : centers) apart &= candidate.dot(center) < std::cos(0.06);
+        if (apart) centers.push_back(candidate);
+    }
+    return sphereWithout(bumpySphere(n, 5), [&](const Eigen::Vector3d& direction) {
+        for (const auto& center : centers)
+            if (direction.dot(center) > std::cos(0.02)) return true;
+        return false;
+    });
+}
+
+std::string runTinyHoles(long n, int holes, StageTimer& timer, bool detail) {
+    const HoledCloud holed = tinyHoles(n, holes);
+    FillOptions options;
+    options.detail = detail;
+    const FillResult result = timedFill(holed, options, timer);
+    const long added = static_cast<long>(result.cloud.size() - result.inputPoints);
+    return "\"holes_filled\": " + std::to_string(result.holes.size()) + ", \"added\": " + std::to_string(added) +
+           ", \"removed\": " + std::to_string(holed.removed);
+}
+
+std::string runTinyHolesDetail(long n, int holes, StageTimer& timer) { return runTinyHoles(n, holes, timer, true); }
+std::string runTinyHolesSmooth(long n, int holes, StageTimer& timer) { return runTinyHoles(n, holes, timer, false); }
+
 std::string runGeometry(long n, int, StageTimer& timer) {
     const RowMatrixX3f points = bumpySphere(n);
     timer.reset();
@@ -157,8 +189,13 @@ std::string runGeometry(long n, int, StageTimer& timer) {
 
 const std::vector<Case>& cases() {
     static const std::vector<Case> all = {
-        {"geometry", runGeometry}, {"detect", runDetectRegular}, {"detect_white", runDetectWhiteNoise},
-        {"fill", runFill},         {"hole_size", runHoleSize},
+        {"geometry", runGeometry},
+        {"detect", runDetectRegular},
+        {"detect_white", runDetectWhiteNoise},
+        {"fill", runFill},
+        {"hole_size", runHoleSize},
+        {"tiny_holes", runTinyHolesDetail},
+        {"tiny_holes_smooth", runTinyHolesSmooth},
     };
     return all;
 }

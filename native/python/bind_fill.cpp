@@ -102,6 +102,9 @@ py::dict resultToDict(FillResult&& result) {
         leftOpen.append(item);
     }
     out["left_open"] = leftOpen;
+    py::list warnings;
+    for (const std::string& warning : result.warnings) warnings.append(warning);
+    out["warnings"] = warnings;
     out["sampling_regularity"] = result.samplingRegularity;
     out["detection_rows"] = result.subsetPoints > 0 ? result.subsetPoints : result.inputPoints;
     return out;
@@ -112,6 +115,7 @@ py::dict resultToDict(FillResult&& result) {
     "a dict with positions (N+M, 3), normals (N+M, 3), attributes [(name, column)] (the input's, extended to the new " \
     "rows, then filled uint8, hole_id int32 and detail float32), holes (per-hole dicts), timings (stage -> seconds), " \
     "spacing, loops_detected, closure, left_open (the loops not filled: id, kind, points, diameter, reason), "         \
+    "warnings (what the caller should know about the input: re-oriented normals, ...), "                               \
     "sampling_regularity and detection_rows."
 
 }  // namespace

@@ -316,24 +316,22 @@ SmoothCompletion smoothStage(const KdTree& tree, const RowMatrixX3f& normals, co
 /// One hole's detail synthesis: its new points [first, first + added) of the completion move
 /// (and get normals of the displaced neighbourhood); the detail values go to `columns`.
 void detailForHole(const PointCloud& input, const KdTree& tree, const RowMatrixX3f& normals,
-                   const InfluenceRegion& region, std::size_t first, const FillOptions& options, FilledHole& hole,
-                   SmoothCompletion& completion, FillColumns& columns, Interrupter* interrupter) {
+                   const InfluenceRegion& region, std::size_t first, const FillOptions& options,
+                   const InputTexture& texture, FilledHole& hole, SmoothCompletion& completion, FillColumns& columns,
+                   Interrupter* interrupter) {
     const Eigen::Index rows = static_cast<Eigen::Index>(hole.patch.added);
     DetailOptions detailOptions = options.detailStage;
     detailOptions.synthesis.seed = deriveSeed(options.seed, SeedStream::Detail, hole.loop.id);
     const RowMatrixX3f smoothPoints = completion.points.middleRows(static_cast<Eigen::Index>(first), rows);
     const RowMatrixX3f smoothNormals = completion.normals.middleRows(static_cast<Eigen::Index>(first), rows);
     const DetailResult detail = synthesizeDetail(input.positions, normals, tree, region.points, smoothPoints,
-                                                 smoothNormals, region.spacing, detailOptions, interrupter);
+                                                 smoothNormals, region.spacing, detailOptions, interrupter, &texture);
     completion.points.middleRows(static_cast<Eigen::Index>(first), rows) = detail.displacedPositions;
     double displacement = 0.0;
     for (Eigen::Index i = 0; i < rows; ++i) {
         columns.newDetail[first + static_cast<std::size_t>(i)] = detail.smoothDetail[static_cast<std::size_t>(i)];
         displacement += std::abs(detail.displacement[static_cast<std::size_t>(i)]);
     }
-    for (std::size_t i = 0; i < input.size(); ++i)
-        if (detail.inputDetailComputed[i])
-            columns.inputDetail[i] = detail.inputDetail[i], columns.inputDetailKnown[i] = 1;
     reestimateNormals(input.positions, tree, completion.points, first, first + hole.patch.added, completion.normals);
     FilledHole::Detail& stats = hole.detail;
     stats.ran = true;
@@ -351,6 +349,33 @@ void detailForHole(const PointCloud& input, const KdTree& tree, const RowMatrixX
     stats.fallback = detail.fallback;
 }
 
+/// The input's detail texture over every region the holes' synthesis reads (detailRegion),
+/// computed in one call: the regions of nearby holes overlap.
+InputTexture sharedTexture(const PointCloud& input, const KdTree& tree, const RowMatrixX3f& normals,
+                           const FillOptions& options, const std::vector<FilledHole>& holes,
+                           const SmoothCompletion& completion, std::vector<StageTiming>& timings,
+                           Interrupter* interrupter) {
+    TimedStage stage(timings, interrupter, "detail texture");
+    std::vector<uint8_t> needed(input.size(), 0);
+    std::size_t first = 0;
+    for (std::size_t h = 0; h < holes.size(); ++h) {
+        const FilledHole& hole = holes[h];
+        const Eigen::Index rows = static_cast<Eigen::Index>(hole.patch.added);
+        if (hole.patch.added > 0 && hole.patch.error.empty()) {
+            const RowMatrixX3f smoothPoints = completion.points.middleRows(static_cast<Eigen::Index>(first), rows);
+            const InfluenceRegion& region = completion.regions[h];
+            for (const PointIndex i :
+                 detailRegion(tree, region.points, smoothPoints, region.spacing, options.detailStage))
+                needed[static_cast<std::size_t>(i)] = 1;
+        }
+        first += hole.patch.added;
+    }
+    std::vector<PointIndex> points;
+    for (std::size_t i = 0; i < needed.size(); ++i)
+        if (needed[i]) points.push_back(static_cast<PointIndex>(i));
+    return computeInputTexture(input.positions, normals, tree, points, options.detailStage.texture, interrupter);
+}
+
 /// Detail synthesis (paper section 5), hole by hole: the new points of a hole move along their
 /// smooth normals by the synthesized relief; input points never move. A hole whose detail
 /// stage fails keeps its smooth patch, with the reason in its stats.
@@ -358,6 +383,9 @@ void detailStage(const PointCloud& input, const KdTree& tree, const RowMatrixX3f
                  std::vector<FilledHole>& holes, SmoothCompletion& completion, FillColumns& columns,
                  std::vector<StageTiming>& timings, Interrupter* interrupter) {
     TimedStage stage(timings, interrupter, "detail synthesis");
+    const InputTexture texture = sharedTexture(input, tree, normals, options, holes, completion, timings, interrupter);
+    for (std::size_t i = 0; i < input.size(); ++i)
+        if (texture.known[i]) columns.inputDetail[i] = texture.detail[i], columns.inputDetailKnown[i] = 1;
     DetailTimings sum;
     std::size_t first = 0;
     for (std::size_t h = 0; h < holes.size(); ++h) {
@@ -365,8 +393,8 @@ void detailStage(const PointCloud& input, const KdTree& tree, const RowMatrixX3f
         const std::size_t last = first + hole.patch.added;
         if (hole.patch.added > 0 && hole.patch.error.empty()) {
             try {
-                detailForHole(input, tree, normals, completion.regions[h], first, options, hole, completion, columns,
-                              interrupter);
+                detailForHole(input, tree, normals, completion.regions[h], first, options, texture, hole, completion,
+                              columns, interrupter);
                 const DetailTimings& t = hole.detail.timings;
                 sum.texture += t.texture, sum.grids += t.grids, sum.units += t.units, sum.synthesis += t.synthesis;
             } catch (const InputError& error) {
@@ -375,7 +403,7 @@ void detailStage(const PointCloud& input, const KdTree& tree, const RowMatrixX3f
         }
         first = last;
     }
-    timings.push_back({"detail texture (sum over holes)", sum.texture});
+
     timings.push_back({"detail source grids (sum over holes)", sum.grids});
     timings.push_back({"detail patching units (sum over holes)", sum.units});
     timings.push_back({"detail optimisation (sum over holes)", sum.synthesis});

@@ -107,6 +107,31 @@ TEST(DetailTexture, BumpHasPositiveDetailAtItsTop) {
     }
 }
 
+TEST(DetailTexture, ValuesDoNotDependOnTheQueryOrderOrBlocks) {
+    // 40,000 queries: the texture is computed in blocks of 16,384, and reversing the query order
+    // moves every block boundary; each point's value must stay bit for bit (its neighbours and
+    // their curvatures are the same).
+    const testing::HeightField bumps = randomBumps(0.01f, 2.0f, 1.0f, 5);
+    const RowMatrixX3f grid = testing::jitteredPlane(200, 0.01f, 0.15f, 6);
+    RowMatrixX3f points = grid;
+    for (Eigen::Index i = 0; i < points.rows(); ++i) points(i, 2) = bumps(points(i, 0), points(i, 1));
+    const KdTree tree(points);
+    const RowMatrixX3f normals = computeOrientedNormals(tree);
+    std::vector<PointIndex> forward(static_cast<std::size_t>(points.rows()));
+    std::iota(forward.begin(), forward.end(), 0);
+    const std::vector<PointIndex> backward(forward.rbegin(), forward.rend());
+    const DetailTexture a = computeDetailTexture(points, normals, tree, forward);
+    const DetailTexture b = computeDetailTexture(points, normals, tree, backward);
+    const std::size_t n = forward.size();
+    std::size_t nonZero = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+        ASSERT_EQ(a.detail[i], b.detail[n - 1 - i]) << i;
+        ASSERT_EQ(a.relief[i], b.relief[n - 1 - i]) << i;
+        nonZero += a.detail[i] != 0.0f ? 1 : 0;
+    }
+    EXPECT_GT(nonZero, n / 2);  // the bumps give a texture, not zeros
+}
+
 // ---------------------------------------------------------------- patching units
 
 TEST(PatchingUnits, CoverEverySmoothPointWithOverlap) {

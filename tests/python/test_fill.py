@@ -77,6 +77,9 @@ def test_fill_rejects_bad_operator_and_unknown_options():
         mend.fill_holes(points, normals, no_such_option=1)
     with pytest.raises(ValueError, match="99"):
         mend.fill_holes(points, normals, holes=[99])
+    for bad in (-1, 2**31, 2**32):  # outside int32: refused with the range, never wrapped
+        with pytest.raises(ValueError, match="from 0 to 2147483647"):
+            mend.fill_holes(points, normals, holes=[bad])
 
 
 def _bumpy_plane_with_hole(radius=9.0, side=80, seed=11):

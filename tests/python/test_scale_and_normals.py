@@ -106,6 +106,11 @@ def test_unoriented_normals_give_the_right_patch(name):
     assert len(radius) > 0
     assert np.abs(radius - 1.0).max() < 0.05, (radius.min(), radius.max())
     assert np.array_equal(result.normals[:n].view(np.uint32), case["normals"].view(np.uint32))
+    assert any("not consistently oriented" in warning for warning in result.warnings), result.warnings
+
+
+def test_api_has_no_warning_for_consistent_normals(unit_fill):
+    assert unit_fill.warnings == []
 
 
 @needs_cli

@@ -24,6 +24,8 @@ __all__ = ["FillResult", "fill_holes"]
 
 #: Columns fill_holes writes itself: an input column of one of these names is replaced.
 OUTPUT_COLUMNS = ("filled", "hole_id", "detail")
+#: Largest loop id (the library numbers loops with int32).
+_MAX_HOLE_ID = 2**31 - 1
 
 
 @dataclass
@@ -54,6 +56,9 @@ class FillResult:
     #: the detected loops that were not filled: dicts with id, kind, points, diameter and reason
     #: (why, and the option that would fill it)
     left_open: list = field(default_factory=list)
+    #: what the caller should know about the input, one sentence each (for example normals
+    #: inconsistently oriented, re-oriented for the computation)
+    warnings: list = field(default_factory=list)
     _ply: object = field(default=None, repr=False)
 
     @property
@@ -115,8 +120,8 @@ def fill_holes(positions, normals=None, attributes: Optional[dict] = None, *, ho
     points = as_points(positions)
     normal_array = None if normals is None else as_normals(normals, len(points))
     ids = [] if holes is None else [int(i) for i in holes]
-    if any(i < 0 for i in ids):
-        raise ValueError(f"hole ids must be non-negative, got {ids}")
+    if any(not 0 <= i <= _MAX_HOLE_ID for i in ids):
+        raise ValueError(f"hole ids are loop numbers from 0 to {_MAX_HOLE_ID}, got {ids}")
     lower = 0.0 if min_diameter is None else float(min_diameter)
     upper = float("inf") if max_diameter is None else float(max_diameter)
     if not 0.0 <= lower <= upper:
@@ -145,6 +150,7 @@ def fill_holes(positions, normals=None, attributes: Optional[dict] = None, *, ho
         detection_rows=int(native["detection_rows"]),
         closure=float(native["closure"]),
         left_open=list(native["left_open"]),
+        warnings=list(native["warnings"]),
         _ply=ply,
     )
 

@@ -20,9 +20,11 @@ namespace {
 // The detail texture is evaluated over the source candidates' ball plus this many grid
 // supports, so that every source grid's neighbourhood has its values.
 constexpr float kDetailMargin = 1.5f;
-// The coarse pass's source grids: at most this many, every k-th of the candidates whose larger
-// support fits in the region around the hole (building them dominates the pass's cost).
-constexpr int kCoarseSourceGrids = 1500;
+// Source candidates are the input points nearest the hole covering this many times the hole's
+// area (its new points' count; a disc of about 7 hole radii around it), at most
+// DetailOptions::maxSourceGrids: the relief nearest the hole is the relevant one, and a small
+// hole's set-up (texture and grids of the candidates) stays proportional to it.
+constexpr double kSourceAreaFactor = 49.0;
 // The displacement fades in from 0 at the input to full at this many unit radii R_C from it
 // (smoothstep): next to the input the true surface is within the patch's own error, while the
 // copied relief there is at most loosely continued from the rim.
@@ -81,12 +83,23 @@ SourceRegion selectRegion(const KdTree& tree, const RowMatrixX3f& smoothPoints,
     const float ballRadius = nearest.distances2.empty() ? 0.0f : std::sqrt(nearest.distances2.back());
     region.detailRadius = ballRadius + kDetailMargin * supportRadius;
     const Neighborhoods detail = tree.radius(centroid, region.detailRadius);
-    std::vector<uint8_t> chosen(tree.size(), 0);
-    for (const PointIndex i : detail.indices) chosen[static_cast<std::size_t>(i)] = 1;
-    for (const PointIndex i : influence) chosen[static_cast<std::size_t>(i)] = 1;
-    for (std::size_t i = 0; i < chosen.size(); ++i)
-        if (chosen[i]) region.detailPoints.push_back(static_cast<PointIndex>(i));
+    region.detailPoints.assign(detail.indices.begin(), detail.indices.end());
+    region.detailPoints.insert(region.detailPoints.end(), influence.begin(), influence.end());
+    std::sort(region.detailPoints.begin(), region.detailPoints.end());
+    region.detailPoints.erase(std::unique(region.detailPoints.begin(), region.detailPoints.end()),
+                              region.detailPoints.end());
     return region;
+}
+
+/// The source candidates of a hole: sized to it (kSourceAreaFactor per new point), at most
+/// maxSourceGrids.
+int sourceCount(const RowMatrixX3f& smoothPoints, const DetailOptions& options) {
+    const double sized = std::ceil(kSourceAreaFactor * double(smoothPoints.rows()));
+    return static_cast<int>(std::min(double(options.maxSourceGrids), sized));
+}
+
+float unitRadius(const DetailOptions& options, double spacing) {
+    return static_cast<float>((options.units.clusterScale + kUnitOverlap) * spacing);
 }
 
 /// The constrained input points followed by the smooth points, with their known values
@@ -113,13 +126,14 @@ class DetailSynthesizer {
           spacing_(spacing),
           options_(options),
           smoothTree_(smoothPoints),
-          supportRadius_(static_cast<float>((options.units.clusterScale + kUnitOverlap) * spacing)),
+          supportRadius_(unitRadius(options, spacing)),
           coarseSupportRadius_(options.coarseClusterScale > 0.0
                                    ? static_cast<float>((options.coarseClusterScale + kUnitOverlap) * spacing)
                                    : 0.0f) {}
 
-    /// Step 1: the detail texture and relief of the input around the hole.
-    void measureInput(DetailResult& result, Interrupter* interrupter);
+    /// Step 1: the detail texture and relief of the input around the hole: `shared`'s where
+    /// given (it must cover detailRegion), else computed here.
+    void measureInput(const InputTexture* shared, DetailResult& result, Interrupter* interrupter);
     /// Step 2: the source grids, fine and (coarse-to-fine) coarse, all oriented along the
     /// influence region's principal axis.
     void buildSources(DetailResult& result, Interrupter* interrupter);
@@ -150,7 +164,8 @@ class DetailSynthesizer {
     const KdTree smoothTree_;
     const float supportRadius_, coarseSupportRadius_;  ///< R_C of the fine and the coarse units
     SourceRegion region_;
-    std::vector<float> relief_;  ///< per input point: relief height (where evaluated)
+    InputTexture ownTexture_;                ///< computed here when no shared texture is given
+    const InputTexture* texture_ = nullptr;  ///< the input's detail and relief in use
     TextureGridOptions gridOptions_;
     TextureSynthesisOptions synthesisOptions_;
     TextureGrids sources_, coarseSources_;
@@ -158,17 +173,20 @@ class DetailSynthesizer {
     PatchingUnits units_;
 };
 
-void DetailSynthesizer::measureInput(DetailResult& result, Interrupter* interrupter) {
+void DetailSynthesizer::measureInput(const InputTexture* shared, DetailResult& result, Interrupter* interrupter) {
     const auto start = std::chrono::steady_clock::now();
-    region_ = selectRegion(inputTree_, smoothPoints_, influence_, options_.maxSourceGrids, supportRadius_);
-    const DetailTexture texture = computeDetailTexture(inputPositions_, inputNormals_, inputTree_, region_.detailPoints,
-                                                       options_.texture, interrupter);
-    relief_.assign(static_cast<std::size_t>(inputPositions_.rows()), 0.0f);
-    for (std::size_t r = 0; r < region_.detailPoints.size(); ++r) {
-        const std::size_t i = static_cast<std::size_t>(region_.detailPoints[r]);
-        result.inputDetail[i] = texture.detail[r];
-        result.inputDetailComputed[i] = 1;
-        relief_[i] = texture.relief[r];
+    region_ = selectRegion(inputTree_, smoothPoints_, influence_, sourceCount(smoothPoints_, options_), supportRadius_);
+    if (shared) {
+        if (shared->detail.size() != static_cast<std::size_t>(inputPositions_.rows()))
+            throw InputError("synthesizeDetail: the shared input texture has another size than the input");
+        for (const PointIndex i : region_.detailPoints)
+            if (!shared->known[static_cast<std::size_t>(i)])
+                throw InputError("synthesizeDetail: the shared input texture does not cover the hole's region");
+        texture_ = shared;
+    } else {
+        ownTexture_ = computeInputTexture(inputPositions_, inputNormals_, inputTree_, region_.detailPoints,
+                                          options_.texture, interrupter);
+        texture_ = &ownTexture_;
     }
     result.timings.texture = secondsSince(start);
 }
@@ -194,8 +212,8 @@ void DetailSynthesizer::buildSources(DetailResult& result, Interrupter* interrup
         gridOptions_.frameReference = axis;
         synthesisOptions_.frameReference = axis;
     }
-    const std::vector<const float*> channels{result.inputDetail.data(),
-                                             relief_.data()};  // kDetailChannel, kReliefChannel
+    const std::vector<const float*> channels{texture_->detail.data(),
+                                             texture_->relief.data()};  // kDetailChannel, kReliefChannel
     sources_ = buildTextureGrids(inputPositions_, inputNormals_, inputTree_, clearCenters(supportRadius_),
                                  supportRadius_, channels, gridOptions_, interrupter);
     result.sourceGridCount = static_cast<int>(sources_.size());
@@ -204,7 +222,9 @@ void DetailSynthesizer::buildSources(DetailResult& result, Interrupter* interrup
     if (coarseSupportRadius_ > 0.0f) {
         // Centres whose larger support lies inside the region whose detail is known (so the
         // texture costs nothing more), clear of the hole by that support, then every k-th of
-        // them (nearest the hole first) down to kCoarseSourceGrids: the large grids overlap.
+        // them (nearest the hole first) down to as many as cover the candidates' area as
+        // densely as the fine grids do (the fine count times the ratio of the supports' areas:
+        // 1500 for 6000 at the default scales; building them dominates the pass's cost).
         // None (a hole too large for the region): the fine pass alone.
         std::vector<PointIndex> clear;
         const float clearance2 = 2.0f * coarseSupportRadius_ * coarseSupportRadius_;
@@ -212,7 +232,10 @@ void DetailSynthesizer::buildSources(DetailResult& result, Interrupter* interrup
         for (std::size_t c = 0; c < region_.candidates.size() && region_.candidateDistances[c] <= reach; ++c)
             if (smoothTree_.nearest(inputPositions_.row(region_.candidates[c]).transpose()).second > clearance2)
                 clear.push_back(region_.candidates[c]);
-        const std::size_t cap = static_cast<std::size_t>(kCoarseSourceGrids);
+        const double areaRatio =
+            double(supportRadius_) * supportRadius_ / (double(coarseSupportRadius_) * coarseSupportRadius_);
+        const std::size_t cap = std::max<std::size_t>(
+            1, static_cast<std::size_t>(std::ceil(areaRatio * double(region_.candidates.size()))));
         const std::size_t stride = std::max<std::size_t>(1, (clear.size() + cap - 1) / cap);
         std::vector<PointIndex> coarseCenters;
         for (std::size_t c = 0; c < clear.size(); c += stride) coarseCenters.push_back(clear[c]);
@@ -463,10 +486,37 @@ void DetailSynthesizer::displace(const TextureSynthesisResult& synthesis, Detail
 
 }  // namespace
 
+InputTexture computeInputTexture(const RowMatrixX3f& positions, const RowMatrixX3f& normals, const KdTree& tree,
+                                 const std::vector<PointIndex>& points, const DetailTextureOptions& options,
+                                 Interrupter* interrupter) {
+    InputTexture texture;
+    const std::size_t count = static_cast<std::size_t>(positions.rows());
+    texture.detail.assign(count, 0.0f);
+    texture.relief.assign(count, 0.0f);
+    texture.known.assign(count, 0);
+    if (points.empty()) return texture;
+    const DetailTexture values = computeDetailTexture(positions, normals, tree, points, options, interrupter);
+    for (std::size_t r = 0; r < points.size(); ++r) {
+        const std::size_t i = static_cast<std::size_t>(points[r]);
+        texture.detail[i] = values.detail[r];
+        texture.relief[i] = values.relief[r];
+        texture.known[i] = 1;
+    }
+    return texture;
+}
+
+std::vector<PointIndex> detailRegion(const KdTree& inputTree, const std::vector<PointIndex>& influenceRegion,
+                                     const RowMatrixX3f& smoothPoints, double spacing, const DetailOptions& options) {
+    if (smoothPoints.rows() == 0 || inputTree.size() < 16) return {};
+    return selectRegion(inputTree, smoothPoints, influenceRegion, sourceCount(smoothPoints, options),
+                        unitRadius(options, spacing))
+        .detailPoints;
+}
+
 DetailResult synthesizeDetail(const RowMatrixX3f& inputPositions, const RowMatrixX3f& inputNormals,
                               const KdTree& inputTree, const std::vector<PointIndex>& influenceRegion,
                               const RowMatrixX3f& smoothPoints, const RowMatrixX3f& smoothNormals, double spacing,
-                              const DetailOptions& options, Interrupter* interrupter) {
+                              const DetailOptions& options, Interrupter* interrupter, const InputTexture* texture) {
     StageScope stage(interrupter, "detail synthesis");
     const auto start = std::chrono::steady_clock::now();
     const std::size_t inputCount = static_cast<std::size_t>(inputPositions.rows());
@@ -482,15 +532,13 @@ DetailResult synthesizeDetail(const RowMatrixX3f& inputPositions, const RowMatri
 
     DetailResult result;
     result.displacedPositions = smoothPoints;
-    result.inputDetail.assign(inputCount, 0.0f);
-    result.inputDetailComputed.assign(inputCount, 0);
     result.smoothDetail.assign(smoothCount, 0.0f);
     result.smoothRelief.assign(smoothCount, 0.0f);
     result.displacement.assign(smoothCount, 0.0f);
     if (smoothCount == 0 || inputCount < 16) return result;
     DetailSynthesizer synthesizer(inputPositions, inputNormals, inputTree, influenceRegion, smoothPoints, smoothNormals,
                                   spacing, options);
-    synthesizer.measureInput(result, interrupter);
+    synthesizer.measureInput(texture, result, interrupter);
     synthesizer.buildSources(result, interrupter);
     synthesizer.buildTargets(result, interrupter);
     const TextureSynthesisResult synthesis = synthesizer.synthesize(result, interrupter);

@@ -34,13 +34,16 @@ double standardDeviation(const double* values, int count) {
     return std::sqrt(var / count);
 }
 
+// Queries are processed in blocks of this many, so that the wide neighbourhoods (baseK per
+// query) are held for one block only; the narrow ones (k) are kept for the second pass.
+constexpr std::size_t kQueryBlock = 16384;
+
 /// What both passes of computeDetailTexture read: the cloud, the query points (query i is point
-/// queries[i]) and their neighbours, nearest first, the point itself among them.
+/// queries[i]) and their options.
 struct TextureInputs {
     const RowMatrixX3f& positions;
     const RowMatrixX3f& normals;
     const std::vector<PointIndex>& queries;
-    const Neighborhoods& neighbors;
     const DetailTextureOptions& options;
     std::vector<int32_t> queryOf;  ///< per point of the cloud: its query, or -1
 
@@ -51,14 +54,15 @@ struct TextureInputs {
 /// Pass 1 at query i: the small quadric's mean curvature and the wide base quadric (its height
 /// at the point is the relief), both fitted to the neighbours that face the point's way (the far
 /// side of a thin part, within the base fit's neighbours, would put the fit between the sheets).
-void fitQuadrics(const TextureInputs& in, std::size_t i, std::vector<Eigen::Vector3d>& local,
-                 std::vector<PointIndex>& sameSheet, DetailTexture& result, HeightQuadric& base) {
+/// `ids`: its `neighborCount` neighbours, nearest first, the point itself among them.
+void fitQuadrics(const TextureInputs& in, std::size_t i, const PointIndex* ids, int neighborCount,
+                 std::vector<Eigen::Vector3d>& local, std::vector<PointIndex>& sameSheet, DetailTexture& result,
+                 HeightQuadric& base) {
     const Eigen::Vector3d normal = in.normal(i);
     if (normal.squaredNorm() < 1e-12) return;
     sameSheet.clear();
-    for (int64_t j = in.neighbors.begin(i); j < in.neighbors.end(i); ++j)
-        if (in.normals.row(in.neighbors.indices[j]).cast<double>().dot(normal) >= 0.0)
-            sameSheet.push_back(in.neighbors.indices[j]);
+    for (int j = 0; j < neighborCount; ++j)
+        if (in.normals.row(ids[j]).cast<double>().dot(normal) >= 0.0) sameSheet.push_back(ids[j]);
     const int count = static_cast<int>(sameSheet.size());
     localCoordinates(in.positions, in.position(i), tangentFrame(normal.normalized()), sameSheet.data(), count, local);
     if (const auto small = fitLocalQuadric(local.data(), std::min(count, kCurvatureK), true))
@@ -75,14 +79,13 @@ void fitQuadrics(const TextureInputs& in, std::size_t i, std::vector<Eigen::Vect
 /// of the sphere enclosing the neighbours), w_s of the normal offset (sigma_s their spread),
 /// w_h of the curvature difference (sigma_k their spread), growing from 1 towards 2: the
 /// paper's stated intent, its printed formula being garbled. Neighbours that are not queries
-/// take the point's own curvature.
-float detailAt(const TextureInputs& in, std::size_t i, const DetailTexture& pass1, const HeightQuadric& base,
-               std::vector<Eigen::Vector3d>& local, std::vector<double>& offsets, std::vector<double>& curvatures) {
+/// take the point's own curvature. `ids`: its `count` (at most k) nearest neighbours.
+float detailAt(const TextureInputs& in, std::size_t i, const PointIndex* ids, int count, const DetailTexture& pass1,
+               const HeightQuadric& base, std::vector<Eigen::Vector3d>& local, std::vector<double>& offsets,
+               std::vector<double>& curvatures) {
     const Eigen::Vector3d normal = in.normal(i);
     if (normal.squaredNorm() < 1e-12) return 0.0f;
-    const int count = std::min(static_cast<int>(in.neighbors.count(i)), in.options.k);
     if (count < 1) return 0.0f;
-    const PointIndex* ids = &in.neighbors.indices[in.neighbors.begin(i)];
     localCoordinates(in.positions, in.position(i), tangentFrame(normal.normalized()), ids, count, local);
     offsets.resize(static_cast<std::size_t>(count));
     curvatures.resize(static_cast<std::size_t>(count));
@@ -150,25 +153,37 @@ DetailTexture computeDetailTexture(const RowMatrixX3f& positions, const RowMatri
     // One kNN query serves all three neighbourhoods (neighbours come nearest first). The point
     // itself is one of its k neighbours (distance 0, weight 1), like the centre pixel of a
     // bilateral filter: it damps c by about a seventh.
-    const Neighborhoods neighbors = tree.knn(queryPositions, std::max({options.k, kCurvatureK, options.baseK}));
-    throwIfInterrupted(interrupter, 20);
-    TextureInputs in{positions, normals, queries,
-                     neighbors, options, std::vector<int32_t>(static_cast<std::size_t>(total), -1)};
+    TextureInputs in{positions, normals, queries, options, std::vector<int32_t>(static_cast<std::size_t>(total), -1)};
     for (std::size_t i = 0; i < n; ++i) in.queryOf[static_cast<std::size_t>(queries[i])] = static_cast<int32_t>(i);
-
+    const int wide = std::max({options.k, kCurvatureK, options.baseK});
+    const std::size_t k = static_cast<std::size_t>(options.k);
+    std::vector<PointIndex> narrow(n * k);  // per query its k nearest (pass 2)
+    std::vector<int> narrowCount(n, 0);
     std::vector<HeightQuadric> base(n);
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 256), [&](const auto& range) {
-        std::vector<Eigen::Vector3d> local;
-        std::vector<PointIndex> sameSheet;
-        for (std::size_t i = range.begin(); i != range.end(); ++i)
-            fitQuadrics(in, i, local, sameSheet, result, base[i]);
-    });
-    throwIfInterrupted(interrupter, 60);
+    for (std::size_t first = 0; first < n; first += kQueryBlock) {
+        const std::size_t blockSize = std::min(kQueryBlock, n - first);
+        const Neighborhoods neighbors = tree.knn(
+            queryPositions.middleRows(static_cast<Eigen::Index>(first), static_cast<Eigen::Index>(blockSize)), wide);
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, blockSize, 256), [&](const auto& range) {
+            std::vector<Eigen::Vector3d> local;
+            std::vector<PointIndex> sameSheet;
+            for (std::size_t b = range.begin(); b != range.end(); ++b) {
+                const std::size_t i = first + b;
+                const PointIndex* ids = &neighbors.indices[static_cast<std::size_t>(neighbors.begin(b))];
+                const int count = static_cast<int>(neighbors.count(b));
+                fitQuadrics(in, i, ids, count, local, sameSheet, result, base[i]);
+                narrowCount[i] = std::min(count, options.k);
+                std::copy(ids, ids + narrowCount[i], narrow.begin() + static_cast<std::ptrdiff_t>(i * k));
+            }
+        });
+        throwIfInterrupted(interrupter, static_cast<int>(10 + 50 * (first + blockSize) / n));
+    }
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 256), [&](const auto& range) {
         std::vector<Eigen::Vector3d> local;
         std::vector<double> offsets, curvatures;
         for (std::size_t i = range.begin(); i != range.end(); ++i)
-            result.detail[i] = detailAt(in, i, result, base[i], local, offsets, curvatures);
+            result.detail[i] =
+                detailAt(in, i, &narrow[i * k], narrowCount[i], result, base[i], local, offsets, curvatures);
     });
     throwIfInterrupted(interrupter, 100);
     return result;

@@ -40,10 +40,11 @@ struct DetailOptions {
     /// come out calmer than its sources; raising it costs accuracy where the copied relief does
     /// not match the truth's phase.
     double maxAmplitudeGain = 1.0;
-    /// Source grids are taken among this many input points nearest the hole's centroid (all
-    /// points when the cloud is smaller): local sources are the relevant ones, and the stage's
-    /// cost stays independent of the cloud's size. More gives the synthesis more to choose
-    /// from at a linear cost.
+    /// Source grids are taken among at most this many input points nearest the hole's centroid
+    /// (all points when the cloud is smaller; 49 per new point for a small hole: the scan
+    /// within about 7 hole radii): local sources are the relevant ones, and the stage's cost
+    /// stays independent of the cloud's size. More gives the synthesis more to choose from at a
+    /// linear cost.
     int maxSourceGrids = 6000;
 };
 
@@ -62,10 +63,6 @@ struct DetailResult {
     std::vector<float> displacement;
     /// p' = p + displacement * n, one row per smooth point.
     RowMatrixX3f displacedPositions;
-    /// Detail texture of every input point; 0 outside the evaluated region around the hole
-    /// (inputDetailComputed tells which were evaluated).
-    std::vector<float> inputDetail;
-    std::vector<uint8_t> inputDetailComputed;
     /// Factor of the amplitude bound (1 = not bounded).
     double amplitudeScale = 1.0;
     /// Mean |L d| / spacing of the final displacement: its low-pass part over 5 spacings
@@ -84,6 +81,26 @@ struct DetailResult {
     DetailTimings timings;
 };
 
+/// The detail texture and relief height of input points, one entry per input point (0 where
+/// `known` is 0): what the detail stage reads around a hole, computed once for many holes.
+struct InputTexture {
+    std::vector<float> detail;   ///< detail texture c (DetailTexture::detail)
+    std::vector<float> relief;   ///< relief height (DetailTexture::relief), length units
+    std::vector<uint8_t> known;  ///< 1 where evaluated
+};
+
+/// The texture of `points` (input indices) of the cloud, evaluated in one call.
+InputTexture computeInputTexture(const RowMatrixX3f& positions, const RowMatrixX3f& normals, const KdTree& tree,
+                                 const std::vector<PointIndex>& points, const DetailTextureOptions& options = {},
+                                 Interrupter* interrupter = nullptr);
+
+/// The input points (sorted) whose texture synthesizeDetail reads for one hole: its source
+/// candidates' ball with their grids' support, and the influence region. Arguments as for
+/// synthesizeDetail.
+std::vector<PointIndex> detailRegion(const KdTree& inputTree, const std::vector<PointIndex>& influenceRegion,
+                                     const RowMatrixX3f& smoothPoints, double spacing,
+                                     const DetailOptions& options = {});
+
 /// Synthesizes detail over the smooth completion of one hole.
 /// @param[in] inputPositions, inputNormals the scan (unit, oriented normals)
 /// @param[in] inputTree        kd-tree over inputPositions
@@ -92,9 +109,12 @@ struct DetailResult {
 /// @param[in] spacing          |E|, mean nearest-neighbour distance of the input
 /// @param[in] options          stage options (defaults scale with spacing)
 /// @param[in] interrupter      progress / cancel (may be null)
+/// @param[in] texture          the input's texture covering detailRegion (shared by the holes of
+///                             one fill), or null: computed here over detailRegion
 DetailResult synthesizeDetail(const RowMatrixX3f& inputPositions, const RowMatrixX3f& inputNormals,
                               const KdTree& inputTree, const std::vector<PointIndex>& influenceRegion,
                               const RowMatrixX3f& smoothPoints, const RowMatrixX3f& smoothNormals, double spacing,
-                              const DetailOptions& options = {}, Interrupter* interrupter = nullptr);
+                              const DetailOptions& options = {}, Interrupter* interrupter = nullptr,
+                              const InputTexture* texture = nullptr);
 
 }  // namespace mend
