@@ -69,6 +69,14 @@ void printFilled(const FillResult& result) {
                     hole.patch.rbfLevels, hole.detail.iterations, energyDrop, hole.detail.meanDisplacement,
                     status.c_str());
     }
+    // The detail amplitude each hole got and why (relief measured, or none), and any fallback.
+    for (const FilledHole& hole : result.holes) {
+        if (!hole.detail.ran) continue;
+        std::printf("detail of hole %d: %s\n", hole.loop.id, hole.detail.amplitude.c_str());
+        if (!hole.detail.fallback.empty())
+            std::printf("detail of hole %d fell back to the smooth patch: %s\n", hole.loop.id,
+                        hole.detail.fallback.c_str());
+    }
 }
 
 /// The fill's own arguments: --holes, --min-diameter, --max-diameter.

@@ -111,3 +111,25 @@ def test_the_blender_script_shows_the_registry():
         assert action.help == f"default {entry['default_text']}; {entry['range_text']}. {entry['help']}"
         if entry["kind"] == "choice":
             assert tuple(action.choices) == tuple(entry["choices"])
+
+
+@needs_cli
+def test_the_command_line_says_each_holes_detail_amplitude_and_why(tmp_path):
+    # `mend fill` prints, per hole with detail, the amplitude chosen and why (relief measured, or
+    # none), as the API's detail_amplitude gives it for the same cloud.
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    import bad_input_corpus as corpus  # noqa: PLC0415
+
+    case = corpus.sphere_with_hole()
+    source = tmp_path / "in.ply"
+    corpus.write_cloud_ply(source, case)
+    run = subprocess.run([str(CLI), "fill", str(source), "-o", str(tmp_path / "out.ply"), "-q"],
+                         capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stderr
+    lines = [line for line in run.stdout.splitlines() if line.startswith("detail of hole")]
+    result = mend.fill_holes(case["positions"], case["normals"])
+    detailed = [hole for hole in result.holes if hole["detail"]]
+    assert detailed and len(lines) == len(detailed), run.stdout
+    for hole in detailed:
+        assert hole["detail_amplitude"].startswith(("relief measured", "none:")), hole["detail_amplitude"]
+        assert f"detail of hole {hole['id']}: {hole['detail_amplitude']}" in lines, run.stdout
