@@ -37,6 +37,26 @@ TEST(NormalsOrientation, ContradictedFractionMeasuresTheFlippedShare) {
     }
 }
 
+TEST(NormalsOrientation, TheSampledCheckMeasuresWhatTheFullOneDoes) {
+    // Below kOrientationSample points every row is checked: the same figure as the full check;
+    // above, a sample of about 65k rows measures the flipped share within 0.003 of the full one
+    // (binomial standard error about 0.001 at 10%).
+    std::mt19937 random(9);
+    for (int n : {4000, 400000}) {
+        RowMatrixX3f points, normals;
+        sphere(n, points, normals);
+        std::bernoulli_distribution flip(0.1);
+        for (Eigen::Index i = 0; i < normals.rows(); ++i)
+            if (flip(random)) normals.row(i) *= -1.0f;
+        const KdTree tree(points);
+        const double full = contradictedFraction(normals, tree.knnSelf(10));
+        const double sampled = sampledContradictedFraction(tree, normals, 10);
+        if (n < static_cast<int>(kOrientationSample)) EXPECT_EQ(sampled, full) << n;
+        else EXPECT_NEAR(sampled, full, 0.003) << n;
+        EXPECT_GT(full, 0.05) << n;
+    }
+}
+
 TEST(NormalsOrientation, ConsistentNormalsAreUsedAsGiven) {
     RowMatrixX3f points, normals;
     sphere(3000, points, normals);

@@ -176,6 +176,39 @@ double contradictedFraction(const RowMatrixX3f& normals, const Neighborhoods& ne
     return double(contradicted) / double(n);
 }
 
+double sampledContradictedFraction(const KdTree& tree, const RowMatrixX3f& normals, int k) {
+    const std::size_t n = tree.size();
+    if (n < 2 || static_cast<std::size_t>(normals.rows()) != n) return 0.0;
+    const std::size_t stride = std::max<std::size_t>(1, n / kOrientationSample);
+    const std::size_t count = (n + stride - 1) / stride;
+    RowMatrixX3f queries(static_cast<Eigen::Index>(count), 3), sampleNormals(static_cast<Eigen::Index>(count), 3);
+    for (std::size_t s = 0; s < count; ++s) {
+        queries.row(static_cast<Eigen::Index>(s)) = tree.points().row(static_cast<Eigen::Index>(s * stride));
+        sampleNormals.row(static_cast<Eigen::Index>(s)) = normals.row(static_cast<Eigen::Index>(s * stride));
+    }
+    // Each sampled point's k nearest others: its k + 1 nearest without itself (the last of them
+    // when it is not among them, a coincident point having taken its place).
+    const Neighborhoods withSelf = tree.knn(queries, k + 1);
+    std::size_t contradicted = 0;
+    for (std::size_t s = 0; s < count; ++s) {
+        const PointIndex self = static_cast<PointIndex>(s * stride);
+        const int64_t begin = withSelf.begin(s), end = withSelf.end(s);
+        int64_t skip = end - 1;
+        for (int64_t e = begin; e < end; ++e)
+            if (withSelf.indices[static_cast<std::size_t>(e)] == self) skip = e;
+        int against = 0, along = 0;
+        for (int64_t e = begin; e < end; ++e) {
+            if (e == skip) continue;
+            const float dot = sampleNormals.row(static_cast<Eigen::Index>(s))
+                                  .dot(normals.row(withSelf.indices[static_cast<std::size_t>(e)]));
+            against += dot < 0.0f;
+            along += dot > 0.0f;
+        }
+        contradicted += against > along;
+    }
+    return double(contradicted) / double(count);
+}
+
 RowMatrixX3f normalsForComputation(const KdTree& tree, const RowMatrixX3f& given, const NormalOptions& options,
                                    Interrupter* interrupter, bool* estimated, NormalsCheck* check) {
     const bool usable = normalsUsable(given, tree.size());
@@ -183,13 +216,12 @@ RowMatrixX3f normalsForComputation(const KdTree& tree, const RowMatrixX3f& given
     if (!usable) return computeOrientedNormals(tree, options, interrupter);
     RowMatrixX3f normals = given.rowwise().normalized();
     if (tree.size() < 2) return normals;
-    const Neighborhoods neighbors = tree.knnSelf(std::max(1, options.orientK));
-    const double contradicted = contradictedFraction(normals, neighbors);
+    const double contradicted = sampledContradictedFraction(tree, normals, std::max(1, options.orientK));
     if (check) check->contradicted = contradicted;
     if (!(contradicted > kMaxContradictedNormals)) return normals;
     // Inconsistent: orient them by propagation, then give the whole cloud the sign most of the
     // given normals agree with (propagation alone points the highest point up).
-    orientNormals(tree.points(), neighbors, normals, options.orientK, interrupter);
+    orientNormals(tree.points(), tree.knnSelf(std::max(1, options.orientK)), normals, options.orientK, interrupter);
     double agreement = 0.0;
     for (Eigen::Index i = 0; i < normals.rows(); ++i) agreement += normals.row(i).dot(given.row(i)) > 0.0f ? 1 : -1;
     if (agreement < 0.0) normals = -normals;

@@ -43,6 +43,15 @@ bool normalsUsable(const RowMatrixX3f& normals, std::size_t points);
 /// about the flipped fraction when a few are flipped at random (0.37 for random signs).
 double contradictedFraction(const RowMatrixX3f& normals, const Neighborhoods& neighbors);
 
+/// The orientation check samples at most about this many points (every n / kOrientationSample-th
+/// row): the fraction is then known to within about 0.1% (binomial standard error at 2%), far
+/// inside the margin of kMaxContradictedNormals, at a cost independent of the cloud's size.
+inline constexpr std::size_t kOrientationSample = 65536;
+
+/// contradictedFraction over the sample of rows above, with each sampled point's k nearest
+/// other points of the tree (normals: one per tree point).
+double sampledContradictedFraction(const KdTree& tree, const RowMatrixX3f& normals, int k);
+
 /// Above this contradicted fraction (of the orientK nearest neighbours) given normals are not
 /// trusted as oriented. Consistent normals give 0 on smooth surfaces; creases sharper than 90
 /// degrees and parts thinner than a spacing give some (up to 0.9% on the real models of the
