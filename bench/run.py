@@ -5,6 +5,7 @@ that its peak memory is its own, and prints a markdown table.
     /usr/bin/python3 bench/run.py                 # the default table
     /usr/bin/python3 bench/run.py --case geometry --points 100000 1000000
     /usr/bin/python3 bench/run.py --json out/bench/speed.json
+    /usr/bin/python3 bench/run.py --readme        # the default table, also into README.md
 
 Targets (this 2-core machine): kNN(16) + normals + curvature on 1M points < 2 s; detection on
 1M points with 20 holes < 3 s; 10M points detect + fill with detail < 60 s and < 100 bytes a point
@@ -14,7 +15,10 @@ Targets (this 2-core machine): kNN(16) + normals + curvature on 1M points < 2 s;
 from __future__ import annotations
 
 import argparse
+import datetime
 import json
+import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -30,6 +34,8 @@ DEFAULT_ROWS = [
     ("detect_white", 1_000_000, 20),
     ("fill", 134_000, 1),
     ("fill", 1_000_000, 20),
+    ("tiny_holes_smooth", 295_000, 500),
+    ("tiny_holes", 295_000, 500),
 ]
 # time per hole as the hole grows (the third number is the missing points), in a 1M cloud
 HOLE_SIZE_ROWS = [("hole_size", 1_000_000, missing) for missing in (100, 1_000, 10_000, 100_000)]
@@ -73,6 +79,20 @@ def table(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
+def write_readme(text: str, arguments: str) -> None:
+    """The table, with the date, machine and command, between <!-- speed:begin --> and
+    <!-- speed:end --> in README.md."""
+    readme = REPO / "README.md"
+    command = "/usr/bin/python3 bench/run.py" + (f" {arguments}" if arguments else "")
+    block = (f"<!-- speed:begin -->\nMeasured {datetime.date.today().isoformat()} on this {os.cpu_count()}-core machine"
+             f" (`{command}`; `*` = summed over holes, which run in parallel):\n\n{text}\n<!-- speed:end -->")
+    content = readme.read_text()
+    updated, count = re.subn(r"<!-- speed:begin -->.*?<!-- speed:end -->", lambda _: block, content, flags=re.S)
+    if count != 1:
+        raise RuntimeError("README.md has no <!-- speed:begin --> ... <!-- speed:end --> block")
+    readme.write_text(updated)
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--case", action="append", help="case to run (repeatable); default: all default cases")
@@ -83,6 +103,8 @@ def main(argv=None) -> int:
     parser.add_argument("--tiny-holes", action="store_true",
                         help="500 tiny holes in 295k points, smooth only and with detail (minutes)")
     parser.add_argument("--json", type=Path, help="also write the rows as JSON here")
+    parser.add_argument("--readme", action="store_true",
+                        help="also write the table between README.md's speed markers")
     args = parser.parse_args(argv)
     if not BENCH.exists():
         print(f"{BENCH} is missing: run scripts/setup.sh first", file=sys.stderr)
@@ -97,11 +119,15 @@ def main(argv=None) -> int:
     for case, points, holes in plan:
         rows.append(run_case(case, points, holes))
         print(f"  {case} {points:,} ({holes} holes): {rows[-1]['total_s']:.2f} s", file=sys.stderr)
-    print(table(rows))
+    text = table(rows)
     totals = {row["case"]: row["total_s"] for row in rows if row["points"] == 295_000 and row["holes"] == 500}
     if "tiny_holes" in totals and "tiny_holes_smooth" in totals:
-        print(f"\n500 tiny holes: with detail {totals['tiny_holes']:.1f} s, smooth only {totals['tiny_holes_smooth']:.1f} s,"
-              f" ratio {totals['tiny_holes'] / totals['tiny_holes_smooth']:.2f} (target at most 3)")
+        text += (f"\n\n500 tiny holes: with detail {totals['tiny_holes']:.1f} s, smooth only"
+                 f" {totals['tiny_holes_smooth']:.1f} s, ratio {totals['tiny_holes'] / totals['tiny_holes_smooth']:.2f}"
+                 " (target at most 3)")
+    print(text)
+    if args.readme:
+        write_readme(text, " ".join(sys.argv[1:] if argv is None else argv))
     print("\nStage times in seconds; * = summed over holes (holes run in parallel, so the sum can exceed the"
           " wall time). total = wall time of the case.")
     if args.json:
