@@ -35,6 +35,7 @@ PointCloud framedCloud(const PointCloud& input, const ComputingFrame& frame) {
 DetectionResult detectionInFrame(DetectionResult detection, const ComputingFrame& frame) {
     detection.spacing /= frame.scale;
     for (HoleLoop& loop : detection.loops) loopToFrame(loop, frame);
+    detection.tree.reset();  // built over the scene's positions
     return detection;
 }
 
@@ -121,6 +122,7 @@ DetectionResult detectHolesScaleFree(const PointCloud& cloud, const DetectOption
     DetectionResult detection = detectHoles(framed, options, interrupter);
     detection.spacing *= frame.scale;
     for (HoleLoop& loop : detection.loops) frames::loopToScene(loop, frame);
+    detection.tree.reset();  // built over the framed positions
     return detection;
 }
 

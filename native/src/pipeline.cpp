@@ -269,11 +269,14 @@ struct FillColumns {
 
 /// The kd-tree and the normals the stages compute with: the input's own when usable (they are
 /// output as they are), else the ones detection estimated, else estimated now.
-std::unique_ptr<KdTree> prepareGeometry(const PointCloud& input, const DetectionResult& detection,
-                                        const FillOptions& options, RowMatrixX3f& normals, FillResult& result,
-                                        Interrupter* interrupter) {
+std::shared_ptr<const KdTree> prepareGeometry(const PointCloud& input, const DetectionResult& detection,
+                                              const FillOptions& options, RowMatrixX3f& normals, FillResult& result,
+                                              Interrupter* interrupter) {
     TimedStage stage(result.timings, interrupter, "neighbours");
-    auto tree = std::make_unique<KdTree>(input.positions);
+    // Detection's own tree when it was built over these very positions (the same call).
+    const bool sameRows = detection.tree && detection.tree->size() == input.size() &&
+                          detection.tree->points().cwiseEqual(input.positions).all();
+    auto tree = sameRows ? detection.tree : std::make_shared<const KdTree>(input.positions);
     if (detection.normalsEstimated && detection.estimatedNormals.rows() == input.positions.rows()) {
         normals = detection.estimatedNormals;  // detection estimated them already
         return tree;
@@ -498,7 +501,7 @@ FillResult fillInFrame(const PointCloud& input, const DetectionResult& detection
     std::vector<StageTiming>& timings = result.timings;
 
     RowMatrixX3f normals;  // what the stages compute with
-    const std::unique_ptr<KdTree> tree = prepareGeometry(input, detection, options, normals, result, interrupter);
+    const std::shared_ptr<const KdTree> tree = prepareGeometry(input, detection, options, normals, result, interrupter);
     std::vector<int32_t> chosen;
     {
         TimedStage stage(timings, interrupter, "select holes");

@@ -107,10 +107,11 @@ DetectionResult detectHoles(const PointCloud& cloud, const DetectOptions& option
     validateInput(cloud, options);
     DetectionResult result;
 
-    const KdTree tree = [&] {
+    const std::shared_ptr<const KdTree> sharedTree = [&] {
         StageScope stage(interrupter, "kd-tree");
-        return KdTree(cloud.positions);
+        return std::make_shared<const KdTree>(cloud.positions);
     }();
+    const KdTree& tree = *sharedTree;
     // Missing, zero or non-finite normals are estimated; the cloud's own are left untouched.
     RowMatrixX3f normals =
         normalsForComputation(tree, cloud.normals, options.normals, interrupter, &result.normalsEstimated);
@@ -150,6 +151,7 @@ DetectionResult detectHoles(const PointCloud& cloud, const DetectOptions& option
     result.holeId = holeIdsPerPoint(result.loops, cloud.size());
     result.probability = std::move(field.probability);
     if (result.normalsEstimated) result.estimatedNormals = std::move(normals);
+    result.tree = sharedTree;
     return result;
 }
 

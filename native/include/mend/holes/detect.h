@@ -8,6 +8,7 @@
 #include "mend/holes/sampling_regularity.h"
 #include "mend/point_cloud.h"
 
+#include <memory>
 #include <vector>
 
 namespace mend {
@@ -43,6 +44,10 @@ struct DetectionResult {
     /// of the blue-noise subset detection ran on. Loops list only these rows; every other row
     /// takes the boundary probability of its nearest subset row. Empty otherwise.
     std::vector<PointIndex> subsetRows;
+    /// The kd-tree over the cloud's positions (every row, as given) that detection built, for
+    /// later stages of the same call (the fill) to reuse; null when detection ran on other rows
+    /// (coincident points, a subset) or the positions were mapped since.
+    std::shared_ptr<const KdTree> tree;
 };
 
 /// Finds the holes (and the outer border, for an open scan) of a point cloud. The stages:
