@@ -202,8 +202,8 @@ std::vector<OptionSpec> detailOptions() {
             [](auto& o) -> auto& { return o.detailStage.synthesis.maxIterations; }),
         fill(
             "max_source_grids", "detail", K::Integer, 16, 100000, "",
-            "Source texture grids are taken among at most this many scan points nearest the hole (a small hole "
-            "takes 49 per new point): more gives the synthesis more to choose from, at a linear cost",
+            "Source texture grids are taken among this many scan points nearest the hole: more gives the synthesis "
+            "more to choose from, at a linear cost",
             [](auto& o) -> auto& { return o.detailStage.maxSourceGrids; }),
         fill(
             "max_amplitude_gain", "detail", K::Real, 1.0, 10.0, "",

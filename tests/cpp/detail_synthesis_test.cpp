@@ -130,7 +130,7 @@ TEST(DetailSynthesis, BoundLeavesAFillAsRoughAsItsSurroundings) {
 }
 
 TEST(DetailSynthesis, SmallHoleInCalmSurroundingsIsNotRougherThanThem) {
-    // Rough far away, calm around a small hole: the sources (the up to 6000 nearest points) are
+    // Rough far away, calm around a small hole: the sources (the 6000 nearest points) are
     // mostly rough, and the fill must follow the hole's surroundings, not them. The calm disc
     // holds the hole (10 spacings) and its influence ring (about 10 spacings more).
     const float h = 0.01f;
@@ -174,27 +174,6 @@ TEST(DetailSynthesis, ASharedInputTextureGivesTheSameFill) {
     EXPECT_THROW(synthesizeDetail(scene.input, scene.inputNormals, tree, scene.influence, scene.smooth,
                                   scene.smoothNormals, scene.spacing, options, nullptr, &partial),
                  InputError);
-}
-
-TEST(DetailSynthesis, ASmallHoleTakesSourcesSizedToIt) {
-    // Source candidates: 49 per new point, at most max_source_grids (6000). A hole of about 2.5
-    // spacings' radius (about 20 new points) reads a region and grids a few times its own size,
-    // not the 6000 nearest points; a hole of 15 spacings' radius (about 700) takes the full 6000.
-    const HoleScene small = makeScene(randomBumps(0.01f, 1.1f, 1.0f, 8), 110, 0.01f, 0.025f, 14);
-    const HoleScene large = makeScene(randomBumps(0.01f, 1.1f, 1.0f, 8), 110, 0.01f, 0.15f, 14);
-    const KdTree smallTree(small.input), largeTree(large.input);
-    const DetailResult a = run(small), b = run(large);
-    const std::size_t smallRegion = detailRegion(smallTree, small.influence, small.smooth, small.spacing).size();
-    const std::size_t largeRegion = detailRegion(largeTree, large.influence, large.smooth, large.spacing).size();
-    std::printf("[source sizing] small: %lld new points, %d grids, region %zu; large: %lld, %d, %zu\n",
-                (long long)small.smooth.rows(), a.sourceGridCount, smallRegion, (long long)large.smooth.rows(),
-                b.sourceGridCount, largeRegion);
-    ASSERT_GT(small.smooth.rows(), 0);
-    EXPECT_GT(a.sourceGridCount, 0);
-    EXPECT_LE(a.sourceGridCount, 49 * small.smooth.rows());
-    EXPECT_GT(b.sourceGridCount, 4000);  // the 6000 nearest less those whose grid covers the hole
-    EXPECT_LE(b.sourceGridCount, 6000);
-    EXPECT_LT(smallRegion, largeRegion / 2);
 }
 
 TEST(DetailSynthesis, LargeCloudSpeed) {

@@ -108,21 +108,17 @@ def test_histogram_matching_reaches_the_middle_of_a_small_hole():
     # The bumpy sphere's r = 0.05 holes are about 5 spacings deep, less than one patching unit's
     # radius R_G of the coarse pass: with the histogram matching faded in over R_G alone, most of
     # the fill would keep the optimization's calmer values. The fade is capped at half the
-    # hole's depth, so the middle gets the sources' distribution. Detail ratio measured at seeds
-    # 1 and 2 with sources sized to the hole (49 per new point, about 4,000): 0.785 and 0.857
-    # (with the 6,000 nearest: 0.801 and 0.825); a seed moves it by about 0.04, so the bound is
-    # on their mean, each seed within 0.7-1.25.
+    # hole's depth, so the middle gets the sources' distribution. Measured at seeds 1 and 2
+    # (detail ratio; uncapped 0.86 and 0.79): 0.95 and 0.98 then; 0.801 and 0.825 after the
+    # low-pass removal (docs/decisions.md, "Detail amplitude").
     m = mesh.load("sphere")
     dist = metrics.TriangleDistance(m.vertices, m.faces)
-    ratios = []
     for seed in (1, 2):
         cut = holes.make_cut(m, 0.05, 1, seed)
         result = mend.fill_holes(cut.input_positions, cut.input_normals)
         scored = metrics.score(cut, result.positions, result.filled, dist=dist)
         assert scored["lost"] == 0 and scored["moved"] == 0
-        assert 0.7 <= scored["detail_ratio"] <= 1.25, f"seed {seed}: detail ratio {scored['detail_ratio']:.2f}"
-        ratios.append(scored["detail_ratio"])
-    assert 0.8 <= np.mean(ratios) <= 1.25, f"detail ratios {ratios}"
+        assert 0.8 <= scored["detail_ratio"] <= 1.25, f"seed {seed}: detail ratio {scored['detail_ratio']:.2f}"
 
 
 def test_detail_moves_relief_only_and_reports_it(scores):

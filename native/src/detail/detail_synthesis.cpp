@@ -20,11 +20,6 @@ namespace {
 // The detail texture is evaluated over the source candidates' ball plus this many grid
 // supports, so that every source grid's neighbourhood has its values.
 constexpr float kDetailMargin = 1.5f;
-// Source candidates are the input points nearest the hole covering this many times the hole's
-// area (its new points' count; a disc of about 7 hole radii around it), at most
-// DetailOptions::maxSourceGrids: the relief nearest the hole is the relevant one, and a small
-// hole's set-up (texture and grids of the candidates) stays proportional to it.
-constexpr double kSourceAreaFactor = 49.0;
 // The displacement fades in from 0 at the input to full at this many unit radii R_C from it
 // (smoothstep): next to the input the true surface is within the patch's own error, while the
 // copied relief there is at most loosely continued from the rim.
@@ -89,13 +84,6 @@ SourceRegion selectRegion(const KdTree& tree, const RowMatrixX3f& smoothPoints,
     region.detailPoints.erase(std::unique(region.detailPoints.begin(), region.detailPoints.end()),
                               region.detailPoints.end());
     return region;
-}
-
-/// The source candidates of a hole: sized to it (kSourceAreaFactor per new point), at most
-/// maxSourceGrids.
-int sourceCount(const RowMatrixX3f& smoothPoints, const DetailOptions& options) {
-    const double sized = std::ceil(kSourceAreaFactor * double(smoothPoints.rows()));
-    return static_cast<int>(std::min(double(options.maxSourceGrids), sized));
 }
 
 float unitRadius(const DetailOptions& options, double spacing) {
@@ -175,7 +163,7 @@ class DetailSynthesizer {
 
 void DetailSynthesizer::measureInput(const InputTexture* shared, DetailResult& result, Interrupter* interrupter) {
     const auto start = std::chrono::steady_clock::now();
-    region_ = selectRegion(inputTree_, smoothPoints_, influence_, sourceCount(smoothPoints_, options_), supportRadius_);
+    region_ = selectRegion(inputTree_, smoothPoints_, influence_, options_.maxSourceGrids, supportRadius_);
     if (shared) {
         if (shared->detail.size() != static_cast<std::size_t>(inputPositions_.rows()))
             throw InputError("synthesizeDetail: the shared input texture has another size than the input");
@@ -508,8 +496,7 @@ InputTexture computeInputTexture(const RowMatrixX3f& positions, const RowMatrixX
 std::vector<PointIndex> detailRegion(const KdTree& inputTree, const std::vector<PointIndex>& influenceRegion,
                                      const RowMatrixX3f& smoothPoints, double spacing, const DetailOptions& options) {
     if (smoothPoints.rows() == 0 || inputTree.size() < 16) return {};
-    return selectRegion(inputTree, smoothPoints, influenceRegion, sourceCount(smoothPoints, options),
-                        unitRadius(options, spacing))
+    return selectRegion(inputTree, smoothPoints, influenceRegion, options.maxSourceGrids, unitRadius(options, spacing))
         .detailPoints;
 }
 

@@ -40,11 +40,10 @@ struct DetailOptions {
     /// come out calmer than its sources; raising it costs accuracy where the copied relief does
     /// not match the truth's phase.
     double maxAmplitudeGain = 1.0;
-    /// Source grids are taken among at most this many input points nearest the hole's centroid
-    /// (all points when the cloud is smaller; 49 per new point for a small hole: the scan
-    /// within about 7 hole radii): local sources are the relevant ones, and the stage's cost
-    /// stays independent of the cloud's size. More gives the synthesis more to choose from at a
-    /// linear cost.
+    /// Source grids are taken among this many input points nearest the hole's centroid (all
+    /// points when the cloud is smaller): local sources are the relevant ones, and the stage's
+    /// cost stays independent of the cloud's size. More gives the synthesis more to choose
+    /// from at a linear cost.
     int maxSourceGrids = 6000;
 };
 
