@@ -20,6 +20,9 @@ namespace {
 // The detail texture is evaluated over the source candidates' ball plus this many grid
 // supports, so that every source grid's neighbourhood has its values.
 constexpr float kDetailMargin = 1.5f;
+// The coarse pass's source grids: at most this many, every k-th of the candidates whose larger
+// support fits in the region around the hole (building them dominates the pass's cost).
+constexpr int kCoarseSourceGrids = 1500;
 // The displacement fades in from 0 at the input to full at this many unit radii R_C from it
 // (smoothstep): next to the input the true surface is within the patch's own error, while the
 // copied relief there is at most loosely continued from the rim.
@@ -210,9 +213,7 @@ void DetailSynthesizer::buildSources(DetailResult& result, Interrupter* interrup
     if (coarseSupportRadius_ > 0.0f) {
         // Centres whose larger support lies inside the region whose detail is known (so the
         // texture costs nothing more), clear of the hole by that support, then every k-th of
-        // them (nearest the hole first) down to as many as cover the candidates' area as
-        // densely as the fine grids do (the fine count times the ratio of the supports' areas:
-        // 1500 for 6000 at the default scales; building them dominates the pass's cost).
+        // them (nearest the hole first) down to kCoarseSourceGrids: the large grids overlap.
         // None (a hole too large for the region): the fine pass alone.
         std::vector<PointIndex> clear;
         const float clearance2 = 2.0f * coarseSupportRadius_ * coarseSupportRadius_;
@@ -220,10 +221,7 @@ void DetailSynthesizer::buildSources(DetailResult& result, Interrupter* interrup
         for (std::size_t c = 0; c < region_.candidates.size() && region_.candidateDistances[c] <= reach; ++c)
             if (smoothTree_.nearest(inputPositions_.row(region_.candidates[c]).transpose()).second > clearance2)
                 clear.push_back(region_.candidates[c]);
-        const double areaRatio =
-            double(supportRadius_) * supportRadius_ / (double(coarseSupportRadius_) * coarseSupportRadius_);
-        const std::size_t cap = std::max<std::size_t>(
-            1, static_cast<std::size_t>(std::ceil(areaRatio * double(region_.candidates.size()))));
+        const std::size_t cap = static_cast<std::size_t>(kCoarseSourceGrids);
         const std::size_t stride = std::max<std::size_t>(1, (clear.size() + cap - 1) / cap);
         std::vector<PointIndex> coarseCenters;
         for (std::size_t c = 0; c < clear.size(); c += stride) coarseCenters.push_back(clear[c]);
