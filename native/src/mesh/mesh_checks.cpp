@@ -1,0 +1,96 @@
+#include "mend/mesh/mesh_checks.h"
+
+#include "mend/geometry/neighbors.h"
+
+#include <Eigen/Geometry>
+
+#include <algorithm>
+#include <cmath>
+
+namespace mend {
+namespace {
+
+constexpr double kDegrees = 180.0 / 3.14159265358979323846;
+
+Eigen::Vector3d corner(const RowMatrixX3d& positions, const std::vector<PointIndex>& triangles, std::size_t t, int c) {
+    return positions.row(triangles[3 * t + static_cast<std::size_t>(c)]).transpose();
+}
+
+double smallestAngle(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Eigen::Vector3d& c) {
+    auto angle = [](const Eigen::Vector3d& u, const Eigen::Vector3d& v) {
+        return std::atan2(u.cross(v).norm(), u.dot(v));
+    };
+    return std::min({angle(b - a, c - a), angle(c - b, a - b), angle(a - c, b - c)}) * kDegrees;
+}
+
+/// Whether segment p-q passes through the inside of triangle (a, b, c): a crossing strictly
+/// inside the segment and strictly inside the triangle, relative tolerance eps.
+bool segmentCrosses(const Eigen::Vector3d& p, const Eigen::Vector3d& q, const Eigen::Vector3d& a,
+                    const Eigen::Vector3d& b, const Eigen::Vector3d& c) {
+    constexpr double eps = 1e-9;
+    const Eigen::Vector3d d = q - p, e1 = b - a, e2 = c - a;
+    const Eigen::Vector3d h = d.cross(e2);
+    const double det = e1.dot(h);
+    if (std::abs(det) <= eps * d.norm() * e1.norm() * e2.norm()) return false;  // parallel or coplanar
+    const Eigen::Vector3d s = p - a;
+    const double u = s.dot(h) / det;
+    const Eigen::Vector3d k = s.cross(e1);
+    const double v = d.dot(k) / det;
+    const double t = e2.dot(k) / det;
+    return t > eps && t < 1 - eps && u > eps && v > eps && u + v < 1 - eps;
+}
+
+}  // namespace
+
+AngleStats triangleAngles(const RowMatrixX3d& positions, const std::vector<PointIndex>& triangles, std::size_t first,
+                          std::size_t last) {
+    AngleStats stats;
+    std::vector<double> smallest;
+    for (std::size_t t = first; t < last; ++t)
+        smallest.push_back(smallestAngle(corner(positions, triangles, t, 0), corner(positions, triangles, t, 1),
+                                         corner(positions, triangles, t, 2)));
+    stats.triangles = smallest.size();
+    if (smallest.empty()) return stats;
+    stats.minAngle = *std::min_element(smallest.begin(), smallest.end());
+    std::nth_element(smallest.begin(), smallest.begin() + std::ptrdiff_t(smallest.size() / 2), smallest.end());
+    stats.medianAngle = smallest[smallest.size() / 2];
+    return stats;
+}
+
+std::vector<uint8_t> crossingTriangles(const RowMatrixX3d& positions, const std::vector<PointIndex>& triangles,
+                                       std::size_t first, std::size_t last) {
+    const std::size_t count = triangles.size() / 3;
+    std::vector<uint8_t> crossing(last - first, 0);
+    if (count == 0 || last <= first) return crossing;
+    RowMatrixX3f centres(static_cast<Eigen::Index>(count), 3);
+    std::vector<double> radius(count);
+    double largest = 0.0;
+    for (std::size_t t = 0; t < count; ++t) {
+        const Eigen::Vector3d a = corner(positions, triangles, t, 0), b = corner(positions, triangles, t, 1),
+                              c = corner(positions, triangles, t, 2);
+        const Eigen::Vector3d centre = (a + b + c) / 3.0;
+        centres.row(static_cast<Eigen::Index>(t)) = centre.cast<float>().transpose();
+        radius[t] = std::max({(a - centre).norm(), (b - centre).norm(), (c - centre).norm()});
+        largest = std::max(largest, radius[t]);
+    }
+    const KdTree tree(centres);
+    for (std::size_t t = first; t < last; ++t) {
+        const Eigen::Vector3d a = corner(positions, triangles, t, 0), b = corner(positions, triangles, t, 1),
+                              c = corner(positions, triangles, t, 2);
+        const RowMatrixX3f query = centres.row(static_cast<Eigen::Index>(t));
+        // Float centres: a little slack on the reach.
+        const Neighborhoods near = tree.radius(query, static_cast<float>((radius[t] + largest) * (1 + 1e-5)));
+        for (int64_t j = near.begin(0); j < near.end(0) && !crossing[t - first]; ++j) {
+            const std::size_t o = static_cast<std::size_t>(near.indices[static_cast<std::size_t>(j)]);
+            if (o == t) continue;
+            const Eigen::Vector3d oa = corner(positions, triangles, o, 0), ob = corner(positions, triangles, o, 1),
+                                  oc = corner(positions, triangles, o, 2);
+            crossing[t - first] = segmentCrosses(a, b, oa, ob, oc) || segmentCrosses(b, c, oa, ob, oc) ||
+                                  segmentCrosses(c, a, oa, ob, oc) || segmentCrosses(oa, ob, a, b, c) ||
+                                  segmentCrosses(ob, oc, a, b, c) || segmentCrosses(oc, oa, a, b, c);
+        }
+    }
+    return crossing;
+}
+
+}  // namespace mend

@@ -1,0 +1,523 @@
+#include "mend/mesh/stitch.h"
+
+#include "mend/geometry/neighbors.h"
+
+#include <Eigen/Geometry>
+
+#include <Eigen/SparseCholesky>
+#include <Eigen/SparseCore>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <limits>
+#include <unordered_map>
+#include <unordered_set>
+
+namespace mend {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+// Neighbours per node of the graph the harmonic map is solved on.
+constexpr int kMapNeighbors = 8;
+// A flipped pair (or a relaxed vertex's triangles) must keep their normals within about 70
+// degrees of the normals before: no fold.
+constexpr double kFoldCosine = 0.35;
+
+uint64_t directed(int a, int b) { return (uint64_t(uint32_t(a)) << 32) | uint32_t(b); }
+uint64_t undirected(int a, int b) { return a < b ? directed(a, b) : directed(b, a); }
+
+/// A triangulation with directed-edge lookup (each directed edge in at most one triangle).
+class Triangulation {
+  public:
+    std::vector<std::array<int, 3>> tris;
+    std::vector<uint8_t> alive;
+    std::unordered_map<uint64_t, int> edge;  // directed edge -> triangle
+
+    int add(int a, int b, int c) {
+        const int t = int(tris.size());
+        tris.push_back({a, b, c});
+        alive.push_back(1);
+        edge[directed(a, b)] = t, edge[directed(b, c)] = t, edge[directed(c, a)] = t;
+        return t;
+    }
+    void remove(int t) {
+        alive[t] = 0;
+        const auto& v = tris[t];
+        for (int i = 0; i < 3; ++i) {
+            const auto it = edge.find(directed(v[i], v[(i + 1) % 3]));
+            if (it != edge.end() && it->second == t) edge.erase(it);
+        }
+    }
+    int across(int a, int b) const {  // the triangle running along (b, a), or -1
+        const auto it = edge.find(directed(b, a));
+        return it == edge.end() ? -1 : it->second;
+    }
+    bool hasEdge(int a, int b) const { return edge.count(directed(a, b)) || edge.count(directed(b, a)); }
+    static int third(const std::array<int, 3>& v, int a, int b) {
+        for (int x : v)
+            if (x != a && x != b) return x;
+        return -1;
+    }
+    /// Replaces (a, b, c) and (b, a, d) by (a, d, c) and (d, b, c).
+    void flip(int a, int b) {
+        const int t1 = edge.at(directed(a, b)), t2 = edge.at(directed(b, a));
+        const int c = third(tris[t1], a, b), d = third(tris[t2], a, b);
+        remove(t1), remove(t2);
+        add(a, d, c), add(d, b, c);
+    }
+};
+
+double orient2d(const Eigen::Vector2d& a, const Eigen::Vector2d& b, const Eigen::Vector2d& c) {
+    return (b.x() - a.x()) * (c.y() - a.y()) - (b.y() - a.y()) * (c.x() - a.x());
+}
+
+/// > 0 when d is inside the circumcircle of the counter-clockwise triangle (a, b, c).
+double inCircle(const Eigen::Vector2d& a, const Eigen::Vector2d& b, const Eigen::Vector2d& c,
+                const Eigen::Vector2d& d) {
+    const double adx = a.x() - d.x(), ady = a.y() - d.y(), bdx = b.x() - d.x(), bdy = b.y() - d.y(),
+                 cdx = c.x() - d.x(), cdy = c.y() - d.y();
+    const double ad = adx * adx + ady * ady, bd = bdx * bdx + bdy * bdy, cd = cdx * cdx + cdy * cdy;
+    return adx * (bdy * cd - bd * cdy) - ady * (bdx * cd - bd * cdx) + ad * (bdx * cdy - bdy * cdx);
+}
+
+double angleAt(const Eigen::Vector3d& at, const Eigen::Vector3d& p, const Eigen::Vector3d& q) {
+    const Eigen::Vector3d u = p - at, v = q - at;
+    return std::atan2(u.cross(v).norm(), u.dot(v));
+}
+
+double smallestAngle(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Eigen::Vector3d& c) {
+    return std::min({angleAt(a, b, c), angleAt(b, c, a), angleAt(c, a, b)});
+}
+
+Eigen::Vector3d unitNormal(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Eigen::Vector3d& c) {
+    const Eigen::Vector3d n = (b - a).cross(c - a);
+    const double length = n.norm();
+    return length > 0 ? Eigen::Vector3d(n / length) : Eigen::Vector3d::Zero();
+}
+
+double segmentDistance(const Eigen::Vector3d& p, const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+    const Eigen::Vector3d ab = b - a;
+    const double length2 = ab.squaredNorm();
+    const double t = length2 > 0 ? std::clamp((p - a).dot(ab) / length2, 0.0, 1.0) : 0.0;
+    return (a + t * ab - p).norm();
+}
+
+/// Whether p lies over (or under) one of the triangles: its projection onto the triangle's
+/// plane falls inside it and it is nearer the plane than the triangle's longest edge. The
+/// resampling keeps points a spacing away from every vertex, which a point in the middle of a
+/// large triangle beside the rim still is; stitched in, it would make the patch cut through
+/// that triangle.
+bool overTriangle(const Eigen::Vector3d& p, const std::vector<std::array<Eigen::Vector3d, 3>>& triangles) {
+    for (const auto& [a, b, c] : triangles) {
+        const Eigen::Vector3d n = (b - a).cross(c - a);
+        const double area2 = n.squaredNorm();
+        if (area2 == 0) continue;
+        const double longest = std::max({(b - a).norm(), (c - b).norm(), (a - c).norm()});
+        const double height = (p - a).dot(n) / std::sqrt(area2);
+        if (std::abs(height) >= longest) continue;
+        const double u = (b - p).cross(c - p).dot(n) / area2, v = (c - p).cross(a - p).dot(n) / area2;
+        if (u >= 0 && v >= 0 && u + v <= 1) return true;
+    }
+    return false;
+}
+
+/// The patch being built: nodes 0..L-1 are the loop's vertices, the rest new vertices.
+struct Patch {
+    int loopSize = 0;
+    std::vector<Eigen::Vector3d> position;
+    std::vector<Eigen::Vector3d> normal;  // new vertices only (loop entries unused)
+    std::vector<PointIndex> source;       // per node >= loopSize: row among the new points, or -1
+    std::unordered_set<uint64_t> forbidden;  // chords of the mesh between loop vertices
+    Triangulation mesh;
+
+    bool isLoopEdge(int a, int b) const {
+        if (a >= loopSize || b >= loopSize) return false;
+        const int d = std::abs(a - b);
+        return d == 1 || d == loopSize - 1;
+    }
+    Eigen::Vector3d triangleNormal(int t) const {
+        const auto& v = mesh.tris[t];
+        return unitNormal(position[v[0]], position[v[1]], position[v[2]]);
+    }
+    /// Whether flipping interior edge (a, b) is allowed and does not fold.
+    bool canFlip(int a, int b) const {
+        if (isLoopEdge(a, b)) return false;
+        const int t1 = mesh.across(b, a), t2 = mesh.across(a, b);
+        if (t1 < 0 || t2 < 0) return false;
+        const int c = Triangulation::third(mesh.tris[t1], a, b), d = Triangulation::third(mesh.tris[t2], a, b);
+        if (c == d || mesh.hasEdge(c, d) || forbidden.count(undirected(c, d))) return false;
+        const Eigen::Vector3d before = (triangleNormal(t1) + triangleNormal(t2)).normalized();
+        const Eigen::Vector3d n1 = unitNormal(position[a], position[d], position[c]);
+        const Eigen::Vector3d n2 = unitNormal(position[d], position[b], position[c]);
+        return n1.dot(before) > kFoldCosine && n2.dot(before) > kFoldCosine && n1.dot(n2) > kFoldCosine;
+    }
+    /// Whether (a, b) is not Delaunay on the surface: its opposite angles sum over 180 degrees.
+    bool wantsFlip(int a, int b) const {
+        const int t1 = mesh.across(b, a), t2 = mesh.across(a, b);
+        if (t1 < 0 || t2 < 0) return false;
+        const int c = Triangulation::third(mesh.tris[t1], a, b), d = Triangulation::third(mesh.tris[t2], a, b);
+        return angleAt(position[c], position[a], position[b]) + angleAt(position[d], position[a], position[b]) >
+               kPi + 1e-9;
+    }
+};
+
+/// The kNN graph of the nodes, symmetric, weights 1 / distance.
+std::vector<std::vector<std::pair<int, double>>> neighbourGraph(const std::vector<Eigen::Vector3d>& nodes) {
+    const int n = int(nodes.size());
+    RowMatrixX3f points(n, 3);
+    for (int i = 0; i < n; ++i) points.row(i) = nodes[std::size_t(i)].cast<float>().transpose();
+    const KdTree tree(points);
+    const Neighborhoods near = tree.knn(points, std::min(kMapNeighbors, n - 1), true);
+    std::vector<std::vector<std::pair<int, double>>> graph(static_cast<std::size_t>(n));
+    std::unordered_set<uint64_t> linked;
+    for (int i = 0; i < n; ++i)
+        for (int64_t j = near.begin(std::size_t(i)); j < near.end(std::size_t(i)); ++j) {
+            const int o = near.indices[std::size_t(j)];
+            if (o == i || !linked.insert(undirected(i, o)).second) continue;
+            const double w = 1.0 / std::max((nodes[std::size_t(i)] - nodes[std::size_t(o)]).norm(), 1e-30);
+            graph[std::size_t(i)].push_back({o, w});
+            graph[std::size_t(o)].push_back({i, w});
+        }
+    return graph;
+}
+
+/// The nodes reached from the loop through the graph.
+std::vector<uint8_t> reachedFromLoop(const std::vector<std::vector<std::pair<int, double>>>& graph, int loopSize) {
+    std::vector<uint8_t> reached(graph.size(), 0);
+    std::vector<int> stack;
+    for (int i = 0; i < loopSize; ++i) reached[std::size_t(i)] = 1, stack.push_back(i);
+    while (!stack.empty()) {
+        const int v = stack.back();
+        stack.pop_back();
+        for (const auto& [o, w] : graph[std::size_t(v)])
+            if (!reached[std::size_t(o)]) reached[std::size_t(o)] = 1, stack.push_back(o);
+    }
+    return reached;
+}
+
+/// Harmonic (Tutte) map of the nodes: the loop on the unit circle, clockwise by arc length
+/// (so that the counter-clockwise triangles of the plane run along the loop backwards, as the
+/// patch must); false when the solve fails.
+bool harmonicMap(const std::vector<Eigen::Vector3d>& nodes, int loopSize,
+                 const std::vector<std::vector<std::pair<int, double>>>& graph, std::vector<Eigen::Vector2d>& uv) {
+    const int n = int(nodes.size());
+    uv.assign(std::size_t(n), Eigen::Vector2d::Zero());
+    double perimeter = 0;
+    for (int i = 0; i < loopSize; ++i) perimeter += (nodes[std::size_t((i + 1) % loopSize)] - nodes[std::size_t(i)]).norm();
+    double along = 0;
+    for (int i = 0; i < loopSize; ++i) {
+        const double angle = -2 * kPi * (perimeter > 0 ? along / perimeter : double(i) / loopSize);
+        uv[std::size_t(i)] = Eigen::Vector2d(std::cos(angle), std::sin(angle));
+        along += (nodes[std::size_t((i + 1) % loopSize)] - nodes[std::size_t(i)]).norm();
+    }
+    const int inner = n - loopSize;
+    if (inner == 0) return true;
+    std::vector<Eigen::Triplet<double>> entries;
+    Eigen::MatrixXd rhs = Eigen::MatrixXd::Zero(inner, 2);
+    for (int i = loopSize; i < n; ++i) {
+        double sum = 0;
+        for (const auto& [o, w] : graph[std::size_t(i)]) {
+            sum += w;
+            if (o >= loopSize)
+                entries.emplace_back(i - loopSize, o - loopSize, -w);
+            else
+                rhs.row(i - loopSize) += w * uv[std::size_t(o)].transpose();
+        }
+        entries.emplace_back(i - loopSize, i - loopSize, sum);
+    }
+    Eigen::SparseMatrix<double> laplacian(inner, inner);
+    laplacian.setFromTriplets(entries.begin(), entries.end());
+    const Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver(laplacian);
+    if (solver.info() != Eigen::Success) return false;
+    const Eigen::MatrixXd x = solver.solve(rhs);
+    if (solver.info() != Eigen::Success || !x.allFinite()) return false;
+    for (int i = 0; i < inner; ++i) uv[std::size_t(loopSize + i)] = x.row(i).transpose();
+    return true;
+}
+
+/// Delaunay triangulation of the disk: the loop's fan, then every inner node inserted (a
+/// node on an edge of the current triangulation is left out). Returns the nodes left out.
+std::vector<int> triangulateDisk(const std::vector<Eigen::Vector2d>& uv, int loopSize, Triangulation& tri) {
+    for (int i = 1; i + 1 < loopSize; ++i) tri.add(0, i + 1, i);
+    std::vector<int> skipped;
+    std::vector<std::pair<int, int>> pending;
+    for (int p = loopSize; p < int(uv.size()); ++p) {
+        int best = -1;
+        double bestScore = 0;
+        for (int t = 0; t < int(tri.tris.size()); ++t) {
+            if (!tri.alive[std::size_t(t)]) continue;
+            const auto& v = tri.tris[std::size_t(t)];
+            const double area = orient2d(uv[v[0]], uv[v[1]], uv[v[2]]);
+            if (area <= 0) continue;
+            const double score = std::min({orient2d(uv[v[0]], uv[v[1]], uv[p]), orient2d(uv[v[1]], uv[v[2]], uv[p]),
+                                           orient2d(uv[v[2]], uv[v[0]], uv[p])}) /
+                                 area;
+            if (score > bestScore) bestScore = score, best = t;
+        }
+        if (best < 0 || bestScore < 1e-9) {
+            skipped.push_back(p);
+            continue;
+        }
+        const auto v = tri.tris[std::size_t(best)];
+        tri.remove(best);
+        tri.add(v[0], v[1], p), tri.add(v[1], v[2], p), tri.add(v[2], v[0], p);
+        pending = {{v[0], v[1]}, {v[1], v[2]}, {v[2], v[0]}};
+        while (!pending.empty()) {
+            const auto [a, b] = pending.back();
+            pending.pop_back();
+            const int t1 = tri.across(b, a), t2 = tri.across(a, b);
+            if (t1 < 0 || t2 < 0) continue;  // a loop edge
+            const int c = Triangulation::third(tri.tris[std::size_t(t1)], a, b);
+            const int d = Triangulation::third(tri.tris[std::size_t(t2)], a, b);
+            if (c == d || tri.hasEdge(c, d)) continue;
+            // t1 = (a, b, c) counter-clockwise; flip when d lies in its circumcircle and the
+            // quad is convex.
+            if (inCircle(uv[a], uv[b], uv[c], uv[d]) <= 0) continue;
+            if (orient2d(uv[a], uv[d], uv[c]) <= 0 || orient2d(uv[d], uv[b], uv[c]) <= 0) continue;
+            tri.flip(a, b);
+            const int q = c == p ? d : c;
+            pending.push_back({a, q}), pending.push_back({q, b});
+        }
+    }
+    return skipped;
+}
+
+/// Interior edges of the triangulation (each once).
+std::vector<std::pair<int, int>> interiorEdges(const Triangulation& tri) {
+    std::vector<std::pair<int, int>> edges;
+    for (std::size_t t = 0; t < tri.tris.size(); ++t) {
+        if (!tri.alive[t]) continue;
+        const auto& v = tri.tris[t];
+        for (int i = 0; i < 3; ++i) {
+            const int a = v[i], b = v[(i + 1) % 3];
+            if (a < b && tri.across(a, b) >= 0) edges.push_back({a, b});
+        }
+    }
+    return edges;
+}
+
+/// Removes the patch's chords that repeat an edge of the mesh: flipped when the flip is free,
+/// else split at the centre of their quad.
+void removeForbiddenChords(Patch& patch) {
+    for (bool changed = true; changed;) {
+        changed = false;
+        for (const auto& [a, b] : interiorEdges(patch.mesh)) {
+            if (!patch.forbidden.count(undirected(a, b))) continue;
+            const int t1 = patch.mesh.across(b, a), t2 = patch.mesh.across(a, b);
+            const int c = Triangulation::third(patch.mesh.tris[std::size_t(t1)], a, b);
+            const int d = Triangulation::third(patch.mesh.tris[std::size_t(t2)], a, b);
+            if (!patch.mesh.hasEdge(c, d) && !patch.forbidden.count(undirected(c, d))) {
+                patch.mesh.flip(a, b);
+            } else {
+                const int m = int(patch.position.size());
+                patch.position.push_back(
+                    (patch.position[a] + patch.position[b] + patch.position[c] + patch.position[d]) / 4.0);
+                patch.normal.push_back((patch.triangleNormal(t1) + patch.triangleNormal(t2)).normalized());
+                patch.source.push_back(-1);
+                patch.mesh.remove(t1), patch.mesh.remove(t2);
+                patch.mesh.add(a, m, c), patch.mesh.add(m, b, c), patch.mesh.add(b, m, d), patch.mesh.add(m, a, d);
+            }
+            changed = true;
+            break;
+        }
+    }
+}
+
+int flipPass(Patch& patch) {
+    int flips = 0;
+    for (const auto& [a, b] : interiorEdges(patch.mesh)) {
+        if (!patch.mesh.hasEdge(a, b) || patch.mesh.across(a, b) < 0 || patch.mesh.across(b, a) < 0) continue;
+        if (patch.wantsFlip(a, b) && patch.canFlip(a, b)) patch.mesh.flip(a, b), ++flips;
+    }
+    return flips;
+}
+
+/// Each new vertex towards the mean of its neighbours, in its tangent plane, when that widens
+/// the smallest angle of its triangles and folds none.
+void relaxPass(Patch& patch) {
+    const int n = int(patch.position.size());
+    std::vector<std::vector<int>> around(static_cast<std::size_t>(n));
+    for (int t = 0; t < int(patch.mesh.tris.size()); ++t)
+        if (patch.mesh.alive[std::size_t(t)])
+            for (int v : patch.mesh.tris[std::size_t(t)]) around[std::size_t(v)].push_back(t);
+    for (int v = patch.loopSize; v < n; ++v) {
+        const std::vector<int>& faces = around[std::size_t(v)];
+        if (faces.empty()) continue;
+        Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+        int count = 0;
+        for (int t : faces)
+            for (int o : patch.mesh.tris[std::size_t(t)])
+                if (o != v) mean += patch.position[std::size_t(o)], ++count;
+        mean /= count;  // each neighbour counted twice in a closed fan: the same mean
+        const Eigen::Vector3d& normal = patch.normal[std::size_t(v)];
+        Eigen::Vector3d step = mean - patch.position[std::size_t(v)];
+        step -= step.dot(normal) * normal;
+        const Eigen::Vector3d old = patch.position[std::size_t(v)];
+        auto worst = [&](std::vector<Eigen::Vector3d>* normals) {
+            double smallest = kPi;
+            for (int t : faces) {
+                const auto& f = patch.mesh.tris[std::size_t(t)];
+                const Eigen::Vector3d &a = patch.position[std::size_t(f[0])], &b = patch.position[std::size_t(f[1])],
+                                      &c = patch.position[std::size_t(f[2])];
+                smallest = std::min(smallest, smallestAngle(a, b, c));
+                if (normals) normals->push_back(unitNormal(a, b, c));
+            }
+            return smallest;
+        };
+        std::vector<Eigen::Vector3d> before, after;
+        const double was = worst(&before);
+        patch.position[std::size_t(v)] = old + step;
+        const double now = worst(&after);
+        bool folds = false;
+        for (std::size_t i = 0; i < before.size(); ++i) folds = folds || after[i].dot(before[i]) <= kFoldCosine;
+        if (folds || !(now > was)) patch.position[std::size_t(v)] = old;
+    }
+}
+
+}  // namespace
+
+StitchedPatch stitchPatch(const RowMatrixX3f& vertices, const std::vector<PointIndex>& meshTriangles,
+                          const std::vector<PointIndex>& loop, const RowMatrixX3f& newPoints,
+                          const RowMatrixX3f& newNormals, const StitchOptions& options) {
+    StitchedPatch result;
+    const int loopSize = int(loop.size());
+    if (loopSize < 3) throw InputError("stitch: a loop needs at least 3 vertices");
+    Patch patch;
+    patch.loopSize = loopSize;
+    for (PointIndex v : loop) patch.position.push_back(vertices.row(v).cast<double>().transpose());
+    patch.normal.assign(std::size_t(loopSize), Eigen::Vector3d::Zero());
+    // The mesh's triangles near the hole: within the loop's bounding ball, grown by its longest
+    // edge.
+    std::vector<std::array<Eigen::Vector3d, 3>> nearby;
+    {
+        Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+        for (const Eigen::Vector3d& p : patch.position) centre += p;
+        centre /= loopSize;
+        double reach = 0;
+        for (int i = 0; i < loopSize; ++i)
+            reach = std::max(reach, (patch.position[std::size_t(i)] - centre).norm() +
+                                        (patch.position[std::size_t((i + 1) % loopSize)] - patch.position[std::size_t(i)]).norm());
+        for (Eigen::Index j = 0; j < newPoints.rows(); ++j)
+            reach = std::max(reach, (newPoints.row(j).cast<double>().transpose() - centre).norm());
+        for (std::size_t t = 0; t + 2 < meshTriangles.size(); t += 3) {
+            std::array<Eigen::Vector3d, 3> corners;
+            double nearest = std::numeric_limits<double>::infinity(), longest = 0;
+            for (int c = 0; c < 3; ++c) {
+                corners[std::size_t(c)] = vertices.row(meshTriangles[t + std::size_t(c)]).cast<double>().transpose();
+                nearest = std::min(nearest, (corners[std::size_t(c)] - centre).norm());
+            }
+            for (int c = 0; c < 3; ++c) longest = std::max(longest, (corners[std::size_t(c)] - corners[std::size_t((c + 1) % 3)]).norm());
+            if (nearest <= reach + longest) nearby.push_back(corners);
+        }
+    }
+    // New points clear of the rim and not over the mesh.
+    for (Eigen::Index j = 0; j < newPoints.rows(); ++j) {
+        const Eigen::Vector3d p = newPoints.row(j).cast<double>().transpose();
+        bool clear = p.allFinite() && !overTriangle(p, nearby);
+        for (int i = 0; i < loopSize && clear; ++i) {
+            const Eigen::Vector3d &a = patch.position[std::size_t(i)], &b = patch.position[std::size_t((i + 1) % loopSize)];
+            clear = segmentDistance(p, a, b) >= options.rimClearance * (b - a).norm();
+        }
+        if (!clear) {
+            ++result.dropped;
+            continue;
+        }
+        patch.position.push_back(p);
+        patch.normal.push_back(newNormals.row(j).cast<double>().transpose().normalized());
+        patch.source.push_back(PointIndex(j));
+    }
+    // New points the graph does not join to the rim have no place in the disk.
+    if (int(patch.position.size()) > loopSize) {
+        const std::vector<uint8_t> reached = reachedFromLoop(neighbourGraph(patch.position), loopSize);
+        std::size_t kept = std::size_t(loopSize);
+        for (std::size_t i = std::size_t(loopSize); i < patch.position.size(); ++i) {
+            if (!reached[i]) {
+                ++result.dropped;
+                continue;
+            }
+            patch.position[kept] = patch.position[i], patch.normal[kept] = patch.normal[i];
+            patch.source[kept - std::size_t(loopSize)] = patch.source[i - std::size_t(loopSize)];
+            ++kept;
+        }
+        patch.position.resize(kept), patch.normal.resize(kept), patch.source.resize(kept - std::size_t(loopSize));
+    }
+    std::vector<Eigen::Vector2d> uv;
+    if (!harmonicMap(patch.position, loopSize, neighbourGraph(patch.position), uv)) {
+        result.error = "the harmonic map of the new points failed: the loop was closed flat";
+        result.dropped += patch.position.size() - std::size_t(loopSize);
+        patch.position.resize(std::size_t(loopSize)), patch.normal.resize(std::size_t(loopSize)), patch.source.clear();
+        uv.resize(std::size_t(loopSize));
+    }
+    const std::vector<int> skipped = triangulateDisk(uv, loopSize, patch.mesh);
+    if (!skipped.empty()) {
+        // Left out of the triangulation: drop them and renumber.
+        std::vector<int> renumber(patch.position.size(), -1);
+        std::vector<uint8_t> gone(patch.position.size(), 0);
+        for (int s : skipped) gone[std::size_t(s)] = 1;
+        int next = 0;
+        for (std::size_t i = 0; i < patch.position.size(); ++i)
+            if (!gone[i]) renumber[i] = next++;
+        Triangulation renumbered;
+        for (std::size_t t = 0; t < patch.mesh.tris.size(); ++t)
+            if (patch.mesh.alive[t]) {
+                const auto& v = patch.mesh.tris[t];
+                renumbered.add(renumber[std::size_t(v[0])], renumber[std::size_t(v[1])], renumber[std::size_t(v[2])]);
+            }
+        patch.mesh = std::move(renumbered);
+        std::size_t to = 0;
+        for (std::size_t i = 0; i < patch.position.size(); ++i) {
+            if (gone[i]) continue;
+            patch.position[to] = patch.position[i], patch.normal[to] = patch.normal[i];
+            if (i >= std::size_t(loopSize)) patch.source[to - std::size_t(loopSize)] = patch.source[i - std::size_t(loopSize)];
+            ++to;
+        }
+        result.dropped += patch.position.size() - to;
+        patch.position.resize(to), patch.normal.resize(to), patch.source.resize(to - std::size_t(loopSize));
+    }
+    // Chords of the mesh between two loop vertices (other than the loop's own edges).
+    {
+        std::unordered_map<PointIndex, int> node;
+        for (int i = 0; i < loopSize; ++i) node[loop[std::size_t(i)]] = i;
+        for (std::size_t t = 0; t + 2 < meshTriangles.size(); t += 3)
+            for (int c = 0; c < 3; ++c) {
+                const auto a = node.find(meshTriangles[t + std::size_t(c)]);
+                const auto b = node.find(meshTriangles[t + std::size_t((c + 1) % 3)]);
+                if (a != node.end() && b != node.end() && !patch.isLoopEdge(a->second, b->second))
+                    patch.forbidden.insert(undirected(a->second, b->second));
+            }
+    }
+    removeForbiddenChords(patch);
+    for (int round = 0; round < options.rounds; ++round) {
+        for (int pass = 0; pass < 50 && flipPass(patch) > 0; ++pass) {
+        }
+        relaxPass(patch);
+    }
+    for (int pass = 0; pass < 50 && flipPass(patch) > 0; ++pass) {
+    }
+
+    // Out: loop nodes are mesh rows, the others rows after the mesh's.
+    const PointIndex base = PointIndex(vertices.rows());
+    const std::size_t added = patch.position.size() - std::size_t(loopSize);
+    result.points.resize(Eigen::Index(added), 3);
+    result.normals.resize(Eigen::Index(added), 3);
+    for (std::size_t i = 0; i < added; ++i) {
+        result.points.row(Eigen::Index(i)) = patch.position[std::size_t(loopSize) + i].cast<float>().transpose();
+        result.normals.row(Eigen::Index(i)) = patch.normal[std::size_t(loopSize) + i].cast<float>().transpose();
+    }
+    result.source = patch.source;
+    RowMatrixX3d local(Eigen::Index(patch.position.size()), 3);
+    for (std::size_t i = 0; i < patch.position.size(); ++i) local.row(Eigen::Index(i)) = patch.position[i].transpose();
+    std::vector<PointIndex> localTriangles;
+    for (std::size_t t = 0; t < patch.mesh.tris.size(); ++t) {
+        if (!patch.mesh.alive[t]) continue;
+        for (int v : patch.mesh.tris[t]) {
+            localTriangles.push_back(v);
+            result.triangles.push_back(v < loopSize ? loop[std::size_t(v)] : base + PointIndex(v - loopSize));
+        }
+    }
+    result.angles = triangleAngles(local, localTriangles, 0, localTriangles.size() / 3);
+    return result;
+}
+
+}  // namespace mend

@@ -1,0 +1,275 @@
+// Mesh holes from boundary edges, the stitched patch, and the filled mesh's checks, on a
+// procedural torus and a real mesh of the corpus with holes cut as faces.
+#include "procedural.h"
+
+#include "mend/io/obj.h"
+#include "mend/mesh_fill.h"
+
+#include <Eigen/Geometry>
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <fstream>
+#include <map>
+#include <set>
+
+namespace mend {
+namespace {
+
+struct TestMesh {
+    RowMatrixX3f positions;
+    std::vector<PointIndex> triangles;
+};
+
+/// A torus (radii R = 1, r = 0.4) of u x v quads, each split in two, oriented outwards.
+TestMesh torus(int u, int v) {
+    TestMesh mesh;
+    mesh.positions.resize(u * v, 3);
+    for (int i = 0; i < u; ++i)
+        for (int j = 0; j < v; ++j) {
+            const double a = 2 * M_PI * i / u, b = 2 * M_PI * j / v;
+            mesh.positions.row(i * v + j) << float((1 + 0.4 * std::cos(b)) * std::cos(a)),
+                float((1 + 0.4 * std::cos(b)) * std::sin(a)), float(0.4 * std::sin(b));
+        }
+    auto at = [&](int i, int j) { return PointIndex(((i + u) % u) * v + (j + v) % v); };
+    for (int i = 0; i < u; ++i)
+        for (int j = 0; j < v; ++j) {
+            mesh.triangles.insert(mesh.triangles.end(), {at(i, j), at(i + 1, j), at(i + 1, j + 1)});
+            mesh.triangles.insert(mesh.triangles.end(), {at(i, j), at(i + 1, j + 1), at(i, j + 1)});
+        }
+    return mesh;
+}
+
+/// The mesh without the triangles that have a vertex within `radius` of a centre, and without
+/// the vertices no triangle uses any more (a scan has no points in its holes).
+TestMesh cutHoles(const TestMesh& mesh, const std::vector<Eigen::Vector3f>& centres, float radius) {
+    std::vector<PointIndex> kept;
+    for (std::size_t t = 0; t < mesh.triangles.size(); t += 3) {
+        bool near = false;
+        for (int c = 0; c < 3; ++c)
+            for (const Eigen::Vector3f& centre : centres)
+                near = near || (mesh.positions.row(mesh.triangles[t + c]).transpose() - centre).norm() < radius;
+        if (!near) kept.insert(kept.end(), mesh.triangles.begin() + t, mesh.triangles.begin() + t + 3);
+    }
+    std::vector<PointIndex> renumber(std::size_t(mesh.positions.rows()), -1);
+    TestMesh cut;
+    std::vector<PointIndex> used;
+    for (PointIndex v : kept)
+        if (renumber[std::size_t(v)] < 0) renumber[std::size_t(v)] = 0;
+    PointIndex next = 0;
+    for (std::size_t v = 0; v < renumber.size(); ++v)
+        if (renumber[v] == 0) renumber[v] = next++, used.push_back(PointIndex(v));
+    cut.positions.resize(next, 3);
+    for (PointIndex i = 0; i < next; ++i) cut.positions.row(i) = mesh.positions.row(used[std::size_t(i)]);
+    for (PointIndex v : kept) cut.triangles.push_back(renumber[std::size_t(v)]);
+    return cut;
+}
+
+TEST(MeshBoundary, ClosedTorusHasNoLoop) {
+    const TestMesh mesh = torus(48, 24);
+    const MeshBoundary boundary = meshBoundary(mesh.positions, mesh.triangles);
+    EXPECT_EQ(boundary.report.boundaryEdges, 0u);
+    EXPECT_EQ(boundary.report.nonManifoldEdges, 0u);
+    EXPECT_EQ(boundary.report.nonManifoldVertices, 0u);
+    EXPECT_EQ(boundary.report.inconsistentEdges, 0u);
+    EXPECT_TRUE(boundary.loops.empty());
+}
+
+TEST(MeshBoundary, CutHolesGiveOneDirectedLoopEach) {
+    const TestMesh mesh = cutHoles(torus(64, 32), {{1.4f, 0, 0}, {-1.4f, 0, 0}}, 0.25f);
+    const MeshBoundary boundary = meshBoundary(mesh.positions, mesh.triangles);
+    ASSERT_EQ(boundary.loops.size(), 2u);
+    std::size_t loopEdges = 0;
+    // Directed like the triangles: each loop edge (a, b) is an edge (a, b) of a triangle.
+    std::set<std::pair<PointIndex, PointIndex>> halfEdges;
+    for (std::size_t t = 0; t < mesh.triangles.size(); t += 3)
+        for (int c = 0; c < 3; ++c) halfEdges.insert({mesh.triangles[t + c], mesh.triangles[t + (c + 1) % 3]});
+    for (const auto& loop : boundary.loops) {
+        loopEdges += loop.size();
+        for (std::size_t i = 0; i < loop.size(); ++i)
+            EXPECT_TRUE(halfEdges.count({loop[i], loop[(i + 1) % loop.size()]}));
+    }
+    EXPECT_EQ(loopEdges, boundary.report.boundaryEdges);
+}
+
+TEST(MeshBoundary, ReportsDefectsWithoutFailing) {
+    TestMesh mesh = cutHoles(torus(48, 24), {{1.4f, 0, 0}}, 0.25f);
+    const std::size_t faces = mesh.triangles.size() / 3;
+    // A repeated triangle, a degenerate one, a triangle hanging off an edge (non-manifold) and
+    // a bowtie: a triangle touching the mesh at one vertex only.
+    mesh.triangles.insert(mesh.triangles.end(), {mesh.triangles[0], mesh.triangles[1], mesh.triangles[2]});
+    mesh.triangles.insert(mesh.triangles.end(), {mesh.triangles[3], mesh.triangles[3], mesh.triangles[4]});
+    const Eigen::Index n = mesh.positions.rows();
+    mesh.positions.conservativeResize(n + 3, 3);
+    mesh.positions.row(n) << 0, 0, 3;
+    mesh.positions.row(n + 1) << 0.1f, 0, 3;
+    mesh.positions.row(n + 2) << 0, 0.1f, 3;
+    mesh.triangles.insert(mesh.triangles.end(), {mesh.triangles[6], mesh.triangles[7], PointIndex(n)});
+    mesh.triangles.insert(mesh.triangles.end(), {mesh.triangles[12], PointIndex(n + 1), PointIndex(n + 2)});
+    const MeshBoundary boundary = meshBoundary(mesh.positions, mesh.triangles);
+    EXPECT_EQ(boundary.report.triangles, faces + 4);
+    EXPECT_EQ(boundary.report.duplicateTriangles, 1u);
+    EXPECT_EQ(boundary.report.degenerateTriangles, 1u);
+    EXPECT_EQ(boundary.report.nonManifoldEdges, 1u);
+    EXPECT_GE(boundary.report.nonManifoldVertices, 1u);
+    // The hole's loop is still there, the bowtie's triangle is a loop of its own.
+    EXPECT_GE(boundary.loops.size(), 2u);
+    std::vector<PointIndex> bad = {0, 1, PointIndex(n + 3)};
+    EXPECT_THROW(meshBoundary(mesh.positions, bad), InputError);
+}
+
+TEST(MeshBoundary, WeldsSplitVertices) {
+    // Two triangles of a square, each with its own three vertices: one surface once welded.
+    RowMatrixX3f positions(6, 3);
+    positions << 0, 0, 0, 1, 0, 0, 1, 1, 0, 0, 0, 0, 1, 1, 0, 0, 1, 0;
+    const MeshBoundary boundary = meshBoundary(positions, {0, 1, 2, 3, 4, 5});
+    EXPECT_EQ(boundary.report.weldedVertices, 2u);
+    EXPECT_EQ(boundary.report.boundaryEdges, 4u);
+    ASSERT_EQ(boundary.loops.size(), 1u);
+    EXPECT_EQ(boundary.loops[0].size(), 4u);
+}
+
+/// Every edge of the patch: a loop edge (a, b) once as (b, a), any other once each way.
+void expectDisk(const StitchedPatch& patch, const std::vector<PointIndex>& loop) {
+    std::map<std::pair<PointIndex, PointIndex>, int> uses;
+    for (std::size_t t = 0; t < patch.triangles.size(); t += 3)
+        for (int c = 0; c < 3; ++c) ++uses[{patch.triangles[t + c], patch.triangles[t + (c + 1) % 3]}];
+    std::set<std::pair<PointIndex, PointIndex>> loopEdges;
+    for (std::size_t i = 0; i < loop.size(); ++i) loopEdges.insert({loop[i], loop[(i + 1) % loop.size()]});
+    for (const auto& [edge, count] : uses) {
+        EXPECT_EQ(count, 1) << "directed edge in two triangles";
+        const std::pair<PointIndex, PointIndex> back{edge.second, edge.first};
+        if (loopEdges.count(back)) continue;
+        EXPECT_FALSE(loopEdges.count(edge)) << "a loop edge run the mesh's way";
+        EXPECT_TRUE(uses.count(back)) << "an open edge " << edge.first << "-" << edge.second;
+    }
+    for (const auto& edge : loopEdges) EXPECT_TRUE(uses.count({edge.second, edge.first}));
+    // Euler characteristic of a disk.
+    std::set<PointIndex> vertices(patch.triangles.begin(), patch.triangles.end());
+    std::set<std::pair<PointIndex, PointIndex>> edges;
+    for (const auto& [edge, count] : uses) edges.insert({std::min(edge.first, edge.second), std::max(edge.first, edge.second)});
+    EXPECT_EQ(int(vertices.size()) - int(edges.size()) + int(patch.triangles.size() / 3), 1);
+}
+
+TEST(Stitch, PlanarHoleWithJitteredPoints) {
+    // A square grid with the faces within 4 of the centre removed; new points on a jittered
+    // grid inside the hole.
+    TestMesh grid;
+    const int side = 21;
+    grid.positions.resize(side * side, 3);
+    for (int y = 0; y < side; ++y)
+        for (int x = 0; x < side; ++x) grid.positions.row(y * side + x) << float(x), float(y), 0.0f;
+    for (int y = 0; y + 1 < side; ++y)
+        for (int x = 0; x + 1 < side; ++x) {
+            const PointIndex a = y * side + x, b = a + 1, c = a + side + 1, d = a + side;
+            grid.triangles.insert(grid.triangles.end(), {a, b, c, a, c, d});
+        }
+    const TestMesh mesh = cutHoles(grid, {{10, 10, 0}}, 4.0f);
+    const MeshBoundary boundary = meshBoundary(mesh.positions, mesh.triangles);
+    ASSERT_EQ(boundary.loops.size(), 2u);  // the hole and the grid's border
+    const std::vector<PointIndex>& loop =
+        boundary.loops[0].size() < boundary.loops[1].size() ? boundary.loops[0] : boundary.loops[1];
+    const RowMatrixX3f jittered = testing::jitteredPlane(9, 1.0f, 0.2f, 3);
+    std::vector<Eigen::RowVector3f> inside;
+    for (Eigen::Index i = 0; i < jittered.rows(); ++i) {
+        const Eigen::RowVector3f p = jittered.row(i) + Eigen::RowVector3f(6, 6, 0);
+        if ((p - Eigen::RowVector3f(10, 10, 0)).norm() < 4.3f) inside.push_back(p);
+    }
+    RowMatrixX3f points(Eigen::Index(inside.size()), 3), normals(Eigen::Index(inside.size()), 3);
+    for (std::size_t i = 0; i < inside.size(); ++i) points.row(Eigen::Index(i)) = inside[i], normals.row(Eigen::Index(i)) << 0, 0, 1;
+    const StitchedPatch patch = stitchPatch(mesh.positions, boundary.triangles, loop, points, normals);
+    EXPECT_TRUE(patch.error.empty()) << patch.error;
+    EXPECT_GT(patch.points.rows(), 20);
+    expectDisk(patch, loop);
+    EXPECT_GE(patch.angles.minAngle, 10.0);
+    EXPECT_GE(patch.angles.medianAngle, 40.0);
+    // The patch stays in the plane and faces the mesh's way (+z).
+    EXPECT_LT(patch.points.col(2).cwiseAbs().maxCoeff(), 1e-6f);
+    RowMatrixX3f all(mesh.positions.rows() + patch.points.rows(), 3);
+    all << mesh.positions, patch.points;
+    for (std::size_t t = 0; t < patch.triangles.size(); t += 3) {
+        const Eigen::Vector3f a = all.row(patch.triangles[t]), b = all.row(patch.triangles[t + 1]),
+                              c = all.row(patch.triangles[t + 2]);
+        EXPECT_GT((b - a).cross(c - a).z(), 0.0f);
+    }
+}
+
+TEST(Stitch, SmallLoopWithoutPointsClosesFlat) {
+    TestMesh mesh = cutHoles(torus(48, 24), {{1.4f, 0, 0}}, 0.05f);
+    const MeshBoundary boundary = meshBoundary(mesh.positions, mesh.triangles);
+    ASSERT_EQ(boundary.loops.size(), 1u);
+    const StitchedPatch patch = stitchPatch(mesh.positions, boundary.triangles, boundary.loops[0], RowMatrixX3f(0, 3),
+                                            RowMatrixX3f(0, 3));
+    expectDisk(patch, boundary.loops[0]);
+    EXPECT_EQ(patch.triangles.size() / 3, boundary.loops[0].size() - 2);
+}
+
+/// Fills the mesh and checks every hole closed, manifold, oriented, uncrossed, well shaped.
+MeshFillResult expectClosedFill(const TestMesh& mesh, std::size_t holes, bool detail) {
+    PointCloud vertices;
+    vertices.positions = mesh.positions;
+    FillOptions options;
+    options.detail = detail;
+    const MeshFillResult result = fillMeshHoles(vertices, mesh.triangles, options);
+    EXPECT_EQ(result.stitched.size(), holes);
+    for (const StitchedHole& hole : result.stitched) {
+        EXPECT_EQ(hole.openEdges, 0u) << "hole " << hole.id;
+        EXPECT_EQ(hole.crossing, 0u) << "hole " << hole.id;
+        EXPECT_GT(hole.vertices, 0u) << "hole " << hole.id;
+        EXPECT_GE(hole.angles.minAngle, 10.0) << "hole " << hole.id;
+        EXPECT_GE(hole.angles.medianAngle, 40.0) << "hole " << hole.id;
+        std::printf("hole %d: %zu vertices, %zu triangles, %zu dropped, angles min %.1f median %.1f, open %zu, crossing %zu\n",
+                    hole.id, hole.vertices, hole.triangles, hole.dropped, hole.angles.minAngle,
+                    hole.angles.medianAngle, hole.openEdges, hole.crossing);
+    }
+    EXPECT_EQ(result.output.nonManifoldEdges, 0u);
+    EXPECT_EQ(result.output.inconsistentEdges, 0u);
+    EXPECT_EQ(result.output.nonManifoldVertices, 0u);
+    std::size_t added = 0;
+    for (const StitchedHole& hole : result.stitched) added += hole.vertices;
+    EXPECT_EQ(result.fill.cloud.size(), std::size_t(mesh.positions.rows()) + added);
+    // The input rows as they came.
+    EXPECT_TRUE(result.fill.cloud.positions.topRows(mesh.positions.rows()) == mesh.positions);
+    for (PointIndex v : result.triangles) EXPECT_LT(std::size_t(v), result.fill.cloud.size());
+    return result;
+}
+
+TEST(MeshFill, TorusHolesCloseWatertight) {
+    const TestMesh mesh = cutHoles(torus(96, 48), {{1.4f, 0, 0}, {-1.0f, 0, 0.4f}}, 0.3f);
+    const MeshFillResult result = expectClosedFill(mesh, 2, false);
+    EXPECT_EQ(result.input.boundaryEdges, result.fill.loops[0].points.size() + result.fill.loops[1].points.size());
+    EXPECT_EQ(result.output.boundaryEdges, 0u);
+    EXPECT_NEAR(std::abs(result.fill.closure), 1.0, 0.3);
+    // The new vertices lie on the torus.
+    for (Eigen::Index i = mesh.positions.rows(); i < Eigen::Index(result.fill.cloud.size()); ++i) {
+        const Eigen::Vector3f p = result.fill.cloud.positions.row(i);
+        const float ring = std::hypot(p.x(), p.y()) - 1.0f;
+        EXPECT_NEAR(std::hypot(ring, p.z()), 0.4f, 0.02f);
+    }
+}
+
+/// A corpus model with three holes cut as faces, `radius` of its size, around rows n/9 (row
+/// 100), 4n/9 and 7n/9.
+void fillCorpusModel(const std::string& name, float radius, bool detail) {
+    const std::string path = "/work/shared/corpus/" + name + ".obj";
+    if (!std::ifstream(path)) GTEST_SKIP() << path << " not found";
+    const obj::Mesh model = obj::read(path);
+    const TestMesh mesh{model.cloud.positions, model.triangles};
+    const Eigen::Index n = mesh.positions.rows();
+    const float size = (mesh.positions.colwise().maxCoeff() - mesh.positions.colwise().minCoeff()).maxCoeff();
+    const TestMesh cut = cutHoles(
+        mesh, {mesh.positions.row(100), mesh.positions.row(n * 4 / 9), mesh.positions.row(n * 7 / 9)}, radius * size);
+    const MeshFillResult result = expectClosedFill(cut, 3, detail);
+    std::size_t loopEdges = 0;
+    for (const HoleLoop& loop : result.fill.loops) loopEdges += loop.points.size();
+    EXPECT_EQ(result.input.boundaryEdges, loopEdges);
+    EXPECT_EQ(result.output.boundaryEdges, 0u);
+}
+
+TEST(MeshFill, BumpyCubeHolesCloseWatertight) { fillCorpusModel("bumpy-cube", 0.05f, true); }
+
+TEST(MeshFill, ElephantHolesCloseWatertight) { fillCorpusModel("elephant", 0.1f, true); }
+
+}  // namespace
+}  // namespace mend
