@@ -2,9 +2,11 @@
 
 #include "commands.h"
 
+#include <cctype>
 #include <charconv>
 #include <csignal>
 #include <cstdint>
+#include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <sstream>
@@ -104,6 +106,41 @@ ply::PlyData readInput(const std::string& path, const char* command) {
     for (const std::string& warning : data.warnings)
         std::fprintf(stderr, "mend %s: warning: %s\n", command, warning.c_str());
     return data;
+}
+
+bool isObjPath(const std::string& path) {
+    if (path.size() < 4) return false;
+    std::string tail = path.substr(path.size() - 4);
+    for (char& c : tail) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+    return tail == ".obj";
+}
+
+io::MeshFile readMeshInput(const std::string& path, const char* command) {
+    io::MeshFile mesh;
+    if (isObjPath(path)) {
+        mesh = io::readMeshFile(path);
+        if (gInterrupted) throw Cancelled();
+        return mesh;
+    }
+    mesh.ply = readInput(path, command);
+    io::plyTriangles(mesh.ply, mesh.triangles, mesh.faceOf);
+    return mesh;
+}
+
+void printMeshReport(const MeshReport& report, const char* what) {
+    std::printf("%s: %zu triangles, %zu edges, %zu boundary edges", what, report.triangles, report.edges,
+                report.boundaryEdges);
+    const std::pair<const char*, std::size_t> defects[] = {
+        {"non-manifold edges", report.nonManifoldEdges},
+        {"non-manifold vertices", report.nonManifoldVertices},
+        {"inconsistently oriented edges", report.inconsistentEdges},
+        {"degenerate triangles (left out)", report.degenerateTriangles},
+        {"duplicate triangles (left out)", report.duplicateTriangles},
+        {"vertices at the position of another (welded)", report.weldedVertices},
+        {"open boundary chains (not holes)", report.openChains}};
+    for (const auto& [name, count] : defects)
+        if (count > 0) std::printf(", %zu %s", count, name);
+    std::printf("\n");
 }
 
 void keepClashingProperties(ply::PlyData& data, const std::vector<std::string>& names, const char* command) {

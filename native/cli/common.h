@@ -3,7 +3,9 @@
 #pragma once
 
 #include "mend/interrupter.h"
+#include "mend/io/mesh_file.h"
 #include "mend/io/ply.h"
+#include "mend/mesh/boundary_loops.h"
 #include "mend/options.h"
 
 #include <cstdint>
@@ -55,6 +57,16 @@ bool parseIds(const std::string& text, std::vector<int32_t>& ids);
 /// what of the input is not used as the user may expect). Throws what ply::read throws, and
 /// Cancelled when Ctrl-C came while reading.
 ply::PlyData readInput(const std::string& path, const char* command);
+
+/// Whether a path names an OBJ file (.obj, any case).
+bool isObjPath(const std::string& path);
+
+/// The input as a mesh: PLY (its face element, if any, fan-triangulated) or OBJ. A file
+/// without faces gives no triangles (a cloud).
+io::MeshFile readMeshInput(const std::string& path, const char* command);
+
+/// One line on the input mesh's topology (faces, boundary edges, and each kind of defect found).
+void printMeshReport(const MeshReport& report, const char* what);
 
 /// Input vertex properties named like the columns a command writes (`names`) are kept under
 /// the first free name `<name>_input`, `<name>_input_2`, ..., in their place, with a note on

@@ -5,6 +5,7 @@
 #include "mend/holes/closure.h"
 #include "mend/holes/detect.h"
 #include "mend/io/ply.h"
+#include "mend/mesh_fill.h"
 #include "mend/pipeline.h"
 
 #include <algorithm>
@@ -23,7 +24,10 @@ void printDetectUsage(std::FILE* out) {
                  "Finds the holes (and the outer border of an open scan) and writes OUTPUT with every\n"
                  "property of INPUT plus boundary_probability (float, 0-1) and hole_id (int: the loop id on\n"
                  "the loop's points, -1 elsewhere). Prints one line per loop. Normals are estimated\n"
-                 "when INPUT has none. Lengths are in units of the mean point spacing.\n\n"
+                 "when INPUT has none. Lengths are in units of the mean point spacing.\n"
+                 "A mesh (OBJ with faces, PLY with a face element) has its loops taken from its boundary\n"
+                 "edges (boundary_probability 1 on them); its topology is reported. OUTPUT is PLY (an OBJ\n"
+                 "input gives a PLY of its vertices).\n\n"
                  "  -o, --output PATH      output PLY (required)\n"
                  "  --ascii                write ascii PLY (default: the input's format)\n"
                  "  -q, --quiet            no loop table\n"
@@ -58,15 +62,29 @@ int runDetect(int argc, char** argv) {
     const bool ascii = line.ascii, quiet = line.quiet;
 
     const InterruptGuard guard;  // from the start: Ctrl-C while reading is exit 5 too
-    ply::PlyData data;
+    if (isObjPath(output)) {
+        std::fprintf(stderr, "mend detect: the output is PLY (per-point attributes), not %s\n", output.c_str());
+        return kUsage;
+    }
+    io::MeshFile mesh;
+    ply::PlyData& data = mesh.ply;
     DetectionResult result;
+    MeshReport report;
+    bool isMesh = false;
     try {
         io::checkWritable(output);
-        data = readInput(input, "detect");
+        mesh = readMeshInput(input, "detect");
         if (data.cloud.size() == 0) throw InputError(input + " has no points");
         keepClashingProperties(data, {"boundary_probability", "hole_id"}, "detect");
         CommandInterrupter interrupter("detect", true);
-        result = detectHolesScaleFree(data.cloud, options.detect, &interrupter);
+        isMesh = !mesh.triangles.empty();
+        if (isMesh) {
+            MeshDetection found = detectMeshHoles(data.cloud, mesh.triangles, options.detect, &interrupter);
+            result = std::move(found.detection);
+            report = found.boundary.report;
+        } else {
+            result = detectHolesScaleFree(data.cloud, options.detect, &interrupter);
+        }
         Attribute& probability = data.cloud.scalarAttribute("boundary_probability", ScalarType::Float32);
         std::copy(result.probability.begin(), result.probability.end(), probability.data<float>());
         Attribute& holeId = data.cloud.scalarAttribute("hole_id", ScalarType::Int32);
@@ -90,7 +108,8 @@ int runDetect(int argc, char** argv) {
 
     try {
         if (ascii) data.metadata.format = ply::Format::Ascii;
-        ply::write(output, data);
+        if (mesh.obj) ply::write(output, data.cloud, ascii ? ply::Format::Ascii : ply::Format::BinaryLittleEndian);
+        else ply::write(output, data);
     } catch (const std::exception& error) {
         std::fprintf(stderr, "mend detect: %s\n", error.what());
         return kOutputError;
@@ -99,6 +118,7 @@ int runDetect(int argc, char** argv) {
     if (!result.subsetRows.empty())
         std::printf("irregular sampling (regularity %.2f): detected on a blue-noise subset of %zu of %zu points\n",
                     result.samplingRegularity, result.subsetRows.size(), result.probability.size());
+    if (!quiet && isMesh) printMeshReport(report, "mesh");
     if (!quiet) printLoops(result);
     return kOk;
 }

@@ -4,6 +4,7 @@
 #include "common.h"
 
 #include "mend/io/ply.h"
+#include "mend/mesh_fill.h"
 #include "mend/pipeline.h"
 
 #include <cstdio>
@@ -17,7 +18,8 @@ namespace {
 
 void printFillUsage(std::FILE* out) {
     std::fprintf(out,
-                 "usage: mend fill INPUT.ply -o OUTPUT.ply [options]\n\n"
+                 "usage: mend fill INPUT.ply -o OUTPUT.ply [options]\n"
+                 "       mend fill MESH.obj|MESH.ply -o FILLED.obj|FILLED.ply [options]\n\n"
                  "Finds the holes of INPUT and fills them with smooth patches (multi-level RBF over each\n"
                  "hole's influence region, resampled at the scan's density), then moves the new points\n"
                  "along their normals by relief copied from the scan around the hole (detail synthesis).\n"
@@ -26,7 +28,11 @@ void printFillUsage(std::FILE* out) {
                  "points, -1 elsewhere) and detail (float: synthesized detail texture on new points, the\n"
                  "scan's detail texture on input points around filled holes, 0 elsewhere unless\n"
                  "--detail-on-every-point). Prints one line per filled hole and the stage timings.\n"
-                 "Normals are estimated when INPUT has none.\n\n"
+                 "Normals are estimated when INPUT has none.\n"
+                 "A mesh (OBJ with faces, PLY with a face element) has its holes taken from its boundary\n"
+                 "edges, and each filled hole's new points are stitched to the hole's edges with new\n"
+                 "triangles: OUTPUT (same format as INPUT) has every vertex, face and property of INPUT\n"
+                 "as they came, then the new vertices and faces.\n\n"
                  "  -o, --output PATH      output PLY (required)\n"
                  "  --holes ID,ID,...      fill only these loop ids (as 'mend detect' lists them)\n"
                  "  --min-diameter X       fill only holes at least X wide (scene units)\n"
@@ -36,6 +42,21 @@ void printFillUsage(std::FILE* out) {
                  "  -h, --help             this text\n");
     printRegistryOptions(out, OptionScope::Fill);
     std::fprintf(out, "\n%s", kExitCodesHelp);
+}
+
+void printStitched(const MeshFillResult& result) {
+    printMeshReport(result.input, "input mesh");
+    std::size_t vertices = 0, triangles = 0;
+    for (const StitchedHole& hole : result.stitched) vertices += hole.vertices, triangles += hole.triangles;
+    std::printf("stitched: %zu vertices, %zu triangles added\n", vertices, triangles);
+    if (!result.stitched.empty())
+        std::printf("%4s  %8s  %9s  %7s  %9s  %12s  %5s  %8s  %s\n", "id", "vertices", "triangles", "dropped",
+                    "min angle", "median angle", "open", "crossing", "status");
+    for (const StitchedHole& hole : result.stitched)
+        std::printf("%4d  %8zu  %9zu  %7zu  %9.1f  %12.1f  %5zu  %8zu  %s\n", hole.id, hole.vertices, hole.triangles,
+                    hole.dropped, hole.angles.minAngle, hole.angles.medianAngle, hole.openEdges, hole.crossing,
+                    hole.error.empty() ? "ok" : hole.error.c_str());
+    printMeshReport(result.output, "filled mesh");
 }
 
 void printFilled(const FillResult& result) {
@@ -125,14 +146,29 @@ int runFill(int argc, char** argv) {
         return kUsage;
     }
 
-    ply::PlyData data;
+    io::MeshFile mesh;
+    ply::PlyData& data = mesh.ply;
     FillResult result;
+    MeshFillResult meshResult;
+    bool isMesh = false;
     try {
         io::checkWritable(output);
-        data = readInput(input, "fill");
+        mesh = readMeshInput(input, "fill");
+        isMesh = !mesh.triangles.empty();
+        if (mesh.obj && !isMesh) throw InputError(input + " has no faces: give a point cloud as PLY");
+        if (isMesh && isObjPath(output) != mesh.obj) {
+            std::fprintf(stderr, "mend fill: a mesh is written in its own format: %s for %s\n",
+                         mesh.obj ? "OBJ" : "PLY", input.c_str());
+            return kUsage;
+        }
         keepClashingProperties(data, {"filled", "hole_id", "detail"}, "fill");
         CommandInterrupter printer("fill", quiet);
-        result = fillHoles(data.cloud, line.options, &printer);
+        if (isMesh) {
+            meshResult = fillMeshHoles(data.cloud, mesh.triangles, line.options, &printer);
+            result = meshResult.fill;
+        } else {
+            result = fillHoles(data.cloud, line.options, &printer);
+        }
     } catch (const ply::WriteError& error) {
         std::fprintf(stderr, "mend fill: %s\n", error.what());
         return kOutputError;
@@ -152,7 +188,10 @@ int runFill(int argc, char** argv) {
 
     // The file first, then the talk: a closed stdout (| head) must never cost the result.
     try {
-        ply::write(output, result.cloud, data.metadata, ascii ? ply::Format::Ascii : data.metadata.format);
+        const ply::Format format = ascii ? ply::Format::Ascii : data.metadata.format;
+        if (isMesh)
+            io::writeMeshFile(output, mesh, result.cloud, meshResult.triangles, meshResult.triangleSource, format);
+        else ply::write(output, result.cloud, data.metadata, format);
     } catch (const std::exception& error) {
         std::fprintf(stderr, "mend fill: %s\n", error.what());
         return kOutputError;
@@ -160,6 +199,7 @@ int runFill(int argc, char** argv) {
     for (const std::string& warning : result.warnings)
         std::fprintf(stderr, "mend fill: warning: %s\n", warning.c_str());
     printFilled(result);
+    if (isMesh) printStitched(meshResult);
     if (!quiet) {
         // energy = final / initial texture energy of the detail stage; |d|/|E| = mean displacement.
         std::fprintf(stderr, "mend fill: %-40s %8s\n", "stage", "seconds");

@@ -56,11 +56,13 @@ HoleLoop describeMeshLoop(const std::vector<PointIndex>& points, const RowMatrix
     Eigen::Vector3d vectorArea = Eigen::Vector3d::Zero();
     for (std::size_t i = 0; i < points.size(); ++i) {
         const Eigen::Vector3d a = positions.row(points[i]).cast<double>().transpose() - loop.centroid;
-        const Eigen::Vector3d b = positions.row(points[(i + 1) % points.size()]).cast<double>().transpose() - loop.centroid;
+        const Eigen::Vector3d b =
+            positions.row(points[(i + 1) % points.size()]).cast<double>().transpose() - loop.centroid;
         loop.perimeter += (b - a).norm();
         vectorArea += 0.5 * a.cross(b);
         for (PointIndex q : points)
-            loop.diameter = std::max(loop.diameter, (positions.row(points[i]) - positions.row(q)).cast<double>().norm());
+            loop.diameter =
+                std::max(loop.diameter, (positions.row(points[i]) - positions.row(q)).cast<double>().norm());
     }
     loop.area = vectorArea.norm();
     if (loop.area > 0) loop.normal = vectorArea / loop.area;
@@ -168,14 +170,16 @@ MeshFillResult fillMeshHoles(const PointCloud& vertices, const std::vector<Point
             throwIfInterrupted(interrupter);
             std::vector<PointIndex> own;
             for (std::size_t r = n; r < cloud.size(); ++r)
-                if (holeIds[r] == hole.loop.id && (!filledColumn || filledColumn->get(r) != 0)) own.push_back(PointIndex(r));
+                if (holeIds[r] == hole.loop.id && (!filledColumn || filledColumn->get(r) != 0))
+                    own.push_back(PointIndex(r));
             RowMatrixX3f points(Eigen::Index(own.size()), 3), pointNormals(Eigen::Index(own.size()), 3);
             for (std::size_t j = 0; j < own.size(); ++j) {
                 points.row(Eigen::Index(j)) = cloud.positions.row(own[j]);
                 pointNormals.row(Eigen::Index(j)) = cloud.normals.row(own[j]);
             }
             const HoleLoop& loop = found.detection.loops[std::size_t(hole.loop.id)];
-            StitchedPatch patch = stitchPatch(inputPositions, found.boundary.triangles, loop.points, points, pointNormals);
+            StitchedPatch patch =
+                stitchPatch(inputPositions, found.boundary.triangles, loop.points, points, pointNormals);
             StitchedHole stats;
             stats.id = hole.loop.id;
             stats.vertices = std::size_t(patch.points.rows());

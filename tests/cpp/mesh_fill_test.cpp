@@ -148,7 +148,8 @@ void expectDisk(const StitchedPatch& patch, const std::vector<PointIndex>& loop)
     // Euler characteristic of a disk.
     std::set<PointIndex> vertices(patch.triangles.begin(), patch.triangles.end());
     std::set<std::pair<PointIndex, PointIndex>> edges;
-    for (const auto& [edge, count] : uses) edges.insert({std::min(edge.first, edge.second), std::max(edge.first, edge.second)});
+    for (const auto& [edge, count] : uses)
+        edges.insert({std::min(edge.first, edge.second), std::max(edge.first, edge.second)});
     EXPECT_EQ(int(vertices.size()) - int(edges.size()) + int(patch.triangles.size() / 3), 1);
 }
 
@@ -177,7 +178,8 @@ TEST(Stitch, PlanarHoleWithJitteredPoints) {
         if ((p - Eigen::RowVector3f(10, 10, 0)).norm() < 4.3f) inside.push_back(p);
     }
     RowMatrixX3f points(Eigen::Index(inside.size()), 3), normals(Eigen::Index(inside.size()), 3);
-    for (std::size_t i = 0; i < inside.size(); ++i) points.row(Eigen::Index(i)) = inside[i], normals.row(Eigen::Index(i)) << 0, 0, 1;
+    for (std::size_t i = 0; i < inside.size(); ++i)
+        points.row(Eigen::Index(i)) = inside[i], normals.row(Eigen::Index(i)) << 0, 0, 1;
     const StitchedPatch patch = stitchPatch(mesh.positions, boundary.triangles, loop, points, normals);
     EXPECT_TRUE(patch.error.empty()) << patch.error;
     EXPECT_GT(patch.points.rows(), 20);
@@ -199,8 +201,8 @@ TEST(Stitch, SmallLoopWithoutPointsClosesFlat) {
     TestMesh mesh = cutHoles(torus(48, 24), {{1.4f, 0, 0}}, 0.05f);
     const MeshBoundary boundary = meshBoundary(mesh.positions, mesh.triangles);
     ASSERT_EQ(boundary.loops.size(), 1u);
-    const StitchedPatch patch = stitchPatch(mesh.positions, boundary.triangles, boundary.loops[0], RowMatrixX3f(0, 3),
-                                            RowMatrixX3f(0, 3));
+    const StitchedPatch patch =
+        stitchPatch(mesh.positions, boundary.triangles, boundary.loops[0], RowMatrixX3f(0, 3), RowMatrixX3f(0, 3));
     expectDisk(patch, boundary.loops[0]);
     EXPECT_EQ(patch.triangles.size() / 3, boundary.loops[0].size() - 2);
 }
@@ -219,9 +221,10 @@ MeshFillResult expectClosedFill(const TestMesh& mesh, std::size_t holes, bool de
         EXPECT_GT(hole.vertices, 0u) << "hole " << hole.id;
         EXPECT_GE(hole.angles.minAngle, 10.0) << "hole " << hole.id;
         EXPECT_GE(hole.angles.medianAngle, 40.0) << "hole " << hole.id;
-        std::printf("hole %d: %zu vertices, %zu triangles, %zu dropped, angles min %.1f median %.1f, open %zu, crossing %zu\n",
-                    hole.id, hole.vertices, hole.triangles, hole.dropped, hole.angles.minAngle,
-                    hole.angles.medianAngle, hole.openEdges, hole.crossing);
+        std::printf(
+            "hole %d: %zu vertices, %zu triangles, %zu dropped, angles min %.1f median %.1f, open %zu, crossing %zu\n",
+            hole.id, hole.vertices, hole.triangles, hole.dropped, hole.angles.minAngle, hole.angles.medianAngle,
+            hole.openEdges, hole.crossing);
     }
     EXPECT_EQ(result.output.nonManifoldEdges, 0u);
     EXPECT_EQ(result.output.inconsistentEdges, 0u);

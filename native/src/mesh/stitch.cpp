@@ -126,8 +126,8 @@ bool overTriangle(const Eigen::Vector3d& p, const std::vector<std::array<Eigen::
 struct Patch {
     int loopSize = 0;
     std::vector<Eigen::Vector3d> position;
-    std::vector<Eigen::Vector3d> normal;  // new vertices only (loop entries unused)
-    std::vector<PointIndex> source;       // per node >= loopSize: row among the new points, or -1
+    std::vector<Eigen::Vector3d> normal;     // new vertices only (loop entries unused)
+    std::vector<PointIndex> source;          // per node >= loopSize: row among the new points, or -1
     std::unordered_set<uint64_t> forbidden;  // chords of the mesh between loop vertices
     Triangulation mesh;
 
@@ -204,7 +204,8 @@ bool harmonicMap(const std::vector<Eigen::Vector3d>& nodes, int loopSize,
     const int n = int(nodes.size());
     uv.assign(std::size_t(n), Eigen::Vector2d::Zero());
     double perimeter = 0;
-    for (int i = 0; i < loopSize; ++i) perimeter += (nodes[std::size_t((i + 1) % loopSize)] - nodes[std::size_t(i)]).norm();
+    for (int i = 0; i < loopSize; ++i)
+        perimeter += (nodes[std::size_t((i + 1) % loopSize)] - nodes[std::size_t(i)]).norm();
     double along = 0;
     for (int i = 0; i < loopSize; ++i) {
         const double angle = -2 * kPi * (perimeter > 0 ? along / perimeter : double(i) / loopSize);
@@ -219,10 +220,8 @@ bool harmonicMap(const std::vector<Eigen::Vector3d>& nodes, int loopSize,
         double sum = 0;
         for (const auto& [o, w] : graph[std::size_t(i)]) {
             sum += w;
-            if (o >= loopSize)
-                entries.emplace_back(i - loopSize, o - loopSize, -w);
-            else
-                rhs.row(i - loopSize) += w * uv[std::size_t(o)].transpose();
+            if (o >= loopSize) entries.emplace_back(i - loopSize, o - loopSize, -w);
+            else rhs.row(i - loopSize) += w * uv[std::size_t(o)].transpose();
         }
         entries.emplace_back(i - loopSize, i - loopSize, sum);
     }
@@ -396,8 +395,9 @@ StitchedPatch stitchPatch(const RowMatrixX3f& vertices, const std::vector<PointI
         centre /= loopSize;
         double reach = 0;
         for (int i = 0; i < loopSize; ++i)
-            reach = std::max(reach, (patch.position[std::size_t(i)] - centre).norm() +
-                                        (patch.position[std::size_t((i + 1) % loopSize)] - patch.position[std::size_t(i)]).norm());
+            reach = std::max(
+                reach, (patch.position[std::size_t(i)] - centre).norm() +
+                           (patch.position[std::size_t((i + 1) % loopSize)] - patch.position[std::size_t(i)]).norm());
         for (Eigen::Index j = 0; j < newPoints.rows(); ++j)
             reach = std::max(reach, (newPoints.row(j).cast<double>().transpose() - centre).norm());
         for (std::size_t t = 0; t + 2 < meshTriangles.size(); t += 3) {
@@ -407,7 +407,8 @@ StitchedPatch stitchPatch(const RowMatrixX3f& vertices, const std::vector<PointI
                 corners[std::size_t(c)] = vertices.row(meshTriangles[t + std::size_t(c)]).cast<double>().transpose();
                 nearest = std::min(nearest, (corners[std::size_t(c)] - centre).norm());
             }
-            for (int c = 0; c < 3; ++c) longest = std::max(longest, (corners[std::size_t(c)] - corners[std::size_t((c + 1) % 3)]).norm());
+            for (int c = 0; c < 3; ++c)
+                longest = std::max(longest, (corners[std::size_t(c)] - corners[std::size_t((c + 1) % 3)]).norm());
             if (nearest <= reach + longest) nearby.push_back(corners);
         }
     }
@@ -416,7 +417,8 @@ StitchedPatch stitchPatch(const RowMatrixX3f& vertices, const std::vector<PointI
         const Eigen::Vector3d p = newPoints.row(j).cast<double>().transpose();
         bool clear = p.allFinite() && !overTriangle(p, nearby);
         for (int i = 0; i < loopSize && clear; ++i) {
-            const Eigen::Vector3d &a = patch.position[std::size_t(i)], &b = patch.position[std::size_t((i + 1) % loopSize)];
+            const Eigen::Vector3d &a = patch.position[std::size_t(i)],
+                                  &b = patch.position[std::size_t((i + 1) % loopSize)];
             clear = segmentDistance(p, a, b) >= options.rimClearance * (b - a).norm();
         }
         if (!clear) {
@@ -469,7 +471,8 @@ StitchedPatch stitchPatch(const RowMatrixX3f& vertices, const std::vector<PointI
         for (std::size_t i = 0; i < patch.position.size(); ++i) {
             if (gone[i]) continue;
             patch.position[to] = patch.position[i], patch.normal[to] = patch.normal[i];
-            if (i >= std::size_t(loopSize)) patch.source[to - std::size_t(loopSize)] = patch.source[i - std::size_t(loopSize)];
+            if (i >= std::size_t(loopSize))
+                patch.source[to - std::size_t(loopSize)] = patch.source[i - std::size_t(loopSize)];
             ++to;
         }
         result.dropped += patch.position.size() - to;
@@ -489,12 +492,10 @@ StitchedPatch stitchPatch(const RowMatrixX3f& vertices, const std::vector<PointI
     }
     removeForbiddenChords(patch);
     for (int round = 0; round < options.rounds; ++round) {
-        for (int pass = 0; pass < 50 && flipPass(patch) > 0; ++pass) {
-        }
+        for (int pass = 0; pass < 50 && flipPass(patch) > 0; ++pass) {}
         relaxPass(patch);
     }
-    for (int pass = 0; pass < 50 && flipPass(patch) > 0; ++pass) {
-    }
+    for (int pass = 0; pass < 50 && flipPass(patch) > 0; ++pass) {}
 
     // Out: loop nodes are mesh rows, the others rows after the mesh's.
     const PointIndex base = PointIndex(vertices.rows());
