@@ -53,6 +53,8 @@ py::dict statsToDict(const FilledHole& hole) {
     return out;
 }
 
+}  // namespace
+
 /// The options and the hole choice of one call.
 FillOptions fillOptions(const py::dict& options, std::vector<int32_t> holes, double minDiameter, double maxDiameter) {
     FillOptions fill = optionsFrom(options, OptionScope::Fill);
@@ -106,6 +108,8 @@ py::dict resultToDict(FillResult&& result) {
     out["detection_rows"] = result.subsetPoints > 0 ? result.subsetPoints : result.inputPoints;
     return out;
 }
+
+namespace {
 
 // The return value both fill bindings describe (a macro so that it joins their docstrings).
 #define MEND_FILL_RESULT_DOC                                                                                           \

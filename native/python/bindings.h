@@ -5,6 +5,7 @@
 
 #include "mend/interrupter.h"
 #include "mend/options.h"
+#include "mend/pipeline.h"
 #include "mend/point_cloud.h"
 #include "mend/types.h"
 
@@ -25,6 +26,7 @@ void bind_io(py::module_& module);
 void bind_geometry(py::module_& module);
 void bind_holes(py::module_& module);
 void bind_fill(py::module_& module);
+void bind_mesh(py::module_& module);
 void bind_options(py::module_& module);
 
 /// A 1-D numpy array that takes ownership of a std::vector without copying it.
@@ -61,5 +63,13 @@ Attribute attributeFromNumpy(const std::string& name, const py::array& array, st
 /// detection options are taken. Throws InputError naming the option for an unknown name, a
 /// value of the wrong type or out of range.
 FillOptions optionsFrom(const py::dict& values, OptionScope scope);
+
+/// The options of a fill call and its hole choice (bind_fill.cpp).
+FillOptions fillOptions(const py::dict& options, std::vector<int32_t> holes, double minDiameter, double maxDiameter);
+/// A cloud of the positions, optional normals and the (name, column) attributes (bind_fill.cpp).
+PointCloud cloudWithColumns(PointsRef positions, const std::optional<PointsRef>& normals,
+                            const std::vector<std::pair<std::string, py::array>>& columns);
+/// A fill's result as the dict the fill bindings return, its arrays moved (bind_fill.cpp).
+py::dict resultToDict(FillResult&& result);
 
 }  // namespace mend::python

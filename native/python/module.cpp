@@ -9,4 +9,5 @@ PYBIND11_MODULE(_native, module) {
     mend::python::bind_geometry(module);
     mend::python::bind_holes(module);
     mend::python::bind_fill(module);
+    mend::python::bind_mesh(module);
 }

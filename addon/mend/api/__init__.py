@@ -17,6 +17,7 @@ from .options import OPTIONS, Option, check_options
 from .holes import *  # noqa: F401,F403
 from . import holes as _holes
 from .fill import *  # noqa
+from .mesh import *  # noqa
 
 __all__ = [
     "Cancelled",
@@ -36,4 +37,4 @@ __all__ = [
     "read_ply",
     "write_ply",
 ] + list(getattr(_holes, "__all__", []))
-__all__ += ["FillResult", "fill_holes"]
+__all__ += ["FillResult", "fill_holes", "MeshFillResult", "fill_mesh_holes"]
