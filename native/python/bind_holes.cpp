@@ -30,6 +30,22 @@ py::dict loopToDict(const HoleLoop& loop) {
 
 }  // namespace
 
+py::dict detectionToDict(const std::shared_ptr<DetectionResult>& result) {
+    py::list loops;
+    for (const HoleLoop& loop : result->loops) loops.append(loopToDict(loop));
+    py::dict out;
+    out["boundary_probability"] = toNumpy(std::vector<float>(result->probability));
+    out["hole_id"] = toNumpy(std::vector<int32_t>(result->holeId));
+    out["spacing"] = result->spacing;
+    out["closure"] = result->closure;
+    out["normals_estimated"] = result->normalsEstimated;
+    out["sampling_regularity"] = result->samplingRegularity;
+    out["subset_rows"] = toNumpy(std::vector<PointIndex>(result->subsetRows));
+    out["loops"] = loops;
+    out["result"] = result;
+    return out;
+}
+
 void bind_holes(py::module_& module) {
     py::class_<DetectionResult, std::shared_ptr<DetectionResult>>(
         module, "Detection",
@@ -53,19 +69,7 @@ void bind_holes(py::module_& module) {
                 const PointCloud cloud = cloudFrom(positions, normals);
                 *result = detectHolesScaleFree(cloud, detect, interrupter);
             }
-            py::list loops;
-            for (const HoleLoop& loop : result->loops) loops.append(loopToDict(loop));
-            py::dict out;
-            out["boundary_probability"] = toNumpy(std::vector<float>(result->probability));
-            out["hole_id"] = toNumpy(std::vector<int32_t>(result->holeId));
-            out["spacing"] = result->spacing;
-            out["closure"] = result->closure;
-            out["normals_estimated"] = result->normalsEstimated;
-            out["sampling_regularity"] = result->samplingRegularity;
-            out["subset_rows"] = toNumpy(std::vector<PointIndex>(result->subsetRows));
-            out["loops"] = loops;
-            out["result"] = result;
-            return out;
+            return detectionToDict(result);
         },
         py::arg("positions").noconvert(), py::arg("normals").noconvert() = py::none(), py::arg("options") = py::dict(),
         py::arg("progress") = py::none(),

@@ -27,22 +27,51 @@ py::dict reportToDict(const MeshReport& report) {
     return out;
 }
 
+std::vector<PointIndex> triangleList(const FacesRef& faces) {
+    return std::vector<PointIndex>(faces.data(), faces.data() + faces.size());
+}
+
 }  // namespace
 
 void bind_mesh(py::module_& module) {
     module.def(
+        "detect_mesh_holes",
+        [](PointsRef positions, FacesRef faces, std::optional<PointsRef> normals, const py::dict& options,
+           const py::object& progress) {
+            Interrupter* interrupter = interrupterFrom(progress);
+            const DetectOptions detect = optionsFrom(options, OptionScope::Detect).detect;
+            auto result = std::make_shared<DetectionResult>();
+            MeshReport report;
+            {
+                const PointCloud cloud = cloudFrom(positions, normals);
+                const std::vector<PointIndex> triangles = triangleList(faces);
+                py::gil_scoped_release release;
+                MeshDetection found = detectMeshHoles(cloud, triangles, detect, interrupter);
+                *result = std::move(found.detection);
+                report = found.boundary.report;
+            }
+            py::dict out = detectionToDict(result);
+            out["mesh"] = reportToDict(report);
+            return out;
+        },
+        py::arg("positions").noconvert(), py::arg("faces").noconvert(), py::arg("normals").noconvert() = py::none(),
+        py::arg("options") = py::dict(), py::arg("progress") = py::none(),
+        "The holes of a triangle mesh from its boundary edges: the dict of detect_holes (boundary_probability 1 on "
+        "loop vertices) plus mesh (its topology report).");
+    module.def(
         "fill_mesh_holes",
         [](PointsRef positions, FacesRef faces, std::optional<PointsRef> normals,
-           const std::vector<std::pair<std::string, py::array>>& columns, std::vector<int32_t> holes,
-           double minDiameter, double maxDiameter, const py::dict& options, const py::object& progress) {
+           const std::vector<std::pair<std::string, py::array>>& columns,
+           const std::shared_ptr<DetectionResult>& detection, std::vector<int32_t> holes, double minDiameter,
+           double maxDiameter, const py::dict& options, const py::object& progress) {
             Interrupter* interrupter = interrupterFrom(progress);
             const FillOptions fill = fillOptions(options, std::move(holes), minDiameter, maxDiameter);
             MeshFillResult result;
             {
                 PointCloud cloud = cloudWithColumns(positions, normals, columns);
-                const std::vector<PointIndex> triangles(faces.data(), faces.data() + faces.size());
+                const std::vector<PointIndex> triangles = triangleList(faces);
                 py::gil_scoped_release release;
-                result = fillMeshHoles(cloud, triangles, fill, interrupter);
+                result = fillMeshHoles(cloud, triangles, fill, interrupter, detection.get());
             }
             py::list stitched;
             for (const StitchedHole& hole : result.stitched) {
@@ -71,11 +100,12 @@ void bind_mesh(py::module_& module) {
             return out;
         },
         py::arg("positions").noconvert(), py::arg("faces").noconvert(), py::arg("normals").noconvert() = py::none(),
-        py::arg("attributes") = std::vector<std::pair<std::string, py::array>>{},
+        py::arg("attributes") = std::vector<std::pair<std::string, py::array>>{}, py::arg("detection") = nullptr,
         py::arg("holes") = std::vector<int32_t>{}, py::arg("min_diameter") = 0.0,
         py::arg("max_diameter") = std::numeric_limits<double>::infinity(), py::arg("options") = py::dict(),
         py::arg("progress") = py::none(),
-        "Fills the holes of a triangle mesh (faces: (F, 3) int32 vertex rows): the dict of fill_holes, its rows the "
+        "Fills the holes of a triangle mesh (faces: (F, 3) int32 vertex rows; detection: a Detection of "
+        "detect_mesh_holes for them, or None): the dict of fill_holes, its rows the "
         "input's vertices then the patches' new vertices, plus faces (the new triangles, (K, 3) int32), face_source "
         "(per new face an input face beside its hole), stitched (per hole: vertices, triangles, dropped, min_angle, "
         "median_angle, open_edges, crossing, error), input_mesh and output_mesh (topology reports).");

@@ -14,6 +14,7 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <memory>
 #include <optional>
 #include <vector>
 
@@ -69,6 +70,8 @@ FillOptions fillOptions(const py::dict& options, std::vector<int32_t> holes, dou
 /// A cloud of the positions, optional normals and the (name, column) attributes (bind_fill.cpp).
 PointCloud cloudWithColumns(PointsRef positions, const std::optional<PointsRef>& normals,
                             const std::vector<std::pair<std::string, py::array>>& columns);
+/// A detection as the dict detect_holes returns, the Detection itself under "result" (bind_holes.cpp).
+py::dict detectionToDict(const std::shared_ptr<DetectionResult>& result);
 /// A fill's result as the dict the fill bindings return, its arrays moved (bind_fill.cpp).
 py::dict resultToDict(FillResult&& result);
 

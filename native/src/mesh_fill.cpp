@@ -145,10 +145,17 @@ MeshDetection detectMeshHoles(const PointCloud& vertices, const std::vector<Poin
 }
 
 MeshFillResult fillMeshHoles(const PointCloud& vertices, const std::vector<PointIndex>& triangles,
-                             const FillOptions& options, Interrupter* interrupter, const MeshDetection* given) {
-    MeshDetection own;
-    if (!given) own = detectMeshHoles(vertices, triangles, options.detect, interrupter);
-    const MeshDetection& found = given ? *given : own;
+                             const FillOptions& options, Interrupter* interrupter, const DetectionResult* given) {
+    MeshDetection found;
+    if (given) {
+        if (given->holeId.size() != vertices.size())
+            throw InputError("the detection was run on another mesh (" + std::to_string(given->holeId.size()) +
+                             " vertices, this one has " + std::to_string(vertices.size()) + ")");
+        found.boundary = meshBoundary(vertices.positions, triangles);
+        found.detection = *given;
+    } else {
+        found = detectMeshHoles(vertices, triangles, options.detect, interrupter);
+    }
     MeshFillResult result;
     result.input = found.boundary.report;
     FillResult fill = fillDetectedHoles(vertices, found.detection, options, interrupter);

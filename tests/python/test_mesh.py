@@ -194,3 +194,18 @@ def test_cli_detect_reports_mesh_loops(tmp_path, cut_torus):
     refused = subprocess.run([str(CLI), "fill", str(source), "-o", str(tmp_path / "filled.ply")],
                              capture_output=True, text=True, timeout=300)
     assert refused.returncode == 2 and "own format" in refused.stderr
+
+
+def test_detect_mesh_holes_then_fill_the_chosen_one(cut_torus):
+    positions, faces = cut_torus
+    detection = mend.detect_mesh_holes(positions, faces)
+    assert [loop.kind for loop in detection.loops] == ["hole", "hole"]
+    assert detection.mesh["boundary_edges"] == sum(len(loop.points) for loop in detection.loops)
+    assert detection.closure > 0.5
+    rim = np.concatenate([loop.points for loop in detection.loops])
+    assert np.all(detection.boundary_probability[rim] == 1) and detection.boundary_probability.sum() == len(rim)
+    result = mend.fill_mesh_holes(positions, faces, detection=detection, holes=[0], detail=False)
+    assert [hole["id"] for hole in result.stitched] == [0]
+    assert result.output_mesh["boundary_edges"] == len(detection.loops[1].points)
+    with pytest.raises(ValueError, match="detect_mesh_holes"):
+        mend.fill_mesh_holes(positions, faces, detection=mend.detect_holes(positions))

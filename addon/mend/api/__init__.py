@@ -37,4 +37,4 @@ __all__ = [
     "read_ply",
     "write_ply",
 ] + list(getattr(_holes, "__all__", []))
-__all__ += ["FillResult", "fill_holes", "MeshFillResult", "fill_mesh_holes"]
+__all__ += ["FillResult", "fill_holes", "MeshFillResult", "detect_mesh_holes", "fill_mesh_holes"]

@@ -66,6 +66,9 @@ class HoleDetection:
     #: probability); else empty
     subset_rows: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int32), repr=False)
     positions: Optional[np.ndarray] = field(default=None, repr=False)  #: the input (for selection)
+    #: the mesh's topology report when :func:`mend.detect_mesh_holes` made it (boundary edges,
+    #: non-manifold edges and vertices, degenerate and duplicate triangles, ...), else None
+    mesh: Optional[dict] = None
     #: the library's own result, which fill_holes(detection=...) fills without detecting again
     _native: object = field(default=None, repr=False, compare=False)
 
@@ -93,6 +96,11 @@ def detect_holes(positions, normals=None, *, progress=None, **options) -> HoleDe
     points = as_points(positions)
     normals_array = None if normals is None else as_normals(normals, len(points))
     raw = _native.detect_holes(points, normals_array, dict(options), progress)
+    return _detection(raw, points)
+
+
+def _detection(raw: dict, points: np.ndarray) -> HoleDetection:
+    """A :class:`HoleDetection` of the native detection dict."""
     loops = [
         Loop(
             id=int(item["id"]),
@@ -119,6 +127,7 @@ def detect_holes(positions, normals=None, *, progress=None, **options) -> HoleDe
         sampling_regularity=float(raw["sampling_regularity"]),
         subset_rows=raw["subset_rows"],
         positions=points,
+        mesh=dict(raw["mesh"]) if "mesh" in raw else None,
         _native=raw["result"],
     )
 

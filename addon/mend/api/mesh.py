@@ -13,9 +13,10 @@ import numpy as np
 from .. import _native
 from ._validate import as_normals, as_points
 from .fill import FillResult, _columns
+from .holes import HoleDetection, _detection
 from .options import option_table
 
-__all__ = ["MeshFillResult", "fill_mesh_holes"]
+__all__ = ["MeshFillResult", "detect_mesh_holes", "fill_mesh_holes"]
 
 
 @dataclass
@@ -43,9 +44,30 @@ def _faces(faces, vertex_count: int) -> np.ndarray:
     return np.ascontiguousarray(array, dtype=np.int32)
 
 
+def detect_mesh_holes(positions, faces, normals=None, *, progress=None, **options) -> HoleDetection:
+    """Find the holes of a triangle mesh: the loops of its boundary edges (no probability
+    needed), told hole or outer border by the surface's closure as for clouds.
+
+    :param positions: (N, 3) vertex positions.
+    :param faces: (F, 3) vertex rows of the triangles.
+    :param normals: (N, 3) oriented vertex normals; the faces' area-weighted normals when None.
+    :param progress: a :class:`mend.Progress` for progress and cancellation.
+    :param options: detection options by name (see :data:`mend.OPTIONS`).
+    :returns: a :class:`mend.HoleDetection` (boundary_probability 1 on loop vertices, 0
+        elsewhere) whose ``mesh`` is the topology report: triangles, edges, boundary_edges,
+        non_manifold_edges, non_manifold_vertices, inconsistent_edges, degenerate_triangles,
+        duplicate_triangles, welded_vertices, open_chains. Defects are reported, never fatal.
+    """
+    points = as_points(positions)
+    normal_array = None if normals is None else as_normals(normals, len(points))
+    raw = _native.detect_mesh_holes(points, _faces(faces, len(points)), normal_array, dict(options), progress)
+    return _detection(raw, points)
+
+
 def fill_mesh_holes(positions, faces, normals=None, attributes: Optional[dict] = None, *,
                     holes: Optional[Iterable[int]] = None, min_diameter: Optional[float] = None,
-                    max_diameter: Optional[float] = None, progress=None, **options) -> MeshFillResult:
+                    max_diameter: Optional[float] = None, detection: Optional[HoleDetection] = None,
+                    progress=None, **options) -> MeshFillResult:
     """Fill the holes of a triangle mesh with stitched, detailed patches.
 
     :param positions: (N, 3) vertex positions.
@@ -54,6 +76,8 @@ def fill_mesh_holes(positions, faces, normals=None, attributes: Optional[dict] =
     :param attributes: name -> (N,) or (N, c) vertex columns, extended to the new vertices.
     :param holes: loop ids to fill (largest perimeter first, as the CLI's ``detect`` lists them).
     :param min_diameter, max_diameter: fill only holes within these diameters (scene units).
+    :param detection: the :func:`detect_mesh_holes` of this mesh: its loops are filled without
+        detecting again.
     :param progress: a :class:`mend.Progress` for progress and cancellation.
     :param options: any option of :data:`mend.OPTIONS` by name.
     :returns: a :class:`MeshFillResult`: the new vertices' rows after the input's, the new
@@ -70,8 +94,13 @@ def fill_mesh_holes(positions, faces, normals=None, attributes: Optional[dict] =
     upper = float("inf") if max_diameter is None else float(max_diameter)
     if not 0.0 <= lower <= upper:
         raise ValueError(f"min_diameter and max_diameter must satisfy 0 <= min <= max, got {lower} and {upper}")
-    native = _native.fill_mesh_holes(points, triangles, normal_array, _columns(attributes, len(points)), ids, lower,
-                                     upper, dict(options), progress)
+    native_detection = None
+    if detection is not None:
+        native_detection = getattr(detection, "_native", None)
+        if native_detection is None or getattr(detection, "mesh", None) is None:
+            raise ValueError("detection must be the HoleDetection that mend.detect_mesh_holes returned")
+    native = _native.fill_mesh_holes(points, triangles, normal_array, _columns(attributes, len(points)),
+                                     native_detection, ids, lower, upper, dict(options), progress)
     extended = dict(native["attributes"])
     return MeshFillResult(
         positions=native["positions"],
@@ -97,3 +126,4 @@ def fill_mesh_holes(positions, faces, normals=None, attributes: Optional[dict] =
 
 
 fill_mesh_holes.__doc__ += "\n" + option_table("fill") + "\n"
+detect_mesh_holes.__doc__ += "\n" + option_table("detect") + "\n"

@@ -67,9 +67,10 @@ struct MeshFillResult {
 /// @param[in] triangles 3 vertex rows per triangle
 /// @param[in] options as fillHoles
 /// @param[in] interrupter progress and cancellation (may be null); throws Cancelled
-/// @param[in] detection a detectMeshHoles result for these vertices and triangles (may be null)
+/// @param[in] detection the detection of a detectMeshHoles of these vertices and triangles
+/// (may be null: detected here)
 MeshFillResult fillMeshHoles(const PointCloud& vertices, const std::vector<PointIndex>& triangles,
                              const FillOptions& options = {}, Interrupter* interrupter = nullptr,
-                             const MeshDetection* detection = nullptr);
+                             const DetectionResult* detection = nullptr);
 
 }  // namespace mend
