@@ -246,6 +246,44 @@ def set_normals(target, normals) -> None:
     _changed(data)
 
 
+def get_triangles(target) -> np.ndarray | None:
+    """The faces of a mesh as triangles (Blender's loop triangulation), int32 (T, 3) vertex
+    rows; None when the object has no faces."""
+    data = _data_of(target)
+    if not isinstance(data, bpy.types.Mesh) or not len(data.polygons):
+        return None
+    data.calc_loop_triangles()
+    triangles = np.empty(len(data.loop_triangles) * 3, dtype=np.int32)
+    data.loop_triangles.foreach_get("vertices", triangles)
+    return triangles.reshape(-1, 3)
+
+
+def append_triangles(mesh, triangles) -> None:
+    """Add triangles (T, 3 vertex rows) after the mesh's polygons, shaded like most of them;
+    edges are made for them. Face and corner attributes get their defaults on the new ones."""
+    triangles = np.ascontiguousarray(triangles, dtype=np.int32).reshape(-1, 3)
+    count = len(triangles)
+    if count == 0:
+        return
+    loops, polygons = len(mesh.loops), len(mesh.polygons)
+    smooth = np.empty(polygons, dtype=bool)
+    mesh.polygons.foreach_get("use_smooth", smooth)
+    vertex_index = np.empty(loops, dtype=np.int32)
+    mesh.loops.foreach_get("vertex_index", vertex_index)
+    starts = np.empty(polygons, dtype=np.int32)
+    mesh.polygons.foreach_get("loop_start", starts)
+    totals = np.empty(polygons, dtype=np.int32)
+    mesh.polygons.foreach_get("loop_total", totals)
+    mesh.loops.add(3 * count)
+    mesh.polygons.add(count)
+    mesh.loops.foreach_set("vertex_index", np.concatenate([vertex_index, triangles.reshape(-1)]))
+    mesh.polygons.foreach_set("loop_start", np.concatenate([starts, loops + 3 * np.arange(count, dtype=np.int32)]))
+    if compat.VERSION < (4, 0, 0):  # from 4.0 the sizes follow from the starts
+        mesh.polygons.foreach_set("loop_total", np.concatenate([totals, np.full(count, 3, dtype=np.int32)]))
+    mesh.polygons.foreach_set("use_smooth", np.concatenate([smooth, np.full(count, smooth.mean() >= 0.5 if polygons else False)]))
+    mesh.update(calc_edges=True)
+
+
 def _changed(data) -> None:
     """Tell Blender that the geometry of a Mesh or PointCloud changed (redraw, depsgraph)."""
     if isinstance(data, bpy.types.Mesh):

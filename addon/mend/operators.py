@@ -5,7 +5,11 @@ copied to numpy on the main thread (:class:`Inputs`), the native call runs on a 
 with a ``mend.Progress`` (synchronously in background mode), and the results are written to the
 object on the main thread only after success (:func:`write_detection`, :func:`write_fill`).
 Fill Holes with "Checked Loops" fills the loops of the detection that Detect Holes kept for the
-object (:func:`kept_detection`), without detecting again. Every output is a point attribute:
+object (:func:`kept_detection`), without detecting again. A mesh whose faces make a surface is
+filled as a mesh: its holes are the loops of its boundary edges (``mend.detect_mesh_holes``), and
+the new vertices come with new faces stitched to each hole's edges (``mend.fill_mesh_holes``);
+other objects (loose vertices, point clouds, a soup of faces) are filled as clouds. Every output
+is a point attribute:
 
 the names the CLI writes (:mod:`mend.api.names`):
 
@@ -58,8 +62,13 @@ class Inputs:
         self.positions = np.ascontiguousarray(bridge.get_positions(obj))
         self.normals = bridge.get_normals(obj)
         self.notes = []
-        if obj.type == "MESH" and len(obj.data.polygons):
-            self.notes.append(f"{obj.data.name!r} has faces: its {len(self.positions):,} vertices are the points")
+        #: the faces as triangles (T, 3) when the object is a mesh with faces, else None
+        self.faces = bridge.get_triangles(obj) if obj.type == "MESH" else None
+        #: the normals the mesh path takes: a normals attribute only (else the faces' own)
+        self.mesh_normals = None
+        if self.faces is not None:
+            attribute = bridge.normal_attribute(obj)
+            self.mesh_normals = None if attribute is None else bridge.read_attribute(attribute)
         self.attributes: dict[str, np.ndarray] = {}
         self.types: dict[str, str] = {}
         if with_attributes:
@@ -93,6 +102,19 @@ def active_cloud_poll(cls, context):
         cls.poll_message_set("Only in Object Mode")
         return False
     return True
+
+
+def detect(inputs: Inputs, progress, keywords: dict):
+    """The detection of the object: from the boundary edges for a mesh whose faces make a
+    surface, else from the points (a soup of faces is taken by its vertices, with a note)."""
+    if inputs.faces is not None:
+        detection = api.detect_mesh_holes(inputs.positions, inputs.faces, inputs.mesh_normals, progress=progress,
+                                          **keywords)
+        if detection.mesh["surface"]:
+            return detection
+        inputs.notes.append(f"the faces of {inputs.data_name!r} do not make a surface: its "
+                            f"{len(inputs.positions):,} vertices are the points")
+    return api.detect_holes(inputs.positions, inputs.normals, progress=progress, **keywords)
 
 
 # --------------------------------------------------------------------------- kept detections
@@ -199,8 +221,9 @@ def fill_columns(result, inputs: Inputs) -> dict:
     return columns, added
 
 
-def write_fill(obj, inputs: Inputs, columns: dict, added: int, previous_probability=None):
-    """Add the new points to a mesh and write every column (main thread, after success)."""
+def write_fill(obj, inputs: Inputs, columns: dict, added: int, previous_probability=None, faces=None):
+    """Add the new points (and the new faces, for a mesh fill) to a mesh and write every column
+    (main thread, after success)."""
     mesh = obj.data
     mesh.vertices.add(added)
     mesh.vertices.foreach_set("co", columns["positions"][1].reshape(-1))
@@ -215,6 +238,8 @@ def write_fill(obj, inputs: Inputs, columns: dict, added: int, previous_probabil
     if previous_probability is not None:  # new points are inside the surface now
         bridge.write_attribute(attributes, PROBABILITY_ATTRIBUTE, "FLOAT",
                                np.concatenate([previous_probability, np.zeros(added, np.float32)]))
+    if faces is not None:
+        bridge.append_triangles(mesh, faces)
     settings = obj.mend
     settings.loops.clear()  # the rims changed: the last detection is stale
     _DETECTIONS.pop(obj.name, None)
@@ -260,7 +285,7 @@ class MEND_OT_detect_holes(jobs.JobOperator, bpy.types.Operator):
         normals = inputs.normals
 
         def work(progress):
-            return api.detect_holes(inputs.positions, normals, progress=progress, **keywords)
+            return detect(inputs, progress, keywords)
 
         return work
 
@@ -270,8 +295,13 @@ class MEND_OT_detect_holes(jobs.JobOperator, bpy.types.Operator):
         counts = write_detection(obj, detection, self._inputs)
         for note in self._inputs.notes:
             self.report({"INFO"}, note)
+        mesh = getattr(detection, "mesh", None)
+        where = f"{len(self._inputs):,} points"
+        if mesh is not None:
+            where = (f"the mesh's boundary edges ({mesh['boundary_edges']:,} of {mesh['edges']:,} edges"
+                     + "".join(f", {mesh[key]:,} {label}" for key, label in _MESH_DEFECTS if mesh[key]) + ")")
         text = (f"Detected {counts['holes']} hole(s) and {counts['borders']} border(s) in "
-                f"{len(self._inputs):,} points ({seconds:.2f} s); closure {detection.closure:.2f} "
+                f"{where} ({seconds:.2f} s); closure {detection.closure:.2f} "
                 f"({'closed surface: every loop a hole' if abs(detection.closure) >= 0.5 else 'open surface: its longest loop is the border'})")
         subset = len(getattr(detection, "subset_rows", ()))
         if subset:  # white-noise-like sampling: say so, the loops name only the subset's points
@@ -332,12 +362,23 @@ class MEND_OT_fill_holes(jobs.JobOperator, bpy.types.Operator):
 
         def work(progress):
             chosen = detection
-            if checked and chosen is None:
+            if inputs.faces is not None and chosen is None:
+                chosen = detect(inputs, progress, detect_keywords)  # which path, and the loops
+            elif checked and chosen is None:
                 chosen = api.detect_holes(inputs.positions, normals, progress=progress, **detect_keywords)
+            if checked and detection is None:
                 if shown is None or len(chosen.loops) != loop_count or not np.array_equal(chosen.hole_id, shown):
                     raise ValueError("the loops shown are not those of the current detection settings: detect again")
-            result = api.fill_holes(inputs.positions, normals, attributes, detection=chosen, progress=progress, **keywords)
-            return result, fill_columns(result, inputs)  # checks on the worker too
+            if getattr(chosen, "mesh", None) is not None:
+                result = api.fill_mesh_holes(inputs.positions, inputs.faces, inputs.mesh_normals, attributes,
+                                             detection=chosen, progress=progress, **keywords)
+            else:
+                result = api.fill_holes(inputs.positions, normals, attributes, detection=chosen, progress=progress,
+                                        **keywords)
+            columns, added = fill_columns(result, inputs)  # checks on the worker too
+            if getattr(result, "faces", None) is not None and inputs.mesh_normals is None:
+                columns.pop(bridge.NORMAL_ATTRIBUTE, None)  # the faces give the mesh its normals
+            return result, (columns, added)
 
         return work
 
@@ -350,12 +391,23 @@ class MEND_OT_fill_holes(jobs.JobOperator, bpy.types.Operator):
             target = _fill_new_object(context, obj, columns)
             where = f" into the new mesh {target.name!r} (Blender 3.4 point clouds cannot grow)"
         else:
-            write_fill(obj, self._inputs, columns, added, self._probability)
+            write_fill(obj, self._inputs, columns, added, self._probability, getattr(result, "faces", None))
             target, where = obj, ""
         for note in self._inputs.notes:
             self.report({"INFO"}, note)
         failed = [h for h in holes if _hole_field(h, "error")]
         text = f"Filled {len(holes) - len(failed)} hole(s): {added:,} points added{where} ({seconds:.2f} s)"
+        stitched = getattr(result, "stitched", None)
+        if stitched is not None:
+            faces = len(result.faces)
+            text = (f"Filled {len(holes) - len(failed)} hole(s) of the mesh: {added:,} vertices and {faces:,} faces "
+                    f"added ({seconds:.2f} s); {result.output_mesh['boundary_edges']:,} boundary edges left")
+            if stitched:
+                text += (f"; triangle angles min {min(h['min_angle'] for h in stitched):.1f}, median "
+                         f"{np.median([h['median_angle'] for h in stitched]):.1f} degrees")
+            crossing = sum(h["crossing"] for h in stitched)
+            if crossing:
+                text += f"; {crossing} new face(s) cross the mesh"
         if failed:
             text += f"; {len(failed)} left unfilled ({_hole_field(failed[0], 'error')})"
         left_open = list(getattr(result, "left_open", None) or [])
@@ -366,6 +418,13 @@ class MEND_OT_fill_holes(jobs.JobOperator, bpy.types.Operator):
         for item in left_open:  # every loop not filled, why, and what would fill it
             self.report({"INFO"}, f"Left open: loop {item['id']} ({item['points']} points): {item['reason']}")
         return {"FINISHED"}
+
+
+#: Defects of a mesh's topology the detect report names (key of the report, label).
+_MESH_DEFECTS = (("non_manifold_edges", "non-manifold edges"), ("non_manifold_vertices", "non-manifold vertices"),
+                 ("inconsistent_edges", "inconsistently oriented edges"),
+                 ("degenerate_triangles", "degenerate faces (ignored)"),
+                 ("duplicate_triangles", "duplicate faces (ignored)"), ("open_chains", "open boundary chains"))
 
 
 def _shown_hole_ids(obj):

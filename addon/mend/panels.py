@@ -58,7 +58,7 @@ class MEND_OT_compute_normals(bpy.types.Operator):
 _KIND_TEXT = {
     "POINTS": ("Point cloud (mesh of loose vertices)", "OUTLINER_DATA_POINTCLOUD"),
     "POINTCLOUD": ("Point cloud object", "OUTLINER_DATA_POINTCLOUD"),
-    "MESH_FACES": ("Mesh with faces: its vertices are the points", "MESH_DATA"),
+    "MESH_FACES": ("Mesh with faces: holes from its boundary edges", "MESH_DATA"),
 }
 
 
@@ -91,7 +91,7 @@ class MEND_PT_main(bpy.types.Panel):
         column.label(text=f"{info['points']:,} points")
         column.label(text=text)
         if info["kind"] == "MESH_FACES":
-            column.label(text=f"{info['faces']:,} faces (ignored)")
+            column.label(text=f"{info['faces']:,} faces (filled with new faces)")
         if info["normal_attribute"]:
             column.label(text=f"Normals: {bridge.normal_attribute(obj).name}", icon="CHECKMARK")
         elif info["normals"]:

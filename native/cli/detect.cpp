@@ -25,7 +25,8 @@ void printDetectUsage(std::FILE* out) {
                  "property of INPUT plus boundary_probability (float, 0-1) and hole_id (int: the loop id on\n"
                  "the loop's points, -1 elsewhere). Prints one line per loop. Normals are estimated\n"
                  "when INPUT has none. Lengths are in units of the mean point spacing.\n"
-                 "A mesh (OBJ with faces, PLY with a face element) has its loops taken from its boundary\n"
+                 "A mesh (OBJ with faces, PLY with a face element; faces making a surface, at most half\n"
+                 "the edges in one face) has its loops taken from its boundary\n"
                  "edges (boundary_probability 1 on them); its topology is reported. OUTPUT is PLY (an OBJ\n"
                  "input gives a PLY of its vertices).\n\n"
                  "  -o, --output PATH      output PLY (required)\n"
@@ -77,7 +78,7 @@ int runDetect(int argc, char** argv) {
         if (data.cloud.size() == 0) throw InputError(input + " has no points");
         keepClashingProperties(data, {"boundary_probability", "hole_id"}, "detect");
         CommandInterrupter interrupter("detect", true);
-        isMesh = !mesh.triangles.empty();
+        isMesh = !mesh.triangles.empty() && isSurfaceMesh(meshBoundary(data.cloud.positions, mesh.triangles).report);
         if (isMesh) {
             MeshDetection found = detectMeshHoles(data.cloud, mesh.triangles, options.detect, &interrupter);
             result = std::move(found.detection);

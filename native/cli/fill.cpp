@@ -29,7 +29,8 @@ void printFillUsage(std::FILE* out) {
                  "scan's detail texture on input points around filled holes, 0 elsewhere unless\n"
                  "--detail-on-every-point). Prints one line per filled hole and the stage timings.\n"
                  "Normals are estimated when INPUT has none.\n"
-                 "A mesh (OBJ with faces, PLY with a face element) has its holes taken from its boundary\n"
+                 "A mesh (OBJ with faces, PLY with a face element; faces making a surface, at most half\n"
+                 "the edges in one face) has its holes taken from its boundary\n"
                  "edges, and each filled hole's new points are stitched to the hole's edges with new\n"
                  "triangles: OUTPUT (same format as INPUT) has every vertex, face and property of INPUT\n"
                  "as they came, then the new vertices and faces.\n\n"
@@ -155,6 +156,14 @@ int runFill(int argc, char** argv) {
         io::checkWritable(output);
         mesh = readMeshInput(input, "fill");
         isMesh = !mesh.triangles.empty();
+        if (isMesh && !isSurfaceMesh(meshBoundary(data.cloud.positions, mesh.triangles).report)) {
+            // A soup of faces: its vertices are filled as a cloud (PLY keeps the faces as they are).
+            if (mesh.obj) throw InputError(input + ": its faces do not make a surface (most edges are in one face)");
+            std::fprintf(stderr,
+                         "mend fill: the faces of %s do not make a surface: its vertices are filled as a cloud\n",
+                         input.c_str());
+            isMesh = false;
+        }
         if (mesh.obj && !isMesh) throw InputError(input + " has no faces: give a point cloud as PLY");
         if (isMesh && isObjPath(output) != mesh.obj) {
             std::fprintf(stderr, "mend fill: a mesh is written in its own format: %s for %s\n",

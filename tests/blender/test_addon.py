@@ -180,7 +180,8 @@ def test_main_panel_draws_every_kind_of_object(scan_file):
     assert ("label", "Normals: none") in _draw_main_panel()
     bpy.ops.mesh.primitive_cube_add()
     log = _draw_main_panel()
-    assert ("label", "Mesh with faces: its vertices are the points") in log and ("label", "6 faces (ignored)") in log
+    assert ("label", "Mesh with faces: holes from its boundary edges") in log
+    assert ("label", "6 faces (filled with new faces)") in log
     camera = bpy.data.objects.new("camera", bpy.data.cameras.new("camera"))
     bpy.context.scene.collection.objects.link(camera)
     bpy.context.view_layer.objects.active = camera

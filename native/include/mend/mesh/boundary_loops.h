@@ -30,6 +30,16 @@ struct MeshReport {
     std::size_t openChains = 0;
 };
 
+/// A mesh with more of its edges on the boundary than this fraction is not a surface with
+/// holes but a soup of triangles (or faces on a few of the points): front ends fill it as the
+/// cloud of its vertices. A scan with holes has a few percent; a soup, 1.
+inline constexpr double kMaxBoundaryEdgeFraction = 0.5;
+
+/// Whether the analysed mesh is a surface the mesh fill applies to (kMaxBoundaryEdgeFraction).
+inline bool isSurfaceMesh(const MeshReport& report) {
+    return report.edges > 0 && double(report.boundaryEdges) <= kMaxBoundaryEdgeFraction * double(report.edges);
+}
+
 /// The mesh's topology as the fill needs it.
 struct MeshBoundary {
     MeshReport report;
