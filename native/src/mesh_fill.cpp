@@ -211,7 +211,7 @@ MeshFillResult fillMeshHoles(const PointCloud& vertices, const std::vector<Point
             }
             result.triangleSource.insert(result.triangleSource.end(), patch.triangles.size() / 3, beside);
             for (std::size_t j = 0; j < patch.source.size(); ++j) {
-                rows.push_back(patch.source[j] >= 0 ? own[std::size_t(patch.source[j])] : loop.points[0]);
+                rows.push_back(patch.source[j] >= 0 ? own[std::size_t(patch.source[j])] : patch.beside[j]);
                 rowHole.push_back(hole.loop.id);
             }
             holePoints.push_back(std::move(patch.points));
@@ -248,11 +248,15 @@ MeshFillResult fillMeshHoles(const PointCloud& vertices, const std::vector<Point
                 for (std::size_t j = 0; j < rows.size(); ++j)
                     to.set(n + j, 0, (c < 3 ? positions : normals)(Eigen::Index(j), c % 3));
     }
-    // A vertex the stitch made copies a loop vertex's attributes; it is a new one of its hole.
+    // A vertex the stitch made copies the attributes of the loop vertex it was made at; it is a
+    // new one of its hole (detail 0: no synthesis placed it).
     if (Attribute* filled = out.find("filled"))
         for (std::size_t j = 0; j < rows.size(); ++j) filled->set(n + j, 0, 1);
     if (Attribute* holeId = out.find("hole_id"))
         for (std::size_t j = 0; j < rows.size(); ++j) holeId->set(n + j, 0, rowHole[j]);
+    if (Attribute* detail = out.find("detail"))
+        for (std::size_t j = 0; j < rows.size(); ++j)
+            if (std::size_t(rows[j]) < n) detail->set(n + j, 0, 0.0);
     fill.cloud = std::move(out);
     result.fill = std::move(fill);
 

@@ -126,8 +126,16 @@ bool overTriangle(const Eigen::Vector3d& p, const std::vector<std::array<Eigen::
 struct Patch {
     int loopSize = 0;
     std::vector<Eigen::Vector3d> position;
-    std::vector<Eigen::Vector3d> normal;     // new vertices only (loop entries unused)
-    std::vector<PointIndex> source;          // per node >= loopSize: row among the new points, or -1
+    std::vector<Eigen::Vector3d> normal;  // new vertices only (loop entries unused)
+    std::vector<PointIndex> source;       // per node >= loopSize: row among the new points, or -1
+    std::vector<int> beside;  // per node >= loopSize: the loop node a vertex made by the stitch was made at, else -1
+
+    /// A vertex made by the stitch (not one of the new points) at loop node `at`.
+    int addMade(const Eigen::Vector3d& p, const Eigen::Vector3d& n, int at) {
+        beside.resize(source.size(), -1);
+        position.push_back(p), normal.push_back(n), source.push_back(-1), beside.push_back(at);
+        return int(position.size()) - 1;
+    }
     std::unordered_set<uint64_t> forbidden;  // chords of the mesh between loop vertices
     Triangulation mesh;
 
@@ -309,11 +317,9 @@ void removeForbiddenChords(Patch& patch) {
             if (!patch.mesh.hasEdge(c, d) && !patch.forbidden.count(undirected(c, d))) {
                 patch.mesh.flip(a, b);
             } else {
-                const int m = int(patch.position.size());
-                patch.position.push_back(
-                    (patch.position[a] + patch.position[b] + patch.position[c] + patch.position[d]) / 4.0);
-                patch.normal.push_back((patch.triangleNormal(t1) + patch.triangleNormal(t2)).normalized());
-                patch.source.push_back(-1);
+                const int m =
+                    patch.addMade((patch.position[a] + patch.position[b] + patch.position[c] + patch.position[d]) / 4.0,
+                                  (patch.triangleNormal(t1) + patch.triangleNormal(t2)).normalized(), a);
                 patch.mesh.remove(t1), patch.mesh.remove(t2);
                 patch.mesh.add(a, m, c), patch.mesh.add(m, b, c), patch.mesh.add(b, m, d), patch.mesh.add(m, a, d);
             }
@@ -507,6 +513,9 @@ StitchedPatch stitchPatch(const RowMatrixX3f& vertices, const std::vector<PointI
         result.normals.row(Eigen::Index(i)) = patch.normal[std::size_t(loopSize) + i].cast<float>().transpose();
     }
     result.source = patch.source;
+    patch.beside.resize(patch.source.size(), -1);
+    for (std::size_t i = 0; i < added; ++i)
+        result.beside.push_back(patch.beside[i] >= 0 ? loop[std::size_t(patch.beside[i])] : -1);
     RowMatrixX3d local(Eigen::Index(patch.position.size()), 3);
     for (std::size_t i = 0; i < patch.position.size(); ++i) local.row(Eigen::Index(i)) = patch.position[i].transpose();
     std::vector<PointIndex> localTriangles;

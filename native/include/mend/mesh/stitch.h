@@ -31,6 +31,9 @@ struct StitchedPatch {
     /// Per row of `points`: its row among the new points given, or -1 for a vertex the stitch
     /// added (the middle of a chord between two loop vertices that the mesh already joins).
     std::vector<PointIndex> source;
+    /// Per row of `points`: for a vertex the stitch added, the loop vertex (mesh row) it was
+    /// made at (whose attributes it can take); -1 for the new points.
+    std::vector<PointIndex> beside;
     std::size_t dropped = 0;  ///< new points left out (too near the rim, or cut off from it)
     AngleStats angles;        ///< of the patch's triangles
     /// Empty, or why the new points could not be used: the loop alone is triangulated then
