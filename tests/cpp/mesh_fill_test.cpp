@@ -12,6 +12,7 @@
 #include <cmath>
 #include <fstream>
 #include <map>
+#include <random>
 #include <set>
 
 namespace mend {
@@ -252,27 +253,36 @@ TEST(MeshFill, TorusHolesCloseWatertight) {
     }
 }
 
-/// A corpus model with three holes cut as faces, `radius` of its size, around rows n/9 (row
-/// 100), 4n/9 and 7n/9.
-void fillCorpusModel(const std::string& name, float radius, bool detail) {
+/// A corpus model with three holes cut as faces, `radius` of its size, around vertices drawn
+/// with `seed` (at least 3 radii apart).
+void fillCorpusModel(const std::string& name, float radius, unsigned seed, bool detail) {
     const std::string path = "/work/shared/corpus/" + name + ".obj";
     if (!std::ifstream(path)) GTEST_SKIP() << path << " not found";
     const obj::Mesh model = obj::read(path);
     const TestMesh mesh{model.cloud.positions, model.triangles};
-    const Eigen::Index n = mesh.positions.rows();
     const float size = (mesh.positions.colwise().maxCoeff() - mesh.positions.colwise().minCoeff()).maxCoeff();
-    const TestMesh cut = cutHoles(
-        mesh, {mesh.positions.row(100), mesh.positions.row(n * 4 / 9), mesh.positions.row(n * 7 / 9)}, radius * size);
-    const MeshFillResult result = expectClosedFill(cut, 3, detail);
-    std::size_t loopEdges = 0;
-    for (const HoleLoop& loop : result.fill.loops) loopEdges += loop.points.size();
-    EXPECT_EQ(result.input.boundaryEdges, loopEdges);
+    std::mt19937 rng(seed);
+    std::vector<Eigen::Vector3f> centres;
+    for (int tries = 0; tries < 10000 && centres.size() < 3; ++tries) {
+        const Eigen::Vector3f c = mesh.positions.row(Eigen::Index(rng() % uint32_t(mesh.positions.rows())));
+        bool apart = true;
+        for (const Eigen::Vector3f& other : centres) apart = apart && (other - c).norm() > 3 * radius * size;
+        if (apart) centres.push_back(c);
+    }
+    const TestMesh cut = cutHoles(mesh, centres, radius * size);
+    const MeshBoundary boundary = meshBoundary(cut.positions, cut.triangles);
+    const MeshFillResult result = expectClosedFill(cut, boundary.loops.size(), detail);
+    EXPECT_EQ(result.input.boundaryEdges, boundary.report.boundaryEdges);
     EXPECT_EQ(result.output.boundaryEdges, 0u);
 }
 
-TEST(MeshFill, BumpyCubeHolesCloseWatertight) { fillCorpusModel("bumpy-cube", 0.05f, true); }
+TEST(MeshFill, BumpyCubeHolesCloseWatertight) { fillCorpusModel("bumpy-cube", 0.05f, 1, true); }
 
-TEST(MeshFill, ElephantHolesCloseWatertight) { fillCorpusModel("elephant", 0.1f, true); }
+// Before the stitch left out the points of crossing triangles, 4 of this case's patch triangles
+// crossed the mesh and its smallest angle was 4.6 degrees.
+TEST(MeshFill, ElephantHolesCloseWatertight) { fillCorpusModel("elephant", 0.1f, 3, true); }
+
+TEST(MeshFill, DecimatedMaxHolesCloseWatertight) { fillCorpusModel("decimated-max", 0.05f, 1, true); }
 
 }  // namespace
 }  // namespace mend

@@ -23,6 +23,8 @@ constexpr int kMapNeighbors = 8;
 // A flipped pair (or a relaxed vertex's triangles) must keep their normals within about 70
 // degrees of the normals before: no fold.
 constexpr double kFoldCosine = 0.35;
+// Stitches after the first without the points of crossing triangles.
+constexpr int kRepairAttempts = 4;
 
 uint64_t directed(int a, int b) { return (uint64_t(uint32_t(a)) << 32) | uint32_t(b); }
 uint64_t undirected(int a, int b) { return a < b ? directed(a, b) : directed(b, a); }
@@ -155,10 +157,13 @@ struct Patch {
         if (t1 < 0 || t2 < 0) return false;
         const int c = Triangulation::third(mesh.tris[t1], a, b), d = Triangulation::third(mesh.tris[t2], a, b);
         if (c == d || mesh.hasEdge(c, d) || forbidden.count(undirected(c, d))) return false;
-        const Eigen::Vector3d before = (triangleNormal(t1) + triangleNormal(t2)).normalized();
+        const Eigen::Vector3d m1 = triangleNormal(t1), m2 = triangleNormal(t2);
+        const Eigen::Vector3d before = (m1 + m2).normalized();
         const Eigen::Vector3d n1 = unitNormal(position[a], position[d], position[c]);
         const Eigen::Vector3d n2 = unitNormal(position[d], position[b], position[c]);
-        return n1.dot(before) > kFoldCosine && n2.dot(before) > kFoldCosine && n1.dot(n2) > kFoldCosine;
+        // No fold: the new pair bends no more than kFoldCosine allows, or than the old pair did
+        // (across a crease), and neither new triangle turns away from the pair's normal.
+        return n1.dot(before) > 0 && n2.dot(before) > 0 && n1.dot(n2) > std::min(kFoldCosine, m1.dot(m2));
     }
     /// Whether (a, b) is not Delaunay on the surface: its opposite angles sum over 180 degrees.
     bool wantsFlip(int a, int b) const {
@@ -380,6 +385,111 @@ void relaxPass(Patch& patch) {
     }
 }
 
+/// The patch of the loop and the new points in `patch` (nodes after the loop): those the kNN
+/// graph joins to the rim, mapped to the disk, triangulated there, then improved on the surface.
+/// Counts the points left out in `dropped`; `error` says why the points could not be used.
+Patch buildPatch(Patch patch, const std::vector<PointIndex>& loop, const std::vector<PointIndex>& meshTriangles,
+                 const StitchOptions& options, std::size_t& dropped, std::string& error) {
+    const int loopSize = patch.loopSize;
+    // New points the graph does not join to the rim have no place in the disk.
+    if (int(patch.position.size()) > loopSize) {
+        const std::vector<uint8_t> reached = reachedFromLoop(neighbourGraph(patch.position), loopSize);
+        std::size_t kept = std::size_t(loopSize);
+        for (std::size_t i = std::size_t(loopSize); i < patch.position.size(); ++i) {
+            if (!reached[i]) {
+                ++dropped;
+                continue;
+            }
+            patch.position[kept] = patch.position[i], patch.normal[kept] = patch.normal[i];
+            patch.source[kept - std::size_t(loopSize)] = patch.source[i - std::size_t(loopSize)];
+            ++kept;
+        }
+        patch.position.resize(kept), patch.normal.resize(kept), patch.source.resize(kept - std::size_t(loopSize));
+    }
+    std::vector<Eigen::Vector2d> uv;
+    if (!harmonicMap(patch.position, loopSize, neighbourGraph(patch.position), uv)) {
+        error = "the harmonic map of the new points failed: the loop was closed flat";
+        dropped += patch.position.size() - std::size_t(loopSize);
+        patch.position.resize(std::size_t(loopSize)), patch.normal.resize(std::size_t(loopSize)), patch.source.clear();
+        uv.resize(std::size_t(loopSize));
+    }
+    const std::vector<int> skipped = triangulateDisk(uv, loopSize, patch.mesh);
+    if (!skipped.empty()) {
+        // Left out of the triangulation: drop them and renumber.
+        std::vector<int> renumber(patch.position.size(), -1);
+        std::vector<uint8_t> gone(patch.position.size(), 0);
+        for (int s : skipped) gone[std::size_t(s)] = 1;
+        int next = 0;
+        for (std::size_t i = 0; i < patch.position.size(); ++i)
+            if (!gone[i]) renumber[i] = next++;
+        Triangulation renumbered;
+        for (std::size_t t = 0; t < patch.mesh.tris.size(); ++t)
+            if (patch.mesh.alive[t]) {
+                const auto& v = patch.mesh.tris[t];
+                renumbered.add(renumber[std::size_t(v[0])], renumber[std::size_t(v[1])], renumber[std::size_t(v[2])]);
+            }
+        patch.mesh = std::move(renumbered);
+        std::size_t to = 0;
+        for (std::size_t i = 0; i < patch.position.size(); ++i) {
+            if (gone[i]) continue;
+            patch.position[to] = patch.position[i], patch.normal[to] = patch.normal[i];
+            if (i >= std::size_t(loopSize))
+                patch.source[to - std::size_t(loopSize)] = patch.source[i - std::size_t(loopSize)];
+            ++to;
+        }
+        dropped += patch.position.size() - to;
+        patch.position.resize(to), patch.normal.resize(to), patch.source.resize(to - std::size_t(loopSize));
+    }
+    // Chords of the mesh between two loop vertices (other than the loop's own edges).
+    {
+        std::unordered_map<PointIndex, int> node;
+        for (int i = 0; i < loopSize; ++i) node[loop[std::size_t(i)]] = i;
+        for (std::size_t t = 0; t + 2 < meshTriangles.size(); t += 3)
+            for (int c = 0; c < 3; ++c) {
+                const auto a = node.find(meshTriangles[t + std::size_t(c)]);
+                const auto b = node.find(meshTriangles[t + std::size_t((c + 1) % 3)]);
+                if (a != node.end() && b != node.end() && !patch.isLoopEdge(a->second, b->second))
+                    patch.forbidden.insert(undirected(a->second, b->second));
+            }
+    }
+    removeForbiddenChords(patch);
+    for (int round = 0; round < options.rounds; ++round) {
+        for (int pass = 0; pass < 50 && flipPass(patch) > 0; ++pass) {}
+        relaxPass(patch);
+    }
+    for (int pass = 0; pass < 50 && flipPass(patch) > 0; ++pass) {}
+
+    return patch;
+}
+
+/// The new points (nodes after the loop) of the patch's triangles that cross a mesh triangle
+/// near the hole or another triangle of the patch.
+std::vector<int> crossingNodes(const Patch& patch, const std::vector<std::array<Eigen::Vector3d, 3>>& nearby) {
+    const std::size_t m = nearby.size();
+    RowMatrixX3d positions(Eigen::Index(3 * m + patch.position.size()), 3);
+    std::vector<PointIndex> triangles;
+    for (std::size_t t = 0; t < m; ++t)
+        for (int c = 0; c < 3; ++c) {
+            positions.row(Eigen::Index(3 * t + std::size_t(c))) = nearby[t][std::size_t(c)].transpose();
+            triangles.push_back(PointIndex(3 * t + std::size_t(c)));
+        }
+    for (std::size_t i = 0; i < patch.position.size(); ++i)
+        positions.row(Eigen::Index(3 * m + i)) = patch.position[i].transpose();
+    std::vector<int> patchTriangles;
+    for (std::size_t t = 0; t < patch.mesh.tris.size(); ++t)
+        if (patch.mesh.alive[t]) {
+            patchTriangles.push_back(int(t));
+            for (int v : patch.mesh.tris[t]) triangles.push_back(PointIndex(3 * m) + v);
+        }
+    const std::vector<uint8_t> crossing = crossingTriangles(positions, triangles, m, triangles.size() / 3);
+    std::vector<int> nodes;
+    for (std::size_t k = 0; k < crossing.size(); ++k)
+        if (crossing[k])
+            for (int v : patch.mesh.tris[std::size_t(patchTriangles[k])])
+                if (v >= patch.loopSize && patch.source[std::size_t(v - patch.loopSize)] >= 0) nodes.push_back(v);
+    return nodes;
+}
+
 }  // namespace
 
 StitchedPatch stitchPatch(const RowMatrixX3f& vertices, const std::vector<PointIndex>& meshTriangles,
@@ -435,73 +545,31 @@ StitchedPatch stitchPatch(const RowMatrixX3f& vertices, const std::vector<PointI
         patch.normal.push_back(newNormals.row(j).cast<double>().transpose().normalized());
         patch.source.push_back(PointIndex(j));
     }
-    // New points the graph does not join to the rim have no place in the disk.
-    if (int(patch.position.size()) > loopSize) {
-        const std::vector<uint8_t> reached = reachedFromLoop(neighbourGraph(patch.position), loopSize);
+    // Stitched, then again without the new points of triangles that cross the mesh or the patch
+    // (a point just behind the rim's triangles, a fold): at most kRepairAttempts times.
+    const Patch candidates = patch;
+    std::vector<uint8_t> excluded(std::size_t(newPoints.rows()), 0);
+    std::size_t filtered = result.dropped, dropped = 0;
+    for (int attempt = 0;; ++attempt) {
+        Patch start = candidates;
         std::size_t kept = std::size_t(loopSize);
-        for (std::size_t i = std::size_t(loopSize); i < patch.position.size(); ++i) {
-            if (!reached[i]) {
-                ++result.dropped;
-                continue;
-            }
-            patch.position[kept] = patch.position[i], patch.normal[kept] = patch.normal[i];
-            patch.source[kept - std::size_t(loopSize)] = patch.source[i - std::size_t(loopSize)];
+        for (std::size_t i = std::size_t(loopSize); i < start.position.size(); ++i) {
+            const PointIndex from = start.source[i - std::size_t(loopSize)];
+            if (excluded[std::size_t(from)]) continue;
+            start.position[kept] = start.position[i], start.normal[kept] = start.normal[i];
+            start.source[kept - std::size_t(loopSize)] = from;
             ++kept;
         }
-        patch.position.resize(kept), patch.normal.resize(kept), patch.source.resize(kept - std::size_t(loopSize));
+        start.position.resize(kept), start.normal.resize(kept), start.source.resize(kept - std::size_t(loopSize));
+        dropped = 0;
+        result.error.clear();
+        patch = buildPatch(std::move(start), loop, meshTriangles, options, dropped, result.error);
+        if (attempt == kRepairAttempts) break;
+        const std::vector<int> culprits = crossingNodes(patch, nearby);
+        if (culprits.empty()) break;
+        for (int v : culprits) excluded[std::size_t(patch.source[std::size_t(v - loopSize)])] = 1;
     }
-    std::vector<Eigen::Vector2d> uv;
-    if (!harmonicMap(patch.position, loopSize, neighbourGraph(patch.position), uv)) {
-        result.error = "the harmonic map of the new points failed: the loop was closed flat";
-        result.dropped += patch.position.size() - std::size_t(loopSize);
-        patch.position.resize(std::size_t(loopSize)), patch.normal.resize(std::size_t(loopSize)), patch.source.clear();
-        uv.resize(std::size_t(loopSize));
-    }
-    const std::vector<int> skipped = triangulateDisk(uv, loopSize, patch.mesh);
-    if (!skipped.empty()) {
-        // Left out of the triangulation: drop them and renumber.
-        std::vector<int> renumber(patch.position.size(), -1);
-        std::vector<uint8_t> gone(patch.position.size(), 0);
-        for (int s : skipped) gone[std::size_t(s)] = 1;
-        int next = 0;
-        for (std::size_t i = 0; i < patch.position.size(); ++i)
-            if (!gone[i]) renumber[i] = next++;
-        Triangulation renumbered;
-        for (std::size_t t = 0; t < patch.mesh.tris.size(); ++t)
-            if (patch.mesh.alive[t]) {
-                const auto& v = patch.mesh.tris[t];
-                renumbered.add(renumber[std::size_t(v[0])], renumber[std::size_t(v[1])], renumber[std::size_t(v[2])]);
-            }
-        patch.mesh = std::move(renumbered);
-        std::size_t to = 0;
-        for (std::size_t i = 0; i < patch.position.size(); ++i) {
-            if (gone[i]) continue;
-            patch.position[to] = patch.position[i], patch.normal[to] = patch.normal[i];
-            if (i >= std::size_t(loopSize))
-                patch.source[to - std::size_t(loopSize)] = patch.source[i - std::size_t(loopSize)];
-            ++to;
-        }
-        result.dropped += patch.position.size() - to;
-        patch.position.resize(to), patch.normal.resize(to), patch.source.resize(to - std::size_t(loopSize));
-    }
-    // Chords of the mesh between two loop vertices (other than the loop's own edges).
-    {
-        std::unordered_map<PointIndex, int> node;
-        for (int i = 0; i < loopSize; ++i) node[loop[std::size_t(i)]] = i;
-        for (std::size_t t = 0; t + 2 < meshTriangles.size(); t += 3)
-            for (int c = 0; c < 3; ++c) {
-                const auto a = node.find(meshTriangles[t + std::size_t(c)]);
-                const auto b = node.find(meshTriangles[t + std::size_t((c + 1) % 3)]);
-                if (a != node.end() && b != node.end() && !patch.isLoopEdge(a->second, b->second))
-                    patch.forbidden.insert(undirected(a->second, b->second));
-            }
-    }
-    removeForbiddenChords(patch);
-    for (int round = 0; round < options.rounds; ++round) {
-        for (int pass = 0; pass < 50 && flipPass(patch) > 0; ++pass) {}
-        relaxPass(patch);
-    }
-    for (int pass = 0; pass < 50 && flipPass(patch) > 0; ++pass) {}
+    result.dropped = filtered + dropped + std::size_t(std::count(excluded.begin(), excluded.end(), 1));
 
     // Out: loop nodes are mesh rows, the others rows after the mesh's.
     const PointIndex base = PointIndex(vertices.rows());
