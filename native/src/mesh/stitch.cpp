@@ -389,7 +389,7 @@ void relaxPass(Patch& patch) {
 /// graph joins to the rim, mapped to the disk, triangulated there, then improved on the surface.
 /// Counts the points left out in `dropped`; `error` says why the points could not be used.
 Patch buildPatch(Patch patch, const std::vector<PointIndex>& loop, const std::vector<PointIndex>& meshTriangles,
-                 const StitchOptions& options, std::size_t& dropped, std::string& error) {
+                 std::size_t& dropped, std::string& error) {
     const int loopSize = patch.loopSize;
     // New points the graph does not join to the rim have no place in the disk.
     if (int(patch.position.size()) > loopSize) {
@@ -453,7 +453,7 @@ Patch buildPatch(Patch patch, const std::vector<PointIndex>& loop, const std::ve
             }
     }
     removeForbiddenChords(patch);
-    for (int round = 0; round < options.rounds; ++round) {
+    for (int round = 0; round < kStitchRounds; ++round) {
         for (int pass = 0; pass < 50 && flipPass(patch) > 0; ++pass) {}
         relaxPass(patch);
     }
@@ -494,7 +494,7 @@ std::vector<int> crossingNodes(const Patch& patch, const std::vector<std::array<
 
 StitchedPatch stitchPatch(const RowMatrixX3f& vertices, const std::vector<PointIndex>& meshTriangles,
                           const std::vector<PointIndex>& loop, const RowMatrixX3f& newPoints,
-                          const RowMatrixX3f& newNormals, const StitchOptions& options) {
+                          const RowMatrixX3f& newNormals) {
     StitchedPatch result;
     const int loopSize = int(loop.size());
     if (loopSize < 3) throw InputError("stitch: a loop needs at least 3 vertices");
@@ -535,7 +535,7 @@ StitchedPatch stitchPatch(const RowMatrixX3f& vertices, const std::vector<PointI
         for (int i = 0; i < loopSize && clear; ++i) {
             const Eigen::Vector3d &a = patch.position[std::size_t(i)],
                                   &b = patch.position[std::size_t((i + 1) % loopSize)];
-            clear = segmentDistance(p, a, b) >= options.rimClearance * (b - a).norm();
+            clear = segmentDistance(p, a, b) >= kRimClearance * (b - a).norm();
         }
         if (!clear) {
             ++result.dropped;
@@ -563,7 +563,7 @@ StitchedPatch stitchPatch(const RowMatrixX3f& vertices, const std::vector<PointI
         start.position.resize(kept), start.normal.resize(kept), start.source.resize(kept - std::size_t(loopSize));
         dropped = 0;
         result.error.clear();
-        patch = buildPatch(std::move(start), loop, meshTriangles, options, dropped, result.error);
+        patch = buildPatch(std::move(start), loop, meshTriangles, dropped, result.error);
         if (attempt == kRepairAttempts) break;
         const std::vector<int> culprits = crossingNodes(patch, nearby);
         if (culprits.empty()) break;

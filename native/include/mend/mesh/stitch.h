@@ -10,16 +10,14 @@
 
 namespace mend {
 
-struct StitchOptions {
-    /// New points nearer the rim than this, in lengths of the nearest rim edge, are left out:
-    /// a triangle between such a point and that edge would be a sliver. 0.5 keeps every point
-    /// the resampling placed a spacing or more inside the rim.
-    double rimClearance = 0.5;
-    /// Rounds of improvement in 3D, each a pass of edge flips (to the Delaunay criterion on the
-    /// patch's own angles) and a pass of relaxation (a new vertex moves in its tangent plane
-    /// towards the mean of its neighbours when that widens its triangles' smallest angle).
-    int rounds = 8;
-};
+/// New points nearer the rim than this, in lengths of the nearest rim edge, are left out: a
+/// triangle between such a point and that edge would be a sliver. 0.5 keeps every point the
+/// resampling placed a spacing or more inside the rim.
+inline constexpr double kRimClearance = 0.5;
+
+/// Rounds of improvement on the surface, each a pass of edge flips (to the Delaunay criterion
+/// on the patch's own angles) and a pass of tangential relaxation of the new vertices.
+inline constexpr int kStitchRounds = 8;
 
 struct StitchedPatch {
     /// 3 indices per triangle: below vertexCount a mesh row (a loop vertex); vertexCount + j
@@ -51,7 +49,7 @@ struct StitchedPatch {
 /// every new point lands inside the circle. As the circle is convex, the fan of the loop
 /// with the new points inserted one by one and Lawson flips (never across a loop edge) is
 /// the Delaunay triangulation of the disk, bounded by exactly the loop's edges. On the
-/// surface the triangles are then improved (StitchOptions::rounds): flips of edges whose two
+/// surface the triangles are then improved (kStitchRounds): flips of edges whose two
 /// opposite angles sum over 180 degrees, when the flipped pair does not fold and the new edge
 /// is not already there, and tangential relaxation of the new vertices. Chords between two
 /// loop vertices that the mesh already joins are flipped away (or split at their quad's
@@ -61,9 +59,8 @@ struct StitchedPatch {
 /// @param[in] loop the hole's loop, directed as the mesh runs along it (meshBoundary)
 /// @param[in] newPoints the hole's new points (smooth patch with detail)
 /// @param[in] newNormals their unit normals
-/// @param[in] options clearance and rounds
 StitchedPatch stitchPatch(const RowMatrixX3f& vertices, const std::vector<PointIndex>& meshTriangles,
                           const std::vector<PointIndex>& loop, const RowMatrixX3f& newPoints,
-                          const RowMatrixX3f& newNormals, const StitchOptions& options = {});
+                          const RowMatrixX3f& newNormals);
 
 }  // namespace mend
