@@ -266,8 +266,10 @@ def append_triangles(mesh, triangles) -> None:
     if count == 0:
         return
     loops, polygons = len(mesh.loops), len(mesh.polygons)
-    smooth = np.empty(polygons, dtype=bool)
-    mesh.polygons.foreach_get("use_smooth", smooth)
+    shading = "use_smooth" in bpy.types.MeshPolygon.bl_rna.properties
+    smooth = np.zeros(polygons, dtype=bool)
+    if shading:
+        mesh.polygons.foreach_get("use_smooth", smooth)
     vertex_index = np.empty(loops, dtype=np.int32)
     mesh.loops.foreach_get("vertex_index", vertex_index)
     starts = np.empty(polygons, dtype=np.int32)
@@ -280,7 +282,9 @@ def append_triangles(mesh, triangles) -> None:
     mesh.polygons.foreach_set("loop_start", np.concatenate([starts, loops + 3 * np.arange(count, dtype=np.int32)]))
     if compat.VERSION < (4, 0, 0):  # from 4.0 the sizes follow from the starts
         mesh.polygons.foreach_set("loop_total", np.concatenate([totals, np.full(count, 3, dtype=np.int32)]))
-    mesh.polygons.foreach_set("use_smooth", np.concatenate([smooth, np.full(count, smooth.mean() >= 0.5 if polygons else False)]))
+    if shading:
+        mostly = bool(polygons) and smooth.mean() >= 0.5
+        mesh.polygons.foreach_set("use_smooth", np.concatenate([smooth, np.full(count, mostly)]))
     mesh.update(calc_edges=True)
 
 

@@ -114,3 +114,14 @@ def test_a_soup_of_faces_is_filled_as_a_cloud():
     obj.mend.detail = False
     assert bpy.ops.mend.fill_holes() == {"FINISHED"}
     assert len(obj.data.polygons) == len(soup) and len(obj.data.vertices) > len(points)
+
+
+def test_new_faces_are_shaded_like_the_mesh():
+    obj, positions, faces = make_mesh_object()
+    obj.data.polygons.foreach_set("use_smooth", np.ones(len(faces), dtype=bool))
+    obj.mend.hole_choice = "ALL"
+    obj.mend.detail = False
+    assert bpy.ops.mend.fill_holes() == {"FINISHED"}
+    smooth = np.zeros(len(obj.data.polygons), dtype=bool)
+    obj.data.polygons.foreach_get("use_smooth", smooth)
+    assert smooth.all()
