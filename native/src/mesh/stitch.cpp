@@ -343,45 +343,58 @@ int flipPass(Patch& patch) {
     return flips;
 }
 
-/// Each new vertex towards the mean of its neighbours, in its tangent plane, when that widens
-/// the smallest angle of its triangles and folds none.
+/// Each new vertex to the best of a few places in its tangent plane, when that widens the
+/// smallest angle of its triangles and folds none: towards the mean of its neighbours (a half
+/// and a whole step), and a third of the way towards each neighbour (which reaches the apex of
+/// a sliver on a short rim edge, where the mean does not).
 void relaxPass(Patch& patch) {
     const int n = int(patch.position.size());
     std::vector<std::vector<int>> around(static_cast<std::size_t>(n));
     for (int t = 0; t < int(patch.mesh.tris.size()); ++t)
         if (patch.mesh.alive[std::size_t(t)])
             for (int v : patch.mesh.tris[std::size_t(t)]) around[std::size_t(v)].push_back(t);
+    std::vector<Eigen::Vector3d> before, after, targets;
     for (int v = patch.loopSize; v < n; ++v) {
         const std::vector<int>& faces = around[std::size_t(v)];
         if (faces.empty()) continue;
+        const Eigen::Vector3d old = patch.position[std::size_t(v)];
         Eigen::Vector3d mean = Eigen::Vector3d::Zero();
         int count = 0;
+        targets.clear();
         for (int t : faces)
             for (int o : patch.mesh.tris[std::size_t(t)])
-                if (o != v) mean += patch.position[std::size_t(o)], ++count;
+                if (o != v) {
+                    mean += patch.position[std::size_t(o)], ++count;
+                    targets.push_back(old + (patch.position[std::size_t(o)] - old) / 3.0);
+                }
         mean /= count;  // each neighbour counted twice in a closed fan: the same mean
+        targets.push_back(mean);
+        targets.push_back((old + mean) / 2.0);
         const Eigen::Vector3d& normal = patch.normal[std::size_t(v)];
-        Eigen::Vector3d step = mean - patch.position[std::size_t(v)];
-        step -= step.dot(normal) * normal;
-        const Eigen::Vector3d old = patch.position[std::size_t(v)];
-        auto worst = [&](std::vector<Eigen::Vector3d>* normals) {
+        auto worst = [&](std::vector<Eigen::Vector3d>& normals) {
             double smallest = kPi;
+            normals.clear();
             for (int t : faces) {
                 const auto& f = patch.mesh.tris[std::size_t(t)];
                 const Eigen::Vector3d &a = patch.position[std::size_t(f[0])], &b = patch.position[std::size_t(f[1])],
                                       &c = patch.position[std::size_t(f[2])];
                 smallest = std::min(smallest, smallestAngle(a, b, c));
-                if (normals) normals->push_back(unitNormal(a, b, c));
+                normals.push_back(unitNormal(a, b, c));
             }
             return smallest;
         };
-        std::vector<Eigen::Vector3d> before, after;
-        const double was = worst(&before);
-        patch.position[std::size_t(v)] = old + step;
-        const double now = worst(&after);
-        bool folds = false;
-        for (std::size_t i = 0; i < before.size(); ++i) folds = folds || after[i].dot(before[i]) <= kFoldCosine;
-        if (folds || !(now > was)) patch.position[std::size_t(v)] = old;
+        double best = worst(before);
+        Eigen::Vector3d chosen = old;
+        for (const Eigen::Vector3d& target : targets) {
+            Eigen::Vector3d step = target - old;
+            step -= step.dot(normal) * normal;
+            patch.position[std::size_t(v)] = old + step;
+            const double now = worst(after);
+            bool folds = false;
+            for (std::size_t i = 0; i < before.size(); ++i) folds = folds || after[i].dot(before[i]) <= kFoldCosine;
+            if (!folds && now > best) best = now, chosen = old + step;
+        }
+        patch.position[std::size_t(v)] = chosen;
     }
 }
 
