@@ -119,13 +119,7 @@ def fill_holes(positions, normals=None, attributes: Optional[dict] = None, *, ho
         ply = getattr(cloud, "_ply", None)
     points = as_points(positions)
     normal_array = None if normals is None else as_normals(normals, len(points))
-    ids = [] if holes is None else [int(i) for i in holes]
-    if any(not 0 <= i <= _MAX_HOLE_ID for i in ids):
-        raise ValueError(f"hole ids are loop numbers from 0 to {_MAX_HOLE_ID}, got {ids}")
-    lower = 0.0 if min_diameter is None else float(min_diameter)
-    upper = float("inf") if max_diameter is None else float(max_diameter)
-    if not 0.0 <= lower <= upper:
-        raise ValueError(f"min_diameter and max_diameter must satisfy 0 <= min <= max, got {lower} and {upper}")
+    ids, lower, upper = _selection(holes, min_diameter, max_diameter)
     columns = _columns(attributes, len(points))
     if detection is None:
         native = _native.fill_holes(points, normal_array, columns, ids, lower, upper, dict(options), progress)
@@ -134,8 +128,25 @@ def fill_holes(positions, normals=None, attributes: Optional[dict] = None, *, ho
             raise ValueError("detection must be the HoleDetection that mend.detect_holes returned")
         native = _native.fill_detected_holes(points, normal_array, columns, detection._native, ids, lower, upper,
                                              dict(options), progress)
+    return FillResult(**_result_fields(native, len(points)), _ply=ply)
+
+
+def _selection(holes, min_diameter, max_diameter) -> tuple:
+    """The hole choice as the library takes it: (ids, lower, upper), checked."""
+    ids = [] if holes is None else [int(i) for i in holes]
+    if any(not 0 <= i <= _MAX_HOLE_ID for i in ids):
+        raise ValueError(f"hole ids are loop numbers from 0 to {_MAX_HOLE_ID}, got {ids}")
+    lower = 0.0 if min_diameter is None else float(min_diameter)
+    upper = float("inf") if max_diameter is None else float(max_diameter)
+    if not 0.0 <= lower <= upper:
+        raise ValueError(f"min_diameter and max_diameter must satisfy 0 <= min <= max, got {lower} and {upper}")
+    return ids, lower, upper
+
+
+def _result_fields(native: dict, input_count: int) -> dict:
+    """The FillResult fields of a native fill's dict (the fill bindings' common part)."""
     extended = dict(native["attributes"])
-    return FillResult(
+    return dict(
         positions=native["positions"],
         normals=native["normals"],
         filled=extended["filled"],
@@ -145,13 +156,12 @@ def fill_holes(positions, normals=None, attributes: Optional[dict] = None, *, ho
         holes=list(native["holes"]),
         timings=dict(native["timings"]),
         spacing=float(native["spacing"]),
-        input_count=len(points),
+        input_count=input_count,
         sampling_regularity=float(native["sampling_regularity"]),
         detection_rows=int(native["detection_rows"]),
         closure=float(native["closure"]),
         left_open=list(native["left_open"]),
         warnings=list(native["warnings"]),
-        _ply=ply,
     )
 
 

@@ -12,7 +12,7 @@ import numpy as np
 
 from .. import _native
 from ._validate import as_normals, as_points
-from .fill import FillResult, _columns
+from .fill import FillResult, _columns, _result_fields, _selection
 from .holes import HoleDetection, _detection
 from .options import option_table
 
@@ -87,13 +87,7 @@ def fill_mesh_holes(positions, faces, normals=None, attributes: Optional[dict] =
     points = as_points(positions)
     triangles = _faces(faces, len(points))
     normal_array = None if normals is None else as_normals(normals, len(points))
-    ids = [] if holes is None else [int(i) for i in holes]
-    if any(i < 0 for i in ids):
-        raise ValueError(f"hole ids must be non-negative, got {ids}")
-    lower = 0.0 if min_diameter is None else float(min_diameter)
-    upper = float("inf") if max_diameter is None else float(max_diameter)
-    if not 0.0 <= lower <= upper:
-        raise ValueError(f"min_diameter and max_diameter must satisfy 0 <= min <= max, got {lower} and {upper}")
+    ids, lower, upper = _selection(holes, min_diameter, max_diameter)
     native_detection = None
     if detection is not None:
         native_detection = getattr(detection, "_native", None)
@@ -101,22 +95,8 @@ def fill_mesh_holes(positions, faces, normals=None, attributes: Optional[dict] =
             raise ValueError("detection must be the HoleDetection that mend.detect_mesh_holes returned")
     native = _native.fill_mesh_holes(points, triangles, normal_array, _columns(attributes, len(points)),
                                      native_detection, ids, lower, upper, dict(options), progress)
-    extended = dict(native["attributes"])
     return MeshFillResult(
-        positions=native["positions"],
-        normals=native["normals"],
-        filled=extended["filled"],
-        hole_id=extended["hole_id"],
-        detail=extended["detail"],
-        attributes=extended,
-        holes=list(native["holes"]),
-        timings=dict(native["timings"]),
-        spacing=float(native["spacing"]),
-        input_count=len(points),
-        sampling_regularity=float(native["sampling_regularity"]),
-        detection_rows=int(native["detection_rows"]),
-        closure=float(native["closure"]),
-        left_open=list(native["left_open"]),
+        **_result_fields(native, len(points)),
         faces=native["faces"],
         face_source=native["face_source"],
         stitched=list(native["stitched"]),
