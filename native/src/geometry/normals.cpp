@@ -161,18 +161,31 @@ bool normalsUsable(const RowMatrixX3f& normals, std::size_t points) {
     return true;
 }
 
+namespace {
+
+/// Whether `normal` faces away from more of the neighbours [begin, end) of `neighbors` (rows
+/// of `normals`) than it faces along, the entry `skip` left out.
+bool facesAgainstMost(const Eigen::RowVector3f& normal, const RowMatrixX3f& normals, const Neighborhoods& neighbors,
+                      int64_t begin, int64_t end, int64_t skip = -1) {
+    int against = 0, along = 0;
+    for (int64_t e = begin; e < end; ++e) {
+        if (e == skip) continue;
+        const float dot = normal.dot(normals.row(neighbors.indices[static_cast<std::size_t>(e)]));
+        against += dot < 0.0f;
+        along += dot > 0.0f;
+    }
+    return against > along;
+}
+
+}  // namespace
+
 double contradictedFraction(const RowMatrixX3f& normals, const Neighborhoods& neighbors) {
     const std::size_t n = static_cast<std::size_t>(normals.rows());
     if (n == 0) return 0.0;
     std::size_t contradicted = 0;
-    for (std::size_t i = 0; i < n; ++i) {
-        int against = 0, along = 0;
-        for (int64_t e = neighbors.begin(i); e < neighbors.end(i); ++e) {
-            const float dot = normals.row(static_cast<Eigen::Index>(i)).dot(normals.row(neighbors.indices[e]));
-            against += dot<0.0f, along += dot> 0.0f;
-        }
-        contradicted += against > along;
-    }
+    for (std::size_t i = 0; i < n; ++i)
+        contradicted += facesAgainstMost(normals.row(static_cast<Eigen::Index>(i)), normals, neighbors,
+                                         neighbors.begin(i), neighbors.end(i));
     return double(contradicted) / double(n);
 }
 
@@ -181,30 +194,20 @@ double sampledContradictedFraction(const KdTree& tree, const RowMatrixX3f& norma
     if (n < 2 || static_cast<std::size_t>(normals.rows()) != n) return 0.0;
     const std::size_t stride = std::max<std::size_t>(1, n / kOrientationSample);
     const std::size_t count = (n + stride - 1) / stride;
-    RowMatrixX3f queries(static_cast<Eigen::Index>(count), 3), sampleNormals(static_cast<Eigen::Index>(count), 3);
-    for (std::size_t s = 0; s < count; ++s) {
+    RowMatrixX3f queries(static_cast<Eigen::Index>(count), 3);
+    for (std::size_t s = 0; s < count; ++s)
         queries.row(static_cast<Eigen::Index>(s)) = tree.points().row(static_cast<Eigen::Index>(s * stride));
-        sampleNormals.row(static_cast<Eigen::Index>(s)) = normals.row(static_cast<Eigen::Index>(s * stride));
-    }
     // Each sampled point's k nearest others: its k + 1 nearest without itself (the last of them
     // when it is not among them, a coincident point having taken its place).
     const Neighborhoods withSelf = tree.knn(queries, k + 1);
     std::size_t contradicted = 0;
     for (std::size_t s = 0; s < count; ++s) {
-        const PointIndex self = static_cast<PointIndex>(s * stride);
+        const Eigen::Index self = static_cast<Eigen::Index>(s * stride);
         const int64_t begin = withSelf.begin(s), end = withSelf.end(s);
         int64_t skip = end - 1;
         for (int64_t e = begin; e < end; ++e)
             if (withSelf.indices[static_cast<std::size_t>(e)] == self) skip = e;
-        int against = 0, along = 0;
-        for (int64_t e = begin; e < end; ++e) {
-            if (e == skip) continue;
-            const float dot = sampleNormals.row(static_cast<Eigen::Index>(s))
-                                  .dot(normals.row(withSelf.indices[static_cast<std::size_t>(e)]));
-            against += dot < 0.0f;
-            along += dot > 0.0f;
-        }
-        contradicted += against > along;
+        contradicted += facesAgainstMost(normals.row(self), normals, withSelf, begin, end, skip);
     }
     return double(contradicted) / double(count);
 }
