@@ -465,6 +465,15 @@ void DetailSynthesizer::displace(const TextureSynthesisResult& synthesis, Detail
     } else if (!influence_.empty()) {
         boundAmplitude(result);
     }
+    // A degenerate hole (a few collinear points, say) can leave the synthesis or the amplitude
+    // bound without a finite value: the hole then keeps its smooth patch, never a NaN point.
+    if (!std::all_of(result.displacement.begin(), result.displacement.end(),
+                     [](float d) { return std::isfinite(d); })) {
+        result.fallback = "the displacement was not finite (a degenerate hole); smooth patch kept";
+        result.amplitudeScale = 0.0;
+        result.amplitudeReason = "none: " + result.fallback;
+        std::fill(result.displacement.begin(), result.displacement.end(), 0.0f);
+    }
     for (std::size_t s = 0; s < smoothCount; ++s)
         result.displacedPositions.row(static_cast<Eigen::Index>(s)) +=
             result.displacement[s] * smoothNormals_.row(static_cast<Eigen::Index>(s));
