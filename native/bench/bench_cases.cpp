@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <cmath>
 #include <random>
+#include <utility>
 
 namespace mend::bench {
 
@@ -54,10 +55,12 @@ HoledCloud sphereWithout(const RowMatrixX3f& all, Predicate removed) {
 }
 
 /// Runs fillHoles, records the pipeline's own stage times and the wall time ("wall").
-FillResult timedFill(const HoledCloud& holed, const FillOptions& options, StageTimer& timer) {
+/// The fill of `holed`'s cloud, whose arrays move into the fill's input (a copy would count
+/// against the fill's bytes a point).
+FillResult timedFill(HoledCloud& holed, const FillOptions& options, StageTimer& timer) {
     PointCloud cloud;
-    cloud.positions = holed.positions;
-    cloud.normals = holed.normals;
+    cloud.positions = std::move(holed.positions);
+    cloud.normals = std::move(holed.normals);
     timer.reset();
     FillResult result = fillHoles(cloud, options);
     timer.stage("wall");
@@ -93,10 +96,10 @@ HoledCloud holedSphere(long n, int holes, unsigned seed, bool whiteNoise) {
 namespace {
 
 std::string runDetect(long n, int holes, StageTimer& timer, bool whiteNoise) {
-    const HoledCloud holed = holedSphere(n, holes, 1, whiteNoise);
+    HoledCloud holed = holedSphere(n, holes, 1, whiteNoise);
     PointCloud cloud;
-    cloud.positions = holed.positions;
-    cloud.normals = holed.normals;
+    cloud.positions = std::move(holed.positions);
+    cloud.normals = std::move(holed.normals);
     timer.reset();
     const DetectionResult result = detectHoles(cloud, DetectOptions{});
     timer.stage("detect");
@@ -112,7 +115,7 @@ std::string runDetectRegular(long n, int holes, StageTimer& timer) { return runD
 std::string runDetectWhiteNoise(long n, int holes, StageTimer& timer) { return runDetect(n, holes, timer, true); }
 
 std::string runFill(long n, int holes, StageTimer& timer) {
-    const HoledCloud holed = holedSphere(n, holes);
+    HoledCloud holed = holedSphere(n, holes);
     const FillResult result = timedFill(holed, FillOptions{}, timer);
     const long added = static_cast<long>(result.cloud.size() - result.inputPoints);
     return "\"holes_filled\": " + std::to_string(result.holes.size()) + ", \"added\": " + std::to_string(added) +
@@ -125,8 +128,7 @@ std::string runFill(long n, int holes, StageTimer& timer) {
 std::string runHoleSize(long n, int missing, StageTimer& timer) {
     // A cap of area fraction missing/n around +x: 1 - cos(theta) = 2 * missing / n.
     const double cosTheta = 1.0 - 2.0 * double(missing) / double(n);
-    const HoledCloud holed =
-        sphereWithout(bumpySphere(n, 7), [&](const Eigen::Vector3d& d) { return d.x() > cosTheta; });
+    HoledCloud holed = sphereWithout(bumpySphere(n, 7), [&](const Eigen::Vector3d& d) { return d.x() > cosTheta; });
     FillOptions options;
     options.detail = false;
     const FillResult result = timedFill(holed, options, timer);
@@ -155,7 +157,7 @@ HoledCloud tinyHoles(long n, int holes) {
 }
 
 std::string runTinyHoles(long n, int holes, StageTimer& timer, bool detail) {
-    const HoledCloud holed = tinyHoles(n, holes);
+    HoledCloud holed = tinyHoles(n, holes);
     FillOptions options;
     options.detail = detail;
     const FillResult result = timedFill(holed, options, timer);

@@ -1,17 +1,25 @@
 // The computing frame's conversions (private to native/src: used by pipeline.cpp, defined in
-// computing_frame.cpp): clouds, detections and options into the frame, results back to scene
-// units.
+// computing_frame.cpp): detections and options into the frame, results back to scene units.
 #pragma once
 
 #include "mend/pipeline.h"
 
+#include <memory>
+
 namespace mend::frames {
+
+/// The computing frame of a cloud and a kd-tree over its positions in that frame, built once:
+/// choosing the frame measures the spacing on it, detection and the fill search it.
+struct FramedTree {
+    ComputingFrame frame;
+    std::shared_ptr<const KdTree> tree;  ///< points(): the positions in `frame`
+};
+/// computingFrame(positions) with the tree (finite positions; any count).
+FramedTree framedTree(const RowMatrixX3f& positions);
 
 /// A loop's lengths from the computing frame to scene units, and back.
 void loopToScene(HoleLoop& loop, const ComputingFrame& frame);
 void loopToFrame(HoleLoop& loop, const ComputingFrame& frame);
-/// The cloud's positions in the frame (normals and attributes as they are).
-PointCloud framedCloud(const PointCloud& input, const ComputingFrame& frame);
 /// A detection of the scene's cloud in the frame's units.
 DetectionResult detectionInFrame(DetectionResult detection, const ComputingFrame& frame);
 /// The options whose values are lengths in scene units (hole diameters) in the frame's units.

@@ -110,7 +110,8 @@ MeshDetection detectMeshHoles(const PointCloud& vertices, const std::vector<Poin
         given = faceNormals(m, vertices.positions, boundary.triangles, rowOf);
     }
     const KdTree tree(distinct);
-    const RowMatrixX3f normals = normalsForComputation(tree, given, options.normals, interrupter);
+    const ComputationNormals computation = normalsForComputation(tree, given, options.normals, interrupter);
+    const RowMatrixX3f& normals = computation.get();
     if (!ownNormals) {
         detection.normalsEstimated = true;
         detection.estimatedNormals.resize(Eigen::Index(n), 3);

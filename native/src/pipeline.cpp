@@ -232,28 +232,30 @@ std::string leftOpenReason(const HoleLoop& loop, const HoleSelection& selection)
 }
 
 namespace {
-FillResult fillInFrame(const PointCloud& input, const DetectionResult& detection, const FillOptions& options,
-                       Interrupter* interrupter);
+FillResult fillInFrame(std::shared_ptr<const KdTree> tree, const PointCloud& input, DetectionResult detection,
+                       const FillOptions& options, Interrupter* interrupter);
 }  // namespace
 
 FillResult fillHoles(const PointCloud& input, const FillOptions& options, Interrupter* interrupter) {
     input.validate();
     validateOptions(options);
+    checkDetectionInput(input.positions, input.normals, options.detect);
     std::vector<StageTiming> timings;
-    ComputingFrame frame;
+    frames::FramedTree framed;  // the tree holds the positions in the frame; normals and attributes stay the input's
     {
         TimedStage stage(timings, interrupter, "computing frame");
-        frame = computingFrame(input.positions);
+        framed = frames::framedTree(input.positions);
     }
-    const PointCloud framed = frame.identity() ? PointCloud() : frames::framedCloud(input, frame);
-    const PointCloud& local = frame.identity() ? input : framed;
+    const ComputingFrame frame = framed.frame;
+    std::shared_ptr<const KdTree> tree = std::move(framed.tree);
     DetectionResult detection;
     {
         TimedStage stage(timings, interrupter, "detect");
-        detection = detectHoles(local, options.detect, interrupter);
+        detection = detectHoles(tree, input.normals, options.detect, interrupter);
     }
-    FillResult result =
-        fillInFrame(local, detection, frame.identity() ? options : frames::optionsInFrame(options, frame), interrupter);
+    detection.tree.reset();  // the fill holds `tree` alone, so that it can let it go before the output
+    FillResult result = fillInFrame(std::move(tree), input, std::move(detection),
+                                    frame.identity() ? options : frames::optionsInFrame(options, frame), interrupter);
     if (!frame.identity()) frames::resultToScene(result, input, frame);
     result.timings.insert(result.timings.begin(), timings.begin(), timings.end());
     return result;
@@ -261,28 +263,25 @@ FillResult fillHoles(const PointCloud& input, const FillOptions& options, Interr
 
 namespace {
 
-/// The fill's output attributes, per input row and per new row.
+/// The fill's output attributes, per input row and per new row. The input rows' are empty
+/// until a detail stage evaluates some (then one entry per input row; 0 where not evaluated).
 struct FillColumns {
     std::vector<float> inputDetail, newDetail;
     std::vector<uint8_t> inputDetailKnown;  ///< the detail stage evaluated the input row
 };
 
-/// The kd-tree and the normals the stages compute with: the input's own when usable (they are
-/// output as they are), else the ones detection estimated, else estimated now.
-std::shared_ptr<const KdTree> prepareGeometry(const PointCloud& input, const DetectionResult& detection,
-                                              const FillOptions& options, RowMatrixX3f& normals, FillResult& result,
-                                              Interrupter* interrupter) {
-    TimedStage stage(result.timings, interrupter, "neighbours");
-    // Detection's own tree when it was built over these very positions (the same call).
-    const bool sameRows = detection.tree && detection.tree->size() == input.size() &&
-                          detection.tree->points().cwiseEqual(input.positions).all();
-    auto tree = sameRows ? detection.tree : std::make_shared<const KdTree>(input.positions);
-    if (detection.normalsEstimated && detection.estimatedNormals.rows() == input.positions.rows()) {
-        normals = detection.estimatedNormals;  // detection estimated them already
-        return tree;
+/// The normals the stages compute with: the input's own when usable (they are output as they
+/// are), else the ones detection estimated, else estimated now.
+void prepareNormals(const KdTree& tree, const PointCloud& input, const DetectionResult& detection,
+                    const FillOptions& options, ComputationNormals& normals, FillResult& result,
+                    Interrupter* interrupter) {
+    TimedStage stage(result.timings, interrupter, "normals");
+    if (detection.normalsEstimated && detection.estimatedNormals.rows() == tree.points().rows()) {
+        normals = ComputationNormals::borrowed(detection.estimatedNormals);  // detection estimated them already
+        return;
     }
     NormalsCheck check;
-    normals = normalsForComputation(*tree, input.normals, options.detect.normals, interrupter, nullptr, &check);
+    normals = normalsForComputation(tree, input.normals, options.detect.normals, interrupter, nullptr, &check);
     if (check.reoriented) {
         char text[200];
         std::snprintf(text, sizeof text,
@@ -291,7 +290,6 @@ std::shared_ptr<const KdTree> prepareGeometry(const PointCloud& input, const Det
                       100.0 * check.contradicted);
         result.warnings.push_back(text);
     }
-    return tree;
 }
 
 SmoothCompletion smoothStage(const KdTree& tree, const RowMatrixX3f& normals, const DetectionResult& detection,
@@ -318,7 +316,7 @@ SmoothCompletion smoothStage(const KdTree& tree, const RowMatrixX3f& normals, co
 
 /// One hole's detail synthesis: its new points [first, first + added) of the completion move
 /// (and get normals of the displaced neighbourhood); the detail values go to `columns`.
-void detailForHole(const PointCloud& input, const KdTree& tree, const RowMatrixX3f& normals,
+void detailForHole(const RowMatrixX3f& positions, const KdTree& tree, const RowMatrixX3f& normals,
                    const InfluenceRegion& region, std::size_t first, const FillOptions& options,
                    const InputTexture& texture, FilledHole& hole, SmoothCompletion& completion, FillColumns& columns,
                    Interrupter* interrupter) {
@@ -327,15 +325,15 @@ void detailForHole(const PointCloud& input, const KdTree& tree, const RowMatrixX
     detailOptions.synthesis.seed = deriveSeed(options.seed, SeedStream::Detail, hole.loop.id);
     const RowMatrixX3f smoothPoints = completion.points.middleRows(static_cast<Eigen::Index>(first), rows);
     const RowMatrixX3f smoothNormals = completion.normals.middleRows(static_cast<Eigen::Index>(first), rows);
-    const DetailResult detail = synthesizeDetail(input.positions, normals, tree, region.points, smoothPoints,
-                                                 smoothNormals, region.spacing, detailOptions, interrupter, &texture);
+    const DetailResult detail = synthesizeDetail(positions, normals, tree, region.points, smoothPoints, smoothNormals,
+                                                 region.spacing, detailOptions, interrupter, &texture);
     completion.points.middleRows(static_cast<Eigen::Index>(first), rows) = detail.displacedPositions;
     double displacement = 0.0;
     for (Eigen::Index i = 0; i < rows; ++i) {
         columns.newDetail[first + static_cast<std::size_t>(i)] = detail.smoothDetail[static_cast<std::size_t>(i)];
         displacement += std::abs(detail.displacement[static_cast<std::size_t>(i)]);
     }
-    reestimateNormals(input.positions, tree, completion.points, first, first + hole.patch.added, completion.normals);
+    reestimateNormals(positions, tree, completion.points, first, first + hole.patch.added, completion.normals);
     FilledHole::Detail& stats = hole.detail;
     stats.ran = true;
     stats.iterations = detail.iterations;
@@ -354,12 +352,12 @@ void detailForHole(const PointCloud& input, const KdTree& tree, const RowMatrixX
 
 /// The input's detail texture over every region the holes' synthesis reads (detailRegion),
 /// computed in one call: the regions of nearby holes overlap.
-InputTexture sharedTexture(const PointCloud& input, const KdTree& tree, const RowMatrixX3f& normals,
+InputTexture sharedTexture(const RowMatrixX3f& positions, const KdTree& tree, const RowMatrixX3f& normals,
                            const FillOptions& options, const std::vector<FilledHole>& holes,
                            const SmoothCompletion& completion, std::vector<StageTiming>& timings,
                            Interrupter* interrupter) {
     TimedStage stage(timings, interrupter, "detail texture");
-    std::vector<uint8_t> needed(input.size(), 0);
+    std::vector<uint8_t> needed(static_cast<std::size_t>(positions.rows()), 0);
     std::size_t first = 0;
     for (std::size_t h = 0; h < holes.size(); ++h) {
         const FilledHole& hole = holes[h];
@@ -376,19 +374,17 @@ InputTexture sharedTexture(const PointCloud& input, const KdTree& tree, const Ro
     std::vector<PointIndex> points;
     for (std::size_t i = 0; i < needed.size(); ++i)
         if (needed[i]) points.push_back(static_cast<PointIndex>(i));
-    return computeInputTexture(input.positions, normals, tree, points, options.detailStage.texture, interrupter);
+    return computeInputTexture(positions, normals, tree, points, options.detailStage.texture, interrupter);
 }
 
 /// Detail synthesis (paper section 5), hole by hole: the new points of a hole move along their
 /// smooth normals by the synthesized relief; input points never move. A hole whose detail
 /// stage fails keeps its smooth patch, with the reason in its stats.
-void detailStage(const PointCloud& input, const KdTree& tree, const RowMatrixX3f& normals, const FillOptions& options,
-                 std::vector<FilledHole>& holes, SmoothCompletion& completion, FillColumns& columns,
-                 std::vector<StageTiming>& timings, Interrupter* interrupter) {
+void detailStage(const RowMatrixX3f& positions, const KdTree& tree, const RowMatrixX3f& normals,
+                 const FillOptions& options, std::vector<FilledHole>& holes, SmoothCompletion& completion,
+                 FillColumns& columns, std::vector<StageTiming>& timings, Interrupter* interrupter) {
     TimedStage stage(timings, interrupter, "detail synthesis");
-    const InputTexture texture = sharedTexture(input, tree, normals, options, holes, completion, timings, interrupter);
-    for (std::size_t i = 0; i < input.size(); ++i)
-        if (texture.known[i]) columns.inputDetail[i] = texture.detail[i], columns.inputDetailKnown[i] = 1;
+    InputTexture texture = sharedTexture(positions, tree, normals, options, holes, completion, timings, interrupter);
     DetailTimings sum;
     std::size_t first = 0;
     for (std::size_t h = 0; h < holes.size(); ++h) {
@@ -396,8 +392,8 @@ void detailStage(const PointCloud& input, const KdTree& tree, const RowMatrixX3f
         const std::size_t last = first + hole.patch.added;
         if (hole.patch.added > 0 && hole.patch.error.empty()) {
             try {
-                detailForHole(input, tree, normals, completion.regions[h], first, options, texture, hole, completion,
-                              columns, interrupter);
+                detailForHole(positions, tree, normals, completion.regions[h], first, options, texture, hole,
+                              completion, columns, interrupter);
                 const DetailTimings& t = hole.detail.timings;
                 sum.texture += t.texture, sum.grids += t.grids, sum.units += t.units, sum.synthesis += t.synthesis;
             } catch (const InputError& error) {
@@ -406,7 +402,9 @@ void detailStage(const PointCloud& input, const KdTree& tree, const RowMatrixX3f
         }
         first = last;
     }
-
+    // The input rows' detail column is the shared texture's (0 where it was not evaluated).
+    columns.inputDetail = std::move(texture.detail);
+    columns.inputDetailKnown = std::move(texture.known);
     timings.push_back({"detail source grids (sum over holes)", sum.grids});
     timings.push_back({"detail patching units (sum over holes)", sum.units});
     timings.push_back({"detail optimisation (sum over holes)", sum.synthesis});
@@ -414,23 +412,28 @@ void detailStage(const PointCloud& input, const KdTree& tree, const RowMatrixX3f
 
 /// The rest of the scan's detail texture; the holes' regions keep the values their synthesis
 /// copied from.
-void detailEverywhere(const PointCloud& input, const KdTree& tree, const RowMatrixX3f& normals,
+void detailEverywhere(const RowMatrixX3f& positions, const KdTree& tree, const RowMatrixX3f& normals,
                       const FillOptions& options, FillColumns& columns, std::vector<StageTiming>& timings,
                       Interrupter* interrupter) {
     TimedStage stage(timings, interrupter, "detail texture (every point)");
+    if (columns.inputDetail.empty()) {
+        columns.inputDetail.assign(static_cast<std::size_t>(positions.rows()), 0.0f);
+        columns.inputDetailKnown.assign(static_cast<std::size_t>(positions.rows()), 0);
+    }
     std::vector<PointIndex> remaining;
-    for (std::size_t i = 0; i < input.size(); ++i)
+    for (std::size_t i = 0; i < columns.inputDetailKnown.size(); ++i)
         if (!columns.inputDetailKnown[i]) remaining.push_back(static_cast<PointIndex>(i));
     if (remaining.empty()) return;
     const DetailTexture texture =
-        computeDetailTexture(input.positions, normals, tree, remaining, options.detailStage.texture, interrupter);
+        computeDetailTexture(positions, normals, tree, remaining, options.detailStage.texture, interrupter);
     for (std::size_t r = 0; r < remaining.size(); ++r)
         columns.inputDetail[static_cast<std::size_t>(remaining[r])] = texture.detail[r];
 }
 
 /// Every input row first (positions, normals and attributes as they came), then the new rows;
-/// the existing attributes extended to them, then filled, hole_id and detail.
-PointCloud assemble(const PointCloud& input, const RowMatrixX3f& normals, const KdTree& tree,
+/// the existing attributes extended to them (`tree`: over the input rows; may be null when the
+/// input has no attributes), then filled, hole_id and detail.
+PointCloud assemble(const PointCloud& input, const RowMatrixX3f& normals, const KdTree* tree,
                     const DetectionResult& detection, const SmoothCompletion& completion, const FillColumns& columns,
                     int attributeK) {
     const std::size_t n = input.size();
@@ -446,7 +449,10 @@ PointCloud assemble(const PointCloud& input, const RowMatrixX3f& normals, const 
     cloud.removeAttribute("filled");
     cloud.removeAttribute("hole_id");
     cloud.removeAttribute("detail");
-    extendAttributes(cloud, n, tree, attributeK);
+    if (!cloud.attributes.empty()) {
+        if (!tree) throw std::logic_error("assemble: attributes to extend and no tree");
+        extendAttributes(cloud, n, *tree, attributeK);
+    }
     // All three added before any is referenced: adding one may move the others.
     cloud.scalarAttribute("filled", ScalarType::UInt8);
     cloud.scalarAttribute("hole_id", ScalarType::Int32);
@@ -471,19 +477,30 @@ PointCloud assemble(const PointCloud& input, const RowMatrixX3f& normals, const 
 
 namespace {
 
-/// fillDetectedHoles on a cloud and detection already in the computing frame.
-FillResult fillInFrame(const PointCloud& input, const DetectionResult& detection, const FillOptions& options,
-                       Interrupter* interrupter) {
+/// fillDetectedHoles on `input` with a detection in the computing frame; `tree` is over the
+/// input's rows in that frame (its points() are the positions the fill computes with; the
+/// input's normals and attributes are used as they are).
+FillResult fillInFrame(std::shared_ptr<const KdTree> tree, const PointCloud& input, DetectionResult detection,
+                       const FillOptions& options, Interrupter* interrupter) {
+    if (tree->size() != input.size()) throw std::logic_error("fillInFrame: the tree is over another cloud");
     if (detection.coincident.any()) {
         if (detection.coincident.distinctOf.size() != input.size())
             throw InputError("the detection was run on another cloud (" +
                              std::to_string(detection.coincident.distinctOf.size()) + " points, this one has " +
                              std::to_string(input.size()) + ")");
         // Coincident points: the fill works on one row per position, like detection did.
-        return expandToInput(fillInFrame(distinctRows(input, detection.coincident), restrictToDistinctRows(detection),
-                                         options, interrupter),
-                             input, detection);
+        PointCloud framed;
+        framed.positions = tree->points();
+        framed.normals = input.normals;
+        framed.attributes = input.attributes;
+        tree.reset();
+        PointCloud distinct = distinctRows(framed, detection.coincident);
+        auto distinctTree = std::make_shared<const KdTree>(distinct.positions);
+        return expandToInput(
+            fillInFrame(std::move(distinctTree), distinct, restrictToDistinctRows(detection), options, interrupter),
+            input, detection);
     }
+    const RowMatrixX3f& positions = tree->points();  // valid while `tree` is held
     if (detection.holeId.size() != input.size())
         throw InputError("the detection was run on another cloud (" + std::to_string(detection.holeId.size()) +
                          " points, this one has " + std::to_string(input.size()) + ")");
@@ -500,8 +517,10 @@ FillResult fillInFrame(const PointCloud& input, const DetectionResult& detection
     }
     std::vector<StageTiming>& timings = result.timings;
 
-    RowMatrixX3f normals;  // what the stages compute with
-    const std::shared_ptr<const KdTree> tree = prepareGeometry(input, detection, options, normals, result, interrupter);
+    detection.probability = {};  // not used by the fill
+    ComputationNormals computation;
+    prepareNormals(*tree, input, detection, options, computation, result, interrupter);
+    const RowMatrixX3f& normals = computation.get();  // what the stages compute with
     std::vector<int32_t> chosen;
     {
         TimedStage stage(timings, interrupter, "select holes");
@@ -511,15 +530,16 @@ FillResult fillInFrame(const PointCloud& input, const DetectionResult& detection
     for (std::size_t i = 0; i < chosen.size(); ++i)
         result.holes.push_back({detection.loops[static_cast<std::size_t>(chosen[i])], completion.holes[i], {}});
 
-    FillColumns columns{std::vector<float>(input.size(), 0.0f),
-                        std::vector<float>(static_cast<std::size_t>(completion.points.rows()), 0.0f),
-                        std::vector<uint8_t>(input.size(), 0)};
+    FillColumns columns{{}, std::vector<float>(static_cast<std::size_t>(completion.points.rows()), 0.0f), {}};
     if (options.detail && completion.points.rows() > 0)
-        detailStage(input, *tree, normals, options, result.holes, completion, columns, timings, interrupter);
-    if (options.detailOnEveryPoint) detailEverywhere(input, *tree, normals, options, columns, timings, interrupter);
+        detailStage(positions, *tree, normals, options, result.holes, completion, columns, timings, interrupter);
+    if (options.detailOnEveryPoint) detailEverywhere(positions, *tree, normals, options, columns, timings, interrupter);
     {
         TimedStage stage(timings, interrupter, "assemble");
-        result.cloud = assemble(input, normals, *tree, detection, completion, columns, options.attributeK);
+        // The input rows are the scene's own; the tree (and the frame's positions it holds) is
+        // only needed to extend attributes: without any, its memory goes to the output.
+        if (input.attributes.empty()) tree.reset();
+        result.cloud = assemble(input, normals, tree.get(), detection, completion, columns, options.attributeK);
     }
     return result;
 }
@@ -530,13 +550,29 @@ FillResult fillDetectedHoles(const PointCloud& input, const DetectionResult& det
                              Interrupter* interrupter) {
     input.validate();
     validateOptions(options);
-    const ComputingFrame frame = computingFrame(input.positions);
-    if (frame.identity()) return fillInFrame(input, detection, options, interrupter);
-    FillResult result = fillInFrame(frames::framedCloud(input, frame), frames::detectionInFrame(detection, frame),
-                                    frames::optionsInFrame(options, frame), interrupter);
-    frames::resultToScene(result, input, frame);
-    result.loops = detection.loops;  // the caller's own, bit for bit
-    for (FilledHole& hole : result.holes) hole.loop = detection.loops[static_cast<std::size_t>(hole.loop.id)];
+    std::vector<StageTiming> timings;
+    frames::FramedTree framed;
+    {
+        TimedStage stage(timings, interrupter, "computing frame");
+        framed = frames::framedTree(input.positions);
+    }
+    const ComputingFrame frame = framed.frame;
+    // The detection's own tree where it was built over these very positions (one cloud).
+    const bool sameRows = frame.identity() && detection.tree && detection.tree->size() == input.size() &&
+                          detection.tree->points().cwiseEqual(input.positions).all();
+    std::shared_ptr<const KdTree> tree = sameRows ? detection.tree : std::move(framed.tree);
+    framed.tree.reset();
+    FillResult result;
+    if (frame.identity()) {
+        result = fillInFrame(std::move(tree), input, detection, options, interrupter);
+    } else {
+        result = fillInFrame(std::move(tree), input, frames::detectionInFrame(detection, frame),
+                             frames::optionsInFrame(options, frame), interrupter);
+        frames::resultToScene(result, input, frame);
+        result.loops = detection.loops;  // the caller's own, bit for bit
+        for (FilledHole& hole : result.holes) hole.loop = detection.loops[static_cast<std::size_t>(hole.loop.id)];
+    }
+    result.timings.insert(result.timings.begin(), timings.begin(), timings.end());
     return result;
 }
 

@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <random>
 
 namespace mend {
 namespace {
@@ -33,6 +34,49 @@ TEST(ComputingFrame, PowerOfTwoNearTheSpacingAndCentredOnlyFarFromTheOrigin) {
     for (int axis = 0; axis < 3; ++axis)  // centred
         EXPECT_LE(std::abs(framed.col(axis).mean()), 0.1f * framed.col(axis).cwiseAbs().maxCoeff() + 1e-3f);
     EXPECT_TRUE(far.toScene(framed).isApprox(moved, 1e-6f));
+}
+
+// Above 65,536 points the frame reads the spacing from a sample of rows: it must give the
+// power of two the mean over every row gives, on regular, irregular and clustered samplings.
+TEST(ComputingFrame, SampledSpacingGivesThePowerOfTwoOfEveryRowsMean) {
+    std::mt19937 rng(5);
+    std::uniform_real_distribution<float> unit(0.0f, 1.0f);
+    const auto expectedScale = [](const RowMatrixX3f& points) {
+        const Eigen::RowVector3d low = points.colwise().minCoeff().cast<double>(),
+                                 high = points.colwise().maxCoeff().cast<double>();
+        const double extent = (high - low).maxCoeff();
+        ComputingFrame unitBox;
+        const Eigen::Vector3d middle = (0.5 * (low + high)).transpose();
+        if (middle.norm() > extent) unitBox.centre = middle;
+        unitBox.scale = std::ldexp(1.0, std::ilogb(extent) + 1);
+        const double spacing = meanSpacing(KdTree(unitBox.toFrame(points))) * unitBox.scale;
+        return std::ldexp(1.0, static_cast<int>(std::lround(std::log2(spacing))));
+    };
+    const int n = 90'000;
+    for (int variant = 0; variant < 4; ++variant) {
+        RowMatrixX3f points(n, 3);
+        for (int i = 0; i < n; ++i) {
+            float x = unit(rng), y = unit(rng);
+            if (variant == 1) x = x * x * x;                               // density rising 100-fold towards x = 0
+            if (variant == 2 && i % 3 == 0) x = 0.01f * x, y = 0.01f * y;  // a third in a tiny corner
+            points.row(i) << x, y, 0.05f * std::sin(7.0f * x);
+        }
+        points *= 1.0f + 0.3f * float(variant);  // mean spacings anywhere between two powers of two
+        const ComputingFrame frame = computingFrame(points);
+        EXPECT_EQ(frame.scale, expectedScale(points)) << "variant " << variant;
+    }
+    // Mean spacings just either side of a rounding boundary (2^-5.5, between 2^-6 and 2^-5),
+    // closer to it than the sample's own error (about 1e-3 here): every row's mean decides.
+    RowMatrixX3f grid(300 * 300, 3);
+    std::uniform_real_distribution<float> jitter(-0.45f, 0.45f);
+    for (int i = 0; i < 300; ++i)
+        for (int j = 0; j < 300; ++j) grid.row(i * 300 + j) << float(i) + jitter(rng), float(j) + jitter(rng), 0.0f;
+    const double boundary = std::ldexp(1.0, -5) / std::sqrt(2.0), spacing = meanSpacing(KdTree(grid));
+    for (const double offset : {-1e-3, -3e-4, -1e-4, -3e-5, 3e-5, 1e-4, 3e-4, 1e-3}) {
+        const RowMatrixX3f near = grid * static_cast<float>(boundary * (1.0 + offset) / spacing);
+        EXPECT_EQ(expectedScale(near), std::ldexp(1.0, offset > 0 ? -5 : -6)) << offset;
+        EXPECT_EQ(computingFrame(near).scale, expectedScale(near)) << offset;
+    }
 }
 
 TEST(ComputingFrame, ExtremeCoordinatesGetAFiniteFrame) {

@@ -65,6 +65,40 @@ TEST(KdTree, SmallTreesAndEmptyQueries) {
     EXPECT_EQ(empty.nearest(Eigen::Vector3f::Zero()).first, -1);
 }
 
+TEST(KdTree, ScaledByAPowerOfTwoSearchesLikeATreeBuiltOverTheScaledPoints) {
+    const RowMatrixX3f points = jitteredPlane(40, 0.37f, 0.4f, 11);
+    for (const float factor : {0.125f, 1.0f, 1024.0f}) {
+        KdTree scaled = KdTree::owning(RowMatrixX3f(points));
+        scaled.scaleBy(factor);
+        const RowMatrixX3f expected = points * factor;
+        ASSERT_TRUE(scaled.points().cwiseEqual(expected).all()) << factor;
+        const KdTree built(expected);
+        // Queries off the points too: the split values steer every descent.
+        RowMatrixX3f queries = expected;
+        queries.col(2).array() += 0.3f * factor;
+        for (const auto& [a, b] :
+             {std::pair{scaled.knn(queries, 7), built.knn(queries, 7)},
+              std::pair{scaled.radius(queries, 0.9f * factor), built.radius(queries, 0.9f * factor)}}) {
+            EXPECT_EQ(a.offsets, b.offsets) << factor;
+            EXPECT_EQ(a.indices, b.indices) << factor;
+            EXPECT_EQ(a.distances2, b.distances2) << factor;
+        }
+    }
+    KdTree tree(points);
+    EXPECT_THROW(tree.scaleBy(3.0f), InputError);
+    EXPECT_THROW(tree.scaleBy(-2.0f), InputError);
+    EXPECT_THROW(tree.scaleBy(0.0f), InputError);
+}
+
+TEST(KdTree, OwningTakesThePointsOverWithoutACopy) {
+    RowMatrixX3f points = jitteredPlane(10, 1.0f, 0.2f, 2);
+    const RowMatrixX3f copy = points;
+    const float* data = points.data();
+    const KdTree tree = KdTree::owning(std::move(points));
+    EXPECT_EQ(tree.points().data(), data);
+    EXPECT_TRUE(tree.points().cwiseEqual(copy).all());
+}
+
 TEST(PrincipalAxes, TiltedEllipseGivesItsNormalAxesAndSpreads) {
     // An ellipse of semi-axes 3 and 1 in a tilted plane, shifted off the origin: the axes come
     // out in ascending order of spread, the normal first.

@@ -62,7 +62,7 @@ TEST(NormalsOrientation, ConsistentNormalsAreUsedAsGiven) {
     sphere(3000, points, normals);
     const KdTree tree(points);
     NormalsCheck check;
-    const RowMatrixX3f used = normalsForComputation(tree, normals, {}, nullptr, nullptr, &check);
+    const RowMatrixX3f used = normalsForComputation(tree, normals, {}, nullptr, nullptr, &check).get();
     EXPECT_FALSE(check.reoriented);
     EXPECT_EQ(check.contradicted, 0.0);
     EXPECT_TRUE(used.isApprox(normals));
@@ -79,7 +79,7 @@ TEST(NormalsOrientation, RandomSignsAreReorientedWithTheMajoritySign) {
     const RowMatrixX3f before = given;
     const KdTree tree(points);
     NormalsCheck check;
-    const RowMatrixX3f used = normalsForComputation(tree, given, {}, nullptr, nullptr, &check);
+    const RowMatrixX3f used = normalsForComputation(tree, given, {}, nullptr, nullptr, &check).get();
     EXPECT_TRUE(check.reoriented);
     EXPECT_GT(check.contradicted, 0.2);
     EXPECT_TRUE(given == before) << "the caller's normals changed";

@@ -6,7 +6,9 @@
 #include <nanoflann.hpp>
 
 #include <algorithm>
+#include <cmath>
 #include <limits>
+#include <utility>
 
 namespace mend {
 namespace {
@@ -81,7 +83,8 @@ struct KdTree::Impl {
     PointsAdaptor adaptor;
     std::unique_ptr<Index> index;
 
-    explicit Impl(PointsRef input) : points(input), order(mortonOrder(points)), adaptor{&sortedPoints} {
+    explicit Impl(PointsRef input) : Impl(RowMatrixX3f(input)) {}
+    explicit Impl(RowMatrixX3f&& input) : points(std::move(input)), order(mortonOrder(points)), adaptor{&sortedPoints} {
         sortedPoints.resize(points.rows(), 3);
         for (std::size_t slot = 0; slot < order.size(); ++slot)
             sortedPoints.row(static_cast<Eigen::Index>(slot)) = points.row(order[slot]);
@@ -91,9 +94,38 @@ struct KdTree::Impl {
 };
 
 KdTree::KdTree(PointsRef points) : impl_(std::make_unique<Impl>(checkedSize(points))) {}
+KdTree KdTree::owning(RowMatrixX3f&& points) {
+    checkedSize(points);
+    KdTree tree;
+    tree.impl_ = std::make_unique<Impl>(std::move(points));
+    return tree;
+}
 KdTree::~KdTree() = default;
 KdTree::KdTree(KdTree&&) noexcept = default;
 KdTree& KdTree::operator=(KdTree&&) noexcept = default;
+
+void KdTree::scaleBy(float factor) {
+    int exponent = 0;
+    if (!(factor > 0.0f) || !std::isfinite(factor) || std::frexp(factor, &exponent) != 0.5f)
+        throw InputError("KdTree::scaleBy: the factor must be a power of two");
+    if (factor == 1.0f) return;
+    impl_->points *= factor;
+    impl_->sortedPoints *= factor;
+    Index& index = *impl_->index;
+    for (auto& interval : index.root_bbox) interval.low *= factor, interval.high *= factor;
+    // Every split node's bounds; leaves hold point ranges only.
+    std::vector<Index::NodePtr> pending;
+    if (index.root_node) pending.push_back(index.root_node);
+    while (!pending.empty()) {
+        Index::NodePtr node = pending.back();
+        pending.pop_back();
+        if (!node->child1 && !node->child2) continue;
+        node->node_type.sub.divlow *= factor;
+        node->node_type.sub.divhigh *= factor;
+        if (node->child1) pending.push_back(node->child1);
+        if (node->child2) pending.push_back(node->child2);
+    }
+}
 
 std::size_t KdTree::size() const { return static_cast<std::size_t>(impl_->points.rows()); }
 const RowMatrixX3f& KdTree::points() const { return impl_->points; }

@@ -212,24 +212,30 @@ double sampledContradictedFraction(const KdTree& tree, const RowMatrixX3f& norma
     return double(contradicted) / double(count);
 }
 
-RowMatrixX3f normalsForComputation(const KdTree& tree, const RowMatrixX3f& given, const NormalOptions& options,
-                                   Interrupter* interrupter, bool* estimated, NormalsCheck* check) {
+ComputationNormals normalsForComputation(const KdTree& tree, const RowMatrixX3f& given, const NormalOptions& options,
+                                         Interrupter* interrupter, bool* estimated, NormalsCheck* check) {
     const bool usable = normalsUsable(given, tree.size());
     if (estimated) *estimated = !usable;
-    if (!usable) return computeOrientedNormals(tree, options, interrupter);
-    RowMatrixX3f normals = given.rowwise().normalized();
+    if (!usable) return ComputationNormals(computeOrientedNormals(tree, options, interrupter));
+    // Unit rows already (normalising changes no bit): the given array serves as it is.
+    bool unit = true;
+    for (Eigen::Index i = 0; i < given.rows() && unit; ++i)
+        unit = (given.row(i).normalized().array() == given.row(i).array()).all();
+    ComputationNormals normals =
+        unit ? ComputationNormals::borrowed(given) : ComputationNormals(RowMatrixX3f(given.rowwise().normalized()));
     if (tree.size() < 2) return normals;
-    const double contradicted = sampledContradictedFraction(tree, normals, std::max(1, options.orientK));
+    const double contradicted = sampledContradictedFraction(tree, normals.get(), std::max(1, options.orientK));
     if (check) check->contradicted = contradicted;
     if (!(contradicted > kMaxContradictedNormals)) return normals;
     // Inconsistent: orient them by propagation, then give the whole cloud the sign most of the
     // given normals agree with (propagation alone points the highest point up).
-    orientNormals(tree.points(), tree.knnSelf(std::max(1, options.orientK)), normals, options.orientK, interrupter);
+    RowMatrixX3f oriented = std::move(normals).take();
+    orientNormals(tree.points(), tree.knnSelf(std::max(1, options.orientK)), oriented, options.orientK, interrupter);
     double agreement = 0.0;
-    for (Eigen::Index i = 0; i < normals.rows(); ++i) agreement += normals.row(i).dot(given.row(i)) > 0.0f ? 1 : -1;
-    if (agreement < 0.0) normals = -normals;
+    for (Eigen::Index i = 0; i < oriented.rows(); ++i) agreement += oriented.row(i).dot(given.row(i)) > 0.0f ? 1 : -1;
+    if (agreement < 0.0) oriented = -oriented;
     if (check) check->reoriented = true;
-    return normals;
+    return ComputationNormals(std::move(oriented));
 }
 
 RowMatrixX3f computeOrientedNormals(const KdTree& tree, const NormalOptions& options, Interrupter* interrupter) {

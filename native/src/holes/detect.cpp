@@ -10,35 +10,37 @@
 #include <utility>
 
 namespace mend {
-namespace {
 
-void validateInput(const PointCloud& cloud, const DetectOptions& options) {
+void checkDetectionInput(const RowMatrixX3f& positions, const RowMatrixX3f& normals, const DetectOptions& options) {
     validateOptions(options);
-    const Eigen::Index n = cloud.positions.rows();
+    const Eigen::Index n = positions.rows();
     if (n < options.boundary.k + 1)
         throw InputError("hole detection needs at least " + std::to_string(options.boundary.k + 1) +
                          " points (k + 1), got " + std::to_string(n));
     for (Eigen::Index i = 0; i < n; ++i)
-        if (!cloud.positions.row(i).allFinite())
+        if (!positions.row(i).allFinite())
             throw InputError("point " + std::to_string(i) + " has a non-finite coordinate");
-    if (cloud.normals.rows() != 0 && cloud.normals.rows() != n)
-        throw InputError("the cloud has " + std::to_string(cloud.normals.rows()) + " normals for " + std::to_string(n) +
+    if (normals.rows() != 0 && normals.rows() != n)
+        throw InputError("the cloud has " + std::to_string(normals.rows()) + " normals for " + std::to_string(n) +
                          " points");
 }
 
+namespace {
+
 /// Detection on one row per position (the first), its results given to every row.
-DetectionResult detectOnDistinctRows(const PointCloud& cloud, CoincidentPoints coincident, const DetectOptions& options,
+DetectionResult detectOnDistinctRows(const RowMatrixX3f& positions, const RowMatrixX3f& normals,
+                                     CoincidentPoints coincident, const DetectOptions& options,
                                      Interrupter* interrupter) {
     PointCloud distinct;
     {
         PointCloud geometry;  // attributes play no part in detection
-        geometry.positions = cloud.positions;
-        geometry.normals = cloud.normals;
+        geometry.positions = positions;
+        geometry.normals = normals;
         distinct = distinctRows(geometry, coincident);
     }
     DetectionResult found = detectHoles(distinct, options, interrupter);
     DetectionResult result;
-    const std::size_t n = cloud.size();
+    const std::size_t n = static_cast<std::size_t>(positions.rows());
     result.probability.resize(n);
     result.holeId.resize(n);
     for (std::size_t i = 0; i < n; ++i) {
@@ -104,25 +106,34 @@ DetectionResult detectOnSubset(const KdTree& tree, const RowMatrixX3f& normals, 
 }  // namespace
 
 DetectionResult detectHoles(const PointCloud& cloud, const DetectOptions& options, Interrupter* interrupter) {
-    validateInput(cloud, options);
-    DetectionResult result;
-
-    const std::shared_ptr<const KdTree> sharedTree = [&] {
+    checkDetectionInput(cloud.positions, cloud.normals, options);
+    std::shared_ptr<const KdTree> tree;
+    {
         StageScope stage(interrupter, "kd-tree");
-        return std::make_shared<const KdTree>(cloud.positions);
-    }();
+        tree = std::make_shared<const KdTree>(cloud.positions);
+    }
+    return detectHoles(std::move(tree), cloud.normals, options, interrupter);
+}
+
+DetectionResult detectHoles(std::shared_ptr<const KdTree> sharedTree, const RowMatrixX3f& givenNormals,
+                            const DetectOptions& options, Interrupter* interrupter) {
+    if (!sharedTree) throw InputError("detectHoles: no kd-tree");
+    const RowMatrixX3f& positions = sharedTree->points();
+    checkDetectionInput(positions, givenNormals, options);
+    DetectionResult result;
     const KdTree& tree = *sharedTree;
     // Missing, zero or non-finite normals are estimated; the cloud's own are left untouched.
-    RowMatrixX3f normals =
-        normalsForComputation(tree, cloud.normals, options.normals, interrupter, &result.normalsEstimated);
+    ComputationNormals computation =
+        normalsForComputation(tree, givenNormals, options.normals, interrupter, &result.normalsEstimated);
+    const RowMatrixX3f& normals = computation.get();
 
     BoundaryField field = computeBoundaryField(tree, normals, options.boundary, interrupter);
     // A zero nearest-neighbour distance is a coincident point: start again on one row per
     // position, unless so few positions are left that there is no surface to look at.
     if (std::find(field.nearestDistance.begin(), field.nearestDistance.end(), 0.0f) != field.nearestDistance.end()) {
-        CoincidentPoints coincident = findCoincidentPoints(cloud.positions);
+        CoincidentPoints coincident = findCoincidentPoints(positions);
         if (coincident.any() && coincident.distinctCount() >= static_cast<std::size_t>(options.boundary.k + 1))
-            return detectOnDistinctRows(cloud, std::move(coincident), options, interrupter);
+            return detectOnDistinctRows(positions, givenNormals, std::move(coincident), options, interrupter);
     }
     {
         // The boundary stage measured every point's nearest-neighbour distance already: their
@@ -134,12 +145,12 @@ DetectionResult detectHoles(const PointCloud& cloud, const DetectOptions& option
     result.samplingRegularity = samplingRegularity(field.nearestDistance, field.densitySpacing);
     if (result.samplingRegularity < options.regularity.minRegularity) {
         std::vector<PointIndex> rows = blueNoiseSubset(tree, field.densitySpacing, kSubsetExclusionRadius, interrupter);
-        if (rows.size() >= static_cast<std::size_t>(options.boundary.k + 1) && rows.size() < cloud.size()) {
+        if (rows.size() >= static_cast<std::size_t>(options.boundary.k + 1) && rows.size() < tree.size()) {
             DetectionResult subset = detectOnSubset(tree, normals, std::move(rows), options, interrupter);
             subset.spacing = result.spacing;
             subset.samplingRegularity = result.samplingRegularity;
             subset.normalsEstimated = result.normalsEstimated;
-            if (result.normalsEstimated) subset.estimatedNormals = std::move(normals);
+            if (result.normalsEstimated) subset.estimatedNormals = std::move(computation).take();
             return subset;
         }
     }
@@ -148,9 +159,9 @@ DetectionResult detectHoles(const PointCloud& cloud, const DetectOptions& option
     result.closure = surfaceClosure(tree, normals, field.densitySpacing, interrupter);
     for (HoleLoop& loop : result.loops) loop.fullness = loopFullness(loop, tree, normals, field.densitySpacing);
     classifyLoops(result.loops, result.closure);
-    result.holeId = holeIdsPerPoint(result.loops, cloud.size());
+    result.holeId = holeIdsPerPoint(result.loops, tree.size());
     result.probability = std::move(field.probability);
-    if (result.normalsEstimated) result.estimatedNormals = std::move(normals);
+    if (result.normalsEstimated) result.estimatedNormals = std::move(computation).take();
     result.tree = sharedTree;
     return result;
 }

@@ -14,6 +14,12 @@ class KdTree {
   public:
     /// @param[in] points N x 3 positions; copied, so the caller's array may go away.
     explicit KdTree(PointsRef points);
+    /// A tree that takes the points over (no copy): points() returns them.
+    static KdTree owning(RowMatrixX3f&& points);
+    /// Multiplies the points by `factor`, a power of two, and the tree's split values with them:
+    /// the same tree as one built over the scaled points wherever no product under- or
+    /// overflows float (the caller checks the points). Throws InputError for another factor.
+    void scaleBy(float factor);
     ~KdTree();
     KdTree(KdTree&&) noexcept;
     KdTree& operator=(KdTree&&) noexcept;
@@ -38,6 +44,8 @@ class KdTree {
     std::pair<PointIndex, float> nearest(const Eigen::Vector3f& query) const;
 
   private:
+    KdTree() = default;
+
     struct Impl;
     std::unique_ptr<Impl> impl_;
 };

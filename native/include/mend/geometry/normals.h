@@ -4,6 +4,8 @@
 #include "mend/geometry/neighbors.h"
 #include "mend/interrupter.h"
 
+#include <utility>
+
 namespace mend {
 
 struct NormalOptions {
@@ -66,15 +68,39 @@ struct NormalsCheck {
     bool reoriented = false;    ///< above kMaxContradictedNormals: re-oriented for the computation
 };
 
+/// Normals a computation uses: the caller's own array when it serves as it is (no copy: at
+/// 10M points a copy is 120 MB), else an array of their own.
+class ComputationNormals {
+  public:
+    ComputationNormals() = default;
+    /// Normals of their own.
+    explicit ComputationNormals(RowMatrixX3f owned) : owned_(std::move(owned)) {}
+    /// The caller's array, which must outlive this object.
+    static ComputationNormals borrowed(const RowMatrixX3f& given) {
+        ComputationNormals normals;
+        normals.given_ = &given;
+        return normals;
+    }
+    const RowMatrixX3f& get() const { return given_ ? *given_ : owned_; }
+    /// The normals as an array of their own (a copy of a borrowed one).
+    RowMatrixX3f take() && { return given_ ? RowMatrixX3f(*given_) : std::move(owned_); }
+
+  private:
+    RowMatrixX3f owned_;
+    const RowMatrixX3f* given_ = nullptr;
+};
+
 /// The normals the pipeline computes with: the given ones made unit length when they are
-/// usable and consistently oriented; usable but inconsistent ones (contradictedFraction above
+/// usable and consistently oriented (the given array itself when every row is unit length
+/// already); usable but inconsistent ones (contradictedFraction above
 /// kMaxContradictedNormals) oriented by propagation (orientNormals), with the sign most given
 /// normals agree with; else estimated and oriented (computeOrientedNormals). The caller's
 /// normals are never changed, so they are written back bit-identical.
 /// @param[out] estimated set to whether the normals were estimated
 /// @param[out] check what the orientation check found (may be null)
-RowMatrixX3f normalsForComputation(const KdTree& tree, const RowMatrixX3f& given, const NormalOptions& options,
-                                   Interrupter* interrupter, bool* estimated = nullptr, NormalsCheck* check = nullptr);
+ComputationNormals normalsForComputation(const KdTree& tree, const RowMatrixX3f& given, const NormalOptions& options,
+                                         Interrupter* interrupter, bool* estimated = nullptr,
+                                         NormalsCheck* check = nullptr);
 
 /// estimateNormals followed by orientNormals.
 RowMatrixX3f computeOrientedNormals(const KdTree& tree, const NormalOptions& options = {},

@@ -63,5 +63,14 @@ struct DetectionResult {
 /// Throws InputError for fewer than k + 1 points, non-finite coordinates or mismatched normals.
 DetectionResult detectHoles(const PointCloud& cloud, const DetectOptions& options = {},
                             Interrupter* interrupter = nullptr);
+/// Throws InputError where detectHoles would refuse the input: fewer than k + 1 points,
+/// non-finite coordinates, normals of another count, options out of range.
+void checkDetectionInput(const RowMatrixX3f& positions, const RowMatrixX3f& normals, const DetectOptions& options);
+
+/// detectHoles on a kd-tree already built over the cloud's positions (tree->points()), which
+/// the result shares, and the cloud's normals (N x 3, or 0 rows for none): what the fill runs in
+/// its computing frame, without a copy of the positions or the normals.
+DetectionResult detectHoles(std::shared_ptr<const KdTree> tree, const RowMatrixX3f& normals,
+                            const DetectOptions& options = {}, Interrupter* interrupter = nullptr);
 
 }  // namespace mend
