@@ -12,6 +12,7 @@
 #include <chrono>
 #include <cstdio>
 #include <numeric>
+#include <random>
 
 namespace mend {
 namespace {
@@ -206,6 +207,57 @@ TEST(TextureGrid, TiltedPlaneReproducesLinearRamp) {
     EXPECT_LT(worst, 0.25 * perStep);
     std::printf("[grid] R_G %.2f h, worst interior node error %.3f of the ramp per node step\n", f.radius / h,
                 worst / perStep);
+}
+
+// Each node's stencil holds the k nearest usable members (ties by member order) with Gaussian
+// weights: the bucketed search must give exactly what a scan of every member gives.
+TEST(TextureGrid, StencilIsTheNearestMembersOfEveryNode) {
+    std::mt19937 rng(3);
+    std::uniform_real_distribution<float> unit(-1.0f, 1.0f);
+    for (int trial = 0; trial < 60; ++trial) {
+        const int count = 3 + trial * 5;
+        std::vector<float> projected(static_cast<std::size_t>(2 * count));
+        std::vector<uint8_t> usable(static_cast<std::size_t>(count), 1);
+        for (int q = 0; q < count; ++q) {
+            // Some on a lattice (exact ties), the rest anywhere in the unit disc.
+            float x = unit(rng), y = unit(rng);
+            if (q % 4 == 0) x = std::round(x * 3.0f) / 3.0f, y = std::round(y * 3.0f) / 3.0f;
+            const float r = std::hypot(x, y);
+            if (r > 1.0f) x /= r, y /= r;
+            projected[static_cast<std::size_t>(2 * q)] = x, projected[static_cast<std::size_t>(2 * q + 1)] = y;
+            if (trial % 3 == 2 && q % 5 == 1) usable[static_cast<std::size_t>(q)] = 0;
+        }
+        GridFrame frame;
+        frame.radius = 0.0f;
+        for (int q = 0; q < count; ++q)
+            frame.radius = std::max(frame.radius, std::hypot(projected[static_cast<std::size_t>(2 * q)],
+                                                             projected[static_cast<std::size_t>(2 * q + 1)]));
+        TextureGridOptions options;
+        options.resolution = 3 + trial % 6 * 2;
+        frame.step = 2.0f * frame.radius / static_cast<float>(options.resolution - 1);
+        const uint8_t* mask = trial % 3 == 2 ? usable.data() : nullptr;
+        const GridStencil stencil = makeGridStencil(projected.data(), count, frame, options, mask);
+        const int m = options.resolution, per = stencil.perNode;
+        for (int j = 0; j < m; ++j)
+            for (int i = 0; i < m; ++i) {
+                const float tx = -frame.radius + i * frame.step, ty = -frame.radius + j * frame.step;
+                std::vector<std::pair<float, int32_t>> all;
+                for (int q = 0; q < count; ++q) {
+                    if (mask && !mask[q]) continue;
+                    const float dx = projected[static_cast<std::size_t>(2 * q)] - tx,
+                                dy = projected[static_cast<std::size_t>(2 * q + 1)] - ty;
+                    all.push_back({dx * dx + dy * dy, q});
+                }
+                std::sort(all.begin(), all.end());
+                const std::size_t base = static_cast<std::size_t>((j * m + i) * per);
+                for (int t = 0; t < per; ++t) {
+                    const int32_t expected =
+                        t < static_cast<int>(all.size()) ? all[static_cast<std::size_t>(t)].second : -1;
+                    ASSERT_EQ(stencil.slots[base + static_cast<std::size_t>(t)], expected)
+                        << "trial " << trial << " node " << i << "," << j << " slot " << t;
+                }
+            }
+    }
 }
 
 TEST(TextureGrid, ReferenceDirectionOrientsTheFrame) {

@@ -53,29 +53,73 @@ GridStencil makeGridStencil(const float* projected, int64_t count, const GridFra
     stencil.weights.assign(static_cast<std::size_t>(m * m * per), 0.0f);
     const float sigma = kNodeSigma * frame.radius;
     const float inv2s2 = sigma > 0.0f ? 1.0f / (2.0f * sigma * sigma) : 0.0f;
+    // The usable members bucketed into m x m cells of side h centred on the nodes (CSR, members
+    // in increasing order within a cell), so that each node reads the cells around it ring by
+    // ring instead of every member.
+    const float h = frame.step;
+    const auto cellOf = [&](float coordinate) {
+        return std::clamp(static_cast<int>(std::floor((coordinate + frame.radius) / h + 0.5f)), 0, m - 1);
+    };
+    std::vector<int32_t> cellStart(static_cast<std::size_t>(m * m + 1), 0), members;
+    std::vector<int32_t> cell(static_cast<std::size_t>(count), -1);
+    for (int64_t q = 0; q < count; ++q) {
+        if (usable && !usable[q]) continue;
+        cell[static_cast<std::size_t>(q)] = cellOf(projected[2 * q + 1]) * m + cellOf(projected[2 * q]);
+        ++cellStart[static_cast<std::size_t>(cell[static_cast<std::size_t>(q)]) + 1];
+    }
+    for (int c = 0; c < m * m; ++c)
+        cellStart[static_cast<std::size_t>(c + 1)] += cellStart[static_cast<std::size_t>(c)];
+    members.resize(static_cast<std::size_t>(cellStart.back()));
+    {
+        std::vector<int32_t> fill(cellStart.begin(), cellStart.end() - 1);
+        for (int64_t q = 0; q < count; ++q)
+            if (cell[static_cast<std::size_t>(q)] >= 0)
+                members[static_cast<std::size_t>(fill[static_cast<std::size_t>(cell[static_cast<std::size_t>(q)])]++)] =
+                    static_cast<int32_t>(q);
+    }
     // The per nearest (distance^2, member) pairs of each node, ascending, kept by insertion
-    // into a short sorted list (pairs are distinct: the same as sorting them all and taking
-    // the first per, at a fraction of the cost).
+    // into a short sorted list: the per smallest pairs, as if all were sorted. A member in ring
+    // r + 1 or beyond is at least (r + 1/2) h from the node (less a margin for the cells'
+    // rounding), so the search stops once that exceeds the per-th distance found.
     std::vector<std::pair<float, int32_t>> order(static_cast<std::size_t>(per));
     for (int j = 0; j < m; ++j)
         for (int i = 0; i < m; ++i) {
             const float tx = -frame.radius + i * frame.step, ty = -frame.radius + j * frame.step;
             int take = 0;
-            for (int64_t q = 0; q < count; ++q) {
-                if (usable && !usable[q]) continue;
-                const float dx = projected[2 * q] - tx, dy = projected[2 * q + 1] - ty;
-                const std::pair<float, int32_t> candidate(dx * dx + dy * dy, static_cast<int32_t>(q));
-                int slot = take;
-                if (take < per) {
-                    ++take;
-                } else if (candidate < order[static_cast<std::size_t>(per - 1)]) {
-                    slot = per - 1;
-                } else {
-                    continue;
+            const int lastRing = std::max({i, m - 1 - i, j, m - 1 - j});
+            const auto visit = [&](int ci, int cj) {
+                const int c = cj * m + ci;
+                for (int32_t k = cellStart[static_cast<std::size_t>(c)]; k < cellStart[static_cast<std::size_t>(c + 1)];
+                     ++k) {
+                    const int32_t q = members[static_cast<std::size_t>(k)];
+                    const float dx = projected[2 * q] - tx, dy = projected[2 * q + 1] - ty;
+                    const std::pair<float, int32_t> candidate(dx * dx + dy * dy, q);
+                    int slot = take;
+                    if (take < per) {
+                        ++take;
+                    } else if (candidate < order[static_cast<std::size_t>(per - 1)]) {
+                        slot = per - 1;
+                    } else {
+                        continue;
+                    }
+                    for (; slot > 0 && candidate < order[static_cast<std::size_t>(slot - 1)]; --slot)
+                        order[static_cast<std::size_t>(slot)] = order[static_cast<std::size_t>(slot - 1)];
+                    order[static_cast<std::size_t>(slot)] = candidate;
                 }
-                for (; slot > 0 && candidate < order[static_cast<std::size_t>(slot - 1)]; --slot)
-                    order[static_cast<std::size_t>(slot)] = order[static_cast<std::size_t>(slot - 1)];
-                order[static_cast<std::size_t>(slot)] = candidate;
+            };
+            for (int ring = 0; ring <= lastRing; ++ring) {
+                // The cells at Chebyshev distance `ring` from the node's: two rows, two columns.
+                const int left = std::max(0, i - ring), right = std::min(m - 1, i + ring);
+                if (j - ring >= 0)
+                    for (int ci = left; ci <= right; ++ci) visit(ci, j - ring);
+                if (ring > 0 && j + ring < m)
+                    for (int ci = left; ci <= right; ++ci) visit(ci, j + ring);
+                for (int cj = std::max(0, j - ring + 1); cj <= std::min(m - 1, j + ring - 1); ++cj) {
+                    if (i - ring >= 0) visit(i - ring, cj);
+                    if (i + ring < m) visit(i + ring, cj);
+                }
+                const float reach = (static_cast<float>(ring) + 0.49f) * h;
+                if (take == per && reach * reach > order[static_cast<std::size_t>(per - 1)].first) break;
             }
             const std::size_t base = static_cast<std::size_t>((j * m + i) * per);
             float sum = 0.0f;
