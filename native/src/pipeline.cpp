@@ -517,7 +517,7 @@ FillResult fillInFrame(std::shared_ptr<const KdTree> tree, const PointCloud& inp
     }
     std::vector<StageTiming>& timings = result.timings;
 
-    detection.probability = {};  // not used by the fill
+    std::vector<float>().swap(detection.probability);  // not used by the fill: its memory freed
     ComputationNormals computation;
     prepareNormals(*tree, input, detection, options, computation, result, interrupter);
     const RowMatrixX3f& normals = computation.get();  // what the stages compute with
