@@ -1,6 +1,6 @@
-"""Headless pictures without any dependency: an orthographic point splatter in numpy (z-buffer,
-back-face culling, Lambert shading from the normals), a sequential palette for errors, a 3x5
-bitmap font for labels and a zlib PNG writer. Milliseconds per picture, so every case gets one."""
+"""Headless pictures without any dependency: an orthographic point splatter and a triangle
+rasteriser in numpy (z-buffer, Lambert shading), a sequential palette for errors, a 3x5 bitmap
+font for labels and a zlib PNG writer. Milliseconds per picture, so every case gets one."""
 
 from __future__ import annotations
 
@@ -73,6 +73,78 @@ def splat(points, normals, colors, view, size=(320, 240), radius_px=2.0):
     first[1:] = pix[1:] != pix[:-1]
     flat = img.reshape(-1, 3)
     flat[pix[first]] = (col[k[first]] * 255).astype(np.uint8)
+    return img
+
+
+BACK = np.array([0.45, 0.35, 0.75])  # the colour of a triangle seen from behind
+
+
+def rasterise(vertices, faces, colors, view, size=(320, 240), edges=None, max_pixels=4_000_000):
+    """RGB image (H, W, 3) uint8 of triangles, orthographic along ``view`` (see view_of),
+    z-buffered, each flat-shaded by its own normal (Lambert, a fixed light beside the camera).
+    A triangle seen from behind is drawn in BACK, so that a patch oriented against the mesh
+    shows. colors: (F, 3) in [0, 1]. edges: (F,) bool, triangles whose edges are drawn dark
+    (one pixel wide), to show the triangulation."""
+    w, h = size
+    img = np.tile(BACKGROUND, (h, w, 1))
+    faces = np.asarray(faces, np.int64).reshape(-1, 3)
+    if len(faces) == 0:
+        return img
+    c, d, r, u = view["centre"], view["forward"], view["right"], view["up"]
+    x = np.asarray(vertices, float) - c
+    scale = w / (2 * view["half_width"])
+    px, py, depth = x @ r * scale + w / 2, h / 2 - x @ u * scale, x @ d
+    t = x[faces]
+    n = np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0])
+    n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
+    front = (n @ d) < 0
+    light = -d + 0.5 * r + 0.6 * u
+    light /= np.linalg.norm(light)
+    shade = 0.3 + 0.7 * np.abs(n @ light)
+    col = np.where(front[:, None], np.asarray(colors, float), BACK) * shade[:, None]
+    col = np.clip(col, 0, 1)
+    fx, fy, fz = px[faces], py[faces], depth[faces]
+    x0, x1 = np.floor(fx.min(1)).astype(int), np.ceil(fx.max(1)).astype(int)
+    y0, y1 = np.floor(fy.min(1)).astype(int), np.ceil(fy.max(1)).astype(int)
+    x0, y0 = np.maximum(x0, 0), np.maximum(y0, 0)
+    x1, y1 = np.minimum(x1, w - 1), np.minimum(y1, h - 1)
+    on = (x1 >= x0) & (y1 >= y0)
+    ids = np.flatnonzero(on)
+    bw, bh = x1[ids] - x0[ids] + 1, y1[ids] - y0[ids] + 1
+    count = bw * bh
+    keep = np.cumsum(count) <= max_pixels  # a bound on the work (triangles past it are not drawn)
+    ids, bw, bh, count = ids[keep], bw[keep], bh[keep], count[keep]
+    if len(ids) == 0:
+        return img
+    tri = np.repeat(ids, count)
+    k = np.arange(int(count.sum())) - np.repeat(np.cumsum(count) - count, count)
+    qx = x0[tri] + k % np.repeat(bw, count) + 0.5
+    qy = y0[tri] + k // np.repeat(bw, count) + 0.5
+    ax, ay, bx, by, cx, cy = fx[tri, 0], fy[tri, 0], fx[tri, 1], fy[tri, 1], fx[tri, 2], fy[tri, 2]
+    area = (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        w0 = ((bx - qx) * (cy - qy) - (by - qy) * (cx - qx)) / area
+        w1 = ((cx - qx) * (ay - qy) - (cy - qy) * (ax - qx)) / area
+    w2 = 1.0 - w0 - w1
+    inside = np.isfinite(w0) & (w0 >= 0) & (w1 >= 0) & (w2 >= 0)
+    z = w0 * fz[tri, 0] + w1 * fz[tri, 1] + w2 * fz[tri, 2]
+    pix = (qy - 0.5).astype(int) * w + (qx - 0.5).astype(int)
+    edge = np.zeros(len(tri), bool)
+    if edges is not None:
+        # distance to the nearest edge in pixels: barycentric weight times the opposite height
+        with np.errstate(divide="ignore", invalid="ignore"):
+            la = np.hypot(cx - bx, cy - by)
+            lb = np.hypot(ax - cx, ay - cy)
+            lc = np.hypot(bx - ax, by - ay)
+            dist = np.minimum(np.minimum(w0 * np.abs(area) / la, w1 * np.abs(area) / lb), w2 * np.abs(area) / lc)
+        edge = np.asarray(edges, bool)[tri] & (dist < 0.7)
+    pix, z, tri, edge = pix[inside], z[inside], tri[inside], edge[inside]
+    order = np.lexsort((z, pix))
+    pix, tri, edge = pix[order], tri[order], edge[order]
+    first = np.ones(len(pix), bool)
+    first[1:] = pix[1:] != pix[:-1]
+    out = col[tri[first]] * np.where(edge[first], 0.45, 1.0)[:, None]
+    img.reshape(-1, 3)[pix[first]] = (out * 255).astype(np.uint8)
     return img
 
 

@@ -283,7 +283,14 @@ def _work(tasks: mp.Queue, results: mp.Queue):
                 return
             t = time.perf_counter()
             try:
-                out = openings_report(task["model"]) if task["kind"] == "openings" else run_case(task, server)
+                if task["kind"] == "openings":
+                    out = openings_report(task["model"])
+                elif task["kind"] == "mesh-case":  # the mesh benchmark's (bench/mesh_completion.py)
+                    from .meshrunner import run_case as run_mesh_case  # noqa: PLC0415
+
+                    out = run_mesh_case(task, server)
+                else:
+                    out = run_case(task, server)
                 results.put({"task": task, "ok": True, "result": out, "seconds": time.perf_counter() - t})
             except Exception as exc:  # noqa: BLE001
                 results.put({"task": task, "ok": False, "error": f"{type(exc).__name__}: {exc}",

@@ -55,6 +55,29 @@ def call(name, positions, normals, oracle=None) -> dict:
         return {"status": status, "message": f"{type(exc).__name__}: {exc}", "traceback": traceback.format_exc()}
 
 
+def call_target(target: str, args: tuple) -> dict:
+    """One call of any function ``"module:function"`` of mendbench in this process, timed, with
+    its peak memory as :func:`call` measures it; its result (any picklable value) under
+    ``"result"``."""
+    import importlib  # noqa: PLC0415
+
+    from mendbench import methods  # noqa: PLC0415
+
+    try:
+        module, name = target.split(":")
+        fn = getattr(importlib.import_module(module), name)
+        _reset_peak()
+        base = _rss_mb("VmRSS")
+        t = time.perf_counter()
+        result = fn(*args)
+        wall = time.perf_counter() - t
+        return {"status": "ok", "result": result, "wall_s": wall, "peak_rss_mb": _rss_mb("VmHWM"),
+                "baseline_rss_mb": base}
+    except Exception as exc:  # noqa: BLE001
+        status = "not available" if isinstance(exc, methods.NotAvailable) else "error"
+        return {"status": status, "message": f"{type(exc).__name__}: {exc}", "traceback": traceback.format_exc()}
+
+
 def _serve(conn):
     from mendbench import methods  # noqa: PLC0415
 
@@ -70,7 +93,10 @@ def _serve(conn):
             return
         if request is None:
             return
-        conn.send(call(*request))
+        if isinstance(request, dict):  # {"target": "module:function", "args": (...)}
+            conn.send(call_target(request["target"], request["args"]))
+        else:
+            conn.send(call(*request))
 
 
 class MethodServer:
@@ -96,10 +122,18 @@ class MethodServer:
         self._proc = self._conn = None
 
     def run(self, name, positions, normals, oracle=None, timeout=900.0) -> dict:
+        """One method of :mod:`methods` on a cloud (see :func:`call`)."""
+        return self._request((name, positions, normals, oracle), timeout)
+
+    def call(self, target: str, args: tuple, timeout=900.0) -> dict:
+        """Any function ``"module:function"`` on ``args`` (see :func:`call_target`)."""
+        return self._request({"target": target, "args": tuple(args)}, timeout)
+
+    def _request(self, request, timeout) -> dict:
         if self._proc is None or not self._proc.is_alive():
             self._start()
         try:
-            self._conn.send((name, positions, normals, oracle))
+            self._conn.send(request)
             if self._conn.poll(timeout):
                 return self._conn.recv()
             self._stop()

@@ -1,0 +1,149 @@
+"""Markdown of a mesh benchmark run (bench/mesh_completion.py): per half and per model, each
+method's mesh scores against issue #25's targets and its point scores, then every case."""
+
+from __future__ import annotations
+
+import math
+from collections import defaultdict
+
+from . import mesh, meshmethods, targets
+from .meshrunner import MEDIAN_ANGLE, MIN_ANGLE
+from .report import GROUP_TITLES, _f
+
+
+def header(result) -> str:
+    p = result["parameters"]
+    return (f"Run {result['date']} at commit `{result.get('commit') or '?'}`, {result['host']['jobs']} workers on "
+            f"{result['host']['cpus']} CPUs, {result['wall_s'] / 60:.1f} min: {len(result['cases'])} cases "
+            f"({len(p['models'])} models; r = {', '.join(f'{r:g}' for r in p['radii'])}; holes = "
+            f"{', '.join(map(str, p['holes']))}; seeds {', '.join(map(str, p['seeds']))}); methods "
+            f"{', '.join(p['methods'])}.")
+
+
+def _ok_rows(case):
+    return {r["method"]: r for r in case["methods"] if r.get("status") == "ok"}
+
+
+def pooled(cases: list, method: str) -> dict:
+    """A method's figures over cases: counts summed, the lowest angles, the point scores' means
+    (errors in spacings S), coverage as the cloud targets judge it (lowest over (r, holes) of
+    the mean over seeds)."""
+    rows = [(c, _ok_rows(c).get(method)) for c in cases]
+    ok = [(c, r) for c, r in rows if r is not None]
+    out = {"cases": len(cases), "ran": len(ok), "failed": len(cases) - len(ok)}
+    if not ok:
+        return out
+    ms = [r["mesh"] for _, r in ok]
+    sc = [r["scores"] for _, r in ok]
+    out["holes"] = sum(c["holes"] for c, _ in ok)
+    out["closed"] = sum(m["holes_closed"] for m in ms)
+    for key in ("open_edges_in_cut_holes", "non_manifold_edges", "inconsistent_edges", "crossing_faces",
+                "patch_faces", "triangles_below_10"):
+        out[key] = sum(m[key] for m in ms)
+    out["kept"] = sum(m["input_kept"] for m in ms)
+    mins = [m["min_angle"] for m in ms if math.isfinite(m["min_angle"])]
+    meds = [m["median_angle"] for m in ms if math.isfinite(m["median_angle"])]
+    out["min_angle"] = min(mins) if mins else math.nan
+    out["median_angle_lowest"] = min(meds) if meds else math.nan
+    out["median_angle_mean"] = sum(meds) / len(meds) if meds else math.nan
+    out["targets_met"] = sum(m["targets_met"] for m in ms)
+    cov = defaultdict(list)
+    for (c, _), s in zip(ok, sc):
+        cov[(c["radius"], c["holes"])].append(s["coverage"])
+    out["coverage_min"] = min(sum(v) / len(v) for v in cov.values())
+    for key in ("mean_error", "lowpass_error"):
+        vals = [s[key] / s["spacing"] for s in sc if s.get(key) is not None and math.isfinite(s[key])]
+        out[key] = sum(vals) / len(vals) if vals else math.nan
+    for key in ("relief_distance", "spectrum_distance"):
+        vals = [s[key] for s in sc if s.get(key) is not None and math.isfinite(s[key])]
+        out[key] = sum(vals) / len(vals) if vals else math.nan
+    out["wall_s"] = sum(r["wall_s"] for _, r in ok) / len(ok)
+    return out
+
+
+MODEL_COLUMNS = ["model", "method", "cases meeting every target", "cut holes closed", "open edges in cut holes",
+                 "non-manifold edges", "crossing patch faces", "smallest angle (lowest)",
+                 "median smallest angle (lowest case)", "coverage (lowest)", "mean err / S", "low-pass / S",
+                 "relief dist.", "spectrum dist.", "input kept"]
+
+
+def _row(name, label, p) -> str:
+    if not p.get("ran"):
+        return f"| {name} | {label} | failed on {p['failed']} of {p['cases']} |" + " |" * (len(MODEL_COLUMNS) - 3)
+    fail = f" ({p['failed']} failed)" if p["failed"] else ""
+    return "| " + " | ".join([
+        name, label, f"{p['targets_met']} of {p['cases']}{fail}", f"{p['closed']} of {p['holes']}",
+        str(p["open_edges_in_cut_holes"]), str(p["non_manifold_edges"]), str(p["crossing_faces"]),
+        _f(p["min_angle"], ".1f"), _f(p["median_angle_lowest"], ".1f"),
+        _f(p["coverage_min"], ".3f"), _f(p["mean_error"]), _f(p["lowpass_error"]), _f(p["relief_distance"]),
+        _f(p["spectrum_distance"]), f"{p['kept']} of {p['ran']}"]) + " |"
+
+
+def model_table(result, group: str) -> str:
+    by_model = defaultdict(list)
+    for case in result["cases"]:
+        if case["group"] == group:
+            by_model[case["model"]].append(case)
+    lines = ["| " + " | ".join(MODEL_COLUMNS) + " |", "|" + "---|" * len(MODEL_COLUMNS)]
+    for name in mesh.names():
+        if name not in by_model:
+            continue
+        for method in result["parameters"]["methods"]:
+            lines.append(_row(name, meshmethods.METHODS[method][0], pooled(by_model[name], method)))
+    return "\n".join(lines) + "\n"
+
+
+def half_table(result) -> str:
+    """Per half and method: the same figures over every case of the half."""
+    groups = [g for g in ("tuning", "check", "procedural") if any(c["group"] == g for c in result["cases"])]
+    lines = ["| " + " | ".join(["half"] + MODEL_COLUMNS[1:]) + " |", "|" + "---|" * len(MODEL_COLUMNS)]
+    for g in groups:
+        cases = [c for c in result["cases"] if c["group"] == g]
+        for method in result["parameters"]["methods"]:
+            lines.append(_row(GROUP_TITLES[g].lower(), meshmethods.METHODS[method][0], pooled(cases, method)))
+    return "\n".join(lines) + "\n"
+
+
+CASE_COLUMNS = ["model", "r", "holes", "seed", "method", "closed", "open", "non-manifold", "crossing", "min angle",
+                "median angle", "targets", "coverage", "mean err / S", "patch faces", "other new faces", "time (s)"]
+
+
+def case_table(result) -> str:
+    lines = ["| " + " | ".join(CASE_COLUMNS) + " |", "|" + "---|" * len(CASE_COLUMNS)]
+    for case in result["cases"]:
+        base = [case["model"], f"{case['radius']:g}", str(case["holes"]), str(case["seed"])]
+        for row in case["methods"]:
+            if row.get("status") != "ok":
+                lines.append("| " + " | ".join(base + [row["label"], f"{row['status']}: {row.get('message', '')}"]
+                                               + [""] * (len(CASE_COLUMNS) - 6)) + " |")
+                continue
+            m, s = row["mesh"], row["scores"]
+            lines.append("| " + " | ".join(base + [
+                row["label"], f"{m['holes_closed']}/{case['holes']}", str(m["open_edges_in_cut_holes"]),
+                str(m["non_manifold_edges"]), str(m["crossing_faces"]), _f(m["min_angle"], ".1f"),
+                _f(m["median_angle"], ".1f"), "yes" if m["targets_met"] else "no", _f(s["coverage"], ".3f"),
+                _f(s["mean_error"] / s["spacing"]), str(m["patch_faces"]), str(m["other_new_faces"]),
+                _f(row["wall_s"])]) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def summary(result) -> str:
+    parts = [header(result), "",
+             f"Targets (issue #25, per case): every cut hole closed (0 open edges in it), 0 non-manifold edges, "
+             f"0 patch faces crossing the mesh, the patch triangles' smallest angle >= {MIN_ANGLE:g} degrees and "
+             f"the median of their smallest angles >= {MEDIAN_ANGLE:g}; coverage >= {targets.COVERAGE_MIN} "
+             f"as for clouds. Errors in spacings S; the flat fill's point scores are on points sampled on its "
+             f"triangles at spacing S.", "",
+             "Per half:", "", half_table(result)]
+    for group in ("tuning", "check", "procedural"):
+        if any(c["group"] == group for c in result["cases"]):
+            parts += [f"{GROUP_TITLES[group]}, per model:", "", model_table(result, group)]
+    if result.get("errors"):
+        parts += ["Tasks that failed:", ""] + [f"- {e['task']['model']} r={e['task']['radius']:g} "
+                                               f"holes={e['task']['holes']} seed={e['task']['seed']}: {e['error']}"
+                                               for e in result["errors"]] + [""]
+    return "\n".join(parts)
+
+
+def full(result) -> str:
+    return summary(result) + "\nEvery case:\n\n" + case_table(result)

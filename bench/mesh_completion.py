@@ -1,0 +1,61 @@
+#!/usr/bin/python3
+"""The completion benchmark on meshes (issue #25, see docs/benchmarks.md): the cloud benchmark's
+holes cut as faces, filled by Mend smooth, Mend with detail (TR) and a flat fill (ear clipping
+of each hole's loop, what Blender's Fill Holes gives), scored on the mesh and on the points.
+
+    /usr/bin/python3 bench/mesh_completion.py --jobs 1          # every real model, r 0.05 and 0.1,
+                                                                # 1 and 3 holes, seeds 1-3
+    /usr/bin/python3 bench/mesh_completion.py --quick           # seed 1, r = 0.1, one hole
+    /usr/bin/python3 bench/mesh_completion.py --group check --seeds 1 --methods mend-tr flat
+
+Writes out/bench/<run>/results.json, results.md and one picture per case; prints the summary."""
+
+import argparse
+import datetime as dt
+import sys
+import time
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+
+from mendbench import mesh, meshmethods, meshreport, meshrunner  # noqa: E402
+
+#: the models of issue #25's targets: the benchmark's real models (both halves)
+REAL_GROUPS = ("tuning", "check")
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    ap.add_argument("--models", nargs="+", choices=list(mesh.MODELS), help="default: every real model")
+    ap.add_argument("--group", nargs="+", choices=mesh.GROUPS, help="only the models of these groups")
+    ap.add_argument("--radii", nargs="+", type=float, default=[0.05, 0.1])
+    ap.add_argument("--holes", nargs="+", type=int, default=[1, 3])
+    ap.add_argument("--seeds", nargs="+", type=int, default=[1, 2, 3], help="seeds of the hole centres")
+    ap.add_argument("--quick", action="store_true", help="the quick subset: seed 1, r = 0.1, one hole")
+    ap.add_argument("--methods", nargs="+", default=meshmethods.DEFAULT_METHODS, choices=list(meshmethods.METHODS))
+    ap.add_argument("--jobs", type=int, default=None, help="worker processes (default: one per CPU)")
+    ap.add_argument("--out", default=str(HERE.parent / "out" / "bench"))
+    ap.add_argument("--run", default=None, help="run folder name (default: a timestamp and -mesh)")
+    ap.add_argument("--no-pictures", action="store_true")
+    ap.add_argument("--timeout", type=float, default=900.0, help="seconds per method call")
+    args = ap.parse_args(argv)
+    if args.quick:
+        args.radii, args.holes, args.seeds = [0.1], [1], [1]
+    groups = args.group or REAL_GROUPS
+    models = args.models or [m for m in mesh.names() if mesh.MODELS[m].group in groups]
+    run_name = args.run or dt.datetime.now().strftime("%Y%m%d-%H%M%S") + "-mesh" + ("-quick" if args.quick else "")
+    out_dir = Path(args.out) / run_name
+    t = time.perf_counter()
+    print(f"mesh completion benchmark -> {out_dir}", flush=True)
+    result = meshrunner.run(models, args.radii, args.holes, args.seeds, args.methods, out_dir, args.jobs,
+                            not args.no_pictures, args.timeout, log=lambda s: print(s, flush=True))
+    (out_dir / "results.md").write_text(meshreport.full(result))
+    print()
+    print(meshreport.summary(result))
+    print(f"wrote {out_dir / 'results.json'} and results.md ({time.perf_counter() - t:.0f} s)")
+    return 1 if result["errors"] else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
