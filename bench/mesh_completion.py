@@ -12,6 +12,8 @@ Writes out/bench/<run>/results.json, results.md and one picture per case; prints
 
 import argparse
 import datetime as dt
+import json
+import os
 import sys
 import time
 from pathlib import Path
@@ -23,6 +25,21 @@ from mendbench import mesh, meshmethods, meshreport, meshrunner  # noqa: E402
 
 #: the models of issue #25's targets: the benchmark's real models (both halves)
 REAL_GROUPS = ("tuning", "check")
+
+
+def report_only(run_dir: Path, models, args) -> dict:
+    """The result of a run folder (results.json, else partial.json's cases), written as results.md."""
+    if (run_dir / "results.json").exists():
+        result = json.loads((run_dir / "results.json").read_text())
+    else:
+        cases = json.loads((run_dir / "partial.json").read_text())["cases"]
+        seeds = sorted({c["seed"] for c in cases})
+        result = {"date": "(partial run)", "commit": "", "host": {"jobs": args.jobs or 1, "cpus": os.cpu_count()},
+                  "wall_s": float("nan"), "errors": [], "cases": cases,
+                  "parameters": {"models": [m for m in models if any(c["model"] == m for c in cases)], "radii": args.radii, "holes": args.holes, "seeds": seeds,
+                                 "methods": args.methods}}
+    (run_dir / "results.md").write_text(meshreport.full(result))
+    return result
 
 
 def main(argv=None):
@@ -39,6 +56,9 @@ def main(argv=None):
     ap.add_argument("--run", default=None, help="run folder name (default: a timestamp and -mesh)")
     ap.add_argument("--no-pictures", action="store_true")
     ap.add_argument("--timeout", type=float, default=900.0, help="seconds per method call")
+    ap.add_argument("--report", metavar="RUN_DIR", default=None,
+                    help="run nothing: write RUN_DIR/results.md from its results.json, or from the cases of its "
+                         "partial.json (a run stopped early) with this call's parameters")
     args = ap.parse_args(argv)
     if args.quick:
         args.radii, args.holes, args.seeds = [0.1], [1], [1]
@@ -46,6 +66,10 @@ def main(argv=None):
     models = args.models or [m for m in mesh.names() if mesh.MODELS[m].group in groups]
     run_name = args.run or dt.datetime.now().strftime("%Y%m%d-%H%M%S") + "-mesh" + ("-quick" if args.quick else "")
     out_dir = Path(args.out) / run_name
+    if args.report:
+        result = report_only(Path(args.report), models, args)
+        print(meshreport.summary(result))
+        return 0
     t = time.perf_counter()
     print(f"mesh completion benchmark -> {out_dir}", flush=True)
     result = meshrunner.run(models, args.radii, args.holes, args.seeds, args.methods, out_dir, args.jobs,

@@ -210,3 +210,44 @@ def test_rasteriser_draws_the_nearest_triangle_and_the_back_colour():
     img = render.rasterise(v, [[0, 2, 1]], np.array([red]), view, size=(64, 64))  # seen from behind
     px = img[36, 32].astype(float)
     assert px[2] > px[1] and px[0] < 255 * 0.8  # drawn in BACK (purple), not red
+
+
+def test_call_target_returns_the_result_or_the_error():
+    from mendbench import worker
+
+    ok = worker.call_target("mendbench.flatfill:signed_area_2d", (COMB,))
+    assert ok["status"] == "ok" and ok["result"] == pytest.approx(14.0) and ok["wall_s"] >= 0
+    bad = worker.call_target("mendbench.flatfill:ear_clip", (None,))
+    assert bad["status"] == "error" and "traceback" in bad
+
+
+def _case(model, group, radius, seed, closed, min_angle, coverage):
+    ms = {"holes_closed": closed, "open_edges_in_cut_holes": 1 - closed, "non_manifold_edges": 0,
+          "inconsistent_edges": 0, "crossing_faces": 0, "patch_faces": 10, "triangles_below_10": 0,
+          "input_kept": True, "min_angle": min_angle, "median_angle": 45.0, "other_new_faces": 0}
+    from mendbench.meshrunner import meets_targets
+
+    ms["targets_met"] = meets_targets(ms, 1)
+    sc = {"coverage": coverage, "mean_error": 0.5, "lowpass_error": 0.4, "relief_distance": 0.3,
+          "spectrum_distance": float("nan"), "spacing": 1.0}
+    return {"model": model, "group": group, "radius": radius, "holes": 1, "seed": seed,
+            "methods": [{"method": "flat", "label": "flat fill", "status": "ok", "mesh": ms, "scores": sc,
+                         "wall_s": 0.1}]}
+
+
+def test_mesh_report_pools_a_model_and_judges_the_targets():
+    from mendbench import meshreport
+
+    cases = [_case("bunny", "tuning", 0.05, 1, 1, 30.0, 1.0), _case("bunny", "tuning", 0.05, 2, 1, 8.0, 0.9),
+             _case("bunny", "tuning", 0.1, 1, 0, 30.0, 0.97)]
+    p = meshreport.pooled(cases, "flat")
+    assert p["targets_met"] == 1  # the second misses the smallest angle, the third is left open
+    assert p["closed"] == 2 and p["holes"] == 3 and p["open_edges_in_cut_holes"] == 1
+    assert p["min_angle"] == 8.0
+    assert p["coverage_min"] == pytest.approx(0.95)  # r = 0.05: the mean over its two seeds
+    result = {"date": "d", "commit": "c", "host": {"jobs": 1, "cpus": 2}, "wall_s": 60.0, "errors": [],
+              "parameters": {"models": ["bunny"], "radii": [0.05, 0.1], "holes": [1], "seeds": [1, 2],
+                             "methods": ["flat"]}, "cases": cases}
+    text = meshreport.full(result)
+    assert "| bunny | flat fill | 1 of 3 | 2 of 3 | 1 |" in text and "Tuning half, per model" in text
+    assert "Check half" not in text
