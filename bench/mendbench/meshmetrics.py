@@ -81,9 +81,13 @@ def triangles_intersect(t1: np.ndarray, t2: np.ndarray) -> np.ndarray:
 
 def crossing_faces(vertices: np.ndarray, faces: np.ndarray, query: np.ndarray, chunk: int = 400_000) -> np.ndarray:
     """Mask over ``query`` (face indices) of the faces that intersect another face of the mesh
-    with which they share no vertex. Candidates: faces whose bounding boxes overlap, found by
-    centroid k-d trees (one per size class of faces, so that a few large triangles do not widen
-    every search)."""
+    with which they share no edge. Two faces sharing an edge meet along it and nowhere else
+    unless coplanar; two sharing one vertex are tested too, as a triangle folded through its
+    neighbour around a shared vertex is a crossing, and the shared vertex itself lies on the
+    boundary of both, which the test's tolerance leaves out (in double precision: the output's
+    float32 coordinates alone would put it inside). Candidates: faces whose bounding boxes
+    overlap, found by centroid k-d trees (one per size class of faces, so that a few large
+    triangles do not widen every search)."""
     v = np.asarray(vertices, dtype=np.float64)
     f = np.asarray(faces, dtype=np.int64)
     query = np.asarray(query, dtype=np.int64)
@@ -104,8 +108,8 @@ def crossing_faces(vertices: np.ndarray, faces: np.ndarray, query: np.ndarray, c
         fj = ids[np.fromiter((j for x in lists for j in x), dtype=np.int64, count=int(counts.sum()))]
         fi = query[qi]
         overlap = (lo[fi] <= hi[fj]).all(axis=1) & (lo[fj] <= hi[fi]).all(axis=1)
-        share = (f[fi][:, :, None] == f[fj][:, None, :]).any(axis=(1, 2))
-        keep = overlap & ~share
+        shared = (f[fi][:, :, None] == f[fj][:, None, :]).any(axis=2).sum(axis=1)
+        keep = overlap & (shared < 2)
         qi, fi, fj = qi[keep], fi[keep], fj[keep]
         for s in range(0, len(qi), chunk):
             hit = triangles_intersect(tri[fi[s:s + chunk]], tri[fj[s:s + chunk]])

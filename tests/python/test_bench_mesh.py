@@ -165,10 +165,19 @@ def test_crossing_triangles():
     assert meshmetrics.triangles_intersect(a, above).tolist() == [False]
     assert meshmetrics.triangles_intersect(a, beside).tolist() == [False]
     assert meshmetrics.triangles_intersect(a, touching).tolist() == [False]
-    # in a mesh: two crossing triangles are found; a third sharing a corner with the first is not
-    v = np.concatenate([a[0], through[0], [[2, 0, 0.0], [1, -1, 0.0]]])
-    f = np.array([[0, 1, 2], [3, 4, 5], [1, 6, 7]])  # face 2 shares vertex 1 with face 0
-    assert meshmetrics.crossing_faces(v, f, np.array([0, 1, 2])).tolist() == [True, True, False]
+    # in a mesh: two crossing triangles are found; a third sharing a corner with the first is not,
+    # nor a fourth sharing an edge with it; a fifth sharing a corner and folded through it is
+    v = np.concatenate([a[0], through[0], [[3, -1, 0.0], [3, 0, -1.0], [1, 1, 1.0], [0.5, 0.2, -1], [0.5, 0.2, 1]]])
+    f = np.array([[0, 1, 2], [3, 4, 5], [1, 6, 7], [0, 2, 8], [1, 9, 10]])
+    assert meshmetrics.crossing_faces(v, f, np.arange(5)).tolist() == [True, True, False, False, True]
+    assert meshmetrics.crossing_faces(v, f[[0, 2, 3]], np.arange(3)).tolist() == [False, False, False]
+    # a cone of float32 coordinates, tilted: faces around the apex share it and cross nothing
+    rot = np.linalg.qr(np.random.default_rng(5).normal(size=(3, 3)))[0]
+    ang = np.linspace(0, 2 * np.pi, 16, endpoint=False)
+    cone = np.concatenate([[[0, 0, 0.3]], np.stack([np.cos(ang), np.sin(ang), 0 * ang], 1)]) @ rot.T + 0.37
+    cone = cone.astype(np.float32)
+    fan = np.array([[0, 1 + k, 1 + (k + 1) % 16] for k in range(16)])
+    assert not meshmetrics.crossing_faces(cone, fan, np.arange(16)).any()
 
 
 def test_crossing_faces_none_on_a_closed_surface():
