@@ -104,6 +104,65 @@ def half_table(result) -> str:
     return "\n".join(lines) + "\n"
 
 
+def point_targets(cases: list, relief: bool) -> dict:
+    """The cloud benchmark's targets (see :mod:`targets`) on the mesh fills, the flat fill in
+    Poisson's place as the peer: Mend TR's coverage >= 0.95 on every (r, holes) (mean over
+    seeds); low-pass error <= 1.05x the smooth patch's; with relief, relief and spectrum
+    distance below the smooth patch's and the flat fill's and the RMS error under the oracle
+    bound; without, mean error <= 1.05x the smooth patch's."""
+    detail, smooth, peer = targets.DETAIL, targets.SMOOTH, "flat"
+    cov = targets.coverage_by_case(cases, detail)
+    out = {"coverage_min": min(cov.values()) if cov else math.nan}
+    out["filled"] = bool(cov) and out["coverage_min"] >= targets.COVERAGE_MIN
+    d, s, _ = targets.paired(cases, "lowpass_error", detail, smooth)
+    out["lowpass_vs_smooth"] = d / s if s and math.isfinite(s) and s > 0 else math.nan
+    d, s, _ = targets.paired(cases, "mean_error", detail, smooth)
+    out["error_vs_smooth"] = d / s if s and math.isfinite(s) and s > 0 else math.nan
+    below = True
+    for field in ("relief_distance", "spectrum_distance"):
+        d_s, s_ref, _ = targets.paired(cases, field, detail, smooth)
+        d_p, p_ref, _ = targets.paired(cases, field, detail, peer)
+        out[field] = (d_s, s_ref, p_ref)
+        below &= all(math.isfinite(x) for x in (d_s, s_ref, d_p, p_ref)) and d_s < s_ref and d_p < p_ref
+    rms = [(_ok_rows(c)[detail]["scores"]["rms_error"], targets.oracle_bound(c)) for c in cases
+           if detail in _ok_rows(c) and math.isfinite(targets.oracle_bound(c))
+           and math.isfinite(_ok_rows(c)[detail]["scores"]["rms_error"])]
+    out["rms_vs_bound"] = (sum(a for a, _ in rms) / sum(b for _, b in rms)) if rms else math.nan
+    lowpass_ok = math.isfinite(out["lowpass_vs_smooth"]) and out["lowpass_vs_smooth"] <= targets.LOWPASS_MAX
+    if relief:
+        out["detail_ok"] = lowpass_ok and below and math.isfinite(out["rms_vs_bound"]) and out["rms_vs_bound"] < 1.0
+    else:
+        out["detail_ok"] = (lowpass_ok and math.isfinite(out["error_vs_smooth"])
+                            and out["error_vs_smooth"] <= targets.NO_RELIEF_ERROR_MAX)
+    return out
+
+
+POINT_COLUMNS = ["model", "relief", "coverage TR (lowest)", "low-pass TR / smooth", "err TR / smooth",
+                 "relief dist. TR (smooth, flat)", "spectrum dist. TR (smooth, flat)", "RMS TR / oracle bound",
+                 "targets: filled, detail"]
+
+
+def point_table(result, group: str) -> str:
+    """Per model, the cloud benchmark's coverage and detail targets on the mesh fills."""
+    by_model = defaultdict(list)
+    for case in result["cases"]:
+        if case["group"] == group:
+            by_model[case["model"]].append(case)
+    lines = ["| " + " | ".join(POINT_COLUMNS) + " |", "|" + "---|" * len(POINT_COLUMNS)]
+    for name in mesh.names():
+        if name not in by_model:
+            continue
+        relief = mesh.MODELS[name].relief
+        t = point_targets(by_model[name], relief)
+        rd, sd = t["relief_distance"], t["spectrum_distance"]
+        lines.append("| " + " | ".join([
+            name, "yes" if relief else "no", _f(t["coverage_min"], ".3f"), _f(t["lowpass_vs_smooth"]) + "x",
+            _f(t["error_vs_smooth"]) + "x", f"{_f(rd[0])} ({_f(rd[1])}, {_f(rd[2])})",
+            f"{_f(sd[0])} ({_f(sd[1])}, {_f(sd[2])})", _f(t["rms_vs_bound"]),
+            f"{'yes' if t['filled'] else '**no**'}, {'yes' if t['detail_ok'] else '**no**'}"]) + " |")
+    return "\n".join(lines) + "\n"
+
+
 CASE_COLUMNS = ["model", "r", "holes", "seed", "method", "closed", "open", "non-manifold", "crossing", "min angle",
                 "median angle", "targets", "coverage", "mean err / S", "patch faces", "other new faces", "time (s)"]
 
@@ -137,7 +196,10 @@ def summary(result) -> str:
              "Per half:", "", half_table(result)]
     for group in ("tuning", "check", "procedural"):
         if any(c["group"] == group for c in result["cases"]):
-            parts += [f"{GROUP_TITLES[group]}, per model:", "", model_table(result, group)]
+            parts += [f"{GROUP_TITLES[group]}, per model:", "", model_table(result, group),
+                      f"{GROUP_TITLES[group]}, the cloud benchmark's coverage and detail targets (the flat fill "
+                      f"as the peer in Poisson's place; pooled over the model's cases):", "",
+                      point_table(result, group)]
     if result.get("errors"):
         parts += ["Tasks that failed:", ""] + [f"- {e['task']['model']} r={e['task']['radius']:g} "
                                                f"holes={e['task']['holes']} seed={e['task']['seed']}: {e['error']}"
