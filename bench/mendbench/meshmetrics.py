@@ -174,6 +174,9 @@ def mesh_scores(in_vertices, in_faces, out_vertices, new_faces, face_hole, cut_e
         "open_edges_total": int(len(open_keys)),
         "non_manifold_edges": non_manifold_edges(faces, n),
         "inconsistent_edges": inconsistent_edges(faces, n),
+        # the input's own (a model can come with them: the fill is judged on what it adds)
+        "non_manifold_edges_input": non_manifold_edges(in_faces, n_in),
+        "inconsistent_edges_input": inconsistent_edges(in_faces, n_in),
         "crossing_faces": int(crossing.sum()),
         "patch_faces": int(len(patch)),
         "patch_faces_per_hole": faces_per_hole.tolist(),

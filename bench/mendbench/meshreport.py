@@ -40,6 +40,7 @@ def pooled(cases: list, method: str) -> dict:
     for key in ("open_edges_in_cut_holes", "non_manifold_edges", "inconsistent_edges", "crossing_faces",
                 "patch_faces", "triangles_below_10"):
         out[key] = sum(m[key] for m in ms)
+    out["non_manifold_input"] = sum(m.get("non_manifold_edges_input", 0) for m in ms)
     out["kept"] = sum(m["input_kept"] for m in ms)
     mins = [m["min_angle"] for m in ms if math.isfinite(m["min_angle"])]
     meds = [m["median_angle"] for m in ms if math.isfinite(m["median_angle"])]
@@ -62,7 +63,7 @@ def pooled(cases: list, method: str) -> dict:
 
 
 MODEL_COLUMNS = ["model", "method", "cases meeting every target", "cut holes closed", "open edges in cut holes",
-                 "non-manifold edges", "crossing patch faces", "smallest angle (lowest)",
+                 "non-manifold edges added (input's own)", "crossing patch faces", "smallest angle (lowest)",
                  "median smallest angle (lowest case)", "coverage (lowest)", "mean err / S", "low-pass / S",
                  "relief dist.", "spectrum dist.", "input kept"]
 
@@ -73,7 +74,8 @@ def _row(name, label, p) -> str:
     fail = f" ({p['failed']} failed)" if p["failed"] else ""
     return "| " + " | ".join([
         name, label, f"{p['targets_met']} of {p['cases']}{fail}", f"{p['closed']} of {p['holes']}",
-        str(p["open_edges_in_cut_holes"]), str(p["non_manifold_edges"]), str(p["crossing_faces"]),
+        str(p["open_edges_in_cut_holes"]), f"{p['non_manifold_edges'] - p['non_manifold_input']} "
+        f"({p['non_manifold_input']})", str(p["crossing_faces"]),
         _f(p["min_angle"], ".1f"), _f(p["median_angle_lowest"], ".1f"),
         _f(p["coverage_min"], ".3f"), _f(p["mean_error"]), _f(p["lowpass_error"]), _f(p["relief_distance"]),
         _f(p["spectrum_distance"]), f"{p['kept']} of {p['ran']}"]) + " |"
@@ -163,7 +165,8 @@ def point_table(result, group: str) -> str:
     return "\n".join(lines) + "\n"
 
 
-CASE_COLUMNS = ["model", "r", "holes", "seed", "method", "closed", "open", "non-manifold", "crossing", "min angle",
+CASE_COLUMNS = ["model", "r", "holes", "seed", "method", "closed", "open", "non-manifold (input's)", "crossing",
+                "min angle",
                 "median angle", "targets", "coverage", "mean err / S", "patch faces", "other new faces", "time (s)"]
 
 
@@ -179,7 +182,8 @@ def case_table(result) -> str:
             m, s = row["mesh"], row["scores"]
             lines.append("| " + " | ".join(base + [
                 row["label"], f"{m['holes_closed']}/{case['holes']}", str(m["open_edges_in_cut_holes"]),
-                str(m["non_manifold_edges"]), str(m["crossing_faces"]), _f(m["min_angle"], ".1f"),
+                f"{m['non_manifold_edges']} ({m.get('non_manifold_edges_input', 0)})", str(m["crossing_faces"]),
+                _f(m["min_angle"], ".1f"),
                 _f(m["median_angle"], ".1f"), "yes" if m["targets_met"] else "no", _f(s["coverage"], ".3f"),
                 _f(s["mean_error"] / s["spacing"]), str(m["patch_faces"]), str(m["other_new_faces"]),
                 _f(row["wall_s"])]) + " |")
@@ -188,7 +192,8 @@ def case_table(result) -> str:
 
 def summary(result) -> str:
     parts = [header(result), "",
-             f"Targets (issue #25, per case): every cut hole closed (0 open edges in it), 0 non-manifold edges, "
+             f"Targets (issue #25, per case): every cut hole closed (0 open edges in it), 0 non-manifold edges "
+             f"added (the input's own, a model's defects, are counted apart), "
              f"0 patch faces crossing the mesh, the patch triangles' smallest angle >= {MIN_ANGLE:g} degrees and "
              f"the median of their smallest angles >= {MEDIAN_ANGLE:g}; coverage >= {targets.COVERAGE_MIN} "
              f"as for clouds. Errors in spacings S; the flat fill's point scores are on points sampled on its "

@@ -23,10 +23,11 @@ MIN_ANGLE, MEDIAN_ANGLE = 10.0, 40.0
 
 
 def meets_targets(ms: dict, holes: int) -> bool:
-    """Every cut hole closed, no non-manifold edge, no patch face crossing the mesh, the patch
-    triangles' smallest angle >= MIN_ANGLE and the median of their smallest angles >=
-    MEDIAN_ANGLE."""
-    return (ms["holes_closed"] == holes and ms["open_edges_in_cut_holes"] == 0 and ms["non_manifold_edges"] == 0
+    """Every cut hole closed, no non-manifold edge added to the input's own, no patch face
+    crossing the mesh, the patch triangles' smallest angle >= MIN_ANGLE and the median of their
+    smallest angles >= MEDIAN_ANGLE."""
+    added = ms["non_manifold_edges"] - ms.get("non_manifold_edges_input", 0)
+    return (ms["holes_closed"] == holes and ms["open_edges_in_cut_holes"] == 0 and added == 0
             and ms["crossing_faces"] == 0 and ms["min_angle"] >= MIN_ANGLE and ms["median_angle"] >= MEDIAN_ANGLE)
 
 

@@ -151,7 +151,17 @@ def test_closed_tetrahedron_and_one_with_a_face_removed():
     # a second patch face on the same loop: three edges in three faces
     ms = meshmetrics.mesh_scores(TETRA_V, holed, TETRA_V, np.concatenate([TETRA_F[3:], flipped]),
                                  np.zeros(2, np.int64), keys, np.zeros(3, np.int64), 1)
-    assert ms["non_manifold_edges"] == 3
+    assert ms["non_manifold_edges"] == 3 and ms["non_manifold_edges_input"] == 0
+    from mendbench.meshrunner import meets_targets
+
+    assert not meets_targets(ms, 1)
+    # a defect of the input's own is counted apart and does not fail the fill
+    fin_v = np.concatenate([TETRA_V, [[3.0, 0.0, 0.0]]])
+    fin = np.concatenate([holed, [[0, 1, 4]]])  # a fin: a third face on edge 0-1
+    ms = meshmetrics.mesh_scores(fin_v, fin, fin_v, TETRA_F[3:], np.zeros(1, np.int64), np.sort(meshmetrics.open_edges(holed, 5)),
+                                 np.zeros(3, np.int64), 1)
+    assert ms["non_manifold_edges_input"] == 1 and ms["non_manifold_edges"] == 1
+    assert ms["holes_closed"] == 1 and meets_targets(ms, 1)
 
 
 def test_crossing_triangles():
@@ -231,7 +241,8 @@ def test_call_target_returns_the_result_or_the_error():
 
 
 def _case(model, group, radius, seed, closed, min_angle, coverage):
-    ms = {"holes_closed": closed, "open_edges_in_cut_holes": 1 - closed, "non_manifold_edges": 0,
+    ms = {"holes_closed": closed, "open_edges_in_cut_holes": 1 - closed, "non_manifold_edges": 2,
+          "non_manifold_edges_input": 2,
           "inconsistent_edges": 0, "crossing_faces": 0, "patch_faces": 10, "triangles_below_10": 0,
           "input_kept": True, "min_angle": min_angle, "median_angle": 45.0, "other_new_faces": 0}
     from mendbench.meshrunner import meets_targets
@@ -258,5 +269,5 @@ def test_mesh_report_pools_a_model_and_judges_the_targets():
               "parameters": {"models": ["bunny"], "radii": [0.05, 0.1], "holes": [1], "seeds": [1, 2],
                              "methods": ["flat"]}, "cases": cases}
     text = meshreport.full(result)
-    assert "| bunny | flat fill | 1 of 3 | 2 of 3 | 1 |" in text and "Tuning half, per model" in text
+    assert "| bunny | flat fill | 1 of 3 | 2 of 3 | 1 | 0 (6) |" in text and "Tuning half, per model" in text
     assert "Check half" not in text
