@@ -36,8 +36,8 @@ def report_only(run_dir: Path, models, args) -> dict:
         seeds = sorted({c["seed"] for c in cases})
         result = {"date": "(partial run)", "commit": "", "host": {"jobs": args.jobs or 1, "cpus": os.cpu_count()},
                   "wall_s": float("nan"), "errors": [], "cases": cases,
-                  "parameters": {"models": [m for m in models if any(c["model"] == m for c in cases)], "radii": args.radii, "holes": args.holes, "seeds": seeds,
-                                 "methods": args.methods}}
+                  "parameters": {"models": [m for m in models if any(c["model"] == m for c in cases)],
+                                 "radii": args.radii, "holes": args.holes, "seeds": seeds, "methods": args.methods}}
     (run_dir / "results.md").write_text(meshreport.full(result))
     return result
 

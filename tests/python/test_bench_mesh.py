@@ -158,7 +158,8 @@ def test_closed_tetrahedron_and_one_with_a_face_removed():
     # a defect of the input's own is counted apart and does not fail the fill
     fin_v = np.concatenate([TETRA_V, [[3.0, 0.0, 0.0]]])
     fin = np.concatenate([holed, [[0, 1, 4]]])  # a fin: a third face on edge 0-1
-    ms = meshmetrics.mesh_scores(fin_v, fin, fin_v, TETRA_F[3:], np.zeros(1, np.int64), np.sort(meshmetrics.open_edges(holed, 5)),
+    cut_keys = np.sort(meshmetrics.open_edges(holed, 5))  # the same three edges, keys over 5 rows
+    ms = meshmetrics.mesh_scores(fin_v, fin, fin_v, TETRA_F[3:], np.zeros(1, np.int64), cut_keys,
                                  np.zeros(3, np.int64), 1)
     assert ms["non_manifold_edges_input"] == 1 and ms["non_manifold_edges"] == 1
     assert ms["holes_closed"] == 1 and meets_targets(ms, 1)
