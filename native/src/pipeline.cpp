@@ -275,7 +275,7 @@ struct FillColumns {
 void prepareNormals(const KdTree& tree, const PointCloud& input, const DetectionResult& detection,
                     const FillOptions& options, ComputationNormals& normals, FillResult& result,
                     Interrupter* interrupter) {
-    TimedStage stage(result.timings, interrupter, "normals");
+    TimedStage stage(result.timings, interrupter, "normals check");
     if (detection.normalsEstimated && detection.estimatedNormals.rows() == tree.points().rows()) {
         normals = ComputationNormals::borrowed(detection.estimatedNormals);  // detection estimated them already
         return;
