@@ -60,23 +60,29 @@ GridStencil makeGridStencil(const float* projected, int64_t count, const GridFra
     const auto cellOf = [&](float coordinate) {
         return std::clamp(static_cast<int>(std::floor((coordinate + frame.radius) / h + 0.5f)), 0, m - 1);
     };
-    std::vector<int32_t> cellStart(static_cast<std::size_t>(m * m + 1), 0), members;
-    std::vector<int32_t> cell(static_cast<std::size_t>(count), -1);
-    for (int64_t q = 0; q < count; ++q) {
+    // Per-thread scratch: a texture optimisation builds thousands of stencils.
+    struct Buckets {
+        std::vector<int32_t> start, cell, fill, member;
+        std::vector<float> x, y;
+    };
+    thread_local Buckets b;
+    const std::size_t n = static_cast<std::size_t>(count), cells = static_cast<std::size_t>(m * m);
+    b.start.assign(cells + 1, 0);
+    b.cell.assign(n, -1);
+    for (std::size_t q = 0; q < n; ++q) {
         if (usable && !usable[q]) continue;
-        cell[static_cast<std::size_t>(q)] = cellOf(projected[2 * q + 1]) * m + cellOf(projected[2 * q]);
-        ++cellStart[static_cast<std::size_t>(cell[static_cast<std::size_t>(q)]) + 1];
+        b.cell[q] = cellOf(projected[2 * q + 1]) * m + cellOf(projected[2 * q]);
+        ++b.start[static_cast<std::size_t>(b.cell[q]) + 1];
     }
-    for (int c = 0; c < m * m; ++c)
-        cellStart[static_cast<std::size_t>(c + 1)] += cellStart[static_cast<std::size_t>(c)];
-    members.resize(static_cast<std::size_t>(cellStart.back()));
-    {
-        std::vector<int32_t> fill(cellStart.begin(), cellStart.end() - 1);
-        for (int64_t q = 0; q < count; ++q)
-            if (cell[static_cast<std::size_t>(q)] >= 0)
-                members[static_cast<std::size_t>(fill[static_cast<std::size_t>(cell[static_cast<std::size_t>(q)])]++)] =
-                    static_cast<int32_t>(q);
-    }
+    for (std::size_t c = 0; c < cells; ++c) b.start[c + 1] += b.start[c];
+    const std::size_t kept = static_cast<std::size_t>(b.start[cells]);
+    b.member.resize(kept), b.x.resize(kept), b.y.resize(kept);
+    b.fill.assign(b.start.begin(), b.start.end() - 1);
+    for (std::size_t q = 0; q < n; ++q)
+        if (b.cell[q] >= 0) {
+            const std::size_t k = static_cast<std::size_t>(b.fill[static_cast<std::size_t>(b.cell[q])]++);
+            b.member[k] = static_cast<int32_t>(q), b.x[k] = projected[2 * q], b.y[k] = projected[2 * q + 1];
+        }
     // The per nearest (distance^2, member) pairs of each node, ascending, kept by insertion
     // into a short sorted list: the per smallest pairs, as if all were sorted. A member in ring
     // r + 1 or beyond is at least (r + 1/2) h from the node (less a margin for the cells'
@@ -89,11 +95,10 @@ GridStencil makeGridStencil(const float* projected, int64_t count, const GridFra
             const int lastRing = std::max({i, m - 1 - i, j, m - 1 - j});
             const auto visit = [&](int ci, int cj) {
                 const int c = cj * m + ci;
-                for (int32_t k = cellStart[static_cast<std::size_t>(c)]; k < cellStart[static_cast<std::size_t>(c + 1)];
-                     ++k) {
-                    const int32_t q = members[static_cast<std::size_t>(k)];
-                    const float dx = projected[2 * q] - tx, dy = projected[2 * q + 1] - ty;
-                    const std::pair<float, int32_t> candidate(dx * dx + dy * dy, q);
+                const std::size_t end = static_cast<std::size_t>(b.start[static_cast<std::size_t>(c + 1)]);
+                for (std::size_t k = static_cast<std::size_t>(b.start[static_cast<std::size_t>(c)]); k < end; ++k) {
+                    const float dx = b.x[k] - tx, dy = b.y[k] - ty;
+                    const std::pair<float, int32_t> candidate(dx * dx + dy * dy, b.member[k]);
                     int slot = take;
                     if (take < per) {
                         ++take;
