@@ -90,6 +90,34 @@ TEST(KdTree, ScaledByAPowerOfTwoSearchesLikeATreeBuiltOverTheScaledPoints) {
     EXPECT_THROW(tree.scaleBy(0.0f), InputError);
 }
 
+// From 512 neighbours on, knn sorts a ball instead of inserting: its nearest 511 must be what
+// the insertion gives for 511, ties in the same order (a lattice has many equal distances).
+TEST(KdTree, LargeKnnAgreesWithTheInsertionSearchTiesIncluded) {
+    RowMatrixX3f lattice(40 * 40 * 4, 3);
+    for (int i = 0; i < 40; ++i)
+        for (int j = 0; j < 40; ++j)
+            for (int l = 0; l < 4; ++l) lattice.row((i * 40 + j) * 4 + l) << float(i), float(j), 0.5f * float(l);
+    for (const RowMatrixX3f& points : {jitteredPlane(80, 1.0f, 0.4f, 9), RowMatrixX3f(lattice)}) {
+        const KdTree tree(points);
+        RowMatrixX3f queries = points.topRows(40);
+        queries.bottomRows(20).array() += 0.25f;  // off the points too
+        for (const int k : {512, 2000}) {
+            const Neighborhoods large = tree.knn(queries, k), small = tree.knn(queries, 511);
+            for (std::size_t q = 0; q < 40; ++q) {
+                ASSERT_EQ(large.count(q), k);
+                for (int j = 0; j < 511; ++j) {
+                    ASSERT_EQ(large.indices[large.begin(q) + j], small.indices[small.begin(q) + j]) << q << " " << j;
+                    ASSERT_EQ(large.distances2[large.begin(q) + j], small.distances2[small.begin(q) + j]);
+                }
+                EXPECT_TRUE(
+                    std::is_sorted(large.distances2.begin() + large.begin(q), large.distances2.begin() + large.end(q)));
+            }
+        }
+        const Neighborhoods all = tree.knn(queries.topRows(1), static_cast<int>(points.rows()) + 5);
+        EXPECT_EQ(all.count(0), points.rows());
+    }
+}
+
 TEST(KdTree, OwningTakesThePointsOverWithoutACopy) {
     RowMatrixX3f points = jitteredPlane(10, 1.0f, 0.2f, 2);
     const RowMatrixX3f copy = points;

@@ -67,6 +67,14 @@ std::vector<PointIndex> mortonOrder(const RowMatrixX3f& points) {
     return order;
 }
 
+// From this many neighbours on, a k-nearest query gathers a ball and sorts it instead of
+// nanoflann's sorted insertion (which shifts up to k entries per accepted point).
+constexpr std::size_t kBallKnn = 512;
+// The ball's first radius: the 16th neighbour's distance scaled to hold k points on a surface,
+// times this margin; grown by kBallGrowth until it holds k.
+constexpr std::size_t kBallProbe = 16;
+constexpr float kBallMargin = 1.25f, kBallGrowth = 1.5f;
+
 /// The tree's point ids are PointIndex: a larger cloud is refused before any copy is made.
 PointsRef checkedSize(PointsRef points) {
     if (points.rows() > std::numeric_limits<PointIndex>::max())
@@ -90,6 +98,30 @@ struct KdTree::Impl {
             sortedPoints.row(static_cast<Eigen::Index>(slot)) = points.row(order[slot]);
         index = std::make_unique<Index>(3, adaptor, nanoflann::KDTreeSingleIndexAdaptorParams(16));
         if (points.rows() > 0) index->buildIndex();
+    }
+
+    /// knnSearch's result for a large k (same points, order and distances: the ball's points
+    /// stably sorted by distance keep the search's visiting order among equal distances, as
+    /// nanoflann's insertion does), from a ball search that holds at least k points.
+    std::size_t ballKnn(const float* query, std::size_t k, uint32_t* indices, float* distances2) const {
+        const std::size_t n = static_cast<std::size_t>(sortedPoints.rows());
+        if (k >= n) return index->knnSearch(query, k, indices, distances2);
+        uint32_t probe[kBallProbe];
+        float probe2[kBallProbe];
+        const std::size_t probed = index->knnSearch(query, kBallProbe, probe, probe2);
+        float radius2 = probe2[probed - 1] * (float(k) / float(probed)) * kBallMargin * kBallMargin;
+        if (!(radius2 > 0.0f)) radius2 = std::numeric_limits<float>::min();
+        std::vector<std::pair<uint32_t, float>> ball;
+        for (;;) {
+            ball.clear();
+            index->radiusSearch(query, radius2, ball, nanoflann::SearchParams(32, 0.0f, false));
+            if (ball.size() >= k || !std::isfinite(radius2)) break;
+            radius2 *= kBallGrowth * kBallGrowth;
+        }
+        std::stable_sort(ball.begin(), ball.end(), [](const auto& a, const auto& b) { return a.second < b.second; });
+        const std::size_t found = std::min(k, ball.size());
+        for (std::size_t j = 0; j < found; ++j) indices[j] = ball[j].first, distances2[j] = ball[j].second;
+        return found;
     }
 };
 
@@ -155,7 +187,10 @@ Neighborhoods KdTree::knn(PointsRef queries, int k, bool excludeSelf) const {
         for (std::size_t visit = range.begin(); visit != range.end(); ++visit) {
             const std::size_t q = selfQueries ? static_cast<std::size_t>(impl_->order[visit]) : visit;
             const Eigen::Vector3f query = queries.row(static_cast<Eigen::Index>(q)).transpose();
-            const std::size_t found = impl_->index->knnSearch(query.data(), searched, indices.data(), distances.data());
+            const std::size_t found =
+                searched >= kBallKnn
+                    ? impl_->ballKnn(query.data(), searched, indices.data(), distances.data())
+                    : impl_->index->knnSearch(query.data(), searched, indices.data(), distances.data());
             std::size_t written = 0;
             const std::size_t base = q * kept;
             for (std::size_t j = 0; j < found && written < kept; ++j) {
