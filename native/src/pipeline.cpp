@@ -395,7 +395,7 @@ void detailStage(const RowMatrixX3f& positions, const KdTree& tree, const RowMat
                 detailForHole(positions, tree, normals, completion.regions[h], first, options, texture, hole,
                               completion, columns, interrupter);
                 const DetailTimings& t = hole.detail.timings;
-                sum.texture += t.texture, sum.grids += t.grids, sum.units += t.units, sum.synthesis += t.synthesis;
+                sum.grids += t.grids, sum.units += t.units, sum.synthesis += t.synthesis;
             } catch (const InputError& error) {
                 hole.detail.error = error.what();  // the hole keeps its smooth patch
             }
