@@ -8,16 +8,7 @@ from collections import defaultdict
 
 from . import mesh, meshmethods, targets
 from .meshrunner import MEDIAN_ANGLE, MIN_ANGLE
-from .report import GROUP_TITLES, _f
-
-
-def header(result) -> str:
-    p = result["parameters"]
-    return (f"Run {result['date']} at commit `{result.get('commit') or '?'}`, {result['host']['jobs']} workers on "
-            f"{result['host']['cpus']} CPUs, {result['wall_s'] / 60:.1f} min: {len(result['cases'])} cases "
-            f"({len(p['models'])} models; r = {', '.join(f'{r:g}' for r in p['radii'])}; holes = "
-            f"{', '.join(map(str, p['holes']))}; seeds {', '.join(map(str, p['seeds']))}); methods "
-            f"{', '.join(p['methods'])}.")
+from .report import GROUP_TITLES, _f, header
 
 
 def _ok_rows(case):

@@ -7,10 +7,8 @@ from __future__ import annotations
 
 import datetime as _dt
 import json
-import multiprocessing as mp
 import os
 import platform
-import queue
 import time
 from pathlib import Path
 
@@ -164,30 +162,10 @@ def run(models, radii, hole_counts, seeds, method_names, out_dir: Path, jobs=Non
     t_run = time.perf_counter()
     out_dir.mkdir(parents=True, exist_ok=True)
     tasks = plan(models, radii, hole_counts, seeds, method_names, out_dir, pictures, timeout)
-    jobs = max(1, min(jobs or os.cpu_count() or 1, len(tasks)))
-    ctx = mp.get_context("spawn")
-    task_q, result_q = ctx.Queue(), ctx.Queue()
-    for task in tasks:
-        task_q.put(task)
-    procs = [ctx.Process(target=runner._work, args=(task_q, result_q)) for _ in range(jobs)]
-    for p in procs:
-        task_q.put(None)
-        p.start()
-    cases, errors = [], []
-    for done in range(1, len(tasks) + 1):
-        while True:
-            try:
-                msg = result_q.get(timeout=30.0)
-                break
-            except queue.Empty:
-                if not any(p.is_alive() for p in procs):
-                    raise RuntimeError(f"every worker died; {len(tasks) - done + 1} tasks not run")
+    cases = []
+
+    def done_one(msg, done):
         task = msg["task"]
-        what = f"{task['model']} r={task['radius']:g} holes={task['holes']} seed={task['seed']}"
-        if not msg["ok"]:
-            errors.append({"task": task, "error": msg["error"], "traceback": msg["traceback"]})
-            log(f"[{done}/{len(tasks)}] {what}: FAILED {msg['error']}")
-            continue
         cases.append(msg["result"])
         (out_dir / "partial.json").write_text(json.dumps({"cases": cases}, default=runner._json_default))
         brief = " ".join(
@@ -195,9 +173,9 @@ def run(models, radii, hole_counts, seeds, method_names, out_dir: Path, jobs=Non
             f"{row['mesh']['crossing_faces']} crossing, min {row['mesh']['min_angle']:.1f}, "
             f"median {row['mesh']['median_angle']:.1f};"
             for row in msg["result"]["methods"] if row.get("status") == "ok")
-        log(f"[{done}/{len(tasks)}] {what} ({msg['seconds']:.1f} s) {brief}")
-    for p in procs:
-        p.join()
+        log(f"[{done}/{len(tasks)}] {runner.task_label(task)} ({msg['seconds']:.1f} s) {brief}")
+
+    errors, jobs = runner.run_tasks(tasks, jobs, done_one, log)
     cases.sort(key=lambda c: (mesh.names().index(c["model"]), c["radius"], c["holes"], c["seed"]))
     result = {
         "date": _dt.datetime.now().isoformat(timespec="seconds"), "commit": runner._git_commit(),

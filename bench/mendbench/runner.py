@@ -314,6 +314,45 @@ def plan(models, radii, hole_counts, seeds, method_names, out_dir, pictures=True
     return tasks
 
 
+def task_label(task: dict) -> str:
+    """A task as the run's log names it: the model, and the case's radius, holes and seed."""
+    if task["kind"] == "openings":
+        return task["model"]
+    return f"{task['model']} r={task['radius']:g} holes={task['holes']} seed={task['seed']}"
+
+
+def run_tasks(tasks: list[dict], jobs, on_done, log=print) -> tuple[list, int]:
+    """Runs ``tasks`` on ``jobs`` spawned worker processes (default: one per CPU; see _work).
+    Each finished task's message goes to ``on_done(message, tasks done so far)``; a failed one
+    is logged and kept among the errors instead. Returns (errors, the number of workers)."""
+    jobs = max(1, min(jobs or os.cpu_count() or 1, len(tasks)))
+    ctx = mp.get_context("spawn")
+    task_q, result_q = ctx.Queue(), ctx.Queue()
+    for task in tasks:
+        task_q.put(task)
+    procs = [ctx.Process(target=_work, args=(task_q, result_q)) for _ in range(jobs)]
+    for p in procs:
+        task_q.put(None)
+        p.start()
+    errors = []
+    for done in range(1, len(tasks) + 1):
+        while True:
+            try:
+                msg = result_q.get(timeout=30.0)
+                break
+            except queue.Empty:
+                if not any(p.is_alive() for p in procs):
+                    raise RuntimeError(f"every worker died; {len(tasks) - done + 1} tasks not run")
+        if not msg["ok"]:
+            errors.append({"task": msg["task"], "error": msg["error"], "traceback": msg["traceback"]})
+            log(f"[{done}/{len(tasks)}] {task_label(msg['task'])}: FAILED {msg['error']}")
+            continue
+        on_done(msg, done)
+    for p in procs:
+        p.join()
+    return errors, jobs
+
+
 def _case_order(case):
     return (mesh.names().index(case["model"]), case["radius"], case["holes"], case["seed"])
 
@@ -330,41 +369,20 @@ def run(models, radii, hole_counts, seeds, method_names, out_dir: Path, jobs=Non
         log(f"  method {m}: {'available' if ok else 'NOT AVAILABLE: ' + why}")
     usable = [m for m in method_names if avail[m][0]]
     tasks = plan(models, radii, hole_counts, seeds, usable, out_dir, pictures, timeout, cache)
-    jobs = max(1, min(jobs or os.cpu_count() or 1, len(tasks)))
-    ctx = mp.get_context("spawn")
-    task_q, result_q = ctx.Queue(), ctx.Queue()
-    for task in tasks:
-        task_q.put(task)
-    procs = [ctx.Process(target=_work, args=(task_q, result_q)) for _ in range(jobs)]
-    for p in procs:
-        task_q.put(None)
-        p.start()
-    cases, openings, errors = [], [], []
-    for done in range(1, len(tasks) + 1):
-        while True:
-            try:
-                msg = result_q.get(timeout=30.0)
-                break
-            except queue.Empty:
-                if not any(p.is_alive() for p in procs):
-                    raise RuntimeError(f"every worker died; {len(tasks) - done + 1} tasks not run")
+    cases, openings = [], []
+
+    def done_one(msg, done):
         task = msg["task"]
-        what = task["model"] if task["kind"] == "openings" else \
-            f"{task['model']} r={task['radius']:g} holes={task['holes']} seed={task['seed']}"
-        if not msg["ok"]:
-            errors.append({"task": task, "error": msg["error"], "traceback": msg["traceback"]})
-            log(f"[{done}/{len(tasks)}] {what}: FAILED {msg['error']}")
-            continue
         if task["kind"] == "openings":
             openings.append(msg["result"])
-        else:
-            cases.append(msg["result"])
-            rows = {r["method"]: r for r in msg["result"]["methods"]}
-            brief = " ".join(f"{k}={rows[k]['scores']['coverage']:.2f}/{rows[k]['scores']['mean_error']:.1e}"
-                             for k in ("mend-smooth", "mend-tr", "poisson") if rows.get(k, {}).get("status") == "ok")
-            log(f"[{done}/{len(tasks)}] {what} ({msg['seconds']:.1f} s) coverage/mean error: {brief}")
-    for p in procs:
-        p.join()
+            return
+        cases.append(msg["result"])
+        rows = {r["method"]: r for r in msg["result"]["methods"]}
+        brief = " ".join(f"{k}={rows[k]['scores']['coverage']:.2f}/{rows[k]['scores']['mean_error']:.1e}"
+                         for k in ("mend-smooth", "mend-tr", "poisson") if rows.get(k, {}).get("status") == "ok")
+        log(f"[{done}/{len(tasks)}] {task_label(task)} ({msg['seconds']:.1f} s) coverage/mean error: {brief}")
+
+    errors, jobs = run_tasks(tasks, jobs, done_one, log)
     cases.sort(key=_case_order)
     openings.sort(key=lambda o: mesh.names().index(o["model"]))
     result = {
