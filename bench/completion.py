@@ -23,18 +23,8 @@ from mendbench import mesh, methods, report, runner  # noqa: E402
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    ap.add_argument("--models", nargs="+", choices=list(mesh.MODELS), help="default: every model")
-    ap.add_argument("--group", nargs="+", choices=mesh.GROUPS, help="only the models of these groups")
-    ap.add_argument("--radii", nargs="+", type=float, default=[0.05, 0.1])
-    ap.add_argument("--holes", nargs="+", type=int, default=[1, 3])
-    ap.add_argument("--seeds", nargs="+", type=int, default=[1, 2, 3], help="seeds of the hole centres")
-    ap.add_argument("--quick", action="store_true", help="the quick subset: seed 1, r = 0.1, one hole")
-    ap.add_argument("--methods", nargs="+", default=methods.DEFAULT_METHODS, choices=list(methods.METHODS))
-    ap.add_argument("--jobs", type=int, default=None, help="worker processes (default: one per CPU)")
-    ap.add_argument("--out", default=str(HERE.parent / "out" / "bench"))
+    runner.add_case_arguments(ap, methods.METHODS, methods.DEFAULT_METHODS)
     ap.add_argument("--run", default=None, help="run folder name (default: a timestamp)")
-    ap.add_argument("--no-pictures", action="store_true")
-    ap.add_argument("--timeout", type=float, default=900.0, help="seconds per method call")
     ap.add_argument("--no-cache", action="store_true",
                     help="run Poisson on every case even when the same call is in out/bench/cache (its output "
                          "depends on the input and Open3D only)")

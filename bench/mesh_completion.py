@@ -21,7 +21,7 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 
-from mendbench import mesh, meshmethods, meshreport, meshrunner  # noqa: E402
+from mendbench import mesh, meshmethods, meshreport, meshrunner, runner  # noqa: E402
 
 #: the models of issue #25's targets: the benchmark's real models (both halves)
 REAL_GROUPS = ("tuning", "check")
@@ -44,18 +44,8 @@ def report_only(run_dir: Path, models, args) -> dict:
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    ap.add_argument("--models", nargs="+", choices=list(mesh.MODELS), help="default: every real model")
-    ap.add_argument("--group", nargs="+", choices=mesh.GROUPS, help="only the models of these groups")
-    ap.add_argument("--radii", nargs="+", type=float, default=[0.05, 0.1])
-    ap.add_argument("--holes", nargs="+", type=int, default=[1, 3])
-    ap.add_argument("--seeds", nargs="+", type=int, default=[1, 2, 3], help="seeds of the hole centres")
-    ap.add_argument("--quick", action="store_true", help="the quick subset: seed 1, r = 0.1, one hole")
-    ap.add_argument("--methods", nargs="+", default=meshmethods.DEFAULT_METHODS, choices=list(meshmethods.METHODS))
-    ap.add_argument("--jobs", type=int, default=None, help="worker processes (default: one per CPU)")
-    ap.add_argument("--out", default=str(HERE.parent / "out" / "bench"))
+    runner.add_case_arguments(ap, meshmethods.METHODS, meshmethods.DEFAULT_METHODS, "default: every real model")
     ap.add_argument("--run", default=None, help="run folder name (default: a timestamp and -mesh)")
-    ap.add_argument("--no-pictures", action="store_true")
-    ap.add_argument("--timeout", type=float, default=900.0, help="seconds per method call")
     ap.add_argument("--report", metavar="RUN_DIR", default=None,
                     help="run nothing: write RUN_DIR/results.md from its results.json, or from the cases of its "
                          "partial.json (a run stopped early) with this call's parameters")

@@ -314,6 +314,22 @@ def plan(models, radii, hole_counts, seeds, method_names, out_dir, pictures=True
     return tasks
 
 
+def add_case_arguments(ap, method_names: list, default_methods: list, models_help: str = "default: every model"):
+    """The command-line flags the cloud and the mesh benchmarks share: which cases and methods,
+    the workers, the run folder, pictures and the time limit per method call."""
+    ap.add_argument("--models", nargs="+", choices=list(mesh.MODELS), help=models_help)
+    ap.add_argument("--group", nargs="+", choices=mesh.GROUPS, help="only the models of these groups")
+    ap.add_argument("--radii", nargs="+", type=float, default=[0.05, 0.1])
+    ap.add_argument("--holes", nargs="+", type=int, default=[1, 3])
+    ap.add_argument("--seeds", nargs="+", type=int, default=[1, 2, 3], help="seeds of the hole centres")
+    ap.add_argument("--quick", action="store_true", help="the quick subset: seed 1, r = 0.1, one hole")
+    ap.add_argument("--methods", nargs="+", default=default_methods, choices=list(method_names))
+    ap.add_argument("--jobs", type=int, default=None, help="worker processes (default: one per CPU)")
+    ap.add_argument("--out", default=str(Path(__file__).resolve().parents[2] / "out" / "bench"))
+    ap.add_argument("--no-pictures", action="store_true")
+    ap.add_argument("--timeout", type=float, default=900.0, help="seconds per method call")
+
+
 def task_label(task: dict) -> str:
     """A task as the run's log names it: the model, and the case's radius, holes and seed."""
     if task["kind"] == "openings":
