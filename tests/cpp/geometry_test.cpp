@@ -101,6 +101,7 @@ TEST(KdTree, LargeKnnAgreesWithTheInsertionSearchTiesIncluded) {
         const KdTree tree(points);
         RowMatrixX3f queries = points.topRows(40);
         queries.bottomRows(20).array() += 0.25f;  // off the points too
+        queries(39, 2) += 30.0f;                  // and far off the surface (as a hole's centroid)
         for (const int k : {512, 2000}) {
             const Neighborhoods large = tree.knn(queries, k), small = tree.knn(queries, 511);
             for (std::size_t q = 0; q < 40; ++q) {

@@ -70,8 +70,10 @@ std::vector<PointIndex> mortonOrder(const RowMatrixX3f& points) {
 // From this many neighbours on, a k-nearest query gathers a ball and sorts it instead of
 // nanoflann's sorted insertion (which shifts up to k entries per accepted point).
 constexpr std::size_t kBallKnn = 512;
-// The ball's first radius: the 16th neighbour's distance scaled to hold k points on a surface,
-// times this margin; grown by kBallGrowth until it holds k.
+// The ball's first radius: for a query at height d over a surface of density rho, the j-th
+// neighbour lies at r_j^2 = d^2 + j / (pi rho), so r_k^2 follows from the 1st and the 16th
+// (the query off the surface: a hole's centroid lies below a curved rim); times this margin,
+// and grown by kBallGrowth until the ball holds k.
 constexpr std::size_t kBallProbe = 16;
 constexpr float kBallMargin = 1.25f, kBallGrowth = 1.5f;
 
@@ -109,7 +111,8 @@ struct KdTree::Impl {
         uint32_t probe[kBallProbe];
         float probe2[kBallProbe];
         const std::size_t probed = index->knnSearch(query, kBallProbe, probe, probe2);
-        float radius2 = probe2[probed - 1] * (float(k) / float(probed)) * kBallMargin * kBallMargin;
+        const float perPoint = (probe2[probed - 1] - probe2[0]) / float(probed - 1);
+        float radius2 = (probe2[0] + perPoint * float(k - 1)) * kBallMargin * kBallMargin;
         if (!(radius2 > 0.0f)) radius2 = std::numeric_limits<float>::min();
         std::vector<std::pair<uint32_t, float>> ball;
         for (;;) {
