@@ -156,6 +156,10 @@ DetectionResult detectHoles(std::shared_ptr<const KdTree> sharedTree, const RowM
     }
     refineWithReverseNeighbors(tree, normals, options.boundary, field, interrupter);
     result.loops = extractBoundaryLoops(tree, normals, field, result.spacing, options.loops, interrupter);
+    // The loops were the last to read the inward directions and nearest distances: their
+    // memory (16 bytes a point) goes before the closure's and the hole ids'.
+    RowMatrixX3f().swap(field.inward);
+    std::vector<float>().swap(field.nearestDistance);
     result.closure = surfaceClosure(tree, normals, field.densitySpacing, interrupter);
     for (HoleLoop& loop : result.loops) loop.fullness = loopFullness(loop, tree, normals, field.densitySpacing);
     classifyLoops(result.loops, result.closure);
