@@ -68,7 +68,6 @@ void bind_holes(py::module_& module) {
                 py::gil_scoped_release release;
                 const PointCloud cloud = cloudFrom(positions, normals);
                 *result = detectHolesScaleFree(cloud, detect, interrupter);
-                result->tree.reset();  // a copy of the points and the index: not held by the Python object
             }
             return detectionToDict(result);
         },

@@ -29,7 +29,6 @@ void loopToFrame(HoleLoop& loop, const ComputingFrame& frame) {
 DetectionResult detectionInFrame(DetectionResult detection, const ComputingFrame& frame) {
     detection.spacing /= frame.scale;
     for (HoleLoop& loop : detection.loops) loopToFrame(loop, frame);
-    detection.tree.reset();  // built over the scene's positions
     return detection;
 }
 
@@ -184,11 +183,10 @@ DetectionResult detectHolesScaleFree(const PointCloud& cloud, const DetectOption
     cloud.validate();
     checkDetectionInput(cloud.positions, cloud.normals, options);
     const frames::FramedTree framed = frames::framedTree(cloud.positions);
-    DetectionResult detection = detectHoles(framed.tree, cloud.normals, options, interrupter);
-    if (framed.frame.identity()) return detection;  // its tree is over the cloud's own positions
+    DetectionResult detection = detectHoles(*framed.tree, cloud.normals, options, interrupter);
+    if (framed.frame.identity()) return detection;
     detection.spacing *= framed.frame.scale;
     for (HoleLoop& loop : detection.loops) frames::loopToScene(loop, framed.frame);
-    detection.tree.reset();  // built over the framed positions
     return detection;
 }
 

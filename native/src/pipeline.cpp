@@ -251,9 +251,8 @@ FillResult fillHoles(const PointCloud& input, const FillOptions& options, Interr
     DetectionResult detection;
     {
         TimedStage stage(timings, interrupter, "detect");
-        detection = detectHoles(tree, input.normals, options.detect, interrupter);
+        detection = detectHoles(*tree, input.normals, options.detect, interrupter);
     }
-    detection.tree.reset();  // the fill holds `tree` alone, so that it can let it go before the output
     FillResult result = fillInFrame(std::move(tree), input, std::move(detection),
                                     frame.identity() ? options : frames::optionsInFrame(options, frame), interrupter);
     if (!frame.identity()) frames::resultToScene(result, input, frame);
@@ -557,11 +556,7 @@ FillResult fillDetectedHoles(const PointCloud& input, const DetectionResult& det
         framed = frames::framedTree(input.positions);
     }
     const ComputingFrame frame = framed.frame;
-    // The detection's own tree where it was built over these very positions (one cloud).
-    const bool sameRows = frame.identity() && detection.tree && detection.tree->size() == input.size() &&
-                          detection.tree->points().cwiseEqual(input.positions).all();
-    std::shared_ptr<const KdTree> tree = sameRows ? detection.tree : std::move(framed.tree);
-    framed.tree.reset();
+    std::shared_ptr<const KdTree> tree = std::move(framed.tree);
     FillResult result;
     if (frame.identity()) {
         result = fillInFrame(std::move(tree), input, detection, options, interrupter);

@@ -115,32 +115,21 @@ TEST(Pipeline, DetailOnEveryPointOnlyFillsTheAttribute) {
     EXPECT_GT(smoothNonZero, 0.99 * double(n));
 }
 
-TEST(Pipeline, TheFillReusesDetectionsTreeOnlyForTheSamePositions) {
-    // Detection keeps its kd-tree for the fill of the same call; a tree over other positions
-    // (the same count, shifted) must not be used: the fill is the one of a fresh tree.
+TEST(Pipeline, AFillOfAGivenDetectionIsTheOneFillHolesMakes) {
+    // fillHoles runs detection on the kd-tree of its computing frame; fillDetectedHoles builds
+    // that tree again from the positions: the same fill, bit for bit.
     HoledCloud holed =
         fieldWithHole([](double x, double y) { return 0.2 * std::sin(0.7 * x) * std::cos(0.5 * y); }, 9, 9);
     PointCloud input;
     input.positions = holed.points;
     input.normals = holed.normals;
-    const DetectionResult detection = detectHoles(input);
-    ASSERT_TRUE(detection.tree);
-    EXPECT_TRUE(detection.tree->points() == input.positions);
     FillOptions options;
     options.detail = false;
-    DetectionResult fresh = detection;
-    fresh.tree.reset();
-    DetectionResult wrong = detection;
-    RowMatrixX3f shifted = input.positions;
-    shifted.col(0).array() += 0.5f;
-    wrong.tree = std::make_shared<const KdTree>(shifted);
-    const FillResult reused = fillDetectedHoles(input, detection, options);
-    const FillResult rebuilt = fillDetectedHoles(input, fresh, options);
-    const FillResult guarded = fillDetectedHoles(input, wrong, options);
-    ASSERT_GT(rebuilt.cloud.size(), input.size());
-    EXPECT_TRUE(reused.cloud.positions == rebuilt.cloud.positions);
-    EXPECT_TRUE(guarded.cloud.positions == rebuilt.cloud.positions);
-    EXPECT_TRUE(guarded.cloud.normals == rebuilt.cloud.normals);
+    const FillResult given = fillDetectedHoles(input, detectHolesScaleFree(input), options);
+    const FillResult whole = fillHoles(input, options);
+    ASSERT_GT(whole.cloud.size(), input.size());
+    EXPECT_TRUE(given.cloud.positions == whole.cloud.positions);
+    EXPECT_TRUE(given.cloud.normals == whole.cloud.normals);
 }
 
 }  // namespace

@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <numeric>
+#include <optional>
 #include <string>
 #include <utility>
 
@@ -107,21 +108,19 @@ DetectionResult detectOnSubset(const KdTree& tree, const RowMatrixX3f& normals, 
 
 DetectionResult detectHoles(const PointCloud& cloud, const DetectOptions& options, Interrupter* interrupter) {
     checkDetectionInput(cloud.positions, cloud.normals, options);
-    std::shared_ptr<const KdTree> tree;
+    std::optional<KdTree> tree;
     {
         StageScope stage(interrupter, "kd-tree");
-        tree = std::make_shared<const KdTree>(cloud.positions);
+        tree.emplace(cloud.positions);
     }
-    return detectHoles(std::move(tree), cloud.normals, options, interrupter);
+    return detectHoles(*tree, cloud.normals, options, interrupter);
 }
 
-DetectionResult detectHoles(std::shared_ptr<const KdTree> sharedTree, const RowMatrixX3f& givenNormals,
-                            const DetectOptions& options, Interrupter* interrupter) {
-    if (!sharedTree) throw InputError("detectHoles: no kd-tree");
-    const RowMatrixX3f& positions = sharedTree->points();
+DetectionResult detectHoles(const KdTree& tree, const RowMatrixX3f& givenNormals, const DetectOptions& options,
+                            Interrupter* interrupter) {
+    const RowMatrixX3f& positions = tree.points();
     checkDetectionInput(positions, givenNormals, options);
     DetectionResult result;
-    const KdTree& tree = *sharedTree;
     // Missing, zero or non-finite normals are estimated; the cloud's own are left untouched.
     ComputationNormals computation =
         normalsForComputation(tree, givenNormals, options.normals, interrupter, &result.normalsEstimated);
@@ -166,7 +165,6 @@ DetectionResult detectHoles(std::shared_ptr<const KdTree> sharedTree, const RowM
     result.holeId = holeIdsPerPoint(result.loops, tree.size());
     result.probability = std::move(field.probability);
     if (result.normalsEstimated) result.estimatedNormals = std::move(computation).take();
-    result.tree = sharedTree;
     return result;
 }
 

@@ -44,10 +44,6 @@ struct DetectionResult {
     /// of the blue-noise subset detection ran on. Loops list only these rows; every other row
     /// takes the boundary probability of its nearest subset row. Empty otherwise.
     std::vector<PointIndex> subsetRows;
-    /// The kd-tree over the cloud's positions (every row, as given) that detection built, for
-    /// later stages of the same call (the fill) to reuse; null when detection ran on other rows
-    /// (coincident points, a subset) or the positions were mapped since.
-    std::shared_ptr<const KdTree> tree;
 };
 
 /// Finds the holes (and the outer border, for an open scan) of a point cloud. The stages:
@@ -67,10 +63,10 @@ DetectionResult detectHoles(const PointCloud& cloud, const DetectOptions& option
 /// non-finite coordinates, normals of another count, options out of range.
 void checkDetectionInput(const RowMatrixX3f& positions, const RowMatrixX3f& normals, const DetectOptions& options);
 
-/// detectHoles on a kd-tree already built over the cloud's positions (tree->points()), which
-/// the result shares, and the cloud's normals (N x 3, or 0 rows for none): what the fill runs in
+/// detectHoles on a kd-tree already built over the cloud's positions (tree->points()) and the
+/// cloud's normals (N x 3, or 0 rows for none): what the fill runs in
 /// its computing frame, without a copy of the positions or the normals.
-DetectionResult detectHoles(std::shared_ptr<const KdTree> tree, const RowMatrixX3f& normals,
-                            const DetectOptions& options = {}, Interrupter* interrupter = nullptr);
+DetectionResult detectHoles(const KdTree& tree, const RowMatrixX3f& normals, const DetectOptions& options = {},
+                            Interrupter* interrupter = nullptr);
 
 }  // namespace mend
