@@ -1,7 +1,9 @@
 #!/usr/bin/python3
 """Hole detection alone on the completion benchmark's cases: what becomes of each cut hole (found
 as a hole, as a border, in several loops, not found) and how many loops detection finds
-elsewhere, per model. A minute for every case, against half an hour for the whole benchmark:
+elsewhere, per model; and how much of each cut hole's rim the hole loops trace ("rim whole": at
+least 80% of its rim vertices within 2 local spacings of a hole loop's point, "rim missed": under
+20%; runner.rim_coverage). A minute for every case, against half an hour for the whole benchmark:
 the measure to iterate on while working on detection.
 
     /usr/bin/python3 bench/detection.py [--models ...] [--group tuning] [--radii 0.05 0.1]
@@ -36,6 +38,8 @@ def detect_case(task):
     seconds = time.perf_counter() - t
     filled = [lp["id"] for lp in loops if lp["kind"] == "hole"]  # what a default fill takes
     per_hole = runner.cut_hole_loops(cut, loops, filled, truth.spacing)
+    for hole, covered in zip(per_hole, runner.rim_coverage(cut, loops, truth.spacing)):
+        hole["rim_coverage"] = covered
     elsewhere = len(loops) - sum(len(h["loops"]) for h in per_hole)
     return {"task": task[:4], "cut_holes": per_hole, "elsewhere": elsewhere, "seconds": seconds}
 
@@ -53,9 +57,13 @@ def summarise(results):
             a["border only"] += bool(kinds) and "hole" not in kinds
             a["not found"] += not kinds
             a["several loops"] += len(kinds) > 1
+            rim = hole.get("rim_coverage", float("nan"))
+            if rim == rim:  # a rim to trace
+                a["rim whole"] += rim >= 0.8
+                a["rim missed"] += rim < 0.2
         a["loops elsewhere"] += res["elsewhere"]
         a["seconds"] += res["seconds"]
-    cols = ["cut", "hole", "border only", "not found", "several loops", "loops elsewhere"]
+    cols = ["cut", "hole", "border only", "not found", "several loops", "rim whole", "rim missed", "loops elsewhere"]
     lines = ["| model | " + " | ".join(cols) + " | detect (s) |", "|" + "---|" * (len(cols) + 2)]
     total = defaultdict(int)
     for name in mesh.names():

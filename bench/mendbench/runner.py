@@ -77,6 +77,48 @@ def match_loops(loops: list, loop_points: np.ndarray, targets: list[np.ndarray],
     return out
 
 
+def cut_rims(cut) -> list[np.ndarray]:
+    """Per cut hole, the input rows on its rim: the vertices of the border edges that removing
+    the hole's faces (every face with a removed vertex) leaves."""
+    m = cut.mesh
+    row = np.full(len(m.vertices), -1, dtype=np.int64)
+    row[cut.keep] = np.arange(len(cut.keep))
+    faces = np.asarray(m.faces)
+    rims = []
+    for h in range(len(cut.seeds)):
+        removed = np.zeros(len(m.vertices), dtype=bool)
+        removed[cut.removed[cut.hole_of_removed == h]] = True
+        gone = removed[faces].any(axis=1)
+        border = mesh.boundary_vertices(faces[~gone], len(m.vertices))
+        beside = np.zeros(len(m.vertices), dtype=bool)
+        beside[faces[gone].ravel()] = True
+        rim = row[np.flatnonzero(border & beside & ~removed)]
+        rims.append(rim[rim >= 0])
+    return rims
+
+
+def rim_coverage(cut, loops: list, spacing: float) -> list[float]:
+    """Per cut hole, the fraction of its rim rows (cut_rims) within 2 s of a point of a loop
+    detection calls a hole, s the larger of S and the input's mean density spacing
+    (r_16 sqrt(pi / 16)) over the 8 rows around the rim row; NaN for a hole without rim rows."""
+    inp = cut.input_positions.astype(np.float64)
+    tree = cKDTree(inp)
+    d, j = tree.query(inp, k=min(17, len(inp)))
+    density = (d[:, -1] * np.sqrt(np.pi / 16.0))[j[:, :8]].mean(axis=1)
+    hole_points = [inp[lp["points"]] for lp in loops if lp["kind"] == "hole"]
+    found = cKDTree(np.concatenate(hole_points)) if hole_points else None
+    out = []
+    for rim in cut_rims(cut):
+        if len(rim) == 0:
+            out.append(float("nan"))
+        elif found is None:
+            out.append(0.0)
+        else:
+            dist, _ = found.query(inp[rim])
+            out.append(float(np.mean(dist <= 2.0 * np.maximum(spacing, density[rim]))))
+    return out
+
+
 def cut_hole_loops(cut, loops: list, filled_ids: list, spacing: float) -> list:
     """Per cut hole: the loops detection found around it (kind, reason, points) and whether the
     fill took them."""

@@ -103,6 +103,26 @@ def test_geodesic_cut_on_a_plane_is_a_disc(plane_cut):
     assert np.all(plane_cut.hole_of_removed == 0)
 
 
+def test_cut_rim_and_its_coverage_by_loops(plane_cut):
+    # the rim of a disc cut from a grid: the kept vertices one edge from the removed ones, a
+    # ring at radius 0.15 (kept: edge-path distance >= 0.15, so Euclidean >= 0.15 / 1.083; see
+    # the test above) to one edge beyond (the rim rows are input rows)
+    (rim,) = runner.cut_rims(plane_cut)
+    v = plane_cut.input_positions.astype(np.float64)
+    centre = plane_cut.mesh.vertices[centre_vertex(81)]
+    r = np.linalg.norm(v[rim, :2] - centre[:2], axis=1)
+    assert 0.15 / 1.083 < r.min() and r.max() < 0.15 + 1.5 / 80
+    assert 0.8 * 2 * np.pi * 0.15 * 80 < len(rim) < 1.6 * 2 * np.pi * 0.15 * 80
+    s = 1 / 80
+    whole = [{"kind": "hole", "points": rim}]
+    half = [{"kind": "hole", "points": rim[v[rim, 0] < centre[0] - 3 * s]}]
+    assert runner.rim_coverage(plane_cut, whole, s) == [1.0]
+    assert 0.35 < runner.rim_coverage(plane_cut, half, s)[0] < 0.6
+    # borders do not count, and no loop covers nothing
+    assert runner.rim_coverage(plane_cut, [{"kind": "border", "points": rim}], s) == [0.0]
+    assert runner.rim_coverage(plane_cut, [], s) == [0.0]
+
+
 def test_seeds_avoid_border_and_each_other():
     m = grid(101)
     g = holes.edge_graph(m.vertices, m.faces)

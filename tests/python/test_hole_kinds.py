@@ -15,6 +15,8 @@ import mend  # noqa: E402
 from mendbench import holes, mesh, runner  # noqa: E402
 
 MODELS = {m.name: m for m in mesh.MODEL_LIST}
+# cut holes (seed 1, every model) whose rim the hole loops trace whole (runner.rim_coverage >= 0.8)
+WHOLE_RIMS = 156
 
 
 def _model_or_skip(name):
@@ -30,11 +32,14 @@ def _cut(name, radius, count, seed):
     return cut, truth
 
 
+def _loops(detection):
+    return [{"id": lp.id, "kind": lp.kind, "reason": lp.reason, "points": np.asarray(lp.points, np.int64),
+             "diameter": lp.diameter} for lp in detection.loops]
+
+
 def _found(cut, truth, detection):
     """Per cut hole: the kinds of the loops detection found around it."""
-    loops = [{"id": lp.id, "kind": lp.kind, "reason": lp.reason, "points": np.asarray(lp.points, np.int64),
-              "diameter": lp.diameter} for lp in detection.loops]
-    per_hole = runner.cut_hole_loops(cut, loops, [lp.id for lp in detection.holes], truth.spacing)
+    per_hole = runner.cut_hole_loops(cut, _loops(detection), [lp.id for lp in detection.holes], truth.spacing)
     return [[lp["kind"] for lp in hole["loops"]] for hole in per_hole]
 
 
@@ -59,10 +64,12 @@ def test_kind_follows_the_closure(name):
 
 def test_cut_holes_are_found_as_holes_on_every_model():
     """Every model, r = 0.05 and 0.1, one and three holes, seed 1: the share of cut holes found
-    as holes. Measured 161 of 176 (the misses: mostly r = 0.05 holes in the coarse knight and in
-    models with fine relief or creases, where the rim breaks up); the bound catches a loss of
-    three holes. No cut hole comes out as a border only."""
-    found = border_only = total = 0
+    as holes, and of those whose rim the hole loops trace whole. Measured 166 of 176 found and
+    156 traced whole (the misses: r = 0.05 holes in the coarse knight, rims beside the back of a
+    thin part in the lion, horse and screwdriver, and rims of uneven samplings whose rim points
+    lie several nearest-neighbour distances apart: docs/decisions.md, `link_radius`); the bound
+    catches a loss of three holes. No cut hole comes out as a border only."""
+    found = border_only = total = whole = 0
     missed = []
     for name in mesh.names():
         for radius in (0.05, 0.1):
@@ -72,16 +79,19 @@ def test_cut_holes_are_found_as_holes_on_every_model():
                 except ValueError:  # no placement for the holes on this model
                     continue
                 det = mend.detect_holes(cut.input_positions, cut.input_normals)
-                for kinds in _found(cut, truth, det):
+                rims = runner.rim_coverage(cut, _loops(det), truth.spacing)
+                for kinds, rim in zip(_found(cut, truth, det), rims):
                     total += 1
+                    whole += not rim < 0.8  # NaN: no rim rows to trace
                     found += "hole" in kinds
                     border_only += bool(kinds) and "hole" not in kinds
                     if "hole" not in kinds:
                         missed.append(f"{name} r={radius} x{count}")
-    print(f"cut holes found as holes: {found} of {total}; missed: {missed}")
+    print(f"cut holes found as holes: {found} of {total}, rim traced whole: {whole}; missed: {missed}")
     assert total >= 170
     assert border_only == 0
     assert found >= 0.9 * total, missed
+    assert whole >= WHOLE_RIMS - 3, whole
 
 
 def test_openings_keep_the_users_choice_and_fill_says_what_it_left_open():
