@@ -8,7 +8,7 @@ from collections import defaultdict
 
 from . import mesh, meshmethods, targets
 from .meshrunner import MEDIAN_ANGLE, MIN_ANGLE
-from .report import GROUP_TITLES, _f, header
+from .report import GROUP_TITLES, _f, case_rows, header
 
 
 def _ok_rows(case):
@@ -161,24 +161,18 @@ CASE_COLUMNS = ["model", "r", "holes", "seed", "method", "closed", "open", "non-
                 "median angle", "targets", "coverage", "mean err / S", "patch faces", "other new faces", "time (s)"]
 
 
+def _case_cells(case, row) -> list:
+    m, s = row["mesh"], row["scores"]
+    return [row["label"], f"{m['holes_closed']}/{case['holes']}", str(m["open_edges_in_cut_holes"]),
+            f"{m['non_manifold_edges']} ({m.get('non_manifold_edges_input', 0)})", str(m["crossing_faces"]),
+            _f(m["min_angle"], ".1f"),
+            _f(m["median_angle"], ".1f"), "yes" if m["targets_met"] else "no", _f(s["coverage"], ".3f"),
+            _f(s["mean_error"] / s["spacing"]), str(m["patch_faces"]), str(m["other_new_faces"]),
+            _f(row["wall_s"])]
+
+
 def case_table(result) -> str:
-    lines = ["| " + " | ".join(CASE_COLUMNS) + " |", "|" + "---|" * len(CASE_COLUMNS)]
-    for case in result["cases"]:
-        base = [case["model"], f"{case['radius']:g}", str(case["holes"]), str(case["seed"])]
-        for row in case["methods"]:
-            if row.get("status") != "ok":
-                lines.append("| " + " | ".join(base + [row["label"], f"{row['status']}: {row.get('message', '')}"]
-                                               + [""] * (len(CASE_COLUMNS) - 6)) + " |")
-                continue
-            m, s = row["mesh"], row["scores"]
-            lines.append("| " + " | ".join(base + [
-                row["label"], f"{m['holes_closed']}/{case['holes']}", str(m["open_edges_in_cut_holes"]),
-                f"{m['non_manifold_edges']} ({m.get('non_manifold_edges_input', 0)})", str(m["crossing_faces"]),
-                _f(m["min_angle"], ".1f"),
-                _f(m["median_angle"], ".1f"), "yes" if m["targets_met"] else "no", _f(s["coverage"], ".3f"),
-                _f(s["mean_error"] / s["spacing"]), str(m["patch_faces"]), str(m["other_new_faces"]),
-                _f(row["wall_s"])]) + " |")
-    return "\n".join(lines) + "\n"
+    return case_rows(result, CASE_COLUMNS, _case_cells, lambda row: f"{row['status']}: {row.get('message', '')}")
 
 
 def summary(result) -> str:

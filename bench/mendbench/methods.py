@@ -140,10 +140,14 @@ def loop_reason(loop) -> str:
 def loops(mend, positions, normals, **options) -> list:
     """Every loop :func:`mend.detect_holes` finds (default options unless given): kind, reason,
     size and points (indices into ``positions``)."""
-    det = mend.detect_holes(positions, normals, **options)
+    return loops_of(mend.detect_holes(positions, normals, **options))
+
+
+def loops_of(detection) -> list:
+    """The loops of a detection as :func:`loops` gives them."""
     return [{"id": int(loop.id), "kind": str(loop.kind), "reason": loop_reason(loop),
              "points": np.asarray(loop.points, dtype=np.int64), "diameter": float(loop.diameter),
-             } for loop in det.loops]
+             } for loop in detection.loops]
 
 
 def _poisson(positions, normals, depth=9):

@@ -187,24 +187,33 @@ CASE_COLUMNS = ["model", "r", "holes", "seed", "method", "coverage", "mean err",
                 "beyond border", "lost/moved", "time (s)", "peak MB"]
 
 
-def case_table(result) -> str:
-    lines = ["| " + " | ".join(CASE_COLUMNS) + " |", "|" + "---|" * len(CASE_COLUMNS)]
+def case_rows(result, columns: list, cells, failure) -> str:
+    """A table of every method row of every case: model, r, holes, seed, then cells(case, row)
+    (the method's label first) for a row that ran, or its label and failure(row) for one that
+    did not."""
+    lines = ["| " + " | ".join(columns) + " |", "|" + "---|" * len(columns)]
     for case in result["cases"]:
         base = [case["model"], f"{case['radius']:g}", str(case["holes"]), str(case["seed"])]
         for row in case["methods"]:
             if row.get("status") != "ok":
-                lines.append("| " + " | ".join(base + [row["label"], row.get("status", "?")] +
-                                               [""] * (len(CASE_COLUMNS) - 6)) + " |")
+                lines.append("| " + " | ".join(base + [row["label"], failure(row)] + [""] * (len(columns) - 6)) + " |")
                 continue
-            s = row["scores"]
-            away = "-" if s.get("away") is None else f"{s['away']} / {s['phantom']}"
-            lines.append("| " + " | ".join(base + [
-                row["label"], _f(s["coverage"], ".3f"), _f(s["mean_error"], ".2e"), _f(s["mean_error_area"], ".2e"),
-                _f(s["rms_error"], ".2e"), _f(s["max_error"], ".2e"), _f(s["lowpass_error"], ".2e"),
-                _f(s["relief_distance"]), _f(s["spectrum_distance"]), _f(s["detail_ratio"]), _f(s["f_score"]),
-                _f(s["density_ratio"]), away, _f(s.get("beyond_border"), "d"), f"{s['lost']}/{s['moved']}",
-                _f(row["wall_s"]), _f(row.get("peak_rss_mb"), ".0f")]) + " |")
+            lines.append("| " + " | ".join(base + cells(case, row)) + " |")
     return "\n".join(lines) + "\n"
+
+
+def _case_cells(case, row) -> list:
+    s = row["scores"]
+    away = "-" if s.get("away") is None else f"{s['away']} / {s['phantom']}"
+    return [row["label"], _f(s["coverage"], ".3f"), _f(s["mean_error"], ".2e"), _f(s["mean_error_area"], ".2e"),
+            _f(s["rms_error"], ".2e"), _f(s["max_error"], ".2e"), _f(s["lowpass_error"], ".2e"),
+            _f(s["relief_distance"]), _f(s["spectrum_distance"]), _f(s["detail_ratio"]), _f(s["f_score"]),
+            _f(s["density_ratio"]), away, _f(s.get("beyond_border"), "d"), f"{s['lost']}/{s['moved']}",
+            _f(row["wall_s"]), _f(row.get("peak_rss_mb"), ".0f")]
+
+
+def case_table(result) -> str:
+    return case_rows(result, CASE_COLUMNS, _case_cells, lambda row: row.get("status", "?"))
 
 
 def time_line(result) -> str:

@@ -103,8 +103,6 @@ def rim_coverage(cut, loops: list, spacing: float) -> list[float]:
     (r_16 sqrt(pi / 16)) over the 8 rows around the rim row; NaN for a hole without rim rows."""
     inp = cut.input_positions.astype(np.float64)
     tree = cKDTree(inp)
-    d, j = tree.query(inp, k=min(17, len(inp)))
-    density = (d[:, -1] * np.sqrt(np.pi / 16.0))[j[:, :8]].mean(axis=1)
     hole_points = [inp[lp["points"]] for lp in loops if lp["kind"] == "hole"]
     found = cKDTree(np.concatenate(hole_points)) if hole_points else None
     out = []
@@ -114,8 +112,13 @@ def rim_coverage(cut, loops: list, spacing: float) -> list[float]:
         elif found is None:
             out.append(0.0)
         else:
+            _, around = tree.query(inp[rim], k=min(8, len(inp)))
+            around = around.reshape(len(rim), -1)
+            kth, _ = tree.query(inp[around.ravel()], k=min(17, len(inp)))
+            kth = kth.reshape(around.size, -1)[:, -1]
+            density = (kth * np.sqrt(np.pi / 16.0)).reshape(around.shape).mean(axis=1)
             dist, _ = found.query(inp[rim])
-            out.append(float(np.mean(dist <= 2.0 * np.maximum(spacing, density[rim]))))
+            out.append(float(np.mean(dist <= 2.0 * np.maximum(spacing, density))))
     return out
 
 

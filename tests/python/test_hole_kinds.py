@@ -12,7 +12,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "bench"))
 pytest.importorskip("scipy")
 
 import mend  # noqa: E402
-from mendbench import holes, mesh, runner  # noqa: E402
+from mendbench import holes, mesh, methods, runner  # noqa: E402
 
 MODELS = {m.name: m for m in mesh.MODEL_LIST}
 # cut holes (seed 1, every model) whose rim the hole loops trace whole (runner.rim_coverage >= 0.8)
@@ -32,14 +32,9 @@ def _cut(name, radius, count, seed):
     return cut, truth
 
 
-def _loops(detection):
-    return [{"id": lp.id, "kind": lp.kind, "reason": lp.reason, "points": np.asarray(lp.points, np.int64),
-             "diameter": lp.diameter} for lp in detection.loops]
-
-
 def _found(cut, truth, detection):
     """Per cut hole: the kinds of the loops detection found around it."""
-    per_hole = runner.cut_hole_loops(cut, _loops(detection), [lp.id for lp in detection.holes], truth.spacing)
+    per_hole = runner.cut_hole_loops(cut, methods.loops_of(detection), [lp.id for lp in detection.holes], truth.spacing)
     return [[lp["kind"] for lp in hole["loops"]] for hole in per_hole]
 
 
@@ -79,7 +74,7 @@ def test_cut_holes_are_found_as_holes_on_every_model():
                 except ValueError:  # no placement for the holes on this model
                     continue
                 det = mend.detect_holes(cut.input_positions, cut.input_normals)
-                rims = runner.rim_coverage(cut, _loops(det), truth.spacing)
+                rims = runner.rim_coverage(cut, methods.loops_of(det), truth.spacing)
                 for kinds, rim in zip(_found(cut, truth, det), rims):
                     total += 1
                     whole += not rim < 0.8  # NaN: no rim rows to trace
