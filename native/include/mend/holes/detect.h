@@ -8,7 +8,6 @@
 #include "mend/holes/sampling_regularity.h"
 #include "mend/point_cloud.h"
 
-#include <memory>
 #include <vector>
 
 namespace mend {
