@@ -419,7 +419,9 @@ class MEND_OT_fill_holes(jobs.JobOperator, bpy.types.Operator):
         self.report({"WARNING"} if failed else {"INFO"}, text)
         for item in left_open:  # every loop not filled, why, and what would fill it
             self.report({"INFO"}, f"Left open: loop {item['id']} ({item['points']} points): {item['reason']}")
-        for hole in holes:  # the detail amplitude each hole got and why, and any fallback
+        for hole in holes:  # the shape each patch carries, the detail amplitude and why, any fallback
+            if _hole_field(hole, "shape_reason"):
+                self.report({"INFO"}, f"Hole {_hole_field(hole, 'id')} shape: {_hole_field(hole, 'shape_reason')}")
             if _hole_field(hole, "detail") and _hole_field(hole, "detail_amplitude"):
                 self.report({"INFO"}, f"Hole {_hole_field(hole, 'id')} detail: {_hole_field(hole, 'detail_amplitude')}")
             if _hole_field(hole, "detail_fallback"):

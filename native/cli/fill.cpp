@@ -91,6 +91,10 @@ void printFilled(const FillResult& result) {
                     hole.patch.rbfLevels, hole.detail.iterations, energyDrop, hole.detail.meanDisplacement,
                     status.c_str());
     }
+    // How each smooth patch carries the shape across its hole.
+    for (const FilledHole& hole : result.holes)
+        if (!hole.patch.shapeReason.empty())
+            std::printf("shape of hole %d: %s\n", hole.loop.id, hole.patch.shapeReason.c_str());
     // The detail amplitude each hole got and why (relief measured, or none), and any fallback.
     for (const FilledHole& hole : result.holes) {
         if (!hole.detail.ran) continue;

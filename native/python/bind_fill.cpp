@@ -31,6 +31,9 @@ py::dict statsToDict(const FilledHole& hole) {
     out["spacing"] = hole.patch.spacing;
     out["rbf_levels"] = hole.patch.rbfLevels;
     out["rbf_centers"] = hole.patch.rbfCenters;
+    out["shape"] = hole.patch.shape;
+    out["quadric_residual"] = hole.patch.quadricResidual;
+    out["shape_reason"] = hole.patch.shapeReason;
     out["voxels"] = hole.patch.voxels;
     out["region_seconds"] = hole.patch.regionSeconds;
     out["rbf_seconds"] = hole.patch.rbfSeconds;

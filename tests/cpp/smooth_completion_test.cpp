@@ -206,6 +206,41 @@ TEST(SmoothCompletion, CapOverACutOffThinTipStaysOnTheSurface) {
     EXPECT_GE(checks.minInputDistance, 0.6);
 }
 
+TEST(SmoothCompletion, OneQuadricCarriesAQuadricSurfaceAndTheSplineAnyOther) {
+    // The tongue's region is an exact ellipsoid: one quadric, which holds it across the missing
+    // tip. A smooth swell that no quadric follows (6 spacings high over 40, a hole of radius 18)
+    // gets the polyharmonic spline, which continues the ring with the least bending. Measured:
+    // 0.23 spacings (0.30 beyond half depth); one quadric and local quadrics on the coarse
+    // levels give 0.085 (0.14) on this clean, slowly varying surface, and up to 5x the spline's
+    // error on the scans' large holes (docs/decisions.md, "The smooth patch's base").
+    HolePatchStats tongue;
+    fill(tongueWithoutItsTip(), &tongue);
+    EXPECT_EQ(tongue.shape, "quadric");
+    EXPECT_LT(tongue.quadricResidual, 0.05);
+    auto swell = [](double x, double y) { return 6.0 * std::sin(x / 12.0) * std::cos(y / 15.0); };
+    const HoledCloud cloud = fieldWithHole(swell, 18, 18);
+    HolePatchStats stats;
+    const ResampledPatch patch = fill(cloud, &stats);
+    ASSERT_GT(patch.points.rows(), 0);
+    double mean = 0, deep = 0, deepCount = 0;
+    for (Eigen::Index i = 0; i < patch.points.rows(); ++i) {
+        const double x = patch.points(i, 0), y = patch.points(i, 1);
+        const double error = std::abs(patch.points(i, 2) - swell(x, y)) / cloud.spacing;
+        mean += error / double(patch.points.rows());
+        if (std::hypot(x, y) < 9.0) deep += error, deepCount += 1;  // beyond half depth
+    }
+    deep /= std::max(1.0, deepCount);
+    std::printf(
+        "swell: shape %s, region %.2f spacings from one quadric; error %.3f spacings, %.3f beyond half depth, "
+        "coverage %.3f\n",
+        stats.shape.c_str(), stats.quadricResidual, mean, deep, check(cloud, patch).coverage);
+    EXPECT_EQ(stats.shape, "spline");
+    EXPECT_GT(stats.quadricResidual, 0.5);
+    EXPECT_LT(mean, 0.3);
+    EXPECT_LT(deep, 1.5 * 0.3);  // within 1.5x the whole patch's bound beyond half depth
+    EXPECT_GE(check(cloud, patch).coverage, 0.98);
+}
+
 TEST(SmoothCompletion, HoleAcrossACreaseRoundsItWithoutStraySheets) {
     // A convex right-angled edge (the bunny's flat base meeting its body): the floor z = 0
     // (x < 0, facing down) and the wall x = 0 (z > 0, facing +x), with a hole 9 spacings in

@@ -114,6 +114,29 @@ def test_the_blender_script_shows_the_registry():
 
 
 @needs_cli
+def test_the_command_line_says_how_each_patch_carries_the_shape(tmp_path):
+    # `mend fill` prints, per filled hole, whether one quadric or the polyharmonic spline carries
+    # the shape across it and the region's distance to one quadric, as the API's shape_reason.
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    import bad_input_corpus as corpus  # noqa: PLC0415
+
+    case = corpus.sphere_with_hole()
+    source = tmp_path / "in.ply"
+    corpus.write_cloud_ply(source, case)
+    run = subprocess.run([str(CLI), "fill", str(source), "-o", str(tmp_path / "out.ply"), "-q", "--detail", "off"],
+                         capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stderr
+    lines = [line for line in run.stdout.splitlines() if line.startswith("shape of hole")]
+    result = mend.fill_holes(case["positions"], case["normals"], detail=False)
+    assert result.holes and len(lines) == len(result.holes), run.stdout
+    for hole in result.holes:
+        assert hole["shape"] in ("quadric", "spline", "local"), hole["shape"]
+        assert f"shape of hole {hole['id']}: {hole['shape_reason']}" in lines, run.stdout
+    # A sphere is a quadric: its hole is continued with one (the region within 0.5 spacings of it).
+    assert all(hole["shape"] == "quadric" and 0 <= hole["quadric_residual"] <= 0.5 for hole in result.holes)
+
+
+@needs_cli
 def test_the_command_line_says_each_holes_detail_amplitude_and_why(tmp_path):
     # `mend fill` prints, per hole with detail, the amplitude chosen and why (relief measured, or
     # none), as the API's detail_amplitude gives it for the same cloud.

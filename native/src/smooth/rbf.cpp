@@ -58,6 +58,18 @@ constexpr double kRegularization = 1e-9;
 constexpr double kQuadricRidge = 1e-6;
 // Iteration cap of the conjugate-gradient fallback for a near-singular level.
 constexpr int kMaxConjugateGradientIterations = 1000;
+// The base's centres: one per grid cell, the cell the smallest that keeps them at most
+// kBaseCenters (a dense system of 3 kBaseCenters + 10 unknowns) and at least kBaseCell
+// spacings, so that a small hole's base stays cheap.
+constexpr std::size_t kBaseCenters = 400;
+constexpr double kBaseCell = 2.0;
+// Offset of the base's off-surface conditions along the normals, in spacings.
+constexpr double kBaseOffset = 1.0;
+// A region whose points lie within this RMS distance (in spacings) of the quadric closest to
+// them (RegionQuadric::fitZeroSet) is a quadric surface under relief of half a spacing at most:
+// it is continued with one quadric (RegionQuadric::fit, the coarsest level's shared local
+// function), which holds it exactly across any hole; farther, with the polyharmonic base.
+constexpr double kQuadricRingResidual = 0.5;
 
 /// One algebraic quadric for the whole region, f(x) = c + b.y + y^T A y with y = (x - origin) /
 /// scale, fitted by least squares to f(p_i) = 0 and grad f(p_i) = n_i (the normal rows fix f's
@@ -76,6 +88,54 @@ struct RegionQuadric {
         const Eigen::Vector3d Ay = A * y;
         if (gradient) *gradient = b + 2.0 * Ay;
         return scale * (c + b.dot(y) + y.dot(Ay));
+    }
+
+    /// RMS over the points of their first-order distance to the quadric, |f| / |grad f|.
+    double ringResidual(const RowMatrixX3f& points) const {
+        double sum = 0;
+        for (Eigen::Index i = 0; i < points.rows(); ++i) {
+            Eigen::Vector3d gradient;
+            const double f = value(points.row(i).cast<double>().transpose(), &gradient);
+            const double d = f / std::max(gradient.norm(), 1e-12);
+            sum += d * d;
+        }
+        return std::sqrt(sum / double(std::max<Eigen::Index>(points.rows(), 1)));
+    }
+
+    /// The quadric whose zero set passes closest to the points: least squares of f(p_i) = 0 under
+    /// the single normalisation mean_i (grad f(p_i) . n_i) = 1, so that an exact quadric surface is
+    /// fitted exactly whatever its gradient's variation (the fit above trades f = 0 against
+    /// grad f = n). Used to measure how well one quadric explains the region.
+    static std::optional<RegionQuadric> fitZeroSet(const RowMatrixX3f& points, const RowMatrixX3f& normals) {
+        const Eigen::Index n = points.rows();
+        if (n < 10) return std::nullopt;
+        RegionQuadric q;
+        q.origin = points.cast<double>().colwise().mean().transpose();
+        q.scale = std::max(1e-30, (points.cast<double>().rowwise() - q.origin.transpose()).rowwise().norm().maxCoeff());
+        Eigen::Matrix<double, 10, 10> normalMatrix = Eigen::Matrix<double, 10, 10>::Zero();
+        Eigen::Matrix<double, 10, 1> along = Eigen::Matrix<double, 10, 1>::Zero();
+        for (Eigen::Index i = 0; i < n; ++i) {
+            const Eigen::Vector3d y = (points.row(i).cast<double>().transpose() - q.origin) / q.scale;
+            const Eigen::Vector3d m = normals.row(i).cast<double>().transpose();
+            Eigen::Matrix<double, 10, 1> row, derivative;
+            row << 1, y.x(), y.y(), y.z(), y.x() * y.x(), y.y() * y.y(), y.z() * y.z(), 2 * y.x() * y.y(),
+                2 * y.x() * y.z(), 2 * y.y() * y.z();
+            derivative << 0, m.x(), m.y(), m.z(), 2 * y.x() * m.x(), 2 * y.y() * m.y(), 2 * y.z() * m.z(),
+                2 * (y.y() * m.x() + y.x() * m.y()), 2 * (y.z() * m.x() + y.x() * m.z()),
+                2 * (y.z() * m.y() + y.y() * m.z());
+            normalMatrix += row * row.transpose();
+            along += derivative / double(n);
+        }
+        normalMatrix.diagonal().array() += 1e-12 * std::max(1e-30, normalMatrix.trace() / 10);
+        const Eigen::LDLT<Eigen::Matrix<double, 10, 10>> solver(normalMatrix);
+        Eigen::Matrix<double, 10, 1> x = solver.solve(along);
+        const double norm = along.dot(x);
+        if (solver.info() != Eigen::Success || !x.allFinite() || !(std::abs(norm) > 0)) return std::nullopt;
+        x /= norm;
+        q.c = x[0];
+        q.b = x.segment<3>(1);
+        q.A << x[4], x[7], x[8], x[7], x[5], x[9], x[8], x[9], x[6];
+        return q;
     }
 
     static std::optional<RegionQuadric> fit(const RowMatrixX3f& points, const RowMatrixX3f& normals) {
@@ -115,15 +175,103 @@ struct RegionQuadric {
 
 }  // namespace
 
+/// The base f_0 of a fit with more than one level: a polyharmonic spline over the region,
+/// f_0(x) = sum_i w_i |x - c_i| + p(x) with p a quadratic polynomial, that is 0 at a subsample
+/// of the points and +-d at those points moved by +-d along their normals (d = kBaseOffset
+/// spacings; Carr et al. 2001, "Reconstruction and representation of 3D objects with radial
+/// basis functions"). |x| is the biharmonic kernel in 3D: the spline is the interpolant of least
+/// bending energy, so across a hole it continues the ring with the least curvature change
+/// instead of extrapolating one shape; the quadratic part holds planes, spheres and cylinders.
+/// In scaled coordinates y = (x - origin) / scale; f_0 is in length units, about a signed
+/// distance near the points.
+struct MultiLevelRbf::Base {
+    Eigen::Vector3d origin = Eigen::Vector3d::Zero();
+    double scale = 1;
+    std::vector<Eigen::Vector3d> centers;
+    Eigen::VectorXd weights;
+    Eigen::Matrix<double, 10, 1> poly = Eigen::Matrix<double, 10, 1>::Zero();
+
+    static Eigen::Matrix<double, 10, 1> monomials(const Eigen::Vector3d& y) {
+        Eigen::Matrix<double, 10, 1> m;
+        m << 1, y.x(), y.y(), y.z(), y.x() * y.x(), y.y() * y.y(), y.z() * y.z(), y.x() * y.y(), y.x() * y.z(),
+            y.y() * y.z();
+        return m;
+    }
+
+    double value(const Eigen::Vector3d& x, Eigen::Vector3d* gradient) const {
+        const Eigen::Vector3d y = (x - origin) / scale;
+        double f = poly.dot(monomials(y));
+        Eigen::Vector3d g(poly[1] + 2 * poly[4] * y.x() + poly[7] * y.y() + poly[8] * y.z(),
+                          poly[2] + 2 * poly[5] * y.y() + poly[7] * y.x() + poly[9] * y.z(),
+                          poly[3] + 2 * poly[6] * y.z() + poly[8] * y.x() + poly[9] * y.y());
+        for (std::size_t i = 0; i < centers.size(); ++i) {
+            const Eigen::Vector3d d = y - centers[i];
+            const double r = d.norm();
+            const double w = weights[static_cast<Eigen::Index>(i)];
+            f += w * r;
+            if (gradient && r > 0) g += (w / r) * d;
+        }
+        if (gradient) *gradient = g;  // d(scale f(y)) / dx = df / dy
+        return scale * f;
+    }
+
+    /// Fitted to `chosen` points; null when they are too few or the system is singular.
+    static std::unique_ptr<Base> fit(const RowMatrixX3f& points, const RowMatrixX3f& normals,
+                                     const std::vector<PointIndex>& chosen, double offset) {
+        if (chosen.size() < 10) return nullptr;
+        auto b = std::make_unique<Base>();
+        Eigen::Vector3d lower = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
+        Eigen::Vector3d upper = -lower;
+        for (PointIndex i : chosen) {
+            lower = lower.cwiseMin(points.row(i).cast<double>().transpose());
+            upper = upper.cwiseMax(points.row(i).cast<double>().transpose());
+        }
+        b->origin = 0.5 * (lower + upper);
+        b->scale = std::max(1e-30, 0.5 * (upper - lower).norm());
+        const double d = offset / b->scale;
+        std::vector<double> targets;
+        for (PointIndex i : chosen) {
+            const Eigen::Vector3d y = (points.row(i).cast<double>().transpose() - b->origin) / b->scale;
+            Eigen::Vector3d n = normals.row(i).cast<double>().transpose();
+            if (!(n.norm() > 0)) continue;
+            n.normalize();
+            for (double t : {0.0, d, -d}) b->centers.push_back(y + t * n), targets.push_back(t);
+        }
+        const Eigen::Index c = static_cast<Eigen::Index>(b->centers.size());
+        if (c < 30) return nullptr;
+        Eigen::MatrixXd system = Eigen::MatrixXd::Zero(c + 10, c + 10);
+        Eigen::VectorXd rhs = Eigen::VectorXd::Zero(c + 10);
+        for (Eigen::Index i = 0; i < c; ++i) {
+            const Eigen::Vector3d& yi = b->centers[static_cast<std::size_t>(i)];
+            for (Eigen::Index j = 0; j < i; ++j)
+                system(i, j) = system(j, i) = (yi - b->centers[static_cast<std::size_t>(j)]).norm();
+            system.block<1, 10>(i, c) = monomials(yi).transpose();
+            system.block<10, 1>(c, i) = monomials(yi);
+            rhs[i] = targets[static_cast<std::size_t>(i)];
+        }
+        const Eigen::VectorXd x = system.partialPivLu().solve(rhs);
+        if (!x.allFinite()) return nullptr;
+        b->weights = x.head(c);
+        b->poly = x.tail<10>();
+        return b;
+    }
+};
+
 struct MultiLevelRbf::Level {
     double support = 0;
     std::vector<Center> centers;
-    /// When set, every centre's local function is this one (the coarsest level of a fit with
-    /// more than one level); the centres then carry only their lambda.
+    /// When set, every centre's local function is this one (the coarsest level of a fit on
+    /// one region quadric); the centres then carry only their lambda.
     std::optional<RegionQuadric> shared;
+    /// The levels above the finest of a fit on a base: no local functions, the centres carry
+    /// only their lambda (they interpolate the residual of the base and the coarser levels).
+    bool plain = false;
 
     double local(const Center& c, const Eigen::Vector3d& x, Eigen::Vector3d* gradient) const {
-        return shared ? shared->value(x, gradient) : c.local(x, gradient);
+        if (shared) return shared->value(x, gradient);
+        if (!plain) return c.local(x, gradient);
+        if (gradient) gradient->setZero();
+        return 0.0;
     }
     std::unique_ptr<KdTree> tree;
     double residual = 0;
@@ -178,6 +326,7 @@ std::size_t MultiLevelRbf::centers(int level) const {
     return levels_.at(static_cast<std::size_t>(level))->centers.size();
 }
 double MultiLevelRbf::residual(int level) const { return levels_.at(static_cast<std::size_t>(level))->residual; }
+bool MultiLevelRbf::hasBase() const { return base_ != nullptr; }
 
 void MultiLevelRbf::evaluate(PointsRef queries, std::vector<float>& values, RowMatrixX3f* gradients) const {
     const std::size_t count = static_cast<std::size_t>(queries.rows());
@@ -187,6 +336,17 @@ void MultiLevelRbf::evaluate(PointsRef queries, std::vector<float>& values, RowM
     for (std::size_t first = 0; first < count; first += kQueryBlock) {
         const std::size_t rows = std::min(kQueryBlock, count - first);
         const auto block = queries.middleRows(static_cast<Eigen::Index>(first), static_cast<Eigen::Index>(rows));
+        if (base_)
+            tbb::parallel_for(tbb::blocked_range<std::size_t>(0, rows, 64), [&](const auto& range) {
+                for (std::size_t q = range.begin(); q != range.end(); ++q) {
+                    const Eigen::Index row = static_cast<Eigen::Index>(first + q);
+                    Eigen::Vector3d gradient;
+                    values[first + q] = static_cast<float>(
+                        base_->value(block.row(static_cast<Eigen::Index>(q)).cast<double>().transpose(),
+                                     gradients ? &gradient : nullptr));
+                    if (gradients) gradients->row(row) = gradient.cast<float>().transpose();
+                }
+            });
         for (const auto& level : levels_) {
             const Neighborhoods neighbors = level->tree->radius(block, static_cast<float>(level->support));
             level->accumulate(block, neighbors, values.data(), gradients ? gradients->data() : nullptr, first);
@@ -237,6 +397,21 @@ std::vector<PointIndex> chooseCenters(const RowMatrixX3f& points, const Eigen::V
         chosen.push_back(best);
     }
     std::sort(chosen.begin(), chosen.end());
+    return chosen;
+}
+
+/// The base's centres: chooseCenters' cells, the smallest cell (shrinking by 1.25 from a quarter
+/// of the diagonal, not below kBaseCell spacings) that keeps at most kBaseCenters.
+std::vector<PointIndex> chooseBaseCenters(const RowMatrixX3f& points, const Eigen::Vector3f& lower, double diagonal,
+                                          double spacing) {
+    double cell = std::max(0.25 * diagonal, kBaseCell * spacing);
+    std::vector<PointIndex> chosen = chooseCenters(points, lower, cell * kCellsPerSupport, false);
+    while (cell / 1.25 >= kBaseCell * spacing) {
+        cell /= 1.25;
+        std::vector<PointIndex> finer = chooseCenters(points, lower, cell * kCellsPerSupport, false);
+        if (finer.size() > kBaseCenters) break;
+        chosen = std::move(finer);
+    }
     return chosen;
 }
 
@@ -329,8 +504,16 @@ MultiLevelRbf MultiLevelRbf::fit(const RowMatrixX3f& points, const RowMatrixX3f&
     if (levelCount == 1) coarsest = std::max(coarsest, finest);
 
     const KdTree allPoints(points);
-    const std::optional<RegionQuadric> regionQuadric = RegionQuadric::fit(points, normals);
     MultiLevelRbf rbf;
+    // One quadric where it explains the region, else the spline (see kQuadricRingResidual).
+    const std::optional<RegionQuadric> regionQuadric =
+        levelCount > 1 ? RegionQuadric::fit(points, normals) : std::nullopt;
+    const std::optional<RegionQuadric> zeroSet =
+        levelCount > 1 ? RegionQuadric::fitZeroSet(points, normals) : std::nullopt;
+    if (zeroSet) rbf.quadricResidual_ = zeroSet->ringResidual(points);
+    if (levelCount > 1 && !(regionQuadric && zeroSet && rbf.quadricResidual_ <= kQuadricRingResidual * spacing))
+        rbf.base_ =
+            Base::fit(points, normals, chooseBaseCenters(points, lower, diagonal, spacing), kBaseOffset * spacing);
     for (int k = 0; k < levelCount; ++k) {
         throwIfInterrupted(interrupter, 100 * k / levelCount);
         auto level = std::make_unique<Level>();
@@ -342,12 +525,15 @@ MultiLevelRbf MultiLevelRbf::fit(const RowMatrixX3f& points, const RowMatrixX3f&
         for (std::size_t i = 0; i < m; ++i) centerPoints.row(static_cast<Eigen::Index>(i)) = points.row(chosen[i]);
 
         level->centers.resize(m);
-        if (k == 0 && levelCount > 1) level->shared = regionQuadric;
-        const Neighborhoods support = allPoints.radius(centerPoints, static_cast<float>(s));
+        level->plain = rbf.base_ && k < levelCount - 1;
+        if (k == 0 && !rbf.base_) level->shared = regionQuadric;
+        const Neighborhoods support =
+            level->plain ? Neighborhoods{} : allPoints.radius(centerPoints, static_cast<float>(s));
         tbb::parallel_for(std::size_t(0), m, [&](std::size_t i) {
             Center& c = level->centers[i];
             c.position = centerPoints.row(static_cast<Eigen::Index>(i)).cast<double>().transpose();
-            fitCenterQuadric(c, normals.row(chosen[i]).cast<double>().transpose(), points, normals, support, i, s);
+            if (!level->plain)
+                fitCenterQuadric(c, normals.row(chosen[i]).cast<double>().transpose(), points, normals, support, i, s);
         });
         level->tree = std::make_unique<KdTree>(centerPoints);
 

@@ -9,6 +9,7 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <exception>
 #include <memory>
 
@@ -84,6 +85,16 @@ HoleCompletion completeHole(const KdTree& tree, const RowMatrixX3f& normals, con
     out.rbfLevels = surface.levels();
     out.rbfCenters = 0;
     for (int level = 0; level < surface.levels(); ++level) out.rbfCenters += surface.centers(level);
+    out.shape = surface.hasBase() ? "spline" : surface.levels() > 1 ? "quadric" : "local";
+    out.quadricResidual = surface.quadricResidual() >= 0 ? surface.quadricResidual() / region.spacing : -1.0;
+    if (out.shape == "local") {
+        out.shapeReason = "local quadrics (the region lies within one finest support)";
+    } else {
+        char text[160];
+        std::snprintf(text, sizeof text, "%s (the region lies %.2f spacings RMS from one quadric)",
+                      out.shape == "spline" ? "polyharmonic spline" : "one quadric", out.quadricResidual);
+        out.shapeReason = text;
+    }
 
     start = std::chrono::steady_clock::now();
     ResampleOptions resample = options.resample;

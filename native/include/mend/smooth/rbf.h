@@ -27,16 +27,24 @@ struct RbfOptions {
     double coarseRegularization = 0.0;
 };
 
-/// The fitted implicit f = f_0 + o_1 + ... + o_M (f_0 = 0): negative below the surface
-/// (against the normals), positive above. The coarsest support is s_1 = 0.75 L_B (L_B the
-/// diagonal of the points' bounding box, as in Ohtake), s_{k+1} = s_k / 2, at most 12 levels;
-/// a level's centres are one point per grid cell of s_k / 3. The local function of a centre is
-/// its height above a quadric A u^2 + 2B uv + C v^2 + D u + E v + F in its normal frame,
-/// fitted (weighted by phi) to the points within s_k that face its way: Ohtake's form has no
-/// linear and constant terms, but on scanned detail a rim point's normal is its bump's,
-/// tilted up to 30 degrees, and a quadric forced tangent to it tilts the patch. The coarsest
-/// level's centres share one algebraic quadric of the whole region, which averages the rim's
-/// detail out and holds spheres, cylinders and saddles exactly.
+/// The fitted implicit f = f_0 + o_1 + ... + o_M: negative below the surface (against the
+/// normals), positive above. The coarsest support is s_1 = 0.75 L_B (L_B the diagonal of the
+/// points' bounding box, as in Ohtake), s_{k+1} = s_k / 2, at most 12 levels; a level's centres
+/// are one point per grid cell of s_k / 3. The local function of a centre is its height above
+/// a quadric A u^2 + 2B uv + C v^2 + D u + E v + F in its normal frame, fitted (weighted by phi)
+/// to the points within s_k that face its way: Ohtake's form has no linear and constant terms,
+/// but on scanned detail a rim point's normal is its bump's, tilted up to 30 degrees, and a
+/// quadric forced tangent to it tilts the patch. What carries the shape across the hole, where
+/// only the coarse levels reach, depends on the region (more than one level):
+/// - a quadric surface (the points within half a spacing RMS of one quadric): f_0 = 0 and the
+///   coarsest level's centres share one algebraic quadric of the whole region, which holds
+///   spheres, cylinders, ellipsoids and saddles exactly;
+/// - any other shape: f_0 is a polyharmonic spline (|x| kernel and a quadratic polynomial) over
+///   at most 400 of the points with off-surface conditions one spacing along their normals,
+///   the interpolant of least bending, and the levels above the finest carry only lambda (they
+///   interpolate what f_0 leaves at the points); the finest keeps its local quadrics, so the
+///   patch meets the rim with the rim's relief.
+/// A single-level fit (a region within one finest support) has f_0 = 0 and the local quadrics.
 /// Built once, evaluated at many points; evaluation is const and thread-safe.
 class MultiLevelRbf {
   public:
@@ -68,9 +76,17 @@ class MultiLevelRbf {
     std::size_t centers(int level) const;  ///< |P_k|
     /// Largest |f(p_i)| / s_k over level k's own centres after that level (a fit check).
     double residual(int level) const;
+    /// Whether f_0 is the polyharmonic spline (false: f_0 = 0, a single level or a quadric region).
+    bool hasBase() const;
+    /// RMS distance of the points to the quadric closest to them (length units; -1 when not
+    /// measured: a single-level fit). The choice between one quadric and the spline.
+    double quadricResidual() const { return quadricResidual_; }
 
   private:
+    struct Base;
     struct Level;
+    std::unique_ptr<Base> base_;  ///< f_0: null = 0 (a single-level fit)
+    double quadricResidual_ = -1;
     std::vector<std::unique_ptr<Level>> levels_;
 };
 

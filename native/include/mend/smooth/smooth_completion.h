@@ -43,7 +43,13 @@ struct HolePatchStats {
     double shapeRatio = 0;            ///< see SmoothCompletionOptions::shapeRegularization (0: not measured)
     double coarseRegularization = 0;  ///< what the coarser RBF levels got
     int rbfLevels = 0;
-    std::size_t rbfCenters = 0;                                     ///< sum over levels
+    std::size_t rbfCenters = 0;  ///< sum over levels
+    /// How the patch's shape is carried across the hole (MultiLevelRbf): "quadric" (the region
+    /// lies within half a spacing of one quadric) or "spline" (the polyharmonic base); "local"
+    /// for a single-level fit. quadricResidual: the region's RMS distance to that quadric, in
+    /// spacings (-1: not measured); shapeReason says both in words.
+    std::string shape, shapeReason;
+    double quadricResidual = -1;
     std::size_t voxels = 0;                                         ///< narrow-band voxels evaluated
     double regionSeconds = 0, rbfSeconds = 0, resampleSeconds = 0;  ///< wall time per stage
     std::string error;                                              ///< empty, or why the hole was left unfilled
