@@ -113,19 +113,26 @@ def test_the_blender_script_shows_the_registry():
             assert tuple(action.choices) == tuple(entry["choices"])
 
 
-@needs_cli
-def test_the_command_line_says_how_each_patch_carries_the_shape(tmp_path):
-    # `mend fill` prints, per filled hole, whether one quadric or the polyharmonic spline carries
-    # the shape across it and the region's distance to one quadric, as the API's shape_reason.
+def _fill_the_corpus_sphere(tmp_path, *flags):
+    """The bad-input corpus's sphere with a hole, filled by `mend fill -q` with these flags:
+    (the case, the finished process)."""
     sys.path.insert(0, str(Path(__file__).resolve().parent))
     import bad_input_corpus as corpus  # noqa: PLC0415
 
     case = corpus.sphere_with_hole()
     source = tmp_path / "in.ply"
     corpus.write_cloud_ply(source, case)
-    run = subprocess.run([str(CLI), "fill", str(source), "-o", str(tmp_path / "out.ply"), "-q", "--detail", "off"],
+    run = subprocess.run([str(CLI), "fill", str(source), "-o", str(tmp_path / "out.ply"), "-q", *flags],
                          capture_output=True, text=True, timeout=300)
     assert run.returncode == 0, run.stderr
+    return case, run
+
+
+@needs_cli
+def test_the_command_line_says_how_each_patch_carries_the_shape(tmp_path):
+    # `mend fill` prints, per filled hole, whether one quadric or the polyharmonic spline carries
+    # the shape across it and the region's distance to one quadric, as the API's shape_reason.
+    case, run = _fill_the_corpus_sphere(tmp_path, "--detail", "off")
     lines = [line for line in run.stdout.splitlines() if line.startswith("shape of hole")]
     result = mend.fill_holes(case["positions"], case["normals"], detail=False)
     assert result.holes and len(lines) == len(result.holes), run.stdout
@@ -140,15 +147,7 @@ def test_the_command_line_says_how_each_patch_carries_the_shape(tmp_path):
 def test_the_command_line_says_each_holes_detail_amplitude_and_why(tmp_path):
     # `mend fill` prints, per hole with detail, the amplitude chosen and why (relief measured, or
     # none), as the API's detail_amplitude gives it for the same cloud.
-    sys.path.insert(0, str(Path(__file__).resolve().parent))
-    import bad_input_corpus as corpus  # noqa: PLC0415
-
-    case = corpus.sphere_with_hole()
-    source = tmp_path / "in.ply"
-    corpus.write_cloud_ply(source, case)
-    run = subprocess.run([str(CLI), "fill", str(source), "-o", str(tmp_path / "out.ply"), "-q"],
-                         capture_output=True, text=True, timeout=300)
-    assert run.returncode == 0, run.stderr
+    case, run = _fill_the_corpus_sphere(tmp_path)
     lines = [line for line in run.stdout.splitlines() if line.startswith("detail of hole")]
     result = mend.fill_holes(case["positions"], case["normals"])
     detailed = [hole for hole in result.holes if hole["detail"]]

@@ -102,6 +102,28 @@ struct RegionQuadric {
         return std::sqrt(sum / double(std::max<Eigen::Index>(points.rows(), 1)));
     }
 
+    /// Origin (centroid) and scale (largest distance from it) of the points' coordinates.
+    static RegionQuadric framed(const RowMatrixX3f& points) {
+        RegionQuadric q;
+        q.origin = points.cast<double>().colwise().mean().transpose();
+        q.scale = std::max(1e-30, (points.cast<double>().rowwise() - q.origin.transpose()).rowwise().norm().maxCoeff());
+        return q;
+    }
+
+    /// The ten monomials of f at scaled coordinates y (unknowns: c, b, A's xx yy zz xy xz yz).
+    static Eigen::Matrix<double, 10, 1> terms(const Eigen::Vector3d& y) {
+        Eigen::Matrix<double, 10, 1> row;
+        row << 1, y.x(), y.y(), y.z(), y.x() * y.x(), y.y() * y.y(), y.z() * y.z(), 2 * y.x() * y.y(),
+            2 * y.x() * y.z(), 2 * y.y() * y.z();
+        return row;
+    }
+
+    void setCoefficients(const Eigen::Matrix<double, 10, 1>& x) {
+        c = x[0];
+        b = x.segment<3>(1);
+        A << x[4], x[7], x[8], x[7], x[5], x[9], x[8], x[9], x[6];
+    }
+
     /// The quadric whose zero set passes closest to the points: least squares of f(p_i) = 0 under
     /// the single normalisation mean_i (grad f(p_i) . n_i) = 1, so that an exact quadric surface is
     /// fitted exactly whatever its gradient's variation (the fit above trades f = 0 against
@@ -109,17 +131,14 @@ struct RegionQuadric {
     static std::optional<RegionQuadric> fitZeroSet(const RowMatrixX3f& points, const RowMatrixX3f& normals) {
         const Eigen::Index n = points.rows();
         if (n < 10) return std::nullopt;
-        RegionQuadric q;
-        q.origin = points.cast<double>().colwise().mean().transpose();
-        q.scale = std::max(1e-30, (points.cast<double>().rowwise() - q.origin.transpose()).rowwise().norm().maxCoeff());
+        RegionQuadric q = framed(points);
         Eigen::Matrix<double, 10, 10> normalMatrix = Eigen::Matrix<double, 10, 10>::Zero();
         Eigen::Matrix<double, 10, 1> along = Eigen::Matrix<double, 10, 1>::Zero();
         for (Eigen::Index i = 0; i < n; ++i) {
             const Eigen::Vector3d y = (points.row(i).cast<double>().transpose() - q.origin) / q.scale;
             const Eigen::Vector3d m = normals.row(i).cast<double>().transpose();
-            Eigen::Matrix<double, 10, 1> row, derivative;
-            row << 1, y.x(), y.y(), y.z(), y.x() * y.x(), y.y() * y.y(), y.z() * y.z(), 2 * y.x() * y.y(),
-                2 * y.x() * y.z(), 2 * y.y() * y.z();
+            const Eigen::Matrix<double, 10, 1> row = terms(y);
+            Eigen::Matrix<double, 10, 1> derivative;
             derivative << 0, m.x(), m.y(), m.z(), 2 * y.x() * m.x(), 2 * y.y() * m.y(), 2 * y.z() * m.z(),
                 2 * (y.y() * m.x() + y.x() * m.y()), 2 * (y.z() * m.x() + y.x() * m.z()),
                 2 * (y.z() * m.y() + y.y() * m.z());
@@ -131,28 +150,20 @@ struct RegionQuadric {
         Eigen::Matrix<double, 10, 1> x = solver.solve(along);
         const double norm = along.dot(x);
         if (solver.info() != Eigen::Success || !x.allFinite() || !(std::abs(norm) > 0)) return std::nullopt;
-        x /= norm;
-        q.c = x[0];
-        q.b = x.segment<3>(1);
-        q.A << x[4], x[7], x[8], x[7], x[5], x[9], x[8], x[9], x[6];
+        q.setCoefficients(x / norm);
         return q;
     }
 
     static std::optional<RegionQuadric> fit(const RowMatrixX3f& points, const RowMatrixX3f& normals) {
         const Eigen::Index n = points.rows();
         if (n < 10) return std::nullopt;
-        RegionQuadric q;
-        q.origin = points.cast<double>().colwise().mean().transpose();
-        q.scale = std::max(1e-30, (points.cast<double>().rowwise() - q.origin.transpose()).rowwise().norm().maxCoeff());
-        // Unknowns: c, b (3), A's xx yy zz xy xz yz.
+        RegionQuadric q = framed(points);
         Eigen::Matrix<double, 10, 10> normalMatrix = Eigen::Matrix<double, 10, 10>::Zero();
         Eigen::Matrix<double, 10, 1> rhs = Eigen::Matrix<double, 10, 1>::Zero();
         for (Eigen::Index i = 0; i < n; ++i) {
             const Eigen::Vector3d y = (points.row(i).cast<double>().transpose() - q.origin) / q.scale;
             const Eigen::Vector3d normal = normals.row(i).cast<double>().transpose();
-            Eigen::Matrix<double, 10, 1> row;
-            row << 1, y.x(), y.y(), y.z(), y.x() * y.x(), y.y() * y.y(), y.z() * y.z(), 2 * y.x() * y.y(),
-                2 * y.x() * y.z(), 2 * y.y() * y.z();
+            const Eigen::Matrix<double, 10, 1> row = terms(y);
             normalMatrix += row * row.transpose();
             // grad f = b + 2 A y, one row per axis
             const Eigen::Matrix<double, 3, 10> gradientRows =
@@ -166,9 +177,7 @@ struct RegionQuadric {
         const Eigen::LDLT<Eigen::Matrix<double, 10, 10>> solver(normalMatrix);
         const Eigen::Matrix<double, 10, 1> x = solver.solve(rhs);
         if (solver.info() != Eigen::Success || !x.allFinite()) return std::nullopt;
-        q.c = x[0];
-        q.b = x.segment<3>(1);
-        q.A << x[4], x[7], x[8], x[7], x[5], x[9], x[8], x[9], x[6];
+        q.setCoefficients(x);
         return q;
     }
 };
