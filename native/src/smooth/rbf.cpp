@@ -259,7 +259,8 @@ struct MultiLevelRbf::Base {
             rhs[i] = targets[static_cast<std::size_t>(i)];
         }
         const Eigen::VectorXd x = system.partialPivLu().solve(rhs);
-        if (!x.allFinite()) return nullptr;
+        // A near-singular system (centres that almost coincide) gives huge weights: no base then.
+        if (!x.allFinite() || !((system * x - rhs).norm() <= 1e-6 * (1.0 + rhs.norm()))) return nullptr;
         b->weights = x.head(c);
         b->poly = x.tail<10>();
         return b;
