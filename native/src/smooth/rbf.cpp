@@ -258,11 +258,25 @@ struct MultiLevelRbf::Base {
             system.block<10, 1>(c, i) = monomials(yi);
             rhs[i] = targets[static_cast<std::size_t>(i)];
         }
-        const Eigen::VectorXd x = system.partialPivLu().solve(rhs);
-        // A near-singular system (centres that almost coincide) gives huge weights: no base then.
-        if (!x.allFinite() || !((system * x - rhs).norm() <= 1e-6 * (1.0 + rhs.norm()))) return nullptr;
+        // Decomposed in place: the system is the largest block of a hole's fit (up to 11 MB).
+        const Eigen::PartialPivLU<Eigen::Ref<Eigen::MatrixXd>> lu(system);
+        const Eigen::VectorXd x = lu.solve(rhs);
+        if (!x.allFinite()) return nullptr;
         b->weights = x.head(c);
         b->poly = x.tail<10>();
+        // A near-singular system (centres that almost coincide) gives huge weights: no base then.
+        // The residual is recomputed from the centres (the system holds its LU factors now).
+        double residual2 = 0;
+        Eigen::Matrix<double, 10, 1> moments = Eigen::Matrix<double, 10, 1>::Zero();
+        for (Eigen::Index i = 0; i < c; ++i) {
+            const Eigen::Vector3d& yi = b->centers[static_cast<std::size_t>(i)];
+            double f = b->poly.dot(monomials(yi));
+            for (Eigen::Index j = 0; j < c; ++j)
+                f += b->weights[j] * (yi - b->centers[static_cast<std::size_t>(j)]).norm();
+            residual2 += (f - rhs[i]) * (f - rhs[i]);
+            moments += b->weights[i] * monomials(yi);
+        }
+        if (!(std::sqrt(residual2 + moments.squaredNorm()) <= 1e-6 * (1.0 + rhs.norm()))) return nullptr;
         return b;
     }
 };
