@@ -91,7 +91,7 @@ struct RegionQuadric {
     }
 
     /// RMS over the points of their first-order distance to the quadric, |f| / |grad f|.
-    double ringResidual(const RowMatrixX3f& points) const {
+    double rmsDistance(const RowMatrixX3f& points) const {
         double sum = 0;
         for (Eigen::Index i = 0; i < points.rows(); ++i) {
             Eigen::Vector3d gradient;
@@ -191,28 +191,17 @@ struct RegionQuadric {
 /// basis functions"). |x| is the biharmonic kernel in 3D: the spline is the interpolant of least
 /// bending energy, so across a hole it continues the ring with the least curvature change
 /// instead of extrapolating one shape; the quadratic part holds planes, spheres and cylinders.
-/// In scaled coordinates y = (x - origin) / scale; f_0 is in length units, about a signed
-/// distance near the points.
+/// In scaled coordinates y = (x - origin) / scale (the polynomial's own frame); f_0 is in length
+/// units, about a signed distance near the points.
 struct MultiLevelRbf::Base {
-    Eigen::Vector3d origin = Eigen::Vector3d::Zero();
-    double scale = 1;
-    std::vector<Eigen::Vector3d> centers;
+    RegionQuadric polynomial;              ///< p, and the frame of the centres
+    std::vector<Eigen::Vector3d> centers;  ///< scaled coordinates
     Eigen::VectorXd weights;
-    Eigen::Matrix<double, 10, 1> poly = Eigen::Matrix<double, 10, 1>::Zero();
-
-    static Eigen::Matrix<double, 10, 1> monomials(const Eigen::Vector3d& y) {
-        Eigen::Matrix<double, 10, 1> m;
-        m << 1, y.x(), y.y(), y.z(), y.x() * y.x(), y.y() * y.y(), y.z() * y.z(), y.x() * y.y(), y.x() * y.z(),
-            y.y() * y.z();
-        return m;
-    }
 
     double value(const Eigen::Vector3d& x, Eigen::Vector3d* gradient) const {
-        const Eigen::Vector3d y = (x - origin) / scale;
-        double f = poly.dot(monomials(y));
-        Eigen::Vector3d g(poly[1] + 2 * poly[4] * y.x() + poly[7] * y.y() + poly[8] * y.z(),
-                          poly[2] + 2 * poly[5] * y.y() + poly[7] * y.x() + poly[9] * y.z(),
-                          poly[3] + 2 * poly[6] * y.z() + poly[8] * y.x() + poly[9] * y.y());
+        const Eigen::Vector3d y = (x - polynomial.origin) / polynomial.scale;
+        double f = 0;
+        Eigen::Vector3d g = Eigen::Vector3d::Zero();
         for (std::size_t i = 0; i < centers.size(); ++i) {
             const Eigen::Vector3d d = y - centers[i];
             const double r = d.norm();
@@ -220,8 +209,10 @@ struct MultiLevelRbf::Base {
             f += w * r;
             if (gradient && r > 0) g += (w / r) * d;
         }
-        if (gradient) *gradient = g;  // d(scale f(y)) / dx = df / dy
-        return scale * f;
+        Eigen::Vector3d polynomialGradient;
+        const double p = polynomial.value(x, gradient ? &polynomialGradient : nullptr);
+        if (gradient) *gradient = g + polynomialGradient;  // d(scale f(y)) / dx = df / dy
+        return polynomial.scale * f + p;
     }
 
     /// Fitted to `chosen` points; null when they are too few or the system is singular.
@@ -235,12 +226,13 @@ struct MultiLevelRbf::Base {
             lower = lower.cwiseMin(points.row(i).cast<double>().transpose());
             upper = upper.cwiseMax(points.row(i).cast<double>().transpose());
         }
-        b->origin = 0.5 * (lower + upper);
-        b->scale = std::max(1e-30, 0.5 * (upper - lower).norm());
-        const double d = offset / b->scale;
+        RegionQuadric& frame = b->polynomial;
+        frame.origin = 0.5 * (lower + upper);
+        frame.scale = std::max(1e-30, 0.5 * (upper - lower).norm());
+        const double d = offset / frame.scale;
         std::vector<double> targets;
         for (PointIndex i : chosen) {
-            const Eigen::Vector3d y = (points.row(i).cast<double>().transpose() - b->origin) / b->scale;
+            const Eigen::Vector3d y = (points.row(i).cast<double>().transpose() - frame.origin) / frame.scale;
             Eigen::Vector3d n = normals.row(i).cast<double>().transpose();
             if (!(n.norm() > 0)) continue;
             n.normalize();
@@ -254,8 +246,8 @@ struct MultiLevelRbf::Base {
             const Eigen::Vector3d& yi = b->centers[static_cast<std::size_t>(i)];
             for (Eigen::Index j = 0; j < i; ++j)
                 system(i, j) = system(j, i) = (yi - b->centers[static_cast<std::size_t>(j)]).norm();
-            system.block<1, 10>(i, c) = monomials(yi).transpose();
-            system.block<10, 1>(c, i) = monomials(yi);
+            system.block<1, 10>(i, c) = RegionQuadric::terms(yi).transpose();
+            system.block<10, 1>(c, i) = RegionQuadric::terms(yi);
             rhs[i] = targets[static_cast<std::size_t>(i)];
         }
         // Decomposed in place: the system is the largest block of a hole's fit (up to 11 MB).
@@ -263,18 +255,16 @@ struct MultiLevelRbf::Base {
         const Eigen::VectorXd x = lu.solve(rhs);
         if (!x.allFinite()) return nullptr;
         b->weights = x.head(c);
-        b->poly = x.tail<10>();
+        frame.setCoefficients(x.tail<10>());
         // A near-singular system (centres that almost coincide) gives huge weights: no base then.
         // The residual is recomputed from the centres (the system holds its LU factors now).
         double residual2 = 0;
         Eigen::Matrix<double, 10, 1> moments = Eigen::Matrix<double, 10, 1>::Zero();
         for (Eigen::Index i = 0; i < c; ++i) {
             const Eigen::Vector3d& yi = b->centers[static_cast<std::size_t>(i)];
-            double f = b->poly.dot(monomials(yi));
-            for (Eigen::Index j = 0; j < c; ++j)
-                f += b->weights[j] * (yi - b->centers[static_cast<std::size_t>(j)]).norm();
+            const double f = b->value(frame.origin + frame.scale * yi, nullptr) / frame.scale;
             residual2 += (f - rhs[i]) * (f - rhs[i]);
-            moments += b->weights[i] * monomials(yi);
+            moments += b->weights[i] * RegionQuadric::terms(yi);
         }
         if (!(std::sqrt(residual2 + moments.squaredNorm()) <= 1e-6 * (1.0 + rhs.norm()))) return nullptr;
         return b;
@@ -529,15 +519,19 @@ MultiLevelRbf MultiLevelRbf::fit(const RowMatrixX3f& points, const RowMatrixX3f&
 
     const KdTree allPoints(points);
     MultiLevelRbf rbf;
-    // One quadric where it explains the region, else the spline (see kQuadricRingResidual).
-    const std::optional<RegionQuadric> regionQuadric =
-        levelCount > 1 ? RegionQuadric::fit(points, normals) : std::nullopt;
-    const std::optional<RegionQuadric> zeroSet =
-        levelCount > 1 ? RegionQuadric::fitZeroSet(points, normals) : std::nullopt;
-    if (zeroSet) rbf.quadricResidual_ = zeroSet->ringResidual(points);
-    if (levelCount > 1 && !(regionQuadric && zeroSet && rbf.quadricResidual_ <= kQuadricRingResidual * spacing))
-        rbf.base_ =
-            Base::fit(points, normals, chooseBaseCenters(points, lower, diagonal, spacing), kBaseOffset * spacing);
+    // One quadric where it explains the region, else the spline (see kQuadricRingResidual); one
+    // quadric too where the spline's system is singular.
+    std::optional<RegionQuadric> regionQuadric;
+    if (levelCount > 1) {
+        const std::optional<RegionQuadric> zeroSet = RegionQuadric::fitZeroSet(points, normals);
+        if (zeroSet) rbf.quadricResidual_ = zeroSet->rmsDistance(points);
+        if (zeroSet && rbf.quadricResidual_ <= kQuadricRingResidual * spacing)
+            regionQuadric = RegionQuadric::fit(points, normals);
+        if (!regionQuadric)
+            rbf.base_ =
+                Base::fit(points, normals, chooseBaseCenters(points, lower, diagonal, spacing), kBaseOffset * spacing);
+        if (!regionQuadric && !rbf.base_) regionQuadric = RegionQuadric::fit(points, normals);
+    }
     for (int k = 0; k < levelCount; ++k) {
         throwIfInterrupted(interrupter, 100 * k / levelCount);
         auto level = std::make_unique<Level>();
