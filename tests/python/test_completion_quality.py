@@ -100,6 +100,7 @@ def test_no_stray_points(scored):
     _check(scored, "stray", errors_everywhere.max() < 5.0 * score["spacing"], errors_everywhere.max() / score["spacing"])
 
 
+@pytest.mark.skipif(not mesh.CORPUS.exists(), reason="../shared/corpus is not beside the repository")
 def test_a_large_hole_off_any_quadric_keeps_its_shape():
     # The beetle's r = 0.1 hole: its ring lies far from one quadric, whose extrapolation left the
     # patch 1.58 spacings off on average (coverage 0.75); the polyharmonic spline that carries
