@@ -10,6 +10,7 @@
 #include <chrono>
 #include <map>
 #include <numeric>
+#include <random>
 
 namespace mend {
 namespace {
@@ -24,6 +25,25 @@ TEST(HoleBoundary, RejectsTooFewPointsAndNaN) {
     bad.positions = RowMatrixX3f::Random(100, 3);
     bad.positions(42, 1) = std::nanf("");
     EXPECT_THROW(detectHoles(bad), InputError);
+}
+
+TEST(SamplingRegularity, IsTheRatioOfTheMediansNthElementGives) {
+    // The medians are selected without a copy of the 10M-entry columns; they must be the element
+    // nth_element puts at size / 2, exactly, for any sizes, ties and signs.
+    std::mt19937 random(3);
+    for (const std::size_t n : {1, 2, 3, 4, 17, 1000, 65537}) {
+        std::vector<float> nearest(n), density(n);
+        std::uniform_real_distribution<float> uniform(-1.0f, 4.0f);
+        for (std::size_t i = 0; i < n; ++i) {
+            nearest[i] = std::round(uniform(random) * 8.0f) / 8.0f;  // many ties, zeros, negatives
+            density[i] = 0.5f + std::abs(uniform(random));
+        }
+        auto nth = [](std::vector<float> v) {
+            std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
+            return double(v[v.size() / 2]);
+        };
+        EXPECT_EQ(samplingRegularity(nearest, density), nth(nearest) / nth(density)) << n;
+    }
 }
 
 TEST(SamplingRegularity, GridWhiteNoiseAndTheBlueNoiseSubset) {
@@ -129,6 +149,38 @@ std::vector<HoleLoop> loopsWithoutReverseNeighbors(const PointCloud& cloud, bool
     std::vector<HoleLoop> loops = extractBoundaryLoops(tree, cloud.normals, field, spacing);
     classifyLoops(loops, surfaceClosure(tree, cloud.normals, field.densitySpacing));
     return loops;
+}
+
+TEST(HoleBoundary, InwardDirectionsPointIntoTheSurfaceAndKeepTheSecondLooks) {
+    // The field holds no direction per point: inwardDirections measures them again for the
+    // points asked (the loops' candidates). Round a round hole they point away from it; a
+    // direction the second look replaced is returned as it is.
+    const HoleCut cut = makeCut({20, 20, 0}, {0, 0, 1}, round(4.0), 4.0);
+    const PointCloud cloud = cutCloud(plane(40, 40, 0.5, 0.5, 5), {cut}, 0.0, 9);
+    const KdTree tree(cloud.positions);
+    BoundaryField field = computeBoundaryField(tree, cloud.normals);
+    std::vector<PointIndex> rim;
+    for (Eigen::Index i = 0; i < cloud.positions.rows(); ++i) {
+        const Eigen::Vector2d p = cloud.positions.row(i).head<2>().cast<double>().transpose();
+        if ((p - Eigen::Vector2d(20, 20)).norm() < 4.0 + 0.5) rim.push_back(static_cast<PointIndex>(i));
+    }
+    ASSERT_GT(rim.size(), 30u);
+    const RowMatrixX3f inward = inwardDirections(tree, cloud.normals, field, rim);
+    std::size_t outward = 0;
+    for (std::size_t r = 0; r < rim.size(); ++r) {
+        const Eigen::Vector3f radial =
+            (cloud.positions.row(rim[r]) - Eigen::RowVector3f(20, 20, 0)).transpose().normalized();
+        EXPECT_NEAR(inward.row(static_cast<Eigen::Index>(r)).norm(), 1.0f, 1e-5f);
+        outward += inward.row(static_cast<Eigen::Index>(r)).dot(radial.transpose()) > 0.8f;
+    }
+    EXPECT_GE(outward, rim.size() * 95 / 100) << outward << " of " << rim.size();
+    // Measured again, bit for bit the same; a replaced direction comes back as it was set.
+    EXPECT_EQ(inwardDirections(tree, cloud.normals, field, rim), inward);
+    field.remeasuredInward.points = {rim[3]};
+    field.remeasuredInward.directions = Eigen::RowVector3f(0.6f, 0.8f, 0.0f);
+    const RowMatrixX3f replaced = inwardDirections(tree, cloud.normals, field, rim);
+    EXPECT_EQ(replaced.row(3), Eigen::RowVector3f(0.6f, 0.8f, 0.0f));
+    EXPECT_EQ(replaced.row(4), inward.row(4));
 }
 
 TEST(HoleDetection, DensityStepIsNeitherAHoleNorABorder) {

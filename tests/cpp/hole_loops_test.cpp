@@ -339,27 +339,36 @@ MarkedSheet markedSheet(const std::vector<std::pair<Eigen::Vector2d, double>>& h
     const KdTree tree(cloud.positions);
     const std::size_t n = cloud.size();
     sheet.field.probability.assign(n, 0.0f);
-    sheet.field.inward.setZero(static_cast<Eigen::Index>(n), 3);
     sheet.field.nearestDistance.assign(n, 0.0f);
     sheet.field.densitySpacing.assign(n, 1.0f);
     const Neighborhoods nearest = tree.knnSelf(1);
+    std::vector<std::pair<PointIndex, Eigen::Vector2d>> marked;  // inward directions, by point
     for (std::size_t i = 0; i < n; ++i) {
         sheet.field.nearestDistance[i] = std::sqrt(nearest.distances2[static_cast<std::size_t>(nearest.begin(i))]);
         sheet.spacing += sheet.field.nearestDistance[i] / double(n);
         const Eigen::Vector2d p =
             cloud.positions.row(static_cast<Eigen::Index>(i)).head<2>().cast<double>().transpose();
+        Eigen::Vector2d inward = Eigen::Vector2d::Zero();
         for (const auto& [center, radius] : holes)
             if ((p - center).norm() < radius + 1.2) {
                 sheet.field.probability[i] = rim;
-                const Eigen::Vector2d away = (p - center).normalized();  // into the surface
-                sheet.field.inward.row(static_cast<Eigen::Index>(i)) << float(away.x()), float(away.y()), 0.0f;
+                inward = (p - center).normalized();  // into the surface
             }
         const double toEdge = std::min({p.x(), 39.0 - p.x(), p.y(), 39.0 - p.y()});
         if (toEdge < 1.0) {
             sheet.field.probability[i] = edge;
-            const Eigen::Vector2d in = (Eigen::Vector2d(19.5, 19.5) - p).normalized();
-            sheet.field.inward.row(static_cast<Eigen::Index>(i)) << float(in.x()), float(in.y()), 0.0f;
+            inward = (Eigen::Vector2d(19.5, 19.5) - p).normalized();
         }
+        if (inward != Eigen::Vector2d::Zero()) marked.emplace_back(static_cast<PointIndex>(i), inward);
+    }
+    // The hand-made directions replace the measured ones (as the second look's do).
+    SparseDirections& given = sheet.field.remeasuredInward;
+    given.points.resize(marked.size());
+    given.directions.resize(static_cast<Eigen::Index>(marked.size()), 3);
+    for (std::size_t e = 0; e < marked.size(); ++e) {
+        given.points[e] = marked[e].first;
+        given.directions.row(static_cast<Eigen::Index>(e)) << float(marked[e].second.x()), float(marked[e].second.y()),
+            0.0f;
     }
     return sheet;
 }

@@ -161,6 +161,7 @@ void addReverseNeighbors(const KdTree& tree, const RowMatrixX3f& normals, const 
     std::vector<PointIndex> candidates;
     for (PointIndex row : tree.spatialOrder())
         if (field.probability[row] >= kReverseFrom) candidates.push_back(row);
+    std::vector<std::pair<PointIndex, Eigen::Vector3f>> changed;  // the second look's directions
     RowMatrixX3f batch;
     for (std::size_t first = 0; first < candidates.size(); first += kReverseBatch) {
         throwIfInterrupted(interrupter, static_cast<int>(100 * first / candidates.size()));
@@ -174,6 +175,8 @@ void addReverseNeighbors(const KdTree& tree, const RowMatrixX3f& normals, const 
         // The first pass keeps no neighbour lists (memory): the candidates' are searched again.
         const Neighborhoods own = tree.knn(batch, k + 1);
         const Neighborhoods around = tree.radius(batch, static_cast<float>(widest));
+        std::vector<Eigen::Vector3f> remeasured(count);
+        std::vector<uint8_t> replaced(count, 0);
         tbb::parallel_for(tbb::blocked_range<std::size_t>(0, count, 32), [&](const auto& range) {
             std::vector<PointIndex> others;
             for (std::size_t local = range.begin(); local != range.end(); ++local) {
@@ -201,11 +204,30 @@ void addReverseNeighbors(const KdTree& tree, const RowMatrixX3f& normals, const 
                     measurePoint(points, index, normal, others.data(), static_cast<int>(others.size()));
                 if (after.gap < kGapNarrowing * before.gap) {
                     field.probability[index] = after.probability;
-                    field.inward.row(index) = after.inward.transpose();
+                    remeasured[local] = after.inward;
+                    replaced[local] = 1;
                 }
             }
         });
+        for (std::size_t local = 0; local < count; ++local)
+            if (replaced[local]) changed.emplace_back(candidates[first + local], remeasured[local]);
     }
+    // Sorted by point, a later measure replacing an earlier one of the same point.
+    SparseDirections& kept = field.remeasuredInward;
+    for (std::size_t e = 0; e < kept.size(); ++e)
+        changed.emplace(changed.begin() + static_cast<std::ptrdiff_t>(e), kept.points[e],
+                        kept.directions.row(static_cast<Eigen::Index>(e)).transpose());
+    std::stable_sort(changed.begin(), changed.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+    kept.points.clear();
+    std::vector<Eigen::Vector3f> directions;
+    for (std::size_t e = 0; e < changed.size(); ++e) {
+        if (e + 1 < changed.size() && changed[e + 1].first == changed[e].first) continue;
+        kept.points.push_back(changed[e].first);
+        directions.push_back(changed[e].second);
+    }
+    kept.directions.resize(static_cast<Eigen::Index>(directions.size()), 3);
+    for (std::size_t e = 0; e < directions.size(); ++e)
+        kept.directions.row(static_cast<Eigen::Index>(e)) = directions[e].transpose();
 }
 
 }  // namespace
@@ -224,8 +246,8 @@ BoundaryField computeBoundaryField(const KdTree& tree, const RowMatrixX3f& norma
 
     StageScope stage(interrupter, "boundary probability");
     BoundaryField field;
+    field.k = options.k;
     field.probability.assign(static_cast<std::size_t>(n), 0.0f);
-    field.inward.setZero(n, 3);
     field.nearestDistance.assign(static_cast<std::size_t>(n), 0.0f);
     field.densitySpacing.assign(static_cast<std::size_t>(n), 0.0f);
 
@@ -259,7 +281,6 @@ BoundaryField computeBoundaryField(const KdTree& tree, const RowMatrixX3f& norma
                 const PointMeasures measures =
                     measurePoint(points, index, normals.row(index).cast<double>().transpose(), others, otherCount);
                 field.probability[index] = measures.probability;
-                field.inward.row(index) = measures.inward.transpose();
             }
         });
     }
@@ -269,10 +290,46 @@ BoundaryField computeBoundaryField(const KdTree& tree, const RowMatrixX3f& norma
 void refineWithReverseNeighbors(const KdTree& tree, const RowMatrixX3f& normals, const BoundaryOptions& options,
                                 BoundaryField& field, Interrupter* interrupter) {
     if (field.probability.size() != tree.size() || field.densitySpacing.size() != tree.size() ||
-        normals.rows() != static_cast<Eigen::Index>(tree.size()))
-        throw InputError("boundary: the field or the normals do not match the cloud");
+        normals.rows() != static_cast<Eigen::Index>(tree.size()) || field.k != options.k)
+        throw InputError("boundary: the field, its k or the normals do not match the cloud");
     StageScope stage(interrupter, "boundary probability, reverse neighbours");
     addReverseNeighbors(tree, normals, options, interrupter, field);
+}
+
+RowMatrixX3f inwardDirections(const KdTree& tree, const RowMatrixX3f& normals, const BoundaryField& field,
+                              const std::vector<PointIndex>& points) {
+    const RowMatrixX3f& cloud = tree.points();
+    const int k = field.k;
+    if (normals.rows() != cloud.rows() || field.probability.size() != tree.size() || k < 3)
+        throw InputError("boundary: the field or the normals do not match the cloud");
+    RowMatrixX3f inward = RowMatrixX3f::Zero(static_cast<Eigen::Index>(points.size()), 3);
+    RowMatrixX3f batch;
+    for (std::size_t first = 0; first < points.size(); first += static_cast<std::size_t>(kBatch)) {
+        const std::size_t count = std::min(static_cast<std::size_t>(kBatch), points.size() - first);
+        batch.resize(static_cast<Eigen::Index>(count), 3);
+        for (std::size_t local = 0; local < count; ++local)
+            batch.row(static_cast<Eigen::Index>(local)) = cloud.row(points[first + local]);
+        const Neighborhoods found = tree.knn(batch, k + 1);
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, count, 256), [&](const auto& range) {
+            std::vector<PointIndex> others(static_cast<std::size_t>(k));
+            for (std::size_t local = range.begin(); local != range.end(); ++local) {
+                const PointIndex index = points[first + local];
+                if (index < 0 || static_cast<std::size_t>(index) >= tree.size())
+                    throw InputError("boundary: point index out of range");
+                const Eigen::Index row = static_cast<Eigen::Index>(first + local);
+                if (const Eigen::Index entry = field.remeasuredInward.find(index); entry >= 0) {
+                    inward.row(row) = field.remeasuredInward.directions.row(entry);
+                    continue;
+                }
+                float nearest2 = -1.0f, farthest2 = 0.0f;
+                const int otherCount = othersOf(found, local, index, k, others.data(), nearest2, farthest2);
+                inward.row(row) =
+                    measurePoint(cloud, index, normals.row(index).cast<double>().transpose(), others.data(), otherCount)
+                        .inward.transpose();
+            }
+        });
+    }
+    return inward;
 }
 
 std::vector<float> boundaryProbability(const KdTree& tree, const RowMatrixX3f& normals, const BoundaryOptions& options,

@@ -108,12 +108,13 @@ std::vector<std::vector<std::pair<int32_t, float>>> findLinks(const RowMatrixX3f
 
 }  // namespace
 
-CandidateGraph buildCandidateGraph(const KdTree& tree, const BoundaryField& field, double spacing,
-                                   const LoopOptions& options) {
+CandidateGraph buildCandidateGraph(const KdTree& tree, const RowMatrixX3f& normals, const BoundaryField& field,
+                                   double spacing, const LoopOptions& options) {
     CandidateGraph graph;
     collectCandidates(tree, field, spacing, options, graph);
     if (graph.strongCount == 0) return graph;
     const std::size_t m = graph.size();
+    graph.inward = inwardDirections(tree, normals, field, graph.point);
     RowMatrixX3f candidatePoints(static_cast<Eigen::Index>(m), 3);
     for (std::size_t c = 0; c < m; ++c)
         candidatePoints.row(static_cast<Eigen::Index>(c)) = tree.points().row(graph.point[c]);

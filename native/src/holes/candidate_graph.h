@@ -15,6 +15,7 @@ struct CandidateGraph {
     std::size_t strongCount = 0;      ///< candidates [0, strongCount) have P >= threshold
     std::vector<float> probability;   ///< per candidate
     std::vector<float> spacing;       ///< local spacing per candidate
+    RowMatrixX3f inward;              ///< inward direction per candidate (inwardDirections)
     std::vector<int64_t> offsets{0};  ///< CSR over candidates
     std::vector<int32_t> targets;     ///< neighbouring candidate
     std::vector<float> length;        ///< Euclidean edge length
@@ -26,8 +27,8 @@ struct CandidateGraph {
 
 /// The candidates of a field (see extractBoundaryLoops) and their links, with edge costs.
 /// @param[in] spacing the cloud's mean spacing (where a local one is 0)
-CandidateGraph buildCandidateGraph(const KdTree& tree, const BoundaryField& field, double spacing,
-                                   const LoopOptions& options);
+CandidateGraph buildCandidateGraph(const KdTree& tree, const RowMatrixX3f& normals, const BoundaryField& field,
+                                   double spacing, const LoopOptions& options);
 
 /// Connected components of the candidate graph, each a sorted list of candidates.
 std::vector<std::vector<int32_t>> bands(const CandidateGraph& graph);

@@ -155,9 +155,8 @@ DetectionResult detectHoles(const KdTree& tree, const RowMatrixX3f& givenNormals
     }
     refineWithReverseNeighbors(tree, normals, options.boundary, field, interrupter);
     result.loops = extractBoundaryLoops(tree, normals, field, result.spacing, options.loops, interrupter);
-    // The loops were the last to read the inward directions and nearest distances: their
-    // memory (16 bytes a point) goes before the closure's and the hole ids'.
-    RowMatrixX3f().swap(field.inward);
+    // The loops were the last to read the nearest distances: their memory goes before the
+    // closure's and the hole ids'.
     std::vector<float>().swap(field.nearestDistance);
     result.closure = surfaceClosure(tree, normals, field.densitySpacing, interrupter);
     for (HoleLoop& loop : result.loops) loop.fullness = loopFullness(loop, tree, normals, field.densitySpacing);

@@ -61,11 +61,10 @@ bool lexicographicLess(const RowMatrixX3f& points, PointIndex a, PointIndex b) {
 class BandPeeler {
   public:
     BandPeeler(const CandidateGraph& graph, const RowMatrixX3f& points, const RowMatrixX3f& normals,
-               const BoundaryField& field, const LoopOptions& options)
+               const LoopOptions& options)
         : graph_(graph),
           points_(points),
           normals_(normals),
-          field_(field),
           options_(options),
           alive_(graph.size(), 0),
           inLoop_(graph.size(), 0),
@@ -121,7 +120,7 @@ class BandPeeler {
     Eigen::Vector3d gateNormal(int32_t seed, const std::vector<int32_t>& near) const {
         const PointIndex p = graph_.point[seed];
         const Eigen::Vector3d normal = normals_.row(p).cast<double>().transpose();
-        const Eigen::Vector3d inward = field_.inward.row(p).cast<double>().transpose();
+        const Eigen::Vector3d inward = graph_.inward.row(seed).cast<double>().transpose();
         Eigen::Vector3d along = normal.cross(inward);
         if (along.norm() > 1e-6) return along.normalized();
         // No inward direction: the band's principal direction near the seed.
@@ -253,7 +252,7 @@ class BandPeeler {
             return (position(points_, graph_.point[a]) - position(points_, graph_.point[b])).norm() <= limit(a, b);
         };
         auto inward = [&](int32_t c) -> Eigen::Vector3d {
-            return field_.inward.row(graph_.point[c]).cast<double>().transpose();
+            return graph_.inward.row(c).cast<double>().transpose();
         };
         for (int pass = 0; pass < kRimPasses; ++pass) {
             bool changed = false;
@@ -368,7 +367,6 @@ class BandPeeler {
     const CandidateGraph& graph_;
     const RowMatrixX3f& points_;
     const RowMatrixX3f& normals_;
-    const BoundaryField& field_;
     const LoopOptions& options_;
     std::vector<uint8_t> alive_;
     std::vector<uint8_t> inLoop_;     ///< scratch of keepToTheRim
@@ -434,8 +432,7 @@ HoleLoop describeLoop(const std::vector<int32_t>& candidates, const CandidateGra
 std::vector<HoleLoop> extractBoundaryLoops(const KdTree& tree, const RowMatrixX3f& normals, const BoundaryField& field,
                                            double spacing, const LoopOptions& options, Interrupter* interrupter) {
     const RowMatrixX3f& points = tree.points();
-    if (field.probability.size() != tree.size() || field.inward.rows() != points.rows() ||
-        field.nearestDistance.size() != tree.size())
+    if (field.probability.size() != tree.size() || field.nearestDistance.size() != tree.size())
         throw InputError("boundary loops: the boundary field does not match the cloud");
     if (normals.rows() != points.rows())
         throw InputError("boundary loops: " + std::to_string(normals.rows()) + " normals for " +
@@ -443,11 +440,11 @@ std::vector<HoleLoop> extractBoundaryLoops(const KdTree& tree, const RowMatrixX3
     if (!(options.linkRadius > 0)) throw InputError("boundary loops: the link radius must be positive");
 
     StageScope stage(interrupter, "boundary loops");
-    const CandidateGraph graph = buildCandidateGraph(tree, field, spacing, options);
+    const CandidateGraph graph = buildCandidateGraph(tree, normals, field, spacing, options);
     throwIfInterrupted(interrupter, 20);
     const std::vector<std::vector<int32_t>> components = bands(graph);
 
-    BandPeeler peeler(graph, points, normals, field, options);
+    BandPeeler peeler(graph, points, normals, options);
     std::vector<HoleLoop> loops;
     std::size_t processed = 0;
     for (const std::vector<int32_t>& band : components) {

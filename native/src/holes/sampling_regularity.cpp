@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 
 namespace mend {
 namespace {
@@ -9,11 +11,32 @@ namespace {
 // Points per radius-query batch of the greedy subset (bounds the neighbour lists' memory).
 constexpr std::size_t kBatch = 1 << 14;
 
-double median(std::vector<float> values) {
+/// Order-preserving unsigned key of a float (negative values below positive ones).
+uint32_t orderKey(float value) {
+    uint32_t bits = 0;
+    std::memcpy(&bits, &value, sizeof bits);
+    return (bits & 0x80000000u) ? ~bits : bits | 0x80000000u;
+}
+
+/// The element at index size / 2 of the sorted values (what nth_element puts there), found by a
+/// radix selection on the keys' two 16-bit halves: two passes, no copy of the values (at 10M
+/// points a copy was 38 MB at detection's peak).
+double median(const std::vector<float>& values) {
     if (values.empty()) return 0.0;
-    const auto middle = values.begin() + static_cast<std::ptrdiff_t>(values.size() / 2);
-    std::nth_element(values.begin(), middle, values.end());
-    return *middle;
+    std::size_t rank = values.size() / 2;  // of the element sought, among those left
+    std::vector<std::size_t> counts(std::size_t(1) << 16);
+    for (const float value : values) ++counts[orderKey(value) >> 16];
+    uint32_t high = 0;
+    while (rank >= counts[high]) rank -= counts[high++];
+    std::fill(counts.begin(), counts.end(), 0);
+    for (const float value : values)
+        if (const uint32_t key = orderKey(value); key >> 16 == high) ++counts[key & 0xFFFFu];
+    uint32_t low = 0;
+    while (rank >= counts[low]) rank -= counts[low++];
+    const uint32_t key = high << 16 | low;
+    for (const float value : values)
+        if (orderKey(value) == key) return value;
+    return 0.0;  // not reached
 }
 
 }  // namespace

@@ -6,6 +6,7 @@
 #include "mend/holes/sampling_regularity.h"
 #include "mend/interrupter.h"
 
+#include <algorithm>
 #include <vector>
 
 namespace mend {
@@ -16,13 +17,33 @@ struct BoundaryOptions {
     int k = 16;
 };
 
+/// Unit tangent-plane directions of some of a cloud's points, sorted by point.
+struct SparseDirections {
+    std::vector<PointIndex> points;  ///< increasing
+    RowMatrixX3f directions;         ///< one row per entry of `points`
+
+    /// The entry of point p, or -1 when it has none.
+    Eigen::Index find(PointIndex p) const {
+        const auto it = std::lower_bound(points.begin(), points.end(), p);
+        return it != points.end() && *it == p ? static_cast<Eigen::Index>(it - points.begin()) : -1;
+    }
+    std::size_t size() const { return points.size(); }
+};
+
 /// Everything the boundary stage measures per point; the loop stage reuses it.
+///
+/// A point's inward direction is the unit tangent-plane direction from it towards the centroid
+/// of its projected neighbours: it points INTO the surface, away from a hole (zero when
+/// undefined). The field does not hold one per point (12 bytes a point, read on the loop
+/// stage's few candidates only): inwardDirections measures them again, as the first look did,
+/// except where the second look replaced them (`remeasuredInward`).
 struct BoundaryField {
+    /// Neighbours per point the field was measured with (BoundaryOptions::k).
+    int k = BoundaryOptions{}.k;
     /// Combined probability in [0, 1].
     std::vector<float> probability;
-    /// Unit tangent-plane direction from the point towards the centroid of its projected
-    /// neighbours: it points INTO the surface, away from a hole (zero when undefined).
-    RowMatrixX3f inward;
+    /// The inward directions of the points whose measures the second look replaced.
+    SparseDirections remeasuredInward;
     /// Distance of each point to its nearest other point (for local spacing).
     std::vector<float> nearestDistance;
     /// Density spacing of each point from its k-th neighbour's distance (sampling_regularity.h):
@@ -62,6 +83,12 @@ BoundaryField computeBoundaryField(const KdTree& tree, const RowMatrixX3f& norma
 /// @param[in] interrupter progress and cancellation (may be null); throws Cancelled
 void refineWithReverseNeighbors(const KdTree& tree, const RowMatrixX3f& normals, const BoundaryOptions& options,
                                 BoundaryField& field, Interrupter* interrupter = nullptr);
+
+/// The inward directions of `points`: the second look's where it replaced a point's measures,
+/// else measured on the point's k nearest others as computeBoundaryField does (bit for bit).
+/// @param[in] tree, normals as for computeBoundaryField; @param[in] field its result
+RowMatrixX3f inwardDirections(const KdTree& tree, const RowMatrixX3f& normals, const BoundaryField& field,
+                              const std::vector<PointIndex>& points);
 
 /// Only the combined probability of computeBoundaryField followed by
 /// refineWithReverseNeighbors (same parameters).
