@@ -16,6 +16,9 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#if defined(__GLIBC__)
+#include <malloc.h>  // malloc_trim
+#endif
 
 namespace mend {
 namespace {
@@ -262,11 +265,21 @@ FillResult fillHoles(const PointCloud& input, const FillOptions& options, Interr
 
 namespace {
 
-/// The fill's output attributes, per input row and per new row. The input rows' are empty
-/// until a detail stage evaluates some (then one entry per input row; 0 where not evaluated).
+/// Hands the heap's free pages back to the system between stages (glibc keeps them otherwise:
+/// a stage's freed arrays stayed in the process's resident size through the next stages).
+void releaseFreedMemory() {
+#if defined(__GLIBC__)
+    malloc_trim(0);
+#endif
+}
+
+/// The fill's detail column, per input row and per new row: the input rows' texture the detail
+/// stage evaluated around the holes (0 on the other rows), or with detailOnEveryPoint every
+/// input row's.
 struct FillColumns {
-    std::vector<float> inputDetail, newDetail;
-    std::vector<uint8_t> inputDetailKnown;  ///< the detail stage evaluated the input row
+    InputTexture regionTexture;     ///< the detail stage's, of the rows around the holes
+    std::vector<float> inputDetail;  ///< per input row (detailOnEveryPoint), else empty
+    std::vector<float> newDetail;    ///< per new row
 };
 
 /// The normals the stages compute with: the input's own when usable (they are output as they
@@ -402,8 +415,7 @@ void detailStage(const RowMatrixX3f& positions, const KdTree& tree, const RowMat
         first = last;
     }
     // The input rows' detail column is the shared texture's (0 where it was not evaluated).
-    columns.inputDetail = std::move(texture.detail);
-    columns.inputDetailKnown = std::move(texture.known);
+    columns.regionTexture = std::move(texture);
     timings.push_back({"detail source grids (sum over holes)", sum.grids});
     timings.push_back({"detail patching units (sum over holes)", sum.units});
     timings.push_back({"detail optimisation (sum over holes)", sum.synthesis});
@@ -415,13 +427,14 @@ void detailEverywhere(const RowMatrixX3f& positions, const KdTree& tree, const R
                       const FillOptions& options, FillColumns& columns, std::vector<StageTiming>& timings,
                       Interrupter* interrupter) {
     TimedStage stage(timings, interrupter, "detail texture (every point)");
-    if (columns.inputDetail.empty()) {
-        columns.inputDetail.assign(static_cast<std::size_t>(positions.rows()), 0.0f);
-        columns.inputDetailKnown.assign(static_cast<std::size_t>(positions.rows()), 0);
-    }
+    const std::size_t n = static_cast<std::size_t>(positions.rows());
+    const InputTexture& region = columns.regionTexture;
+    columns.inputDetail.assign(n, 0.0f);
+    for (std::size_t e = 0; e < region.points.size(); ++e)
+        columns.inputDetail[static_cast<std::size_t>(region.points[e])] = region.detail[e];
     std::vector<PointIndex> remaining;
-    for (std::size_t i = 0; i < columns.inputDetailKnown.size(); ++i)
-        if (!columns.inputDetailKnown[i]) remaining.push_back(static_cast<PointIndex>(i));
+    for (std::size_t i = 0; i < n; ++i)
+        if (region.entries.find(static_cast<PointIndex>(i)) < 0) remaining.push_back(static_cast<PointIndex>(i));
     if (remaining.empty()) return;
     const DetailTexture texture =
         computeDetailTexture(positions, normals, tree, remaining, options.detailStage.texture, interrupter);
@@ -457,7 +470,14 @@ PointCloud assemble(const PointCloud& input, const RowMatrixX3f& normals, const 
     cloud.scalarAttribute("hole_id", ScalarType::Int32);
     cloud.scalarAttribute("detail", ScalarType::Float32);
     float* detailValues = cloud.find("detail")->data<float>();
-    std::copy(columns.inputDetail.begin(), columns.inputDetail.end(), detailValues);
+    std::fill(detailValues, detailValues + n, 0.0f);
+    if (!columns.inputDetail.empty()) {
+        std::copy(columns.inputDetail.begin(), columns.inputDetail.end(), detailValues);
+    } else {
+        const InputTexture& region = columns.regionTexture;
+        for (std::size_t e = 0; e < region.points.size(); ++e)
+            detailValues[static_cast<std::size_t>(region.points[e])] = region.detail[e];
+    }
     std::copy(columns.newDetail.begin(), columns.newDetail.end(), detailValues + n);
     uint8_t* filledValues = cloud.find("filled")->data<uint8_t>();
     int32_t* holeIds = cloud.find("hole_id")->data<int32_t>();
@@ -517,6 +537,7 @@ FillResult fillInFrame(std::shared_ptr<const KdTree> tree, const PointCloud& inp
     std::vector<StageTiming>& timings = result.timings;
 
     std::vector<float>().swap(detection.probability);  // not used by the fill: its memory freed
+    releaseFreedMemory();
     ComputationNormals computation;
     prepareNormals(*tree, input, detection, options, computation, result, interrupter);
     const RowMatrixX3f& normals = computation.get();  // what the stages compute with
@@ -529,7 +550,8 @@ FillResult fillInFrame(std::shared_ptr<const KdTree> tree, const PointCloud& inp
     for (std::size_t i = 0; i < chosen.size(); ++i)
         result.holes.push_back({detection.loops[static_cast<std::size_t>(chosen[i])], completion.holes[i], {}});
 
-    FillColumns columns{{}, std::vector<float>(static_cast<std::size_t>(completion.points.rows()), 0.0f), {}};
+    releaseFreedMemory();
+    FillColumns columns{{}, {}, std::vector<float>(static_cast<std::size_t>(completion.points.rows()), 0.0f)};
     if (options.detail && completion.points.rows() > 0)
         detailStage(positions, *tree, normals, options, result.holes, completion, columns, timings, interrupter);
     if (options.detailOnEveryPoint) detailEverywhere(positions, *tree, normals, options, columns, timings, interrupter);

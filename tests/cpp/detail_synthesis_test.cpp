@@ -173,8 +173,9 @@ TEST(DetailSynthesis, ASharedInputTextureGivesTheSameFill) {
     EXPECT_TRUE((own.displacedPositions.array() == shared.displacedPositions.array()).all());
     EXPECT_GT(own.displacement.size(), 0u);
     // A texture that misses part of the region is refused, not read as zeros.
-    InputTexture partial = texture;
-    partial.known[static_cast<std::size_t>(region[region.size() / 2])] = 0;
+    std::vector<PointIndex> fewer = region;
+    fewer.erase(fewer.begin() + static_cast<std::ptrdiff_t>(region.size() / 2));
+    const InputTexture partial = computeInputTexture(scene.input, scene.inputNormals, tree, fewer, options.texture);
     EXPECT_THROW(synthesizeDetail(scene.input, scene.inputNormals, tree, scene.influence, scene.smooth,
                                   scene.smoothNormals, scene.spacing, options, nullptr, &partial),
                  InputError);

@@ -3,6 +3,7 @@
 
 #include "mend/geometry/curvature.h"
 #include "mend/geometry/normals.h"
+#include "mend/geometry/point_map.h"
 #include "mend/geometry/principal_axes.h"
 #include "mend/geometry/spacing.h"
 
@@ -11,6 +12,7 @@
 
 #include <algorithm>
 #include <numeric>
+#include <random>
 #include <set>
 
 namespace mend {
@@ -126,6 +128,26 @@ TEST(KdTree, OwningTakesThePointsOverWithoutACopy) {
     const KdTree tree = KdTree::owning(std::move(points));
     EXPECT_EQ(tree.points().data(), data);
     EXPECT_TRUE(tree.points().cwiseEqual(copy).all());
+}
+
+TEST(PointMap, TableAndHashFindTheSameEntries) {
+    // The same list over a cloud small enough for the direct table and one large enough for
+    // the hash: every listed point finds its (last) entry, every other point -1.
+    std::mt19937 random(11);
+    std::vector<PointIndex> points;
+    for (int e = 0; e < 3000; ++e) points.push_back(static_cast<PointIndex>(random() % 20000));
+    points.push_back(points[17]);  // listed twice: its last entry
+    std::vector<int32_t> expected(1000000, -1);
+    for (std::size_t e = 0; e < points.size(); ++e) expected[static_cast<std::size_t>(points[e])] = int32_t(e);
+    for (const std::size_t cloud : {std::size_t(20000), std::size_t(1000000)}) {
+        const PointMap map(points, cloud);
+        EXPECT_EQ(map.size(), points.size());
+        for (std::size_t p = 0; p < cloud; ++p)
+            ASSERT_EQ(map.find(static_cast<PointIndex>(p)), expected[p]) << "point " << p << " of " << cloud;
+    }
+    EXPECT_EQ(PointMap({}, 10).find(3), -1);
+    EXPECT_THROW(PointMap({5, 10}, 10), InputError);
+    EXPECT_THROW(PointMap({-1}, 10), InputError);
 }
 
 TEST(PrincipalAxes, TiltedEllipseGivesItsNormalAxesAndSpreads) {

@@ -168,10 +168,10 @@ void DetailSynthesizer::measureInput(const InputTexture* shared, DetailResult& r
     const auto start = std::chrono::steady_clock::now();
     region_ = selectRegion(inputTree_, smoothPoints_, influence_, options_.maxSourceGrids, supportRadius_);
     if (shared) {
-        if (shared->detail.size() != static_cast<std::size_t>(inputPositions_.rows()))
-            throw InputError("synthesizeDetail: the shared input texture has another size than the input");
+        if (shared->cloudSize != static_cast<std::size_t>(inputPositions_.rows()))
+            throw InputError("synthesizeDetail: the shared input texture is of another cloud than the input");
         for (const PointIndex i : region_.detailPoints)
-            if (!shared->known[static_cast<std::size_t>(i)])
+            if (shared->entries.find(i) < 0)
                 throw InputError("synthesizeDetail: the shared input texture does not cover the hole's region");
         texture_ = shared;
     } else {
@@ -206,7 +206,7 @@ void DetailSynthesizer::buildSources(DetailResult& result, Interrupter* interrup
     const std::vector<const float*> channels{texture_->detail.data(),
                                              texture_->relief.data()};  // kDetailChannel, kReliefChannel
     sources_ = buildTextureGrids(inputPositions_, inputNormals_, inputTree_, clearCenters(supportRadius_),
-                                 supportRadius_, channels, gridOptions_, interrupter);
+                                 supportRadius_, channels, gridOptions_, interrupter, &texture_->entries);
     result.sourceGridCount = static_cast<int>(sources_.size());
     if (sources_.size() == 0)
         throw InputError("synthesizeDetail: no input region far enough from the hole to copy detail from");
@@ -228,7 +228,8 @@ void DetailSynthesizer::buildSources(DetailResult& result, Interrupter* interrup
         std::sort(coarseCenters.begin(), coarseCenters.end());
         if (!coarseCenters.empty())
             coarseSources_ = buildTextureGrids(inputPositions_, inputNormals_, inputTree_, coarseCenters,
-                                               coarseSupportRadius_, channels, gridOptions_, interrupter);
+                                               coarseSupportRadius_, channels, gridOptions_, interrupter,
+                                               &texture_->entries);
     }
     result.timings.grids = secondsSince(start);
 }
@@ -485,18 +486,15 @@ InputTexture computeInputTexture(const RowMatrixX3f& positions, const RowMatrixX
                                  const std::vector<PointIndex>& points, const DetailTextureOptions& options,
                                  Interrupter* interrupter) {
     InputTexture texture;
-    const std::size_t count = static_cast<std::size_t>(positions.rows());
-    texture.detail.assign(count, 0.0f);
-    texture.relief.assign(count, 0.0f);
-    texture.known.assign(count, 0);
-    if (points.empty()) return texture;
-    const DetailTexture values = computeDetailTexture(positions, normals, tree, points, options, interrupter);
-    for (std::size_t r = 0; r < points.size(); ++r) {
-        const std::size_t i = static_cast<std::size_t>(points[r]);
-        texture.detail[i] = values.detail[r];
-        texture.relief[i] = values.relief[r];
-        texture.known[i] = 1;
-    }
+    texture.cloudSize = static_cast<std::size_t>(positions.rows());
+    texture.points = points;
+    std::sort(texture.points.begin(), texture.points.end());
+    texture.points.erase(std::unique(texture.points.begin(), texture.points.end()), texture.points.end());
+    texture.entries = PointMap(texture.points, texture.cloudSize);
+    if (texture.points.empty()) return texture;
+    DetailTexture values = computeDetailTexture(positions, normals, tree, texture.points, options, interrupter);
+    texture.detail = std::move(values.detail);
+    texture.relief = std::move(values.relief);
     return texture;
 }
 

@@ -1,6 +1,7 @@
 #include "mend/detail/detail_texture.h"
 
 #include "mend/geometry/local_quadric.h"
+#include "mend/geometry/point_map.h"
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
@@ -45,7 +46,7 @@ struct TextureInputs {
     const RowMatrixX3f& normals;
     const std::vector<PointIndex>& queries;
     const DetailTextureOptions& options;
-    std::vector<int32_t> queryOf;  ///< per point of the cloud: its query, or -1
+    PointMap queryOf;  ///< per point of the cloud: its query, or -1
 
     Eigen::Vector3d normal(std::size_t i) const { return normals.row(queries[i]).transpose().cast<double>(); }
     Eigen::Vector3d position(std::size_t i) const { return positions.row(queries[i]).transpose().cast<double>(); }
@@ -94,7 +95,7 @@ float detailAt(const TextureInputs& in, std::size_t i, const PointIndex* ids, in
         const Eigen::Vector3d& q = local[static_cast<std::size_t>(j)];
         offsets[static_cast<std::size_t>(j)] = q.z();
         enclosing = std::max(enclosing, q.squaredNorm());
-        const int32_t other = in.queryOf[static_cast<std::size_t>(ids[j])];
+        const int32_t other = in.queryOf.find(ids[j]);
         curvatures[static_cast<std::size_t>(j)] =
             other >= 0 ? pass1.meanCurvature[static_cast<std::size_t>(other)] : pass1.meanCurvature[i];
     }
@@ -153,8 +154,7 @@ DetailTexture computeDetailTexture(const RowMatrixX3f& positions, const RowMatri
     // One kNN query serves all three neighbourhoods (neighbours come nearest first). The point
     // itself is one of its k neighbours (distance 0, weight 1), like the centre pixel of a
     // bilateral filter: it damps c by about a seventh.
-    TextureInputs in{positions, normals, queries, options, std::vector<int32_t>(static_cast<std::size_t>(total), -1)};
-    for (std::size_t i = 0; i < n; ++i) in.queryOf[static_cast<std::size_t>(queries[i])] = static_cast<int32_t>(i);
+    TextureInputs in{positions, normals, queries, options, PointMap(queries, static_cast<std::size_t>(total))};
     const int wide = std::max({options.k, kCurvatureK, options.baseK});
     const std::size_t k = static_cast<std::size_t>(options.k);
     std::vector<PointIndex> narrow(n * k);  // per query its k nearest (pass 2)

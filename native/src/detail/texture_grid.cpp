@@ -176,7 +176,7 @@ float sampleGrid(const float* grid, int m, float gx, float gy) {
 TextureGrids buildTextureGrids(const RowMatrixX3f& positions, const RowMatrixX3f& normals, const KdTree& tree,
                                const std::vector<PointIndex>& centers, float radius,
                                const std::vector<const float*>& channelValues, const TextureGridOptions& options,
-                               Interrupter* interrupter) {
+                               Interrupter* interrupter, const PointMap* entries) {
     StageScope stage(interrupter, "texture grids");
     if (options.resolution < 2) throw InputError("buildTextureGrids: resolution must be at least 2");
     if (!(radius > 0.0f)) throw InputError("buildTextureGrids: radius must be positive");
@@ -194,6 +194,7 @@ TextureGrids buildTextureGrids(const RowMatrixX3f& positions, const RowMatrixX3f
     std::vector<uint8_t> valid(n, 0);
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 64), [&](const auto& range) {
         std::vector<float> projected, values;
+        std::vector<int32_t> slots;  // each member's row in the channels
         for (std::size_t i = range.begin(); i != range.end(); ++i) {
             const int64_t count = support.count(i);
             const PointIndex* members = &support.indices[static_cast<std::size_t>(support.begin(i))];
@@ -204,9 +205,14 @@ TextureGrids buildTextureGrids(const RowMatrixX3f& positions, const RowMatrixX3f
                 continue;
             const GridStencil stencil = makeGridStencil(projected.data(), count, frames[i], options);
             values.resize(static_cast<std::size_t>(count));
+            slots.resize(static_cast<std::size_t>(count));
+            for (int64_t q = 0; q < count; ++q) slots[static_cast<std::size_t>(q)] = entries ? entries->find(members[q]) : members[q];
             for (int c = 0; c < channels; ++c) {
-                for (int64_t q = 0; q < count; ++q)
-                    values[static_cast<std::size_t>(q)] = channelValues[static_cast<std::size_t>(c)][members[q]];
+                const float* channel = channelValues[static_cast<std::size_t>(c)];
+                for (int64_t q = 0; q < count; ++q) {
+                    const int32_t slot = slots[static_cast<std::size_t>(q)];
+                    values[static_cast<std::size_t>(q)] = slot >= 0 ? channel[slot] : 0.0f;
+                }
                 applyGridStencil(stencil, values.data(),
                                  scratch.data() + (static_cast<std::size_t>(c) * n + i) * nodes);
             }

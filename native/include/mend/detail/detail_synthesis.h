@@ -6,6 +6,7 @@
 #include "mend/detail/patching_units.h"
 #include "mend/detail/texture_grid.h"
 #include "mend/detail/texture_synthesis.h"
+#include "mend/geometry/point_map.h"
 
 #include <string>
 #include <vector>
@@ -80,15 +81,18 @@ struct DetailResult {
     DetailTimings timings;
 };
 
-/// The detail texture and relief height of input points, one entry per input point (0 where
-/// `known` is 0): what the detail stage reads around a hole, computed once for many holes.
+/// The detail texture and relief height of some input points (what the detail stage reads
+/// around the holes, computed once for many holes), one entry per point.
 struct InputTexture {
-    std::vector<float> detail;   ///< detail texture c (DetailTexture::detail)
-    std::vector<float> relief;   ///< relief height (DetailTexture::relief), length units
-    std::vector<uint8_t> known;  ///< 1 where evaluated
+    std::vector<PointIndex> points;  ///< the evaluated input points, increasing
+    std::vector<float> detail;       ///< per entry: detail texture c (DetailTexture::detail)
+    std::vector<float> relief;       ///< per entry: relief height (DetailTexture::relief), length units
+    PointMap entries;                ///< input point -> its entry
+    std::size_t cloudSize = 0;       ///< points of the input cloud
 };
 
-/// The texture of `points` (input indices) of the cloud, evaluated in one call.
+/// The texture of `points` (input indices, in any order, repeats allowed) of the cloud,
+/// evaluated in one call.
 InputTexture computeInputTexture(const RowMatrixX3f& positions, const RowMatrixX3f& normals, const KdTree& tree,
                                  const std::vector<PointIndex>& points, const DetailTextureOptions& options = {},
                                  Interrupter* interrupter = nullptr);

@@ -3,6 +3,7 @@
 #pragma once
 
 #include "mend/geometry/neighbors.h"
+#include "mend/geometry/point_map.h"
 #include "mend/interrupter.h"
 
 #include <vector>
@@ -98,11 +99,12 @@ struct TextureGrids {
 /// @param[in] tree        kd-tree over `positions`
 /// @param[in] centers     points receiving a grid; degenerate neighbourhoods are dropped
 /// @param[in] radius      R_C
-/// @param[in] channelValues per channel, a per-point array over the whole cloud
+/// @param[in] channelValues per channel, a per-point array over the whole cloud, or with
+///                        `entries` one value per entry of it (a point it does not list reads 0)
 /// @param[in] options     M and the frames' orientation
 TextureGrids buildTextureGrids(const RowMatrixX3f& positions, const RowMatrixX3f& normals, const KdTree& tree,
                                const std::vector<PointIndex>& centers, float radius,
                                const std::vector<const float*>& channelValues, const TextureGridOptions& options = {},
-                               Interrupter* interrupter = nullptr);
+                               Interrupter* interrupter = nullptr, const PointMap* entries = nullptr);
 
 }  // namespace mend
