@@ -277,7 +277,7 @@ void releaseFreedMemory() {
 /// stage evaluated around the holes (0 on the other rows), or with detailOnEveryPoint every
 /// input row's.
 struct FillColumns {
-    InputTexture regionTexture;     ///< the detail stage's, of the rows around the holes
+    InputTexture regionTexture;      ///< the detail stage's, of the rows around the holes
     std::vector<float> inputDetail;  ///< per input row (detailOnEveryPoint), else empty
     std::vector<float> newDetail;    ///< per new row
 };

@@ -227,9 +227,9 @@ void DetailSynthesizer::buildSources(DetailResult& result, Interrupter* interrup
         for (std::size_t c = 0; c < clear.size(); c += stride) coarseCenters.push_back(clear[c]);
         std::sort(coarseCenters.begin(), coarseCenters.end());
         if (!coarseCenters.empty())
-            coarseSources_ = buildTextureGrids(inputPositions_, inputNormals_, inputTree_, coarseCenters,
-                                               coarseSupportRadius_, channels, gridOptions_, interrupter,
-                                               &texture_->entries);
+            coarseSources_ =
+                buildTextureGrids(inputPositions_, inputNormals_, inputTree_, coarseCenters, coarseSupportRadius_,
+                                  channels, gridOptions_, interrupter, &texture_->entries);
     }
     result.timings.grids = secondsSince(start);
 }

@@ -206,7 +206,8 @@ TextureGrids buildTextureGrids(const RowMatrixX3f& positions, const RowMatrixX3f
             const GridStencil stencil = makeGridStencil(projected.data(), count, frames[i], options);
             values.resize(static_cast<std::size_t>(count));
             slots.resize(static_cast<std::size_t>(count));
-            for (int64_t q = 0; q < count; ++q) slots[static_cast<std::size_t>(q)] = entries ? entries->find(members[q]) : members[q];
+            for (int64_t q = 0; q < count; ++q)
+                slots[static_cast<std::size_t>(q)] = entries ? entries->find(members[q]) : members[q];
             for (int c = 0; c < channels; ++c) {
                 const float* channel = channelValues[static_cast<std::size_t>(c)];
                 for (int64_t q = 0; q < count; ++q) {

@@ -251,9 +251,7 @@ class BandPeeler {
         auto linked = [&](int32_t a, int32_t b) {
             return (position(points_, graph_.point[a]) - position(points_, graph_.point[b])).norm() <= limit(a, b);
         };
-        auto inward = [&](int32_t c) -> Eigen::Vector3d {
-            return graph_.inward.row(c).cast<double>().transpose();
-        };
+        auto inward = [&](int32_t c) -> Eigen::Vector3d { return graph_.inward.row(c).cast<double>().transpose(); };
         for (int pass = 0; pass < kRimPasses; ++pass) {
             bool changed = false;
             for (std::size_t i = 0; i < m; ++i) {

@@ -41,9 +41,9 @@ class PointMap {
                                         shift_);
     }
 
-    std::vector<int32_t> table_;     ///< direct: per point of the cloud
-    std::vector<PointIndex> keys_;   ///< hashed: -1 = empty slot
-    std::vector<int32_t> entries_;   ///< hashed: the entry of keys_[slot]
+    std::vector<int32_t> table_;    ///< direct: per point of the cloud
+    std::vector<PointIndex> keys_;  ///< hashed: -1 = empty slot
+    std::vector<int32_t> entries_;  ///< hashed: the entry of keys_[slot]
     std::size_t mask_ = 0;
     int shift_ = 64;
     std::size_t count_ = 0;
