@@ -161,7 +161,11 @@ void addReverseNeighbors(const KdTree& tree, const RowMatrixX3f& normals, const 
     std::vector<PointIndex> candidates;
     for (PointIndex row : tree.spatialOrder())
         if (field.probability[row] >= kReverseFrom) candidates.push_back(row);
-    std::vector<std::pair<PointIndex, Eigen::Vector3f>> changed;  // the second look's directions
+    // The second look's directions, after those of an earlier call (which they replace).
+    std::vector<std::pair<PointIndex, Eigen::Vector3f>> changed;
+    SparseDirections& kept = field.remeasuredInward;
+    for (std::size_t e = 0; e < kept.size(); ++e)
+        changed.emplace_back(kept.points[e], kept.directions.row(static_cast<Eigen::Index>(e)).transpose());
     RowMatrixX3f batch;
     for (std::size_t first = 0; first < candidates.size(); first += kReverseBatch) {
         throwIfInterrupted(interrupter, static_cast<int>(100 * first / candidates.size()));
@@ -213,10 +217,6 @@ void addReverseNeighbors(const KdTree& tree, const RowMatrixX3f& normals, const 
             if (replaced[local]) changed.emplace_back(candidates[first + local], remeasured[local]);
     }
     // Sorted by point, a later measure replacing an earlier one of the same point.
-    SparseDirections& kept = field.remeasuredInward;
-    for (std::size_t e = 0; e < kept.size(); ++e)
-        changed.emplace(changed.begin() + static_cast<std::ptrdiff_t>(e), kept.points[e],
-                        kept.directions.row(static_cast<Eigen::Index>(e)).transpose());
     std::stable_sort(changed.begin(), changed.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
     kept.points.clear();
     std::vector<Eigen::Vector3f> directions;
@@ -302,6 +302,9 @@ RowMatrixX3f inwardDirections(const KdTree& tree, const RowMatrixX3f& normals, c
     const int k = field.k;
     if (normals.rows() != cloud.rows() || field.probability.size() != tree.size() || k < 3)
         throw InputError("boundary: the field or the normals do not match the cloud");
+    for (const PointIndex index : points)
+        if (index < 0 || static_cast<std::size_t>(index) >= tree.size())
+            throw InputError("boundary: point index " + std::to_string(index) + " out of range");
     RowMatrixX3f inward = RowMatrixX3f::Zero(static_cast<Eigen::Index>(points.size()), 3);
     RowMatrixX3f batch;
     for (std::size_t first = 0; first < points.size(); first += static_cast<std::size_t>(kBatch)) {
@@ -314,8 +317,6 @@ RowMatrixX3f inwardDirections(const KdTree& tree, const RowMatrixX3f& normals, c
             std::vector<PointIndex> others(static_cast<std::size_t>(k));
             for (std::size_t local = range.begin(); local != range.end(); ++local) {
                 const PointIndex index = points[first + local];
-                if (index < 0 || static_cast<std::size_t>(index) >= tree.size())
-                    throw InputError("boundary: point index out of range");
                 const Eigen::Index row = static_cast<Eigen::Index>(first + local);
                 if (const Eigen::Index entry = field.remeasuredInward.find(index); entry >= 0) {
                     inward.row(row) = field.remeasuredInward.directions.row(entry);
