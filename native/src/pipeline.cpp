@@ -444,10 +444,11 @@ void detailEverywhere(const RowMatrixX3f& positions, const KdTree& tree, const R
 
 /// Every input row first (positions, normals and attributes as they came), then the new rows;
 /// the existing attributes extended to them (`tree`: over the input rows; may be null when the
-/// input has no attributes), then filled, hole_id and detail.
+/// input has no attributes), then filled, hole_id (`rimIds`: the detection's ids of its loops' rows, -1
+/// elsewhere) and detail.
 PointCloud assemble(const PointCloud& input, const RowMatrixX3f& normals, const KdTree* tree,
-                    const DetectionResult& detection, const SmoothCompletion& completion, const FillColumns& columns,
-                    int attributeK) {
+                    const std::vector<std::pair<PointIndex, int32_t>>& rimIds, const SmoothCompletion& completion,
+                    const FillColumns& columns, int attributeK) {
     const std::size_t n = input.size();
     const Eigen::Index added = completion.points.rows();
     PointCloud cloud;
@@ -481,10 +482,9 @@ PointCloud assemble(const PointCloud& input, const RowMatrixX3f& normals, const 
     std::copy(columns.newDetail.begin(), columns.newDetail.end(), detailValues + n);
     uint8_t* filledValues = cloud.find("filled")->data<uint8_t>();
     int32_t* holeIds = cloud.find("hole_id")->data<int32_t>();
-    for (std::size_t i = 0; i < n; ++i) {
-        filledValues[i] = 0;
-        holeIds[i] = i < detection.holeId.size() ? detection.holeId[i] : -1;
-    }
+    std::fill(filledValues, filledValues + n, uint8_t(0));
+    std::fill(holeIds, holeIds + n, -1);
+    for (const auto& [row, id] : rimIds) holeIds[static_cast<std::size_t>(row)] = id;
     for (Eigen::Index i = 0; i < added; ++i) {
         filledValues[n + static_cast<std::size_t>(i)] = 1;
         holeIds[n + static_cast<std::size_t>(i)] = completion.holeIds[static_cast<std::size_t>(i)];
@@ -537,6 +537,12 @@ FillResult fillInFrame(std::shared_ptr<const KdTree> tree, const PointCloud& inp
     std::vector<StageTiming>& timings = result.timings;
 
     std::vector<float>().swap(detection.probability);  // not used by the fill: its memory freed
+    // The detection's hole id per row is -1 but on the loops' rows: kept as (row, id) pairs
+    // through the fill (4 bytes a point freed), written out at assembly.
+    std::vector<std::pair<PointIndex, int32_t>> rimIds;
+    for (std::size_t i = 0; i < detection.holeId.size(); ++i)
+        if (detection.holeId[i] != -1) rimIds.emplace_back(static_cast<PointIndex>(i), detection.holeId[i]);
+    std::vector<int32_t>().swap(detection.holeId);
     releaseFreedMemory();
     ComputationNormals computation;
     prepareNormals(*tree, input, detection, options, computation, result, interrupter);
@@ -560,7 +566,7 @@ FillResult fillInFrame(std::shared_ptr<const KdTree> tree, const PointCloud& inp
         // The input rows are the scene's own; the tree (and the frame's positions it holds) is
         // only needed to extend attributes: without any, its memory goes to the output.
         if (input.attributes.empty()) tree.reset();
-        result.cloud = assemble(input, normals, tree.get(), detection, completion, columns, options.attributeK);
+        result.cloud = assemble(input, normals, tree.get(), rimIds, completion, columns, options.attributeK);
     }
     return result;
 }
