@@ -118,6 +118,14 @@ struct RegionQuadric {
         return row;
     }
 
+    /// grad f / scale at scaled coordinates y, one row per axis (grad f = b + 2 A y), in the
+    /// coefficients of terms().
+    static Eigen::Matrix<double, 3, 10> gradientTerms(const Eigen::Vector3d& y) {
+        return (Eigen::Matrix<double, 3, 10>() << 0, 1, 0, 0, 2 * y.x(), 0, 0, 2 * y.y(), 2 * y.z(), 0, 0, 0, 1, 0, 0,
+                2 * y.y(), 0, 2 * y.x(), 0, 2 * y.z(), 0, 0, 0, 1, 0, 0, 2 * y.z(), 0, 2 * y.x(), 2 * y.y())
+            .finished();
+    }
+
     void setCoefficients(const Eigen::Matrix<double, 10, 1>& x) {
         c = x[0];
         b = x.segment<3>(1);
@@ -138,10 +146,7 @@ struct RegionQuadric {
             const Eigen::Vector3d y = (points.row(i).cast<double>().transpose() - q.origin) / q.scale;
             const Eigen::Vector3d m = normals.row(i).cast<double>().transpose();
             const Eigen::Matrix<double, 10, 1> row = terms(y);
-            Eigen::Matrix<double, 10, 1> derivative;
-            derivative << 0, m.x(), m.y(), m.z(), 2 * y.x() * m.x(), 2 * y.y() * m.y(), 2 * y.z() * m.z(),
-                2 * (y.y() * m.x() + y.x() * m.y()), 2 * (y.z() * m.x() + y.x() * m.z()),
-                2 * (y.z() * m.y() + y.y() * m.z());
+            const Eigen::Matrix<double, 10, 1> derivative = gradientTerms(y).transpose() * m;  // grad f . m
             normalMatrix += row * row.transpose();
             along += derivative / double(n);
         }
@@ -165,11 +170,7 @@ struct RegionQuadric {
             const Eigen::Vector3d normal = normals.row(i).cast<double>().transpose();
             const Eigen::Matrix<double, 10, 1> row = terms(y);
             normalMatrix += row * row.transpose();
-            // grad f = b + 2 A y, one row per axis
-            const Eigen::Matrix<double, 3, 10> gradientRows =
-                (Eigen::Matrix<double, 3, 10>() << 0, 1, 0, 0, 2 * y.x(), 0, 0, 2 * y.y(), 2 * y.z(), 0, 0, 0, 1, 0, 0,
-                 2 * y.y(), 0, 2 * y.x(), 0, 2 * y.z(), 0, 0, 0, 1, 0, 0, 2 * y.z(), 0, 2 * y.x(), 2 * y.y())
-                    .finished();
+            const Eigen::Matrix<double, 3, 10> gradientRows = gradientTerms(y);
             normalMatrix += gradientRows.transpose() * gradientRows;
             rhs += gradientRows.transpose() * normal;
         }
