@@ -150,6 +150,43 @@ PointMeasures measurePoint(const RowMatrixX3f& points, Eigen::Index index, Eigen
     return result;
 }
 
+/// The first look at rows[r] for every r: its k nearest others (kNN in batches of kBatch, the
+/// batch's points measured in parallel) and measurePoint over them, handed to
+/// visit(r, measures, nearest2, farthest2, otherCount). computeBoundaryField and
+/// inwardDirections both measure through it, so a point measured again is measured alike.
+template <class Visit>
+void firstLook(const KdTree& tree, const RowMatrixX3f& normals, int k, const std::vector<PointIndex>& rows,
+               Interrupter* interrupter, Visit&& visit) {
+    const RowMatrixX3f& points = tree.points();
+    RowMatrixX3f batch;
+    for (std::size_t first = 0; first < rows.size(); first += static_cast<std::size_t>(kBatch)) {
+        throwIfInterrupted(interrupter, static_cast<int>(100 * first / rows.size()));
+        const std::size_t count = std::min(static_cast<std::size_t>(kBatch), rows.size() - first);
+        batch.resize(static_cast<Eigen::Index>(count), 3);
+        for (std::size_t local = 0; local < count; ++local)
+            batch.row(static_cast<Eigen::Index>(local)) = points.row(rows[first + local]);
+        // k + 1 so that the point itself can be dropped (by index: a coincident point may come first).
+        const Neighborhoods found = tree.knn(batch, k + 1);
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, count, 512), [&](const auto& range) {
+            std::array<PointIndex, 64> storage;
+            std::vector<PointIndex> heap;
+            PointIndex* others = storage.data();
+            if (k + 1 > static_cast<int>(storage.size())) {
+                heap.resize(static_cast<std::size_t>(k + 1));
+                others = heap.data();
+            }
+            for (std::size_t local = range.begin(); local != range.end(); ++local) {
+                const PointIndex index = rows[first + local];
+                float nearest2 = -1.0f, farthest2 = 0.0f;
+                const int otherCount = othersOf(found, local, index, k, others, nearest2, farthest2);
+                const PointMeasures measures =
+                    measurePoint(points, index, normals.row(index).cast<double>().transpose(), others, otherCount);
+                visit(first + local, measures, nearest2, farthest2, otherCount);
+            }
+        });
+    }
+}
+
 /// The second look of refineWithReverseNeighbors: each likely boundary point measured again
 /// with its reverse neighbours added; it takes the new measures when they narrow its largest
 /// angular gap to under kGapNarrowing of it.
@@ -251,39 +288,16 @@ BoundaryField computeBoundaryField(const KdTree& tree, const RowMatrixX3f& norma
     field.nearestDistance.assign(static_cast<std::size_t>(n), 0.0f);
     field.densitySpacing.assign(static_cast<std::size_t>(n), 0.0f);
 
-    const int k = options.k;
-    // Batches follow the tree's spatial order, so that a batch's searches share cache lines
-    // even when the cloud's own order is random.
+    // In the tree's spatial order, so that a batch's searches share cache lines even when the
+    // cloud's own order is random.
     const std::vector<PointIndex>& order = tree.spatialOrder();
-    RowMatrixX3f batch;
-    for (Eigen::Index first = 0; first < n; first += kBatch) {
-        throwIfInterrupted(interrupter, static_cast<int>(100 * first / n));
-        const Eigen::Index count = std::min(kBatch, n - first);
-        batch.resize(count, 3);
-        for (Eigen::Index local = 0; local < count; ++local) batch.row(local) = points.row(order[first + local]);
-        // k + 1 so that the point itself can be dropped (by index: a coincident point may come first).
-        const Neighborhoods found = tree.knn(batch, k + 1);
-        tbb::parallel_for(tbb::blocked_range<Eigen::Index>(0, count, 512), [&](const auto& range) {
-            std::array<PointIndex, 64> storage;
-            std::vector<PointIndex> heap;
-            PointIndex* others = storage.data();
-            if (k + 1 > static_cast<int>(storage.size())) {
-                heap.resize(k + 1);
-                others = heap.data();
-            }
-            for (Eigen::Index local = range.begin(); local != range.end(); ++local) {
-                const Eigen::Index index = order[first + local];
-                float nearest2 = -1.0f, farthest2 = 0.0f;
-                const int otherCount = othersOf(found, static_cast<std::size_t>(local), static_cast<PointIndex>(index),
-                                                k, others, nearest2, farthest2);
-                field.nearestDistance[index] = nearest2 > 0 ? std::sqrt(nearest2) : 0.0f;
-                field.densitySpacing[index] = densitySpacing(std::sqrt(farthest2), std::max(1, otherCount));
-                const PointMeasures measures =
-                    measurePoint(points, index, normals.row(index).cast<double>().transpose(), others, otherCount);
-                field.probability[index] = measures.probability;
-            }
-        });
-    }
+    firstLook(tree, normals, options.k, order, interrupter,
+              [&](std::size_t r, const PointMeasures& measures, float nearest2, float farthest2, int otherCount) {
+                  const std::size_t index = static_cast<std::size_t>(order[r]);
+                  field.nearestDistance[index] = nearest2 > 0 ? std::sqrt(nearest2) : 0.0f;
+                  field.densitySpacing[index] = densitySpacing(std::sqrt(farthest2), std::max(1, otherCount));
+                  field.probability[index] = measures.probability;
+              });
     return field;
 }
 
@@ -306,30 +320,11 @@ RowMatrixX3f inwardDirections(const KdTree& tree, const RowMatrixX3f& normals, c
         if (index < 0 || static_cast<std::size_t>(index) >= tree.size())
             throw InputError("boundary: point index " + std::to_string(index) + " out of range");
     RowMatrixX3f inward = RowMatrixX3f::Zero(static_cast<Eigen::Index>(points.size()), 3);
-    RowMatrixX3f batch;
-    for (std::size_t first = 0; first < points.size(); first += static_cast<std::size_t>(kBatch)) {
-        const std::size_t count = std::min(static_cast<std::size_t>(kBatch), points.size() - first);
-        batch.resize(static_cast<Eigen::Index>(count), 3);
-        for (std::size_t local = 0; local < count; ++local)
-            batch.row(static_cast<Eigen::Index>(local)) = cloud.row(points[first + local]);
-        const Neighborhoods found = tree.knn(batch, k + 1);
-        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, count, 256), [&](const auto& range) {
-            std::vector<PointIndex> others(static_cast<std::size_t>(k));
-            for (std::size_t local = range.begin(); local != range.end(); ++local) {
-                const PointIndex index = points[first + local];
-                const Eigen::Index row = static_cast<Eigen::Index>(first + local);
-                if (const Eigen::Index entry = field.remeasuredInward.find(index); entry >= 0) {
-                    inward.row(row) = field.remeasuredInward.directions.row(entry);
-                    continue;
-                }
-                float nearest2 = -1.0f, farthest2 = 0.0f;
-                const int otherCount = othersOf(found, local, index, k, others.data(), nearest2, farthest2);
-                inward.row(row) =
-                    measurePoint(cloud, index, normals.row(index).cast<double>().transpose(), others.data(), otherCount)
-                        .inward.transpose();
-            }
-        });
-    }
+    firstLook(tree, normals, k, points, nullptr, [&](std::size_t r, const PointMeasures& measures, float, float, int) {
+        const Eigen::Index entry = field.remeasuredInward.find(points[r]);
+        if (entry >= 0) inward.row(static_cast<Eigen::Index>(r)) = field.remeasuredInward.directions.row(entry);
+        else inward.row(static_cast<Eigen::Index>(r)) = measures.inward.transpose();
+    });
     return inward;
 }
 
