@@ -282,6 +282,12 @@ struct FillColumns {
     std::vector<float> newDetail;    ///< per new row
 };
 
+/// The detail stage's texture written into a per-input-row column (its rows only).
+void writeRegionDetail(const InputTexture& region, float* column) {
+    for (std::size_t e = 0; e < region.points.size(); ++e)
+        column[static_cast<std::size_t>(region.points[e])] = region.detail[e];
+}
+
 /// The normals the stages compute with: the input's own when usable (they are output as they
 /// are), else the ones detection estimated, else estimated now.
 void prepareNormals(const KdTree& tree, const PointCloud& input, const DetectionResult& detection,
@@ -430,8 +436,7 @@ void detailEverywhere(const RowMatrixX3f& positions, const KdTree& tree, const R
     const std::size_t n = static_cast<std::size_t>(positions.rows());
     const InputTexture& region = columns.regionTexture;
     columns.inputDetail.assign(n, 0.0f);
-    for (std::size_t e = 0; e < region.points.size(); ++e)
-        columns.inputDetail[static_cast<std::size_t>(region.points[e])] = region.detail[e];
+    writeRegionDetail(region, columns.inputDetail.data());
     std::vector<PointIndex> remaining;
     for (std::size_t i = 0; i < n; ++i)
         if (region.entries.find(static_cast<PointIndex>(i)) < 0) remaining.push_back(static_cast<PointIndex>(i));
@@ -471,13 +476,10 @@ PointCloud assemble(const PointCloud& input, const RowMatrixX3f& normals, const 
     cloud.scalarAttribute("hole_id", ScalarType::Int32);
     cloud.scalarAttribute("detail", ScalarType::Float32);
     float* detailValues = cloud.find("detail")->data<float>();
-    std::fill(detailValues, detailValues + n, 0.0f);
     if (!columns.inputDetail.empty()) {
         std::copy(columns.inputDetail.begin(), columns.inputDetail.end(), detailValues);
     } else {
-        const InputTexture& region = columns.regionTexture;
-        for (std::size_t e = 0; e < region.points.size(); ++e)
-            detailValues[static_cast<std::size_t>(region.points[e])] = region.detail[e];
+        writeRegionDetail(columns.regionTexture, detailValues);
     }
     std::copy(columns.newDetail.begin(), columns.newDetail.end(), detailValues + n);
     uint8_t* filledValues = cloud.find("filled")->data<uint8_t>();
