@@ -255,7 +255,7 @@ TEST(MeshFill, TorusHolesCloseWatertight) {
 
 /// A corpus model with three holes cut as faces, `radius` of its size, around vertices drawn
 /// with `seed` (at least 3 radii apart).
-void fillCorpusModel(const std::string& name, float radius, unsigned seed, bool detail) {
+void fillCorpusModel(const std::string& name, float radius, unsigned seed, bool detail, MeshFillResult* out = nullptr) {
     const std::string path = "/work/shared/corpus/" + name + ".obj";
     if (!std::ifstream(path)) GTEST_SKIP() << path << " not found";
     const obj::Mesh model = obj::read(path);
@@ -274,6 +274,7 @@ void fillCorpusModel(const std::string& name, float radius, unsigned seed, bool 
     const MeshFillResult result = expectClosedFill(cut, boundary.loops.size(), detail);
     EXPECT_EQ(result.input.boundaryEdges, boundary.report.boundaryEdges);
     EXPECT_EQ(result.output.boundaryEdges, 0u);
+    if (out) *out = result;
 }
 
 TEST(MeshFill, BumpyCubeHolesCloseWatertight) { fillCorpusModel("bumpy-cube", 0.05f, 1, true); }
@@ -281,6 +282,14 @@ TEST(MeshFill, BumpyCubeHolesCloseWatertight) { fillCorpusModel("bumpy-cube", 0.
 // Before the stitch left out the points of crossing triangles, 4 of this case's patch triangles
 // crossed the mesh and its smallest angle was 4.6 degrees.
 TEST(MeshFill, ElephantHolesCloseWatertight) { fillCorpusModel("elephant", 0.1f, 3, true); }
+
+// Three r = 0.1 holes in a scan with fine relief: without the slivers' collapses the second
+// hole's patch keeps an 11.3 degree triangle (the others 28.3 and 26.6); with them 20.8.
+TEST(MeshFill, ArmadilloHolesCloseWatertightWithoutSlivers) {
+    MeshFillResult result;
+    fillCorpusModel("armadillo", 0.1f, 1, true, &result);
+    for (const StitchedHole& hole : result.stitched) EXPECT_GE(hole.angles.minAngle, 15.0) << "hole " << hole.id;
+}
 
 TEST(MeshFill, DecimatedMaxHolesCloseWatertight) { fillCorpusModel("decimated-max", 0.05f, 1, true); }
 

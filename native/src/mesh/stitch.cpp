@@ -23,6 +23,9 @@ constexpr int kMapNeighbors = 8;
 // A flipped pair (or a relaxed vertex's triangles) must keep their normals within about 70
 // degrees of the normals before: no fold.
 constexpr double kFoldCosine = 0.35;
+// A triangle whose smallest angle is under this is a sliver that a collapse may remove: Ruppert's
+// refinement guarantees about 20.7 degrees, the bound a good triangulation of the points meets.
+constexpr double kSliverAngle = 20.0 * 3.14159265358979323846 / 180.0;
 // Stitches after the first without the points of crossing triangles.
 constexpr int kRepairAttempts = 4;
 
@@ -398,11 +401,154 @@ void relaxPass(Patch& patch) {
     }
 }
 
+/// Collapses of a new vertex into a neighbour where a triangle is a sliver (smallest angle under
+/// kSliverAngle): v -> u removes the two triangles on (u, v) and gives v's other triangles u
+/// instead, when u and v share exactly those two neighbours (the patch stays a manifold disk),
+/// no new chord repeats an edge of the mesh, nothing folds and the smallest angle of v's fan
+/// grows: the slivers the flips (refused where they would fold) and the relaxation's few places
+/// leave, on relief and creases. Returns the collapses made.
+int collapsePass(Patch& patch) {
+    const int n = int(patch.position.size());
+    std::vector<std::vector<int>> around(static_cast<std::size_t>(n));
+    for (int t = 0; t < int(patch.mesh.tris.size()); ++t)
+        if (patch.mesh.alive[std::size_t(t)])
+            for (int v : patch.mesh.tris[std::size_t(t)]) around[std::size_t(v)].push_back(t);
+    auto triangleAngle = [&](const std::array<int, 3>& f) {
+        return smallestAngle(patch.position[std::size_t(f[0])], patch.position[std::size_t(f[1])],
+                             patch.position[std::size_t(f[2])]);
+    };
+    auto neighbours = [&](int v) {
+        std::vector<int> out;
+        for (int t : around[std::size_t(v)])
+            for (int o : patch.mesh.tris[std::size_t(t)])
+                if (o != v) out.push_back(o);
+        std::sort(out.begin(), out.end());
+        out.erase(std::unique(out.begin(), out.end()), out.end());
+        return out;
+    };
+    std::vector<uint8_t> touched(std::size_t(n), 0);
+    // The gain of collapsing v into u (the smallest angle of v's fan after minus before), or
+    // -infinity when the collapse is not allowed.
+    auto gain = [&](int v, int u) {
+        constexpr double kNo = -std::numeric_limits<double>::infinity();
+        const int tA = patch.mesh.across(v, u), tB = patch.mesh.across(u, v);
+        if (tA < 0 || tB < 0) return kNo;
+        const int c = Triangulation::third(patch.mesh.tris[std::size_t(tA)], u, v);
+        const int d = Triangulation::third(patch.mesh.tris[std::size_t(tB)], u, v);
+        const std::vector<int> nv = neighbours(v), nu = neighbours(u);
+        std::vector<int> common;
+        std::set_intersection(nv.begin(), nv.end(), nu.begin(), nu.end(), std::back_inserter(common));
+        if (common.size() != 2 || !((common[0] == c && common[1] == d) || (common[0] == d && common[1] == c)))
+            return kNo;
+        if (u < patch.loopSize)
+            for (int w : nv)
+                if (w != u && w < patch.loopSize &&
+                    (patch.forbidden.count(undirected(u, w)) || patch.isLoopEdge(u, w)) && !patch.mesh.hasEdge(u, w))
+                    return kNo;
+        double before = kPi, after = kPi;
+        for (int t : around[std::size_t(v)]) {
+            std::array<int, 3> f = patch.mesh.tris[std::size_t(t)];
+            before = std::min(before, triangleAngle(f));
+            if (t == tA || t == tB) continue;
+            const Eigen::Vector3d old = patch.triangleNormal(t);
+            for (int& x : f)
+                if (x == v) x = u;
+            const Eigen::Vector3d now = unitNormal(patch.position[std::size_t(f[0])], patch.position[std::size_t(f[1])],
+                                                   patch.position[std::size_t(f[2])]);
+            if (!(now.dot(old) > kFoldCosine)) return kNo;
+            after = std::min(after, triangleAngle(f));
+        }
+        return after - before;
+    };
+    int collapses = 0;
+    for (int t = 0; t < int(patch.mesh.tris.size()); ++t) {
+        if (!patch.mesh.alive[std::size_t(t)]) continue;
+        const std::array<int, 3> f = patch.mesh.tris[std::size_t(t)];
+        if (triangleAngle(f) >= kSliverAngle) continue;
+        if (touched[std::size_t(f[0])] || touched[std::size_t(f[1])] || touched[std::size_t(f[2])]) continue;
+        double bestGain = 0.0;
+        int bestV = -1, bestU = -1;
+        for (int i = 0; i < 3; ++i)
+            for (int j = 0; j < 3; ++j) {
+                const int v = f[std::size_t(i)], u = f[std::size_t(j)];
+                if (i == j || v < patch.loopSize) continue;
+                const double g = gain(v, u);
+                if (g > bestGain) bestGain = g, bestV = v, bestU = u;
+            }
+        if (bestV < 0) continue;
+        const int v = bestV, u = bestU;
+        const int tA = patch.mesh.across(v, u), tB = patch.mesh.across(u, v);
+        std::vector<std::array<int, 3>> moved;
+        for (int s : around[std::size_t(v)]) {
+            if (!patch.mesh.alive[std::size_t(s)]) continue;
+            if (s != tA && s != tB) {
+                std::array<int, 3> g = patch.mesh.tris[std::size_t(s)];
+                for (int& x : g)
+                    if (x == v) x = u;
+                moved.push_back(g);
+            }
+            patch.mesh.remove(s);
+        }
+        for (const auto& g : moved) patch.mesh.add(g[0], g[1], g[2]);
+        for (int w : neighbours(v)) touched[std::size_t(w)] = 1;
+        touched[std::size_t(v)] = touched[std::size_t(u)] = 1;
+        ++collapses;
+    }
+    return collapses;
+}
+
+/// The smallest angle of the patch's triangles (radians).
+double smallestAngle(const Patch& patch) {
+    double smallest = kPi;
+    for (std::size_t t = 0; t < patch.mesh.tris.size(); ++t)
+        if (patch.mesh.alive[t]) {
+            const auto& f = patch.mesh.tris[t];
+            smallest =
+                std::min(smallest, smallestAngle(patch.position[std::size_t(f[0])], patch.position[std::size_t(f[1])],
+                                                 patch.position[std::size_t(f[2])]));
+        }
+    return smallest;
+}
+
+/// Drops the new vertices no triangle uses (collapsed ones) and renumbers; returns how many.
+std::size_t dropUnused(Patch& patch) {
+    const std::size_t n = patch.position.size(), loopSize = std::size_t(patch.loopSize);
+    std::vector<uint8_t> used(n, 0);
+    for (std::size_t t = 0; t < patch.mesh.tris.size(); ++t)
+        if (patch.mesh.alive[t])
+            for (int v : patch.mesh.tris[t]) used[std::size_t(v)] = 1;
+    std::vector<int> renumber(n, -1);
+    std::size_t to = 0;
+    patch.beside.resize(patch.source.size(), -1);
+    for (std::size_t i = 0; i < n; ++i) {
+        if (i >= loopSize && !used[i]) continue;
+        renumber[i] = int(to);
+        patch.position[to] = patch.position[i], patch.normal[to] = patch.normal[i];
+        if (i >= loopSize) {
+            patch.source[to - loopSize] = patch.source[i - loopSize];
+            patch.beside[to - loopSize] = patch.beside[i - loopSize];
+        }
+        ++to;
+    }
+    const std::size_t gone = n - to;
+    if (gone == 0) return 0;
+    patch.position.resize(to), patch.normal.resize(to), patch.source.resize(to - loopSize),
+        patch.beside.resize(to - loopSize);
+    Triangulation renumbered;
+    for (std::size_t t = 0; t < patch.mesh.tris.size(); ++t)
+        if (patch.mesh.alive[t]) {
+            const auto& v = patch.mesh.tris[t];
+            renumbered.add(renumber[std::size_t(v[0])], renumber[std::size_t(v[1])], renumber[std::size_t(v[2])]);
+        }
+    patch.mesh = std::move(renumbered);
+    return gone;
+}
+
 /// The patch of the loop and the new points in `patch` (nodes after the loop): those the kNN
 /// graph joins to the rim, mapped to the disk, triangulated there, then improved on the surface.
 /// Counts the points left out in `dropped`; `error` says why the points could not be used.
 Patch buildPatch(Patch patch, const std::vector<PointIndex>& loop, const std::vector<PointIndex>& meshTriangles,
-                 std::size_t& dropped, std::string& error) {
+                 bool collapse, std::size_t& dropped, std::string& error) {
     const int loopSize = patch.loopSize;
     // New points the graph does not join to the rim have no place in the disk.
     if (int(patch.position.size()) > loopSize) {
@@ -471,13 +617,24 @@ Patch buildPatch(Patch patch, const std::vector<PointIndex>& loop, const std::ve
         relaxPass(patch);
     }
     for (int pass = 0; pass < 50 && flipPass(patch) > 0; ++pass) {}
-
+    if (!collapse) return patch;
+    // Slivers left: collapses, each round followed by flips and relaxation.
+    for (int round = 0; round < kStitchRounds && collapsePass(patch) > 0; ++round) {
+        for (int pass = 0; pass < 50 && flipPass(patch) > 0; ++pass) {}
+        relaxPass(patch);
+        for (int pass = 0; pass < 50 && flipPass(patch) > 0; ++pass) {}
+    }
+    dropped += dropUnused(patch);
     return patch;
 }
 
-/// The new points (nodes after the loop) of the patch's triangles that cross a mesh triangle
-/// near the hole or another triangle of the patch.
-std::vector<int> crossingNodes(const Patch& patch, const std::vector<std::array<Eigen::Vector3d, 3>>& nearby) {
+/// The patch's triangles that cross a mesh triangle near the hole or another triangle of the
+/// patch: how many, and their new points (nodes after the loop).
+struct Crossings {
+    std::size_t triangles = 0;
+    std::vector<int> nodes;
+};
+Crossings crossings(const Patch& patch, const std::vector<std::array<Eigen::Vector3d, 3>>& nearby) {
     const std::size_t m = nearby.size();
     RowMatrixX3d positions(Eigen::Index(3 * m + patch.position.size()), 3);
     std::vector<PointIndex> triangles;
@@ -495,12 +652,14 @@ std::vector<int> crossingNodes(const Patch& patch, const std::vector<std::array<
             for (int v : patch.mesh.tris[t]) triangles.push_back(PointIndex(3 * m) + v);
         }
     const std::vector<uint8_t> crossing = crossingTriangles(positions, triangles, m, triangles.size() / 3);
-    std::vector<int> nodes;
+    Crossings found;
     for (std::size_t k = 0; k < crossing.size(); ++k)
-        if (crossing[k])
+        if (crossing[k]) {
+            ++found.triangles;
             for (int v : patch.mesh.tris[std::size_t(patchTriangles[k])])
-                if (v >= patch.loopSize && patch.source[std::size_t(v - patch.loopSize)] >= 0) nodes.push_back(v);
-    return nodes;
+                if (v >= patch.loopSize && patch.source[std::size_t(v - patch.loopSize)] >= 0) found.nodes.push_back(v);
+        }
+    return found;
 }
 
 }  // namespace
@@ -559,30 +718,52 @@ StitchedPatch stitchPatch(const RowMatrixX3f& vertices, const std::vector<PointI
         patch.source.push_back(PointIndex(j));
     }
     // Stitched, then again without the new points of triangles that cross the mesh or the patch
-    // (a point just behind the rim's triangles, a fold): at most kRepairAttempts times.
+    // (a point just behind the rim's triangles, a fold): at most kRepairAttempts times. Once so,
+    // and once with the slivers' collapses: the collapses are kept when the patch crosses no
+    // more and its smallest angle is larger (a collapse can make a crossing, whose repair then
+    // shapes another patch).
+    struct Stitched {
+        Patch patch;
+        std::size_t dropped = 0, crossing = 0;  // crossing: triangles
+        std::string error;
+    };
     const Patch candidates = patch;
-    std::vector<uint8_t> excluded(std::size_t(newPoints.rows()), 0);
-    std::size_t filtered = result.dropped, dropped = 0;
-    for (int attempt = 0;; ++attempt) {
-        Patch start = candidates;
-        std::size_t kept = std::size_t(loopSize);
-        for (std::size_t i = std::size_t(loopSize); i < start.position.size(); ++i) {
-            const PointIndex from = start.source[i - std::size_t(loopSize)];
-            if (excluded[std::size_t(from)]) continue;
-            start.position[kept] = start.position[i], start.normal[kept] = start.normal[i];
-            start.source[kept - std::size_t(loopSize)] = from;
-            ++kept;
+    const std::size_t filtered = result.dropped;
+    auto stitch = [&](bool collapse) {
+        Stitched out;
+        std::vector<uint8_t> excluded(std::size_t(newPoints.rows()), 0);
+        std::size_t dropped = 0;
+        for (int attempt = 0;; ++attempt) {
+            Patch start = candidates;
+            std::size_t kept = std::size_t(loopSize);
+            for (std::size_t i = std::size_t(loopSize); i < start.position.size(); ++i) {
+                const PointIndex from = start.source[i - std::size_t(loopSize)];
+                if (excluded[std::size_t(from)]) continue;
+                start.position[kept] = start.position[i], start.normal[kept] = start.normal[i];
+                start.source[kept - std::size_t(loopSize)] = from;
+                ++kept;
+            }
+            start.position.resize(kept), start.normal.resize(kept), start.source.resize(kept - std::size_t(loopSize));
+            dropped = 0;
+            out.error.clear();
+            out.patch = buildPatch(std::move(start), loop, meshTriangles, collapse, dropped, out.error);
+            const Crossings crossing = crossings(out.patch, nearby);
+            out.crossing = crossing.triangles;
+            if (attempt == kRepairAttempts || crossing.nodes.empty()) break;
+            for (int v : crossing.nodes) excluded[std::size_t(out.patch.source[std::size_t(v - loopSize)])] = 1;
         }
-        start.position.resize(kept), start.normal.resize(kept), start.source.resize(kept - std::size_t(loopSize));
-        dropped = 0;
-        result.error.clear();
-        patch = buildPatch(std::move(start), loop, meshTriangles, dropped, result.error);
-        if (attempt == kRepairAttempts) break;
-        const std::vector<int> culprits = crossingNodes(patch, nearby);
-        if (culprits.empty()) break;
-        for (int v : culprits) excluded[std::size_t(patch.source[std::size_t(v - loopSize)])] = 1;
+        out.dropped = filtered + dropped + std::size_t(std::count(excluded.begin(), excluded.end(), 1));
+        return out;
+    };
+    Stitched chosen = stitch(false);
+    if (chosen.error.empty()) {
+        Stitched collapsed = stitch(true);
+        if (collapsed.crossing <= chosen.crossing && smallestAngle(collapsed.patch) > smallestAngle(chosen.patch))
+            chosen = std::move(collapsed);
     }
-    result.dropped = filtered + dropped + std::size_t(std::count(excluded.begin(), excluded.end(), 1));
+    patch = std::move(chosen.patch);
+    result.error = chosen.error;
+    result.dropped = chosen.dropped;
 
     // Out: loop nodes are mesh rows, the others rows after the mesh's.
     const PointIndex base = PointIndex(vertices.rows());

@@ -53,7 +53,10 @@ struct StitchedPatch {
 /// opposite angles sum over 180 degrees, when the flipped pair does not fold and the new edge
 /// is not already there, and tangential relaxation of the new vertices. Chords between two
 /// loop vertices that the mesh already joins are flipped away (or split at their quad's
-/// centre): the patch never repeats an edge of the mesh.
+/// centre): the patch never repeats an edge of the mesh. Slivers left (smallest angle under
+/// about 20 degrees, Ruppert's bound) lose a new vertex by an edge collapse where that widens
+/// the smallest angle of the vertex's fan and folds nothing; the patch with collapses is
+/// kept when it crosses no more than the one without and its smallest angle is larger.
 /// @param[in] vertices mesh positions
 /// @param[in] meshTriangles the mesh's triangles (3 indices each)
 /// @param[in] loop the hole's loop, directed as the mesh runs along it (meshBoundary)
