@@ -252,10 +252,9 @@ bool harmonicMap(const std::vector<Eigen::Vector3d>& nodes, int loopSize,
 }
 
 /// Delaunay triangulation of the disk: the loop's fan, then every inner node inserted (a
-/// node on an edge of the current triangulation is left out). Returns the nodes left out.
-std::vector<int> triangulateDisk(const std::vector<Eigen::Vector2d>& uv, int loopSize, Triangulation& tri) {
+/// node on an edge of the current triangulation is left out: no triangle uses it).
+void triangulateDisk(const std::vector<Eigen::Vector2d>& uv, int loopSize, Triangulation& tri) {
     for (int i = 1; i + 1 < loopSize; ++i) tri.add(0, i + 1, i);
-    std::vector<int> skipped;
     std::vector<std::pair<int, int>> pending;
     for (int p = loopSize; p < int(uv.size()); ++p) {
         int best = -1;
@@ -270,10 +269,7 @@ std::vector<int> triangulateDisk(const std::vector<Eigen::Vector2d>& uv, int loo
                                  area;
             if (score > bestScore) bestScore = score, best = t;
         }
-        if (best < 0 || bestScore < 1e-9) {
-            skipped.push_back(p);
-            continue;
-        }
+        if (best < 0 || bestScore < 1e-9) continue;
         const auto v = tri.tris[std::size_t(best)];
         tri.remove(best);
         tri.add(v[0], v[1], p), tri.add(v[1], v[2], p), tri.add(v[2], v[0], p);
@@ -295,7 +291,6 @@ std::vector<int> triangulateDisk(const std::vector<Eigen::Vector2d>& uv, int loo
             pending.push_back({a, q}), pending.push_back({q, b});
         }
     }
-    return skipped;
 }
 
 /// Interior edges of the triangulation (each once).
@@ -572,33 +567,9 @@ Patch buildPatch(Patch patch, const std::vector<PointIndex>& loop, const std::ve
         patch.position.resize(std::size_t(loopSize)), patch.normal.resize(std::size_t(loopSize)), patch.source.clear();
         uv.resize(std::size_t(loopSize));
     }
-    const std::vector<int> skipped = triangulateDisk(uv, loopSize, patch.mesh);
-    if (!skipped.empty()) {
-        // Left out of the triangulation: drop them and renumber.
-        std::vector<int> renumber(patch.position.size(), -1);
-        std::vector<uint8_t> gone(patch.position.size(), 0);
-        for (int s : skipped) gone[std::size_t(s)] = 1;
-        int next = 0;
-        for (std::size_t i = 0; i < patch.position.size(); ++i)
-            if (!gone[i]) renumber[i] = next++;
-        Triangulation renumbered;
-        for (std::size_t t = 0; t < patch.mesh.tris.size(); ++t)
-            if (patch.mesh.alive[t]) {
-                const auto& v = patch.mesh.tris[t];
-                renumbered.add(renumber[std::size_t(v[0])], renumber[std::size_t(v[1])], renumber[std::size_t(v[2])]);
-            }
-        patch.mesh = std::move(renumbered);
-        std::size_t to = 0;
-        for (std::size_t i = 0; i < patch.position.size(); ++i) {
-            if (gone[i]) continue;
-            patch.position[to] = patch.position[i], patch.normal[to] = patch.normal[i];
-            if (i >= std::size_t(loopSize))
-                patch.source[to - std::size_t(loopSize)] = patch.source[i - std::size_t(loopSize)];
-            ++to;
-        }
-        dropped += patch.position.size() - to;
-        patch.position.resize(to), patch.normal.resize(to), patch.source.resize(to - std::size_t(loopSize));
-    }
+    // Nodes the triangulation left out (on an edge of it) are dropped.
+    triangulateDisk(uv, loopSize, patch.mesh);
+    dropped += dropUnused(patch);
     // Chords of the mesh between two loop vertices (other than the loop's own edges).
     {
         std::unordered_map<PointIndex, int> node;
