@@ -341,16 +341,22 @@ int flipPass(Patch& patch) {
     return flips;
 }
 
+/// Per node of the patch, its living triangles.
+std::vector<std::vector<int>> trianglesAround(const Patch& patch) {
+    std::vector<std::vector<int>> around(patch.position.size());
+    for (int t = 0; t < int(patch.mesh.tris.size()); ++t)
+        if (patch.mesh.alive[std::size_t(t)])
+            for (int v : patch.mesh.tris[std::size_t(t)]) around[std::size_t(v)].push_back(t);
+    return around;
+}
+
 /// Each new vertex to the best of a few places in its tangent plane, when that widens the
 /// smallest angle of its triangles and folds none: towards the mean of its neighbours (a half
 /// and a whole step), and a third of the way towards each neighbour (which reaches the apex of
 /// a sliver on a short rim edge, where the mean does not).
 void relaxPass(Patch& patch) {
     const int n = int(patch.position.size());
-    std::vector<std::vector<int>> around(static_cast<std::size_t>(n));
-    for (int t = 0; t < int(patch.mesh.tris.size()); ++t)
-        if (patch.mesh.alive[std::size_t(t)])
-            for (int v : patch.mesh.tris[std::size_t(t)]) around[std::size_t(v)].push_back(t);
+    const std::vector<std::vector<int>> around = trianglesAround(patch);
     std::vector<Eigen::Vector3d> before, after, targets;
     for (int v = patch.loopSize; v < n; ++v) {
         const std::vector<int>& faces = around[std::size_t(v)];
@@ -404,10 +410,7 @@ void relaxPass(Patch& patch) {
 /// leave, on relief and creases. Returns the collapses made.
 int collapsePass(Patch& patch) {
     const int n = int(patch.position.size());
-    std::vector<std::vector<int>> around(static_cast<std::size_t>(n));
-    for (int t = 0; t < int(patch.mesh.tris.size()); ++t)
-        if (patch.mesh.alive[std::size_t(t)])
-            for (int v : patch.mesh.tris[std::size_t(t)]) around[std::size_t(v)].push_back(t);
+    const std::vector<std::vector<int>> around = trianglesAround(patch);
     auto triangleAngle = [&](const std::array<int, 3>& f) {
         return smallestAngle(patch.position[std::size_t(f[0])], patch.position[std::size_t(f[1])],
                              patch.position[std::size_t(f[2])]);
