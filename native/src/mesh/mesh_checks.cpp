@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 namespace mend {
 namespace {
@@ -60,34 +61,76 @@ AngleStats triangleAngles(const RowMatrixX3d& positions, const std::vector<Point
 std::vector<uint8_t> crossingTriangles(const RowMatrixX3d& positions, const std::vector<PointIndex>& triangles,
                                        std::size_t first, std::size_t last) {
     const std::size_t count = triangles.size() / 3;
-    std::vector<uint8_t> crossing(last - first, 0);
+    std::vector<uint8_t> crossing(last > first ? last - first : 0, 0);
     if (count == 0 || last <= first) return crossing;
-    RowMatrixX3f centres(static_cast<Eigen::Index>(count), 3);
+    std::vector<Eigen::Vector3d> centre(count);
     std::vector<double> radius(count);
-    double largest = 0.0;
+    double smallest = std::numeric_limits<double>::infinity();
     for (std::size_t t = 0; t < count; ++t) {
         const Eigen::Vector3d a = corner(positions, triangles, t, 0), b = corner(positions, triangles, t, 1),
                               c = corner(positions, triangles, t, 2);
-        const Eigen::Vector3d centre = (a + b + c) / 3.0;
-        centres.row(static_cast<Eigen::Index>(t)) = centre.cast<float>().transpose();
-        radius[t] = std::max({(a - centre).norm(), (b - centre).norm(), (c - centre).norm()});
-        largest = std::max(largest, radius[t]);
+        centre[t] = (a + b + c) / 3.0;
+        radius[t] = std::max({(a - centre[t]).norm(), (b - centre[t]).norm(), (c - centre[t]).norm()});
+        if (radius[t] > 0) smallest = std::min(smallest, radius[t]);
     }
-    const KdTree tree(centres);
+    // Size classes by bounding radius, a factor kClassRatio apart: a query reaches the
+    // candidates of one class with its own radius plus that class's largest, so one large
+    // triangle does not widen every query (the two bounding spheres must overlap to cross).
+    constexpr double kClassRatio = 4.0;
+    constexpr int kClasses = 24;
+    auto classOf = [&](std::size_t t) {
+        if (!(radius[t] > smallest)) return 0;
+        return std::min(kClasses - 1, int(std::log(radius[t] / smallest) / std::log(kClassRatio)));
+    };
+    struct Group {
+        std::vector<std::size_t> members;
+        double largest = 0.0;
+    };
+    std::vector<Group> targets(kClasses), queries(kClasses);
+    for (std::size_t t = 0; t < count; ++t) {
+        Group& g = targets[std::size_t(classOf(t))];
+        g.members.push_back(t), g.largest = std::max(g.largest, radius[t]);
+    }
     for (std::size_t t = first; t < last; ++t) {
+        Group& g = queries[std::size_t(classOf(t))];
+        g.members.push_back(t), g.largest = std::max(g.largest, radius[t]);
+    }
+    auto crosses = [&](std::size_t t, std::size_t o) {
         const Eigen::Vector3d a = corner(positions, triangles, t, 0), b = corner(positions, triangles, t, 1),
                               c = corner(positions, triangles, t, 2);
-        const RowMatrixX3f query = centres.row(static_cast<Eigen::Index>(t));
-        // Float centres: a little slack on the reach.
-        const Neighborhoods near = tree.radius(query, static_cast<float>((radius[t] + largest) * (1 + 1e-5)));
-        for (int64_t j = near.begin(0); j < near.end(0) && !crossing[t - first]; ++j) {
-            const std::size_t o = static_cast<std::size_t>(near.indices[static_cast<std::size_t>(j)]);
-            if (o == t) continue;
-            const Eigen::Vector3d oa = corner(positions, triangles, o, 0), ob = corner(positions, triangles, o, 1),
-                                  oc = corner(positions, triangles, o, 2);
-            crossing[t - first] = segmentCrosses(a, b, oa, ob, oc) || segmentCrosses(b, c, oa, ob, oc) ||
-                                  segmentCrosses(c, a, oa, ob, oc) || segmentCrosses(oa, ob, a, b, c) ||
-                                  segmentCrosses(ob, oc, a, b, c) || segmentCrosses(oc, oa, a, b, c);
+        const Eigen::Vector3d oa = corner(positions, triangles, o, 0), ob = corner(positions, triangles, o, 1),
+                              oc = corner(positions, triangles, o, 2);
+        return segmentCrosses(a, b, oa, ob, oc) || segmentCrosses(b, c, oa, ob, oc) ||
+               segmentCrosses(c, a, oa, ob, oc) || segmentCrosses(oa, ob, a, b, c) || segmentCrosses(ob, oc, a, b, c) ||
+               segmentCrosses(oc, oa, a, b, c);
+    };
+    for (const Group& target : targets) {
+        if (target.members.empty()) continue;
+        RowMatrixX3f points(static_cast<Eigen::Index>(target.members.size()), 3);
+        for (std::size_t i = 0; i < target.members.size(); ++i)
+            points.row(static_cast<Eigen::Index>(i)) = centre[target.members[i]].cast<float>().transpose();
+        const KdTree tree(points);
+        for (const Group& query : queries) {
+            std::vector<std::size_t> open;  // the queries not yet known to cross
+            for (std::size_t t : query.members)
+                if (!crossing[t - first]) open.push_back(t);
+            if (open.empty()) continue;
+            RowMatrixX3f at(static_cast<Eigen::Index>(open.size()), 3);
+            for (std::size_t i = 0; i < open.size(); ++i)
+                at.row(static_cast<Eigen::Index>(i)) = centre[open[i]].cast<float>().transpose();
+            // Float centres: a little slack on the reach.
+            const Neighborhoods near =
+                tree.radius(at, static_cast<float>((query.largest + target.largest) * (1 + 1e-5)));
+            for (std::size_t i = 0; i < open.size(); ++i) {
+                const std::size_t t = open[i];
+                for (int64_t j = near.begin(i); j < near.end(i) && !crossing[t - first]; ++j) {
+                    const std::size_t o =
+                        target.members[static_cast<std::size_t>(near.indices[static_cast<std::size_t>(j)])];
+                    if (o != t && (centre[t] - centre[o]).norm() <= (radius[t] + radius[o]) * (1 + 1e-5) + 1e-12 &&
+                        crosses(t, o))
+                        crossing[t - first] = 1;
+                }
+            }
         }
     }
     return crossing;

@@ -730,7 +730,7 @@ StitchedPatch stitchPatch(const RowMatrixX3f& vertices, const std::vector<PointI
         return out;
     };
     Stitched chosen = stitch(false);
-    if (chosen.error.empty()) {
+    if (chosen.error.empty() && smallestAngle(chosen.patch) < kSliverAngle) {  // else no collapse to make
         Stitched collapsed = stitch(true);
         if (collapsed.crossing <= chosen.crossing && smallestAngle(collapsed.patch) > smallestAngle(chosen.patch))
             chosen = std::move(collapsed);
