@@ -154,6 +154,37 @@ void expectDisk(const StitchedPatch& patch, const std::vector<PointIndex>& loop)
     EXPECT_EQ(int(vertices.size()) - int(edges.size()) + int(patch.triangles.size() / 3), 1);
 }
 
+TEST(MeshChecks, CrossingTrianglesOfEverySizeAndFarFromTheOrigin) {
+    // Two triangles 1e-3 across through each other, a pair beside them that only shares an
+    // edge, and one triangle a million times larger away from them (in another size class:
+    // it once widened every query), 1e5 from the origin.
+    const Eigen::Vector3d o(1e5, -2e5, 3e5);
+    const double s = 1e-3;
+    const std::vector<Eigen::Vector3d> corners = {o,
+                                                  o + s * Eigen::Vector3d(1, 0, 0),
+                                                  o + s * Eigen::Vector3d(0, 1, 0),
+                                                  o + s * Eigen::Vector3d(0.2, 0.2, -0.5),
+                                                  o + s * Eigen::Vector3d(0.3, 0.3, 0.5),
+                                                  o + s * Eigen::Vector3d(0.9, -0.5, 0),
+                                                  o + s * Eigen::Vector3d(3, 0, 0),
+                                                  o + s * Eigen::Vector3d(4, 0, 0),
+                                                  o + s * Eigen::Vector3d(3, 1, 0),
+                                                  o + s * Eigen::Vector3d(3, 0, 0),
+                                                  o + s * Eigen::Vector3d(3, 1, 0),
+                                                  o + s * Eigen::Vector3d(3, 0, 1),
+                                                  o + Eigen::Vector3d(500, 0, 0),
+                                                  o + Eigen::Vector3d(1500, 0, 0),
+                                                  o + Eigen::Vector3d(500, 1000, 0)};
+    RowMatrixX3d positions(Eigen::Index(corners.size()), 3);
+    std::vector<PointIndex> triangles;
+    for (std::size_t i = 0; i < corners.size(); ++i) {
+        positions.row(Eigen::Index(i)) = corners[i].transpose();
+        triangles.push_back(PointIndex(i));
+    }
+    const std::vector<uint8_t> crossing = crossingTriangles(positions, triangles, 0, corners.size() / 3);
+    EXPECT_EQ(crossing, (std::vector<uint8_t>{1, 1, 0, 0, 0}));
+}
+
 TEST(Stitch, PlanarHoleWithJitteredPoints) {
     // A square grid with the faces within 4 of the centre removed; new points on a jittered
     // grid inside the hole.

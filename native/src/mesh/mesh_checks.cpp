@@ -95,6 +95,14 @@ std::vector<uint8_t> crossingTriangles(const RowMatrixX3d& positions, const std:
         Group& g = queries[std::size_t(classOf(t))];
         g.members.push_back(t), g.largest = std::max(g.largest, radius[t]);
     }
+    // The kd-trees hold float centres about their mean; the reach gets the floats' rounding
+    // there (a relative 1e-6 of the farthest centre) on top of a relative slack.
+    Eigen::Vector3d origin = Eigen::Vector3d::Zero();
+    for (const Eigen::Vector3d& c : centre) origin += c / double(count);
+    double extent = 0.0;
+    for (const Eigen::Vector3d& c : centre) extent = std::max(extent, (c - origin).cwiseAbs().maxCoeff());
+    const double rounding = 1e-6 * extent;
+    auto at = [&](std::size_t t) { return (centre[t] - origin).cast<float>().transpose(); };
     auto crosses = [&](std::size_t t, std::size_t o) {
         const Eigen::Vector3d a = corner(positions, triangles, t, 0), b = corner(positions, triangles, t, 1),
                               c = corner(positions, triangles, t, 2);
@@ -108,19 +116,17 @@ std::vector<uint8_t> crossingTriangles(const RowMatrixX3d& positions, const std:
         if (target.members.empty()) continue;
         RowMatrixX3f points(static_cast<Eigen::Index>(target.members.size()), 3);
         for (std::size_t i = 0; i < target.members.size(); ++i)
-            points.row(static_cast<Eigen::Index>(i)) = centre[target.members[i]].cast<float>().transpose();
+            points.row(static_cast<Eigen::Index>(i)) = at(target.members[i]);
         const KdTree tree(points);
         for (const Group& query : queries) {
             std::vector<std::size_t> open;  // the queries not yet known to cross
             for (std::size_t t : query.members)
                 if (!crossing[t - first]) open.push_back(t);
             if (open.empty()) continue;
-            RowMatrixX3f at(static_cast<Eigen::Index>(open.size()), 3);
-            for (std::size_t i = 0; i < open.size(); ++i)
-                at.row(static_cast<Eigen::Index>(i)) = centre[open[i]].cast<float>().transpose();
-            // Float centres: a little slack on the reach.
+            RowMatrixX3f from(static_cast<Eigen::Index>(open.size()), 3);
+            for (std::size_t i = 0; i < open.size(); ++i) from.row(static_cast<Eigen::Index>(i)) = at(open[i]);
             const Neighborhoods near =
-                tree.radius(at, static_cast<float>((query.largest + target.largest) * (1 + 1e-5)));
+                tree.radius(from, static_cast<float>((query.largest + target.largest) * (1 + 1e-5) + 2 * rounding));
             for (std::size_t i = 0; i < open.size(); ++i) {
                 const std::size_t t = open[i];
                 for (int64_t j = near.begin(i); j < near.end(i) && !crossing[t - first]; ++j) {

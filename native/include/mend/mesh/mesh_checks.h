@@ -24,7 +24,8 @@ AngleStats triangleAngles(const RowMatrixX3d& positions, const std::vector<Point
 
 /// Which of triangles [first, last) cross another triangle of the list: an edge of one passes
 /// through the inside of the other (touching at shared vertices or edges does not count;
-/// coplanar overlaps are not detected). Candidates are found by bounding spheres on a kd-tree.
+/// coplanar overlaps are not detected). Candidates are the triangles whose bounding spheres meet,
+/// found on one kd-tree per size class of the spheres.
 /// @param[in] positions vertex positions
 /// @param[in] triangles 3 indices per triangle
 /// @return per triangle of [first, last): 1 when it crosses another triangle
