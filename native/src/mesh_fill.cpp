@@ -1,5 +1,7 @@
 #include "mend/mesh_fill.h"
 
+#include "timed_stage.h"
+
 #include "mend/geometry/neighbors.h"
 #include "mend/geometry/normals.h"
 #include "mend/holes/closure.h"
@@ -170,8 +172,9 @@ MeshFillResult fillMeshHoles(const PointCloud& vertices, const std::vector<Point
     std::vector<int32_t> rowHole;
     RowMatrixX3f positions, normals;
     std::vector<std::pair<std::size_t, std::size_t>> holeTriangles;
+    std::vector<StageTiming> meshTimings;
     {
-        StageScope stage(interrupter, "stitch");
+        TimedStage stage(meshTimings, interrupter, "stitch");
         const RowMatrixX3f inputPositions = cloud.positions.topRows(Eigen::Index(n));
         std::vector<RowMatrixX3f> holePoints, holeNormals;
         for (const FilledHole& hole : fill.holes) {
@@ -263,7 +266,7 @@ MeshFillResult fillMeshHoles(const PointCloud& vertices, const std::vector<Point
 
     // Checks of the filled mesh.
     {
-        StageScope stage(interrupter, "mesh checks");
+        TimedStage stage(meshTimings, interrupter, "mesh checks");
         std::vector<PointIndex> all = found.boundary.triangles;
         const std::size_t firstNew = all.size() / 3;
         all.insert(all.end(), result.triangles.begin(), result.triangles.end());
@@ -293,6 +296,7 @@ MeshFillResult fillMeshHoles(const PointCloud& vertices, const std::vector<Point
             }
         }
     }
+    result.fill.timings.insert(result.fill.timings.end(), meshTimings.begin(), meshTimings.end());
     return result;
 }
 

@@ -1,6 +1,7 @@
 #include "mend/pipeline.h"
 
 #include "computing_frame.h"
+#include "timed_stage.h"
 
 #include "mend/detail/detail_texture.h"
 #include "mend/geometry/normals.h"
@@ -26,22 +27,6 @@ namespace {
 // Neighbours (new and input points together) of the plane fit that gives a displaced new
 // point its normal.
 constexpr int kDisplacedNormalK = 12;
-
-/// Times one stage and reports it to the interrupter by name.
-class TimedStage {
-  public:
-    TimedStage(std::vector<StageTiming>& timings, Interrupter* interrupter, const char* name)
-        : timings_(timings), scope_(interrupter, name), name_(name), start_(std::chrono::steady_clock::now()) {}
-    ~TimedStage() {
-        timings_.push_back({name_, std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count()});
-    }
-
-  private:
-    std::vector<StageTiming>& timings_;
-    StageScope scope_;
-    const char* name_;
-    std::chrono::steady_clock::time_point start_;
-};
 
 bool isFloat(ScalarType type) { return type == ScalarType::Float32 || type == ScalarType::Float64; }
 

@@ -84,6 +84,10 @@ def test_fill_mesh_holes_closes_the_holes_with_oriented_well_shaped_faces(cut_to
     # Every new face uses at least one new vertex or closes a loop: none repeats an input face.
     inputs = {tuple(sorted(f)) for f in faces.tolist()}
     assert not any(tuple(sorted(f)) in inputs for f in result.faces.tolist())
+    # The stage table has the mesh's own stages after the fill's, each timed.
+    names = list(result.timings)
+    assert names[-2:] == ["stitch", "mesh checks"] and "smooth completion" in names
+    assert all(result.timings[name] >= 0 for name in names[-2:])
 
 
 def test_fill_mesh_holes_takes_the_hole_choice(cut_torus):
