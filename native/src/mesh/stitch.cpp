@@ -153,6 +153,10 @@ struct Patch {
         const auto& v = mesh.tris[t];
         return unitNormal(position[v[0]], position[v[1]], position[v[2]]);
     }
+    /// The smallest angle (radians) of the triangle of nodes f (alive or not).
+    double smallestAngleOf(const std::array<int, 3>& f) const {
+        return smallestAngle(position[std::size_t(f[0])], position[std::size_t(f[1])], position[std::size_t(f[2])]);
+    }
     /// Whether flipping interior edge (a, b) is allowed and does not fold.
     bool canFlip(int a, int b) const {
         if (isLoopEdge(a, b)) return false;
@@ -411,10 +415,6 @@ void relaxPass(Patch& patch) {
 int collapsePass(Patch& patch) {
     const int n = int(patch.position.size());
     const std::vector<std::vector<int>> around = trianglesAround(patch);
-    auto triangleAngle = [&](const std::array<int, 3>& f) {
-        return smallestAngle(patch.position[std::size_t(f[0])], patch.position[std::size_t(f[1])],
-                             patch.position[std::size_t(f[2])]);
-    };
     auto neighbours = [&](int v) {
         std::vector<int> out;
         for (int t : around[std::size_t(v)])
@@ -446,7 +446,7 @@ int collapsePass(Patch& patch) {
         double before = kPi, after = kPi;
         for (int t : around[std::size_t(v)]) {
             std::array<int, 3> f = patch.mesh.tris[std::size_t(t)];
-            before = std::min(before, triangleAngle(f));
+            before = std::min(before, patch.smallestAngleOf(f));
             if (t == tA || t == tB) continue;
             const Eigen::Vector3d old = patch.triangleNormal(t);
             for (int& x : f)
@@ -454,7 +454,7 @@ int collapsePass(Patch& patch) {
             const Eigen::Vector3d now = unitNormal(patch.position[std::size_t(f[0])], patch.position[std::size_t(f[1])],
                                                    patch.position[std::size_t(f[2])]);
             if (!(now.dot(old) > kFoldCosine)) return kNo;
-            after = std::min(after, triangleAngle(f));
+            after = std::min(after, patch.smallestAngleOf(f));
         }
         return after - before;
     };
@@ -462,7 +462,7 @@ int collapsePass(Patch& patch) {
     for (int t = 0; t < int(patch.mesh.tris.size()); ++t) {
         if (!patch.mesh.alive[std::size_t(t)]) continue;
         const std::array<int, 3> f = patch.mesh.tris[std::size_t(t)];
-        if (triangleAngle(f) >= kSliverAngle) continue;
+        if (patch.smallestAngleOf(f) >= kSliverAngle) continue;
         if (touched[std::size_t(f[0])] || touched[std::size_t(f[1])] || touched[std::size_t(f[2])]) continue;
         double bestGain = 0.0;
         int bestV = -1, bestU = -1;
@@ -499,12 +499,7 @@ int collapsePass(Patch& patch) {
 double smallestAngle(const Patch& patch) {
     double smallest = kPi;
     for (std::size_t t = 0; t < patch.mesh.tris.size(); ++t)
-        if (patch.mesh.alive[t]) {
-            const auto& f = patch.mesh.tris[t];
-            smallest =
-                std::min(smallest, smallestAngle(patch.position[std::size_t(f[0])], patch.position[std::size_t(f[1])],
-                                                 patch.position[std::size_t(f[2])]));
-        }
+        if (patch.mesh.alive[t]) smallest = std::min(smallest, patch.smallestAngleOf(patch.mesh.tris[t]));
     return smallest;
 }
 
@@ -730,9 +725,10 @@ StitchedPatch stitchPatch(const RowMatrixX3f& vertices, const std::vector<PointI
         return out;
     };
     Stitched chosen = stitch(false);
-    if (chosen.error.empty() && smallestAngle(chosen.patch) < kSliverAngle) {  // else no collapse to make
+    const double first = smallestAngle(chosen.patch);
+    if (chosen.error.empty() && first < kSliverAngle) {  // else no collapse to make
         Stitched collapsed = stitch(true);
-        if (collapsed.crossing <= chosen.crossing && smallestAngle(collapsed.patch) > smallestAngle(chosen.patch))
+        if (collapsed.crossing <= chosen.crossing && smallestAngle(collapsed.patch) > first)
             chosen = std::move(collapsed);
     }
     patch = std::move(chosen.patch);
