@@ -9,6 +9,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <map>
@@ -237,6 +238,70 @@ TEST(Stitch, SmallLoopWithoutPointsClosesFlat) {
         stitchPatch(mesh.positions, boundary.triangles, boundary.loops[0], RowMatrixX3f(0, 3), RowMatrixX3f(0, 3));
     expectDisk(patch, boundary.loops[0]);
     EXPECT_EQ(patch.triangles.size() / 3, boundary.loops[0].size() - 2);
+}
+
+/// A planar ring of triangles (normals +z) around a hole: a regular 12-gon of circumradius 1
+/// whose first edge is cut into `pieces` (a scan's rim where one side was meshed finer), with
+/// the ring's outer vertices at twice the radius. Returns the mesh; `loop` is the hole's loop.
+TestMesh fineEdgeHole(int pieces, std::vector<PointIndex>& loop) {
+    std::vector<Eigen::Vector3f> rim;
+    for (int k = 0; k < 12; ++k) {
+        const float a = float(2 * M_PI * k / 12), b = float(2 * M_PI * (k + 1) / 12);
+        const Eigen::Vector3f p(std::cos(a), std::sin(a), 0), q(std::cos(b), std::sin(b), 0);
+        const int steps = k == 0 ? pieces : 1;
+        for (int s = 0; s < steps; ++s) rim.push_back(p + (q - p) * (float(s) / float(steps)));
+    }
+    const int m = int(rim.size());
+    TestMesh mesh;
+    mesh.positions.resize(2 * m, 3);
+    for (int i = 0; i < m; ++i) {
+        mesh.positions.row(i) = rim[std::size_t(i)].transpose();
+        mesh.positions.row(m + i) = 2.0f * rim[std::size_t(i)].transpose();
+    }
+    for (int i = 0; i < m; ++i) {
+        const PointIndex a = i, b = (i + 1) % m, c = m + (i + 1) % m, d = m + i;
+        mesh.triangles.insert(mesh.triangles.end(), {a, d, c, a, c, b});  // +z: the rim runs counter-clockwise
+    }
+    const MeshBoundary boundary = meshBoundary(mesh.positions, mesh.triangles);
+    for (const std::vector<PointIndex>& candidate : boundary.loops)
+        if (std::find(candidate.begin(), candidate.end(), 0) != candidate.end()) loop = candidate;
+    return mesh;
+}
+
+// The new points nearest a rim edge cut into 8 pieces (0.065 long, the new points
+// spacing 0.3) leave a triangle of 14.2 degrees that no flip, relaxation or collapse of the
+// new points removes: Steiner points graded out from the short edges do.
+TEST(Stitch, FineRimEdgeGetsSteinerPoints) {
+    std::vector<PointIndex> loop;
+    const TestMesh mesh = fineEdgeHole(8, loop);
+    ASSERT_EQ(loop.size(), 19u);
+    std::vector<Eigen::RowVector3f> inside;
+    const RowMatrixX3f jittered = testing::jitteredPlane(9, 0.3f, 0.15f, 5);
+    for (Eigen::Index i = 0; i < jittered.rows(); ++i) {
+        const Eigen::RowVector3f p = jittered.row(i) - Eigen::RowVector3f(1.2f, 1.2f, 0);
+        if (p.norm() < 0.75f) inside.push_back(p);
+    }
+    RowMatrixX3f points(Eigen::Index(inside.size()), 3), normals(Eigen::Index(inside.size()), 3);
+    for (std::size_t i = 0; i < inside.size(); ++i)
+        points.row(Eigen::Index(i)) = inside[i], normals.row(Eigen::Index(i)) << 0, 0, 1;
+    const MeshBoundary boundary = meshBoundary(mesh.positions, mesh.triangles);
+    const StitchedPatch patch = stitchPatch(mesh.positions, boundary.triangles, loop, points, normals);
+    EXPECT_TRUE(patch.error.empty()) << patch.error;
+    expectDisk(patch, loop);
+    EXPECT_GE(patch.angles.minAngle, 20.0);
+    EXPECT_GE(patch.angles.medianAngle, 40.0);
+    std::size_t made = 0;
+    for (std::size_t j = 0; j < patch.source.size(); ++j) {
+        if (patch.source[j] >= 0) continue;
+        ++made;
+        // A made vertex lies in the plane and takes a loop vertex's attributes.
+        EXPECT_LT(std::abs(patch.points(Eigen::Index(j), 2)), 1e-6f);
+        EXPECT_NEAR(patch.normals(Eigen::Index(j), 2), 1.0f, 1e-5f);
+        EXPECT_NE(std::find(loop.begin(), loop.end(), patch.beside[j]), loop.end());
+    }
+    EXPECT_GT(made, 0u);
+    std::printf("%zu new points kept, %zu made; angles min %.1f median %.1f\n", patch.points.rows() - made, made,
+                patch.angles.minAngle, patch.angles.medianAngle);
 }
 
 /// Fills the mesh and checks every hole closed, manifold, oriented, uncrossed, well shaped.

@@ -26,6 +26,10 @@ constexpr double kFoldCosine = 0.35;
 // A triangle whose smallest angle is under this is a sliver that a collapse may remove: Ruppert's
 // refinement guarantees about 20.7 degrees, the bound a good triangulation of the points meets.
 constexpr double kSliverAngle = 20.0 * 3.14159265358979323846 / 180.0;
+// Steps of the walk from a sliver to the triangle that holds a Steiner point, and flips after
+// its insertion at most.
+constexpr int kRefineWalk = 32;
+constexpr int kRefineFlips = 64;
 // Stitches after the first without the points of crossing triangles.
 constexpr int kRepairAttempts = 4;
 
@@ -53,6 +57,11 @@ class Triangulation {
             const auto it = edge.find(directed(v[i], v[(i + 1) % 3]));
             if (it != edge.end() && it->second == t) edge.erase(it);
         }
+    }
+    void revive(int t) {  // undoes remove(t)
+        alive[t] = 1;
+        const auto& v = tris[t];
+        for (int i = 0; i < 3; ++i) edge[directed(v[i], v[(i + 1) % 3])] = t;
     }
     int across(int a, int b) const {  // the triangle running along (b, a), or -1
         const auto it = edge.find(directed(b, a));
@@ -495,6 +504,143 @@ int collapsePass(Patch& patch) {
     return collapses;
 }
 
+/// The triangle of the patch that holds `point` (its projection inside the triangle), walked to
+/// from triangle `from` across the edges the point lies beyond: at most kRefineWalk steps, and
+/// never across the loop (-1: the point lies outside the patch).
+int locate(const Patch& patch, int from, const Eigen::Vector3d& point) {
+    int at = from;
+    for (int step = 0; step < kRefineWalk; ++step) {
+        const auto& v = patch.mesh.tris[std::size_t(at)];
+        const Eigen::Vector3d &a = patch.position[std::size_t(v[0])], &b = patch.position[std::size_t(v[1])],
+                              &c = patch.position[std::size_t(v[2])];
+        const Eigen::Vector3d n = (b - a).cross(c - a);
+        const double area2 = n.squaredNorm();
+        if (!(area2 > 0)) return -1;
+        // Barycentric coordinates of the projection: the sub-areas opposite each corner.
+        const std::array<double, 3> w = {(c - b).cross(point - b).dot(n) / area2,
+                                         (a - c).cross(point - c).dot(n) / area2,
+                                         (b - a).cross(point - a).dot(n) / area2};
+        const int i = int(std::min_element(w.begin(), w.end()) - w.begin());
+        if (w[std::size_t(i)] >= 0) return at;
+        const int p = v[std::size_t((i + 1) % 3)], q = v[std::size_t((i + 2) % 3)];
+        if (patch.isLoopEdge(p, q)) return -1;
+        at = patch.mesh.across(p, q);
+        if (at < 0) return -1;
+    }
+    return -1;
+}
+
+/// Inserts `point` into triangle `at` (split in three), then flips the edges around it to the
+/// Delaunay criterion (where they do not fold): the change is kept when the smallest angle of
+/// the triangles it made exceeds that of the triangles it removed, which must include
+/// `sliver`; else it is undone. Returns the smallest angle of the new triangles (radians), or
+/// -1 when undone; `keep` false always undoes (a trial).
+double insertPoint(Patch& patch, int at, const Eigen::Vector3d& point, int sliver, bool keep) {
+    const std::size_t firstNew = patch.mesh.tris.size();
+    std::vector<int> removed;
+    auto kill = [&](int t) {
+        if (std::size_t(t) < firstNew) removed.push_back(t);
+        patch.mesh.remove(t);
+    };
+    const std::array<int, 3> g = patch.mesh.tris[std::size_t(at)];
+    const Eigen::Vector3d normal = patch.triangleNormal(at);
+    int nearest = 0;
+    double best = std::numeric_limits<double>::infinity();
+    for (int i = 0; i < patch.loopSize; ++i) {
+        const double d = (patch.position[std::size_t(i)] - point).squaredNorm();
+        if (d < best) best = d, nearest = i;
+    }
+    const int m = patch.addMade(point, normal, nearest);
+    kill(at);
+    patch.mesh.add(g[0], g[1], m), patch.mesh.add(g[1], g[2], m), patch.mesh.add(g[2], g[0], m);
+    std::vector<std::pair<int, int>> pending = {{g[0], g[1]}, {g[1], g[2]}, {g[2], g[0]}};
+    for (int flips = 0; !pending.empty() && flips < kRefineFlips;) {
+        const auto [a, b] = pending.back();
+        pending.pop_back();
+        if (patch.isLoopEdge(a, b) || patch.mesh.across(a, b) < 0 || patch.mesh.across(b, a) < 0) continue;
+        if (!patch.wantsFlip(a, b) || !patch.canFlip(a, b)) continue;
+        const int t1 = patch.mesh.across(b, a), t2 = patch.mesh.across(a, b);
+        const int d = Triangulation::third(patch.mesh.tris[std::size_t(t1)], a, b) == m
+                          ? Triangulation::third(patch.mesh.tris[std::size_t(t2)], a, b)
+                          : Triangulation::third(patch.mesh.tris[std::size_t(t1)], a, b);
+        if (std::size_t(t1) < firstNew) removed.push_back(t1);
+        if (std::size_t(t2) < firstNew) removed.push_back(t2);
+        patch.mesh.flip(a, b);
+        ++flips;
+        pending.push_back({a, d}), pending.push_back({d, b});
+    }
+    double before = kPi, after = kPi;
+    bool sliverGone = false;
+    for (int t : removed) {
+        before = std::min(before, patch.smallestAngleOf(patch.mesh.tris[std::size_t(t)]));
+        sliverGone = sliverGone || t == sliver;
+    }
+    for (std::size_t t = firstNew; t < patch.mesh.tris.size(); ++t)
+        if (patch.mesh.alive[t]) after = std::min(after, patch.smallestAngleOf(patch.mesh.tris[t]));
+    if (keep && sliverGone && after > before) return after;
+    for (std::size_t t = firstNew; t < patch.mesh.tris.size(); ++t)
+        if (patch.mesh.alive[t]) patch.mesh.remove(int(t));
+    patch.mesh.tris.resize(firstNew), patch.mesh.alive.resize(firstNew);
+    for (auto it = removed.rbegin(); it != removed.rend(); ++it) patch.mesh.revive(*it);
+    patch.position.pop_back(), patch.normal.pop_back(), patch.source.pop_back(), patch.beside.pop_back();
+    return sliverGone && after > before ? after : -1.0;
+}
+
+/// Steiner points for the slivers (smallest angle under kSliverAngle) that flips, relaxation
+/// and collapses leave: a fan from a far loop vertex to short loop edges, a corner of the loop
+/// between a short and a long edge. The loop's edges are the mesh's and are never split (as
+/// Ruppert's refinement would), so each sliver tries a few places: its circumcentre (Chew's and
+/// Ruppert's point, far from a short edge: the points grade out from it), and on each corner's
+/// bisector at the geometric mean of the corner's two edges (which splits a corner between a
+/// short and a long loop edge into two good triangles). Each place goes into the triangle that
+/// holds it (insertPoint); the one whose new triangles have the largest smallest angle is kept,
+/// if any beats the triangles it replaces. Returns the points inserted.
+int refinePass(Patch& patch) {
+    const int triangles = int(patch.mesh.tris.size());
+    std::vector<uint8_t> touched(patch.position.size(), 0);
+    int inserted = 0;
+    for (int t = 0; t < triangles; ++t) {
+        if (!patch.mesh.alive[std::size_t(t)]) continue;
+        const std::array<int, 3> f = patch.mesh.tris[std::size_t(t)];
+        if (patch.smallestAngleOf(f) >= kSliverAngle) continue;
+        if (touched[std::size_t(f[0])] || touched[std::size_t(f[1])] || touched[std::size_t(f[2])]) continue;
+        const Eigen::Vector3d &a = patch.position[std::size_t(f[0])], &b = patch.position[std::size_t(f[1])],
+                              &c = patch.position[std::size_t(f[2])];
+        const Eigen::Vector3d ab = b - a, ac = c - a, n = ab.cross(ac);
+        if (!(n.squaredNorm() > 0)) continue;
+        std::vector<Eigen::Vector3d> places = {a + (n.cross(ab) * ac.squaredNorm() + ac.cross(n) * ab.squaredNorm()) /
+                                                       (2.0 * n.squaredNorm())};
+        for (int i = 0; i < 3; ++i) {
+            const Eigen::Vector3d& o = patch.position[std::size_t(f[std::size_t(i)])];
+            const Eigen::Vector3d u = patch.position[std::size_t(f[std::size_t((i + 1) % 3)])] - o;
+            const Eigen::Vector3d v = patch.position[std::size_t(f[std::size_t((i + 2) % 3)])] - o;
+            const Eigen::Vector3d bisector = u.normalized() + v.normalized();
+            if (bisector.norm() > 1e-9) places.push_back(o + std::sqrt(u.norm() * v.norm()) * bisector.normalized());
+        }
+        double best = -1.0;
+        int bestAt = -1;
+        Eigen::Vector3d bestPoint;
+        for (const Eigen::Vector3d& place : places) {
+            const int at = locate(patch, t, place);
+            if (at < 0) continue;
+            const std::array<int, 3> g = patch.mesh.tris[std::size_t(at)];
+            if (touched[std::size_t(g[0])] || touched[std::size_t(g[1])] || touched[std::size_t(g[2])]) continue;
+            const Eigen::Vector3d normal = patch.triangleNormal(at);
+            const Eigen::Vector3d point = place - (place - patch.position[std::size_t(g[0])]).dot(normal) * normal;
+            const double gain = insertPoint(patch, at, point, t, false);
+            if (gain > best) best = gain, bestAt = at, bestPoint = point;
+        }
+        if (bestAt < 0 || insertPoint(patch, bestAt, bestPoint, t, true) < 0) continue;
+        touched.resize(patch.position.size(), 0);
+        // Nothing near the change is tried again this pass.
+        for (const auto& around : {f, patch.mesh.tris[std::size_t(bestAt)]})
+            for (int v : around) touched[std::size_t(v)] = 1;
+        touched.back() = 1;
+        ++inserted;
+    }
+    return inserted;
+}
+
 /// The smallest angle of the patch's triangles (radians).
 double smallestAngle(const Patch& patch) {
     double smallest = kPi;
@@ -592,6 +738,17 @@ Patch buildPatch(Patch patch, const std::vector<PointIndex>& loop, const std::ve
         for (int pass = 0; pass < 50 && flipPass(patch) > 0; ++pass) {}
         relaxPass(patch);
         for (int pass = 0; pass < 50 && flipPass(patch) > 0; ++pass) {}
+    }
+    // Slivers still left (a fan from a far loop vertex to short loop edges, which has no new
+    // vertex to collapse): Steiner points, kept when the smallest angle grows.
+    if (smallestAngle(patch) < kSliverAngle) {
+        Patch refined = patch;
+        for (int round = 0; round < kStitchRounds && refinePass(refined) > 0; ++round) {
+            for (int pass = 0; pass < 50 && flipPass(refined) > 0; ++pass) {}
+            relaxPass(refined);
+            for (int pass = 0; pass < 50 && flipPass(refined) > 0; ++pass) {}
+        }
+        if (smallestAngle(refined) > smallestAngle(patch)) patch = std::move(refined);
     }
     dropped += dropUnused(patch);
     return patch;
