@@ -27,10 +27,11 @@ struct StitchedPatch {
     RowMatrixX3f points;   ///< the new vertices (the new points kept, moved in their tangent planes)
     RowMatrixX3f normals;  ///< their unit normals
     /// Per row of `points`: its row among the new points given, or -1 for a vertex the stitch
-    /// added (the middle of a chord between two loop vertices that the mesh already joins).
+    /// added (the middle of a chord between two loop vertices that the mesh already joins, a
+    /// Steiner point).
     std::vector<PointIndex> source;
     /// Per row of `points`: for a vertex the stitch added, the loop vertex (mesh row) it was
-    /// made at (whose attributes it can take); -1 for the new points.
+    /// made at or nearest to (whose attributes it can take); -1 for the new points.
     std::vector<PointIndex> beside;
     std::size_t dropped = 0;  ///< new points left out (too near the rim, or cut off from it)
     AngleStats angles;        ///< of the patch's triangles
@@ -55,8 +56,11 @@ struct StitchedPatch {
 /// loop vertices that the mesh already joins are flipped away (or split at their quad's
 /// centre): the patch never repeats an edge of the mesh. Slivers left (smallest angle under
 /// about 20 degrees, Ruppert's bound) lose a new vertex by an edge collapse where that widens
-/// the smallest angle of the vertex's fan and folds nothing; the patch with collapses is
-/// kept when it crosses no more than the one without and its smallest angle is larger.
+/// the smallest angle of the vertex's fan and folds nothing; those still left (a fan from a far
+/// loop vertex to short loop edges, which has no new vertex to collapse) get Steiner points
+/// (the sliver's circumcentre, or a point on a corner's bisector) where their triangles beat
+/// the ones they replace, the loop's edges never split. The patch with collapses and Steiner
+/// points is kept when it crosses no more than the one without and its smallest angle is larger.
 /// @param[in] vertices mesh positions
 /// @param[in] meshTriangles the mesh's triangles (3 indices each)
 /// @param[in] loop the hole's loop, directed as the mesh runs along it (meshBoundary)
