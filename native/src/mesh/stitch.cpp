@@ -31,7 +31,7 @@ constexpr double kSliverAngle = 20.0 * 3.14159265358979323846 / 180.0;
 constexpr int kRefineWalk = 32;
 constexpr int kRefineFlips = 64;
 // Stitches after the first without the points of crossing triangles.
-constexpr int kRepairAttempts = 4;
+constexpr int kRepairAttempts = 12;
 
 uint64_t directed(int a, int b) { return (uint64_t(uint32_t(a)) << 32) | uint32_t(b); }
 uint64_t undirected(int a, int b) { return a < b ? directed(a, b) : directed(b, a); }
