@@ -30,8 +30,10 @@ constexpr double kSliverAngle = 20.0 * 3.14159265358979323846 / 180.0;
 // its insertion at most.
 constexpr int kRefineWalk = 32;
 constexpr int kRefineFlips = 64;
-// Stitches after the first without the points of crossing triangles.
-constexpr int kRepairAttempts = 12;
+// Stitches after the first without the points of crossing triangles, at most. On the mesh
+// benchmark the patches that get free of crossings do so within 12 (their crossing counts go
+// up and down on the way: 63 31 6 4 16 3 0).
+constexpr int kRepairAttempts = 16;
 
 uint64_t directed(int a, int b) { return (uint64_t(uint32_t(a)) << 32) | uint32_t(b); }
 uint64_t undirected(int a, int b) { return a < b ? directed(a, b) : directed(b, a); }
@@ -844,7 +846,8 @@ StitchedPatch stitchPatch(const RowMatrixX3f& vertices, const std::vector<PointI
         patch.source.push_back(PointIndex(j));
     }
     // Stitched, then again without the new points of triangles that cross the mesh or the patch
-    // (a point just behind the rim's triangles, a fold): at most kRepairAttempts times. Once so,
+    // (a point just behind the rim's triangles, a fold): at most kRepairAttempts times, keeping
+    // the attempt that crosses least. Once so,
     // and once with the slivers' collapses: the collapses are kept when the patch crosses no
     // more and its smallest angle is larger (a collapse can make a crossing, whose repair then
     // shapes another patch).
@@ -856,9 +859,9 @@ StitchedPatch stitchPatch(const RowMatrixX3f& vertices, const std::vector<PointI
     const Patch candidates = patch;
     const std::size_t filtered = result.dropped;
     auto stitch = [&](bool collapse) {
-        Stitched out;
+        Stitched best;
         std::vector<uint8_t> excluded(std::size_t(newPoints.rows()), 0);
-        std::size_t dropped = 0;
+        std::size_t excludedCount = 0;
         for (int attempt = 0;; ++attempt) {
             Patch start = candidates;
             std::size_t kept = std::size_t(loopSize);
@@ -870,16 +873,24 @@ StitchedPatch stitchPatch(const RowMatrixX3f& vertices, const std::vector<PointI
                 ++kept;
             }
             start.position.resize(kept), start.normal.resize(kept), start.source.resize(kept - std::size_t(loopSize));
-            dropped = 0;
-            out.error.clear();
+            Stitched out;
+            std::size_t dropped = 0;
             out.patch = buildPatch(std::move(start), loop, meshTriangles, collapse, dropped, out.error);
             const Crossings crossing = crossings(out.patch, nearby);
             out.crossing = crossing.triangles;
-            if (attempt == kRepairAttempts || crossing.nodes.empty()) break;
-            for (int v : crossing.nodes) excluded[std::size_t(out.patch.source[std::size_t(v - loopSize)])] = 1;
+            out.dropped = filtered + dropped + excludedCount;
+            // The attempt with the fewest crossing triangles is kept (the first of equals: it
+            // keeps the most points). The count is not monotone: leaving points out reshapes the
+            // patch around them, so the repairs go on to kRepairAttempts.
+            const bool better = attempt == 0 || out.crossing < best.crossing;
+            for (int v : crossing.nodes) {
+                const PointIndex from = out.patch.source[std::size_t(v - loopSize)];
+                if (!excluded[std::size_t(from)]) excluded[std::size_t(from)] = 1, ++excludedCount;
+            }
+            if (better) best = std::move(out);
+            if (best.crossing == 0 || crossing.nodes.empty() || attempt == kRepairAttempts) break;
         }
-        out.dropped = filtered + dropped + std::size_t(std::count(excluded.begin(), excluded.end(), 1));
-        return out;
+        return best;
     };
     Stitched chosen = stitch(false);
     const double first = smallestAngle(chosen.patch);
