@@ -389,5 +389,11 @@ TEST(MeshFill, ArmadilloHolesCloseWatertightWithoutSlivers) {
 
 TEST(MeshFill, DecimatedMaxHolesCloseWatertight) { fillCorpusModel("decimated-max", 0.05f, 1, true); }
 
+// Three r = 0.1 holes each in the arm and the camelhead (thin, curved parts): with the last of
+// four repair stitches kept, the arm's hole 2 crossed the mesh in 21 triangles and two of the
+// camelhead's in 12 and 8; with the least-crossing of up to 16, none.
+TEST(MeshFill, ArmHolesCloseWithoutCrossings) { fillCorpusModel("arm", 0.1f, 2, true); }
+TEST(MeshFill, CamelheadHolesCloseWithoutCrossings) { fillCorpusModel("camelhead", 0.1f, 1, true); }
+
 }  // namespace
 }  // namespace mend
