@@ -356,6 +356,12 @@ int flipPass(Patch& patch) {
     return flips;
 }
 
+/// Flip passes until none flips (at most 50): the patch Delaunay on the surface where no flip
+/// folds.
+void flipToDelaunay(Patch& patch) {
+    for (int pass = 0; pass < 50 && flipPass(patch) > 0; ++pass) {}
+}
+
 /// Per node of the patch, its living triangles.
 std::vector<std::vector<int>> trianglesAround(const Patch& patch) {
     std::vector<std::vector<int>> around(patch.position.size());
@@ -545,14 +551,7 @@ double insertPoint(Patch& patch, int at, const Eigen::Vector3d& point, int slive
         patch.mesh.remove(t);
     };
     const std::array<int, 3> g = patch.mesh.tris[std::size_t(at)];
-    const Eigen::Vector3d normal = patch.triangleNormal(at);
-    int nearest = 0;
-    double best = std::numeric_limits<double>::infinity();
-    for (int i = 0; i < patch.loopSize; ++i) {
-        const double d = (patch.position[std::size_t(i)] - point).squaredNorm();
-        if (d < best) best = d, nearest = i;
-    }
-    const int m = patch.addMade(point, normal, nearest);
+    const int m = patch.addMade(point, patch.triangleNormal(at), -1);  // `beside` set once kept
     kill(at);
     patch.mesh.add(g[0], g[1], m), patch.mesh.add(g[1], g[2], m), patch.mesh.add(g[2], g[0], m);
     std::vector<std::pair<int, int>> pending = {{g[0], g[1]}, {g[1], g[2]}, {g[2], g[0]}};
@@ -579,7 +578,14 @@ double insertPoint(Patch& patch, int at, const Eigen::Vector3d& point, int slive
     }
     for (std::size_t t = firstNew; t < patch.mesh.tris.size(); ++t)
         if (patch.mesh.alive[t]) after = std::min(after, patch.smallestAngleOf(patch.mesh.tris[t]));
-    if (keep && sliverGone && after > before) return after;
+    if (keep && sliverGone && after > before) {
+        double nearest = std::numeric_limits<double>::infinity();
+        for (int i = 0; i < patch.loopSize; ++i) {
+            const double d = (patch.position[std::size_t(i)] - point).squaredNorm();
+            if (d < nearest) nearest = d, patch.beside.back() = i;
+        }
+        return after;
+    }
     for (std::size_t t = firstNew; t < patch.mesh.tris.size(); ++t)
         if (patch.mesh.alive[t]) patch.mesh.remove(int(t));
     patch.mesh.tris.resize(firstNew), patch.mesh.alive.resize(firstNew);
@@ -730,26 +736,27 @@ Patch buildPatch(Patch patch, const std::vector<PointIndex>& loop, const std::ve
     }
     removeForbiddenChords(patch);
     for (int round = 0; round < kStitchRounds; ++round) {
-        for (int pass = 0; pass < 50 && flipPass(patch) > 0; ++pass) {}
+        flipToDelaunay(patch);
         relaxPass(patch);
     }
-    for (int pass = 0; pass < 50 && flipPass(patch) > 0; ++pass) {}
+    flipToDelaunay(patch);
     if (!collapse) return patch;
-    // Slivers left: collapses, each round followed by flips and relaxation.
-    for (int round = 0; round < kStitchRounds && collapsePass(patch) > 0; ++round) {
-        for (int pass = 0; pass < 50 && flipPass(patch) > 0; ++pass) {}
-        relaxPass(patch);
-        for (int pass = 0; pass < 50 && flipPass(patch) > 0; ++pass) {}
-    }
+    // Rounds of `pass` (collapses or Steiner points) while it changes the patch, each followed
+    // by flips and relaxation.
+    auto rounds = [](Patch& p, int (*pass)(Patch&)) {
+        for (int round = 0; round < kStitchRounds && pass(p) > 0; ++round) {
+            flipToDelaunay(p);
+            relaxPass(p);
+            flipToDelaunay(p);
+        }
+    };
+    // Slivers left: collapses.
+    rounds(patch, collapsePass);
     // Slivers still left (a fan from a far loop vertex to short loop edges, which has no new
     // vertex to collapse): Steiner points, kept when the smallest angle grows.
     if (smallestAngle(patch) < kSliverAngle) {
         Patch refined = patch;
-        for (int round = 0; round < kStitchRounds && refinePass(refined) > 0; ++round) {
-            for (int pass = 0; pass < 50 && flipPass(refined) > 0; ++pass) {}
-            relaxPass(refined);
-            for (int pass = 0; pass < 50 && flipPass(refined) > 0; ++pass) {}
-        }
+        rounds(refined, refinePass);
         if (smallestAngle(refined) > smallestAngle(patch)) patch = std::move(refined);
     }
     dropped += dropUnused(patch);
