@@ -133,6 +133,31 @@ TEST(DetailTexture, ValuesDoNotDependOnTheQueryOrderOrBlocks) {
     EXPECT_GT(nonZero, n / 2);  // the bumps give a texture, not zeros
 }
 
+TEST(DetailTexture, ValuesDoNotDependOnWhichOtherPointsAreQueried) {
+    // The pipeline evaluates the texture once over the union of the holes' regions: a point's
+    // value must be the one it has in a query of its own region alone, also at the region's
+    // edge, where its neighbours' curvatures (the w_h weight) come from outside the region.
+    const testing::HeightField bumps = randomBumps(0.01f, 1.0f, 1.0f, 9);
+    RowMatrixX3f points = testing::jitteredPlane(100, 0.01f, 0.15f, 4);
+    for (Eigen::Index i = 0; i < points.rows(); ++i) points(i, 2) = bumps(points(i, 0), points(i, 1));
+    const KdTree tree(points);
+    const RowMatrixX3f normals = computeOrientedNormals(tree);
+    std::vector<PointIndex> left, all;
+    for (Eigen::Index i = 0; i < points.rows(); ++i) {
+        all.push_back(static_cast<PointIndex>(i));
+        if (points(i, 0) < 0.4f) left.push_back(static_cast<PointIndex>(i));
+    }
+    const DetailTexture a = computeDetailTexture(points, normals, tree, left);
+    const DetailTexture b = computeDetailTexture(points, normals, tree, all);
+    std::size_t nonZero = 0;
+    for (std::size_t i = 0; i < left.size(); ++i) {
+        ASSERT_EQ(a.detail[i], b.detail[static_cast<std::size_t>(left[i])]) << "point " << left[i];
+        ASSERT_EQ(a.relief[i], b.relief[static_cast<std::size_t>(left[i])]) << "point " << left[i];
+        nonZero += a.detail[i] != 0.0f ? 1 : 0;
+    }
+    EXPECT_GT(nonZero, left.size() / 2);
+}
+
 // ---------------------------------------------------------------- patching units
 
 TEST(PatchingUnits, CoverEverySmoothPointWithOverlap) {

@@ -52,22 +52,49 @@ struct TextureInputs {
     Eigen::Vector3d position(std::size_t i) const { return positions.row(queries[i]).transpose().cast<double>(); }
 };
 
+/// The k-neighbours of the queries that are not queries themselves, with their curvature (the
+/// same small quadric as a query's), so that a query's value never depends on which other
+/// points are queried with it.
+struct QueryRing {
+    std::vector<PointIndex> points;
+    PointMap of;  ///< per point of the cloud: its entry in points, or -1
+    std::vector<float> curvature;
+};
+
+/// The neighbours among `ids` (nearest first) that face the way of `point`'s normal, in its
+/// tangent frame, into `local` (the far side of a thin part, within the base fit's neighbours,
+/// would put a fit between the sheets). Returns how many; 0 where the point has no normal.
+int sameSheetNeighbours(const RowMatrixX3f& positions, const RowMatrixX3f& normals, PointIndex point,
+                        const PointIndex* ids, int neighborCount, std::vector<Eigen::Vector3d>& local,
+                        std::vector<PointIndex>& sameSheet) {
+    const Eigen::Vector3d normal = normals.row(point).transpose().cast<double>();
+    if (normal.squaredNorm() < 1e-12) return 0;
+    sameSheet.clear();
+    for (int j = 0; j < neighborCount; ++j)
+        if (normals.row(ids[j]).cast<double>().dot(normal) >= 0.0) sameSheet.push_back(ids[j]);
+    const int count = static_cast<int>(sameSheet.size());
+    localCoordinates(positions, positions.row(point).transpose().cast<double>(), tangentFrame(normal.normalized()),
+                     sameSheet.data(), count, local);
+    return count;
+}
+
+/// Mean curvature of the small quadric over the first kCurvatureK of `count` same-sheet
+/// neighbours (0 where it cannot be fitted): what w_h compares.
+float smallCurvature(const std::vector<Eigen::Vector3d>& local, int count) {
+    const auto small = fitLocalQuadric(local.data(), std::min(count, kCurvatureK), true);
+    return small ? static_cast<float>(small->meanCurvature()) : 0.0f;
+}
+
 /// Pass 1 at query i: the small quadric's mean curvature and the wide base quadric (its height
-/// at the point is the relief), both fitted to the neighbours that face the point's way (the far
-/// side of a thin part, within the base fit's neighbours, would put the fit between the sheets).
+/// at the point is the relief), both fitted to the neighbours that face the point's way.
 /// `ids`: its `neighborCount` neighbours, nearest first, the point itself among them.
 void fitQuadrics(const TextureInputs& in, std::size_t i, const PointIndex* ids, int neighborCount,
                  std::vector<Eigen::Vector3d>& local, std::vector<PointIndex>& sameSheet, DetailTexture& result,
                  HeightQuadric& base) {
-    const Eigen::Vector3d normal = in.normal(i);
-    if (normal.squaredNorm() < 1e-12) return;
-    sameSheet.clear();
-    for (int j = 0; j < neighborCount; ++j)
-        if (in.normals.row(ids[j]).cast<double>().dot(normal) >= 0.0) sameSheet.push_back(ids[j]);
-    const int count = static_cast<int>(sameSheet.size());
-    localCoordinates(in.positions, in.position(i), tangentFrame(normal.normalized()), sameSheet.data(), count, local);
-    if (const auto small = fitLocalQuadric(local.data(), std::min(count, kCurvatureK), true))
-        result.meanCurvature[i] = static_cast<float>(small->meanCurvature());
+    const int count =
+        sameSheetNeighbours(in.positions, in.normals, in.queries[i], ids, neighborCount, local, sameSheet);
+    if (count == 0) return;
+    result.meanCurvature[i] = smallCurvature(local, count);
     if (const auto wide = fitLocalQuadric(local.data(), std::min(count, in.options.baseK), false)) {
         base = *wide;
         result.relief[i] = static_cast<float>(-wide->F);  // the point sits at the origin
@@ -79,11 +106,11 @@ void fitQuadrics(const TextureInputs& in, std::size_t i, const PointIndex* ids, 
 /// negative on a bump). Trilateral weights: w_c of the distance (sigma_c = r / 2, r the radius
 /// of the sphere enclosing the neighbours), w_s of the normal offset (sigma_s their spread),
 /// w_h of the curvature difference (sigma_k their spread), growing from 1 towards 2: the
-/// paper's stated intent, its printed formula being garbled. Neighbours that are not queries
-/// take the point's own curvature. `ids`: its `count` (at most k) nearest neighbours.
-float detailAt(const TextureInputs& in, std::size_t i, const PointIndex* ids, int count, const DetailTexture& pass1,
-               const HeightQuadric& base, std::vector<Eigen::Vector3d>& local, std::vector<double>& offsets,
-               std::vector<double>& curvatures) {
+/// paper's stated intent, its printed formula being garbled. `ids`: its `count` (at most k)
+/// nearest neighbours, each a query or in the ring.
+float detailAt(const TextureInputs& in, const QueryRing& ring, std::size_t i, const PointIndex* ids, int count,
+               const DetailTexture& pass1, const HeightQuadric& base, std::vector<Eigen::Vector3d>& local,
+               std::vector<double>& offsets, std::vector<double>& curvatures) {
     const Eigen::Vector3d normal = in.normal(i);
     if (normal.squaredNorm() < 1e-12) return 0.0f;
     if (count < 1) return 0.0f;
@@ -96,8 +123,9 @@ float detailAt(const TextureInputs& in, std::size_t i, const PointIndex* ids, in
         offsets[static_cast<std::size_t>(j)] = q.z();
         enclosing = std::max(enclosing, q.squaredNorm());
         const int32_t other = in.queryOf.find(ids[j]);
-        curvatures[static_cast<std::size_t>(j)] =
-            other >= 0 ? pass1.meanCurvature[static_cast<std::size_t>(other)] : pass1.meanCurvature[i];
+        curvatures[static_cast<std::size_t>(j)] = other >= 0
+                                                      ? pass1.meanCurvature[static_cast<std::size_t>(other)]
+                                                      : ring.curvature[static_cast<std::size_t>(ring.of.find(ids[j]))];
     }
     const double sigmaC = 0.5 * std::sqrt(enclosing);
     const double sigmaS = standardDeviation(offsets.data(), count);
@@ -121,6 +149,41 @@ float detailAt(const TextureInputs& in, std::size_t i, const PointIndex* ids, in
     }
     if (weightSum <= 0.0) return 0.0f;
     return static_cast<float>(-(offsetSum / weightSum - baseSum / weightSum));
+}
+
+/// The ring of the queries (their k-neighbours that are not queries) and its curvatures, each
+/// from the same `wide` nearest neighbours a query's pass 1 reads.
+QueryRing queryRing(const TextureInputs& in, const KdTree& tree, int wide, const std::vector<PointIndex>& narrow,
+                    const std::vector<int>& narrowCount) {
+    QueryRing ring;
+    const std::size_t n = in.queries.size(), k = static_cast<std::size_t>(in.options.k);
+    for (std::size_t i = 0; i < n; ++i)
+        for (int j = 0; j < narrowCount[i]; ++j) {
+            const PointIndex p = narrow[i * k + static_cast<std::size_t>(j)];
+            if (in.queryOf.find(p) < 0) ring.points.push_back(p);
+        }
+    std::sort(ring.points.begin(), ring.points.end());
+    ring.points.erase(std::unique(ring.points.begin(), ring.points.end()), ring.points.end());
+    ring.of = PointMap(ring.points, static_cast<std::size_t>(in.positions.rows()));
+    ring.curvature.assign(ring.points.size(), 0.0f);
+    for (std::size_t first = 0; first < ring.points.size(); first += kQueryBlock) {
+        const std::size_t blockSize = std::min(kQueryBlock, ring.points.size() - first);
+        RowMatrixX3f at(static_cast<Eigen::Index>(blockSize), 3);
+        for (std::size_t b = 0; b < blockSize; ++b)
+            at.row(static_cast<Eigen::Index>(b)) = in.positions.row(ring.points[first + b]);
+        const Neighborhoods neighbors = tree.knn(at, wide);
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, blockSize, 256), [&](const auto& range) {
+            std::vector<Eigen::Vector3d> local;
+            std::vector<PointIndex> sameSheet;
+            for (std::size_t b = range.begin(); b != range.end(); ++b) {
+                const PointIndex* ids = &neighbors.indices[static_cast<std::size_t>(neighbors.begin(b))];
+                const int count = sameSheetNeighbours(in.positions, in.normals, ring.points[first + b], ids,
+                                                      static_cast<int>(neighbors.count(b)), local, sameSheet);
+                if (count > 0) ring.curvature[first + b] = smallCurvature(local, count);
+            }
+        });
+    }
+    return ring;
 }
 
 }  // namespace
@@ -178,12 +241,13 @@ DetailTexture computeDetailTexture(const RowMatrixX3f& positions, const RowMatri
         });
         throwIfInterrupted(interrupter, static_cast<int>(10 + 50 * (first + blockSize) / n));
     }
+    const QueryRing ring = queryRing(in, tree, wide, narrow, narrowCount);
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 256), [&](const auto& range) {
         std::vector<Eigen::Vector3d> local;
         std::vector<double> offsets, curvatures;
         for (std::size_t i = range.begin(); i != range.end(); ++i)
             result.detail[i] =
-                detailAt(in, i, &narrow[i * k], narrowCount[i], result, base[i], local, offsets, curvatures);
+                detailAt(in, ring, i, &narrow[i * k], narrowCount[i], result, base[i], local, offsets, curvatures);
     });
     throwIfInterrupted(interrupter, 100);
     return result;
