@@ -101,8 +101,8 @@ def point_targets(cases: list, relief: bool) -> dict:
     """The cloud benchmark's targets (see :mod:`targets`) on the mesh fills, the flat fill in
     Poisson's place as the peer: Mend TR's coverage >= 0.95 on every (r, holes) (mean over
     seeds); low-pass error <= 1.05x the smooth patch's; with relief, relief and spectrum
-    distance below the smooth patch's and the flat fill's and the RMS error under the oracle
-    bound; without, mean error <= 1.05x the smooth patch's."""
+    distance below the smooth patch's and the flat fill's, the RMS error under the oracle bound
+    and the detail ratio in 0.8-1.25; without, mean error <= 1.05x the smooth patch's."""
     detail, smooth, peer = targets.DETAIL, targets.SMOOTH, "flat"
     cov = targets.coverage_by_case(cases, detail)
     out = {"coverage_min": min(cov.values()) if cov else math.nan}
@@ -122,8 +122,11 @@ def point_targets(cases: list, relief: bool) -> dict:
            and math.isfinite(_ok_rows(c)[detail]["scores"]["rms_error"])]
     out["rms_vs_bound"] = (sum(a for a, _ in rms) / sum(b for _, b in rms)) if rms else math.nan
     lowpass_ok = math.isfinite(out["lowpass_vs_smooth"]) and out["lowpass_vs_smooth"] <= targets.LOWPASS_MAX
+    out["detail_ratio"] = targets._geomean([_ok_rows(c)[detail]["scores"].get("detail_ratio") for c in cases
+                                            if detail in _ok_rows(c)])
     if relief:
-        out["detail_ok"] = lowpass_ok and below and math.isfinite(out["rms_vs_bound"]) and out["rms_vs_bound"] < 1.0
+        out["detail_ok"] = (lowpass_ok and below and math.isfinite(out["rms_vs_bound"]) and out["rms_vs_bound"] < 1.0
+                            and targets.in_detail_range(out["detail_ratio"]))
     else:
         out["detail_ok"] = (lowpass_ok and math.isfinite(out["error_vs_smooth"])
                             and out["error_vs_smooth"] <= targets.NO_RELIEF_ERROR_MAX)
@@ -132,7 +135,7 @@ def point_targets(cases: list, relief: bool) -> dict:
 
 POINT_COLUMNS = ["model", "relief", "coverage TR (lowest)", "low-pass TR / smooth", "err TR / smooth",
                  "relief dist. TR (smooth, flat)", "spectrum dist. TR (smooth, flat)", "RMS TR / oracle bound",
-                 "targets: filled, detail"]
+                 "detail ratio TR", "targets: filled, detail"]
 
 
 def point_table(result, group: str) -> str:
@@ -151,7 +154,7 @@ def point_table(result, group: str) -> str:
         lines.append("| " + " | ".join([
             name, "yes" if relief else "no", _f(t["coverage_min"], ".3f"), _f(t["lowpass_vs_smooth"]) + "x",
             _f(t["error_vs_smooth"]) + "x", f"{_f(rd[0])} ({_f(rd[1])}, {_f(rd[2])})",
-            f"{_f(sd[0])} ({_f(sd[1])}, {_f(sd[2])})", _f(t["rms_vs_bound"]),
+            f"{_f(sd[0])} ({_f(sd[1])}, {_f(sd[2])})", _f(t["rms_vs_bound"]), _f(t["detail_ratio"]),
             f"{'yes' if t['filled'] else '**no**'}, {'yes' if t['detail_ok'] else '**no**'}"]) + " |")
     return "\n".join(lines) + "\n"
 

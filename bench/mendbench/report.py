@@ -82,7 +82,7 @@ def targets_table(models: dict) -> str:
             ("border kept: no point beyond an open sheet's border", "border"),
             ("smooth patch: mean error <= Poisson's on >= 80% of models, never > 1.2x", "smooth"),
             ("detail, models with relief: low-pass <= 1.05x smooth's; relief and spectrum distance below "
-             "smooth's and Poisson's; RMS under the oracle bound", "relief"),
+             "smooth's and Poisson's; RMS under the oracle bound; detail ratio 0.8-1.25", "relief"),
             ("detail, models without relief: low-pass and mean error <= 1.05x smooth's", "plain"),
             ("phantom points (away from the cut holes, > 2 S off the surface; target 0)", "phantom")]
     lines = ["| target | " + " | ".join(GROUP_TITLES[g].lower() for g in groups) + " |",

@@ -12,9 +12,10 @@ Targets (mend-tr is Mend's default fill, "detail"; mend-smooth the smooth patch 
 - smooth: the smooth patch's mean error at most Poisson's on at least 80% of the real models,
   and never above 1.2x;
 - detail: low-pass error at most 1.05x the smooth patch's; on models with relief, relief and
-  spectrum distance below both the smooth patch's and Poisson's, and the RMS error below the
-  oracle bound sqrt(smooth RMS^2 + true relief variance); on models without relief, mean error
-  at most 1.05x the smooth patch's."""
+  spectrum distance below both the smooth patch's and Poisson's, the RMS error below the
+  oracle bound sqrt(smooth RMS^2 + true relief variance), and the detail ratio (geometric mean
+  over the cases) within 0.8-1.25; on models without relief, mean error at most 1.05x the
+  smooth patch's."""
 
 from __future__ import annotations
 
@@ -25,6 +26,7 @@ DETAIL, SMOOTH, POISSON = "mend-tr", "mend-smooth", "poisson"
 COVERAGE_MIN = 0.95
 SMOOTH_SHARE, SMOOTH_MAX = 0.8, 1.2
 LOWPASS_MAX, NO_RELIEF_ERROR_MAX = 1.05, 1.05
+DETAIL_RATIO_RANGE = (0.8, 1.25)
 
 
 def _finite(x) -> bool:
@@ -50,6 +52,11 @@ def paired(cases, field, a, b):
     if not pairs:
         return math.nan, math.nan, 0
     return sum(p for p, _ in pairs) / len(pairs), sum(q for _, q in pairs) / len(pairs), len(pairs)
+
+
+def in_detail_range(ratio) -> bool:
+    """The detail ratio target of models with relief: the fill as rough as the truth, to 0.8-1.25."""
+    return _finite(ratio) and DETAIL_RATIO_RANGE[0] <= ratio <= DETAIL_RATIO_RANGE[1]
 
 
 def oracle_bound(case):
@@ -102,14 +109,14 @@ def model_summary(cases: list, relief: bool, sheet: bool) -> dict:
     out["rms_detail"] = _mean([a for a, _ in rms])
     out["oracle_bound"] = _mean([b for _, b in rms])
     out["rms_below_bound"] = bool(rms) and out["rms_detail"] < out["oracle_bound"]
+    out["detail_ratio"] = _geomean([_rows(c)[DETAIL].get("detail_ratio") for c in cases if DETAIL in _rows(c)])
     if relief:
         out["detail_ok"] = (out["detail_lowpass_ok"] and out["relief_below_smooth"] and out["relief_below_poisson"]
                             and out["spectrum_below_smooth"] and out["spectrum_below_poisson"]
-                            and out["rms_below_bound"])
+                            and out["rms_below_bound"] and in_detail_range(out["detail_ratio"]))
     else:
         out["detail_ok"] = (out["detail_lowpass_ok"] and _finite(out["error_vs_smooth"])
                             and out["error_vs_smooth"] <= NO_RELIEF_ERROR_MAX)
-    out["detail_ratio"] = _geomean([_rows(c)[DETAIL].get("detail_ratio") for c in cases if DETAIL in _rows(c)])
     for name, method in (("phantom", DETAIL), ("phantom_smooth", SMOOTH)):
         out[name] = sum(_rows(c)[method]["phantom"] for c in cases
                         if method in _rows(c) and _finite(_rows(c)[method].get("phantom")))

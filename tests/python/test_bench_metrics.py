@@ -528,6 +528,15 @@ def test_targets_pool_over_seeds_and_judge_each_target():
     assert v["relief_below_smooth"] and v["relief_below_poisson"] and v["spectrum_below_poisson"]
     # the oracle bound sqrt(0.9^2 + 0.5^2) = 1.03 > TR's RMS 1.0
     assert v["oracle_bound"] == pytest.approx(np.hypot(0.9, 0.5)) and v["rms_below_bound"] and v["detail_ok"]
+    # with relief the fill must also be as rough as the truth: detail ratio (geometric mean) 0.8-1.25
+    for ratio, ok in ((1.3, False), (1.2, True), (0.75, False)):
+        for case in cases:
+            case["methods"][0]["scores"]["detail_ratio"] = ratio
+        v = targets.model_summary(cases, relief=True, sheet=False)
+        assert v["detail_ratio"] == pytest.approx(ratio) and v["detail_ok"] == ok, ratio
+    cases[0]["methods"][0]["scores"]["detail_ratio"] = 0.5  # geometric mean sqrt(0.5 * 2) = 1
+    cases[1]["methods"][0]["scores"]["detail_ratio"] = 2.0
+    assert targets.model_summary(cases, relief=True, sheet=False)["detail_ok"]
     # without relief the detail target is the mean error against the smooth patch's
     v = targets.model_summary(cases, relief=False, sheet=False)
     assert v["error_vs_smooth"] == pytest.approx(1.0) and v["detail_ok"]
