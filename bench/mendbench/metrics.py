@@ -413,6 +413,50 @@ class Truth:
         from .mesh import boundary_vertices  # noqa: PLC0415
 
         self.border = boundary_vertices(mesh.faces, len(mesh.vertices))
+        self.vertex_area = vertex_areas(mesh.vertices, mesh.faces)
+
+
+def vertex_areas(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """Each vertex's share of the surface: a third of the area of every triangle it is a corner of."""
+    v = np.asarray(vertices, dtype=np.float64)
+    f = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
+    area = 0.5 * np.linalg.norm(np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]]), axis=1)
+    out = np.zeros(len(v))
+    for c in range(3):
+        np.add.at(out, f[:, c], area / 3.0)
+    return out
+
+
+#: the ring whose density a hole's patch is held to: kept vertices within this many hole radii of
+#: the hole's removed vertices (and at least RING_MIN_SPACINGS spacings)
+RING_RADII, RING_MIN_SPACINGS = 0.5, 3.0
+
+
+def local_density_ratios(cut, truth, hole_of_added: np.ndarray) -> list:
+    """Per cut hole: the points added in it over the points its true area calls for at the density
+    of the input around it (the kept vertices within RING_RADII hole radii: count over their
+    vertex area). Unlike added / removed, this does not hold a fill to a hole whose inside was
+    sampled sparser than its surroundings (a decimated mesh's large flat triangles)."""
+    mesh = cut.mesh
+    kept = np.asarray(cut.keep)
+    kept_tree = cKDTree(mesh.vertices[kept]) if len(kept) else None
+    reach = max(RING_RADII * cut.radius, RING_MIN_SPACINGS * truth.spacing)
+    out = []
+    for h in range(len(cut.seeds)):
+        removed = cut.removed[cut.hole_of_removed == h]
+        area = float(truth.vertex_area[removed].sum())
+        if kept_tree is None or not len(removed) or area <= 0:
+            out.append(float("nan"))
+            continue
+        ring = np.unique(np.concatenate([np.asarray(x, dtype=np.int64) for x in
+                                         kept_tree.query_ball_point(mesh.vertices[removed], reach)] + [np.zeros(0, np.int64)]))
+        ring_area = float(truth.vertex_area[kept[ring]].sum())
+        if not len(ring) or ring_area <= 0:
+            out.append(float("nan"))
+            continue
+        expected = area * len(ring) / ring_area
+        out.append(int(np.count_nonzero(hole_of_added == h)) / expected)
+    return out
 
 
 def score(cut, output_positions, filled, truth: Truth | None = None, whole_surface: bool = False,
@@ -524,6 +568,8 @@ def score(cut, output_positions, filled, truth: Truth | None = None, whole_surfa
         "gap_per_hole": per_hole_gap,
         "density_ratio": len(added) / len(removed) if len(removed) else float("nan"),
         "density_per_hole": per_hole_density,
+        # added over what the hole's true area calls for at the density of the input around it
+        "density_local_per_hole": local_density_ratios(cut, truth, hole_of_added),
         "detail_ratio": rough_fill / max(rough_true, 0.01 * s) if np.isfinite(rough_fill) else float("nan"),
         "roughness_added": rough_fill,
         "roughness_true": rough_true,

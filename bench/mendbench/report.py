@@ -76,6 +76,9 @@ def targets_table(models: dict) -> str:
         if key == "plain":
             n = h["models"] - h["relief_models"]
             return f"{h['detail_ok_plain']} of {n}" if n else "-"
+        if key == "dense":
+            dense, patches = h["dense_patches"]
+            return f"{dense} of {patches}"
         return str(h["phantom"])
 
     rows = [("filled: coverage >= 0.95 on every case (mean over seeds)", "filled"),
@@ -84,7 +87,9 @@ def targets_table(models: dict) -> str:
             ("detail, models with relief: low-pass <= 1.05x smooth's; relief and spectrum distance below "
              "smooth's and Poisson's; RMS under the oracle bound; detail ratio 0.8-1.25", "relief"),
             ("detail, models without relief: low-pass and mean error <= 1.05x smooth's", "plain"),
-            ("phantom points (away from the cut holes, > 2 S off the surface; target 0)", "phantom")]
+            ("phantom points (away from the cut holes, > 2 S off the surface; target 0)", "phantom"),
+            ("patches with over 1.5x the points their area calls for at the density around them (target 0)",
+             "dense")]
     lines = ["| target | " + " | ".join(GROUP_TITLES[g].lower() for g in groups) + " |",
              "|---|" + "---|" * len(groups)]
     for title, key in rows:

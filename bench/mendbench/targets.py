@@ -8,6 +8,8 @@ hole count, and a model meets the coverage target when every such case does.
 
 Targets (mend-tr is Mend's default fill, "detail"; mend-smooth the smooth patch alone):
 - filled: coverage >= 0.95 on every case of the model (mean over seeds), for Mend's default;
+- no dense patch: no hole gets more than 1.5x the points its true area calls for at the
+  density of the input around it (reported as a count over every hole, target 0);
 - border kept (open sheets): no output point beyond the sheet's outer border, in any case;
 - smooth: the smooth patch's mean error at most Poisson's on at least 80% of the real models,
   and never above 1.2x;
@@ -27,6 +29,7 @@ COVERAGE_MIN = 0.95
 SMOOTH_SHARE, SMOOTH_MAX = 0.8, 1.2
 LOWPASS_MAX, NO_RELIEF_ERROR_MAX = 1.05, 1.05
 DETAIL_RATIO_RANGE = (0.8, 1.25)
+DENSE_MAX = 1.5
 
 
 def _finite(x) -> bool:
@@ -121,6 +124,12 @@ def model_summary(cases: list, relief: bool, sheet: bool) -> dict:
         out[name] = sum(_rows(c)[method]["phantom"] for c in cases
                         if method in _rows(c) and _finite(_rows(c)[method].get("phantom")))
     out["away"] = sum(_rows(c)[DETAIL]["away"] for c in cases if DETAIL in _rows(c) and _finite(_rows(c)[DETAIL].get("away")))
+    # patches with more than DENSE_MAX times the points their true area calls for at the density
+    # of the input around them (issue #21); counted over every hole of every case
+    out["dense_patches"] = sum(1 for c in cases if DETAIL in _rows(c)
+                               for d in _rows(c)[DETAIL].get("density_local_per_hole", []) if _finite(d) and d > DENSE_MAX)
+    out["patches"] = sum(1 for c in cases if DETAIL in _rows(c)
+                         for d in _rows(c)[DETAIL].get("density_local_per_hole", []) if _finite(d))
     out["density_max"] = max((d for c in cases if DETAIL in _rows(c) for d in _rows(c)[DETAIL].get("density_per_hole", [])),
                              default=math.nan)
     return out
@@ -165,4 +174,5 @@ def half_summary(models: dict, group: str) -> dict:
         "detail_ok_relief": sum(v["detail_ok"] for v in sel.values() if v["relief"]),
         "detail_ok_plain": sum(v["detail_ok"] for v in sel.values() if not v["relief"]),
         "phantom": sum(v["phantom"] for v in sel.values()),
+        "dense_patches": (sum(v["dense_patches"] for v in sel.values()), sum(v["patches"] for v in sel.values())),
     }

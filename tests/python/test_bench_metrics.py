@@ -165,6 +165,47 @@ def test_plane_fill_on_plane_scores_zero(plane_cut):
     assert s["detail_ratio"] != s["detail_ratio"] or s["roughness_added"] < 1e-12
 
 
+def _sparse_inside(n=61, coarse=0.155):
+    """A unit plane sampled every 1 / (n - 1), but four times sparser (every other row and
+    column) within `coarse` of its centre, triangulated (Delaunay): a decimated mesh's flat part."""
+    from scipy.spatial import Delaunay  # noqa: PLC0415
+
+    t = np.linspace(0.0, 1.0, n)
+    x, y = np.meshgrid(t, t, indexing="ij")
+    i, j = np.meshgrid(np.arange(n), np.arange(n), indexing="ij")
+    inside = np.hypot(x - 0.5, y - 0.5) < coarse
+    keep = ~inside | ((i % 2 == 0) & (j % 2 == 0))
+    v = np.stack([x[keep], y[keep], np.zeros(keep.sum())], 1).astype(np.float32).astype(np.float64)
+    return mesh.Mesh("sparse-inside", v, Delaunay(v[:, :2]).simplices)
+
+
+def test_local_density_holds_a_patch_to_the_density_around_it(plane_cut):
+    # On a regular grid the truth fills its hole at the ring's density: ratio 1 (both counts).
+    out, filled = truth_output(plane_cut)
+    s = metrics.score(plane_cut, out, filled)
+    assert s["density_per_hole"][0] == pytest.approx(1.0)
+    assert s["density_local_per_hole"][0] == pytest.approx(1.0, abs=0.05)
+    # Where the hole's inside was sampled four times sparser than its surroundings, the removed
+    # vertices undercount the patch its area calls for: the truth scores 1 against the removed
+    # count but about 1/4 at the ring's density, and a fill at the ring's density about 4 and 1.
+    m = _sparse_inside()
+    centre = int(np.argmin(np.hypot(m.vertices[:, 0] - 0.5, m.vertices[:, 1] - 0.5)))
+    cut = holes.cut_holes(m, 0.15, [centre])
+    out, filled = truth_output(cut)
+    s = metrics.score(cut, out, filled)
+    assert s["density_per_hole"][0] == pytest.approx(1.0)
+    assert 0.2 < s["density_local_per_hole"][0] < 0.35
+    step = 1.0 / 60
+    g = np.arange(0.0, 1.0 + step / 2, step)
+    gx, gy = np.meshgrid(g, g, indexing="ij")
+    dense = np.stack([gx.ravel(), gy.ravel(), np.zeros(gx.size)], 1)
+    dense = dense[np.hypot(dense[:, 0] - 0.5, dense[:, 1] - 0.5) < 0.14].astype(np.float32)
+    inp = cut.input_positions
+    s = metrics.score(cut, np.concatenate([inp, dense]), np.r_[np.zeros(len(inp)), np.ones(len(dense))])
+    assert s["density_per_hole"][0] > 3.0
+    assert 0.75 < s["density_local_per_hole"][0] < 1.1
+
+
 @pytest.mark.parametrize("offset", [0.002, -0.005])
 def test_offset_along_normal_scores_the_offset(ripple_cut, offset):
     cut = ripple_cut
