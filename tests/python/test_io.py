@@ -192,6 +192,12 @@ def test_write_errors(tmp_path):
     cloud = mend.PointCloud(positions=np.zeros((3, 3), np.float32))
     with pytest.raises(ValueError, match="format"):
         mend.write_ply(tmp_path / "x.ply", cloud, format="binary")
+    # arrays where the cloud and its format belong (write_ply(path, positions, normals)): a short,
+    # clear message, not the array printed or numpy's elementwise comparison
+    with pytest.raises(TypeError, match="must be a mend.PointCloud.*got ndarray"):
+        mend.write_ply(tmp_path / "x.ply", cloud.positions)
+    with pytest.raises(ValueError, match="got ndarray$"):
+        mend.write_ply(tmp_path / "x.ply", cloud, np.zeros((3, 3), np.float32))
     with pytest.raises(OSError):
         mend.write_ply(tmp_path / "no_such_dir" / "x.ply", cloud)
     cloud.attributes["big"] = np.zeros(3, np.int64)

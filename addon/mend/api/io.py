@@ -121,8 +121,12 @@ def write_ply(path, cloud: PointCloud, format: Optional[str] = None) -> None:
     Raises ValueError (mend.InputError) for an invalid cloud, OSError when the file cannot be
     written.
     """
-    if format is not None and format not in FORMATS:
-        raise ValueError(f"format must be None or one of {', '.join(FORMATS)}, got {format!r}")
+    if not hasattr(cloud, "positions") or not hasattr(cloud, "attributes"):
+        raise TypeError(f"write_ply(path, cloud, format=None): cloud must be a mend.PointCloud "
+                        f"(mend.PointCloud(positions, normals)), got {type(cloud).__name__}")
+    if format is not None and (not isinstance(format, str) or format not in FORMATS):
+        shown = repr(format) if isinstance(format, str) else type(format).__name__
+        raise ValueError(f"format must be None or one of {', '.join(FORMATS)}, got {shown}")
     positions = _as_xyz(cloud.positions, "positions")
     normals = None if cloud.normals is None else _as_xyz(cloud.normals, "normals")
     columns = [(str(name), _column(name, values, len(positions))) for name, values in cloud.attributes.items()]
