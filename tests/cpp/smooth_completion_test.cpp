@@ -57,6 +57,35 @@ TEST(SmoothCompletion, SphereCapIsFilledOnTheSphere) {
     EXPECT_GE(checks.minInputDistance, 0.5);
 }
 
+TEST(SmoothCompletion, AHoleAcrossADensityChangeGetsTheAreaDensity) {
+    // A plane sampled every 1 for x < 0 and every 0.5 for x >= 0 (four times denser), a hole of
+    // radius 8 across the change: the truth has the area-weighted mean density (2.5 points per
+    // unit area), and so must the fill. The density probes are input points, four in five of them
+    // on the dense side: their plain mean density, 3.4, would fill the hole 1.36 times over.
+    RowMatrixX3f all(40 * 80 + 80 * 160, 3);
+    std::mt19937 rng(5);
+    std::uniform_real_distribution<float> jitter(-0.2f, 0.2f);
+    Eigen::Index row = 0;
+    for (int j = 0; j < 80; ++j)
+        for (int i = 0; i < 40; ++i)
+            all.row(row++) << -39.5f + float(i) + jitter(rng), -40.0f + float(j) + jitter(rng), 0.0f;
+    for (int j = 0; j < 160; ++j)
+        for (int i = 0; i < 80; ++i)
+            all.row(row++) << 0.25f + 0.5f * (float(i) + jitter(rng)), -40.0f + 0.5f * (float(j) + jitter(rng)), 0.0f;
+    RowMatrixX3f normals = RowMatrixX3f::Zero(all.rows(), 3);
+    normals.col(2).setOnes();
+    const HoledCloud cloud = cut(
+        all, normals, [](const Eigen::Vector3d& p) { return 8.0 - std::hypot(p.x(), p.y()); }, Eigen::Vector3d::Zero(),
+        Eigen::Vector3d::UnitZ());
+    const ResampledPatch patch = fill(cloud);
+    const PatchChecks checks = check(cloud, patch);
+    std::printf("density change: removed %ld, added %ld (%.3f), coverage %.4f\n", long(cloud.removed.rows()),
+                long(patch.points.rows()), checks.densityRatio, checks.coverage);
+    EXPECT_GE(checks.densityRatio, 0.85);
+    EXPECT_LE(checks.densityRatio, 1.15);
+    EXPECT_GE(checks.coverage, 0.9);
+}
+
 TEST(SmoothCompletion, PlaneHoleIsFilledFlat) {
     const HoledCloud cloud = fieldWithHole([](double, double) { return 0.0; }, 12, 12);
     const ResampledPatch patch = fill(cloud);

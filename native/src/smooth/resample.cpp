@@ -434,8 +434,14 @@ double HoleResampler::inputDensity() const {
     for (std::size_t i = 0, row = 0; i < probes.size(); i += stride, ++row)
         probePoints.row(static_cast<Eigen::Index>(row)) = inputPoints_.row(probes[i]);
     if (probePoints.rows() == 0) return 1.0 / (spacing_ * spacing_);  // a unit grid of spacing |E|
+    // The probes are input points, so they fall more often where the input is denser: the mean
+    // of their densities weights each place by its density. The harmonic mean weights it by its
+    // area (E[1 / density] over points = area / points), the density a fill of that area needs.
     const Neighborhoods counts = input_.radius(probePoints, static_cast<float>(probeRadius));
-    return double(counts.indices.size()) / double(probePoints.rows()) / (M_PI * probeRadius * probeRadius);
+    double areaPerPoint = 0;  // sum over the probes of disc area / count (each disc holds its probe)
+    for (std::size_t b = 0; b < counts.size(); ++b)
+        areaPerPoint += M_PI * probeRadius * probeRadius / double(std::max<int64_t>(1, counts.count(b)));
+    return double(counts.size()) / areaPerPoint;
 }
 
 std::vector<Eigen::Vector3d> HoleResampler::thin(const std::vector<Eigen::Vector3d>& crossings,
