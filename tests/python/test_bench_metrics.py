@@ -575,6 +575,11 @@ def test_targets_pool_over_seeds_and_judge_each_target():
             case["methods"][0]["scores"]["detail_ratio"] = ratio
         v = targets.model_summary(cases, relief=True, sheet=False)
         assert v["detail_ratio"] == pytest.approx(ratio) and v["detail_ok"] == ok, ratio
+    # dense patches: holes over 1.5x the points their area calls for at the density around them
+    cases[0]["methods"][0]["scores"]["density_local_per_hole"] = [1.6, 1.0, float("nan")]
+    cases[1]["methods"][0]["scores"]["density_local_per_hole"] = [1.5]
+    v = targets.model_summary(cases, relief=True, sheet=False)
+    assert (v["dense_patches"], v["patches"]) == (1, 3)
     cases[0]["methods"][0]["scores"]["detail_ratio"] = 0.5  # geometric mean sqrt(0.5 * 2) = 1
     cases[1]["methods"][0]["scores"]["detail_ratio"] = 2.0
     assert targets.model_summary(cases, relief=True, sheet=False)["detail_ok"]
