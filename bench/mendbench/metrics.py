@@ -432,14 +432,15 @@ def vertex_areas(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
 RING_RADII, RING_MIN_SPACINGS = 0.5, 3.0
 
 
-def local_density_ratios(cut, truth, hole_of_added: np.ndarray) -> list:
+def local_density_ratios(cut, truth, hole_of_added: np.ndarray, input_tree: cKDTree) -> list:
     """Per cut hole: the points added in it over the points its true area calls for at the density
     of the input around it (the kept vertices within RING_RADII hole radii: count over their
     vertex area). Unlike added / removed, this does not hold a fill to a hole whose inside was
-    sampled sparser than its surroundings (a decimated mesh's large flat triangles)."""
+    sampled sparser than its surroundings (a decimated mesh's large flat triangles).
+    ``input_tree``: over the input rows (the kept vertices, in ``cut.keep``'s order)."""
     mesh = cut.mesh
     kept = np.asarray(cut.keep)
-    kept_tree = cKDTree(mesh.vertices[kept]) if len(kept) else None
+    kept_tree = input_tree if len(kept) else None
     reach = max(RING_RADII * cut.radius, RING_MIN_SPACINGS * truth.spacing)
     out = []
     for h in range(len(cut.seeds)):
@@ -569,7 +570,7 @@ def score(cut, output_positions, filled, truth: Truth | None = None, whole_surfa
         "density_ratio": len(added) / len(removed) if len(removed) else float("nan"),
         "density_per_hole": per_hole_density,
         # added over what the hole's true area calls for at the density of the input around it
-        "density_local_per_hole": local_density_ratios(cut, truth, hole_of_added),
+        "density_local_per_hole": local_density_ratios(cut, truth, hole_of_added, input_tree),
         "detail_ratio": rough_fill / max(rough_true, 0.01 * s) if np.isfinite(rough_fill) else float("nan"),
         "roughness_added": rough_fill,
         "roughness_true": rough_true,

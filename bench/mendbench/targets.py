@@ -126,10 +126,9 @@ def model_summary(cases: list, relief: bool, sheet: bool) -> dict:
     out["away"] = sum(_rows(c)[DETAIL]["away"] for c in cases if DETAIL in _rows(c) and _finite(_rows(c)[DETAIL].get("away")))
     # patches with more than DENSE_MAX times the points their true area calls for at the density
     # of the input around them (issue #21); counted over every hole of every case
-    out["dense_patches"] = sum(1 for c in cases if DETAIL in _rows(c)
-                               for d in _rows(c)[DETAIL].get("density_local_per_hole", []) if _finite(d) and d > DENSE_MAX)
-    out["patches"] = sum(1 for c in cases if DETAIL in _rows(c)
-                         for d in _rows(c)[DETAIL].get("density_local_per_hole", []) if _finite(d))
+    local = [d for c in cases if DETAIL in _rows(c) for d in _rows(c)[DETAIL].get("density_local_per_hole", [])
+             if _finite(d)]
+    out["patches"], out["dense_patches"] = len(local), sum(d > DENSE_MAX for d in local)
     out["density_max"] = max((d for c in cases if DETAIL in _rows(c) for d in _rows(c)[DETAIL].get("density_per_hole", [])),
                              default=math.nan)
     return out
