@@ -86,6 +86,49 @@ TEST(SmoothCompletion, AHoleAcrossADensityChangeGetsTheAreaDensity) {
     EXPECT_GE(checks.coverage, 0.9);
 }
 
+TEST(SmoothCompletion, APatchDoesNotSpreadOverSparseInputBesideTheRim) {
+    // A plane sampled every 0.5 within radius 7 and every 2 beyond (a decimated mesh's large
+    // triangles next to a dense part), a hole of radius 6: two dense spacings from the rim the
+    // input turns sparse. Between its points the zero set runs on over the existing surface;
+    // judged at the hole's spacing those crossings are clear of the input and were kept as patch
+    // (814 of 1,252 points beyond the rim, over the sparse part), judged at the input's own
+    // spacing there they are not. A few remain on the step itself (radius 7-8, a gap by the
+    // dense side's spacing): at most 5% of the patch.
+    RowMatrixX3f all(0, 3);
+    std::vector<Eigen::Vector3f> points;
+    std::mt19937 rng(3);
+    std::uniform_real_distribution<float> jitter(-0.1f, 0.1f);
+    for (int j = -16; j <= 16; ++j)
+        for (int i = -16; i <= 16; ++i) {
+            const float x = 0.5f * (float(i) + jitter(rng)), y = 0.5f * (float(j) + jitter(rng));
+            if (std::hypot(x, y) < 7.0f) points.emplace_back(x, y, 0.0f);
+        }
+    for (int j = -20; j <= 20; ++j)
+        for (int i = -20; i <= 20; ++i) {
+            const float x = 2.0f * (float(i) + jitter(rng)), y = 2.0f * (float(j) + jitter(rng));
+            if (std::hypot(x, y) >= 7.0f) points.emplace_back(x, y, 0.0f);
+        }
+    all.resize(static_cast<Eigen::Index>(points.size()), 3);
+    for (std::size_t i = 0; i < points.size(); ++i) all.row(static_cast<Eigen::Index>(i)) = points[i].transpose();
+    RowMatrixX3f normals = RowMatrixX3f::Zero(all.rows(), 3);
+    normals.col(2).setOnes();
+    const HoledCloud cloud = cut(
+        all, normals, [](const Eigen::Vector3d& p) { return 6.0 - std::hypot(p.x(), p.y()); }, Eigen::Vector3d::Zero(),
+        Eigen::Vector3d::UnitZ());
+    const ResampledPatch patch = fill(cloud);
+    ASSERT_GT(patch.points.rows(), 0);
+    int outside = 0;
+    for (Eigen::Index i = 0; i < patch.points.rows(); ++i)
+        outside += std::hypot(patch.points(i, 0), patch.points(i, 1)) > 6.0 + 0.75;  // 1.5 dense spacings
+    const PatchChecks checks = check(cloud, patch);
+    std::printf("sparse input beside the rim: removed %ld, added %ld, beyond the rim %d, coverage %.4f\n",
+                long(cloud.removed.rows()), long(patch.points.rows()), outside, checks.coverage);
+    EXPECT_LE(20 * outside, patch.points.rows());
+    EXPECT_GE(checks.coverage, 0.98);
+    EXPECT_GE(checks.densityRatio, 0.8);
+    EXPECT_LE(checks.densityRatio, 1.25);
+}
+
 TEST(SmoothCompletion, PlaneHoleIsFilledFlat) {
     const HoledCloud cloud = fieldWithHole([](double, double) { return 0.0; }, 12, 12);
     const ResampledPatch patch = fill(cloud);

@@ -2,6 +2,7 @@
 of the glmark2 bunny (a real scan) and of a rippled torus, filled with mend.fill_holes(detail=False)
 and scored against the true mesh (bench/mendbench). Needs scipy and the native module."""
 
+import functools
 import sys
 from pathlib import Path
 
@@ -100,16 +101,35 @@ def test_no_stray_points(scored):
     _check(scored, "stray", errors_everywhere.max() < 5.0 * score["spacing"], errors_everywhere.max() / score["spacing"])
 
 
-@pytest.mark.skipif(not mesh.CORPUS.exists(), reason="../shared/corpus is not beside the repository")
-def test_a_large_hole_off_any_quadric_keeps_its_shape():
-    # The beetle's r = 0.1 hole: its ring lies far from one quadric, whose extrapolation left the
-    # patch 1.58 spacings off on average (coverage 0.75); the polyharmonic spline that carries
-    # such a shape measures 0.24 spacings and covers the hole.
+@functools.lru_cache(maxsize=1)
+def _beetle_filled():
+    """The beetle with its r = 0.1 seed 1 hole, filled smooth, and its scores."""
     m = mesh.load("beetle")
     graph = holes.edge_graph(m.vertices, m.faces)
     cut = holes.cut_holes(m, 0.1, holes.choose_seeds(m, 0.1, 1, 1, graph), graph)
     result = mend.fill_holes(cut.input_positions, cut.input_normals, detail=False)
     score = metrics.score(cut, result.positions, result.filled, dist=metrics.TriangleDistance(m.vertices, m.faces))
+    return result, score
+
+
+@pytest.mark.skipif(not mesh.CORPUS.exists(), reason="../shared/corpus is not beside the repository")
+def test_a_large_hole_off_any_quadric_keeps_its_shape():
+    # The beetle's r = 0.1 hole: its ring lies far from one quadric, whose extrapolation left the
+    # patch 1.58 spacings off on average (coverage 0.75); the polyharmonic spline that carries
+    # such a shape measures 0.24 spacings and covers the hole.
+    result, score = _beetle_filled()
     assert score["mean_error"] < 0.5 * score["spacing"], score["mean_error"] / score["spacing"]
     assert score["coverage"] >= 0.95, score["coverage"]
     assert any(hole["shape"] == "spline" for hole in result.holes)
+
+
+@pytest.mark.skipif(not mesh.CORPUS.exists(), reason="../shared/corpus is not beside the repository")
+def test_lids_do_not_spread_over_sparse_surface_beside_them():
+    # The beetle's windows are its own openings, which the closure rule lids; the car's body
+    # around them is sampled several times more coarsely than their rims. Judged at the rim's
+    # spacing, the lids' zero set ran on over the body between its vertices: 592 points added
+    # away from the cut hole and the openings' rims, 36 of them more than 2 spacings off the
+    # surface. In the input's own spacing there: 1 and 0 (bound: a tenth of before).
+    _, score = _beetle_filled()
+    assert score["away"] <= 60, score["away"]
+    assert score["phantom"] == 0, score["phantom"]

@@ -18,7 +18,15 @@ namespace {
 
 // Narrow band half width in voxels, measured as |f| / |grad f| (f is not a distance).
 constexpr double kBandVoxels = 2.0;
-// Crossings closer than this (in spacings) to an input point are not in the hole.
+// Near the input, lengths are in local units: the hole's spacing times how much coarser than at
+// the rim the input is around a crossing (the largest, over the kLocalSpacingReach input points
+// nearest it, of a point's mean distance to its kLocalSpacingNeighbors nearest others, over the
+// mean of that at the loop's points; at least 1). Beside a dense rim the input can turn sparse (a
+// decimated mesh's large triangles): between its points the zero set runs on over surface that
+// is there, clear of the input by the hole's spacing but not by the input's own.
+constexpr int kLocalSpacingNeighbors = 4;
+constexpr int kLocalSpacingReach = 8;
+// Crossings closer than this (in local units) to an input point are not in the hole.
 constexpr double kMinInputDistance = 0.7;
 // Radius (in spacings) of the discs over which the input density near the rim is counted.
 constexpr double kDensityRadius = 4.0;
@@ -46,11 +54,11 @@ constexpr double kLinkVoxels = 1.8;
 // A piece belongs to the hole when one of its crossings is this close (in spacings) to a loop
 // point.
 constexpr double kRimTouch = 1.5;
-// Crossings outside the loop's projection are kept only this far (in spacings) from every
+// Crossings outside the loop's projection are kept only this far (in local units) from every
 // input point: gaps of a sparse sampling next to the rim are not the hole.
 constexpr double kIslandClearance = 1.2;
 // A crossing nearer the input than kIslandClearance is also dropped when the input points
-// within kEnclosureRadius spacings leave no angular gap wider than kEnclosureGap (135
+// within kEnclosureRadius local units leave no angular gap wider than kEnclosureGap (135
 // degrees) around it: it sits in a gap of a jittered sampling, not in the hole, whose rim
 // leaves about half a turn open. A slit narrower than about 3 spacings is not filled.
 constexpr double kEnclosureRadius = 1.5;
@@ -148,10 +156,11 @@ double medianGradient(const MultiLevelRbf& surface, const RowMatrixX3f& points) 
 /// so the rim ring separates the hole's piece from everything outside it. Small islands in the
 /// gaps of a sparse input sampling near the rim are connected too; they are kept only when they
 /// lie over the loop's projection or are clearly apart from the input (kIslandClearance).
+/// `unit` holds every crossing's local unit (see kLocalSpacingReach).
 std::vector<std::size_t> holeComponent(const std::vector<Eigen::Vector3d>& crossings,
                                        const std::vector<std::size_t>& far, const Neighborhoods& nearestInput,
                                        const InfluenceRegion& region, const RowMatrixX3f& loopPoints,
-                                       const KdTree& input, double h, double spacing) {
+                                       const KdTree& input, double h, double spacing, const std::vector<double>& unit) {
     const RowMatrixX3f& inputPoints = input.points();
     if (far.empty()) return {};
     RowMatrixX3f farPoints(static_cast<Eigen::Index>(far.size()), 3);
@@ -174,7 +183,6 @@ std::vector<std::size_t> holeComponent(const std::vector<Eigen::Vector3d>& cross
     const Neighborhoods touching = farTree.radius(loopPoints, static_cast<float>(kRimTouch * spacing));
     std::vector<uint8_t> reachesRim(far.size(), 0);
     for (PointIndex index : touching.indices) reachesRim[findRoot(index)] = 1;
-    const double clearance2 = std::pow(kIslandClearance * spacing, 2);
     // Clear of the input: kept. Nearer: kept over the loop's projection unless the input
     // encloses it (tested in one batched query).
     std::vector<uint8_t> keep(far.size(), 0);
@@ -182,6 +190,7 @@ std::vector<std::size_t> holeComponent(const std::vector<Eigen::Vector3d>& cross
     for (std::size_t i = 0; i < far.size(); ++i) {
         if (!reachesRim[findRoot(static_cast<PointIndex>(i))]) continue;
         const std::size_t c = far[i];
+        const double clearance2 = std::pow(kIslandClearance * unit[c], 2);
         const bool clear = nearestInput.count(c) == 0 || nearestInput.distances2[nearestInput.begin(c)] > clearance2;
         if (clear) keep[i] = 1;
         else if (insidePolygon(region.loop2d, region.project(crossings[c]))) toTest.push_back(i);
@@ -192,7 +201,7 @@ std::vector<std::size_t> holeComponent(const std::vector<Eigen::Vector3d>& cross
     const Neighborhoods around = input.knn(tested, 10);
     tbb::parallel_for(std::size_t(0), toTest.size(), [&](std::size_t t) {
         keep[toTest[t]] = !enclosedByInput(crossings[far[toTest[t]]], inputPoints, around, t,
-                                           kEnclosureRadius * spacing, kEnclosureGap);
+                                           kEnclosureRadius * unit[far[toTest[t]]], kEnclosureGap);
     });
     std::vector<std::size_t> kept;
     for (std::size_t i = 0; i < far.size(); ++i)
@@ -227,10 +236,14 @@ class HoleResampler {
     /// Each crossing jittered within its voxel and moved back onto f = 0 by one Newton step;
     /// crossings where f is flat (kWeakGradient) are dropped.
     std::vector<Eigen::Vector3d> jitterOntoSurface(const std::vector<Eigen::Vector3d>& crossings) const;
+    /// Per input point: its mean distance to its kLocalSpacingNeighbors nearest others.
+    std::vector<double> meanDistanceToOthers(const std::vector<PointIndex>& points) const;
+    /// Every crossing's local unit (see kLocalSpacingReach).
+    std::vector<double> localUnits(const RowMatrixX3f& crossings) const;
     /// Indices of the crossings far enough from the input and not hovering over it;
-    /// `nearestInput` gets every crossing's nearest input point.
-    std::vector<std::size_t> farFromInput(const std::vector<Eigen::Vector3d>& crossings,
-                                          Neighborhoods& nearestInput) const;
+    /// `nearestInput` gets every crossing's nearest input point, `unit` its local unit.
+    std::vector<std::size_t> farFromInput(const std::vector<Eigen::Vector3d>& crossings, Neighborhoods& nearestInput,
+                                          std::vector<double>& unit) const;
     /// Input points per area near the rim, in discs that stay clear of the hole.
     double inputDensity() const;
     /// Poisson-disk thinning of the candidates in a seeded random order, with the input points
@@ -394,16 +407,55 @@ std::vector<Eigen::Vector3d> HoleResampler::jitterOntoSurface(const std::vector<
     return projected;
 }
 
+std::vector<double> HoleResampler::meanDistanceToOthers(const std::vector<PointIndex>& points) const {
+    RowMatrixX3f at(static_cast<Eigen::Index>(points.size()), 3);
+    for (std::size_t k = 0; k < points.size(); ++k) at.row(static_cast<Eigen::Index>(k)) = inputPoints_.row(points[k]);
+    const Neighborhoods others = input_.knn(at, kLocalSpacingNeighbors + 1);  // the point itself among them
+    std::vector<double> mean(points.size(), 0.0);
+    for (std::size_t k = 0; k < points.size(); ++k) {
+        double sum = 0.0;
+        int count = 0;
+        for (int64_t e = others.begin(k); e < others.end(k) && count < kLocalSpacingNeighbors; ++e) {
+            if (others.indices[e] == points[k]) continue;
+            sum += std::sqrt(double(others.distances2[e]));
+            ++count;
+        }
+        if (count > 0) mean[k] = sum / count;
+    }
+    return mean;
+}
+
+std::vector<double> HoleResampler::localUnits(const RowMatrixX3f& crossings) const {
+    std::vector<double> unit(static_cast<std::size_t>(crossings.rows()), spacing_);
+    // The rim's own value of the measure, so that the unit is the hole's spacing beside the rim.
+    const std::vector<double> rim = meanDistanceToOthers(region_.loop);
+    const double rimMean = rim.empty() ? 0.0 : std::accumulate(rim.begin(), rim.end(), 0.0) / double(rim.size());
+    if (!(rimMean > 0.0)) return unit;
+    const Neighborhoods nearby = input_.knn(crossings, kLocalSpacingReach);
+    std::vector<PointIndex> near(nearby.indices.begin(), nearby.indices.end());
+    std::sort(near.begin(), near.end());
+    near.erase(std::unique(near.begin(), near.end()), near.end());
+    const std::vector<double> own = meanDistanceToOthers(near);
+    for (std::size_t i = 0; i < unit.size(); ++i)
+        for (int64_t e = nearby.begin(i); e < nearby.end(i); ++e) {
+            const auto k =
+                static_cast<std::size_t>(std::lower_bound(near.begin(), near.end(), nearby.indices[e]) - near.begin());
+            unit[i] = std::max(unit[i], spacing_ * own[k] / rimMean);
+        }
+    return unit;
+}
+
 std::vector<std::size_t> HoleResampler::farFromInput(const std::vector<Eigen::Vector3d>& crossings,
-                                                     Neighborhoods& nearestInput) const {
+                                                     Neighborhoods& nearestInput, std::vector<double>& unit) const {
     RowMatrixX3f candidates(static_cast<Eigen::Index>(crossings.size()), 3);
     for (std::size_t i = 0; i < crossings.size(); ++i)
         candidates.row(static_cast<Eigen::Index>(i)) = crossings[i].cast<float>().transpose();
     nearestInput = input_.knn(candidates, 1);
-    const double minDistance2 = std::pow(kMinInputDistance * spacing_, 2);
+    unit = localUnits(candidates);
     const bool haveNormals = inputNormals_.rows() == inputPoints_.rows();
     std::vector<std::size_t> far;
     for (std::size_t i = 0; i < crossings.size(); ++i) {
+        const double minDistance2 = std::pow(kMinInputDistance * unit[i], 2);
         if (nearestInput.count(i) > 0 && nearestInput.distances2[nearestInput.begin(i)] <= minDistance2) continue;
         if (haveNormals && nearestInput.count(i) > 0) {
             const PointIndex nearest = nearestInput.indices[nearestInput.begin(i)];
@@ -508,9 +560,10 @@ ResampledPatch resampleHole(const MultiLevelRbf& surface, const InfluenceRegion&
     const openvdb::FloatGrid::Ptr band = resampler.growBand(patch.voxels, interrupter);
     const std::vector<Eigen::Vector3d> crossings = resampler.jitterOntoSurface(resampler.zeroCrossings(*band));
     Neighborhoods nearestInput;
-    const std::vector<std::size_t> far = resampler.farFromInput(crossings, nearestInput);
+    std::vector<double> unit;
+    const std::vector<std::size_t> far = resampler.farFromInput(crossings, nearestInput, unit);
     std::vector<std::size_t> inHole = holeComponent(crossings, far, nearestInput, region, resampler.loopPoints(), input,
-                                                    resampler.voxelEdge(), region.spacing);
+                                                    resampler.voxelEdge(), region.spacing, unit);
     patch.crossings = inHole.size();
     patch.density = resampler.inputDensity();
     patch.diskRadius = std::sqrt(options.diskPacking / patch.density);
