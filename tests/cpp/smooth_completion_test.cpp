@@ -92,7 +92,7 @@ TEST(SmoothCompletion, APatchDoesNotSpreadOverSparseInputBesideTheRim) {
     // input turns sparse. Between its points the zero set runs on over the existing surface;
     // judged at the hole's spacing those crossings are clear of the input and were kept as patch
     // (814 of 1,252 points beyond the rim, over the sparse part), judged at the input's own
-    // spacing there they are not. A few remain on the step itself (radius 7-8, a gap by the
+    // spacing there they are not (22 of 455 remain, on the step itself, radius 7-8, a gap by the
     // dense side's spacing): at most 5% of the patch.
     RowMatrixX3f all(0, 3);
     std::vector<Eigen::Vector3f> points;

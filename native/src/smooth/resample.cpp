@@ -18,12 +18,13 @@ namespace {
 
 // Narrow band half width in voxels, measured as |f| / |grad f| (f is not a distance).
 constexpr double kBandVoxels = 2.0;
-// Near the input, lengths are in local units: the hole's spacing times how much coarser than at
-// the rim the input is around a crossing (the largest, over the kLocalSpacingReach input points
-// nearest it, of a point's mean distance to its kLocalSpacingNeighbors nearest others, over the
-// mean of that at the loop's points; at least 1). Beside a dense rim the input can turn sparse (a
-// decimated mesh's large triangles): between its points the zero set runs on over surface that
-// is there, clear of the input by the hole's spacing but not by the input's own.
+// Near the input, lengths are in local units: the hole's spacing times how much coarser the input
+// is around a crossing than around the rim (at least 1). "Coarse around x": the largest, over the
+// kLocalSpacingReach input points nearest x on x's own sheet (normals facing the same way), of a
+// point's mean distance to its kLocalSpacingNeighbors nearest others; around the rim: its mean
+// over the loop's points. Beside a dense rim the input can turn sparse (a decimated mesh's large
+// triangles): between its points the zero set runs on over surface that is there, clear of the
+// input by the hole's spacing but not by the input's own.
 constexpr int kLocalSpacingNeighbors = 4;
 constexpr int kLocalSpacingReach = 8;
 // Crossings closer than this (in local units) to an input point are not in the hole.
@@ -238,6 +239,10 @@ class HoleResampler {
     std::vector<Eigen::Vector3d> jitterOntoSurface(const std::vector<Eigen::Vector3d>& crossings) const;
     /// Per input point: its mean distance to its kLocalSpacingNeighbors nearest others.
     std::vector<double> meanDistanceToOthers(const std::vector<PointIndex>& points) const;
+    /// Per row of `at`: the largest meanDistanceToOthers among its kLocalSpacingReach nearest
+    /// input points whose normals face the way the sheet's does (the sheet: sheetOf[row], or the
+    /// nearest input point when sheetOf is empty).
+    std::vector<double> coarsestAround(const RowMatrixX3f& at, const std::vector<PointIndex>& sheetOf) const;
     /// Every crossing's local unit (see kLocalSpacingReach).
     std::vector<double> localUnits(const RowMatrixX3f& crossings) const;
     /// Indices of the crossings far enough from the input and not hovering over it;
@@ -425,23 +430,37 @@ std::vector<double> HoleResampler::meanDistanceToOthers(const std::vector<PointI
     return mean;
 }
 
-std::vector<double> HoleResampler::localUnits(const RowMatrixX3f& crossings) const {
-    std::vector<double> unit(static_cast<std::size_t>(crossings.rows()), spacing_);
-    // The rim's own value of the measure, so that the unit is the hole's spacing beside the rim.
-    const std::vector<double> rim = meanDistanceToOthers(region_.loop);
-    const double rimMean = rim.empty() ? 0.0 : std::accumulate(rim.begin(), rim.end(), 0.0) / double(rim.size());
-    if (!(rimMean > 0.0)) return unit;
-    const Neighborhoods nearby = input_.knn(crossings, kLocalSpacingReach);
+std::vector<double> HoleResampler::coarsestAround(const RowMatrixX3f& at,
+                                                  const std::vector<PointIndex>& sheetOf) const {
+    const Neighborhoods nearby = input_.knn(at, kLocalSpacingReach);
     std::vector<PointIndex> near(nearby.indices.begin(), nearby.indices.end());
     std::sort(near.begin(), near.end());
     near.erase(std::unique(near.begin(), near.end()), near.end());
     const std::vector<double> own = meanDistanceToOthers(near);
-    for (std::size_t i = 0; i < unit.size(); ++i)
+    const bool haveNormals = inputNormals_.rows() == inputPoints_.rows();
+    std::vector<double> coarsest(nearby.size(), 0.0);
+    for (std::size_t i = 0; i < nearby.size(); ++i) {
+        const PointIndex sheet =
+            sheetOf.empty() ? (nearby.count(i) ? nearby.indices[nearby.begin(i)] : -1) : sheetOf[i];
         for (int64_t e = nearby.begin(i); e < nearby.end(i); ++e) {
-            const auto k =
-                static_cast<std::size_t>(std::lower_bound(near.begin(), near.end(), nearby.indices[e]) - near.begin());
-            unit[i] = std::max(unit[i], spacing_ * own[k] / rimMean);
+            const PointIndex j = nearby.indices[e];
+            // Only the sheet the point lies on: not the far side of a thin part.
+            if (haveNormals && sheet >= 0 && inputNormals_.row(j).dot(inputNormals_.row(sheet)) < 0.0f) continue;
+            const auto k = static_cast<std::size_t>(std::lower_bound(near.begin(), near.end(), j) - near.begin());
+            coarsest[i] = std::max(coarsest[i], own[k]);
         }
+    }
+    return coarsest;
+}
+
+std::vector<double> HoleResampler::localUnits(const RowMatrixX3f& crossings) const {
+    std::vector<double> unit(static_cast<std::size_t>(crossings.rows()), spacing_);
+    // The same measure around the loop's points: beside the rim the unit is the hole's spacing.
+    const std::vector<double> rim = coarsestAround(loopPoints_, region_.loop);
+    const double rimMean = rim.empty() ? 0.0 : std::accumulate(rim.begin(), rim.end(), 0.0) / double(rim.size());
+    if (!(rimMean > 0.0)) return unit;
+    const std::vector<double> around = coarsestAround(crossings, {});
+    for (std::size_t i = 0; i < unit.size(); ++i) unit[i] = std::max(spacing_, spacing_ * around[i] / rimMean);
     return unit;
 }
 
