@@ -386,18 +386,22 @@ TEST(MultiLevelRbf, InterpolatesItsCentersAndHasTheNormalsSign) {
 
 TEST(SmoothCompletion, OverlappingPatchesOfTwoLoopsAreNotStacked) {
     // The same rim given twice (as two loops whose patches cover the same surface): the
-    // union is about one patch's worth of points, and no point of the second lies within the
-    // Poisson-disk radius of a point of the first (without the check: twice the points).
+    // union is about one patch's worth of points, and no point of one lies within the
+    // Poisson-disk radius of a point of the other (without the check: twice the points). The
+    // smaller patch is kept whole and the other fills its gaps; the two differ only by their
+    // thinning's seed (per hole id), so which is smaller is chance.
     const HoledCloud cloud = sphereWithCap(0.4);
     const KdTree tree(cloud.points);
-    const std::vector<HoleToFill> once = {{0, cloud.loop, 0.0}};
     const std::vector<HoleToFill> twice = {{0, cloud.loop, 0.0}, {1, cloud.loop, 0.0}};
-    const SmoothCompletion single = completeHoles(tree, cloud.normals, once);
     const SmoothCompletion doubled = completeHoles(tree, cloud.normals, twice);
-    ASSERT_GT(single.points.rows(), 100);
-    EXPECT_EQ(doubled.holes[0].added, single.holes[0].added);
-    // The second patch may only fill the first's dart-throw gaps (measured: 21 of 748 points).
-    EXPECT_LT(double(doubled.holes[1].added), 0.05 * double(single.holes[0].added));
+    std::size_t alone[2];
+    for (int32_t id = 0; id < 2; ++id)
+        alone[id] = completeHoles(tree, cloud.normals, {{id, cloud.loop, 0.0}}).holes[0].added;
+    ASSERT_GT(alone[0], 100u);
+    const std::size_t kept = alone[0] <= alone[1] ? 0 : 1, other = 1 - kept;
+    EXPECT_EQ(doubled.holes[kept].added, alone[kept]);
+    // The other patch may only fill the first's dart-throw gaps (measured: 19-21 of ~760 points).
+    EXPECT_LT(double(doubled.holes[other].added), 0.05 * double(alone[kept]));
     const Eigen::Index first = static_cast<Eigen::Index>(doubled.holes[0].added);
     const RowMatrixX3f firstPoints = doubled.points.topRows(first);
     const KdTree firstTree(firstPoints);
