@@ -72,11 +72,7 @@ TEST(SmoothCompletion, AHoleAcrossADensityChangeGetsTheAreaDensity) {
     for (int j = 0; j < 160; ++j)
         for (int i = 0; i < 80; ++i)
             all.row(row++) << 0.25f + 0.5f * (float(i) + jitter(rng)), -40.0f + 0.5f * (float(j) + jitter(rng)), 0.0f;
-    RowMatrixX3f normals = RowMatrixX3f::Zero(all.rows(), 3);
-    normals.col(2).setOnes();
-    const HoledCloud cloud = cut(
-        all, normals, [](const Eigen::Vector3d& p) { return 8.0 - std::hypot(p.x(), p.y()); }, Eigen::Vector3d::Zero(),
-        Eigen::Vector3d::UnitZ());
+    const HoledCloud cloud = flatWithRoundHole(all, 8.0);
     const ResampledPatch patch = fill(cloud);
     const PatchChecks checks = check(cloud, patch);
     std::printf("density change: removed %ld, added %ld (%.3f), coverage %.4f\n", long(cloud.removed.rows()),
@@ -94,7 +90,6 @@ TEST(SmoothCompletion, APatchDoesNotSpreadOverSparseInputBesideTheRim) {
     // (814 of 1,252 points beyond the rim, over the sparse part), judged at the input's own
     // spacing there they are not (22 of 455 remain, on the step itself, radius 7-8, a gap by the
     // dense side's spacing): at most 5% of the patch.
-    RowMatrixX3f all(0, 3);
     std::vector<Eigen::Vector3f> points;
     std::mt19937 rng(3);
     std::uniform_real_distribution<float> jitter(-0.1f, 0.1f);
@@ -108,13 +103,9 @@ TEST(SmoothCompletion, APatchDoesNotSpreadOverSparseInputBesideTheRim) {
             const float x = 2.0f * (float(i) + jitter(rng)), y = 2.0f * (float(j) + jitter(rng));
             if (std::hypot(x, y) >= 7.0f) points.emplace_back(x, y, 0.0f);
         }
-    all.resize(static_cast<Eigen::Index>(points.size()), 3);
+    RowMatrixX3f all(static_cast<Eigen::Index>(points.size()), 3);
     for (std::size_t i = 0; i < points.size(); ++i) all.row(static_cast<Eigen::Index>(i)) = points[i].transpose();
-    RowMatrixX3f normals = RowMatrixX3f::Zero(all.rows(), 3);
-    normals.col(2).setOnes();
-    const HoledCloud cloud = cut(
-        all, normals, [](const Eigen::Vector3d& p) { return 6.0 - std::hypot(p.x(), p.y()); }, Eigen::Vector3d::Zero(),
-        Eigen::Vector3d::UnitZ());
+    const HoledCloud cloud = flatWithRoundHole(all, 6.0);
     const ResampledPatch patch = fill(cloud);
     ASSERT_GT(patch.points.rows(), 0);
     int outside = 0;

@@ -125,6 +125,15 @@ struct PatchChecks {
     double minInputDistance = 0;  ///< in spacings
 };
 
+/// A flat cloud (z = 0, normals +z) with the points within `radius` of the origin cut out.
+inline HoledCloud flatWithRoundHole(const RowMatrixX3f& all, double radius) {
+    RowMatrixX3f normals = RowMatrixX3f::Zero(all.rows(), 3);
+    normals.col(2).setOnes();
+    return cut(
+        all, normals, [radius](const Eigen::Vector3d& p) { return radius - std::hypot(p.x(), p.y()); },
+        Eigen::Vector3d::Zero(), Eigen::Vector3d::UnitZ());
+}
+
 inline PatchChecks check(const HoledCloud& cloud, const ResampledPatch& patch) {
     PatchChecks result;
     result.densityRatio = double(patch.points.rows()) / double(cloud.removed.rows());
