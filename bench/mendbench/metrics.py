@@ -399,6 +399,28 @@ def area_weights(added: np.ndarray, inp: np.ndarray, k: int = 8) -> np.ndarray:
 
 
 DEPTH_BINS = (0.0, 2.0, 4.0, 8.0, np.inf)  # depth bands (distance to the input, in spacings)
+# Holes deeper than this many spacings (the smooth patch's finest support, 6 S) are "large":
+# only the patch's coarse levels reach past their half depth (issue #22 item 4).
+LARGE_HOLE_DEPTH = 6.0
+
+
+def depth_profile(gap: np.ndarray, err: np.ndarray, hole_of: np.ndarray, holes: int, least_depth: float):
+    """(mean error at half depth, mean error deep, large holes) over the holes at least
+    `least_depth` deep. Per hole, a point's depth t is its distance to the input (`gap`) over
+    that of the hole's deepest added point: half depth 0.375 <= t <= 0.625, deep t > 0.75.
+    NaNs where no hole is that deep."""
+    half, deep, large = [], [], 0
+    for h in range(holes):
+        sel = hole_of == h
+        if not sel.any() or gap[sel].max() < least_depth:
+            continue
+        large += 1
+        t = gap[sel] / gap[sel].max()
+        half.append(err[sel][(t >= 0.375) & (t <= 0.625)])
+        deep.append(err[sel][t > 0.75])
+    half = np.concatenate(half) if half else np.zeros(0)
+    deep = np.concatenate(deep) if deep else np.zeros(0)
+    return (float(half.mean()) if len(half) else float("nan"), float(deep.mean()) if len(deep) else float("nan"), large)
 
 
 class Truth:
@@ -545,7 +567,10 @@ def score(cut, output_positions, filled, truth: Truth | None = None, whole_surfa
         depth = np.digitize(gap / s, DEPTH_BINS[1:-1])
         by_depth = [float(err[depth == b].mean()) if (depth == b).any() else float("nan")
                     for b in range(len(DEPTH_BINS) - 1)]
+        half_depth, deep, large = depth_profile(gap, err, hole_of_added, len(cut.seeds), LARGE_HOLE_DEPTH * s)
     else:
+        half_depth = deep = float("nan")
+        large = 0
         rough_fill = lowpass = relief_w1 = spectrum = rms_core = float("nan")
         recall = precision = 0.0
         g_fill, g_true = [float("nan")] * len(LAGS), semivariogram(true_core, rt, s)
@@ -564,6 +589,10 @@ def score(cut, output_positions, filled, truth: Truth | None = None, whole_surfa
         # the mean over the filled surface rather than over the points (see area_weights)
         "mean_error_area": float(np.average(err, weights=area_weights(added, inp))) if len(err) else float("nan"),
         "error_by_depth": by_depth,
+        # over the holes deeper than LARGE_HOLE_DEPTH spacings (depth_profile)
+        "error_half_depth": half_depth,
+        "error_deep": deep,
+        "large_holes": large,
         "coverage": cov,
         "coverage_per_hole": per_hole_cov,
         "gap_per_hole": per_hole_gap,

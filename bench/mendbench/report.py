@@ -76,6 +76,9 @@ def targets_table(models: dict) -> str:
         if key == "plain":
             n = h["models"] - h["relief_models"]
             return f"{h['detail_ok_plain']} of {n}" if n else "-"
+        if key == "shape":
+            holds, rated = h["holds_shape"]
+            return f"{holds} of {rated}"
         if key == "dense":
             dense, patches = h["dense_patches"]
             return f"{dense} of {patches}"
@@ -84,6 +87,7 @@ def targets_table(models: dict) -> str:
     rows = [("filled: coverage >= 0.95 on every case (mean over seeds)", "filled"),
             ("border kept: no point beyond an open sheet's border", "border"),
             ("smooth patch: mean error <= Poisson's on >= 80% of models, never > 1.2x", "smooth"),
+            ("smooth patch in large holes (deeper than 6 S): error deep <= 1.5x at half depth", "shape"),
             ("detail, models with relief: low-pass <= 1.05x smooth's; relief and spectrum distance below "
              "smooth's and Poisson's; RMS under the oracle bound; detail ratio 0.8-1.25", "relief"),
             ("detail, models without relief: low-pass and mean error <= 1.05x smooth's", "plain"),
@@ -102,6 +106,31 @@ CALIBRATION_FIELDS = [("coverage", "coverage", ".3f"), ("mean_error", "mean err 
                       ("relief_distance", "relief dist.", ".3f"), ("spectrum_distance", "spectrum dist.", ".3f"),
                       ("detail_ratio", "detail ratio", ".3f"), ("f_score", "F-score", ".3f")]
 _IN_SPACINGS = {"mean_error", "rms_error", "lowpass_error"}
+
+
+def depth_table(models: dict, group: str) -> str:
+    """Per model, the smooth patch's and Poisson's mean error (in S) by depth: in bands of
+    distance to the input, and in the large holes at half depth and deep (metrics.depth_profile)."""
+    bands = ["0-2", "2-4", "4-8", "8+"]
+    head = (["model", "large-hole cases", "smooth: half depth, deep (ratio)", "Poisson: half depth, deep (ratio)"]
+            + [f"smooth / Poisson, {b} S" for b in bands])
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for name, v in models.items():
+        if v["group"] != group:
+            continue
+
+        def profile(key):
+            return (f"{_f(v[f'half_depth_{key}'])}, {_f(v[f'deep_{key}'])} ({_f(v[f'deep_ratio_{key}'])}x)"
+                    if targets._finite(v[f"half_depth_{key}"]) else "-")
+
+        smooth, poisson = v["by_depth_smooth"], v["by_depth_poisson"]
+        cells = [name, str(v["large_hole_cases"]), profile("smooth"), profile("poisson")]
+        for i in range(len(bands)):
+            a = smooth[i] if i < len(smooth) else math.nan
+            b = poisson[i] if i < len(poisson) else math.nan
+            cells.append(f"{_f(a)} / {_f(b)}")
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
 
 
 def calibration_table(result) -> str:
@@ -254,6 +283,11 @@ def summary(result) -> str:
         if any(v["group"] == group for v in models.values()):
             parts += [f"{GROUP_TITLES[group]}, per model (pooled over every case of the model; TR = Mend's "
                       f"default fill, with trilateral detail):", "", verdict_table(models, group)]
+    for group in ("tuning", "check", "procedural"):
+        if any(v["group"] == group for v in models.values()):
+            parts += [f"{GROUP_TITLES[group]}, the smooth patch's error by depth (mean over the cases, in S; large "
+                      "holes: deeper than 6 S, half depth 0.375-0.625 of the deepest added point's distance to the "
+                      "input, deep beyond 0.75):", "", depth_table(models, group)]
     parts += ["Calibration (mean over every case; errors in spacings S):", "", calibration_table(result),
               "The models' own openings:", "", openings_table(result),
               "The cut holes in detection (Mend's defaults, every case):", "", detection_table(result),

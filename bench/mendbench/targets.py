@@ -17,7 +17,9 @@ Targets (mend-tr is Mend's default fill, "detail"; mend-smooth the smooth patch 
   spectrum distance below both the smooth patch's and Poisson's, the RMS error below the
   oracle bound sqrt(smooth RMS^2 + true relief variance), and the detail ratio (geometric mean
   over the cases) within 0.8-1.25; on models without relief, mean error at most 1.05x the
-  smooth patch's."""
+  smooth patch's;
+- holds its shape: in holes deeper than the finest support (metrics.LARGE_HOLE_DEPTH) the smooth
+  patch's error deep in the hole at most 1.5x its error at half depth (issue #22 item 4)."""
 
 from __future__ import annotations
 
@@ -30,6 +32,7 @@ SMOOTH_SHARE, SMOOTH_MAX = 0.8, 1.2
 LOWPASS_MAX, NO_RELIEF_ERROR_MAX = 1.05, 1.05
 DETAIL_RATIO_RANGE = (0.8, 1.25)
 DENSE_MAX = 1.5
+DEEP_RATIO_MAX = 1.5  # the smooth patch's error deep in large holes over its error at half depth
 
 
 def _finite(x) -> bool:
@@ -120,6 +123,22 @@ def model_summary(cases: list, relief: bool, sheet: bool) -> dict:
     else:
         out["detail_ok"] = (out["detail_lowpass_ok"] and _finite(out["error_vs_smooth"])
                             and out["error_vs_smooth"] <= NO_RELIEF_ERROR_MAX)
+    # the smooth patch in large holes (issue #22 item 4): its error deep in them against at
+    # half depth, pooled over the cases that have a large hole; the same for Poisson
+    for key, method in (("smooth", SMOOTH), ("poisson", POISSON)):
+        pairs = [(r["error_half_depth"] / r["spacing"], r["error_deep"] / r["spacing"]) for c in cases
+                 for m, r in _rows(c).items() if m == method and _finite(r.get("error_half_depth"))
+                 and _finite(r.get("error_deep"))]
+        out[f"half_depth_{key}"] = _mean([a for a, _ in pairs])
+        out[f"deep_{key}"] = _mean([b for _, b in pairs])
+        h = out[f"half_depth_{key}"]
+        out[f"deep_ratio_{key}"] = out[f"deep_{key}"] / h if _finite(h) and h > 0 else math.nan
+        if key == "smooth":
+            out["large_hole_cases"] = len(pairs)
+        bands = [[b / r["spacing"] for b in r["error_by_depth"]] for c in cases for m, r in _rows(c).items()
+                 if m == method and r.get("error_by_depth")]
+        out[f"by_depth_{key}"] = [_mean([b[i] for b in bands]) for i in range(len(bands[0]))] if bands else []
+    out["holds_shape"] = _finite(out["deep_ratio_smooth"]) and out["deep_ratio_smooth"] <= DEEP_RATIO_MAX
     for name, method in (("phantom", DETAIL), ("phantom_smooth", SMOOTH)):
         out[name] = sum(_rows(c)[method]["phantom"] for c in cases
                         if method in _rows(c) and _finite(_rows(c)[method].get("phantom")))
@@ -173,5 +192,7 @@ def half_summary(models: dict, group: str) -> dict:
         "detail_ok_relief": sum(v["detail_ok"] for v in sel.values() if v["relief"]),
         "detail_ok_plain": sum(v["detail_ok"] for v in sel.values() if not v["relief"]),
         "phantom": sum(v["phantom"] for v in sel.values()),
+        "holds_shape": (sum(v["holds_shape"] for v in sel.values()),
+                        sum(_finite(v["deep_ratio_smooth"]) for v in sel.values())),
         "dense_patches": (sum(v["dense_patches"] for v in sel.values()), sum(v["patches"] for v in sel.values())),
     }

@@ -183,6 +183,101 @@ TEST(HoleBoundary, InwardDirectionsPointIntoTheSurfaceAndKeepTheSecondLooks) {
     EXPECT_EQ(replaced.row(4), inward.row(4));
 }
 
+/// Two parallel blue-noise sheets of spacing 0.5, `gap` apart (the top facing +z, the bottom
+/// -z: both sides of a thin part), with a hole of radius 4 cut in the top sheet only; and the
+/// boundary probability of its points with the given normals.
+struct ThinPart {
+    PointCloud cloud;
+    std::vector<float> probability;
+    std::vector<PointIndex> rim, interior;  ///< top sheet: within 0.5 of the cut; far from every edge
+};
+
+ThinPart thinPartWithAHoleOnOneSide(double gap) {
+    ThinPart part;
+    const HoleCut cut = makeCut({20, 20, 0}, {0, 0, 1}, round(4.0), 4.0);
+    const PointCloud top = cutCloud(plane(40, 40, 0.5, 0.5, 5), {cut}, 0.0, 9);
+    const PointCloud bottom = cutCloud(plane(40, 40, 0.5, 0.5, 6), {}, 0.0, 9);
+    const Eigen::Index n = top.positions.rows(), m = bottom.positions.rows();
+    part.cloud.positions.resize(n + m, 3);
+    part.cloud.normals.resize(n + m, 3);
+    part.cloud.positions << top.positions, bottom.positions;
+    part.cloud.positions.bottomRows(m).col(2).array() -= static_cast<float>(gap);
+    part.cloud.normals << top.normals, -bottom.normals;
+    const KdTree tree(part.cloud.positions);
+    part.probability = boundaryProbability(tree, part.cloud.normals);
+    for (Eigen::Index i = 0; i < n; ++i) {
+        const Eigen::Vector2d p = top.positions.row(i).head<2>().cast<double>().transpose();
+        const double fromCut = (p - Eigen::Vector2d(20, 20)).norm() - 4.0;
+        const double fromBorder = std::min({p.x(), p.y(), 40 - p.x(), 40 - p.y()});
+        if (fromCut < 0.5) part.rim.push_back(static_cast<PointIndex>(i));
+        if (fromCut > 3.0 && fromBorder > 3.0) part.interior.push_back(static_cast<PointIndex>(i));
+    }
+    return part;
+}
+
+float medianOf(const std::vector<float>& all, const std::vector<PointIndex>& which) {
+    std::vector<float> values;
+    for (PointIndex i : which) values.push_back(all[static_cast<std::size_t>(i)]);
+    std::nth_element(values.begin(), values.begin() + values.size() / 2, values.end());
+    return values[values.size() / 2];
+}
+
+TEST(HoleBoundary, ARimOnOneSideOfAThinPartScoresAsARim) {
+    // The bottom sheet 1.2 spacings below: about half of a rim point's 16 neighbours are on it,
+    // and they fill the rim's gap in the tangent plane (the median rim point scored 0.2 with
+    // them). Measured on the top sheet's own points the rim scores as on a single sheet, and
+    // the sheet's inside stays low.
+    const ThinPart single = thinPartWithAHoleOnOneSide(1000.0);  // the bottom sheet out of reach
+    const ThinPart thin = thinPartWithAHoleOnOneSide(0.6);
+    ASSERT_GT(thin.rim.size(), 30u);
+    ASSERT_GT(thin.interior.size(), 1000u);
+    const float alone = medianOf(single.probability, single.rim), beside = medianOf(thin.probability, thin.rim);
+    std::size_t high = 0;
+    for (PointIndex i : thin.interior) high += thin.probability[static_cast<std::size_t>(i)] >= 0.45f;
+    std::printf("rim median P: one sheet %.2f, thin part %.2f; inside >= 0.45: %zu of %zu\n", alone, beside, high,
+                thin.interior.size());
+    EXPECT_GE(beside, 0.8f * alone);
+    EXPECT_GE(beside, 0.6f);
+    EXPECT_LE(high * 100, thin.interior.size());  // under 1% of the inside
+}
+
+TEST(HoleBoundary, TheOtherFaceOfASharpEdgeStillCounts) {
+    // Two faces meeting at an edge along y, 100 degrees between their normals (an 80-degree
+    // wedge): near the edge each face's neighbours include the other face's. They are the
+    // surface going on, not a far sheet: the edge scores as it did without the far-sheet rule
+    // (median 0.50; taken for a far sheet, as at any normal angle over 90 degrees, 0.85).
+    std::vector<Eigen::Vector3d> points, normals;
+    const double angle = 80.0 * kPi / 180.0;  // the wedge
+    const Eigen::Vector3d along(-std::cos(angle), 0, -std::sin(angle)),
+        faceNormal(std::sin(angle), 0, -std::cos(angle));
+    for (const Eigen::Vector2d& q : poissonDisk(
+             20, 20, [](double) { return 0.5; }, 0.5, 0.5, 21)) {
+        points.emplace_back(-q.x(), q.y(), 0.0);  // face A, x <= 0, normal +z
+        normals.emplace_back(0, 0, 1);
+    }
+    for (const Eigen::Vector2d& q : poissonDisk(
+             20, 20, [](double) { return 0.5; }, 0.5, 0.5, 22)) {
+        points.push_back(q.x() * along + Eigen::Vector3d(0, q.y(), 0));  // face B, folded under A
+        normals.push_back(faceNormal);
+    }
+    PointCloud cloud;
+    cloud.positions.resize(static_cast<Eigen::Index>(points.size()), 3);
+    cloud.normals.resize(cloud.positions.rows(), 3);
+    for (std::size_t i = 0; i < points.size(); ++i) {
+        cloud.positions.row(static_cast<Eigen::Index>(i)) = points[i].cast<float>().transpose();
+        cloud.normals.row(static_cast<Eigen::Index>(i)) = normals[i].cast<float>().transpose();
+    }
+    const KdTree tree(cloud.positions);
+    const std::vector<float> probability = boundaryProbability(tree, cloud.normals);
+    std::vector<PointIndex> edge;
+    for (std::size_t i = 0; i < points.size(); ++i)
+        if (points[i].x() > -0.5 && points[i].z() > -0.5 && points[i].y() > 3 && points[i].y() < 17)
+            edge.push_back(static_cast<PointIndex>(i));
+    ASSERT_GT(edge.size(), 40u);
+    std::printf("sharp edge: median P %.2f over %zu points\n", medianOf(probability, edge), edge.size());
+    EXPECT_LT(medianOf(probability, edge), 0.6f);
+}
+
 TEST(HoleDetection, DensityStepIsNeitherAHoleNorABorder) {
     // Two halves 10x apart in density (two scans of different resolution side by side), no
     // hole; white noise and a jittered grid, six seeds each. Without the reverse neighbours the

@@ -12,6 +12,7 @@
 #include <cstdio>
 #include <ctime>
 #include <random>
+#include <string>
 
 namespace mend {
 namespace {
@@ -55,6 +56,111 @@ TEST(SmoothCompletion, SphereCapIsFilledOnTheSphere) {
     EXPECT_GE(checks.densityRatio, 0.8);
     EXPECT_LE(checks.densityRatio, 1.25);
     EXPECT_GE(checks.minInputDistance, 0.5);
+}
+
+/// Mean error of a patch by depth into its hole: at half depth (depth within 0.375-0.625 of the
+/// deepest point's) and deep (beyond 0.75 of it); depth and error from the true surface.
+struct DepthProfile {
+    double half = 0, deep = 0, deepest = 0;
+    int halfCount = 0, deepCount = 0;
+};
+
+DepthProfile profileByDepth(const ResampledPatch& patch, const std::function<double(const Eigen::Vector3d&)>& depth,
+                            const std::function<double(const Eigen::Vector3d&)>& error) {
+    DepthProfile out;
+    for (Eigen::Index i = 0; i < patch.points.rows(); ++i)
+        out.deepest = std::max(out.deepest, depth(patch.points.row(i).cast<double>().transpose()));
+    for (Eigen::Index i = 0; i < patch.points.rows(); ++i) {
+        const Eigen::Vector3d p = patch.points.row(i).cast<double>().transpose();
+        const double t = depth(p) / out.deepest, e = error(p);
+        if (t >= 0.375 && t <= 0.625) out.half += e, ++out.halfCount;
+        if (t > 0.75) out.deep += e, ++out.deepCount;
+    }
+    out.half /= std::max(1, out.halfCount);
+    out.deep /= std::max(1, out.deepCount);
+    return out;
+}
+
+TEST(SmoothCompletion, ALargeHoleKeepsItsShapeDeepInside) {
+    // Holes several times wider than the finest support (6 spacings; these are 21-37 spacings
+    // deep): only the coarse levels reach their middle. On sphere caps and windows round a
+    // cylinder the error deep in the hole stays within 1.5x its error at half depth (issue #22
+    // item 4), plus 0.02 spacings (the caps' deep error is 0.005: at that level the patch is as
+    // exact as its resampling). A torus is no quadric: its patches are reported and held to
+    // 1.5 spacings deep (the failure this guards against put large holes 3.6 spacings out);
+    // its deep error grows 1.9x on the 0.3 hole (0.14 -> 0.26 spacings), 1.5x on the 0.45 one.
+    struct Case {
+        const char* name;
+        HoledCloud cloud;
+        std::function<double(const Eigen::Vector3d&)> depth, error;
+    };
+    std::vector<Case> cases;
+    for (double angle : {0.6, 0.9}) {
+        auto depth = [angle](const Eigen::Vector3d& p) {
+            return angle - std::acos(std::clamp(p.z() / p.norm(), -1.0, 1.0));
+        };
+        cases.push_back({angle < 0.7 ? "sphere cap 0.6" : "sphere cap 0.9", sphereWithCap(angle), depth,
+                         [](const Eigen::Vector3d& p) { return std::abs(p.norm() - 1.0); }});
+    }
+    for (double radius : {0.6, 0.9}) {
+        // A cylinder of radius 1 along z, length 8, about 40,000 jittered points; a geodesic
+        // disc of the given radius cut round (1, 0, 0).
+        RowMatrixX3f all(200 * 200, 3), normals(200 * 200, 3);
+        std::mt19937 rng(11);
+        std::uniform_real_distribution<double> jitter(-0.25, 0.25);
+        Eigen::Index row = 0;
+        for (int j = 0; j < 200; ++j)
+            for (int i = 0; i < 200; ++i) {
+                const double a = 2 * M_PI * (i + jitter(rng)) / 200, z = 8.0 * (j + jitter(rng)) / 200 - 4.0;
+                all.row(row) << float(std::cos(a)), float(std::sin(a)), float(z);
+                normals.row(row++) << float(std::cos(a)), float(std::sin(a)), 0.0f;
+            }
+        auto depth = [radius](const Eigen::Vector3d& p) {
+            return radius - std::hypot(std::atan2(p.y(), p.x()), p.z());
+        };
+        const HoledCloud cloud = cut(all, normals, depth, Eigen::Vector3d(1, 0, 0), Eigen::Vector3d::UnitX());
+        cases.push_back({radius < 0.7 ? "cylinder 0.6" : "cylinder 0.9", cloud, depth,
+                         [](const Eigen::Vector3d& p) { return std::abs(std::hypot(p.x(), p.y()) - 1.0); }});
+    }
+    for (double radius : {0.3, 0.45}) {
+        // A torus (R 1, r 0.4), about 60,000 jittered points; a ball of the given radius cut
+        // round the outer equator's (1.4, 0, 0): no quadric follows it across the hole.
+        const int nu = 400, nv = 150;
+        RowMatrixX3f all(nu * nv, 3), normals(nu * nv, 3);
+        std::mt19937 rng(13);
+        std::uniform_real_distribution<double> jitter(-0.25, 0.25);
+        Eigen::Index row = 0;
+        for (int j = 0; j < nv; ++j)
+            for (int i = 0; i < nu; ++i) {
+                const double u = 2 * M_PI * (i + jitter(rng)) / nu, v = 2 * M_PI * (j + jitter(rng)) / nv;
+                const Eigen::Vector3d n(std::cos(v) * std::cos(u), std::cos(v) * std::sin(u), std::sin(v));
+                const Eigen::Vector3d p = Eigen::Vector3d(std::cos(u), std::sin(u), 0) + 0.4 * n;
+                all.row(row) = p.cast<float>().transpose();
+                normals.row(row++) = n.cast<float>().transpose();
+            }
+        const Eigen::Vector3d centre(1.4, 0, 0);
+        auto depth = [radius, centre](const Eigen::Vector3d& p) { return radius - (p - centre).norm(); };
+        const HoledCloud cloud = cut(all, normals, depth, centre, Eigen::Vector3d::UnitX());
+        cases.push_back({radius < 0.4 ? "torus 0.3" : "torus 0.45", cloud, depth, [](const Eigen::Vector3d& p) {
+                             return std::abs(std::hypot(std::hypot(p.x(), p.y()) - 1.0, p.z()) - 0.4);
+                         }});
+    }
+    for (const Case& c : cases) {
+        HolePatchStats stats;
+        const ResampledPatch patch = fill(c.cloud, &stats);
+        ASSERT_GT(patch.points.rows(), 0) << c.name;
+        const DepthProfile profile = profileByDepth(patch, c.depth, c.error);
+        const PatchChecks checks = check(c.cloud, patch);
+        std::printf(
+            "%s: hole %.1f spacings deep, shape %s, added %ld of %ld; error / spacing at half depth %.3f (%d), "
+            "deep %.3f (%d); coverage %.3f\n",
+            c.name, profile.deepest / c.cloud.spacing, stats.shape.c_str(), long(patch.points.rows()),
+            long(c.cloud.removed.rows()), profile.half / c.cloud.spacing, profile.halfCount,
+            profile.deep / c.cloud.spacing, profile.deepCount, checks.coverage);
+        if (std::string(c.name).rfind("torus", 0) == 0) EXPECT_LE(profile.deep, 1.5 * c.cloud.spacing) << c.name;
+        else EXPECT_LE(profile.deep, 1.5 * profile.half + 0.02 * c.cloud.spacing) << c.name;
+        EXPECT_GE(checks.coverage, 0.95) << c.name;
+    }
 }
 
 TEST(SmoothCompletion, AHoleAcrossADensityChangeGetsTheAreaDensity) {

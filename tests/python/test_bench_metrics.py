@@ -503,6 +503,42 @@ def test_error_by_depth_from_the_rim(plane_cut):
     assert by_depth[1] == pytest.approx(0.1 * 3 * spacing, rel=0.25)  # the band 2-4 spacings
 
 
+def test_depth_profile_of_large_holes(plane_cut):
+    # error growing with depth: at half depth (0.375-0.625 of the deepest) the mean of the band,
+    # deep (beyond 0.75) the mean beyond; a hole shallower than the limit is left out
+    gap = np.arange(1.0, 11.0)
+    holes = np.array([0] * 10 + [1] * 3)
+    err = np.concatenate([0.1 * gap, [5.0, 5.0, 5.0]])
+    gaps = np.concatenate([gap, [1.0, 2.0, 3.0]])
+    half, deep, large = metrics.depth_profile(gaps, err, holes, 2, 6.0)
+    assert (half, deep, large) == (pytest.approx(0.5), pytest.approx(0.9), 1)
+    assert all(np.isnan(v) for v in metrics.depth_profile(gaps, err, holes, 2, 20.0)[:2])
+    # on the plane cut (a disc about 9 spacings deep), a fill that sags by a tenth of its depth:
+    # over a disc of radius R, depth R - r with r uniform by area, the half-depth band's mean
+    # depth is 0.49 R, the deep band's 0.83 R
+    spacing = metrics.median_spacing(plane_cut.mesh.vertices)
+    depth, _ = metrics.cKDTree(plane_cut.input_positions.astype(float)).query(plane_cut.removed_positions)
+    s = _score(plane_cut, plane_cut.removed_positions - np.column_stack([np.zeros((len(depth), 2)), 0.1 * depth]))
+    assert s["large_holes"] == 1
+    assert s["error_deep"] / s["error_half_depth"] == pytest.approx(0.833 / 0.49, rel=0.1)
+    assert s["error_half_depth"] == pytest.approx(0.049 * depth.max(), rel=0.1)
+    assert depth.max() > 6 * spacing
+
+
+def test_the_smooth_patch_holds_its_shape_target():
+    def rows(half, deep):
+        return {"mend-tr": {}, "mend-smooth": {"error_half_depth": half, "error_deep": deep, "spacing": 0.5},
+                "poisson": {"error_half_depth": 0.5, "error_deep": 0.5, "spacing": 0.5}}
+
+    cases = [_case("bunny", 0.1, 1, 1, rows(0.2, 0.3)), _case("bunny", 0.1, 1, 2, rows(0.2, 0.25))]
+    v = targets.model_summary(cases, relief=True, sheet=False)
+    # pooled: half depth 0.4 S, deep 0.55 S: 1.375x
+    assert v["deep_ratio_smooth"] == pytest.approx(0.55 / 0.4) and v["holds_shape"]
+    assert v["deep_ratio_poisson"] == pytest.approx(1.0) and v["large_hole_cases"] == 2
+    cases.append(_case("bunny", 0.1, 1, 3, rows(0.2, 0.8)))
+    assert not targets.model_summary(cases, relief=True, sheet=False)["holds_shape"]
+
+
 # ---------------------------------------------------------------------------- models
 def test_catalogue_has_fixed_halves_and_every_corpus_model():
     names = set(mesh.names())

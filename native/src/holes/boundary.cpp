@@ -40,6 +40,19 @@ constexpr double kGapNarrowing = 0.75;
 // Candidates per batch of the second look (small: a batch's radius is its widest point's).
 constexpr std::size_t kReverseBatch = 512;
 
+// A neighbour whose normal is more than 120 degrees from the point's faces away from it: a far
+// sheet (the two sides of a thin part face opposite ways, cos -0.9 to -1). The two faces of an
+// edge sharper than that already read as a rim without the far-sheet rule; those of a blunter
+// one (a cube's, cos 0) are never dropped.
+constexpr double kFarSheetCos = -0.5;
+
+// Neighbours searched (in multiples of k) for the k on a point's own sheet where its far
+// sheet is dropped (ownSheetNeighbors): a far sheet takes at most about half of them.
+constexpr int kSheetSearch = 3;
+// ... and within this many times the point's k-th neighbour distance: where a far sheet held
+// half of the k, the own sheet's k lie within sqrt(2) of it.
+constexpr double kSheetReach = 1.5;
+
 // Points per kNN batch: bounds the memory of the neighbour lists (k+1 ints and floats per point)
 // and sets how often the interrupter is asked.
 constexpr Eigen::Index kBatch = 1 << 13;
@@ -150,6 +163,67 @@ PointMeasures measurePoint(const RowMatrixX3f& points, Eigen::Index index, Eigen
     return result;
 }
 
+/// The neighbours on the point's own sheet, in place; returns their count. Where the point's
+/// own neighbours lie to one side of it (as along a rim) and neighbours facing away (normal .
+/// normal < kFarSheetCos) lie both on that side and beyond the point (in the tangent plane, at
+/// least a quarter of them each way), those are a far sheet running under it: the far side of a
+/// thin part (an ear, a blade, the wall across a slot), which would fill a rim's gap. They are
+/// dropped. Facing neighbours beyond the point only are the other face of a sharp edge (the
+/// surface goes on); on the own side only, the far sheet at a thin part's edge (no gap to fill).
+int ownSheet(const RowMatrixX3f& points, const RowMatrixX3f& normals, Eigen::Index index, const Eigen::Vector3d& normal,
+             PointIndex* neighbors, int count) {
+    if (count < 4 || !(normal.squaredNorm() > 1e-12) || !normal.allFinite()) return count;
+    const Eigen::Vector3d n = normal.normalized();
+    const Eigen::Vector3d p = points.row(index).cast<double>().transpose();
+    auto facing = [&](PointIndex j) { return normals.row(j).cast<double>().dot(n) < kFarSheetCos; };
+    auto tangential = [&](PointIndex j) {
+        const Eigen::Vector3d d = points.row(j).cast<double>().transpose() - p;
+        return Eigen::Vector3d(d - d.dot(n) * n);
+    };
+    Eigen::Vector3d ownCentroid = Eigen::Vector3d::Zero();
+    double reach = 0.0;
+    int own = 0;
+    for (int j = 0; j < count; ++j) {
+        if (facing(neighbors[j])) continue;
+        const Eigen::Vector3d t = tangential(neighbors[j]);
+        ownCentroid += t, ++own;
+        reach = std::max(reach, t.norm());
+    }
+    if (own == count || own < 3) return count;
+    ownCentroid /= own;
+    // The own neighbours must lie to one side (a rim's half disc, whose centroid is 4 r / (3 pi)
+    // from its centre; at least half that): round a thin rod they lie along it on both sides.
+    if (!(ownCentroid.norm() >= 0.5 * 4.0 * reach / (3.0 * kPi))) return count;
+    const Eigen::Vector3d side = ownCentroid.normalized();
+    int under = 0, beyond = 0;
+    for (int j = 0; j < count; ++j)
+        if (facing(neighbors[j])) (tangential(neighbors[j]).dot(side) > 0.0 ? under : beyond) += 1;
+    const int least = std::max(1, (under + beyond) / 4);
+    if (under < least || beyond < least) return count;
+    int kept = 0;
+    for (int j = 0; j < count; ++j)
+        if (!facing(neighbors[j])) neighbors[kept++] = neighbors[j];
+    return kept;
+}
+
+/// The k nearest neighbours of a point on its own sheet (none facing away), into `out`, among
+/// its kSheetSearch k nearest and within kSheetReach times the distance of its k-th nearest
+/// (`kth2`, squared): for a point whose far sheet ownSheet dropped, so that it is measured on
+/// about as many neighbours as any other point, from as near. Returns their count.
+int ownSheetNeighbors(const KdTree& tree, const RowMatrixX3f& normals, PointIndex index, const Eigen::Vector3d& normal,
+                      int k, float kth2, std::vector<PointIndex>& out) {
+    const Eigen::Vector3d n = normal.normalized();
+    const Neighborhoods found = tree.knn(tree.points().row(index), kSheetSearch * k + 1);
+    const double reach2 = kSheetReach * kSheetReach * double(kth2);
+    out.clear();
+    for (int64_t e = found.begin(0); e < found.end(0) && static_cast<int>(out.size()) < k; ++e) {
+        const PointIndex j = found.indices[e];
+        if (double(found.distances2[e]) > reach2) break;
+        if (j != index && !(normals.row(j).cast<double>().dot(n) < kFarSheetCos)) out.push_back(j);
+    }
+    return static_cast<int>(out.size());
+}
+
 /// The first look at rows[r] for every r: its k nearest others (kNN in batches of kBatch, the
 /// batch's points measured in parallel) and measurePoint over them, handed to
 /// visit(r, measures, nearest2, farthest2, otherCount). computeBoundaryField and
@@ -169,7 +243,7 @@ void firstLook(const KdTree& tree, const RowMatrixX3f& normals, int k, const std
         const Neighborhoods found = tree.knn(batch, k + 1);
         tbb::parallel_for(tbb::blocked_range<std::size_t>(0, count, 512), [&](const auto& range) {
             std::array<PointIndex, 64> storage;
-            std::vector<PointIndex> heap;
+            std::vector<PointIndex> heap, sheet;
             PointIndex* others = storage.data();
             if (k + 1 > static_cast<int>(storage.size())) {
                 heap.resize(static_cast<std::size_t>(k + 1));
@@ -179,8 +253,14 @@ void firstLook(const KdTree& tree, const RowMatrixX3f& normals, int k, const std
                 const PointIndex index = rows[first + local];
                 float nearest2 = -1.0f, farthest2 = 0.0f;
                 const int otherCount = othersOf(found, local, index, k, others, nearest2, farthest2);
-                const PointMeasures measures =
-                    measurePoint(points, index, normals.row(index).cast<double>().transpose(), others, otherCount);
+                const Eigen::Vector3d normal = normals.row(index).cast<double>().transpose();
+                const PointIndex* measured = others;
+                int measuredCount = ownSheet(points, normals, index, normal, others, otherCount);
+                if (measuredCount < otherCount) {
+                    measuredCount = ownSheetNeighbors(tree, normals, index, normal, k, farthest2, sheet);
+                    measured = sheet.data();
+                }
+                const PointMeasures measures = measurePoint(points, index, normal, measured, measuredCount);
                 visit(first + local, measures, nearest2, farthest2, otherCount);
             }
         });
@@ -224,9 +304,14 @@ void addReverseNeighbors(const KdTree& tree, const RowMatrixX3f& normals, const 
                 const uint32_t index = candidates[first + local];
                 others.resize(static_cast<std::size_t>(k));
                 float nearest2 = 0.0f, farthest2 = 0.0f;
-                const int ownCount =
+                int ownCount =
                     othersOf(own, local, static_cast<PointIndex>(index), k, others.data(), nearest2, farthest2);
+                // The first look's neighbours: on the point's own sheet where it has a far one.
+                const Eigen::Vector3d normal = normals.row(index).cast<double>().transpose();
+                const bool farSheet = ownSheet(points, normals, index, normal, others.data(), ownCount) < ownCount;
+                if (farSheet) ownCount = ownSheetNeighbors(tree, normals, index, normal, k, farthest2, others);
                 others.resize(static_cast<std::size_t>(ownCount));
+                const Eigen::Vector3d unit = normal.normalized();
                 const double reach = kReverseReach * kthPerSpacing * field.densitySpacing[index];
                 for (int64_t e = around.begin(local); e < around.end(local); ++e) {
                     const PointIndex j = around.indices[e];
@@ -235,11 +320,11 @@ void addReverseNeighbors(const KdTree& tree, const RowMatrixX3f& normals, const 
                     const double theirs = kthPerSpacing * field.densitySpacing[static_cast<std::size_t>(j)];
                     // j has the point among its k nearest (up to ties at its k-th distance).
                     if (d2 > reach * reach || d2 > theirs * theirs * (1.0 + 1e-6)) continue;
+                    if (farSheet && normals.row(j).cast<double>().dot(unit) < kFarSheetCos) continue;
                     if (std::find(others.begin(), others.begin() + ownCount, j) != others.begin() + ownCount) continue;
                     others.push_back(j);
                 }
                 if (static_cast<int>(others.size()) == ownCount) continue;
-                const Eigen::Vector3d normal = normals.row(index).cast<double>().transpose();
                 const PointMeasures before = measurePoint(points, index, normal, others.data(), ownCount);
                 const PointMeasures after =
                     measurePoint(points, index, normal, others.data(), static_cast<int>(others.size()));
