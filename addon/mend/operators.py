@@ -434,7 +434,8 @@ class MEND_OT_fill_holes(jobs.JobOperator, bpy.types.Operator):
 _MESH_DEFECTS = (("non_manifold_edges", "non-manifold edges"), ("non_manifold_vertices", "non-manifold vertices"),
                  ("inconsistent_edges", "inconsistently oriented edges"),
                  ("degenerate_triangles", "degenerate faces (ignored)"),
-                 ("duplicate_triangles", "duplicate faces (ignored)"), ("open_chains", "open boundary chains"))
+                 ("duplicate_triangles", "duplicate faces (ignored)"), ("open_chains", "open boundary chains"),
+                 ("chains_closed_along_seams", "boundary chains closed along a non-manifold seam"))
 
 
 def _shown_hole_ids(obj):

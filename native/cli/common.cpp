@@ -137,7 +137,8 @@ void printMeshReport(const MeshReport& report, const char* what) {
         {"degenerate triangles (left out)", report.degenerateTriangles},
         {"duplicate triangles (left out)", report.duplicateTriangles},
         {"vertices at the position of another (welded)", report.weldedVertices},
-        {"open boundary chains (not holes)", report.openChains}};
+        {"open boundary chains (not holes)", report.openChains},
+        {"boundary chains closed along a non-manifold seam", report.chainsClosedAlongSeams}};
     for (const auto& [name, count] : defects)
         if (count > 0) std::printf(", %zu %s", count, name);
     std::printf("\n");

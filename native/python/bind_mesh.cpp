@@ -24,6 +24,7 @@ py::dict reportToDict(const MeshReport& report) {
     out["inconsistent_edges"] = report.inconsistentEdges;
     out["welded_vertices"] = report.weldedVertices;
     out["open_chains"] = report.openChains;
+    out["chains_closed_along_seams"] = report.chainsClosedAlongSeams;
     out["surface"] = isSurfaceMesh(report);
     return out;
 }

@@ -121,6 +121,46 @@ TEST(MeshBoundary, ReportsDefectsWithoutFailing) {
     EXPECT_THROW(meshBoundary(mesh.positions, bad), InputError);
 }
 
+TEST(MeshBoundary, ARimAlongANonManifoldSeamIsClosedAlongIt) {
+    // A closed pocket (a tetrahedron) stands on one edge of a hole's rim: that edge has three
+    // faces, the rim's other edges make an open chain from one of its ends to the other, and
+    // the hole is closed along the edge (a scanned horse's cut hole passed along such a seam and
+    // stayed open). A single fin hanging off the surface's inside is no hole.
+    TestMesh mesh = cutHoles(torus(48, 24), {{1.4f, 0, 0}}, 0.25f);
+    const MeshBoundary before = meshBoundary(mesh.positions, mesh.triangles);
+    ASSERT_EQ(before.loops.size(), 1u);
+    const std::vector<PointIndex> rim = before.loops[0];
+    const PointIndex a = rim[0], b = rim[1];
+    const Eigen::Index n = mesh.positions.rows();
+    mesh.positions.conservativeResize(n + 2, 3);
+    mesh.positions.row(n) = 0.5f * (mesh.positions.row(a) + mesh.positions.row(b)) + Eigen::RowVector3f(0, 0, 0.05f);
+    mesh.positions.row(n + 1) =
+        0.5f * (mesh.positions.row(a) + mesh.positions.row(b)) + Eigen::RowVector3f(0, 0, -0.05f);
+    const PointIndex p = PointIndex(n), q = PointIndex(n + 1);
+    mesh.triangles.insert(mesh.triangles.end(), {b, a, p, a, b, q, a, q, p, b, p, q});
+    const MeshBoundary boundary = meshBoundary(mesh.positions, mesh.triangles);
+    ASSERT_EQ(boundary.report.nonManifoldEdges, 1u);
+    EXPECT_EQ(boundary.report.chainsClosedAlongSeams, 1u);
+    EXPECT_EQ(boundary.report.openChains, 0u);
+    std::size_t whole = 0;
+    for (const auto& loop : boundary.loops)
+        whole += loop.size() == rim.size() && std::is_permutation(loop.begin(), loop.end(), rim.begin());
+    EXPECT_EQ(whole, 1u) << boundary.loops.size() << " loops";
+
+    // One fin only, hanging from an interior edge: its two free edges are a chain whose ends
+    // the fin's own edge joins; closing it would make the fin a hole.
+    TestMesh finned = torus(48, 24);
+    const PointIndex c = finned.triangles[0], d = finned.triangles[1];
+    const Eigen::Index m = finned.positions.rows();
+    finned.positions.conservativeResize(m + 1, 3);
+    finned.positions.row(m) = 0.5f * (finned.positions.row(c) + finned.positions.row(d)) * 1.2f;
+    finned.triangles.insert(finned.triangles.end(), {c, d, PointIndex(m)});
+    const MeshBoundary fin = meshBoundary(finned.positions, finned.triangles);
+    EXPECT_EQ(fin.report.nonManifoldEdges, 1u);
+    EXPECT_EQ(fin.report.chainsClosedAlongSeams, 0u);
+    EXPECT_TRUE(fin.loops.empty());
+}
+
 TEST(MeshBoundary, WeldsSplitVertices) {
     // Two triangles of a square, each with its own three vertices: one surface once welded.
     RowMatrixX3f positions(6, 3);

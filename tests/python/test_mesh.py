@@ -4,6 +4,7 @@ opposite ways, the input's rows and faces as they came, well-shaped patch triang
 
 import os
 import subprocess
+import sys
 from collections import Counter
 from pathlib import Path
 
@@ -213,3 +214,31 @@ def test_detect_mesh_holes_then_fill_the_chosen_one(cut_torus):
     assert result.output_mesh["boundary_edges"] == len(detection.loops[1].points)
     with pytest.raises(ValueError, match="detect_mesh_holes"):
         mend.fill_mesh_holes(positions, faces, detection=mend.detect_holes(positions))
+
+
+def test_a_cut_hole_along_a_non_manifold_seam_is_closed():
+    # The glmark2 horse has 24 edges of three faces. Its r = 0.1 holes of seed 1 (three holes,
+    # the mesh benchmark's case) put one rim along three of them: the rim's 41 boundary edges
+    # were an open chain and the hole stayed open. Closed along the seam, it is filled; two of its
+    # faces pass through the pocket of faces standing on the seam (faces that share the seam's
+    # edge, which the benchmark's crossing test leaves out and the library's counts), none
+    # through the rest of the mesh.
+    sys.path.insert(0, str(REPO / "bench"))
+    pytest.importorskip("scipy")
+    from mendbench import holes, mesh as bench_mesh, meshcut, meshmetrics  # noqa: PLC0415
+
+    if not Path(bench_mesh.GLMARK2_MODELS, "horse.3ds").exists():
+        pytest.skip("glmark2-data's horse is not installed")
+    model = bench_mesh.load("horse")
+    mc = meshcut.make_mesh_cut(model, 0.1, 3, 1, holes.edge_graph(model.vertices, model.faces))
+    assert [len(loops) for loops in mc.hole_loops] == [1, 1, 0]  # the third rim is no closed loop of edges
+    detection = mend.detect_mesh_holes(mc.positions, mc.faces)
+    assert detection.mesh["chains_closed_along_seams"] == 1 and detection.mesh["open_chains"] == 0
+    assert len(detection.loops) == 3 and all(lp.kind == "hole" for lp in detection.loops)
+    result = mend.fill_mesh_holes(mc.positions, mc.faces, detection=detection, detail=False)
+    assert result.output_mesh["boundary_edges"] == 0
+    assert [s["open_edges"] for s in result.stitched] == [0, 0, 0]
+    assert sorted(s["crossing"] for s in result.stitched) == [0, 0, 2]
+    faces = np.asarray(result.faces, np.int64).reshape(-1, 3)
+    new = np.arange(len(mc.faces), len(faces))
+    assert not meshmetrics.crossing_faces(np.asarray(result.positions), faces, new).any()

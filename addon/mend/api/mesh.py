@@ -56,7 +56,9 @@ def detect_mesh_holes(positions, faces, normals=None, *, progress=None, **option
     :returns: a :class:`mend.HoleDetection` (boundary_probability 1 on loop vertices, 0
         elsewhere) whose ``mesh`` is the topology report: triangles, edges, boundary_edges,
         non_manifold_edges, non_manifold_vertices, inconsistent_edges, degenerate_triangles,
-        duplicate_triangles, welded_vertices, open_chains. Defects are reported, never fatal.
+        duplicate_triangles, welded_vertices, open_chains, chains_closed_along_seams (chains of
+        boundary edges closed into a hole along a seam of non-manifold edges). Defects are
+        reported, never fatal.
     """
     points = as_points(positions)
     normal_array = None if normals is None else as_normals(normals, len(points))

@@ -5,6 +5,8 @@
 #include <algorithm>
 #include <array>
 #include <numeric>
+#include <optional>
+#include <queue>
 #include <string>
 #include <unordered_map>
 #include <unordered_set>
@@ -62,6 +64,52 @@ std::size_t countNonManifoldVertices(std::size_t vertexCount, const std::vector<
         count += roots > 1;
     }
     return count;
+}
+
+/// The interior vertices, from the chain's last vertex towards its first, of the shortest path
+/// of non-manifold edges between the two that passes through no other vertex of the chain and
+/// is at most half as long as the chain (a short seam across a hole's rim, not the edge that a
+/// dangling fin of faces hangs from, which is about as long as the fin's free edges); none
+/// when there is no such path.
+std::optional<std::vector<PointIndex>> seamBetween(
+    const std::vector<PointIndex>& chain, const std::unordered_map<PointIndex, std::vector<PointIndex>>& nonManifold,
+    const RowMatrixX3f& positions) {
+    if (chain.size() < 3 || nonManifold.empty()) return std::nullopt;
+    const PointIndex from = chain.back(), to = chain.front();
+    if (from == to || !nonManifold.count(from) || !nonManifold.count(to)) return std::nullopt;
+    auto length = [&](PointIndex a, PointIndex b) { return double((positions.row(a) - positions.row(b)).norm()); };
+    double chainLength = 0;
+    for (std::size_t i = 0; i + 1 < chain.size(); ++i) chainLength += length(chain[i], chain[i + 1]);
+    const double longest = 0.5 * chainLength;
+    const std::unordered_set<PointIndex> onChain(chain.begin(), chain.end());
+    std::unordered_map<PointIndex, double> distance{{from, 0.0}};
+    std::unordered_map<PointIndex, PointIndex> previous;
+    using Entry = std::pair<double, PointIndex>;
+    std::priority_queue<Entry, std::vector<Entry>, std::greater<Entry>> queue;
+    queue.push({0.0, from});
+    while (!queue.empty()) {
+        const auto [d, v] = queue.top();
+        queue.pop();
+        if (d > distance[v] || d > longest) continue;
+        if (v == to) break;
+        const auto around = nonManifold.find(v);
+        if (around == nonManifold.end()) continue;
+        for (PointIndex w : around->second) {
+            if (w != to && onChain.count(w)) continue;
+            const double next = d + length(v, w);
+            const auto known = distance.find(w);
+            if (known != distance.end() && known->second <= next) continue;
+            distance[w] = next;
+            previous[w] = v;
+            queue.push({next, w});
+        }
+    }
+    const auto reached = distance.find(to);
+    if (reached == distance.end() || !(reached->second < longest)) return std::nullopt;
+    std::vector<PointIndex> seam;
+    for (PointIndex v = previous[to]; v != from; v = previous[v]) seam.push_back(v);
+    std::reverse(seam.begin(), seam.end());  // from the chain's last vertex towards its first
+    return seam;
 }
 
 }  // namespace
@@ -141,9 +189,24 @@ MeshBoundary meshBoundary(const RowMatrixX3f& positions, const std::vector<Point
         std::sort(others.begin(), others.end());
         starts.push_back(v);
     }
-    std::sort(starts.begin(), starts.end());
+    // Vertices of an odd number of boundary edges first (the ends of open chains), so that a
+    // chain is walked from one end to the other rather than in two pieces from its middle.
+    std::sort(starts.begin(), starts.end(), [&](PointIndex a, PointIndex b) {
+        const bool oddA = around[a].size() % 2 == 1, oddB = around[b].size() % 2 == 1;
+        return oddA != oddB ? oddA : a < b;
+    });
     std::unordered_set<uint64_t> used;
     std::unordered_map<PointIndex, std::size_t> onPath;
+    std::vector<std::vector<PointIndex>> chains;
+    std::unordered_map<PointIndex, std::vector<PointIndex>>
+        nonManifold;  // per vertex, its non-manifold edges' other ends
+    for (const auto& [key, use] : edges) {
+        if (use.faces < 3) continue;
+        const PointIndex a = PointIndex(key >> 32), b = PointIndex(key & 0xffffffffu);
+        nonManifold[a].push_back(b);
+        nonManifold[b].push_back(a);
+    }
+    for (auto& [v, others] : nonManifold) std::sort(others.begin(), others.end());
     for (PointIndex start : starts) {
         for (PointIndex first : around[start]) {
             if (used.count(edgeKey(start, first))) continue;
@@ -178,8 +241,37 @@ MeshBoundary meshBoundary(const RowMatrixX3f& positions, const std::vector<Point
                 used.insert(edgeKey(current, next));
                 current = next;
             }
-            if (!closed && path.size() > 1) ++report.openChains;
+            if (!closed && path.size() > 1) chains.push_back(std::move(path));
         }
+    }
+    // An open chain whose ends are joined by a short seam of non-manifold edges (faces that
+    // share an edge three ways where the rim passes) is closed along the seam: the rim runs
+    // along it.
+    for (std::vector<PointIndex>& chain : chains) {
+        const std::optional<std::vector<PointIndex>> seam = seamBetween(chain, nonManifold, positions);
+        // A dangling fin's free edges and the edges it hangs from close around the fin itself:
+        // the faces along its chain all have their third corners on the loop too. A hole's rim
+        // faces lie outside it.
+        auto finLike = [&] {
+            std::unordered_set<PointIndex> loop(chain.begin(), chain.end());
+            loop.insert(seam->begin(), seam->end());
+            std::size_t inside = 0;
+            for (std::size_t i = 0; i + 1 < chain.size(); ++i) {
+                const std::size_t f = std::size_t(edges.at(edgeKey(chain[i], chain[i + 1])).firstFace);
+                for (int c = 0; c < 3; ++c) {
+                    const PointIndex corner = result.triangles[3 * f + c];
+                    if (corner != chain[i] && corner != chain[i + 1]) inside += loop.count(corner);
+                }
+            }
+            return inside == chain.size() - 1;
+        };
+        if (!seam || finLike()) {
+            ++report.openChains;
+            continue;
+        }
+        chain.insert(chain.end(), seam->begin(), seam->end());
+        ++report.chainsClosedAlongSeams;
+        result.loops.push_back(std::move(chain));
     }
     // Direct each loop like its triangles: they run along edge (a, b) of the loop as (a, b).
     for (std::vector<PointIndex>& loop : result.loops) {

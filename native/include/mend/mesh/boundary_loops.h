@@ -25,9 +25,11 @@ struct MeshReport {
     /// Vertices whose triangles do not form one fan (a bowtie, or a vertex on a non-manifold edge).
     std::size_t nonManifoldVertices = 0;
     std::size_t weldedVertices = 0;  ///< rows at the position of an earlier row (taken as that row)
-    /// Chains of boundary edges that do not close into a loop (they end at a non-manifold edge):
-    /// not holes, left out.
+    /// Chains of boundary edges that do not close into a loop (they end at a non-manifold edge)
+    /// and no seam of non-manifold edges closes: not holes, left out.
     std::size_t openChains = 0;
+    /// Chains closed into a loop along the shortest seam of non-manifold edges between their ends.
+    std::size_t chainsClosedAlongSeams = 0;
 };
 
 /// A mesh with more of its edges on the boundary than this fraction is not a surface with
@@ -62,8 +64,10 @@ struct MeshBoundary {
 /// regardless of direction (so that a mesh with inconsistent orientation still gives its
 /// loops); where a walk comes back to a vertex it passed (two loops touching at a vertex),
 /// the cycle since is cut off as a loop of its own. A walk that ends (a vertex with one
-/// boundary edge, next to a non-manifold edge) is an open chain. Each loop is then directed
-/// to agree with most of its triangles.
+/// boundary edge, next to a non-manifold edge) is an open chain; where a path of non-manifold
+/// edges no longer than the chain joins its ends (the rim passes along a seam where faces meet
+/// three ways), the chain is closed along the shortest such path, else it is left out. Each
+/// loop is then directed to agree with most of its triangles.
 /// @param[in] positions vertex positions (rows)
 /// @param[in] triangles 3 row indices per triangle
 /// Throws InputError for an index out of range.
