@@ -79,9 +79,9 @@ class MeshCut:
     nearest removed vertex); ``faces`` index ``cut.keep`` (the input's vertex rows);
     ``hole_loops[h]`` the loops (input rows, in the faces' direction) of cut hole h;
     ``own_loops`` the loops of the model's own openings; ``cut_edge_keys`` the sorted undirected
-    keys (lo * N + hi over input rows) of every cut edge and ``cut_edge_hole`` its hole (-1 for
-    an edge on no closed loop); ``orphans``: vertices dropped for lack of
-    faces."""
+    keys (lo * N + hi over input rows) of every cut edge and ``cut_edge_hole`` its hole (that of
+    its loop, or of the removed vertices next to it where it is on no closed loop); ``orphans``:
+    vertices dropped for lack of faces."""
 
     cut: Cut
     faces: np.ndarray
@@ -90,6 +90,16 @@ class MeshCut:
     cut_edge_keys: np.ndarray
     cut_edge_hole: np.ndarray
     orphans: int
+
+    def hole_vertices(self, holes: int) -> list[set]:
+        """Per cut hole, the input rows on its cut edges: its rim, also where the rim does not
+        close into a loop of edges (it runs along a seam of the mesh's non-manifold edges)."""
+        n = len(self.cut.input_positions)
+        out = [set() for _ in range(holes)]
+        for key, hole in zip(self.cut_edge_keys.tolist(), self.cut_edge_hole.tolist()):
+            if hole >= 0:
+                out[hole].update((key // n, key % n))
+        return out
 
     @property
     def positions(self) -> np.ndarray:
@@ -157,6 +167,14 @@ def cut_as_faces(cut: Cut) -> MeshCut:
         hit = at < len(cut_keys)
         hit[hit] = cut_keys[at[hit]] == keys[hit]
         cut_hole[at[hit]] = h
+    # cut edges on no closed loop (a rim that runs along a seam of non-manifold edges, where
+    # the boundary edges make an open chain): the hole of the removed vertices next to them
+    for i in np.flatnonzero(cut_hole < 0):
+        ends = keep[[cut_keys[i] // len(keep), cut_keys[i] % len(keep)]]
+        hs = hole_of_vertex[graph[ends].indices]
+        hs = hs[hs >= 0]
+        if len(hs):
+            cut_hole[i] = int(np.bincount(hs).argmax())
     return MeshCut(new_cut, f, hole_loops, own, cut_keys, cut_hole, int(orphan.sum()))
 
 

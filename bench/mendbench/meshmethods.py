@@ -38,11 +38,15 @@ def mend_fill(positions: np.ndarray, faces: np.ndarray, options: dict) -> dict:
     }
 
 
-def loop_owners(loops: list, hole_loops: list) -> dict:
+def loop_owners(loops: list, hole_loops: list, hole_vertices: list | None = None) -> dict:
     """{loop id: cut hole} for Mend's loops: the hole whose cut loops hold most of the loop's
-    points (input rows), -1 when none does (a loop of the model's own)."""
+    points (input rows), -1 when none does (a loop of the model's own). ``hole_vertices``, per
+    hole the rows on its cut edges, counts too: a rim that runs along a seam of non-manifold
+    edges makes no loop of the cut's own."""
     owner = {}
     sets = [set(np.concatenate(ls).tolist()) if ls else set() for ls in hole_loops]
+    if hole_vertices is not None:
+        sets = [a | b for a, b in zip(sets, hole_vertices)]
     for lp in loops:
         pts = lp["points"].tolist()
         share = [sum(p in s for p in pts) for s in sets]

@@ -45,7 +45,7 @@ def _run_method(name, mc, server, timeout):
     if call["status"] != "ok":
         return {"status": call["status"], "message": call.get("message", "")}, None, None, None
     res = call["result"]
-    owner = meshmethods.loop_owners(res["loops"], mc.hole_loops)
+    owner = meshmethods.loop_owners(res["loops"], mc.hole_loops, mc.hole_vertices(len(mc.hole_loops)))
     fh = meshmethods.face_holes(res["faces"], res["hole_id"], owner)
     row = {"status": "ok", "wall_s": call["wall_s"], "peak_rss_mb": call.get("peak_rss_mb"),
            "timings": res["timings"], "warnings": res["warnings"],

@@ -219,10 +219,10 @@ def test_detect_mesh_holes_then_fill_the_chosen_one(cut_torus):
 def test_a_cut_hole_along_a_non_manifold_seam_is_closed():
     # The glmark2 horse has 24 edges of three faces. Its r = 0.1 holes of seed 1 (three holes,
     # the mesh benchmark's case) put one rim along three of them: the rim's 41 boundary edges
-    # were an open chain and the hole stayed open. Closed along the seam, it is filled; two of its
-    # faces pass through the pocket of faces standing on the seam (faces that share the seam's
-    # edge, which the benchmark's crossing test leaves out and the library's counts), none
-    # through the rest of the mesh.
+    # were an open chain and the hole stayed open. Closed along the seam, it is filled. The two
+    # patch faces on the seam's middle edges pass through the input face that spans the seam's
+    # ends (the defect itself: a pocket of faces on three sides of the seam); no other patch
+    # face crosses the mesh.
     sys.path.insert(0, str(REPO / "bench"))
     pytest.importorskip("scipy")
     from mendbench import holes, mesh as bench_mesh, meshcut, meshmetrics  # noqa: PLC0415
@@ -232,6 +232,8 @@ def test_a_cut_hole_along_a_non_manifold_seam_is_closed():
     model = bench_mesh.load("horse")
     mc = meshcut.make_mesh_cut(model, 0.1, 3, 1, holes.edge_graph(model.vertices, model.faces))
     assert [len(loops) for loops in mc.hole_loops] == [1, 1, 0]  # the third rim is no closed loop of edges
+    # the benchmark still gives that rim's edges their hole (41 edges, 42 vertices)
+    assert [len(v) for v in mc.hole_vertices(3)] == [43, 12, 42]
     detection = mend.detect_mesh_holes(mc.positions, mc.faces)
     assert detection.mesh["chains_closed_along_seams"] == 1 and detection.mesh["open_chains"] == 0
     assert len(detection.loops) == 3 and all(lp.kind == "hole" for lp in detection.loops)
@@ -239,6 +241,12 @@ def test_a_cut_hole_along_a_non_manifold_seam_is_closed():
     assert result.output_mesh["boundary_edges"] == 0
     assert [s["open_edges"] for s in result.stitched] == [0, 0, 0]
     assert sorted(s["crossing"] for s in result.stitched) == [0, 0, 2]
-    faces = np.asarray(result.faces, np.int64).reshape(-1, 3)
+    faces = np.concatenate([np.asarray(mc.faces, np.int64), np.asarray(result.faces, np.int64).reshape(-1, 3)])
     new = np.arange(len(mc.faces), len(faces))
-    assert not meshmetrics.crossing_faces(np.asarray(result.positions), faces, new).any()
+    crossing = new[meshmetrics.crossing_faces(np.asarray(result.positions), faces, new)]
+    assert len(crossing) == 2
+    # both stand on the seam: two of their corners are vertices of the input's non-manifold edges
+    uses = Counter(tuple(sorted((int(a), int(b)))) for f in np.asarray(mc.faces)
+                   for a, b in ((f[0], f[1]), (f[1], f[2]), (f[2], f[0])))
+    seam = {v for edge, count in uses.items() if count >= 3 for v in edge}
+    assert all(sum(int(v) in seam for v in faces[f]) == 2 for f in crossing)
