@@ -163,19 +163,23 @@ PointMeasures measurePoint(const RowMatrixX3f& points, Eigen::Index index, Eigen
     return result;
 }
 
-/// The neighbours on the point's own sheet, in place; returns their count. Where the point's
-/// own neighbours lie to one side of it (as along a rim) and neighbours facing away (normal .
-/// normal < kFarSheetCos) lie both on that side and beyond the point (in the tangent plane, at
-/// least a quarter of them each way), those are a far sheet running under it: the far side of a
-/// thin part (an ear, a blade, the wall across a slot), which would fill a rim's gap. They are
-/// dropped. Facing neighbours beyond the point only are the other face of a sharp edge (the
-/// surface goes on); on the own side only, the far sheet at a thin part's edge (no gap to fill).
-int ownSheet(const RowMatrixX3f& points, const RowMatrixX3f& normals, Eigen::Index index, const Eigen::Vector3d& normal,
-             PointIndex* neighbors, int count) {
-    if (count < 4 || !(normal.squaredNorm() > 1e-12) || !normal.allFinite()) return count;
+/// Whether neighbour j faces away from a point of unit normal n: a far sheet's point.
+bool facesAway(const RowMatrixX3f& normals, PointIndex j, const Eigen::Vector3d& n) {
+    return normals.row(j).cast<double>().dot(n) < kFarSheetCos;
+}
+
+/// Whether a far sheet runs under the point among its neighbours: its own neighbours lie to one
+/// side of it (as along a rim) and neighbours facing away lie both on that side and beyond the
+/// point (in the tangent plane, at least a quarter of them each way). They are the far side of a
+/// thin part (an ear, a blade, the wall across a slot) and would fill a rim's gap; the point is
+/// then measured on its own sheet (ownSheetNeighbors). Facing neighbours beyond the point only
+/// are the other face of a sharp edge (the surface goes on); on the own side only, the far sheet
+/// at a thin part's edge (no gap to fill).
+bool hasFarSheet(const RowMatrixX3f& points, const RowMatrixX3f& normals, Eigen::Index index,
+                 const Eigen::Vector3d& normal, const PointIndex* neighbors, int count) {
+    if (count < 4 || !(normal.squaredNorm() > 1e-12) || !normal.allFinite()) return false;
     const Eigen::Vector3d n = normal.normalized();
     const Eigen::Vector3d p = points.row(index).cast<double>().transpose();
-    auto facing = [&](PointIndex j) { return normals.row(j).cast<double>().dot(n) < kFarSheetCos; };
     auto tangential = [&](PointIndex j) {
         const Eigen::Vector3d d = points.row(j).cast<double>().transpose() - p;
         return Eigen::Vector3d(d - d.dot(n) * n);
@@ -184,31 +188,27 @@ int ownSheet(const RowMatrixX3f& points, const RowMatrixX3f& normals, Eigen::Ind
     double reach = 0.0;
     int own = 0;
     for (int j = 0; j < count; ++j) {
-        if (facing(neighbors[j])) continue;
+        if (facesAway(normals, neighbors[j], n)) continue;
         const Eigen::Vector3d t = tangential(neighbors[j]);
         ownCentroid += t, ++own;
         reach = std::max(reach, t.norm());
     }
-    if (own == count || own < 3) return count;
+    if (own == count || own < 3) return false;
     ownCentroid /= own;
     // The own neighbours must lie to one side (a rim's half disc, whose centroid is 4 r / (3 pi)
     // from its centre; at least half that): round a thin rod they lie along it on both sides.
-    if (!(ownCentroid.norm() >= 0.5 * 4.0 * reach / (3.0 * kPi))) return count;
+    if (!(ownCentroid.norm() >= 0.5 * 4.0 * reach / (3.0 * kPi))) return false;
     const Eigen::Vector3d side = ownCentroid.normalized();
     int under = 0, beyond = 0;
     for (int j = 0; j < count; ++j)
-        if (facing(neighbors[j])) (tangential(neighbors[j]).dot(side) > 0.0 ? under : beyond) += 1;
+        if (facesAway(normals, neighbors[j], n)) (tangential(neighbors[j]).dot(side) > 0.0 ? under : beyond) += 1;
     const int least = std::max(1, (under + beyond) / 4);
-    if (under < least || beyond < least) return count;
-    int kept = 0;
-    for (int j = 0; j < count; ++j)
-        if (!facing(neighbors[j])) neighbors[kept++] = neighbors[j];
-    return kept;
+    return under >= least && beyond >= least;
 }
 
 /// The k nearest neighbours of a point on its own sheet (none facing away), into `out`, among
 /// its kSheetSearch k nearest and within kSheetReach times the distance of its k-th nearest
-/// (`kth2`, squared): for a point whose far sheet ownSheet dropped, so that it is measured on
+/// (`kth2`, squared): for a point with a far sheet (hasFarSheet), so that it is measured on
 /// about as many neighbours as any other point, from as near. Returns their count.
 int ownSheetNeighbors(const KdTree& tree, const RowMatrixX3f& normals, PointIndex index, const Eigen::Vector3d& normal,
                       int k, float kth2, std::vector<PointIndex>& out) {
@@ -219,7 +219,7 @@ int ownSheetNeighbors(const KdTree& tree, const RowMatrixX3f& normals, PointInde
     for (int64_t e = found.begin(0); e < found.end(0) && static_cast<int>(out.size()) < k; ++e) {
         const PointIndex j = found.indices[e];
         if (double(found.distances2[e]) > reach2) break;
-        if (j != index && !(normals.row(j).cast<double>().dot(n) < kFarSheetCos)) out.push_back(j);
+        if (j != index && !facesAway(normals, j, n)) out.push_back(j);
     }
     return static_cast<int>(out.size());
 }
@@ -255,8 +255,8 @@ void firstLook(const KdTree& tree, const RowMatrixX3f& normals, int k, const std
                 const int otherCount = othersOf(found, local, index, k, others, nearest2, farthest2);
                 const Eigen::Vector3d normal = normals.row(index).cast<double>().transpose();
                 const PointIndex* measured = others;
-                int measuredCount = ownSheet(points, normals, index, normal, others, otherCount);
-                if (measuredCount < otherCount) {
+                int measuredCount = otherCount;
+                if (hasFarSheet(points, normals, index, normal, others, otherCount)) {
                     measuredCount = ownSheetNeighbors(tree, normals, index, normal, k, farthest2, sheet);
                     measured = sheet.data();
                 }
@@ -308,7 +308,7 @@ void addReverseNeighbors(const KdTree& tree, const RowMatrixX3f& normals, const 
                     othersOf(own, local, static_cast<PointIndex>(index), k, others.data(), nearest2, farthest2);
                 // The first look's neighbours: on the point's own sheet where it has a far one.
                 const Eigen::Vector3d normal = normals.row(index).cast<double>().transpose();
-                const bool farSheet = ownSheet(points, normals, index, normal, others.data(), ownCount) < ownCount;
+                const bool farSheet = hasFarSheet(points, normals, index, normal, others.data(), ownCount);
                 if (farSheet) ownCount = ownSheetNeighbors(tree, normals, index, normal, k, farthest2, others);
                 others.resize(static_cast<std::size_t>(ownCount));
                 const Eigen::Vector3d unit = normal.normalized();
@@ -320,7 +320,7 @@ void addReverseNeighbors(const KdTree& tree, const RowMatrixX3f& normals, const 
                     const double theirs = kthPerSpacing * field.densitySpacing[static_cast<std::size_t>(j)];
                     // j has the point among its k nearest (up to ties at its k-th distance).
                     if (d2 > reach * reach || d2 > theirs * theirs * (1.0 + 1e-6)) continue;
-                    if (farSheet && normals.row(j).cast<double>().dot(unit) < kFarSheetCos) continue;
+                    if (farSheet && facesAway(normals, j, unit)) continue;
                     if (std::find(others.begin(), others.begin() + ownCount, j) != others.begin() + ownCount) continue;
                     others.push_back(j);
                 }
