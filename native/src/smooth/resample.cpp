@@ -239,14 +239,16 @@ class HoleResampler {
     std::vector<Eigen::Vector3d> jitterOntoSurface(const std::vector<Eigen::Vector3d>& crossings) const;
     /// Per input point: its mean distance to its kLocalSpacingNeighbors nearest others.
     std::vector<double> meanDistanceToOthers(const std::vector<PointIndex>& points) const;
-    /// Per row of `at`: the largest meanDistanceToOthers among its kLocalSpacingReach nearest
-    /// input points whose normals face the way the sheet's does (the sheet: sheetOf[row], or the
-    /// nearest input point when sheetOf is empty).
-    std::vector<double> coarsestAround(const RowMatrixX3f& at, const std::vector<PointIndex>& sheetOf) const;
-    /// Every crossing's local unit (see kLocalSpacingReach).
-    std::vector<double> localUnits(const RowMatrixX3f& crossings) const;
+    /// Per query of `nearby` (its kLocalSpacingReach nearest input points, nearest first): the
+    /// largest meanDistanceToOthers among them whose normals face the way the sheet's does (the
+    /// sheet: sheetOf[query], or the nearest input point when sheetOf is empty).
+    std::vector<double> coarsestAround(const Neighborhoods& nearby, const std::vector<PointIndex>& sheetOf) const;
+    /// Every crossing's local unit (see kLocalSpacingReach), from its kLocalSpacingReach nearest
+    /// input points.
+    std::vector<double> localUnits(const Neighborhoods& nearby) const;
     /// Indices of the crossings far enough from the input and not hovering over it;
-    /// `nearestInput` gets every crossing's nearest input point, `unit` its local unit.
+    /// `nearestInput` gets every crossing's kLocalSpacingReach nearest input points (nearest
+    /// first), `unit` its local unit.
     std::vector<std::size_t> farFromInput(const std::vector<Eigen::Vector3d>& crossings, Neighborhoods& nearestInput,
                                           std::vector<double>& unit) const;
     /// Input points per area near the rim, in discs that stay clear of the hole.
@@ -430,9 +432,8 @@ std::vector<double> HoleResampler::meanDistanceToOthers(const std::vector<PointI
     return mean;
 }
 
-std::vector<double> HoleResampler::coarsestAround(const RowMatrixX3f& at,
+std::vector<double> HoleResampler::coarsestAround(const Neighborhoods& nearby,
                                                   const std::vector<PointIndex>& sheetOf) const {
-    const Neighborhoods nearby = input_.knn(at, kLocalSpacingReach);
     std::vector<PointIndex> near(nearby.indices.begin(), nearby.indices.end());
     std::sort(near.begin(), near.end());
     near.erase(std::unique(near.begin(), near.end()), near.end());
@@ -453,13 +454,13 @@ std::vector<double> HoleResampler::coarsestAround(const RowMatrixX3f& at,
     return coarsest;
 }
 
-std::vector<double> HoleResampler::localUnits(const RowMatrixX3f& crossings) const {
-    std::vector<double> unit(static_cast<std::size_t>(crossings.rows()), spacing_);
+std::vector<double> HoleResampler::localUnits(const Neighborhoods& nearby) const {
+    std::vector<double> unit(nearby.size(), spacing_);
     // The same measure around the loop's points: beside the rim the unit is the hole's spacing.
-    const std::vector<double> rim = coarsestAround(loopPoints_, region_.loop);
+    const std::vector<double> rim = coarsestAround(input_.knn(loopPoints_, kLocalSpacingReach), region_.loop);
     const double rimMean = rim.empty() ? 0.0 : std::accumulate(rim.begin(), rim.end(), 0.0) / double(rim.size());
     if (!(rimMean > 0.0)) return unit;
-    const std::vector<double> around = coarsestAround(crossings, {});
+    const std::vector<double> around = coarsestAround(nearby, {});
     for (std::size_t i = 0; i < unit.size(); ++i) unit[i] = std::max(spacing_, spacing_ * around[i] / rimMean);
     return unit;
 }
@@ -469,8 +470,8 @@ std::vector<std::size_t> HoleResampler::farFromInput(const std::vector<Eigen::Ve
     RowMatrixX3f candidates(static_cast<Eigen::Index>(crossings.size()), 3);
     for (std::size_t i = 0; i < crossings.size(); ++i)
         candidates.row(static_cast<Eigen::Index>(i)) = crossings[i].cast<float>().transpose();
-    nearestInput = input_.knn(candidates, 1);
-    unit = localUnits(candidates);
+    nearestInput = input_.knn(candidates, kLocalSpacingReach);
+    unit = localUnits(nearestInput);
     const bool haveNormals = inputNormals_.rows() == inputPoints_.rows();
     std::vector<std::size_t> far;
     for (std::size_t i = 0; i < crossings.size(); ++i) {
