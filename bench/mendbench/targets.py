@@ -126,17 +126,16 @@ def model_summary(cases: list, relief: bool, sheet: bool) -> dict:
     # the smooth patch in large holes (issue #22 item 4): its error deep in them against at
     # half depth, pooled over the cases that have a large hole; the same for Poisson
     for key, method in (("smooth", SMOOTH), ("poisson", POISSON)):
-        pairs = [(r["error_half_depth"] / r["spacing"], r["error_deep"] / r["spacing"]) for c in cases
-                 for m, r in _rows(c).items() if m == method and _finite(r.get("error_half_depth"))
-                 and _finite(r.get("error_deep"))]
+        scores = [_rows(c)[method] for c in cases if method in _rows(c)]
+        pairs = [(r["error_half_depth"] / r["spacing"], r["error_deep"] / r["spacing"]) for r in scores
+                 if _finite(r.get("error_half_depth")) and _finite(r.get("error_deep"))]
         out[f"half_depth_{key}"] = _mean([a for a, _ in pairs])
         out[f"deep_{key}"] = _mean([b for _, b in pairs])
         h = out[f"half_depth_{key}"]
         out[f"deep_ratio_{key}"] = out[f"deep_{key}"] / h if _finite(h) and h > 0 else math.nan
         if key == "smooth":
             out["large_hole_cases"] = len(pairs)
-        bands = [[b / r["spacing"] for b in r["error_by_depth"]] for c in cases for m, r in _rows(c).items()
-                 if m == method and r.get("error_by_depth")]
+        bands = [[b / r["spacing"] for b in r["error_by_depth"]] for r in scores if r.get("error_by_depth")]
         out[f"by_depth_{key}"] = [_mean([b[i] for b in bands]) for i in range(len(bands[0]))] if bands else []
     out["holds_shape"] = _finite(out["deep_ratio_smooth"]) and out["deep_ratio_smooth"] <= DEEP_RATIO_MAX
     for name, method in (("phantom", DETAIL), ("phantom_smooth", SMOOTH)):
