@@ -250,3 +250,28 @@ def test_a_cut_hole_along_a_non_manifold_seam_is_closed():
                    for a, b in ((f[0], f[1]), (f[1], f[2]), (f[2], f[0])))
     seam = {v for edge, count in uses.items() if count >= 3 for v in edge}
     assert all(sum(int(v) in seam for v in faces[f]) == 2 for f in crossing)
+
+
+def test_a_chord_over_the_rim_at_a_reflex_corner_is_flipped_into_the_hole():
+    # The 502-vertex knight with three r = 0.05 holes (seed 3, the mesh benchmark's case), filled
+    # with detail: a patch triangle on the chord between two loop vertices either side of a
+    # reflex rim corner lay over the mesh's rim triangles, and no stitch without the new points
+    # of crossing triangles got rid of it (3 crossing triangles in the second hole's patch).
+    # Flipping the chord to the new vertex across it brings the pair into the hole: no patch
+    # face crosses the mesh, and the triangles stay well shaped (smallest angle 19.1 degrees).
+    sys.path.insert(0, str(REPO / "bench"))
+    pytest.importorskip("scipy")
+    from mendbench import holes, mesh as bench_mesh, meshcut, meshmetrics  # noqa: PLC0415
+
+    if not Path(bench_mesh.CORPUS, "decimated-knight.obj").exists():
+        pytest.skip("the corpus's knight is not installed")
+    model = bench_mesh.load("decimated-knight")
+    mc = meshcut.make_mesh_cut(model, 0.05, 3, 3, holes.edge_graph(model.vertices, model.faces))
+    result = mend.fill_mesh_holes(mc.positions, mc.faces, detail=True)
+    assert len(result.stitched) == 3
+    assert [s["crossing"] for s in result.stitched] == [0, 0, 0]
+    assert [s["open_edges"] for s in result.stitched] == [0, 0, 0]
+    assert min(s["min_angle"] for s in result.stitched) >= 15.0
+    faces = np.concatenate([np.asarray(mc.faces, np.int64), np.asarray(result.faces, np.int64).reshape(-1, 3)])
+    new = np.arange(len(mc.faces), len(faces))
+    assert not meshmetrics.crossing_faces(np.asarray(result.positions), faces, new).any()

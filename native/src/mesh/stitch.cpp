@@ -34,6 +34,10 @@ constexpr int kRefineFlips = 64;
 // benchmark the patches that get free of crossings do so within 12 (their crossing counts go
 // up and down on the way: 63 31 6 4 16 3 0).
 constexpr int kRepairAttempts = 16;
+// Flips that take a patch's crossing triangles off the mesh (untangle): at most this many kept
+// and kUntangleTrials tried.
+constexpr int kUntangleFlips = 8;
+constexpr int kUntangleTrials = 48;
 
 uint64_t directed(int a, int b) { return (uint64_t(uint32_t(a)) << 32) | uint32_t(b); }
 uint64_t undirected(int a, int b) { return a < b ? directed(a, b) : directed(b, a); }
@@ -691,11 +695,105 @@ std::size_t dropUnused(Patch& patch) {
     return gone;
 }
 
+/// The patch's triangles that cross a mesh triangle near the hole or another triangle of the
+/// patch: how many, and their new points (nodes after the loop).
+struct Crossings {
+    std::size_t triangles = 0;
+    std::vector<int> nodes;
+    std::vector<int> which;  ///< the crossing triangles (indices into the patch's triangulation)
+};
+/// The patch's living triangles with `tested` last, and which of `tested` cross a mesh triangle
+/// near the hole or another triangle of the patch (empty `tested`: every living triangle).
+std::vector<uint8_t> crossingOf(const Patch& patch, const std::vector<std::array<Eigen::Vector3d, 3>>& nearby,
+                                std::vector<int>& tested) {
+    const std::size_t m = nearby.size();
+    RowMatrixX3d positions(Eigen::Index(3 * m + patch.position.size()), 3);
+    std::vector<PointIndex> triangles;
+    for (std::size_t t = 0; t < m; ++t)
+        for (int c = 0; c < 3; ++c) {
+            positions.row(Eigen::Index(3 * t + std::size_t(c))) = nearby[t][std::size_t(c)].transpose();
+            triangles.push_back(PointIndex(3 * t + std::size_t(c)));
+        }
+    for (std::size_t i = 0; i < patch.position.size(); ++i)
+        positions.row(Eigen::Index(3 * m + i)) = patch.position[i].transpose();
+    const bool every = tested.empty();
+    for (std::size_t t = 0; t < patch.mesh.tris.size(); ++t)
+        if (patch.mesh.alive[t] && (every || std::find(tested.begin(), tested.end(), int(t)) == tested.end())) {
+            if (every) tested.push_back(int(t));
+            for (int v : patch.mesh.tris[t]) triangles.push_back(PointIndex(3 * m) + v);
+        }
+    if (!every)
+        for (int t : tested)
+            for (int v : patch.mesh.tris[std::size_t(t)]) triangles.push_back(PointIndex(3 * m) + v);
+    const std::size_t count = triangles.size() / 3;
+    return crossingTriangles(positions, triangles, count - tested.size(), count);
+}
+
+Crossings crossings(const Patch& patch, const std::vector<std::array<Eigen::Vector3d, 3>>& nearby) {
+    std::vector<int> patchTriangles;
+    const std::vector<uint8_t> crossing = crossingOf(patch, nearby, patchTriangles);
+    Crossings found;
+    for (std::size_t k = 0; k < crossing.size(); ++k)
+        if (crossing[k]) {
+            ++found.triangles;
+            found.which.push_back(patchTriangles[k]);
+            for (int v : patch.mesh.tris[std::size_t(patchTriangles[k])])
+                if (v >= patch.loopSize && patch.source[std::size_t(v - patch.loopSize)] >= 0) found.nodes.push_back(v);
+        }
+    return found;
+}
+
+/// How many of the living triangles `pair` cross the mesh near the hole or the patch.
+int crossingCount(const Patch& patch, const std::vector<std::array<Eigen::Vector3d, 3>>& nearby,
+                  std::vector<int> pair) {
+    const std::vector<uint8_t> crossing = crossingOf(patch, nearby, pair);
+    return int(std::count(crossing.begin(), crossing.end(), uint8_t(1)));
+}
+
+/// Flips of the crossing triangles' interior edges, each kept when the new pair of triangles
+/// crosses less than the old pair did: a chord between two loop vertices beside a reflex corner
+/// of the rim runs over the mesh's rim triangles, and the flip to the new vertex across it brings
+/// the pair back into the hole. The edge flipped away is forbidden from then on, so that the
+/// Delaunay flips do not restore it. Only where the patch has at most kUntangleFlips crossing
+/// triangles (a few such chords; a patch crossing in many places is misplaced, which the
+/// stitches without its points are for); at most kUntangleFlips flips kept, kUntangleTrials tried.
+/// Returns the crossings left.
+Crossings untangle(Patch& patch, const std::vector<std::array<Eigen::Vector3d, 3>>& nearby) {
+    Crossings found = crossings(patch, nearby);
+    if (found.triangles > std::size_t(kUntangleFlips)) return found;
+    int trials = 0;
+    for (int kept = 0; kept < kUntangleFlips && found.triangles > 0 && trials < kUntangleTrials; ++kept) {
+        bool improved = false;
+        for (std::size_t k = 0; k < found.which.size() && !improved && trials < kUntangleTrials; ++k) {
+            const int t = found.which[k];
+            if (!patch.mesh.alive[std::size_t(t)]) continue;
+            const std::array<int, 3> v = patch.mesh.tris[std::size_t(t)];
+            for (int e = 0; e < 3 && !improved && trials < kUntangleTrials; ++e) {
+                const int a = v[std::size_t(e)], b = v[std::size_t((e + 1) % 3)];
+                if (!patch.canFlip(a, b)) continue;
+                ++trials;
+                const int before = crossingCount(patch, nearby, {patch.mesh.across(b, a), patch.mesh.across(a, b)});
+                Patch trial = patch;
+                trial.mesh.flip(a, b);
+                const int made = int(trial.mesh.tris.size());  // flip appends the new pair
+                if (crossingCount(trial, nearby, {made - 2, made - 1}) >= before) continue;
+                trial.forbidden.insert(undirected(a, b));
+                patch = std::move(trial), improved = true;
+            }
+        }
+        if (!improved) break;
+        found = crossings(patch, nearby);
+    }
+    return found;
+}
+
 /// The patch of the loop and the new points in `patch` (nodes after the loop): those the kNN
 /// graph joins to the rim, mapped to the disk, triangulated there, then improved on the surface.
-/// Counts the points left out in `dropped`; `error` says why the points could not be used.
+/// Counts the points left out in `dropped`; `error` says why the points could not be used;
+/// `crossing` gets the patch's crossings with the mesh triangles `nearby` and itself.
 Patch buildPatch(Patch patch, const std::vector<PointIndex>& loop, const std::vector<PointIndex>& meshTriangles,
-                 bool collapse, std::size_t& dropped, std::string& error) {
+                 const std::vector<std::array<Eigen::Vector3d, 3>>& nearby, bool collapse, std::size_t& dropped,
+                 std::string& error, Crossings& crossing) {
     const int loopSize = patch.loopSize;
     // New points the graph does not join to the rim have no place in the disk.
     if (int(patch.position.size()) > loopSize) {
@@ -740,6 +838,7 @@ Patch buildPatch(Patch patch, const std::vector<PointIndex>& loop, const std::ve
         relaxPass(patch);
     }
     flipToDelaunay(patch);
+    crossing = untangle(patch, nearby);
     if (!collapse) return patch;
     // Rounds of `pass` (collapses or Steiner points) while it changes the patch, each followed
     // by flips and relaxation.
@@ -760,41 +859,8 @@ Patch buildPatch(Patch patch, const std::vector<PointIndex>& loop, const std::ve
         if (smallestAngle(refined) > smallestAngle(patch)) patch = std::move(refined);
     }
     dropped += dropUnused(patch);
+    crossing = crossings(patch, nearby);
     return patch;
-}
-
-/// The patch's triangles that cross a mesh triangle near the hole or another triangle of the
-/// patch: how many, and their new points (nodes after the loop).
-struct Crossings {
-    std::size_t triangles = 0;
-    std::vector<int> nodes;
-};
-Crossings crossings(const Patch& patch, const std::vector<std::array<Eigen::Vector3d, 3>>& nearby) {
-    const std::size_t m = nearby.size();
-    RowMatrixX3d positions(Eigen::Index(3 * m + patch.position.size()), 3);
-    std::vector<PointIndex> triangles;
-    for (std::size_t t = 0; t < m; ++t)
-        for (int c = 0; c < 3; ++c) {
-            positions.row(Eigen::Index(3 * t + std::size_t(c))) = nearby[t][std::size_t(c)].transpose();
-            triangles.push_back(PointIndex(3 * t + std::size_t(c)));
-        }
-    for (std::size_t i = 0; i < patch.position.size(); ++i)
-        positions.row(Eigen::Index(3 * m + i)) = patch.position[i].transpose();
-    std::vector<int> patchTriangles;
-    for (std::size_t t = 0; t < patch.mesh.tris.size(); ++t)
-        if (patch.mesh.alive[t]) {
-            patchTriangles.push_back(int(t));
-            for (int v : patch.mesh.tris[t]) triangles.push_back(PointIndex(3 * m) + v);
-        }
-    const std::vector<uint8_t> crossing = crossingTriangles(positions, triangles, m, triangles.size() / 3);
-    Crossings found;
-    for (std::size_t k = 0; k < crossing.size(); ++k)
-        if (crossing[k]) {
-            ++found.triangles;
-            for (int v : patch.mesh.tris[std::size_t(patchTriangles[k])])
-                if (v >= patch.loopSize && patch.source[std::size_t(v - patch.loopSize)] >= 0) found.nodes.push_back(v);
-        }
-    return found;
 }
 
 }  // namespace
@@ -882,8 +948,9 @@ StitchedPatch stitchPatch(const RowMatrixX3f& vertices, const std::vector<PointI
             start.position.resize(kept), start.normal.resize(kept), start.source.resize(kept - std::size_t(loopSize));
             Stitched out;
             std::size_t dropped = 0;
-            out.patch = buildPatch(std::move(start), loop, meshTriangles, collapse, dropped, out.error);
-            const Crossings crossing = crossings(out.patch, nearby);
+            Crossings crossing;
+            out.patch =
+                buildPatch(std::move(start), loop, meshTriangles, nearby, collapse, dropped, out.error, crossing);
             out.crossing = crossing.triangles;
             out.dropped = filtered + dropped + excludedCount;
             // The attempt with the fewest crossing triangles is kept (the first of equals: it
