@@ -216,6 +216,30 @@ def test_detect_mesh_holes_then_fill_the_chosen_one(cut_torus):
         mend.fill_mesh_holes(positions, faces, detection=mend.detect_holes(positions))
 
 
+def benchmark_cut(name, radius, count, seed):
+    """The mesh benchmark's cut of one of its models (holes cut as faces); skips when the
+    model's file is not installed."""
+    sys.path.insert(0, str(REPO / "bench"))
+    pytest.importorskip("scipy")
+    from mendbench import holes, mesh as bench_mesh, meshcut  # noqa: PLC0415
+
+    try:
+        model = bench_mesh.load(name)
+    except OSError as exc:
+        pytest.skip(f"the benchmark's {name} is not installed: {exc}")
+    return meshcut.make_mesh_cut(model, radius, count, seed, holes.edge_graph(model.vertices, model.faces))
+
+
+def crossing_patch_faces(mc, result):
+    """The filled mesh's faces and the new ones among them that cross another face (the
+    benchmark's own test, independent of the library's)."""
+    from mendbench import meshmetrics  # noqa: PLC0415
+
+    faces = np.concatenate([np.asarray(mc.faces, np.int64), np.asarray(result.faces, np.int64).reshape(-1, 3)])
+    new = np.arange(len(mc.faces), len(faces))
+    return faces, new[meshmetrics.crossing_faces(np.asarray(result.positions), faces, new)]
+
+
 def test_a_cut_hole_along_a_non_manifold_seam_is_closed():
     # The glmark2 horse has 24 edges of three faces. Its r = 0.1 holes of seed 1 (three holes,
     # the mesh benchmark's case) put one rim along three of them: the rim's 41 boundary edges
@@ -223,14 +247,7 @@ def test_a_cut_hole_along_a_non_manifold_seam_is_closed():
     # patch faces on the seam's middle edges pass through the input face that spans the seam's
     # ends (the defect itself: a pocket of faces on three sides of the seam); no other patch
     # face crosses the mesh.
-    sys.path.insert(0, str(REPO / "bench"))
-    pytest.importorskip("scipy")
-    from mendbench import holes, mesh as bench_mesh, meshcut, meshmetrics  # noqa: PLC0415
-
-    if not Path(bench_mesh.GLMARK2_MODELS, "horse.3ds").exists():
-        pytest.skip("glmark2-data's horse is not installed")
-    model = bench_mesh.load("horse")
-    mc = meshcut.make_mesh_cut(model, 0.1, 3, 1, holes.edge_graph(model.vertices, model.faces))
+    mc = benchmark_cut("horse", 0.1, 3, 1)
     assert [len(loops) for loops in mc.hole_loops] == [1, 1, 0]  # the third rim is no closed loop of edges
     # the benchmark still gives that rim's edges their hole (41 edges, 42 vertices)
     assert [len(v) for v in mc.hole_vertices(3)] == [43, 12, 42]
@@ -241,9 +258,7 @@ def test_a_cut_hole_along_a_non_manifold_seam_is_closed():
     assert result.output_mesh["boundary_edges"] == 0
     assert [s["open_edges"] for s in result.stitched] == [0, 0, 0]
     assert sorted(s["crossing"] for s in result.stitched) == [0, 0, 2]
-    faces = np.concatenate([np.asarray(mc.faces, np.int64), np.asarray(result.faces, np.int64).reshape(-1, 3)])
-    new = np.arange(len(mc.faces), len(faces))
-    crossing = new[meshmetrics.crossing_faces(np.asarray(result.positions), faces, new)]
+    faces, crossing = crossing_patch_faces(mc, result)
     assert len(crossing) == 2
     # both stand on the seam: two of their corners are vertices of the input's non-manifold edges
     uses = Counter(tuple(sorted((int(a), int(b)))) for f in np.asarray(mc.faces)
@@ -259,19 +274,10 @@ def test_a_chord_over_the_rim_at_a_reflex_corner_is_flipped_into_the_hole():
     # of crossing triangles got rid of it (3 crossing triangles in the second hole's patch).
     # Flipping the chord to the new vertex across it brings the pair into the hole: no patch
     # face crosses the mesh, and the triangles stay well shaped (smallest angle 19.1 degrees).
-    sys.path.insert(0, str(REPO / "bench"))
-    pytest.importorskip("scipy")
-    from mendbench import holes, mesh as bench_mesh, meshcut, meshmetrics  # noqa: PLC0415
-
-    if not Path(bench_mesh.CORPUS, "decimated-knight.obj").exists():
-        pytest.skip("the corpus's knight is not installed")
-    model = bench_mesh.load("decimated-knight")
-    mc = meshcut.make_mesh_cut(model, 0.05, 3, 3, holes.edge_graph(model.vertices, model.faces))
+    mc = benchmark_cut("decimated-knight", 0.05, 3, 3)
     result = mend.fill_mesh_holes(mc.positions, mc.faces, detail=True)
     assert len(result.stitched) == 3
     assert [s["crossing"] for s in result.stitched] == [0, 0, 0]
     assert [s["open_edges"] for s in result.stitched] == [0, 0, 0]
     assert min(s["min_angle"] for s in result.stitched) >= 15.0
-    faces = np.concatenate([np.asarray(mc.faces, np.int64), np.asarray(result.faces, np.int64).reshape(-1, 3)])
-    new = np.arange(len(mc.faces), len(faces))
-    assert not meshmetrics.crossing_faces(np.asarray(result.positions), faces, new).any()
+    assert len(crossing_patch_faces(mc, result)[1]) == 0
