@@ -772,7 +772,9 @@ Crossings untangle(Patch& patch, const std::vector<std::array<Eigen::Vector3d, 3
                 const int a = v[std::size_t(e)], b = v[std::size_t((e + 1) % 3)];
                 if (!patch.canFlip(a, b)) continue;
                 ++trials;
-                const int before = crossingCount(patch, nearby, {patch.mesh.across(b, a), patch.mesh.across(a, b)});
+                // The old pair's crossings are known: `found` is of the patch as it stands.
+                const int before = int(std::count(found.which.begin(), found.which.end(), patch.mesh.across(b, a)) +
+                                       std::count(found.which.begin(), found.which.end(), patch.mesh.across(a, b)));
                 Patch trial = patch;
                 trial.mesh.flip(a, b);
                 const int made = int(trial.mesh.tris.size());  // flip appends the new pair
