@@ -73,6 +73,22 @@ TEST_P(HoleSeeds, TwoHolesCloseTogetherAndOneNextToTheBorder) {
     expectHoles(result, cloud, cuts, 1, [](const Eigen::Vector3d& p) { return rectangleBorderDistance(p, 80, 60); });
 }
 
+TEST_P(HoleSeeds, TwoHolesEitherSideOfAThreeSpacingStrip) {
+    // Rims 3 spacings apart: the second rim's candidates lie within the 2 spacings around the
+    // first loop that leave the band with it, but face the other way, so they stay (when they
+    // left, the second hole was lost on 3 of these 6 samplings).
+    const Surface surface = plane(80, 60, 1.0, 1.0, seed(11));
+    const Eigen::Vector3d up(0, 0, 1);
+    const std::vector<HoleCut> cuts = {
+        makeCut({30, 30, 0}, up, round(7.0), 7.0),
+        makeCut({47, 30, 0}, up, round(7.0), 7.0),
+    };
+    const PointCloud cloud = cutCloud(surface, cuts, 0.0, seed(12));
+    const DetectionResult result = detectHoles(cloud);
+    printLoops("strip", result);
+    expectHoles(result, cloud, cuts, 1, [](const Eigen::Vector3d& p) { return rectangleBorderDistance(p, 80, 60); });
+}
+
 TEST_P(HoleSeeds, NonUniformDensityWithNoise) {
     // Spacing from 0.7 to 1.6 across the plane, 1% spacing noise along the normal.
     const Surface surface = plane(120, 60, 0.7, 1.6, seed(9));

@@ -31,7 +31,8 @@ constexpr int kRimPasses = 3;
 // that the shortest path has to go around the loop: more than the band's width plus one link.
 constexpr double kGateRadius = 6.0;
 // After a loop is taken, candidates within this many spacings of it leave the band (its inner
-// rows), so that a band holding two loops yields both and a loop is found once.
+// rows), so that a band holding two loops yields both and a loop is found once. Candidates
+// facing the other way stay: the rim of another hole across a strip of surface this narrow.
 constexpr double kPeelRadius = 2.0;
 // Seeds tried per band that fail to close before the rest of the band is given up: every seed
 // (a failed one only claims its own surroundings), so that a band whose first seeds trace loops
@@ -103,6 +104,10 @@ class BandPeeler {
 
   private:
     bool strong(int32_t c) const { return static_cast<std::size_t>(c) < graph_.strongCount; }
+
+    /// Whether two candidates' inward directions point apart: the rims of two holes either side
+    /// of a narrow strip of surface, not two rows of one rim's band.
+    bool facesAway(int32_t a, int32_t b) const { return graph_.inward.row(a).dot(graph_.inward.row(b)) < 0.0f; }
 
     int32_t bestSeed(const std::vector<int32_t>& band) const {
         int32_t best = -1;
@@ -329,12 +334,12 @@ class BandPeeler {
         }
         spacing /= static_cast<double>(loop.size());
         if (perimeter < options_.minPerimeter * spacing) return false;
-        // A loop that mostly runs beside one found before (an inner row of its band) is the
-        // same boundary again.
+        // A loop that mostly runs beside one found before, facing the same way (an inner row of
+        // its band), is the same boundary again.
         std::size_t shadowed = 0;
         for (int32_t a : loop) {
             for (int64_t e = graph_.offsets[a]; e < graph_.offsets[a + 1]; ++e) {
-                if (claimedBy_[graph_.targets[e]] >= 0) {
+                if (claimedBy_[graph_.targets[e]] >= 0 && !facesAway(a, graph_.targets[e])) {
                     ++shadowed;
                     break;
                 }
@@ -343,8 +348,8 @@ class BandPeeler {
         return 2 * shadowed < loop.size();
     }
 
-    /// Removes the loop's candidates and those within kPeelRadius spacings of them from the band; returns
-    /// how many of them were strong.
+    /// Removes from the band the loop's candidates and those within kPeelRadius spacings of them
+    /// that face the same way (not facesAway); returns how many of them were strong.
     std::size_t claimAround(const std::vector<int32_t>& loop, int32_t loopId) {
         std::size_t removed = 0;
         auto claim = [&](int32_t c) {
@@ -357,7 +362,7 @@ class BandPeeler {
             const double peel = kPeelRadius * graph_.spacing[a];
             claim(a);
             for (int64_t e = graph_.offsets[a]; e < graph_.offsets[a + 1]; ++e)
-                if (graph_.length[e] <= peel) claim(graph_.targets[e]);
+                if (graph_.length[e] <= peel && !facesAway(a, graph_.targets[e])) claim(graph_.targets[e]);
         }
         return removed;
     }

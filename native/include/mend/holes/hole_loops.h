@@ -74,7 +74,9 @@ struct LoopOptions {
 /// point more than 0.4 spacings behind the chord of its two neighbours (at most 3.2 spacings
 /// apart) is dropped (a dent of the sampling, not a feature of the rim). A band that does not go around (an open chain)
 /// has no such path. Loops with too few points, too short, or mostly running beside a loop already found are dropped;
-/// the candidates within 2 spacings of each loop (and of each failed seed) leave the band before the next seed. Loops
+/// the candidates within 2 spacings of each loop (and of each failed seed) leave the band before the next seed, but
+/// for those whose inward direction points against the loop point's (the rim of another hole across a strip of
+/// surface under 2 spacings wide: it stays, and running beside it does not count). Loops
 /// are returned in a deterministic order (by perimeter, largest first), ids 0, 1, ...
 /// @param[in] tree kd-tree over the cloud
 /// @param[in] normals unit normals, one per tree point (they orient the gate)
