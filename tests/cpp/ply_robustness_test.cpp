@@ -187,11 +187,16 @@ double secondsToParse(std::size_t properties) {
 }
 
 TEST(PlyRobustness, HeaderWorkIsLinearInItsLength) {
-    // 8x the lines: a linear parser takes ~8x the time, a quadratic one ~64x. The smaller run
-    // is repeated to warm up allocations; a generous 24x leaves room for a busy machine.
-    secondsToParse(5000);
-    const double small = std::max(secondsToParse(5000), 1e-3);
-    const double large = secondsToParse(40000);
+    // 8x the lines: a linear parser takes ~8x the time, a quadratic one ~64x. Each size's time
+    // is the best of three runs (the first also warms up allocations), so that a busy machine's
+    // pauses do not count; a generous 24x leaves room for the rest.
+    auto best = [](int properties) {
+        double fastest = secondsToParse(properties);
+        for (int run = 0; run < 2; ++run) fastest = std::min(fastest, secondsToParse(properties));
+        return fastest;
+    };
+    const double small = std::max(best(5000), 1e-3);
+    const double large = best(40000);
     EXPECT_LT(large, 24.0 * small) << "5000 properties: " << small << " s, 40000: " << large << " s";
 }
 
