@@ -58,35 +58,29 @@ TEST_P(HoleSeeds, PlaneRoundElongatedStarHoles) {
     expectHoles(result, cloud, cuts, 1, [](const Eigen::Vector3d& p) { return rectangleBorderDistance(p, 100, 80); });
 }
 
-TEST_P(HoleSeeds, TwoHolesCloseTogetherAndOneNextToTheBorder) {
-    const Surface surface = plane(80, 60, 1.0, 1.0, seed(7));
-    const Eigen::Vector3d up(0, 0, 1);
-    // Rims 4 spacings apart; the third hole's rim 4 spacings from the border.
-    const std::vector<HoleCut> cuts = {
-        makeCut({30, 30, 0}, up, round(7.0), 7.0),
-        makeCut({48, 30, 0}, up, round(7.0), 7.0),
-        makeCut({70, 30, 0}, up, round(6.0), 6.0),
-    };
-    const PointCloud cloud = cutCloud(surface, cuts, 0.0, seed(8));
+/// Round holes (centre x, radius) along the middle of an 80 x 60 blue-noise plane: each found
+/// once as a hole running along its rim, the plane's edge its one border.
+void expectRoundHolesAcrossAPlane(const std::vector<std::pair<double, double>>& holes, unsigned surfaceSeed,
+                                  unsigned cutSeed, const char* name) {
+    const Surface surface = plane(80, 60, 1.0, 1.0, surfaceSeed);
+    std::vector<HoleCut> cuts;
+    for (const auto& [x, r] : holes) cuts.push_back(makeCut({x, 30, 0}, Eigen::Vector3d(0, 0, 1), round(r), r));
+    const PointCloud cloud = cutCloud(surface, cuts, 0.0, cutSeed);
     const DetectionResult result = detectHoles(cloud);
-    printLoops("close holes", result);
+    printLoops(name, result);
     expectHoles(result, cloud, cuts, 1, [](const Eigen::Vector3d& p) { return rectangleBorderDistance(p, 80, 60); });
+}
+
+TEST_P(HoleSeeds, TwoHolesCloseTogetherAndOneNextToTheBorder) {
+    // Rims 4 spacings apart; the third hole's rim 4 spacings from the border.
+    expectRoundHolesAcrossAPlane({{30, 7.0}, {48, 7.0}, {70, 6.0}}, seed(7), seed(8), "close holes");
 }
 
 TEST_P(HoleSeeds, TwoHolesEitherSideOfAThreeSpacingStrip) {
     // Rims 3 spacings apart: the second rim's candidates lie within the 2 spacings around the
     // first loop that leave the band with it, but face the other way, so they stay (when they
     // left, the second hole was lost on 3 of these 6 samplings).
-    const Surface surface = plane(80, 60, 1.0, 1.0, seed(11));
-    const Eigen::Vector3d up(0, 0, 1);
-    const std::vector<HoleCut> cuts = {
-        makeCut({30, 30, 0}, up, round(7.0), 7.0),
-        makeCut({47, 30, 0}, up, round(7.0), 7.0),
-    };
-    const PointCloud cloud = cutCloud(surface, cuts, 0.0, seed(12));
-    const DetectionResult result = detectHoles(cloud);
-    printLoops("strip", result);
-    expectHoles(result, cloud, cuts, 1, [](const Eigen::Vector3d& p) { return rectangleBorderDistance(p, 80, 60); });
+    expectRoundHolesAcrossAPlane({{30, 7.0}, {47, 7.0}}, seed(11), seed(12), "strip");
 }
 
 TEST_P(HoleSeeds, NonUniformDensityWithNoise) {
