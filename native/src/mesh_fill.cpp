@@ -11,7 +11,6 @@
 #include <Eigen/Geometry>
 
 #include <algorithm>
-#include <array>
 #include <cstring>
 #include <numeric>
 #include <unordered_map>
@@ -178,8 +177,6 @@ MeshFillResult fillMeshHoles(const PointCloud& vertices, const std::vector<Point
         TimedStage stage(meshTimings, interrupter, "stitch");
         const RowMatrixX3f inputPositions = cloud.positions.topRows(Eigen::Index(n));
         std::vector<RowMatrixX3f> holePoints, holeNormals;
-        // The triangles stitched so far (corner positions): a later patch may not cross them.
-        std::vector<std::array<Eigen::Vector3d, 3>> stitched;
         for (const FilledHole& hole : fill.holes) {
             throwIfInterrupted(interrupter);
             std::vector<PointIndex> own;
@@ -193,18 +190,7 @@ MeshFillResult fillMeshHoles(const PointCloud& vertices, const std::vector<Point
             }
             const HoleLoop& loop = found.detection.loops[std::size_t(hole.loop.id)];
             StitchedPatch patch =
-                stitchPatch(inputPositions, found.boundary.triangles, loop.points, points, pointNormals, stitched);
-            for (std::size_t t = 0; t + 2 < patch.triangles.size(); t += 3) {
-                std::array<Eigen::Vector3d, 3> corners;
-                for (int c = 0; c < 3; ++c) {
-                    const PointIndex v = patch.triangles[t + std::size_t(c)];
-                    const Eigen::RowVector3f p = v < PointIndex(n)
-                                                     ? Eigen::RowVector3f(inputPositions.row(v))
-                                                     : Eigen::RowVector3f(patch.points.row(v - PointIndex(n)));
-                    corners[std::size_t(c)] = p.cast<double>().transpose();
-                }
-                stitched.push_back(corners);
-            }
+                stitchPatch(inputPositions, found.boundary.triangles, loop.points, points, pointNormals);
             StitchedHole stats;
             stats.id = hole.loop.id;
             stats.vertices = std::size_t(patch.points.rows());

@@ -267,46 +267,6 @@ def test_a_cut_hole_along_a_non_manifold_seam_is_closed():
     assert all(sum(int(v) in seam for v in faces[f]) == 2 for f in crossing)
 
 
-def test_a_patch_does_not_cross_the_patches_stitched_before_it():
-    # The cat with three r = 0.1 holes (seed 1, the mesh benchmark's case), filled with detail.
-    # Its own openings are filled too: the 226-edge one next to a cut hole, and two pairs of
-    # small ones facing each other across thin parts. Each patch was stitched against the
-    # input's triangles only, so a cut hole's patch crossed the opening's (3 faces each way) and
-    # the caps of one pair crossed each other (48 faces each way), the other pair's 37. A patch
-    # is now stitched against the patches before it too: the cut holes' patches cross nothing,
-    # the first pair's caps are apart, and the second pair's cross on 16 faces each way, where
-    # the later cap's loop-only triangles pass through the earlier cap.
-    mc = benchmark_cut("cat", 0.1, 3, 1)
-    detection = mend.detect_mesh_holes(mc.positions, mc.faces)
-    result = mend.fill_mesh_holes(mc.positions, mc.faces, detection=detection, detail=True)
-    faces, crossing = crossing_patch_faces(mc, result)
-    from mendbench import meshmetrics  # noqa: PLC0415
-
-    n_in = len(mc.faces)
-    loop_of = np.asarray(result.hole_id)[faces[n_in:]].max(axis=1)  # each new face's loop
-    cut_vertices = [set(np.concatenate(loops).tolist()) for loops in mc.hole_loops]
-    cut_loops = {lp.id for lp in detection.loops
-                 if any(len(set(np.asarray(lp.points).tolist()) & cut) * 2 > len(lp.points) for cut in cut_vertices)}
-    assert len(cut_loops) == 3
-    assert not any(loop_of[f - n_in] in cut_loops for f in crossing)
-    # the faces crossing a face of another loop's patch, per pair of loops
-    positions = np.asarray(result.positions, np.float64)
-    tri = positions[faces]
-    low, high = tri.min(axis=1), tri.max(axis=1)
-    pairs = {}
-    for f in crossing:
-        near = np.flatnonzero((low <= high[f]).all(axis=1) & (low[f] <= high).all(axis=1))
-        near = near[(near >= n_in) & (loop_of[np.maximum(near - n_in, 0)] != loop_of[f - n_in])]
-        shared = (faces[near][:, :, None] == faces[f][None, None, :]).any(axis=2).sum(axis=1)
-        near = near[shared < 2]
-        hit = near[meshmetrics.triangles_intersect(np.repeat(tri[f][None], len(near), 0), tri[near])]
-        for g in hit:
-            key = tuple(sorted((int(loop_of[f - n_in]), int(loop_of[g - n_in]))))
-            pairs.setdefault(key, set()).add(int(f))
-    assert len(pairs) == 1, pairs
-    assert sum(len(v) for v in pairs.values()) <= 40
-
-
 def test_a_chord_over_the_rim_at_a_reflex_corner_is_flipped_into_the_hole():
     # The 502-vertex knight with three r = 0.05 holes (seed 3, the mesh benchmark's case), filled
     # with detail: a patch triangle on the chord between two loop vertices either side of a

@@ -869,8 +869,7 @@ Patch buildPatch(Patch patch, const std::vector<PointIndex>& loop, const std::ve
 
 StitchedPatch stitchPatch(const RowMatrixX3f& vertices, const std::vector<PointIndex>& meshTriangles,
                           const std::vector<PointIndex>& loop, const RowMatrixX3f& newPoints,
-                          const RowMatrixX3f& newNormals,
-                          const std::vector<std::array<Eigen::Vector3d, 3>>& stitchedBefore) {
+                          const RowMatrixX3f& newNormals) {
     StitchedPatch result;
     const int loopSize = int(loop.size());
     if (loopSize < 3) throw InputError("stitch: a loop needs at least 3 vertices");
@@ -878,8 +877,8 @@ StitchedPatch stitchPatch(const RowMatrixX3f& vertices, const std::vector<PointI
     patch.loopSize = loopSize;
     for (PointIndex v : loop) patch.position.push_back(vertices.row(v).cast<double>().transpose());
     patch.normal.assign(std::size_t(loopSize), Eigen::Vector3d::Zero());
-    // The mesh's triangles near the hole, and those of the patches stitched before: within the
-    // loop's bounding ball, grown by its longest edge.
+    // The mesh's triangles near the hole: within the loop's bounding ball, grown by its longest
+    // edge.
     std::vector<std::array<Eigen::Vector3d, 3>> nearby;
     {
         Eigen::Vector3d centre = Eigen::Vector3d::Zero();
@@ -901,14 +900,6 @@ StitchedPatch stitchPatch(const RowMatrixX3f& vertices, const std::vector<PointI
             }
             for (int c = 0; c < 3; ++c)
                 longest = std::max(longest, (corners[std::size_t(c)] - corners[std::size_t((c + 1) % 3)]).norm());
-            if (nearest <= reach + longest) nearby.push_back(corners);
-        }
-        for (const std::array<Eigen::Vector3d, 3>& corners : stitchedBefore) {
-            double nearest = std::numeric_limits<double>::infinity(), longest = 0;
-            for (int c = 0; c < 3; ++c) {
-                nearest = std::min(nearest, (corners[std::size_t(c)] - centre).norm());
-                longest = std::max(longest, (corners[std::size_t(c)] - corners[std::size_t((c + 1) % 3)]).norm());
-            }
             if (nearest <= reach + longest) nearby.push_back(corners);
         }
     }

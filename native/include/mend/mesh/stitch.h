@@ -5,7 +5,6 @@
 #include "mend/mesh/mesh_checks.h"
 #include "mend/types.h"
 
-#include <array>
 #include <string>
 #include <vector>
 
@@ -67,11 +66,8 @@ struct StitchedPatch {
 /// @param[in] loop the hole's loop, directed as the mesh runs along it (meshBoundary)
 /// @param[in] newPoints the hole's new points (smooth patch with detail)
 /// @param[in] newNormals their unit normals
-/// @param[in] stitchedBefore the corners of the triangles of the mesh's patches stitched before
-///     this one: like the mesh's own, the patch may not cross them nor put a point over them
 StitchedPatch stitchPatch(const RowMatrixX3f& vertices, const std::vector<PointIndex>& meshTriangles,
                           const std::vector<PointIndex>& loop, const RowMatrixX3f& newPoints,
-                          const RowMatrixX3f& newNormals,
-                          const std::vector<std::array<Eigen::Vector3d, 3>>& stitchedBefore = {});
+                          const RowMatrixX3f& newNormals);
 
 }  // namespace mend
