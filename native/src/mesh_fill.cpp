@@ -147,6 +147,55 @@ MeshDetection detectMeshHoles(const PointCloud& vertices, const std::vector<Poin
     return result;
 }
 
+namespace {
+
+/// Per patch, how many of its triangles cross a triangle of the mesh or of any patch (its own
+/// included): the patches' new vertices follow the mesh's rows, patch after patch.
+std::vector<std::size_t> patchCrossings(const RowMatrixX3f& vertices, const std::vector<PointIndex>& meshTriangles,
+                                        const std::vector<StitchedPatch>& patches) {
+    const PointIndex n = PointIndex(vertices.rows());
+    Eigen::Index total = vertices.rows();
+    for (const StitchedPatch& patch : patches) total += patch.points.rows();
+    RowMatrixX3d positions(total, 3);
+    positions.topRows(vertices.rows()) = vertices.cast<double>();
+    std::vector<PointIndex> all = meshTriangles;
+    std::vector<std::size_t> first;
+    Eigen::Index at = vertices.rows();
+    for (const StitchedPatch& patch : patches) {
+        positions.middleRows(at, patch.points.rows()) = patch.points.cast<double>();
+        first.push_back(all.size() / 3);
+        for (PointIndex v : patch.triangles) all.push_back(v >= n ? v + PointIndex(at) - n : v);
+        at += patch.points.rows();
+    }
+    const std::size_t firstNew = meshTriangles.size() / 3;
+    const std::vector<uint8_t> crossing = crossingTriangles(positions, all, firstNew, all.size() / 3);
+    std::vector<std::size_t> count(patches.size(), 0);
+    for (std::size_t h = 0; h < patches.size(); ++h) {
+        const std::size_t last = h + 1 < patches.size() ? first[h + 1] : all.size() / 3;
+        for (std::size_t t = first[h]; t < last; ++t) count[h] += crossing[t - firstNew];
+    }
+    return count;
+}
+
+/// The triangles of every patch but `skip`, 3 rows of corners each (stitchPatch's obstacles).
+RowMatrixX3d otherPatchCorners(const RowMatrixX3f& vertices, const std::vector<StitchedPatch>& patches,
+                               std::size_t skip) {
+    const PointIndex n = PointIndex(vertices.rows());
+    std::size_t count = 0;
+    for (std::size_t h = 0; h < patches.size(); ++h)
+        if (h != skip) count += patches[h].triangles.size();
+    RowMatrixX3d corners(Eigen::Index(count), 3);
+    Eigen::Index at = 0;
+    for (std::size_t h = 0; h < patches.size(); ++h) {
+        if (h == skip) continue;
+        for (PointIndex v : patches[h].triangles)
+            corners.row(at++) = (v >= n ? patches[h].points.row(v - n) : vertices.row(v)).cast<double>();
+    }
+    return corners;
+}
+
+}  // namespace
+
 MeshFillResult fillMeshHoles(const PointCloud& vertices, const std::vector<PointIndex>& triangles,
                              const FillOptions& options, Interrupter* interrupter, const DetectionResult* given) {
     MeshDetection found;
@@ -176,21 +225,44 @@ MeshFillResult fillMeshHoles(const PointCloud& vertices, const std::vector<Point
     {
         TimedStage stage(meshTimings, interrupter, "stitch");
         const RowMatrixX3f inputPositions = cloud.positions.topRows(Eigen::Index(n));
-        std::vector<RowMatrixX3f> holePoints, holeNormals;
-        for (const FilledHole& hole : fill.holes) {
+        // Per hole: its new points (fill rows) and their stitch.
+        std::vector<std::vector<PointIndex>> own(fill.holes.size());
+        std::vector<RowMatrixX3f> holePoints(fill.holes.size()), holeNormals(fill.holes.size());
+        std::vector<StitchedPatch> patches(fill.holes.size());
+        auto stitchHole = [&](std::size_t h, const RowMatrixX3d& obstacles) {
+            const HoleLoop& loop = found.detection.loops[std::size_t(fill.holes[h].loop.id)];
+            return stitchPatch(inputPositions, found.boundary.triangles, loop.points, holePoints[h], holeNormals[h],
+                               obstacles);
+        };
+        for (std::size_t h = 0; h < fill.holes.size(); ++h) {
             throwIfInterrupted(interrupter);
-            std::vector<PointIndex> own;
             for (std::size_t r = n; r < cloud.size(); ++r)
-                if (holeIds[r] == hole.loop.id && (!filledColumn || filledColumn->get(r) != 0))
-                    own.push_back(PointIndex(r));
-            RowMatrixX3f points(Eigen::Index(own.size()), 3), pointNormals(Eigen::Index(own.size()), 3);
-            for (std::size_t j = 0; j < own.size(); ++j) {
-                points.row(Eigen::Index(j)) = cloud.positions.row(own[j]);
-                pointNormals.row(Eigen::Index(j)) = cloud.normals.row(own[j]);
+                if (holeIds[r] == fill.holes[h].loop.id && (!filledColumn || filledColumn->get(r) != 0))
+                    own[h].push_back(PointIndex(r));
+            holePoints[h].resize(Eigen::Index(own[h].size()), 3), holeNormals[h].resize(Eigen::Index(own[h].size()), 3);
+            for (std::size_t j = 0; j < own[h].size(); ++j) {
+                holePoints[h].row(Eigen::Index(j)) = cloud.positions.row(own[h][j]);
+                holeNormals[h].row(Eigen::Index(j)) = cloud.normals.row(own[h][j]);
             }
-            const HoleLoop& loop = found.detection.loops[std::size_t(hole.loop.id)];
-            StitchedPatch patch =
-                stitchPatch(inputPositions, found.boundary.triangles, loop.points, points, pointNormals);
+            patches[h] = stitchHole(h, RowMatrixX3d());
+        }
+        // Patches crossing one another (two holes side by side, whose patches each avoid only
+        // the mesh): each patch that crosses another is stitched again with the other patches'
+        // triangles as obstacles, and the new stitch kept when it crosses less.
+        if (patches.size() > 1) {
+            std::vector<std::size_t> crossing = patchCrossings(inputPositions, found.boundary.triangles, patches);
+            for (std::size_t h = 0; h < patches.size(); ++h) {
+                throwIfInterrupted(interrupter);
+                if (crossing[h] <= patches[h].crossing) continue;  // none, or with the mesh only
+                StitchedPatch again = stitchHole(h, otherPatchCorners(inputPositions, patches, h));
+                if (again.crossing >= crossing[h]) continue;
+                patches[h] = std::move(again);
+                crossing = patchCrossings(inputPositions, found.boundary.triangles, patches);
+            }
+        }
+        for (std::size_t h = 0; h < patches.size(); ++h) {
+            const FilledHole& hole = fill.holes[h];
+            StitchedPatch& patch = patches[h];
             StitchedHole stats;
             stats.id = hole.loop.id;
             stats.vertices = std::size_t(patch.points.rows());
@@ -205,6 +277,7 @@ MeshFillResult fillMeshHoles(const PointCloud& vertices, const std::vector<Point
             for (PointIndex v : patch.triangles) result.triangles.push_back(v >= PointIndex(n) ? v + shift : v);
             holeTriangles.push_back({firstTriangle, result.triangles.size() / 3});
             // Face properties for the new triangles: the input triangle on the loop's first edge.
+            const HoleLoop& loop = found.detection.loops[std::size_t(hole.loop.id)];
             std::size_t beside = 0;
             for (std::size_t t = 0; t < found.boundary.triangles.size() / 3; ++t) {
                 const PointIndex* f = &found.boundary.triangles[3 * t];
@@ -215,19 +288,17 @@ MeshFillResult fillMeshHoles(const PointCloud& vertices, const std::vector<Point
             }
             result.triangleSource.insert(result.triangleSource.end(), patch.triangles.size() / 3, beside);
             for (std::size_t j = 0; j < patch.source.size(); ++j) {
-                rows.push_back(patch.source[j] >= 0 ? own[std::size_t(patch.source[j])] : patch.beside[j]);
+                rows.push_back(patch.source[j] >= 0 ? own[h][std::size_t(patch.source[j])] : patch.beside[j]);
                 rowHole.push_back(hole.loop.id);
             }
-            holePoints.push_back(std::move(patch.points));
-            holeNormals.push_back(std::move(patch.normals));
         }
         positions.resize(Eigen::Index(rows.size()), 3);
         normals.resize(Eigen::Index(rows.size()), 3);
         Eigen::Index at = 0;
-        for (std::size_t h = 0; h < holePoints.size(); ++h) {
-            positions.middleRows(at, holePoints[h].rows()) = holePoints[h];
-            normals.middleRows(at, holePoints[h].rows()) = holeNormals[h];
-            at += holePoints[h].rows();
+        for (const StitchedPatch& patch : patches) {
+            positions.middleRows(at, patch.points.rows()) = patch.points;
+            normals.middleRows(at, patch.points.rows()) = patch.normals;
+            at += patch.points.rows();
         }
     }
 

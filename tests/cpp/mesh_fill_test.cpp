@@ -226,9 +226,16 @@ TEST(MeshChecks, CrossingTrianglesOfEverySizeAndFarFromTheOrigin) {
     EXPECT_EQ(crossing, (std::vector<uint8_t>{1, 1, 0, 0, 0}));
 }
 
-TEST(Stitch, PlanarHoleWithJitteredPoints) {
-    // A square grid with the faces within 4 of the centre removed; new points on a jittered
-    // grid inside the hole.
+/// A square grid (z = 0, spacing 1) with the faces within 4 of (10, 10) removed, and new points
+/// on a jittered grid inside the hole, normals +z.
+struct PlanarHole {
+    TestMesh mesh;
+    MeshBoundary boundary;
+    std::vector<PointIndex> loop;
+    RowMatrixX3f points, normals;
+};
+PlanarHole planarHole() {
+    PlanarHole hole;
     TestMesh grid;
     const int side = 21;
     grid.positions.resize(side * side, 3);
@@ -239,21 +246,28 @@ TEST(Stitch, PlanarHoleWithJitteredPoints) {
             const PointIndex a = y * side + x, b = a + 1, c = a + side + 1, d = a + side;
             grid.triangles.insert(grid.triangles.end(), {a, b, c, a, c, d});
         }
-    const TestMesh mesh = cutHoles(grid, {{10, 10, 0}}, 4.0f);
-    const MeshBoundary boundary = meshBoundary(mesh.positions, mesh.triangles);
-    ASSERT_EQ(boundary.loops.size(), 2u);  // the hole and the grid's border
-    const std::vector<PointIndex>& loop =
-        boundary.loops[0].size() < boundary.loops[1].size() ? boundary.loops[0] : boundary.loops[1];
+    hole.mesh = cutHoles(grid, {{10, 10, 0}}, 4.0f);
+    hole.boundary = meshBoundary(hole.mesh.positions, hole.mesh.triangles);
+    EXPECT_EQ(hole.boundary.loops.size(), 2u);  // the hole and the grid's border
+    const std::vector<std::vector<PointIndex>>& loops = hole.boundary.loops;
+    hole.loop = loops[0].size() < loops[1].size() ? loops[0] : loops[1];
     const RowMatrixX3f jittered = testing::jitteredPlane(9, 1.0f, 0.2f, 3);
     std::vector<Eigen::RowVector3f> inside;
     for (Eigen::Index i = 0; i < jittered.rows(); ++i) {
         const Eigen::RowVector3f p = jittered.row(i) + Eigen::RowVector3f(6, 6, 0);
         if ((p - Eigen::RowVector3f(10, 10, 0)).norm() < 4.3f) inside.push_back(p);
     }
-    RowMatrixX3f points(Eigen::Index(inside.size()), 3), normals(Eigen::Index(inside.size()), 3);
+    hole.points.resize(Eigen::Index(inside.size()), 3), hole.normals.resize(Eigen::Index(inside.size()), 3);
     for (std::size_t i = 0; i < inside.size(); ++i)
-        points.row(Eigen::Index(i)) = inside[i], normals.row(Eigen::Index(i)) << 0, 0, 1;
-    const StitchedPatch patch = stitchPatch(mesh.positions, boundary.triangles, loop, points, normals);
+        hole.points.row(Eigen::Index(i)) = inside[i], hole.normals.row(Eigen::Index(i)) << 0, 0, 1;
+    return hole;
+}
+
+TEST(Stitch, PlanarHoleWithJitteredPoints) {
+    const PlanarHole hole = planarHole();
+    const TestMesh& mesh = hole.mesh;
+    const std::vector<PointIndex>& loop = hole.loop;
+    const StitchedPatch patch = stitchPatch(mesh.positions, hole.boundary.triangles, loop, hole.points, hole.normals);
     EXPECT_TRUE(patch.error.empty()) << patch.error;
     EXPECT_GT(patch.points.rows(), 20);
     expectDisk(patch, loop);
@@ -268,6 +282,50 @@ TEST(Stitch, PlanarHoleWithJitteredPoints) {
                               c = all.row(patch.triangles[t + 2]);
         EXPECT_GT((b - a).cross(c - a).z(), 0.0f);
     }
+}
+
+// Another patch's triangle 0.3 over the hole (the patch of a hole beside this one): the new
+// points within 0.8 of the centre stand 0.6 over the plane, so triangles from them to the
+// points around cross it. Stitched with it as an obstacle, the patch leaves out the points of
+// the crossing triangles and lies flat under it; the other points under it stay (a mesh
+// triangle there would have cost them all).
+TEST(Stitch, AvoidsObstaclesAndKeepsThePointsUnderThem) {
+    PlanarHole hole = planarHole();
+    for (Eigen::Index i = 0; i < hole.points.rows(); ++i)
+        if ((hole.points.row(i) - Eigen::RowVector3f(10, 10, 0)).norm() < 0.8f) hole.points(i, 2) = 0.6f;
+    RowMatrixX3d obstacle(3, 3);
+    obstacle << 4.5, 6, 0.3, 15.5, 6, 0.3, 10, 16.5, 0.3;
+    // Patch triangles (mesh rows, then the patch's points, then the obstacle) that cross it.
+    auto crossingObstacle = [&](const StitchedPatch& patch) {
+        const Eigen::Index n = hole.mesh.positions.rows(), m = patch.points.rows();
+        RowMatrixX3d positions(n + m + 3, 3);
+        positions << hole.mesh.positions.cast<double>(), patch.points.cast<double>(), obstacle;
+        std::vector<PointIndex> triangles{PointIndex(n + m), PointIndex(n + m + 1), PointIndex(n + m + 2)};
+        triangles.insert(triangles.end(), patch.triangles.begin(), patch.triangles.end());
+        const std::vector<uint8_t> crossing = crossingTriangles(positions, triangles, 1, triangles.size() / 3);
+        return std::size_t(std::count(crossing.begin(), crossing.end(), uint8_t(1)));
+    };
+    const MeshBoundary& boundary = hole.boundary;
+    const StitchedPatch blind =
+        stitchPatch(hole.mesh.positions, boundary.triangles, hole.loop, hole.points, hole.normals);
+    EXPECT_GT(crossingObstacle(blind), 0u);
+    EXPECT_GT(blind.points.col(2).maxCoeff(), 0.5f);
+    const StitchedPatch patch =
+        stitchPatch(hole.mesh.positions, boundary.triangles, hole.loop, hole.points, hole.normals, obstacle);
+    EXPECT_TRUE(patch.error.empty()) << patch.error;
+    expectDisk(patch, hole.loop);
+    EXPECT_EQ(patch.crossing, 0u);
+    EXPECT_EQ(crossingObstacle(patch), 0u);
+    EXPECT_LT(patch.points.col(2).cwiseAbs().maxCoeff(), 1e-6f);
+    // Of the 28 flat points under the obstacle (within 3 of (10, 9.33), a disk it covers), all
+    // but the few in the raised points' triangles are kept.
+    int under = 0;
+    for (Eigen::Index i = 0; i < patch.points.rows(); ++i)
+        under += (patch.points.row(i).head<2>() - Eigen::RowVector2f(10, 9.33f)).norm() < 3.0f;
+    EXPECT_GE(under, 20);
+    EXPECT_THROW(
+        stitchPatch(hole.mesh.positions, boundary.triangles, hole.loop, hole.points, hole.normals, obstacle.topRows(2)),
+        InputError);
 }
 
 TEST(Stitch, SmallLoopWithoutPointsClosesFlat) {

@@ -61,8 +61,9 @@ struct MeshFillResult {
 
 /// Fills the holes of a triangle mesh. Stages: detectMeshHoles (or the detection given),
 /// fillDetectedHoles (smooth patch and detail, hole selection as FillOptions::select), then
-/// per filled hole stitchPatch, and the checks of the filled mesh (meshBoundary, crossing
-/// triangles).
+/// per filled hole stitchPatch, each patch that crosses another patch stitched again with the
+/// other patches' triangles as obstacles (kept when it crosses less), and the checks of the
+/// filled mesh (meshBoundary, crossing triangles).
 /// @param[in] vertices positions, optional normals, attributes
 /// @param[in] triangles 3 vertex rows per triangle
 /// @param[in] options as fillHoles

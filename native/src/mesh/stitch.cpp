@@ -869,7 +869,7 @@ Patch buildPatch(Patch patch, const std::vector<PointIndex>& loop, const std::ve
 
 StitchedPatch stitchPatch(const RowMatrixX3f& vertices, const std::vector<PointIndex>& meshTriangles,
                           const std::vector<PointIndex>& loop, const RowMatrixX3f& newPoints,
-                          const RowMatrixX3f& newNormals) {
+                          const RowMatrixX3f& newNormals, const RowMatrixX3d& obstacles) {
     StitchedPatch result;
     const int loopSize = int(loop.size());
     if (loopSize < 3) throw InputError("stitch: a loop needs at least 3 vertices");
@@ -880,11 +880,20 @@ StitchedPatch stitchPatch(const RowMatrixX3f& vertices, const std::vector<PointI
     // The mesh's triangles near the hole: within the loop's bounding ball, grown by its longest
     // edge.
     std::vector<std::array<Eigen::Vector3d, 3>> nearby;
+    double reach = 0;
+    Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+    // Whether a triangle has a corner within `reach` grown by its longest edge.
+    auto near = [&](const std::array<Eigen::Vector3d, 3>& corners) {
+        double nearest = std::numeric_limits<double>::infinity(), longest = 0;
+        for (int c = 0; c < 3; ++c) {
+            nearest = std::min(nearest, (corners[std::size_t(c)] - centre).norm());
+            longest = std::max(longest, (corners[std::size_t(c)] - corners[std::size_t((c + 1) % 3)]).norm());
+        }
+        return nearest <= reach + longest;
+    };
     {
-        Eigen::Vector3d centre = Eigen::Vector3d::Zero();
         for (const Eigen::Vector3d& p : patch.position) centre += p;
         centre /= loopSize;
-        double reach = 0;
         for (int i = 0; i < loopSize; ++i)
             reach = std::max(
                 reach, (patch.position[std::size_t(i)] - centre).norm() +
@@ -893,14 +902,9 @@ StitchedPatch stitchPatch(const RowMatrixX3f& vertices, const std::vector<PointI
             reach = std::max(reach, (newPoints.row(j).cast<double>().transpose() - centre).norm());
         for (std::size_t t = 0; t + 2 < meshTriangles.size(); t += 3) {
             std::array<Eigen::Vector3d, 3> corners;
-            double nearest = std::numeric_limits<double>::infinity(), longest = 0;
-            for (int c = 0; c < 3; ++c) {
-                corners[std::size_t(c)] = vertices.row(meshTriangles[t + std::size_t(c)]).cast<double>().transpose();
-                nearest = std::min(nearest, (corners[std::size_t(c)] - centre).norm());
-            }
             for (int c = 0; c < 3; ++c)
-                longest = std::max(longest, (corners[std::size_t(c)] - corners[std::size_t((c + 1) % 3)]).norm());
-            if (nearest <= reach + longest) nearby.push_back(corners);
+                corners[std::size_t(c)] = vertices.row(meshTriangles[t + std::size_t(c)]).cast<double>().transpose();
+            if (near(corners)) nearby.push_back(corners);
         }
     }
     // New points clear of the rim and not over the mesh.
@@ -919,6 +923,13 @@ StitchedPatch stitchPatch(const RowMatrixX3f& vertices, const std::vector<PointI
         patch.position.push_back(p);
         patch.normal.push_back(newNormals.row(j).cast<double>().transpose().normalized());
         patch.source.push_back(PointIndex(j));
+    }
+    // The obstacles near the hole join the triangles the repairs avoid.
+    if (obstacles.rows() % 3 != 0) throw InputError("stitch: obstacles need 3 corners per triangle");
+    for (Eigen::Index t = 0; t + 2 < obstacles.rows(); t += 3) {
+        const std::array<Eigen::Vector3d, 3> corners{obstacles.row(t).transpose(), obstacles.row(t + 1).transpose(),
+                                                     obstacles.row(t + 2).transpose()};
+        if (near(corners)) nearby.push_back(corners);
     }
     // Stitched, then again without the new points of triangles that cross the mesh or the patch
     // (a point just behind the rim's triangles, a fold): at most kRepairAttempts times, keeping
@@ -978,6 +989,7 @@ StitchedPatch stitchPatch(const RowMatrixX3f& vertices, const std::vector<PointI
     patch = std::move(chosen.patch);
     result.error = chosen.error;
     result.dropped = chosen.dropped;
+    result.crossing = chosen.crossing;
 
     // Out: loop nodes are mesh rows, the others rows after the mesh's.
     const PointIndex base = PointIndex(vertices.rows());

@@ -34,7 +34,10 @@ struct StitchedPatch {
     /// made at or nearest to (whose attributes it can take); -1 for the new points.
     std::vector<PointIndex> beside;
     std::size_t dropped = 0;  ///< new points left out (too near the rim, or cut off from it)
-    AngleStats angles;        ///< of the patch's triangles
+    /// Triangles of the patch left crossing a mesh triangle near the hole, an obstacle or
+    /// another triangle of the patch.
+    std::size_t crossing = 0;
+    AngleStats angles;  ///< of the patch's triangles
     /// Empty, or why the new points could not be used: the loop alone is triangulated then
     /// (a flat patch, still closed).
     std::string error;
@@ -66,8 +69,11 @@ struct StitchedPatch {
 /// @param[in] loop the hole's loop, directed as the mesh runs along it (meshBoundary)
 /// @param[in] newPoints the hole's new points (smooth patch with detail)
 /// @param[in] newNormals their unit normals
+/// @param[in] obstacles triangles the patch must not cross but may lie over, 3 rows of corners
+///            each (the patches of the mesh's other holes): the repairs avoid them as they do
+///            the mesh's triangles; unlike those they leave in the new points over them.
 StitchedPatch stitchPatch(const RowMatrixX3f& vertices, const std::vector<PointIndex>& meshTriangles,
                           const std::vector<PointIndex>& loop, const RowMatrixX3f& newPoints,
-                          const RowMatrixX3f& newNormals);
+                          const RowMatrixX3f& newNormals, const RowMatrixX3d& obstacles = RowMatrixX3d());
 
 }  // namespace mend
