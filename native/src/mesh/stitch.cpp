@@ -106,8 +106,22 @@ double angleAt(const Eigen::Vector3d& at, const Eigen::Vector3d& p, const Eigen:
     return std::atan2(u.cross(v).norm(), u.dot(v));
 }
 
+/// The smallest angle of triangle (a, b, c), radians: the one opposite its shortest edge.
 double smallestAngle(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Eigen::Vector3d& c) {
-    return std::min({angleAt(a, b, c), angleAt(b, c, a), angleAt(c, a, b)});
+    const double ab = (b - a).squaredNorm(), bc = (c - b).squaredNorm(), ca = (a - c).squaredNorm();
+    if (bc <= ab && bc <= ca) return angleAt(a, b, c);
+    return ca <= ab ? angleAt(b, c, a) : angleAt(c, a, b);
+}
+
+/// The cosine of that smallest angle (1 for a triangle with a zero edge): it orders triangles
+/// as the angle does, the other way round (the angle is at most 60 degrees), without atan2.
+double smallestAngleCosine(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Eigen::Vector3d& c) {
+    const double ab = (b - a).squaredNorm(), bc = (c - b).squaredNorm(), ca = (a - c).squaredNorm();
+    double dot, lengths;
+    if (bc <= ab && bc <= ca) dot = (b - a).dot(c - a), lengths = ab * ca;
+    else if (ca <= ab) dot = (c - b).dot(a - b), lengths = bc * ab;
+    else dot = (a - c).dot(b - c), lengths = ca * bc;
+    return lengths > 0 ? dot / std::sqrt(lengths) : 1.0;
 }
 
 Eigen::Vector3d unitNormal(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Eigen::Vector3d& c) {
@@ -275,19 +289,40 @@ bool harmonicMap(const std::vector<Eigen::Vector3d>& nodes, int loopSize,
 void triangulateDisk(const std::vector<Eigen::Vector2d>& uv, int loopSize, Triangulation& tri) {
     for (int i = 1; i + 1 < loopSize; ++i) tri.add(0, i + 1, i);
     std::vector<std::pair<int, int>> pending;
+    // How far inside triangle t the point p lies: its smallest barycentric coordinate (<= 0
+    // outside or on an edge; -1 for a triangle of no area).
+    auto inside = [&](int t, int p) {
+        const auto& v = tri.tris[std::size_t(t)];
+        const double area = orient2d(uv[v[0]], uv[v[1]], uv[v[2]]);
+        if (area <= 0) return -1.0;
+        return std::min({orient2d(uv[v[0]], uv[v[1]], uv[p]), orient2d(uv[v[1]], uv[v[2]], uv[p]),
+                         orient2d(uv[v[2]], uv[v[0]], uv[p])}) /
+               area;
+    };
     for (int p = loopSize; p < int(uv.size()); ++p) {
+        // The triangle holding p: a walk from the last one made, across an edge that p lies
+        // beyond, then (if the walk ends on an edge or leaves the disk) every living triangle.
         int best = -1;
         double bestScore = 0;
-        for (int t = 0; t < int(tri.tris.size()); ++t) {
-            if (!tri.alive[std::size_t(t)]) continue;
+        for (int t = int(tri.tris.size()) - 1, steps = 0; t >= 0 && steps <= int(tri.tris.size()); ++steps) {
             const auto& v = tri.tris[std::size_t(t)];
-            const double area = orient2d(uv[v[0]], uv[v[1]], uv[v[2]]);
-            if (area <= 0) continue;
-            const double score = std::min({orient2d(uv[v[0]], uv[v[1]], uv[p]), orient2d(uv[v[1]], uv[v[2]], uv[p]),
-                                           orient2d(uv[v[2]], uv[v[0]], uv[p])}) /
-                                 area;
-            if (score > bestScore) bestScore = score, best = t;
+            int next = -1;
+            for (int e = 0; e < 3 && next < 0; ++e)
+                if (orient2d(uv[v[std::size_t(e)]], uv[v[std::size_t((e + 1) % 3)]], uv[p]) < 0)
+                    next = tri.across(v[std::size_t(e)], v[std::size_t((e + 1) % 3)]);
+            if (next < 0) {
+                const double score = inside(t, p);
+                if (score >= 1e-9) best = t, bestScore = score;
+                break;
+            }
+            t = next;
         }
+        if (best < 0)
+            for (int t = 0; t < int(tri.tris.size()); ++t) {
+                if (!tri.alive[std::size_t(t)]) continue;
+                const double score = inside(t, p);
+                if (score > bestScore) bestScore = score, best = t;
+            }
         if (best < 0 || bestScore < 1e-9) continue;
         const auto v = tri.tris[std::size_t(best)];
         tri.remove(best);
@@ -400,14 +435,15 @@ void relaxPass(Patch& patch) {
         targets.push_back(mean);
         targets.push_back((old + mean) / 2.0);
         const Eigen::Vector3d& normal = patch.normal[std::size_t(v)];
+        // The fan's smallest angle, as minus its cosine (larger is wider).
         auto worst = [&](std::vector<Eigen::Vector3d>& normals) {
-            double smallest = kPi;
+            double smallest = 1.0;  // above any triangle's (-0.5 at most)
             normals.clear();
             for (int t : faces) {
                 const auto& f = patch.mesh.tris[std::size_t(t)];
                 const Eigen::Vector3d &a = patch.position[std::size_t(f[0])], &b = patch.position[std::size_t(f[1])],
                                       &c = patch.position[std::size_t(f[2])];
-                smallest = std::min(smallest, smallestAngle(a, b, c));
+                smallest = std::min(smallest, -smallestAngleCosine(a, b, c));
                 normals.push_back(unitNormal(a, b, c));
             }
             return smallest;
