@@ -1006,9 +1006,20 @@ StitchedPatch stitchPatch(const RowMatrixX3f& vertices, const std::vector<PointI
             // keeps the most points). The count is not monotone: leaving points out reshapes the
             // patch around them, so the repairs go on to kRepairAttempts.
             const bool better = attempt == 0 || out.crossing < best.crossing;
-            for (int v : crossing.nodes) {
-                const PointIndex from = out.patch.source[std::size_t(v - loopSize)];
-                if (!excluded[std::size_t(from)]) excluded[std::size_t(from)] = 1, ++excludedCount;
+            // Each crossing triangle's blame goes to its new points in the most crossing
+            // triangles: a point behind the rim's triangles crosses with its whole fan, its
+            // neighbours with the one or two triangles they share with it.
+            std::unordered_map<int, int> fans;  // new node -> crossing triangles it is in
+            for (int v : crossing.nodes) ++fans[v];
+            for (int t : crossing.which) {
+                int most = 0;
+                for (int v : out.patch.mesh.tris[std::size_t(t)])
+                    if (fans.count(v)) most = std::max(most, fans[v]);
+                for (int v : out.patch.mesh.tris[std::size_t(t)]) {
+                    if (!fans.count(v) || fans[v] < most) continue;
+                    const PointIndex from = out.patch.source[std::size_t(v - loopSize)];
+                    if (!excluded[std::size_t(from)]) excluded[std::size_t(from)] = 1, ++excludedCount;
+                }
             }
             if (better) best = std::move(out);
             if (best.crossing == 0 || crossing.nodes.empty() || attempt == kRepairAttempts) break;
