@@ -149,31 +149,33 @@ MeshDetection detectMeshHoles(const PointCloud& vertices, const std::vector<Poin
 
 namespace {
 
-/// Per patch, how many of its triangles cross a triangle of the mesh or of any patch (its own
-/// included): the patches' new vertices follow the mesh's rows, patch after patch.
-std::vector<std::size_t> patchCrossings(const RowMatrixX3f& vertices, const std::vector<PointIndex>& meshTriangles,
-                                        const std::vector<StitchedPatch>& patches) {
+/// Which triangles of the patches, patch after patch (as the filled mesh lists them), cross a
+/// triangle of the mesh or of any patch (their own included): one flag per patch triangle. The
+/// patches' new vertices follow the mesh's rows, patch after patch.
+std::vector<uint8_t> patchTriangleCrossings(const RowMatrixX3f& vertices, const std::vector<PointIndex>& meshTriangles,
+                                            const std::vector<StitchedPatch>& patches) {
     const PointIndex n = PointIndex(vertices.rows());
     Eigen::Index total = vertices.rows();
     for (const StitchedPatch& patch : patches) total += patch.points.rows();
     RowMatrixX3d positions(total, 3);
     positions.topRows(vertices.rows()) = vertices.cast<double>();
     std::vector<PointIndex> all = meshTriangles;
-    std::vector<std::size_t> first;
     Eigen::Index at = vertices.rows();
     for (const StitchedPatch& patch : patches) {
         positions.middleRows(at, patch.points.rows()) = patch.points.cast<double>();
-        first.push_back(all.size() / 3);
         for (PointIndex v : patch.triangles) all.push_back(v >= n ? v + PointIndex(at) - n : v);
         at += patch.points.rows();
     }
-    const std::size_t firstNew = meshTriangles.size() / 3;
-    const std::vector<uint8_t> crossing = crossingTriangles(positions, all, firstNew, all.size() / 3);
+    return crossingTriangles(positions, all, meshTriangles.size() / 3, all.size() / 3);
+}
+
+/// Per patch, how many of its triangles the flags of patchTriangleCrossings mark.
+std::vector<std::size_t> crossingsPerPatch(const std::vector<uint8_t>& flags,
+                                           const std::vector<StitchedPatch>& patches) {
     std::vector<std::size_t> count(patches.size(), 0);
-    for (std::size_t h = 0; h < patches.size(); ++h) {
-        const std::size_t last = h + 1 < patches.size() ? first[h + 1] : all.size() / 3;
-        for (std::size_t t = first[h]; t < last; ++t) count[h] += crossing[t - firstNew];
-    }
+    std::size_t t = 0;
+    for (std::size_t h = 0; h < patches.size(); ++h)
+        for (const std::size_t last = t + patches[h].triangles.size() / 3; t < last; ++t) count[h] += flags[t];
     return count;
 }
 
@@ -222,6 +224,9 @@ MeshFillResult fillMeshHoles(const PointCloud& vertices, const std::vector<Point
     RowMatrixX3f positions, normals;
     std::vector<std::pair<std::size_t, std::size_t>> holeTriangles;
     std::vector<StageTiming> meshTimings;
+    // Per patch triangle of the final patches, whether it crosses the filled mesh elsewhere (empty:
+    // not measured by the stitch stage; the checks measure it).
+    std::vector<uint8_t> crossingFlags;
     {
         TimedStage stage(meshTimings, interrupter, "stitch");
         const RowMatrixX3f inputPositions = cloud.positions.topRows(Eigen::Index(n));
@@ -250,14 +255,16 @@ MeshFillResult fillMeshHoles(const PointCloud& vertices, const std::vector<Point
         // the mesh): each patch that crosses another is stitched again with the other patches'
         // triangles as obstacles, and the new stitch kept when it crosses less.
         if (patches.size() > 1) {
-            std::vector<std::size_t> crossing = patchCrossings(inputPositions, found.boundary.triangles, patches);
+            crossingFlags = patchTriangleCrossings(inputPositions, found.boundary.triangles, patches);
+            std::vector<std::size_t> crossing = crossingsPerPatch(crossingFlags, patches);
             for (std::size_t h = 0; h < patches.size(); ++h) {
                 throwIfInterrupted(interrupter);
                 if (crossing[h] <= patches[h].crossing) continue;  // none, or with the mesh only
                 StitchedPatch again = stitchHole(h, otherPatchCorners(inputPositions, patches, h));
                 if (again.crossing >= crossing[h]) continue;
                 patches[h] = std::move(again);
-                crossing = patchCrossings(inputPositions, found.boundary.triangles, patches);
+                crossingFlags = patchTriangleCrossings(inputPositions, found.boundary.triangles, patches);
+                crossing = crossingsPerPatch(crossingFlags, patches);
             }
         }
         for (std::size_t h = 0; h < patches.size(); ++h) {
@@ -347,8 +354,11 @@ MeshFillResult fillMeshHoles(const PointCloud& vertices, const std::vector<Point
         for (std::size_t t = 0; t < filled.triangles.size(); t += 3)
             for (int c = 0; c < 3; ++c)
                 ++uses[edgeKey(filled.triangles[t + std::size_t(c)], filled.triangles[t + std::size_t((c + 1) % 3)])];
-        const RowMatrixX3d exact = result.fill.cloud.positions.cast<double>();
-        const std::vector<uint8_t> crossing = crossingTriangles(exact, all, firstNew, all.size() / 3);
+        // The stitch stage's flags are of the same positions and triangles when it measured them.
+        const std::vector<uint8_t> crossing =
+            crossingFlags.empty()
+                ? crossingTriangles(result.fill.cloud.positions.cast<double>(), all, firstNew, all.size() / 3)
+                : std::move(crossingFlags);
         for (std::size_t h = 0; h < result.stitched.size(); ++h) {
             StitchedHole& stats = result.stitched[h];
             const auto [first, last] = holeTriangles[h];

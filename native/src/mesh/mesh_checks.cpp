@@ -17,11 +17,16 @@ Eigen::Vector3d corner(const RowMatrixX3d& positions, const std::vector<PointInd
     return positions.row(triangles[3 * t + static_cast<std::size_t>(c)]).transpose();
 }
 
-double smallestAngle(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Eigen::Vector3d& c) {
-    auto angle = [](const Eigen::Vector3d& u, const Eigen::Vector3d& v) {
-        return std::atan2(u.cross(v).norm(), u.dot(v));
-    };
-    return std::min({angle(b - a, c - a), angle(c - b, a - b), angle(a - c, b - c)}) * kDegrees;
+/// The corner of triangle (a, b, c) opposite its shortest edge, as the vertex there and the two
+/// edges leaving it: its smallest angle's.
+struct SmallestCorner {
+    Eigen::Vector3d u, v;  ///< the two edges from the corner
+};
+
+SmallestCorner smallestCorner(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Eigen::Vector3d& c) {
+    const double ab = (b - a).squaredNorm(), bc = (c - b).squaredNorm(), ca = (a - c).squaredNorm();
+    if (bc <= ab && bc <= ca) return {b - a, c - a};
+    return ca <= ab ? SmallestCorner{c - b, a - b} : SmallestCorner{a - c, b - c};
 }
 
 /// Whether segment p-q passes through the inside of triangle (a, b, c): a crossing strictly
@@ -43,13 +48,25 @@ bool segmentCrosses(const Eigen::Vector3d& p, const Eigen::Vector3d& q, const Ei
 
 }  // namespace
 
+double smallestAngle(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Eigen::Vector3d& c) {
+    const SmallestCorner at = smallestCorner(a, b, c);
+    return std::atan2(at.u.cross(at.v).norm(), at.u.dot(at.v));
+}
+
+double smallestAngleCosine(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Eigen::Vector3d& c) {
+    const SmallestCorner at = smallestCorner(a, b, c);
+    const double lengths = at.u.squaredNorm() * at.v.squaredNorm();
+    return lengths > 0 ? at.u.dot(at.v) / std::sqrt(lengths) : 1.0;
+}
+
 AngleStats triangleAngles(const RowMatrixX3d& positions, const std::vector<PointIndex>& triangles, std::size_t first,
                           std::size_t last) {
     AngleStats stats;
     std::vector<double> smallest;
     for (std::size_t t = first; t < last; ++t)
         smallest.push_back(smallestAngle(corner(positions, triangles, t, 0), corner(positions, triangles, t, 1),
-                                         corner(positions, triangles, t, 2)));
+                                         corner(positions, triangles, t, 2)) *
+                           kDegrees);
     stats.triangles = smallest.size();
     if (smallest.empty()) return stats;
     stats.minAngle = *std::min_element(smallest.begin(), smallest.end());

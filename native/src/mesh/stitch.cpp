@@ -106,24 +106,6 @@ double angleAt(const Eigen::Vector3d& at, const Eigen::Vector3d& p, const Eigen:
     return std::atan2(u.cross(v).norm(), u.dot(v));
 }
 
-/// The smallest angle of triangle (a, b, c), radians: the one opposite its shortest edge.
-double smallestAngle(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Eigen::Vector3d& c) {
-    const double ab = (b - a).squaredNorm(), bc = (c - b).squaredNorm(), ca = (a - c).squaredNorm();
-    if (bc <= ab && bc <= ca) return angleAt(a, b, c);
-    return ca <= ab ? angleAt(b, c, a) : angleAt(c, a, b);
-}
-
-/// The cosine of that smallest angle (1 for a triangle with a zero edge): it orders triangles
-/// as the angle does, the other way round (the angle is at most 60 degrees), without atan2.
-double smallestAngleCosine(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Eigen::Vector3d& c) {
-    const double ab = (b - a).squaredNorm(), bc = (c - b).squaredNorm(), ca = (a - c).squaredNorm();
-    double dot, lengths;
-    if (bc <= ab && bc <= ca) dot = (b - a).dot(c - a), lengths = ab * ca;
-    else if (ca <= ab) dot = (c - b).dot(a - b), lengths = bc * ab;
-    else dot = (a - c).dot(b - c), lengths = ca * bc;
-    return lengths > 0 ? dot / std::sqrt(lengths) : 1.0;
-}
-
 Eigen::Vector3d unitNormal(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Eigen::Vector3d& c) {
     const Eigen::Vector3d n = (b - a).cross(c - a);
     const double length = n.norm();

@@ -4,6 +4,8 @@
 
 #include "mend/types.h"
 
+#include <Eigen/Core>
+
 #include <cstddef>
 #include <vector>
 
@@ -15,6 +17,14 @@ struct AngleStats {
     double minAngle = 0.0;     ///< the smallest angle of any triangle
     double medianAngle = 0.0;  ///< median over triangles of each triangle's smallest angle
 };
+
+/// The smallest angle of triangle (a, b, c), radians: the one opposite its shortest edge (one
+/// atan2; 0 for a triangle with a zero edge).
+double smallestAngle(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Eigen::Vector3d& c);
+
+/// The cosine of that smallest angle (1 for a triangle with a zero edge): it orders triangles as
+/// the angle does, the other way round (the angle is at most 60 degrees), without atan2.
+double smallestAngleCosine(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Eigen::Vector3d& c);
 
 /// Angle statistics of triangles [first, last) (in triangles) of a triangle list.
 /// @param[in] positions vertex positions
