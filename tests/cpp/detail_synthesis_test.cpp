@@ -163,6 +163,27 @@ TEST(DetailSynthesis, SmallHoleInCalmSurroundingsIsNotRougherThanThem) {
     EXPECT_LT(a.amplitudeScale, 1.0);
 }
 
+TEST(DetailSynthesis, HoleInACalmBandIsAsCalmAsTheBand) {
+    // Calm only in a band of 7 spacings around the hole, rough beyond it: the influence ring
+    // (about 8 spacings wide) is mostly rough, and the fill must follow the surface right beside
+    // the hole, the rim band, not the whole ring.
+    const float h = 0.01f, holeRadius = 0.1f;
+    const HeightField rough = randomBumps(h, 1.1f, 1.0f, 41);
+    const Eigen::Vector2f center = Eigen::Vector2f::Constant(0.5f * 109 * h);
+    const float calm = holeRadius + 7.0f * h;
+    const HeightField field = [rough, center, calm, h](float x, float y) {
+        const float t = std::clamp(((Eigen::Vector2f(x, y) - center).norm() - calm) / (1.5f * h), 0.0f, 1.0f);
+        return rough(x, y) * (0.15f + 0.85f * t * t * (3.0f - 2.0f * t));
+    };
+    const HoleScene scene = makeScene(field, 110, h, holeRadius, 14);
+    const DetailResult a = run(scene);
+    const Evaluation ea = evaluate(scene, a);
+    std::printf("[calm band] detail ratio %.3f (scale %.2f, ring %.3f spacings)\n", ea.detailRatio, a.amplitudeScale,
+                a.ringRelief);
+    EXPECT_LT(ea.detailRatio, 1.5);
+    EXPECT_LT(a.amplitudeScale, 1.0);
+}
+
 TEST(DetailSynthesis, ASharedInputTextureGivesTheSameFill) {
     // The pipeline computes the input's texture once for all holes (over the union of their
     // detailRegion): given it, a hole's synthesis is bit for bit the one that computes its own.

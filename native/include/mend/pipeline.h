@@ -70,7 +70,7 @@ struct FilledHole {
         double energyStart = 0, energyEnd = 0;
         double meanDisplacement = 0;  ///< mean |displacement| / |E|
         double amplitudeScale = 1;    ///< factor on the displacements from the roughness bound (1 = as matched)
-        double relief = 0;            ///< the ring's relief measure / |E| (DetailResult::ringRelief)
+        double relief = 0;            ///< the rim band's relief measure / |E| (DetailResult::ringRelief)
         double lowPassLeft = 0;       ///< mean low-pass part of the displacement left / |E|
         std::string amplitude;        ///< the amplitude chosen and why (DetailResult::amplitudeReason)
         std::string fallback;         ///< empty, or why the displacement was dropped (smooth patch kept)

@@ -36,6 +36,11 @@ constexpr double kRoughnessWindow = 5.0;
 // kMinInsideCenters of them.
 constexpr double kInsideDistance = 2.0;
 constexpr std::size_t kMinInsideCenters = 8;
+// The ring's side of the bound: the windows centred on the influence region's points within
+// this many spacings of the patch (the rim band, the surface right beside the hole), when there
+// are at least kMinInsideCenters of them. Relief is local: the outer ring can hold a crease or
+// rougher relief that the surface the hole took does not share.
+constexpr double kRimBand = 2.0;
 // The displacement's low-pass part is taken out over this many spacings (the window of the
 // benchmark's low-pass error and relief: detail moves what is shorter than it), the spacing
 // being the larger of the hole's and the ring's median nearest-neighbour distance. The penalty
@@ -325,11 +330,11 @@ void DetailSynthesizer::taperAtRim(DetailResult& result) const {
     }
 }
 
-/// The fill may be no rougher than the surface around the hole: roughness = RMS residual of
+/// The fill may be no rougher than the surface beside the hole: roughness = RMS residual of
 /// local quadrics over kRoughnessWindow spacings, over the patch's points well inside the hole
-/// (fitted to patch points only) against the constrained ring (fitted to input points). The
-/// factor is the largest s <= 1 with roughness(patch + s d) <= roughness(ring), or the s up to
-/// maxAmplitudeGain that reaches it when the fill is calmer than the ring. Sources farther
+/// (fitted to patch points only) against the rim band (kRimBand; fitted to input points). The
+/// factor is the largest s <= 1 with roughness(patch + s d) <= roughness(band), or the s up to
+/// maxAmplitudeGain that reaches it when the fill is calmer than the band. Sources farther
 /// away can be rougher than the hole's surroundings, and the smooth patch has roughness of its
 /// own (resampling).
 void DetailSynthesizer::boundAmplitude(DetailResult& result) const {
@@ -352,10 +357,15 @@ void DetailSynthesizer::boundAmplitude(DetailResult& result) const {
     }
     const RoughnessTerms patch =
         quadricRoughnessTerms(smoothPoints_, smoothTree_, patchCenters, window, &result.displacement, &smoothNormals_);
-    // The ring's windows are full discs of the same radius.
-    RowMatrixX3f ringCenters(static_cast<Eigen::Index>(influence_.size()), 3);
-    for (std::size_t c = 0; c < influence_.size(); ++c)
-        ringCenters.row(static_cast<Eigen::Index>(c)) = inputPositions_.row(influence_[c]);
+    // The ring's windows are full discs of the same radius, centred on the rim band.
+    std::vector<PointIndex> band;
+    const float band2 = static_cast<float>(kRimBand * kRimBand * spacing_ * spacing_);
+    for (const PointIndex i : influence_)
+        if (smoothTree_.nearest(inputPositions_.row(i).transpose()).second <= band2) band.push_back(i);
+    const std::vector<PointIndex>& centers = band.size() >= kMinInsideCenters ? band : influence_;
+    RowMatrixX3f ringCenters(static_cast<Eigen::Index>(centers.size()), 3);
+    for (std::size_t c = 0; c < centers.size(); ++c)
+        ringCenters.row(static_cast<Eigen::Index>(c)) = inputPositions_.row(centers[c]);
     const RoughnessTerms ring = quadricRoughnessTerms(inputPositions_, inputTree_, ringCenters, window);
     double scale = 1.0;
     const double ring2 = ring.uu, uu = patch.uu, uv = patch.uv, vv = patch.vv;
@@ -370,10 +380,11 @@ void DetailSynthesizer::boundAmplitude(DetailResult& result) const {
     result.ringRelief = ring.centers > 0 ? std::sqrt(ring2) / unit : 0.0;
     char text[160];
     if (scale <= 0.0)
-        std::snprintf(text, sizeof text, "none: the smooth patch (%.3f spacings) is as rough as the ring (%.3f)",
+        std::snprintf(text, sizeof text, "none: the smooth patch (%.3f spacings) is as rough as the rim band (%.3f)",
                       std::sqrt(uu) / unit, result.ringRelief);
     else
-        std::snprintf(text, sizeof text, "relief measured: ring %.3f spacings, patch %.3f, displacement scaled by %.2f",
+        std::snprintf(text, sizeof text,
+                      "relief measured: rim band %.3f spacings, patch %.3f, displacement scaled by %.2f",
                       result.ringRelief, std::sqrt(uu) / unit, scale);
     result.amplitudeReason = text;
     for (float& d : result.displacement) d = static_cast<float>(d * scale);

@@ -20,10 +20,10 @@ namespace mend {
 /// already has are measured on the input around the hole joined with the patch (the patch
 /// interpolates the rim, so near the rim it carries the rim's relief), and each new point moves
 /// by the copied relief minus its own. The displacement fades in from the input over one unit
-/// radius, is scaled so that the fill is no rougher than the ring around the hole (local quadric
-/// residuals over 5 spacings), and is corrected near the rim so that the fill meets the rim
-/// without a step. Every grid of a hole is oriented along the influence region's principal
-/// axis, so that oriented relief (ripples, grooves) continues across the rim in phase.
+/// radius, is scaled so that the fill is no rougher than the surface right beside the hole (local
+/// quadric residuals over 5 spacings, centred within 2 spacings of the patch), and is corrected
+/// near the rim so that the fill meets the rim without a step. Every grid of a hole is oriented along the influence
+/// region's principal axis, so that oriented relief (ripples, grooves) continues across the rim in phase.
 struct DetailOptions {
     DetailTextureOptions texture;
     /// Patching units of the (fine) synthesis: s = 2, as the paper.
@@ -68,7 +68,7 @@ struct DetailResult {
     /// Mean |L d| / spacing of the final displacement: its low-pass part over 5 spacings
     /// (LowPassOperator) left after the removal.
     double lowPassLeft = 0.0;
-    /// The ring's relief measure in spacings (see synthesizeDetail) and the amplitude chosen
+    /// The rim band's relief measure in spacings (see synthesizeDetail) and the amplitude chosen
     /// from it, in words ("relief measured ..." or "none: ...").
     double ringRelief = 0.0;
     std::string amplitudeReason;
