@@ -184,6 +184,33 @@ TEST(DetailSynthesis, HoleInACalmBandIsAsCalmAsTheBand) {
     EXPECT_LT(a.amplitudeScale, 1.0);
 }
 
+TEST(DetailSynthesis, SmallHoleReadsTheBandAtItsOwnScale) {
+    // Undulations 14 spacings long and a hole 3 spacings across its radius: over the hole they
+    // are shape, which the smooth patch follows; over the 5-spacing windows of the rim band they
+    // are relief. Read at the hole's own scale the band asks for next to none, and the fill is
+    // not less accurate than the smooth patch.
+    const float h = 0.01f, wavelength = 14.0f * h, amplitude = 0.6f * h;
+    const HeightField field = [=](float x, float y) {
+        return amplitude * std::sin(2.0f * float(M_PI) * x / wavelength) *
+               std::sin(2.0f * float(M_PI) * y / wavelength);
+    };
+    for (unsigned seed : {15u, 16u, 17u}) {
+        const HoleScene scene = makeScene(field, 110, h, 3.0f * h, seed);
+        const DetailResult a = run(scene);
+        double smoothError = 0.0, detailError = 0.0;
+        for (Eigen::Index s = 0; s < scene.smooth.rows(); ++s) {
+            const float truth = scene.trueHeight[static_cast<std::size_t>(s)];
+            smoothError += std::abs(scene.smooth(s, 2) - truth);
+            detailError += std::abs(a.displacedPositions(s, 2) - truth);
+        }
+        smoothError /= double(scene.smooth.rows()), detailError /= double(scene.smooth.rows());
+        std::printf("[small hole, long undulations] seed %u: error smooth %.4f, detail %.4f spacings (scale %.2f)\n",
+                    seed, smoothError / h, detailError / h, a.amplitudeScale);
+        EXPECT_LT(a.amplitudeScale, 0.5) << "seed " << seed;            // the whole 5-spacing band: 1.0
+        EXPECT_LE(detailError, 1.05 * smoothError) << "seed " << seed;  // there: 1.04-1.13x
+    }
+}
+
 TEST(DetailSynthesis, ASharedInputTextureGivesTheSameFill) {
     // The pipeline computes the input's texture once for all holes (over the union of their
     // detailRegion): given it, a hole's synthesis is bit for bit the one that computes its own.

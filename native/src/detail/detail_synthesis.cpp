@@ -41,6 +41,11 @@ constexpr std::size_t kMinInsideCenters = 8;
 // are at least kMinInsideCenters of them. Relief is local: the outer ring can hold a crease or
 // rougher relief that the surface the hole took does not share.
 constexpr double kRimBand = 2.0;
+// The band's windows are no wider than the patch (its largest distance from its centroid), and
+// at least this many spacings: the patch's windows hold its own points only, so on a hole
+// narrower than kRoughnessWindow they see relief up to the hole's size, and the band is read at
+// that same scale.
+constexpr double kMinRoughnessWindow = 2.5;
 // The displacement's low-pass part is taken out over this many spacings (the window of the
 // benchmark's low-pass error and relief: detail moves what is shorter than it), the spacing
 // being the larger of the hole's and the ring's median nearest-neighbour distance. The penalty
@@ -366,7 +371,12 @@ void DetailSynthesizer::boundAmplitude(DetailResult& result) const {
     RowMatrixX3f ringCenters(static_cast<Eigen::Index>(centers.size()), 3);
     for (std::size_t c = 0; c < centers.size(); ++c)
         ringCenters.row(static_cast<Eigen::Index>(c)) = inputPositions_.row(centers[c]);
-    const RoughnessTerms ring = quadricRoughnessTerms(inputPositions_, inputTree_, ringCenters, window);
+    const Eigen::RowVector3f centroid = smoothPoints_.colwise().mean();
+    const double patchRadius =
+        smoothCount ? std::sqrt(double((smoothPoints_.rowwise() - centroid).rowwise().squaredNorm().maxCoeff())) : 0.0;
+    const float bandWindow =
+        static_cast<float>(std::max(kMinRoughnessWindow * unit, std::min(double(window), patchRadius)));
+    const RoughnessTerms ring = quadricRoughnessTerms(inputPositions_, inputTree_, ringCenters, bandWindow);
     double scale = 1.0;
     const double ring2 = ring.uu, uu = patch.uu, uv = patch.uv, vv = patch.vv;
     // The s in [0, cap] with uu + 2 s uv + s^2 vv = ring2 (the larger root), or the end of the
