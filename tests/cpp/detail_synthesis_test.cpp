@@ -185,7 +185,7 @@ TEST(DetailSynthesis, HoleInACalmBandIsAsCalmAsTheBand) {
 }
 
 TEST(DetailSynthesis, SmallHoleReadsTheBandAtItsOwnScale) {
-    // Undulations 14 spacings long and a hole 3 spacings across its radius: over the hole they
+    // Undulations 14 spacings long and a hole of radius 3 spacings: over the hole they
     // are shape, which the smooth patch follows; over the 5-spacing windows of the rim band they
     // are relief. Read at the hole's own scale the band asks for next to none, and the fill is
     // not less accurate than the smooth patch.

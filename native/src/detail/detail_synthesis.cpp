@@ -153,6 +153,10 @@ class DetailSynthesizer {
     void correctRim(const TextureSynthesisResult& synthesis, DetailResult& result) const;
     void removeLowPass(DetailResult& result) const;
     double windowSpacing() const;
+    /// Squared distance from input point i to the nearest smooth point.
+    float distanceToPatch2(PointIndex i) const {
+        return smoothTree_.nearest(inputPositions_.row(i).transpose()).second;
+    }
 
     const RowMatrixX3f& inputPositions_;
     const RowMatrixX3f& inputNormals_;
@@ -198,7 +202,7 @@ std::vector<PointIndex> DetailSynthesizer::clearCenters(float radius) const {
     std::vector<PointIndex> centers;
     const float clearance2 = 2.0f * radius * radius;
     for (const PointIndex i : region_.candidates)
-        if (smoothTree_.nearest(inputPositions_.row(i).transpose()).second > clearance2) centers.push_back(i);
+        if (distanceToPatch2(i) > clearance2) centers.push_back(i);
     std::sort(centers.begin(), centers.end());
     return centers;
 }
@@ -229,8 +233,7 @@ void DetailSynthesizer::buildSources(DetailResult& result, Interrupter* interrup
         const float clearance2 = 2.0f * coarseSupportRadius_ * coarseSupportRadius_;
         const float reach = region_.detailRadius - kDetailMargin * coarseSupportRadius_;
         for (std::size_t c = 0; c < region_.candidates.size() && region_.candidateDistances[c] <= reach; ++c)
-            if (smoothTree_.nearest(inputPositions_.row(region_.candidates[c]).transpose()).second > clearance2)
-                clear.push_back(region_.candidates[c]);
+            if (distanceToPatch2(region_.candidates[c]) > clearance2) clear.push_back(region_.candidates[c]);
         const std::size_t cap = static_cast<std::size_t>(kCoarseSourceGrids);
         const std::size_t stride = std::max<std::size_t>(1, (clear.size() + cap - 1) / cap);
         std::vector<PointIndex> coarseCenters;
@@ -362,11 +365,12 @@ void DetailSynthesizer::boundAmplitude(DetailResult& result) const {
     }
     const RoughnessTerms patch =
         quadricRoughnessTerms(smoothPoints_, smoothTree_, patchCenters, window, &result.displacement, &smoothNormals_);
-    // The ring's windows are full discs of the same radius, centred on the rim band.
+    // The band's windows are full discs (input points), centred on the rim band, of the patch's
+    // window or the patch's radius if smaller (kMinRoughnessWindow).
     std::vector<PointIndex> band;
     const float band2 = static_cast<float>(kRimBand * kRimBand * spacing_ * spacing_);
     for (const PointIndex i : influence_)
-        if (smoothTree_.nearest(inputPositions_.row(i).transpose()).second <= band2) band.push_back(i);
+        if (distanceToPatch2(i) <= band2) band.push_back(i);
     const std::vector<PointIndex>& centers = band.size() >= kMinInsideCenters ? band : influence_;
     RowMatrixX3f ringCenters(static_cast<Eigen::Index>(centers.size()), 3);
     for (std::size_t c = 0; c < centers.size(); ++c)

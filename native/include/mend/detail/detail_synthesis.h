@@ -21,10 +21,10 @@ namespace mend {
 /// interpolates the rim, so near the rim it carries the rim's relief), and each new point moves
 /// by the copied relief minus its own. The displacement fades in from the input over one unit
 /// radius, is scaled so that the fill is no rougher than the surface right beside the hole (local
-/// quadric residuals over 5 spacings or the patch's radius if smaller, centred within 2
-/// spacings of the patch), and is corrected
-/// near the rim so that the fill meets the rim without a step. Every grid of a hole is oriented along the influence
-/// region's principal axis, so that oriented relief (ripples, grooves) continues across the rim in phase.
+/// quadric residuals over 5 spacings, or the patch's radius if smaller, centred within 2
+/// spacings of the patch), and is corrected near the rim so that the fill meets the rim without
+/// a step. Every grid of a hole is oriented along the influence region's principal axis, so that
+/// oriented relief (ripples, grooves) continues across the rim in phase.
 struct DetailOptions {
     DetailTextureOptions texture;
     /// Patching units of the (fine) synthesis: s = 2, as the paper.
@@ -37,7 +37,7 @@ struct DetailOptions {
     double coarseClusterScale = 5.0;
     TextureGridOptions grid;
     TextureSynthesisOptions synthesis;
-    /// The amplitude bound also raises a fill calmer than the ring around the hole, by at most
+    /// The amplitude bound also raises a fill calmer than the rim band around the hole, by at most
     /// this factor (1: only ever scaled down). The synthesis blends overlapping copies and can
     /// come out calmer than its sources; raising it costs accuracy where the copied relief does
     /// not match the truth's phase.
