@@ -184,18 +184,19 @@ TEST(DetailSynthesis, HoleInACalmBandIsAsCalmAsTheBand) {
     EXPECT_LT(a.amplitudeScale, 1.0);
 }
 
-TEST(DetailSynthesis, SmallHoleReadsTheBandAtItsOwnScale) {
-    // Undulations 14 spacings long and a hole of radius 3 spacings: over the hole they
-    // are shape, which the smooth patch follows; over the 5-spacing windows of the rim band they
-    // are relief. Read at the hole's own scale the band asks for next to none, and the fill is
-    // not less accurate than the smooth patch.
+TEST(DetailSynthesis, SmallHoleTakesNoShapeForRelief) {
+    // Undulations 14 spacings long and a hole of radius 4 spacings: over the hole they are
+    // shape, which the smooth patch follows, and a 5-spacing window sees them as roughness. The
+    // bound's windows are whole on both sides (the patch joined with the input, against the rim
+    // band), so they see the same shape and ask for next to no detail, and the fill is not less
+    // accurate than the smooth patch.
     const float h = 0.01f, wavelength = 14.0f * h, amplitude = 0.6f * h;
     const HeightField field = [=](float x, float y) {
         return amplitude * std::sin(2.0f * float(M_PI) * x / wavelength) *
                std::sin(2.0f * float(M_PI) * y / wavelength);
     };
     for (unsigned seed : {15u, 16u, 17u}) {
-        const HoleScene scene = makeScene(field, 110, h, 3.0f * h, seed);
+        const HoleScene scene = makeScene(field, 110, h, 4.0f * h, seed);
         const DetailResult a = run(scene);
         double smoothError = 0.0, detailError = 0.0;
         for (Eigen::Index s = 0; s < scene.smooth.rows(); ++s) {
@@ -206,9 +207,25 @@ TEST(DetailSynthesis, SmallHoleReadsTheBandAtItsOwnScale) {
         smoothError /= double(scene.smooth.rows()), detailError /= double(scene.smooth.rows());
         std::printf("[small hole, long undulations] seed %u: error smooth %.4f, detail %.4f spacings (scale %.2f)\n",
                     seed, smoothError / h, detailError / h, a.amplitudeScale);
-        EXPECT_LT(a.amplitudeScale, 0.5) << "seed " << seed;            // the whole 5-spacing band: 1.0
-        EXPECT_LE(detailError, 1.05 * smoothError) << "seed " << seed;  // there: 1.04-1.13x
+        // Windows of the patch's points alone against the band's whole discs: 1.0, 1.0, 0.83.
+        EXPECT_LT(a.amplitudeScale, 0.5) << "seed " << seed;
+        EXPECT_LE(detailError, 1.05 * smoothError) << "seed " << seed;
     }
+}
+
+TEST(DetailSynthesis, APatchWithNoInsideKeepsItsSmoothShape) {
+    // A hole 2.5 spacings across in rough relief: every point of its patch lies within 2
+    // spacings of the input, where the smooth patch is pinned to the rim and no window of the
+    // patch's own points measures relief. It keeps its smooth patch, and says why.
+    const HoleScene scene = makeScene(randomBumps(0.01f, 1.1f, 1.0f, 7), 110, 0.01f, 2.5f * 0.01f, 18);
+    ASSERT_GT(scene.smooth.rows(), 0);
+    const DetailResult a = run(scene);
+    EXPECT_EQ(a.amplitudeScale, 0.0);
+    EXPECT_NE(a.amplitudeReason.find("no inside"), std::string::npos) << a.amplitudeReason;
+    EXPECT_TRUE((a.displacedPositions.array() == scene.smooth.array()).all());
+    // A hole of 10 spacings in the same relief has an inside, and gets detail.
+    const HoleScene large = makeScene(randomBumps(0.01f, 1.1f, 1.0f, 7), 110, 0.01f, 0.1f, 18);
+    EXPECT_GT(run(large).amplitudeScale, 0.5);
 }
 
 TEST(DetailSynthesis, ASharedInputTextureGivesTheSameFill) {

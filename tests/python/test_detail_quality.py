@@ -56,10 +56,10 @@ def test_detail_costs_little_accuracy(scores):
 
 
 def test_amplitude_gain_raises_a_fill_calmer_than_its_ring():
-    # The bumpy sphere's three r = 0.05 holes come out calmer than their rings (the bound is
-    # inactive, scale 1; detail ratio of the case 0.80); max_amplitude_gain lets the bound
-    # raise them towards their rings (measured: scales 1.12, 1.28 and 1.19, detail ratio 0.92),
-    # never beyond the cap.
+    # The bumpy sphere's three r = 0.05 holes come out calmer than their rim bands (the bound is
+    # inactive, scale 1; detail ratio of the case 0.60); max_amplitude_gain lets the bound
+    # raise them towards their bands (measured with whole windows on both sides: scales 1.50,
+    # 1.50 and 1.03, detail ratio 0.74), never beyond the cap nor past the truth's roughness.
     m = mesh.load("sphere")
     graph = holes.edge_graph(m.vertices, m.faces)
     cut = holes.cut_holes(m, 0.05, holes.choose_seeds(m, 0.05, 3, 1, graph), graph)
@@ -73,9 +73,10 @@ def test_amplitude_gain_raises_a_fill_calmer_than_its_ring():
     assert len(scales1) == len(scales15) == 3
     assert all(scale <= 1.0 + 1e-9 for scale in scales1)
     raised_holes = [scale for scale in scales15 if scale > 1.0 + 1e-9]
-    assert len(raised_holes) >= 1 and all(1.1 < scale <= 1.5 for scale in raised_holes)
+    assert len(raised_holes) >= 2 and all(scale <= 1.5 + 1e-9 for scale in raised_holes)
+    assert max(raised_holes) > 1.25
     assert raised["detail_ratio"] > base["detail_ratio"] + 0.08
-    assert 0.8 <= raised["detail_ratio"] <= 1.2
+    assert raised["detail_ratio"] <= 1.2
 
 
 @pytest.mark.parametrize("model,radius", [("plane", 0.05), ("torus", 0.1)])

@@ -13,6 +13,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <optional>
 
 namespace mend {
 namespace {
@@ -31,9 +32,10 @@ constexpr double kRimTaper = 1.0;
 // tests and the benchmark score (a quadric over ~80 points, wider than the relief's features,
 // narrower than the hole-scale shape).
 constexpr double kRoughnessWindow = 5.0;
-// The amplitude bound measures the patch at its points farther than this many spacings from
-// the input (well inside the hole, as the benchmark scores), when there are at least
-// kMinInsideCenters of them.
+// The patch's inside: its points farther than this many spacings from the input. A patch with
+// fewer than kMinInsideCenters of them gets no detail: all of it is pinned to the rim within
+// the smooth patch's own error, and no window of its points measures relief. The amplitude
+// bound measures the patch there (well inside the hole, as the benchmark scores).
 constexpr double kInsideDistance = 2.0;
 constexpr std::size_t kMinInsideCenters = 8;
 // The ring's side of the bound: the windows centred on the influence region's points within
@@ -41,11 +43,6 @@ constexpr std::size_t kMinInsideCenters = 8;
 // are at least kMinInsideCenters of them. Relief is local: the outer ring can hold a crease or
 // rougher relief that the surface the hole took does not share.
 constexpr double kRimBand = 2.0;
-// The band's windows are no wider than the patch (its largest distance from its centroid), and
-// at least this many spacings: the patch's windows hold its own points only, so on a hole
-// narrower than kRoughnessWindow they see relief up to the hole's size, and the band is read at
-// that same scale.
-constexpr double kMinRoughnessWindow = 2.5;
 // The displacement's low-pass part is taken out over this many spacings (the window of the
 // benchmark's low-pass error and relief: detail moves what is shorter than it), the spacing
 // being the larger of the hole's and the ring's median nearest-neighbour distance. The penalty
@@ -112,6 +109,42 @@ struct TargetCloud {
     std::size_t constrainedCount = 0, count = 0;
 };
 
+/// The input around the hole followed by the smooth points: the surface the fill makes, on
+/// which the patch's relief and roughness are measured as the input's are (full neighbourhoods
+/// across the rim).
+struct JointCloud {
+    KdTree tree;           ///< owns the positions: the region's input points, then the smooth points
+    RowMatrixX3f normals;  ///< one per row of tree.points()
+    std::size_t regionCount = 0;
+};
+
+JointCloud joinWithPatch(const RowMatrixX3f& inputPositions, const RowMatrixX3f& inputNormals,
+                         const std::vector<PointIndex>& region, const RowMatrixX3f& smoothPoints,
+                         const RowMatrixX3f& smoothNormals) {
+    const Eigen::Index regionCount = static_cast<Eigen::Index>(region.size()), rows = regionCount + smoothPoints.rows();
+    RowMatrixX3f positions(rows, 3), normals(rows, 3);
+    for (Eigen::Index r = 0; r < regionCount; ++r) {
+        positions.row(r) = inputPositions.row(region[static_cast<std::size_t>(r)]);
+        normals.row(r) = inputNormals.row(region[static_cast<std::size_t>(r)]);
+    }
+    positions.bottomRows(smoothPoints.rows()) = smoothPoints;
+    normals.bottomRows(smoothPoints.rows()) = smoothNormals;
+    return JointCloud{KdTree::owning(std::move(positions)), std::move(normals), region.size()};
+}
+
+/// The smooth points farther than kInsideDistance spacings from every input point: the hole's
+/// inside, where the patch is not pinned to the rim.
+std::vector<Eigen::Index> insidePoints(const KdTree& inputTree, const RowMatrixX3f& smoothPoints, double spacing) {
+    std::vector<Eigen::Index> inside;
+    if (smoothPoints.rows() == 0 || inputTree.size() == 0) return inside;
+    const Neighborhoods toInput = inputTree.knn(smoothPoints, 1);
+    const double limit2 = kInsideDistance * kInsideDistance * spacing * spacing;
+    for (std::size_t s = 0; s < toInput.size(); ++s)
+        if (toInput.count(s) && toInput.distances2[static_cast<std::size_t>(toInput.begin(s))] > limit2)
+            inside.push_back(static_cast<Eigen::Index>(s));
+    return inside;
+}
+
 /// The steps of synthesizeDetail over one hole.
 class DetailSynthesizer {
   public:
@@ -130,7 +163,12 @@ class DetailSynthesizer {
           supportRadius_(unitRadius(options, spacing)),
           coarseSupportRadius_(options.coarseClusterScale > 0.0
                                    ? static_cast<float>((options.coarseClusterScale + kUnitOverlap) * spacing)
-                                   : 0.0f) {}
+                                   : 0.0f),
+          inside_(insidePoints(inputTree, smoothPoints, spacing)) {}
+
+    /// Whether the patch has an inside (kMinInsideCenters points farther than kInsideDistance
+    /// from the input); else reason says why not.
+    bool hasInside(std::string& reason) const;
 
     /// Step 1: the detail texture and relief of the input around the hole: `shared`'s where
     /// given (it must cover detailRegion), else computed here.
@@ -168,7 +206,9 @@ class DetailSynthesizer {
     const DetailOptions& options_;
     const KdTree smoothTree_;
     const float supportRadius_, coarseSupportRadius_;  ///< R_C of the fine and the coarse units
+    const std::vector<Eigen::Index> inside_;           ///< the smooth points of the patch's inside (insidePoints)
     SourceRegion region_;
+    std::optional<JointCloud> joint_;        ///< the region joined with the patch (measureOnPatch)
     InputTexture ownTexture_;                ///< computed here when no shared texture is given
     const InputTexture* texture_ = nullptr;  ///< the input's detail and relief in use
     TextureGridOptions gridOptions_;
@@ -177,6 +217,17 @@ class DetailSynthesizer {
     TargetCloud target_;
     PatchingUnits units_;
 };
+
+bool DetailSynthesizer::hasInside(std::string& reason) const {
+    if (inside_.size() >= kMinInsideCenters) return true;
+    char text[160];
+    std::snprintf(text, sizeof text,
+                  "none: the patch has no inside (%zu of its points farther than %.0f spacings from the input, %zu "
+                  "needed)",
+                  inside_.size(), kInsideDistance, kMinInsideCenters);
+    reason = text;
+    return false;
+}
 
 void DetailSynthesizer::measureInput(const InputTexture* shared, DetailResult& result, Interrupter* interrupter) {
     const auto start = std::chrono::steady_clock::now();
@@ -254,23 +305,16 @@ void DetailSynthesizer::measureOnPatch(Interrupter* interrupter, DetailResult& r
     const std::size_t constrainedCount = target_.constrainedCount,
                       smoothCount = static_cast<std::size_t>(smoothPoints_.rows());
     const std::size_t regionCount = region_.detailPoints.size();
-    RowMatrixX3f joint(static_cast<Eigen::Index>(regionCount + smoothCount), 3), jointNormals(joint.rows(), 3);
+    joint_.emplace(joinWithPatch(inputPositions_, inputNormals_, region_.detailPoints, smoothPoints_, smoothNormals_));
     std::vector<PointIndex> jointRow(static_cast<std::size_t>(inputPositions_.rows()), -1);
-    for (std::size_t r = 0; r < regionCount; ++r) {
-        const PointIndex i = region_.detailPoints[r];
-        joint.row(static_cast<Eigen::Index>(r)) = inputPositions_.row(i);
-        jointNormals.row(static_cast<Eigen::Index>(r)) = inputNormals_.row(i);
-        jointRow[static_cast<std::size_t>(i)] = static_cast<PointIndex>(r);
-    }
-    joint.bottomRows(static_cast<Eigen::Index>(smoothCount)) = smoothPoints_;
-    jointNormals.bottomRows(static_cast<Eigen::Index>(smoothCount)) = smoothNormals_;
+    for (std::size_t r = 0; r < regionCount; ++r)
+        jointRow[static_cast<std::size_t>(region_.detailPoints[r])] = static_cast<PointIndex>(r);
     std::vector<PointIndex> queries(constrainedCount + smoothCount);
     for (std::size_t c = 0; c < constrainedCount; ++c) queries[c] = jointRow[static_cast<std::size_t>(influence_[c])];
     for (std::size_t s = 0; s < smoothCount; ++s)
         queries[constrainedCount + s] = static_cast<PointIndex>(regionCount + s);
-    const KdTree jointTree(joint);
-    const DetailTexture onPatch =
-        computeDetailTexture(joint, jointNormals, jointTree, queries, options_.texture, interrupter);
+    const DetailTexture onPatch = computeDetailTexture(joint_->tree.points(), joint_->normals, joint_->tree, queries,
+                                                       options_.texture, interrupter);
     for (std::size_t c = 0; c < constrainedCount; ++c) {
         target_.known[kDetailChannel * target_.count + c] = onPatch.detail[c];
         target_.known[kReliefChannel * target_.count + c] = onPatch.relief[c];
@@ -339,34 +383,25 @@ void DetailSynthesizer::taperAtRim(DetailResult& result) const {
 }
 
 /// The fill may be no rougher than the surface beside the hole: roughness = RMS residual of
-/// local quadrics over kRoughnessWindow spacings, over the patch's points well inside the hole
-/// (fitted to patch points only) against the rim band (kRimBand; fitted to input points). The
-/// factor is the largest s <= 1 with roughness(patch + s d) <= roughness(band), or the s up to
-/// maxAmplitudeGain that reaches it when the fill is calmer than the band. Sources farther
-/// away can be rougher than the hole's surroundings, and the smooth patch has roughness of its
-/// own (resampling).
+/// local quadrics over kRoughnessWindow spacings, full windows both: the patch's inside on the
+/// input joined with the patch (plus s d) against the rim band (kRimBand) on the input. Like is
+/// compared with like: a window of the patch's points alone is a part of a disc on a hole
+/// narrower than it, and sees less of the surface's shape than the band's whole discs, which
+/// then read shape as relief the fill lacks. The factor is the largest s <= 1 with
+/// roughness(patch + s d) <= roughness(band), or the s up to maxAmplitudeGain that reaches it
+/// when the fill is calmer than the band. Sources farther away can be rougher than the hole's
+/// surroundings, and the smooth patch has roughness of its own (resampling).
 void DetailSynthesizer::boundAmplitude(DetailResult& result) const {
-    const std::size_t smoothCount = static_cast<std::size_t>(smoothPoints_.rows());
     const double unit = windowSpacing();
     const float window = static_cast<float>(kRoughnessWindow * unit);
-    const Neighborhoods toInput = inputTree_.knn(smoothPoints_, 1);
-    std::vector<Eigen::Index> inside;
-    for (std::size_t s = 0; s < smoothCount; ++s)
-        if (toInput.distances2[static_cast<std::size_t>(toInput.begin(s))] >
-            kInsideDistance * kInsideDistance * spacing_ * spacing_)
-            inside.push_back(static_cast<Eigen::Index>(s));
-    RowMatrixX3f patchCenters;
-    if (inside.size() >= kMinInsideCenters) {
-        patchCenters.resize(static_cast<Eigen::Index>(inside.size()), 3);
-        for (std::size_t r = 0; r < inside.size(); ++r)
-            patchCenters.row(static_cast<Eigen::Index>(r)) = smoothPoints_.row(inside[r]);
-    } else {
-        patchCenters = smoothPoints_;
-    }
-    const RoughnessTerms patch =
-        quadricRoughnessTerms(smoothPoints_, smoothTree_, patchCenters, window, &result.displacement, &smoothNormals_);
-    // The band's windows are full discs (input points), centred on the rim band, of the patch's
-    // window or the patch's radius if smaller (kMinRoughnessWindow).
+    RowMatrixX3f patchCenters(static_cast<Eigen::Index>(inside_.size()), 3);
+    for (std::size_t r = 0; r < inside_.size(); ++r)
+        patchCenters.row(static_cast<Eigen::Index>(r)) = smoothPoints_.row(inside_[r]);
+    std::vector<float> jointOffsets(joint_->regionCount, 0.0f);
+    jointOffsets.insert(jointOffsets.end(), result.displacement.begin(), result.displacement.end());
+    const RoughnessTerms patch = quadricRoughnessTerms(joint_->tree.points(), joint_->tree, patchCenters, window,
+                                                       &jointOffsets, &joint_->normals);
+    // The band's windows: input points, centred on the rim band.
     std::vector<PointIndex> band;
     const float band2 = static_cast<float>(kRimBand * kRimBand * spacing_ * spacing_);
     for (const PointIndex i : influence_)
@@ -375,12 +410,7 @@ void DetailSynthesizer::boundAmplitude(DetailResult& result) const {
     RowMatrixX3f ringCenters(static_cast<Eigen::Index>(centers.size()), 3);
     for (std::size_t c = 0; c < centers.size(); ++c)
         ringCenters.row(static_cast<Eigen::Index>(c)) = inputPositions_.row(centers[c]);
-    const Eigen::RowVector3f centroid = smoothPoints_.colwise().mean();
-    const double patchRadius =
-        smoothCount ? std::sqrt(double((smoothPoints_.rowwise() - centroid).rowwise().squaredNorm().maxCoeff())) : 0.0;
-    const float bandWindow =
-        static_cast<float>(std::max(kMinRoughnessWindow * unit, std::min(double(window), patchRadius)));
-    const RoughnessTerms ring = quadricRoughnessTerms(inputPositions_, inputTree_, ringCenters, bandWindow);
+    const RoughnessTerms ring = quadricRoughnessTerms(inputPositions_, inputTree_, ringCenters, window);
     double scale = 1.0;
     const double ring2 = ring.uu, uu = patch.uu, uv = patch.uv, vv = patch.vv;
     // The s in [0, cap] with uu + 2 s uv + s^2 vv = ring2 (the larger root), or the end of the
@@ -555,6 +585,11 @@ DetailResult synthesizeDetail(const RowMatrixX3f& inputPositions, const RowMatri
     if (smoothCount == 0 || inputCount < 16) return result;
     DetailSynthesizer synthesizer(inputPositions, inputNormals, inputTree, influenceRegion, smoothPoints, smoothNormals,
                                   spacing, options);
+    if (!synthesizer.hasInside(result.amplitudeReason)) {
+        result.amplitudeScale = 0.0;
+        result.timings.total = secondsSince(start);
+        return result;
+    }
     synthesizer.measureInput(texture, result, interrupter);
     synthesizer.buildSources(result, interrupter);
     synthesizer.buildTargets(result, interrupter);

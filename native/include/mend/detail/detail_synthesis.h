@@ -105,7 +105,9 @@ std::vector<PointIndex> detailRegion(const KdTree& inputTree, const std::vector<
                                      const RowMatrixX3f& smoothPoints, double spacing,
                                      const DetailOptions& options = {});
 
-/// Synthesizes detail over the smooth completion of one hole.
+/// Synthesizes detail over the smooth completion of one hole. A patch without an inside (fewer
+/// than 8 points farther than 2 spacings from the input: a hole a few spacings across) keeps its
+/// smooth shape, amplitudeScale 0 and amplitudeReason saying so.
 /// @param[in] inputPositions, inputNormals the scan (unit, oriented normals)
 /// @param[in] inputTree        kd-tree over inputPositions
 /// @param[in] influenceRegion  input points around the hole: the constrained points
