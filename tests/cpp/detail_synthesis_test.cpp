@@ -207,23 +207,22 @@ TEST(DetailSynthesis, SmallHoleTakesNoShapeForRelief) {
         smoothError /= double(scene.smooth.rows()), detailError /= double(scene.smooth.rows());
         std::printf("[small hole, long undulations] seed %u: error smooth %.4f, detail %.4f spacings (scale %.2f)\n",
                     seed, smoothError / h, detailError / h, a.amplitudeScale);
-        // Windows of the patch's points alone against the band's whole discs: 1.0, 1.0, 0.83.
         EXPECT_LT(a.amplitudeScale, 0.5) << "seed " << seed;
         EXPECT_LE(detailError, 1.05 * smoothError) << "seed " << seed;
     }
 }
 
 TEST(DetailSynthesis, APatchWithNoInsideKeepsItsSmoothShape) {
-    // A hole 2.5 spacings across in rough relief: every point of its patch lies within 2
-    // spacings of the input, where the smooth patch is pinned to the rim and no window of the
-    // patch's own points measures relief. It keeps its smooth patch, and says why.
+    // A hole of radius 2.5 spacings in rough relief: every point but one or two of its patch lies
+    // within 2 spacings of the input, where the smooth patch is pinned to the rim. It keeps its
+    // smooth patch, and says why.
     const HoleScene scene = makeScene(randomBumps(0.01f, 1.1f, 1.0f, 7), 110, 0.01f, 2.5f * 0.01f, 18);
     ASSERT_GT(scene.smooth.rows(), 0);
     const DetailResult a = run(scene);
     EXPECT_EQ(a.amplitudeScale, 0.0);
     EXPECT_NE(a.amplitudeReason.find("no inside"), std::string::npos) << a.amplitudeReason;
     EXPECT_TRUE((a.displacedPositions.array() == scene.smooth.array()).all());
-    // A hole of 10 spacings in the same relief has an inside, and gets detail.
+    // A hole of radius 10 spacings in the same relief has an inside, and gets detail.
     const HoleScene large = makeScene(randomBumps(0.01f, 1.1f, 1.0f, 7), 110, 0.01f, 0.1f, 18);
     EXPECT_GT(run(large).amplitudeScale, 0.5);
 }

@@ -59,7 +59,7 @@ def test_amplitude_gain_raises_a_fill_calmer_than_its_ring():
     # The bumpy sphere's three r = 0.05 holes come out calmer than their rim bands (the bound is
     # inactive, scale 1; detail ratio of the case 0.60); max_amplitude_gain lets the bound
     # raise them towards their bands (measured with whole windows on both sides: scales 1.50,
-    # 1.50 and 1.03, detail ratio 0.74), never beyond the cap nor past the truth's roughness.
+    # 1.50 and 1.03, detail ratio 0.74), never beyond the cap.
     m = mesh.load("sphere")
     graph = holes.edge_graph(m.vertices, m.faces)
     cut = holes.cut_holes(m, 0.05, holes.choose_seeds(m, 0.05, 3, 1, graph), graph)

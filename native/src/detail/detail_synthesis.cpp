@@ -34,8 +34,8 @@ constexpr double kRimTaper = 1.0;
 constexpr double kRoughnessWindow = 5.0;
 // The patch's inside: its points farther than this many spacings from the input. A patch with
 // fewer than kMinInsideCenters of them gets no detail: all of it is pinned to the rim within
-// the smooth patch's own error, and no window of its points measures relief. The amplitude
-// bound measures the patch there (well inside the hole, as the benchmark scores).
+// the smooth patch's own error. The amplitude bound measures the patch there (well inside the
+// hole, as the benchmark scores).
 constexpr double kInsideDistance = 2.0;
 constexpr std::size_t kMinInsideCenters = 8;
 // The ring's side of the bound: the windows centred on the influence region's points within
