@@ -132,16 +132,22 @@ JointCloud joinWithPatch(const RowMatrixX3f& inputPositions, const RowMatrixX3f&
     return JointCloud{KdTree::owning(std::move(positions)), std::move(normals), region.size()};
 }
 
+/// Per smooth point, the distance to the nearest input point (length units; 0 without input).
+std::vector<float> distancesToInput(const KdTree& inputTree, const RowMatrixX3f& smoothPoints) {
+    std::vector<float> distances(static_cast<std::size_t>(smoothPoints.rows()), 0.0f);
+    if (inputTree.size() == 0) return distances;
+    const Neighborhoods nearest = inputTree.knn(smoothPoints, 1);
+    for (std::size_t s = 0; s < distances.size(); ++s)
+        if (nearest.count(s)) distances[s] = std::sqrt(nearest.distances2[static_cast<std::size_t>(nearest.begin(s))]);
+    return distances;
+}
+
 /// The smooth points farther than kInsideDistance spacings from every input point: the hole's
 /// inside, where the patch is not pinned to the rim.
-std::vector<Eigen::Index> insidePoints(const KdTree& inputTree, const RowMatrixX3f& smoothPoints, double spacing) {
+std::vector<Eigen::Index> insidePoints(const std::vector<float>& toInput, double spacing) {
     std::vector<Eigen::Index> inside;
-    if (smoothPoints.rows() == 0 || inputTree.size() == 0) return inside;
-    const Neighborhoods toInput = inputTree.knn(smoothPoints, 1);
-    const double limit2 = kInsideDistance * kInsideDistance * spacing * spacing;
     for (std::size_t s = 0; s < toInput.size(); ++s)
-        if (toInput.count(s) && toInput.distances2[static_cast<std::size_t>(toInput.begin(s))] > limit2)
-            inside.push_back(static_cast<Eigen::Index>(s));
+        if (double(toInput[s]) > kInsideDistance * spacing) inside.push_back(static_cast<Eigen::Index>(s));
     return inside;
 }
 
@@ -164,7 +170,8 @@ class DetailSynthesizer {
           coarseSupportRadius_(options.coarseClusterScale > 0.0
                                    ? static_cast<float>((options.coarseClusterScale + kUnitOverlap) * spacing)
                                    : 0.0f),
-          inside_(insidePoints(inputTree, smoothPoints, spacing)) {}
+          toInput_(distancesToInput(inputTree, smoothPoints)),
+          inside_(insidePoints(toInput_, spacing)) {}
 
     /// Whether the patch has an inside (kMinInsideCenters points farther than kInsideDistance
     /// from the input); else reason says why not.
@@ -206,7 +213,8 @@ class DetailSynthesizer {
     const DetailOptions& options_;
     const KdTree smoothTree_;
     const float supportRadius_, coarseSupportRadius_;  ///< R_C of the fine and the coarse units
-    const std::vector<Eigen::Index> inside_;           ///< the smooth points of the patch's inside (insidePoints)
+    const std::vector<float> toInput_;        ///< per smooth point, the distance to the input (distancesToInput)
+    const std::vector<Eigen::Index> inside_;  ///< the smooth points of the patch's inside (insidePoints)
     SourceRegion region_;
     std::optional<JointCloud> joint_;        ///< the region joined with the patch (measureOnPatch)
     InputTexture ownTexture_;                ///< computed here when no shared texture is given
@@ -373,11 +381,9 @@ TextureSynthesisResult DetailSynthesizer::synthesize(DetailResult& result, Inter
 /// Fade the displacement in from the input over kRimTaper unit radii (smoothstep of the
 /// distance to the nearest input point).
 void DetailSynthesizer::taperAtRim(DetailResult& result) const {
-    const Neighborhoods toInput = inputTree_.knn(smoothPoints_, 1);
     const double length = kRimTaper * double(supportRadius_);
     for (std::size_t s = 0; s < result.displacement.size(); ++s) {
-        const double t =
-            std::min(1.0, std::sqrt(double(toInput.distances2[static_cast<std::size_t>(toInput.begin(s))])) / length);
+        const double t = std::min(1.0, double(toInput_[s]) / length);
         result.displacement[s] = static_cast<float>(result.displacement[s] * smoothstep(t));
     }
 }
