@@ -24,8 +24,9 @@ namespace mend {
 /// quadric residuals over 5 spacings: the patch's inside measured joined with the input, against
 /// the input centred within 2 spacings of the patch), and is corrected near the rim so that the
 /// fill meets the rim without a step. A patch without an inside (fewer than 8 points farther than
-/// 2 spacings from the input) gets none. Every grid of a hole is oriented along the influence region's principal axis,
-/// so that oriented relief (ripples, grooves) continues across the rim in phase.
+/// 2 spacings from the input) gets none. Every grid of a hole is oriented along the influence
+/// region's principal axis, so that oriented relief (ripples, grooves) continues across the rim
+/// in phase.
 struct DetailOptions {
     DetailTextureOptions texture;
     /// Patching units of the (fine) synthesis: s = 2, as the paper.
