@@ -78,5 +78,55 @@ TEST(Resample, SeedOrdersTheThinningAndPackingSetsTheDensity) {
     EXPECT_NEAR(sparse.diskRadius / a.diskRadius, std::sqrt(2.0), 1e-9);
 }
 
+/// A flat jittered cloud (spacing 1) with a round hole of radius 12, and an implicit whose zero
+/// set is a dish over the hole rising to 0.9 spacings above the input at the rim and staying
+/// there beyond it: a fitted surface that runs on past the rim a little off the input.
+TEST(Resample, NoSecondLayerOverTheInput) {
+    const double radius = 12.0, lift = 0.9;
+    RowMatrixX3f all = jitteredPlane(100, 1.0f, 0.25f, 7);
+    all.col(0).array() -= 49.5f;
+    all.col(1).array() -= 49.5f;
+    const HoledCloud cloud = flatWithRoundHole(all, radius);
+    auto height = [&](double r) { return lift * std::min(1.0, std::pow(r / radius, 2)); };
+    std::vector<Eigen::RowVector3f> dish, dishNormals;
+    for (double x = -30; x <= 30; x += 0.5)
+        for (double y = -30; y <= 30; y += 0.5) {
+            const double r = std::hypot(x, y), slope = r < radius ? 2 * lift * r / (radius * radius) : 0.0;
+            dish.emplace_back(float(x), float(y), float(height(r)));
+            const Eigen::Vector3d n =
+                r > 0 ? Eigen::Vector3d(-slope * x / r, -slope * y / r, 1).normalized() : Eigen::Vector3d::UnitZ();
+            dishNormals.push_back(n.cast<float>().transpose());
+        }
+    RowMatrixX3f dishPoints(static_cast<Eigen::Index>(dish.size()), 3), normals(dishPoints.rows(), 3);
+    for (std::size_t i = 0; i < dish.size(); ++i) {
+        dishPoints.row(static_cast<Eigen::Index>(i)) = dish[i];
+        normals.row(static_cast<Eigen::Index>(i)) = dishNormals[i];
+    }
+    const MultiLevelRbf surface = MultiLevelRbf::fit(dishPoints, normals, 1.0);
+    const KdTree tree(cloud.points);
+    const InfluenceRegion region = computeInfluenceRegion(tree, cloud.normals, cloud.loop, cloud.spacing);
+    const ResampledPatch patch = resampleHole(surface, region, tree, cloud.normals);
+    ASSERT_GT(patch.points.rows(), 0);
+    int overInput = 0;
+    double widest = 0.0;
+    for (Eigen::Index i = 0; i < patch.points.rows(); ++i) {
+        const double r = std::hypot(patch.points(i, 0), patch.points(i, 1));
+        widest = std::max(widest, r);
+        // More than a spacing past the rim row (whose points lie up to 1.5 spacings outside the
+        // cut): next to the rim a foot's disc would reach back over the hole, so the test leaves
+        // that strip alone.
+        overInput += r > radius + 2.5;
+    }
+    std::printf("[resample] dish: %td samples, %d of them over the input, farthest %.1f from the centre\n",
+                patch.points.rows(), overInput, widest);
+    EXPECT_EQ(overInput, 0);
+    // The hole itself is filled: every removed point has a sample within 1.5 spacings.
+    const KdTree samples(patch.points);
+    const Neighborhoods nearest = samples.knn(cloud.removed, 1);
+    int uncovered = 0;
+    for (std::size_t i = 0; i < nearest.size(); ++i) uncovered += nearest.distances2[nearest.begin(i)] > 1.5 * 1.5;
+    EXPECT_EQ(uncovered, 0);
+}
+
 }  // namespace
 }  // namespace mend

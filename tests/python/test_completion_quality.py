@@ -136,3 +136,23 @@ def test_lids_do_not_spread_over_sparse_surface_beside_them():
     _, score = _beetle_filled()
     assert score["away"] <= 60, score["away"]
     assert score["phantom"] == 0, score["phantom"]
+
+
+@pytest.mark.parametrize("model, radius, seed", [("lion", 0.05, 2), ("horse", 0.1, 1)])
+def test_no_second_layer_over_the_model(model, radius, seed):
+    # The patches of the models' own small gaps ran on past their rims along the model, one or two
+    # spacings off it, where the input is coarser than that offset (the lion's mane, the horse's
+    # legs): 9 and 11 points more than 2 spacings off the surface away from the cut hole, beside it
+    # (the hover test missed them: their nearest input point lies to the side). Crossings over
+    # sampled surface that face its way are dropped: 0 and 1 left (bound: a ninth of before).
+    if model == "lion" and not mesh.CORPUS.exists():
+        pytest.skip("../shared/corpus is not beside the repository")
+    if model == "horse" and not Path(mesh.GLMARK2_MODELS, "horse.3ds").exists():
+        pytest.skip("glmark2-data's models are not installed")
+    m = mesh.load(model)
+    graph = holes.edge_graph(m.vertices, m.faces)
+    cut = holes.cut_holes(m, radius, holes.choose_seeds(m, radius, 1, seed, graph), graph)
+    result = mend.fill_holes(cut.input_positions, cut.input_normals, detail=False)
+    score = metrics.score(cut, result.positions, result.filled, dist=metrics.TriangleDistance(m.vertices, m.faces))
+    assert score["phantom"] <= 1, score["phantom"]
+    assert score["coverage"] >= 0.95, score["coverage"]

@@ -50,6 +50,15 @@ constexpr double kWeakGradient = 0.05;
 // degrees, of that point's normal hovers over surface that exists (a sheet carried on past a
 // crease, a second layer over the rim); a hole's surface continues the rim sideways.
 constexpr double kHoverCos = 0.9;
+// A crossing whose foot on its nearest input point's tangent plane is enclosed by input points
+// (no angular gap wider than kEnclosureGap) within kLayerRadius local units, or within its
+// distance to the loop where that is less (a disc that does not reach back over the hole), and
+// whose grad f faces the way that point's normal does, is a second layer over surface that
+// exists (the implicit run on along the model past the rim a few spacings off the input, where
+// the hover cone misses it because the nearest input point lies to the side), not the hole: the
+// hole's feet lie in the gap, and a patch over a thin part's far side or across a fold faces the
+// other surface.
+constexpr double kLayerRadius = 3.0;
 // Zero crossings closer than this (in voxels) are one connected piece of the patch.
 constexpr double kLinkVoxels = 1.8;
 // A piece belongs to the hole when one of its crossings is this close (in spacings) to a loop
@@ -251,6 +260,11 @@ class HoleResampler {
     /// first), `unit` its local unit.
     std::vector<std::size_t> farFromInput(const std::vector<Eigen::Vector3d>& crossings, Neighborhoods& nearestInput,
                                           std::vector<double>& unit) const;
+    /// Of the `far` crossings, those that are not a second layer over the input (see
+    /// kLayerRadius).
+    std::vector<std::size_t> offTheInput(const std::vector<Eigen::Vector3d>& crossings,
+                                         const std::vector<std::size_t>& far, const Neighborhoods& nearestInput,
+                                         const std::vector<double>& unit) const;
     /// Input points per area near the rim, in discs that stay clear of the hole.
     double inputDensity() const;
     /// Poisson-disk thinning of the candidates in a seeded random order, with the input points
@@ -488,6 +502,48 @@ std::vector<std::size_t> HoleResampler::farFromInput(const std::vector<Eigen::Ve
     return far;
 }
 
+std::vector<std::size_t> HoleResampler::offTheInput(const std::vector<Eigen::Vector3d>& crossings,
+                                                    const std::vector<std::size_t>& far,
+                                                    const Neighborhoods& nearestInput,
+                                                    const std::vector<double>& unit) const {
+    if (inputNormals_.rows() != inputPoints_.rows() || far.empty()) return far;
+    // The orientation of grad f against the input's normals, from the loop's points.
+    std::vector<float> values;
+    RowMatrixX3f gradients;
+    surface_.evaluate(loopPoints_, values, &gradients);
+    double agreement = 0.0;
+    for (std::size_t i = 0; i < region_.loop.size(); ++i)
+        agreement += gradients.row(static_cast<Eigen::Index>(i)).dot(inputNormals_.row(region_.loop[i]));
+    const float sign = agreement < 0 ? -1.0f : 1.0f;
+    RowMatrixX3f points(static_cast<Eigen::Index>(far.size()), 3), feet(static_cast<Eigen::Index>(far.size()), 3);
+    for (std::size_t i = 0; i < far.size(); ++i) {
+        const Eigen::RowVector3f x = crossings[far[i]].cast<float>().transpose();
+        points.row(static_cast<Eigen::Index>(i)) = x;
+        feet.row(static_cast<Eigen::Index>(i)) = x;
+        if (nearestInput.count(far[i]) == 0) continue;
+        const PointIndex nearest = nearestInput.indices[nearestInput.begin(far[i])];
+        const Eigen::RowVector3f n = inputNormals_.row(nearest);
+        feet.row(static_cast<Eigen::Index>(i)) = x - (x - inputPoints_.row(nearest)).dot(n) * n;
+    }
+    surface_.evaluate(points, values, &gradients);
+    const Neighborhoods around = input_.knn(feet, 10);
+    const Neighborhoods toLoop = KdTree(loopPoints_).knn(points, 1);
+    std::vector<uint8_t> layer(far.size(), 0);
+    tbb::parallel_for(std::size_t(0), far.size(), [&](std::size_t i) {
+        if (nearestInput.count(far[i]) == 0) return;
+        const PointIndex nearest = nearestInput.indices[nearestInput.begin(far[i])];
+        if (sign * gradients.row(static_cast<Eigen::Index>(i)).dot(inputNormals_.row(nearest)) <= 0.0f) return;
+        const Eigen::Vector3d foot = feet.row(static_cast<Eigen::Index>(i)).cast<double>().transpose();
+        const double fromLoop = std::sqrt(double(toLoop.distances2[toLoop.begin(i)]));
+        const double radius = std::min(kLayerRadius * unit[far[i]], fromLoop);
+        layer[i] = enclosedByInput(foot, inputPoints_, around, i, radius, kEnclosureGap);
+    });
+    std::vector<std::size_t> kept;
+    for (std::size_t i = 0; i < far.size(); ++i)
+        if (!layer[i]) kept.push_back(far[i]);
+    return kept;
+}
+
 double HoleResampler::inputDensity() const {
     double probeRadius = kDensityRadius * spacing_;
     std::vector<double> clearance(region_.points.size());
@@ -581,7 +637,8 @@ ResampledPatch resampleHole(const MultiLevelRbf& surface, const InfluenceRegion&
     const std::vector<Eigen::Vector3d> crossings = resampler.jitterOntoSurface(resampler.zeroCrossings(*band));
     Neighborhoods nearestInput;
     std::vector<double> unit;
-    const std::vector<std::size_t> far = resampler.farFromInput(crossings, nearestInput, unit);
+    const std::vector<std::size_t> far =
+        resampler.offTheInput(crossings, resampler.farFromInput(crossings, nearestInput, unit), nearestInput, unit);
     std::vector<std::size_t> inHole = holeComponent(crossings, far, nearestInput, region, resampler.loopPoints(), input,
                                                     resampler.voxelEdge(), region.spacing, unit);
     patch.crossings = inHole.size();

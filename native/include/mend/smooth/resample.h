@@ -41,7 +41,9 @@ struct ResampledPatch {
 /// radius. Zero crossings are taken on the edges between band voxels (linear interpolation),
 /// jittered within their voxel and moved back onto f = 0 (a lattice-aligned candidate set
 /// packs unevenly), and kept when they are farther than 0.7 |E| from every input point, do not
-/// hover over an input point along its normal, and belong to a connected piece of the zero set
+/// hover over an input point along its normal, are not a second layer over the input (their
+/// foot on the nearest input point's tangent plane surrounded by input points, grad f facing the
+/// way that point's normal does), and belong to a connected piece of the zero set
 /// that reaches the rim (so a strongly curved hole whose surface projects outside its loop is
 /// still filled whole; which crossings belong to the hole is decided by connectivity, not by
 /// the loop's projection). They are then thinned by a seeded Poisson-disk dart throw in which
