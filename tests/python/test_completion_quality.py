@@ -140,11 +140,10 @@ def test_lids_do_not_spread_over_sparse_surface_beside_them():
 
 @pytest.mark.parametrize("model, radius, seed", [("lion", 0.05, 2), ("horse", 0.1, 1)])
 def test_no_second_layer_over_the_model(model, radius, seed):
-    # The patches of the models' own small gaps ran on past their rims along the model, one or two
-    # spacings off it, where the input is coarser than that offset (the lion's mane, the horse's
-    # legs): 9 and 11 points more than 2 spacings off the surface away from the cut hole, beside it
-    # (the hover test missed them: their nearest input point lies to the side). Crossings over
-    # sampled surface that face its way are dropped: 0 and 1 left (bound: a ninth of before).
+    # The patches of the models' own small gaps ran on past their rims along the model a spacing
+    # or two off it: 9 and 11 points more than 2 spacings off the surface away from the cut hole,
+    # which the hover test let through. Crossings over sampled surface that face its way are now
+    # dropped: 0 and 1 left (bound: a ninth of before).
     if model == "lion" and not mesh.CORPUS.exists():
         pytest.skip("../shared/corpus is not beside the repository")
     if model == "horse" and not Path(mesh.GLMARK2_MODELS, "horse.3ds").exists():
