@@ -149,6 +149,14 @@ bool enclosedByInput(const Eigen::Vector3d& x, const RowMatrixX3f& inputPoints, 
 }
 
 /// Median |grad f| over the given points (0 for none).
+/// The crossings at `indices`, as rows (the kd-tree and batch queries take row matrices).
+RowMatrixX3f rowsOf(const std::vector<Eigen::Vector3d>& crossings, const std::vector<std::size_t>& indices) {
+    RowMatrixX3f rows(static_cast<Eigen::Index>(indices.size()), 3);
+    for (std::size_t i = 0; i < indices.size(); ++i)
+        rows.row(static_cast<Eigen::Index>(i)) = crossings[indices[i]].cast<float>().transpose();
+    return rows;
+}
+
 double medianGradient(const MultiLevelRbf& surface, const RowMatrixX3f& points) {
     if (points.rows() == 0) return 0.0;
     std::vector<float> values;
@@ -173,9 +181,7 @@ std::vector<std::size_t> holeComponent(const std::vector<Eigen::Vector3d>& cross
                                        const KdTree& input, double h, double spacing, const std::vector<double>& unit) {
     const RowMatrixX3f& inputPoints = input.points();
     if (far.empty()) return {};
-    RowMatrixX3f farPoints(static_cast<Eigen::Index>(far.size()), 3);
-    for (std::size_t i = 0; i < far.size(); ++i)
-        farPoints.row(static_cast<Eigen::Index>(i)) = crossings[far[i]].cast<float>().transpose();
+    const RowMatrixX3f farPoints = rowsOf(crossings, far);
     const KdTree farTree(farPoints);
     const Neighborhoods links = farTree.radius(farPoints, static_cast<float>(kLinkVoxels * h));
     std::vector<PointIndex> parent(far.size());
@@ -515,15 +521,14 @@ std::vector<std::size_t> HoleResampler::offTheInput(const std::vector<Eigen::Vec
     for (std::size_t i = 0; i < region_.loop.size(); ++i)
         agreement += gradients.row(static_cast<Eigen::Index>(i)).dot(inputNormals_.row(region_.loop[i]));
     const float sign = agreement < 0 ? -1.0f : 1.0f;
-    RowMatrixX3f points(static_cast<Eigen::Index>(far.size()), 3), feet(static_cast<Eigen::Index>(far.size()), 3);
+    const RowMatrixX3f points = rowsOf(crossings, far);
+    RowMatrixX3f feet = points;
     for (std::size_t i = 0; i < far.size(); ++i) {
-        const Eigen::RowVector3f x = crossings[far[i]].cast<float>().transpose();
-        points.row(static_cast<Eigen::Index>(i)) = x;
-        feet.row(static_cast<Eigen::Index>(i)) = x;
         if (nearestInput.count(far[i]) == 0) continue;
         const PointIndex nearest = nearestInput.indices[nearestInput.begin(far[i])];
         const Eigen::RowVector3f n = inputNormals_.row(nearest);
-        feet.row(static_cast<Eigen::Index>(i)) = x - (x - inputPoints_.row(nearest)).dot(n) * n;
+        const auto row = static_cast<Eigen::Index>(i);
+        feet.row(row) -= (points.row(row) - inputPoints_.row(nearest)).dot(n) * n;
     }
     surface_.evaluate(points, values, &gradients);
     const Neighborhoods around = input_.knn(feet, 10);
@@ -575,9 +580,7 @@ double HoleResampler::inputDensity() const {
 std::vector<Eigen::Vector3d> HoleResampler::thin(const std::vector<Eigen::Vector3d>& crossings,
                                                  std::vector<std::size_t> candidates, double radius) const {
     DiskGrid disks(radius);
-    RowMatrixX3f holeCandidates(static_cast<Eigen::Index>(candidates.size()), 3);
-    for (std::size_t i = 0; i < candidates.size(); ++i)
-        holeCandidates.row(static_cast<Eigen::Index>(i)) = crossings[candidates[i]].cast<float>().transpose();
+    const RowMatrixX3f holeCandidates = rowsOf(crossings, candidates);
     const Neighborhoods near = input_.radius(holeCandidates, static_cast<float>(radius));
     std::vector<PointIndex> nearInput(near.indices.begin(), near.indices.end());
     std::sort(nearInput.begin(), nearInput.end());
