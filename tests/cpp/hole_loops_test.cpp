@@ -390,6 +390,28 @@ std::vector<HoleLoop> loopsOf(const MarkedSheet& sheet, const LoopOptions& optio
     return loops;
 }
 
+TEST(BoundaryLoops, ALoopTheCloudCoversIsPassedOverAndTheOthersStay) {
+    // The covered test (detection gives it loopFullness on a closed surface) is asked of every
+    // loop that passes the noise checks; a loop it calls covered is not returned, and the other
+    // loops of the same band are.
+    const Eigen::Vector2d center(14.0, 20.0), other(28.0, 18.0);
+    const MarkedSheet sheet = markedSheet({{center, 6.0}, {other, 4.0}});
+    const KdTree tree(sheet.cloud.positions);
+    int asked = 0;
+    const std::function<bool(const HoleLoop&)> covered = [&](const HoleLoop& loop) {
+        ++asked;
+        EXPECT_GT(loop.area, 0.0);
+        EXPECT_GT(loop.spacing, 0.0);
+        return (loop.centroid.head<2>() - center).norm() < 2.0;
+    };
+    const std::vector<HoleLoop> loops =
+        extractBoundaryLoops(tree, sheet.cloud.normals, sheet.field, sheet.spacing, {}, nullptr, covered);
+    EXPECT_GE(asked, 3) << "the edge and both holes";
+    ASSERT_EQ(loops.size(), 2u);
+    for (const HoleLoop& loop : loops) EXPECT_GT((loop.centroid.head<2>() - center).norm(), 2.0);
+    EXPECT_LT((loops[1].centroid.head<2>() - other).norm(), 1.0);
+}
+
 TEST(BoundaryLoops, MarkedRimsBecomeClosedOrderedLoops) {
     const Eigen::Vector2d center(14.0, 20.0), other(28.0, 18.0);
     const MarkedSheet sheet = markedSheet({{center, 6.0}, {other, 4.0}});

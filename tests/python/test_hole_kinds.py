@@ -12,11 +12,11 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "bench"))
 pytest.importorskip("scipy")
 
 import mend  # noqa: E402
-from mendbench import holes, mesh, methods, runner  # noqa: E402
+from mendbench import holes, mesh, methods, metrics, runner  # noqa: E402
 
 MODELS = {m.name: m for m in mesh.MODEL_LIST}
 # cut holes (seed 1, every model) whose rim the hole loops trace whole (runner.rim_coverage >= 0.8)
-WHOLE_RIMS = 156
+WHOLE_RIMS = 158
 
 
 def _model_or_skip(name):
@@ -59,8 +59,8 @@ def test_kind_follows_the_closure(name):
 
 def test_cut_holes_are_found_as_holes_on_every_model():
     """Every model, r = 0.05 and 0.1, one and three holes, seed 1: the share of cut holes found
-    as holes, and of those whose rim the hole loops trace whole. Measured 166 of 176 found and
-    156 traced whole (the misses: r = 0.05 holes in the coarse knight, rims beside the back of a
+    as holes, and of those whose rim the hole loops trace whole. Measured 167 of 176 found and
+    158 traced whole (the misses: r = 0.05 holes in the coarse knight, rims beside the back of a
     thin part in the lion, horse and screwdriver, and rims of uneven samplings whose rim points
     lie several nearest-neighbour distances apart: docs/decisions.md, `link_radius`); the bound
     catches a loss of three holes. No cut hole comes out as a border only."""
@@ -111,3 +111,22 @@ def test_openings_keep_the_users_choice_and_fill_says_what_it_left_open():
     borders = [item for item in res.left_open if item["kind"] == "border"]
     assert len(borders) == 1 and "include_borders" in borders[0]["reason"], res.left_open
     assert res.added > 0, "the cut hole inside the border is filled"
+
+
+@pytest.mark.parametrize(
+    "name, radius, count, seed, least",
+    [("decimated-knight", 0.1, 1, 2, [1.0]), ("decimated-knight", 0.1, 3, 2, [1.0, 0.75, 1.0]),
+     ("cat", 0.05, 3, 2, [1.0, 1.0, 1.0])],
+)
+def test_small_holes_are_found_past_loops_round_covered_surface(name, radius, count, seed, least):
+    """Holes of 11-19 removed vertices on the 502-vertex knight and the cat: the cheapest loop
+    through their rim's seed ran round surface that is there (covered, later dropped), and
+    claimed the rim's candidates with it, so the hole was never traced: coverage 0 on each of
+    these holes. Such a loop now fails like one that does not close, and the rim is traced from
+    the next seed. The bounds are the coverages measured (the knight's second hole of seed 2 is
+    filled over three quarters of it), less 0.05."""
+    cut, truth = _cut(name, radius, count, seed)
+    res = mend.fill_holes(cut.input_positions, cut.input_normals, detail=False)
+    score = metrics.score(cut, res.positions, res.filled, truth)
+    assert all(c >= low - 0.05 for c, low in zip(score["coverage_per_hole"], least)), score["coverage_per_hole"]
+    assert score["phantom"] == 0, score["phantom"]

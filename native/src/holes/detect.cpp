@@ -5,6 +5,7 @@
 #include "mend/options.h"
 
 #include <algorithm>
+#include <functional>
 #include <numeric>
 #include <optional>
 #include <string>
@@ -154,11 +155,18 @@ DetectionResult detectHoles(const KdTree& tree, const RowMatrixX3f& givenNormals
         }
     }
     refineWithReverseNeighbors(tree, normals, options.boundary, field, interrupter);
-    result.loops = extractBoundaryLoops(tree, normals, field, result.spacing, options.loops, interrupter);
-    // The loops were the last to read the nearest distances: their memory goes before the
-    // closure's and the hole ids'.
-    std::vector<float>().swap(field.nearestDistance);
     result.closure = surfaceClosure(tree, normals, field.densitySpacing, interrupter);
+    // On a closed surface every loop is a hole, and a loop the cloud covers is none: the peeling
+    // passes over it and goes on looking for the rim in its band. (On an open one the outer
+    // border, which the sheet covers, is told apart only once every loop is known.)
+    std::function<bool(const HoleLoop&)> covered;
+    if (std::abs(result.closure) >= kClosedSurface)
+        covered = [&](const HoleLoop& loop) {
+            return loopFullness(loop, tree, normals, field.densitySpacing) > kFullLoop;
+        };
+    result.loops = extractBoundaryLoops(tree, normals, field, result.spacing, options.loops, interrupter, covered);
+    // The loops were the last to read the nearest distances: their memory goes before the hole ids'.
+    std::vector<float>().swap(field.nearestDistance);
     for (HoleLoop& loop : result.loops) loop.fullness = loopFullness(loop, tree, normals, field.densitySpacing);
     classifyLoops(result.loops, result.closure);
     result.holeId = holeIdsPerPoint(result.loops, tree.size());

@@ -58,15 +58,67 @@ bool lexicographicLess(const RowMatrixX3f& points, PointIndex a, PointIndex b) {
     return a < b;
 }
 
+double loopDiameter(const RowMatrixX3f& points, const std::vector<PointIndex>& loop) {
+    auto farthest = [&](PointIndex from) {
+        double best = -1.0;
+        PointIndex which = from;
+        for (PointIndex q : loop) {
+            const double d = (points.row(from) - points.row(q)).squaredNorm();
+            if (d > best) best = d, which = q;
+        }
+        return std::make_pair(which, std::sqrt(best));
+    };
+    double diameter = 0.0;
+    if (loop.size() <= kExactDiameterPoints) {
+        for (PointIndex p : loop) diameter = std::max(diameter, farthest(p).second);
+        return diameter;
+    }
+    // Repeated farthest-point sweeps: exact for convex loops, a close lower bound otherwise.
+    PointIndex from = loop.front();
+    for (int sweep = 0; sweep < 6; ++sweep) {
+        const auto [to, d] = farthest(from);
+        diameter = std::max(diameter, d);
+        from = to;
+    }
+    return diameter;
+}
+
+HoleLoop describeLoop(const std::vector<int32_t>& candidates, const CandidateGraph& graph, const RowMatrixX3f& points) {
+    HoleLoop loop;
+    loop.points.reserve(candidates.size());
+    for (int32_t c : candidates) {
+        loop.points.push_back(graph.point[c]);
+        loop.meanProbability += graph.probability[c];
+        loop.spacing += graph.spacing[c];
+    }
+    const double count = static_cast<double>(candidates.size());
+    loop.meanProbability /= count;
+    loop.spacing /= count;
+    for (PointIndex p : loop.points) loop.centroid += position(points, p);
+    loop.centroid /= count;
+    Eigen::Vector3d vectorArea = Eigen::Vector3d::Zero();
+    for (std::size_t i = 0; i < loop.points.size(); ++i) {
+        const Eigen::Vector3d a = position(points, loop.points[i]) - loop.centroid;
+        const Eigen::Vector3d b = position(points, loop.points[(i + 1) % loop.points.size()]) - loop.centroid;
+        loop.perimeter += (b - a).norm();
+        vectorArea += 0.5 * a.cross(b);
+    }
+    loop.area = vectorArea.norm();
+    if (loop.area > 0.0) loop.normal = vectorArea / loop.area;
+    loop.diameter = loopDiameter(points, loop.points);
+    return loop;
+}
+
 /// Finds the loops of one band by repeated gate-cut shortest cycles (see extractBoundaryLoops).
 class BandPeeler {
   public:
     BandPeeler(const CandidateGraph& graph, const RowMatrixX3f& points, const RowMatrixX3f& normals,
-               const LoopOptions& options)
+               const LoopOptions& options, const std::function<bool(const HoleLoop&)>& covered)
         : graph_(graph),
           points_(points),
           normals_(normals),
           options_(options),
+          covered_(covered),
           alive_(graph.size(), 0),
           inLoop_(graph.size(), 0),
           claimedBy_(graph.size(), -1),
@@ -320,7 +372,7 @@ class BandPeeler {
         touchedDistance_.clear();
     }
 
-    /// Noise and duplicate checks of a traced loop.
+    /// Noise, duplicate and (with covered_) coverage checks of a traced loop.
     bool acceptable(const std::vector<int32_t>& loop) const {
         if (loop.size() < static_cast<std::size_t>(std::max(options_.minPoints, 3))) return false;
         // Bridges close a rim's gaps; a loop made mostly of them is no rim.
@@ -345,7 +397,8 @@ class BandPeeler {
                 }
             }
         }
-        return 2 * shadowed < loop.size();
+        if (2 * shadowed >= loop.size()) return false;
+        return !covered_ || !covered_(describeLoop(loop, graph_, points_));
     }
 
     /// Removes from the band the loop's candidates and those within kPeelRadius spacings of them
@@ -371,6 +424,7 @@ class BandPeeler {
     const RowMatrixX3f& points_;
     const RowMatrixX3f& normals_;
     const LoopOptions& options_;
+    const std::function<bool(const HoleLoop&)>& covered_;  ///< may be empty
     std::vector<uint8_t> alive_;
     std::vector<uint8_t> inLoop_;     ///< scratch of keepToTheRim
     std::vector<int32_t> claimedBy_;  ///< loop that peeled the candidate (-2: a failed seed)
@@ -379,61 +433,11 @@ class BandPeeler {
     std::vector<int32_t> touchedGeodesic_, touchedDistance_;
 };
 
-double loopDiameter(const RowMatrixX3f& points, const std::vector<PointIndex>& loop) {
-    auto farthest = [&](PointIndex from) {
-        double best = -1.0;
-        PointIndex which = from;
-        for (PointIndex q : loop) {
-            const double d = (points.row(from) - points.row(q)).squaredNorm();
-            if (d > best) best = d, which = q;
-        }
-        return std::make_pair(which, std::sqrt(best));
-    };
-    double diameter = 0.0;
-    if (loop.size() <= kExactDiameterPoints) {
-        for (PointIndex p : loop) diameter = std::max(diameter, farthest(p).second);
-        return diameter;
-    }
-    // Repeated farthest-point sweeps: exact for convex loops, a close lower bound otherwise.
-    PointIndex from = loop.front();
-    for (int sweep = 0; sweep < 6; ++sweep) {
-        const auto [to, d] = farthest(from);
-        diameter = std::max(diameter, d);
-        from = to;
-    }
-    return diameter;
-}
-
-HoleLoop describeLoop(const std::vector<int32_t>& candidates, const CandidateGraph& graph, const RowMatrixX3f& points) {
-    HoleLoop loop;
-    loop.points.reserve(candidates.size());
-    for (int32_t c : candidates) {
-        loop.points.push_back(graph.point[c]);
-        loop.meanProbability += graph.probability[c];
-        loop.spacing += graph.spacing[c];
-    }
-    const double count = static_cast<double>(candidates.size());
-    loop.meanProbability /= count;
-    loop.spacing /= count;
-    for (PointIndex p : loop.points) loop.centroid += position(points, p);
-    loop.centroid /= count;
-    Eigen::Vector3d vectorArea = Eigen::Vector3d::Zero();
-    for (std::size_t i = 0; i < loop.points.size(); ++i) {
-        const Eigen::Vector3d a = position(points, loop.points[i]) - loop.centroid;
-        const Eigen::Vector3d b = position(points, loop.points[(i + 1) % loop.points.size()]) - loop.centroid;
-        loop.perimeter += (b - a).norm();
-        vectorArea += 0.5 * a.cross(b);
-    }
-    loop.area = vectorArea.norm();
-    if (loop.area > 0.0) loop.normal = vectorArea / loop.area;
-    loop.diameter = loopDiameter(points, loop.points);
-    return loop;
-}
-
 }  // namespace
 
 std::vector<HoleLoop> extractBoundaryLoops(const KdTree& tree, const RowMatrixX3f& normals, const BoundaryField& field,
-                                           double spacing, const LoopOptions& options, Interrupter* interrupter) {
+                                           double spacing, const LoopOptions& options, Interrupter* interrupter,
+                                           const std::function<bool(const HoleLoop&)>& covered) {
     const RowMatrixX3f& points = tree.points();
     if (field.probability.size() != tree.size() || field.nearestDistance.size() != tree.size())
         throw InputError("boundary loops: the boundary field does not match the cloud");
@@ -447,7 +451,7 @@ std::vector<HoleLoop> extractBoundaryLoops(const KdTree& tree, const RowMatrixX3
     throwIfInterrupted(interrupter, 20);
     const std::vector<std::vector<int32_t>> components = bands(graph);
 
-    BandPeeler peeler(graph, points, normals, options);
+    BandPeeler peeler(graph, points, normals, options, covered);
     std::vector<HoleLoop> loops;
     std::size_t processed = 0;
     for (const std::vector<int32_t>& band : components) {

@@ -5,6 +5,7 @@
 #include "mend/holes/boundary.h"
 
 #include <cstdint>
+#include <functional>
 #include <limits>
 #include <string>
 #include <vector>
@@ -73,7 +74,8 @@ struct LoopOptions {
 /// quarter spacing farther towards the missing surface (against the inward directions), and a
 /// point more than 0.4 spacings behind the chord of its two neighbours (at most 3.2 spacings
 /// apart) is dropped (a dent of the sampling, not a feature of the rim). A band that does not go around (an open chain)
-/// has no such path. Loops with too few points, too short, or mostly running beside a loop already found are dropped;
+/// has no such path. Loops with too few points, too short, mostly running beside a loop already found, or (when
+/// `covered` is given) covered by the cloud are dropped;
 /// the candidates within 2 spacings of each loop (and of each failed seed) leave the band before the next seed, but
 /// for those whose inward direction points against the loop point's (the rim of another hole across a strip of
 /// surface under 2 spacings wide: it stays, and running beside it does not count). Loops
@@ -84,9 +86,14 @@ struct LoopOptions {
 /// @param[in] spacing mean spacing of the cloud (fallback where the local spacing is 0)
 /// @param[in] options thresholds and radii
 /// @param[in] interrupter progress and cancellation (may be null); throws Cancelled
+/// @param[in] covered optional test of a traced loop (centroid, normal, spacing, area and diameter
+///     set): true when the cloud covers its inside, so that it is no hole. Such a loop fails like
+///     one that does not close: it claims only its seed's surroundings, and the rim candidates it
+///     ran through stay for the next seeds (on a closed surface, where every loop is a hole).
 std::vector<HoleLoop> extractBoundaryLoops(const KdTree& tree, const RowMatrixX3f& normals, const BoundaryField& field,
                                            double spacing, const LoopOptions& options = {},
-                                           Interrupter* interrupter = nullptr);
+                                           Interrupter* interrupter = nullptr,
+                                           const std::function<bool(const HoleLoop&)>& covered = {});
 
 /// Which loops to keep. Lengths are absolute (scene units; multiply by DetectionResult::spacing
 /// to give them in spacings); zero / infinity disable a bound.
