@@ -238,10 +238,8 @@ class HoleResampler {
           options_(options),
           spacing_(region.spacing),
           h_(options.voxelSize * region.spacing),
-          loopPoints_(static_cast<Eigen::Index>(region.loop.size()), 3) {
-        for (std::size_t i = 0; i < region.loop.size(); ++i)
-            loopPoints_.row(static_cast<Eigen::Index>(i)) = inputPoints_.row(region.loop[i]);
-    }
+          loopPoints_(input.points()(region.loop, Eigen::all)),
+          loopTree_(loopPoints_) {}
 
     /// f on a sparse grid, grown front by front from the rim's voxels along the zero set: a
     /// voxel joins the band when |f| <= kBandVoxels h |grad f|. Returns the band; counts the
@@ -296,7 +294,8 @@ class HoleResampler {
     const RowMatrixX3f& inputNormals_;
     const ResampleOptions& options_;
     const double spacing_, h_;
-    RowMatrixX3f loopPoints_;
+    const RowMatrixX3f loopPoints_;
+    const KdTree loopTree_;  ///< over loopPoints_: the band's growth and the layer test ask it
 };
 
 std::vector<openvdb::Coord> HoleResampler::rimVoxels(openvdb::MaskGrid::Accessor& visited) const {
@@ -349,7 +348,6 @@ openvdb::FloatGrid::Ptr HoleResampler::growBand(std::size_t& voxels, Interrupter
     const openvdb::Coord steps[6] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
     std::vector<float> frontValues;
     RowMatrixX3f frontGradients;
-    const KdTree loopTree(loopPoints_);
     const float onInput2 = static_cast<float>(std::pow(kStopNearInput * spacing_, 2));
     const float nearRim2 = static_cast<float>(std::pow(kRimStrip * spacing_, 2));
     while (!front.empty() && voxels < kMaxVoxels) {
@@ -359,7 +357,7 @@ openvdb::FloatGrid::Ptr HoleResampler::growBand(std::size_t& voxels, Interrupter
             positions.row(static_cast<Eigen::Index>(i)) = world(front[i]).cast<float>().transpose();
         surface_.evaluate(positions, frontValues, &frontGradients);
         const Neighborhoods nearestToFront = input_.knn(positions, 1);
-        const Neighborhoods nearestLoop = loopTree.knn(positions, 1);
+        const Neighborhoods nearestLoop = loopTree_.knn(positions, 1);
         voxels += front.size();
         std::vector<openvdb::Coord> next;
         for (std::size_t i = 0; i < front.size(); ++i) {
@@ -532,7 +530,7 @@ std::vector<std::size_t> HoleResampler::offTheInput(const std::vector<Eigen::Vec
     }
     surface_.evaluate(points, values, &gradients);
     const Neighborhoods around = input_.knn(feet, 10);
-    const Neighborhoods toLoop = KdTree(loopPoints_).knn(points, 1);
+    const Neighborhoods toLoop = loopTree_.knn(points, 1);
     std::vector<uint8_t> layer(far.size(), 0);
     tbb::parallel_for(std::size_t(0), far.size(), [&](std::size_t i) {
         if (nearestInput.count(far[i]) == 0) return;
