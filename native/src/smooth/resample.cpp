@@ -148,7 +148,6 @@ bool enclosedByInput(const Eigen::Vector3d& x, const RowMatrixX3f& inputPoints, 
     return gap < maxGap;
 }
 
-/// Median |grad f| over the given points (0 for none).
 /// The crossings at `indices`, as rows (the kd-tree and batch queries take row matrices).
 RowMatrixX3f rowsOf(const std::vector<Eigen::Vector3d>& crossings, const std::vector<std::size_t>& indices) {
     RowMatrixX3f rows(static_cast<Eigen::Index>(indices.size()), 3);
@@ -157,13 +156,19 @@ RowMatrixX3f rowsOf(const std::vector<Eigen::Vector3d>& crossings, const std::ve
     return rows;
 }
 
-double medianGradient(const MultiLevelRbf& surface, const RowMatrixX3f& points) {
-    if (points.rows() == 0) return 0.0;
+/// grad f at each of the points.
+RowMatrixX3f gradientsAt(const MultiLevelRbf& surface, const RowMatrixX3f& points) {
     std::vector<float> values;
     RowMatrixX3f gradients;
     surface.evaluate(points, values, &gradients);
-    std::vector<double> lengths(static_cast<std::size_t>(points.rows()));
-    for (Eigen::Index i = 0; i < points.rows(); ++i) lengths[static_cast<std::size_t>(i)] = gradients.row(i).norm();
+    return gradients;
+}
+
+/// Median length of the rows (0 for none).
+double medianNorm(const RowMatrixX3f& rows) {
+    if (rows.rows() == 0) return 0.0;
+    std::vector<double> lengths(static_cast<std::size_t>(rows.rows()));
+    for (Eigen::Index i = 0; i < rows.rows(); ++i) lengths[static_cast<std::size_t>(i)] = rows.row(i).norm();
     std::nth_element(lengths.begin(), lengths.begin() + lengths.size() / 2, lengths.end());
     return lengths[lengths.size() / 2];
 }
@@ -239,6 +244,7 @@ class HoleResampler {
           spacing_(region.spacing),
           h_(options.voxelSize * region.spacing),
           loopPoints_(input.points()(region.loop, Eigen::all)),
+          loopGradients_(gradientsAt(surface, loopPoints_)),
           loopTree_(loopPoints_) {}
 
     /// f on a sparse grid, grown front by front from the rim's voxels along the zero set: a
@@ -295,7 +301,8 @@ class HoleResampler {
     const ResampleOptions& options_;
     const double spacing_, h_;
     const RowMatrixX3f loopPoints_;
-    const KdTree loopTree_;  ///< over loopPoints_: the band's growth and the layer test ask it
+    const RowMatrixX3f loopGradients_;  ///< grad f at loopPoints_: the rim's gradient scale and orientation
+    const KdTree loopTree_;             ///< over loopPoints_: the band's growth and the layer test ask it
 };
 
 std::vector<openvdb::Coord> HoleResampler::rimVoxels(openvdb::MaskGrid::Accessor& visited) const {
@@ -417,7 +424,7 @@ std::vector<Eigen::Vector3d> HoleResampler::jitterOntoSurface(const std::vector<
     surface_.evaluate(moved, f, &gradients);
     // |grad f| at the rim is the scale of a real surface (f is a sum of unit-slope local
     // functions times overlapping weights, so it is 10-20 there, not 1).
-    const double weakGradient = kWeakGradient * medianGradient(surface_, loopPoints_);
+    const double weakGradient = kWeakGradient * medianNorm(loopGradients_);
     std::vector<Eigen::Vector3d> projected;
     projected.reserve(crossings.size());
     for (std::size_t i = 0; i < crossings.size(); ++i) {
@@ -512,12 +519,9 @@ std::vector<std::size_t> HoleResampler::offTheInput(const std::vector<Eigen::Vec
                                                     const std::vector<double>& unit) const {
     if (inputNormals_.rows() != inputPoints_.rows() || far.empty()) return far;
     // The orientation of grad f against the input's normals, from the loop's points.
-    std::vector<float> values;
-    RowMatrixX3f gradients;
-    surface_.evaluate(loopPoints_, values, &gradients);
     double agreement = 0.0;
     for (std::size_t i = 0; i < region_.loop.size(); ++i)
-        agreement += gradients.row(static_cast<Eigen::Index>(i)).dot(inputNormals_.row(region_.loop[i]));
+        agreement += loopGradients_.row(static_cast<Eigen::Index>(i)).dot(inputNormals_.row(region_.loop[i]));
     const float sign = agreement < 0 ? -1.0f : 1.0f;
     const RowMatrixX3f points = rowsOf(crossings, far);
     RowMatrixX3f feet = points;
@@ -528,7 +532,7 @@ std::vector<std::size_t> HoleResampler::offTheInput(const std::vector<Eigen::Vec
         const auto row = static_cast<Eigen::Index>(i);
         feet.row(row) -= (points.row(row) - inputPoints_.row(nearest)).dot(n) * n;
     }
-    surface_.evaluate(points, values, &gradients);
+    const RowMatrixX3f gradients = gradientsAt(surface_, points);
     const Neighborhoods around = input_.knn(feet, 10);
     const Neighborhoods toLoop = loopTree_.knn(points, 1);
     std::vector<uint8_t> layer(far.size(), 0);
