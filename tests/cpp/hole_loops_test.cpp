@@ -398,7 +398,7 @@ TEST(BoundaryLoops, ALoopTheCloudCoversIsPassedOverAndTheOthersStay) {
     const MarkedSheet sheet = markedSheet({{center, 6.0}, {other, 4.0}});
     const KdTree tree(sheet.cloud.positions);
     int asked = 0;
-    const std::function<bool(const HoleLoop&)> covered = [&](const HoleLoop& loop) {
+    const std::function<bool(HoleLoop&)> covered = [&](HoleLoop& loop) {
         ++asked;
         EXPECT_GT(loop.area, 0.0);
         EXPECT_GT(loop.spacing, 0.0);

@@ -159,15 +159,17 @@ DetectionResult detectHoles(const KdTree& tree, const RowMatrixX3f& givenNormals
     // On a closed surface every loop is a hole, and a loop the cloud covers is none: the peeling
     // passes over it and goes on looking for the rim in its band. (On an open one the outer
     // border, which the sheet covers, is told apart only once every loop is known.)
-    std::function<bool(const HoleLoop&)> covered;
+    std::function<bool(HoleLoop&)> covered;
     if (std::abs(result.closure) >= kClosedSurface)
-        covered = [&](const HoleLoop& loop) {
-            return loopFullness(loop, tree, normals, field.densitySpacing) > kFullLoop;
+        covered = [&](HoleLoop& loop) {
+            loop.fullness = loopFullness(loop, tree, normals, field.densitySpacing);
+            return loop.fullness > kFullLoop;
         };
     result.loops = extractBoundaryLoops(tree, normals, field, result.spacing, options.loops, interrupter, covered);
     // The loops were the last to read the nearest distances: their memory goes before the hole ids'.
     std::vector<float>().swap(field.nearestDistance);
-    for (HoleLoop& loop : result.loops) loop.fullness = loopFullness(loop, tree, normals, field.densitySpacing);
+    if (!covered)  // on a closed surface the peeling measured every loop's fullness
+        for (HoleLoop& loop : result.loops) loop.fullness = loopFullness(loop, tree, normals, field.densitySpacing);
     classifyLoops(result.loops, result.closure);
     result.holeId = holeIdsPerPoint(result.loops, tree.size());
     result.probability = std::move(field.probability);

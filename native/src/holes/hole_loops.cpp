@@ -11,6 +11,7 @@
 #include <functional>
 #include <memory>
 #include <numeric>
+#include <optional>
 #include <queue>
 #include <string>
 #include <tuple>
@@ -113,7 +114,7 @@ HoleLoop describeLoop(const std::vector<int32_t>& candidates, const CandidateGra
 class BandPeeler {
   public:
     BandPeeler(const CandidateGraph& graph, const RowMatrixX3f& points, const RowMatrixX3f& normals,
-               const LoopOptions& options, const std::function<bool(const HoleLoop&)>& covered)
+               const LoopOptions& options, const std::function<bool(HoleLoop&)>& covered)
         : graph_(graph),
           points_(points),
           normals_(normals),
@@ -126,14 +127,14 @@ class BandPeeler {
           geodesic_(graph.size(), kInfinity),
           previous_(graph.size(), -1) {}
 
-    /// Loops (as candidate lists in order) of the band with these candidates.
-    std::vector<std::vector<int32_t>> peel(const std::vector<int32_t>& band) {
+    /// Loops of the band with these candidates (described: describeLoop).
+    std::vector<HoleLoop> peel(const std::vector<int32_t>& band) {
         std::size_t aliveCount = 0;  // strong candidates alive: only they seed loops
         for (int32_t c : band) {
             alive_[c] = 1;
             if (strong(c)) ++aliveCount;
         }
-        std::vector<std::vector<int32_t>> loops;
+        std::vector<HoleLoop> loops;
         int failures = 0;
         while (aliveCount >= static_cast<std::size_t>(std::max(options_.minPoints, 3)) && failures < kMaxFailures) {
             const int32_t seed = bestSeed(band);
@@ -142,9 +143,14 @@ class BandPeeler {
             if (loop.empty()) loop = traceLoop(seed, 0.5 * kGateRadius);
             if (!loop.empty()) keepToTheRim(loop);
             const int32_t loopId = static_cast<int32_t>(loops.size());
+            std::optional<HoleLoop> found;
             if (!loop.empty() && acceptable(loop)) {
+                HoleLoop described = describeLoop(loop, graph_, points_);
+                if (!covered_ || !covered_(described)) found = std::move(described);
+            }
+            if (found) {
                 aliveCount -= claimAround(loop, loopId);
-                loops.push_back(std::move(loop));
+                loops.push_back(std::move(*found));
             } else {
                 ++failures;
                 aliveCount -= claimAround({seed}, -2);
@@ -372,7 +378,7 @@ class BandPeeler {
         touchedDistance_.clear();
     }
 
-    /// Noise, duplicate and (with covered_) coverage checks of a traced loop.
+    /// Noise and duplicate checks of a traced loop.
     bool acceptable(const std::vector<int32_t>& loop) const {
         if (loop.size() < static_cast<std::size_t>(std::max(options_.minPoints, 3))) return false;
         // Bridges close a rim's gaps; a loop made mostly of them is no rim.
@@ -397,8 +403,7 @@ class BandPeeler {
                 }
             }
         }
-        if (2 * shadowed >= loop.size()) return false;
-        return !covered_ || !covered_(describeLoop(loop, graph_, points_));
+        return 2 * shadowed < loop.size();
     }
 
     /// Removes from the band the loop's candidates and those within kPeelRadius spacings of them
@@ -424,7 +429,7 @@ class BandPeeler {
     const RowMatrixX3f& points_;
     const RowMatrixX3f& normals_;
     const LoopOptions& options_;
-    const std::function<bool(const HoleLoop&)>& covered_;  ///< may be empty
+    const std::function<bool(HoleLoop&)>& covered_;  ///< may be empty
     std::vector<uint8_t> alive_;
     std::vector<uint8_t> inLoop_;     ///< scratch of keepToTheRim
     std::vector<int32_t> claimedBy_;  ///< loop that peeled the candidate (-2: a failed seed)
@@ -437,7 +442,7 @@ class BandPeeler {
 
 std::vector<HoleLoop> extractBoundaryLoops(const KdTree& tree, const RowMatrixX3f& normals, const BoundaryField& field,
                                            double spacing, const LoopOptions& options, Interrupter* interrupter,
-                                           const std::function<bool(const HoleLoop&)>& covered) {
+                                           const std::function<bool(HoleLoop&)>& covered) {
     const RowMatrixX3f& points = tree.points();
     if (field.probability.size() != tree.size() || field.nearestDistance.size() != tree.size())
         throw InputError("boundary loops: the boundary field does not match the cloud");
@@ -458,8 +463,7 @@ std::vector<HoleLoop> extractBoundaryLoops(const KdTree& tree, const RowMatrixX3
         processed += band.size();
         if (band.size() < static_cast<std::size_t>(options.minPoints)) continue;
         throwIfInterrupted(interrupter, static_cast<int>(20 + 80 * processed / std::max<std::size_t>(1, graph.size())));
-        for (const std::vector<int32_t>& candidates : peeler.peel(band))
-            loops.push_back(describeLoop(candidates, graph, points));
+        for (HoleLoop& loop : peeler.peel(band)) loops.push_back(std::move(loop));
     }
 
     // Largest first; ties by centroid so that the ids do not depend on the point order.

@@ -87,13 +87,14 @@ struct LoopOptions {
 /// @param[in] options thresholds and radii
 /// @param[in] interrupter progress and cancellation (may be null); throws Cancelled
 /// @param[in] covered optional test of a traced loop (centroid, normal, spacing, area and diameter
-///     set): true when the cloud covers its inside, so that it is no hole. Such a loop fails like
-///     one that does not close: it claims only its seed's surroundings, and the rim candidates it
-///     ran through stay for the next seeds (on a closed surface, where every loop is a hole).
+///     set), which may set its fullness: true when the cloud covers its inside, so that it is no
+///     hole. Such a loop fails like one that does not close: it claims only its seed's
+///     surroundings, and the rim candidates it ran through stay for the next seeds (on a closed
+///     surface, where every loop is a hole).
 std::vector<HoleLoop> extractBoundaryLoops(const KdTree& tree, const RowMatrixX3f& normals, const BoundaryField& field,
                                            double spacing, const LoopOptions& options = {},
                                            Interrupter* interrupter = nullptr,
-                                           const std::function<bool(const HoleLoop&)>& covered = {});
+                                           const std::function<bool(HoleLoop&)>& covered = {});
 
 /// Which loops to keep. Lengths are absolute (scene units; multiply by DetectionResult::spacing
 /// to give them in spacings); zero / infinity disable a bound.
