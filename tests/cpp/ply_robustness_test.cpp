@@ -8,10 +8,12 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdlib>
 #include <filesystem>
 #include <functional>
+#include <limits>
 #include <string>
 
 #include <sys/stat.h>
@@ -188,15 +190,15 @@ double secondsToParse(std::size_t properties) {
 
 TEST(PlyRobustness, HeaderWorkIsLinearInItsLength) {
     // 8x the lines: a linear parser takes ~8x the time, a quadratic one ~64x. Each size's time
-    // is the best of three runs (the first also warms up allocations), so that a busy machine's
-    // pauses do not count; a generous 24x leaves room for the rest.
-    auto best = [](int properties) {
-        double fastest = secondsToParse(properties);
-        for (int run = 0; run < 2; ++run) fastest = std::min(fastest, secondsToParse(properties));
-        return fastest;
-    };
-    const double small = std::max(best(5000), 1e-3);
-    const double large = best(40000);
+    // is the best of five runs, the two sizes taking turns (the first pair also warms up
+    // allocations), so that a busy machine's pauses fall on both alike or on neither's best; a
+    // generous 24x leaves room for the rest.
+    double small = std::numeric_limits<double>::infinity(), large = small;
+    for (int run = 0; run < 5; ++run) {
+        small = std::min(small, secondsToParse(5000));
+        large = std::min(large, secondsToParse(40000));
+    }
+    small = std::max(small, 1e-3);
     EXPECT_LT(large, 24.0 * small) << "5000 properties: " << small << " s, 40000: " << large << " s";
 }
 
