@@ -72,9 +72,7 @@ void localSpacings(const KdTree& tree, const BoundaryField& field, const RowMatr
     }
 }
 
-/// Links: pairs closer than linkRadius times the smaller local spacing (symmetric, and the
-/// denser side decides, so a sparse region does not bridge a dense one's holes). Per candidate:
-/// (neighbour, length), unsorted.
+/// Links: pairs closer than linkLimit (symmetric). Per candidate: (neighbour, length), unsorted.
 std::vector<std::vector<std::pair<int32_t, float>>> findLinks(const RowMatrixX3f& candidatePoints,
                                                               const LoopOptions& options, const CandidateGraph& graph) {
     const std::size_t m = graph.size();
@@ -95,11 +93,13 @@ std::vector<std::vector<std::pair<int32_t, float>>> findLinks(const RowMatrixX3f
             const int32_t a = bySpacing[q];
             for (int64_t e = found.begin(q - first); e < found.end(q - first); ++e) {
                 const int32_t b = found.indices[e];
-                if (b == a) continue;
-                const float limit =
-                    static_cast<float>(options.linkRadius * std::min(graph.spacing[a], graph.spacing[b]));
+                // Each pair once, from its coarser end, whose query reaches the pair's limit.
+                if (graph.spacing[b] > graph.spacing[a] || (graph.spacing[b] == graph.spacing[a] && b >= a)) continue;
                 const float length = std::sqrt(found.distances2[e]);
-                if (length <= limit) adjacency[a].push_back({b, length});
+                if (length <= linkLimit(options, graph.spacing[a], graph.spacing[b])) {
+                    adjacency[a].push_back({b, length});
+                    adjacency[b].push_back({a, length});
+                }
             }
         }
     }

@@ -4,6 +4,7 @@
 
 #include "mend/holes/hole_loops.h"
 
+#include <cmath>
 #include <cstdint>
 #include <vector>
 
@@ -24,6 +25,13 @@ struct CandidateGraph {
     std::size_t size() const { return point.size(); }
     bool strong(int32_t c) const { return static_cast<std::size_t>(c) < strongCount; }
 };
+
+/// Longest link between candidates of local spacings sa and sb: linkRadius times their geometric
+/// mean, so that a rim whose spacing changes along it (scan rows, a decimated mesh's long
+/// triangles) stays linked and a sparse region reaches a dense one by less than its own link.
+inline double linkLimit(const LoopOptions& options, float sa, float sb) {
+    return options.linkRadius * std::sqrt(double(sa) * double(sb));
+}
 
 /// The candidates of a field (see extractBoundaryLoops) and their links, with edge costs.
 /// @param[in] spacing the cloud's mean spacing (where a local one is 0)

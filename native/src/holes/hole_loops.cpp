@@ -31,6 +31,9 @@ constexpr int kRimPasses = 3;
 // Geodesic radius (along the band, in spacings) of the gate that cuts the band at the seed so
 // that the shortest path has to go around the loop: more than the band's width plus one link.
 constexpr double kGateRadius = 6.0;
+// A seed at least this probable lies on a rim's outer row (LoopOptions::threshold: on blue noise
+// the rim's own points score 0.85-1, the row a spacing inside 0.55-0.75).
+constexpr double kRimRowProbability = 0.85;
 // After a loop is taken, candidates within this many spacings of it leave the band (its inner
 // rows), so that a band holding two loops yields both and a loop is found once. Candidates
 // facing the other way stay: the rim of another hole across a strip of surface this narrow.
@@ -138,15 +141,21 @@ class BandPeeler {
         int failures = 0;
         while (aliveCount >= static_cast<std::size_t>(std::max(options_.minPoints, 3)) && failures < kMaxFailures) {
             const int32_t seed = bestSeed(band);
-            std::vector<int32_t> loop = traceLoop(seed, kGateRadius);
-            // A narrow hole may be cut twice by a wide gate: retry with a narrower one.
-            if (loop.empty()) loop = traceLoop(seed, 0.5 * kGateRadius);
-            if (!loop.empty()) keepToTheRim(loop);
+            // A narrow hole may be cut twice by the wide gate: then there is no path, or the path
+            // runs round something else and fails the checks. Retry with a narrower gate, and
+            // after a failed path only from a seed on a rim's outer row (a band's inner rows and
+            // creases score lower, and narrow loops through them are the sampling's own gaps).
             const int32_t loopId = static_cast<int32_t>(loops.size());
+            std::vector<int32_t> loop;
             std::optional<HoleLoop> found;
-            if (!loop.empty() && acceptable(loop)) {
-                HoleLoop described = describeLoop(loop, graph_, points_);
-                if (!covered_ || !covered_(described)) found = std::move(described);
+            for (const double gate : {kGateRadius, 0.5 * kGateRadius}) {
+                loop = traceLoop(seed, gate);
+                if (!loop.empty()) keepToTheRim(loop);
+                if (!loop.empty() && acceptable(loop)) {
+                    HoleLoop described = describeLoop(loop, graph_, points_);
+                    if (!covered_ || !covered_(described)) found = std::move(described);
+                }
+                if (found || (!loop.empty() && graph_.probability[seed] < kRimRowProbability)) break;
             }
             if (found) {
                 aliveCount -= claimAround(loop, loopId);
@@ -308,9 +317,7 @@ class BandPeeler {
         std::size_t m = loop.size();
         if (m < 3) return;
         for (int32_t c : loop) inLoop_[c] = 1;
-        auto limit = [&](int32_t a, int32_t b) {
-            return options_.linkRadius * std::min(graph_.spacing[a], graph_.spacing[b]);
-        };
+        auto limit = [&](int32_t a, int32_t b) { return linkLimit(options_, graph_.spacing[a], graph_.spacing[b]); };
         auto linked = [&](int32_t a, int32_t b) {
             return (position(points_, graph_.point[a]) - position(points_, graph_.point[b])).norm() <= limit(a, b);
         };
@@ -384,13 +391,15 @@ class BandPeeler {
         // Bridges close a rim's gaps; a loop made mostly of them is no rim.
         const auto strongPoints = std::count_if(loop.begin(), loop.end(), [&](int32_t c) { return strong(c); });
         if (2 * static_cast<std::size_t>(strongPoints) <= loop.size()) return false;
+        // The perimeter in the loop's coarsest local spacing: a gap of the sampling is as large
+        // as the sparsest sampling around it makes it (a loop where a dense region meets a
+        // sparse one is a gap of the sparse side).
         double perimeter = 0.0, spacing = 0.0;
         for (std::size_t i = 0; i < loop.size(); ++i) {
             const int32_t a = loop[i], b = loop[(i + 1) % loop.size()];
             perimeter += (position(points_, graph_.point[a]) - position(points_, graph_.point[b])).norm();
-            spacing += graph_.spacing[a];
+            spacing = std::max(spacing, static_cast<double>(graph_.spacing[a]));
         }
-        spacing /= static_cast<double>(loop.size());
         if (perimeter < options_.minPerimeter * spacing) return false;
         // A loop that mostly runs beside one found before, facing the same way (an inner row of
         // its band), is the same boundary again.

@@ -42,7 +42,8 @@ struct LoopOptions {
     /// Candidates closer than this are linked: a cut through blue-noise samples leaves gaps of
     /// up to ~3 spacings between the rim's candidates (the tips of a star-shaped hole).
     double linkRadius = 3.5;
-    /// Loops with fewer points, or a shorter perimeter (in spacings), are noise and dropped. The
+    /// Loops with fewer points, or a shorter perimeter (in the coarsest local spacing on the
+    /// loop, since a gap of the sampling grows with its sparsest side), are noise and dropped. The
     /// perimeter is the noise gate (8 spacings: a gap about 2.5 spacings across); the point count
     /// only has to admit the rim of a hole in a coarse cloud, which can be 4 points around.
     int minPoints = 4;
@@ -56,8 +57,9 @@ struct LoopOptions {
 /// 4 times more, with two 16 times, and they never seed: they close the band where the rim
 /// dips below the threshold, at the sharp tip of an elongated hole or along a stretch of rim
 /// in fine relief, where two weak points in a row are needed). Candidates
-/// are linked to the candidates within linkRadius (times the smaller of
-/// the two local spacings, so a sparse region does not bridge a dense one), with the edge cost
+/// are linked to the candidates within linkRadius (times the geometric mean of the two local
+/// spacings: a rim whose spacing changes along it stays linked, and a sparse region reaches a
+/// dense one by less than its own link), with the edge cost
 /// ||p - q|| (2 - P(p) - P(q) + 0.05)^2 max(1, ||p - q|| / spacing). That is the paper's
 /// ||p - q|| (2 - P(p) - P(q)) with two changes: the certainty term is squared, so the path
 /// keeps to the outermost (most probable) row of the band instead of cutting through the row
@@ -68,8 +70,9 @@ struct LoopOptions {
 /// the seed's normal and inward direction (it crosses the band there); edges across that plane
 /// within 6 spacings (along the band) of the seed are removed, and Dijkstra from the seed,
 /// leaving on one side of the gate, finds the cheapest way back to it from the other side:
-/// that path around is the loop (when there is none, once more with half the gate, for a
-/// narrow hole). The loop is then moved onto the band's outermost row: a loop point is
+/// that path around is the loop (once more with half the gate, for a narrow hole that the wide
+/// gate cuts twice, when there is no path or, from a seed on a rim's outer row (P >= 0.85),
+/// when the path fails the checks below). The loop is then moved onto the band's outermost row: a loop point is
 /// replaced by a band point linked to it and its two loop neighbours that lies more than a
 /// quarter spacing farther towards the missing surface (against the inward directions), and a
 /// point more than 0.4 spacings behind the chord of its two neighbours (at most 3.2 spacings
