@@ -87,7 +87,8 @@ std::vector<OptionSpec> detectionOptions() {
             [](auto& o) -> auto& { return o.detect.loops.minPoints; }),
         detect(
             "min_perimeter", K::Real, 0.0, 1e6, kSpacings,
-            "Loops shorter than this are dropped as noise: raise it to ignore small holes",
+            "Loops shorter than this (in the coarsest spacing along the loop) are dropped as noise: raise it to "
+            "ignore small holes",
             [](auto& o) -> auto& { return o.detect.loops.minPerimeter; }),
         detect(
             "normal_k", K::Integer, 3, 128, "",
