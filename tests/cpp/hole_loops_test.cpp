@@ -491,7 +491,7 @@ TEST(BoundaryLoops, ThresholdAndSizeFilterTheCandidates) {
     ASSERT_EQ(loops.size(), 2u) << "the border and the small hole";
     LoopOptions strict;
     // Above the number of candidates around the small hole: a bound just above its loop can let a
-    // retrace through the band's inner row through (the dent filter keeps at least minPoints).
+    // retrace along the band's inner row pass (the dent filter keeps at least minPoints).
     int candidates = 0;
     for (Eigen::Index i = 0; i < small.cloud.positions.rows(); ++i)
         if (small.field.probability[static_cast<std::size_t>(i)] > 0.0f &&

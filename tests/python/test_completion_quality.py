@@ -161,6 +161,7 @@ def test_no_second_layer_over_the_model(model, radius, seed):
     if model == "horse" and max(per_patch) > 1:
         pytest.xfail("a sliver of the horse's own sampling (10 rim points 1-3.7 spacings apart), found since rim "
                      "links take the geometric mean of the two spacings, gets a patch whose zero set folds away "
-                     "from the model beside it: 9 of its 52 points 2-3.8 spacings off, with grad f across the "
-                     "normals of the input below (so neither the hover nor the layer test drops them)")
+                     "from the model beside it: 9 of its 52 points 2-3.8 spacings off, most with grad f across "
+                     "or against the normals of the input below, the rest over a gap of it, so that neither the "
+                     "hover nor the layer test drops them")
     assert max(per_patch) <= 1, per_patch

@@ -72,17 +72,17 @@ struct LoopOptions {
 /// leaving on one side of the gate, finds the cheapest way back to it from the other side:
 /// that path around is the loop (once more with half the gate, for a narrow hole that the wide
 /// gate cuts twice, when there is no path or, from a seed on a rim's outer row (P >= 0.85),
-/// when the path fails the checks below). The loop is then moved onto the band's outermost row: a loop point is
-/// replaced by a band point linked to it and its two loop neighbours that lies more than a
-/// quarter spacing farther towards the missing surface (against the inward directions), and a
-/// point more than 0.4 spacings behind the chord of its two neighbours (at most 3.2 spacings
-/// apart) is dropped (a dent of the sampling, not a feature of the rim). A band that does not go around (an open chain)
-/// has no such path. Loops with too few points, too short, mostly running beside a loop already found, or (when
-/// `covered` is given) covered by the cloud are dropped;
-/// the candidates within 2 spacings of each loop (and of each failed seed) leave the band before the next seed, but
-/// for those whose inward direction points against the loop point's (the rim of another hole across a strip of
-/// surface under 2 spacings wide: it stays, and running beside it does not count). Loops
-/// are returned in a deterministic order (by perimeter, largest first), ids 0, 1, ...
+/// when the path fails the checks below). The loop is then moved onto the band's outermost
+/// row: a loop point is replaced by a band point linked to it and its two loop neighbours that
+/// lies more than a quarter spacing farther towards the missing surface (against the inward
+/// directions), and a point more than 0.4 spacings behind the chord of its two neighbours (at
+/// most 3.2 spacings apart) is dropped (a dent of the sampling, not a feature of the rim). A band
+/// that does not go around (an open chain) has no such path. Loops with too few points, too short, mostly running
+/// beside a loop already found, or (when `covered` is given) covered by the cloud are dropped; the candidates within 2
+/// spacings of each loop (and of each failed seed) leave the band before the next seed, but for those whose inward
+/// direction points against the loop point's (the rim of another hole across a strip of surface under 2 spacings wide:
+/// it stays, and running beside it does not count). Loops are returned in a deterministic order (by perimeter, largest
+/// first), ids 0, 1, ...
 /// @param[in] tree kd-tree over the cloud
 /// @param[in] normals unit normals, one per tree point (they orient the gate)
 /// @param[in] field the boundary stage's measures of every tree point
