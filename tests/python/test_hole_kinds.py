@@ -115,7 +115,7 @@ def test_openings_keep_the_users_choice_and_fill_says_what_it_left_open():
 
 @pytest.mark.parametrize(
     "name, radius, count, seed, least",
-    [("decimated-knight", 0.1, 1, 2, [1.0]), ("decimated-knight", 0.1, 3, 2, [1.0, 0.75, 1.0]),
+    [("decimated-knight", 0.1, 1, 2, [1.0]), ("decimated-knight", 0.1, 3, 2, [1.0, 1.0, 1.0]),
      ("cat", 0.05, 3, 2, [1.0, 1.0, 1.0])],
 )
 def test_small_holes_are_found_past_loops_round_covered_surface(name, radius, count, seed, least):
@@ -123,8 +123,9 @@ def test_small_holes_are_found_past_loops_round_covered_surface(name, radius, co
     through their rim's seed ran round surface that is there (covered, later dropped), and
     claimed the rim's candidates with it, so the hole was never traced: coverage 0 on each of
     these holes. Such a loop now fails like one that does not close, and the rim is traced from
-    the next seed. The bounds are the coverages measured (the knight's second hole of seed 2 is
-    filled over three quarters of it), less 0.05."""
+    the next seed. The bounds are the coverages measured, less 0.05 (the knight's second hole of
+    seed 2, a 5-point rim that the wide gate cuts twice, is whole since the narrow gate's retry
+    after a failed path: 0.75 before)."""
     cut, truth = _cut(name, radius, count, seed)
     res = mend.fill_holes(cut.input_positions, cut.input_normals, detail=False)
     score = metrics.score(cut, res.positions, res.filled, truth)
