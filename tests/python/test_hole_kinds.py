@@ -16,7 +16,7 @@ from mendbench import holes, mesh, methods, metrics, runner  # noqa: E402
 
 MODELS = {m.name: m for m in mesh.MODEL_LIST}
 # cut holes (seed 1, every model) whose rim the hole loops trace whole (runner.rim_coverage >= 0.8)
-WHOLE_RIMS = 158
+WHOLE_RIMS = 161
 
 
 def _model_or_skip(name):
