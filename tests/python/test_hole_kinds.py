@@ -59,10 +59,9 @@ def test_kind_follows_the_closure(name):
 
 def test_cut_holes_are_found_as_holes_on_every_model():
     """Every model, r = 0.05 and 0.1, one and three holes, seed 1: the share of cut holes found
-    as holes, and of those whose rim the hole loops trace whole. Measured 167 of 176 found and
-    158 traced whole (the misses: r = 0.05 holes in the coarse knight, rims beside the back of a
-    thin part in the lion, horse and screwdriver, and rims of uneven samplings whose rim points
-    lie several nearest-neighbour distances apart: docs/decisions.md, `link_radius`); the bound
+    as holes, and of those whose rim the hole loops trace whole. Measured 170 of 176 found and
+    161 traced whole (the misses: five holes of the coarse knight, four of them r = 0.05, and one
+    r = 0.05 hole of decimated-max among three); the bound
     catches a loss of three holes. No cut hole comes out as a border only."""
     found = border_only = total = whole = 0
     missed = []
